@@ -96,6 +96,9 @@ class WorldConfig(Section):
     sensor_period: float = Field(0.1, gt=0.0, le=1.0, description="prox.horizontal refresh [s] (Thymio: 0.1)")
     sensing: Literal["analytic", "raytest"] = "analytic"
     ir_noise_sd: float = Field(10.0, ge=0.0, le=1000.0, description="Gaussian noise on IR readings [units]")
+    body_shape: Literal["sphere", "cylinder"] = Field(
+        "sphere", description="robot collision shape; same disc in plan view, sphere contacts are cheaper"
+    )
 
 
 class ExperimentConfig(Section):

@@ -1,0 +1,14 @@
+# Seed 000, setup 2: evolution of the active-sensor layout, 8 generations x lifetime 100 (800 evaluations) on 6 robots.
+# Individual + social learning, memome broadcast threshold 30 %.
+# Parameters not listed take the seed's table (see thymio_adapt/config.py).
+name: seed000_evolution_sl30
+robots: 6
+evaluations: 800
+repetitions: 10
+seed: 0
+social:
+  enabled: true
+  threshold: 0.3        # broadcast memomes above 30 % of the maximum fitness
+evolution:
+  enabled: true
+  lifetime: 100

@@ -1,0 +1,67 @@
+"""ament_python package ``thymio_adapt`` (also installable with pip into a plain venv)."""
+
+from glob import glob
+from pathlib import Path
+
+from setuptools import find_packages, setup
+from setuptools.command.build_py import build_py
+
+PACKAGE = "thymio_adapt"
+HERE = Path(__file__).resolve().parent
+
+
+class BuildWithMsgs(build_py):
+    """Ship the interface files inside the package too, so bags can be read without a ROS install."""
+
+    def run(self):
+        super().run()
+        target = Path(self.build_lib) / PACKAGE / "msg"
+        target.mkdir(parents=True, exist_ok=True)
+        for msg in sorted((HERE / "msg_defs" / "msg").glob("*.msg")):
+            (target / msg.name).write_text(msg.read_text())
+
+
+def tree(src: str, dest: str) -> list[tuple[str, list[str]]]:
+    """data_files entries for every file below ``src`` (keeping sub-directories)."""
+    out: dict[str, list[str]] = {}
+    for path in sorted(Path(src).rglob("*")):
+        if path.is_file():
+            out.setdefault(str(Path(dest) / path.parent.relative_to(src)), []).append(str(path))
+    return sorted(out.items())
+
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/launch", glob("launch/*.py")),
+        *tree("config", f"share/{PACKAGE}/config"),
+    ],
+    cmdclass={"build_py": BuildWithMsgs},
+    python_requires=">=3.10",
+    install_requires=[
+        "numpy>=1.26,<3",
+        "scipy>=1.11",
+        "matplotlib>=3.8",
+        "pyyaml>=6",
+        "pydantic>=2.5,<3",
+        "tqdm>=4.66",
+        "rosbags>=0.11.9,<0.12",
+        "pybullet>=3.2.6,<3.3",
+        "numba>=0.59",
+    ],
+    extras_require={"test": ["pytest>=8"], "robot": ["tdmclient>=0.1.21"]},
+    zip_safe=True,
+    maintainer="thymio_adapt developers",
+    description="On-line evolution, individual and social learning for Thymio II swarms",
+    license="MIT",
+    tests_require=["pytest"],
+    entry_points={
+        "console_scripts": [
+            "thymio-adapt = thymio_adapt.cli:main",
+        ],
+    },
+)

@@ -1,0 +1,246 @@
+"""Analysis: statistics, per-run measures, figures and summary.json from synthetic bags."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from thymio_adapt.analysis import analyze, run_metrics
+from thymio_adapt.analysis.load import AnalysisError
+from thymio_adapt.analysis.metrics import active_count, agreement
+from thymio_adapt.analysis.stats import linear_fit, mean_ci, mean_ci_columns, welch_test
+from thymio_adapt.bagio import BagRecorder, RunData
+from thymio_adapt.config import ExperimentConfig
+from thymio_adapt.records import FitnessRecord, GenomeBroadcast, StepKind
+
+MAX = 105000.0
+ALL = (True,) * 7
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+# ------------------------------------------------------------------ stats
+
+
+def test_mean_ci_hand_computed():
+    values = np.arange(1.0, 11.0)  # n = 10, df = 9
+    mean, lo, hi = mean_ci(values, 0.9)
+    sd = math.sqrt(sum((v - 5.5) ** 2 for v in values) / 9)  # 3.0276503540974917
+    half = 1.833113 * sd / math.sqrt(10)  # t_{0.95, 9} = 1.833113
+    assert mean == pytest.approx(5.5)
+    assert lo == pytest.approx(5.5 - half, abs=1e-5)
+    assert hi == pytest.approx(5.5 + half, abs=1e-5)
+    assert hi - lo == pytest.approx(3.510144, abs=1e-5)
+
+
+def test_mean_ci_edge_cases():
+    m, lo, hi = mean_ci([0.7])
+    assert m == 0.7 and math.isnan(lo) and math.isnan(hi)
+    assert mean_ci([2.0, 2.0, 2.0]) == (2.0, 2.0, 2.0)
+    with pytest.raises(ValueError):
+        mean_ci([])
+    mean, lo, hi = mean_ci_columns([[1.0, 2.0], [3.0, 6.0]])
+    assert list(mean) == [2.0, 4.0]
+    assert lo[0] == pytest.approx(mean_ci([1.0, 3.0])[1])
+    _, lo1, _ = mean_ci_columns([[1.0, 2.0]])
+    assert np.isnan(lo1).all()
+
+
+def test_welch_and_fit():
+    t, p = welch_test([1.0, 2.0, 3.0], [4.0, 5.0, 6.5])
+    assert t < 0 and 0 < p < 0.05
+    assert all(math.isnan(x) for x in welch_test([1.0], [2.0, 3.0]))
+    assert linear_fit([0, 1, 2, 3], [1, 3, 5, 7]) == pytest.approx((2.0, 1.0))
+    assert all(math.isnan(x) for x in linear_fit([1, 1], [2, 3]))
+
+
+# ------------------------------------------------------------------ agreement / active sensors
+
+
+def test_agreement_hand_made():
+    a = (True, True, True, True, True, True, True)
+    b = (False, True, True, True, True, True, True)
+    c = (False, True, False, True, True, True, False)
+    assert agreement([a]) == 7
+    assert agreement([a, a, a]) == 7
+    assert agreement([a, b]) == 6
+    assert agreement([b, c]) == 5  # sensors 2 and 6 differ; sensor 0 all inactive counts
+    assert agreement([a, b, c]) == 4
+    assert agreement([(False,) * 7, (False,) * 7]) == 7
+    assert agreement([(True,) * 7, (False,) * 7]) == 0
+    with pytest.raises(ValueError):
+        agreement([])
+
+
+def test_active_count():
+    assert active_count((True,) * 7) == 7
+    assert active_count((False, True, False, True, True, True, False)) == 4
+    assert active_count((False,) * 7) == 0
+
+
+def rec(robot, k, current, layout=ALL, generation=0, age=None, kind=StepKind.INDIVIDUAL, accepted=False,
+        rejected=0):
+    return FitnessRecord(
+        robot=robot, evaluation=k, generation=generation, age=k + 1 if age is None else age,
+        active_sensors=layout, step_kind=kind, fitness=current, current_fitness=current,
+        accepted=accepted, sigma=1.0, max_fitness=MAX, rejected_messages=rejected, stamp=10.25 * (k + 1),
+    )
+
+
+def test_run_metrics_generations_by_hand(tmp_path):
+    cfg = ExperimentConfig(name="evo", robots=2, evaluations=4, evolution={"enabled": True, "lifetime": 2})
+    l0a, l0b = ALL, (False,) + (True,) * 6
+    l1 = (False, False) + (True,) * 5
+    fit = []
+    for robot, first in (("thymio_0", l0a), ("thymio_1", l0b)):
+        for k in range(4):
+            g = k // 2
+            fit.append(rec(robot, k, MAX * (0.1 * (k + 1) + (0.1 if robot == "thymio_1" else 0.0)),
+                           layout=first if g == 0 else l1, generation=g, age=k % 2 + 1))
+    run = RunData(path=tmp_path / "evo", config=cfg, config_yaml=cfg.to_yaml(), fitness=fit)
+    m = run_metrics(run)
+    assert m.survivors == ["thymio_0", "thymio_1"] and m.dropped == []
+    assert m.evaluations == [0, 1, 2, 3]
+    assert m.curve == pytest.approx([0.15, 0.25, 0.35, 0.45])
+    assert m.final_fitness == pytest.approx(0.45)
+    assert m.generations == [0, 1]
+    assert m.generation_fitness == pytest.approx([0.25, 0.45])  # end of generation = evaluations 1 and 3
+    assert m.active_sensors == [[7, 6], [5, 5]]
+    assert m.agreement == [6, 7]
+
+
+def test_run_metrics_drops_dead_robot_and_incomplete_generation(tmp_path):
+    cfg = ExperimentConfig(name="x", robots=3, evaluations=20, evolution={"enabled": True, "lifetime": 4})
+    fit = []
+    for r in range(3):
+        n = 3 if r == 2 else (10 if r == 0 else 11)  # thymio_2 died after 3 evaluations
+        for k in range(n):
+            fit.append(rec(f"thymio_{r}", k, MAX * 0.5, generation=k // 4, age=k % 4 + 1,
+                           kind=StepKind.SOCIAL, accepted=k % 2 == 0, rejected=k))
+    run = RunData(path=tmp_path / "x", config=cfg, config_yaml=cfg.to_yaml(), fitness=fit)
+    m = run_metrics(run)
+    assert m.dropped == ["thymio_2"] and m.survivors == ["thymio_0", "thymio_1"]
+    assert m.evaluations == list(range(10))  # indices both survivors have
+    assert m.generations == [0, 1]  # generation 2 (evaluations 8, 9) is incomplete
+    assert m.step_counts["SOCIAL"] == 24 and m.accepted_counts["SOCIAL"] == 13
+    assert m.rejected_messages == 9 + 10 + 2
+
+
+# ------------------------------------------------------------------ synthetic bags
+
+
+def write_run(path, name, level, seed, robots=4, evals=24, evolution=False, lifetime=6, die_at=None):
+    """A run whose normalised current fitness climbs to about ``level``."""
+    rng = np.random.default_rng(seed)
+    cfg = ExperimentConfig(name=name, robots=robots, evaluations=evals, seed=seed,
+                           evolution={"enabled": evolution, "lifetime": lifetime})
+    with BagRecorder(path, cfg.to_yaml()) as bag:
+        for r in range(robots):
+            robot = f"thymio_{r}"
+            best = 0.0
+            for k in range(evals if die_at is None or r != 0 else die_at):
+                g = k // lifetime if evolution else 0
+                # layouts converge: robot r has sensor r % 7 switched off until generation r
+                layout = tuple(not (i == r % 7 and g < r) for i in range(7))
+                if evolution and k % lifetime == 0:
+                    best = 0.0
+                raw = level * MAX * (1 - math.exp(-(k + 1) / 6)) * (1 + 0.05 * rng.standard_normal())
+                accepted = raw > best
+                best = max(best, raw)
+                kind = StepKind.INITIAL if k == 0 else StepKind(int(rng.integers(1, 4)))
+                bag.write_fitness(FitnessRecord(
+                    robot=robot, evaluation=k, generation=g, age=k % lifetime + 1 if evolution else k + 1,
+                    active_sensors=layout, step_kind=kind, fitness=raw, current_fitness=best,
+                    accepted=accepted and kind in (StepKind.INDIVIDUAL, StepKind.SOCIAL), sigma=1.0,
+                    max_fitness=MAX, rejected_messages=k // 10, stamp=10.25 * (k + 1) + 0.01 * r,
+                ))
+                bag.write_genome(GenomeBroadcast(sender=robot, generation=g, evaluation=k, active_sensors=layout,
+                                                 fitness=best, stamp=10.25 * (k + 1) + 0.01 * r + 0.001))
+
+
+@pytest.fixture(scope="module")
+def bags(tmp_path_factory):
+    root = tmp_path_factory.mktemp("bags")
+    for rep in range(3):
+        write_run(root / "good" / f"rep{rep}", "social", 0.8, seed=rep, evolution=True)
+        write_run(root / "bad" / f"rep{rep}", "individual", 0.5, seed=10 + rep, evolution=True)
+    write_run(root / "single" / "rep0", "lonely", 0.6, seed=99)
+    return root
+
+
+def test_analyze_ranks_and_writes_figures(bags, tmp_path):
+    out = tmp_path / "out"
+    summary = analyze([bags / "good", bags / "bad", bags / "single"], out)
+    v = summary["variants"]
+    assert sorted(v) == ["individual", "lonely", "social"]
+    assert v["social"]["n"] == 3 and v["individual"]["n"] == 3 and v["lonely"]["n"] == 1
+    assert summary["ranking"] == ["social", "lonely", "individual"]
+    assert v["social"]["final_fitness_mean"] > v["individual"]["final_fitness_mean"] + 0.2
+    lo, hi = v["social"]["final_fitness_ci90"]
+    assert lo <= v["social"]["final_fitness_mean"] <= hi
+    assert len(v["social"]["final_fitness_per_run"]) == 3
+    assert v["social"]["evaluations"] == list(range(24)) and len(v["social"]["mean_curve"]) == 24
+    # n = 1: no CI, no crash
+    assert v["lonely"]["final_fitness_ci90"] is None
+    assert all(x is None for x in v["lonely"]["curve_ci90_low"])
+    assert v["lonely"]["generations"] == [] and not v["lonely"]["evolution"]
+    # evolution measures: 4 generations of 6 evaluations; layouts converge
+    assert v["social"]["generations"] == [0, 1, 2, 3]
+    assert v["social"]["agreement_mean"] == [4.0, 5.0, 6.0, 7.0]
+    assert v["social"]["active_sensors_mean"] == pytest.approx([6.25, 6.5, 6.75, 7.0])
+    assert v["social"]["active_sensors_n"] == [12] * 4  # 4 robots × 3 runs
+    assert v["social"]["agreement_fit"]["slope"] == pytest.approx(1.0)
+    assert v["social"]["agreement_ci90"][0] == [4.0, 4.0]
+    assert sum(v["social"]["step_counts"].values()) == 3 * 4 * 24
+    assert 0 <= v["social"]["acceptance_rate"]["INDIVIDUAL"] <= 1
+    assert v["social"]["rejected_messages_per_run"] == [4 * 2] * 3
+    assert v["social"]["broadcasts"]["genome"] == 3 * 4 * 24
+    # comparisons: every pair, Welch p only when both n >= 2
+    pairs = {(c["a"], c["b"]): c for c in summary["comparisons"]}
+    assert set(pairs) == {("individual", "lonely"), ("individual", "social"), ("lonely", "social")}
+    assert pairs[("individual", "social")]["p_value"] < 0.01
+    assert pairs[("individual", "social")]["better"] == "social"
+    assert pairs[("individual", "lonely")]["p_value"] is None
+    # files
+    assert json.loads((out / "summary.json").read_text()) == summary
+    assert summary["figures"] == ["fitness.png", "generation_fitness.png", "active_sensors.png", "agreement.png"]
+    for name in summary["figures"]:
+        data = (out / name).read_bytes()
+        assert data.startswith(PNG_MAGIC) and len(data) > 5000
+
+
+def test_summary_is_deterministic(bags, tmp_path):
+    analyze([bags], tmp_path / "a")
+    analyze([bags], tmp_path / "b")
+    assert (tmp_path / "a" / "summary.json").read_bytes() == (tmp_path / "b" / "summary.json").read_bytes()
+
+
+def test_single_repetition_only_and_no_evolution(tmp_path):
+    write_run(tmp_path / "one", "solo", 0.7, seed=1, robots=2, evals=8)
+    summary = analyze([tmp_path / "one"], tmp_path / "out")
+    assert summary["variants"]["solo"]["final_fitness_ci90"] is None
+    assert summary["comparisons"] == [] and summary["figures"] == ["fitness.png"]
+    assert not (tmp_path / "out" / "agreement.png").exists()
+
+
+def test_dead_robot_and_broken_bag_are_handled(tmp_path):
+    write_run(tmp_path / "runs" / "r0", "v", 0.7, seed=1, robots=3, evals=20, die_at=5)
+    write_run(tmp_path / "runs" / "r1", "v", 0.7, seed=2, robots=3, evals=20)
+    broken = tmp_path / "runs" / "broken.mcap"
+    broken.write_bytes(b"\x89MCAP0\r\n garbage")
+    with pytest.warns(UserWarning, match="broken.mcap"):
+        summary = analyze([tmp_path / "runs"], tmp_path / "out")
+    v = summary["variants"]["v"]
+    assert v["n"] == 2
+    assert v["dropped_robots"] == [["thymio_0"], []]
+    assert v["robots_per_run"] == [2, 3]
+    assert v["evaluations"] == list(range(20))
+    assert [s["path"] for s in summary["skipped"]] == [str(broken)]
+
+
+def test_nothing_to_analyze(tmp_path):
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(AnalysisError, match="no bags"):
+        analyze([tmp_path / "empty"], tmp_path / "out")

@@ -1,0 +1,65 @@
+"""Analysis of recorded runs: ``analyze(dirs, out_dir)`` reads every bag, groups runs by variant
+(``config.name``, one bag = one repetition), draws the figures and writes ``summary.json``.
+
+Modules: :mod:`.load` (find/read/group bags), :mod:`.metrics` (per-run measures),
+:mod:`.stats` (t confidence intervals, Welch's test, linear fit), :mod:`.summary` (per-variant
+statistics, summary.json), :mod:`.figures` (PNG figures).
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+from typing import Any, Iterable
+
+from .load import AnalysisError, LoadResult, lifetime, load_runs
+from .metrics import RunMetrics, active_count, agreement, run_metrics
+from .stats import mean_ci
+from .summary import build_summary, write_summary
+
+
+def analyze(dirs: Iterable[str | Path] | str | Path, out_dir: str | Path) -> dict[str, Any]:
+    """Analyse all bags under ``dirs``; writes the figures and ``summary.json`` into ``out_dir``
+    (created if needed) and returns the summary dict (its ``figures`` key lists the PNGs).
+
+    Unreadable bags and bags without usable fitness records are skipped (listed under
+    ``skipped``); raises :class:`AnalysisError` when nothing is left.
+    """
+    from .figures import draw_all
+
+    loaded: LoadResult = load_runs(dirs)
+    skipped = list(loaded.skipped)
+    per_variant: dict[str, list[RunMetrics]] = {}
+    lifetimes: dict[str, int | None] = {}
+    for name, runs in loaded.variants.items():
+        for run in runs:
+            try:
+                metrics = run_metrics(run)
+            except ValueError as exc:
+                warnings.warn(f"skipping run: {exc}", stacklevel=2)
+                skipped.append({"path": str(run.path), "error": str(exc)})
+                continue
+            per_variant.setdefault(name, []).append(metrics)
+            lifetimes.setdefault(name, lifetime(run.config))
+    if not per_variant:
+        raise AnalysisError("no bag holds usable fitness records: " + "; ".join(s["error"] for s in skipped))
+    summary = build_summary(per_variant, lifetimes, skipped)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    summary["figures"] = draw_all(summary["variants"], out)
+    write_summary(summary, out)
+    return summary
+
+
+__all__ = [
+    "AnalysisError",
+    "RunMetrics",
+    "active_count",
+    "agreement",
+    "analyze",
+    "build_summary",
+    "load_runs",
+    "mean_ci",
+    "run_metrics",
+    "write_summary",
+]

@@ -1,0 +1,162 @@
+"""Figures (PNG, matplotlib Agg) drawn from the per-variant summary data (see summary.py).
+
+x axes: evaluations are shown 1-based ("evaluations done": index k is drawn at k + 1), and so are
+generations (generation 0 is drawn at 1). Bands are 90 % t-intervals; none is drawn where a
+variant has a single repetition.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..records import N_SENSORS  # noqa: E402
+
+DPI = 120
+
+
+def _colors(names: list[str]) -> dict[str, Any]:
+    cmap = plt.get_cmap("tab10")
+    return {name: cmap(i % 10) for i, name in enumerate(sorted(names))}
+
+
+def _arr(values) -> np.ndarray:
+    return np.array([np.nan if v is None else v for v in values], dtype=float)
+
+
+def _band(ci_pairs) -> tuple[np.ndarray, np.ndarray]:
+    lo = _arr([None if p is None else p[0] for p in ci_pairs])
+    hi = _arr([None if p is None else p[1] for p in ci_pairs])
+    return lo, hi
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI, metadata={"Software": None})
+    plt.close(fig)
+    return path
+
+
+def plot_fitness(variants: dict[str, dict[str, Any]], path: Path) -> Path | None:
+    """Normalised fitness over evaluations, one line per variant (seed figs. 6–8)."""
+    names = [n for n in sorted(variants) if variants[n]["evaluations"]]
+    if not names:
+        return None
+    colors = _colors(list(variants))
+    fig, ax = plt.subplots(figsize=(8, 5))
+    for name in names:
+        v = variants[name]
+        x = np.array(v["evaluations"]) + 1
+        y = _arr(v["mean_curve"])
+        ax.plot(x, y, color=colors[name], lw=1.5, label=f"{name} (n={v['n']})")
+        lo, hi = _arr(v["curve_ci90_low"]), _arr(v["curve_ci90_high"])
+        if np.isfinite(lo).any():
+            ax.fill_between(x, lo, hi, color=colors[name], alpha=0.2, lw=0)
+    lifetimes = {variants[n]["lifetime"] for n in names if variants[n]["evolution"] and variants[n]["lifetime"]}
+    if len(lifetimes) == 1:
+        life = lifetimes.pop()
+        last = max(variants[n]["evaluations"][-1] + 1 for n in names)
+        for b in range(life, last, life):
+            ax.axvline(b, color="0.6", ls=":", lw=0.8)
+    ax.set_xlabel("evaluations")
+    ax.set_ylabel("fitness / max fitness")
+    ax.set_title("Current-memome fitness, mean over robots (band: 90 % CI over repetitions)")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize="small")
+    return _save(fig, path)
+
+
+def _evolution_names(variants) -> list[str]:
+    return [n for n in sorted(variants) if variants[n]["evolution"] and variants[n]["generations"]]
+
+
+def plot_generation_fitness(variants: dict[str, dict[str, Any]], path: Path) -> Path | None:
+    """Average population fitness at the end of each generation (seed fig. 9)."""
+    names = _evolution_names(variants)
+    if not names:
+        return None
+    colors = _colors(list(variants))
+    fig, ax = plt.subplots(figsize=(8, 5))
+    for name in names:
+        v = variants[name]
+        x = np.array(v["generations"]) + 1
+        ax.plot(x, _arr(v["generation_fitness_mean"]), "o-", color=colors[name], label=f"{name} (n={v['n']})")
+        lo, hi = _band(v["generation_fitness_ci90"])
+        if np.isfinite(lo).any():
+            ax.fill_between(x, lo, hi, color=colors[name], alpha=0.2, lw=0)
+    ax.set_xlabel("generation")
+    ax.set_ylabel("fitness / max fitness")
+    ax.set_title("Average population fitness at the end of a generation (band: 90 % CI over repetitions)")
+    ax.xaxis.get_major_locator().set_params(integer=True)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize="small")
+    return _save(fig, path)
+
+
+def _per_variant_panels(variants, path: Path, key: str, ylabel: str, title: str, ci_note: str) -> Path | None:
+    names = _evolution_names(variants)
+    if not names:
+        return None
+    colors = _colors(list(variants))
+    fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names), 4.2), sharey=True, squeeze=False)
+    for ax, name in zip(axes[0], names):
+        v = variants[name]
+        gens = np.array(v["generations"], dtype=float)
+        x = gens + 1
+        y = _arr(v[f"{key}_mean"])
+        lo, hi = _band(v[f"{key}_ci90"])
+        err = np.vstack([y - lo, hi - y])
+        if np.isfinite(err).any():
+            ax.errorbar(x, y, yerr=np.nan_to_num(err), fmt="o", color=colors[name], capsize=3, label="mean, 90 % CI")
+        else:
+            ax.plot(x, y, "o", color=colors[name], label="mean")
+        fit = v[f"{key}_fit"]
+        if fit["slope"] is not None:
+            ax.plot(x, fit["slope"] * gens + fit["intercept"], "--", color="0.3",
+                    label=f"least squares (slope {fit['slope']:+.2f}/gen)")
+        ax.set_title(f"{name} (n={v['n']} runs, {ci_note})", fontsize="medium")
+        ax.set_xlabel("generation")
+        ax.set_ylim(-0.2, N_SENSORS + 0.2)
+        ax.xaxis.get_major_locator().set_params(integer=True)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="lower left", fontsize="small")
+    axes[0][0].set_ylabel(ylabel)
+    fig.suptitle(title)
+    return _save(fig, path)
+
+
+def plot_active_sensors(variants: dict[str, dict[str, Any]], path: Path) -> Path | None:
+    """Active sensors per individual at the end of each generation (seed fig. 10, top row)."""
+    return _per_variant_panels(
+        variants, path, "active_sensors", "active sensors per individual",
+        "Active sensors at the end of each generation", "CI over individuals × runs",
+    )
+
+
+def plot_agreement(variants: dict[str, dict[str, Any]], path: Path) -> Path | None:
+    """Level of agreement per generation (seed fig. 10, bottom row)."""
+    return _per_variant_panels(
+        variants, path, "agreement", "level of agreement (sensors, of 7)",
+        "Level of agreement: sensors with the same status on all robots", "CI over runs",
+    )
+
+
+def draw_all(variants: dict[str, dict[str, Any]], out_dir: str | Path) -> list[str]:
+    """Draw every figure that applies; returns the written file names."""
+    out = Path(out_dir)
+    written = []
+    for fname, func in (
+        ("fitness.png", plot_fitness),
+        ("generation_fitness.png", plot_generation_fitness),
+        ("active_sensors.png", plot_active_sensors),
+        ("agreement.png", plot_agreement),
+    ):
+        if func(variants, out / fname) is not None:
+            written.append(fname)
+    return written

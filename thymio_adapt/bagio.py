@@ -1,0 +1,476 @@
+"""Write and read experiment runs as rosbag2 (MCAP) bags with ``rosbags`` (no rclpy needed).
+
+One bag = one run (one repetition). Topics, the very ones the ROS graph publishes:
+
+============================  ====================================  ==================================
+topic                         type                                  content
+============================  ====================================  ==================================
+``/experiment/config``        ``std_msgs/msg/String``               the config YAML, once, at the start
+``/swarm/genome``             ``thymio_adapt_msgs/msg/Genome``      every genome broadcast
+``/swarm/memome``             ``thymio_adapt_msgs/msg/Memome``      every memome broadcast
+``/<robot>/fitness``          ``thymio_adapt_msgs/msg/FitnessRecord`` one record per evaluation
+============================  ====================================  ==================================
+
+Timestamps: a record's ``stamp`` (seconds, sim time) becomes both the message's ``stamp`` field
+(``builtin_interfaces/Time``) and the bag timestamp in nanoseconds (``round(stamp * 1e9)``; must be
+>= 0). The config message is stamped ``config_t_ns`` (default 0). ``rosbags`` does not require
+monotone timestamps: messages may be written in any order, the MCAP chunk index sorts them on
+reading (as long as the bag was closed, which :class:`BagRecorder` always does, also after an
+exception). The reader never relies on order anyway: it sorts the records itself.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import re
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+import yaml
+
+from .config import ConfigError, ExperimentConfig, config_from_dict
+from .records import FitnessRecord, GenomeBroadcast, MemomeBroadcast, StepKind
+
+MSG_PACKAGE = "thymio_adapt_msgs"
+GENOME_TYPE = f"{MSG_PACKAGE}/msg/Genome"
+MEMOME_TYPE = f"{MSG_PACKAGE}/msg/Memome"
+FITNESS_TYPE = f"{MSG_PACKAGE}/msg/FitnessRecord"
+STRING_TYPE = "std_msgs/msg/String"
+MSG_NAMES = ("Genome", "Memome", "FitnessRecord")
+
+GENOME_TOPIC = "/swarm/genome"
+MEMOME_TOPIC = "/swarm/memome"
+CONFIG_TOPIC = "/experiment/config"
+
+#: rosbag2 metadata version written (9 = Jazzy).
+BAG_VERSION = 9
+
+_ROBOT_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+
+class BagError(Exception):
+    """Base class of bag problems."""
+
+
+class BagReadError(BagError):
+    """A bag that cannot be read (missing, truncated, broken, or without a config message).
+
+    The message always starts with the offending path.
+    """
+
+
+def fitness_topic(robot: str) -> str:
+    """``/<robot>/fitness``; ``robot`` must be a valid ROS name token (e.g. ``thymio_0``)."""
+    if not isinstance(robot, str) or not _ROBOT_RE.match(robot):
+        raise ValueError(f"robot name {robot!r} is not a valid ROS name token ([A-Za-z_][A-Za-z0-9_]*)")
+    return f"/{robot}/fitness"
+
+
+def msg_dir() -> Path:
+    """Directory holding Genome.msg, Memome.msg and FitnessRecord.msg.
+
+    Looks in the package (``thymio_adapt/msg``, the copy shipped in a wheel) first, then in the
+    source tree (``thymio_adapt/../msg_defs/msg``).
+    """
+    here = Path(__file__).resolve().parent
+    candidates = (here / "msg", here.parent / "msg_defs" / "msg")
+    for cand in candidates:
+        if all((cand / f"{name}.msg").is_file() for name in MSG_NAMES):
+            return cand
+    raise BagError(
+        "message definitions not found; looked for "
+        + ", ".join(f"{n}.msg" for n in MSG_NAMES)
+        + " in "
+        + " and ".join(str(c) for c in candidates)
+    )
+
+
+def _base_store():
+    from rosbags.typesys import Stores, get_typestore
+
+    store = getattr(Stores, "ROS2_JAZZY", None) or Stores.ROS2_HUMBLE
+    return get_typestore(store)
+
+
+@functools.lru_cache(maxsize=1)
+def typestore():
+    """The Jazzy typestore with the three ``thymio_adapt_msgs`` types registered (cached)."""
+    from rosbags.typesys import get_types_from_msg
+
+    store = _base_store()
+    directory = msg_dir()
+    types: dict[str, Any] = {}
+    for name in MSG_NAMES:
+        text = (directory / f"{name}.msg").read_text()
+        types.update(get_types_from_msg(text, f"{MSG_PACKAGE}/msg/{name}"))
+    store.register(types)
+    return store
+
+
+# --------------------------------------------------------------------------------------------
+# conversion records <-> messages
+
+
+def seconds_to_ns(stamp: float) -> int:
+    """Seconds (float) to integer nanoseconds; negative or non-finite stamps are refused."""
+    if not np.isfinite(stamp) or stamp < 0:
+        raise ValueError(f"stamp {stamp!r} must be a finite number of seconds >= 0")
+    return int(round(float(stamp) * 1e9))
+
+
+def _time_msg(t_ns: int):
+    Time = typestore().types["builtin_interfaces/msg/Time"]
+    return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
+
+
+def _time_seconds(t) -> float:
+    return (int(t.sec) * 1_000_000_000 + int(t.nanosec)) / 1e9
+
+
+def _bools(values) -> np.ndarray:
+    return np.array([bool(v) for v in values], dtype=np.bool_)
+
+
+def genome_to_msg(rec: GenomeBroadcast):
+    T = typestore().types[GENOME_TYPE]
+    return T(
+        stamp=_time_msg(seconds_to_ns(rec.stamp)),
+        sender=str(rec.sender),
+        generation=int(rec.generation),
+        evaluation=int(rec.evaluation),
+        active_sensors=_bools(rec.active_sensors),
+        fitness=float(rec.fitness),
+    )
+
+
+def memome_to_msg(rec: MemomeBroadcast):
+    T = typestore().types[MEMOME_TYPE]
+    return T(
+        stamp=_time_msg(seconds_to_ns(rec.stamp)),
+        sender=str(rec.sender),
+        generation=int(rec.generation),
+        evaluation=int(rec.evaluation),
+        active_sensors=_bools(rec.active_sensors),
+        weights=np.array([float(w) for w in rec.weights], dtype=np.float64),
+        fitness=float(rec.fitness),
+    )
+
+
+def fitness_to_msg(rec: FitnessRecord):
+    T = typestore().types[FITNESS_TYPE]
+    return T(
+        stamp=_time_msg(seconds_to_ns(rec.stamp)),
+        robot=str(rec.robot),
+        evaluation=int(rec.evaluation),
+        generation=int(rec.generation),
+        age=int(rec.age),
+        active_sensors=_bools(rec.active_sensors),
+        step_kind=int(rec.step_kind),
+        fitness=float(rec.fitness),
+        current_fitness=float(rec.current_fitness),
+        accepted=bool(rec.accepted),
+        sigma=float(rec.sigma),
+        max_fitness=float(rec.max_fitness),
+        rejected_messages=int(rec.rejected_messages),
+    )
+
+
+def genome_from_msg(msg) -> GenomeBroadcast:
+    return GenomeBroadcast(
+        sender=str(msg.sender),
+        generation=int(msg.generation),
+        evaluation=int(msg.evaluation),
+        active_sensors=tuple(bool(b) for b in msg.active_sensors),
+        fitness=float(msg.fitness),
+        stamp=_time_seconds(msg.stamp),
+    )
+
+
+def memome_from_msg(msg) -> MemomeBroadcast:
+    return MemomeBroadcast(
+        sender=str(msg.sender),
+        generation=int(msg.generation),
+        evaluation=int(msg.evaluation),
+        active_sensors=tuple(bool(b) for b in msg.active_sensors),
+        weights=tuple(float(w) for w in msg.weights),
+        fitness=float(msg.fitness),
+        stamp=_time_seconds(msg.stamp),
+    )
+
+
+def fitness_from_msg(msg) -> FitnessRecord:
+    return FitnessRecord(
+        robot=str(msg.robot),
+        evaluation=int(msg.evaluation),
+        generation=int(msg.generation),
+        age=int(msg.age),
+        active_sensors=tuple(bool(b) for b in msg.active_sensors),
+        step_kind=StepKind(int(msg.step_kind)),
+        fitness=float(msg.fitness),
+        current_fitness=float(msg.current_fitness),
+        accepted=bool(msg.accepted),
+        sigma=float(msg.sigma),
+        max_fitness=float(msg.max_fitness),
+        rejected_messages=int(msg.rejected_messages),
+        stamp=_time_seconds(msg.stamp),
+    )
+
+
+def serialize(msg) -> bytes:
+    """CDR bytes of a typestore message (what an rclpy raw subscription would deliver)."""
+    return bytes(typestore().serialize_cdr(msg, msg.__msgtype__))
+
+
+# --------------------------------------------------------------------------------------------
+# writer
+
+
+class BagRecorder:
+    """Context manager writing one run to a new MCAP rosbag2 directory ``path``.
+
+    ``path`` must not exist yet (rosbags never overwrites). The config YAML is written first on
+    ``/experiment/config`` at ``config_t_ns``. On leaving the ``with`` block the bag is always
+    closed properly (index + metadata.yaml), also when an exception is propagating, so everything
+    written so far stays readable. Without ``with``, call :meth:`open` (or just write: the first
+    write opens the bag) and :meth:`close` (idempotent; a bag is finished only by close, a killed
+    process leaves an unreadable MCAP without index). Writing is serialised by a lock, so ROS callbacks from several
+    threads may share one recorder.
+    """
+
+    def __init__(self, path: str | Path, config_yaml: str, *, config_t_ns: int = 0) -> None:
+        if not isinstance(config_yaml, str):
+            raise TypeError(f"config_yaml must be the YAML text (str), got {type(config_yaml).__name__}")
+        self.path = Path(path)
+        self.config_yaml = config_yaml
+        self.config_t_ns = int(config_t_ns)
+        self._writer = None
+        self._connections: dict[tuple[str, str], Any] = {}
+        self._lock = threading.Lock()
+        self._open_lock = threading.Lock()
+        self._opened = False
+        self.message_count = 0
+
+    # -- lifecycle
+    def open(self) -> "BagRecorder":
+        from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+
+        if self._writer is not None:
+            raise BagError(f"{self.path}: recorder already open")
+        try:
+            writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
+            writer.open()
+        except WriterError as exc:
+            raise BagError(f"{self.path}: cannot create bag: {exc}") from None
+        self._writer = writer
+        self._opened = True
+        String = typestore().types[STRING_TYPE]
+        self._write_msg(CONFIG_TOPIC, String(data=self.config_yaml), self.config_t_ns)
+        return self
+
+    def close(self) -> None:
+        with self._lock:
+            writer, self._writer = self._writer, None
+            if writer is None:
+                return
+            try:
+                writer.close()
+            except BaseException:
+                with contextlib.suppress(Exception):
+                    writer.abort()
+                raise
+
+    @property
+    def is_open(self) -> bool:
+        return self._writer is not None
+
+    def __enter__(self) -> "BagRecorder":
+        return self.open()
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        # Close (not abort) also on errors: the data written so far is kept and indexed.
+        self.close()
+        return False
+
+    # -- writing
+    def _connection(self, topic: str, msgtype: str):
+        key = (topic, msgtype)
+        conn = self._connections.get(key)
+        if conn is None:
+            ts = typestore()
+            if msgtype not in ts.types:
+                raise BagError(f"{self.path}: unknown message type {msgtype!r} for topic {topic!r}")
+            conn = self._writer.add_connection(topic, msgtype, typestore=ts)
+            self._connections[key] = conn
+        return conn
+
+    def write_raw(self, topic: str, msgtype: str, cdr: bytes, t_ns: int) -> None:
+        """Append already-serialised CDR (e.g. from an rclpy raw subscription) at ``t_ns``.
+
+        ``msgtype`` is the full name, e.g. ``thymio_adapt_msgs/msg/Genome``; it must be known to
+        :func:`typestore` (the three thymio types or any standard Jazzy type). Connections are
+        added on first use.
+        """
+        t_ns = int(t_ns)
+        if t_ns < 0:
+            raise ValueError(f"timestamp {t_ns} ns must be >= 0")
+        if not self._opened:  # first write without ``with``/open(): open lazily
+            with self._open_lock:
+                if not self._opened:
+                    self.open()
+        with self._lock:
+            if self._writer is None:
+                raise BagError(f"{self.path}: recorder is not open (already closed)")
+            conn = self._connection(topic, msgtype)
+            self._writer.write(conn, t_ns, bytes(cdr))
+            self.message_count += 1
+
+    def _write_msg(self, topic: str, msg, t_ns: int) -> None:
+        self.write_raw(topic, msg.__msgtype__, serialize(msg), t_ns)
+
+    def write_genome(self, rec: GenomeBroadcast) -> None:
+        self._write_msg(GENOME_TOPIC, genome_to_msg(rec), seconds_to_ns(rec.stamp))
+
+    def write_memome(self, rec: MemomeBroadcast) -> None:
+        self._write_msg(MEMOME_TOPIC, memome_to_msg(rec), seconds_to_ns(rec.stamp))
+
+    def write_fitness(self, rec: FitnessRecord) -> None:
+        self._write_msg(fitness_topic(rec.robot), fitness_to_msg(rec), seconds_to_ns(rec.stamp))
+
+
+# --------------------------------------------------------------------------------------------
+# reader
+
+
+def natural_key(text: str) -> tuple:
+    """'thymio_2' sorts before 'thymio_10'."""
+    return tuple((0, int(p), "") if p.isdigit() else (1, 0, p) for p in re.split(r"(\d+)", text))
+
+
+@dataclass
+class RunData:
+    """Everything one bag holds.
+
+    ``config`` is an :class:`ExperimentConfig`, or the raw mapping when the recorded YAML no
+    longer validates (then ``config_error`` says why). ``fitness`` is sorted by (robot, evaluation)
+    with robot names in natural order; ``genomes``/``memomes`` by stamp (then sender).
+    """
+
+    path: Path
+    config: ExperimentConfig | dict[str, Any]
+    config_yaml: str
+    fitness: list[FitnessRecord] = field(default_factory=list)
+    genomes: list[GenomeBroadcast] = field(default_factory=list)
+    memomes: list[MemomeBroadcast] = field(default_factory=list)
+    config_error: str | None = None
+
+    @property
+    def robots(self) -> list[str]:
+        return sorted({r.robot for r in self.fitness}, key=natural_key)
+
+
+def _parse_config(path: Path, text: str) -> tuple[ExperimentConfig | dict[str, Any], str | None]:
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise BagReadError(f"{path}: the {CONFIG_TOPIC} message is not valid YAML: {exc}") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise BagReadError(f"{path}: the {CONFIG_TOPIC} message is not a YAML mapping")
+    try:
+        return config_from_dict(data, source=f"{path} {CONFIG_TOPIC}"), None
+    except ConfigError as exc:
+        return data, str(exc)
+
+
+def read_run(path: str | Path) -> RunData:
+    """Read one bag (rosbag2 directory or bare ``.mcap`` file) into a :class:`RunData`.
+
+    Raises :class:`BagReadError` (message starting with the path) when the bag is missing,
+    truncated or otherwise unreadable, or has no ``/experiment/config`` message. Unknown topics
+    are ignored; when several config messages exist the earliest is used.
+    """
+    from rosbags.highlevel import AnyReader
+
+    path = Path(path)
+    if not path.exists():
+        raise BagReadError(f"{path}: no such file or directory")
+    if path.is_dir() and not (path / "metadata.yaml").is_file():
+        raise BagReadError(f"{path}: not a rosbag2 directory (no metadata.yaml)")
+    configs: list[tuple[int, str]] = []
+    fitness: list[FitnessRecord] = []
+    genomes: list[GenomeBroadcast] = []
+    memomes: list[MemomeBroadcast] = []
+    try:
+        with AnyReader([path], default_typestore=typestore()) as reader:
+            for conn, t_ns, raw in reader.messages():
+                topic, msgtype = conn.topic, conn.msgtype
+                if topic == CONFIG_TOPIC and msgtype == STRING_TYPE:
+                    configs.append((t_ns, str(reader.deserialize(raw, msgtype).data)))
+                elif msgtype == GENOME_TYPE:
+                    genomes.append(genome_from_msg(reader.deserialize(raw, msgtype)))
+                elif msgtype == MEMOME_TYPE:
+                    memomes.append(memome_from_msg(reader.deserialize(raw, msgtype)))
+                elif msgtype == FITNESS_TYPE:
+                    fitness.append(fitness_from_msg(reader.deserialize(raw, msgtype)))
+    except BagReadError:
+        raise
+    except Exception as exc:  # rosbags raises many kinds on broken files (ReaderError, struct.error...)
+        detail = str(exc) or type(exc).__name__
+        raise BagReadError(f"{path}: not a readable rosbag2/MCAP bag (truncated or broken?): {detail}") from exc
+    if not configs:
+        raise BagReadError(f"{path}: no {CONFIG_TOPIC} message; this bag was not written by a thymio_adapt run")
+    configs.sort(key=lambda c: c[0])
+    config_yaml = configs[0][1]
+    config, config_error = _parse_config(path, config_yaml)
+    fitness.sort(key=lambda r: (natural_key(r.robot), r.evaluation, r.stamp))
+    genomes.sort(key=lambda g: (g.stamp, natural_key(g.sender), g.evaluation))
+    memomes.sort(key=lambda m: (m.stamp, natural_key(m.sender), m.evaluation))
+    return RunData(
+        path=path,
+        config=config,
+        config_yaml=config_yaml,
+        fitness=fitness,
+        genomes=genomes,
+        memomes=memomes,
+        config_error=config_error,
+    )
+
+
+def find_bags(dirs: Iterable[str | Path]) -> list[Path]:
+    """rosbag2 directories (with metadata.yaml) and bare ``.mcap`` files under ``dirs``, recursively.
+
+    A path given directly may itself be a bag directory or an ``.mcap`` file. Files inside a bag
+    directory are not reported separately. The result is sorted and free of duplicates. A path that
+    does not exist raises FileNotFoundError.
+    """
+    found: dict[Path, Path] = {}
+
+    def add(p: Path) -> None:
+        found.setdefault(p.resolve(), p)
+
+    def walk(d: Path) -> None:
+        if (d / "metadata.yaml").is_file():
+            add(d)
+            return
+        for child in sorted(d.iterdir()):
+            if child.is_dir():
+                walk(child)
+            elif child.is_file() and child.suffix == ".mcap":
+                add(child)
+
+    if isinstance(dirs, (str, Path)):
+        dirs = [dirs]
+    for entry in dirs:
+        p = Path(entry)
+        if not p.exists():
+            raise FileNotFoundError(f"{p}: no such file or directory")
+        if p.is_dir():
+            walk(p)
+        elif p.suffix == ".mcap":
+            add(p)
+    return sorted(found.values(), key=lambda p: str(p))

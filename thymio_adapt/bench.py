@@ -1,0 +1,70 @@
+"""``thymio-adapt bench``: speed of the simulated world and of one full evolution run.
+
+Prints its figures; the last line is a one-line summary. Targets (issue "Seed 000 end to end"):
+one evolution run, 6 robots × 800 evaluations (2.3 simulated hours), in ≤ 30 s wall on one core.
+"""
+
+from __future__ import annotations
+
+import os
+import resource
+import time
+
+import numpy as np
+
+
+def world_rtf(sim_seconds: float, sensing: str = "analytic", robots: int = 6) -> float:
+    """Real-time factor of the bare world: random wheel speeds changed every second."""
+    from .config import ExperimentConfig
+    from .seeding import world_rng
+    from .world import make_world
+
+    cfg = ExperimentConfig(robots=robots, world={"sensing": sensing})
+    world = make_world(cfg.world, robots, cfg.timing.control_period, world_rng(0))
+    rng = np.random.default_rng(0)
+    steps = int(sim_seconds / cfg.timing.control_period)
+    per_change = int(1.0 / cfg.timing.control_period)
+    speeds = rng.uniform(-300, 300, (robots, 2))
+    start = time.perf_counter()
+    try:
+        for k in range(steps):
+            if k % per_change == 0:
+                speeds = rng.uniform(-300, 300, (robots, 2))
+            world.read_proximity()
+            world.set_wheel_speeds(speeds)
+            world.step()
+        wall = time.perf_counter() - start
+        return world.time / wall
+    finally:
+        world.close()
+
+
+def evolution_run(evaluations: int) -> tuple[float, float]:
+    """(wall seconds, simulated seconds) of one seed-000 evolution run (social learning 30 %)."""
+    from .runner import run_swarm
+    from .study import expand
+
+    _, (cfg,) = expand("seed000_evolution_sl30", [f"evaluations={evaluations}"])
+    res = run_swarm(cfg)
+    return res.wall_seconds, res.sim_seconds
+
+
+def main(quick: bool = False, evaluations: int = 800) -> int:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    sim = 120.0 if quick else 600.0
+    world_rtf(5.0)  # warm up numba caches and pybullet
+    rtf = world_rtf(sim)
+    print(f"world, 6 robots, analytic IR sensing: {rtf:8.0f}x real time ({sim:.0f} simulated s)")
+    rtf_ray = world_rtf(sim / 4, sensing="raytest")
+    print(f"world, 6 robots, rayTestBatch sensing: {rtf_ray:7.0f}x real time ({sim / 4:.0f} simulated s)")
+    if quick:
+        evaluations = min(evaluations, 100)
+    wall, simulated = evolution_run(evaluations)
+    full = evaluations == 800
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    label = "full evolution run" if full else f"evolution run, {evaluations} evaluations/robot"
+    print(f"{label}: 6 robots x {evaluations} evaluations = {simulated / 3600:.2f} simulated h "
+          f"in {wall:.1f} s wall ({simulated / wall:.0f}x real time; target <= 30 s for 800), "
+          f"peak RSS {rss:.0f} MiB")
+    print(f"bench: world {rtf:.0f}x real time; {label} {wall:.1f} s wall ({simulated / wall:.0f}x)")
+    return 0

@@ -1,0 +1,514 @@
+"""A swarm of Thymio II robots in a pybullet arena (DIRECT mode, no gravity, kinematic bases).
+
+How the physics is driven
+-------------------------
+Each robot is one dynamic body (maximal coordinates) whose collision shape is a disc in plan view:
+a sphere (default) or a cylinder, see ``BODY_SHAPES``. Gravity is off and there is no floor: the
+robots float at a fixed height and only touch walls and each other. Once per control period the
+world sets every base velocity (``resetBaseVelocity``) from the held wheel speeds and then runs
+``physics_substeps`` physics steps of ``control_period / physics_substeps`` seconds; the contact
+solver alone stops robots at walls and lets them push each other.
+
+Differential drive: v = (v_l + v_r)/2, ω = (v_r − v_l)/axis. The exact pose after T seconds on
+that arc is reached by a *straight* move along the arc's chord -- direction θ + ωT/2, speed
+v·sinc(ωT/2) -- while the body turns at ω; so that is the linear velocity we set (using plain θ
+would make the path lag the heading by up to ωT/2, 12° at full spin). Linear and angular damping
+are 0, so in free space the end pose is exact.
+
+Staying upright: contacts are horizontal (bodies and walls overlap in height, all centred on the
+same plane), every robot gets a large isotropic inertia so off-centre contacts barely rotate it,
+and after each control step any drift of z, roll or pitch beyond 1e-4 is reset. ``mass=`` is
+always passed to ``changeDynamics`` -- without it a maximal-coordinates body is given mass 0 and
+the world turns NaN; poses are checked for finiteness every step (FloatingPointError).
+
+Sensors
+-------
+Seven horizontal IR sensors per robot (``records.SENSOR_NAMES`` order), the distance → value
+curve of :mod:`.ir_model`. Readings refresh every ``sensor_period`` of simulated time (the real
+``prox.horizontal`` refreshes at 10 Hz while the controller steps every 0.05 s):
+``read_proximity`` returns the values of the last refresh. Two ways to measure distances:
+
+* ``"analytic"`` (default): :func:`.raycast.cast_sensors`, numba ray vs wall-box / robot-disc on
+  the poses pybullet returns (a few µs for 6 robots).
+* ``"raytest"``: pybullet ``rayTestBatch``. Each ray starts ``RAY_INSET`` (1 cm) behind its sensor,
+  inside the robot's own convex body -- a ray never reports the body it starts in, which excludes
+  the robot itself -- and that inset is subtracted from the hit distance.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pybullet as p
+from numba import njit
+
+from ..records import N_SENSORS
+from . import ir_model, raycast
+from .arena import Arena, make_arena
+
+# --- Thymio II geometry (public URDF; base_link = midpoint of the wheel axis, x forward, y left) ---
+WHEEL_AXIS = 0.0935  # m, distance between the wheels
+WHEEL_RADIUS = 0.022  # m (documentation only: speeds are commanded as ground speeds)
+#: Thymio speed units per m/s: 1 mm/s ≈ 2.93 units, so 300 units ≈ 0.1024 m/s.
+SPEED_UNITS_PER_MPS = 2930.0
+MAX_SPEED_UNITS = 500.0
+
+#: (x, y, yaw) of each horizontal proximity sensor in base_link, ``records.SENSOR_NAMES`` order.
+SENSOR_POSES = np.array(
+    [
+        [0.0630, 0.0493, 0.6632],  # left
+        [0.0756, 0.0261, 0.3316],  # center_left
+        [0.0800, 0.0000, 0.0000],  # center
+        [0.0756, -0.0261, -0.3316],  # center_right
+        [0.0630, -0.0493, -0.6632],  # right
+        [-0.0300, 0.0305, math.pi],  # rear_left
+        [-0.0300, -0.0305, math.pi],  # rear_right
+    ],
+    dtype=np.float64,
+)
+assert SENSOR_POSES.shape[0] == N_SENSORS
+
+#: Body disc centre, ahead of the wheel axis [m], and radius [m].
+#:
+#: The real Thymio is a rounded box 11 cm wide whose front arc carries five sensors and whose flat
+#: back carries two; its plan view spans x ∈ [−0.03, 0.08] (rear sensors to centre sensor). We model
+#: it as one disc (a cylinder in 3-D) whose rim passes through the sensors: the least-squares circle centred on the
+#: x axis through the seven sensor positions has its centre at x = 0.022 m and mean radius 0.0607 m
+#: (sensor-to-rim deviations −2 … +4 mm: centre sensor 2 mm inside, the left/right ones 3.7 mm
+#: outside). We round the radius to 0.060 m -- 12 cm across, 1 cm wider than the real robot and
+#: slightly longer (−0.038 … 0.082 m), a compromise that keeps every sensor within 4 mm of the rim,
+#: so a sensor touching a wall reads (nearly) the table's contact value.
+BODY_OFFSET = 0.022
+BODY_RADIUS = 0.060
+#: Height of the cylinder body (``body_shape="cylinder"``): it spans z ∈ [0.005, 0.045].
+BODY_HEIGHT = 0.040
+#: Collision shapes of the body disc. ``"sphere"`` (default): a sphere of ``BODY_RADIUS`` centred on
+#: the body plane z = ``BODY_Z``. Robots never leave that plane and every wall is vertical and spans
+#: it (walls 0…5 cm, plane at 2.5 cm), so every contact -- sphere–box or sphere–sphere -- lies on
+#: the sphere's equator: penetration depth and horizontal normal are exactly those of a cylinder of
+#: the same radius, and a horizontal sensor ray at z = ``BODY_Z`` meets the same circle. Bullet's
+#: sphere contacts and ray tests are closed-form, while cylinder ones run GJK/EPA: with six robots
+#: pressed against walls the sphere world steps ≈ 1.4× faster and its ray tests are exact.
+#: ``"cylinder"`` is kept for comparison.
+BODY_SHAPES = ("sphere", "cylinder")
+#: Height of the body's centre (and its centre of mass, and of the sensor rays) above the floor.
+BODY_Z = 0.025
+SENSOR_Z = BODY_Z
+MASS = 0.27  # kg (Thymio II ≈ 270 g)
+#: Large isotropic inertia [kg m²] (real ≈ 5e-4) so spinning and contacts don't topple or twist.
+INERTIA = 1.0
+#: Rays of the "raytest" mode start this far behind the sensor, inside the own body.
+RAY_INSET = 0.01
+#: pybullet takes at most this many rays per rayTestBatch call.
+MAX_RAYS_PER_BATCH = 16384
+
+_UPRIGHT_TOL = 1e-4
+_EPS_T = 1e-9
+
+
+@njit(cache=True)
+def wheel_kinematics(speeds, period, out):
+    """Validate and convert (n, 2) left/right Thymio units into ``out`` (n, 4) rows
+    ``v [m/s], ω [rad/s], chord speed, half turn ωT/2`` after clipping to ±500.
+
+    Returns False, without touching ``out``, when any speed is NaN or infinite.
+    """
+    n = speeds.shape[0]
+    for i in range(n):
+        for k in range(2):
+            if not math.isfinite(speeds[i, k]):
+                return False
+    for i in range(n):
+        left = min(max(speeds[i, 0], -MAX_SPEED_UNITS), MAX_SPEED_UNITS) / SPEED_UNITS_PER_MPS
+        right = min(max(speeds[i, 1], -MAX_SPEED_UNITS), MAX_SPEED_UNITS) / SPEED_UNITS_PER_MPS
+        v = 0.5 * (left + right)
+        w = (right - left) / WHEEL_AXIS
+        h = 0.5 * w * period
+        out[i, 0] = v
+        out[i, 1] = w
+        out[i, 2] = v * (math.sin(h) / h if h != 0.0 else 1.0)
+        out[i, 3] = h
+    return True
+
+
+def _yaw_quat(theta: float) -> tuple[float, float, float, float]:
+    return (0.0, 0.0, math.sin(0.5 * theta), math.cos(0.5 * theta))
+
+
+class PyBulletWorld:
+    """``n_robots`` Thymios in an arena; implements :class:`thymio_adapt.world.base.WorldBackend`.
+
+    Arguments after ``rng`` mirror :class:`thymio_adapt.config.WorldConfig`; ``arena`` may be a
+    name or an :class:`~.arena.Arena`. ``start_poses`` (n, 3) overrides the random start poses
+    (which are otherwise drawn from ``rng``). ``rng`` also draws all sensor noise.
+    """
+
+    body_radius: float = BODY_RADIUS
+    body_offset: float = BODY_OFFSET
+
+    def __init__(
+        self,
+        n_robots: int,
+        control_period: float = 0.05,
+        rng: np.random.Generator | None = None,
+        *,
+        arena: str | Arena = "seed000",
+        physics_substeps: int = 2,
+        sensor_period: float = 0.1,
+        sensing: str = "analytic",
+        ir_noise_sd: float = 10.0,
+        body_shape: str = "sphere",
+        start_poses: np.ndarray | None = None,
+        start_clearance: float = 0.03,
+    ) -> None:
+        if int(n_robots) != n_robots or n_robots < 1:
+            raise ValueError(f"n_robots must be a positive integer, got {n_robots!r}")
+        if not (control_period > 0 and math.isfinite(control_period)):
+            raise ValueError(f"control_period must be > 0, got {control_period!r}")
+        if int(physics_substeps) != physics_substeps or physics_substeps < 1:
+            raise ValueError(f"physics_substeps must be a positive integer, got {physics_substeps!r}")
+        if not (sensor_period > 0 and math.isfinite(sensor_period)):
+            raise ValueError(f"sensor_period must be > 0, got {sensor_period!r}")
+        if sensing not in ("analytic", "raytest"):
+            raise ValueError(f"sensing must be 'analytic' or 'raytest', got {sensing!r}")
+        if not (ir_noise_sd >= 0 and math.isfinite(ir_noise_sd)):
+            raise ValueError(f"ir_noise_sd must be >= 0, got {ir_noise_sd!r}")
+        if body_shape not in BODY_SHAPES:
+            raise ValueError(f"body_shape must be one of {BODY_SHAPES}, got {body_shape!r}")
+        self.body_shape = body_shape
+        self.n_robots = int(n_robots)
+        self.control_period = float(control_period)
+        self.physics_substeps = int(physics_substeps)
+        self.physics_dt = self.control_period / self.physics_substeps
+        self.sensor_period = float(sensor_period)
+        self.sensing = sensing
+        self.ir_noise_sd = float(ir_noise_sd)
+        self.rng = rng if rng is not None else np.random.default_rng()
+        self.arena = arena if isinstance(arena, Arena) else make_arena(arena)
+        self.start_clearance = float(start_clearance)
+        self._walls = self.arena.wall_boxes()
+        self._check_ray_insets()
+
+        n = self.n_robots
+        self._kin = np.zeros((n, 4))
+        self._speeds = np.zeros((n, 2))
+        self._chord = [0.0] * n
+        self._half = [0.0] * n
+        self._omega = [0.0] * n
+        self._theta = [0.0] * n
+        self._poses = np.zeros((n, 3))
+        self._dist = np.full((n, N_SENSORS), np.inf)
+        self._prox = np.zeros((n, N_SENSORS))
+        self._noise = np.zeros((n, N_SENSORS))
+        self._steps = 0
+        self._next_refresh = 0
+        #: how many times a robot's z / roll / pitch drift had to be reset (diagnostics)
+        self.upright_resets = 0
+        self._bodies: list[int] = []
+
+        self._cid = p.connect(p.DIRECT)
+        if self._cid < 0:
+            raise RuntimeError("pybullet: cannot connect a DIRECT client")
+        try:
+            self._build()
+            if start_poses is None:
+                start_poses = self.sample_start_poses()
+            self._place(np.asarray(start_poses, dtype=np.float64))
+            self._warm_up()
+            self._refresh()
+        except BaseException:
+            self.close()
+            raise
+
+    @classmethod
+    def from_config(cls, world, n_robots: int, control_period: float, rng: np.random.Generator,
+                    **kwargs) -> "PyBulletWorld":
+        """Build from a :class:`~thymio_adapt.config.WorldConfig`."""
+        return cls(
+            n_robots,
+            control_period,
+            rng,
+            arena=world.arena,
+            physics_substeps=world.physics_substeps,
+            sensor_period=world.sensor_period,
+            sensing=world.sensing,
+            ir_noise_sd=world.ir_noise_sd,
+            body_shape=getattr(world, "body_shape", "sphere"),
+            **kwargs,
+        )
+
+    # ------------------------------------------------------------------ construction
+    def _check_ray_insets(self) -> None:
+        start = SENSOR_POSES[:, :2] - RAY_INSET * np.stack(
+            (np.cos(SENSOR_POSES[:, 2]), np.sin(SENSOR_POSES[:, 2])), axis=1)
+        r = np.hypot(start[:, 0] - BODY_OFFSET, start[:, 1])
+        assert np.all(r < BODY_RADIUS - 0.002), "ray starts must lie inside the own body"
+
+    def _build(self) -> None:
+        cid = self._cid
+        p.resetSimulation(physicsClientId=cid)
+        p.setGravity(0.0, 0.0, 0.0, physicsClientId=cid)
+        p.setPhysicsEngineParameter(
+            fixedTimeStep=self.physics_dt,
+            numSubSteps=0,
+            deterministicOverlappingPairs=1,
+            physicsClientId=cid,
+        )
+        for w in self.arena.walls:
+            cx, cy, hl, ht, yaw = w.box()
+            shape = p.createCollisionShape(
+                p.GEOM_BOX, halfExtents=[hl, ht, 0.5 * w.height], physicsClientId=cid)
+            p.createMultiBody(
+                baseMass=0.0,
+                baseCollisionShapeIndex=shape,
+                basePosition=[cx, cy, 0.5 * w.height],
+                baseOrientation=_yaw_quat(yaw),
+                useMaximalCoordinates=True,
+                physicsClientId=cid,
+            )
+        if self.body_shape == "sphere":
+            shape = p.createCollisionShape(
+                p.GEOM_SPHERE,
+                radius=BODY_RADIUS,
+                collisionFramePosition=[BODY_OFFSET, 0.0, 0.0],
+                physicsClientId=cid,
+            )
+        else:
+            shape = p.createCollisionShape(
+                p.GEOM_CYLINDER,
+                radius=BODY_RADIUS,
+                height=BODY_HEIGHT,
+                collisionFramePosition=[BODY_OFFSET, 0.0, 0.0],
+                physicsClientId=cid,
+            )
+        for i in range(self.n_robots):
+            b = p.createMultiBody(
+                baseMass=MASS,
+                baseCollisionShapeIndex=shape,
+                basePosition=[0.0, 0.0, BODY_Z + 1.0 + i],  # out of the way until placed
+                useMaximalCoordinates=True,
+                physicsClientId=cid,
+            )
+            p.changeDynamics(
+                b, -1,
+                mass=MASS,  # always: a maximal-coordinates body would otherwise get mass 0
+                localInertiaDiagonal=[INERTIA, INERTIA, INERTIA],
+                linearDamping=0.0,
+                angularDamping=0.0,
+                restitution=0.0,
+                physicsClientId=cid,
+            )
+            self._bodies.append(b)
+
+    def _place(self, poses: np.ndarray) -> None:
+        if poses.shape != (self.n_robots, 3) or not np.all(np.isfinite(poses)):
+            raise ValueError(f"start poses must be finite with shape ({self.n_robots}, 3), got {poses.shape}")
+        for i, (x, y, th) in enumerate(poses):
+            self.set_pose(i, x, y, th)
+
+    def _warm_up(self) -> None:
+        # compile (or load from numba's cache) with exactly the runtime argument types
+        kin = np.zeros_like(self._kin)
+        wheel_kinematics(self._speeds, self.control_period, kin)
+        d = np.empty_like(self._dist)
+        raycast.cast_sensors(self._poses, SENSOR_POSES, self._walls, BODY_OFFSET, BODY_RADIUS,
+                             ir_model.MAX_RANGE, d)
+        ir_model.distances_to_values(d, self._noise, 0.0, ir_model.TABLE_DISTANCE,
+                                     ir_model.TABLE_VALUE, np.empty_like(self._prox))
+
+    def sample_start_poses(self) -> np.ndarray:
+        """Random non-overlapping poses clear of the walls, drawn from the world's rng."""
+        return self.arena.sample_start_poses(
+            self.n_robots, self.rng, BODY_RADIUS, BODY_OFFSET, self.start_clearance)
+
+    # ------------------------------------------------------------------ WorldBackend
+    @property
+    def time(self) -> float:
+        """Simulated seconds since construction / :meth:`reset`."""
+        return self._steps * self.control_period
+
+    def set_wheel_speeds(self, speeds: np.ndarray) -> None:
+        """(n_robots, 2) left/right targets in Thymio units, clipped to ±500, held until changed.
+
+        Raises ValueError on a wrong shape or any NaN / infinite value (nothing is changed then).
+        """
+        a = np.ascontiguousarray(speeds, dtype=np.float64)
+        if a.shape != (self.n_robots, 2):
+            raise ValueError(f"wheel speeds must have shape ({self.n_robots}, 2), got {a.shape}")
+        if not wheel_kinematics(a, self.control_period, self._kin):  # checks before writing
+            raise ValueError("wheel speeds must be finite numbers (got NaN or infinity)")
+        np.clip(a, -MAX_SPEED_UNITS, MAX_SPEED_UNITS, out=self._speeds)
+        kin = self._kin.T.tolist()
+        self._omega = kin[1]
+        self._chord = kin[2]
+        self._half = kin[3]
+
+    @property
+    def wheel_speeds(self) -> np.ndarray:
+        """The held (clipped) wheel speeds [Thymio units]."""
+        return self._speeds.copy()
+
+    def step(self) -> None:
+        """Advance by one control period; refresh the sensors if a sensor period was crossed."""
+        cid = self._cid
+        bodies = self._bodies
+        theta = self._theta
+        chord = self._chord
+        half = self._half
+        omega = self._omega
+        reset_velocity = p.resetBaseVelocity
+        for i in range(self.n_robots):
+            a = theta[i] + half[i]
+            s = chord[i]
+            reset_velocity(bodies[i], (s * math.cos(a), s * math.sin(a), 0.0), (0.0, 0.0, omega[i]), cid)
+        for _ in range(self.physics_substeps):
+            p.stepSimulation(cid)
+        self._steps += 1
+        self._read_poses()
+        if self._steps * self.control_period + _EPS_T >= self._next_refresh * self.sensor_period:
+            self._refresh()
+
+    def read_proximity(self) -> np.ndarray:
+        """(n_robots, 7) raw values of the last sensor refresh (a copy)."""
+        return self._prox.copy()
+
+    def poses(self) -> np.ndarray:
+        """(n_robots, 3) x [m], y [m], heading [rad] (in (−π, π]) of each wheel-axis midpoint."""
+        return self._poses.copy()
+
+    def close(self) -> None:
+        """Disconnect the physics client (idempotent)."""
+        cid = getattr(self, "_cid", -1)
+        if cid >= 0:
+            try:
+                p.disconnect(physicsClientId=cid)
+            except p.error:
+                pass
+            self._cid = -1
+
+    # ------------------------------------------------------------------ extras
+    def set_pose(self, i: int, x: float, y: float, theta: float) -> None:
+        """Teleport robot ``i`` (velocity zeroed). Sensors keep their values until the next refresh
+        (call :meth:`refresh_sensors` to read the new scene at once)."""
+        if not 0 <= i < self.n_robots:
+            raise IndexError(f"robot index {i} out of range 0..{self.n_robots - 1}")
+        if not all(math.isfinite(v) for v in (x, y, theta)):
+            raise ValueError("pose must be finite")
+        theta = math.atan2(math.sin(theta), math.cos(theta))
+        b = self._bodies[i]
+        p.resetBasePositionAndOrientation(b, (x, y, BODY_Z), _yaw_quat(theta), physicsClientId=self._cid)
+        p.resetBaseVelocity(b, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), physicsClientId=self._cid)
+        self._poses[i] = x, y, theta
+        self._theta[i] = theta
+
+    def refresh_sensors(self) -> np.ndarray:
+        """Measure now (noise drawn from the rng) and return the new readings."""
+        self._refresh(schedule=False)
+        return self._prox.copy()
+
+    def last_distances(self) -> np.ndarray:
+        """(n_robots, 7) noise-free obstacle distances [m] of the last refresh (inf = none in range)."""
+        return self._dist.copy()
+
+    def reset(self, start_poses: np.ndarray | None = None) -> None:
+        """Stop all robots, place them at ``start_poses`` (default: fresh random ones), time 0."""
+        self.set_wheel_speeds(np.zeros((self.n_robots, 2)))
+        if start_poses is None:
+            for i in range(self.n_robots):  # park them out of the way so any start is legal
+                self.set_pose(i, 100.0 + i, 100.0, 0.0)
+            start_poses = self.sample_start_poses()
+        self._place(np.asarray(start_poses, dtype=np.float64))
+        self._steps = 0
+        self._next_refresh = 0
+        self._refresh()
+
+    def __enter__(self) -> "PyBulletWorld":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self) -> None:  # best effort; close() is the contract
+        try:
+            self.close()
+        except Exception:
+            pass
+
+    # ------------------------------------------------------------------ internals
+    def _read_poses(self) -> None:
+        cid = self._cid
+        get = p.getBasePositionAndOrientation
+        theta = self._theta
+        flat = []
+        for i, b in enumerate(self._bodies):
+            (x, y, z), (qx, qy, qz, qw) = get(b, cid)
+            th = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+            if abs(z - BODY_Z) > _UPRIGHT_TOL or abs(qx) > _UPRIGHT_TOL or abs(qy) > _UPRIGHT_TOL:
+                s = x + y + z + th
+                if s - s != 0.0:
+                    raise FloatingPointError(f"robot {i} pose is not finite: {(x, y, z)} {(qx, qy, qz, qw)}")
+                p.resetBasePositionAndOrientation(b, (x, y, BODY_Z), _yaw_quat(th), cid)
+                self.upright_resets += 1
+            theta[i] = th
+            flat.append((x, y, th))
+        poses = np.array(flat)
+        if not np.isfinite(poses.sum()):
+            raise FloatingPointError(f"robot poses are not finite: {poses}")
+        self._poses = poses
+
+    def _refresh(self, schedule: bool = True) -> None:
+        if self.sensing == "analytic":
+            raycast.cast_sensors(self._poses, SENSOR_POSES, self._walls, BODY_OFFSET, BODY_RADIUS,
+                                 ir_model.MAX_RANGE, self._dist)
+        else:
+            self._raytest(self._dist)
+        if self.ir_noise_sd > 0.0:
+            self.rng.standard_normal(out=self._noise)
+        ir_model.distances_to_values(self._dist, self._noise, self.ir_noise_sd,
+                                     ir_model.TABLE_DISTANCE, ir_model.TABLE_VALUE, self._prox)
+        if schedule:
+            self._next_refresh = int(math.floor(self.time / self.sensor_period + _EPS_T)) + 1
+
+    def _raytest(self, out: np.ndarray) -> None:
+        origins, dirs = raycast.sensor_rays(self._poses, SENSOR_POSES)
+        length = ir_model.MAX_RANGE + RAY_INSET
+        n_rays = origins.shape[0] * origins.shape[1]
+        start = np.empty((n_rays, 3))
+        end = np.empty((n_rays, 3))
+        start[:, :2] = (origins - RAY_INSET * dirs).reshape(-1, 2)
+        end[:, :2] = (origins + ir_model.MAX_RANGE * dirs).reshape(-1, 2)
+        start[:, 2] = SENSOR_Z
+        end[:, 2] = SENSOR_Z
+        flat = out.reshape(-1)
+        for k0 in range(0, n_rays, MAX_RAYS_PER_BATCH):
+            k1 = min(k0 + MAX_RAYS_PER_BATCH, n_rays)
+            hits = p.rayTestBatch(start[k0:k1].tolist(), end[k0:k1].tolist(), physicsClientId=self._cid)
+            for k, hit in enumerate(hits, start=k0):
+                if hit[0] < 0:
+                    flat[k] = math.inf
+                    continue
+                if hit[0] == self._bodies[k // N_SENSORS]:
+                    # rare (~1e-5 of rays): pybullet reported the body the ray starts in, at
+                    # fraction 0. Cast again from just outside the own body disc.
+                    flat[k] = self._recast_outside_self(k // N_SENSORS, start[k], end[k], length)
+                    continue
+                d = hit[2] * length - RAY_INSET
+                flat[k] = d if d > 0.0 else 0.0
+
+    def _recast_outside_self(self, i: int, start: np.ndarray, end: np.ndarray, length: float) -> float:
+        x, y, th = self._poses[i]
+        d = (end[:2] - start[:2]) / length
+        px = start[0] - (x + BODY_OFFSET * math.cos(th))
+        py = start[1] - (y + BODY_OFFSET * math.sin(th))
+        b = px * d[0] + py * d[1]
+        c = px * px + py * py - BODY_RADIUS * BODY_RADIUS
+        t0 = (-b + math.sqrt(max(b * b - c, 0.0))) + 1e-4  # exit from the own disc, plus a hair
+        if t0 >= length:
+            return math.inf
+        s2 = [start[0] + t0 * d[0], start[1] + t0 * d[1], SENSOR_Z]
+        hit = p.rayTest(s2, end.tolist(), physicsClientId=self._cid)[0]
+        if hit[0] < 0 or hit[0] == self._bodies[i]:
+            return math.inf
+        dist = t0 + hit[2] * (length - t0) - RAY_INSET
+        return dist if dist > 0.0 else 0.0
