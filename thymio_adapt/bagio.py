@@ -98,15 +98,14 @@ def _base_store():
 
 @functools.lru_cache(maxsize=1)
 def typestore():
-    """The Jazzy typestore with the three ``thymio_adapt_msgs`` types registered (cached)."""
+    """The Jazzy typestore with every ``thymio_adapt_msgs`` type registered (cached)."""
     from rosbags.typesys import get_types_from_msg
 
     store = _base_store()
     directory = msg_dir()
     types: dict[str, Any] = {}
-    for name in MSG_NAMES:
-        text = (directory / f"{name}.msg").read_text()
-        types.update(get_types_from_msg(text, f"{MSG_PACKAGE}/msg/{name}"))
+    for path in sorted(directory.glob("*.msg")):
+        types.update(get_types_from_msg(path.read_text(), f"{MSG_PACKAGE}/msg/{path.stem}"))
     store.register(types)
     return store
 
