@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import shutil
 import sys
 from pathlib import Path
@@ -81,6 +80,12 @@ def cmd_bench(args) -> int:
     return bench_main(quick=args.quick, evaluations=args.evaluations)
 
 
+def cmd_swarm(args) -> int:
+    from .ros.launcher import cmd_swarm as run
+
+    return run(args)
+
+
 def cmd_dump(args) -> int:
     from .study import expand_all
 
@@ -112,6 +117,16 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--quick", action="store_true", help="shorter measurement")
     b.add_argument("--evaluations", type=int, default=800, help="evaluations per robot of the timed run")
     b.set_defaults(func=cmd_bench)
+
+    w = sub.add_parser("swarm", help="run the ROS 2 graph of a simulated swarm (separate processes, DDS)")
+    w.add_argument("config", help="experiment YAML file or shipped config name")
+    w.add_argument("--robots", type=int, help="number of robots")
+    w.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or a random one)")
+    w.add_argument("--per-robot-process", action="store_true",
+                   help="one process per robot (hal + engine + social) instead of one per node")
+    w.add_argument("--quiet", action="store_true", help="no progress bar")
+    _common_run_args(w)
+    w.set_defaults(func=cmd_swarm)
 
     d = sub.add_parser("config", help="print the fully resolved configuration(s)")
     d.add_argument("configs", nargs="*")

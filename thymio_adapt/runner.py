@@ -2,7 +2,9 @@
 
 Every robot runs an :class:`~thymio_adapt.engine.AdaptationEngine`; evaluations run in lock-step
 (they all last the same number of control steps), and every broadcast reaches every other robot
-at the end of the evaluation that produced it. Each repetition writes a rosbag2 (MCAP) with the
+at the end of the evaluation that produced it, after the robots have chosen what to evaluate
+next (broadcasts of one boundary are used from the next choice on). Messages of one boundary are
+delivered in sender order, genome before memome: :func:`delivery_key`. Each repetition writes a rosbag2 (MCAP) with the
 same topics and types the ROS graph publishes, plus the configuration it ran with.
 """
 
@@ -39,6 +41,13 @@ class RunResult:
         return self.sim_seconds / self.wall_seconds if self.wall_seconds > 0 else float("inf")
 
 
+def delivery_key(msg) -> tuple:
+    """Deterministic order in which a robot takes in the broadcasts of one instant."""
+    from .bagio import natural_key
+
+    return (msg.stamp, natural_key(msg.sender), 0 if isinstance(msg, GenomeBroadcast) else 1)
+
+
 def deliver(engine: AdaptationEngine, msg) -> bool:
     """Hand a broadcast to a robot's engine; returns whether it was accepted."""
     if isinstance(msg, GenomeBroadcast):
@@ -71,6 +80,11 @@ def run_swarm(cfg: ExperimentConfig, bag_path: Path | None = None,
                 world.set_wheel_speeds(cycle.step(world.read_proximity()))
                 world.step()
             outcomes = [e.finish_evaluation(float(f), world.time) for e, f in zip(engines, cycle.fitness)]
+            # Every robot picks its next candidate before hearing this boundary's broadcasts:
+            # they were sent at the same instant (as on real robots, and as in the ROS graph).
+            for e in engines:
+                if not e.done:
+                    e.next_candidate()
             for sender, out in enumerate(outcomes):
                 records.append(out.record)
                 if recorder:

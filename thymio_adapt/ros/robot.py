@@ -1,0 +1,47 @@
+"""One robot's HAL, engine and social-learning nodes in one process (as on a robot's Raspberry Pi).
+
+``ros2 run thymio_adapt robot --ros-args -r __ns:=/thymio_0 -p robot_index:=0 --params-file ...``
+"""
+
+from __future__ import annotations
+
+import sys
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+from ..config import ConfigError
+from .engine_node import EngineNode
+from .hal_node import HalNode
+from .social_node import SocialNode
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    nodes = []
+    try:
+        for cls in (HalNode, EngineNode, SocialNode):
+            nodes.append(cls())
+    except (ConfigError, Exception) as exc:  # a clear message, no hang
+        print(f"robot: {exc}", file=sys.stderr)
+        for n in nodes:
+            n.destroy_node()
+        rclpy.try_shutdown()
+        return 2 if isinstance(exc, ConfigError) else 1
+    executor = SingleThreadedExecutor()
+    for n in nodes:
+        executor.add_node(n)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        nodes[0].shutdown()
+        for n in nodes:
+            n.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
