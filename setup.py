@@ -53,7 +53,10 @@ setup(
         "pybullet>=3.2.6,<3.3",
         "numba>=0.59",
     ],
-    extras_require={"test": ["pytest>=8"], "robot": ["tdmclient>=0.1.21"]},
+    extras_require={
+        "test": ["pytest>=8"],
+        "robot": ["thymiodirect>=0.1.2", "pyserial>=3.5", "tdmclient>=0.1.21"],
+    },
     zip_safe=True,
     maintainer="thymio_adapt developers",
     description="On-line evolution, individual and social learning for Thymio II swarms",
@@ -62,6 +65,13 @@ setup(
     entry_points={
         "console_scripts": [
             "thymio-adapt = thymio_adapt.cli:main",
+            "arena = thymio_adapt.ros.arena_node:main",
+            "hal = thymio_adapt.ros.hal_node:main",
+            "engine = thymio_adapt.ros.engine_node:main",
+            "social = thymio_adapt.ros.social_node:main",
+            "robot = thymio_adapt.ros.robot:main",
+            "supervisor = thymio_adapt.ros.supervisor_node:main",
+            "fake_thymio = thymio_adapt.hal.fake_thymio:main",
         ],
     },
 )

@@ -67,6 +67,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/FitnessRecord.msg"
   "msg/Proximity.msg"
   "msg/WheelTargets.msg"
+  "msg/ArenaTick.msg"
   DEPENDENCIES builtin_interfaces
 )
 

@@ -122,8 +122,9 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("config", help="experiment YAML file or shipped config name")
     w.add_argument("--robots", type=int, help="number of robots")
     w.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or a random one)")
-    w.add_argument("--per-robot-process", action="store_true",
-                   help="one process per robot (hal + engine + social) instead of one per node")
+    w.add_argument("--process-per-node", action="store_true",
+                   help="every node in a process of its own (default: one process per robot holding its "
+                   "hal, engine and social nodes, as on a robot's own computer)")
     w.add_argument("--quiet", action="store_true", help="no progress bar")
     _common_run_args(w)
     w.set_defaults(func=cmd_swarm)

@@ -1,7 +1,7 @@
 """Simulated arena node: owns the one pybullet world all simulated robots share.
 
-Lock-step: after each tick it publishes ``/clock`` and every robot's ``sim/proximity`` (stamped
-with the tick), then waits until every live robot's ``sim/wheels`` for that tick is in before
+Lock-step: after each tick it publishes ``/clock`` and one ``/arena/tick`` with every robot's
+proximity readings, then waits until every live robot's ``sim/wheels`` for that tick is in before
 stepping the physics. Results therefore do not depend on CPU load, and the world runs as fast as
 the graph answers. A robot that does not answer within ``tick_timeout`` wall seconds is declared
 lost: its wheels stop and the others go on without it.
@@ -14,15 +14,16 @@ import time
 
 import numpy as np
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
-from thymio_adapt_msgs.msg import Proximity, WheelTargets
+from thymio_adapt_msgs.msg import ArenaTick, WheelTargets
 
 from ..config import ConfigError
 from ..seeding import world_rng
 from . import topics
+from .executors import make_executor
 from .convert import to_time
 from .params import config_from_node, declare_config
 
@@ -34,7 +35,7 @@ class ArenaNode(Node):
         self.declare_parameter("robot_prefix", "thymio_")
         self.declare_parameter("tick_timeout", 5.0)
         self.declare_parameter("resend_after", 0.5)
-        self.declare_parameter("clock_every", 1)
+        self.declare_parameter("clock_every", 10)
         self.cfg = config_from_node(self)
         from ..world import make_world
 
@@ -48,18 +49,22 @@ class ArenaNode(Node):
         self.tick = 0
         self.alive = [True] * self.cfg.robots
         self.commands: dict[int, tuple[float, float]] = {}
-        self.started = False
+        self.started = False      # start command received
+        self.running = False      # ticking
         self.stopped = False
+        self.done = False
+        self.sent = self.resent = 0.0
+        self.start_deadline = float("inf")
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, topics.CONTROL_QOS)
-        self.sensor_pubs = [self.create_publisher(Proximity, topics.robot_topic(r, topics.SIM_PROXIMITY),
-                                                  topics.CONTROL_QOS) for r in self.robots]
+        self.tick_pub = self.create_publisher(ArenaTick, topics.ARENA_TICK, topics.CONTROL_QOS)
         self.wheel_subs = [
             self.create_subscription(WheelTargets, topics.robot_topic(r, topics.SIM_WHEELS),
                                      lambda msg, i=i: self._on_wheels(i, msg), topics.CONTROL_QOS)
             for i, r in enumerate(self.robots)]
         self.create_subscription(String, topics.START, self._on_start, topics.LATCHED_QOS)
         self.create_subscription(String, topics.STOP, self._on_stop, topics.LATCHED_QOS)
-        self._msg = Proximity()
+        self._msg = ArenaTick(robots=self.robots)
+        self.create_timer(0.1, self._on_watchdog, clock=topics.wall_clock())
         self.get_logger().info(f"arena with {self.cfg.robots} robots, waiting for {topics.START}")
 
     # -- callbacks ---------------------------------------------------------------------------
@@ -72,25 +77,59 @@ class ArenaNode(Node):
         self.stopped = True
 
     def _on_wheels(self, i: int, msg: WheelTargets) -> None:
-        if msg.tick == self.tick and self.alive[i]:
-            left, right = float(msg.left), float(msg.right)
-            if np.isfinite(left) and np.isfinite(right):
-                self.commands[i] = (left, right)
+        if not self.running or msg.tick != self.tick or not self.alive[i]:
+            return
+        left, right = float(msg.left), float(msg.right)
+        if np.isfinite(left) and np.isfinite(right):
+            self.commands[i] = (left, right)
+        if not self.waiting_for():
+            self.advance()
+            self.publish_tick()
 
-    # -- lock-step loop --------------------------------------------------------------------
-    def publish_tick(self, only: list[int] | None = None) -> None:
-        """Sensors of the current tick to every live robot (or again to ``only``)."""
+    def _on_watchdog(self) -> None:
+        """Wall-clock housekeeping: start, resend a tick whose answer is late, declare robots lost."""
+        now = time.monotonic()
+        if self.stopped or not any(self.alive):
+            self.done = True
+            return
+        if not self.running:
+            connected = self.tick_pub.get_subscription_count() >= len(self.robots) and all(
+                s.get_publisher_count() > 0 for s in self.wheel_subs)
+            if self.started and (connected or now > self.start_deadline):
+                self.running = True
+                self.publish_tick()
+            elif not self.started:
+                self.start_deadline = now + 10.0
+            return
+        missing = self.waiting_for()
+        if not missing:
+            return
+        if now - self.sent > self.tick_timeout:
+            for i in missing:
+                self.alive[i] = False
+                self.get_logger().warning(
+                    f"{self.robots[i]} sent no wheel command for tick {self.tick} within {self.tick_timeout} s: "
+                    "declared lost, its wheels stop")
+            if any(self.alive):
+                self.advance()
+                self.publish_tick()
+        elif now - self.resent > self.resend_after:   # a message may have been lost: ask again
+            self.publish_tick(again=True)
+
+    # -- lock-step -----------------------------------------------------------------------------
+    def publish_tick(self, again: bool = False) -> None:
+        """Every robot's sensors for the current tick (``again``: the same tick, re-sent)."""
         stamp = to_time(self.world.time)
-        if only is None and self.tick % self.clock_every == 0:
+        if not again and self.tick % self.clock_every == 0:
             self.clock_pub.publish(Clock(clock=stamp))
-        raw = self.world.read_proximity()
         msg = self._msg
         msg.stamp = stamp
         msg.tick = self.tick
-        for i, pub in enumerate(self.sensor_pubs):
-            if self.alive[i] and (only is None or i in only):
-                msg.values = raw[i].tolist()
-                pub.publish(msg)
+        msg.proximity = self.world.read_proximity().ravel().tolist()
+        self.tick_pub.publish(msg)
+        self.resent = time.monotonic()
+        if not again:
+            self.sent = self.resent
 
     def waiting_for(self) -> list[int]:
         return [i for i, a in enumerate(self.alive) if a and i not in self.commands]
@@ -103,46 +142,6 @@ class ArenaNode(Node):
         self.world.step()
         self.commands.clear()
         self.tick += 1
-
-    def declare_lost(self, missing: list[int]) -> None:
-        for i in missing:
-            self.alive[i] = False
-            self.get_logger().warning(
-                f"{self.robots[i]} sent no wheel command for tick {self.tick} within {self.tick_timeout} s: "
-                "declared lost, its wheels stop")
-
-    def wait_for_matches(self, executor, timeout: float = 10.0) -> None:
-        """Before the first tick, wait until every robot's HAL is connected both ways."""
-        end = time.monotonic() + timeout
-        while rclpy.ok() and time.monotonic() < end:
-            if all(p.get_subscription_count() > 0 for p in self.sensor_pubs) and all(
-                    s.get_publisher_count() > 0 for s in self.wheel_subs):
-                return
-            executor.spin_once(timeout_sec=0.05)
-
-    def run(self, executor) -> None:
-        while rclpy.ok() and not self.started and not self.stopped:
-            executor.spin_once(timeout_sec=0.1)
-        self.wait_for_matches(executor)
-        self.publish_tick()
-        sent = time.monotonic()
-        resend = sent + self.resend_after
-        while rclpy.ok() and not self.stopped and any(self.alive):
-            executor.spin_once(timeout_sec=0.05)
-            missing = self.waiting_for()
-            if missing:
-                now = time.monotonic()
-                if now < sent + self.tick_timeout:
-                    if now > resend:   # a message may have been lost on the way: ask again
-                        self.publish_tick(only=missing)
-                        resend = now + self.resend_after
-                    continue
-                self.declare_lost(missing)
-            self.advance()
-            self.publish_tick()
-            sent = time.monotonic()
-            resend = sent + self.resend_after
-        self.get_logger().info(f"arena stopped at tick {self.tick} ({self.world.time:.1f} simulated s)")
 
     def destroy_node(self):
         self.world.close()
@@ -157,10 +156,11 @@ def main(args=None) -> int:
         print(f"arena: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
+    executor = make_executor(node)
     try:
-        node.run(executor)
+        while rclpy.ok() and not node.done:
+            executor.spin_once(timeout_sec=0.5)
+        node.get_logger().info(f"arena stopped at tick {node.tick} ({node.world.time:.1f} simulated s)")
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

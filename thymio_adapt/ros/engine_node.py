@@ -29,6 +29,7 @@ from ..records import N_SENSORS, GenomeBroadcast
 from ..runner import deliver, delivery_key, robot_name
 from ..seeding import robot_rng
 from . import topics
+from .executors import make_executor, spin
 from .convert import (fitness_to_ros, genome_from_ros, genome_to_ros, memome_from_ros, memome_to_ros,
                       to_time)
 from .params import config_from_node, declare_config
@@ -121,7 +122,7 @@ def main(args=None) -> int:
         rclpy.try_shutdown()
         return 2
     try:
-        rclpy.spin(node)
+        spin(make_executor(node))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -7,8 +7,8 @@ tick); takes ``wheel_targets`` (``thymio_adapt_msgs/WheelTargets``, Thymio units
 
 Backends (parameter ``backend``):
 
-- ``pybullet``: a robot of the shared simulated arena (the ``arena`` node). Each tick of the
-  arena's ``sim/proximity`` is passed on; the answer for that tick is the controller's
+- ``pybullet``: robot ``robot_name`` of the shared simulated arena (the ``arena`` node). Its row of
+  each ``/arena/tick`` is passed on; the answer for that tick is the controller's
   ``wheel_targets``, or — with no controller attached, or when it is lost — the ``cmd_vel``
   command (zero when stale).
 - ``thymio``: a real Thymio II through ``thymiodirect``/``tdmclient``
@@ -30,11 +30,12 @@ from geometry_msgs.msg import Twist
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import Range
-from thymio_adapt_msgs.msg import Proximity, WheelTargets
+from thymio_adapt_msgs.msg import ArenaTick, Proximity, WheelTargets
 
 from ..records import N_SENSORS, SENSOR_NAMES
-from ..world.ir_model import TABLE_DISTANCE, TABLE_VALUE
+from ..world.ir_table import TABLE_DISTANCE, TABLE_VALUE
 from . import topics
+from .executors import make_executor, spin
 
 #: Thymio speed units per m/s (1 mm/s ≈ 2.93 units, as the common ROS 2 Thymio driver uses)
 UNITS_PER_MPS = 2930.0
@@ -84,7 +85,10 @@ class HalNode(Node):
         self.link = None
         if self.backend == "pybullet":
             self.wheels_pub = self.create_publisher(WheelTargets, topics.SIM_WHEELS, topics.CONTROL_QOS)
-            self.create_subscription(Proximity, topics.SIM_PROXIMITY, self._on_sim_tick, topics.CONTROL_QOS)
+            index = int(self.declare_parameter("robot_index", 0).value)
+            self.robot = self.declare_parameter("robot_name", "").value or f"thymio_{index}"
+            self.row: int | None = None
+            self.create_subscription(ArenaTick, topics.ARENA_TICK, self._on_sim_tick, topics.CONTROL_QOS)
             self.pending_tick: int | None = None
             self.pending_since = 0.0
             self.answered = WheelTargets(tick=2**64 - 1)  # last answer, re-sent on a repeated tick
@@ -153,16 +157,23 @@ class HalNode(Node):
             self._answer(left, right)
 
     # -- pybullet backend ----------------------------------------------------------------------
-    def _on_sim_tick(self, msg: Proximity) -> None:
-        if len(msg.values) != N_SENSORS:
-            self.get_logger().error(f"arena sent {len(msg.values)} proximity values")
-            return
+    def _on_sim_tick(self, msg: ArenaTick) -> None:
+        if self.row is None:
+            if self.robot not in msg.robots:
+                self.get_logger().error(f"{self.robot} is not in the arena (robots: {list(msg.robots)})",
+                                        throttle_duration_sec=5.0)
+                return
+            self.row = list(msg.robots).index(self.robot)
         if msg.tick == self.answered.tick:      # the arena repeats a tick whose answer it missed
             self.wheels_pub.publish(self.answered)
             return
+        values = msg.proximity[self.row * N_SENSORS:(self.row + 1) * N_SENSORS]
+        if len(values) != N_SENSORS:
+            self.get_logger().error(f"arena sent {len(msg.proximity)} proximity values for {len(msg.robots)} robots")
+            return
         self.pending_tick = msg.tick
         self.pending_since = time.monotonic()
-        self.publish_sensors(msg.stamp, msg.tick, list(msg.values))
+        self.publish_sensors(msg.stamp, msg.tick, list(values))
         if not self.attached:
             self._answer(*self._manual_command())
 
@@ -204,7 +215,7 @@ def main(args=None) -> int:
     node = None
     try:
         node = HalNode()
-        rclpy.spin(node)
+        spin(make_executor(node))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as exc:  # RobotUnavailable, bad backend: a clear message, no hang

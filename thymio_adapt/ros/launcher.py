@@ -53,7 +53,7 @@ class Graph:
     cfg: ExperimentConfig
     out: Path
     env: dict[str, str]
-    per_robot_process: bool = False
+    per_robot_process: bool = True
     procs: dict[str, subprocess.Popen] = field(default_factory=dict)
 
     @property
@@ -131,7 +131,7 @@ def follow_progress(proc: subprocess.Popen, total: int, show: bool) -> threading
     return t
 
 
-def run_graph(cfg: ExperimentConfig, out: Path, *, show_progress: bool = True, per_robot_process: bool = False,
+def run_graph(cfg: ExperimentConfig, out: Path, *, show_progress: bool = True, per_robot_process: bool = True,
               domain_id: int | None = None, timeout: float | None = None) -> tuple[int, Graph]:
     """Run the graph to the end (or Ctrl-C / timeout). Returns (exit code, graph)."""
     graph = Graph(cfg, out, ros_env(domain_id), per_robot_process)
@@ -177,7 +177,7 @@ def cmd_swarm(args) -> int:
     print(f"swarm: {cfg.robots} robots x {cfg.evaluations} evaluations of {cfg.name}, seed {cfg.seed} -> {out}",
           file=sys.stderr)
     t0 = time.monotonic()
-    code, graph = run_graph(cfg, out, show_progress=not args.quiet, per_robot_process=args.per_robot_process,
+    code, graph = run_graph(cfg, out, show_progress=not args.quiet, per_robot_process=not args.process_per_node,
                             domain_id=args.domain_id)
     wall = time.monotonic() - t0
     sim = cfg.evaluations * cfg.evaluation_seconds

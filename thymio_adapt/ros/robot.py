@@ -8,10 +8,11 @@ from __future__ import annotations
 import sys
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 
 from ..config import ConfigError
 from .engine_node import EngineNode
+from .executors import make_executor, spin
 from .hal_node import HalNode
 from .social_node import SocialNode
 
@@ -28,11 +29,9 @@ def main(args=None) -> int:
             n.destroy_node()
         rclpy.try_shutdown()
         return 2 if isinstance(exc, ConfigError) else 1
-    executor = SingleThreadedExecutor()
-    for n in nodes:
-        executor.add_node(n)
+    executor = make_executor(*nodes)
     try:
-        executor.spin()
+        spin(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -25,6 +25,7 @@ from ..config import ConfigError
 from ..records import RejectedMessage, validate_genome, validate_memome
 from ..runner import robot_name
 from . import topics
+from .executors import make_executor, spin
 from .convert import genome_from_ros, memome_from_ros
 from .params import config_from_node, declare_config
 
@@ -116,7 +117,7 @@ def main(args=None) -> int:
         rclpy.try_shutdown()
         return 2
     try:
-        rclpy.spin(node)
+        spin(make_executor(node))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
@@ -32,6 +32,7 @@ from thymio_adapt_msgs.msg import Genome, Memome
 from ..bagio import FITNESS_TYPE, GENOME_TYPE, MEMOME_TYPE, BagRecorder
 from ..config import ConfigError
 from . import topics
+from .executors import make_executor
 from .params import config_from_node, declare_config
 
 
@@ -141,8 +142,7 @@ def main(args=None) -> int:
     interrupted = []
     signal.signal(signal.SIGINT, lambda *_: interrupted.append(1))
     signal.signal(signal.SIGTERM, lambda *_: interrupted.append(1))
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
+    executor = make_executor(node)
     try:
         while not node.finished and not interrupted:
             executor.spin_once(timeout_sec=0.1)

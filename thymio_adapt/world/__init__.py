@@ -12,8 +12,6 @@ import numpy as np
 
 from .arena import Arena, Wall, make_arena, open_arena, seed000_arena
 from .base import WorldBackend
-from .ir_model import ir_value
-from .pybullet_world import BODY_OFFSET, BODY_RADIUS, SENSOR_POSES, PyBulletWorld
 
 if TYPE_CHECKING:
     from ..config import WorldConfig
@@ -34,10 +32,25 @@ __all__ = [
 ]
 
 
+_LAZY = {"ir_value": "ir_model", "BODY_OFFSET": "pybullet_world", "BODY_RADIUS": "pybullet_world",
+         "SENSOR_POSES": "pybullet_world", "PyBulletWorld": "pybullet_world"}
+
+
+def __getattr__(name: str):
+    """pybullet and numba load on first use, so ``world.ir_table`` stays cheap to import."""
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    raise AttributeError(name)
+
+
 def make_world(world: WorldConfig, n_robots: int, control_period: float, rng: np.random.Generator) -> WorldBackend:
     """Build the backend ``world.backend`` (a :class:`~thymio_adapt.config.WorldConfig`) holding
     ``n_robots`` robots stepped every ``control_period`` seconds; ``rng`` draws the start poses
     and all sensor noise (same generator state ⇒ same world)."""
     if world.backend == "pybullet":
+        from .pybullet_world import PyBulletWorld
+
         return PyBulletWorld.from_config(world, n_robots, control_period, rng)
     raise ValueError(f"unknown world backend {world.backend!r}")
