@@ -49,7 +49,25 @@ def evolution_run(evaluations: int) -> tuple[float, float]:
     return res.wall_seconds, res.sim_seconds
 
 
-def main(quick: bool = False, evaluations: int = 800) -> int:
+def graph_tick_stats(evaluations: int, robots: int = 6) -> dict[str, float]:
+    """Run the ROS 2 graph (separate processes, DDS on loopback) and read the arena's tick stats."""
+    import tempfile
+    from pathlib import Path
+
+    from .ros.launcher import run_graph
+    from .study import expand
+
+    _, (cfg,) = expand("seed000_learning_sl0", [f"evaluations={evaluations}", f"robots={robots}"])
+    with tempfile.TemporaryDirectory(prefix="thymio-bench-") as tmp:
+        code, graph = run_graph(cfg, Path(tmp), show_progress=False, timeout=600)
+        log = (graph.out / "logs" / "arena.log").read_text()
+    line = [ln for ln in log.splitlines() if ln.startswith("TICKSTATS")]
+    if code != 0 or not line:
+        raise RuntimeError(f"graph run failed (exit {code})")
+    return {k: float(v) for k, v in (kv.split("=") for kv in line[-1].split()[1:])}
+
+
+def main(quick: bool = False, evaluations: int = 800, graph: bool = True) -> int:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     sim = 120.0 if quick else 600.0
     world_rtf(5.0)  # warm up numba caches and pybullet
@@ -66,5 +84,14 @@ def main(quick: bool = False, evaluations: int = 800) -> int:
     print(f"{label}: 6 robots x {evaluations} evaluations = {simulated / 3600:.2f} simulated h "
           f"in {wall:.1f} s wall ({simulated / wall:.0f}x real time; target <= 30 s for 800), "
           f"peak RSS {rss:.0f} MiB")
-    print(f"bench: world {rtf:.0f}x real time; {label} {wall:.1f} s wall ({simulated / wall:.0f}x)")
+    graph_text = ""
+    if graph:
+        st = graph_tick_stats(4 if quick else 12)
+        dds = st["ms_per_tick"] - st["physics_ms"]
+        print(f"ROS 2 graph, 6 robots (arena + 6 robot processes + supervisor, DDS on loopback): "
+              f"{st['rtf']:.1f}x real time; a {st['ms_per_tick']:.2f} ms tick = physics+sensing "
+              f"{st['physics_ms']:.2f} ms ({100 * st['physics_share']:.0f} %) + DDS and nodes {dds:.2f} ms "
+              f"({100 * (1 - st['physics_share']):.0f} %) over {st['ticks']:.0f} ticks")
+        graph_text = f"; ROS graph {st['rtf']:.1f}x"
+    print(f"bench: world {rtf:.0f}x real time; {label} {wall:.1f} s wall ({simulated / wall:.0f}x){graph_text}")
     return 0

@@ -77,7 +77,7 @@ def _print_summary(summary: dict, out: Path) -> None:
 def cmd_bench(args) -> int:
     from .bench import main as bench_main
 
-    return bench_main(quick=args.quick, evaluations=args.evaluations)
+    return bench_main(quick=args.quick, evaluations=args.evaluations, graph=not args.no_graph)
 
 
 def cmd_swarm(args) -> int:
@@ -91,7 +91,13 @@ def cmd_dump(args) -> int:
 
     _, configs = expand_all(args.configs, args.overrides)
     for c in configs:
-        print(c.to_yaml(), end="---\n" if len(configs) > 1 else "")
+        if args.ros_params:
+            from .ros.params import params_yaml
+
+            text = f"# ROS 2 parameters of every thymio_adapt node for experiment {c.name}\n" + params_yaml(c)
+        else:
+            text = c.to_yaml()
+        print(text, end="---\n" if len(configs) > 1 else "")
     return 0
 
 
@@ -116,6 +122,7 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="real-time factor of the 6-robot world and one full evolution run")
     b.add_argument("--quick", action="store_true", help="shorter measurement")
     b.add_argument("--evaluations", type=int, default=800, help="evaluations per robot of the timed run")
+    b.add_argument("--no-graph", action="store_true", help="skip the ROS 2 graph measurement")
     b.set_defaults(func=cmd_bench)
 
     w = sub.add_parser("swarm", help="run the ROS 2 graph of a simulated swarm (separate processes, DDS)")
@@ -132,6 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
     d = sub.add_parser("config", help="print the fully resolved configuration(s)")
     d.add_argument("configs", nargs="*")
     d.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    d.add_argument("--ros-params", action="store_true", help="as a ros__parameters file for the nodes")
     d.set_defaults(func=cmd_dump)
     return p
 

@@ -54,6 +54,9 @@ class ArenaNode(Node):
         self.stopped = False
         self.done = False
         self.sent = self.resent = 0.0
+        self.physics_seconds = 0.0
+        self.first_tick_wall: float | None = None
+        self.last_tick_wall = 0.0
         self.start_deadline = float("inf")
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, topics.CONTROL_QOS)
         self.tick_pub = self.create_publisher(ArenaTick, topics.ARENA_TICK, topics.CONTROL_QOS)
@@ -127,6 +130,9 @@ class ArenaNode(Node):
         msg.tick = self.tick
         msg.proximity = self.world.read_proximity().ravel().tolist()
         self.tick_pub.publish(msg)
+        self.last_tick_wall = time.perf_counter()
+        if self.first_tick_wall is None:
+            self.first_tick_wall = self.last_tick_wall
         self.resent = time.monotonic()
         if not again:
             self.sent = self.resent
@@ -135,6 +141,7 @@ class ArenaNode(Node):
         return [i for i, a in enumerate(self.alive) if a and i not in self.commands]
 
     def advance(self) -> None:
+        t0 = time.perf_counter()
         speeds = np.zeros((self.cfg.robots, 2))
         for i, (left, right) in self.commands.items():
             speeds[i] = (left, right)
@@ -142,6 +149,18 @@ class ArenaNode(Node):
         self.world.step()
         self.commands.clear()
         self.tick += 1
+        self.physics_seconds += time.perf_counter() - t0
+
+    def tick_stats(self) -> str:
+        """How the wall time of a tick splits into physics and the rest (DDS and the nodes)."""
+        wall = (self.last_tick_wall - self.first_tick_wall) if self.tick > 0 else 0.0
+        if self.tick == 0 or wall <= 0:
+            return "TICKSTATS ticks=0"
+        per_tick = wall / self.tick
+        physics = self.physics_seconds / self.tick
+        return (f"TICKSTATS ticks={self.tick} wall={wall:.3f} ms_per_tick={per_tick * 1e3:.3f} "
+                f"physics_ms={physics * 1e3:.3f} physics_share={physics / per_tick:.3f} "
+                f"rtf={self.world.time / wall:.1f}")
 
     def destroy_node(self):
         self.world.close()
@@ -160,10 +179,11 @@ def main(args=None) -> int:
     try:
         while rclpy.ok() and not node.done:
             executor.spin_once(timeout_sec=0.5)
-        node.get_logger().info(f"arena stopped at tick {node.tick} ({node.world.time:.1f} simulated s)")
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        print(f"arena stopped at tick {node.tick} ({node.world.time:.1f} simulated s)", file=sys.stderr)
+        print(node.tick_stats(), file=sys.stderr, flush=True)
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -50,10 +50,12 @@ class EngineNode(Node):
         self.pending: list = []            # validated broadcasts not yet taken in
         self.social_rejected = 0
         self.wheels = self.create_publisher(WheelTargets, topics.WHEEL_TARGETS, topics.CONTROL_QOS)
-        self.fitness_pub = self.create_publisher(FitnessMsg, topics.FITNESS, topics.RECORD_QOS)
+        self.fitness_pub = self.create_publisher(FitnessMsg, topics.FITNESS, topics.FITNESS_QOS)
         self.out_genome = self.create_publisher(Genome, topics.OUTBOX_GENOME, topics.RECORD_QOS)
         self.out_memome = self.create_publisher(Memome, topics.OUTBOX_MEMOME, topics.RECORD_QOS)
-        self.create_subscription(Proximity, topics.PROXIMITY_RAW, self._on_proximity, topics.CONTROL_QOS)
+        self.prox_sub = self.create_subscription(Proximity, topics.PROXIMITY_RAW, self._on_proximity,
+                                                 topics.CONTROL_QOS)
+        self.send_wheels = self.wheels.publish
         self.create_subscription(Genome, topics.INBOX_GENOME,
                                  lambda m: self.pending.append(genome_from_ros(m)), topics.RECORD_QOS)
         self.create_subscription(Memome, topics.INBOX_MEMOME,
@@ -74,7 +76,7 @@ class EngineNode(Node):
     def _on_proximity(self, msg: Proximity) -> None:
         cmd = self._cmd
         if msg.tick == cmd.tick and self._stepped:   # a repeated tick: answer again, do not step
-            self.wheels.publish(cmd)
+            self.send_wheels(cmd)
             return
         self._stepped = True
         cmd.stamp, cmd.tick = msg.stamp, msg.tick
@@ -87,7 +89,15 @@ class EngineNode(Node):
             cmd.left, cmd.right = float(left), float(right)
             if self.cycle.finished:
                 self._boundary((msg.tick + 1) * self.T)
-        self.wheels.publish(cmd)
+        self.send_wheels(cmd)
+
+    def attach_local(self, hal) -> None:
+        """Composed with its HAL in one process: take ``proximity/raw`` and answer with wheel
+        targets by direct calls instead of through DDS (what rclcpp's intra-process
+        communication does); the HAL still publishes its sensor topics for other tools."""
+        self.destroy_subscription(self.prox_sub)
+        hal.local_controller = self._on_proximity
+        self.send_wheels = hal.on_wheel_targets
 
     def _boundary(self, now: float) -> None:
         """End of an evaluation at sim time ``now`` — the same order of events as the runner."""

@@ -55,6 +55,7 @@ class Graph:
     env: dict[str, str]
     per_robot_process: bool = True
     procs: dict[str, subprocess.Popen] = field(default_factory=dict)
+    progress: int = 0   # evaluations recorded by the supervisor so far
 
     @property
     def bag(self) -> Path:
@@ -90,6 +91,13 @@ class Graph:
         return self._spawn("supervisor", NODE_MODULES["supervisor"], ["-p", f"bag:={self.bag}"],
                            stdout=subprocess.PIPE)
 
+    def failed_before_start(self) -> str | None:
+        """The name of a process that died while the graph was still coming up (or the arena)."""
+        for key, p in self.procs.items():
+            if p.poll() not in (None, 0) and (self.progress == 0 or key == "arena") and key != "supervisor":
+                return key
+        return None
+
     def robot_processes(self, index: int) -> list[subprocess.Popen]:
         return [p for k, p in self.procs.items() if k.startswith(f"{robot_name(index)}/")]
 
@@ -115,16 +123,20 @@ def _wait(p: subprocess.Popen, timeout: float) -> None:
         p.wait()
 
 
-def follow_progress(proc: subprocess.Popen, total: int, show: bool) -> threading.Thread:
-    """Progress bar driven by the supervisor's ``PROGRESS done total`` lines."""
+def _raise_interrupt(*_):
+    raise KeyboardInterrupt
+
+
+def follow_progress(graph: "Graph", proc: subprocess.Popen, total: int, show: bool) -> threading.Thread:
+    """Progress bar (and ``graph.progress``) driven by the supervisor's ``PROGRESS done total`` lines."""
     from tqdm import tqdm
 
     def run():
         with tqdm(total=total, unit="eval", disable=not show, dynamic_ncols=True, desc="swarm") as bar:
             for line in proc.stdout:
                 if line.startswith("PROGRESS "):
-                    done = int(line.split()[1])
-                    bar.update(done - bar.n)
+                    graph.progress = int(line.split()[1])
+                    bar.update(graph.progress - bar.n)
 
     t = threading.Thread(target=run, daemon=True)
     t.start()
@@ -132,22 +144,31 @@ def follow_progress(proc: subprocess.Popen, total: int, show: bool) -> threading
 
 
 def run_graph(cfg: ExperimentConfig, out: Path, *, show_progress: bool = True, per_robot_process: bool = True,
-              domain_id: int | None = None, timeout: float | None = None) -> tuple[int, Graph]:
-    """Run the graph to the end (or Ctrl-C / timeout). Returns (exit code, graph)."""
+              domain_id: int | None = None, timeout: float | None = None,
+              on_start=None) -> tuple[int, Graph]:
+    """Run the graph to the end (or Ctrl-C / timeout). Returns (exit code, graph).
+
+    ``on_start(graph)`` is called once the processes are up (tests use it to meddle)."""
     graph = Graph(cfg, out, ros_env(domain_id), per_robot_process)
     supervisor = graph.start()
-    progress = follow_progress(supervisor, cfg.robots * cfg.evaluations, show_progress)
+    progress = follow_progress(graph, supervisor, cfg.robots * cfg.evaluations, show_progress)
+    if on_start is not None:
+        on_start(graph)
     code = 0
     start = time.monotonic()
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _raise_interrupt)   # a terminated launcher still cleans up
     try:
         while supervisor.poll() is None:
-            time.sleep(0.2)
+            time.sleep(0.1)
             if timeout is not None and time.monotonic() - start > timeout:
                 print("swarm: timeout, stopping", file=sys.stderr)
                 code = 124
                 break
-            if graph.procs["arena"].poll() not in (None, 0):
-                print("swarm: the arena exited with an error; see logs/arena.log", file=sys.stderr)
+            failed = graph.failed_before_start()
+            if failed:
+                print(f"swarm: {failed} exited before the experiment started; see {graph.out / 'logs'}",
+                      file=sys.stderr)
                 code = 1
                 break
     except KeyboardInterrupt:

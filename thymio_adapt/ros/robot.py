@@ -29,9 +29,12 @@ def main(args=None) -> int:
             n.destroy_node()
         rclpy.try_shutdown()
         return 2 if isinstance(exc, ConfigError) else 1
+    hal, engine, _ = nodes
+    if hal.backend == "pybullet":
+        engine.attach_local(hal)
     executor = make_executor(*nodes)
     try:
-        spin(executor)
+        spin(executor, until=lambda: hal.failure is not None)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -39,6 +42,9 @@ def main(args=None) -> int:
         for n in nodes:
             n.destroy_node()
         rclpy.try_shutdown()
+    if hal.failure is not None:
+        print(f"robot: {hal.failure}", file=sys.stderr)
+        return 2
     return 0
 
 

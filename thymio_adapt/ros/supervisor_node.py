@@ -55,14 +55,17 @@ class SupervisorNode(Node):
         self.finished = False
         self.start_pub = self.create_publisher(String, topics.START, topics.LATCHED_QOS)
         self.stop_pub = self.create_publisher(String, topics.STOP, topics.LATCHED_QOS)
-        self.create_subscription(Genome, topics.GENOME, lambda b: self._record(topics.GENOME, GENOME_TYPE, b, Genome),
-                                 topics.RECORD_QOS, raw=True)
-        self.create_subscription(Memome, topics.MEMOME, lambda b: self._record(topics.MEMOME, MEMOME_TYPE, b, Memome),
-                                 topics.RECORD_QOS, raw=True)
+        n = len(self.robots)
+        self.subs = [
+            (self.create_subscription(Genome, topics.GENOME, lambda b: self._record(topics.GENOME, GENOME_TYPE, b, Genome),
+                                      topics.RECORD_QOS, raw=True), n),
+            (self.create_subscription(Memome, topics.MEMOME, lambda b: self._record(topics.MEMOME, MEMOME_TYPE, b, Memome),
+                                      topics.RECORD_QOS, raw=True), n),
+        ]
         for r in self.robots:
             topic = topics.robot_topic(r, topics.FITNESS)
-            self.create_subscription(FitnessMsg, topic, lambda b, r=r, t=topic: self._on_fitness(r, t, b),
-                                     topics.RECORD_QOS, raw=True)
+            self.subs.append((self.create_subscription(FitnessMsg, topic, lambda b, r=r, t=topic: self._on_fitness(r, t, b),
+                                                       topics.FITNESS_QOS, raw=True), 1))
         self.created = time.monotonic()
         self.create_timer(0.25, self._check_graph, clock=topics.wall_clock())
         self.total = self.cfg.robots * self.cfg.evaluations
@@ -95,9 +98,13 @@ class SupervisorNode(Node):
         return nodes
 
     def _check_graph(self) -> None:
+        if self.finished:
+            return
         present = self._present()
         if not self.started:
             ready = all({"engine", "social", "hal"} <= present.get(f"/{r}", set()) for r in self.robots)
+            # and every robot's publishers matched with the recorder's subscriptions
+            ready = ready and all(s.get_publisher_count() >= n for s, n in self.subs)
             if self.simulated:
                 ready = ready and "arena" in present.get("/", set())
             if ready:
@@ -126,9 +133,9 @@ class SupervisorNode(Node):
         self.finished = True
         self.stop_pub.publish(String(data="stop"))
         self.recorder.close()
-        survivors = [r for r in self.robots if r not in self.lost]
+        complete = [r for r in self.robots if self.counts[r] >= self.cfg.evaluations]
         self.get_logger().info(f"experiment over: {self.done_evaluations} evaluations recorded, "
-                               f"{len(survivors)} of {len(self.robots)} robots finished; bag {self.bag_path}")
+                               f"{len(complete)} of {len(self.robots)} robots finished; bag {self.bag_path}")
 
 
 def main(args=None) -> int:

@@ -43,6 +43,10 @@ def robot_topic(robot: str, rel: str) -> str:
 CONTROL_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 #: broadcasts and records: bursts must not drop (keep-last drops under bursts)
 RECORD_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+#: fitness records: kept by the publisher, so a tool that subscribes late with TRANSIENT_LOCAL
+#: durability still gets the whole history (plain VOLATILE subscribers work too)
+FITNESS_QOS = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
 #: start / stop commands: late joiners still get them
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)

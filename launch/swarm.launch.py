@@ -1,0 +1,46 @@
+"""Launch a simulated thymio_adapt swarm in a ROS 2 Jazzy install (``ros2 launch``).
+
+    ros2 launch thymio_adapt swarm.launch.py robots:=6 bag:=/tmp/swarm_bag \\
+        params_file:=$(ros2 pkg prefix thymio_adapt)/share/thymio_adapt/config/ros/seed000_learning_sl75.params.yaml
+
+Starts the arena, one ``robot`` process per robot (its hal, engine and social nodes) in namespace
+``/thymio_<i>``, and the supervisor that records the bag; all on simulated time. For real robots
+run ``ros2 run thymio_adapt robot`` on each robot's computer with ``-p backend:=thymio`` instead.
+Outside a ROS install, ``thymio-adapt swarm`` does the same with plain processes.
+Discovery is limited to this host unless ``ROS_AUTOMATIC_DISCOVERY_RANGE`` is already set.
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+
+def _nodes(context):
+    robots = int(LaunchConfiguration("robots").perform(context))
+    params = LaunchConfiguration("params_file").perform(context)
+    bag = LaunchConfiguration("bag").perform(context)
+    common = [params, {"use_sim_time": True, "robots": robots}]
+    nodes = [Node(package="thymio_adapt", executable="arena", name="arena", parameters=common, output="screen")]
+    for i in range(robots):
+        nodes.append(Node(package="thymio_adapt", executable="robot", namespace=f"thymio_{i}",
+                          parameters=[*common, {"robot_index": i, "wait_for_start": False}], output="screen"))
+    nodes.append(Node(package="thymio_adapt", executable="supervisor", name="supervisor",
+                      parameters=[*common, {"bag": bag}], output="screen"))
+    return nodes
+
+
+def generate_launch_description():
+    share = get_package_share_directory("thymio_adapt")
+    default_params = os.path.join(share, "config", "ros", "seed000_learning_sl75.params.yaml")
+    actions = [
+        DeclareLaunchArgument("robots", default_value="6"),
+        DeclareLaunchArgument("params_file", default_value=default_params),
+        DeclareLaunchArgument("bag", default_value="swarm_bag"),
+    ]
+    if "ROS_AUTOMATIC_DISCOVERY_RANGE" not in os.environ:
+        actions.append(SetEnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"))
+    return LaunchDescription([*actions, OpaqueFunction(function=_nodes)])

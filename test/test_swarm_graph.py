@@ -1,0 +1,256 @@
+"""End-to-end tests of the ROS 2 graph: separate processes talking over DDS (loopback only).
+
+Each test runs the real arena, robot and supervisor processes in a ROS domain of its own.
+"""
+
+import math
+import os
+import random
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.pop("ROS_LOCALHOST_ONLY", None)
+
+rclpy = pytest.importorskip("rclpy")
+msgs = pytest.importorskip("thymio_adapt_msgs.msg")
+
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+
+from thymio_adapt.analysis import analyze  # noqa: E402
+from thymio_adapt.bagio import read_run  # noqa: E402
+from thymio_adapt.config import config_from_dict  # noqa: E402
+from thymio_adapt.ros.launcher import run_graph  # noqa: E402
+from thymio_adapt.runner import run_swarm  # noqa: E402
+
+_domains = random.Random(os.getpid()).sample(range(100, 200), 20)
+
+
+def new_domain() -> int:
+    return _domains.pop()
+
+
+def small_config(**kw):
+    base = dict(name="graph_test", robots=3, evaluations=6, seed=11,
+                social={"enabled": True, "threshold": 0.0},
+                evolution={"enabled": True, "lifetime": 3})
+    base.update(kw)
+    return config_from_dict(base)
+
+
+def fitness_sequence(records):
+    return [(r.robot, r.evaluation, r.generation, int(r.step_kind), r.fitness, r.current_fitness)
+            for r in records]
+
+
+class Listener:
+    """A plain rclpy node of an outside tool, in its own context, spun in a thread."""
+
+    def __init__(self, domain: int, subscriptions, qos=None):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node("outside_tool", context=self.context)
+        self.received = []
+        self.subs = [self.node.create_subscription(msg_type, topic, self.received.append, qos or 100)
+                     for msg_type, topic in subscriptions]
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._stop = False
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self):
+        while not self._stop and self.context.ok():
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def wait_matched(self, timeout=60.0) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if all(s.get_publisher_count() > 0 for s in self.subs):
+                return True
+            time.sleep(0.02)
+        return False
+
+    def close(self):
+        self._stop = True
+        self.thread.join(timeout=5)
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+def test_graph_records_every_evaluation_reaches_outside_tools_and_matches_the_runner(tmp_path):
+    cfg = small_config()
+    domain = new_domain()
+    # like a tool that may join late: TRANSIENT_LOCAL gets the records published before it matched
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+
+    qos = QoSProfile(depth=1000, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    listener = Listener(domain, [(msgs.FitnessRecord, f"/thymio_{i}/fitness") for i in range(cfg.robots)], qos)
+    matched = []
+    try:
+        code, graph = run_graph(cfg, tmp_path / "a", show_progress=False, domain_id=domain, timeout=180,
+                                on_start=lambda g: matched.append(listener.wait_matched()))
+    finally:
+        listener.close()
+    assert matched == [True]
+    assert code == 0
+    run = read_run(graph.bag)
+    by_robot = {r: sorted(x.evaluation for x in run.fitness if x.robot == r) for r in run.robots}
+    assert by_robot == {f"thymio_{i}": list(range(cfg.evaluations)) for i in range(cfg.robots)}
+    assert {x.generation for x in run.fitness} == {0, 1}          # lifetime 3 of 6 evaluations
+    assert len(run.genomes) == cfg.robots * cfg.evaluations
+    assert run.config == cfg
+    heard = {(m.robot, m.evaluation) for m in listener.received}
+    assert heard == {(x.robot, x.evaluation) for x in run.fitness}
+    # the same engine and world as the in-process runner: the same run, number for number
+    assert fitness_sequence(run.fitness) == fitness_sequence(
+        sorted(run_swarm(cfg).records, key=lambda r: (r.robot, r.evaluation)))
+    summary = analyze([graph.bag], tmp_path / "analysis")
+    assert summary["variants"]["graph_test"]["n"] == 1
+
+
+def test_same_seed_same_run_through_the_graph_twice(tmp_path):
+    cfg = small_config(robots=2, evaluations=4, seed=5)
+    runs = []
+    for name in ("first", "second"):
+        code, graph = run_graph(cfg, tmp_path / name, show_progress=False, domain_id=new_domain(), timeout=180)
+        assert code == 0
+        runs.append(fitness_sequence(read_run(graph.bag).fitness))
+    assert runs[0] == runs[1] and len(runs[0]) == 8
+    code, graph = run_graph(cfg.model_copy(update={"seed": 6}), tmp_path / "other", show_progress=False,
+                            domain_id=new_domain(), timeout=180)
+    assert code == 0
+    assert fitness_sequence(read_run(graph.bag).fitness) != runs[0]
+
+
+def test_killing_one_robot_the_others_finish_and_the_bag_stays_complete(tmp_path):
+    cfg = small_config(evaluations=8, evolution={"enabled": False})
+    killed_at = {}
+
+    def kill_robot_1(graph):
+        def worker():
+            deadline = time.monotonic() + 120
+            while graph.progress < 6 and time.monotonic() < deadline:
+                time.sleep(0.05)
+            killed_at["progress"] = graph.progress
+            for p in graph.robot_processes(1):
+                p.send_signal(signal.SIGKILL)
+        threading.Thread(target=worker, daemon=True).start()
+
+    code, graph = run_graph(cfg, tmp_path, show_progress=False, domain_id=new_domain(), timeout=240,
+                            on_start=kill_robot_1)
+    assert code == 0
+    assert killed_at["progress"] >= 6
+    run = read_run(graph.bag)
+    counts = {r: len([x for x in run.fitness if x.robot == r]) for r in run.robots}
+    assert counts["thymio_0"] == counts["thymio_2"] == cfg.evaluations    # survivors kept adapting
+    assert counts["thymio_1"] < cfg.evaluations
+    for r in run.robots:
+        assert sorted(x.evaluation for x in run.fitness if x.robot == r) == list(range(counts[r]))
+    log = (graph.out / "logs" / "supervisor.log").read_text()
+    assert "thymio_1 lost" in log
+    summary = analyze([graph.bag], tmp_path / "analysis")
+    assert summary["variants"]["graph_test"]["n"] == 1
+
+
+HOSTILE = [
+    ("memome", dict(weights=[math.nan] + [0.0] * 15)),
+    ("memome", dict(weights=[math.inf] * 16)),
+    ("memome", dict(weights=[0.5] * 15)),
+    ("memome", dict(weights=[1e9] * 16)),
+    ("memome", dict(active_sensors=[True] * 8)),
+    ("memome", dict(fitness=math.nan)),
+    ("memome", dict(sender="thymio_0")),          # a forged sender: the receiver's own id
+    ("genome", dict(active_sensors=[True] * 3)),
+    ("genome", dict(fitness=math.inf)),
+    ("genome", dict(fitness=1e15)),
+    ("genome", dict(sender="thymio_0")),
+]
+MARK = 3.25       # weights of hostile memomes, to recognise them if ever adopted
+MARK_EVAL = 99999
+
+
+def hostile_message(kind, fields):
+    base = dict(sender="intruder", generation=0, evaluation=MARK_EVAL, active_sensors=[True] * 7, fitness=1e4)
+    if kind == "memome":
+        base["weights"] = [MARK] * 16
+    base.update(fields)
+    return (msgs.Memome if kind == "memome" else msgs.Genome)(**base)
+
+
+def test_hostile_broadcasts_are_rejected_counted_and_never_adopted(tmp_path):
+    cfg = small_config(robots=1, evaluations=40, social={"enabled": True, "threshold": 0.0, "rate": 1.0},
+                       evolution={"enabled": True, "lifetime": 10})
+    domain = new_domain()
+    sent = []
+    sent_at_progress = []
+
+    def attack(graph):
+        def worker():
+            ctx = rclpy.Context()
+            rclpy.init(context=ctx, domain_id=domain)
+            node = rclpy.create_node("intruder", context=ctx)
+            pubs = {"memome": node.create_publisher(msgs.Memome, "/swarm/memome", 100),
+                    "genome": node.create_publisher(msgs.Genome, "/swarm/genome", 100)}
+            deadline = time.monotonic() + 60
+            # wait for the robot's social node (and the supervisor) to listen
+            while min(p.get_subscription_count() for p in pubs.values()) < 2 and time.monotonic() < deadline:
+                time.sleep(0.02)
+            for kind, fields in HOSTILE:
+                pubs[kind].publish(hostile_message(kind, fields))
+                sent.append(kind)
+            sent_at_progress.append(graph.progress)
+            time.sleep(0.5)
+            node.destroy_node()
+            rclpy.shutdown(context=ctx)
+        threading.Thread(target=worker, daemon=True).start()
+
+    code, graph = run_graph(cfg, tmp_path, show_progress=False, domain_id=domain, timeout=180, on_start=attack)
+    assert code == 0 and len(sent) == len(HOSTILE)
+    assert sent_at_progress and sent_at_progress[0] < cfg.evaluations - 5, "attack came too late to be counted"
+    run = read_run(graph.bag)
+    last = max(run.fitness, key=lambda r: r.evaluation)
+    # every hostile message counted once; the robot's own echoes are not counted
+    assert last.rejected_messages == len(HOSTILE)
+    own = [m for m in run.memomes if m.sender == "thymio_0" and m.evaluation != MARK_EVAL]
+    assert own, "the robot broadcast its own memomes"
+    for m in own:
+        assert all(math.isfinite(w) and abs(w) <= 4.0 for w in m.weights)
+        assert not all(w == MARK for w in m.weights)
+    log = (graph.out / "logs" / "thymio_0_robot.log").read_text()
+    assert "rejected memome from 'thymio_0'" in log
+
+
+def test_sigint_to_the_launcher_leaves_an_analysable_bag(tmp_path):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(new_domain()))
+    cmd = [sys.executable, "-m", "thymio_adapt.cli", "swarm", "seed000_learning_sl0", "--robots", "3",
+           "--evaluations", "40", "--out", str(tmp_path)]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    seen = 0
+    buf = ""
+    deadline = time.monotonic() + 120
+    while seen < 7 and time.monotonic() < deadline and proc.poll() is None:
+        buf += proc.stderr.read(1)
+        found = re.findall(r"(\d+)/120", buf[-200:])
+        if found:
+            seen = int(found[-1])
+    assert seen >= 7, buf[-2000:]
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err[-2000:]
+    bag = tmp_path / "seed000_learning_sl0" / "rep00_seed0"
+    run = read_run(bag)
+    assert len(run.fitness) >= seen
+    for r in run.robots:
+        evals = sorted(x.evaluation for x in run.fitness if x.robot == r)
+        assert evals == list(range(len(evals)))
+    res = subprocess.run([sys.executable, "-m", "thymio_adapt.cli", "analyze", str(bag), "--out",
+                          str(tmp_path / "analysis")], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert (tmp_path / "analysis" / "summary.json").is_file()
