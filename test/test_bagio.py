@@ -21,7 +21,12 @@ from thymio_adapt.bagio import (
     read_run,
 )
 from thymio_adapt.config import ExperimentConfig
-from thymio_adapt.records import FitnessRecord, GenomeBroadcast, MemomeBroadcast, StepKind
+from thymio_adapt.records import (
+    FitnessRecord,
+    GenomeBroadcast,
+    MemomeBroadcast,
+    StepKind,
+)
 
 LAYOUT = (True, False, True, True, False, True, True)
 

@@ -2,7 +2,12 @@
 
 import pytest
 
-from thymio_adapt.config import ConfigError, ExperimentConfig, config_from_dict, load_config
+from thymio_adapt.config import (
+    ConfigError,
+    ExperimentConfig,
+    config_from_dict,
+    load_config,
+)
 
 
 def test_defaults_are_the_seed_parameter_table():

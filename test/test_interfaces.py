@@ -32,10 +32,10 @@ msg_mod = pytest.importorskip(
 )
 
 import rclpy  # noqa: E402
+from builtin_interfaces.msg import Time  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
-from builtin_interfaces.msg import Time  # noqa: E402
 
 Genome = msg_mod.Genome
 Memome = msg_mod.Memome
@@ -195,7 +195,7 @@ def test_serialization_round_trip(name):
 
 @pytest.fixture(scope="module")
 def typestore():
-    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     store = get_typestore(Stores.ROS2_JAZZY)
     types = {}

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from thymio_adapt import genome as gen
-from thymio_adapt.config import ExperimentConfig, LearningConfig
+from thymio_adapt.config import LearningConfig
 from thymio_adapt.learning import OnePlusOneES
 from thymio_adapt.memome import MemomeStore, random_memome, recombine, used_weights
 from thymio_adapt.records import MemomeBroadcast

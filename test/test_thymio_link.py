@@ -15,7 +15,13 @@ import pytest
 pytest.importorskip("thymiodirect", reason="the robot link needs thymiodirect (pip install thymiodirect)")
 
 from thymio_adapt.hal.fake_thymio import FakeThymio  # noqa: E402
-from thymio_adapt.hal.thymio_link import KINDS, RobotUnavailable, ThymioLink, clip_target, connect  # noqa: E402
+from thymio_adapt.hal.thymio_link import (  # noqa: E402
+    KINDS,
+    RobotUnavailable,
+    ThymioLink,
+    clip_target,
+    connect,
+)
 
 PROX = [0, 120, 2300, 4500, 7, 1000, 3999]
 

@@ -8,7 +8,13 @@ import pytest
 
 from thymio_adapt.config import WorldConfig
 from thymio_adapt.records import SENSOR_NAMES
-from thymio_adapt.world import PyBulletWorld, WorldBackend, make_world, open_arena, seed000_arena
+from thymio_adapt.world import (
+    PyBulletWorld,
+    WorldBackend,
+    make_world,
+    open_arena,
+    seed000_arena,
+)
 from thymio_adapt.world.ir_model import ir_value
 from thymio_adapt.world.pybullet_world import (
     BODY_OFFSET,

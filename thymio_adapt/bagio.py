@@ -33,7 +33,13 @@ import numpy as np
 import yaml
 
 from .config import ConfigError, ExperimentConfig, config_from_dict
-from .records import FitnessRecord, GenomeBroadcast, MemomeBroadcast, StepKind
+from .records import (
+    FitnessRecord,
+    GenomeBroadcast,
+    MemomeBroadcast,
+    message_fields,
+    record_from_message,
+)
 
 MSG_PACKAGE = "thymio_adapt_msgs"
 GENOME_TYPE = f"{MSG_PACKAGE}/msg/Genome"
@@ -130,93 +136,36 @@ def _time_seconds(t) -> float:
     return (int(t.sec) * 1_000_000_000 + int(t.nanosec)) / 1e9
 
 
-def _bools(values) -> np.ndarray:
-    return np.array([bool(v) for v in values], dtype=np.bool_)
+_TYPES = {GenomeBroadcast: GENOME_TYPE, MemomeBroadcast: MEMOME_TYPE, FitnessRecord: FITNESS_TYPE}
+
+
+def _to_msg(rec):
+    T = typestore().types[_TYPES[type(rec)]]
+    return T(stamp=_time_msg(seconds_to_ns(rec.stamp)), **message_fields(rec, sequence=np.array))
 
 
 def genome_to_msg(rec: GenomeBroadcast):
-    T = typestore().types[GENOME_TYPE]
-    return T(
-        stamp=_time_msg(seconds_to_ns(rec.stamp)),
-        sender=str(rec.sender),
-        generation=int(rec.generation),
-        evaluation=int(rec.evaluation),
-        active_sensors=_bools(rec.active_sensors),
-        fitness=float(rec.fitness),
-    )
+    return _to_msg(rec)
 
 
 def memome_to_msg(rec: MemomeBroadcast):
-    T = typestore().types[MEMOME_TYPE]
-    return T(
-        stamp=_time_msg(seconds_to_ns(rec.stamp)),
-        sender=str(rec.sender),
-        generation=int(rec.generation),
-        evaluation=int(rec.evaluation),
-        active_sensors=_bools(rec.active_sensors),
-        weights=np.array([float(w) for w in rec.weights], dtype=np.float64),
-        fitness=float(rec.fitness),
-    )
+    return _to_msg(rec)
 
 
 def fitness_to_msg(rec: FitnessRecord):
-    T = typestore().types[FITNESS_TYPE]
-    return T(
-        stamp=_time_msg(seconds_to_ns(rec.stamp)),
-        robot=str(rec.robot),
-        evaluation=int(rec.evaluation),
-        generation=int(rec.generation),
-        age=int(rec.age),
-        active_sensors=_bools(rec.active_sensors),
-        step_kind=int(rec.step_kind),
-        fitness=float(rec.fitness),
-        current_fitness=float(rec.current_fitness),
-        accepted=bool(rec.accepted),
-        sigma=float(rec.sigma),
-        max_fitness=float(rec.max_fitness),
-        rejected_messages=int(rec.rejected_messages),
-    )
+    return _to_msg(rec)
 
 
 def genome_from_msg(msg) -> GenomeBroadcast:
-    return GenomeBroadcast(
-        sender=str(msg.sender),
-        generation=int(msg.generation),
-        evaluation=int(msg.evaluation),
-        active_sensors=tuple(bool(b) for b in msg.active_sensors),
-        fitness=float(msg.fitness),
-        stamp=_time_seconds(msg.stamp),
-    )
+    return record_from_message(GenomeBroadcast, msg, _time_seconds(msg.stamp))
 
 
 def memome_from_msg(msg) -> MemomeBroadcast:
-    return MemomeBroadcast(
-        sender=str(msg.sender),
-        generation=int(msg.generation),
-        evaluation=int(msg.evaluation),
-        active_sensors=tuple(bool(b) for b in msg.active_sensors),
-        weights=tuple(float(w) for w in msg.weights),
-        fitness=float(msg.fitness),
-        stamp=_time_seconds(msg.stamp),
-    )
+    return record_from_message(MemomeBroadcast, msg, _time_seconds(msg.stamp))
 
 
 def fitness_from_msg(msg) -> FitnessRecord:
-    return FitnessRecord(
-        robot=str(msg.robot),
-        evaluation=int(msg.evaluation),
-        generation=int(msg.generation),
-        age=int(msg.age),
-        active_sensors=tuple(bool(b) for b in msg.active_sensors),
-        step_kind=StepKind(int(msg.step_kind)),
-        fitness=float(msg.fitness),
-        current_fitness=float(msg.current_fitness),
-        accepted=bool(msg.accepted),
-        sigma=float(msg.sigma),
-        max_fitness=float(msg.max_fitness),
-        rejected_messages=int(msg.rejected_messages),
-        stamp=_time_seconds(msg.stamp),
-    )
+    return record_from_message(FitnessRecord, msg, _time_seconds(msg.stamp))
 
 
 def serialize(msg) -> bytes:

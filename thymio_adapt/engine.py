@@ -19,8 +19,13 @@ from .config import ExperimentConfig
 from .learning import OnePlusOneES
 from .memome import MemomeStore, random_memome, recombine
 from .records import (
-    FitnessRecord, GenomeBroadcast, MemomeBroadcast, RejectedMessage, StepKind,
-    validate_genome, validate_memome,
+    FitnessRecord,
+    GenomeBroadcast,
+    MemomeBroadcast,
+    RejectedMessage,
+    StepKind,
+    validate_genome,
+    validate_memome,
 )
 
 

@@ -7,7 +7,7 @@ the ROS nodes and the bag writer all speak the same data.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, fields
 from enum import IntEnum
 
 import numpy as np
@@ -71,6 +71,38 @@ class FitnessRecord:
     def normalized(self) -> float:
         """Current-memome fitness divided by the theoretical maximum (the seed's y-axis)."""
         return self.current_fitness / self.max_fitness
+
+
+_FROM_MESSAGE = {
+    "str": str, "int": int, "float": float, "bool": bool,
+    "tuple[bool, ...]": lambda v: tuple(bool(b) for b in v),
+    "tuple[float, ...]": lambda v: tuple(float(x) for x in v),
+    "StepKind": lambda v: StepKind(int(v)),
+}
+
+
+def message_fields(rec, sequence=list) -> dict:
+    """A record's fields (all but ``stamp``) as keyword arguments for its message type; arrays
+    are built with ``sequence`` (lists for rclpy, numpy arrays for rosbags)."""
+    out = {}
+    for f in fields(rec):
+        if f.name == "stamp":
+            continue
+        value = getattr(rec, f.name)
+        if f.type == "tuple[bool, ...]":
+            value = sequence([bool(b) for b in value])
+        elif f.type == "tuple[float, ...]":
+            value = sequence([float(x) for x in value])
+        elif f.type == "StepKind":
+            value = int(value)
+        out[f.name] = value
+    return out
+
+
+def record_from_message(cls, msg, stamp: float):
+    """The record of type ``cls`` that a (rclpy or rosbags) message holds."""
+    return cls(stamp=stamp, **{f.name: _FROM_MESSAGE[f.type](getattr(msg, f.name))
+                               for f in fields(cls) if f.name != "stamp"})
 
 
 class RejectedMessage(ValueError):

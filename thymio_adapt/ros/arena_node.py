@@ -13,18 +13,15 @@ import sys
 import time
 
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from thymio_adapt_msgs.msg import ArenaTick, WheelTargets
 
-from ..config import ConfigError
 from ..seeding import world_rng
 from . import topics
-from .executors import make_executor
 from .convert import to_time
+from .executors import run_node
 from .params import config_from_node, declare_config
 
 
@@ -167,26 +164,13 @@ class ArenaNode(Node):
         return super().destroy_node()
 
 
+def _report(node: ArenaNode) -> None:
+    print(f"arena stopped at tick {node.tick} ({node.world.time:.1f} simulated s)", file=sys.stderr)
+    print(node.tick_stats(), file=sys.stderr, flush=True)
+
+
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    try:
-        node = ArenaNode()
-    except ConfigError as exc:
-        print(f"arena: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    executor = make_executor(node)
-    try:
-        while rclpy.ok() and not node.done:
-            executor.spin_once(timeout_sec=0.5)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        print(f"arena stopped at tick {node.tick} ({node.world.time:.1f} simulated s)", file=sys.stderr)
-        print(node.tick_stats(), file=sys.stderr, flush=True)
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node("arena", ArenaNode, args, until=lambda node: node.done, on_exit=_report)
 
 
 if __name__ == "__main__":

@@ -15,23 +15,19 @@ from __future__ import annotations
 import sys
 
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from std_msgs.msg import String, UInt32
 from thymio_adapt_msgs.msg import FitnessRecord as FitnessMsg
 from thymio_adapt_msgs.msg import Genome, Memome, Proximity, WheelTargets
 
-from ..config import ConfigError
 from ..engine import AdaptationEngine
 from ..evaluation import EvaluationCycle
 from ..records import N_SENSORS, GenomeBroadcast
 from ..runner import deliver, delivery_key, robot_name
 from ..seeding import robot_rng
 from . import topics
-from .executors import make_executor, spin
-from .convert import (fitness_to_ros, genome_from_ros, genome_to_ros, memome_from_ros, memome_to_ros,
-                      to_time)
+from .convert import genome_from_ros, memome_from_ros, to_ros
+from .executors import run_node
 from .params import config_from_node, declare_config
 
 
@@ -113,32 +109,15 @@ class EngineNode(Node):
             from dataclasses import replace
 
             rec = replace(rec, rejected_messages=rec.rejected_messages + self.social_rejected)
-        self.fitness_pub.publish(fitness_to_ros(rec))
+        self.fitness_pub.publish(to_ros(rec))
         for b in outcome.broadcasts:
-            if isinstance(b, GenomeBroadcast):
-                self.out_genome.publish(genome_to_ros(b))
-            else:
-                self.out_memome.publish(memome_to_ros(b))
+            (self.out_genome if isinstance(b, GenomeBroadcast) else self.out_memome).publish(to_ros(b))
         if self.engine.done:
             self.get_logger().info(f"{self.robot}: all {self.cfg.evaluations} evaluations done")
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    try:
-        node = EngineNode()
-    except ConfigError as exc:
-        print(f"engine: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    try:
-        spin(make_executor(node))
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node("engine", EngineNode, args)
 
 
 if __name__ == "__main__":

@@ -32,3 +32,32 @@ def spin(executor, until=lambda: False) -> None:
 
     while rclpy.ok() and not until():
         executor.spin_once(timeout_sec=0.25)
+
+
+def run_node(name: str, factory, args=None, until=None, on_exit=None) -> int:
+    """``main()`` of a node: init, build (a bad configuration exits 2 with its message), spin
+    until shutdown or ``until(node)``, then ``on_exit(node)`` and a clean shutdown."""
+    import sys
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    from ..config import ConfigError
+
+    rclpy.init(args=args)
+    try:
+        node = factory()
+    except ConfigError as exc:
+        print(f"{name}: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    try:
+        spin(make_executor(node), until=(lambda: until(node)) if until else (lambda: False))
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if on_exit is not None:
+            on_exit(node)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

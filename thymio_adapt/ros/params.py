@@ -14,7 +14,12 @@ from typing import Any
 import annotated_types as at
 import yaml
 from pydantic import BaseModel
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+)
 
 from ..config import ConfigError, ExperimentConfig, config_from_dict
 

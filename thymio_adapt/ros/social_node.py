@@ -14,19 +14,16 @@ from __future__ import annotations
 import sys
 from collections import Counter, deque
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from std_msgs.msg import UInt32
 from thymio_adapt_msgs.msg import Genome, Memome
 
-from ..config import ConfigError
 from ..records import RejectedMessage, validate_genome, validate_memome
 from ..runner import robot_name
 from . import topics
-from .executors import make_executor, spin
 from .convert import genome_from_ros, memome_from_ros
+from .executors import run_node
 from .params import config_from_node, declare_config
 
 
@@ -109,21 +106,7 @@ class SocialNode(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    try:
-        node = SocialNode()
-    except ConfigError as exc:
-        print(f"social: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    try:
-        spin(make_executor(node))
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node("social", SocialNode, args)
 
 
 if __name__ == "__main__":
