@@ -120,12 +120,12 @@ def _per_variant_panels(variants, path: Path, key: str, ylabel: str, title: str,
         if fit["slope"] is not None:
             ax.plot(x, fit["slope"] * gens + fit["intercept"], "--", color="0.3",
                     label=f"least squares (slope {fit['slope']:+.2f}/gen)")
-        ax.set_title(f"{name} (n={v['n']} runs, {ci_note})", fontsize="medium")
+        ax.set_title(f"{name}\n(n={v['n']} runs, {ci_note})", fontsize="small")
         ax.set_xlabel("generation")
         ax.set_ylim(-0.2, N_SENSORS + 0.2)
         ax.xaxis.get_major_locator().set_params(integer=True)
         ax.grid(alpha=0.3)
-        ax.legend(loc="lower left", fontsize="small")
+        ax.legend(loc="upper right", fontsize="small")
     axes[0][0].set_ylabel(ylabel)
     fig.suptitle(title)
     return _save(fig, path)

@@ -193,15 +193,17 @@ class HalNode(Node):
         """Publish ``proximity/raw``, and the Range topics if the values changed (or ``refresh``).
         Returns whether the Range topics were published."""
         msg = Proximity(stamp=stamp, tick=tick, values=list(values))
-        self.raw_pub.publish(msg)
+        if self.local_controller is None or self.raw_pub.get_subscription_count():
+            self.raw_pub.publish(msg)
         if self.local_controller is not None:   # an engine composed in this process
             self.local_controller(msg)
         if refresh or values != self._last_values:     # Range topics at the sensors' own refresh rate
             self._last_values = list(values)
             for pub, m, v in zip(self.range_pubs, self._ranges, values):
-                m.header.stamp = stamp
-                m.range = raw_to_range(v)
-                pub.publish(m)
+                if pub.get_subscription_count():        # nobody listening: no message to build
+                    m.header.stamp = stamp
+                    m.range = raw_to_range(v)
+                    pub.publish(m)
             return True
         return False
 
