@@ -85,7 +85,8 @@ class Listener:
 
 
 def test_graph_records_every_evaluation_reaches_outside_tools_and_matches_the_runner(tmp_path):
-    cfg = small_config()
+    # long enough for the outside tool's DDS discovery (a few seconds) to happen during the run
+    cfg = small_config(evaluations=30, evolution={"enabled": True, "lifetime": 10})
     domain = new_domain()
     # like a tool that may join late: TRANSIENT_LOCAL gets the records published before it matched
     from rclpy.qos import DurabilityPolicy, QoSProfile
@@ -103,7 +104,7 @@ def test_graph_records_every_evaluation_reaches_outside_tools_and_matches_the_ru
     run = read_run(graph.bag)
     by_robot = {r: sorted(x.evaluation for x in run.fitness if x.robot == r) for r in run.robots}
     assert by_robot == {f"thymio_{i}": list(range(cfg.evaluations)) for i in range(cfg.robots)}
-    assert {x.generation for x in run.fitness} == {0, 1}          # lifetime 3 of 6 evaluations
+    assert {x.generation for x in run.fitness} == {0, 1, 2}       # lifetime 10 of 30 evaluations
     assert len(run.genomes) == cfg.robots * cfg.evaluations
     assert run.config == cfg
     heard = {(m.robot, m.evaluation) for m in listener.received}
@@ -118,8 +119,10 @@ def test_graph_records_every_evaluation_reaches_outside_tools_and_matches_the_ru
 def test_same_seed_same_run_through_the_graph_twice(tmp_path):
     cfg = small_config(robots=2, evaluations=4, seed=5)
     runs = []
-    for name in ("first", "second"):
-        code, graph = run_graph(cfg, tmp_path / name, show_progress=False, domain_id=new_domain(), timeout=180)
+    # the second time with every node in a process of its own: hal, engine and social over DDS
+    for name, per_robot in (("first", True), ("second", False)):
+        code, graph = run_graph(cfg, tmp_path / name, show_progress=False, domain_id=new_domain(), timeout=180,
+                                per_robot_process=per_robot)
         assert code == 0
         runs.append(fitness_sequence(read_run(graph.bag).fitness))
     assert runs[0] == runs[1] and len(runs[0]) == 8
