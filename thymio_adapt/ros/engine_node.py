@@ -13,6 +13,7 @@ The robot stays idle (zero wheels) until the supervisor's start command, and aft
 from __future__ import annotations
 
 import sys
+from dataclasses import replace
 
 import numpy as np
 from rclpy.node import Node
@@ -106,8 +107,6 @@ class EngineNode(Node):
             self.engine.next_candidate()
         rec = outcome.record
         if self.social_rejected:
-            from dataclasses import replace
-
             rec = replace(rec, rejected_messages=rec.rejected_messages + self.social_rejected)
         self.fitness_pub.publish(to_ros(rec))
         for b in outcome.broadcasts:
