@@ -188,19 +188,20 @@ def hostile_message(kind, fields):
 
 
 def test_hostile_broadcasts_are_rejected_counted_and_never_adopted(tmp_path):
-    cfg = small_config(robots=1, evaluations=40, social={"enabled": True, "threshold": 0.0, "rate": 1.0},
-                       evolution={"enabled": True, "lifetime": 10})
+    # long enough for the intruder's DDS discovery (a few seconds) to happen early in the run
+    cfg = small_config(robots=1, evaluations=80, social={"enabled": True, "threshold": 0.0, "rate": 1.0},
+                       evolution={"enabled": True, "lifetime": 20})
     domain = new_domain()
     sent = []
     sent_at_progress = []
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node("intruder", context=ctx)
+    pubs = {"memome": node.create_publisher(msgs.Memome, "/swarm/memome", 100),
+            "genome": node.create_publisher(msgs.Genome, "/swarm/genome", 100)}
 
     def attack(graph):
         def worker():
-            ctx = rclpy.Context()
-            rclpy.init(context=ctx, domain_id=domain)
-            node = rclpy.create_node("intruder", context=ctx)
-            pubs = {"memome": node.create_publisher(msgs.Memome, "/swarm/memome", 100),
-                    "genome": node.create_publisher(msgs.Genome, "/swarm/genome", 100)}
             deadline = time.monotonic() + 60
             # wait for the robot's social node (and the supervisor) to listen
             while min(p.get_subscription_count() for p in pubs.values()) < 2 and time.monotonic() < deadline:
@@ -209,12 +210,13 @@ def test_hostile_broadcasts_are_rejected_counted_and_never_adopted(tmp_path):
                 pubs[kind].publish(hostile_message(kind, fields))
                 sent.append(kind)
             sent_at_progress.append(graph.progress)
-            time.sleep(0.5)
-            node.destroy_node()
-            rclpy.shutdown(context=ctx)
         threading.Thread(target=worker, daemon=True).start()
 
-    code, graph = run_graph(cfg, tmp_path, show_progress=False, domain_id=domain, timeout=180, on_start=attack)
+    try:
+        code, graph = run_graph(cfg, tmp_path, show_progress=False, domain_id=domain, timeout=180, on_start=attack)
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
     assert code == 0 and len(sent) == len(HOSTILE)
     assert sent_at_progress and sent_at_progress[0] < cfg.evaluations - 5, "attack came too late to be counted"
     run = read_run(graph.bag)

@@ -56,10 +56,10 @@ class ArenaNode(Node):
         self.last_tick_wall = 0.0
         self.start_deadline = float("inf")
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, topics.CONTROL_QOS)
-        self.tick_pub = self.create_publisher(ArenaTick, topics.ARENA_TICK, topics.CONTROL_QOS)
+        self.tick_pub = self.create_publisher(ArenaTick, topics.ARENA_TICK, topics.SIM_QOS)
         self.wheel_subs = [
             self.create_subscription(WheelTargets, topics.robot_topic(r, topics.SIM_WHEELS),
-                                     lambda msg, i=i: self._on_wheels(i, msg), topics.CONTROL_QOS)
+                                     lambda msg, i=i: self._on_wheels(i, msg), topics.SIM_QOS)
             for i, r in enumerate(self.robots)]
         self.create_subscription(String, topics.START, self._on_start, topics.LATCHED_QOS)
         self.create_subscription(String, topics.STOP, self._on_stop, topics.LATCHED_QOS)

@@ -125,11 +125,11 @@ class HalNode(Node):
         self.attached = wait           # a controller answers the ticks and is not lost
         self.last_target_wall = -math.inf
         if self.backend == "pybullet":
-            self.wheels_pub = self.create_publisher(WheelTargets, topics.SIM_WHEELS, topics.CONTROL_QOS)
+            self.wheels_pub = self.create_publisher(WheelTargets, topics.SIM_WHEELS, topics.SIM_QOS)
             index = int(self.declare_parameter("robot_index", 0).value)
             self.robot = self.declare_parameter("robot_name", "").value or f"thymio_{index}"
             self.row: int | None = None
-            self.create_subscription(ArenaTick, topics.ARENA_TICK, self._on_sim_tick, topics.CONTROL_QOS)
+            self.create_subscription(ArenaTick, topics.ARENA_TICK, self._on_sim_tick, topics.SIM_QOS)
             self.pending_tick: int | None = None
             self.pending_since = 0.0
             self.answered = WheelTargets(tick=2**64 - 1)  # last answer, re-sent on a repeated tick

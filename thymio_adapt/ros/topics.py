@@ -39,8 +39,12 @@ def robot_topic(robot: str, rel: str) -> str:
     return f"/{robot}/{rel}"
 
 
-#: lock-step control traffic: nothing may be lost
+#: robot control traffic (proximity/raw, wheel_targets): reliable, so any tool can listen
 CONTROL_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+#: the arena's lock-step traffic (/arena/tick, sim/wheels): best effort, ~10 % faster here than
+#: reliable; a lost tick or answer is recovered by the arena's resend (a repeated tick is answered
+#: again, never stepped twice), so nothing is lost from a run
+SIM_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
 #: broadcasts and records: bursts must not drop (keep-last drops under bursts)
 RECORD_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 #: fitness records: kept by the publisher, so a tool that subscribes late with TRANSIENT_LOCAL
