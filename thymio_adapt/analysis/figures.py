@@ -43,6 +43,13 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
+def _line_with_band(ax, x, y, lo, hi, color, label: str, fmt: str, **kw) -> None:
+    """A mean line and its confidence band (no band where the CI is undefined, n < 2)."""
+    ax.plot(x, y, fmt, color=color, label=label, **kw)
+    if np.isfinite(lo).any():
+        ax.fill_between(x, lo, hi, color=color, alpha=0.2, lw=0)
+
+
 def plot_fitness(variants: dict[str, dict[str, Any]], path: Path) -> Path | None:
     """Normalised fitness over evaluations, one line per variant (seed figs. 6–8)."""
     names = [n for n in sorted(variants) if variants[n]["evaluations"]]
@@ -52,12 +59,8 @@ def plot_fitness(variants: dict[str, dict[str, Any]], path: Path) -> Path | None
     fig, ax = plt.subplots(figsize=(8, 5))
     for name in names:
         v = variants[name]
-        x = np.array(v["evaluations"]) + 1
-        y = _arr(v["mean_curve"])
-        ax.plot(x, y, color=colors[name], lw=1.5, label=f"{name} (n={v['n']})")
-        lo, hi = _arr(v["curve_ci90_low"]), _arr(v["curve_ci90_high"])
-        if np.isfinite(lo).any():
-            ax.fill_between(x, lo, hi, color=colors[name], alpha=0.2, lw=0)
+        _line_with_band(ax, np.array(v["evaluations"]) + 1, _arr(v["mean_curve"]), _arr(v["curve_ci90_low"]),
+                        _arr(v["curve_ci90_high"]), colors[name], f"{name} (n={v['n']})", "-", lw=1.5)
     lifetimes = {variants[n]["lifetime"] for n in names if variants[n]["evolution"] and variants[n]["lifetime"]}
     if len(lifetimes) == 1:
         life = lifetimes.pop()
@@ -85,11 +88,8 @@ def plot_generation_fitness(variants: dict[str, dict[str, Any]], path: Path) -> 
     fig, ax = plt.subplots(figsize=(8, 5))
     for name in names:
         v = variants[name]
-        x = np.array(v["generations"]) + 1
-        ax.plot(x, _arr(v["generation_fitness_mean"]), "o-", color=colors[name], label=f"{name} (n={v['n']})")
-        lo, hi = _band(v["generation_fitness_ci90"])
-        if np.isfinite(lo).any():
-            ax.fill_between(x, lo, hi, color=colors[name], alpha=0.2, lw=0)
+        _line_with_band(ax, np.array(v["generations"]) + 1, _arr(v["generation_fitness_mean"]),
+                        *_band(v["generation_fitness_ci90"]), colors[name], f"{name} (n={v['n']})", "o-")
     ax.set_xlabel("generation")
     ax.set_ylabel("fitness / max fitness")
     ax.set_title("Average population fitness at the end of a generation (band: 90 % CI over repetitions)")
