@@ -50,6 +50,15 @@ def _line_with_band(ax, x, y, lo, hi, color, label: str, fmt: str, **kw) -> None
         ax.fill_between(x, lo, hi, color=color, alpha=0.2, lw=0)
 
 
+def _finish_fitness_axes(fig, ax, path: Path, xlabel: str, title: str) -> Path:
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("fitness / max fitness")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize="small")
+    return _save(fig, path)
+
+
 def plot_fitness(variants: dict[str, dict[str, Any]], path: Path) -> Path | None:
     """Normalised fitness over evaluations, one line per variant (seed figs. 6–8)."""
     names = [n for n in sorted(variants) if variants[n]["evaluations"]]
@@ -67,12 +76,8 @@ def plot_fitness(variants: dict[str, dict[str, Any]], path: Path) -> Path | None
         last = max(variants[n]["evaluations"][-1] + 1 for n in names)
         for b in range(life, last, life):
             ax.axvline(b, color="0.6", ls=":", lw=0.8)
-    ax.set_xlabel("evaluations")
-    ax.set_ylabel("fitness / max fitness")
-    ax.set_title("Current-memome fitness, mean over robots (band: 90 % CI over repetitions)")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="lower right", fontsize="small")
-    return _save(fig, path)
+    return _finish_fitness_axes(fig, ax, path, "evaluations",
+                                "Current-memome fitness, mean over robots (band: 90 % CI over repetitions)")
 
 
 def _evolution_names(variants) -> list[str]:
@@ -90,13 +95,9 @@ def plot_generation_fitness(variants: dict[str, dict[str, Any]], path: Path) -> 
         v = variants[name]
         _line_with_band(ax, np.array(v["generations"]) + 1, _arr(v["generation_fitness_mean"]),
                         *_band(v["generation_fitness_ci90"]), colors[name], f"{name} (n={v['n']})", "o-")
-    ax.set_xlabel("generation")
-    ax.set_ylabel("fitness / max fitness")
-    ax.set_title("Average population fitness at the end of a generation (band: 90 % CI over repetitions)")
     ax.xaxis.get_major_locator().set_params(integer=True)
-    ax.grid(alpha=0.3)
-    ax.legend(loc="lower right", fontsize="small")
-    return _save(fig, path)
+    return _finish_fitness_axes(fig, ax, path, "generation",
+                                "Average population fitness at the end of a generation (band: 90 % CI over repetitions)")
 
 
 def _per_variant_panels(variants, path: Path, key: str, ylabel: str, title: str, ci_note: str) -> Path | None:
