@@ -44,6 +44,9 @@ class SupervisorNode(Node):
         prefix = self.declare_parameter("robot_prefix", "thymio_").value
         self.simulated = bool(self.declare_parameter("simulated", True).value)
         self.lost_after = float(self.declare_parameter("lost_after", 3.0).value)
+        self.quiet_period = float(self.declare_parameter("quiet_period", 0.5).value)
+        self.last_message = time.monotonic()
+        self._all_done_at: float | None = None
         self.start_timeout = float(self.declare_parameter("start_timeout", 120.0).value)
         self.cfg = config_from_node(self)
         self.robots = [f"{prefix}{i}" for i in range(self.cfg.robots)]
@@ -77,6 +80,7 @@ class SupervisorNode(Node):
             return None
         msg = deserialize_message(raw, cls)
         self.recorder.write_raw(topic, msgtype, raw, msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec)
+        self.last_message = time.monotonic()
         return msg
 
     def _on_fitness(self, robot: str, topic: str, raw: bytes) -> None:
@@ -125,7 +129,15 @@ class SupervisorNode(Node):
                 self.lost.add(r)
                 self.get_logger().warning(f"{r} lost after {self.counts[r]} evaluations")
         if all(r in self.lost or self.counts[r] >= self.cfg.evaluations for r in self.robots):
-            self.finish()
+            # the last broadcasts travel one hop more (engine -> social node -> swarm) than the
+            # fitness records: record until the swarm topics have been quiet for a moment
+            if now - self.last_message > self.quiet_period or now - self.all_done_since(now) > 10.0:
+                self.finish()
+
+    def all_done_since(self, now: float) -> float:
+        if self._all_done_at is None:
+            self._all_done_at = now
+        return self._all_done_at
 
     def finish(self) -> None:
         if self.finished:
