@@ -81,9 +81,14 @@ def cmd_bench(args) -> int:
 
 
 def cmd_swarm(args) -> int:
-    from .ros.launcher import cmd_swarm as run
+    from .ros.launcher import swarm
+    from .study import expand_all
 
-    return run(args)
+    _, configs = expand_all([args.config], _overrides(args))
+    if len(configs) != 1:
+        raise ConfigError(f"swarm runs one experiment; {args.config} holds {len(configs)}")
+    return swarm(configs[0], args.out, quiet=args.quiet, process_per_node=args.process_per_node,
+                 domain_id=args.domain_id)
 
 
 def cmd_dump(args) -> int:

@@ -19,7 +19,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..config import ConfigError, ExperimentConfig
+from ..config import ExperimentConfig
 from ..runner import robot_name
 from .params import write_params
 
@@ -182,24 +182,17 @@ def run_graph(cfg: ExperimentConfig, out: Path, *, show_progress: bool = True, p
     return code, graph
 
 
-def cmd_swarm(args) -> int:
+def swarm(cfg: ExperimentConfig, out: Path | None, *, quiet: bool = False, process_per_node: bool = False,
+          domain_id: int | None = None) -> int:
+    """``thymio-adapt swarm``: run the graph, then analyse its bag; returns the exit code."""
     from ..analysis import analyze
-    from ..study import expand_all
 
-    overrides = list(args.overrides)
-    for key in ("seed", "evaluations", "robots"):
-        if getattr(args, key) is not None:
-            overrides.append(f"{key}={getattr(args, key)}")
-    _, configs = expand_all([args.config], overrides)
-    if len(configs) != 1:
-        raise ConfigError(f"swarm runs one experiment; {args.config} holds {len(configs)}")
-    cfg = configs[0]
-    out = args.out or Path("runs") / "swarm" / cfg.name
+    out = out or Path("runs") / "swarm" / cfg.name
     print(f"swarm: {cfg.robots} robots x {cfg.evaluations} evaluations of {cfg.name}, seed {cfg.seed} -> {out}",
           file=sys.stderr)
     t0 = time.monotonic()
-    code, graph = run_graph(cfg, out, show_progress=not args.quiet, per_robot_process=not args.process_per_node,
-                            domain_id=args.domain_id)
+    code, graph = run_graph(cfg, out, show_progress=not quiet, per_robot_process=not process_per_node,
+                            domain_id=domain_id)
     wall = time.monotonic() - t0
     sim = cfg.evaluations * cfg.evaluation_seconds
     print(f"swarm: {wall:.1f} s wall for at most {sim:.0f} simulated s (logs in {out / 'logs'})", file=sys.stderr)

@@ -121,23 +121,24 @@ class SupervisorNode(Node):
             return
         now = time.monotonic()
         for r in self.robots:
-            if r in self.lost or self.counts[r] >= self.cfg.evaluations:
+            if self._settled(r):
                 continue
             if "engine" in present.get(f"/{r}", set()):
                 self.missing_since.pop(r, None)
             elif now - self.missing_since.setdefault(r, now) > self.lost_after:
                 self.lost.add(r)
                 self.get_logger().warning(f"{r} lost after {self.counts[r]} evaluations")
-        if all(r in self.lost or self.counts[r] >= self.cfg.evaluations for r in self.robots):
+        if all(self._settled(r) for r in self.robots):
             # the last broadcasts travel one hop more (engine -> social node -> swarm) than the
             # fitness records: record until the swarm topics have been quiet for a moment
-            if now - self.last_message > self.quiet_period or now - self.all_done_since(now) > 10.0:
+            if self._all_done_at is None:
+                self._all_done_at = now
+            if now - self.last_message > self.quiet_period or now - self._all_done_at > 10.0:
                 self.finish()
 
-    def all_done_since(self, now: float) -> float:
-        if self._all_done_at is None:
-            self._all_done_at = now
-        return self._all_done_at
+    def _settled(self, robot: str) -> bool:
+        """The robot has done all its evaluations, or is lost."""
+        return robot in self.lost or self.counts[robot] >= self.cfg.evaluations
 
     def finish(self) -> None:
         if self.finished:
