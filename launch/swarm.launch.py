@@ -8,6 +8,11 @@ Starts the arena, one ``robot`` process per robot (its hal, engine and social no
 run ``ros2 run thymio_adapt robot`` on each robot's computer with ``-p backend:=thymio`` instead.
 Outside a ROS install, ``thymio-adapt swarm`` does the same with plain processes.
 Discovery is limited to this host unless ``ROS_AUTOMATIC_DISCOVERY_RANGE`` is already set.
+
+``rviz:=true`` also opens RViz with the shipped layout (``rviz/swarm.rviz``: TF, the robots'
+URDF, their proximity ranges, the arena walls); ``record_all:=true`` records /tf, /clock and the
+proximity topics in the bag too. Foxglove: ``foxglove/swarm_layout.json`` (through
+foxglove_bridge, or open the bag).
 """
 
 import os
@@ -18,19 +23,25 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from launch import LaunchDescription
+from thymio_adapt.names import robot_name
 
 
 def _nodes(context):
     robots = int(LaunchConfiguration("robots").perform(context))
     params = LaunchConfiguration("params_file").perform(context)
     bag = LaunchConfiguration("bag").perform(context)
+    record_all = LaunchConfiguration("record_all").perform(context).lower() in ("1", "true", "yes")
     common = [params, {"use_sim_time": True, "robots": robots}]
     nodes = [Node(package="thymio_adapt", executable="arena", name="arena", parameters=common, output="screen")]
     for i in range(robots):
-        nodes.append(Node(package="thymio_adapt", executable="robot", namespace=f"thymio_{i}",
+        nodes.append(Node(package="thymio_adapt", executable="robot", namespace=robot_name(i),
                           parameters=[*common, {"robot_index": i, "wait_for_start": False}], output="screen"))
     nodes.append(Node(package="thymio_adapt", executable="supervisor", name="supervisor",
-                      parameters=[*common, {"bag": bag}], output="screen"))
+                      parameters=[*common, {"bag": bag, "record_all": record_all}], output="screen"))
+    if LaunchConfiguration("rviz").perform(context).lower() in ("1", "true", "yes"):
+        config = os.path.join(get_package_share_directory("thymio_adapt"), "rviz", "swarm.rviz")
+        nodes.append(Node(package="rviz2", executable="rviz2", arguments=["-d", config],
+                          parameters=[{"use_sim_time": True}], output="screen"))
     return nodes
 
 
@@ -41,6 +52,9 @@ def generate_launch_description():
         DeclareLaunchArgument("robots", default_value="6"),
         DeclareLaunchArgument("params_file", default_value=default_params),
         DeclareLaunchArgument("bag", default_value="swarm_bag"),
+        DeclareLaunchArgument("rviz", default_value="false", description="open RViz (rviz/swarm.rviz)"),
+        DeclareLaunchArgument("record_all", default_value="false",
+                              description="also record /tf, /clock and the proximity topics"),
     ]
     if "ROS_AUTOMATIC_DISCOVERY_RANGE" not in os.environ:
         actions.append(SetEnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"))

@@ -68,6 +68,10 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Proximity.msg"
   "msg/WheelTargets.msg"
   "msg/ArenaTick.msg"
+  "msg/DlesEvaluation.msg"
+  "msg/DlesGenerationBest.msg"
+  "msg/NeatFitnessRecord.msg"
+  "msg/NeatGenome.msg"
   DEPENDENCIES builtin_interfaces
 )
 

@@ -12,7 +12,7 @@ from thymio_adapt.analysis import analyze, run_metrics
 from thymio_adapt.analysis.load import AnalysisError
 from thymio_adapt.analysis.metrics import active_count, agreement
 from thymio_adapt.analysis.stats import linear_fit, mean_ci, mean_ci_columns, welch_test
-from thymio_adapt.bagio import BagRecorder, RunData
+from thymio_adapt.bags.bagio import BagRecorder, RunData
 from thymio_adapt.config import ExperimentConfig
 from thymio_adapt.records import FitnessRecord, GenomeBroadcast, StepKind
 
@@ -205,10 +205,14 @@ def test_analyze_ranks_and_writes_figures(bags, tmp_path):
     assert pairs[("individual", "lonely")]["p_value"] is None
     # files
     assert json.loads((out / "summary.json").read_text()) == summary
-    assert summary["figures"] == ["fitness.png", "generation_fitness.png", "active_sensors.png", "agreement.png"]
+    stems = ["fitness", "generation_fitness", "active_sensors", "agreement"]
+    assert summary["figures"] == [f"{s}.{ext}" for s in stems for ext in ("png", "svg")]
     for name in summary["figures"]:
         data = (out / name).read_bytes()
-        assert data.startswith(PNG_MAGIC) and len(data) > 5000
+        if name.endswith(".png"):
+            assert data.startswith(PNG_MAGIC) and len(data) > 5000
+        else:
+            assert b"<svg" in data[:2000] and len(data) > 5000
 
 
 def test_summary_is_deterministic(bags, tmp_path):
@@ -221,7 +225,7 @@ def test_single_repetition_only_and_no_evolution(tmp_path):
     write_run(tmp_path / "one", "solo", 0.7, seed=1, robots=2, evals=8)
     summary = analyze([tmp_path / "one"], tmp_path / "out")
     assert summary["variants"]["solo"]["final_fitness_ci90"] is None
-    assert summary["comparisons"] == [] and summary["figures"] == ["fitness.png"]
+    assert summary["comparisons"] == [] and summary["figures"] == ["fitness.png", "fitness.svg"]
     assert not (tmp_path / "out" / "agreement.png").exists()
 
 
@@ -244,3 +248,51 @@ def test_nothing_to_analyze(tmp_path):
     (tmp_path / "empty").mkdir()
     with pytest.raises(AnalysisError, match="no bags"):
         analyze([tmp_path / "empty"], tmp_path / "out")
+
+
+# ------------------------------------------------------------------ issue 12: statistics and figures
+
+
+def test_summary_trends_corrections_and_clipped_bands(bags, tmp_path):
+    summary = analyze([bags / "good", bags / "bad", bags / "single"], tmp_path / "out")
+    v = summary["variants"]["social"]
+    fit = v["active_sensors_fit"]
+    assert fit["slope"] == pytest.approx(0.25) and fit["n"] == 48  # 6.25 -> 7.0 over generations 0..3
+    assert fit["p_value"] is not None and fit["p_value"] < 0.05 and fit["direction"] == "rises"
+    assert summary["multiple_comparisons"]["correction"].startswith("Holm")
+    assert summary["multiple_comparisons"]["family_size"] == 1  # only individual–social is testable
+    for var in summary["variants"].values():
+        for key in ("curve_ci90_low", "curve_ci90_high"):
+            assert all(0.0 <= x <= 1.0 for x in var[key] if x is not None)
+        for pair in var["active_sensors_ci90"] + var["agreement_ci90"]:
+            assert pair is None or (0.0 <= pair[0] <= pair[1] <= 7.0)
+    # the converged agreement (7 of 7 everywhere) has a band that stops at 7
+    assert v["agreement_ci90"][-1] == [7.0, 7.0]
+    assert summary["metric_ranges"]["fitness"] == [-1.0, 1.0]  # backwards driving scores below 0
+
+
+def test_figures_svg_written_deterministic_and_labelled(bags, tmp_path):
+    from thymio_adapt.analysis.figures import draw_all
+    from thymio_adapt.analysis.load import load_runs
+    from thymio_adapt.analysis.summary import build_summary
+
+    loaded = load_runs([bags / "good", bags / "bad"])
+    per_variant = {name: [run_metrics(r) for r in runs] for name, runs in loaded.variants.items()}
+    configs = {name: {"social": {"enabled": name == "social", "threshold": 0.75}, "evolution": {"enabled": True}}
+               for name in per_variant}
+    summary = build_summary(per_variant, configs=configs)
+    assert summary["variants"]["social"]["label"] == "evolution + social learning, threshold 75 %"
+    assert summary["variants"]["individual"]["label"] == "evolution + individual learning"
+    a = draw_all(summary["variants"], tmp_path)
+    svg = (tmp_path / "fitness.svg").read_bytes()
+    assert b"<svg" in svg[:2000]
+    assert "evolution + social learning, threshold 75 % (n=3)".encode() in svg  # legend text (an SVG comment)
+    assert b"social (n=3)" not in svg  # not the internal name
+    (tmp_path / "again").mkdir()
+    draw_all(summary["variants"], tmp_path / "again")
+    for name in a:
+        assert (tmp_path / name).read_bytes() == (tmp_path / "again" / name).read_bytes(), name
+    import matplotlib.image as mpimg
+
+    img = mpimg.imread(tmp_path / "fitness.png")
+    assert img.shape[1] == 2100  # 7 in at 300 dpi

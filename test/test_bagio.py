@@ -6,8 +6,8 @@ import shutil
 
 import pytest
 
-from thymio_adapt import bagio
-from thymio_adapt.bagio import (
+from thymio_adapt.bags import bagio
+from thymio_adapt.bags.bagio import (
     CONFIG_TOPIC,
     FITNESS_TYPE,
     GENOME_TOPIC,
@@ -112,15 +112,16 @@ def test_raw_cdr_round_trip_and_bare_mcap(tmp_path):
 
 
 def test_stamp_fills_message_and_bag_time(tmp_path):
-    with BagRecorder(tmp_path / "b", config_yaml(), config_t_ns=3) as rec:
+    start = 1_800_000_000_000_000_000       # the run's start (wall time): bag times are after it
+    with BagRecorder(tmp_path / "b", config_yaml(), config_t_ns=3, start_ns=start) as rec:
         rec.write_fitness(fitness(stamp=12.5))
     from rosbags.highlevel import AnyReader
 
     with AnyReader([tmp_path / "b"], default_typestore=bagio.typestore()) as reader:
         got = {c.topic: (t, reader.deserialize(raw, c.msgtype)) for c, t, raw in reader.messages()}
     t, msg = got["/thymio_0/fitness"]
-    assert t == 12_500_000_000 and (msg.stamp.sec, msg.stamp.nanosec) == (12, 500_000_000)
-    assert got[CONFIG_TOPIC][0] == 3
+    assert t == start + 12_500_000_000 and (msg.stamp.sec, msg.stamp.nanosec) == (12, 500_000_000)
+    assert got[CONFIG_TOPIC][0] == start + 3
 
 
 def test_bag_closed_after_exception_is_readable(tmp_path):

@@ -1,18 +1,49 @@
-"""The adaptation engine's event protocol, re-evaluation, broadcasts, evolution and rejects."""
+"""The adaptation engine's event protocol, re-evaluation, broadcasts, evolution; the agent's filter
+and rejects."""
 
 import math
 
 import numpy as np
 import pytest
 
+from thymio_adapt.adapt.agent import RobotAgent
+from thymio_adapt.adapt.engine import make_engine
+from thymio_adapt.adapt.social import SocialFilter, Verdict
 from thymio_adapt.config import config_from_dict
-from thymio_adapt.engine import AdaptationEngine
 from thymio_adapt.records import GenomeBroadcast, MemomeBroadcast, StepKind
 
 
+#: the project's rules before issue 7 (the event protocol tested here); the original code's rules,
+#: the defaults, are tested in test_fidelity.py
+LEGACY = {
+    "social": {"full_store": "evict_oldest", "delivery_order": "sender"},
+    "evolution": {"full_store": "evict_oldest", "tournament_replacement": False, "empty_store": "mutate_own",
+                  "clear_memome_store": False, "initial_evaluation": "counted"},
+    "learning": {"sigma_after_social": False},
+    "task": {"rotation_divisor": "twice_max_speed"},
+}
+
+
+def with_legacy(overrides: dict) -> dict:
+    out = {k: dict(v) for k, v in LEGACY.items()}
+    for key, value in overrides.items():
+        if isinstance(value, dict) and key in out:
+            out[key].update(value)
+        else:
+            out[key] = value
+    return out
+
+
 def engine(seed=0, **overrides):
-    cfg = config_from_dict(overrides)
-    return AdaptationEngine(cfg, "thymio_0", np.random.default_rng(seed))
+    cfg = config_from_dict(with_legacy(overrides))
+    return make_engine(cfg, "thymio_0", np.random.default_rng(seed))
+
+
+def agent(seed=0, **overrides):
+    """An engine behind the robot's social filter, as the runner and the ROS graph drive it."""
+    cfg = config_from_dict(with_legacy(overrides))
+    e = make_engine(cfg, "thymio_0", np.random.default_rng(seed))
+    return RobotAgent(e, SocialFilter.for_config(cfg, "thymio_0", e.parts.space))
 
 
 def good_memome(**kw):
@@ -75,8 +106,8 @@ def test_social_step_uses_newest_received_memome():
     e = engine(learning={"reevaluation_rate": 0.0}, social={"rate": 1.0})
     e.finish_evaluation(10.0)
     e.next_candidate  # noqa: B018 - nothing pending yet after finish
-    assert e.receive_memome(good_memome(evaluation=1, weights=(0.5,) * 16))
-    assert e.receive_memome(good_memome(evaluation=2, weights=(-0.5,) * 16))
+    e.receive_memome(good_memome(evaluation=1, weights=(0.5,) * 16))
+    e.receive_memome(good_memome(evaluation=2, weights=(-0.5,) * 16))
     c = e.next_candidate()
     assert c.kind is StepKind.SOCIAL
     assert np.allclose(c.weights, -0.5)  # LIFO: the last received
@@ -115,14 +146,14 @@ def test_new_individual_after_lifetime():
     e = engine(seed=2, evaluations=30, evolution={"enabled": True, "lifetime": 10, "mutation_rate": 0.0})
     first_weights = e.state.weights.copy()
     donor = (False,) * 7
-    assert e.receive_genome(good_genome(active_sensors=donor, fitness=1e4))
+    e.receive_genome(good_genome(active_sensors=donor, fitness=1e4))
     for _ in range(10):
         e.finish_evaluation(5.0)
     assert e.state.generation == 1 and e.state.age == 0
     assert len(e.genome_store) == 0                      # cleaned
     assert e.state.fitness is None and e.next_candidate().kind is StepKind.INITIAL
     assert not np.array_equal(e.state.weights, first_weights)
-    assert e.es.sigma == 1.0
+    assert e.learner.sigma == 1.0
     # crossover with the all-inactive winner can only switch sensors off
     assert not np.any(e.state.genome & ~np.array(e.next_candidate().genome))
     rec = e.finish_evaluation(1.0).record
@@ -157,12 +188,13 @@ def test_non_finite_fitness_is_refused():
     dict(sender=""),
 ])
 def test_hostile_memomes_are_rejected_counted_and_never_adopted(bad):
-    e = engine(learning={"reevaluation_rate": 0.0}, social={"rate": 1.0})
-    e.finish_evaluation(10.0)
-    assert not e.receive_memome(good_memome(**bad))
-    assert e.rejected_total == 1 and len(e.memome_store) == 0
-    assert e.next_candidate().kind is StepKind.INDIVIDUAL
-    assert e.finish_evaluation(1.0).record.rejected_messages == 1
+    a = agent(learning={"reevaluation_rate": 0.0}, social={"rate": 1.0})
+    a.finish_evaluation(10.0, 1.0)
+    assert a.receive(good_memome(stamp=1.0, **bad)) is Verdict.REJECTED
+    assert a.rejected_total == 1 and not a.inbox
+    assert a.finish_evaluation(1.0, 2.0).record.rejected_messages == 1
+    assert len(a.engine.memome_store) == 0
+    assert a.next_candidate().kind is StepKind.INDIVIDUAL
 
 
 @pytest.mark.parametrize("bad", [
@@ -172,9 +204,29 @@ def test_hostile_memomes_are_rejected_counted_and_never_adopted(bad):
     dict(sender="thymio_0"),
 ])
 def test_hostile_genomes_are_rejected(bad):
-    e = engine(evolution={"enabled": True})
-    assert not e.receive_genome(good_genome(**bad))
-    assert len(e.genome_store) == 0 and e.rejected_total == 1
+    a = agent(evolution={"enabled": True})
+    assert a.receive(good_genome(**bad)) is Verdict.REJECTED
+    a.finish_evaluation(1.0, 1.0)
+    assert len(a.engine.genome_store) == 0 and a.rejected_total == 1
+
+
+def test_good_broadcasts_wait_in_the_inbox_until_the_next_boundary():
+    a = agent(learning={"reevaluation_rate": 0.0}, social={"rate": 1.0})
+    a.finish_evaluation(10.0, 1.0)
+    assert a.receive(good_memome(stamp=1.0)) is Verdict.ACCEPTED
+    assert len(a.engine.memome_store) == 0 and len(a.inbox) == 1     # sent at this boundary
+    a.finish_evaluation(5.0, 2.0)
+    assert not a.inbox
+    assert a.next_candidate().kind is StepKind.SOCIAL
+
+
+def test_own_echo_is_skipped_not_counted():
+    a = agent()
+    own = good_memome(sender="thymio_0")
+    a.sent(own)
+    assert a.receive(own) is Verdict.ECHO
+    assert a.receive(own) is Verdict.REJECTED          # a second copy is a forgery
+    assert a.rejected_total == 1
 
 
 def test_same_seed_same_decisions_other_seed_differs():
@@ -191,3 +243,24 @@ def test_same_seed_same_decisions_other_seed_differs():
 
     assert trace(1) == trace(1)
     assert trace(1) != trace(2)
+
+
+@pytest.mark.parametrize("rule", ["none", "baldwinian", "lamarckian"])
+def test_inheritance_rule_decides_the_new_individuals_memome(rule):
+    e = engine(seed=3, evaluations=20, learning={"reevaluation_rate": 0.0}, social={"enabled": False},
+               evolution={"enabled": True, "lifetime": 5, "inheritance": rule})
+    born = e.state.weights.copy()
+    e.finish_evaluation(1.0)
+    for k in range(4):
+        learned = e.next_candidate().weights
+        e.finish_evaluation(10.0 + k)          # every challenger is better: it becomes the memome
+    assert e.state.generation == 1
+    child = e.state.weights
+    assert np.array_equal(child, e.state.inherited)
+    assert not np.array_equal(learned, born)
+    if rule == "baldwinian":
+        assert np.array_equal(child, born)                 # what the parent was born with
+    elif rule == "lamarckian":
+        assert np.array_equal(child, learned)              # what the parent learned
+    else:
+        assert not np.array_equal(child, born) and not np.array_equal(child, learned)   # fresh

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from thymio_adapt.config import ExperimentConfig
-from thymio_adapt.controller import Controllers
-from thymio_adapt.evaluation import EvaluationCycle
-from thymio_adapt.tasks import ObstacleAvoidance
+from thymio_adapt.controllers.perceptron import Controllers
+from thymio_adapt.running.evaluation import EvaluationCycle
+from thymio_adapt.tasks.obstacle_avoidance import ObstacleAvoidance
 
 CFG = ExperimentConfig()
 

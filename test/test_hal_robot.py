@@ -9,17 +9,10 @@ running: the process ends, it never hangs).
 
 from __future__ import annotations
 
-import os
-import random
-
-# DDS traffic of this module stays on the loopback interface, on a domain of its own; this must
-# happen before rclpy is imported. The HAL subprocesses get the same environment.
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.pop("ROS_LOCALHOST_ONLY", None)  # deprecated in Jazzy, conflicts with the above
-os.environ.pop("ROS_STATIC_PEERS", None)
-os.environ["ROS_DOMAIN_ID"] = str(random.randint(100, 199))
-
+# DDS traffic stays on the loopback interface, on the session's own domain (conftest.py); the HAL
+# subprocesses get the same environment.
 import math  # noqa: E402
+import os  # noqa: E402
 import signal  # noqa: E402
 import socket  # noqa: E402
 import subprocess  # noqa: E402
@@ -37,7 +30,7 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from sensor_msgs.msg import Range  # noqa: E402
 from thymio_adapt_msgs.msg import Proximity, WheelTargets  # noqa: E402
 
-from thymio_adapt.hal.fake_thymio import FakeThymio  # noqa: E402
+from thymio_adapt.hardware.fake_thymio import FakeThymio  # noqa: E402
 from thymio_adapt.ros import topics  # noqa: E402
 from thymio_adapt.ros.hal_node import EXIT_ROBOT_LOST, raw_to_range  # noqa: E402
 
@@ -128,7 +121,7 @@ class Probe:
         self.center: list[Range] = []
         self.node.create_subscription(Proximity, f"{NS}/{topics.PROXIMITY_RAW}",
                                       lambda m: self.raw.append((time.monotonic(), m)), topics.CONTROL_QOS)
-        self.node.create_subscription(Range, f"{NS}/{topics.PROXIMITY['center']}", self.center.append,
+        self.node.create_subscription(Range, f"{NS}/{topics.proximity_topic('center')}", self.center.append,
                                       topics.SENSOR_QOS)
         self.targets_pub = self.node.create_publisher(WheelTargets, f"{NS}/{topics.WHEEL_TARGETS}",
                                                       topics.CONTROL_QOS)

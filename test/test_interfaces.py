@@ -7,17 +7,10 @@ process, and that rclpy's CDR bytes and rosbags' agree (rosbags reads and writes
 Skipped as a whole only when thymio_adapt_msgs is not installed (``pip install ./msg_defs``).
 """
 
-import os
-import random
-
-# DDS traffic of this module stays on the loopback interface, on a domain of its own. This must
-# happen before rclpy (and so the rmw) is imported and initialised.
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.pop("ROS_LOCALHOST_ONLY", None)  # deprecated in Jazzy, conflicts with the above
-os.environ.pop("ROS_STATIC_PEERS", None)
-os.environ["ROS_DOMAIN_ID"] = str(random.randint(100, 200))
-
+# DDS traffic stays on the loopback interface, on a domain of its own: conftest.py sets that up
+# before rclpy is imported.
 import dataclasses  # noqa: E402
+import os  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
 import sys  # noqa: E402
@@ -265,16 +258,6 @@ def test_type_hash_matches_rosbags(typestore, name):
 
 
 # --------------------------------------------------------------------------- DDS
-
-
-@pytest.fixture
-def ros_context():
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(os.environ["ROS_DOMAIN_ID"]))
-    try:
-        yield context
-    finally:
-        rclpy.shutdown(context=context)
 
 
 def test_genome_over_dds(ros_context):

@@ -3,11 +3,19 @@
 import numpy as np
 import pytest
 
-from thymio_adapt import genome as gen
-from thymio_adapt.config import LearningConfig
-from thymio_adapt.learning import OnePlusOneES
-from thymio_adapt.memome import MemomeStore, random_memome, recombine, used_weights
+from thymio_adapt.adapt import genome as gen
+from thymio_adapt.adapt.learners.es import ESLearnerConfig as LearningConfig
+from thymio_adapt.adapt.learners.es import OnePlusOneES
+from thymio_adapt.adapt.memome import (
+    MemomeStore,
+    PerceptronMemomeSpace,
+    random_memome,
+    recombine,
+    used_weights,
+)
 from thymio_adapt.records import MemomeBroadcast
+
+SPACE = PerceptronMemomeSpace(7, 4.0)
 
 
 def memome(i, sender="thymio_1"):
@@ -16,7 +24,7 @@ def memome(i, sender="thymio_1"):
 
 # -- (1+1)-ES ----------------------------------------------------------------------------------
 def test_sigma_doubles_on_failure_and_caps_at_max():
-    es = OnePlusOneES(LearningConfig(), weight_range=4.0)
+    es = OnePlusOneES(LearningConfig(), SPACE)
     assert es.sigma == 1.0
     seen = []
     for _ in range(5):
@@ -26,7 +34,7 @@ def test_sigma_doubles_on_failure_and_caps_at_max():
 
 
 def test_sigma_resets_to_min_on_success():
-    es = OnePlusOneES(LearningConfig(), weight_range=4.0)
+    es = OnePlusOneES(LearningConfig(), SPACE)
     es.tell(False)
     es.tell(True)
     assert es.sigma == 0.01
@@ -36,7 +44,7 @@ def test_sigma_resets_to_min_on_success():
 
 def test_mutation_stays_in_range_and_spares_unused_weights():
     rng = np.random.default_rng(1)
-    es = OnePlusOneES(LearningConfig(sigma_initial=4.0), weight_range=4.0)
+    es = OnePlusOneES(LearningConfig(sigma_initial=4.0), SPACE)
     genome = np.array([1, 0, 1, 0, 1, 0, 0], dtype=bool)
     w = random_memome(rng, 4.0)
     child = es.mutate(w, genome, rng)

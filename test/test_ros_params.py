@@ -1,14 +1,9 @@
 """Engine parameters as ROS parameters: ranges, the shipped ros__parameters file, bad values."""
 
-import os
 import py_compile
-import random
 from pathlib import Path
 
 import pytest
-
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.setdefault("ROS_DOMAIN_ID", str(random.randrange(100, 200)))
 
 rclpy = pytest.importorskip("rclpy")
 pytest.importorskip("thymio_adapt_msgs.msg")
@@ -19,18 +14,15 @@ from rclpy.parameter import Parameter  # noqa: E402
 from thymio_adapt.config import ConfigError  # noqa: E402
 from thymio_adapt.ros.engine_node import EngineNode  # noqa: E402
 from thymio_adapt.ros.params import params_yaml  # noqa: E402
-from thymio_adapt.study import expand  # noqa: E402
+from thymio_adapt.running.study import expand  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "config" / "ros" / "seed000_learning_sl75.params.yaml"
 
 
 @pytest.fixture
-def context():
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.shutdown(context=ctx)
+def context(ros_context):
+    return ros_context
 
 
 def test_every_parameter_is_declared_with_its_range(context):
@@ -52,7 +44,7 @@ def test_shipped_ros_parameters_file_loads_into_a_node_and_matches_the_experimen
     node = EngineNode(context=context, cli_args=["--ros-args", "--params-file", str(SHIPPED)])
     try:
         assert node.cfg == expected
-        assert node.engine.cfg.social.threshold == 0.75
+        assert node.engine.parts.social.cfg.threshold == 0.75
     finally:
         node.destroy_node()
 

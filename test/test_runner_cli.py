@@ -6,11 +6,11 @@ import sys
 
 import pytest
 
-from thymio_adapt.bagio import read_run
+from thymio_adapt.bags.bagio import read_run
 from thymio_adapt.cli import main
 from thymio_adapt.config import config_from_dict
 from thymio_adapt.records import StepKind
-from thymio_adapt.runner import run_swarm
+from thymio_adapt.running.runner import run_swarm
 
 SMALL = ["--evaluations", "4", "--set", "robots=3", "--quiet"]
 

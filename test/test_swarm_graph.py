@@ -5,7 +5,6 @@ Each test runs the real arena, robot and supervisor processes in a ROS domain of
 
 import math
 import os
-import random
 import re
 import signal
 import subprocess
@@ -14,9 +13,7 @@ import threading
 import time
 
 import pytest
-
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.pop("ROS_LOCALHOST_ONLY", None)
+from conftest import new_domain, small_config
 
 rclpy = pytest.importorskip("rclpy")
 msgs = pytest.importorskip("thymio_adapt_msgs.msg")
@@ -24,25 +21,9 @@ msgs = pytest.importorskip("thymio_adapt_msgs.msg")
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 
 from thymio_adapt.analysis import analyze  # noqa: E402
-from thymio_adapt.bagio import read_run  # noqa: E402
-from thymio_adapt.config import config_from_dict  # noqa: E402
+from thymio_adapt.bags.bagio import read_run  # noqa: E402
 from thymio_adapt.ros.launcher import run_graph  # noqa: E402
-from thymio_adapt.runner import run_swarm  # noqa: E402
-
-_domains = random.Random(os.getpid()).sample(range(100, 200), 20)
-
-
-def new_domain() -> int:
-    return _domains.pop()
-
-
-def small_config(**kw):
-    base = dict(name="graph_test", robots=3, evaluations=6, seed=11,
-                social={"enabled": True, "threshold": 0.0},
-                evolution={"enabled": True, "lifetime": 3})
-    base.update(kw)
-    return config_from_dict(base)
-
+from thymio_adapt.running.runner import run_swarm  # noqa: E402
 
 def fitness_sequence(records):
     return [(r.robot, r.evaluation, r.generation, int(r.step_kind), r.fitness, r.current_fitness)

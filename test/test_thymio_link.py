@@ -14,8 +14,8 @@ import pytest
 
 pytest.importorskip("thymiodirect", reason="the robot link needs thymiodirect (pip install thymiodirect)")
 
-from thymio_adapt.hal.fake_thymio import FakeThymio  # noqa: E402
-from thymio_adapt.hal.thymio_link import (  # noqa: E402
+from thymio_adapt.hardware.fake_thymio import FakeThymio  # noqa: E402
+from thymio_adapt.hardware.thymio_link import (  # noqa: E402
     KINDS,
     RobotUnavailable,
     ThymioLink,

@@ -6,8 +6,8 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from thymio_adapt.config import WorldConfig
-from thymio_adapt.records import SENSOR_NAMES
+from thymio_adapt.config import ConfigError, config_from_dict
+from thymio_adapt.robots.thymio import BODY_OFFSET, BODY_RADIUS, SENSOR_NAMES, SENSOR_POSES, WHEEL_AXIS
 from thymio_adapt.world import (
     PyBulletWorld,
     WorldBackend,
@@ -16,13 +16,8 @@ from thymio_adapt.world import (
     seed000_arena,
 )
 from thymio_adapt.world.ir_model import ir_value
-from thymio_adapt.world.pybullet_world import (
-    BODY_OFFSET,
-    BODY_RADIUS,
-    BODY_Z,
-    SENSOR_POSES,
-    WHEEL_AXIS,
-)
+from thymio_adapt.world.pybullet_world import BODY_Z
+from thymio_adapt.world.sections import PyBulletWorldConfig as WorldConfig
 
 DT = 0.05
 UNITS_PER_MPS = 2930.0  # 1 mm/s ≈ 2.93 Thymio units
@@ -286,11 +281,12 @@ def test_bad_construction_rejected():
     with pytest.raises(ValueError):
         PyBulletWorld(0, DT, np.random.default_rng(0))
     with pytest.raises(ValueError):
-        PyBulletWorld(2, DT, np.random.default_rng(0), sensing="sonar")
-    with pytest.raises(ValueError):
         PyBulletWorld(2, DT, np.random.default_rng(0), start_poses=np.zeros((3, 3)))
-    with pytest.raises(ValueError):
-        PyBulletWorld(2, DT, np.random.default_rng(0), body_shape="cube")
+    # the world's own fields are validated once, by its config section, not by the world again
+    with pytest.raises(ConfigError, match="world.sensing"):
+        config_from_dict({"world": {"sensing": "sonar"}})
+    with pytest.raises(ConfigError, match="world.body_shape"):
+        config_from_dict({"world": {"body_shape": "cube"}})
 
 
 # ---------------------------------------------------------------- IR sensing

@@ -1,23 +1,23 @@
-"""ROS-free records exchanged by robots and logged per evaluation.
+"""ROS-free records exchanged by robots and logged per evaluation (the swarm's vocabulary).
 
 They mirror the interface files in ``msg_defs/msg`` field by field, so the in-process runner,
-the ROS nodes and the bag writer all speak the same data.
+the ROS nodes and the bag writer all speak the same data; conversion to and from messages is in
+:mod:`thymio_adapt.bags.convert`. Sequences (active sensors, weights) have whatever length the
+robot and its controller give them; the seed-000 Thymio shape below is for analysis of its bags.
+
+May import the standard library and :mod:`thymio_adapt.robots` only.
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from enum import IntEnum
 
-import numpy as np
+from .robots.thymio import SENSOR_NAMES
 
-#: Thymio ``prox.horizontal`` order; genome bit i switches sensor i.
-SENSOR_NAMES: tuple[str, ...] = (
-    "left", "center_left", "center", "center_right", "right", "rear_left", "rear_right",
-)
+#: The seed-000 Thymio's sensors (genome bit i switches sensor i) and perceptron size
+#: (7 sensor weights + 1 bias per motor, left motor first).
 N_SENSORS = len(SENSOR_NAMES)
-#: 7 sensor weights + 1 bias per motor, left motor first.
 N_WEIGHTS = 2 * (N_SENSORS + 1)
 
 
@@ -66,78 +66,11 @@ class FitnessRecord:
     max_fitness: float
     rejected_messages: int = 0
     stamp: float = 0.0
+    #: social step: the robot whose memome was recombined and its evaluation ("" / -1 otherwise)
+    source_robot: str = ""
+    source_evaluation: int = -1
 
     @property
     def normalized(self) -> float:
         """Current-memome fitness divided by the theoretical maximum (the seed's y-axis)."""
         return self.current_fitness / self.max_fitness
-
-
-_FROM_MESSAGE = {
-    "str": str, "int": int, "float": float, "bool": bool,
-    "tuple[bool, ...]": lambda v: tuple(bool(b) for b in v),
-    "tuple[float, ...]": lambda v: tuple(float(x) for x in v),
-    "StepKind": lambda v: StepKind(int(v)),
-}
-
-
-def message_fields(rec, sequence=list) -> dict:
-    """A record's fields (all but ``stamp``) as keyword arguments for its message type; arrays
-    are built with ``sequence`` (lists for rclpy, numpy arrays for rosbags)."""
-    out = {}
-    for f in fields(rec):
-        if f.name == "stamp":
-            continue
-        value = getattr(rec, f.name)
-        if f.type == "tuple[bool, ...]":
-            value = sequence([bool(b) for b in value])
-        elif f.type == "tuple[float, ...]":
-            value = sequence([float(x) for x in value])
-        elif f.type == "StepKind":
-            value = int(value)
-        out[f.name] = value
-    return out
-
-
-def record_from_message(cls, msg, stamp: float):
-    """The record of type ``cls`` that a (rclpy or rosbags) message holds."""
-    return cls(stamp=stamp, **{f.name: _FROM_MESSAGE[f.type](getattr(msg, f.name))
-                               for f in fields(cls) if f.name != "stamp"})
-
-
-class RejectedMessage(ValueError):
-    """A broadcast from another robot that must not reach a store."""
-
-
-def _check_common(msg, own_name: str) -> None:
-    if not isinstance(msg.sender, str) or not msg.sender:
-        raise RejectedMessage("empty sender")
-    if msg.sender == own_name:
-        raise RejectedMessage(f"sender {msg.sender!r} is this robot")
-    if len(msg.active_sensors) != N_SENSORS:
-        raise RejectedMessage(f"active_sensors has {len(msg.active_sensors)} entries, expected {N_SENSORS}")
-    if not all(isinstance(b, (bool, np.bool_)) for b in msg.active_sensors):
-        raise RejectedMessage("active_sensors must be booleans")
-    if not isinstance(msg.fitness, (int, float)) or not math.isfinite(msg.fitness):
-        raise RejectedMessage(f"fitness {msg.fitness!r} is not a finite number")
-
-
-def validate_genome(msg: GenomeBroadcast, own_name: str, max_fitness: float) -> None:
-    """Raise RejectedMessage unless ``msg`` is a well-formed genome from another robot."""
-    _check_common(msg, own_name)
-    if abs(msg.fitness) > 2 * max_fitness:
-        raise RejectedMessage(f"fitness {msg.fitness} outside ±{2 * max_fitness}")
-
-
-def validate_memome(msg: MemomeBroadcast, own_name: str, weight_range: float, max_fitness: float) -> None:
-    """Raise RejectedMessage unless ``msg`` is a well-formed memome from another robot."""
-    _check_common(msg, own_name)
-    if abs(msg.fitness) > 2 * max_fitness:
-        raise RejectedMessage(f"fitness {msg.fitness} outside ±{2 * max_fitness}")
-    if len(msg.weights) != N_WEIGHTS:
-        raise RejectedMessage(f"weights has {len(msg.weights)} entries, expected {N_WEIGHTS}")
-    w = np.asarray(msg.weights, dtype=float)
-    if not np.all(np.isfinite(w)):
-        raise RejectedMessage("weights contain NaN or infinity")
-    if np.any(np.abs(w) > weight_range):
-        raise RejectedMessage(f"weights outside [-{weight_range}, {weight_range}]")

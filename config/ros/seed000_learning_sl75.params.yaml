@@ -6,6 +6,7 @@
     evaluations: 200
     seed: 0
     repetitions: 10
+    robot: thymio
     timing:
       control_period: 0.05
       recovery_steps: 30
@@ -15,12 +16,14 @@
       weight_range: 4.0
       sensor_offset: 2250.0
       sensor_scale: 2250.0
+      type: perceptron
     learning:
       sigma_initial: 1.0
       sigma_min: 0.01
       sigma_max: 4.0
       reevaluation_rate: 0.2
       reevaluation_weight: 0.8
+      type: es
     social:
       enabled: true
       rate: 0.3
@@ -33,6 +36,8 @@
       tournament_size: 2
       mutation_rate: 0.05
       store_size: 5
+      genome: sensor_mask
+      inheritance: none
     task:
       name: obstacle_avoidance
       max_fitness: 105000.0

@@ -17,3 +17,5 @@ bool accepted              # challenger replaced the current memome (false for I
 float64 sigma              # ES mutation step size after the update
 float64 max_fitness        # theoretical maximum, for normalisation
 uint32 rejected_messages   # broadcasts this robot has rejected so far (malformed or hostile)
+string source_robot        # SOCIAL: the robot whose memome was recombined (empty otherwise)
+int32 source_evaluation    # SOCIAL: that robot's evaluation the memome was sent after (-1 otherwise)

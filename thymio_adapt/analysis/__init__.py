@@ -3,7 +3,8 @@
 
 Modules: :mod:`.load` (find/read/group bags), :mod:`.metrics` (per-run measures),
 :mod:`.stats` (t confidence intervals, Welch's test, linear fit), :mod:`.summary` (per-variant
-statistics, summary.json), :mod:`.figures` (PNG figures).
+statistics, summary.json), :mod:`.figures` (PNG figures), :mod:`.sources` (who learned from whom:
+the source matrix per variant, ``max_source_share``, the ``sources`` figure).
 """
 
 from __future__ import annotations
@@ -14,8 +15,18 @@ from typing import Any, Iterable
 
 from .load import AnalysisError, LoadResult, lifetime, load_runs
 from .metrics import RunMetrics, active_count, agreement, run_metrics
+from .sources import plot_sources, variant_sources
 from .stats import mean_ci
 from .summary import build_summary, write_summary
+
+
+def _provenance(loaded) -> dict[str, Any]:
+    """Who made this summary (this process) and the results (each bag's recorded provenance)."""
+    from ..bags.bagio import bag_provenance
+    from ..provenance import provenance
+
+    runs = {str(run.path): bag_provenance(run.path) for rs in loaded.variants.values() for run in rs}
+    return {"analysis": provenance(), "runs": runs}
 
 
 def analyze(dirs: Iterable[str | Path] | str | Path, out_dir: str | Path) -> dict[str, Any]:
@@ -31,6 +42,7 @@ def analyze(dirs: Iterable[str | Path] | str | Path, out_dir: str | Path) -> dic
     skipped = list(loaded.skipped)
     per_variant: dict[str, list[RunMetrics]] = {}
     lifetimes: dict[str, int | None] = {}
+    records: dict[str, list] = {}   # per variant, the fitness records of each run (for .sources)
     for name, runs in loaded.variants.items():
         for run in runs:
             try:
@@ -40,13 +52,22 @@ def analyze(dirs: Iterable[str | Path] | str | Path, out_dir: str | Path) -> dic
                 skipped.append({"path": str(run.path), "error": str(exc)})
                 continue
             per_variant.setdefault(name, []).append(metrics)
+            records.setdefault(name, []).append(run.fitness)
             lifetimes.setdefault(name, lifetime(run.config))
     if not per_variant:
         raise AnalysisError("no bag holds usable fitness records: " + "; ".join(s["error"] for s in skipped))
     summary = build_summary(per_variant, lifetimes, skipped)
+    for name, runs_records in records.items():   # who learned from whom (issue 7)
+        src = variant_sources(runs_records)
+        summary["variants"][name]["sources"] = src
+        summary["variants"][name]["max_source_share"] = src["max_source_share"]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    summary["provenance"] = _provenance(loaded)
     summary["figures"] = draw_all(summary["variants"], out)
+    sources_figure = plot_sources(summary["variants"], out / "sources")
+    if sources_figure is not None:
+        summary["figures"] += [p.name for p in sources_figure]
     write_summary(summary, out)
     return summary
 

@@ -1,12 +1,17 @@
-"""Figures (PNG, matplotlib Agg) drawn from the per-variant summary data (see summary.py).
+"""Figures drawn from the per-variant summary data (see summary.py), each written as a 300 dpi PNG
+and an SVG at paper width (7 in), legends with the variants' readable labels (``label``).
 
 x axes: evaluations are shown 1-based ("evaluations done": index k is drawn at k + 1), and so are
-generations (generation 0 is drawn at 1). Bands are 90 % t-intervals; none is drawn where a
-variant has a single repetition.
+generations (generation 0 is drawn at 1). Bands are 90 % t-intervals clipped to the metric's
+range; none is drawn where a variant has a single repetition. Output is deterministic (no dates,
+fixed SVG ids), so the same summary gives the same files.
+
+May import numpy, matplotlib and thymio_adapt.analysis / thymio_adapt.records.
 """
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +23,46 @@ import numpy as np  # noqa: E402
 
 from ..records import N_SENSORS  # noqa: E402
 
-DPI = 120
+DPI = 300
+WIDTH_IN = 7.0  # two-column paper width
+FORMATS = ("png", "svg")
+_RC = {"svg.hashsalt": "thymio_adapt", "svg.fonttype": "path", "font.size": 8.0,
+       "axes.titlesize": 8.5, "legend.fontsize": 7.0}
+
+
+def _label(name: str, v: dict[str, Any]) -> str:
+    return f"{v.get('label') or name} (n={v['n']})"
+
+
+def styled(func):
+    """Run a figure function with the paper style (font sizes, deterministic SVG)."""
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        with plt.rc_context(_RC):
+            return func(*args, **kwargs)
+    return wrapper
+
+
+def _new(nrows: int = 1, ncols: int = 1, height: float = 3.2, **kw):
+    return plt.subplots(nrows, ncols, figsize=(WIDTH_IN, height), **kw)
+
+
+def save_figure(fig, path: str | Path, formats: tuple[str, ...] = FORMATS, tight: bool = True) -> list[Path]:
+    """Write ``fig`` as ``path`` with each suffix in ``formats`` (PNG at :data:`DPI`); closes it.
+    Metadata carries no date or software version, so equal figures give equal files.
+    ``tight=False`` keeps the figure's own layout (e.g. one with a shared colour bar)."""
+    base = Path(path).with_suffix("")
+    written = []
+    with plt.rc_context(_RC):
+        if tight:
+            fig.tight_layout()
+        for fmt in formats:
+            out = base.with_suffix("." + fmt)
+            meta = {"Software": None} if fmt == "png" else {"Date": None, "Creator": None}
+            fig.savefig(out, dpi=DPI, metadata=meta)
+            written.append(out)
+    plt.close(fig)
+    return written
 
 
 def _colors(names: list[str]) -> dict[str, Any]:
@@ -36,11 +80,8 @@ def _band(ci_pairs) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=DPI, metadata={"Software": None})
-    plt.close(fig)
-    return path
+def _save(fig, path: Path) -> list[Path]:
+    return save_figure(fig, path)
 
 
 def _line_with_band(ax, x, y, lo, hi, color, label: str, fmt: str, **kw) -> None:
@@ -50,26 +91,28 @@ def _line_with_band(ax, x, y, lo, hi, color, label: str, fmt: str, **kw) -> None
         ax.fill_between(x, lo, hi, color=color, alpha=0.2, lw=0)
 
 
-def _finish_fitness_axes(fig, ax, path: Path, xlabel: str, title: str) -> Path:
+def _finish_fitness_axes(fig, ax, path: Path, xlabel: str, title: str) -> list[Path]:
     ax.set_xlabel(xlabel)
     ax.set_ylabel("fitness / max fitness")
+    ax.set_ylim(0.0, 1.02)
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right", fontsize="small")
     return _save(fig, path)
 
 
-def plot_fitness(variants: dict[str, dict[str, Any]], path: Path) -> Path | None:
+@styled
+def plot_fitness(variants: dict[str, dict[str, Any]], path: Path) -> list[Path] | None:
     """Normalised fitness over evaluations, one line per variant (seed figs. 6–8)."""
     names = [n for n in sorted(variants) if variants[n]["evaluations"]]
     if not names:
         return None
     colors = _colors(list(variants))
-    fig, ax = plt.subplots(figsize=(8, 5))
+    fig, ax = _new()
     for name in names:
         v = variants[name]
         _line_with_band(ax, np.array(v["evaluations"]) + 1, _arr(v["mean_curve"]), _arr(v["curve_ci90_low"]),
-                        _arr(v["curve_ci90_high"]), colors[name], f"{name} (n={v['n']})", "-", lw=1.5)
+                        _arr(v["curve_ci90_high"]), colors[name], _label(name, v), "-", lw=1.2)
     lifetimes = {variants[n]["lifetime"] for n in names if variants[n]["evolution"] and variants[n]["lifetime"]}
     if len(lifetimes) == 1:
         life = lifetimes.pop()
@@ -84,29 +127,35 @@ def _evolution_names(variants) -> list[str]:
     return [n for n in sorted(variants) if variants[n]["evolution"] and variants[n]["generations"]]
 
 
-def plot_generation_fitness(variants: dict[str, dict[str, Any]], path: Path) -> Path | None:
+@styled
+def plot_generation_fitness(variants: dict[str, dict[str, Any]], path: Path) -> list[Path] | None:
     """Average population fitness at the end of each generation (seed fig. 9)."""
     names = _evolution_names(variants)
     if not names:
         return None
     colors = _colors(list(variants))
-    fig, ax = plt.subplots(figsize=(8, 5))
+    fig, ax = _new()
     for name in names:
         v = variants[name]
         _line_with_band(ax, np.array(v["generations"]) + 1, _arr(v["generation_fitness_mean"]),
-                        *_band(v["generation_fitness_ci90"]), colors[name], f"{name} (n={v['n']})", "o-")
+                        *_band(v["generation_fitness_ci90"]), colors[name], _label(name, v), "o-", ms=3)
     ax.xaxis.get_major_locator().set_params(integer=True)
     return _finish_fitness_axes(fig, ax, path, "generation",
                                 "Average population fitness at the end of a generation (band: 90 % CI over repetitions)")
 
 
-def _per_variant_panels(variants, path: Path, key: str, ylabel: str, title: str, ci_note: str) -> Path | None:
+def _per_variant_panels(variants, path: Path, key: str, ylabel: str, title: str, ci_note: str) -> list[Path] | None:
     names = _evolution_names(variants)
     if not names:
         return None
     colors = _colors(list(variants))
-    fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names), 4.2), sharey=True, squeeze=False)
-    for ax, name in zip(axes[0], names):
+    ncols = min(len(names), 2)
+    nrows = -(-len(names) // ncols)
+    fig, axes = _new(nrows, ncols, height=2.6 * nrows + 0.4, sharey=True, squeeze=False)
+    flat = list(axes.ravel())
+    for ax in flat[len(names):]:
+        ax.set_visible(False)
+    for ax, name in zip(flat, names):
         v = variants[name]
         gens = np.array(v["generations"], dtype=float)
         x = gens + 1
@@ -119,20 +168,24 @@ def _per_variant_panels(variants, path: Path, key: str, ylabel: str, title: str,
             ax.plot(x, y, "o", color=colors[name], label="mean")
         fit = v[f"{key}_fit"]
         if fit["slope"] is not None:
+            p = fit.get("p_value")
+            ptxt = "p n/a" if p is None else (f"p = {p:.2g}" if p >= 1e-4 else "p < 0.0001")
             ax.plot(x, fit["slope"] * gens + fit["intercept"], "--", color="0.3",
-                    label=f"least squares (slope {fit['slope']:+.2f}/gen)")
-        ax.set_title(f"{name}\n(n={v['n']} runs, {ci_note})", fontsize="small")
+                    label=f"linear trend {fit['slope']:+.2f}/gen, {ptxt}")
+        ax.set_title(f"{v.get('label') or name}\n(n={v['n']} runs, {ci_note})")
         ax.set_xlabel("generation")
         ax.set_ylim(-0.2, N_SENSORS + 0.2)
         ax.xaxis.get_major_locator().set_params(integer=True)
         ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize="small")
-    axes[0][0].set_ylabel(ylabel)
+        ax.legend(loc="lower left")
+    for row in axes:
+        row[0].set_ylabel(ylabel)
     fig.suptitle(title)
     return _save(fig, path)
 
 
-def plot_active_sensors(variants: dict[str, dict[str, Any]], path: Path) -> Path | None:
+@styled
+def plot_active_sensors(variants: dict[str, dict[str, Any]], path: Path) -> list[Path] | None:
     """Active sensors per individual at the end of each generation (seed fig. 10, top row)."""
     return _per_variant_panels(
         variants, path, "active_sensors", "active sensors per individual",
@@ -140,7 +193,8 @@ def plot_active_sensors(variants: dict[str, dict[str, Any]], path: Path) -> Path
     )
 
 
-def plot_agreement(variants: dict[str, dict[str, Any]], path: Path) -> Path | None:
+@styled
+def plot_agreement(variants: dict[str, dict[str, Any]], path: Path) -> list[Path] | None:
     """Level of agreement per generation (seed fig. 10, bottom row)."""
     return _per_variant_panels(
         variants, path, "agreement", "level of agreement (sensors, of 7)",
@@ -149,15 +203,16 @@ def plot_agreement(variants: dict[str, dict[str, Any]], path: Path) -> Path | No
 
 
 def draw_all(variants: dict[str, dict[str, Any]], out_dir: str | Path) -> list[str]:
-    """Draw every figure that applies; returns the written file names."""
+    """Draw every figure that applies; returns the written file names (PNG and SVG of each)."""
     out = Path(out_dir)
-    written = []
-    for fname, func in (
-        ("fitness.png", plot_fitness),
-        ("generation_fitness.png", plot_generation_fitness),
-        ("active_sensors.png", plot_active_sensors),
-        ("agreement.png", plot_agreement),
+    written: list[str] = []
+    for stem, func in (
+        ("fitness", plot_fitness),
+        ("generation_fitness", plot_generation_fitness),
+        ("active_sensors", plot_active_sensors),
+        ("agreement", plot_agreement),
     ):
-        if func(variants, out / fname) is not None:
-            written.append(fname)
+        paths = func(variants, out / stem)
+        if paths is not None:
+            written += [p.name for p in paths]
     return written

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
 
-from ..bagio import BagReadError, RunData, find_bags, read_run
+from ..bags.bagio import BagReadError, RunData, find_bags, read_run
 from ..config import ExperimentConfig
 
 

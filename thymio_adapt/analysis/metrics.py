@@ -16,7 +16,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..bagio import RunData, natural_key
+from ..bags.bagio import RunData, natural_key
 from ..config import ExperimentConfig
 from ..records import FitnessRecord, StepKind
 from .load import evolution_enabled, expected_robots, lifetime, variant_name

@@ -2,6 +2,11 @@
 
 All numbers are plain JSON types; NaN/undefined values (e.g. a CI from one repetition) are
 ``null``. Keys are sorted when written, so the same bags always give a byte-identical file.
+
+Confidence bands are t-intervals clipped to each metric's range (:data:`METRICS`); pairwise
+Welch tests of the final fitness are corrected for multiple comparisons (Holm by default, or
+Benjamini–Hochberg) and a variant is called ``better`` only when its corrected p < ``ALPHA``;
+trends over generations come from ``scipy.stats.linregress`` with their p-values.
 """
 
 from __future__ import annotations
@@ -14,12 +19,21 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..records import StepKind
+from ..records import N_SENSORS, StepKind
+from .labels import unique_labels
 from .metrics import RunMetrics
-from .stats import linear_fit, mean_ci, mean_ci_columns, welch_test
+from .stats import CORRECTIONS, Correction, Metric, adjust_pvalues, mean_ci, mean_ci_columns, trend, welch_test
 
 LEVEL = 0.9
-SCHEMA_VERSION = 1
+ALPHA = 0.05
+SCHEMA_VERSION = 2
+
+#: The range of every summarised quantity; bands are clipped to it.
+METRICS: dict[str, Metric] = {
+    "fitness": Metric("fitness", -1.0, 1.0, "current_fitness / max_fitness (backwards driving scores below 0)"),
+    "active_sensors": Metric("active_sensors", 0.0, float(N_SENSORS), "active sensors per individual"),
+    "agreement": Metric("agreement", 0.0, float(N_SENSORS), "sensors with the same status on all robots"),
+}
 
 
 def num(x) -> float | None:
@@ -35,9 +49,20 @@ def _ci_pair(low, high) -> list[float] | None:
     return None if lo is None or hi is None else [lo, hi]
 
 
-def _fit(x: Sequence[float], y: Sequence[float]) -> dict[str, float | None]:
-    slope, intercept = linear_fit(x, y)
-    return {"slope": num(slope), "intercept": num(intercept)}
+def _fit(x: Sequence[float], y: Sequence[float]) -> dict[str, Any]:
+    """Linear trend over generations: slope, intercept, r, p-value of slope = 0, and the verdict
+    ("rises"/"falls" only when p < ALPHA)."""
+    t = trend(x, y)
+    return {
+        "slope": num(t.slope),
+        "intercept": num(t.intercept),
+        "r": num(t.r),
+        "p_value": num(t.p_value),
+        "stderr": num(t.stderr),
+        "n": t.n,
+        "direction": t.direction(ALPHA),
+        "method": "scipy.stats.linregress (two-sided t-test of slope = 0)",
+    }
 
 
 def variant_summary(runs: list[RunMetrics], lifetime: int | None = None) -> dict[str, Any]:
@@ -49,14 +74,15 @@ def variant_summary(runs: list[RunMetrics], lifetime: int | None = None) -> dict
     if not runs:
         raise ValueError("variant without runs")
     n = len(runs)
+    fit_b = METRICS["fitness"].bounds
     finals = [r.final_fitness for r in runs]
-    fmean, flo, fhi = mean_ci(finals, LEVEL)
+    fmean, flo, fhi = mean_ci(finals, LEVEL, fit_b)
 
     evals = sorted(set.intersection(*(set(r.evaluations) for r in runs)))
     if evals:
         lookups = [dict(zip(r.evaluations, r.curve)) for r in runs]
         mat = np.array([[lk[k] for k in evals] for lk in lookups])
-        cmean, clo, chi = mean_ci_columns(mat, LEVEL)
+        cmean, clo, chi = mean_ci_columns(mat, LEVEL, fit_b)
     else:
         cmean = clo = chi = np.array([])
 
@@ -88,18 +114,18 @@ def variant_summary(runs: list[RunMetrics], lifetime: int | None = None) -> dict
     ag_y: list[float] = []
     for g in gens:
         idx = [r.generations.index(g) for r in runs]
-        m, lo, hi = mean_ci([r.generation_fitness[i] for r, i in zip(runs, idx)], LEVEL)
+        m, lo, hi = mean_ci([r.generation_fitness[i] for r, i in zip(runs, idx)], LEVEL, fit_b)
         gf_mean.append(num(m))
         gf_ci.append(_ci_pair(lo, hi))
         counts = [c for r, i in zip(runs, idx) for c in r.active_sensors[i]]
-        m, lo, hi = mean_ci(counts, LEVEL)
+        m, lo, hi = mean_ci(counts, LEVEL, METRICS["active_sensors"].bounds)
         as_mean.append(num(m))
         as_ci.append(_ci_pair(lo, hi))
         as_n.append(len(counts))
         as_x += [g] * len(counts)
         as_y += counts
         agr = [r.agreement[i] for r, i in zip(runs, idx)]
-        m, lo, hi = mean_ci(agr, LEVEL)
+        m, lo, hi = mean_ci(agr, LEVEL, METRICS["agreement"].bounds)
         ag_mean.append(num(m))
         ag_ci.append(_ci_pair(lo, hi))
         ag_x += [g] * len(agr)
@@ -134,9 +160,12 @@ def variant_summary(runs: list[RunMetrics], lifetime: int | None = None) -> dict
     return out
 
 
-def comparisons(variants: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
+def comparisons(variants: dict[str, dict[str, Any]], correction: Correction = "holm") -> list[dict[str, Any]]:
     """Every pair of variants (names in sorted order): means, difference, Welch's t and p-value
-    of the final fitness (null unless both have n >= 2)."""
+    of the final fitness (null unless both have n >= 2), the p-value corrected over the family of
+    all pairs that could be tested (``correction``: holm or bh), and ``better``: the variant with
+    the higher mean only when the corrected p < ALPHA, else null (``higher_mean`` says which mean
+    is higher regardless)."""
     rows = []
     for a, b in itertools.combinations(sorted(variants), 2):
         va, vb = variants[a], variants[b]
@@ -154,11 +183,17 @@ def comparisons(variants: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
                 "mean_a": ma,
                 "mean_b": mb,
                 "difference": diff,
-                "better": None if diff is None or diff == 0 else (a if diff > 0 else b),
+                "higher_mean": None if diff is None or diff == 0 else (a if diff > 0 else b),
                 "welch_t": num(t),
                 "p_value": num(p),
             }
         )
+    adjusted = adjust_pvalues([math.nan if r["p_value"] is None else r["p_value"] for r in rows], correction)
+    for row, padj in zip(rows, adjusted):
+        row["p_adjusted"] = num(padj)
+        row["correction"] = correction
+        row["significant"] = row["p_adjusted"] is not None and row["p_adjusted"] < ALPHA
+        row["better"] = row["higher_mean"] if row["significant"] else None
     return rows
 
 
@@ -175,16 +210,34 @@ def build_summary(
     per_variant: dict[str, list[RunMetrics]],
     lifetimes: dict[str, int | None] | None = None,
     skipped: list[dict[str, str]] | None = None,
+    configs: dict[str, Any] | None = None,
+    correction: Correction = "holm",
 ) -> dict[str, Any]:
+    """The whole summary. ``configs`` (variant name → one of its run configurations) gives the
+    readable labels; without it a variant's label is its name."""
+    if correction not in CORRECTIONS:
+        raise ValueError(f"correction must be one of {', '.join(CORRECTIONS)}, got {correction!r}")
     lifetimes = lifetimes or {}
     variants = {name: variant_summary(runs, lifetimes.get(name)) for name, runs in sorted(per_variant.items())}
+    labels = unique_labels({name: (configs or {}).get(name) for name in variants})
+    for name, v in variants.items():
+        v["label"] = labels[name]
+    rows = comparisons(variants, correction)
     return {
         "schema_version": SCHEMA_VERSION,
         "confidence_level": LEVEL,
         "fitness": "mean over surviving robots of current_fitness / max_fitness",
+        "metric_ranges": {k: [m.low, m.high] for k, m in sorted(METRICS.items())},
+        "multiple_comparisons": {
+            "test": "Welch's two-sided t-test of the final fitness, every pair of variants",
+            "correction": {"holm": "Holm-Bonferroni (step-down)",
+                           "bh": "Benjamini-Hochberg (scipy.stats.false_discovery_control)"}[correction],
+            "family_size": sum(1 for r in rows if r["p_value"] is not None),
+            "alpha": ALPHA,
+        },
         "variants": variants,
         "ranking": ranking(variants),
-        "comparisons": comparisons(variants),
+        "comparisons": rows,
         "skipped": sorted(skipped or [], key=lambda s: (s.get("path", ""), s.get("error", ""))),
     }
 

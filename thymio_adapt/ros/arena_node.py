@@ -1,4 +1,4 @@
-"""Simulated arena node: owns the one pybullet world all simulated robots share.
+"""Simulated arena node: owns the one simulated world (``world.backend``) all simulated robots share.
 
 Lock-step: after each tick it publishes ``/clock`` and one ``/arena/tick`` with every robot's
 proximity readings, then waits until every live robot's ``sim/wheels`` for that tick is in before
@@ -15,34 +15,34 @@ import time
 import numpy as np
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import String
 from thymio_adapt_msgs.msg import ArenaTick, WheelTargets
 
-from ..seeding import world_rng
+from ..names import ROBOT_PREFIX, robot_names
+from ..running.seeding import world_rng
 from . import topics
+from .control import RunControl
 from .convert import to_time
 from .executors import run_node
-from .params import config_from_node, declare_config
+from .params import config_from_node, declare, declare_config
 
 
 class ArenaNode(Node):
     def __init__(self, **kwargs):
         super().__init__("arena", **kwargs)
         declare_config(self)
-        self.declare_parameter("robot_prefix", "thymio_")
-        self.declare_parameter("tick_timeout", 5.0)
-        self.declare_parameter("resend_after", 0.5)
-        self.declare_parameter("clock_every", 10)
+        prefix = declare(self, "robot_prefix", ROBOT_PREFIX, "robots are <robot_prefix><index>")
+        self.tick_timeout = float(declare(self, "tick_timeout", 5.0, "wall seconds without a robot's wheel "
+                                          "command before it is declared lost"))
+        self.resend_after = float(declare(self, "resend_after", 0.5, "wall seconds before a tick whose "
+                                          "answers are late is sent again"))
+        self.clock_every = max(1, int(declare(self, "clock_every", 1, "publish /clock every this many "
+                                              "control ticks (1: every tick, as RViz and bags expect)")))
         self.cfg = config_from_node(self)
         from ..world import make_world
 
-        prefix = self.get_parameter("robot_prefix").value
-        self.robots = [f"{prefix}{i}" for i in range(self.cfg.robots)]
-        self.tick_timeout = float(self.get_parameter("tick_timeout").value)
-        self.resend_after = float(self.get_parameter("resend_after").value)
-        self.clock_every = max(1, int(self.get_parameter("clock_every").value))
+        self.robots = robot_names(self.cfg.robots, prefix)
         self.world = make_world(self.cfg.world, self.cfg.robots, self.cfg.timing.control_period,
-                                world_rng(self.cfg.seed))
+                                world_rng(self.cfg.seed), self.cfg.robot_model())
         self.tick = 0
         self.alive = [True] * self.cfg.robots
         self.commands: dict[int, tuple[float, float]] = {}
@@ -61,19 +61,24 @@ class ArenaNode(Node):
             self.create_subscription(WheelTargets, topics.robot_topic(r, topics.SIM_WHEELS),
                                      lambda msg, i=i: self._on_wheels(i, msg), topics.SIM_QOS)
             for i, r in enumerate(self.robots)]
-        self.create_subscription(String, topics.START, self._on_start, topics.LATCHED_QOS)
-        self.create_subscription(String, topics.STOP, self._on_stop, topics.LATCHED_QOS)
+        # only commands with the run's id count (thymio_adapt.ros.control)
+        self.control = RunControl(self, on_start=self._on_start, on_stop=self._on_stop)
         self._msg = ArenaTick(robots=self.robots)
+        from .visuals import ArenaVisuals   # TF, odometry, markers for RViz/Foxglove (when watched)
+
+        self.visuals = ArenaVisuals(self, self.world, self.robots, self.cfg.robot_model(),
+                                    self.cfg.timing.control_period)
         self.create_timer(0.1, self._on_watchdog, clock=topics.wall_clock())
         self.get_logger().info(f"arena with {self.cfg.robots} robots, waiting for {topics.START}")
 
     # -- callbacks ---------------------------------------------------------------------------
-    def _on_start(self, msg: String) -> None:
+    def _on_start(self, detail: str) -> None:
         if not self.started:
-            self.get_logger().info(f"start: {msg.data}")
+            self.get_logger().info(f"start: {detail[:200]}")
         self.started = True
 
-    def _on_stop(self, msg: String) -> None:
+    def _on_stop(self, detail: str) -> None:
+        self.get_logger().info(f"stop: {detail[:200]}")
         self.stopped = True
 
     def _on_wheels(self, i: int, msg: WheelTargets) -> None:
@@ -83,7 +88,12 @@ class ArenaNode(Node):
         if np.isfinite(left) and np.isfinite(right):
             self.commands[i] = (left, right)
         if not self.waiting_for():
-            self.advance()
+            try:
+                self.advance()
+            except Exception as exc:   # the world must not take the arena down silently
+                self.get_logger().error(f"physics step failed at tick {self.tick}: {type(exc).__name__}: {exc}")
+                self.done = True
+                return
             self.publish_tick()
 
     def _on_watchdog(self) -> None:
@@ -127,6 +137,8 @@ class ArenaNode(Node):
         msg.tick = self.tick
         msg.proximity = self.world.read_proximity().ravel().tolist()
         self.tick_pub.publish(msg)
+        if not again:
+            self.visuals.publish(stamp)
         self.last_tick_wall = time.perf_counter()
         if self.first_tick_wall is None:
             self.first_tick_wall = self.last_tick_wall

@@ -1,11 +1,11 @@
-"""Adaptation-engine node: runs one robot's :class:`~thymio_adapt.engine.AdaptationEngine`.
+"""Adaptation-engine node: one robot's :class:`~thymio_adapt.adapt.agent.RobotAgent` on ROS topics.
 
-Each ``proximity/raw`` tick is one controller step of the current evaluation; the answer goes out
-on ``wheel_targets`` for the same tick. At the end of an evaluation it publishes the
-``fitness`` record, hands its broadcasts to the social-learning node (``social/outbox/*``) and
-picks the next candidate. Broadcasts of other robots (``social/inbox/*``, already validated) are
-taken in at the next evaluation boundary in a fixed order (:func:`~thymio_adapt.runner.delivery_key`),
-exactly as the in-process runner does, so a seed fixes the run through the ROS graph too.
+Each ``proximity/raw`` tick is one controller step of the agent's current evaluation; the answer
+goes out on ``wheel_targets`` for the same tick. At the end of an evaluation the agent applies
+the evaluation-boundary rule (the same code the batch runner drives), and the node publishes the
+``fitness`` record and hands the broadcasts to the social-learning node (``social/outbox/*``).
+Broadcasts of other robots arrive already filtered (``social/inbox/*``) and wait in the agent's
+inbox; the social node's reject count (``social/rejected``) is the count the records carry.
 
 The robot stays idle (zero wheels) until the supervisor's start command, and after its budget.
 """
@@ -13,39 +13,39 @@ The robot stays idle (zero wheels) until the supervisor's start command, and aft
 from __future__ import annotations
 
 import sys
-from dataclasses import replace
 
 import numpy as np
 from rclpy.node import Node
-from std_msgs.msg import String, UInt32
+from std_msgs.msg import UInt32
 from thymio_adapt_msgs.msg import FitnessRecord as FitnessMsg
 from thymio_adapt_msgs.msg import Genome, Memome, Proximity, WheelTargets
 
-from ..engine import AdaptationEngine
-from ..evaluation import EvaluationCycle
-from ..records import N_SENSORS, GenomeBroadcast
-from ..runner import deliver, delivery_key, robot_name
-from ..seeding import robot_rng
+from ..names import robot_name
+from ..records import GenomeBroadcast
+from ..running.agents import make_agent
 from . import topics
+from .control import RunControl
 from .convert import genome_from_ros, memome_from_ros, to_ros
 from .executors import run_node
-from .params import config_from_node, declare_config
+from .params import LiveConfig, config_from_node, declare, declare_config
 
 
 class EngineNode(Node):
     def __init__(self, **kwargs):
         super().__init__("engine", **kwargs)
-        declare_config(self)
-        self.index = int(self.declare_parameter("robot_index", 0).value)
-        self.robot = self.declare_parameter("robot_name", "").value or robot_name(self.index)
-        self.wait_for_start = bool(self.declare_parameter("wait_for_start", True).value)
+        declare_config(self, live=True)   # LIVE fields writable: LiveConfig below
+        self.index = int(declare(self, "robot_index", 0, "index of this robot in the swarm (seeds its random stream)"))
+        self.robot = declare(self, "robot_name", "", "robot name (default: thymio_<robot_index>)") \
+            or robot_name(self.index)
+        self.wait_for_start = bool(declare(self, "wait_for_start", True,
+                                           "stay idle until the supervisor's start command"))
         self.cfg = config_from_node(self)
-        self.engine = AdaptationEngine(self.cfg, self.robot, robot_rng(self.cfg.seed, self.index))
-        self.cycle = EvaluationCycle(self.cfg, 1)
+        # the social node filters what the swarm sends; this agent takes only what it passed
+        self.agent = make_agent(self.cfg, self.index, self.robot, with_filter=False, with_cycle=True)
+        self.engine = self.agent.engine
+        self.n_sensors = self.cfg.robot_model().n_sensors
         self.T = self.cfg.timing.control_period
         self.started = not self.wait_for_start
-        self.pending: list = []            # validated broadcasts not yet taken in
-        self.social_rejected = 0
         self.wheels = self.create_publisher(WheelTargets, topics.WHEEL_TARGETS, topics.CONTROL_QOS)
         self.fitness_pub = self.create_publisher(FitnessMsg, topics.FITNESS, topics.FITNESS_QOS)
         self.out_genome = self.create_publisher(Genome, topics.OUTBOX_GENOME, topics.RECORD_QOS)
@@ -54,21 +54,45 @@ class EngineNode(Node):
                                                  topics.CONTROL_QOS)
         self.send_wheels = self.wheels.publish
         self.create_subscription(Genome, topics.INBOX_GENOME,
-                                 lambda m: self.pending.append(genome_from_ros(m)), topics.RECORD_QOS)
+                                 lambda m: self._accept(genome_from_ros(m)), topics.RECORD_QOS)
         self.create_subscription(Memome, topics.INBOX_MEMOME,
-                                 lambda m: self.pending.append(memome_from_ros(m)), topics.RECORD_QOS)
+                                 lambda m: self._accept(memome_from_ros(m)), topics.RECORD_QOS)
+        #: the inbox holds at most this many broadcasts (the oldest dropped, counted)
+        self.inbox_limit = 50 * self.cfg.robots
+        self.inbox_dropped = 0
         self.create_subscription(UInt32, topics.REJECTED, self._on_rejected, topics.RECORD_QOS)
-        self.create_subscription(String, topics.START, self._on_start, topics.LATCHED_QOS)
-        self._raw = np.zeros((1, N_SENSORS))
+        self.control = RunControl(self, on_start=self._on_start)   # only with the run's id
+        self._raw = np.zeros((1, self.n_sensors))
         self._cmd = WheelTargets()
         self._stepped = False
+        self.live = LiveConfig(self, self.cfg, self._apply_live)
         self.get_logger().info(f"{self.robot}: engine ready, {self.cfg.evaluations} evaluations")
+
+    def _apply_live(self, cfg) -> None:
+        """A validated ``ros2 param set`` of a LIVE field: the engine reads these sections at
+        evaluation boundaries only, so they act from the next evaluation on."""
+        parts = self.engine.parts
+        parts.learning = cfg.learning
+        if hasattr(parts.learner, "cfg"):
+            parts.learner.cfg = cfg.learning
+        parts.social.cfg = cfg.social
+        self.cfg = cfg
+
+    def _accept(self, record) -> None:
+        """A broadcast the social node passed, into the bounded inbox (oldest dropped, counted)."""
+        inbox = self.agent.inbox
+        if len(inbox) >= self.inbox_limit:
+            del inbox[0]
+            self.inbox_dropped += 1
+            self.get_logger().warning(f"inbox full ({self.inbox_limit}): oldest broadcast dropped "
+                                      f"({self.inbox_dropped} so far)", throttle_duration_sec=2.0)
+        self.agent.accept(record)
 
     def _on_start(self, _msg) -> None:
         self.started = True
 
     def _on_rejected(self, msg: UInt32) -> None:
-        self.social_rejected = int(msg.data)
+        self.agent.remote_rejected = int(msg.data)
 
     def _on_proximity(self, msg: Proximity) -> None:
         cmd = self._cmd
@@ -78,14 +102,12 @@ class EngineNode(Node):
         self._stepped = True
         cmd.stamp, cmd.tick = msg.stamp, msg.tick
         cmd.left = cmd.right = 0.0
-        if self.started and not self.engine.done and len(msg.values) == N_SENSORS:
-            if self.cycle.finished:
-                self.cycle.begin([self.engine.next_candidate()])
+        if self.started and not self.agent.done and len(msg.values) == self.n_sensors:
             self._raw[0] = msg.values
-            left, right = self.cycle.step(self._raw)[0]
-            cmd.left, cmd.right = float(left), float(right)
-            if self.cycle.finished:
-                self._boundary((msg.tick + 1) * self.T)
+            motors, outcome = self.agent.step(self._raw, (msg.tick + 1) * self.T)
+            cmd.left, cmd.right = float(motors[0, 0]), float(motors[0, 1])
+            if outcome is not None:
+                self._publish(outcome)
         self.send_wheels(cmd)
 
     def attach_local(self, hal) -> None:
@@ -96,22 +118,12 @@ class EngineNode(Node):
         hal.local_controller = self._on_proximity
         self.send_wheels = hal.on_wheel_targets
 
-    def _boundary(self, now: float) -> None:
-        """End of an evaluation at sim time ``now`` — the same order of events as the runner."""
-        earlier = sorted((m for m in self.pending if m.stamp < now - 1e-9), key=delivery_key)
-        self.pending = [m for m in self.pending if m.stamp >= now - 1e-9]
-        for m in earlier:
-            deliver(self.engine, m)
-        outcome = self.engine.finish_evaluation(float(self.cycle.fitness[0]), now)
-        if not self.engine.done:
-            self.engine.next_candidate()
-        rec = outcome.record
-        if self.social_rejected:
-            rec = replace(rec, rejected_messages=rec.rejected_messages + self.social_rejected)
-        self.fitness_pub.publish(to_ros(rec))
+    def _publish(self, outcome) -> None:
+        if outcome.record is not None:   # None: an individual's first evaluation outside its lifetime
+            self.fitness_pub.publish(to_ros(outcome.record))
         for b in outcome.broadcasts:
             (self.out_genome if isinstance(b, GenomeBroadcast) else self.out_memome).publish(to_ros(b))
-        if self.engine.done:
+        if self.agent.done:
             self.get_logger().info(f"{self.robot}: all {self.cfg.evaluations} evaluations done")
 
 

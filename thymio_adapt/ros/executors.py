@@ -25,13 +25,61 @@ def make_executor(*nodes):
     return executor
 
 
-def spin(executor, until=lambda: False) -> None:
-    """Spin until shutdown (or ``until()``): a ``spin_once`` loop, since this EventsExecutor's
-    own ``spin()`` delivers nothing from other processes."""
-    import rclpy
+#: unexpected callback errors survived by :func:`spin` in this process
+callback_errors = 0
 
-    while rclpy.ok() and not until():
-        executor.spin_once(timeout_sec=0.25)
+
+def spin(executor, until=lambda: False, context=None) -> None:
+    """Spin until shutdown (or ``until()``): a ``spin_once`` loop, since this EventsExecutor's
+    own ``spin()`` delivers nothing from other processes. An exception escaping a callback is
+    counted and logged (throttled), never allowed to end the node."""
+    import sys
+    import time
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    global callback_errors
+    last_report = 0.0
+    while rclpy.ok(context=context) and not until():
+        try:
+            executor.spin_once(timeout_sec=0.25)
+        except (KeyboardInterrupt, ExternalShutdownException, SystemExit):
+            raise
+        except Exception as exc:
+            if not rclpy.ok(context=context):
+                break
+            callback_errors += 1
+            if time.monotonic() - last_report > 2.0:
+                last_report = time.monotonic()
+                print(f"callback error #{callback_errors} survived: {type(exc).__name__}: {str(exc)[:300]}",
+                      file=sys.stderr, flush=True)
+
+
+def spin_in_thread(executor, name: str = "executor"):
+    """Spin ``executor`` on a daemon thread of its own (e.g. the social node, apart from the
+    lock-step control); returns ``stop()``, which ends the thread (call it before destroying the
+    executor's nodes)."""
+    import threading
+
+    from rclpy.executors import ExternalShutdownException
+
+    done = threading.Event()
+
+    def run():
+        try:
+            spin(executor, until=done.is_set)
+        except (ExternalShutdownException, KeyboardInterrupt):
+            pass
+
+    t = threading.Thread(target=run, name=name, daemon=True)
+    t.start()
+
+    def stop(timeout: float = 2.0) -> None:
+        done.set()
+        t.join(timeout)
+
+    return stop
 
 
 def run_node(name: str, factory, args=None, until=None, on_exit=None) -> int:
@@ -44,6 +92,9 @@ def run_node(name: str, factory, args=None, until=None, on_exit=None) -> int:
 
     from ..config import ConfigError
 
+    from .lifeline import hold_lifeline
+
+    hold_lifeline()
     rclpy.init(args=args)
     try:
         node = factory()
@@ -51,6 +102,10 @@ def run_node(name: str, factory, args=None, until=None, on_exit=None) -> int:
         print(f"{name}: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
+    except Exception as exc:  # a clear message, no traceback, no hang
+        print(f"{name}: cannot start: {type(exc).__name__}: {str(exc)[:500]}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 1
     try:
         spin(make_executor(node), until=(lambda: until(node)) if until else (lambda: False))
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -1,9 +1,23 @@
 """``thymio-adapt swarm``: the ROS 2 graph of a simulated swarm, as separate processes.
 
 Starts the arena, every robot's HAL, engine and social-learning nodes, and the supervisor (which
-records the bag); shows progress; shuts everything down cleanly (also on Ctrl-C, supervisor
-first so the bag is closed with every finished evaluation); then analyses the bag.
-DDS stays on this host: ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a ROS domain of its own.
+records the bag); shows progress; shuts everything down cleanly (also on Ctrl-C, SIGTERM and
+SIGHUP -- a closed terminal --, supervisor first so the bag is closed with every finished
+evaluation; a second Ctrl-C makes the stop faster, never a crash); then analyses the bag.
+
+Robustness:
+
+- DDS stays on this host (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``). Before starting, the ROS
+  domain is checked to be empty (:func:`domain_nodes`); without ``--domain-id`` (or
+  ``$ROS_DOMAIN_ID``) a free one is picked. Two swarms never share a domain.
+- Every process of the run gets the run's id (a random token, parameter ``run_id``): start and
+  stop commands without it are ignored.
+- No orphans: children run under :mod:`.lifeline` (parent-death signal and a watchdog: they stop
+  when the launcher dies, SIGKILL included) in one process group of their own, which is killed
+  as a whole at the end.
+- Failure is never silent: an arena or supervisor that exits before the run is over, a process
+  that dies while the graph comes up, the supervisor's own verdict (``RESULT failed ...``), a
+  deadline -- each ends the run with a non-zero exit code and its reason on stderr.
 """
 
 from __future__ import annotations
@@ -19,8 +33,10 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..config import ExperimentConfig
-from ..runner import robot_name
+from ..adapt.roster import new_run_id
+from ..config import ConfigError, ExperimentConfig
+from ..names import robot_name
+from .lifeline import PARENT_ENV
 from .params import write_params
 
 NODE_MODULES = {
@@ -31,6 +47,14 @@ NODE_MODULES = {
     "robot": "thymio_adapt.ros.robot",
     "supervisor": "thymio_adapt.ros.supervisor_node",
 }
+PROBE_NODE = "thymio_adapt_domain_probe"
+EXIT_FAILED = 3       # the run failed (reason printed)
+EXIT_DEADLINE = 124
+EXIT_DOMAIN_BUSY = 2
+
+
+class DomainBusy(ConfigError):
+    """The ROS domain already holds nodes (another swarm, orphans, other tools)."""
 
 
 def ros_env(domain_id: int | None = None) -> dict[str, str]:
@@ -43,7 +67,73 @@ def ros_env(domain_id: int | None = None) -> dict[str, str]:
     env["ROS_DOMAIN_ID"] = str(domain_id)
     env.setdefault("PYTHONUNBUFFERED", "1")
     env.setdefault("OMP_NUM_THREADS", "1")
+    env[PARENT_ENV] = str(os.getpid())
     return env
+
+
+def domain_nodes(domain_id: int, wait: float = 1.5) -> list[str]:
+    """The nodes another process runs in ROS domain ``domain_id`` (on this host), after waiting
+    up to ``wait`` s for discovery."""
+    import rclpy
+
+    old = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    context = rclpy.Context()
+    try:
+        rclpy.init(context=context, domain_id=int(domain_id))
+        node = rclpy.create_node(PROBE_NODE, context=context, enable_rosout=False,
+                                 start_parameter_services=False)
+        found: list[str] = []
+        end = time.monotonic() + wait
+        while time.monotonic() < end:
+            found = sorted(f"{ns.rstrip('/')}/{name}" for name, ns in node.get_node_names_and_namespaces()
+                           if name != PROBE_NODE)
+            if found:
+                time.sleep(0.2)    # let a few more show up, for the message
+                found = sorted(f"{ns.rstrip('/')}/{name}" for name, ns in node.get_node_names_and_namespaces()
+                               if name != PROBE_NODE)
+                break
+            time.sleep(0.05)
+        node.destroy_node()
+        return found
+    finally:
+        rclpy.try_shutdown(context=context)
+        if old is None:
+            os.environ.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
+        else:
+            os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = old
+
+
+def _swarm_node(name: str) -> bool:
+    """A node of a swarm run (``/supervisor``, ``/arena``, ``/<robot>/engine|social|hal``)."""
+    parts = name.strip("/").split("/")
+    return parts in (["supervisor"], ["arena"]) or (len(parts) == 2 and parts[1] in ("engine", "social", "hal"))
+
+
+def choose_domain(domain_id: int | None, *, wait: float = 1.5, tries: int = 8) -> int:
+    """``domain_id`` (or ``$ROS_DOMAIN_ID``) unless another swarm runs there (DomainBusy; other
+    nodes are reported and allowed); without either an empty domain from 100..199."""
+    given = domain_id if domain_id is not None else (int(os.environ["ROS_DOMAIN_ID"])
+                                                      if os.environ.get("ROS_DOMAIN_ID", "").strip() else None)
+    if given is not None:
+        if not 0 <= given <= 232:
+            raise ConfigError(f"--domain-id: {given} is not a ROS domain id (0..232)")
+        present = domain_nodes(given, wait)
+        busy = [n for n in present if _swarm_node(n)]
+        if busy:
+            shown = ", ".join(busy[:8]) + (f" and {len(busy) - 8} more" if len(busy) > 8 else "")
+            raise DomainBusy(f"ROS domain {given} is in use by another swarm ({shown}: another run or its "
+                             "leftover processes); pick another with --domain-id, or leave it out (and unset "
+                             "ROS_DOMAIN_ID) to get a free one")
+        if present:   # observers (a listener, rviz, ros2 bag) are welcome
+            print(f"swarm: ROS domain {given} also holds {', '.join(present[:5])}"
+                  f"{' ...' if len(present) > 5 else ''}", file=sys.stderr)
+        return given
+    rng = random.SystemRandom()
+    for d in rng.sample(range(100, 200), tries):
+        if not domain_nodes(d, wait):
+            return d
+    raise DomainBusy(f"no free ROS domain found in {tries} tries; pass --domain-id")
 
 
 @dataclass
@@ -56,6 +146,12 @@ class Graph:
     per_robot_process: bool = True
     procs: dict[str, subprocess.Popen] = field(default_factory=dict)
     progress: int = 0   # evaluations recorded by the supervisor so far
+    run_id: str = field(default_factory=new_run_id)
+    supervisor_params: dict = field(default_factory=dict)
+    result: str | None = None   # the supervisor's RESULT line (without the prefix)
+    pgid: int | None = None
+    fast: bool = False           # a second Ctrl-C: stop quickly
+    reason: str = ""             # why the run failed (empty: it did not)
 
     @property
     def bag(self) -> Path:
@@ -65,22 +161,34 @@ class Graph:
     def params(self) -> Path:
         return self.out / "params.yaml"
 
+    @property
+    def logs(self) -> Path:
+        return self.out / "logs"
+
     def _spawn(self, key: str, module: str, ros_args: list[str], stdout=None) -> subprocess.Popen:
-        logs = self.out / "logs"
-        logs.mkdir(parents=True, exist_ok=True)
-        log = open(logs / f"{key.replace('/', '_')}.log", "w")
-        cmd = [sys.executable, "-m", module, "--ros-args", "--params-file", str(self.params),
-               "-p", "use_sim_time:=true", *ros_args]
-        proc = subprocess.Popen(cmd, env=self.env, stdout=stdout or log, stderr=log,
-                                stdin=subprocess.DEVNULL, start_new_session=True, text=True)
+        self.logs.mkdir(parents=True, exist_ok=True)
+        log = open(self.logs / f"{key.replace('/', '_')}.log", "w")
+        cmd = [sys.executable, "-m", "thymio_adapt.ros.lifeline", module, "--ros-args",
+               "--params-file", str(self.params), "-p", "use_sim_time:=true", *ros_args]
+        try:
+            proc = subprocess.Popen(cmd, env=self.env, stdout=stdout or log, stderr=log,
+                                    stdin=subprocess.DEVNULL, text=True,
+                                    process_group=0 if self.pgid is None else self.pgid)
+        finally:
+            log.close()
+        if self.pgid is None:
+            self.pgid = proc.pid
         self.procs[key] = proc
         return proc
 
     def start(self) -> subprocess.Popen:
-        if self.bag.exists():
-            shutil.rmtree(self.bag)
-        self.bag.parent.mkdir(parents=True, exist_ok=True)
-        write_params(self.cfg, self.params)
+        try:
+            if self.bag.exists():
+                shutil.rmtree(self.bag)
+            self.bag.parent.mkdir(parents=True, exist_ok=True)
+            write_params(self.cfg, self.params, {"run_id": self.run_id})
+        except OSError as exc:
+            raise ConfigError(f"--out {self.out}: cannot write there ({exc.strerror or exc})") from None
         self._spawn("arena", NODE_MODULES["arena"], [])
         for i in range(self.cfg.robots):
             # the arena ticks only after the start command: each tick is the robot's go
@@ -88,55 +196,97 @@ class Graph:
             kinds = ["robot"] if self.per_robot_process else ["hal", "engine", "social"]
             for kind in kinds:
                 self._spawn(f"{robot_name(i)}/{kind}", NODE_MODULES[kind], ns)
-        return self._spawn("supervisor", NODE_MODULES["supervisor"], ["-p", f"bag:={self.bag}"],
+        extra = [a for k, v in self.supervisor_params.items() for a in ("-p", f"{k}:={v}")]
+        return self._spawn("supervisor", NODE_MODULES["supervisor"], ["-p", f"bag:={self.bag}", *extra],
                            stdout=subprocess.PIPE)
 
+    def last_log_line(self, key: str) -> str:
+        try:
+            lines = [ln for ln in (self.logs / f"{key.replace('/', '_')}.log").read_text(errors="replace").splitlines()
+                     if ln.strip()]
+        except OSError:
+            return ""
+        return lines[-1][:300] if lines else ""
+
     def failed_before_start(self) -> str | None:
-        """The name of a process that died while the graph was still coming up (or the arena)."""
+        """The name of a process that died while the graph was still coming up."""
         for key, p in self.procs.items():
-            if p.poll() not in (None, 0) and (self.progress == 0 or key == "arena") and key != "supervisor":
+            if p.poll() not in (None, 0) and self.progress == 0 and key not in ("supervisor", "arena"):
                 return key
         return None
 
     def robot_processes(self, index: int) -> list[subprocess.Popen]:
         return [p for k, p in self.procs.items() if k.startswith(f"{robot_name(index)}/")]
 
+    def _wait(self, p: subprocess.Popen, timeout: float) -> None:
+        end = time.monotonic() + timeout
+        while p.poll() is None and time.monotonic() < end:
+            if self.fast:
+                end = min(end, time.monotonic() + 1.0)
+            time.sleep(0.05)
+
     def stop(self, timeout: float = 10.0) -> None:
-        """SIGINT to every process still running (supervisor first), then SIGKILL stragglers."""
+        """SIGINT to every process still running (supervisor first), SIGKILL to stragglers, then
+        the whole process group (nothing of the run outlives this)."""
         order = ["supervisor"] + [k for k in self.procs if k != "supervisor"]
         for key in order:
             p = self.procs.get(key)
             if p is not None and p.poll() is None:
-                p.send_signal(signal.SIGINT)
+                _signal(p, signal.SIGINT)
                 if key == "supervisor":
-                    _wait(p, timeout)
-        deadline = time.monotonic() + timeout
+                    self._wait(p, 2.0 if self.fast else timeout)
+        end = time.monotonic() + (2.0 if self.fast else timeout)
         for p in self.procs.values():
-            _wait(p, max(0.1, deadline - time.monotonic()))
+            self._wait(p, max(0.1, end - time.monotonic()))
+        for p in self.procs.values():
+            if p.poll() is None:
+                _signal(p, signal.SIGKILL)
+        self.kill_group()
+        for p in self.procs.values():
+            try:
+                p.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                pass
+
+    def kill_group(self) -> None:
+        if self.pgid is not None:
+            try:
+                os.killpg(self.pgid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
 
 
-def _wait(p: subprocess.Popen, timeout: float) -> None:
+def _signal(p: subprocess.Popen, sig: int) -> None:
     try:
-        p.wait(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        p.kill()
-        p.wait()
+        p.send_signal(sig)
+    except (ProcessLookupError, OSError):
+        pass
 
 
-def _raise_interrupt(*_):
-    raise KeyboardInterrupt
+class _Stop(Exception):
+    """A signal asked the launcher to stop (SIGINT, SIGTERM, SIGHUP)."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
 
 
 def follow_progress(graph: "Graph", proc: subprocess.Popen, total: int, show: bool) -> threading.Thread:
-    """Progress bar (and ``graph.progress``) driven by the supervisor's ``PROGRESS done total`` lines."""
+    """Progress bar (and ``graph.progress``) driven by the supervisor's ``PROGRESS done total``
+    lines; its ``RESULT`` line goes to ``graph.result``."""
     from tqdm import tqdm
 
     def run():
         with tqdm(total=total, unit="eval", disable=not show, dynamic_ncols=True, desc="swarm") as bar:
             for line in proc.stdout:
                 if line.startswith("PROGRESS "):
-                    graph.progress = int(line.split()[1])
-                    bar.update(graph.progress - bar.n)
+                    try:
+                        graph.progress = int(line.split()[1])
+                    except (IndexError, ValueError):
+                        continue
+                    bar.update(max(0, graph.progress - bar.n))
+                elif line.startswith("RESULT "):
+                    graph.result = line[len("RESULT "):].strip()
 
     t = threading.Thread(target=run, daemon=True)
     t.start()
@@ -144,47 +294,98 @@ def follow_progress(graph: "Graph", proc: subprocess.Popen, total: int, show: bo
 
 
 def run_graph(cfg: ExperimentConfig, out: Path, *, show_progress: bool = True, per_robot_process: bool = True,
-              domain_id: int | None = None, timeout: float | None = None,
-              on_start=None) -> tuple[int, Graph]:
-    """Run the graph to the end (or Ctrl-C / timeout). Returns (exit code, graph).
+              domain_id: int | None = None, timeout: float | None = None, deadline: float | None = None,
+              on_start=None, supervisor_params: dict | None = None, check_domain: bool = True,
+              arena_grace: float = 5.0) -> tuple[int, Graph]:
+    """Run the graph to the end (or a signal / deadline). Returns (exit code, graph).
 
-    ``on_start(graph)`` is called once the processes are up (tests use it to meddle)."""
-    graph = Graph(cfg, out, ros_env(domain_id), per_robot_process)
-    supervisor = graph.start()
-    progress = follow_progress(graph, supervisor, cfg.robots * cfg.evaluations, show_progress)
-    if on_start is not None:
-        on_start(graph)
+    ``deadline`` (alias ``timeout``): wall seconds after which the run is stopped cleanly (exit
+    124). ``check_domain``: refuse a ROS domain that holds nodes (:func:`choose_domain`), or pick
+    a free one when ``domain_id`` is None and ``$ROS_DOMAIN_ID`` unset. ``on_start(graph)`` is
+    called once the processes are up (tests use it to meddle)."""
+    deadline = deadline if deadline is not None else timeout
+    if check_domain:
+        domain_id = choose_domain(domain_id)
+    graph = Graph(cfg, out, ros_env(domain_id), per_robot_process, supervisor_params=dict(supervisor_params or {}))
     code = 0
-    start = time.monotonic()
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, _raise_interrupt)   # a terminated launcher still cleans up
+    reason = ""
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = {}
+
+    def on_signal(signum, _frame):
+        if stopping:
+            graph.fast = True         # a second signal: a faster stop, not a crash
+            return
+        raise _Stop(signum)
+
+    stopping = False
+    progress = None
+    if main_thread:
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+            previous[sig] = signal.signal(sig, on_signal)
     try:
+        supervisor = graph.start()
+        progress = follow_progress(graph, supervisor, cfg.robots * cfg.evaluations, show_progress)
+        if on_start is not None:
+            on_start(graph)
+        start = time.monotonic()
+        arena_gone_at = None
         while supervisor.poll() is None:
             time.sleep(0.1)
-            if timeout is not None and time.monotonic() - start > timeout:
-                print("swarm: timeout, stopping", file=sys.stderr)
-                code = 124
+            if deadline is not None and time.monotonic() - start > deadline:
+                code, reason = EXIT_DEADLINE, f"deadline of {deadline:g} s reached at {graph.progress} evaluations"
                 break
             failed = graph.failed_before_start()
             if failed:
-                print(f"swarm: {failed} exited before the experiment started; see {graph.out / 'logs'}",
-                      file=sys.stderr)
                 code = 1
+                reason = (f"{failed} exited (code {graph.procs[failed].returncode}) before the experiment started: "
+                          f"{graph.last_log_line(failed)}")
                 break
-    except KeyboardInterrupt:
-        print("swarm: interrupted, closing the bag", file=sys.stderr)
-        code = 130
+            arena = graph.procs["arena"]
+            if arena.poll() is not None and graph.result is None:
+                arena_gone_at = arena_gone_at or time.monotonic()
+                if time.monotonic() - arena_gone_at > arena_grace:   # not the normal end of a run
+                    when = "before the experiment started" if graph.progress == 0 else \
+                        f"at {graph.progress} of {cfg.robots * cfg.evaluations} evaluations"
+                    code = 1
+                    reason = f"the arena exited (code {arena.returncode}) {when}: {graph.last_log_line('arena')}"
+                    break
+    except _Stop as stop:
+        code = 130 if stop.signum == signal.SIGINT else 128 + stop.signum
+        reason = f"{stop} received: stopping, closing the bag"
+        print(f"swarm: {reason}", file=sys.stderr)
+        reason = ""
     finally:
-        graph.stop()
-        progress.join(timeout=2)
-    if code == 0 and supervisor.returncode not in (0, None):
-        code = supervisor.returncode
+        stopping = True
+        try:
+            graph.stop(timeout=10.0)
+        finally:
+            if main_thread:
+                for sig, handler in previous.items():
+                    signal.signal(sig, handler)
+        if progress is not None:
+            progress.join(timeout=2)
+    sup = graph.procs.get("supervisor")
+    if sup is None:   # interrupted while starting
+        graph.reason = reason
+        return code or 130, graph
+    if code == 0:
+        if graph.result and graph.result.startswith("failed"):
+            code, reason = EXIT_FAILED, f"run failed: {graph.result[len('failed'):].strip()}"
+        elif sup.returncode not in (0, None) or graph.result is None:
+            code = EXIT_FAILED
+            reason = (f"the supervisor exited (code {sup.returncode}) before the run was over: "
+                      f"{graph.last_log_line('supervisor')}; the bag holds what it flushed")
+    if reason:
+        print(f"swarm: {reason} (logs in {graph.logs})", file=sys.stderr)
+    graph.reason = reason
     return code, graph
 
 
 def swarm(cfg: ExperimentConfig, out: Path | None, *, quiet: bool = False, process_per_node: bool = False,
-          domain_id: int | None = None) -> int:
-    """``thymio-adapt swarm``: run the graph, then analyse its bag; returns the exit code."""
+          domain_id: int | None = None, deadline: float | None = None, record_all: bool = False) -> int:
+    """``thymio-adapt swarm``: run the graph, then analyse its bag; returns the exit code.
+    ``record_all``: the bag also holds /tf, /clock and the proximity topics (slower)."""
     from ..analysis import analyze
 
     out = out or Path("runs") / "swarm" / cfg.name
@@ -192,7 +393,8 @@ def swarm(cfg: ExperimentConfig, out: Path | None, *, quiet: bool = False, proce
           file=sys.stderr)
     t0 = time.monotonic()
     code, graph = run_graph(cfg, out, show_progress=not quiet, per_robot_process=not process_per_node,
-                            domain_id=domain_id)
+                            domain_id=domain_id, deadline=deadline,
+                            supervisor_params={"record_all": "true"} if record_all else None)
     wall = time.monotonic() - t0
     sim = cfg.evaluations * cfg.evaluation_seconds
     print(f"swarm: {wall:.1f} s wall for at most {sim:.0f} simulated s (logs in {out / 'logs'})", file=sys.stderr)
@@ -200,6 +402,6 @@ def swarm(cfg: ExperimentConfig, out: Path | None, *, quiet: bool = False, proce
         analyze([graph.bag], out)
         print(f"bag: {graph.bag}\nfigures and summary.json: {out}")
     except Exception as exc:  # a bag without any evaluation cannot be analysed
-        print(f"swarm: bag {graph.bag} could not be analysed: {exc}", file=sys.stderr)
+        print(f"swarm: bag {graph.bag} could not be analysed: {str(exc)[:500]}", file=sys.stderr)
         return code or 1
     return code

@@ -2,11 +2,23 @@
 
 Every leaf of :class:`~thymio_adapt.config.ExperimentConfig` becomes a parameter with a dotted name
 (``learning.sigma_max``), so a ``ros__parameters`` YAML has the same nesting as an experiment
-file. Values are validated by the same schema as everywhere else.
+file; a plug-in section declares the fields of all its registered variants (the discriminator,
+e.g. ``learning.type``, says which are used). Values are validated by the same schema as
+everywhere else. A mapping-valued field (e.g. ``learning.library_overrides``) is one string
+parameter holding its YAML.
+
+Most of the configuration acts only when a node starts, so those parameters are ``read_only``:
+``ros2 param set`` is refused with the reason instead of silently ignored. The engine node
+declares the fields of :data:`LIVE` writable: a set is validated by the same schema (with the
+rest of the running configuration, so ``sigma_min <= sigma_max`` still holds) and, if valid,
+takes effect at the robot's next evaluation boundary -- where the engine reads them
+(:class:`LiveConfig`).
 """
 
 from __future__ import annotations
 
+import json
+import types
 import typing
 from pathlib import Path
 from typing import Any
@@ -19,27 +31,83 @@ from rcl_interfaces.msg import (
     IntegerRange,
     ParameterDescriptor,
     ParameterType,
+    SetParametersResult,
 )
 
-from ..config import ConfigError, ExperimentConfig, config_from_dict
+from ..config import ConfigError, ExperimentConfig, config_from_dict, union_variants
+
+#: fields that may change while the engine runs (read at each evaluation boundary): the social
+#: threshold and rate, the step-size bounds and the re-evaluation rate/weight of the learner
+LIVE = ("social.threshold", "social.rate", "learning.sigma_initial", "learning.sigma_min",
+        "learning.sigma_max", "learning.reevaluation_rate", "learning.reevaluation_weight")
+_LIVE_NOTE = " [live: a set takes effect at the next evaluation]"
+_START_NOTE = " [read-only: acts at start]"
 
 _TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
           float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
 
 
-def _leaves(model: type[BaseModel], prefix: str = ""):
+def _leaves(model: type[BaseModel] = ExperimentConfig, prefix: str = ""):
+    """(dotted name, annotation, field info) of every leaf; a plug-in union contributes the
+    leaves of all its registered variants (each name once, the default variant first)."""
     for name, info in model.model_fields.items():
+        hit = union_variants(name) if model is ExperimentConfig else None
         ann = info.annotation
-        if isinstance(ann, type) and issubclass(ann, BaseModel):
+        if hit:
+            seen: set[str] = set()
+            for section in hit[1].values():
+                for leaf in _leaves(section, f"{prefix}{name}."):
+                    if leaf[0] not in seen:
+                        seen.add(leaf[0])
+                        yield leaf
+        elif isinstance(ann, type) and issubclass(ann, BaseModel):
             yield from _leaves(ann, f"{prefix}{name}.")
         else:
             yield f"{prefix}{name}", ann, info
 
 
-def _descriptor(name: str, ann, info) -> ParameterDescriptor:
-    choices = typing.get_args(ann) if typing.get_origin(ann) is typing.Literal else ()
-    py_type = type(choices[0]) if choices else ann
-    d = ParameterDescriptor(name=name, type=_TYPES[py_type], description=info.description or "")
+def _discriminator_choices(name: str) -> tuple:
+    head, _, leaf = name.partition(".")
+    hit = union_variants(head)
+    if hit and leaf == hit[0].discriminator:
+        return tuple(hit[1])
+    return ()
+
+
+def _is_mapping(ann) -> bool:
+    """A dict/list field, or an optional one (``X | None``: a ROS parameter cannot hold None):
+    one string parameter holding its YAML."""
+    origin = typing.get_origin(ann)
+    if origin in (typing.Union, types.UnionType) and type(None) in typing.get_args(ann):
+        return True
+    return origin in (dict, list) or ann in (dict, list)
+
+
+def _optional(ann):
+    """``T`` for ``T | None`` (a parameter that may be unset), else None."""
+    args = typing.get_args(ann)
+    if type(None) in args and len(args) == 2:
+        return next(a for a in args if a is not type(None))
+    return None
+
+
+def _descriptor(name: str, ann, info, live: bool = False) -> ParameterDescriptor:
+    inner = _optional(ann)
+    ann = inner or ann
+    choices = _discriminator_choices(name) or (
+        typing.get_args(ann) if typing.get_origin(ann) is typing.Literal else ())
+    py_type = str if _is_mapping(ann) else (type(choices[0]) if choices else ann)
+    description = info.description or f"configuration field {name}"
+    if _is_mapping(ann):
+        description += " (a YAML mapping, as a string)"
+    description += _LIVE_NOTE if live else _START_NOTE
+    if inner is not None:
+        description += " (unset: none)"
+    d = ParameterDescriptor(name=name, type=_TYPES[py_type], description=description,
+                            read_only=not live)
+    if inner is not None:     # unset (None) or a value: the type is checked by the schema
+        d.type = ParameterType.PARAMETER_NOT_SET
+        d.dynamic_typing = True
     lo = hi = None
     for m in info.metadata:
         if isinstance(m, (at.Ge, at.Gt)):
@@ -55,18 +123,55 @@ def _descriptor(name: str, ann, info) -> ParameterDescriptor:
     return d
 
 
-def declare_config(node, defaults: ExperimentConfig | None = None) -> None:
-    """Declare every configuration field on ``node`` (default values from ``defaults``)."""
-    flat = flatten((defaults or ExperimentConfig()).to_dict())
-    for name, ann, info in _leaves(ExperimentConfig):
-        node.declare_parameter(name, flat[name], _descriptor(name, ann, info))
+def _mapping_leaves() -> set[str]:
+    return {name for name, ann, _ in _leaves() if _is_mapping(ann)}
+
+
+def _defaults(defaults: ExperimentConfig) -> dict[str, Any]:
+    """Default value of every leaf: the configuration's, else the variant section's own default."""
+    flat: dict[str, Any] = {}
+    mappings = _mapping_leaves()
+    for name in ExperimentConfig.model_fields:
+        hit = union_variants(name)
+        if hit:
+            for section in reversed(list(hit[1].values())):
+                flat.update(flatten(section().model_dump(mode="json"), f"{name}.", mappings))
+    flat.update(flatten(defaults.to_dict(), "", mappings))
+    return flat
+
+
+def declare(node, name: str, default, description: str, *, dynamic: bool = False, **kw):
+    """Declare a node parameter that is read once at start: read-only, with its description."""
+    d = ParameterDescriptor(description=description, read_only=True, dynamic_typing=dynamic, **kw)
+    return node.declare_parameter(name, default, d).value
+
+
+def declare_config(node, defaults: ExperimentConfig | None = None, *, live: bool = False) -> None:
+    """Declare every configuration field on ``node`` (default values from ``defaults``);
+    ``live``: the :data:`LIVE` fields writable (the engine node, see :class:`LiveConfig`)."""
+    flat = _defaults(defaults or ExperimentConfig())
+    for name, ann, info in _leaves():
+        node.declare_parameter(name, flat[name], _descriptor(name, ann, info, live and name in LIVE))
 
 
 def config_from_node(node) -> ExperimentConfig:
-    """Build the configuration from the node's parameters (raises ConfigError)."""
+    """Build the configuration from the node's parameters (raises ConfigError); of a plug-in
+    section only the fields of the variant its discriminator names are taken."""
     data: dict[str, Any] = {}
-    for name, _, _ in _leaves(ExperimentConfig):
+    active: dict[str, set[str]] = {}
+    for name in ExperimentConfig.model_fields:
+        hit = union_variants(name)
+        if hit:
+            pk, variants = hit
+            key = node.get_parameter(f"{name}.{pk.discriminator}").value
+            active[name] = set(variants[key].model_fields) if key in variants else {pk.discriminator}
+    for name, ann, _ in _leaves():
+        head, _, rest = name.partition(".")
+        if head in active and rest not in active[head]:
+            continue
         value = node.get_parameter(name).value
+        if _is_mapping(ann):
+            value = _parse_mapping(name, value)
         cursor = data
         *parents, leaf = name.split(".")
         for p in parents:
@@ -75,19 +180,77 @@ def config_from_node(node) -> ExperimentConfig:
     return config_from_dict(data, source=f"parameters of {node.get_fully_qualified_name()}")
 
 
-def flatten(data: dict, prefix: str = "") -> dict[str, Any]:
+def _parse_mapping(name: str, text) -> Any:
+    try:
+        return yaml.safe_load(text) if isinstance(text, str) else text
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"parameter {name}: not valid YAML: {exc}") from None
+
+
+def flatten(data: dict, prefix: str = "", mappings: set[str] | frozenset = frozenset()) -> dict[str, Any]:
+    """Dotted names of the leaves of ``data``; a name in ``mappings`` is one leaf (its YAML as a
+    string: a ROS parameter cannot hold a mapping)."""
     out = {}
     for k, v in data.items():
-        if isinstance(v, dict):
-            out.update(flatten(v, f"{prefix}{k}."))
+        name = f"{prefix}{k}"
+        if name in mappings:
+            out[name] = json.dumps(v, sort_keys=True)
+        elif isinstance(v, dict):
+            out.update(flatten(v, f"{name}.", mappings))
         else:
-            out[f"{prefix}{k}"] = v
+            out[name] = v
     return out
+
+
+def _nest(flat: dict[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for name, value in flat.items():
+        cursor = out
+        *parents, leaf = name.split(".")
+        for p in parents:
+            cursor = cursor.setdefault(p, {})
+        cursor[leaf] = value
+    return out
+
+
+class LiveConfig:
+    """The engine node's writable fields (:data:`LIVE`): an on-set callback that validates a
+    change with the schema, against the rest of the running configuration, and refuses it with
+    the schema's message if invalid. Accepted changes go to ``apply(cfg)`` at once; the engine
+    reads these fields only at evaluation boundaries, so they act from the next evaluation on.
+
+    Register after every parameter is declared (declaring runs the callbacks too)."""
+
+    def __init__(self, node, cfg: ExperimentConfig, apply):
+        self.node, self.cfg, self.apply = node, cfg, apply
+        self.names = {n for n, _, _ in _leaves() if n in LIVE}
+        self.changes: list[tuple[str, Any]] = []   # (name, value) accepted, in order
+        node.add_on_set_parameters_callback(self._on_set)
+
+    def _on_set(self, params) -> SetParametersResult:
+        update = {p.name: p.value for p in params if p.name in self.names}
+        if not update:
+            return SetParametersResult(successful=True)
+        mappings = _mapping_leaves()
+        flat = flatten(self.cfg.to_dict(), "", mappings)
+        flat.update(update)
+        data = _nest({k: (json.loads(v) if k in mappings else v) for k, v in flat.items()})
+        try:
+            new = config_from_dict(data, source=f"parameter set on {self.node.get_fully_qualified_name()}")
+        except ConfigError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.cfg = new
+        self.changes += sorted(update.items())
+        self.apply(new)
+        self.node.get_logger().info("live parameters set, from the next evaluation on: "
+                                    + ", ".join(f"{k}={v}" for k, v in sorted(update.items())))
+        return SetParametersResult(successful=True)
 
 
 def params_yaml(cfg: ExperimentConfig, extra: dict[str, Any] | None = None) -> str:
     """A ``ros__parameters`` file giving every node of the graph this configuration."""
-    params = cfg.to_dict()
+    mappings = _mapping_leaves()
+    params = _nest(flatten(cfg.to_dict(), "", mappings)) if mappings else cfg.to_dict()
     params.update(extra or {})
     return yaml.safe_dump({"/**": {"ros__parameters": params}}, sort_keys=False)
 
@@ -98,4 +261,5 @@ def write_params(cfg: ExperimentConfig, path: Path, extra: dict[str, Any] | None
     return path
 
 
-__all__ = ["ConfigError", "declare_config", "config_from_node", "params_yaml", "write_params", "flatten"]
+__all__ = ["ConfigError", "LIVE", "LiveConfig", "declare", "declare_config", "config_from_node", "params_yaml",
+           "write_params", "flatten"]

@@ -12,12 +12,16 @@ from rclpy.executors import ExternalShutdownException
 
 from ..config import ConfigError
 from .engine_node import EngineNode
-from .executors import make_executor, spin
+from .executors import make_executor, spin, spin_in_thread
 from .hal_node import HalNode
 from .social_node import SocialNode
 
 
 def main(args=None) -> int:
+    from .lifeline import hold_lifeline
+
+    hold_lifeline()
+    sys.setswitchinterval(0.0005)   # the control thread gets the GIL back quickly from the social one
     rclpy.init(args=args)
     nodes = []
     try:
@@ -29,15 +33,18 @@ def main(args=None) -> int:
             n.destroy_node()
         rclpy.try_shutdown()
         return 2 if isinstance(exc, ConfigError) else 1
-    hal, engine, _ = nodes
-    if hal.backend == "pybullet":
+    hal, engine, social = nodes
+    if hal.backend == "sim":
         engine.attach_local(hal)
-    executor = make_executor(*nodes)
+    executor = make_executor(hal, engine)
+    # swarm traffic on an executor thread of its own: a flood must not queue ahead of the control
+    stop_social = spin_in_thread(make_executor(social), name="social")
     try:
         spin(executor, until=lambda: hal.failure is not None)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        stop_social()
         nodes[0].shutdown()
         for n in nodes:
             n.destroy_node()

@@ -1,104 +1,153 @@
 """Social-learning node: this robot's voice on the swarm-wide topics, and its filter.
 
 Publishes the engine's genome and memome broadcasts (``social/outbox/*``) on ``/swarm/genome``
-and ``/swarm/memome``, and receives everybody's. Each received message is validated — lengths,
-finite values, weight range, fitness range, sender ≠ self — before it may reach the engine
-(``social/inbox/*``). Rejects are counted by reason, published as a running total on
-``social/rejected`` (the engine adds it to its fitness records) and on ``/diagnostics``; they are
-never adopted. The node's own broadcasts, which come back on the swarm topics, are recognised and
-skipped; anything else claiming to come from this robot is a forgery and rejected.
+and ``/swarm/memome``, and receives everybody's. Each received message passes the robot's
+:class:`~thymio_adapt.adapt.social.SocialFilter` -- the same filter the batch runner's agents use:
+sender on the run's roster and not this robot, evaluation within the budget, stamp not ahead of
+the run's clock, lengths, finite values, weight and fitness range -- before it may reach the
+engine (``social/inbox/*``). Cheap checks come first, on the raw bytes: oversized messages,
+senders off the roster and senders over their rate (a token bucket each,
+:class:`~thymio_adapt.adapt.roster.RateLimit`) are refused before being deserialised, so a flood
+costs little. Rejects are counted by reason, published as a running total on ``social/rejected``
+(the count the engine's fitness records carry; at most every 0.1 s) and on ``/diagnostics``
+(every second); they are never adopted. The node's own broadcasts, which come back on the swarm
+topics, are recognised (echo) and skipped; anything else claiming to come from this robot is a
+forgery and rejected. The swarm subscriptions have a callback group of their own; the robot
+process spins this node on an executor thread of its own (:mod:`.robot`), apart from the
+lock-step control. No callback can raise through the executor.
 """
 
 from __future__ import annotations
 
 import sys
-from collections import Counter, deque
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from std_msgs.msg import UInt32
 from thymio_adapt_msgs.msg import Genome, Memome
 
-from ..records import RejectedMessage, validate_genome, validate_memome
-from ..runner import robot_name
+from ..adapt.engine import make_parts
+from ..adapt.roster import MAX_MESSAGE_BYTES, RateLimit, peek_sender
+from ..adapt.social import RejectedMessage, SocialFilter, Verdict
+from ..names import robot_name
 from . import topics
 from .convert import genome_from_ros, memome_from_ros
 from .executors import run_node
-from .params import config_from_node, declare_config
+from .params import config_from_node, declare, declare_config
 
 
 class SocialNode(Node):
     def __init__(self, **kwargs):
         super().__init__("social", **kwargs)
         declare_config(self)
-        index = int(self.declare_parameter("robot_index", 0).value)
-        self.robot = self.declare_parameter("robot_name", "").value or robot_name(index)
+        index = int(declare(self, "robot_index", 0, "index of this robot in the swarm"))
+        self.robot = declare(self, "robot_name", "", "robot name (default: thymio_<robot_index>)") \
+            or robot_name(index)
+        rate = float(declare(self, "sender_rate", 50.0, "broadcasts per second a sender may send on average"))
+        burst = float(declare(self, "sender_burst", 100.0, "broadcasts a sender may send in one burst"))
         self.cfg = config_from_node(self)
-        self.rejected: Counter[str] = Counter()
-        self.accepted = 0
-        self._own: deque = deque(maxlen=64)
+        self.filter = SocialFilter.for_config(self.cfg, self.robot, make_parts(self.cfg).space)
+        self.rate = RateLimit(rate, burst)
+        self.errors = 0
+        self._logged = 0
+        self._rejects_sent_at = 0.0
+        self._rejects_dirty = False
+        self.swarm_group = MutuallyExclusiveCallbackGroup()
         self.swarm_genome = self.create_publisher(Genome, topics.GENOME, topics.RECORD_QOS)
         self.swarm_memome = self.create_publisher(Memome, topics.MEMOME, topics.RECORD_QOS)
         self.in_genome = self.create_publisher(Genome, topics.INBOX_GENOME, topics.RECORD_QOS)
         self.in_memome = self.create_publisher(Memome, topics.INBOX_MEMOME, topics.RECORD_QOS)
         self.rejected_pub = self.create_publisher(UInt32, topics.REJECTED, topics.RECORD_QOS)
-        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(Genome, topics.OUTBOX_GENOME, lambda m: self._send(m, self.swarm_genome),
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+        self.create_subscription(Genome, topics.OUTBOX_GENOME,
+                                 lambda m: self._guard(self._send, m, genome_from_ros, self.swarm_genome),
                                  topics.RECORD_QOS)
-        self.create_subscription(Memome, topics.OUTBOX_MEMOME, lambda m: self._send(m, self.swarm_memome),
+        self.create_subscription(Memome, topics.OUTBOX_MEMOME,
+                                 lambda m: self._guard(self._send, m, memome_from_ros, self.swarm_memome),
                                  topics.RECORD_QOS)
-        self.create_subscription(Genome, topics.GENOME, self._on_genome, topics.RECORD_QOS)
-        self.create_subscription(Memome, topics.MEMOME, self._on_memome, topics.RECORD_QOS)
-        self.create_timer(1.0, self.publish_diagnostics, clock=topics.wall_clock())
+        self.create_subscription(Genome, topics.GENOME,
+                                 lambda b: self._guard(self._check, b, Genome, genome_from_ros, self.in_genome,
+                                                       "genome"),
+                                 topics.RECORD_QOS, raw=True, callback_group=self.swarm_group)
+        self.create_subscription(Memome, topics.MEMOME,
+                                 lambda b: self._guard(self._check, b, Memome, memome_from_ros, self.in_memome,
+                                                       "memome"),
+                                 topics.RECORD_QOS, raw=True, callback_group=self.swarm_group)
+        self.create_timer(1.0, lambda: self._guard(self.publish_diagnostics), clock=topics.wall_clock())
+        self.create_timer(0.1, lambda: self._guard(self._flush_rejects), clock=topics.wall_clock())
+
+    @property
+    def rejected(self):
+        return self.filter.rejected
 
     @property
     def rejected_total(self) -> int:
-        return sum(self.rejected.values())
+        return self.filter.rejected_total
 
-    def _send(self, msg, pub) -> None:
-        self._own.append(msg)
-        pub.publish(msg)
-
-    def _is_own_echo(self, msg) -> bool:
-        for i, own in enumerate(self._own):
-            if type(own) is type(msg) and own == msg:
-                del self._own[i]
-                return True
-        return False
-
-    def _on_genome(self, msg: Genome) -> None:
-        if self._is_own_echo(msg):
-            return
-        self._check(msg, lambda: validate_genome(genome_from_ros(msg), self.robot, self.cfg.task.max_fitness),
-                    self.in_genome, "genome")
-
-    def _on_memome(self, msg: Memome) -> None:
-        if self._is_own_echo(msg):
-            return
-        self._check(msg, lambda: validate_memome(memome_from_ros(msg), self.robot, self.cfg.controller.weight_range,
-                                                 self.cfg.task.max_fitness),
-                    self.in_memome, "memome")
-
-    def _check(self, msg, validate, pub, kind: str) -> None:
+    def _guard(self, fn, *args) -> None:
         try:
-            validate()
-        except (RejectedMessage, ValueError, TypeError, OverflowError) as exc:
-            reason = f"{kind}: {str(exc).split(',')[0]}"
-            self.rejected[reason] += 1
-            self.get_logger().warning(f"rejected {kind} from {msg.sender!r}: {exc}")
-            self.rejected_pub.publish(UInt32(data=self.rejected_total))
-            self.publish_diagnostics()
-            return
-        self.accepted += 1
+            fn(*args)
+        except Exception as exc:  # counted and logged, never raised through the executor
+            self.errors += 1
+            self.get_logger().error(f"unexpected error #{self.errors} in {fn.__name__}: {type(exc).__name__}: "
+                                    f"{str(exc)[:300]}", throttle_duration_sec=2.0)
+
+    def _send(self, msg, convert, pub) -> None:
+        self.filter.sent(convert(msg))
         pub.publish(msg)
+
+    def _check(self, raw: bytes, cls, convert, pub, kind: str) -> None:
+        if len(raw) > MAX_MESSAGE_BYTES:
+            self._rejected(kind, "?", self.filter.count_reject(kind, RejectedMessage(f"oversized, {len(raw)} bytes")))
+            return
+        sender = peek_sender(raw)
+        if sender is not None and sender != self.robot and not self.rate.allow(sender):
+            self._rejected(kind, sender, self.filter.count_reject(kind, RejectedMessage("rate limit exceeded")))
+            return
+        try:
+            msg = deserialize_message(raw, cls)
+            record = convert(msg)
+        except (ValueError, TypeError, OverflowError, RuntimeError) as exc:   # not even readable
+            self._rejected(kind, sender or "?", self.filter.count_reject(kind, exc))
+            return
+        verdict = self.filter.check(record, self.get_clock().now().nanoseconds / 1e9)
+        if verdict is Verdict.ACCEPTED:
+            pub.publish(msg)
+        elif verdict is Verdict.REJECTED:
+            self._rejected(kind, msg.sender, "see the counts on /diagnostics")
+
+    def _rejected(self, kind: str, sender: str, reason: str) -> None:
+        self._logged += 1
+        text = f"rejected {kind} from {sender[:64]!r}: {(self._last_reason(kind) or reason)[:300]}"
+        if self._logged <= 50:      # the first ones in full, then at most one a second
+            self.get_logger().warning(text)
+        else:
+            self.get_logger().warning(text, throttle_duration_sec=1.0)
+        self._rejects_dirty = True
+        if time.monotonic() - self._rejects_sent_at > 0.1:
+            self._flush_rejects()
+
+    def _flush_rejects(self) -> None:
+        if self._rejects_dirty:
+            self._rejects_dirty = False
+            self._rejects_sent_at = time.monotonic()
+            self.rejected_pub.publish(UInt32(data=min(self.rejected_total, 2**32 - 1)))
+
+    def _last_reason(self, kind: str) -> str | None:
+        return getattr(self.filter, "last_reason", None)
 
     def publish_diagnostics(self) -> None:
+        top = sorted(self.rejected.items(), key=lambda kv: -kv[1])[:20]     # bounded, whatever was sent
         status = DiagnosticStatus(
             level=DiagnosticStatus.WARN if self.rejected else DiagnosticStatus.OK,
             name=f"{self.get_fully_qualified_name()}",
-            message=f"{self.rejected_total} broadcasts rejected, {self.accepted} accepted",
+            message=f"{self.rejected_total} broadcasts rejected, {self.filter.accepted} accepted, "
+                    f"{self.rate.dropped} over the rate limit, {self.errors} unexpected errors",
             hardware_id=self.robot,
-            values=[KeyValue(key=k, value=str(v)) for k, v in sorted(self.rejected.items())],
+            values=[KeyValue(key=k[:100], value=str(v)) for k, v in top],
         )
         arr = DiagnosticArray(status=[status])
         arr.header.stamp = self.get_clock().now().to_msg()

@@ -1,23 +1,36 @@
-"""Supervisor node: starts the experiment, records the swarm topics into a bag, ends it.
+"""Supervisor node: starts the experiment, records what is genuine into a bag, ends it.
 
-- Waits until every robot's ``engine``, ``social`` and ``hal`` nodes (and the arena, when
-  simulated) are in the graph, then publishes the start command (``/experiment/start``, latched),
-  as the seed's computer did over TCP.
+- Publishes the run's roster (robots, budget, fitness range, run id; ``/experiment/roster``,
+  latched, JSON) and, once every robot's ``engine``, ``social`` and ``hal`` nodes (and the arena,
+  when simulated) are in the graph, the start command (``/experiment/start``, latched) carrying
+  the run's id -- nodes of the run act only on commands with it.
 - Records ``/swarm/genome``, ``/swarm/memome`` and every ``/<robot>/fitness`` through raw
-  subscriptions straight into an MCAP bag with ``rosbags`` (plus the configuration), readable by
-  ``thymio-adapt analyze``.
-- A robot whose engine node leaves the graph is declared lost; the experiment ends when every
-  robot has finished its evaluations or is lost, then publishes ``/experiment/stop``.
-- SIGINT/SIGTERM close the bag cleanly with every finished evaluation in it.
+  subscriptions into an MCAP bag (plus the configuration). Only what passes the run's
+  :class:`~thymio_adapt.adapt.roster.RecordFilter` is recorded (sender on the roster and, for
+  fitness, the topic's robot; evaluation counters within the budget and strictly increasing;
+  finite numbers, fitness within [-max, max]; short strings; stamps not ahead of the run's
+  clock); oversized messages and senders off the roster are refused before being deserialised,
+  and every roster sender is rate-limited. Rejects are counted, logged (throttled) and reported
+  on ``/experiment/rejected`` (capped). No callback can raise through the executor.
+- The bag is flushed (a closed MCAP chunk, fsync) every ``flush_period`` s: a SIGKILL loses at
+  most that much; a write error (full disk) stops the run with the reason, and what was flushed
+  stays readable (``thymio-adapt analyze`` recovers it).
+- A robot is lost when its engine or HAL leaves the graph for ``lost_after`` s or it makes no progress
+  for ``stall_factor`` times the expected evaluation time (at least ``stall_min`` s); the arena
+  leaving the graph, another graph sharing the domain, every robot lost or the ``deadline``
+  end the run as a failure with its reason. The run ends when every robot has finished or is lost.
 
-Progress goes to stdout as ``PROGRESS <done> <total>`` lines (the launcher reads them).
+stdout: ``PROGRESS <done> <total>`` lines and a final ``RESULT ok|failed <reason>`` line (the
+launcher reads them). Exit code 0 (finished), 3 (failed, reason printed), 130 (interrupted).
 """
 
 from __future__ import annotations
 
 import signal
+import statistics
 import sys
 import time
+from collections import deque
 from pathlib import Path
 
 import rclpy
@@ -29,82 +42,227 @@ from std_msgs.msg import String
 from thymio_adapt_msgs.msg import FitnessRecord as FitnessMsg
 from thymio_adapt_msgs.msg import Genome, Memome
 
-from ..bagio import FITNESS_TYPE, GENOME_TYPE, MEMOME_TYPE, BagRecorder
+from ..adapt.roster import (MAX_MESSAGE_BYTES, REJECTS_TOPIC, ROSTER_TOPIC, RateLimit, RecordFilter,
+                            RejectedRecord, control_message, new_run_id, peek_sender, roster_for)
+from ..bags.bagio import FITNESS_TYPE, GENOME_TYPE, MEMOME_TYPE, BagError, BagRecorder
 from ..config import ConfigError
+from ..names import ROBOT_PREFIX
 from . import topics
 from .executors import make_executor
-from .params import config_from_node, declare_config
+from .lifeline import hold_lifeline
+from .params import config_from_node, declare, declare_config
+
+EXIT_FAILED = 3
+OWN_NODES = ("engine", "social", "hal", "robot")
 
 
 class SupervisorNode(Node):
     def __init__(self, **kwargs):
         super().__init__("supervisor", **kwargs)
         declare_config(self)
-        self.bag_path = Path(self.declare_parameter("bag", "swarm_bag").value)
-        prefix = self.declare_parameter("robot_prefix", "thymio_").value
-        self.simulated = bool(self.declare_parameter("simulated", True).value)
-        self.lost_after = float(self.declare_parameter("lost_after", 3.0).value)
-        self.quiet_period = float(self.declare_parameter("quiet_period", 0.5).value)
+        self.bag_path = Path(declare(self, "bag", "swarm_bag", "directory of the bag to record (must not exist)"))
+        prefix = declare(self, "robot_prefix", ROBOT_PREFIX, "robots are <robot_prefix><index>")
+        self.simulated = bool(declare(self, "simulated", True, "wait for the arena node before starting"))
+        self.lost_after = float(declare(self, "lost_after", 3.0, "wall seconds a robot's engine may be "
+                                        "missing from the graph before it is declared lost"))
+        self.quiet_period = float(declare(self, "quiet_period", 0.5, "wall seconds of quiet swarm topics "
+                                          "after the last evaluation before the bag is closed"))
+        self.start_timeout = float(declare(self, "start_timeout", 120.0, "wall seconds to wait for every "
+                                           "robot before giving up"))
+        self.stall_factor = float(declare(self, "stall_factor", 6.0, "a robot without an evaluation for this "
+                                          "many expected evaluation times is lost"))
+        self.stall_min = float(declare(self, "stall_min", 30.0, "wall seconds a robot may go without an "
+                                       "evaluation in any case"))
+        self.flush_period = float(declare(self, "flush_period", 1.0, "wall seconds between bag flushes "
+                                          "(what a killed supervisor may lose)"))
+        self.deadline = float(declare(self, "deadline", 0.0, "wall seconds after which the run ends as "
+                                      "failed (0: none)"))
+        run_id = str(declare(self, "run_id", "", "the run's id (token on start/stop; empty: a new one)"))
+        self.cfg = config_from_node(self)
+        self.run_id = run_id or new_run_id()
+        self.roster = roster_for(self.cfg, self.run_id, prefix)
+        self.robots = list(self.roster.robots)
+        n_sensors = self.cfg.robot_model().n_sensors
+        from ..adapt.engine import make_parts
+
+        space = make_parts(self.cfg).space
+        self.filter = RecordFilter(self.roster, stamp_tolerance=max(5.0, 2 * self.cfg.evaluation_seconds),
+                                   n_sensors=n_sensors, n_weights=space.n_weights, weight_range=space.weight_range)
+        # a genuine robot sends at most two broadcasts per evaluation (>= hundreds of ticks)
+        self.rate = RateLimit(rate=100.0, burst=200.0)
+        self.errors = 0
+        self.counts = {r: 0 for r in self.robots}
+        self.lost: dict[str, str] = {}
+        self.missing_since: dict[str, float] = {}
+        self.arena_missing_since: float | None = None
+        self.failure: str | None = None
         self.last_message = time.monotonic()
         self._all_done_at: float | None = None
-        self.start_timeout = float(self.declare_parameter("start_timeout", 120.0).value)
-        self.cfg = config_from_node(self)
-        self.robots = [f"{prefix}{i}" for i in range(self.cfg.robots)]
-        self.counts = {r: 0 for r in self.robots}
-        self.lost: set[str] = set()
-        self.missing_since: dict[str, float] = {}
-        self.recorder = BagRecorder(self.bag_path, self.cfg.to_yaml()).open()
+        # one bag = one run: it says repetitions 1 (its seed is this run's), so it re-runs alone
+        self.recorder = BagRecorder(self.bag_path, self.cfg.model_copy(update={"repetitions": 1}).to_yaml()).open()
         self.started = False
         self.finished = False
+        self.started_at = 0.0
+        self.last_progress: dict[str, float] = {}
+        self.intervals: deque[float] = deque(maxlen=30)
         self.start_pub = self.create_publisher(String, topics.START, topics.LATCHED_QOS)
         self.stop_pub = self.create_publisher(String, topics.STOP, topics.LATCHED_QOS)
+        self.roster_pub = self.create_publisher(String, ROSTER_TOPIC, topics.LATCHED_QOS)
+        self.rejects_pub = self.create_publisher(String, REJECTS_TOPIC, 10)
+        self.roster_pub.publish(String(data=self.roster.to_json()))
         n = len(self.robots)
         self.subs = [
-            (self.create_subscription(Genome, topics.GENOME, lambda b: self._record(topics.GENOME, GENOME_TYPE, b, Genome),
-                                      topics.RECORD_QOS, raw=True), n),
-            (self.create_subscription(Memome, topics.MEMOME, lambda b: self._record(topics.MEMOME, MEMOME_TYPE, b, Memome),
-                                      topics.RECORD_QOS, raw=True), n),
+            (self.create_subscription(Genome, topics.GENOME, lambda b: self._guard(
+                self._on_broadcast, topics.GENOME, GENOME_TYPE, Genome, b), topics.RECORD_QOS, raw=True), n),
+            (self.create_subscription(Memome, topics.MEMOME, lambda b: self._guard(
+                self._on_broadcast, topics.MEMOME, MEMOME_TYPE, Memome, b), topics.RECORD_QOS, raw=True), n),
         ]
         for r in self.robots:
             topic = topics.robot_topic(r, topics.FITNESS)
-            self.subs.append((self.create_subscription(FitnessMsg, topic, lambda b, r=r, t=topic: self._on_fitness(r, t, b),
-                                                       topics.FITNESS_QOS, raw=True), 1))
+            self.subs.append((self.create_subscription(
+                FitnessMsg, topic, lambda b, r=r, t=topic: self._guard(self._on_fitness, r, t, b),
+                topics.FITNESS_QOS, raw=True), 1))
+        if declare(self, "record_all", False, "also record /tf, /tf_static, /clock and the robots' "
+                   "proximity topics (slower: the arena and HALs then publish them)"):
+            from .record_all import ExtraRecorder
+
+            self.extra = ExtraRecorder(self, self.recorder, self.robots, self.cfg.robot_model())
         self.created = time.monotonic()
-        self.create_timer(0.25, self._check_graph, clock=topics.wall_clock())
+        self.last_flush = self.created
+        self.create_timer(0.25, lambda: self._guard(self._check_graph), clock=topics.wall_clock())
         self.total = self.cfg.robots * self.cfg.evaluations
         self.get_logger().info(f"recording to {self.bag_path}; waiting for {len(self.robots)} robots")
 
-    # -- recording ---------------------------------------------------------------------------
-    def _record(self, topic: str, msgtype: str, raw: bytes, cls):
-        if self.finished:
+    # -- no callback may take the node down ---------------------------------------------------
+    def _guard(self, fn, *args) -> None:
+        try:
+            fn(*args)
+        except Exception as exc:  # counted and logged, never raised through the executor
+            self.errors += 1
+            self.get_logger().error(f"unexpected error #{self.errors} in {fn.__name__}: {type(exc).__name__}: "
+                                    f"{str(exc)[:300]}", throttle_duration_sec=2.0)
+
+    def now(self) -> float:
+        return self.get_clock().now().nanoseconds / 1e9
+
+    # -- recording -----------------------------------------------------------------------------
+    def _reject(self, kind: str, exc, who: str = "") -> None:
+        line = self.filter.count(kind, exc, who)
+        if self.filter.rejected_total <= 50:     # the first ones in full, then at most one per 2 s
+            self.get_logger().warning(f"rejected {line}")
+        else:
+            self.get_logger().warning(f"rejected {line}", throttle_duration_sec=2.0)
+        if self.filter.should_report():
+            self.rejects_pub.publish(String(data=line[:400]))
+
+    def _screen(self, kind: str, raw: bytes) -> str | None:
+        """Cheap checks before deserialising: size, sender on the roster, rate. The sender, or
+        None (rejected)."""
+        if len(raw) > MAX_MESSAGE_BYTES:
+            self._reject(kind, RejectedRecord(f"oversized: {len(raw)} bytes"))
             return None
-        msg = deserialize_message(raw, cls)
-        self.recorder.write_raw(topic, msgtype, raw, msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec)
-        self.last_message = time.monotonic()
-        return msg
+        sender = peek_sender(raw)
+        if sender is None or sender not in self.roster:
+            self._reject(kind, RejectedRecord("sender is not on the roster"), sender or "?")
+            return None
+        if not self.rate.allow(f"{kind}:{sender}"):
+            self._reject(kind, RejectedRecord("rate limit exceeded"), sender)
+            return None
+        return sender
+
+    def _on_broadcast(self, topic: str, msgtype: str, cls, raw: bytes) -> None:
+        if self.finished:
+            return
+        kind = topic.rsplit("/", 1)[-1]
+        sender = self._screen(kind, raw)
+        if sender is None:
+            return
+        try:
+            msg = deserialize_message(raw, cls)
+            stamp = msg.stamp.sec + msg.stamp.nanosec * 1e-9
+            self.filter.check_broadcast(msg, stamp, self.now())
+        except (RejectedRecord, ValueError, TypeError, OverflowError) as exc:
+            self._reject(kind, exc, sender)
+            return
+        self._write(topic, msgtype, raw, msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec)
 
     def _on_fitness(self, robot: str, topic: str, raw: bytes) -> None:
-        msg = self._record(topic, FITNESS_TYPE, raw, FitnessMsg)
-        if msg is None:
+        if self.finished:
             return
-        self.counts[robot] = max(self.counts[robot], msg.evaluation + 1)
+        if self._screen("fitness", raw) is None:
+            return
+        try:
+            msg = deserialize_message(raw, FitnessMsg)
+            stamp = msg.stamp.sec + msg.stamp.nanosec * 1e-9
+            self.filter.check_fitness(robot, msg, stamp, self.now())
+        except (RejectedRecord, ValueError, TypeError, OverflowError) as exc:
+            self._reject("fitness", exc, robot)
+            return
+        if not self._write(topic, FITNESS_TYPE, raw, msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec):
+            return
+        self.counts[robot] = int(msg.evaluation) + 1
+        t = time.monotonic()
+        if robot in self.last_progress:
+            self.intervals.append(t - self.last_progress[robot])
+        self.last_progress[robot] = t
         print(f"PROGRESS {self.done_evaluations} {self.total}", flush=True)
+
+    def _write(self, topic: str, msgtype: str, raw: bytes, t_ns: int) -> bool:
+        try:
+            self.recorder.write_raw(topic, msgtype, raw, t_ns)
+        except OSError as exc:
+            self.fail(f"cannot write the bag {self.bag_path} ({exc.strerror or exc}); the part flushed "
+                      "before stays readable")
+            return False
+        except (BagError, ValueError) as exc:
+            self.errors += 1
+            self.get_logger().error(f"not recorded: {exc}", throttle_duration_sec=2.0)
+            return False
+        self.filter.accepted += 1
+        self.last_message = time.monotonic()
+        return True
+
+    def flush(self) -> None:
+        try:
+            self.recorder.flush()
+        except OSError as exc:
+            self.fail(f"cannot write the bag {self.bag_path} ({exc.strerror or exc}); the part flushed "
+                      "before stays readable")
 
     @property
     def done_evaluations(self) -> int:
         return sum(self.counts.values())
 
     # -- graph watching ------------------------------------------------------------------------
-    def _present(self) -> dict[str, set[str]]:
+    def _present(self) -> tuple[dict[str, set[str]], list[str]]:
+        """Nodes by namespace, and the names of the run's nodes present more than once."""
         nodes: dict[str, set[str]] = {}
+        seen: dict[tuple[str, str], int] = {}
         for name, ns in self.get_node_names_and_namespaces():
             nodes.setdefault(ns, set()).add(name)
-        return nodes
+            seen[(ns, name)] = seen.get((ns, name), 0) + 1
+        ours = {("/", "supervisor"), ("/", "arena")} | {(f"/{r}", k) for r in self.robots for k in OWN_NODES}
+        twice = [f"{ns.rstrip('/')}/{name}" for (ns, name), c in seen.items() if c > 1 and (ns, name) in ours]
+        return nodes, twice
 
     def _check_graph(self) -> None:
         if self.finished:
             return
-        present = self._present()
+        now = time.monotonic()
+        if now - self.last_flush >= self.flush_period:
+            self.last_flush = now
+            self.flush()
+            if self.finished:
+                return
+        if self.deadline > 0 and now - self.created > self.deadline:
+            self.fail(f"deadline of {self.deadline:g} s reached after {self.done_evaluations} of "
+                      f"{self.total} evaluations")
+            return
+        present, twice = self._present()
+        if twice:
+            self.fail(f"another graph shares this ROS domain (nodes seen twice: {', '.join(sorted(twice))}); "
+                      "its messages would mix with this run's")
+            return
         if not self.started:
             ready = all({"engine", "social", "hal"} <= present.get(f"/{r}", set()) for r in self.robots)
             # and every robot's publishers matched with the recorder's subscriptions
@@ -113,22 +271,40 @@ class SupervisorNode(Node):
                 ready = ready and "arena" in present.get("/", set())
             if ready:
                 self.started = True
-                self.start_pub.publish(String(data=f"start {self.cfg.name} seed {self.cfg.seed}"))
+                self.started_at = now
+                self.last_progress = {r: now for r in self.robots}
+                self.start_pub.publish(String(data=control_message(
+                    "start", self.run_id, f"{self.cfg.name} seed {self.cfg.seed}")))
                 self.get_logger().info("all robots present: start")
-            elif time.monotonic() - self.created > self.start_timeout:
-                self.get_logger().error("robots did not appear in time; stopping")
-                self.finish()
+            elif now - self.created > self.start_timeout:
+                self.fail(f"the robots did not all appear within {self.start_timeout:g} s")
             return
-        now = time.monotonic()
+        if self.simulated:
+            if "arena" in present.get("/", set()):
+                self.arena_missing_since = None
+            else:
+                if self.arena_missing_since is None:
+                    self.arena_missing_since = now
+                if now - self.arena_missing_since > self.lost_after:
+                    self.fail(f"the arena left the graph after {self.done_evaluations} of {self.total} evaluations")
+                    return
+        limit = self.stall_limit()
         for r in self.robots:
             if self._settled(r):
                 continue
-            if "engine" in present.get(f"/{r}", set()):
+            here = present.get(f"/{r}", set())
+            if {"engine", "hal"} <= here:
                 self.missing_since.pop(r, None)
             elif now - self.missing_since.setdefault(r, now) > self.lost_after:
-                self.lost.add(r)
-                self.get_logger().warning(f"{r} lost after {self.counts[r]} evaluations")
+                gone = " and ".join(k for k in ("engine", "hal") if k not in here)
+                self._lose(r, f"its {gone} left the graph for {self.lost_after:g} s")
+                continue
+            if now - self.last_progress.get(r, now) > limit:
+                self._lose(r, f"no evaluation for {limit:.1f} s (stalled)")
         if all(self._settled(r) for r in self.robots):
+            if len(self.lost) == len(self.robots):
+                self.fail("every robot was lost: " + "; ".join(f"{r}: {why}" for r, why in self.lost.items()))
+                return
             # the last broadcasts travel one hop more (engine -> social node -> swarm) than the
             # fitness records: record until the swarm topics have been quiet for a moment
             if self._all_done_at is None:
@@ -136,32 +312,66 @@ class SupervisorNode(Node):
             if now - self.last_message > self.quiet_period or now - self._all_done_at > 10.0:
                 self.finish()
 
+    def stall_limit(self) -> float:
+        """Wall seconds without an evaluation after which a robot counts as stalled."""
+        if len(self.intervals) >= 3:
+            expected = statistics.median(self.intervals)
+        else:   # before any measurement: two simulated evaluations (the first is unrecorded)
+            expected = 2 * self.cfg.evaluation_seconds
+        return max(self.stall_min, self.stall_factor * expected)
+
+    def _lose(self, robot: str, why: str) -> None:
+        self.lost[robot] = why
+        self.get_logger().warning(f"{robot} lost after {self.counts[robot]} evaluations: {why}")
+
     def _settled(self, robot: str) -> bool:
         """The robot has done all its evaluations, or is lost."""
         return robot in self.lost or self.counts[robot] >= self.cfg.evaluations
+
+    def fail(self, reason: str) -> None:
+        if self.finished:
+            return
+        self.failure = reason
+        self.get_logger().error(f"run failed: {reason}")
+        self.finish()
 
     def finish(self) -> None:
         if self.finished:
             return
         self.finished = True
-        self.stop_pub.publish(String(data="stop"))
-        self.recorder.close()
+        try:
+            self.stop_pub.publish(String(data=control_message("stop", self.run_id, self.failure or "done")))
+        except Exception as exc:  # context already shut down
+            self.get_logger().debug(f"stop command not sent: {exc}")
+        try:
+            self.recorder.close()
+        except OSError as exc:
+            self.recorder.abort()
+            if self.failure is None:
+                self.failure = f"cannot finish the bag {self.bag_path} ({exc.strerror or exc})"
         complete = [r for r in self.robots if self.counts[r] >= self.cfg.evaluations]
         self.get_logger().info(f"experiment over: {self.done_evaluations} evaluations recorded, "
-                               f"{len(complete)} of {len(self.robots)} robots finished; bag {self.bag_path}")
+                               f"{len(complete)} of {len(self.robots)} robots finished; messages: "
+                               f"{self.filter.summary()}; {self.errors} unexpected errors; bag {self.bag_path}")
+        print(f"RESULT {'failed ' + self.failure if self.failure else 'ok'}", flush=True)
 
 
 def main(args=None) -> int:
+    hold_lifeline()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = SupervisorNode()
-    except ConfigError as exc:
+    except (ConfigError, BagError) as exc:
         print(f"supervisor: {exc}", file=sys.stderr)
+        print(f"RESULT failed {str(exc).splitlines()[0][:300]}", flush=True)
         rclpy.try_shutdown()
         return 2
     interrupted = []
     signal.signal(signal.SIGINT, lambda *_: interrupted.append(1))
     signal.signal(signal.SIGTERM, lambda *_: interrupted.append(1))
+    signal.signal(signal.SIGHUP, lambda *_: interrupted.append(1))
+    if hasattr(signal, "SIGXFSZ"):   # a file size limit: the write fails (EFBIG) instead of killing us
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     executor = make_executor(node)
     try:
         while not node.finished and not interrupted:
@@ -170,7 +380,7 @@ def main(args=None) -> int:
             node.get_logger().info("interrupted: closing the bag")
         # let the stop command reach the others before leaving
         end = time.monotonic() + 0.5
-        while time.monotonic() < end:
+        while time.monotonic() < end and len(interrupted) < 2:
             executor.spin_once(timeout_sec=0.05)
     except ExternalShutdownException:
         pass
@@ -178,7 +388,9 @@ def main(args=None) -> int:
         node.finish()
         node.destroy_node()
         rclpy.try_shutdown()
-    return 130 if interrupted else 0
+    if interrupted:
+        return 130
+    return EXIT_FAILED if node.failure else 0
 
 
 if __name__ == "__main__":

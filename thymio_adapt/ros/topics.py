@@ -1,31 +1,30 @@
-"""Topic names and QoS profiles of the graph, in one place."""
+"""Topic names (from :mod:`thymio_adapt.names`) and the QoS profiles of the graph, in one place."""
 
 from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ..records import SENSOR_NAMES
-
-# swarm-wide
-GENOME = "/swarm/genome"
-MEMOME = "/swarm/memome"
-START = "/experiment/start"
-STOP = "/experiment/stop"
-CLOCK = "/clock"
-
-# per robot (relative: resolved in the robot's namespace, e.g. /thymio_0/fitness)
-FITNESS = "fitness"
-PROXIMITY_RAW = "proximity/raw"
-PROXIMITY = {name: f"proximity/{name}" for name in SENSOR_NAMES}
-WHEEL_TARGETS = "wheel_targets"
-CMD_VEL = "cmd_vel"
-ARENA_TICK = "/arena/tick"         # arena -> HAL (pybullet backend): all robots' sensors
-SIM_WHEELS = "sim/wheels"          # HAL -> arena
-OUTBOX_GENOME = "social/outbox/genome"    # engine -> social node
-OUTBOX_MEMOME = "social/outbox/memome"
-INBOX_GENOME = "social/inbox/genome"      # social node -> engine (validated)
-INBOX_MEMOME = "social/inbox/memome"
-REJECTED = "social/rejected"              # running count of rejected broadcasts
+from ..names import (  # noqa: F401  (the graph's topic names, re-exported for the nodes)
+    ARENA_TICK,
+    CLOCK,
+    CMD_VEL,
+    DIAGNOSTICS,
+    FITNESS,
+    GENOME,
+    INBOX_GENOME,
+    INBOX_MEMOME,
+    MEMOME,
+    OUTBOX_GENOME,
+    OUTBOX_MEMOME,
+    PROXIMITY_RAW,
+    REJECTED,
+    SIM_WHEELS,
+    START,
+    STOP,
+    WHEEL_TARGETS,
+    proximity_topic,
+    robot_topic,
+)
 
 
 def wall_clock():
@@ -33,10 +32,6 @@ def wall_clock():
     from rclpy.clock import Clock, ClockType
 
     return Clock(clock_type=ClockType.STEADY_TIME)
-
-
-def robot_topic(robot: str, rel: str) -> str:
-    return f"/{robot}/{rel}"
 
 
 #: robot control traffic (proximity/raw, wheel_targets): reliable, so any tool can listen

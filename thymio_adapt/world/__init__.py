@@ -1,7 +1,13 @@
-"""Simulated worlds: the :class:`WorldBackend` interface and its pybullet implementation.
+"""Simulated worlds: the :class:`WorldBackend` interface, its registry and the pybullet backend.
 
-``make_world(config.world, n_robots, control_period, rng)`` is the one way the runner and the HAL
-node should build a world.
+``make_world(cfg.world, n_robots, control_period, rng, robot)`` is the one way the runner and the
+arena node build a world: a registry look-up by ``world.backend``. A new backend is one module
+with a config section (a :class:`~thymio_adapt.config.Section` with a Literal ``backend``) and a
+factory ``(section, n_robots, control_period, rng, robot, **kw) -> WorldBackend``, registered
+with ``thymio_adapt.config.register("world", Section, factory)`` (see :mod:`.sections`).
+
+May import numpy, numba, pybullet, :mod:`thymio_adapt.robots` and the config; never ``adapt``,
+``running`` or ``ros``.
 """
 
 from __future__ import annotations
@@ -14,14 +20,11 @@ from .arena import Arena, Wall, make_arena, open_arena, seed000_arena
 from .base import WorldBackend
 
 if TYPE_CHECKING:
-    from ..config import WorldConfig
+    from ..robots import RobotModel
 
 __all__ = [
     "Arena",
-    "BODY_OFFSET",
-    "BODY_RADIUS",
     "PyBulletWorld",
-    "SENSOR_POSES",
     "Wall",
     "WorldBackend",
     "ir_value",
@@ -32,12 +35,11 @@ __all__ = [
 ]
 
 
-_LAZY = {"ir_value": "ir_model", "BODY_OFFSET": "pybullet_world", "BODY_RADIUS": "pybullet_world",
-         "SENSOR_POSES": "pybullet_world", "PyBulletWorld": "pybullet_world"}
+_LAZY = {"ir_value": "ir_model", "PyBulletWorld": "pybullet_world"}
 
 
 def __getattr__(name: str):
-    """pybullet and numba load on first use, so ``world.ir_table`` stays cheap to import."""
+    """pybullet and numba load on first use, so the world sections stay cheap to import."""
     if name in _LAZY:
         import importlib
 
@@ -45,12 +47,14 @@ def __getattr__(name: str):
     raise AttributeError(name)
 
 
-def make_world(world: WorldConfig, n_robots: int, control_period: float, rng: np.random.Generator) -> WorldBackend:
-    """Build the backend ``world.backend`` (a :class:`~thymio_adapt.config.WorldConfig`) holding
-    ``n_robots`` robots stepped every ``control_period`` seconds; ``rng`` draws the start poses
-    and all sensor noise (same generator state ⇒ same world)."""
-    if world.backend == "pybullet":
-        from .pybullet_world import PyBulletWorld
+def make_world(world, n_robots: int, control_period: float, rng: np.random.Generator,
+               robot: "RobotModel | None" = None, **kwargs) -> WorldBackend:
+    """Build the backend ``world.backend`` names (``world`` is its validated section) holding
+    ``n_robots`` robots of model ``robot`` (default the Thymio II) stepped every
+    ``control_period`` seconds; ``rng`` draws the start poses and all sensor noise (same
+    generator state ⇒ same world). ``kwargs`` go to the backend (e.g. ``start_poses``)."""
+    from ..config import entry
+    from ..robots import robot_model
 
-        return PyBulletWorld.from_config(world, n_robots, control_period, rng)
-    raise ValueError(f"unknown world backend {world.backend!r}")
+    factory, _ = entry("world", world)
+    return factory(world, n_robots, control_period, rng, robot or robot_model("thymio"), **kwargs)

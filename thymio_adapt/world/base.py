@@ -1,13 +1,17 @@
 """The world backend interface: what the runner and the HAL node need from a (simulated) arena.
 
-A backend holds ``n_robots`` Thymios. All arrays are indexed by robot. Wheel speeds are in
-Thymio speed units (±500 max; 1 mm/s ≈ 2.93 units), proximity readings are raw Thymio
-``prox.horizontal`` values (0 … ~4500, higher = nearer) in ``records.SENSOR_NAMES`` order.
+A backend holds ``n_robots`` robots of one :class:`~thymio_adapt.robots.RobotModel`. All arrays
+are indexed by robot. Wheel speeds are in the model's speed units (Thymio: ±500 max; 1 mm/s ≈
+2.93 units), proximity readings are raw values (Thymio ``prox.horizontal``: 0 … ~4500, higher =
+nearer) in the model's ``sensor_names`` order. Tasks see the world through ``poses()`` and
+``events()``.
+
+May import numpy only.
 """
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from typing import Mapping, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -28,10 +32,13 @@ class WorldBackend(Protocol):
         """Advance the world by one control period."""
 
     def read_proximity(self) -> np.ndarray:
-        """(n_robots, 7) raw proximity values as the robots' sensors last refreshed them."""
+        """(n_robots, n_sensors) raw proximity values as the robots' sensors last refreshed them."""
 
     def poses(self) -> np.ndarray:
         """(n_robots, 3) x [m], y [m], heading [rad] in the arena frame."""
+
+    def events(self) -> Mapping[str, np.ndarray]:
+        """Events of the last step, each an (n_robots,) array (e.g. ``pucks_delivered``); {} if none."""
 
     def close(self) -> None:
         """Release the physics client."""

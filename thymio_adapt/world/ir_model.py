@@ -17,10 +17,13 @@ Webots interpolates linearly between table rows, so between 9 cm (1195) and 9.33
 falls linearly to 0 (the table's last row is (9.33 cm, 0)); beyond it the sensor reads 0. The small
 dip below 1 cm (4235 at contact vs 4279 at 1 cm) is the real sensor's saturation, kept as is.
 
-Noise: Gaussian with standard deviation ``WorldConfig.ir_noise_sd`` raw units, drawn from the
+Noise: Gaussian with standard deviation ``world.ir_noise_sd`` raw units, drawn from the
 world's seeded generator, and the result clipped to ≥ 0. An out-of-range reading (exactly 0) gets
 no noise, as on the robot, where no reflected light means a flat 0. Values are rounded to integers
 like the firmware's.
+
+The table itself is robot data (:mod:`thymio_adapt.robots.thymio`); this module holds the numba
+kernels that apply a table. May import numpy, numba and :mod:`thymio_adapt.robots`.
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .ir_table import MAX_RANGE, MAX_VALUE, TABLE_DISTANCE, TABLE_VALUE  # noqa: F401
+from ..robots.thymio import MAX_RANGE, MAX_VALUE, TABLE_DISTANCE, TABLE_VALUE  # noqa: F401
 
 
 @njit(cache=True)

@@ -23,7 +23,7 @@ the world turns NaN; poses are checked for finiteness every step (FloatingPointE
 
 Sensors
 -------
-Seven horizontal IR sensors per robot (``records.SENSOR_NAMES`` order), the distance → value
+Horizontal IR sensors at the robot model's sensor poses (the Thymio's seven, ``robots.thymio.SENSOR_NAMES`` order), the distance → value
 curve of :mod:`.ir_model`. Readings refresh every ``sensor_period`` of simulated time (the real
 ``prox.horizontal`` refreshes at 10 Hz while the controller steps every 0.05 s):
 ``read_proximity`` returns the values of the last refresh. Two ways to measure distances:
@@ -43,47 +43,15 @@ import numpy as np
 import pybullet as p
 from numba import njit
 
-from ..records import N_SENSORS
+from ..robots.model import RobotModel
+from ..robots.thymio import THYMIO
 from . import ir_model, raycast
 from .arena import Arena, make_arena
 
-# --- Thymio II geometry (public URDF; base_link = midpoint of the wheel axis, x forward, y left) ---
-WHEEL_AXIS = 0.0935  # m, distance between the wheels
-WHEEL_RADIUS = 0.022  # m (documentation only: speeds are commanded as ground speeds)
-#: Thymio speed units per m/s: 1 mm/s ≈ 2.93 units, so 300 units ≈ 0.1024 m/s.
-SPEED_UNITS_PER_MPS = 2930.0
-MAX_SPEED_UNITS = 500.0
+# The robot (geometry, sensors, speed units, IR curve) is data: a RobotModel, default the Thymio II
+# (thymio_adapt.robots.thymio). What follows are choices of this simulation.
 
-#: (x, y, yaw) of each horizontal proximity sensor in base_link, ``records.SENSOR_NAMES`` order.
-SENSOR_POSES = np.array(
-    [
-        [0.0630, 0.0493, 0.6632],  # left
-        [0.0756, 0.0261, 0.3316],  # center_left
-        [0.0800, 0.0000, 0.0000],  # center
-        [0.0756, -0.0261, -0.3316],  # center_right
-        [0.0630, -0.0493, -0.6632],  # right
-        [-0.0300, 0.0305, math.pi],  # rear_left
-        [-0.0300, -0.0305, math.pi],  # rear_right
-    ],
-    dtype=np.float64,
-)
-assert SENSOR_POSES.shape[0] == N_SENSORS
-
-#: Body disc centre, ahead of the wheel axis [m], and radius [m].
-#:
-#: The real Thymio is a rounded box 11 cm wide whose front arc carries five sensors and whose flat
-#: back carries two; its plan view spans x ∈ [−0.03, 0.08] (rear sensors to centre sensor). We model
-#: it as one disc (a cylinder in 3-D) whose rim passes through the sensors: the least-squares circle centred on the
-#: x axis through the seven sensor positions has its centre at x = 0.022 m and mean radius 0.0607 m
-#: (sensor-to-rim deviations −2 … +4 mm: centre sensor 2 mm inside, the left/right ones 3.7 mm
-#: outside). We round the radius to 0.060 m -- 12 cm across, 1 cm wider than the real robot and
-#: slightly longer (−0.038 … 0.082 m), a compromise that keeps every sensor within 4 mm of the rim,
-#: so a sensor touching a wall reads (nearly) the table's contact value.
-BODY_OFFSET = 0.022
-BODY_RADIUS = 0.060
-#: Height of the cylinder body (``body_shape="cylinder"``): it spans z ∈ [0.005, 0.045].
-BODY_HEIGHT = 0.040
-#: Collision shapes of the body disc. ``"sphere"`` (default): a sphere of ``BODY_RADIUS`` centred on
+#: Collision shapes of the body disc. ``"sphere"`` (default): a sphere of ``the robot's body radius centred on
 #: the body plane z = ``BODY_Z``. Robots never leave that plane and every wall is vertical and spans
 #: it (walls 0…5 cm, plane at 2.5 cm), so every contact -- sphere–box or sphere–sphere -- lies on
 #: the sphere's equator: penetration depth and horizontal normal are exactly those of a cylinder of
@@ -95,7 +63,6 @@ BODY_SHAPES = ("sphere", "cylinder")
 #: Height of the body's centre (and its centre of mass, and of the sensor rays) above the floor.
 BODY_Z = 0.025
 SENSOR_Z = BODY_Z
-MASS = 0.27  # kg (Thymio II ≈ 270 g)
 #: Large isotropic inertia [kg m²] (real ≈ 5e-4) so spinning and contacts don't topple or twist.
 INERTIA = 1.0
 #: Rays of the "raytest" mode start this far behind the sensor, inside the own body.
@@ -108,9 +75,10 @@ _EPS_T = 1e-9
 
 
 @njit(cache=True)
-def wheel_kinematics(speeds, period, out):
-    """Validate and convert (n, 2) left/right Thymio units into ``out`` (n, 4) rows
-    ``v [m/s], ω [rad/s], chord speed, half turn ωT/2`` after clipping to ±500.
+def wheel_kinematics(speeds, period, max_units, units_per_mps, axis, out):
+    """Validate and convert (n, 2) left/right speed units into ``out`` (n, 4) rows
+    ``v [m/s], ω [rad/s], chord speed, half turn ωT/2`` after clipping to ±``max_units``
+    (``units_per_mps`` units per m/s, wheels ``axis`` m apart).
 
     Returns False, without touching ``out``, when any speed is NaN or infinite.
     """
@@ -120,10 +88,10 @@ def wheel_kinematics(speeds, period, out):
             if not math.isfinite(speeds[i, k]):
                 return False
     for i in range(n):
-        left = min(max(speeds[i, 0], -MAX_SPEED_UNITS), MAX_SPEED_UNITS) / SPEED_UNITS_PER_MPS
-        right = min(max(speeds[i, 1], -MAX_SPEED_UNITS), MAX_SPEED_UNITS) / SPEED_UNITS_PER_MPS
+        left = min(max(speeds[i, 0], -max_units), max_units) / units_per_mps
+        right = min(max(speeds[i, 1], -max_units), max_units) / units_per_mps
         v = 0.5 * (left + right)
-        w = (right - left) / WHEEL_AXIS
+        w = (right - left) / axis
         h = 0.5 * w * period
         out[i, 0] = v
         out[i, 1] = w
@@ -137,15 +105,14 @@ def _yaw_quat(theta: float) -> tuple[float, float, float, float]:
 
 
 class PyBulletWorld:
-    """``n_robots`` Thymios in an arena; implements :class:`thymio_adapt.world.base.WorldBackend`.
+    """``n_robots`` robots of one :class:`~thymio_adapt.robots.RobotModel` (default the Thymio II)
+    in an arena; implements :class:`thymio_adapt.world.base.WorldBackend`.
 
-    Arguments after ``rng`` mirror :class:`thymio_adapt.config.WorldConfig`; ``arena`` may be a
-    name or an :class:`~.arena.Arena`. ``start_poses`` (n, 3) overrides the random start poses
-    (which are otherwise drawn from ``rng``). ``rng`` also draws all sensor noise.
+    Arguments after ``rng`` mirror :class:`~thymio_adapt.world.sections.PyBulletWorldConfig`, which
+    validates them (the world does not check them again); ``arena`` may be a name or an
+    :class:`~.arena.Arena`. ``start_poses`` (n, 3) overrides the random start poses (which are
+    otherwise drawn from ``rng``). ``rng`` also draws all sensor noise.
     """
-
-    body_radius: float = BODY_RADIUS
-    body_offset: float = BODY_OFFSET
 
     def __init__(
         self,
@@ -153,6 +120,7 @@ class PyBulletWorld:
         control_period: float = 0.05,
         rng: np.random.Generator | None = None,
         *,
+        robot: RobotModel = THYMIO,
         arena: str | Arena = "seed000",
         physics_substeps: int = 2,
         sensor_period: float = 0.1,
@@ -164,18 +132,17 @@ class PyBulletWorld:
     ) -> None:
         if int(n_robots) != n_robots or n_robots < 1:
             raise ValueError(f"n_robots must be a positive integer, got {n_robots!r}")
-        if not (control_period > 0 and math.isfinite(control_period)):
-            raise ValueError(f"control_period must be > 0, got {control_period!r}")
-        if int(physics_substeps) != physics_substeps or physics_substeps < 1:
-            raise ValueError(f"physics_substeps must be a positive integer, got {physics_substeps!r}")
-        if not (sensor_period > 0 and math.isfinite(sensor_period)):
-            raise ValueError(f"sensor_period must be > 0, got {sensor_period!r}")
-        if sensing not in ("analytic", "raytest"):
-            raise ValueError(f"sensing must be 'analytic' or 'raytest', got {sensing!r}")
-        if not (ir_noise_sd >= 0 and math.isfinite(ir_noise_sd)):
-            raise ValueError(f"ir_noise_sd must be >= 0, got {ir_noise_sd!r}")
-        if body_shape not in BODY_SHAPES:
-            raise ValueError(f"body_shape must be one of {BODY_SHAPES}, got {body_shape!r}")
+        self.robot = robot
+        self.body_radius = float(robot.body_radius)
+        self.body_offset = float(robot.body_offset)
+        self.n_sensors = robot.n_sensors
+        self._sensor_poses = np.array(robot.sensor_poses, dtype=np.float64)   # writable, contiguous
+        self._ir_distance = np.array(robot.ir_distance, dtype=np.float64)
+        self._ir_value = np.array(robot.ir_value, dtype=np.float64)
+        self._ir_range = float(robot.ir_max_range)
+        self._max_units = float(robot.max_speed_units)
+        self._units_per_mps = float(robot.speed_units_per_mps)
+        self._axis = float(robot.wheel_axis)
         self.body_shape = body_shape
         self.n_robots = int(n_robots)
         self.control_period = float(control_period)
@@ -190,7 +157,7 @@ class PyBulletWorld:
         self._walls = self.arena.wall_boxes()
         self._check_ray_insets()
 
-        n = self.n_robots
+        n, k = self.n_robots, self.n_sensors
         self._kin = np.zeros((n, 4))
         self._speeds = np.zeros((n, 2))
         self._chord = [0.0] * n
@@ -198,9 +165,9 @@ class PyBulletWorld:
         self._omega = [0.0] * n
         self._theta = [0.0] * n
         self._poses = np.zeros((n, 3))
-        self._dist = np.full((n, N_SENSORS), np.inf)
-        self._prox = np.zeros((n, N_SENSORS))
-        self._noise = np.zeros((n, N_SENSORS))
+        self._dist = np.full((n, k), np.inf)
+        self._prox = np.zeros((n, k))
+        self._noise = np.zeros((n, k))
         self._steps = 0
         self._next_refresh = 0
         #: how many times a robot's z / roll / pitch drift had to be reset (diagnostics)
@@ -223,27 +190,28 @@ class PyBulletWorld:
 
     @classmethod
     def from_config(cls, world, n_robots: int, control_period: float, rng: np.random.Generator,
-                    **kwargs) -> "PyBulletWorld":
-        """Build from a :class:`~thymio_adapt.config.WorldConfig`."""
+                    robot: RobotModel = THYMIO, **kwargs) -> "PyBulletWorld":
+        """Build from a validated :class:`~thymio_adapt.world.sections.PyBulletWorldConfig`."""
         return cls(
             n_robots,
             control_period,
             rng,
+            robot=robot,
             arena=world.arena,
             physics_substeps=world.physics_substeps,
             sensor_period=world.sensor_period,
             sensing=world.sensing,
             ir_noise_sd=world.ir_noise_sd,
-            body_shape=getattr(world, "body_shape", "sphere"),
+            body_shape=world.body_shape,
             **kwargs,
         )
 
     # ------------------------------------------------------------------ construction
     def _check_ray_insets(self) -> None:
-        start = SENSOR_POSES[:, :2] - RAY_INSET * np.stack(
-            (np.cos(SENSOR_POSES[:, 2]), np.sin(SENSOR_POSES[:, 2])), axis=1)
-        r = np.hypot(start[:, 0] - BODY_OFFSET, start[:, 1])
-        assert np.all(r < BODY_RADIUS - 0.002), "ray starts must lie inside the own body"
+        sp = self._sensor_poses
+        start = sp[:, :2] - RAY_INSET * np.stack((np.cos(sp[:, 2]), np.sin(sp[:, 2])), axis=1)
+        r = np.hypot(start[:, 0] - self.body_offset, start[:, 1])
+        assert np.all(r < self.body_radius - 0.002), "ray starts must lie inside the own body"
 
     def _build(self) -> None:
         cid = self._cid
@@ -270,21 +238,21 @@ class PyBulletWorld:
         if self.body_shape == "sphere":
             shape = p.createCollisionShape(
                 p.GEOM_SPHERE,
-                radius=BODY_RADIUS,
-                collisionFramePosition=[BODY_OFFSET, 0.0, 0.0],
+                radius=self.body_radius,
+                collisionFramePosition=[self.body_offset, 0.0, 0.0],
                 physicsClientId=cid,
             )
         else:
             shape = p.createCollisionShape(
                 p.GEOM_CYLINDER,
-                radius=BODY_RADIUS,
-                height=BODY_HEIGHT,
-                collisionFramePosition=[BODY_OFFSET, 0.0, 0.0],
+                radius=self.body_radius,
+                height=self.robot.body_height,
+                collisionFramePosition=[self.body_offset, 0.0, 0.0],
                 physicsClientId=cid,
             )
         for i in range(self.n_robots):
             b = p.createMultiBody(
-                baseMass=MASS,
+                baseMass=self.robot.mass,
                 baseCollisionShapeIndex=shape,
                 basePosition=[0.0, 0.0, BODY_Z + 1.0 + i],  # out of the way until placed
                 useMaximalCoordinates=True,
@@ -292,7 +260,7 @@ class PyBulletWorld:
             )
             p.changeDynamics(
                 b, -1,
-                mass=MASS,  # always: a maximal-coordinates body would otherwise get mass 0
+                mass=self.robot.mass,  # always: a maximal-coordinates body would otherwise get mass 0
                 localInertiaDiagonal=[INERTIA, INERTIA, INERTIA],
                 linearDamping=0.0,
                 angularDamping=0.0,
@@ -310,17 +278,17 @@ class PyBulletWorld:
     def _warm_up(self) -> None:
         # compile (or load from numba's cache) with exactly the runtime argument types
         kin = np.zeros_like(self._kin)
-        wheel_kinematics(self._speeds, self.control_period, kin)
+        wheel_kinematics(self._speeds, self.control_period, self._max_units, self._units_per_mps, self._axis, kin)
         d = np.empty_like(self._dist)
-        raycast.cast_sensors(self._poses, SENSOR_POSES, self._walls, BODY_OFFSET, BODY_RADIUS,
-                             ir_model.MAX_RANGE, d)
-        ir_model.distances_to_values(d, self._noise, 0.0, ir_model.TABLE_DISTANCE,
-                                     ir_model.TABLE_VALUE, np.empty_like(self._prox))
+        raycast.cast_sensors(self._poses, self._sensor_poses, self._walls, self.body_offset, self.body_radius,
+                             self._ir_range, d)
+        ir_model.distances_to_values(d, self._noise, 0.0, self._ir_distance,
+                                     self._ir_value, np.empty_like(self._prox))
 
     def sample_start_poses(self) -> np.ndarray:
         """Random non-overlapping poses clear of the walls, drawn from the world's rng."""
         return self.arena.sample_start_poses(
-            self.n_robots, self.rng, BODY_RADIUS, BODY_OFFSET, self.start_clearance)
+            self.n_robots, self.rng, self.body_radius, self.body_offset, self.start_clearance)
 
     # ------------------------------------------------------------------ WorldBackend
     @property
@@ -329,16 +297,16 @@ class PyBulletWorld:
         return self._steps * self.control_period
 
     def set_wheel_speeds(self, speeds: np.ndarray) -> None:
-        """(n_robots, 2) left/right targets in Thymio units, clipped to ±500, held until changed.
+        """(n_robots, 2) left/right targets in the robot's speed units, clipped to ± its maximum, held until changed.
 
         Raises ValueError on a wrong shape or any NaN / infinite value (nothing is changed then).
         """
         a = np.ascontiguousarray(speeds, dtype=np.float64)
         if a.shape != (self.n_robots, 2):
             raise ValueError(f"wheel speeds must have shape ({self.n_robots}, 2), got {a.shape}")
-        if not wheel_kinematics(a, self.control_period, self._kin):  # checks before writing
+        if not wheel_kinematics(a, self.control_period, self._max_units, self._units_per_mps, self._axis, self._kin):  # checks before writing
             raise ValueError("wheel speeds must be finite numbers (got NaN or infinity)")
-        np.clip(a, -MAX_SPEED_UNITS, MAX_SPEED_UNITS, out=self._speeds)
+        np.clip(a, -self._max_units, self._max_units, out=self._speeds)
         kin = self._kin.T.tolist()
         self._omega = kin[1]
         self._chord = kin[2]
@@ -346,7 +314,7 @@ class PyBulletWorld:
 
     @property
     def wheel_speeds(self) -> np.ndarray:
-        """The held (clipped) wheel speeds [Thymio units]."""
+        """The held (clipped) wheel speeds [speed units]."""
         return self._speeds.copy()
 
     def step(self) -> None:
@@ -370,12 +338,16 @@ class PyBulletWorld:
             self._refresh()
 
     def read_proximity(self) -> np.ndarray:
-        """(n_robots, 7) raw values of the last sensor refresh (a copy)."""
+        """(n_robots, n_sensors) raw values of the last sensor refresh (a copy)."""
         return self._prox.copy()
 
     def poses(self) -> np.ndarray:
         """(n_robots, 3) x [m], y [m], heading [rad] (in (−π, π]) of each wheel-axis midpoint."""
         return self._poses.copy()
+
+    def events(self) -> dict[str, np.ndarray]:
+        """Events of the last step: this world has none."""
+        return {}
 
     def close(self) -> None:
         """Disconnect the physics client (idempotent)."""
@@ -408,7 +380,7 @@ class PyBulletWorld:
         return self._prox.copy()
 
     def last_distances(self) -> np.ndarray:
-        """(n_robots, 7) noise-free obstacle distances [m] of the last refresh (inf = none in range)."""
+        """(n_robots, n_sensors) noise-free obstacle distances [m] of the last refresh (inf = none in range)."""
         return self._dist.copy()
 
     def reset(self, start_poses: np.ndarray | None = None) -> None:
@@ -459,25 +431,25 @@ class PyBulletWorld:
 
     def _refresh(self, schedule: bool = True) -> None:
         if self.sensing == "analytic":
-            raycast.cast_sensors(self._poses, SENSOR_POSES, self._walls, BODY_OFFSET, BODY_RADIUS,
-                                 ir_model.MAX_RANGE, self._dist)
+            raycast.cast_sensors(self._poses, self._sensor_poses, self._walls, self.body_offset, self.body_radius,
+                                 self._ir_range, self._dist)
         else:
             self._raytest(self._dist)
         if self.ir_noise_sd > 0.0:
             self.rng.standard_normal(out=self._noise)
         ir_model.distances_to_values(self._dist, self._noise, self.ir_noise_sd,
-                                     ir_model.TABLE_DISTANCE, ir_model.TABLE_VALUE, self._prox)
+                                     self._ir_distance, self._ir_value, self._prox)
         if schedule:
             self._next_refresh = int(math.floor(self.time / self.sensor_period + _EPS_T)) + 1
 
     def _raytest(self, out: np.ndarray) -> None:
-        origins, dirs = raycast.sensor_rays(self._poses, SENSOR_POSES)
-        length = ir_model.MAX_RANGE + RAY_INSET
+        origins, dirs = raycast.sensor_rays(self._poses, self._sensor_poses)
+        length = self._ir_range + RAY_INSET
         n_rays = origins.shape[0] * origins.shape[1]
         start = np.empty((n_rays, 3))
         end = np.empty((n_rays, 3))
         start[:, :2] = (origins - RAY_INSET * dirs).reshape(-1, 2)
-        end[:, :2] = (origins + ir_model.MAX_RANGE * dirs).reshape(-1, 2)
+        end[:, :2] = (origins + self._ir_range * dirs).reshape(-1, 2)
         start[:, 2] = SENSOR_Z
         end[:, 2] = SENSOR_Z
         flat = out.reshape(-1)
@@ -488,10 +460,10 @@ class PyBulletWorld:
                 if hit[0] < 0:
                     flat[k] = math.inf
                     continue
-                if hit[0] == self._bodies[k // N_SENSORS]:
+                if hit[0] == self._bodies[k // self.n_sensors]:
                     # rare (~1e-5 of rays): pybullet reported the body the ray starts in, at
                     # fraction 0. Cast again from just outside the own body disc.
-                    flat[k] = self._recast_outside_self(k // N_SENSORS, start[k], end[k], length)
+                    flat[k] = self._recast_outside_self(k // self.n_sensors, start[k], end[k], length)
                     continue
                 d = hit[2] * length - RAY_INSET
                 flat[k] = d if d > 0.0 else 0.0
@@ -499,10 +471,10 @@ class PyBulletWorld:
     def _recast_outside_self(self, i: int, start: np.ndarray, end: np.ndarray, length: float) -> float:
         x, y, th = self._poses[i]
         d = (end[:2] - start[:2]) / length
-        px = start[0] - (x + BODY_OFFSET * math.cos(th))
-        py = start[1] - (y + BODY_OFFSET * math.sin(th))
+        px = start[0] - (x + self.body_offset * math.cos(th))
+        py = start[1] - (y + self.body_offset * math.sin(th))
         b = px * d[0] + py * d[1]
-        c = px * px + py * py - BODY_RADIUS * BODY_RADIUS
+        c = px * px + py * py - self.body_radius * self.body_radius
         t0 = (-b + math.sqrt(max(b * b - c, 0.0))) + 1e-4  # exit from the own disc, plus a hair
         if t0 >= length:
             return math.inf

@@ -1,0 +1,10 @@
+# Seed 001 (Heinerman, Haasdijk & Eiben 2019), sec. 4-5.1: the baseline -- the 50 configurations of
+# the design of experiments (config/seed001/design.csv, D-optimal, tools/make_seed001_design.py),
+# one robot learning individually, 20 replicate runs each (seeds 0..19), 20 000 evaluations per run.
+# thymio-adapt run seed001_baseline  ->  runs/seed001_baseline (summary.json holds the ranking)
+name: seed001_baseline
+base: ../experiments/seed001_foraging.yaml
+design: ../seed001/design.csv
+configurations: all
+robots: [1]
+repetitions: 20

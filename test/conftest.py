@@ -1,0 +1,96 @@
+"""Shared test fixtures: small configurations, the ROS environment, the world backends under test.
+
+The ROS environment is set here, before any test module imports rclpy: DDS discovery stays on
+this host (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) and the session runs in a ROS domain of
+its own (``tools/test`` picks one; otherwise a random one here). Tests that start graphs take a
+fresh domain each from :func:`ros_domain`.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.pop("ROS_LOCALHOST_ONLY", None)  # deprecated in Jazzy, conflicts with the above
+os.environ.pop("ROS_STATIC_PEERS", None)
+os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randrange(100, 200)))
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import pytest  # noqa: E402
+
+from thymio_adapt.config import config_from_dict  # noqa: E402
+
+#: world backends the world-interface tests run on: (backend name, extra world-section fields).
+#: A new backend joins with one line: ``WORLD_BACKENDS.append(("planar", {}))``.
+WORLD_BACKENDS: list[tuple[str, dict]] = [
+    ("pybullet", {}),
+    ("pybullet", {"sensing": "raytest", "body_shape": "cylinder"}),
+]
+
+_domains = [d for d in random.Random(os.getpid()).sample(range(100, 200), 60)
+            if str(d) != os.environ.get("ROS_DOMAIN_ID")]
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "slow: long end-to-end test (a ROS graph run)")
+
+
+def small_config(**kw):
+    """A small, fast swarm with social learning and evolution on (override anything)."""
+    base = dict(name="graph_test", robots=3, evaluations=6, seed=11,
+                social={"enabled": True, "threshold": 0.0},
+                evolution={"enabled": True, "lifetime": 3})
+    base.update(kw)
+    return config_from_dict(base)
+
+
+def new_domain() -> int:
+    """A ROS domain id no other graph of this session uses."""
+    return _domains.pop()
+
+
+@pytest.fixture
+def ros_domain() -> int:
+    return new_domain()
+
+
+@pytest.fixture
+def ros_context():
+    """An rclpy context of its own on the session's domain (shut down afterwards)."""
+    import rclpy
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(os.environ["ROS_DOMAIN_ID"]))
+    try:
+        yield context
+    finally:
+        rclpy.shutdown(context=context)
+
+
+def world_id(param) -> str:
+    name, extra = param
+    return name + "".join(f"-{v}" for v in extra.values())
+
+
+@pytest.fixture(params=WORLD_BACKENDS, ids=world_id)
+def world_backend(request):
+    """``make(n, seed=0, start_poses=None, **fields)``: a world of this backend, built through
+    ``make_world`` from its validated config section only; closed at teardown."""
+    import numpy as np
+
+    from thymio_adapt.world import make_world
+
+    name, extra = request.param
+    made = []
+
+    def make(n, seed=0, start_poses=None, **fields):
+        cfg = config_from_dict({"robots": n, "world": {"backend": name, **extra, **fields}})
+        kw = {} if start_poses is None else {"start_poses": np.asarray(start_poses, dtype=float)}
+        w = make_world(cfg.world, n, cfg.timing.control_period, np.random.default_rng(seed), cfg.robot_model(), **kw)
+        made.append(w)
+        return w
+
+    yield make
+    for w in made:
+        w.close()

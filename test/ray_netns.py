@@ -1,0 +1,129 @@
+"""Run study commands on a real two-node Ray cluster inside a private network namespace that has
+only a loopback interface (started by :func:`run_in_private_netns`, i.e. ``unshare -n``), and
+report, as JSON on stdout, what happened: each driver's exit code and stderr, every socket the
+Ray and driver processes listened on, the namespace's interfaces, processes left running and
+what was written into the cluster's $HOME.
+
+Why a namespace: Ray's ``ray start`` refuses a second node when RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0
+(the switch that keeps a single node on 127.0.0.1), so the two nodes run with Ray's cluster mode
+on, both with ``--node-ip-address 127.0.0.1``, in a namespace where no other interface exists:
+nothing they open can be reached from outside this machine, whatever address they bind.
+
+``python ray_netns.py SPEC.json`` (inside the namespace); SPEC: ``{"root": dir, "nodes": 2,
+"drivers": [{"argv": [...], "watch": study dir, "kill_worker_after_rows": n or null}, ...]}``;
+``--ray ADDRESS`` is appended to every driver's argv; the last node is killed (SIGKILL, all its
+processes) once ``kill_worker_after_rows`` runs are in the results table and it is executing one.
+Test helper; imports :mod:`ray_helpers`.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from ray_helpers import Cluster, descendants, listening_sockets, pids_mentioning, table_rows  # noqa: E402
+
+
+def interfaces() -> list[str]:
+    """The interfaces of this process's network namespace (/sys may still show the host's)."""
+    lines = Path("/proc/self/net/dev").read_text().splitlines()[2:]
+    return sorted(line.split(":", 1)[0].strip() for line in lines)
+
+
+def busy_workers(node_pid: int) -> list[int]:
+    """Ray worker processes of a node executing a run (Ray titles them ``ray::execute_task``)."""
+    out = []
+    for pid in descendants(node_pid):
+        try:
+            if Path(f"/proc/{pid}/cmdline").read_bytes().startswith(b"ray::execute_task"):
+                out.append(pid)
+        except OSError:
+            pass
+    return out
+
+
+def run_driver(cluster: Cluster, spec: dict, pids: set[int], seen: dict[str, int]) -> dict:
+    env = {**cluster.env, "MPLCONFIGDIR": str(cluster.root / "mpl")}
+    proc = subprocess.Popen([*spec["argv"], "--ray", cluster.address], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    kill_after = spec.get("kill_worker_after_rows")
+    watch = Path(spec["watch"]) if spec.get("watch") else None
+    rows_at_kill = None
+    deadline = time.monotonic() + spec.get("timeout", 300)
+    try:
+        while proc.poll() is None:
+            tree = descendants(proc.pid) | {proc.pid} | set(pids_mentioning(str(cluster.root)))
+            for node in cluster.nodes:
+                tree |= descendants(node.pid) | {node.pid}
+            pids |= tree
+            seen.update(listening_sockets(tree))
+            if (kill_after is not None and rows_at_kill is None and watch and table_rows(watch) >= kill_after
+                    and busy_workers(cluster.nodes[-1].pid)):  # the worker node is mid-run
+                rows_at_kill = table_rows(watch)
+                cluster.kill_node(cluster.nodes[-1])
+            if time.monotonic() > deadline:
+                proc.kill()
+                break
+            time.sleep(0.1)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    return {"returncode": proc.returncode, "stdout": out, "stderr": err, "rows_at_kill": rows_at_kill}
+
+
+def main(spec_path: str) -> int:
+    spec = json.loads(Path(spec_path).read_text())
+    root = Path(spec["root"])
+    root.mkdir(parents=True, exist_ok=True)
+    report: dict = {"interfaces": interfaces(), "drivers": [], "sockets": {}, "left": [], "home": []}
+    if report["interfaces"] != ["lo"]:
+        report["error"] = f"not in a loopback-only network namespace: interfaces {report['interfaces']}"
+        print(json.dumps(report))
+        return 3
+    cluster = Cluster(root)
+    report["cluster_root"] = str(cluster.root)
+    (root / "cluster_root").write_text(str(cluster.root))  # for the caller's clean-up if this process dies
+    pids: set[int] = set()
+    seen: dict[str, int] = {}
+    t0 = time.monotonic()
+    try:
+        cluster.wait_started(cluster.start_head(cpus=1))
+        for _ in range(spec.get("nodes", 2) - 1):
+            cluster.wait_started(cluster.add_node(cpus=1))
+        cluster.wait_nodes(spec.get("nodes", 2))
+        report["cluster_up_seconds"] = round(time.monotonic() - t0, 1)
+        for d in spec["drivers"]:
+            t = time.monotonic()
+            report["drivers"].append(run_driver(cluster, d, pids, seen))
+            report["drivers"][-1]["seconds"] = round(time.monotonic() - t, 1)
+    except Exception as exc:
+        report["error"] = f"{type(exc).__name__}: {exc}\n{cluster.logs()}"
+    finally:
+        t = time.monotonic()
+        report["left"] = cluster.stop()
+        report["stop_seconds"] = round(time.monotonic() - t, 1)
+        time.sleep(0.2)
+        report["left"] += [p for p in pids if _alive(p)]
+        report["home"] = [str(p.relative_to(cluster.home)) for p in cluster.home.rglob("*")]
+        shutil.rmtree(cluster.home, ignore_errors=True)
+    report["sockets"] = seen
+    print(json.dumps(report))
+    return 0
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return "zombie" not in Path(f"/proc/{pid}/status").read_text().lower()
+    except OSError:
+        return False
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1]))

@@ -1,0 +1,38 @@
+"""DLES configuration: Table I default, Table II presets, bad input named."""
+
+import pytest
+
+from thymio_adapt.adapt.dles_config import BUDGET_PRESETS, DlesConfig, dles_config
+from thymio_adapt.config import ConfigError
+
+
+def test_defaults_are_table_1():
+    c = DlesConfig()
+    b = c.budget
+    assert (b.outer_population, b.outer_generations, b.inner_population, b.inner_generations) == (50, 10, 25, 10)
+    assert b.evaluations(True) == 125_500 and b.evaluations(False) == 500
+    assert c.d_max == 1.06 and c.physics.evaluation_time == 30.0
+
+
+def test_table_2_presets():
+    assert len(BUDGET_PRESETS) == 5
+    assert dles_config(budget="setup2").budget.outer_population == 100
+    assert dles_config(budget="setup3").budget.outer_generations == 20
+    assert dles_config(budget="setup4").budget.inner_population == 50
+    assert dles_config(budget="setup5").budget.inner_generations == 20
+
+
+@pytest.mark.parametrize("data,field", [
+    ({"variant": "darwinian"}, "dles.variant"),
+    ({"arena": "maze"}, "dles.arena"),
+    ({"budget": {"outer_population": 1}}, "dles.budget.outer_population"),
+    ({"budget": {"inner_generations": 0}}, "dles.budget.inner_generations"),
+    ({"budget": "setup6"}, "dles.budget"),
+    ({"arenas": {"step_edges": [0.7, 0.5]}}, "dles.arenas"),
+    ({"physics": {"substeps": 0}}, "dles.physics.substeps"),
+    ({"bogus": 1}, "dles.bogus"),
+])
+def test_bad_input_names_the_field(data, field):
+    with pytest.raises(ConfigError) as err:
+        dles_config(data)
+    assert field in str(err.value)

@@ -1,0 +1,147 @@
+"""pybullet world of seed 002: driving, walls, steps, sensors, arenas."""
+
+import numpy as np
+import pytest
+
+from thymio_adapt.adapt.dles_config import dles_config
+from thymio_adapt.robots.modular import CASTER, SENSOR, WHEEL, Body, MorphologyParams, Organ
+from thymio_adapt.robots.modular.decode import repair_skeleton
+from thymio_adapt.world.dles.arena import make_layout
+from thymio_adapt.world.dles.sim import ConstantController, DlesWorld
+
+P = MorphologyParams()
+S = P.voxel_size
+
+
+def cart(sensor_front=False):
+    """Base ring, wheels left and right, casters front and back (+ a front sensor)."""
+    vox, _ = repair_skeleton(np.zeros((P.n,) * 3, bool), P)
+    r = 3 * S + S / 2
+    organs = [Organ(WHEEL, (0.0, r, S / 2), (0.0, 1.0, 0.0), 0.0), Organ(WHEEL, (0.0, -r, S / 2), (0.0, -1.0, 0.0), 0.0),
+              Organ(CASTER, (r, 0.0, S / 2), (1.0, 0.0, 0.0), 0.0), Organ(CASTER, (-r, 0.0, S / 2), (-1.0, 0.0, 0.0), 0.0)]
+    if sensor_front:
+        organs.append(Organ(SENSOR, (r, 2 * S, S / 2), (1.0, 0.0, 0.0), 0.0))
+    return Body(vox, tuple(organs), P)
+
+
+def world(arena, **physics):
+    return DlesWorld(arena, dles_config(arena=arena, physics=physics))
+
+
+def test_equal_wheel_commands_drive_straight():
+    with world("amphitheatre") as w:
+        w.load_body(cart())
+        traj = []
+        r = w.evaluate(ConstantController([1.0, 1.0]), max_time=1.0, trajectory=traj)
+        x, y = r.final_xy
+        assert x > 0.2 and abs(y) < 0.1 * x
+        back = w.evaluate(ConstantController([-1.0, -1.0]), max_time=1.0)
+        assert back.final_xy[0] < -0.2
+        turn = w.evaluate(ConstantController([1.0, -1.0]), max_time=1.0)
+        assert np.hypot(*turn.final_xy) < 0.05  # opposite commands turn on the spot
+
+
+def test_walls_stop_the_robot():
+    with world("escape_room") as w:
+        w.load_body(cart())
+        r = w.evaluate(ConstantController([1.0, 1.0]), max_time=6.0)
+        half = dles_config().arenas.room_half_size
+        assert 0.2 < r.final_xy[0] < half  # pushed against the east wall, not through it
+
+
+def test_robot_rests_on_a_step_and_does_not_fall_through():
+    with world("amphitheatre") as w:
+        layout = w.layout
+        start = (0.8, 0.0)
+        floor = layout.floor_height(*start)
+        assert floor == pytest.approx(3 * 0.02)
+        w.load_body(cart(), start_xy=start)
+        w.evaluate(ConstantController([0.0, 0.0]), max_time=2.0)
+        assert w.position()[2] > floor
+
+
+def test_sensor_sees_walls_and_beacon():
+    with world("escape_room") as w:
+        w.load_body(cart(sensor_front=True))
+        dist, beacon = w.sense()
+        assert 0.0 < dist < 1.0                 # the east wall is ~0.33 m ahead, inside the 1 m ray
+        assert beacon == 0.0                    # the beacon is behind the room's wall
+    with world("amphitheatre") as w:
+        w.load_body(cart(sensor_front=True), start_yaw=np.pi / 4)
+        dist, beacon = w.sense()
+        assert beacon == 1.0                    # facing the beacon, nothing in between
+
+
+def test_target_reached_stops_early():
+    with world("amphitheatre") as w:
+        w.load_body(cart(), start_xy=(0.72, 0.72))
+        r = w.evaluate(ConstantController([0.0, 0.0]), max_time=5.0)
+        assert r.reached and r.sim_time < 0.2 and r.fitness > 0.9
+
+
+def test_arena_layouts():
+    g = dles_config().arenas
+    room = make_layout("escape_room", g)
+    amph = make_layout("amphitheatre", g)
+    both = make_layout("escape_amphitheatre", g)
+    assert sum(b.kind == "wall" for b in room.boxes) == 4 and not any(b.kind == "step" for b in room.boxes)
+    assert sum(b.kind == "step" for b in amph.boxes) == 4 * len(g.step_edges)
+    walls = [b for b in both.boxes if b.kind == "wall"]
+    # narrower gaps in the escape amphitheatre: its walls are longer
+    assert sum(max(b.half[:2]) for b in walls) > sum(max(b.half[:2]) for b in room.boxes if b.kind == "wall")
+    assert amph.floor_height(0.75, 0.75) == pytest.approx(3 * g.step_height) and amph.floor_height(0, 0) == 0
+
+
+@pytest.mark.parametrize("arena", ["escape_room", "escape_amphitheatre"])
+def test_only_the_north_east_gap_gives_sight_of_the_beacon(arena):
+    import pybullet as pb
+
+    with world(arena) as w:
+        a = w.cfg.arenas.room_half_size
+        pts = [(x, y, 0.05) for x in np.linspace(-a + 0.05, a - 0.05, 9) for y in np.linspace(-a + 0.05, a - 0.05, 9)]
+        hits = pb.rayTestBatch(pts, [tuple(w.beacon)] * len(pts), physicsClientId=w.client)
+        visible = [p for p, h in zip(pts, hits) if h[0] < 0]
+        assert visible
+        for x, y, _ in visible:
+            # where the line of sight leaves the room: both coordinates beyond the walls' ends
+            bx, by = w.beacon[:2]
+            t = min((a - x) / (bx - x), (a - y) / (by - y))
+            qx, qy = x + t * (bx - x), y + t * (by - y)
+            gap = w.cfg.arenas.escape_room_gap if arena == "escape_room" else w.cfg.arenas.escape_amphitheatre_gap
+            assert qx > a - gap - 1e-6 and qy > a - gap - 1e-6
+
+
+def test_a_body_without_actuators_scores_zero_without_simulation():
+    from thymio_adapt.world.dles.evaluator import BodyEvaluator
+
+    empty = {"nodes": [[k, -1.0, 1.0, "nn2_linear", "sum"] for k in range(6)], "connections": []}
+    ev = BodyEvaluator(dles_config(), empty)
+    assert ev.body.n_voxels == 24 and ev.descriptor == (0, 0, 0, 0)   # repaired to the base ring
+    assert ev.reason == "no_actuators"
+    assert ev.evaluate({"nodes": [[0, 0.0, 1.0, "nn2_linear", "sum"]], "connections": []}) == 0.0
+    assert ev._world is None
+    ev.close()
+
+
+def test_decoded_random_bodies_simulate():
+    import random
+
+    import neat
+
+    from thymio_adapt.adapt.dles_genome import dual_to_dict, outer_config
+    from thymio_adapt.world.dles.evaluator import BodyEvaluator
+
+    random.seed(4)
+    c = dles_config(arena="escape_amphitheatre", physics=dict(evaluation_time=1.0))
+    pop = neat.Population(outer_config(c.neat, 8))
+    moved = 0
+    for g in pop.population.values():
+        d = dual_to_dict(g)
+        ev = BodyEvaluator(c, d["body"])
+        f = ev.evaluate(d["brain"])
+        assert 0.0 <= f <= 1.0
+        if ev._world is not None:
+            moved += 1
+            assert abs(ev._world.position()[2]) < 1.0   # nothing exploded or fell through the floor
+        ev.close()
+    assert moved > 0

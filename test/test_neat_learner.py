@@ -1,0 +1,324 @@
+"""Seed 001's per-robot NEAT learner: Algorithm 1's exchange, the global innovation registry
+(across learners and processes), determinism, and the checks on received genomes."""
+
+import copy
+import json
+import math
+import os
+import random
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+
+from thymio_adapt.adapt.neat import NeatLearner, NeatLearnerConfig
+from thymio_adapt.adapt.neat.innovation import REGISTRY, InnovationRegistry, node_depth
+from thymio_adapt.adapt.neat.serialize import GenomeRejected, genome_from_dict, genome_to_dict, validate_genome_dict
+
+CFG = NeatLearnerConfig(population_size=20, p_add_node=0.05, p_add_link=0.1)
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+def fitness_of(genome) -> float:
+    """A deterministic stand-in for an evaluation, with ties (like puck counts)."""
+    return float(int(abs(sum(c.weight for c in genome.connections.values() if c.enabled)) * 3) % 5)
+
+
+class _Robot:
+    """One robot's side of Algorithm 1, messages as genome dicts (as over ROS or a pipe)."""
+
+    def __init__(self, index, robots, seed, cfg=CFG):
+        ss = np.random.SeedSequence(seed).spawn(robots)[index]
+        self.learner = NeatLearner(cfg, 4, 2, seed=ss, robots=robots)
+
+    def evaluate(self) -> dict:
+        pop = self.learner.population()
+        self.learner.tell([fitness_of(g) for _, g in pop])
+        genome, fitness = self.learner.best()
+        return {"genome": genome_to_dict(genome), "fitness": fitness}
+
+    def receive_and_breed(self, msg) -> None:
+        gc = self.learner.neat_config.genome_config
+        validate_genome_dict(msg["genome"], num_inputs=4, num_outputs=2)
+        self.learner.receive(genome_from_dict(msg["genome"], gc), msg["fitness"])
+        self.learner.next_generation()
+
+    def final(self) -> list:
+        return [genome_to_dict(g) for _, g in self.learner.population()]
+
+
+def _child(index, robots, seed, generations):
+    """Subprocess side: one robot, messages over stdin/stdout (JSON lines)."""
+    robot = _Robot(index, robots, seed)
+    for _ in range(generations):
+        print(json.dumps(robot.evaluate()), flush=True)
+        robot.receive_and_breed(json.loads(sys.stdin.readline()))
+    print(json.dumps(robot.final()), flush=True)
+
+
+def _in_process(seed, generations, order=(0, 1)):
+    robots = [_Robot(i, 2, seed) for i in range(2)]
+    for _ in range(generations):
+        msgs = {}
+        for i in order:  # evaluation order of the two robots does not matter
+            msgs[i] = robots[i].evaluate()
+        for i in reversed(order):
+            robots[i].receive_and_breed(json.loads(json.dumps(msgs[1 - i])))
+    return [r.final() for r in robots]
+
+
+def _two_processes(seed, generations):
+    code = f"import sys; sys.path.insert(0, {HERE!r}); from test_neat_learner import _child; _child(int(sys.argv[1]), 2, {seed}, {generations})"
+    procs = [subprocess.Popen([sys.executable, "-c", code, str(i)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+             for i in range(2)]
+    try:
+        for _ in range(generations):
+            msgs = [json.loads(p.stdout.readline()) for p in procs]
+            for i, p in enumerate(procs):
+                p.stdin.write(json.dumps(msgs[1 - i]) + "\n")
+                p.stdin.flush()
+        finals = [json.loads(p.stdout.readline()) for p in procs]
+    finally:
+        for p in procs:
+            p.stdin.close()
+            p.wait(timeout=30)
+    assert all(p.returncode == 0 for p in procs)
+    return finals
+
+
+def test_two_robots_in_two_processes_equal_one_process():
+    generations = 12
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # no innovation collision when crossing migrants
+        one = _in_process(7, generations)
+        swapped = _in_process(7, generations, order=(1, 0))
+    assert one == swapped
+    assert _two_processes(7, generations) == one
+    assert any(node_depth(n["key"]) > 0 for pop in one for g in pop for n in g["nodes"])  # structure grew
+
+
+def test_innovation_numbers_agree_across_learners_and_fresh_registries():
+    a, b = (_Robot(i, 2, 11) for i in range(2))
+    for _ in range(15):
+        ma, mb = a.evaluate(), b.evaluate()
+        a.receive_and_breed(mb)
+        b.receive_and_breed(ma)
+    fresh = InnovationRegistry()  # what another process would compute, with no shared state
+    seen = {}
+    for robot in (a, b):
+        for _, g in robot.learner.population():
+            for (i, o), c in g.connections.items():
+                assert seen.setdefault((i, o), c.innovation) == c.innovation
+                assert c.innovation == fresh.connection_innovation(i, o)
+            for k in g.nodes:
+                assert k < 2 or node_depth(k) >= 1
+    assert len(seen) > 8 and REGISTRY.collisions == 0
+
+
+def test_same_split_gets_the_same_node_id_and_a_repeated_split_a_new_one():
+    r1, r2 = InnovationRegistry(), InnovationRegistry()
+    n = r1.split_node(-1, 0)
+    assert n == r2.split_node(-1, 0) and node_depth(n) == 1
+    assert r1.split_node(-1, 0, existing={n}) != n
+    assert node_depth(r1.split_node(n, 0)) == 2
+    assert r1.connection_innovation(-1, 0) != r1.connection_innovation(0, -1)
+
+
+def test_determinism_and_isolation_from_the_global_random_stream():
+    def run(noise):
+        learner = NeatLearner(CFG, 4, 2, seed=5)
+        for _ in range(8):
+            if noise:
+                random.random()  # other code drawing from `random` between calls
+            learner.tell([fitness_of(g) for _, g in learner.population()])
+            learner.next_generation()
+        return [genome_to_dict(g) for _, g in learner.population()]
+
+    random.seed(123)
+    before = random.getstate()
+    quiet = run(False)
+    assert random.getstate() == before  # the learner never moves the caller's stream
+    assert run(True) == quiet
+    other = NeatLearner(CFG, 4, 2, seed=6)
+    other.tell([fitness_of(g) for _, g in other.population()])
+    other.next_generation()
+    assert [genome_to_dict(g) for _, g in other.population()] != quiet
+
+
+def test_interleaved_learners_equal_learners_run_alone():
+    def alone(seed):
+        learner = NeatLearner(CFG, 4, 2, seed=seed)
+        for _ in range(6):
+            learner.tell([fitness_of(g) for _, g in learner.population()])
+            learner.next_generation()
+        return [genome_to_dict(g) for _, g in learner.population()]
+
+    a, b = NeatLearner(CFG, 4, 2, seed=1), NeatLearner(CFG, 4, 2, seed=2)
+    for _ in range(6):
+        for learner in (a, b):
+            learner.tell([fitness_of(g) for _, g in learner.population()])
+        for learner in (b, a):
+            learner.next_generation()
+    assert [genome_to_dict(g) for _, g in a.population()] == alone(1)
+    assert [genome_to_dict(g) for _, g in b.population()] == alone(2)
+
+
+# ---- Algorithm 1: exchange ---------------------------------------------------------------------
+
+def _told(seed=0, fitness=None):
+    learner = NeatLearner(CFG, 4, 2, seed=seed)
+    pop = learner.population()
+    learner.tell([fitness(i) if fitness else float(i % 4 + 1) for i in range(len(pop))])
+    return learner
+
+
+def test_received_individual_replaces_the_worst_only_when_fitter():
+    learner, donor = _told(0), _told(1)
+    genome, _ = donor.best()
+    keys = [k for k, _ in learner.population()]
+    worst = min(keys, key=lambda k: (dict(learner.population())[k].fitness, k))
+    worst_fitness = dict(learner.population())[worst].fitness
+    assert not learner.receive(genome, worst_fitness)  # equal is not better
+    assert not learner.receive(genome, worst_fitness - 1)
+    assert [k for k, _ in learner.population()] == keys
+    assert learner.receive(genome, worst_fitness + 0.5)
+    after = dict(learner.population())
+    assert worst not in after and len(after) == len(keys)
+    new = (set(after) - set(keys)).pop()
+    assert new > max(keys)  # re-keyed in this population
+    assert after[new].fitness == worst_fitness + 0.5 and after[new] is not genome
+    assert learner.species_set.get_species_id(new) in learner.species_set.species
+    assert learner.received == 1
+    learner.next_generation()  # NEAT goes on with the newcomer
+    assert len(learner.population()) == len(keys)
+
+
+def test_a_second_receipt_replaces_the_second_worst():
+    learner, donor = _told(0), _told(1)
+    genome, _ = donor.best()
+    fits = sorted((g.fitness, k) for k, g in learner.population())
+    assert learner.receive(genome, 10.0) and learner.receive(genome, 10.0)
+    remaining = set(dict(learner.population()))
+    assert fits[0][1] not in remaining and fits[1][1] not in remaining and fits[2][1] in remaining
+
+
+def test_the_newcomer_keeps_the_replaced_species_alive():
+    learner, donor = _told(0), _told(1)
+    species = learner.species_set
+    pop = dict(learner.population())
+    # make the worst the only member of its own species
+    worst = min(pop, key=lambda k: (pop[k].fitness, k))
+    sid = species.get_species_id(worst)
+    for k in list(species.species[sid].members):
+        if k != worst:
+            del species.species[sid].members[k]
+            other = next(s for s in species.species if s != sid) if len(species.species) > 1 else None
+            if other is None:
+                other = max(species.species) + 1
+                from neat.species import Species
+                species.species[other] = Species(other, 0)
+                species.species[other].representative = pop[k]
+            species.species[other].members[k] = pop[k]
+            species.genome_to_species[k] = other
+    genome, _ = donor.best()
+    assert learner.receive(genome, 99.0)
+    assert species.species[sid].members and all(s.members for s in species.species.values())
+    learner.next_generation()
+
+
+def test_best_is_the_own_evaluated_best_not_a_received_one():
+    learner, donor = _told(0), _told(1)
+    own, own_fitness = learner.best()
+    learner.receive(donor.best()[0], 1000.0)
+    genome, fitness = learner.best()
+    assert fitness == own_fitness and genome_to_dict(genome) == genome_to_dict(own)
+
+
+def test_call_order_is_enforced():
+    learner = NeatLearner(CFG, 4, 2, seed=0)
+    with pytest.raises(RuntimeError):
+        learner.best()
+    with pytest.raises(RuntimeError):
+        learner.next_generation()
+    with pytest.raises(ValueError, match="expected 20"):
+        learner.tell([1.0])
+    with pytest.raises(ValueError, match="nan"):
+        learner.tell([math.nan] * 20)
+
+
+# ---- genome messages -----------------------------------------------------------------------------
+
+def _valid():
+    learner = NeatLearner(CFG, 4, 2, seed=9)
+    for _ in range(10):
+        learner.tell([fitness_of(g) for _, g in learner.population()])
+        learner.next_generation()
+    g = max((g for _, g in learner.population()), key=lambda g: len(g.nodes))
+    return genome_to_dict(g), learner.neat_config.genome_config
+
+
+def test_genome_dict_round_trip():
+    d, gc = _valid()
+    validate_genome_dict(d, num_inputs=4, num_outputs=2, sender="r1", self_id="r0", fitness=3.0)
+    assert genome_to_dict(genome_from_dict(d, gc)) == d
+    assert json.loads(json.dumps(d)) == d
+
+
+def _broken(change):
+    d, _ = _valid()
+    d = copy.deepcopy(d)
+    change(d)
+    return d
+
+
+def _set(path, value):
+    def change(d):
+        target = d
+        for p in path[:-1]:
+            target = target[p]
+        target[path[-1]] = value
+    return change
+
+
+CASES = {
+    "too_large": lambda d: d["nodes"].extend({**d["nodes"][0], "key": 10_000 + i} for i in range(1001)),
+    "non_finite": _set(("connections", 0, "weight"), math.nan),
+    "non_finite_inf": _set(("nodes", 0, "bias"), math.inf),
+    "out_of_range": _set(("connections", 0, "weight"), 1e9),
+    "unknown_activation": _set(("nodes", 0, "activation"), "rm -rf"),
+    "unknown_aggregation": _set(("nodes", 0, "aggregation"), "mystery"),
+    "dangling_in": lambda d: d["connections"].append({**d["connections"][0], "in": 777, "out": 0}),
+    "dangling_out": lambda d: d["connections"].append({**d["connections"][0], "in": -1, "out": 778}),
+    "dangling_input_pin": lambda d: d["connections"].append({**d["connections"][0], "in": -9, "out": 1}),
+    "missing_output": lambda d: d.update(nodes=[n for n in d["nodes"] if n["key"] != 1],
+                                         connections=[c for c in d["connections"] if 1 not in (c["in"], c["out"])]),
+    "duplicate_node": lambda d: d["nodes"].append(dict(d["nodes"][0])),
+    "duplicate_connection": lambda d: d["connections"].append(dict(d["connections"][0])),
+    "bad_type": _set(("connections", 0, "enabled"), "yes"),
+    "bad_type_key": _set(("nodes", 0, "key"), 1.5),
+    "missing_field": lambda d: d["connections"][0].pop("innovation"),
+    "input_as_node": _set(("nodes", 0, "key"), -1),
+}
+REASONS = {"non_finite_inf": "non_finite", "dangling_in": "dangling", "dangling_out": "dangling",
+           "dangling_input_pin": "dangling", "duplicate_node": "duplicate", "duplicate_connection": "duplicate",
+           "bad_type_key": "bad_type", "input_as_node": "bad_node"}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_validation_rejects_each_malformed_case(case):
+    d = _broken(CASES[case])
+    with pytest.raises(GenomeRejected) as err:
+        validate_genome_dict(d, num_inputs=4, num_outputs=2)
+    assert err.value.reason == REASONS.get(case, case)
+
+
+def test_validation_rejects_own_messages_bad_fitness_and_non_mappings():
+    d, _ = _valid()
+    with pytest.raises(GenomeRejected, match="own_message"):
+        validate_genome_dict(d, num_inputs=4, num_outputs=2, sender="r0", self_id="r0")
+    with pytest.raises(GenomeRejected, match="non_finite"):
+        validate_genome_dict(d, num_inputs=4, num_outputs=2, fitness=math.inf)
+    with pytest.raises(GenomeRejected, match="bad_type"):
+        validate_genome_dict([1, 2], num_inputs=4, num_outputs=2)

@@ -1,0 +1,279 @@
+"""Seed 001's 21 NEAT parameters: levels, validation, and that each one reaches neat-python."""
+
+import math
+import random
+
+import numpy as np
+import pytest
+from pydantic import ValidationError
+
+from thymio_adapt.adapt.neat import params as P
+from thymio_adapt.adapt.neat.genome import SeedGenome, UniformPerturbFloatAttribute
+from thymio_adapt.adapt.neat.learner import NeatLearner
+from thymio_adapt.adapt.neat.params import (
+    LEVELS,
+    LIBRARY_KEYS,
+    NeatLearnerConfig,
+    generations_for_budget,
+    neat_config,
+    robot_population_size,
+)
+from thymio_adapt.adapt.neat.speciation import SeedSpeciesSet, SeedStagnation
+from thymio_adapt.config import ConfigError
+
+
+def library_value(config, dotted):
+    section, key = dotted.split(".")
+    holder = {
+        "NEAT": config,
+        "SeedGenome": config.genome_config,
+        "SeedSpeciesSet": config.species_set_config,
+        "SeedStagnation": config.stagnation_config,
+        "SeedReproduction": config.reproduction_config,
+    }[section]
+    return getattr(holder, key)
+
+
+def test_the_appendix_has_21_parameters_19_three_level_and_2_two_level():
+    assert len(LEVELS) == 21
+    assert sum(len(v) == 3 for v in LEVELS.values()) == 19
+    assert sum(len(v) == 2 for v in LEVELS.values()) == 2
+    assert set(LEVELS) == set(LIBRARY_KEYS)
+    fields = set(NeatLearnerConfig.model_fields) - {"type", "library_overrides"}
+    assert fields == set(LEVELS)
+    for name, levels in LEVELS.items():
+        assert NeatLearnerConfig.model_fields[name].default in levels
+
+
+@pytest.mark.parametrize("name", sorted(LEVELS))
+def test_each_parameter_reaches_the_library(name):
+    low, high = LEVELS[name][0], LEVELS[name][-1]
+    a = neat_config(NeatLearnerConfig(**{name: low}), 11, 2)
+    b = neat_config(NeatLearnerConfig(**{name: high}), 11, 2)
+    for dotted in LIBRARY_KEYS[name]:
+        assert library_value(a, dotted) != library_value(b, dotted), dotted
+
+
+def test_translation_values():
+    cfg = NeatLearnerConfig(p_mutation=0.4, p_weight_replaced=0.5, max_species_age=30,
+                            species_age_threshold=0.75, species_youth_threshold=0.25, population_size=100)
+    c = neat_config(cfg, 11, 2, pop_size=25)
+    g = c.genome_config
+    assert math.isclose(g.weight_mutate_rate, 0.2) and math.isclose(g.weight_replace_rate, 0.2)
+    assert g.bias_mutate_rate == g.response_mutate_rate == 0.4
+    assert c.reproduction_config.species_age_threshold == 23  # Math.round(22.5), not Python's 22
+    assert c.reproduction_config.species_youth_threshold == 8  # Math.round(7.5)
+    assert c.pop_size == 25
+    assert (g.num_inputs, g.num_outputs, g.num_hidden, g.feed_forward) == (11, 2, 0, False)
+    assert g.activation_options == ["sigmoid"] and g.initial_connection == "full_direct"
+
+
+def test_a_value_off_its_levels_fails_naming_field_and_levels():
+    with pytest.raises(ValidationError) as err:
+        NeatLearnerConfig(p_xover=0.3)
+    text = str(err.value)
+    assert "p_xover" in text and "0.05 / 0.2 / 0.35" in text
+    with pytest.raises(ValidationError, match="population_size"):
+        NeatLearnerConfig(population_size=50)
+
+
+def test_unknown_keys_fail_naming_them():
+    with pytest.raises(ValidationError, match="pxover"):
+        NeatLearnerConfig(pxover=0.2)
+    with pytest.raises(ValidationError, match="SeedGenome.weight_max_valu"):
+        NeatLearnerConfig(library_overrides={"SeedGenome.weight_max_valu": 5.0})
+    with pytest.raises(ValidationError, match="p_add_link"):
+        NeatLearnerConfig(library_overrides={"SeedGenome.conn_add_prob": 0.5})
+    with pytest.raises(NameError, match="typo_key"):
+        values = P.library_values(NeatLearnerConfig(), 11, 2, 60)["SeedGenome"]
+        SeedGenome.parse_config({**{k: str(v).lower() if isinstance(v, bool) else str(v) for k, v in values.items()},
+                                 "typo_key": "1"})
+
+
+def test_override_reaches_the_library_and_bad_values_fail_cleanly():
+    c = neat_config(NeatLearnerConfig(library_overrides={"SeedGenome.weight_max_value": 5.0}), 11, 2)
+    assert c.genome_config.weight_max_value == 5.0
+    with pytest.raises(ConfigError, match="neat-python rejected"):
+        neat_config(NeatLearnerConfig(library_overrides={"SeedGenome.initial_connection": "nonsense"}), 11, 2)
+
+
+def test_population_split_over_robots_and_generations_for_the_budget():
+    assert [robot_population_size(NeatLearnerConfig(population_size=100), k) for k in (1, 2, 4)] == [100, 50, 25]
+    assert robot_population_size(NeatLearnerConfig(population_size=20), 4) == 5
+    with pytest.raises(ConfigError, match="3 robots"):
+        robot_population_size(NeatLearnerConfig(population_size=20), 3)
+    # paper Sec. 4: 200, 334 and 1000 generations
+    assert [generations_for_budget(20_000, NeatLearnerConfig(population_size=s)) for s in (100, 60, 20)] == [200, 334, 1000]
+
+
+# ---- the mechanisms neat-python lacks ---------------------------------------------------------
+
+def test_threshold_moves_towards_the_target_species_count():
+    cfg = SeedSpeciesSet.parse_config({"compatibility_threshold": "0.5", "threshold_change": "0.1", "target_species_count": "6"})
+    s = SeedSpeciesSet(cfg, reporters=None)
+    s.adapt_threshold(9)
+    assert math.isclose(s.threshold, 0.6)
+    s.adapt_threshold(6)
+    assert math.isclose(s.threshold, 0.6)
+    s.adapt_threshold(2)
+    s.adapt_threshold(2)
+    assert math.isclose(s.threshold, 0.4)
+    s.threshold = 0.1  # never below the step (NEATGeneticAlgorithm: threshold > change)
+    s.adapt_threshold(1)
+    assert math.isclose(s.threshold, 0.1)
+    assert s.species_set_config.compatibility_threshold == s.threshold
+
+
+class _Species:
+    def __init__(self, key, fitnesses, multiplier=1.0):
+        self.key, self.fitness_history, self.fitness_multiplier = key, [], multiplier
+        self.members = dict(enumerate(fitnesses))
+        self.last_improved = 0
+
+    def get_fitnesses(self):
+        return list(self.members.values())
+
+
+class _Set:
+    def __init__(self, species):
+        self.species = {s.key: s for s in species}
+
+
+def test_species_die_after_max_age_without_improvement_unless_champion():
+    stag = SeedStagnation(SeedStagnation.parse_config({"max_species_age": "3"}), reporters=None)
+    a, b = _Species(1, [2.0, 4.0]), _Species(2, [1.0, 1.0])
+    stag.champion_species = 2
+    flags = []
+    for _ in range(5):
+        flags.append({sid: st for sid, _, st in stag.update(_Set([a, b]), 0)})
+    # the seed's Specie.ageFitness: the mean improves (gen 1), then the best (gen 2, its record
+    # starts at 0), then 3 flat generations reach maxSpecieAge = 3
+    assert [f[1] for f in flags] == [False, False, False, False, True]
+    assert not any(f[2] for f in flags)  # champion's species is protected
+    a.members = {0: 9.0, 1: 9.0}  # improvement resets the fitness age
+    assert {sid: st for sid, _, st in stag.update(_Set([a, b]), 0)}[1] is False
+    # the age penalty lowers the adjusted mean: a raw improvement of the mean does not count
+    for multiplier, age in ((1.0, 0), (0.5, 1)):
+        c = _Species(3, [5.0, 5.0])
+        stag.update(_Set([c]), 0)
+        c.members = {0: 9.0, 1: 1.0}
+        stag.update(_Set([c]), 0)
+        c.members, c.fitness_multiplier = {0: 5.5, 1: 5.5}, multiplier
+        stag.update(_Set([c]), 0)
+        assert c.fitness_age == age
+
+
+def test_age_penalty_and_youth_boost_by_species_age():
+    learner = NeatLearner(NeatLearnerConfig(max_species_age=30, species_age_threshold=0.7,
+                                            species_youth_threshold=0.2, age_penalty=0.5, youth_boost=1.4), 3, 2, seed=0)
+    repro = learner.reproduction
+    s = _Species(1, [1.0])
+    for age, expected in [(0, 1.4), (5, 1.4), (6, 1.0), (21, 1.0), (22, 0.5)]:
+        s.reproductions = age
+        assert repro.fitness_multiplier(s) == expected, age
+
+
+def test_weights_move_by_a_uniform_step_within_max_perturb():
+    class Cfg:
+        weight_mutate_rate, weight_replace_rate, weight_mutate_power = 1.0, 0.0, 0.25
+        weight_min_value, weight_max_value = -100.0, 100.0
+
+    attr = UniformPerturbFloatAttribute("weight")
+    random.seed(1)
+    steps = np.array([attr.mutate_value(0.0, Cfg) for _ in range(20000)])
+    assert steps.min() >= -0.25 and steps.max() <= 0.25
+    assert abs(steps.std() - 0.25 / math.sqrt(3)) < 0.005  # uniform, not Gaussian
+
+
+def _genome(connections, hidden=()):
+    cfg = neat_config(NeatLearnerConfig(), 2, 1)
+    g = SeedGenome(1)
+    for k in (0, *hidden):
+        g.nodes[k] = SeedGenome.create_node(cfg.genome_config, k)
+    for (i, o), w, inn in connections:
+        cg = SeedGenome.create_connection(cfg.genome_config, i, o, inn)
+        cg.weight, cg.enabled = w, True
+        g.connections[cg.key] = cg
+    return g, cfg.genome_config
+
+
+def test_compatibility_is_neat_delta_with_separate_excess_and_disjoint_coefficients():
+    a, gc = _genome([((-1, 0), 1.0, 1), ((-2, 0), 0.5, 2), ((-1, 5), 0.0, 10)], hidden=(5,))
+    b, _ = _genome([((-1, 0), 0.0, 1), ((-2, 0), 0.5, 3)])
+    # a vs b: matching innovation 1 (|Δw| = 1); disjoint: 2 (a), 3 (b); excess: 10 and node 5 (a)
+    n = max(3 + 2, 2 + 1)
+    gc.compatibility_excess_coefficient, gc.compatibility_disjoint_coefficient, gc.compatibility_weight_coefficient = 1.5, 0.5, 0.7
+    assert math.isclose(a.distance(b, gc), 1.5 * 2 / n + 0.5 * 2 / n + 0.7 * 1.0)
+    gc.compatibility_excess_coefficient = 0.5
+    assert math.isclose(a.distance(b, gc), 0.5 * 2 / n + 0.5 * 2 / n + 0.7 * 1.0)
+    assert math.isclose(a.distance(b, gc), b.distance(a, gc))
+
+
+def _run(cfg, generations=6, seed=0, fitness=None):
+    learner = NeatLearner(cfg, 4, 2, seed=seed)
+    rng = np.random.default_rng(seed)
+    for _ in range(generations):
+        pop = learner.population()
+        learner.tell(fitness(pop) if fitness else [float(rng.integers(0, 6)) for _ in pop])
+        learner.next_generation()
+    return learner
+
+
+def test_crossover_probability_sets_the_share_of_crossed_children():
+    low = _run(NeatLearnerConfig(p_xover=0.05, population_size=100)).reproduction
+    high = _run(NeatLearnerConfig(p_xover=0.35, population_size=100)).reproduction
+    share = lambda r: r.crossovers / (r.crossovers + r.clones)  # noqa: E731
+    assert share(low) < 0.1 and 0.28 < share(high) < 0.42
+
+
+def test_add_node_probability_changes_growth():
+    hidden = lambda l: sum(len(g.nodes) - 2 for _, g in l.population())  # noqa: E731
+    assert hidden(_run(NeatLearnerConfig(p_add_node=0.01, population_size=100))) < hidden(
+        _run(NeatLearnerConfig(p_add_node=0.05, population_size=100)))
+
+
+def test_copy_best_carries_each_species_best_unchanged():
+    for copy_best in (True, False):
+        learner = NeatLearner(NeatLearnerConfig(copy_best=copy_best, population_size=20), 4, 2, seed=2)
+        pop = dict(learner.population())
+        learner.tell({k: float(k % 7) for k in pop})
+        bests = {max(s.members, key=lambda k: (s.members[k].fitness, k)) for s in learner.species_set.species.values()}
+        learner.next_generation()
+        new = dict(learner.population())
+        if copy_best:
+            assert bests <= set(new) and all(new[k] is pop[k] for k in bests)
+        else:
+            assert not set(pop) & set(new)
+
+
+def test_keep_best_ever_puts_the_best_so_far_back():
+    learner = NeatLearner(NeatLearnerConfig(copy_best=False, keep_best_ever=True, population_size=20), 4, 2, seed=3)
+    pop = dict(learner.population())
+    star = max(pop)
+    learner.tell({k: (100.0 if k == star else 1.0) for k in pop})
+    learner.next_generation()
+    for _ in range(2):  # the champion stays although the live population never scores as high again
+        new = learner.population()
+        learner.tell([1.0] * len(new))
+        learner.next_generation()
+    wanted = {k: (g.weight, g.enabled) for k, g in pop[star].connections.items()}
+    clones = [g for _, g in learner.population() if {k: (c.weight, c.enabled) for k, c in g.connections.items()} == wanted]
+    assert clones and learner.reproduction.best_ever.fitness == 100.0
+    off = NeatLearner(NeatLearnerConfig(copy_best=False, keep_best_ever=False, population_size=20), 4, 2, seed=3)
+    p = dict(off.population())
+    off.tell({k: (100.0 if k == max(p) else 1.0) for k in p})
+    off.next_generation()
+    assert all({k: (c.weight, c.enabled) for k, c in g.connections.items()} != wanted for _, g in off.population())
+
+
+def test_survival_threshold_limits_the_parents():
+    learner = NeatLearner(NeatLearnerConfig(survival_threshold=0.1, copy_best=False, population_size=100), 4, 2, seed=4)
+    pop = dict(learner.population())
+    learner.tell({k: float(k) for k in pop})
+    allowed = set()
+    for s in learner.species_set.species.values():
+        ranked = sorted(s.members, key=lambda k: (s.members[k].fitness, k), reverse=True)
+        allowed |= set(ranked[: max(1, math.ceil(0.1 * len(ranked)))])
+    learner.next_generation()
+    parents = {p for k, _ in learner.population() for p in learner.reproduction.ancestors[k]}
+    assert parents <= allowed and len(allowed) < 30

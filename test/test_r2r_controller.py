@@ -1,0 +1,110 @@
+"""The compiled NEAT controller in the planar world steps exactly like neat-python's own networks."""
+
+import numpy as np
+import pytest
+from neat.nn import FeedForwardNetwork, RecurrentNetwork
+
+from thymio_adapt.adapt.neat import NeatLearner, NeatLearnerConfig
+from thymio_adapt.controllers.neat_network import ACTIVATIONS, AGGREGATIONS, pack_genome
+from thymio_adapt.world.planar.neat_controller import neat_controller, pack_rows, python_wheels, row_length
+from thymio_adapt.tasks.foraging import ForagingTaskConfig, make_foraging_world
+
+N_IN = 11
+MAX_SPEED = 0.2
+
+
+def _evolved(overrides=None, seed=5, generations=20):
+    cfg = NeatLearnerConfig(population_size=20, p_add_node=0.05, p_add_link=0.1, library_overrides=overrides or {})
+    learner = NeatLearner(cfg, N_IN, 2, seed=seed)
+    rng = np.random.default_rng(seed)
+    for _ in range(generations):
+        learner.tell(rng.integers(0, 6, len(learner.population())).astype(float).tolist())
+        learner.next_generation()
+    genomes = sorted((g for _, g in learner.population()), key=lambda g: -len(g.nodes))
+    return learner, genomes
+
+
+@pytest.fixture(scope="module")
+def seed_genomes():
+    """The seed's set-up (sigmoid, sum), with hidden nodes and recurrent links."""
+    learner, genomes = _evolved()
+    assert len(genomes[0].nodes) > 2  # hidden nodes exist (the test would be weak otherwise)
+    return learner, genomes[:4]
+
+
+@pytest.fixture(scope="module")
+def mixed_genomes():
+    """Every activation and aggregation neat-python has."""
+    return _evolved({"SeedGenome.activation_options": " ".join(ACTIVATIONS),
+                     "SeedGenome.activation_default": "random", "SeedGenome.activation_mutate_rate": 0.3,
+                     "SeedGenome.aggregation_options": " ".join(AGGREGATIONS),
+                     "SeedGenome.aggregation_default": "random", "SeedGenome.aggregation_mutate_rate": 0.3},
+                    seed=9)
+
+
+def _compare(learner, genomes, recurrent: bool, steps=300):
+    task = ForagingTaskConfig()
+    net_cls = RecurrentNetwork if recurrent else FeedForwardNetwork
+    py_nets = [net_cls.create(g, learner.neat_config) for g in genomes]
+    packed = [pack_genome(g, learner.neat_config, recurrent=recurrent) for g in genomes]
+    params, state = pack_rows(packed, MAX_SPEED)
+    assert params.shape[1] == max(row_length(p) for p in packed)  # padded to the longest row
+    n = len(genomes)
+    w_py = make_foraging_world(task, n, np.random.default_rng(3))
+    w_nb = make_foraging_world(task, n, np.random.default_rng(3))
+    moved = 0.0
+    for _ in range(steps):
+        inputs = w_py.read_sensors()
+        cmd = np.array([python_wheels(net, inputs[i], MAX_SPEED) for i, net in enumerate(py_nets)])
+        w_py.set_wheel_speeds(cmd)
+        w_py.step()
+        w_nb.run_steps(neat_controller, params, state, 1)
+        np.testing.assert_array_equal(w_nb.wheel_speeds, cmd)
+        moved = max(moved, float(np.abs(cmd).max()))
+    np.testing.assert_array_equal(w_nb.poses(), w_py.poses())
+    assert moved > 0.0
+
+
+def test_recurrent_controller_equals_neat_python(seed_genomes):
+    learner, genomes = seed_genomes
+    _compare(learner, genomes, recurrent=True)
+
+
+def test_feed_forward_controller_equals_neat_python(seed_genomes):
+    learner, genomes = seed_genomes
+    _compare(learner, genomes, recurrent=False, steps=100)
+
+
+def test_every_activation_and_aggregation(mixed_genomes):
+    """Called directly on random inputs (outputs of e.g. identity nodes leave [0, 1], and the world
+    would clip such commands differently from the held ones)."""
+    learner, genomes = mixed_genomes
+    genomes = genomes[:8]
+    py_nets = [RecurrentNetwork.create(g, learner.neat_config) for g in genomes]
+    params, state = pack_rows([pack_genome(g, learner.neat_config) for g in genomes], MAX_SPEED)
+    rng = np.random.default_rng(1)
+    out = np.zeros(2)
+    for _ in range(50):
+        inputs = rng.random((len(genomes), N_IN))
+        for i, net in enumerate(py_nets):
+            neat_controller(i, inputs, inputs, params, state, out)
+            expected = python_wheels(net, inputs[i], MAX_SPEED)
+            np.testing.assert_array_equal(out, expected)
+
+
+def test_inputs_are_scaled_to_minus_one_one(seed_genomes):
+    """A network reading only input 0 with weight 1 and bias 0: wheel = (σ(5(2s − 1)) − 0.5)·2·max."""
+    learner, genomes = seed_genomes
+    g = genomes[-1]
+    for c in g.connections.values():
+        c.weight = 1.0 if c.key == (-1, 0) else 0.0
+        c.enabled = True
+    for node in g.nodes.values():
+        node.bias, node.response = 0.0, 1.0
+    params, state = pack_rows([pack_genome(g, learner.neat_config)], MAX_SPEED)
+    w = make_foraging_world(ForagingTaskConfig(), 1, np.random.default_rng(0))
+    s = w.read_sensors()[0, 0]
+    w.run_steps(neat_controller, params, state, 1)
+    expected = (1 / (1 + np.exp(-5 * (2 * s - 1))) - 0.5) * 2 * MAX_SPEED
+    assert w.wheel_speeds[0, 0] == pytest.approx(expected, abs=1e-12)
+    assert w.wheel_speeds[0, 1] == pytest.approx(0.0, abs=1e-12)  # sigma(0) = 0.5 -> wheel 0

@@ -1,0 +1,68 @@
+"""A private local Ray instance (``--ray`` alone): loopback only, nothing left behind, and a study
+interrupted with SIGINT resumes without redoing finished runs."""
+
+import os
+import signal
+import time
+
+import pytest
+from ray_helpers import descendants, driver, finished_bag_mtimes, is_loopback, listening_sockets, table_rows
+
+from thymio_adapt.running.seed000_runs import summary_results
+
+pytestmark = pytest.mark.slow
+
+
+def private_env(tmp_path):
+    home = tmp_path / "home"
+    home.mkdir()
+    env = {k: v for k, v in os.environ.items() if not k.startswith("RAY_")}
+    return home, {**env, "HOME": str(home), "MPLBACKEND": "Agg"}
+
+
+def test_local_ray_listens_on_loopback_only_and_leaves_nothing(tmp_path):
+    home, env = private_env(tmp_path)
+    proc = driver(tmp_path / "s", "--ray", "--jobs", "2", env=env, reps=3, evaluations=6)
+    seen: dict[str, int] = {}
+    pids: set[int] = set()
+    while proc.poll() is None:
+        tree = descendants(proc.pid) | {proc.pid}
+        pids |= tree
+        seen.update(listening_sockets(tree))
+        time.sleep(0.2)
+    _, err = proc.communicate()
+    assert proc.returncode == 0, err
+    assert len(seen) >= 4, seen                           # gcs, raylet, workers... were looked at
+    outside = {a: p for a, p in seen.items() if not is_loopback(a)}
+    assert not outside, f"bound outside loopback: {outside}"
+    assert not any(home.iterdir()), list(home.rglob("*"))  # no ~/.ray token, no session files
+    time.sleep(1.0)
+    alive = [p for p in pids if os.path.exists(f"/proc/{p}") and "zombie" not in
+             open(f"/proc/{p}/status").read().lower()]
+    assert not alive, f"processes left running: {alive}"
+    assert (tmp_path / "s" / "summary.json").is_file()
+
+
+def test_sigint_then_resume_on_local_ray(tmp_path):
+    _, env = private_env(tmp_path)
+    ref = driver(tmp_path / "ref", env=env, reps=3, evaluations=10)
+    assert ref.wait(300) == 0, ref.communicate()
+    out = tmp_path / "s"
+    proc = driver(out, "--ray", "--jobs", "2", env=env, reps=3, evaluations=10)
+    deadline = time.monotonic() + 120
+    while table_rows(out) < 2:
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    done = table_rows(out)
+    assert 2 <= done < 6
+    stamps = finished_bag_mtimes(out)
+    again = driver(out, "--ray", "--jobs", "2", env=env, reps=3, evaluations=10)
+    _, err = again.communicate(timeout=300)
+    assert again.returncode == 0, err
+    assert f"{6 - done} run(s) done" in err and f"{done} already finished" in err
+    after = finished_bag_mtimes(out)
+    assert len(after) == 6 and all(after[b] == t for b, t in stamps.items())   # finished bags untouched
+    assert summary_results(out) == summary_results(tmp_path / "ref")           # all but its provenance

@@ -1,0 +1,283 @@
+"""The run's roster and the rules a message must meet to count in it (ROS-free).
+
+A swarm run has a fixed roster -- its robots, their evaluation budget, the fitness range and an
+id (a random token). Everything that arrives from the network is judged against it here, so the
+ROS nodes stay thin adapters:
+
+- :class:`Roster`: who may speak, how much, and the run's id; serialised (JSON) on the latched
+  ``/experiment/roster`` topic by the supervisor.
+- :class:`RecordFilter`: the supervisor's gate in front of the bag. A fitness record counts only
+  if its robot is on the roster and equals the topic's namespace, its evaluation counter is
+  within the budget and strictly above that robot's previous one, its numbers are finite and its
+  fitness within [-max, max], its strings are short and its stamp within a tolerance of the run's
+  clock; broadcasts likewise (sender on the roster, evaluation within budget). Rejects are counted
+  by reason and never recorded.
+- :class:`RateLimit`: a token bucket per sender (flood resistance before any costly work).
+- :func:`control_message` / :func:`parse_control`: ``/experiment/start`` and ``/experiment/stop``
+  carry the run's id; a command without it is refused.
+- :func:`peek_sender`: the sender field of a serialised Genome/Memome/FitnessRecord without
+  deserialising it (to rate-limit a flood cheaply).
+
+May import the standard library, numpy, :mod:`thymio_adapt.names` and :mod:`thymio_adapt.records`.
+"""
+
+from __future__ import annotations
+
+import hmac
+import json
+import math
+import secrets
+import struct
+import time
+from collections import Counter, deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..names import natural_key
+
+#: latched: the run's roster (JSON), published by the supervisor at start
+ROSTER_TOPIC = "/experiment/roster"
+#: rejects seen by the supervisor, one short line each, capped (see RecordFilter.max_reports)
+REJECTS_TOPIC = "/experiment/rejected"
+#: longest robot / sender name accepted (characters)
+MAX_NAME = 64
+#: bytes of a serialised message the filters look at before giving up (1e6-element arrays)
+MAX_MESSAGE_BYTES = 64 * 1024
+
+
+class RejectedRecord(ValueError):
+    """A message that must not be counted or recorded."""
+
+
+def new_run_id() -> str:
+    """A random token identifying one run (128 bits, hex)."""
+    return secrets.token_hex(16)
+
+
+@dataclass(frozen=True)
+class Roster:
+    """The robots of one run, their budget and the run's id."""
+
+    robots: tuple[str, ...]
+    evaluations: int
+    max_fitness: float
+    run_id: str
+    name: str = ""
+    seed: int = 0
+
+    def to_json(self) -> str:
+        return json.dumps({"robots": list(self.robots), "evaluations": self.evaluations,
+                           "max_fitness": self.max_fitness, "run_id": self.run_id,
+                           "name": self.name, "seed": self.seed}, sort_keys=True)
+
+    @classmethod
+    def from_json(cls, text: str) -> "Roster":
+        if len(text) > 64 * 1024:
+            raise RejectedRecord("roster message too long")
+        try:
+            d = json.loads(text)
+            return cls(tuple(str(r) for r in d["robots"]), int(d["evaluations"]), float(d["max_fitness"]),
+                       str(d["run_id"]), str(d.get("name", "")), int(d.get("seed", 0)))
+        except (ValueError, KeyError, TypeError) as exc:
+            raise RejectedRecord(f"not a roster: {exc}") from None
+
+    def __contains__(self, robot: str) -> bool:
+        return robot in self.robots
+
+
+# -- control commands --------------------------------------------------------------------------
+def control_message(verb: str, run_id: str, detail: str = "") -> str:
+    """The text of a start/stop command of run ``run_id``: ``<verb> <run_id> [detail]``."""
+    return f"{verb} {run_id} {detail}".strip()
+
+
+def parse_control(text: str, run_id: str, verb: str) -> str | None:
+    """The detail of a ``verb`` command of run ``run_id``, or None when the text is not one
+    (another run's, forged, malformed). Constant-time comparison of the token."""
+    if not isinstance(text, str) or len(text) > 1024:
+        return None
+    parts = text.split(" ", 2)
+    if len(parts) < 2 or parts[0] != verb or not run_id:
+        return None
+    if not hmac.compare_digest(parts[1].encode(), run_id.encode()):
+        return None
+    return parts[2] if len(parts) > 2 else ""
+
+
+# -- rate limit --------------------------------------------------------------------------------
+class RateLimit:
+    """Token bucket per sender: ``rate`` messages per second on average, bursts of ``burst``.
+    At most ``max_senders`` buckets are kept (the oldest forgotten), so forged senders cannot
+    grow it."""
+
+    def __init__(self, rate: float, burst: float, max_senders: int = 256, clock=time.monotonic):
+        self.rate = float(rate)
+        self.burst = float(burst)
+        self.max_senders = max_senders
+        self.clock = clock
+        self._buckets: dict[str, list[float]] = {}
+        self.dropped = 0
+
+    def allow(self, sender: str) -> bool:
+        now = self.clock()
+        b = self._buckets.get(sender)
+        if b is None:
+            if len(self._buckets) >= self.max_senders:
+                self._buckets.pop(next(iter(self._buckets)))
+            b = self._buckets[sender] = [self.burst, now]
+        b[0] = min(self.burst, b[0] + (now - b[1]) * self.rate)
+        b[1] = now
+        if b[0] >= 1.0:
+            b[0] -= 1.0
+            return True
+        self.dropped += 1
+        return False
+
+
+# -- cheap look into CDR bytes ------------------------------------------------------------------
+def peek_sender(raw: bytes) -> str | None:
+    """The first string field after the stamp (``sender`` / ``robot``) of a CDR-serialised
+    Genome, Memome or FitnessRecord, or None when the bytes cannot hold one. Layout: 4 bytes of
+    encapsulation header, builtin_interfaces/Time (8 bytes), uint32 length (with the NUL), bytes."""
+    if len(raw) < 16:
+        return None
+    little = raw[1] == 1
+    (n,) = struct.unpack_from("<I" if little else ">I", raw, 12)
+    if n == 0 or n > MAX_NAME + 1 or 16 + n > len(raw):
+        return None
+    try:
+        return bytes(raw[16:16 + n - 1]).decode("utf-8")
+    except UnicodeDecodeError:
+        return None
+
+
+# -- the supervisor's filter ---------------------------------------------------------------------
+def _finite(name: str, v) -> float:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise RejectedRecord(f"{name} {v!r} is not a number") from None
+    if not math.isfinite(f):
+        raise RejectedRecord(f"{name} {v!r} is not finite")
+    return f
+
+
+def _name(field_name: str, v) -> str:
+    if not isinstance(v, str) or not v:
+        raise RejectedRecord(f"{field_name} is empty")
+    if len(v) > MAX_NAME:
+        raise RejectedRecord(f"{field_name} is {len(v)} characters long (at most {MAX_NAME})")
+    return v
+
+
+@dataclass
+class RecordFilter:
+    """Which fitness records and broadcasts of the swarm count in the run (the bag's gate).
+
+    ``stamp_tolerance``: seconds a stamp may lie ahead of the run's clock (``now``, the
+    supervisor's sim time) -- genuine records are stamped at the simulated instant they were made.
+    ``n_sensors``/``n_weights``: expected lengths (None: not checked here; the robots' social
+    filters check them for what they adopt)."""
+
+    roster: Roster
+    stamp_tolerance: float = 30.0
+    n_sensors: int | None = None
+    n_weights: int | None = None
+    weight_range: float | None = None
+    max_reports: int = 100
+    rejected: Counter = field(default_factory=Counter)
+    accepted: int = 0
+    reports: deque = field(default_factory=lambda: deque(maxlen=20))
+    reported: int = 0
+    last_evaluation: dict = field(default_factory=dict)
+
+    @property
+    def rejected_total(self) -> int:
+        return sum(self.rejected.values())
+
+    def _common(self, sender: str, evaluation, stamp: float, now: float | None, active) -> None:
+        _name("sender", sender)
+        if sender not in self.roster:
+            raise RejectedRecord(f"sender {sender[:MAX_NAME]!r} is not on the roster")
+        ev = int(evaluation)
+        if not 0 <= ev < self.roster.evaluations + 1:
+            raise RejectedRecord(f"evaluation {ev} outside the budget 0..{self.roster.evaluations - 1}")
+        stamp = _finite("stamp", stamp)
+        if stamp < 0:
+            raise RejectedRecord(f"stamp {stamp} s is negative")
+        if now is not None and stamp > now + self.stamp_tolerance:
+            raise RejectedRecord(f"stamp {stamp:.3f} s is ahead of the run's clock ({now:.3f} s)")
+        if self.n_sensors is not None and len(active) != self.n_sensors:
+            raise RejectedRecord(f"active_sensors has {len(active)} entries, expected {self.n_sensors}")
+
+    def _fitness(self, name: str, v) -> None:
+        f = _finite(name, v)
+        if abs(f) > self.roster.max_fitness:
+            raise RejectedRecord(f"{name} {f} outside [-{self.roster.max_fitness}, {self.roster.max_fitness}]")
+
+    def check_fitness(self, topic_robot: str, msg, stamp: float, now: float | None = None) -> None:
+        """Raise RejectedRecord unless ``msg`` (a FitnessRecord message or record, published on
+        ``/<topic_robot>/fitness``) is a genuine next record of that robot; on success the robot's
+        counter advances."""
+        robot = _name("robot", msg.robot)
+        if robot != topic_robot:
+            raise RejectedRecord(f"robot {robot!r} published on the fitness topic of {topic_robot!r}")
+        self._common(robot, msg.evaluation, stamp, now, msg.active_sensors)
+        ev = int(msg.evaluation)
+        if ev >= self.roster.evaluations:
+            raise RejectedRecord(f"evaluation {ev} outside the budget 0..{self.roster.evaluations - 1}")
+        last = self.last_evaluation.get(robot, -1)
+        if ev <= last:
+            raise RejectedRecord(f"evaluation {ev} of {robot} is not after its previous one ({last})")
+        for name in ("fitness", "current_fitness"):
+            self._fitness(name, getattr(msg, name))
+        _finite("sigma", msg.sigma)
+        mf = _finite("max_fitness", msg.max_fitness)
+        if mf != self.roster.max_fitness:
+            raise RejectedRecord(f"max_fitness {mf} is not the run's {self.roster.max_fitness}")
+        if len(getattr(msg, "source_robot", "") or "") > MAX_NAME:
+            raise RejectedRecord("source_robot too long")
+        self.last_evaluation[robot] = ev
+
+    def check_broadcast(self, msg, stamp: float, now: float | None = None) -> None:
+        """Raise RejectedRecord unless ``msg`` (Genome or Memome) may have come from a robot of
+        the run. The evaluation may equal the budget (a broadcast after the last evaluation)."""
+        self._common(msg.sender, msg.evaluation, stamp, now, msg.active_sensors)
+        self._fitness("fitness", msg.fitness)
+        weights = getattr(msg, "weights", None)
+        if weights is not None:
+            if self.n_weights is not None and len(weights) != self.n_weights:
+                raise RejectedRecord(f"weights has {len(weights)} entries, expected {self.n_weights}")
+            w = np.asarray(weights, dtype=float)
+            if not np.all(np.isfinite(w)):
+                raise RejectedRecord("weights contain NaN or infinity")
+            if self.weight_range is not None and np.any(np.abs(w) > self.weight_range):
+                raise RejectedRecord(f"weights outside [-{self.weight_range}, {self.weight_range}]")
+
+    def count(self, kind: str, exc: BaseException, who: str = "") -> str:
+        """Count a reject; returns a one-line report (bounded in size)."""
+        reason = str(exc)[:200]
+        self.rejected[f"{kind}: {reason.split(' ')[0]}"] += 1
+        line = f"{kind} from {who[:MAX_NAME]!r}: {reason}"
+        self.reports.append(line)
+        return line
+
+    def should_report(self) -> bool:
+        """Whether one more reject may go out on the capped rejects topic."""
+        if self.reported >= self.max_reports:
+            return False
+        self.reported += 1
+        return True
+
+    def summary(self) -> str:
+        top = ", ".join(f"{k} x{v}" for k, v in sorted(self.rejected.items(), key=lambda kv: -kv[1])[:8])
+        return f"{self.accepted} accepted, {self.rejected_total} rejected" + (f" ({top})" if top else "")
+
+
+def roster_for(cfg, run_id: str, prefix: str | None = None) -> Roster:
+    """The roster of a configuration's run."""
+    from ..names import ROBOT_PREFIX, robot_names
+
+    robots = tuple(sorted(robot_names(cfg.robots, prefix or ROBOT_PREFIX), key=natural_key))
+    return Roster(robots, int(cfg.evaluations), float(cfg.task.max_fitness), run_id, cfg.name, int(cfg.seed))

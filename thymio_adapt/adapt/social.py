@@ -1,0 +1,194 @@
+"""Social learning: the one filter every received broadcast passes, and the seed-000 social policy.
+
+:class:`SocialFilter` decides what may reach a robot's stores: well-formed (lengths from the robot
+model and memome space, finite numbers, weights and fitness in range), from another robot, not
+the robot's own broadcast coming back (an echo, skipped, not counted). Rejects are counted per
+reason; the count goes into every fitness record. The ROS social node and the batch runner's
+agents use this same filter; the engine never validates again.
+
+:class:`MemomePolicy` is the seed's social policy: what to send (the current memome when its
+fitness is above the threshold), what to keep (a LIFO store), when to use it (at rate ``rate``)
+and how (recombination of applicable weights).
+
+May import numpy and :mod:`thymio_adapt.records`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter, deque
+from enum import Enum
+
+import numpy as np
+
+from ..records import GenomeBroadcast, MemomeBroadcast
+from .memome import MemomeStore
+
+#: longest sender name accepted (characters)
+MAX_NAME = 64
+#: distinct reject reasons counted separately (the rest as "other")
+MAX_REASONS = 64
+
+
+class RejectedMessage(ValueError):
+    """A broadcast from another robot that must not reach a store."""
+
+
+class Verdict(Enum):
+    ACCEPTED = "accepted"
+    ECHO = "echo"          # the robot's own broadcast coming back: skipped, not counted
+    REJECTED = "rejected"
+
+
+class SocialFilter:
+    """Validation, echo detection and reject counts of one robot (``own_name``)."""
+
+    def __init__(self, own_name: str, n_sensors: int, n_weights: int, weight_range: float,
+                 max_fitness: float, echo_memory: int = 64, *, roster=None, budget: int | None = None,
+                 stamp_tolerance: float = 30.0):
+        self.own_name = own_name
+        #: robots allowed to send (None: anyone but this robot); ``budget``: evaluations per robot
+        self.roster = frozenset(roster) if roster is not None else None
+        self.budget = budget
+        #: seconds a stamp may lie ahead of the receiver's clock (``check(msg, now)``)
+        self.stamp_tolerance = stamp_tolerance
+        self.n_sensors = n_sensors
+        self.n_weights = n_weights
+        self.weight_range = weight_range
+        self.max_fitness = max_fitness
+        self.rejected: Counter[str] = Counter()
+        self.accepted = 0
+        #: the full message of the latest reject (for logs)
+        self.last_reason: str | None = None
+        self._own: deque = deque(maxlen=echo_memory)
+
+    @classmethod
+    def for_config(cls, cfg, own_name: str, space) -> "SocialFilter":
+        from ..names import robot_names
+
+        return cls(own_name, cfg.robot_model().n_sensors, space.n_weights, space.weight_range,
+                   cfg.task.max_fitness, roster=robot_names(cfg.robots), budget=cfg.evaluations,
+                   stamp_tolerance=max(1.0, cfg.evaluation_seconds))
+
+    @property
+    def rejected_total(self) -> int:
+        return sum(self.rejected.values())
+
+    def sent(self, msg) -> None:
+        """Remember an own broadcast, so its echo is recognised."""
+        self._own.append(msg)
+
+    def _is_echo(self, msg) -> bool:
+        for i, own in enumerate(self._own):
+            if type(own) is type(msg) and own == msg:
+                del self._own[i]
+                return True
+        return False
+
+    def check(self, msg, now: float | None = None) -> Verdict:
+        """Judge one received broadcast (a GenomeBroadcast or MemomeBroadcast); ``now``: the
+        receiver's clock (simulated seconds), for the stamp check (None: not checked)."""
+        if self._is_echo(msg):
+            return Verdict.ECHO
+        kind = "genome" if isinstance(msg, GenomeBroadcast) else "memome"
+        try:
+            self._check_roster(msg, now)
+            if isinstance(msg, GenomeBroadcast):
+                self.validate_genome(msg)
+            elif isinstance(msg, MemomeBroadcast):
+                self.validate_memome(msg)
+            else:
+                raise RejectedMessage(f"not a broadcast: {type(msg).__name__}")
+        except (RejectedMessage, ValueError, TypeError, OverflowError) as exc:
+            self.count_reject(kind, exc)
+            return Verdict.REJECTED
+        self.accepted += 1
+        return Verdict.ACCEPTED
+
+    def count_reject(self, kind: str, exc: BaseException) -> str:
+        """Count a reject (also one found before the message could be read); returns the reason."""
+        reason = f"{kind}: {str(exc).split(',')[0]}"[:120]
+        if reason not in self.rejected and len(self.rejected) >= MAX_REASONS:
+            reason = f"{kind}: other"      # forged senders must not grow the counter without bound
+        self.rejected[reason] += 1
+        self.last_reason = str(exc)[:500]
+        return reason
+
+    # -- validation --------------------------------------------------------------------------
+    def _check_roster(self, msg, now: float | None) -> None:
+        """Sender on the run's roster, evaluation within the budget, stamp not ahead of ``now``."""
+        sender = getattr(msg, "sender", None)
+        if isinstance(sender, str) and len(sender) > MAX_NAME:
+            raise RejectedMessage(f"sender name of {len(sender)} characters (at most {MAX_NAME})")
+        if self.roster is not None and isinstance(sender, str) and sender != self.own_name \
+                and sender not in self.roster:
+            raise RejectedMessage(f"sender {sender!r} is not on the roster")
+        ev = getattr(msg, "evaluation", 0)
+        if self.budget is not None and not 0 <= int(ev) <= self.budget:
+            raise RejectedMessage(f"evaluation {ev} outside the budget 0..{self.budget}")
+        stamp = getattr(msg, "stamp", 0.0)
+        if not isinstance(stamp, (int, float)) or not math.isfinite(stamp) or stamp < 0:
+            raise RejectedMessage(f"stamp {stamp!r} is not a time of the run")
+        if now is not None and stamp > now + self.stamp_tolerance:
+            raise RejectedMessage(f"stamp {stamp:.3f} s is ahead of the run's clock ({now:.3f} s)")
+
+    def _check_common(self, msg) -> None:
+        if not isinstance(msg.sender, str) or not msg.sender:
+            raise RejectedMessage("empty sender")
+        if msg.sender == self.own_name:
+            raise RejectedMessage(f"sender {msg.sender!r} is this robot")
+        if len(msg.active_sensors) != self.n_sensors:
+            raise RejectedMessage(f"active_sensors has {len(msg.active_sensors)} entries, expected {self.n_sensors}")
+        if not all(isinstance(b, (bool, np.bool_)) for b in msg.active_sensors):
+            raise RejectedMessage("active_sensors must be booleans")
+        if not isinstance(msg.fitness, (int, float)) or not math.isfinite(msg.fitness):
+            raise RejectedMessage(f"fitness {msg.fitness!r} is not a finite number")
+        if abs(msg.fitness) > self.max_fitness:
+            raise RejectedMessage(f"fitness {msg.fitness} outside ±{self.max_fitness}")
+
+    def validate_genome(self, msg: GenomeBroadcast) -> None:
+        """Raise RejectedMessage unless ``msg`` is a well-formed genome from another robot."""
+        self._check_common(msg)
+
+    def validate_memome(self, msg: MemomeBroadcast) -> None:
+        """Raise RejectedMessage unless ``msg`` is a well-formed memome from another robot."""
+        self._check_common(msg)
+        if len(msg.weights) != self.n_weights:
+            raise RejectedMessage(f"weights has {len(msg.weights)} entries, expected {self.n_weights}")
+        w = np.asarray(msg.weights, dtype=float)
+        if not np.all(np.isfinite(w)):
+            raise RejectedMessage("weights contain NaN or infinity")
+        if np.any(np.abs(w) > self.weight_range):
+            raise RejectedMessage(f"weights outside [-{self.weight_range}, {self.weight_range}]")
+
+
+class MemomePolicy:
+    """Seed-000 social learning (``social`` section): threshold broadcasts, LIFO store, recombination."""
+
+    def __init__(self, social, max_fitness: float, space):
+        self.cfg = social
+        self.max_fitness = max_fitness
+        self.space = space
+        self.store = MemomeStore(social.store_size, social.full_store)
+
+    @property
+    def enabled(self) -> bool:
+        return self.cfg.enabled
+
+    def hear(self, msg: MemomeBroadcast) -> None:
+        """Keep an (already filtered) memome of another robot."""
+        if self.cfg.enabled:
+            self.store.push(msg)
+
+    def wants_step(self, rng: np.random.Generator) -> bool:
+        """Is this learning step social? (draws from ``rng`` only when social learning is on)"""
+        return self.cfg.enabled and rng.random() < self.cfg.rate and len(self.store) > 0
+
+    def candidate(self, weights: np.ndarray, genome: np.ndarray) -> tuple[np.ndarray, MemomeBroadcast]:
+        """The newest stored memome recombined into the own one, and that memome (its source)."""
+        msg = self.store.pop()
+        return self.space.recombine(weights, genome, np.asarray(msg.weights, dtype=float),
+                                    np.asarray(msg.active_sensors, dtype=bool)), msg
+
+    def should_send(self, fitness: float) -> bool:
+        return self.cfg.enabled and fitness > self.cfg.threshold * self.max_fitness

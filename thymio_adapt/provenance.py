@@ -1,0 +1,75 @@
+"""Where a result came from: package version, git commit, command line, host, date, ROS distro.
+
+Written into every bag's metadata (rosbag2 ``custom_data``) and into ``summary.json``, so a
+reviewer can tell which software made a result and re-run it (``thymio-adapt rerun``).
+
+May import the standard library only.
+"""
+
+from __future__ import annotations
+
+import datetime
+import os
+import platform
+import shlex
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+#: the ROS 2 distribution the package and its bags are made for
+ROS_DISTRO = "jazzy"
+#: key prefix of the provenance entries in a bag's custom_data
+PREFIX = "thymio_adapt."
+
+
+def package_version() -> str:
+    from . import __version__
+
+    return __version__
+
+
+def git_commit(root: Path | None = None) -> str:
+    """The commit of the source tree (``+dirty`` with uncommitted changes); '' when unknown
+    (an installed package, no git)."""
+    root = root or Path(__file__).resolve().parent.parent
+    if not (root / ".git").exists():
+        return ""
+    try:
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
+                              text=True, timeout=5)
+        if head.returncode != 0:
+            return ""
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=10)
+        return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        return ""
+
+
+_CACHE: dict[str, str] = {}
+
+
+def provenance(command: list[str] | None = None) -> dict[str, str]:
+    """The provenance of this process (strings only; the commit is looked up once)."""
+    if "commit" not in _CACHE:
+        _CACHE["commit"] = os.environ.get("THYMIO_ADAPT_COMMIT") or git_commit()
+    argv = command if command is not None else [Path(sys.argv[0]).name, *sys.argv[1:]]
+    return {
+        "package": "thymio_adapt",
+        "version": package_version(),
+        "commit": _CACHE["commit"],
+        "command": shlex.join(argv),
+        "host": socket.gethostname(),
+        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "python": platform.python_version(),
+        "ros_distro": ROS_DISTRO,
+    }
+
+
+def to_custom_data(p: dict[str, str]) -> dict[str, str]:
+    return {f"{PREFIX}{k}": str(v) for k, v in p.items()}
+
+
+def from_custom_data(custom: dict[str, str] | None) -> dict[str, str]:
+    return {k[len(PREFIX):]: v for k, v in (custom or {}).items() if k.startswith(PREFIX)}

@@ -1,0 +1,105 @@
+"""Rest-pose geometry of organs: primitive parts in the body frame, their boxes, the leg cuboid's faces.
+
+Used by the decoder (collision test of step 4) and by the URDF export, so both see the same shapes.
+May import numpy and this package only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .body import Organ
+from .constants import CASTER, JOINT, SENSOR, WHEEL, MorphologyParams
+
+
+@dataclass(frozen=True)
+class Part:
+    """A primitive of an organ. ``moving`` parts ride on the organ's own joint (wheel disc, leg
+    cuboid); ``fixed`` ones belong to the link the organ is mounted on; ``own`` is a separate
+    fixed link (caster ball, so it can have its own friction; sensor, so it has a frame)."""
+
+    role: str                 # "fixed" | "moving" | "own"
+    shape: str                # "box" | "cylinder" | "sphere"
+    centre: np.ndarray        # (3,) body frame
+    size: np.ndarray          # box: full extents (3,); cylinder: (radius, length, 0); sphere: (radius, 0, 0)
+    axis: np.ndarray          # cylinder axis (unit), else zeros
+    mass: float
+
+    def half_extents(self) -> np.ndarray:
+        if self.shape == "box":
+            return 0.5 * self.size
+        if self.shape == "sphere":
+            return np.full(3, self.size[0])
+        r, length = self.size[0], self.size[1]
+        a = np.abs(self.axis)
+        return 0.5 * length * a + r * np.sqrt(np.clip(1.0 - a * a, 0.0, 1.0))
+
+
+def _box(role, centre, size, mass):
+    return Part(role, "box", np.asarray(centre, float), np.abs(np.asarray(size, float)), np.zeros(3), mass)
+
+
+def _local(organ: Organ, dn: float, dt: float, dz: float) -> np.ndarray:
+    n, t, up = organ.frame()
+    return np.asarray(organ.mount) + dn * n + dt * t + dz * up
+
+
+def _aligned_size(organ: Organ, sn: float, st: float, sz: float) -> np.ndarray:
+    n, t, _ = organ.frame()
+    return np.abs(n) * sn + np.abs(t) * st + np.array([0.0, 0.0, sz])
+
+
+def organ_parts(organ: Organ, p: MorphologyParams) -> list[Part]:
+    k = organ.kind
+    if k == WHEEL:
+        hub = 0.03  # motor housing cross-section [m] (OURS)
+        return [
+            _box("fixed", _local(organ, p.wheel_offset / 2, 0, 0), _aligned_size(organ, p.wheel_offset, hub, hub),
+                 0.3 * p.wheel_mass),
+            Part("moving", "cylinder", _local(organ, p.wheel_offset + p.wheel_width / 2, 0, -p.wheel_drop),
+                 np.array([p.wheel_radius, p.wheel_width, 0.0]), np.asarray(organ.normal, float), 0.7 * p.wheel_mass),
+        ]
+    if k == SENSOR:
+        return [_box("own", _local(organ, p.sensor_depth / 2, 0, 0),
+                     _aligned_size(organ, p.sensor_depth, p.sensor_size, p.sensor_size), p.sensor_mass)]
+    if k == CASTER:
+        hub = 0.03
+        zc = -(p.wheel_drop + p.wheel_radius) + p.caster_radius  # ball bottom level with the wheel bottom
+        return [
+            _box("fixed", _local(organ, p.caster_offset / 2, 0, 0), _aligned_size(organ, p.caster_offset, hub, hub),
+                 0.5 * p.caster_mass),
+            Part("own", "sphere", _local(organ, p.caster_offset, 0, zc), np.array([p.caster_radius, 0.0, 0.0]),
+                 np.zeros(3), 0.5 * p.caster_mass),
+        ]
+    if k == JOINT:
+        j, c = p.joint_size, p.cuboid_size
+        return [
+            _box("fixed", _local(organ, j / 2, 0, 0), _aligned_size(organ, j, j, j), p.joint_mass),
+            _box("moving", _local(organ, j + c / 2, 0, 0), _aligned_size(organ, c, c, c), p.cuboid_mass),
+        ]
+    raise ValueError(f"unknown organ kind {k}")
+
+
+def hinge_point(organ: Organ, p: MorphologyParams) -> np.ndarray:
+    """Where the organ's own joint sits: wheel disc centre, or the servo shaft (housing centre)."""
+    if organ.kind == WHEEL:
+        return _local(organ, p.wheel_offset + p.wheel_width / 2, 0, -p.wheel_drop)
+    if organ.kind == JOINT:
+        return _local(organ, p.joint_size / 2, 0, 0)
+    raise ValueError("only wheels and joints have a hinge")
+
+
+def cuboid_faces(organ: Organ, p: MorphologyParams) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(face centre, outward normal) of the leg cuboid's faces that may carry an organ: the end face
+    and the two side faces; top and bottom are excluded as on the head's skeleton (RoboFab cannot
+    place organs pointing up or down, GD exploreSkeleton)."""
+    n, t, _ = organ.frame()
+    j, c = p.joint_size, p.cuboid_size
+    centre = _local(organ, j + c / 2, 0, 0)
+    return [(centre + n * c / 2, n), (centre + t * c / 2, t), (centre - t * c / 2, -t)]
+
+
+def boxes_overlap(lo1, hi1, lo2, hi2, eps: float = 1e-4) -> bool:
+    return bool(np.all(lo1 < hi2 - eps) and np.all(lo2 < hi1 - eps))

@@ -1,0 +1,58 @@
+"""The run's control commands on a node: ``/experiment/start`` and ``/experiment/stop`` with the
+run's id (:func:`~thymio_adapt.adapt.roster.parse_control`).
+
+:class:`RunControl` declares the ``run_id`` parameter (the launcher hands every process of its
+run the token the supervisor uses), subscribes to both commands and calls ``on_start`` /
+``on_stop`` only for commands carrying that id; anything else is counted in :attr:`rejected` and
+logged (throttled). Without a ``run_id`` (a graph started by hand or from a launch file) the id of
+the first roster the supervisor publishes (latched) is adopted.
+"""
+
+from __future__ import annotations
+
+from std_msgs.msg import String
+
+from ..adapt.roster import ROSTER_TOPIC, Roster, parse_control
+from . import topics
+from .params import declare
+
+
+class RunControl:
+    def __init__(self, node, on_start=None, on_stop=None):
+        self.node = node
+        self.run_id = str(declare(node, "run_id", "", "the run's id: start/stop commands without it are "
+                                  "ignored (empty: adopt the supervisor's roster's)"))
+        self.on_start = on_start
+        self.on_stop = on_stop
+        self.rejected = 0
+        if on_start is not None:
+            node.create_subscription(String, topics.START, lambda m: self._on(m, "start", self.on_start),
+                                     topics.LATCHED_QOS)
+        if on_stop is not None:
+            node.create_subscription(String, topics.STOP, lambda m: self._on(m, "stop", self.on_stop),
+                                     topics.LATCHED_QOS)
+        if not self.run_id:
+            self._roster_sub = node.create_subscription(String, ROSTER_TOPIC, self._on_roster, topics.LATCHED_QOS)
+
+    def _on_roster(self, msg: String) -> None:
+        if self.run_id:
+            return
+        try:
+            self.run_id = Roster.from_json(msg.data).run_id
+        except ValueError as exc:
+            self.node.get_logger().warning(f"ignored a malformed roster: {str(exc)[:200]}")
+
+    def _on(self, msg: String, verb: str, callback) -> None:
+        try:
+            detail = parse_control(msg.data, self.run_id, verb)
+            if detail is None:
+                self.rejected += 1
+                self.node.get_logger().warning(
+                    f"ignored a {verb} command without this run's id ({self.rejected} so far): "
+                    f"{msg.data[:80]!r}", throttle_duration_sec=2.0)
+                return
+            callback(detail)
+        except Exception as exc:  # never raised through the executor
+            self.rejected += 1
+            self.node.get_logger().error(f"{verb} command failed: {type(exc).__name__}: {str(exc)[:200]}",
+                                         throttle_duration_sec=2.0)

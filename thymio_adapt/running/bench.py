@@ -1,0 +1,114 @@
+"""``thymio-adapt bench``: speed of the simulated world and of one full evolution run.
+
+Prints its figures; the last line is a one-line summary. Targets (issue "Seed 000 end to end"):
+one evolution run, 6 robots × 800 evaluations (2.3 simulated hours), in ≤ 30 s wall on one core.
+
+May import everything (the graph measurement imports ``ros`` lazily).
+"""
+
+from __future__ import annotations
+
+import os
+import resource
+import time
+
+import numpy as np
+
+
+def world_rtf(sim_seconds: float, sensing: str = "analytic", robots: int = 6) -> float:
+    """Real-time factor of the bare world: random wheel speeds changed every second."""
+    from ..config import ExperimentConfig
+    from ..world import make_world
+    from .seeding import world_rng
+
+    cfg = ExperimentConfig(robots=robots, world={"sensing": sensing})
+    world = make_world(cfg.world, robots, cfg.timing.control_period, world_rng(0))
+    rng = np.random.default_rng(0)
+    steps = int(sim_seconds / cfg.timing.control_period)
+    per_change = int(1.0 / cfg.timing.control_period)
+    speeds = rng.uniform(-300, 300, (robots, 2))
+    start = time.perf_counter()
+    try:
+        for k in range(steps):
+            if k % per_change == 0:
+                speeds = rng.uniform(-300, 300, (robots, 2))
+            world.read_proximity()
+            world.set_wheel_speeds(speeds)
+            world.step()
+        wall = time.perf_counter() - start
+        return world.time / wall
+    finally:
+        world.close()
+
+
+def evolution_run(evaluations: int) -> tuple[float, float]:
+    """(wall seconds, simulated seconds) of one seed-000 evolution run (social learning 30 %)."""
+    from .runner import run_swarm
+    from .study import expand
+
+    _, (cfg,) = expand("seed000_evolution_sl30", [f"evaluations={evaluations}"])
+    res = run_swarm(cfg)
+    return res.wall_seconds, res.sim_seconds
+
+
+def graph_tick_stats(evaluations: int, robots: int = 6) -> dict[str, float]:
+    """Run the ROS 2 graph (separate processes, DDS on loopback) and read the arena's tick stats."""
+    import tempfile
+    from pathlib import Path
+
+    from ..ros.launcher import run_graph
+    from .study import expand
+
+    _, (cfg,) = expand("seed000_learning_sl0", [f"evaluations={evaluations}", f"robots={robots}"])
+    with tempfile.TemporaryDirectory(prefix="thymio-bench-") as tmp:
+        code, graph = run_graph(cfg, Path(tmp), show_progress=False, timeout=600)
+        log = (graph.out / "logs" / "arena.log").read_text()
+    line = [ln for ln in log.splitlines() if ln.startswith("TICKSTATS")]
+    if code != 0 or not line:
+        raise RuntimeError(f"graph run failed (exit {code})")
+    return {k: float(v) for k, v in (kv.split("=") for kv in line[-1].split()[1:])}
+
+
+def executors(jobs: int = 2, evaluations: int | None = None, reps: int = 10) -> int:
+    """``thymio-adapt bench --executors``: seed 000's study (2 setups x 4 variants x ``reps``) on
+    the local process pool and on a private local Ray instance (:mod:`.ray_bench`): wall time
+    of each, overhead per run, and whether both gave the same summary.json (exit 1 if not)."""
+    from .ray_bench import bench_executors
+
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    figures = bench_executors(jobs, evaluations, reps)
+    return 0 if figures["same_summaries"] else 1
+
+
+def main(quick: bool = False, evaluations: int = 800, graph: bool = True, seed001: bool = True) -> int:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    sim = 120.0 if quick else 600.0
+    world_rtf(5.0)  # warm up numba caches and pybullet
+    rtf = world_rtf(sim)
+    print(f"world, 6 robots, analytic IR sensing: {rtf:8.0f}x real time ({sim:.0f} simulated s)")
+    rtf_ray = world_rtf(sim / 4, sensing="raytest")
+    print(f"world, 6 robots, rayTestBatch sensing: {rtf_ray:7.0f}x real time ({sim / 4:.0f} simulated s)")
+    if quick:
+        evaluations = min(evaluations, 100)
+    wall, simulated = evolution_run(evaluations)
+    full = evaluations == 800
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    label = "full evolution run" if full else f"evolution run, {evaluations} evaluations/robot"
+    print(f"{label}: 6 robots x {evaluations} evaluations = {simulated / 3600:.2f} simulated h "
+          f"in {wall:.1f} s wall ({simulated / wall:.0f}x real time; target <= 30 s for 800), "
+          f"peak RSS {rss:.0f} MiB")
+    graph_text = ""
+    if graph:
+        st = graph_tick_stats(4 if quick else 12)
+        dds = st["ms_per_tick"] - st["physics_ms"]
+        print(f"ROS 2 graph, 6 robots (arena + 6 robot processes + supervisor, DDS on loopback): "
+              f"{st['rtf']:.1f}x real time; a {st['ms_per_tick']:.2f} ms tick = physics+sensing "
+              f"{st['physics_ms']:.2f} ms ({100 * st['physics_share']:.0f} %) + DDS and nodes {dds:.2f} ms "
+              f"({100 * (1 - st['physics_share']):.0f} %) over {st['ticks']:.0f} ticks")
+        graph_text = f"; ROS graph {st['rtf']:.1f}x"
+    print(f"bench: world {rtf:.0f}x real time; {label} {wall:.1f} s wall ({simulated / wall:.0f}x){graph_text}")
+    if seed001:
+        from .r2r_bench import bench_seed001
+
+        bench_seed001(quick=quick)
+    return 0

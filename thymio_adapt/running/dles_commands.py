@@ -1,0 +1,125 @@
+"""The ``thymio-adapt`` subcommands for seed 002 (DLES): ``run``, ``analyze``, ``show``, ``bench``.
+
+``cli.py`` hands a command over here when its configs or bags are seed-002 ones
+(:func:`is_dles_run`, :func:`is_dles_analysis`); the functions take the parsed arguments and
+return the exit code. Bad input raises :class:`~thymio_adapt.config.ConfigError` (exit 2, no
+traceback) before anything runs.
+
+May import everything but ``ros``.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ..config import ConfigError
+
+
+def is_dles_run(configs) -> bool:
+    from .dles_runner import is_dles_target
+
+    return is_dles_target(configs)
+
+
+def is_dles_analysis(dirs) -> bool:
+    from ..analysis.dles_analysis import has_dles_bags
+
+    return has_dles_bags(dirs)
+
+
+def _overrides(args) -> list[str]:
+    if getattr(args, "evaluations", None) is not None:
+        raise ConfigError("--evaluations does not apply to seed-002 (DLES) configs; shorten a run with e.g. "
+                          "--set dles.budget.outer_generations=2 (or dles.budget=setup1..setup5)")
+    out = list(getattr(args, "overrides", []) or [])
+    if getattr(args, "seed", None) is not None:
+        out.append(f"seed={args.seed}")
+    return out
+
+
+def print_summary(summary: dict, out: Path, file=None) -> None:
+    """Final best fitness per variant and the Welch tests per arena."""
+    file = file or sys.stdout
+    variants = summary.get("variants", {})
+    width = max([len(v) for v in variants] + [7])
+    print(f"{'variant':<{width}}  {'n':>3}  final best fitness (mean [90% CI])", file=file)
+    for name, v in variants.items():
+        ci = v.get("final_best_fitness_ci90")
+        ci_text = f"[{ci[0]:.3f}, {ci[1]:.3f}]" if ci else "(n < 2)"
+        print(f"{name:<{width}}  {v['n']:>3}  {v['final_best_fitness_mean']:.3f} {ci_text}", file=file)
+    for arena, info in summary.get("arenas", {}).items():
+        for r in info.get("comparisons", []):
+            p, padj, ci = r.get("p_value"), r.get("p_adjusted"), r.get("difference_ci90")
+            if r.get("difference") is None:
+                continue
+            ptxt = "n/a" if p is None else f"{p:.3g} (Holm {padj:.3g})"
+            citxt = f" [{ci[0]:+.3f}, {ci[1]:+.3f}]" if ci else ""
+            print(f"{arena}: {r['a']} - {r['b']} = {r['difference']:+.3f}{citxt}, Welch p = {ptxt}", file=file)
+    print(f"figures and summary.json in {out}", file=file)
+
+
+def cmd_run(args) -> int:
+    from ..analysis.dles_analysis import analyze_dles
+    from .dles_runner import dles_repetitions, expand_dles, run_dles_many
+
+    study, exps = expand_dles(args.configs, _overrides(args))
+    workers = int(getattr(args, "jobs", 1) or 1)
+    if workers < 1:
+        raise ConfigError(f"--jobs: must be at least 1, got {workers}")
+    out = args.out or Path("runs") / study
+    specs = [s for e in exps for s in dles_repetitions(e, out, args.reps)]
+    total = sum(s.evaluations for s in specs)
+    print(f"{study}: {len(exps)} variant(s), {len(specs)} run(s), {total} evaluations, {workers} worker "
+          f"process(es) -> {out} (a rerun continues unfinished runs)", file=sys.stderr)
+    results = run_dles_many(specs, workers=workers, show_progress=not args.quiet,
+                            fresh=bool(getattr(args, "fresh", False)))
+    ran = [r for r in results if r.status != "exists"]
+    wall = sum(r.wall_seconds for r in ran)
+    done = sum(r.evaluations - r.resumed_evaluations for r in ran)
+    if ran:
+        print(f"{done} evaluations in {wall:.1f} s ({done / max(wall, 1e-9):.2f} evaluations/s); "
+              f"{sum(r.status == 'resumed' for r in ran)} run(s) resumed, "
+              f"{len(results) - len(ran)} already finished", file=sys.stderr)
+    summary = analyze_dles([out], out)
+    print_summary(summary, out)
+    return 0
+
+
+def cmd_analyze(args) -> int:
+    from ..analysis.dles_analysis import analyze_dles
+    from ..analysis.load import AnalysisError
+
+    out = args.out or (args.dirs[0] if len(args.dirs) == 1 and args.dirs[0].is_dir() else Path("analysis"))
+    try:
+        summary = analyze_dles(args.dirs, out)
+    except AnalysisError as exc:
+        raise ConfigError(str(exc)) from None
+    print_summary(summary, out)
+    return 0
+
+
+def cmd_show(args) -> int:
+    from .dles_show import show_best
+
+    return show_best(args.bag, out=args.out, gui=args.gui)
+
+
+def cmd_bench(args) -> int:
+    """Evaluations per second and real-time factor per physics setting, projected study cost."""
+    from ..world.dles.bench import bench_dles
+    from .dles_runner import expand_dles
+
+    _, exps = expand_dles([args.config], list(getattr(args, "overrides", []) or []))
+    arena = exps[0].dles.arena
+    res = bench_dles(n_bodies=4 if args.quick else 12, arena=arena,
+                     settings=((12, 50), (4, 10)) if args.quick else ((12, 50), (4, 10), (3, 10), (2, 10), (3, 5)))
+    chosen = res["settings"].get((exps[0].dles.physics.substeps, exps[0].dles.physics.solver_iterations))
+    if chosen:
+        print(f"bench (seed 002, {arena}): {chosen['evaluations_per_second']:.2f} evaluations/s per core, "
+              f"median body {chosen['median_realtime_factor']:.0f}x real time; full study "
+              f"(3 arenas x 3 variants x 20 repetitions, Table I) ~{chosen['projected_core_hours']:.0f} core-hours")
+    return 0
+
+
+__all__ = ["cmd_analyze", "cmd_bench", "cmd_run", "cmd_show", "is_dles_analysis", "is_dles_run", "print_summary"]

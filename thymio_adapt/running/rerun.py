@@ -1,0 +1,126 @@
+"""``thymio-adapt rerun BAG``: re-run a recorded run and say, record by record, whether it matches.
+
+The bag holds everything a run depends on: the full configuration (with its seed) on
+``/experiment/config`` and the software that made it in its metadata (:mod:`thymio_adapt.provenance`).
+The run is repeated with the batch runner -- the ROS graph gives the same records number for
+number (test_swarm_graph), so a graph bag is checked the same way; ``--graph`` re-runs it through
+the graph instead. Every fitness record (robot, evaluation) is compared field by field, and the
+broadcasts by count; a different package version or commit is named first, since it explains a
+mismatch.
+
+May import the config, the bags, :mod:`.runner` and :mod:`thymio_adapt.provenance`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..config import ConfigError, ExperimentConfig
+
+
+@dataclass
+class RerunReport:
+    """What a re-run found: ``mismatches`` lists (robot, evaluation, what differs)."""
+
+    bag: Path
+    records: int = 0
+    matched: int = 0
+    mismatches: list[tuple[str, int, str]] = field(default_factory=list)
+    version_note: str = ""
+    broadcasts_note: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return not self.mismatches and not self.broadcasts_note and self.records > 0
+
+
+def _differences(a, b) -> str:
+    if a is None:
+        return "missing in the bag"
+    if b is None:
+        return "missing in the re-run"
+    diffs = [f"{f.name}: {getattr(a, f.name)!r} (bag) vs {getattr(b, f.name)!r} (re-run)"
+             for f in dataclasses.fields(a) if getattr(a, f.name) != getattr(b, f.name)]
+    return "; ".join(diffs)
+
+
+def version_note(recorded: dict[str, str]) -> str:
+    """'' when the bag was made by this version and commit, else a sentence naming both."""
+    from ..provenance import provenance
+
+    now = provenance()
+    if not recorded:
+        return "the bag records no software version (made before provenance was recorded)"
+    parts = []
+    if recorded.get("version") != now["version"]:
+        parts.append(f"version {recorded.get('version')} (bag) vs {now['version']} (this install)")
+    if recorded.get("commit") and now["commit"] and recorded["commit"] != now["commit"]:
+        parts.append(f"commit {recorded['commit']} (bag) vs {now['commit']} (this source tree)")
+    return ("software differs: " + ", ".join(parts)) if parts else ""
+
+
+def rerun(bag: str | Path, *, graph: bool = False) -> RerunReport:
+    """Re-run ``bag``'s configuration and compare (raises ConfigError for a bag that cannot be
+    re-run: unreadable, or a configuration that no longer validates)."""
+    from ..bags.bagio import BagReadError, bag_provenance, find_bags, read_run
+    from .runner import run_swarm
+
+    bag = Path(bag)
+    try:
+        (path,) = find_bags([bag]) if bag.exists() else [bag]
+        run = read_run(path)
+    except (BagReadError, FileNotFoundError, ValueError) as exc:
+        raise ConfigError(f"rerun: {exc}") from None
+    if not isinstance(run.config, ExperimentConfig):
+        raise ConfigError(f"rerun: the configuration in {path} does not validate with this version: "
+                          f"{run.config_error}")
+    cfg = run.config
+    report = RerunReport(path, version_note=version_note(bag_provenance(path)))
+    with tempfile.TemporaryDirectory(prefix="thymio_rerun_") as tmp:
+        if graph:
+            from ..ros.launcher import run_graph
+
+            code, g = run_graph(cfg, Path(tmp), show_progress=False, timeout=3600)
+            if code != 0:
+                raise ConfigError(f"rerun --graph: the graph exited with code {code}")
+            again = read_run(g.bag)
+        else:
+            run_swarm(cfg, Path(tmp) / "bag")
+            again = read_run(Path(tmp) / "bag")
+    records, genomes, memomes = again.fitness, again.genomes, again.memomes
+    key = lambda r: (r.robot, r.evaluation)   # noqa: E731
+    old = {key(r): r for r in run.fitness}
+    new = {key(r): r for r in records}
+    from ..names import natural_key
+
+    for k in sorted(set(old) | set(new), key=lambda k: (natural_key(k[0]), k[1])):
+        a, b = old.get(k), new.get(k)
+        report.records += 1
+        if a == b:
+            report.matched += 1
+        else:
+            report.mismatches.append((k[0], k[1], _differences(a, b)))
+    if (genomes, memomes) != (run.genomes, run.memomes):
+        same = sum(a == b for a, b in zip(run.genomes + run.memomes, genomes + memomes))
+        report.broadcasts_note = (f"broadcasts: {len(run.genomes)} genomes / {len(run.memomes)} memomes in the "
+                                  f"bag, {len(genomes)} / {len(memomes)} in the re-run, {same} identical")
+    return report
+
+
+def print_report(report: RerunReport, out=None, limit: int = 20) -> None:
+    out = out or sys.stdout
+    if report.version_note:
+        print(f"rerun: {report.version_note}", file=out)
+    for robot, evaluation, what in report.mismatches[:limit]:
+        print(f"MISMATCH {robot} evaluation {evaluation}: {what}", file=out)
+    if len(report.mismatches) > limit:
+        print(f"... and {len(report.mismatches) - limit} more mismatching records", file=out)
+    if report.broadcasts_note:
+        print(f"MISMATCH {report.broadcasts_note}", file=out)
+    verdict = "MATCH" if report.ok else "DIFFERENT"
+    print(f"{verdict}: {report.matched} of {report.records} fitness records of {report.bag} re-ran identically",
+          file=out)

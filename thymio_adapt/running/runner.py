@@ -1,0 +1,151 @@
+"""The fast in-process batch runner: all robots in one arena, in one process.
+
+Every robot is a :class:`~thymio_adapt.adapt.agent.RobotAgent` (the swarm protocol: inbox,
+delivery order, evaluation boundary); evaluations run in lock-step (they all last the same number
+of control steps) in one vectorised :class:`~.evaluation.EvaluationCycle`, and every broadcast
+reaches every other robot's agent at the instant it was sent (taken in at the next boundary, by
+the agent's rule). Each repetition writes a rosbag2 (MCAP) with the same topics and types the ROS
+graph publishes, plus the configuration it ran with.
+
+May import everything but ``ros``.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from ..config import ExperimentConfig, config_from_dict
+from ..records import FitnessRecord, GenomeBroadcast
+from .agents import make_agent
+from .evaluation import EvaluationCycle
+from .seeding import world_rng
+
+
+@dataclass
+class RunResult:
+    config: ExperimentConfig
+    records: list[FitnessRecord]
+    bag: Path | None
+    wall_seconds: float
+    sim_seconds: float
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.sim_seconds / self.wall_seconds if self.wall_seconds > 0 else float("inf")
+
+
+def run_swarm(cfg: ExperimentConfig, bag_path: Path | None = None,
+              progress: Callable[[int], None] | None = None) -> RunResult:
+    """One repetition of ``cfg`` (its ``seed`` fixes everything). Optionally records a bag."""
+    from ..world import make_world
+
+    n = cfg.robots
+    agents = [make_agent(cfg, i) for i in range(n)]
+    cycle = EvaluationCycle(cfg, n)
+    world = make_world(cfg.world, n, cfg.timing.control_period, world_rng(cfg.seed), cfg.robot_model())
+    recorder = None
+    if bag_path is not None:
+        from ..bags.bagio import BagRecorder
+
+        recorder = BagRecorder(bag_path, cfg.to_yaml())
+    records: list[FitnessRecord] = []
+    start = time.perf_counter()
+    try:
+        while not agents[0].done:
+            cycle.begin([a.next_candidate() for a in agents])
+            while not cycle.finished:
+                world.set_wheel_speeds(cycle.step(world.read_proximity(), world))
+                world.step()
+            fitness = cycle.end(world)
+            now = world.time
+            # each agent takes in what it heard before now, scores, and picks its next candidate
+            outcomes = [a.finish_evaluation(float(f), now) for a, f in zip(agents, fitness)]
+            for sender, out in enumerate(outcomes):
+                if out.record is None:   # an individual's first evaluation outside its lifetime
+                    continue
+                records.append(out.record)
+                if recorder:
+                    recorder.write_fitness(out.record)
+                for msg in out.broadcasts:
+                    if recorder:
+                        (recorder.write_genome if isinstance(msg, GenomeBroadcast) else recorder.write_memome)(msg)
+                    for i, a in enumerate(agents):
+                        if i != sender:
+                            a.receive(msg)
+            if progress:
+                progress(sum(out.record is not None for out in outcomes))
+        sim_seconds = world.time
+    finally:
+        world.close()
+        if recorder:
+            recorder.close()
+    return RunResult(cfg, records, bag_path, time.perf_counter() - start, sim_seconds)
+
+
+# -- many runs ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class RunSpec:
+    """One repetition: its configuration (seed already set) and where its bag goes."""
+
+    config: ExperimentConfig
+    bag: Path | None
+
+
+def repetitions(cfg: ExperimentConfig, out_dir: Path | None, reps: int | None = None) -> list[RunSpec]:
+    """Repetition r of seed s runs with seed s + r and ``repetitions: 1``, so its bag re-runs alone."""
+    count = reps if reps is not None else cfg.repetitions
+    specs = []
+    for r in range(count):
+        rep_cfg = cfg.model_copy(update={"seed": cfg.seed + r, "repetitions": 1})
+        bag = out_dir / cfg.name / f"rep{r:02d}_seed{cfg.seed + r}" if out_dir is not None else None
+        specs.append(RunSpec(rep_cfg, bag))
+    return specs
+
+
+def _run_in_worker(cfg_dict: dict, bag: str | None, queue) -> tuple[float, float]:
+    cfg = config_from_dict(cfg_dict)
+    res = run_swarm(cfg, Path(bag) if bag else None, progress=queue.put)
+    return res.wall_seconds, res.sim_seconds
+
+
+def run_many(specs: list[RunSpec], jobs: int = 1, show_progress: bool = True) -> list[tuple[float, float]]:
+    """Run the repetitions (in ``jobs`` processes) with one progress bar over all evaluations.
+
+    Returns (wall, simulated) seconds per run, in the order of ``specs``.
+    """
+    from tqdm import tqdm
+
+    total = sum(s.config.robots * s.config.evaluations for s in specs)
+    bar = tqdm(total=total, unit="eval", disable=not show_progress, dynamic_ncols=True,
+               desc=f"{len(specs)} run(s)")
+    for s in specs:
+        if s.bag is not None:
+            s.bag.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        if jobs <= 1 or len(specs) == 1:
+            out = []
+            for s in specs:
+                bar.set_postfix_str(f"{s.config.name} seed {s.config.seed}")
+                res = run_swarm(s.config, s.bag, progress=bar.update)
+                out.append((res.wall_seconds, res.sim_seconds))
+            return out
+        ctx = mp.get_context("spawn")
+        with ctx.Manager() as manager, ProcessPoolExecutor(min(jobs, len(specs)), mp_context=ctx) as pool:
+            queue = manager.Queue()
+            futures = [pool.submit(_run_in_worker, s.config.to_dict(), str(s.bag) if s.bag else None, queue)
+                       for s in specs]
+            while not all(f.done() for f in futures):
+                try:
+                    bar.update(queue.get(timeout=0.2))
+                except Exception:  # queue.Empty
+                    pass
+            while not queue.empty():
+                bar.update(queue.get())
+            return [f.result() for f in futures]
+    finally:
+        bar.close()

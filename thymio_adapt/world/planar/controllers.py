@@ -1,0 +1,121 @@
+"""Compiled controllers and rewards for :meth:`PlanarWorld.run_steps`, and how to pack their data.
+
+Contract (all ``@njit``):
+
+* controller ``ctrl(i, prox, inputs, params, state, out2)``: writes robot ``i``'s (left, right)
+  wheel commands in robot speed units into ``out2``, reading row ``i`` of the 2-D float64 arrays
+  ``prox`` (n, n_ir) raw IR, ``inputs`` (n, n_inputs) network inputs, ``params`` (n, P) and
+  ``state`` (n, S) given to ``run_steps`` (whole arrays and an index, so no array view is made
+  per call -- that alone cost more than the world's step);
+* reward ``reward(i, cmd, prox_seen, inputs_seen, ev, rparams) -> float``: robot ``i``'s score of
+  the step from row ``i`` of the commands, the sensor values the controller saw and the step's
+  events (``ev[i, kernel.EV_DELIVERED]`` = pucks delivered in the step).
+
+Shipped here: seed 000's perceptron (:func:`perceptron`, packed by :func:`perceptron_params`, same
+numbers as :class:`thymio_adapt.controller.Controllers`) and its obstacle-avoidance reward (same as
+:class:`thymio_adapt.tasks.obstacle_avoidance.ObstacleAvoidance`), a fixed-wheels controller for
+tests, :func:`no_reward`, and :func:`sigmoid_outputs_to_wheels` for networks with outputs in [0, 1].
+
+May import numpy, numba and :mod:`.kernel`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import kernel as K  # noqa: F401  (sets the numba cache folder first)
+from numba import njit  # noqa: E402
+
+#: perceptron params row: 8×2 weights (7 sensors + bias, × left/right), then m_max, offset, scale
+PERCEPTRON_WEIGHTS = 16
+PERCEPTRON_PARAMS = PERCEPTRON_WEIGHTS + 3
+
+
+@njit(cache=True)
+def perceptron(i, prox, inputs, params, state, out):
+    """m = m_max·tanh(Σ w·s), s = clip((raw − offset)/scale, −1, 1), bias input 1 (seed 000)."""
+    m_max = params[i, PERCEPTRON_WEIGHTS]
+    offset = params[i, PERCEPTRON_WEIGHTS + 1]
+    scale = params[i, PERCEPTRON_WEIGHTS + 2]
+    k = prox.shape[1]
+    a0 = params[i, 2 * k]
+    a1 = params[i, 2 * k + 1]
+    for j in range(k):
+        s = (prox[i, j] - offset) / scale
+        if s > 1.0:
+            s = 1.0
+        elif s < -1.0:
+            s = -1.0
+        a0 += params[i, 2 * j] * s
+        a1 += params[i, 2 * j + 1] * s
+    out[0] = m_max * math.tanh(a0)
+    out[1] = m_max * math.tanh(a1)
+
+
+def perceptron_params(weights, genomes, max_speed: float, sensor_offset: float,
+                      sensor_scale: float, n_sensors: int = 7) -> np.ndarray:
+    """(n, 19) rows for :func:`perceptron` from per-robot memome weights (left motor's 7 + bias,
+    then the right motor's) and genomes (active-sensor masks), as ``Controllers.load`` does."""
+    rows = []
+    for w, g in zip(weights, genomes):
+        m = np.asarray(w, dtype=float).reshape(2, n_sensors + 1).T.copy()
+        m[:n_sensors][~np.asarray(g, dtype=bool)] = 0.0
+        rows.append(np.concatenate((m.reshape(-1), [max_speed, sensor_offset, sensor_scale])))
+    return np.ascontiguousarray(np.array(rows, dtype=np.float64).reshape(len(rows), -1))
+
+
+@njit(cache=True)
+def fixed_wheels(i, prox, inputs, params, state, out):
+    """Constant commands: params row = (left, right)."""
+    out[0] = params[i, 0]
+    out[1] = params[i, 1]
+
+
+@njit(cache=True)
+def obstacle_avoidance_reward(i, cmd, prox, inputs, ev, rparams):
+    """s_trans·(1 − s_rot)·(1 − v_sens), rparams = (m_max, sensor_max) (seed 000)."""
+    left = cmd[i, 0]
+    right = cmd[i, 1]
+    s_rot = abs(left - right) / (2.0 * rparams[0])
+    vmax = 0.0
+    for j in range(prox.shape[1]):
+        if prox[i, j] > vmax:
+            vmax = prox[i, j]
+    v_sens = min(max(vmax / rparams[1], 0.0), 1.0)
+    return (left + right) * (1.0 - s_rot) * (1.0 - v_sens)
+
+
+@njit(cache=True)
+def delivered_reward(i, cmd, prox, inputs, ev, rparams):
+    """Pucks delivered in the step (seed 001's fitness: pucks delivered per evaluation)."""
+    return ev[i, K.EV_DELIVERED]
+
+
+@njit(cache=True)
+def no_reward(i, cmd, prox, inputs, ev, rparams):
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def sigmoid_outputs_to_wheels(o_left, o_right, max_speed, out):
+    """Outputs in [0, 1] → wheel speeds (o − 0.5)·2·max (JBotEvolver TwoWheelActuator)."""
+    out[0] = (o_left - 0.5) * 2.0 * max_speed
+    out[1] = (o_right - 0.5) * 2.0 * max_speed
+
+
+@njit(cache=True)
+def sigmoid_perceptron(i, prox, inputs, params, state, out):
+    """NEAT's starting network (inputs fully connected to 2 sigmoid outputs, no hidden nodes) on
+    the network inputs: o = σ(b + Σ w·x), wheels (o − 0.5)·2·max. params row: n_in×2 weights
+    (input-major: w[j, left], w[j, right]), then 2 biases, then max speed."""
+    k = inputs.shape[1]
+    a0 = params[i, 2 * k]
+    a1 = params[i, 2 * k + 1]
+    for j in range(k):
+        a0 += params[i, 2 * j] * inputs[i, j]
+        a1 += params[i, 2 * j + 1] * inputs[i, j]
+    o0 = 1.0 / (1.0 + math.exp(-a0))
+    o1 = 1.0 / (1.0 + math.exp(-a1))
+    sigmoid_outputs_to_wheels(o0, o1, params[i, 2 * k + 2], out)

@@ -1,0 +1,182 @@
+"""NEAT networks as planar-world controllers: one padded parameter row per robot, one compiled step.
+
+The bridge between the packed NEAT networks (:mod:`thymio_adapt.controllers.neat_network`) and the planar world's compiled
+closed loop (:meth:`thymio_adapt.world.planar.world.PlanarWorld.run_steps`): :func:`pack_rows`
+flattens one :class:`~thymio_adapt.controllers.neat_network.PackedNetwork` per robot into one float64 row each (padded to
+the longest), and :func:`neat_controller` (``@njit``, the world's controller signature
+``ctrl(i, prox, inputs, params, state, out2)``) steps robot ``i``'s network on its row.
+
+What the controller does per step (seed 001, original code ``ci-group/ECAL_SocialLearning``):
+network input x = 2·s − 1 for every sensor value s in [0, 1] (the seed's NEAT network scales its
+inputs to [−1, 1]; H3's note), the network steps with neat-python's semantics (the recurrent
+network's two buffers, or feed-forward order), and outputs o in [0, 1] drive the wheels
+(o − 0.5)·2·max_speed (JBotEvolver TwoWheelActuator; output 0 = left wheel, as
+:func:`thymio_adapt.world.planar.controllers.sigmoid_perceptron`).
+
+Row layout (all float64; integers are stored exactly): a header of :data:`HEADER` values
+(n_in, recurrent, n_eval, n_links, n_out, n_slots, max_speed), then eval_slot, eval_act,
+eval_agg, eval_bias, eval_resp (n_eval each), link_start (n_eval + 1), link_src, link_w
+(n_links each), out_slot (n_out). The state row holds the slot values (n_slots) and a work area
+(n_eval + max links of a node); zero it at the start of an evaluation (a fresh network, like
+``RecurrentNetwork.create``).
+
+Here, next to the planar world's other compiled controllers (:mod:`.controllers`), because it is
+compiled for ``run_steps`` and cached on disk with the world's cache-folder fix (:mod:`._numba_cache`).
+
+May import numpy, numba, :mod:`._numba_cache` and :mod:`thymio_adapt.controllers.neat_network`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._numba_cache import ensure_cache_dir
+
+ensure_cache_dir()
+
+from numba import njit  # noqa: E402
+
+from ...controllers.neat_network import PackedNetwork, _act  # noqa: E402
+
+H_NIN, H_REC, H_NEVAL, H_NLINK, H_NOUT, H_NSLOT, H_SPEED = range(7)
+HEADER = 7
+
+
+def row_length(net: PackedNetwork) -> int:
+    """Values :func:`pack_row` writes for ``net``."""
+    return HEADER + 5 * net.n_eval + (net.n_eval + 1) + 2 * len(net.link_w) + len(net.out_slot)
+
+
+def state_length(net: PackedNetwork) -> int:
+    """State values :func:`neat_controller` needs for ``net`` (slots + work area)."""
+    return net.n_slots + net.n_eval + net.max_links
+
+
+def pack_row(net: PackedNetwork, max_speed: float, out: np.ndarray | None = None) -> np.ndarray:
+    """One controller row for ``net`` (written into ``out`` when given, the rest left as is)."""
+    n = row_length(net)
+    row = np.zeros(n) if out is None else out
+    if row.shape[0] < n:
+        raise ValueError(f"row of {row.shape[0]} values cannot hold a network needing {n}")
+    row[H_NIN] = net.n_in
+    row[H_REC] = 1.0 if net.recurrent else 0.0
+    row[H_NEVAL] = net.n_eval
+    row[H_NLINK] = len(net.link_w)
+    row[H_NOUT] = len(net.out_slot)
+    row[H_NSLOT] = net.n_slots
+    row[H_SPEED] = max_speed
+    k = HEADER
+    for part in (net.eval_slot, net.eval_act, net.eval_agg, net.eval_bias, net.eval_resp, net.link_start,
+                 net.link_src, net.link_w, net.out_slot):
+        row[k:k + len(part)] = part
+        k += len(part)
+    return row
+
+
+def pack_rows(nets, max_speed: float) -> tuple[np.ndarray, np.ndarray]:
+    """(params, state): one padded row per network, state zeroed (ready for ``run_steps``)."""
+    nets = list(nets)
+    if not nets:
+        raise ValueError("pack_rows needs at least one network")
+    params = np.zeros((len(nets), max(row_length(n) for n in nets)))
+    for i, net in enumerate(nets):
+        pack_row(net, max_speed, params[i])
+    state = np.zeros((len(nets), max(1, max(state_length(n) for n in nets))))
+    return params, state
+
+
+@njit(cache=True, error_model="numpy")
+def _aggregate_row(code, state, i, a, n):
+    """neat-python's aggregation ``code`` over state[i, a:a+n] (codes of :mod:`.neat_network`)."""
+    if code == 0:  # sum, left to right from 0 as Python's sum
+        s = 0.0
+        for k in range(n):
+            s += state[i, a + k]
+        return s
+    if code == 1:  # product
+        p = 1.0
+        for k in range(n):
+            p *= state[i, a + k]
+        return p
+    if n == 0:
+        return 0.0
+    if code == 2 or code == 3 or code == 4:  # max, min, maxabs (first extreme)
+        m = state[i, a]
+        for k in range(1, n):
+            v = state[i, a + k]
+            if (code == 2 and v > m) or (code == 3 and v < m) or (code == 4 and abs(v) > abs(m)):
+                m = v
+        return m
+    if code == 5:  # median (neat-python's median2)
+        if n <= 2:
+            s = 0.0
+            for k in range(n):
+                s += state[i, a + k]
+            return s / n
+        v = np.sort(state[i, a:a + n])
+        if n % 2 == 1:
+            return v[n // 2]
+        return (v[n // 2 - 1] + v[n // 2]) / 2.0
+    s = 0.0  # mean
+    for k in range(n):
+        s += state[i, a + k]
+    return s / n
+
+
+@njit(cache=True, error_model="numpy")
+def neat_controller(i, prox, inputs, params, state, out):
+    """Robot ``i``'s NEAT network on its inputs scaled to [−1, 1]; wheels (o − 0.5)·2·max."""
+    n_in = int(params[i, H_NIN])
+    recurrent = params[i, H_REC] != 0.0
+    n_eval = int(params[i, H_NEVAL])
+    n_link = int(params[i, H_NLINK])
+    n_slot = int(params[i, H_NSLOT])
+    o_slot = HEADER
+    o_act = o_slot + n_eval
+    o_agg = o_act + n_eval
+    o_bias = o_agg + n_eval
+    o_resp = o_bias + n_eval
+    o_start = o_resp + n_eval
+    o_src = o_start + n_eval + 1
+    o_w = o_src + n_link
+    o_out = o_w + n_link
+    work = n_slot  # per-node results (recurrent), then the link products
+    prod = n_slot + n_eval
+    m = inputs.shape[1]
+    for k in range(n_in):
+        state[i, k] = (2.0 * inputs[i, k] - 1.0) if k < m else -1.0
+    for k in range(n_eval):
+        a = int(params[i, o_start + k])
+        b = int(params[i, o_start + k + 1])
+        agg = int(params[i, o_agg + k])
+        if agg == 0:
+            s = 0.0
+            for j in range(a, b):
+                s += state[i, int(params[i, o_src + j])] * params[i, o_w + j]
+        else:
+            for j in range(a, b):
+                state[i, prod + j - a] = state[i, int(params[i, o_src + j])] * params[i, o_w + j]
+            s = _aggregate_row(agg, state, i, prod, b - a)
+        value = _act(int(params[i, o_act + k]), params[i, o_bias + k] + params[i, o_resp + k] * s)
+        if recurrent:
+            state[i, work + k] = value
+        else:
+            state[i, int(params[i, o_slot + k])] = value
+    if recurrent:
+        for k in range(n_eval):
+            state[i, int(params[i, o_slot + k])] = state[i, work + k]
+    speed = params[i, H_SPEED]
+    o_left = state[i, int(params[i, o_out])]
+    o_right = state[i, int(params[i, o_out + 1])]
+    out[0] = (o_left - 0.5) * 2.0 * speed
+    out[1] = (o_right - 0.5) * 2.0 * speed
+
+
+def python_wheels(net, inputs: np.ndarray, max_speed: float) -> np.ndarray:
+    """Reference: the same step through neat-python's own network object ``net`` (tests)."""
+    o = net.activate([2.0 * float(v) - 1.0 for v in inputs])
+    return np.array([(o[0] - 0.5) * 2.0 * max_speed, (o[1] - 0.5) * 2.0 * max_speed])
+
+
+__all__ = ["HEADER", "neat_controller", "pack_row", "pack_rows", "python_wheels", "row_length", "state_length"]
+

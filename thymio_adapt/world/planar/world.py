@@ -1,0 +1,498 @@
+"""The planar (2-D kinematic) world: :class:`PlanarWorld`, the :class:`~thymio_adapt.world.base.WorldBackend`
+on top of :mod:`.kernel`, plus seed 001's foraging mechanics (:class:`ForagingSetup`).
+
+Two ways to drive it
+--------------------
+* step by step, like the pybullet world: ``set_wheel_speeds`` → ``step`` → ``read_proximity`` /
+  ``read_sensors`` / ``events`` (a compiled call per step, ≈ 2 µs of Python overhead);
+* closed loop, compiled: :meth:`PlanarWorld.run_steps` runs a numba controller and a numba reward
+  for many steps in one call -- the way to millions of robot-steps per second.
+
+Random numbers: ``rng`` draws the start poses and the first puck places; three generators spawned
+from it feed the normal pool (wheel and IR noise), the uniform pool (puck respawns) and the
+re-placement of robots. Pools keep their unused numbers when refilled, so a run is the same
+whether it is stepped one step at a time or in compiled blocks.
+
+May import numpy, :mod:`.kernel`, :mod:`.model`, :mod:`.arenas` and :mod:`thymio_adapt.world.arena`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..arena import Arena
+from . import kernel as K
+from .arenas import is_plain_box, planar_arena, wall_distance
+from .model import PlanarRobot, as_planar_robot, planar_robot
+
+
+@dataclass(frozen=True)
+class ForagingSetup:
+    """Foraging mechanics the kernel runs (lengths in metres; defaults are seed 001's, sources in
+    :class:`thymio_adapt.tasks.foraging.ForagingTaskConfig`)."""
+
+    n_pucks: int = 5
+    nest_x: float = 0.0
+    nest_y: float = 0.0
+    nest_radius: float = 0.5
+    pick_distance: float = 0.05
+    cone: float = math.radians(45.0)
+    puck_range: float = 2.5
+    nest_range: float = 2.5
+    respawn_min: float = 0.55
+    respawn_max: float = 1.95
+    puck_radius: float = 0.025
+    push_pucks: bool = True
+
+    def __post_init__(self):
+        if self.n_pucks < 0:
+            raise ValueError(f"n_pucks must be >= 0, got {self.n_pucks}")
+        if not 0 <= self.respawn_min <= self.respawn_max:
+            raise ValueError(f"need 0 <= respawn_min <= respawn_max, got {self.respawn_min}, {self.respawn_max}")
+        if not 0 < self.cone < 2 * math.pi:
+            raise ValueError(f"cone must be in (0, 2 pi), got {self.cone}")
+
+    def vector(self) -> np.ndarray:
+        fp = np.zeros(K.N_FP)
+        fp[K.FP_NEST_X] = self.nest_x
+        fp[K.FP_NEST_Y] = self.nest_y
+        fp[K.FP_NEST_R] = self.nest_radius
+        fp[K.FP_PICK] = self.pick_distance
+        fp[K.FP_CONE_COS] = math.cos(0.5 * self.cone)
+        fp[K.FP_PUCK_RANGE] = self.puck_range
+        fp[K.FP_NEST_RANGE] = self.nest_range
+        fp[K.FP_RMIN] = self.respawn_min
+        fp[K.FP_RMAX] = self.respawn_max
+        fp[K.FP_PUCK_R] = self.puck_radius
+        fp[K.FP_PUSH] = 1.0 if self.push_pucks else 0.0
+        return fp
+
+
+class PlanarWorld:
+    """``n_robots`` robots in a plan-view arena; implements :class:`~thymio_adapt.world.base.WorldBackend`.
+
+    ``robot``: a name (``"thymio"``, ``"epuck"``) or a :class:`~.model.PlanarRobot`; wheel speeds
+    are in that robot's units (Thymio: ±500, 2930 per m/s; e-puck: m/s, ±0.2). ``ir_noise_sd`` /
+    ``wheel_noise_sd`` override the robot's own noise. ``separate_arenas``: every robot in an arena
+    of its own (same geometry; robots never see or touch each other). ``foraging``: pucks and a
+    nest (seed 001), which adds the inputs carrying, puck, nest after the IR values.
+    """
+
+    def __init__(
+        self,
+        n_robots: int,
+        control_period: float = 0.05,
+        rng: np.random.Generator | None = None,
+        *,
+        arena: str | Arena = "seed000",
+        robot: str | PlanarRobot = "thymio",
+        sensor_period: float = 0.1,
+        ir_noise_sd: float | None = None,
+        wheel_noise_sd: float | None = None,
+        collision: str = "slide",
+        separate_arenas: bool = False,
+        foraging: ForagingSetup | None = None,
+        start_poses: np.ndarray | None = None,
+        start_clearance: float = 0.03,
+        pool_block: int = 1 << 16,
+    ) -> None:
+        if int(n_robots) != n_robots or n_robots < 1:
+            raise ValueError(f"n_robots must be a positive integer, got {n_robots!r}")
+        if not (control_period > 0 and math.isfinite(control_period)):
+            raise ValueError(f"control_period must be > 0, got {control_period!r}")
+        if not (sensor_period > 0 and math.isfinite(sensor_period)):
+            raise ValueError(f"sensor_period must be > 0, got {sensor_period!r}")
+        if collision not in ("slide", "revert"):
+            raise ValueError(f"collision must be 'slide' or 'revert', got {collision!r}")
+        for name, v in (("ir_noise_sd", ir_noise_sd), ("wheel_noise_sd", wheel_noise_sd)):
+            if v is not None and not (v >= 0 and math.isfinite(v)):
+                raise ValueError(f"{name} must be >= 0, got {v!r}")
+        if isinstance(robot, str):
+            robot = planar_robot(robot, ir_noise_sd=ir_noise_sd, wheel_noise_sd=wheel_noise_sd)
+        else:
+            robot = as_planar_robot(robot)
+            changes = {}
+            if ir_noise_sd is not None:
+                changes["ir_noise_sd"] = float(ir_noise_sd)
+            if wheel_noise_sd is not None:
+                changes["wheel_noise_sd"] = float(wheel_noise_sd)
+            robot = robot.with_(**changes) if changes else robot
+        self.robot = robot
+        self.model = robot.model
+        self.n_robots = n = int(n_robots)
+        self.control_period = float(control_period)
+        self.sensor_period = float(sensor_period)
+        self.collision = collision
+        self.separate_arenas = bool(separate_arenas)
+        self.arena = arena if isinstance(arena, Arena) else planar_arena(arena)
+        self.foraging = foraging
+        self.start_clearance = float(start_clearance)
+        self.rng = rng if rng is not None else np.random.default_rng()
+        self._nrng, self._urng, self._prng = self.rng.spawn(3)
+        self._pool_block = int(pool_block)
+
+        m = self.model
+        k = m.n_sensors
+        self.n_groups = n if self.separate_arenas else 1
+        self._gstart = np.arange(n + 1, dtype=np.int64) if self.separate_arenas else np.array([0, n], np.int64)
+        self._grp = (np.arange(n, dtype=np.int64) if self.separate_arenas else np.zeros(n, np.int64))
+        self._box = is_plain_box(self.arena)
+
+        mp = np.zeros(K.N_MP)
+        mp[K.MP_RADIUS] = m.body_radius
+        mp[K.MP_OFFSET] = m.body_offset
+        mp[K.MP_AXIS] = m.wheel_axis
+        mp[K.MP_UPM] = m.speed_units_per_mps
+        mp[K.MP_MAXU] = m.max_speed_units
+        mp[K.MP_IR_RANGE] = m.ir_max_range
+        mp[K.MP_WHEEL_NOISE] = robot.wheel_noise_sd
+        mp[K.MP_IR_NOISE] = robot.ir_noise_sd
+        mp[K.MP_IR_ROUND] = 1.0 if robot.ir_round else 0.0
+        mp[K.MP_IR_SCALE] = robot.ir_input_scale
+        mp[K.MP_REACH] = robot.reach()
+        x0, x1, y0, y1 = self.arena.bounds
+        wp = np.zeros(K.N_WP)
+        wp[K.WP_DT] = self.control_period
+        wp[K.WP_SENSOR_PERIOD] = self.sensor_period
+        wp[K.WP_BOX] = 1.0 if self._box else 0.0
+        wp[K.WP_X0], wp[K.WP_X1], wp[K.WP_Y0], wp[K.WP_Y1] = x0, x1, y0, y1
+        wp[K.WP_COLLISION] = K.COLLISION_REVERT if collision == "revert" else K.COLLISION_SLIDE
+        wp[K.WP_FORAGE] = 1.0 if foraging is not None else 0.0
+        fp = foraging.vector() if foraging is not None else np.zeros(K.N_FP)
+        n_p = foraging.n_pucks if foraging is not None else 0
+        self.n_inputs = k + (len(K.TASK_INPUTS) if foraging is not None else 0)
+        self.input_names = tuple(m.sensor_names) + (K.TASK_INPUTS if foraging is not None else ())
+
+        walls = self.arena.wall_boxes()
+        self._mp, self._wp, self._fp = mp, wp, fp
+        sp = np.asarray(m.sensor_poses, dtype=np.float64)
+        # sensor x, y, yaw, cos(yaw), sin(yaw)
+        self._sens = np.ascontiguousarray(np.concatenate((sp, np.cos(sp[:, 2:3]), np.sin(sp[:, 2:3])), axis=1))
+        self._rays = robot.ray_offsets()
+        self._walls = walls
+        self._cx = np.ascontiguousarray(m.ir_distance, dtype=np.float64)
+        self._cy = np.ascontiguousarray(m.ir_value, dtype=np.float64)
+        self._poses = np.zeros((n, 3))
+        self._prev = np.zeros((n, 3))
+        self._cmd = np.zeros((n, 2))
+        self._pucks = np.zeros((self.n_groups, max(n_p, 1), 2))[:, :n_p]
+        self._pucks = np.ascontiguousarray(self._pucks)
+        self._carrier = np.full((self.n_groups, n_p), -1, dtype=np.int64)
+        self._carried = np.full(n, -1, dtype=np.int64)
+        self._ev = np.zeros((n, K.N_EV))
+        self._prox = np.zeros((n, k))
+        self._dist = np.full((n, k), np.inf)
+        self._inputs = np.zeros((n, self.n_inputs))
+        self._centres = np.zeros((n, 4))  # disc centre x, y, cos, sin of the heading
+        self._near = np.zeros(max(walls.shape[0], 1), dtype=np.int64)
+        self._istate = np.zeros(K.N_IS, dtype=np.int64)
+        self._npool = np.zeros(0)
+        self._upool = np.zeros(0)
+        self._max_units = float(m.max_speed_units)
+        self._refill()
+
+        if start_poses is None:
+            start_poses = self.sample_start_poses()
+        self._place(np.asarray(start_poses, dtype=np.float64))
+        if foraging is not None:
+            self.scatter_pucks()
+        self._sense()
+        self._istate[K.IS_NEXT_REFRESH] = 1
+
+    # ------------------------------------------------------------------ construction helpers
+    @classmethod
+    def from_config(cls, cfg, n_robots: int, control_period: float, rng: np.random.Generator,
+                    **kwargs) -> "PlanarWorld":
+        """Build from a :class:`~.config.PlanarWorldConfig`; ``kwargs`` (robot, foraging, arena, …)
+        override it -- a task that needs its own robot and mechanics passes them here."""
+        args = dict(
+            arena=cfg.arena, robot=cfg.robot, sensor_period=cfg.sensor_period,
+            ir_noise_sd=cfg.ir_noise_sd, wheel_noise_sd=cfg.wheel_noise_sd, collision=cfg.collision,
+            separate_arenas=cfg.separate_arenas, start_clearance=cfg.start_clearance,
+        )
+        args.update(kwargs)
+        return cls(n_robots, control_period, rng, **args)
+
+    def _args(self):
+        """The kernel's array arguments, in :func:`.kernel.step_all` order (cached; rebuilt when
+        a pool is refilled)."""
+        self._cached_args = self._make_args()
+        return self._cached_args
+
+    def _make_args(self):
+        return (self._poses, self._prev, self._cmd, self._mp, self._wp, self._fp, self._sens,
+                self._rays, self._walls, self._cx, self._cy, self._gstart, self._grp, self._pucks,
+                self._carrier, self._carried, self._ev, self._prox, self._dist, self._inputs,
+                self._centres, self._near, self._istate, self._npool, self._upool)
+
+    def _refill(self) -> None:
+        """Top up the pool(s) running low, keeping the numbers not yet used: each pool has its own
+        generator, so when and how often it is refilled never changes a run."""
+        n, k = self.n_robots, self.model.n_sensors
+        need_n = n * (2 * (self.robot.wheel_noise_sd > 0) + k * (self.robot.ir_noise_sd > 0))
+        need_u = 2 * n * (self.foraging is not None)
+        npos, upos = int(self._istate[K.IS_NPOS]), int(self._istate[K.IS_UPOS])
+        if self._npool.shape[0] - npos < max(need_n, 1):
+            block = max(self._pool_block, 256 * need_n)
+            self._npool = np.concatenate((self._npool[npos:], self._nrng.standard_normal(block)))
+            self._istate[K.IS_NPOS] = 0
+        if self._upool.shape[0] - upos < max(need_u, 2 * n):
+            block = max(self._pool_block, 256 * need_u)
+            self._upool = np.concatenate((self._upool[upos:], self._urng.random(block)))
+            self._istate[K.IS_UPOS] = 0
+        self._cached_args = self._make_args()
+
+    def _place(self, poses: np.ndarray) -> None:
+        if poses.shape != (self.n_robots, 3) or not np.all(np.isfinite(poses)):
+            raise ValueError(f"start poses must be finite with shape ({self.n_robots}, 3), got {poses.shape}")
+        self._poses[:] = poses
+        self._poses[:, 2] = np.arctan2(np.sin(poses[:, 2]), np.cos(poses[:, 2]))
+        self._prev[:] = self._poses
+
+    def sample_start_poses(self) -> np.ndarray:
+        """Random poses clear of the walls (and of the other robots of the same arena), from ``rng``."""
+        m = self.model
+        if self.separate_arenas:
+            return np.concatenate([
+                self.arena.sample_start_poses(1, self.rng, m.body_radius, m.body_offset, self.start_clearance)
+                for _ in range(self.n_robots)])
+        return self.arena.sample_start_poses(self.n_robots, self.rng, m.body_radius, m.body_offset,
+                                             self.start_clearance)
+
+    def _sense(self) -> None:
+        if not K.pools_ok(self.n_robots, self.model.n_sensors, self._mp, self._wp, self._npool,
+                          self._upool, self._istate):
+            self._refill()
+        K.update_centres(self._poses, self._mp, self._centres)
+        K.sense(self._poses, self._mp, self._wp, self._fp, self._sens, self._rays, self._walls,
+                self._cx, self._cy, self._gstart, self._grp, self._pucks, self._carrier,
+                self._carried, self._prox, self._dist, self._inputs, self._centres, self._near,
+                self._npool, self._istate)
+
+    # ------------------------------------------------------------------ WorldBackend
+    @property
+    def time(self) -> float:
+        """Simulated seconds since construction / :meth:`reset`."""
+        return int(self._istate[K.IS_STEPS]) * self.control_period
+
+    @property
+    def steps(self) -> int:
+        return int(self._istate[K.IS_STEPS])
+
+    def set_wheel_speeds(self, speeds: np.ndarray) -> None:
+        """(n_robots, 2) left/right targets in robot units, clipped to ± max, held until changed.
+
+        Raises ValueError on a wrong shape or any NaN / infinite value (nothing changes then).
+        """
+        a = speeds if type(speeds) is np.ndarray and speeds.dtype == np.float64 else \
+            np.asarray(speeds, dtype=np.float64)
+        if a.shape != (self.n_robots, 2):
+            raise ValueError(f"wheel speeds must have shape ({self.n_robots}, 2), got {a.shape}")
+        if not K.clip_speeds(a, self._max_units, self._cmd):
+            raise ValueError("wheel speeds must be finite numbers (got NaN or infinity)")
+
+    @property
+    def wheel_speeds(self) -> np.ndarray:
+        """The held (clipped) wheel speeds [robot units]."""
+        return self._cmd.copy()
+
+    def step(self) -> None:
+        """Advance by one control period (sensors refresh when a sensor period has elapsed)."""
+        if not K.step_n(1, *self._cached_args):
+            self.step_many(1)
+
+    def step_many(self, n_steps: int) -> None:
+        """``n_steps`` steps with the held wheel speeds, in one compiled call."""
+        done = 0
+        while done < n_steps:
+            done += K.step_n(n_steps - done, *self._args())
+            if done < n_steps:
+                self._refill()
+
+    def read_proximity(self) -> np.ndarray:
+        """(n_robots, n_ir) raw IR values of the last sensor refresh (robot units)."""
+        return self._prox.copy()
+
+    def read_sensors(self) -> np.ndarray:
+        """(n_robots, n_inputs) network inputs: IR values / ``ir_input_scale``, then, when foraging,
+        carrying (0/1), puck and nest ((range − d)/range inside the cone, else 0)."""
+        return self._inputs.copy()
+
+    def poses(self) -> np.ndarray:
+        """(n_robots, 3) x [m], y [m], heading [rad] in (−π, π] of each wheel-axis midpoint."""
+        return self._poses.copy()
+
+    def events(self) -> dict[str, np.ndarray]:
+        """What happened in the last step, per robot: ``pucks_delivered``, ``pucks_picked``
+        (counts of that step), their totals since construction / :meth:`reset`, and ``carrying``."""
+        ev = self._ev
+        return {
+            "pucks_delivered": ev[:, K.EV_DELIVERED].copy(),
+            "pucks_picked": ev[:, K.EV_PICKED].copy(),
+            "pucks_delivered_total": ev[:, K.EV_DELIVERED_TOTAL].copy(),
+            "pucks_picked_total": ev[:, K.EV_PICKED_TOTAL].copy(),
+            "carrying": self._carried >= 0,
+        }
+
+    def close(self) -> None:
+        """Nothing to release (kept for the interface)."""
+
+    def __enter__(self) -> "PlanarWorld":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------ compiled closed loop
+    def run_steps(self, controller, params: np.ndarray, state: np.ndarray, n_steps: int,
+                  reward=None, reward_params: np.ndarray | None = None,
+                  measure_from: int = 0) -> np.ndarray:
+        """Run ``n_steps`` closed-loop steps in compiled code; returns (n_robots,) summed rewards of
+        the steps from ``measure_from`` on (zeros when ``reward`` is None).
+
+        ``controller(i, prox, inputs, params, state, out2)`` and
+        ``reward(i, cmd, prox_seen, inputs_seen, ev, reward_params) -> float`` are numba
+        ``@njit`` functions reading row ``i`` of their 2-D arrays (see :mod:`.controllers`);
+        ``params`` (n_robots, P) and
+        ``state`` (n_robots, S) are float64 arrays, one row per robot (``state`` is the
+        controller's own memory, e.g. recurrent node values; it is not reset here). The commands
+        of the last step stay held.
+        """
+        from .controllers import no_reward
+
+        n = self.n_robots
+        params = np.ascontiguousarray(params, dtype=np.float64)
+        state = np.ascontiguousarray(state, dtype=np.float64)
+        if params.ndim != 2 or params.shape[0] != n or state.ndim != 2 or state.shape[0] != n:
+            raise ValueError(f"params and state must be 2-D with {n} rows, got {params.shape}, {state.shape}")
+        if reward is None:
+            reward = no_reward
+        rp = np.zeros(1) if reward_params is None else np.ascontiguousarray(reward_params, dtype=np.float64)
+        rewards = np.zeros(n)
+        seen_p = np.zeros_like(self._prox)
+        seen_i = np.zeros_like(self._inputs)
+        done = 0
+        while done < n_steps:
+            done += K.run_loop(controller, params, state, reward, rp, n_steps - done,
+                               measure_from - done, rewards, seen_p, seen_i, *self._args())
+            if done < n_steps:
+                self._refill()
+        return rewards
+
+    # ------------------------------------------------------------------ extras
+    def set_pose(self, i: int, x: float, y: float, theta: float) -> None:
+        """Teleport robot ``i``; sensors keep their values until the next refresh
+        (:meth:`refresh_sensors` reads the new scene at once)."""
+        if not 0 <= i < self.n_robots:
+            raise IndexError(f"robot index {i} out of range 0..{self.n_robots - 1}")
+        if not all(math.isfinite(v) for v in (x, y, theta)):
+            raise ValueError("pose must be finite")
+        self._poses[i] = x, y, math.atan2(math.sin(theta), math.cos(theta))
+        self._prev[i] = self._poses[i]
+        p = self._carried[i]
+        if p >= 0:
+            off = self.model.body_offset
+            self._pucks[self._grp[i], p] = x + off * math.cos(theta), y + off * math.sin(theta)
+
+    def refresh_sensors(self) -> np.ndarray:
+        """Measure now (noise from the pool) and return the new IR readings."""
+        self._sense()
+        return self._prox.copy()
+
+    def last_distances(self) -> np.ndarray:
+        """(n_robots, n_ir) noise-free nearest-ray distances [m] of the last refresh (inf = none)."""
+        return self._dist.copy()
+
+    def reset(self, start_poses: np.ndarray | None = None) -> None:
+        """Stop all robots, place them at ``start_poses`` (default: fresh random ones), time 0,
+        event totals 0, pucks scattered anew and dropped by their carriers."""
+        self._cmd[:] = 0.0
+        self._place(np.asarray(self.sample_start_poses() if start_poses is None else start_poses,
+                               dtype=np.float64))
+        self._istate[K.IS_STEPS] = 0
+        self._ev[:] = 0.0
+        if self.foraging is not None:
+            self.scatter_pucks()
+        self._sense()
+        self._istate[K.IS_NEXT_REFRESH] = 1
+
+    # -- foraging ---------------------------------------------------------------------------
+    def puck_positions(self) -> np.ndarray:
+        """(n_arenas, n_pucks, 2) puck centres (a carried puck sits on its robot's centre)."""
+        return self._pucks.copy()
+
+    def puck_carriers(self) -> np.ndarray:
+        """(n_arenas, n_pucks) index of the robot carrying each puck, −1 when free."""
+        return self._carrier.copy()
+
+    def set_pucks(self, positions: np.ndarray) -> None:
+        """Place the free pucks (n_arenas, n_pucks, 2) and drop carried ones there (tests, replays)."""
+        pos = np.asarray(positions, dtype=np.float64)
+        if pos.shape != self._pucks.shape or not np.all(np.isfinite(pos)):
+            raise ValueError(f"puck positions must be finite with shape {self._pucks.shape}, got {pos.shape}")
+        self._pucks[:] = pos
+        self._carrier[:] = -1
+        self._carried[:] = -1
+
+    def scatter_pucks(self) -> None:
+        """Every puck free at a random place (radius U(r_min, r_max) around the nest, angle U(0, 2π))."""
+        self._carrier[:] = -1
+        self._carried[:] = -1
+        for g in range(self.n_groups):
+            for p in range(self._pucks.shape[1]):
+                if not K.pools_ok(self.n_robots, self.model.n_sensors, self._mp, self._wp,
+                                  self._npool, self._upool, self._istate):
+                    self._refill()
+                K.respawn_puck(self._pucks, g, p, self._fp, self._upool, self._istate)
+
+    def against_walls(self, margin: float) -> np.ndarray:
+        """(n_robots,) bool: body centre closer than ``margin`` to a wall surface."""
+        c = self._centres_now()
+        return wall_distance(self.arena, c[:, 0], c[:, 1]) < margin
+
+    def reposition_against_walls(self, margin: float, max_tries: int = 10_000) -> np.ndarray:
+        """Seed 001's on-line rule: every robot whose centre is within ``margin`` of a wall goes to a
+        random free place -- x, y uniform over the floor shrunk by 2·margin on each side, heading
+        turned by U(−2π, 2π) (RoundForageEnvironment.placeRobots / generateRandomPosition with
+        ``wallThickness`` = margin) -- clear of walls and of the robots of its arena. A carried puck
+        stays carried. Returns the mask of robots moved; sensors are refreshed when any moved."""
+        if not margin >= 0:
+            raise ValueError(f"margin must be >= 0, got {margin!r}")
+        moved = self.against_walls(margin)
+        if not moved.any():
+            return moved
+        x0, x1, y0, y1 = self.arena.bounds
+        lo = np.array([x0 + 2 * margin, y0 + 2 * margin])
+        hi = np.array([x1 - 2 * margin, y1 - 2 * margin])
+        if np.any(hi < lo):
+            raise ValueError(f"margin {margin} leaves no free floor in arena {self.arena.name!r}")
+        r = self.model.body_radius
+        off = self.model.body_offset
+        need = max(margin, r + self.start_clearance) if not self._box else margin
+        for i in np.flatnonzero(moved):
+            for _ in range(max_tries):
+                cx, cy = self._prng.uniform(lo, hi)
+                turn = self._prng.uniform(-1.0, 1.0) * 2 * math.pi
+                if not self._box and wall_distance(self.arena, np.array([cx]), np.array([cy]))[0] < need:
+                    continue
+                g = self._grp[i]
+                others = [j for j in range(self._gstart[g], self._gstart[g + 1]) if j != i]
+                if others:
+                    c = self._centres_now()[others]
+                    if np.min(np.hypot(c[:, 0] - cx, c[:, 1] - cy)) < 2 * r + self.start_clearance:
+                        continue
+                th = self._poses[i, 2] + turn
+                self.set_pose(int(i), cx - off * math.cos(th), cy - off * math.sin(th), th)
+                break
+            else:
+                raise RuntimeError(f"could not find a free place for robot {i} in arena {self.arena.name!r}")
+        self._sense()
+        return moved
+
+    def _centres_now(self) -> np.ndarray:
+        off = self.model.body_offset
+        p = self._poses
+        return np.stack((p[:, 0] + off * np.cos(p[:, 2]), p[:, 1] + off * np.sin(p[:, 2])), axis=1)
