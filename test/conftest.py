@@ -26,6 +26,7 @@ from thymio_adapt.config import config_from_dict  # noqa: E402
 WORLD_BACKENDS: list[tuple[str, dict]] = [
     ("pybullet", {}),
     ("pybullet", {"sensing": "raytest", "body_shape": "cylinder"}),
+    ("planar", {}),
 ]
 
 _domains = [d for d in random.Random(os.getpid()).sample(range(100, 200), 60)

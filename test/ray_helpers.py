@@ -273,7 +273,8 @@ def private_netns_problem() -> str | None:
     if unshare is None:
         return "unshare (util-linux) is not installed"
     try:
-        r = subprocess.run([unshare, "-n", "sh", "-c", "ip link set lo up && tail -n +3 /proc/self/net/dev | cut -d: -f1"],
+        r = subprocess.run([unshare, "-n", "sh", "-c",
+                            "ip link set lo up && tail -n +3 /proc/self/net/dev | cut -d: -f1"],
                            capture_output=True, text=True, timeout=20)
     except (OSError, subprocess.TimeoutExpired) as exc:
         return f"unshare -n failed: {exc}"

@@ -8,11 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from thymio_adapt.analysis import analyze, run_metrics
+from thymio_adapt.analysis import ANALYSIS_PROVENANCE, analyze, run_metrics
 from thymio_adapt.analysis.load import AnalysisError
 from thymio_adapt.analysis.metrics import active_count, agreement
 from thymio_adapt.analysis.stats import linear_fit, mean_ci, mean_ci_columns, welch_test
-from thymio_adapt.bags.bagio import BagRecorder, RunData
+from thymio_adapt.bags.bagio import BagRecorder, RunData, find_bags
 from thymio_adapt.config import ExperimentConfig
 from thymio_adapt.records import FitnessRecord, GenomeBroadcast, StepKind
 
@@ -219,6 +219,11 @@ def test_summary_is_deterministic(bags, tmp_path):
     analyze([bags], tmp_path / "a")
     analyze([bags], tmp_path / "b")
     assert (tmp_path / "a" / "summary.json").read_bytes() == (tmp_path / "b" / "summary.json").read_bytes()
+    # the provenance in summary.json is the bags' (one entry per bag); who analysed, when: beside it
+    summary = json.loads((tmp_path / "a" / "summary.json").read_text())
+    assert list(summary["provenance"]) == ["runs"] and len(summary["provenance"]["runs"]) == len(find_bags([bags]))
+    analysis = json.loads((tmp_path / "a" / ANALYSIS_PROVENANCE).read_text())
+    assert analysis["package"] == "thymio_adapt" and analysis["date"] and analysis["command"]
 
 
 def test_single_repetition_only_and_no_evolution(tmp_path):

@@ -412,3 +412,28 @@ def test_task_clips_both_penalties_per_robot():
     raw = np.zeros((3, 7))
     raw[1, 2] = 9000.0                                  # beyond sensor_max: v_sens = 1
     assert task.step_reward(motors, raw) == pytest.approx([0.0, 0.0, 600.0])
+
+
+def test_agent_steps_its_own_cycle_and_scores_the_measured_steps():
+    from thymio_adapt.running.agents import make_agent
+
+    cfg = cfg_of(timing={"recovery_steps": 2, "evaluation_steps": 3}, social={"enabled": False},
+                 learning={"reevaluation_rate": 0.0})
+    a = make_agent(cfg, 0, with_cycle=True)
+    task = ObstacleAvoidance(cfg)
+    raw = np.full((1, 7), 1000.0)
+    t = 0.0
+    for evaluation in range(3):
+        rewards = []
+        for k in range(5):
+            t += 0.05
+            motors, outcome = a.step(raw, t)
+            assert motors.shape == (1, 2)
+            if k >= 2:
+                rewards.append(task.step_reward(motors, raw)[0])
+            assert (outcome is None) == (k < 4)
+        if evaluation == 0:
+            assert outcome.record is None                # the initial evaluation
+        else:
+            assert outcome.record.fitness == pytest.approx(sum(rewards))
+            assert outcome.record.stamp == pytest.approx(t) and outcome.record.evaluation == evaluation - 1

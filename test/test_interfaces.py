@@ -79,6 +79,8 @@ def make_fitness_record() -> FitnessRecord:
         sigma=0.3,
         max_fitness=math.pi,
         rejected_messages=9,
+        source_robot="thymio_5",
+        source_evaluation=31,
     )
 
 
@@ -140,7 +142,10 @@ def test_field_types():
     assert list(FitnessRecord.get_fields_and_field_types()) == [
         "stamp", "robot", "evaluation", "generation", "age", "active_sensors", "step_kind",
         "fitness", "current_fitness", "accepted", "sigma", "max_fitness", "rejected_messages",
+        "source_robot", "source_evaluation",     # who a SOCIAL step learned from (issue 7)
     ]
+    types = FitnessRecord.get_fields_and_field_types()
+    assert (types["source_robot"], types["source_evaluation"]) == ("string", "int32")
 
 
 def test_fitness_record_constants():

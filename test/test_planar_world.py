@@ -231,12 +231,13 @@ def test_pools_make_chunking_irrelevant():
     assert np.array_equal(w1.read_sensors(), w2.read_sensors())
 
 
-def test_compiled_perceptron_equals_python_controllers_and_run_steps_equals_python_loop():
+@pytest.mark.parametrize("rotation_divisor", ["max_speed", "twice_max_speed"])
+def test_compiled_perceptron_equals_python_controllers_and_run_steps_equals_python_loop(rotation_divisor):
     from thymio_adapt.config import ExperimentConfig
     from thymio_adapt.controllers.perceptron import Controllers
     from thymio_adapt.tasks.obstacle_avoidance import ObstacleAvoidance
 
-    cfg = ExperimentConfig()
+    cfg = ExperimentConfig(task={"rotation_divisor": rotation_divisor})
     rng = np.random.default_rng(2)
     n = 6
     weights = rng.uniform(-4, 4, (n, 16))
@@ -262,7 +263,7 @@ def test_compiled_perceptron_equals_python_controllers_and_run_steps_equals_pyth
             fit += task.step_reward(motors, raw)
         w1.set_wheel_speeds(motors)
         w1.step()
-    rp = np.array([cc.max_speed, cfg.task.sensor_max])
+    rp = C.obstacle_avoidance_params(cc.max_speed, cfg.task.sensor_max, cfg.task.rotation_divisor)
     fit2 = w2.run_steps(C.perceptron, params, np.zeros((n, 1)), 120, reward=C.obstacle_avoidance_reward,
                         reward_params=rp, measure_from=20)
     np.testing.assert_allclose(w2.poses(), w1.poses(), atol=1e-9)

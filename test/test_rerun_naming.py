@@ -30,7 +30,7 @@ def test_a_set_that_changes_a_variant_renames_it_and_name_overrides():
 
 
 def test_too_many_changes_demand_a_name():
-    many = [f"world.arena=open", "social.threshold=0.31", "social.rate=0.41", "learning.sigma_max=3.5",
+    many = ["world.arena=open", "social.threshold=0.31", "social.rate=0.41", "learning.sigma_max=3.5",
             "evolution.lifetime=7", "evolution.mutation_rate=0.11", "evolution.tournament_size=3",
             "social.store_size=11", "evolution.store_size=4", "learning.reevaluation_rate=0.13"]
     with pytest.raises(ConfigError, match="--name"):

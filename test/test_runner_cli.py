@@ -11,6 +11,7 @@ from thymio_adapt.cli import main
 from thymio_adapt.config import config_from_dict
 from thymio_adapt.records import StepKind
 from thymio_adapt.running.runner import run_swarm
+from thymio_adapt.running.seed000_runs import summary_results
 
 SMALL = ["--evaluations", "4", "--set", "robots=3", "--quiet"]
 
@@ -27,8 +28,15 @@ def test_same_seed_same_run_other_seed_differs():
     c = run_swarm(cfg.model_copy(update={"seed": 1}))
     assert fitness_sequence(c.records) != fitness_sequence(a.records)
     kinds = {r.step_kind for r in a.records}
-    assert StepKind.INITIAL in kinds and StepKind.INDIVIDUAL in kinds
+    # evolution.initial_evaluation: uncounted (the original code's): a new individual's first
+    # evaluation leaves no record; the learner's steps and the generations do
+    assert StepKind.INDIVIDUAL in kinds and StepKind.INITIAL not in kinds
     assert {r.generation for r in a.records} == {0, 1, 2}
+    counted = cfg.model_copy(update={"evolution": cfg.evolution.model_copy(update={"initial_evaluation": "counted"})})
+    d = run_swarm(counted)
+    assert fitness_sequence(d.records) == fitness_sequence(run_swarm(counted).records)
+    initial = [r for r in d.records if r.step_kind is StepKind.INITIAL]
+    assert {(r.generation, r.age) for r in initial} == {(0, 1), (1, 1), (2, 1)}
 
 
 def test_social_learning_happens_in_the_swarm():
@@ -46,10 +54,12 @@ def test_run_writes_bags_and_summary_reproducibly(tmp_path, capsys):
     for out, seed in ((out1, 3), (out2, 3), (out3, 4)):
         assert main(["run", "seed000_learning_il", "seed000_learning_sl0", "--reps", "2", "--seed", str(seed),
                      "--out", str(out), *SMALL]) == 0
-    s1 = (out1 / "summary.json").read_text()
-    assert s1 == (out2 / "summary.json").read_text()
-    assert s1 != (out3 / "summary.json").read_text()
-    summary = json.loads(s1)
+    # the results are byte-identical; the provenance (each bag's: where, when, by which command) is not
+    assert summary_results(out1) == summary_results(out2)
+    assert summary_results(out1) != summary_results(out3)
+    summary = json.loads((out1 / "summary.json").read_text())
+    assert sorted(summary["provenance"]["runs"]) == sorted(
+        str(out1 / v / r) for v in ("seed000_learning_il", "seed000_learning_sl0") for r in ("rep00_seed3", "rep01_seed4"))
     for name in ("seed000_learning_il", "seed000_learning_sl0"):
         v = summary["variants"][name]
         assert v["n"] == 2
@@ -69,11 +79,15 @@ def test_run_writes_bags_and_summary_reproducibly(tmp_path, capsys):
     (["--set", "social.treshold=0.3"], "social.treshold: unknown key; allowed: enabled, rate, threshold"),
     (["--set", "robots=many"], "robots: Input should be a valid integer"),
     (["--set", "learning.reevaluation_rate=2"], "learning.reevaluation_rate: Input should be less than or equal to 1"),
-    (["--evaluations", "0"], "evaluations: Input should be greater than or equal to 1"),
+    (["--evaluations", "0"], "argument --evaluations: must be at least 1, not 0"),   # cli_checks (issue 9)
 ])
 def test_bad_configuration_stops_before_any_simulation(tmp_path, capsys, args, needle):
     out = tmp_path / "out"
-    assert main(["run", "seed000_learning_il", "--out", str(out), "--quiet", *args]) == 2
+    try:   # bad arguments stop in argparse (exit 2), bad configurations in main (returns 2)
+        code = main(["run", "seed000_learning_il", "--out", str(out), "--quiet", *args])
+    except SystemExit as exc:
+        code = exc.code
+    assert code == 2
     assert needle in capsys.readouterr().err
     assert not out.exists()
 
@@ -92,7 +106,9 @@ def test_analyze_reads_the_bags_of_a_run(tmp_path):
                  "--evaluations", "6", "--set", "evolution.lifetime=3", "--set", "robots=3", "--quiet"]) == 0
     assert main(["analyze", str(tmp_path / "r"), "--out", str(tmp_path / "a")]) == 0
     summary = json.loads((tmp_path / "a" / "summary.json").read_text())
-    v = summary["variants"]["seed000_evolution_sl30"]
+    # --set evolution.lifetime=3 makes another variant, named after the change (issue 12)
+    assert list(summary["variants"]) == ["seed000_evolution_sl30__evolution.lifetime-3"]
+    v = summary["variants"]["seed000_evolution_sl30__evolution.lifetime-3"]
     assert v["generations"] == [0, 1]
     for fig in ("fitness.png", "generation_fitness.png", "active_sensors.png", "agreement.png"):
         assert (tmp_path / "a" / fig).stat().st_size > 10_000

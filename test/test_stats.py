@@ -88,7 +88,7 @@ def test_t_interval_and_clipping_to_the_metric_range():
     assert (m2, lo2) == (m, lo) and hi2 == 1.0
     mean, clo, chi = mean_ci_columns([[0.0, 0.99], [0.02, 1.0], [0.0, 0.96]], 0.9, (0.0, 1.0))
     assert clo[0] == 0.0 and chi[1] == 1.0 and 0.0 < chi[0] < 1.0 and 0.0 < clo[1] < 1.0
-    assert METRICS["fitness"].bounds == (0.0, 1.0) and METRICS["active_sensors"].high == 7.0
+    assert METRICS["fitness"].bounds == (-1.0, 1.0) and METRICS["active_sensors"].high == 7.0
     with pytest.raises(ValueError):
         Metric("bad", 1.0, 0.0)
 

@@ -70,6 +70,8 @@ def cmd_run(args) -> int:
     from .running import dles_commands
 
     if dles_commands.is_dles_run(args.configs):  # seed 002 (DLES)
+        if args.ray is not None and not getattr(dles_commands, "RUNS_ON_RAY", False):
+            raise ConfigError("--ray: seed-002 (DLES) studies do not run on Ray yet; run them without --ray")
         return dles_commands.cmd_run(args)
     from .running import r2r_commands
 

@@ -23,12 +23,15 @@
       sigma_max: 4.0
       reevaluation_rate: 0.2
       reevaluation_weight: 0.8
+      sigma_after_social: true
       type: es
     social:
       enabled: true
       rate: 0.3
       threshold: 0.75
       store_size: 20
+      full_store: ignore_new
+      delivery_order: random
     evolution:
       enabled: false
       lifetime: 100
@@ -36,12 +39,19 @@
       tournament_size: 2
       mutation_rate: 0.05
       store_size: 5
+      full_store: ignore_new
+      tournament_replacement: true
+      empty_store: random_genome
+      clear_memome_store: true
+      boundary_genomes: new_store
+      initial_evaluation: uncounted
       genome: sensor_mask
       inheritance: none
     task:
       name: obstacle_avoidance
       max_fitness: 105000.0
       sensor_max: 4500.0
+      rotation_divisor: max_speed
     world:
       backend: pybullet
       arena: seed000

@@ -1,5 +1,7 @@
 """Analysis of recorded runs: ``analyze(dirs, out_dir)`` reads every bag, groups runs by variant
-(``config.name``, one bag = one repetition), draws the figures and writes ``summary.json``.
+(``config.name``, one bag = one repetition), draws the figures and writes ``summary.json``
+(a function of the bags alone: its ``provenance`` is the one each bag recorded at run time) and
+``analysis_provenance.json`` (the software, command, host and date of the analysis).
 
 Modules: :mod:`.load` (find/read/group bags), :mod:`.metrics` (per-run measures),
 :mod:`.stats` (t confidence intervals, Welch's test, linear fit), :mod:`.summary` (per-variant
@@ -20,13 +22,29 @@ from .stats import mean_ci
 from .summary import build_summary, write_summary
 
 
+#: the file beside summary.json naming the process that made it (version, command, host, date);
+#: kept out of summary.json so that the summary of the same bags is byte-identical (issue 12)
+ANALYSIS_PROVENANCE = "analysis_provenance.json"
+
+
 def _provenance(loaded) -> dict[str, Any]:
-    """Who made this summary (this process) and the results (each bag's recorded provenance)."""
+    """Who made the results: each bag's provenance, recorded when the run was made (so the
+    same bags give the same summary.json whenever and wherever they are analysed)."""
     from ..bags.bagio import bag_provenance
-    from ..provenance import provenance
 
     runs = {str(run.path): bag_provenance(run.path) for rs in loaded.variants.values() for run in rs}
-    return {"analysis": provenance(), "runs": runs}
+    return {"runs": runs}
+
+
+def write_analysis_provenance(out_dir: str | Path) -> Path:
+    """Write :data:`ANALYSIS_PROVENANCE` (who made the summary: this process) into ``out_dir``."""
+    import json
+
+    from ..provenance import provenance
+
+    path = Path(out_dir) / ANALYSIS_PROVENANCE
+    path.write_text(json.dumps(provenance(), indent=2, sort_keys=True) + "\n")
+    return path
 
 
 def analyze(dirs: Iterable[str | Path] | str | Path, out_dir: str | Path) -> dict[str, Any]:
@@ -69,6 +87,7 @@ def analyze(dirs: Iterable[str | Path] | str | Path, out_dir: str | Path) -> dic
     if sources_figure is not None:
         summary["figures"] += [p.name for p in sources_figure]
     write_summary(summary, out)
+    write_analysis_provenance(out)
     return summary
 
 
@@ -77,10 +96,12 @@ __all__ = [
     "RunMetrics",
     "active_count",
     "agreement",
+    "ANALYSIS_PROVENANCE",
     "analyze",
     "build_summary",
     "load_runs",
     "mean_ci",
     "run_metrics",
+    "write_analysis_provenance",
     "write_summary",
 ]

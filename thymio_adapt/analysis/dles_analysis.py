@@ -70,8 +70,9 @@ def run_measures(run: DlesRun) -> RunMeasures:
     Assigned fitness of an individual (what selection saw): its outer evaluation without learning,
     else the best fitness its learner reached (adapt/dles_learner.py). Inner learning curve: for
     every learning generation k, the best fitness among that generation's controllers, averaged
-    over all learners of the run (``inner_best``: every individual of every outer generation) and
-    the best of all learners (``inner_best_max``)."""
+    over all learners of the run (``inner_best``: every individual of every outer generation,
+    bodies that cannot move included) and the best of all the run's learners (``inner_best_max``,
+    the curve of Fig. 7's middle column)."""
     if not run.bests:
         raise ValueError(f"{run.path}: no finished outer generation")
     gens = len(run.bests)
@@ -182,12 +183,13 @@ def variant_summary(name: str, runs: list[DlesRun], measures: list[RunMeasures])
     inner = [m.inner_best for m in measures if m.inner_best]
     if inner:
         s = _series(inner)
+        smax = _series([m.inner_best_max for m in measures if m.inner_best_max])
         out.update(inner_generations=list(range(len(s["mean"]))), inner_best_mean=s["mean"],
-                   inner_best_sd=s["sd"], inner_best_ci90=s["ci90"],
-                   inner_best_max_mean=_series([m.inner_best_max for m in measures if m.inner_best_max])["mean"])
+                   inner_best_sd=s["sd"], inner_best_ci90=s["ci90"], inner_best_max_mean=smax["mean"],
+                   inner_best_max_sd=smax["sd"], inner_best_max_ci90=smax["ci90"])
     else:
         out.update(inner_generations=[], inner_best_mean=[], inner_best_sd=[], inner_best_ci90=[],
-                   inner_best_max_mean=[])
+                   inner_best_max_mean=[], inner_best_max_sd=[], inner_best_max_ci90=[])
     return out
 
 

@@ -1,8 +1,9 @@
 """Figures of seed 002 (DLES) from the summary of :mod:`.dles_analysis`, in the style of
 :mod:`.figures` (7 in wide, PNG at 300 dpi + SVG, deterministic files):
 
-- ``fig7_<arena>``: best fitness per generation in the outer loop, in the inner (learning) loop,
-  and diversity D per generation; mean ± sd over repetitions (P Fig. 7);
+- ``fig7_<arena>``: best fitness per generation in the outer loop, in the inner (learning) loop
+  (the run's best learner per learning generation), and diversity D per generation; mean ± sd over
+  repetitions (P Fig. 7);
 - ``fig8_<arena>``: Lamarckian's improvement over each other variant per generation, difference of
   the mean best fitness with its 90 % Welch interval (P Fig. 8);
 - ``components_<arena>``: component distributions of the individuals with fitness > 0.3, one row
@@ -85,14 +86,14 @@ def plot_fig7(summary: dict[str, Any], arena: str, path: Path) -> list[Path] | N
         _line_with_band(axes[0], x, y, np.clip(lo, 0, 1), np.clip(hi, 0, 1), c, _legend(v, n), "o-", ms=2.5, lw=1.2)
         if v["inner_generations"]:
             xi = np.array(v["inner_generations"]) + 1
-            yi, li, hi_ = _sd_band(v, "inner_best")
+            yi, li, hi_ = _sd_band(v, "inner_best_max")
             _line_with_band(axes[1], xi, yi, np.clip(li, 0, 1), np.clip(hi_, 0, 1), c, _legend(v, n), "o-",
                             ms=2.5, lw=1.2)
         yd, ld, hd = _sd_band(v, "diversity")
         _line_with_band(axes[2], x, yd * 1e3, np.clip(ld, 0, None) * 1e3, hd * 1e3, c, _legend(v, n), "o-",
                         ms=2.5, lw=1.2)
     _finish(axes[0], "outer generation", "best fitness", "evolution (outer loop)")
-    _finish(axes[1], "learning generation", "best fitness", "learning (inner loop)")
+    _finish(axes[1], "learning generation", "best fitness", "learning (inner loop), best learner")
     _finish(axes[2], "outer generation", "diversity D (×10⁻³)", "morphological diversity", ylim=None)
     axes[2].set_ylim(bottom=0)
     fig.suptitle(f"{_arena_title(arena)}: mean ± sd over repetitions")
@@ -169,11 +170,11 @@ def plot_ablation(summary: dict[str, Any], key: str, path: Path) -> list[Path] |
         _line_with_band(axes[0], np.array(v["generations"]) + 1, y, np.clip(lo, 0, 1), np.clip(hi, 0, 1), c,
                         label, "o-", ms=2.5)
         if v["inner_generations"]:
-            yi, li, hi_ = _sd_band(v, "inner_best")
+            yi, li, hi_ = _sd_band(v, "inner_best_max")
             _line_with_band(axes[1], np.array(v["inner_generations"]) + 1, yi, np.clip(li, 0, 1),
                             np.clip(hi_, 0, 1), c, label, "o-", ms=2.5)
     _finish(axes[0], "outer generation", "best fitness", "evolution (outer loop)")
-    _finish(axes[1], "learning generation", "best fitness", "learning (inner loop)")
+    _finish(axes[1], "learning generation", "best fitness", "learning (inner loop), best learner")
     fig.suptitle(f"DLES, effect of the {PARAMETER_TITLES.get(row['parameter'], row['parameter'])} "
                  f"({_arena_title(row['arena'])}, mean ± sd)\nsetup: population/generations/learning "
                  "population/learning generations")

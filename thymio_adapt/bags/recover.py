@@ -1,11 +1,12 @@
 """Recover the complete part of an MCAP bag whose writer died (SIGKILL, full disk, power loss).
 
-:class:`~thymio_adapt.bags.bagio.BagRecorder` flushes a closed, self-contained MCAP chunk every
-second or so; a killed writer leaves a file without summary, footer and ``metadata.yaml``, which
-the normal readers refuse. :func:`scan_mcap` walks the file record by record from the start
-(``opcode u8, length u64, body``; rosbags puts schema and channel records inside the chunks) and
-keeps every message of every *complete* chunk (and complete loose message records); it stops at
-the first record that runs past the end of the file or does not parse.
+:meth:`~thymio_adapt.bags.bagio.BagRecorder.flush` writes a closed MCAP chunk (the supervisor
+flushes every second and after every round of fitness records); a killed writer leaves a file
+without summary, footer and ``metadata.yaml``, which the normal readers refuse. :func:`scan_mcap`
+walks the file record by record from the start (``opcode u8, length u64, body``; rosbags puts
+schema and channel records inside the chunks) and keeps every message of every *complete* chunk
+(and complete loose message records); it stops at the first record that runs past the end of the
+file or does not parse.
 
 May import the standard library only (zstd lazily, for compressed chunks).
 """

@@ -35,9 +35,17 @@ class ArenaNode(Node):
                                           "command before it is declared lost"))
         self.resend_after = float(declare(self, "resend_after", 0.5, "wall seconds before a tick whose "
                                           "answers are late is sent again"))
-        self.clock_every = max(1, int(declare(self, "clock_every", 1, "publish /clock every this many "
-                                              "control ticks (1: every tick, as RViz and bags expect)")))
+        # /clock: every control tick while an outside tool (RViz, Foxglove, a recorder) listens;
+        # the graph's own nodes (their sim-time clocks) need it only every clock_every ticks, and a
+        # /clock per tick to all of them costs ~20 % of the graph's speed
+        self.clock_every = max(1, int(declare(self, "clock_every", 10, "publish /clock at least every this "
+                                              "many control ticks (every tick while outside tools listen)")))
+        self.own_clock_subscribers = int(declare(
+            self, "own_clock_subscribers", -1, "subscribers of /clock that belong to the graph (its nodes' "
+            "sim-time clocks); more means an outside tool listens (-1: 3 per robot + arena + supervisor)"))
         self.cfg = config_from_node(self)
+        if self.own_clock_subscribers < 0:
+            self.own_clock_subscribers = 3 * self.cfg.robots + 2
         from ..world import make_world
 
         self.robots = robot_names(self.cfg.robots, prefix)
@@ -130,7 +138,7 @@ class ArenaNode(Node):
     def publish_tick(self, again: bool = False) -> None:
         """Every robot's sensors for the current tick (``again``: the same tick, re-sent)."""
         stamp = to_time(self.world.time)
-        if not again and self.tick % self.clock_every == 0:
+        if not again and (self._watched() or self.tick % self.clock_every == 0):
             self.clock_pub.publish(Clock(clock=stamp))
         msg = self._msg
         msg.stamp = stamp
@@ -145,6 +153,12 @@ class ArenaNode(Node):
         self.resent = time.monotonic()
         if not again:
             self.sent = self.resent
+
+    def _watched(self) -> bool:
+        """An outside tool subscribes to /clock (checked every 20 ticks, a C call)."""
+        if self.tick % 20 == 0:
+            self._outside = self.clock_pub.get_subscription_count() > self.own_clock_subscribers
+        return getattr(self, "_outside", False)
 
     def waiting_for(self) -> list[int]:
         return [i for i, a in enumerate(self.alive) if a and i not in self.commands]

@@ -46,6 +46,8 @@ NODE_MODULES = {
     "social": "thymio_adapt.ros.social_node",
     "robot": "thymio_adapt.ros.robot",
     "supervisor": "thymio_adapt.ros.supervisor_node",
+    "r2r": "thymio_adapt.ros.r2r_node",                    # seed 001: a robot's learner and arena
+    "r2r_supervisor": "thymio_adapt.ros.r2r_supervisor",
 }
 PROBE_NODE = "thymio_adapt_domain_probe"
 EXIT_FAILED = 3       # the run failed (reason printed)
@@ -107,7 +109,22 @@ def domain_nodes(domain_id: int, wait: float = 1.5) -> list[str]:
 def _swarm_node(name: str) -> bool:
     """A node of a swarm run (``/supervisor``, ``/arena``, ``/<robot>/engine|social|hal``)."""
     parts = name.strip("/").split("/")
-    return parts in (["supervisor"], ["arena"]) or (len(parts) == 2 and parts[1] in ("engine", "social", "hal"))
+    return parts in (["supervisor"], ["arena"]) or (len(parts) == 2 and parts[1] in ("engine", "social", "hal",
+                                                                                      "r2r"))
+
+
+def is_r2r(cfg: ExperimentConfig) -> bool:
+    """A seed-001 (robot-to-robot NEAT) configuration: its graph is r2r nodes and their supervisor."""
+    return getattr(cfg.learning, "type", None) == "neat"
+
+
+def total_evaluations(cfg: ExperimentConfig) -> int:
+    """Evaluations the run records, all robots together."""
+    if is_r2r(cfg):
+        from ..running.r2r_runner import total_evaluations as r2r_total
+
+        return r2r_total(cfg)
+    return cfg.robots * cfg.evaluations
 
 
 def choose_domain(domain_id: int | None, *, wait: float = 1.5, tries: int = 8) -> int:
@@ -189,6 +206,22 @@ class Graph:
             write_params(self.cfg, self.params, {"run_id": self.run_id})
         except OSError as exc:
             raise ConfigError(f"--out {self.out}: cannot write there ({exc.strerror or exc})") from None
+        extra = [a for k, v in self.supervisor_params.items() for a in ("-p", f"{k}:={v}")]
+        if is_r2r(self.cfg):   # seed 001: each robot's arena lives in its r2r node
+            from ..running.r2r_runner import check_seed001, robot_names
+
+            check_seed001(self.cfg)
+            exp = self.out / "experiment.yaml"
+            try:
+                exp.write_text(self.cfg.to_yaml())
+            except OSError as exc:
+                raise ConfigError(f"--out {self.out}: cannot write there ({exc.strerror or exc})") from None
+            extra += ["-p", f"experiment:={exp}"]
+            for i, name in enumerate(robot_names(self.cfg)):
+                self._spawn(f"{name}/r2r", NODE_MODULES["r2r"], ["-r", f"__ns:=/{name}", "-p", f"robot_index:={i}",
+                                                                 *extra[-2:]])
+            return self._spawn("supervisor", NODE_MODULES["r2r_supervisor"], ["-p", f"bag:={self.bag}", *extra],
+                               stdout=subprocess.PIPE)
         self._spawn("arena", NODE_MODULES["arena"], [])
         for i in range(self.cfg.robots):
             # the arena ticks only after the start command: each tick is the robot's go
@@ -196,7 +229,6 @@ class Graph:
             kinds = ["robot"] if self.per_robot_process else ["hal", "engine", "social"]
             for kind in kinds:
                 self._spawn(f"{robot_name(i)}/{kind}", NODE_MODULES[kind], ns)
-        extra = [a for k, v in self.supervisor_params.items() for a in ("-p", f"{k}:={v}")]
         return self._spawn("supervisor", NODE_MODULES["supervisor"], ["-p", f"bag:={self.bag}", *extra],
                            stdout=subprocess.PIPE)
 
@@ -325,7 +357,7 @@ def run_graph(cfg: ExperimentConfig, out: Path, *, show_progress: bool = True, p
             previous[sig] = signal.signal(sig, on_signal)
     try:
         supervisor = graph.start()
-        progress = follow_progress(graph, supervisor, cfg.robots * cfg.evaluations, show_progress)
+        progress = follow_progress(graph, supervisor, total_evaluations(cfg), show_progress)
         if on_start is not None:
             on_start(graph)
         start = time.monotonic()
@@ -341,12 +373,12 @@ def run_graph(cfg: ExperimentConfig, out: Path, *, show_progress: bool = True, p
                 reason = (f"{failed} exited (code {graph.procs[failed].returncode}) before the experiment started: "
                           f"{graph.last_log_line(failed)}")
                 break
-            arena = graph.procs["arena"]
-            if arena.poll() is not None and graph.result is None:
+            arena = graph.procs.get("arena")   # seed 001 has none
+            if arena is not None and arena.poll() is not None and graph.result is None:
                 arena_gone_at = arena_gone_at or time.monotonic()
                 if time.monotonic() - arena_gone_at > arena_grace:   # not the normal end of a run
                     when = "before the experiment started" if graph.progress == 0 else \
-                        f"at {graph.progress} of {cfg.robots * cfg.evaluations} evaluations"
+                        f"at {graph.progress} of {total_evaluations(cfg)} evaluations"
                     code = 1
                     reason = f"the arena exited (code {arena.returncode}) {when}: {graph.last_log_line('arena')}"
                     break
@@ -399,7 +431,12 @@ def swarm(cfg: ExperimentConfig, out: Path | None, *, quiet: bool = False, proce
     sim = cfg.evaluations * cfg.evaluation_seconds
     print(f"swarm: {wall:.1f} s wall for at most {sim:.0f} simulated s (logs in {out / 'logs'})", file=sys.stderr)
     try:
-        analyze([graph.bag], out)
+        if is_r2r(cfg):
+            from ..analysis.r2r_analysis import analyze_r2r
+
+            analyze_r2r([graph.bag], out)
+        else:
+            analyze([graph.bag], out)
         print(f"bag: {graph.bag}\nfigures and summary.json: {out}")
     except Exception as exc:  # a bag without any evaluation cannot be analysed
         print(f"swarm: bag {graph.bag} could not be analysed: {str(exc)[:500]}", file=sys.stderr)

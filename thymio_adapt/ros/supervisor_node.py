@@ -12,9 +12,13 @@
   clock); oversized messages and senders off the roster are refused before being deserialised,
   and every roster sender is rate-limited. Rejects are counted, logged (throttled) and reported
   on ``/experiment/rejected`` (capped). No callback can raise through the executor.
-- The bag is flushed (a closed MCAP chunk, fsync) every ``flush_period`` s: a SIGKILL loses at
-  most that much; a write error (full disk) stops the run with the reason, and what was flushed
-  stays readable (``thymio-adapt analyze`` recovers it).
+- The bag is flushed (a closed MCAP chunk, fsync) every ``flush_period`` wall seconds and, so
+  that a fast simulation loses no more on a SIGKILL, as soon as ``flush_records`` fitness records
+  (default: one per robot) are unflushed -- before their ``PROGRESS`` line: at any moment fewer
+  than ``flush_records`` reported evaluations, and at most ``flush_period`` s of broadcasts, are
+  not yet durable. Both checks also run on the write path, so a starved timer cannot stretch the
+  period. A write error (full disk) stops the run with the reason, and what was flushed stays
+  readable (``thymio-adapt analyze`` recovers it).
 - A robot is lost when its engine or HAL leaves the graph for ``lost_after`` s or it makes no progress
   for ``stall_factor`` times the expected evaluation time (at least ``stall_min`` s); the arena
   leaving the graph, another graph sharing the domain, every robot lost or the ``deadline``
@@ -75,6 +79,9 @@ class SupervisorNode(Node):
                                        "evaluation in any case"))
         self.flush_period = float(declare(self, "flush_period", 1.0, "wall seconds between bag flushes "
                                           "(what a killed supervisor may lose)"))
+        self.flush_records = int(declare(self, "flush_records", 0, "flush the bag once this many fitness "
+                                         "records are unflushed (0: one per robot); bounds the evaluations "
+                                         "a killed supervisor may lose however fast the simulation runs"))
         self.deadline = float(declare(self, "deadline", 0.0, "wall seconds after which the run ends as "
                                       "failed (0: none)"))
         run_id = str(declare(self, "run_id", "", "the run's id (token on start/stop; empty: a new one)"))
@@ -82,6 +89,9 @@ class SupervisorNode(Node):
         self.run_id = run_id or new_run_id()
         self.roster = roster_for(self.cfg, self.run_id, prefix)
         self.robots = list(self.roster.robots)
+        if self.flush_records <= 0:
+            self.flush_records = len(self.robots)
+        self.unflushed_records = 0
         n_sensors = self.cfg.robot_model().n_sensors
         from ..adapt.engine import make_parts
 
@@ -200,6 +210,11 @@ class SupervisorNode(Node):
             return
         if not self._write(topic, FITNESS_TYPE, raw, msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec):
             return
+        self.unflushed_records += 1
+        if self.unflushed_records >= self.flush_records:   # durable before it is reported
+            self.flush()
+            if self.finished:
+                return
         self.counts[robot] = int(msg.evaluation) + 1
         t = time.monotonic()
         if robot in self.last_progress:
@@ -220,9 +235,14 @@ class SupervisorNode(Node):
             return False
         self.filter.accepted += 1
         self.last_message = time.monotonic()
+        if self.last_message - self.last_flush >= self.flush_period:   # also when the timer is starved
+            self.flush()
+            return not self.finished
         return True
 
     def flush(self) -> None:
+        self.last_flush = time.monotonic()
+        self.unflushed_records = 0
         try:
             self.recorder.flush()
         except OSError as exc:
@@ -250,7 +270,6 @@ class SupervisorNode(Node):
             return
         now = time.monotonic()
         if now - self.last_flush >= self.flush_period:
-            self.last_flush = now
             self.flush()
             if self.finished:
                 return

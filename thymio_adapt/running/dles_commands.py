@@ -59,28 +59,61 @@ def print_summary(summary: dict, out: Path, file=None) -> None:
     print(f"figures and summary.json in {out}", file=file)
 
 
+#: ``thymio-adapt run SEED002_STUDY --ray [ADDRESS]`` is allowed (cli.py reads this).
+RUNS_ON_RAY = True
+
+
 def cmd_run(args) -> int:
+    """Run a seed-002 study through :func:`~.execute.execute_study` (one task per repetition;
+    resumable per run and, inside a run, per outer generation), then analyse its bags.
+
+    Without ``--ray`` the repetitions run one after the other in this process, each spreading a
+    generation's evaluations over ``--jobs`` worker processes; with ``--ray`` each repetition is
+    a Ray task (one CPU, evaluations in that task), ``--jobs`` CPUs for a private instance."""
+    import functools
+
     from ..analysis.dles_analysis import analyze_dles
-    from .dles_runner import dles_repetitions, expand_dles, run_dles_many
+    from .dles_runner import dles_repetitions, expand_dles
+    from .dles_study import prepare_study_dir, run_seed002, study_runs
+    from .execute import execute_study
+    from .ray_pool import LocalPool, RunFailed, make_executor
 
     study, exps = expand_dles(args.configs, _overrides(args))
     workers = int(getattr(args, "jobs", 1) or 1)
     if workers < 1:
         raise ConfigError(f"--jobs: must be at least 1, got {workers}")
+    ray = getattr(args, "ray", None)
     out = args.out or Path("runs") / study
     specs = [s for e in exps for s in dles_repetitions(e, out, args.reps)]
+    runs = study_runs(specs, out)
     total = sum(s.evaluations for s in specs)
-    print(f"{study}: {len(exps)} variant(s), {len(specs)} run(s), {total} evaluations, {workers} worker "
-          f"process(es) -> {out} (a rerun continues unfinished runs)", file=sys.stderr)
-    results = run_dles_many(specs, workers=workers, show_progress=not args.quiet,
-                            fresh=bool(getattr(args, "fresh", False)))
-    ran = [r for r in results if r.status != "exists"]
-    wall = sum(r.wall_seconds for r in ran)
-    done = sum(r.evaluations - r.resumed_evaluations for r in ran)
+    adopted = prepare_study_dir(out, study, runs, fresh=bool(getattr(args, "fresh", False)))
+    where = (f"{workers} evaluation worker process(es)" if ray is None
+             else "on Ray, one CPU per run" + (f" ({workers} CPUs)" if ray in ("", "local") else ""))
+    print(f"{study}: {len(exps)} variant(s), {len(specs)} run(s), {total} evaluations, {where} -> {out} "
+          f"(a rerun continues unfinished runs)" + (f"; {adopted} finished bag(s) adopted" if adopted else ""),
+          file=sys.stderr)
+    if ray is None:
+        executor = LocalPool(1)
+        run_fn = functools.partial(run_seed002, workers=workers, progress=not args.quiet)
+    else:
+        executor = make_executor(workers, ray)
+        run_fn = functools.partial(run_seed002, workers=1)
+    try:  # the study directory made absolute: Ray workers have a working directory of their own
+        res = execute_study(runs, run_fn, out.resolve(), executor, progress=not args.quiet, study=study)
+    except RunFailed as exc:
+        print(f"thymio-adapt: {exc}", file=sys.stderr)
+        return 1
+    ran = [r for r in res.rows if r["run_id"] in set(res.ran)]
     if ran:
-        print(f"{done} evaluations in {wall:.1f} s ({done / max(wall, 1e-9):.2f} evaluations/s); "
-              f"{sum(r.status == 'resumed' for r in ran)} run(s) resumed, "
-              f"{len(results) - len(ran)} already finished", file=sys.stderr)
+        wall = sum(r["wall_seconds"] or 0.0 for r in ran)
+        resumed = [r for r in ran if r["measures"].get("resumed_evaluations")]
+        done = sum(r["measures"]["evaluations"] - (r["measures"].get("resumed_evaluations") or 0) for r in ran)
+        print(f"{done} evaluations in {wall:.1f} s of run time ({done / max(wall, 1e-9):.2f} evaluations/s); "
+              f"{len(resumed)} run(s) resumed, {len(res.skipped)} already finished; study wall "
+              f"{res.wall_seconds:.1f} s", file=sys.stderr)
+    else:
+        print(f"0 run(s) done: all {len(res.skipped)} already finished", file=sys.stderr)
     summary = analyze_dles([out], out)
     print_summary(summary, out)
     return 0
@@ -122,4 +155,4 @@ def cmd_bench(args) -> int:
     return 0
 
 
-__all__ = ["cmd_analyze", "cmd_bench", "cmd_run", "cmd_show", "is_dles_analysis", "is_dles_run", "print_summary"]
+__all__ = ["RUNS_ON_RAY", "cmd_analyze", "cmd_bench", "cmd_run", "cmd_show", "is_dles_analysis", "is_dles_run", "print_summary"]

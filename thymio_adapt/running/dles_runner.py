@@ -108,13 +108,18 @@ def expand_dles(names: Iterable[str | Path], overrides: list[str] | None = None)
 
 @dataclass(frozen=True)
 class DlesRunSpec:
-    """One repetition (seed already set) and its bag."""
+    """One repetition (seed already set) and its bag; ``work_dir`` (default ``<bag>.work``) holds
+    the run while it is unfinished (a study run writes its bag in a staging folder but keeps its
+    work folder next to the bag's final place, so an interrupted attempt resumes there)."""
 
     experiment: DlesExperiment
     bag: Path
+    work_dir: Path | None = None
 
     @property
     def work(self) -> Path:
+        if self.work_dir is not None:
+            return Path(self.work_dir)
         return self.bag.with_name(self.bag.name + WORK_SUFFIX)
 
     @property

@@ -54,7 +54,8 @@ def seed000_planar_run(evaluations: int = 800) -> dict:
 
     out = {}
     for backend in ("planar", "pybullet"):
-        _, (cfg,) = expand("seed000_evolution_sl30", [f"evaluations={evaluations}", f"world.backend={backend}"])
+        _, (cfg,) = expand("seed000_evolution_sl30", [f"evaluations={evaluations}", f"world.backend={backend}",
+                                                      f"name=seed000_evolution_sl30_{backend}"])
         res = run_swarm(cfg)
         out[backend] = {"wall_s": res.wall_seconds, "sim_s": res.sim_seconds}
     return out

@@ -1,9 +1,12 @@
 """Seed 001's batch runner: one run = k robots (1, 2 or 4) learning foraging with NEAT, Algorithm 1.
 
-Every robot is an :class:`~thymio_adapt.adapt.neat.r2r.R2RRobot` in an arena of its own of one
-:class:`~thymio_adapt.world.planar.world.PlanarWorld` (``task.separate_arenas``). Individual j of
-every robot is evaluated at the same time, in one compiled ``run_steps`` block of ``task.steps``
-(1000) control steps with :func:`~thymio_adapt.world.planar.neat_controller.neat_controller`; the task
+Every robot is an :class:`~thymio_adapt.adapt.neat.r2r.R2RRobot` in an arena of its own: a one-robot
+:class:`~thymio_adapt.world.planar.world.PlanarWorld` per robot (robots never meet in seed 001,
+``task.separate_arenas``), each drawing from its own stream :func:`arena_rng` keyed by (seed, robot
+index), so robot i's arena gives the same numbers here and alone in its ROS node
+(:mod:`thymio_adapt.ros.r2r_node`). Individual j of every robot is evaluated in turn, each in one
+compiled ``run_steps`` block of ``task.steps`` (1000) control steps with
+:func:`~thymio_adapt.world.planar.neat_controller.neat_controller`; the task
 re-places robots pressed against a wall at the start of each evaluation (the seed's rule) and
 nothing else is reset (on-line learning). After the generation each robot picks a random other
 robot, receives its best individual (replacing its own worst if fitter) and NEAT makes the next
@@ -12,9 +15,8 @@ generation -- the event sequence a ROS node would drive on the same per-robot ob
 Budget (paper sec. 4): ``evaluations`` is the *run's* budget, all robots together (the paper's
 20 000; note: seed 000 counts evaluations per robot); generations = ceil(budget / one-robot
 population size) (:func:`~thymio_adapt.adapt.neat.params.generations_for_budget`: 334 for size
-60), each robot's population = one-robot size / k. Seeded: the world from
-:func:`.seeding.world_rng`, robot i's NEAT and partner streams keyed by (seed, i); same
-config ⇒ identical run.
+60), each robot's population = one-robot size / k. Seeded: robot i's arena, NEAT and partner
+streams all keyed by (seed, i); same config ⇒ identical run, in one process or as a ROS graph.
 
 The bag (:mod:`thymio_adapt.bags.neat_bag`): the configuration, the neat-python INI, one
 NeatFitnessRecord per evaluation, one NeatGenome per exchange.
@@ -29,8 +31,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+import numpy as np
+
 from ..config import ConfigError, ExperimentConfig
-from .seeding import world_rng
+from .seeding import WORLD_KEY
 
 N_OUTPUTS = 2  # left and right wheel (paper sec. 3.2)
 
@@ -86,12 +90,43 @@ class R2RRunResult:
         return self.robot_steps / self.wall_seconds if self.wall_seconds > 0 else float("inf")
 
 
-def make_robots(cfg: ExperimentConfig):
+def arena_rng(seed: int, index: int) -> np.random.Generator:
+    """Generator of robot ``index``'s own arena (start pose, noise, puck respawns, re-placement):
+    keyed, so the arena is the same whichever process holds it."""
+    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(WORLD_KEY, int(index))))
+
+
+def make_arena(cfg: ExperimentConfig, index: int):
+    """Robot ``index``'s one-robot planar world (its arena) and its one-robot task."""
+    from ..tasks import make_task
+    from ..world import make_world
+
+    world = make_world(cfg.world, 1, cfg.timing.control_period, arena_rng(cfg.seed, index), cfg.robot_model(),
+                       task=cfg.task)
+    return world, make_task(cfg, 1)
+
+
+def evaluate_in_arena(world, task, candidate, robot) -> float:
+    """One evaluation of ``candidate`` (an :class:`~..adapt.neat.r2r.Candidate` of ``robot``) in
+    the robot's own arena: its fitness (the batch runner and the ROS node call exactly this)."""
+    from ..controllers.neat_network import pack_genome
+    from ..world.planar.neat_controller import neat_controller, pack_rows
+
+    params, state = pack_rows([pack_genome(candidate.genome, robot.learner.neat_config)],
+                              float(world.robot.model.max_speed_units))
+    return float(task.evaluate(world, neat_controller, params, state)[0])
+
+
+def make_robot(cfg: ExperimentConfig, index: int):
+    """Robot ``index``'s :class:`~..adapt.neat.r2r.R2RRobot` (the same in any process)."""
     from ..adapt.neat.r2r import R2RRobot
 
-    gens = generations(cfg)
-    return [R2RRobot(cfg.learning, i, cfg.robots, cfg.task.n_inputs, N_OUTPUTS, seed=cfg.seed, generations=gens,
-                     name=name) for i, name in enumerate(robot_names(cfg))]
+    return R2RRobot(cfg.learning, index, cfg.robots, cfg.task.n_inputs, N_OUTPUTS, seed=cfg.seed,
+                    generations=generations(cfg), name=robot_names(cfg)[index])
+
+
+def make_robots(cfg: ExperimentConfig):
+    return [make_robot(cfg, i) for i in range(cfg.robots)]
 
 
 def run_r2r(cfg: ExperimentConfig, bag_path: Path | None = None, progress: Callable[[int], None] | None = None,
@@ -100,18 +135,12 @@ def run_r2r(cfg: ExperimentConfig, bag_path: Path | None = None, progress: Calla
     metadata message holds ``meta`` (e.g. the design's config_id) plus the run's own facts."""
     from ..adapt.neat.params import config_text
     from ..bags.neat_bag import NeatBagWriter
-    from ..controllers.neat_network import pack_genome
-    from ..world.planar.neat_controller import neat_controller, pack_rows
-    from ..tasks import make_task
-    from ..world import make_world
 
     check_seed001(cfg)
     start = time.perf_counter()
     k = cfg.robots
     robots = make_robots(cfg)
-    task = make_task(cfg, k)
-    world = make_world(cfg.world, k, cfg.timing.control_period, world_rng(cfg.seed), cfg.robot_model(), task=cfg.task)
-    max_speed = float(world.robot.model.max_speed_units)
+    arenas = [make_arena(cfg, i) for i in range(k)]
     max_fitness = float(cfg.task.max_fitness)
     res = R2RRunResult(cfg, bag=bag_path)
     writer = None
@@ -130,26 +159,24 @@ def run_r2r(cfg: ExperimentConfig, bag_path: Path | None = None, progress: Calla
                 cands = [r.next_candidate() for r in robots]
                 if cands[0] is None:
                     break
-                params, state = pack_rows([pack_genome(c.genome, r.learner.neat_config)
-                                           for c, r in zip(cands, robots)], max_speed)
                 neat_time += time.perf_counter() - t0
-                fitness = task.evaluate(world, neat_controller, params, state)
+                fitness = [evaluate_in_arena(w, task, c, r) for (w, task), c, r in zip(arenas, cands, robots)]
                 t0 = time.perf_counter()
-                now = world.time
+                now = arenas[0][0].time
                 for i, r in enumerate(robots):
-                    rec = r.finish_evaluation(float(fitness[i]))
+                    rec = r.finish_evaluation(fitness[i])
                     if keep_records:
                         res.records.append(rec)
                     if writer:
                         writer.write_fitness(rec, evaluation, now, max_fitness, r.rejected_total)
                 evaluation += 1
-                res.robot_steps += k * task.steps
+                res.robot_steps += k * arenas[0][1].steps
                 neat_time += time.perf_counter() - t0
                 if progress:
                     progress(k)
             t0 = time.perf_counter()
             offers = [r.offer() for r in robots]
-            now = world.time
+            now = arenas[0][0].time
             for r in robots:   # Algorithm 1: a random other robot's best replaces the worst if fitter
                 partner = r.choose_partner()
                 if partner is None:
@@ -163,9 +190,10 @@ def run_r2r(cfg: ExperimentConfig, bag_path: Path | None = None, progress: Calla
             for r in robots:
                 r.end_generation()
             neat_time += time.perf_counter() - t0
-        res.sim_seconds = world.time
+        res.sim_seconds = arenas[0][0].time
     finally:
-        world.close()
+        for w, _ in arenas:
+            w.close()
         if writer:
             writer.__exit__(None, None, None)
     res.wall_seconds = time.perf_counter() - start
@@ -173,5 +201,5 @@ def run_r2r(cfg: ExperimentConfig, bag_path: Path | None = None, progress: Calla
     return res
 
 
-__all__ = ["N_OUTPUTS", "R2RRunResult", "check_seed001", "generations", "make_robots", "robot_names", "run_r2r",
-           "total_evaluations"]
+__all__ = ["N_OUTPUTS", "R2RRunResult", "arena_rng", "check_seed001", "evaluate_in_arena", "generations",
+           "make_arena", "make_robot", "make_robots", "robot_names", "run_r2r", "total_evaluations"]

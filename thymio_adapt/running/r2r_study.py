@@ -164,6 +164,14 @@ def select_configurations(spec, design: dict, source: str, ranking_dir: Path | N
 # ------------------------------------------------------------------ expansion
 
 
+def _named(base: ExperimentConfig, cfg: ExperimentConfig, overrides: list[str]) -> ExperimentConfig:
+    """Command-line overrides that make another variant rename it (:mod:`.naming`: results are never
+    filed under the name of the configuration they did not run)."""
+    from .naming import variant_name
+
+    return variant_name(base, cfg, list(overrides)) if overrides else cfg
+
+
 def _run(cfg: ExperimentConfig, rep: int, seed001: dict) -> StudyRun:
     from .r2r_runner import check_seed001, total_evaluations
 
@@ -192,7 +200,8 @@ def expand_r2r(names: list[str], overrides: list[str] | None = None, study_dir: 
         if is_r2r_study_data(data):
             s, r = _expand_study(path, data, overrides, out, reps, baseline)
         elif is_r2r_config_data(data):
-            cfg = config_from_dict(data, overrides, source=str(path))
+            cfg = _named(config_from_dict(data, [], source=str(path)),
+                         config_from_dict(data, overrides, source=str(path)), overrides)
             s, r = cfg.name, _repeat(cfg, reps or cfg.repetitions, {"config_id": None})
         else:
             raise ConfigError(f"{path}: not a seed-001 study or experiment (no design, learning.type is not neat)")
@@ -244,7 +253,9 @@ def _expand_study(path: Path, data: dict, overrides: list[str], out: Path | None
                         "learning": {**(base.get("learning") or {}), "type": "neat", **design[cid]}}
             if "seed" in data:
                 cfg_data["seed"] = data["seed"]
-            cfg = config_from_dict(cfg_data, study_set + overrides, source=f"{source} configuration {cid}, {k} robot(s)")
+            where = f"{source} configuration {cid}, {k} robot(s)"
+            cfg = _named(config_from_dict(cfg_data, study_set, source=where),
+                         config_from_dict(cfg_data, study_set + overrides, source=where), overrides)
             seed001 = {"config_id": cid, "design": design_path.name, "design_sha256": digest, "study": name}
             runs.extend(_repeat(cfg, count, seed001))
     return name, runs

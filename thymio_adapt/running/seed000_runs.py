@@ -157,16 +157,14 @@ def sources_from_table(study_dir: str | Path) -> dict[str, list[list]]:
 
 
 def provenance_from_table(study_dir: str | Path) -> dict[str, Any]:
-    """summary.json's ``provenance`` as analyze() writes it: this process, and per bag (every
-    run in the table, usable or not, as analyze() lists every bag it read) the provenance its
-    bag recorded, here taken from the table."""
-    from thymio_adapt.provenance import provenance
-
+    """summary.json's ``provenance`` as analyze() writes it: per bag (every run in the table,
+    usable or not, as analyze() lists every bag it read) the provenance its bag recorded, here
+    taken from the table."""
     from .results_table import iter_rows
 
     runs = {str(Path(study_dir) / row["bag"]): row["measures"].get(PROVENANCE, {})
             for row in iter_rows(study_dir) if row["bag"]}
-    return {"analysis": provenance(), "runs": runs}
+    return {"runs": runs}
 
 
 def summary_results(path: str | Path) -> bytes:
@@ -186,6 +184,7 @@ def summary_from_table(study_dir: str | Path, out_dir: str | Path | None = None,
     :func:`thymio_adapt.analysis.analyze` writes them from its bags; returns the summary."""
     from thymio_adapt.analysis.load import AnalysisError
     from thymio_adapt.analysis.sources import variant_sources
+    from thymio_adapt.analysis import write_analysis_provenance
     from thymio_adapt.analysis.summary import build_summary, write_summary
 
     per_variant, lifetimes, skipped = metrics_from_table(study_dir)
@@ -212,6 +211,7 @@ def summary_from_table(study_dir: str | Path, out_dir: str | Path | None = None,
         if sources_figure is not None:
             summary["figures"] += [p.name for p in sources_figure]
     write_summary(summary, out)
+    write_analysis_provenance(out)
     return summary
 
 

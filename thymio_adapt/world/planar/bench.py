@@ -76,7 +76,7 @@ def seed000_run_seconds(evaluations: int = 800, python_loop: bool = False) -> fl
     w = PlanarWorld(n, 0.05, np.random.default_rng(0))
     rng = np.random.default_rng(0)
     genomes = np.ones((n, 7), dtype=bool)
-    rp = np.array([300.0, 4500.0])
+    rp = C.obstacle_avoidance_params(300.0, 4500.0)   # seed 000's defaults
     state = np.zeros((n, 1))
     if python_loop:
         from ...config import ExperimentConfig

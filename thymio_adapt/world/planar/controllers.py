@@ -13,7 +13,8 @@ Contract (all ``@njit``):
 
 Shipped here: seed 000's perceptron (:func:`perceptron`, packed by :func:`perceptron_params`, same
 numbers as :class:`thymio_adapt.controller.Controllers`) and its obstacle-avoidance reward (same as
-:class:`thymio_adapt.tasks.obstacle_avoidance.ObstacleAvoidance`), a fixed-wheels controller for
+:class:`thymio_adapt.tasks.obstacle_avoidance.ObstacleAvoidance`, parameters packed by
+:func:`obstacle_avoidance_params`), a fixed-wheels controller for
 tests, :func:`no_reward`, and :func:`sigmoid_outputs_to_wheels` for networks with outputs in [0, 1].
 
 May import numpy, numba and :mod:`.kernel`.
@@ -73,12 +74,28 @@ def fixed_wheels(i, prox, inputs, params, state, out):
     out[1] = params[i, 1]
 
 
+#: divisor of |left − right| in s_rot per ``task.rotation_divisor``, in units of m_max
+ROTATION_DIVISORS = {"max_speed": 1.0, "twice_max_speed": 2.0}
+
+
+def obstacle_avoidance_params(max_speed: float, sensor_max: float,
+                              rotation_divisor: str = "max_speed") -> np.ndarray:
+    """rparams of :func:`obstacle_avoidance_reward`: (s_rot's divisor, sensor_max), the divisor
+    being m_max (``max_speed``, the original code's) or 2·m_max (``twice_max_speed``), as
+    ``task.rotation_divisor`` chooses in :class:`~thymio_adapt.tasks.obstacle_avoidance.ObstacleAvoidance`."""
+    if rotation_divisor not in ROTATION_DIVISORS:
+        raise ValueError(f"rotation_divisor must be one of {sorted(ROTATION_DIVISORS)}, "
+                         f"not {rotation_divisor!r}")
+    return np.array([ROTATION_DIVISORS[rotation_divisor] * max_speed, sensor_max], dtype=np.float64)
+
+
 @njit(cache=True)
 def obstacle_avoidance_reward(i, cmd, prox, inputs, ev, rparams):
-    """s_trans·(1 − s_rot)·(1 − v_sens), rparams = (m_max, sensor_max) (seed 000)."""
+    """s_trans·(1 − s_rot)·(1 − v_sens), s_rot = |left − right| / rparams[0] clipped to 1,
+    v_sens = max raw / rparams[1] in [0, 1]; rparams from :func:`obstacle_avoidance_params` (seed 000)."""
     left = cmd[i, 0]
     right = cmd[i, 1]
-    s_rot = abs(left - right) / (2.0 * rparams[0])
+    s_rot = min(abs(left - right) / rparams[0], 1.0)
     vmax = 0.0
     for j in range(prox.shape[1]):
         if prox[i, j] > vmax:
