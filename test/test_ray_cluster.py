@@ -34,9 +34,10 @@ def pool_reference(out, **size) -> bytes:
 @pytest.fixture(scope="module")
 def session(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("cluster")
+    # the second study's worker node is killed as soon as it is running one of the runs
     spec = {"root": str(tmp / "netns"), "nodes": 2, "drivers": [
         {"argv": study_cli(tmp / "ray", **SMALL)},
-        {"argv": study_cli(tmp / "killed", **KILLED), "watch": str(tmp / "killed"), "kill_worker_after_rows": 2}]}
+        {"argv": study_cli(tmp / "killed", **KILLED), "watch": str(tmp / "killed"), "kill_worker_after_rows": 0}]}
     report = run_in_private_netns(spec, tmp)
     return {"tmp": tmp, "report": report,
             "expected": {"ray": pool_reference(tmp / "pool_small", **SMALL),

@@ -43,6 +43,9 @@ def test_local_ray_listens_on_loopback_only_and_leaves_nothing(tmp_path):
     assert (tmp_path / "s" / "summary.json").is_file()
 
 
+# Ray 2.61's core worker can abort on SIGINT with an internal check failure ('Tried to complete
+# task that was not pending', task_manager.cc) -- a Ray race, not ours: one rerun.
+@pytest.mark.flaky(reruns=1, reruns_delay=2)
 def test_sigint_then_resume_on_local_ray(tmp_path):
     _, env = private_env(tmp_path)
     ref = driver(tmp_path / "ref", env=env, reps=3, evaluations=10)

@@ -1,10 +1,12 @@
-"""Seed-001 engine node ``r2r``: one robot's robot-to-robot NEAT learner (Algorithm 1) on ROS topics.
+"""
+Seed-001 engine node ``r2r``: one robot's robot-to-robot NEAT learner (Algorithm 1).
 
 The node holds the robot's own arena -- robots never meet in seed 001, so its one-robot planar
 world lives in this process (:func:`~thymio_adapt.running.r2r_runner.make_arena`, drawing from the
 stream keyed by (seed, robot index)) -- and drives :class:`~thymio_adapt.adapt.neat.r2r.R2RRobot`
-through the very calls of the batch runner (:func:`~thymio_adapt.running.r2r_runner.evaluate_in_arena`),
-so the same seed gives the same fitness sequence, record by record:
+through the very calls of the batch runner
+(:func:`~thymio_adapt.running.r2r_runner.evaluate_in_arena`), so the same seed gives the same
+fitness sequence, record by record:
 
 - every evaluation: a ``fitness`` record (``NeatFitnessRecord``, reliable, transient-local);
 - every generation end: its best own individual as an *offer* on ``/swarm/neat_genome``
@@ -41,10 +43,12 @@ GENOME_TOPIC = "/swarm/neat_genome"
 
 
 class OfferInbox:
-    """Offers received by one robot, screened on arrival (ROS-free: plain dicts in, verdicts out).
+    """
+    Offers received by one robot, screened on arrival (ROS-free: plain dicts in, verdicts out).
 
     ``robot``: the :class:`~thymio_adapt.adapt.neat.r2r.R2RRobot`; ``roster``: every robot's name.
-    Rejects go to ``robot.rejected`` by reason (the count the fitness records carry)."""
+    Rejects go to ``robot.rejected`` by reason (the count the fitness records carry).
+    """
 
     def __init__(self, robot, roster, generations: int):
         self.robot = robot
@@ -57,20 +61,27 @@ class OfferInbox:
         self.own[int(generation)] = (genome, float(fitness))
 
     def offer(self, sender: str, generation: int, genome: dict, fitness: float) -> str:
-        """Screen one received offer: "accepted" (kept), "echo" (this robot's own, skipped),
-        "duplicate" (one was kept already), "stale" (an old generation) or the reject reason."""
+        """
+        Screen one received offer; return the verdict.
+
+        "accepted" (kept), "echo" (this robot's own, skipped), "duplicate" (one was kept
+        already), "stale" (an old generation) or the reject reason (counted).
+        """
         sender, generation, fitness = str(sender), int(generation), float(fitness)
         if sender == self.robot.name and self.own.get(generation) == (genome, fitness):
             return "echo"
         reason = None
-        if sender != self.robot.name and sender not in self.roster:
+        if sender == self.robot.name:      # not what it sent: a forgery
+            reason = "own_message"
+        elif sender not in self.roster:
             reason = "unknown_sender"
         elif not 0 <= generation < self.generations:
             reason = "bad_generation"
         else:
             try:
-                validate_genome_dict(genome, num_inputs=self.robot.num_inputs, num_outputs=self.robot.num_outputs,
-                                     sender=sender, self_id=self.robot.name, fitness=fitness)
+                validate_genome_dict(genome, num_inputs=self.robot.num_inputs,
+                                     num_outputs=self.robot.num_outputs, sender=sender,
+                                     self_id=self.robot.name, fitness=fitness)
             except GenomeRejected as exc:
                 reason = exc.reason
         if reason is not None:
@@ -85,7 +96,7 @@ class OfferInbox:
         return "accepted"
 
     def take(self, sender: str, generation: int) -> tuple[dict, float] | None:
-        """The kept offer of ``sender`` for ``generation`` (removed), older ones dropped."""
+        """Return (and remove) the kept offer of ``sender`` for ``generation``; drop older ones."""
         got = self.offers.pop((sender, int(generation)), None)
         if got is not None:
             for key in [k for k in self.offers if k[1] < generation]:
@@ -103,8 +114,12 @@ def _genome_qos():
 
 
 def experiment_from_node(node):
-    """The run's configuration from parameter ``experiment``: the resolved experiment YAML file
-    the launcher wrote (seed-001 sections do not all map onto typed ROS parameters)."""
+    """
+    Read the run's configuration from parameter ``experiment``.
+
+    That is the resolved experiment YAML file the launcher wrote (seed-001 sections do not all
+    map onto typed ROS parameters).
+    """
     import yaml
 
     from ..config import ConfigError, config_from_dict
@@ -116,20 +131,21 @@ def experiment_from_node(node):
     try:
         text = open(path, encoding="utf-8").read()
     except OSError as exc:
-        raise ConfigError(f"parameter experiment: cannot read {path} ({exc.strerror or exc})") from None
+        raise ConfigError(f"parameter experiment: cannot read {path} "
+                          f"({exc.strerror or exc})") from None
     return config_from_dict(yaml.safe_load(text) or {}, source=path)
 
 
 def make_node_class():
-    """The node class (built lazily: this module's :class:`OfferInbox` imports without rclpy)."""
+    """Build the node class (lazily: this module's :class:`OfferInbox` imports without rclpy)."""
     from rclpy.node import Node
     from thymio_adapt_msgs.msg import NeatFitnessRecord, NeatGenome
 
     from ..adapt.neat.r2r import ExchangeRecord
     from ..bags.convert import seconds_to_ns
     from ..bags.neat_bag import fitness_fields, genome_dict_from_msg, genome_fields
-    from ..running.r2r_runner import check_seed001, evaluate_in_arena, generations, make_arena, make_robot, \
-        robot_names
+    from ..running.r2r_runner import (check_seed001, evaluate_in_arena, generations, make_arena,
+                                      make_robot, robot_names)
     from . import topics
     from .control import RunControl
     from .params import declare
@@ -143,7 +159,8 @@ def make_node_class():
     class R2RNode(Node):
         def __init__(self, **kwargs):
             super().__init__("r2r", **kwargs)
-            self.index = int(declare(self, "robot_index", 0, "index of this robot (keys its random streams)"))
+            self.index = int(declare(self, "robot_index", 0,
+                                     "index of this robot (keys its random streams)"))
             self.wait_for_start = bool(declare(self, "wait_for_start", True,
                                                "stay idle until the supervisor's start command"))
             self.cfg = cfg = experiment_from_node(self)
@@ -164,15 +181,35 @@ def make_node_class():
             self.started = not self.wait_for_start
             self.stopped = False
             self.errors = 0
-            self.fitness_pub = self.create_publisher(NeatFitnessRecord, topics.FITNESS, topics.FITNESS_QOS)
+            self.fitness_pub = self.create_publisher(NeatFitnessRecord, topics.FITNESS,
+                                                     topics.FITNESS_QOS)
             self.genome_pub = self.create_publisher(NeatGenome, GENOME_TOPIC, _genome_qos())
             self.create_subscription(NeatGenome, GENOME_TOPIC, self._on_genome, _genome_qos())
             self.control = RunControl(self, on_start=self._on_start, on_stop=self._on_stop)
             self._genome_from_msg = genome_dict_from_msg
             self._fields = (fitness_fields, genome_fields)
             self._types = (NeatFitnessRecord, NeatGenome, ExchangeRecord)
-            self.get_logger().info(f"{self.name}: r2r ready, {self.robot.generations} generations of "
-                                   f"{self.robot.pop_size}")
+            self._warm_up(evaluate_in_arena, make_arena)
+            self.get_logger().info(f"{self.name}: r2r ready, {self.robot.generations} "
+                                   f"generations of {self.robot.pop_size}")
+
+        def _warm_up(self, evaluate, make) -> None:
+            """
+            Compile (or load) the closed-loop kernels on a throwaway arena.
+
+            The robot's own arena then never sees a failed call: numba's cache-index save can
+            raise ReferenceError after the compiled code is in memory (seen with several robot
+            processes after a kernel source change); a second call then just runs.
+            """
+            world, task = make(self.cfg, self.index)
+            for attempt in range(3):
+                try:
+                    evaluate(world, task, self.robot.next_candidate(), self.robot)
+                    return
+                except ReferenceError as exc:
+                    self.get_logger().warning(f"numba cache not saved ({exc}); compiled code "
+                                              "kept in memory")
+            raise RuntimeError("the compiled kernels fail to run")
 
         # -- commands ------------------------------------------------------------------------
         def _on_start(self, _detail) -> None:
@@ -184,7 +221,7 @@ def make_node_class():
         # -- received offers ---------------------------------------------------------------------
         def _on_genome(self, msg) -> None:
             try:
-                if msg.receiver:          # an outcome record (what the supervisor keeps), not an offer
+                if msg.receiver:   # an outcome record (what the supervisor keeps), not an offer
                     return
                 try:
                     d = self._genome_from_msg(msg)
@@ -197,12 +234,14 @@ def make_node_class():
                     self._log_reject(msg.sender, verdict)
             except Exception as exc:  # never raised through the executor
                 self.errors += 1
-                self.get_logger().error(f"unexpected error #{self.errors} on a genome: {type(exc).__name__}: "
-                                        f"{str(exc)[:300]}", throttle_duration_sec=2.0)
+                self.get_logger().error(f"unexpected error #{self.errors} on a genome: "
+                                        f"{type(exc).__name__}: {str(exc)[:300]}",
+                                        throttle_duration_sec=2.0)
 
         def _log_reject(self, sender, reason) -> None:
             self.get_logger().warning(f"rejected genome from {str(sender)[:64]!r}: {reason} "
-                                      f"({self.robot.rejected_total} rejected so far)", throttle_duration_sec=1.0)
+                                      f"({self.robot.rejected_total} rejected so far)",
+                                      throttle_duration_sec=1.0)
 
         # -- the learner ----------------------------------------------------------------------
         @property
@@ -210,8 +249,12 @@ def make_node_class():
             return self.robot.done
 
         def work(self) -> bool:
-            """One event of Algorithm 1 (an evaluation, or a step of the exchange); False when
-            there is nothing to do now (not started, waiting for the partner's offer, done)."""
+            """
+            Do one event of Algorithm 1 (an evaluation, or a step of the exchange).
+
+            Return False when there is nothing to do now (not started, waiting for the
+            partner's offer, done).
+            """
             r = self.robot
             if not self.started or r.done:
                 return False
@@ -228,7 +271,8 @@ def make_node_class():
             if self.offered_generation != g:   # Algorithm 1: own best on offer, a partner drawn
                 genome, fit = r.offer_dict()
                 self.inbox.sent(g, genome, fit)
-                self._publish_exchange(self._types[2](g, "", self.name, fit, math.nan, False, genome))
+                offer = self._types[2](g, "", self.name, fit, math.nan, False, genome)
+                self._publish_exchange(offer)
                 self.offered_generation = g
                 self.partner = r.choose_partner()
             if self.partner is not None:
@@ -241,8 +285,8 @@ def make_node_class():
             r.end_generation()
             if r.done:
                 self.get_logger().info(f"{self.name}: all {self.evaluation} evaluations done; "
-                                       f"{r.accepted_total} genomes adopted, {r.rejected_total} rejected "
-                                       f"{dict(r.rejected)}")
+                                       f"{r.accepted_total} genomes adopted, "
+                                       f"{r.rejected_total} rejected {dict(r.rejected)}")
             return True
 
         def _publish_exchange(self, ex) -> None:
@@ -280,13 +324,16 @@ def main(args=None) -> int:
             executor.spin_once(timeout_sec=0.0 if busy else 0.05)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except Exception as exc:  # the learner failed: say why, exit non-zero
+    except Exception as exc:  # the learner failed: say why (and where, in the log), exit non-zero
+        import traceback
+
+        traceback.print_exc(file=sys.stderr)
         print(f"r2r: {node.name} failed: {type(exc).__name__}: {str(exc)[:500]}", file=sys.stderr)
         code = 1
     finally:
         r = node.robot
-        print(f"r2r: {node.name} rejected {r.rejected_total} {dict(sorted(r.rejected.items()))}", file=sys.stderr,
-              flush=True)
+        print(f"r2r: {node.name} rejected {r.rejected_total} {dict(sorted(r.rejected.items()))}",
+              file=sys.stderr, flush=True)
         node.destroy_node()
         rclpy.try_shutdown()
     return code

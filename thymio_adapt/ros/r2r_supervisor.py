@@ -1,4 +1,5 @@
-"""Seed-001 supervisor node: starts a robot-to-robot NEAT run, records its bag, ends it.
+"""
+Seed-001 supervisor node: starts a robot-to-robot NEAT run, records its bag, ends it.
 
 - Publishes the roster (``/experiment/roster``, latched) and, once every robot's ``r2r`` node is
   in the graph (and ``start_delay`` s later), the start command with the run's id.
@@ -48,28 +49,34 @@ EXIT_FAILED = 3
 
 
 def run_meta(cfg) -> dict:
-    """The ``/experiment/seed001`` facts of a run (what the batch runner writes)."""
+    """Return the ``/experiment/seed001`` facts of a run (what the batch runner writes)."""
     from ..adapt.neat.params import config_text, robot_population_size
     from ..running.r2r_runner import N_OUTPUTS, generations, robot_names, total_evaluations
 
     pop = robot_population_size(cfg.learning, cfg.robots)
     return dict(robots=cfg.robots, generations=generations(cfg), population_per_robot=pop,
                 total_evaluations=total_evaluations(cfg), robot_names=robot_names(cfg),
-                neat_ini=config_text(cfg.learning, cfg.task.n_inputs, N_OUTPUTS, pop), source="ros_graph")
+                neat_ini=config_text(cfg.learning, cfg.task.n_inputs, N_OUTPUTS, pop),
+                source="ros_graph")
 
 
 class R2RSupervisor(Node):
     def __init__(self, **kwargs):
         super().__init__("supervisor", **kwargs)
-        self.bag_path = Path(declare(self, "bag", "swarm_bag", "directory of the bag to record (must not exist)"))
-        self.lost_after = float(declare(self, "lost_after", 3.0, "wall seconds a robot's r2r node may be missing "
-                                        "from the graph before the run fails"))
-        self.start_timeout = float(declare(self, "start_timeout", 120.0, "wall seconds to wait for every robot"))
-        self.start_delay = float(declare(self, "start_delay", 0.0, "wall seconds between every robot being "
-                                         "present and the start command"))
-        self.deadline = float(declare(self, "deadline", 0.0, "wall seconds after which the run fails (0: none)"))
-        self.flush_period = float(declare(self, "flush_period", 1.0, "wall seconds between bag flushes"))
-        run_id = str(declare(self, "run_id", "", "the run's id (token on start/stop; empty: a new one)"))
+        self.bag_path = Path(declare(self, "bag", "swarm_bag",
+                                     "directory of the bag to record (must not exist)"))
+        self.lost_after = float(declare(self, "lost_after", 3.0, "wall seconds a robot's r2r node "
+                                        "may be missing from the graph before the run fails"))
+        self.start_timeout = float(declare(self, "start_timeout", 120.0,
+                                           "wall seconds to wait for every robot"))
+        self.start_delay = float(declare(self, "start_delay", 0.0, "wall seconds between every "
+                                         "robot being present and the start command"))
+        self.deadline = float(declare(self, "deadline", 0.0,
+                                      "wall seconds after which the run fails (0: none)"))
+        self.flush_period = float(declare(self, "flush_period", 1.0,
+                                          "wall seconds between bag flushes"))
+        run_id = str(declare(self, "run_id", "",
+                             "the run's id (token on start/stop; empty: a new one)"))
         self.cfg = cfg = experiment_from_node(self)
         from ..running.r2r_runner import check_seed001, generations, robot_names
 
@@ -80,7 +87,8 @@ class R2RSupervisor(Node):
         self.per_robot = meta["total_evaluations"] // cfg.robots
         self.outcomes_per_robot = generations(cfg) if cfg.robots > 1 else 0
         self.total = meta["total_evaluations"]
-        self.writer = NeatBagWriter(self.bag_path, cfg.model_copy(update={"repetitions": 1}).to_yaml(), meta)
+        one_run = cfg.model_copy(update={"repetitions": 1}).to_yaml()   # the bag re-runs alone
+        self.writer = NeatBagWriter(self.bag_path, one_run, meta)
         self.writer.__enter__()
         self.counts = {r: 0 for r in self.robots}
         self.outcomes = {r: 0 for r in self.robots}
@@ -94,25 +102,29 @@ class R2RSupervisor(Node):
         self.created = self.last_flush = time.monotonic()
         self.start_pub = self.create_publisher(String, topics.START, topics.LATCHED_QOS)
         self.stop_pub = self.create_publisher(String, topics.STOP, topics.LATCHED_QOS)
-        roster = Roster(tuple(self.robots), int(self.per_robot), float(cfg.task.max_fitness), self.run_id,
-                        cfg.name, int(cfg.seed))
-        self.create_publisher(String, ROSTER_TOPIC, topics.LATCHED_QOS).publish(String(data=roster.to_json()))
+        roster = Roster(tuple(self.robots), int(self.per_robot), float(cfg.task.max_fitness),
+                        self.run_id, cfg.name, int(cfg.seed))
+        self.roster_pub = self.create_publisher(String, ROSTER_TOPIC, topics.LATCHED_QOS)
+        self.roster_pub.publish(String(data=roster.to_json()))
         for r in self.robots:
             topic = topics.robot_topic(r, topics.FITNESS)
             self.create_subscription(NeatFitnessRecord, topic, lambda b, r=r, t=topic: self._guard(
                 self._on_fitness, r, t, b), topics.FITNESS_QOS, raw=True)
-        self.create_subscription(NeatGenome, GENOME_TOPIC, lambda b: self._guard(self._on_genome, b),
-                                 _genome_qos(), raw=True)
+        self.create_subscription(NeatGenome, GENOME_TOPIC,
+                                 lambda b: self._guard(self._on_genome, b), _genome_qos(),
+                                 raw=True)
         self.create_timer(0.1, lambda: self._guard(self._check), clock=topics.wall_clock())
-        self.get_logger().info(f"recording to {self.bag_path}; waiting for {len(self.robots)} r2r nodes")
+        self.get_logger().info(f"recording to {self.bag_path}; waiting for {len(self.robots)} "
+                               "r2r nodes")
 
     def _guard(self, fn, *args) -> None:
         try:
             fn(*args)
         except Exception as exc:  # counted and logged, never raised through the executor
             self.errors += 1
-            self.get_logger().error(f"unexpected error #{self.errors} in {fn.__name__}: {type(exc).__name__}: "
-                                    f"{str(exc)[:300]}", throttle_duration_sec=2.0)
+            self.get_logger().error(f"unexpected error #{self.errors} in {fn.__name__}: "
+                                    f"{type(exc).__name__}: {str(exc)[:300]}",
+                                    throttle_duration_sec=2.0)
 
     def _refuse(self, what: str) -> None:
         self.refused += 1
@@ -120,7 +132,8 @@ class R2RSupervisor(Node):
 
     def _write(self, topic: str, msgtype: str, raw: bytes, stamp) -> bool:
         try:
-            self.writer.recorder.write_raw(topic, msgtype, raw, stamp.sec * 1_000_000_000 + stamp.nanosec)
+            t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+            self.writer.recorder.write_raw(topic, msgtype, raw, t_ns)
         except OSError as exc:
             self.fail(f"cannot write the bag {self.bag_path} ({exc.strerror or exc})")
             return False
@@ -146,8 +159,10 @@ class R2RSupervisor(Node):
         msg = deserialize_message(raw, NeatGenome)
         if not msg.receiver:        # an offer: traffic between robots
             return
-        if msg.receiver not in self.counts or msg.sender not in self.counts or msg.sender == msg.receiver:
-            self._refuse(f"exchange {msg.sender[:64]!r} -> {msg.receiver[:64]!r}: not robots of this run")
+        if (msg.receiver not in self.counts or msg.sender not in self.counts
+                or msg.sender == msg.receiver):
+            self._refuse(f"exchange {msg.sender[:64]!r} -> {msg.receiver[:64]!r}: "
+                         "not robots of this run")
             return
         if self._write(GENOME_TOPIC, GENOME_TYPE, raw, msg.stamp):
             self.outcomes[msg.receiver] += 1
@@ -168,7 +183,8 @@ class R2RSupervisor(Node):
         if self.deadline > 0 and now - self.created > self.deadline:
             self.fail(f"deadline of {self.deadline:g} s reached")
             return
-        present = {ns.strip("/") for name, ns in self.get_node_names_and_namespaces() if name == "r2r"}
+        present = {ns.strip("/") for name, ns in self.get_node_names_and_namespaces()
+                   if name == "r2r"}
         if not self.started:
             if all(r in present for r in self.robots):
                 self.present_at = self.present_at or now
@@ -187,7 +203,8 @@ class R2RSupervisor(Node):
             if r in present:
                 self.missing_since.pop(r, None)
             elif now - self.missing_since.setdefault(r, now) > self.lost_after:
-                self.fail(f"{r}'s r2r node left the graph after {self.counts[r]} of {self.per_robot} evaluations")
+                self.fail(f"{r}'s r2r node left the graph after {self.counts[r]} of "
+                          f"{self.per_robot} evaluations")
                 return
 
     def fail(self, reason: str) -> None:
@@ -202,17 +219,19 @@ class R2RSupervisor(Node):
             return
         self.finished = True
         try:
-            self.stop_pub.publish(String(data=control_message("stop", self.run_id, self.failure or "done")))
+            stop = control_message("stop", self.run_id, self.failure or "done")
+            self.stop_pub.publish(String(data=stop))
         except Exception as exc:  # context already shut down
             self.get_logger().debug(f"stop command not sent: {exc}")
         try:
             self.writer.__exit__(None, None, None)
         except OSError as exc:
             self.writer.recorder.abort()
-            self.failure = self.failure or f"cannot finish the bag {self.bag_path} ({exc.strerror or exc})"
+            self.failure = self.failure or (f"cannot finish the bag {self.bag_path} "
+                                            f"({exc.strerror or exc})")
         self.get_logger().info(f"experiment over: {sum(self.counts.values())} evaluations and "
-                               f"{sum(self.outcomes.values())} exchanges recorded, {self.refused} refused; "
-                               f"bag {self.bag_path}")
+                               f"{sum(self.outcomes.values())} exchanges recorded, "
+                               f"{self.refused} refused; bag {self.bag_path}")
         print(f"RESULT {'failed ' + self.failure if self.failure else 'ok'}", flush=True)
 
 

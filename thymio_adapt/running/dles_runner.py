@@ -11,6 +11,10 @@ checkpoint loses nothing: the journal is cut back to the committed generation). 
 the bag moves to its place and the work folder goes. Records, and so the bag, are the same
 whether the run was interrupted or not, and whatever the number of worker processes.
 
+A study runs its repetitions through :func:`~.execute.execute_study` (:mod:`.dles_study`): there
+the bag is written into the study's staging folder while the work folder stays next to the bag's
+final place (``DlesRunSpec.work_dir``), so a rerun, or Ray's retry of a lost task, continues it.
+
 May import everything but ``ros``.
 """
 
@@ -19,7 +23,6 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -265,24 +268,5 @@ def run_dles_experiment(spec: DlesRunSpec, workers: int = 1, progress: Callable[
                          time.perf_counter() - start)
 
 
-def run_dles_many(specs: list[DlesRunSpec], workers: int = 1, show_progress: bool = True, *,
-                  evaluator: str | None = None, fresh: bool = False) -> list[DlesRunResult]:
-    """Run the repetitions one after the other (each with ``workers`` evaluation processes),
-    under one progress bar over all evaluations."""
-    from tqdm import tqdm
-
-    total = sum(s.evaluations for s in specs)
-    bar = tqdm(total=total, unit="eval", disable=not show_progress, dynamic_ncols=True,
-               desc=f"{len(specs)} run(s)", file=sys.stderr)
-    out = []
-    try:
-        for s in specs:
-            bar.set_postfix_str(f"{s.experiment.name} seed {s.experiment.seed}")
-            out.append(run_dles_experiment(s, workers, bar.update, evaluator=evaluator, fresh=fresh))
-    finally:
-        bar.close()
-    return out
-
-
 __all__ = ["DlesRunResult", "DlesRunSpec", "dles_repetitions", "expand_dles", "is_dles_target",
-           "run_dles_experiment", "run_dles_many"]
+           "run_dles_experiment"]

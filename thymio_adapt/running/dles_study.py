@@ -1,24 +1,24 @@
-"""Seed 002's (DLES) plug-in for :func:`~.execute.execute_study`: its runs, its run function,
-and the preparation of a study directory.
+"""
+Seed 002's (DLES) plug-in for :func:`~.execute.execute_study`.
 
 - :func:`study_runs` turns :class:`~.dles_runner.DlesRunSpec` repetitions into
   :class:`~.manifest.StudyRun` items (run id = bag path relative to the study directory, e.g.
-  ``seed002_quick_lamarckian/rep01_seed2``; a bag is finished when it holds every evaluation and
-  every generation's best);
+  ``seed002_quick_lamarckian/rep01_seed2``; a bag is finished when it holds every evaluation
+  and every generation's best);
 - :func:`run_seed002` is the picklable unit of work (one repetition of one variant): it runs
   :func:`~.dles_runner.run_dles_experiment` with ``workers`` local evaluation processes (1 on
-  Ray; records do not depend on it) and keeps the run's work folder (checkpoint and journal)
+  Ray; the records do not depend on it) and keeps the run's work folder (checkpoint, journal)
   next to the bag's final place, so an interrupted attempt continues from its last finished
   generation; it returns the analysis' own per-run measures
   (:func:`~thymio_adapt.analysis.dles_analysis.run_measures` of the bag just written);
 - :func:`prepare_study_dir` checks a study directory before anything runs: another
-  configuration (manifest, finished bag or work folder) is refused unless ``fresh``, and finished
-  bags of an older directory without a results table are adopted (no run is redone).
+  configuration (manifest, finished bag or work folder) is refused unless ``fresh``, and the
+  finished bags of a folder made before studies had a results table are adopted (not rerun).
 
 The summary is :func:`~thymio_adapt.analysis.dles_analysis.analyze_dles` of the study's bags,
-i.e. exactly what ``thymio-adapt analyze`` of the same bags writes.
+exactly what ``thymio-adapt analyze`` of the same bags writes.
 
-May import the seed-002 config, runner, bags and analysis, and :mod:`.manifest` /
+May import the seed-002 config, runner, bags and analysis, :mod:`.manifest` and
 :mod:`.results_table`.
 """
 
@@ -37,27 +37,34 @@ FRESH_HINT = "rerun with --fresh to start it anew, or use another --out"
 
 
 def study_runs(specs: list, study_dir: str | Path) -> list[StudyRun]:
-    """StudyRun items of the repetitions ``specs`` (their bags below ``study_dir``)."""
+    """Return the StudyRun items of the repetitions ``specs`` (bags below ``study_dir``)."""
     study_dir = Path(study_dir)
     out = []
     for spec in specs:
         exp = spec.experiment
         bag = Path(spec.bag).relative_to(study_dir).as_posix()
-        out.append(StudyRun(run_id=bag, variant=exp.name, seed=int(exp.seed), config={"experiment": exp.to_dict()},
-                            bag=bag, expected_records={EVALUATION_TOPIC: spec.evaluations,
-                                                       BEST_TOPIC: exp.dles.budget.outer_generations}))
+        expected = {EVALUATION_TOPIC: spec.evaluations,
+                    BEST_TOPIC: exp.dles.budget.outer_generations}
+        out.append(StudyRun(run_id=bag, variant=exp.name, seed=int(exp.seed),
+                            config={"experiment": exp.to_dict()}, bag=bag,
+                            expected_records=expected))
     return out
 
 
 def experiment_of(run: StudyRun):
+    """Return the DlesExperiment a run holds."""
     from ..adapt.dles_experiment import DlesExperiment
 
     return DlesExperiment.model_validate(run.config["experiment"])
 
 
 def work_dir_of(run: StudyRun, bag: Path) -> Path:
-    """Where the run keeps its checkpoint and journal: next to the bag's final place when ``bag``
-    is in the study's staging folder (a worker that sees the study directory), else next to ``bag``."""
+    """
+    Return where the run keeps its checkpoint and journal.
+
+    Next to the bag's final place when ``bag`` is in the study's staging folder (a worker that
+    sees the study directory: the next attempt finds it there), else next to ``bag``.
+    """
     bag = Path(bag)
     if bag.parent.parent.name == STAGING and run.bag is not None:
         final = bag.parent.parent.parent / run.bag
@@ -66,40 +73,45 @@ def work_dir_of(run: StudyRun, bag: Path) -> Path:
 
 
 def measures_of_bag(bag: Path) -> dict[str, Any]:
-    """The per-run measures the analysis computes of one bag, as plain data for the results table."""
+    """Return the per-run measures the analysis computes of one bag, as plain data."""
     from ..analysis.dles_analysis import run_measures
     from ..analysis.dles_load import read_dles_run
 
     run = read_dles_run(bag)
     m = run_measures(run)
-    dles = run.dles
     return {
-        "variant": run.name, "arena": dles.get("arena"), "dles_variant": dles.get("variant"), "seed": m.seed,
+        "variant": run.name, "arena": run.dles.get("arena"),
+        "dles_variant": run.dles.get("variant"), "seed": m.seed,
         "final_best_fitness": m.best[-1], "best_overall_fitness": max(m.best),
         "best_fitness": m.best, "mean_fitness": m.mean, "diversity": m.diversity,
-        "overwritten": m.overwritten, "inner_best": m.inner_best, "inner_best_max": m.inner_best_max,
-        "reasons": dict(sorted(m.reasons.items())), "evaluations": m.evaluations, "target_reached": m.reached,
+        "overwritten": m.overwritten, "inner_best": m.inner_best,
+        "inner_best_max": m.inner_best_max, "reasons": dict(sorted(m.reasons.items())),
+        "evaluations": m.evaluations, "target_reached": m.reached,
     }
 
 
 def run_seed002(run: StudyRun, bag: Path | None, workers: int = 1, evaluator: str | None = None,
                 progress: bool = False) -> dict[str, Any]:
-    """One seed-002 repetition (in whatever process or Ray node executes it); bind ``workers``
-    (evaluation processes of a generation) with functools.partial."""
+    """
+    Run one seed-002 repetition (in whatever process or Ray node executes it).
+
+    Bind ``workers`` (evaluation processes of a generation) with functools.partial;
+    ``progress`` shows a bar over the run's evaluations (when it runs in the driver).
+    """
     from .dles_runner import DlesRunSpec, run_dles_experiment
 
     if bag is None:
         raise ValueError(f"run {run.run_id}: a seed-002 run needs a bag path")
-    exp = experiment_of(run)
-    spec = DlesRunSpec(exp, Path(bag), work_dir=work_dir_of(run, Path(bag)))
+    spec = DlesRunSpec(experiment_of(run), Path(bag), work_dir=work_dir_of(run, Path(bag)))
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=spec.evaluations, unit="eval", position=1, leave=False, dynamic_ncols=True,
-                   desc=run.run_id)
+        bar = tqdm(total=spec.evaluations, unit="eval", position=1, leave=False,
+                   dynamic_ncols=True, desc=run.run_id)
     try:
-        res = run_dles_experiment(spec, workers, bar.update if bar is not None else None, evaluator=evaluator)
+        res = run_dles_experiment(spec, workers, bar.update if bar is not None else None,
+                                  evaluator=evaluator)
     finally:
         if bar is not None:
             bar.close()
@@ -112,20 +124,25 @@ def run_seed002(run: StudyRun, bag: Path | None, workers: int = 1, evaluator: st
 
 
 def _adopt(study_dir: Path, study: str, run: StudyRun) -> None:
-    """A finished bag of this configuration from before the study had a results table: its row."""
+    """Put the results row of a finished bag made before the study had a table."""
     from .results_table import ResultsTable, RunRow
 
     now = datetime.now(timezone.utc).isoformat(timespec="seconds")
-    ResultsTable(study_dir).put(RunRow(run.run_id, study, run.variant, run.config_id, run.config_hash, run.seed,
-                                       run.bag, 0.0, None, socket.gethostname(), finished_at=now,
-                                       config=run.config, measures=measures_of_bag(study_dir / run.bag)))
+    row = RunRow(run.run_id, study, run.variant, run.config_id, run.config_hash, run.seed,
+                 run.bag, 0.0, None, socket.gethostname(), finished_at=now, config=run.config,
+                 measures=measures_of_bag(study_dir / run.bag))
+    ResultsTable(study_dir).put(row)
 
 
-def prepare_study_dir(study_dir: str | Path, study: str, runs: list[StudyRun], fresh: bool = False) -> int:
-    """Refuse (ConfigError naming ``--fresh``) a study directory holding another configuration's
-    manifest, finished bag or unfinished work; with ``fresh`` remove them (and every finished bag
-    of ``runs``) instead. Without a manifest, finished bags of this configuration are adopted
-    (a results row each). Returns the number adopted."""
+def prepare_study_dir(study_dir: str | Path, study: str, runs: list[StudyRun],
+                      fresh: bool = False) -> int:
+    """
+    Check a study directory before anything runs; return the number of bags adopted.
+
+    Another configuration's manifest, finished bag or unfinished work is refused (ConfigError
+    naming ``--fresh``); with ``fresh`` they, and every finished bag of ``runs``, are removed
+    instead. Without a manifest, finished bags of this configuration get their results row.
+    """
     from ..bags.dles_bag import bag_config_yaml
     from .dles_runner import CONFIG_FILE
     from .manifest import bag_finished
@@ -156,10 +173,12 @@ def prepare_study_dir(study_dir: str | Path, study: str, runs: list[StudyRun], f
         if work.exists():
             old = (work / CONFIG_FILE).read_text() if (work / CONFIG_FILE).exists() else None
             if old != yaml_text:
-                raise ConfigError(f"{work}: an unfinished run of another configuration is there; {FRESH_HINT}")
+                raise ConfigError(f"{work}: an unfinished run of another configuration is "
+                                  f"there; {FRESH_HINT}")
         if final.exists():
             if bag_config_yaml(final) != yaml_text:
-                raise ConfigError(f"{final}: a finished run of another configuration is there; {FRESH_HINT}")
+                raise ConfigError(f"{final}: a finished run of another configuration is there; "
+                                  f"{FRESH_HINT}")
             if manifest is None and bag_finished(final, run.expected_records)[0]:
                 adopt.append(run)
     if adopt:
@@ -170,4 +189,5 @@ def prepare_study_dir(study_dir: str | Path, study: str, runs: list[StudyRun], f
     return len(adopt)
 
 
-__all__ = ["measures_of_bag", "prepare_study_dir", "run_seed002", "study_runs", "work_dir_of"]
+__all__ = ["experiment_of", "measures_of_bag", "prepare_study_dir", "run_seed002", "study_runs",
+           "work_dir_of"]

@@ -83,7 +83,7 @@ class R2RRunResult:
     wall_seconds: float = 0.0
     sim_seconds: float = 0.0
     robot_steps: int = 0
-    neat_seconds: float = 0.0                        # NEAT and network packing (not the world)
+    neat_seconds: float = 0.0                        # NEAT (not the world, nor network packing)
 
     @property
     def robot_steps_per_second(self) -> float:

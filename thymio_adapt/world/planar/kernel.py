@@ -659,7 +659,10 @@ def step_n(n_steps, poses, prev, cmd, mp, wp, fp, sens, rays, walls, curve_x, cu
     return n_steps
 
 
-@_jit
+# Not cached on disk: the controller and reward arrive as first-class functions, so every process
+# compiles its own specialisation and numba's cache index for it only grows (and was seen to
+# break: 'underlying object has vanished'). Compiling it costs ~2 s once per process.
+@njit(cache=False, error_model="numpy")
 def run_loop(ctrl, cparams, cstate, reward, rparams, n_steps, measure_from, rewards, seen_prox,
              seen_inputs, poses, prev, cmd, mp, wp, fp, sens, rays, walls, curve_x, curve_y, gstart,
              grp, pucks, carrier, carried, ev, prox, dist, inputs, centres, near, istate, npool,

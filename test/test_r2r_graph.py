@@ -1,0 +1,183 @@
+"""
+Seed 001 as a ROS 2 graph (``thymio-adapt swarm seed001_...``).
+
+r2r nodes, each holding its robot's arena, exchange NEAT genomes over ``/swarm/neat_genome``;
+the supervisor records the bag. Each graph runs in a ROS domain of its own (conftest), loopback
+discovery only.
+"""
+
+import json
+import math
+import re
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import new_domain
+
+rclpy = pytest.importorskip("rclpy")
+msgs = pytest.importorskip("thymio_adapt_msgs.msg")
+
+from thymio_adapt.bags.neat_bag import read_neat_run  # noqa: E402
+from thymio_adapt.cli import main  # noqa: E402
+from thymio_adapt.config import config_from_dict  # noqa: E402
+from thymio_adapt.ros.launcher import run_graph  # noqa: E402
+from thymio_adapt.ros.r2r_node import OfferInbox, _genome_qos  # noqa: E402
+from thymio_adapt.running.r2r_runner import make_robot, run_r2r  # noqa: E402
+from thymio_adapt.running.study import expand  # noqa: E402
+
+TINY = ["evaluations=60", "task.steps=100", "learning.population_size=20"]
+
+
+def _cfg(robots=2, seed=5):
+    _, (cfg,) = expand("seed001_foraging", TINY + [f"robots={robots}", f"seed={seed}"])
+    return cfg
+
+
+def _batch(cfg, tmp_path):
+    run_r2r(cfg, tmp_path / "batch_bag")
+    return read_neat_run(tmp_path / "batch_bag")
+
+
+def _assert_same_run(graph, batch):
+    """Record by record: every fitness field (stamps included) and every exchange."""
+    assert graph.robots == batch.robots
+    assert graph.fitness.size == batch.fitness.size > 0
+    for name in graph.fitness.dtype.names:
+        assert np.array_equal(graph.fitness[name], batch.fitness[name]), name
+    assert len(graph.exchanges) == len(batch.exchanges) > 0
+    for a, b in zip(graph.exchanges, batch.exchanges):
+        assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+
+
+@pytest.mark.parametrize("robots", [2, pytest.param(4, marks=pytest.mark.slow)])
+def test_swarm_cli_gives_the_batch_runners_run(tmp_path, capsys, robots):
+    out = tmp_path / "swarm"
+    code = main(["swarm", "seed001_foraging", "--robots", str(robots), "--evaluations", "60",
+                 "--seed", "5", "--set", "task.steps=100", "--set", "learning.population_size=20",
+                 "--out", str(out), "--quiet", "--domain-id", str(new_domain())])
+    assert code == 0, capsys.readouterr().err
+    (bag,) = [p.parent for p in out.glob("*/rep00_seed5/metadata.yaml")]
+    data = read_neat_run(bag)
+    assert data.meta["source"] == "ros_graph" and data.meta["generations"] == 3
+    assert "[SeedGenome]" in data.meta["neat_ini"]
+    cfg = config_from_dict(data.config)
+    assert cfg.robots == robots and cfg.seed == 5
+    _assert_same_run(data, _batch(cfg, tmp_path))
+    assert (out / "summary.json").is_file()                  # the launcher analysed the bag
+    capsys.readouterr()
+    assert main(["analyze", str(bag.parent), "--out", str(tmp_path / "again")]) == 0
+    assert "SR" in capsys.readouterr().out
+
+
+def _hostile(sender: str, generation: int, genome: dict):
+    m = msgs.NeatGenome(sender=sender, receiver="", generation=generation, fitness=5.0,
+                        replaced_fitness=math.nan, genome_key=int(genome["key"]))
+    m.node_keys = [n["key"] for n in genome["nodes"]]
+    m.node_bias = [float(n["bias"]) for n in genome["nodes"]]
+    m.node_response = [float(n["response"]) for n in genome["nodes"]]
+    m.node_activation = [n["activation"] for n in genome["nodes"]]
+    m.node_aggregation = [n["aggregation"] for n in genome["nodes"]]
+    m.conn_in = [c["in"] for c in genome["connections"]]
+    m.conn_out = [c["out"] for c in genome["connections"]]
+    m.conn_innovation = [c["innovation"] for c in genome["connections"]]
+    m.conn_weight = [float(c["weight"]) for c in genome["connections"]]
+    m.conn_enabled = [bool(c["enabled"]) for c in genome["connections"]]
+    return m
+
+
+def _genome(weight=0.5, out=0):
+    node = {"bias": 0.0, "response": 1.0, "activation": "sigmoid", "aggregation": "sum"}
+    return {"key": 999, "nodes": [dict(node, key=0), dict(node, key=1)],
+            "connections": [{"in": -1, "out": out, "innovation": 1, "weight": weight,
+                             "enabled": True}]}
+
+
+class Attacker:
+    """An outside node publishing forged offers (transient-local: late joiners get them too)."""
+
+    def __init__(self, domain: int):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node("attacker", context=self.context)
+        self.pub = self.node.create_publisher(msgs.NeatGenome, "/swarm/neat_genome", _genome_qos())
+
+    def attack(self, timeout=30.0) -> bool:
+        end = time.monotonic() + timeout
+        # 2 robots and the supervisor
+        while self.pub.get_subscription_count() < 3 and time.monotonic() < end:
+            time.sleep(0.02)
+        for m in (_hostile("epuck_1", 0, _genome(out=77)),            # dangling connection
+                  _hostile("epuck_1", 0, _genome(weight=math.nan)),   # NaN weight
+                  _hostile("epuck_0", 10**6, _genome())):             # robot 0's own id
+            self.pub.publish(m)
+        return self.pub.get_subscription_count() >= 3
+
+    def close(self):
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+def _rejects(log: Path) -> dict:
+    m = re.search(r"rejected (\d+) (\{.*\})", log.read_text())
+    assert m, log.read_text()[-2000:]
+    return eval(m.group(2), {})  # noqa: S307 (our own log line: a dict of str -> int)
+
+
+def test_hostile_genomes_are_rejected_counted_and_the_run_is_unchanged(tmp_path):
+    cfg = _cfg()
+    domain = new_domain()
+    attacker = Attacker(domain)
+    matched = []
+    try:
+        code, graph = run_graph(cfg, tmp_path / "g", show_progress=False, domain_id=domain,
+                                timeout=50,
+                                supervisor_params={"start_delay": 2.0},
+                                on_start=lambda g: matched.append(attacker.attack()))
+    finally:
+        attacker.close()
+    assert code == 0, graph.reason
+    assert matched == [True]
+    r0 = _rejects(graph.logs / "epuck_0_r2r.log")
+    r1 = _rejects(graph.logs / "epuck_1_r2r.log")
+    assert r0 == {"dangling": 1, "non_finite": 1, "own_message": 1}
+    assert r1 == {"own_message": 2, "bad_generation": 1}    # the first two claim to be robot 1
+    data = read_neat_run(graph.bag)
+    _assert_same_run(data, _batch(cfg, tmp_path))           # nothing forged was adopted
+    for e in data.exchanges:
+        assert e["genome"]["key"] != 999 and e["reason"] == ""
+
+
+def test_offer_inbox_screens_offers():
+    """The node's screening without ROS: echo, forgery, bad generation, first valid offer kept."""
+    cfg = _cfg()
+    robot = make_robot(cfg, 0)
+    inbox = OfferInbox(robot, ["epuck_0", "epuck_1"], 3)
+    own = _genome()
+    inbox.sent(0, own, 1.0)
+    assert inbox.offer("epuck_0", 0, own, 1.0) == "echo"
+    assert inbox.offer("epuck_0", 0, own, 2.0) == "own_message"
+    assert inbox.offer("epuck_9", 0, own, 1.0) == "unknown_sender"
+    assert inbox.offer("epuck_1", 3, own, 1.0) == "bad_generation"
+    assert inbox.offer("epuck_1", 0, _genome(out=5), 1.0) == "dangling"
+    assert inbox.offer("epuck_1", 0, own, 4.0) == "accepted"
+    assert inbox.offer("epuck_1", 0, _genome(weight=0.1), 9.0) == "duplicate"
+    assert robot.rejected_total == 4 and robot.rejected["own_message"] == 1
+    assert inbox.take("epuck_1", 1) is None
+    assert inbox.take("epuck_1", 0) == (own, 4.0) and inbox.take("epuck_1", 0) is None
+
+
+def test_a_bad_robot_index_fails_clearly(tmp_path):
+    """The node refuses to start with a clear message (exit 2), no traceback."""
+    import subprocess
+    import sys
+
+    exp = tmp_path / "exp.yaml"
+    exp.write_text(_cfg().to_yaml())
+    env = dict(__import__("os").environ, ROS_DOMAIN_ID=str(new_domain()))
+    p = subprocess.run([sys.executable, "-m", "thymio_adapt.ros.r2r_node", "--ros-args",
+                        "-p", "robot_index:=5", "-p", f"experiment:={exp}"],
+                       env=env, capture_output=True, text=True, timeout=30)
+    assert p.returncode == 2 and "robot_index: 5 outside 0..1" in p.stderr
+    assert "Traceback" not in p.stderr
