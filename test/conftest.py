@@ -95,3 +95,52 @@ def world_backend(request):
     yield make
     for w in made:
         w.close()
+
+
+class OutsideNode:
+    """An outside tool's rclpy node (``name``) in a context of its own, spun in a thread; subclasses
+    add their subscriptions or clients in ``setup(node)``."""
+
+    spin_period = 0.05
+
+    def __init__(self, domain: int, name: str):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        self._rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.subs = []
+        self.setup(self.node)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._stop = False
+        import threading
+
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def setup(self, node) -> None:
+        """Create subscriptions (into ``self.subs``) or clients on ``node``."""
+
+    def _spin(self):
+        while not self._stop and self.context.ok():
+            self.executor.spin_once(timeout_sec=self.spin_period)
+
+    def wait_matched(self, timeout=60.0) -> bool:
+        """True once every subscription has a publisher."""
+        import time
+
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if all(s.get_publisher_count() > 0 for s in self.subs):
+                return True
+            time.sleep(0.02)
+        return False
+
+    def close(self):
+        self._stop = True
+        self.thread.join(timeout=5)
+        self.node.destroy_node()
+        self._rclpy.shutdown(context=self.context)

@@ -1,11 +1,11 @@
 """``ros2 param set`` on a running engine node: read-only fields refused with a reason, live ones
 validated by the schema and acting from the next evaluation on; every parameter described."""
 
-import threading
 import time
 
 import numpy as np
 import pytest
+from conftest import OutsideNode
 
 rclpy = pytest.importorskip("rclpy")
 msgs = pytest.importorskip("thymio_adapt_msgs.msg")
@@ -28,23 +28,16 @@ SHORT = [Parameter("timing.evaluation_steps", value=4), Parameter("timing.recove
          Parameter("learning.reevaluation_rate", value=0.0)]
 
 
-class OutsideTool:
+class OutsideTool(OutsideNode):
     """``ros2 param set``: a SetParameters call from a node in a context of its own."""
 
-    def __init__(self, domain: int):
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain)
-        self.node = rclpy.create_node("ros2param", context=self.context)
-        self.client = self.node.create_client(SetParameters, "/engine/set_parameters")
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self._stop = False
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.thread.start()
+    spin_period = 0.02
 
-    def _spin(self):
-        while not self._stop and self.context.ok():
-            self.executor.spin_once(timeout_sec=0.02)
+    def __init__(self, domain: int):
+        super().__init__(domain, "ros2param")
+
+    def setup(self, node):
+        self.client = node.create_client(SetParameters, "/engine/set_parameters")
 
     def set(self, spin_engine, name: str, value):
         """Result of setting ``name``; ``spin_engine()`` lets the engine answer meanwhile. A
@@ -61,12 +54,6 @@ class OutsideTool:
                 return future.result().results[0]
             self.client.remove_pending_request(future)
         raise AssertionError("the engine never answered the SetParameters request")
-
-    def close(self):
-        self._stop = True
-        self.thread.join(timeout=5)
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
 
 
 def run_evaluations(node, n: int, sigmas: list) -> None:

@@ -3,13 +3,11 @@
 An outside node subscribes while a real graph runs (separate processes over DDS, loopback only).
 """
 
-import threading
-import time
 import xml.dom.minidom
 from pathlib import Path
 
 import pytest
-from conftest import new_domain, small_config
+from conftest import OutsideNode, new_domain, small_config
 
 rclpy = pytest.importorskip("rclpy")
 pytest.importorskip("thymio_adapt_msgs.msg")
@@ -17,7 +15,6 @@ tf2 = pytest.importorskip("tf2_msgs.msg")
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import Range  # noqa: E402
@@ -39,45 +36,24 @@ def test_shipped_urdf_is_built_from_the_robot_model():
     assert {"base_link", "proximity_left_link", "proximity_rear_right_link"} <= links
 
 
-class Watcher:
+class Watcher(OutsideNode):
     """What RViz would subscribe to, in a context of its own, spun in a thread."""
 
     def __init__(self, domain: int, robots: list[str]):
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain)
-        self.node = rclpy.create_node("rviz_like", context=self.context)
         self.got: dict[str, list] = {}
+        self._robots = robots
+        super().__init__(domain, "rviz_like")
+
+    def setup(self, node):
+        robots = self._robots
         topics = [(tf2.TFMessage, "/tf", 100), (tf2.TFMessage, "/tf_static", LATCHED),
                   (MarkerArray, "/arena/walls", LATCHED), (MarkerArray, "/arena/robots", 10),
                   (DiagnosticArray, "/diagnostics", 100), (Clock, "/clock", 100)]
         for r in robots:
             topics += [(Range, f"/{r}/proximity/center", 100), (Odometry, f"/{r}/odom", 100),
                        (String, f"/{r}/robot_description", LATCHED)]
-        self.subs = [self.node.create_subscription(t, name, lambda m, n=name: self.got.setdefault(n, []).append(m), q)
+        self.subs = [node.create_subscription(t, name, lambda m, n=name: self.got.setdefault(n, []).append(m), q)
                      for t, name, q in topics]
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self._stop = False
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.thread.start()
-
-    def _spin(self):
-        while not self._stop and self.context.ok():
-            self.executor.spin_once(timeout_sec=0.05)
-
-    def wait_matched(self, timeout=60.0) -> bool:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if all(s.get_publisher_count() > 0 for s in self.subs):
-                return True
-            time.sleep(0.05)
-        return False
-
-    def close(self):
-        self._stop = True
-        self.thread.join(timeout=5)
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
 
 
 @pytest.mark.slow

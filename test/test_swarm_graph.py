@@ -13,12 +13,11 @@ import threading
 import time
 
 import pytest
-from conftest import new_domain, small_config
+from conftest import OutsideNode, new_domain, small_config
 
 rclpy = pytest.importorskip("rclpy")
 msgs = pytest.importorskip("thymio_adapt_msgs.msg")
 
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 
 from thymio_adapt.analysis import analyze  # noqa: E402
 from thymio_adapt.bags.bagio import read_run  # noqa: E402
@@ -30,39 +29,18 @@ def fitness_sequence(records):
             for r in records]
 
 
-class Listener:
+class Listener(OutsideNode):
     """A plain rclpy node of an outside tool, in its own context, spun in a thread."""
 
     def __init__(self, domain: int, subscriptions, qos=None):
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain)
-        self.node = rclpy.create_node("outside_tool", context=self.context)
         self.received = []
-        self.subs = [self.node.create_subscription(msg_type, topic, self.received.append, qos or 100)
+        self._wanted = (subscriptions, qos)
+        super().__init__(domain, "outside_tool")
+
+    def setup(self, node):
+        subscriptions, qos = self._wanted
+        self.subs = [node.create_subscription(msg_type, topic, self.received.append, qos or 100)
                      for msg_type, topic in subscriptions]
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self._stop = False
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.thread.start()
-
-    def _spin(self):
-        while not self._stop and self.context.ok():
-            self.executor.spin_once(timeout_sec=0.05)
-
-    def wait_matched(self, timeout=60.0) -> bool:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if all(s.get_publisher_count() > 0 for s in self.subs):
-                return True
-            time.sleep(0.02)
-        return False
-
-    def close(self):
-        self._stop = True
-        self.thread.join(timeout=5)
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
 
 
 def test_graph_records_every_evaluation_reaches_outside_tools_and_matches_the_runner(tmp_path):

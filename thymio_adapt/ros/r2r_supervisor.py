@@ -22,28 +22,21 @@ May import rclpy, the messages and this package.
 
 from __future__ import annotations
 
-import signal
 import sys
 import time
 from pathlib import Path
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
-from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 from thymio_adapt_msgs.msg import NeatFitnessRecord, NeatGenome
 
 from ..adapt.roster import ROSTER_TOPIC, Roster, control_message, new_run_id
-from ..bags.bagio import BagError
 from ..bags.neat_bag import FITNESS_TYPE, GENOME_TOPIC, GENOME_TYPE, NeatBagWriter
-from ..config import ConfigError
 from . import topics
-from .executors import make_executor
-from .lifeline import hold_lifeline
 from .params import declare
 from .r2r_node import _genome_qos, experiment_from_node
+from .supervisor_node import run_supervisor
 
 EXIT_FAILED = 3
 
@@ -236,34 +229,7 @@ class R2RSupervisor(Node):
 
 
 def main(args=None) -> int:
-    hold_lifeline()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    try:
-        node = R2RSupervisor()
-    except (ConfigError, BagError) as exc:
-        print(f"supervisor: {exc}", file=sys.stderr)
-        print(f"RESULT failed {str(exc).splitlines()[0][:300]}", flush=True)
-        rclpy.try_shutdown()
-        return 2
-    interrupted = []
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-        signal.signal(sig, lambda *_: interrupted.append(1))
-    executor = make_executor(node)
-    try:
-        while not node.finished and not interrupted:
-            executor.spin_once(timeout_sec=0.1)
-        end = time.monotonic() + 0.5      # let the stop command reach the robots
-        while time.monotonic() < end and len(interrupted) < 2:
-            executor.spin_once(timeout_sec=0.05)
-    except ExternalShutdownException:
-        pass
-    finally:
-        node.finish()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    if interrupted:
-        return 130
-    return EXIT_FAILED if node.failure else 0
+    return run_supervisor(R2RSupervisor, args)
 
 
 if __name__ == "__main__":

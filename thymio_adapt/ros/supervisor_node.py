@@ -375,20 +375,22 @@ class SupervisorNode(Node):
         print(f"RESULT {'failed ' + self.failure if self.failure else 'ok'}", flush=True)
 
 
-def main(args=None) -> int:
+def run_supervisor(make_node, args=None) -> int:
+    """Run a supervisor node made by ``make_node()`` until its experiment is over: SIGINT, SIGTERM
+    and SIGHUP close the bag (exit 130), a configuration or bag error exits 2, a failed run
+    ``EXIT_FAILED``. Shared by the seed-000 and the seed-001 supervisors."""
     hold_lifeline()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     try:
-        node = SupervisorNode()
+        node = make_node()
     except (ConfigError, BagError) as exc:
         print(f"supervisor: {exc}", file=sys.stderr)
         print(f"RESULT failed {str(exc).splitlines()[0][:300]}", flush=True)
         rclpy.try_shutdown()
         return 2
     interrupted = []
-    signal.signal(signal.SIGINT, lambda *_: interrupted.append(1))
-    signal.signal(signal.SIGTERM, lambda *_: interrupted.append(1))
-    signal.signal(signal.SIGHUP, lambda *_: interrupted.append(1))
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, lambda *_: interrupted.append(1))
     if hasattr(signal, "SIGXFSZ"):   # a file size limit: the write fails (EFBIG) instead of killing us
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     executor = make_executor(node)
@@ -410,6 +412,10 @@ def main(args=None) -> int:
     if interrupted:
         return 130
     return EXIT_FAILED if node.failure else 0
+
+
+def main(args=None) -> int:
+    return run_supervisor(SupervisorNode, args)
 
 
 if __name__ == "__main__":
