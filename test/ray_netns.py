@@ -63,9 +63,12 @@ def run_driver(cluster: Cluster, spec: dict, pids: set[int], seen: dict[str, int
                 tree |= descendants(node.pid) | {node.pid}
             pids |= tree
             seen.update(listening_sockets(tree))
-            if (kill_after is not None and rows_at_kill is None and watch and table_rows(watch) >= kill_after
-                    and busy_workers(cluster.nodes[-1].pid)):  # the worker node is mid-run
-                rows_at_kill = table_rows(watch)
+            done = table_rows(watch) if (kill_after is not None and rows_at_kill is None and watch) else None
+            # kill the worker node while it runs a run; should the polling never catch it busy (a
+            # loaded machine), kill it anyway two runs later, still mid-study
+            if done is not None and done >= kill_after and (busy_workers(cluster.nodes[-1].pid)
+                                                            or done >= kill_after + 2):
+                rows_at_kill = done
                 cluster.kill_node(cluster.nodes[-1])
             if time.monotonic() > deadline:
                 proc.kill()
