@@ -301,3 +301,14 @@ def test_figures_svg_written_deterministic_and_labelled(bags, tmp_path):
 
     img = mpimg.imread(tmp_path / "fitness.png")
     assert img.shape[1] == 2100  # 7 in at 300 dpi
+
+
+def test_analyze_labels_variants_from_the_configurations_in_their_bags(bags, tmp_path):
+    summary = analyze([bags / "good", bags / "bad", bags / "single"], tmp_path / "out")
+    v = summary["variants"]
+    assert v["lonely"]["label"] == "social learning, threshold 0 %"          # from its bag's config
+    # "social" and "individual" have the same configuration but for the name: told apart by it
+    assert v["social"]["label"] == "evolution + social learning, threshold 0 % (social)"
+    assert v["individual"]["label"] == "evolution + social learning, threshold 0 % (individual)"
+    svg = (tmp_path / "out" / "fitness.svg").read_text()
+    assert "social learning, threshold 0 % (n=1)" in svg

@@ -61,6 +61,7 @@ def analyze(dirs: Iterable[str | Path] | str | Path, out_dir: str | Path) -> dic
     per_variant: dict[str, list[RunMetrics]] = {}
     lifetimes: dict[str, int | None] = {}
     records: dict[str, list] = {}   # per variant, the fitness records of each run (for .sources)
+    configs: dict[str, object] = {}
     for name, runs in loaded.variants.items():
         for run in runs:
             try:
@@ -72,9 +73,10 @@ def analyze(dirs: Iterable[str | Path] | str | Path, out_dir: str | Path) -> dic
             per_variant.setdefault(name, []).append(metrics)
             records.setdefault(name, []).append(run.fitness)
             lifetimes.setdefault(name, lifetime(run.config))
+            configs.setdefault(name, run.config)   # for the readable labels
     if not per_variant:
         raise AnalysisError("no bag holds usable fitness records: " + "; ".join(s["error"] for s in skipped))
-    summary = build_summary(per_variant, lifetimes, skipped)
+    summary = build_summary(per_variant, lifetimes, skipped, configs=configs)
     for name, runs_records in records.items():   # who learned from whom (issue 7)
         src = variant_sources(runs_records)
         summary["variants"][name]["sources"] = src

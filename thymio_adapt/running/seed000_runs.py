@@ -139,6 +139,17 @@ def metrics_from_table(study_dir: str | Path) -> tuple[dict[str, list], dict[str
     return per_variant, lifetimes, skipped
 
 
+def configs_from_table(study_dir: str | Path) -> dict[str, dict]:
+    """One run configuration per variant (for the readable labels), from the results table."""
+    from .results_table import iter_rows
+
+    out: dict[str, dict] = {}
+    for row in iter_rows(study_dir):
+        if isinstance(row.get("config"), dict) and row.get("variant"):
+            out.setdefault(row["variant"], row["config"])
+    return out
+
+
 def sources_from_table(study_dir: str | Path) -> dict[str, list[list]]:
     """Per variant, the stand-in fitness records of each usable run (in the order of
     :func:`metrics_from_table`), for ``variant_sources``."""
@@ -194,7 +205,8 @@ def summary_from_table(study_dir: str | Path, out_dir: str | Path | None = None,
         records = sources_from_table(study_dir)
     except KeyError as exc:
         raise AnalysisError(f"{exc.args[0]}; analyse its bags instead") from None
-    summary = build_summary({k: per_variant[k] for k in sorted(per_variant)}, lifetimes, skipped)
+    summary = build_summary({k: per_variant[k] for k in sorted(per_variant)}, lifetimes, skipped,
+                            configs=configs_from_table(study_dir))
     for name, runs_records in records.items():   # who learned from whom, as analyze() adds it
         src = variant_sources(runs_records)
         summary["variants"][name]["sources"] = src
