@@ -32,7 +32,7 @@ from ..adapt.dles import CHECKPOINT, DlesEvaluation, DlesGenerationBest, run_dle
 from ..adapt.dles_experiment import DlesExperiment, dles_experiment_from_dict, is_dles_data
 from ..bags.dles_bag import WORK_SUFFIX, DlesBagWriter, bag_config_yaml
 from ..config import ConfigError, read_yaml
-from .study import find_config
+from .study import find_config, study_items
 
 JOURNAL = "records.jsonl"
 COMMITTED = "committed.json"
@@ -45,22 +45,6 @@ OnRecord = Callable[[object, int], None]   # (record, sequence)
 # experiments and studies
 
 
-def _study_items(path: Path, data) -> list[tuple[Path, object]] | None:
-    if isinstance(data, dict) and "experiments" in data:
-        extra = set(data) - {"name", "experiments"}
-        if extra:
-            raise ConfigError(f"study {path}: unknown key(s) {sorted(extra)}; allowed: name, experiments")
-        items = data["experiments"]
-        if not isinstance(items, list) or not items:
-            raise ConfigError(f"study {path}: experiments must be a non-empty list of files")
-        out = []
-        for item in items:
-            sub = (path.parent / str(item)).resolve()
-            out.append((sub, read_yaml(sub)))
-        return out
-    return None
-
-
 def is_dles_target(names: Iterable[str | Path]) -> bool:
     """Whether the named experiment/study files are seed-002 ones (judged by the first one)."""
     names = list(names)
@@ -71,7 +55,7 @@ def is_dles_target(names: Iterable[str | Path]) -> bool:
     except ConfigError:
         return False
     data = read_yaml(path)
-    items = _study_items(path, data)
+    items = study_items(path, data)
     if items is not None:
         data = items[0][1]
     return is_dles_data(data)
@@ -84,7 +68,7 @@ def expand_dles(names: Iterable[str | Path], overrides: list[str] | None = None)
     for name in names:
         path = find_config(name)
         data = read_yaml(path)
-        items = _study_items(path, data)
+        items = study_items(path, data)
         if items is None:
             items, this = [(path, data)], None
         else:

@@ -37,6 +37,24 @@ def find_config(name: str | Path) -> Path:
     raise ConfigError(f"cannot read configuration {name}: no such file (nor a shipped config of that name)")
 
 
+def study_items(path: Path, data) -> list[tuple[Path, object]] | None:
+    """(file, YAML) of every experiment a study file ``path`` (read as ``data``) names, relative to
+    it; None when ``data`` is an experiment, not a study. Shared by every seed's study expansion."""
+    if isinstance(data, dict) and "experiments" in data:
+        extra = set(data) - {"name", "experiments"}
+        if extra:
+            raise ConfigError(f"study {path}: unknown key(s) {sorted(extra)}; allowed: name, experiments")
+        items = data["experiments"]
+        if not isinstance(items, list) or not items:
+            raise ConfigError(f"study {path}: experiments must be a non-empty list of files")
+        out = []
+        for item in items:
+            sub = (path.parent / str(item)).resolve()
+            out.append((sub, read_yaml(sub)))
+        return out
+    return None
+
+
 def expand(name: str | Path, overrides: list[str] | None = None) -> tuple[str, list[ExperimentConfig]]:
     """(study name, experiment configs) for an experiment file or a study file.
 
@@ -45,17 +63,9 @@ def expand(name: str | Path, overrides: list[str] | None = None) -> tuple[str, l
     """
     path = find_config(name)
     data = read_yaml(path)
-    if isinstance(data, dict) and "experiments" in data:
-        extra = set(data) - {"name", "experiments"}
-        if extra:
-            raise ConfigError(f"study {path}: unknown key(s) {sorted(extra)}; allowed: name, experiments")
-        items = data["experiments"]
-        if not isinstance(items, list) or not items:
-            raise ConfigError(f"study {path}: experiments must be a non-empty list of files")
-        configs = []
-        for item in items:
-            sub = (path.parent / str(item)).resolve()
-            configs.append(_with_overrides(read_yaml(sub), overrides, str(sub)))
+    items = study_items(path, data)
+    if items is not None:
+        configs = [_with_overrides(sub_data, overrides, str(sub)) for sub, sub_data in items]
         return str(data.get("name") or path.stem), configs
     cfg = _with_overrides(data, overrides, str(path))
     return cfg.name, [cfg]
