@@ -125,6 +125,8 @@ def _rejects(log: Path) -> dict:
     return eval(m.group(2), {})  # noqa: S307 (our own log line: a dict of str -> int)
 
 
+# the intruder's messages can be sent before DDS discovery reaches robot 0 (seen once in 3 full runs)
+@pytest.mark.flaky(reruns=1, reruns_delay=2)
 def test_hostile_genomes_are_rejected_counted_and_the_run_is_unchanged(tmp_path):
     cfg = _cfg()
     domain = new_domain()
