@@ -157,13 +157,18 @@ class Cluster:
                 p.wait(5)
             except subprocess.TimeoutExpired:
                 pass
-        for pid in pids_mentioning(str(self.root)):
-            try:
-                os.kill(pid, signal.SIGKILL)
-            except OSError:
-                pass
-        time.sleep(0.5)
+        # a SIGKILLed worker can take a moment to exit on a loaded machine, and a raylet killed
+        # late can have forked one more worker: kill again until none is left (bounded)
+        deadline = time.monotonic() + 15
         left = pids_mentioning(str(self.root))
+        while left and time.monotonic() < deadline:
+            for pid in left:
+                try:
+                    os.kill(pid, signal.SIGKILL)
+                except OSError:
+                    pass
+            time.sleep(0.5)
+            left = pids_mentioning(str(self.root))
         shutil.rmtree(self.root, ignore_errors=True)
         return left
 

@@ -48,7 +48,7 @@ def busy_workers(node_pid: int) -> list[int]:
     return out
 
 
-def run_driver(cluster: Cluster, spec: dict, pids: set[int], seen: dict[str, int]) -> dict:
+def run_driver(cluster: Cluster, spec: dict, pids: dict[int, str | None], seen: dict[str, int]) -> dict:
     env = {**cluster.env, "MPLCONFIGDIR": str(cluster.root / "mpl")}
     proc = subprocess.Popen([*spec["argv"], "--ray", cluster.address], env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
@@ -61,7 +61,8 @@ def run_driver(cluster: Cluster, spec: dict, pids: set[int], seen: dict[str, int
             tree = descendants(proc.pid) | {proc.pid} | set(pids_mentioning(str(cluster.root)))
             for node in cluster.nodes:
                 tree |= descendants(node.pid) | {node.pid}
-            pids |= tree
+            for p in tree:
+                pids.setdefault(p, _start_time(p))
             seen.update(listening_sockets(tree))
             done = table_rows(watch) if (kill_after is not None and rows_at_kill is None and watch) else None
             # kill the worker node while it runs a run; should the polling never catch it busy (a
@@ -93,7 +94,7 @@ def main(spec_path: str) -> int:
     cluster = Cluster(root)
     report["cluster_root"] = str(cluster.root)
     (root / "cluster_root").write_text(str(cluster.root))  # for the caller's clean-up if this process dies
-    pids: set[int] = set()
+    pids: dict[int, str | None] = {}   # pid -> its start time
     seen: dict[str, int] = {}
     t0 = time.monotonic()
     try:
@@ -112,8 +113,15 @@ def main(spec_path: str) -> int:
         t = time.monotonic()
         report["left"] = cluster.stop()
         report["stop_seconds"] = round(time.monotonic() - t, 1)
-        time.sleep(0.2)
-        report["left"] += [p for p in pids if _alive(p)]
+        # the driver's processes (recorded with their start times, so a reused pid is not taken
+        # for one) must exit on their own; a loaded machine gets a few seconds for it
+        wait_until = time.monotonic() + 10
+        alive = [p for p, born in pids.items() if _alive(p, born)]
+        while alive and time.monotonic() < wait_until:
+            time.sleep(0.5)
+            alive = [p for p in alive if _alive(p, pids[p])]
+        report["left"] += alive
+        report["left_what"] = {p: _cmdline(p) for p in report["left"]}
         report["home"] = [str(p.relative_to(cluster.home)) for p in cluster.home.rglob("*")]
         shutil.rmtree(cluster.home, ignore_errors=True)
     report["sockets"] = seen
@@ -121,8 +129,25 @@ def main(spec_path: str) -> int:
     return 0
 
 
-def _alive(pid: int) -> bool:
+def _cmdline(pid: int) -> str:
     try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")[:300]
+    except OSError:
+        return "(gone)"
+
+
+def _start_time(pid: int) -> str | None:
+    """Field 22 of /proc/PID/stat (the start time in clock ticks): tells a pid's processes apart."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[19]
+    except (OSError, IndexError):
+        return None
+
+
+def _alive(pid: int, started: str | None = None) -> bool:
+    try:
+        if started is not None and _start_time(pid) != started:
+            return False
         return "zombie" not in Path(f"/proc/{pid}/status").read_text().lower()
     except OSError:
         return False

@@ -95,7 +95,7 @@ def _genome(weight=0.5, out=0):
 
 
 class Attacker:
-    """An outside node publishing forged offers (transient-local: late joiners get them too)."""
+    """An outside node publishing forged offers (reliable, transient-local: late joiners too)."""
 
     def __init__(self, domain: int):
         self.context = rclpy.Context()
@@ -103,16 +103,16 @@ class Attacker:
         self.node = rclpy.create_node("attacker", context=self.context)
         self.pub = self.node.create_publisher(msgs.NeatGenome, "/swarm/neat_genome", _genome_qos())
 
-    def attack(self, timeout=30.0) -> bool:
+    def attack(self, readers: int, timeout=30.0) -> bool:
+        """Publish the forgeries once ``readers`` subscriptions are matched; True if they were."""
         end = time.monotonic() + timeout
-        # 2 robots and the supervisor
-        while self.pub.get_subscription_count() < 3 and time.monotonic() < end:
+        while self.pub.get_subscription_count() < readers and time.monotonic() < end:
             time.sleep(0.02)
         for m in (_hostile("epuck_1", 0, _genome(out=77)),            # dangling connection
                   _hostile("epuck_1", 0, _genome(weight=math.nan)),   # NaN weight
                   _hostile("epuck_0", 10**6, _genome())):             # robot 0's own id
             self.pub.publish(m)
-        return self.pub.get_subscription_count() >= 3
+        return self.pub.get_subscription_count() >= readers
 
     def close(self):
         self.node.destroy_node()
@@ -120,27 +120,29 @@ class Attacker:
 
 
 def _rejects(log: Path) -> dict:
-    m = re.search(r"rejected (\d+) (\{.*\})", log.read_text())
-    assert m, log.read_text()[-2000:]
-    return eval(m.group(2), {})  # noqa: S307 (our own log line: a dict of str -> int)
+    """Return the reject counts the node printed as it exited (after the last message it took)."""
+    found = re.findall(r"rejected (\d+) (\{.*\})", log.read_text())
+    assert found, log.read_text()[-2000:]
+    return eval(found[-1][1], {})  # noqa: S307 (our own log line: a dict of str -> int)
 
 
-# the intruder's messages can be sent before DDS discovery reaches robot 0 (seen once in 3 full runs)
-@pytest.mark.flaky(reruns=1, reruns_delay=2)
 def test_hostile_genomes_are_rejected_counted_and_the_run_is_unchanged(tmp_path):
     cfg = _cfg()
     domain = new_domain()
     attacker = Attacker(domain)
     matched = []
     try:
+        # the writer can match a robot's reader before that reader has matched the writer: the
+        # sample then reaches the robot with the writer's next heartbeat (3 s in Fast DDS), so
+        # the run starts 4 s after all robots are up
         code, graph = run_graph(cfg, tmp_path / "g", show_progress=False, domain_id=domain,
-                                timeout=50,
-                                supervisor_params={"start_delay": 2.0},
-                                on_start=lambda g: matched.append(attacker.attack()))
+                                timeout=50, check_domain=False,
+                                supervisor_params={"start_delay": 4.0},
+                                on_start=lambda g: matched.append(attacker.attack(3)))
     finally:
         attacker.close()
     assert code == 0, graph.reason
-    assert matched == [True]
+    assert matched == [True]                                # 2 robots and the supervisor
     r0 = _rejects(graph.logs / "epuck_0_r2r.log")
     r1 = _rejects(graph.logs / "epuck_1_r2r.log")
     assert r0 == {"dangling": 1, "non_finite": 1, "own_message": 1}

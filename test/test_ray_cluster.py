@@ -66,7 +66,8 @@ def test_the_cluster_binds_loopback_only_and_leaves_nothing(session):
     assert len(sockets) >= 6, sockets                           # GCS, raylets, object managers, workers...
     outside = {a: p for a, p in sockets.items() if not is_loopback(a)}
     assert not outside, f"bound outside loopback: {outside}"
-    assert report["left"] == [] and pids_mentioning(report["cluster_root"]) == [], report["left"]
+    assert report["left"] == [] and pids_mentioning(report["cluster_root"]) == [], \
+        report.get("left_what", report["left"])
     assert report["home"] == [], f"written into $HOME: {report['home']}"
     assert not os.path.exists(report["cluster_root"])          # its session files are gone
 
