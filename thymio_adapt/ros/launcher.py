@@ -73,9 +73,13 @@ def ros_env(domain_id: int | None = None) -> dict[str, str]:
     return env
 
 
-def domain_nodes(domain_id: int, wait: float = 1.5) -> list[str]:
+def domain_nodes(domain_id: int, wait: float = 1.5, enough=None) -> list[str]:
     """The nodes another process runs in ROS domain ``domain_id`` (on this host), after waiting
-    up to ``wait`` s for discovery."""
+    up to ``wait`` s for discovery; early once ``enough(found)`` holds (default: any node).
+
+    Discovery is gradual: an observer can show up well before a swarm's nodes, so a caller that
+    looks for swarm nodes passes ``enough`` and waits the whole time otherwise."""
+    enough = enough or bool
     import rclpy
 
     old = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
@@ -90,7 +94,7 @@ def domain_nodes(domain_id: int, wait: float = 1.5) -> list[str]:
         while time.monotonic() < end:
             found = sorted(f"{ns.rstrip('/')}/{name}" for name, ns in node.get_node_names_and_namespaces()
                            if name != PROBE_NODE)
-            if found:
+            if enough(found):
                 time.sleep(0.2)    # let a few more show up, for the message
                 found = sorted(f"{ns.rstrip('/')}/{name}" for name, ns in node.get_node_names_and_namespaces()
                                if name != PROBE_NODE)
@@ -135,7 +139,7 @@ def choose_domain(domain_id: int | None, *, wait: float = 1.5, tries: int = 8) -
     if given is not None:
         if not 0 <= given <= 232:
             raise ConfigError(f"--domain-id: {given} is not a ROS domain id (0..232)")
-        present = domain_nodes(given, wait)
+        present = domain_nodes(given, wait, enough=lambda found: any(map(_swarm_node, found)))
         busy = [n for n in present if _swarm_node(n)]
         if busy:
             shown = ", ".join(busy[:8]) + (f" and {len(busy) - 8} more" if len(busy) > 8 else "")
