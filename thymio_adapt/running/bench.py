@@ -1,7 +1,10 @@
 """``thymio-adapt bench``: speed of the simulated world and of one full evolution run.
 
-Prints its figures; the last line is a one-line summary. Targets (issue "Seed 000 end to end"):
-one evolution run, 6 robots × 800 evaluations (2.3 simulated hours), in ≤ 30 s wall on one core.
+Prints its figures; the last line is a one-line summary. Targets: one seed-000 evolution run,
+6 robots × 800 evaluations (2.3 simulated hours), in ≤ 30 s wall on one core with the pybullet
+world (issue "Seed 000 end to end") and ≤ 3 s with ``world.backend: planar`` (issue 11; the
+runner's compiled fast path), both measured through :func:`.runner.run_swarm` in the same bench
+run, with the load average (the machine is shared) and the process CPU seconds next to the wall.
 
 May import everything (the graph measurement imports ``ros`` lazily).
 """
@@ -41,14 +44,30 @@ def world_rtf(sim_seconds: float, sensing: str = "analytic", robots: int = 6) ->
         world.close()
 
 
-def evolution_run(evaluations: int) -> tuple[float, float]:
+def evolution_run(evaluations: int, backend: str = "pybullet") -> tuple[float, float]:
     """(wall seconds, simulated seconds) of one seed-000 evolution run (social learning 30 %)."""
-    from .runner import run_swarm
-    from .study import expand
+    figures = evolution_run_figures(evaluations, backend)
+    return figures["wall_s"], figures["sim_s"]
 
-    _, (cfg,) = expand("seed000_evolution_sl30", [f"evaluations={evaluations}"])
+
+def evolution_run_figures(evaluations: int, backend: str = "pybullet",
+                          experiment: str = "seed000_evolution_sl30") -> dict[str, float]:
+    """One seed-000 evolution run through :func:`.runner.run_swarm` on ``backend``: its wall
+    seconds (the runner's clock: learning and records included, set-up excluded), the call's
+    whole wall (plus building the world and compiling the fast path's loop once per process),
+    the process CPU seconds of the runner's span and of the whole call, and the simulated
+    seconds."""
+    from ..config import config_from_dict, read_yaml
+    from .runner import run_swarm
+    from .study import find_config
+
+    overrides = [f"evaluations={evaluations}", f"world.backend={backend}"]
+    cfg = config_from_dict(read_yaml(find_config(experiment)), overrides)
+    cpu, start = time.process_time(), time.perf_counter()
     res = run_swarm(cfg)
-    return res.wall_seconds, res.sim_seconds
+    return {"wall_s": res.wall_seconds, "call_s": time.perf_counter() - start,
+            "cpu_s": res.cpu_seconds, "call_cpu_s": time.process_time() - cpu,
+            "sim_s": res.sim_seconds}
 
 
 def graph_tick_stats(evaluations: int, robots: int = 6) -> dict[str, float]:
@@ -90,13 +109,23 @@ def main(quick: bool = False, evaluations: int = 800, graph: bool = True, seed00
     print(f"world, 6 robots, rayTestBatch sensing: {rtf_ray:7.0f}x real time ({sim / 4:.0f} simulated s)")
     if quick:
         evaluations = min(evaluations, 100)
-    wall, simulated = evolution_run(evaluations)
+    load = os.getloadavg()[0]
+    runs = {b: evolution_run_figures(evaluations, b) for b in ("pybullet", "planar")}
+    wall, simulated = runs["pybullet"]["wall_s"], runs["pybullet"]["sim_s"]
     full = evaluations == 800
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     label = "full evolution run" if full else f"evolution run, {evaluations} evaluations/robot"
     print(f"{label}: 6 robots x {evaluations} evaluations = {simulated / 3600:.2f} simulated h "
           f"in {wall:.1f} s wall ({simulated / wall:.0f}x real time; target <= 30 s for 800), "
           f"peak RSS {rss:.0f} MiB")
+    pl = runs["planar"]
+    pb = runs["pybullet"]
+    print(f"{label}, world.backend planar (compiled fast path): {pl['wall_s']:.2f} s wall, "
+          f"{pl['cpu_s']:.2f} CPU s (target <= 3 s for 800; + {pl['call_s'] - pl['wall_s']:.1f} s "
+          f"wall, {pl['call_cpu_s'] - pl['cpu_s']:.1f} CPU s once per process to build and "
+          f"compile); pybullet {wall:.2f} s wall, {pb['cpu_s']:.2f} CPU s: planar "
+          f"{wall / pl['wall_s']:.1f}x faster in wall, {pb['cpu_s'] / pl['cpu_s']:.1f}x in CPU; "
+          f"load average {load:.1f} -> {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     graph_text = ""
     if graph:
         st = graph_tick_stats(4 if quick else 12)
@@ -106,7 +135,8 @@ def main(quick: bool = False, evaluations: int = 800, graph: bool = True, seed00
               f"{st['physics_ms']:.2f} ms ({100 * st['physics_share']:.0f} %) + DDS and nodes {dds:.2f} ms "
               f"({100 * (1 - st['physics_share']):.0f} %) over {st['ticks']:.0f} ticks")
         graph_text = f"; ROS graph {st['rtf']:.1f}x"
-    print(f"bench: world {rtf:.0f}x real time; {label} {wall:.1f} s wall ({simulated / wall:.0f}x){graph_text}")
+    print(f"bench: world {rtf:.0f}x real time; {label} {wall:.1f} s wall "
+          f"({simulated / wall:.0f}x), planar {pl['wall_s']:.2f} s{graph_text}")
     if seed001:
         from .r2r_bench import bench_seed001
 

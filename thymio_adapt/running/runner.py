@@ -4,8 +4,11 @@ Every robot is a :class:`~thymio_adapt.adapt.agent.RobotAgent` (the swarm protoc
 delivery order, evaluation boundary); evaluations run in lock-step (they all last the same number
 of control steps) in one vectorised :class:`~.evaluation.EvaluationCycle`, and every broadcast
 reaches every other robot's agent at the instant it was sent (taken in at the next boundary, by
-the agent's rule). Each repetition writes a rosbag2 (MCAP) with the same topics and types the ROS
-graph publishes, plus the configuration it ran with.
+the agent's rule). An evaluation runs compiled in one call when the world offers a compiled loop
+(the planar world does) and the controller and task have compiled equivalents, else step by step
+(:meth:`~.evaluation.EvaluationCycle.run`); both give the same bits. Each repetition writes a
+rosbag2 (MCAP) with the same topics and types the ROS graph publishes, plus the configuration it
+ran with.
 
 May import everything but ``ros``.
 """
@@ -33,6 +36,7 @@ class RunResult:
     bag: Path | None
     wall_seconds: float
     sim_seconds: float
+    cpu_seconds: float = 0.0   # this process's CPU time over the same span (shared machines)
 
     @property
     def real_time_factor(self) -> float:
@@ -40,13 +44,19 @@ class RunResult:
 
 
 def run_swarm(cfg: ExperimentConfig, bag_path: Path | None = None,
-              progress: Callable[[int], None] | None = None) -> RunResult:
-    """One repetition of ``cfg`` (its ``seed`` fixes everything). Optionally records a bag."""
+              progress: Callable[[int], None] | None = None, fast_path: bool = True) -> RunResult:
+    """One repetition of ``cfg`` (its ``seed`` fixes everything). Optionally records a bag.
+
+    Each evaluation runs compiled in one go when the world, the controller and the task allow it
+    (:meth:`~.evaluation.EvaluationCycle.run`; the same bits as stepping); ``fast_path=False``
+    steps every world in Python (for tests and comparisons). A compiled loop is compiled before
+    the clock starts, like the world is built before it.
+    """
     from ..world import make_world
 
     n = cfg.robots
     agents = [make_agent(cfg, i) for i in range(n)]
-    cycle = EvaluationCycle(cfg, n)
+    cycle = EvaluationCycle(cfg, n, fast_path=fast_path)
     world = make_world(cfg.world, n, cfg.timing.control_period, world_rng(cfg.seed), cfg.robot_model())
     recorder = None
     if bag_path is not None:
@@ -54,14 +64,14 @@ def run_swarm(cfg: ExperimentConfig, bag_path: Path | None = None,
 
         recorder = BagRecorder(bag_path, cfg.to_yaml())
     records: list[FitnessRecord] = []
-    start = time.perf_counter()
     try:
+        loop = cycle.compiled_loop(world)
+        if loop is not None:
+            loop(0, False)   # compile (numba) now: zero steps change nothing
+        start, cpu = time.perf_counter(), time.process_time()
         while not agents[0].done:
             cycle.begin([a.next_candidate() for a in agents])
-            while not cycle.finished:
-                world.set_wheel_speeds(cycle.step(world.read_proximity(), world))
-                world.step()
-            fitness = cycle.end(world)
+            fitness = cycle.run(world)
             now = world.time
             # each agent takes in what it heard before now, scores, and picks its next candidate
             outcomes = [a.finish_evaluation(float(f), now) for a, f in zip(agents, fitness)]
@@ -84,7 +94,8 @@ def run_swarm(cfg: ExperimentConfig, bag_path: Path | None = None,
         world.close()
         if recorder:
             recorder.close()
-    return RunResult(cfg, records, bag_path, time.perf_counter() - start, sim_seconds)
+    return RunResult(cfg, records, bag_path, time.perf_counter() - start, sim_seconds,
+                     time.process_time() - cpu)
 
 
 # -- many runs ---------------------------------------------------------------------------------

@@ -1,11 +1,15 @@
 """Obstacle-avoidance fitness of seed 000: f = Σ_t s_trans·(1 − s_rot)·(1 − v_sens).
 
-``task: {name: obstacle_avoidance}`` (the default). May import numpy and the config.
+``task: {name: obstacle_avoidance}`` (the default). Its compiled equivalent
+(:meth:`ObstacleAvoidance.compiled`, a numba kernel doing the same float operations as
+:meth:`ObstacleAvoidance.step_reward`) lets a world run a whole evaluation compiled.
+
+May import numpy, numba (on first use of the kernel) and the config.
 """
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 from pydantic import Field
@@ -26,6 +30,47 @@ class ObstacleAvoidanceConfig(Section):
     rotation_divisor: Literal["max_speed", "twice_max_speed"] = Field(
         "max_speed", description="s_rot = |left - right| / m_max clipped to 1 (original code: "
         "original_code_ICES.py:480-487, m_max = 300) or / (2 m_max) (project before issue 7)")
+
+
+def _reward(i, cmd, prox, inputs, ev, rparams):
+    """Robot i's s_trans·(1 − s_rot)·(1 − v_sens) from row i of ``cmd`` and ``prox``;
+    ``rparams`` = (s_rot's divisor, sensor_max). Same operations, in the same order, as
+    :meth:`ObstacleAvoidance.step_reward` (readings are >= 0, so a max started at 0 is theirs)."""
+    left = cmd[i, 0]
+    right = cmd[i, 1]
+    s_rot = min(abs(left - right) / rparams[0], 1.0)
+    vmax = 0.0
+    for j in range(prox.shape[1]):
+        if prox[i, j] > vmax:
+            vmax = prox[i, j]
+    v_sens = min(max(vmax / rparams[1], 0.0), 1.0)
+    return (left + right) * (1.0 - s_rot) * (1.0 - v_sens)
+
+
+_REWARD = None
+
+
+def reward_kernel():
+    """The numba kernel ``reward(i, cmd, prox_seen, inputs_seen, ev, rparams) -> float`` (the
+    contract of :meth:`thymio_adapt.world.planar.world.PlanarWorld.run_steps`), compiled once."""
+    global _REWARD
+    if _REWARD is None:
+        from numba import njit
+
+        try:
+            _REWARD = njit(cache=True)(_reward)
+        except RuntimeError:  # read-only install: no on-disk cache
+            _REWARD = njit(cache=False)(_reward)
+    return _REWARD
+
+
+class CompiledReward(NamedTuple):
+    """A task's compiled per-step reward: ``step`` is a numba ``reward(i, cmd, prox_seen,
+    inputs_seen, ev, rparams) -> float`` and ``params`` its float64 ``rparams``. The task's
+    ``begin`` and ``end`` still run in Python around the compiled steps."""
+
+    step: object
+    params: np.ndarray
 
 
 class ObstacleAvoidance(TaskBase):
@@ -52,6 +97,12 @@ class ObstacleAvoidance(TaskBase):
         s_rot = np.minimum(np.abs(left - right) / self.rotation_scale, 1.0)
         v_sens = np.clip(raw.max(axis=1) / self.sensor_max, 0.0, 1.0)
         return s_trans * (1.0 - s_rot) * (1.0 - v_sens)
+
+    def compiled(self) -> CompiledReward | None:
+        """The compiled equivalent of :meth:`step_reward` (None in a subclass that changes it)."""
+        if type(self).step_reward is not ObstacleAvoidance.step_reward:
+            return None
+        return CompiledReward(reward_kernel(), np.array([self.rotation_scale, self.sensor_max]))
 
 
 register("task", ObstacleAvoidanceConfig, ObstacleAvoidance)

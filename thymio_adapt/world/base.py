@@ -6,12 +6,17 @@ are indexed by robot. Wheel speeds are in the model's speed units (Thymio: ±500
 nearer) in the model's ``sensor_names`` order. Tasks see the world through ``poses()`` and
 ``events()``.
 
+Optional fast path (:class:`CompiledLoop`): a backend that can run many closed-loop control steps
+in compiled code offers ``compiled_loop(controller, reward)``; the evaluation cycle uses it when
+the controller and the task supply compiled equivalents (``compiled()``), else it steps the
+world one control period at a time. The loop must give the same bits as the step loop.
+
 May import numpy only.
 """
 
 from __future__ import annotations
 
-from typing import Mapping, Protocol, runtime_checkable
+from typing import Callable, Mapping, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -42,3 +47,19 @@ class WorldBackend(Protocol):
 
     def close(self) -> None:
         """Release the physics client."""
+
+
+@runtime_checkable
+class CompiledLoop(Protocol):
+    """What a backend offers to run an evaluation's steps compiled (optional)."""
+
+    def compiled_loop(self, controller, reward) -> "Callable[[int, bool], np.ndarray] | None":
+        """A function ``run(n_steps, measure) -> (n_robots,) summed rewards`` that runs
+        ``n_steps`` control steps, each one: ``controller.step`` on the sensor readings, the
+        commands held, the world stepped, and (when ``measure``) ``reward.step`` summed -- exactly
+        what the step loop does; None when this world cannot run the pair (then nothing changed).
+
+        ``controller``: ``step``, ``params``, ``state``, ``max_output``, ``n_sensors`` (see
+        :class:`thymio_adapt.controllers.perceptron.CompiledController`); ``reward``: ``step``,
+        ``params`` (:class:`thymio_adapt.tasks.obstacle_avoidance.CompiledReward`).
+        """

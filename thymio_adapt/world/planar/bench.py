@@ -8,7 +8,9 @@
 * seed 000's full evolution run in world and controller time: 6 robots × 800 evaluations ×
   205 steps, perceptron controllers and obstacle-avoidance reward, (a) compiled closed loop,
   (b) Python loop (``read_proximity`` → ``Controllers`` → ``set_wheel_speeds`` → ``step``).
-  The learner's own time is not included (goal for the whole run: <= 3 s).
+  The learner's own time is not included; the whole run through the batch runner (learning
+  and records, the runner's compiled fast path, goal <= 3 s) is measured next to pybullet by
+  :mod:`thymio_adapt.running.bench` (this package may not import the runner).
 
 May import numpy and this package (and the seed-000 controller / task for the Python loop).
 """
@@ -135,7 +137,8 @@ def bench_planar(quick: bool = False) -> dict:
           f"Python, {out['seed000_world_rtf_compiled']:.0f}x in compiled blocks")
     print(f"seed 000 run, 6 robots x {evals} evaluations x 205 steps, world + perceptron + reward: "
           f"{out['seed000_run_compiled_s']:.2f} s compiled loop, {out['seed000_run_python_loop_s']:.2f} s "
-          f"Python loop (goal for the whole run with learning: <= 3 s for 800)")
+          f"Python loop (the whole run with learning through the runner: see its line, "
+          f"goal <= 3 s for 800)")
     print(f"full seed-001 study (3.6e10 robot-steps), world alone: "
           f"{out['seed001_study_world_hours_per_core']:.2f} core-hours")
     return out

@@ -11,13 +11,14 @@ Contract (all ``@njit``):
   the step from row ``i`` of the commands, the sensor values the controller saw and the step's
   events (``ev[i, kernel.EV_DELIVERED]`` = pucks delivered in the step).
 
-Shipped here: seed 000's perceptron (:func:`perceptron`, packed by :func:`perceptron_params`, same
-numbers as :class:`thymio_adapt.controller.Controllers`) and its obstacle-avoidance reward (same as
-:class:`thymio_adapt.tasks.obstacle_avoidance.ObstacleAvoidance`, parameters packed by
-:func:`obstacle_avoidance_params`), a fixed-wheels controller for
-tests, :func:`no_reward`, and :func:`sigmoid_outputs_to_wheels` for networks with outputs in [0, 1].
+Shipped here: seed 000's perceptron (:func:`perceptron`, packed by :func:`perceptron_params`, the
+kernel of :class:`thymio_adapt.controllers.perceptron.Controllers`) and its obstacle-avoidance
+reward (the kernel of :class:`thymio_adapt.tasks.obstacle_avoidance.ObstacleAvoidance`,
+parameters packed by :func:`obstacle_avoidance_params`), a fixed-wheels controller for tests,
+:func:`no_reward`, and :func:`sigmoid_outputs_to_wheels` for networks with outputs in [0, 1].
 
-May import numpy, numba and :mod:`.kernel`.
+May import numpy, numba, :mod:`.kernel` and the seed-000 controller and task modules (whose
+kernels it re-exports).
 """
 
 from __future__ import annotations
@@ -29,30 +30,17 @@ import numpy as np
 from . import kernel as K  # noqa: F401  (sets the numba cache folder first)
 from numba import njit  # noqa: E402
 
+from ...controllers.perceptron import perceptron_kernel as _perceptron_kernel  # noqa: E402
+from ...tasks.obstacle_avoidance import reward_kernel as _oa_reward_kernel  # noqa: E402
+
 #: perceptron params row: 8×2 weights (7 sensors + bias, × left/right), then m_max, offset, scale
 PERCEPTRON_WEIGHTS = 16
 PERCEPTRON_PARAMS = PERCEPTRON_WEIGHTS + 3
 
 
-@njit(cache=True)
-def perceptron(i, prox, inputs, params, state, out):
-    """m = m_max·tanh(Σ w·s), s = clip((raw − offset)/scale, −1, 1), bias input 1 (seed 000)."""
-    m_max = params[i, PERCEPTRON_WEIGHTS]
-    offset = params[i, PERCEPTRON_WEIGHTS + 1]
-    scale = params[i, PERCEPTRON_WEIGHTS + 2]
-    k = prox.shape[1]
-    a0 = params[i, 2 * k]
-    a1 = params[i, 2 * k + 1]
-    for j in range(k):
-        s = (prox[i, j] - offset) / scale
-        if s > 1.0:
-            s = 1.0
-        elif s < -1.0:
-            s = -1.0
-        a0 += params[i, 2 * j] * s
-        a1 += params[i, 2 * j + 1] * s
-    out[0] = m_max * math.tanh(a0)
-    out[1] = m_max * math.tanh(a1)
+#: seed 000's perceptron: the very kernel :class:`thymio_adapt.controllers.perceptron.Controllers`
+#: evaluates (sum from 0 over the sensors, bias last, libm tanh): compiled and stepped runs agree
+perceptron = _perceptron_kernel()
 
 
 def perceptron_params(weights, genomes, max_speed: float, sensor_offset: float,
@@ -89,19 +77,9 @@ def obstacle_avoidance_params(max_speed: float, sensor_max: float,
     return np.array([ROTATION_DIVISORS[rotation_divisor] * max_speed, sensor_max], dtype=np.float64)
 
 
-@njit(cache=True)
-def obstacle_avoidance_reward(i, cmd, prox, inputs, ev, rparams):
-    """s_trans·(1 − s_rot)·(1 − v_sens), s_rot = |left − right| / rparams[0] clipped to 1,
-    v_sens = max raw / rparams[1] in [0, 1]; rparams from :func:`obstacle_avoidance_params` (seed 000)."""
-    left = cmd[i, 0]
-    right = cmd[i, 1]
-    s_rot = min(abs(left - right) / rparams[0], 1.0)
-    vmax = 0.0
-    for j in range(prox.shape[1]):
-        if prox[i, j] > vmax:
-            vmax = prox[i, j]
-    v_sens = min(max(vmax / rparams[1], 0.0), 1.0)
-    return (left + right) * (1.0 - s_rot) * (1.0 - v_sens)
+#: seed 000's obstacle-avoidance reward: the kernel of
+#: :meth:`thymio_adapt.tasks.obstacle_avoidance.ObstacleAvoidance.compiled`
+obstacle_avoidance_reward = _oa_reward_kernel()
 
 
 @njit(cache=True)

@@ -6,7 +6,9 @@ Two ways to drive it
 * step by step, like the pybullet world: ``set_wheel_speeds`` → ``step`` → ``read_proximity`` /
   ``read_sensors`` / ``events`` (a compiled call per step, ≈ 2 µs of Python overhead);
 * closed loop, compiled: :meth:`PlanarWorld.run_steps` runs a numba controller and a numba reward
-  for many steps in one call -- the way to millions of robot-steps per second.
+  for many steps in one call -- the way to millions of robot-steps per second;
+  :meth:`PlanarWorld.compiled_loop` offers it to the evaluation cycle (the batch runner's fast
+  path, same bits as stepping).
 
 Random numbers: ``rng`` draws the start poses and the first puck places; three generators spawned
 from it feed the normal pool (wheel and IR noise), the uniform pool (puck respawns) and the
@@ -381,6 +383,47 @@ class PlanarWorld:
             if done < n_steps:
                 self._refill()
         return rewards
+
+    def compiled_loop(self, controller, reward):
+        """The fast path of :class:`~thymio_adapt.world.base.CompiledLoop`.
+
+        ``run(n_steps, measure)`` runs ``n_steps`` closed-loop steps in one compiled call
+        (:func:`.kernel.run_loop`) and returns the (n_robots,) summed rewards (zeros unless
+        ``measure``); ``run(0, ...)`` only compiles. Same bits as the step loop
+        (``read_proximity`` → controller → ``set_wheel_speeds`` → ``step``, rewards from the
+        commands and the readings seen) as long as no command exceeds the robot's maximum
+        (``set_wheel_speeds`` would clip it first, the kernel clips after the wheel noise):
+        otherwise, or with another number of sensors or arrays the kernel cannot take, None.
+        The controller's ``params`` / ``state`` are read live (``load`` writes into them).
+        """
+        n = self.n_robots
+
+        def usable(a, ndim):
+            return (isinstance(a, np.ndarray) and a.dtype == np.float64 and a.ndim == ndim
+                    and a.flags.c_contiguous and (ndim == 1 or a.shape[0] == n))
+
+        if not (controller.max_output <= self._max_units
+                and controller.n_sensors == self.model.n_sensors and usable(controller.params, 2)
+                and usable(controller.state, 2) and usable(reward.params, 1)):
+            return None
+        ctrl, cparams, cstate = controller.step, controller.params, controller.state
+        rstep, rparams = reward.step, reward.params
+        seen_p = np.zeros_like(self._prox)
+        seen_i = np.zeros_like(self._inputs)
+
+        def run(n_steps: int, measure: bool) -> np.ndarray:
+            rewards = np.zeros(n)
+            measure_from = 0 if measure else n_steps
+            done = K.run_loop(ctrl, cparams, cstate, rstep, rparams, n_steps, measure_from,
+                              rewards, seen_p, seen_i, *self._cached_args)
+            while done < n_steps:
+                self._refill()
+                done += K.run_loop(ctrl, cparams, cstate, rstep, rparams, n_steps - done,
+                                   measure_from - done, rewards, seen_p, seen_i,
+                                   *self._cached_args)
+            return rewards
+
+        return run
 
     # ------------------------------------------------------------------ extras
     def set_pose(self, i: int, x: float, y: float, theta: float) -> None:
