@@ -55,6 +55,9 @@ def test_1_2_3_4_hostile_messages_and_a_second_swarm_leave_a_genuine_run(tmp_pat
     intruder = Intruder(domain)
     done = {}
 
+    captured = []      # genuine genomes, for a replay (a counter that does not advance)
+    intruder.node.create_subscription(msgs.Genome, "/swarm/genome", captured.append, 100)
+
     def attack(graph):
         def worker():
             intruder.wait_for_subscribers("/swarm/memome", msgs.Memome, cfg.robots + 1)
@@ -81,6 +84,17 @@ def test_1_2_3_4_hostile_messages_and_a_second_swarm_leave_a_genuine_run(tmp_pat
                 qos = t.FITNESS_QOS if topic.endswith("fitness") else t.LATCHED_QOS if topic == S else 10
                 intruder.pub(topic, type(msg), qos).publish(msg)
             done["sent_at"] = graph.progress
+            end = time.monotonic() + 60          # 3: replay a genuine genome of thymio_1, unchanged
+
+            def genuine():      # not one of the hostile genomes above, which it hears too
+                return [m for m in captured if m.sender == "thymio_1" and m.stamp.sec > 0]
+            while not genuine() and time.monotonic() < end:
+                intruder.executor.spin_once(timeout_sec=0.05)
+            original = genuine()[0]
+            time.sleep(0.3)                      # the original has reached everybody
+            for _ in range(3):
+                intruder.pub(G, msgs.Genome, 10).publish(original)
+            done["replayed_at"] = graph.progress
             try:   # 4: a second swarm on this domain must be refused
                 choose_domain(domain, wait=2.0)
                 done["second"] = "accepted"
@@ -93,19 +107,23 @@ def test_1_2_3_4_hostile_messages_and_a_second_swarm_leave_a_genuine_run(tmp_pat
     finally:
         intruder.close()
     assert code == 0, graph.reason
-    assert done["sent_at"] < cfg.robots * cfg.evaluations - 3, "the attack came too late"
+    assert done["replayed_at"] < cfg.robots * cfg.evaluations - 3, "the attack came too late"
     assert "another swarm" in done["second"]
     run = read_run(graph.bag)
     # every accepted record is genuine: the very run the in-process runner makes, nothing more
     assert fitness_sequence(run.fitness) == fitness_sequence(
         sorted(run_swarm(cfg).records, key=lambda r: (r.robot, r.evaluation)))
     assert all(m.sender in run.robots and m.stamp >= 0 for m in run.genomes + run.memomes)
+    # the replayed genome was not recorded again: one genome per robot and evaluation
+    keys = [(m.sender, m.evaluation) for m in run.genomes]
+    assert len(keys) == len(set(keys)) and len(keys) >= len(run.fitness) - cfg.robots
     assert all(len(m.weights) == 16 and max(abs(w) for w in m.weights) <= 4 for m in run.memomes)
     assert bag_bytes(graph.bag) < 300_000
     sup = (graph.logs / "supervisor.log").read_text()
     import re
 
     assert "not on the roster" in sup and "is negative" in sup and "ahead of the run's clock" in sup
+    assert "is not after its previous one" in sup                      # the replay
     assert int(re.search(r"(\d+) rejected", sup).group(1)) >= 11      # every hostile broadcast and record
     arena = (graph.logs / "arena.log").read_text()
     assert "ignored a stop command without this run's id" in arena
@@ -135,9 +153,6 @@ def test_2_dead_hal_with_process_per_node_ends_the_run_with_the_robot_lost(tmp_p
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="open point (issue 9, attack 7): on 2 shared cores a 5 kHz flood slows the lock-step "
-                   "about 10x (15 evaluations in ~235 s) and genuine broadcasts are lost in the DDS queues; "
-                   "the rclpy wheels here have no content-filtered topics to drop junk before Python", strict=False)
 def test_2_7_a_junk_flood_from_the_start_neither_hangs_the_run_nor_grows_memory(tmp_path):
     cfg = small_config(robots=3, evaluations=5, evolution={"enabled": False})
     domain = new_domain()

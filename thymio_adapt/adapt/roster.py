@@ -10,8 +10,9 @@ ROS nodes stay thin adapters:
   if its robot is on the roster and equals the topic's namespace, its evaluation counter is
   within the budget and strictly above that robot's previous one, its numbers are finite and its
   fitness within [-max, max], its strings are short and its stamp within a tolerance of the run's
-  clock; broadcasts likewise (sender on the roster, evaluation within budget). Rejects are counted
-  by reason and never recorded.
+  clock; broadcasts likewise (sender on the roster, evaluation within budget and, per sender and
+  kind, strictly above the previous accepted one). Rejects are counted by reason and never
+  recorded.
 - :class:`RateLimit`: a token bucket per sender (flood resistance before any costly work).
 - :func:`control_message` / :func:`parse_control`: ``/experiment/start`` and ``/experiment/stop``
   carry the run's id; a command without it is refused.
@@ -46,8 +47,17 @@ MAX_NAME = 64
 MAX_MESSAGE_BYTES = 64 * 1024
 
 
+#: the reason under which a message whose evaluation counter does not advance is counted
+STALE_COUNTER = "counter_not_increasing"
+
+
 class RejectedRecord(ValueError):
-    """A message that must not be counted or recorded."""
+    """A message that must not be counted or recorded; ``reason``: the name it is counted under
+    (default: the message's first word)."""
+
+    def __init__(self, message: str, reason: str | None = None):
+        super().__init__(message)
+        self.reason = reason
 
 
 def new_run_id() -> str:
@@ -190,7 +200,10 @@ class RecordFilter:
     accepted: int = 0
     reports: deque = field(default_factory=lambda: deque(maxlen=20))
     reported: int = 0
+    #: robot -> evaluation of its last accepted fitness record
     last_evaluation: dict = field(default_factory=dict)
+    #: (kind, sender) -> evaluation of its last accepted broadcast of that kind
+    last_broadcast: dict = field(default_factory=dict)
 
     @property
     def rejected_total(self) -> int:
@@ -229,7 +242,8 @@ class RecordFilter:
             raise RejectedRecord(f"evaluation {ev} outside the budget 0..{self.roster.evaluations - 1}")
         last = self.last_evaluation.get(robot, -1)
         if ev <= last:
-            raise RejectedRecord(f"evaluation {ev} of {robot} is not after its previous one ({last})")
+            raise RejectedRecord(f"evaluation {ev} of {robot} is not after its previous one ({last})",
+                                 STALE_COUNTER)
         for name in ("fitness", "current_fitness"):
             self._fitness(name, getattr(msg, name))
         _finite("sigma", msg.sigma)
@@ -240,12 +254,22 @@ class RecordFilter:
             raise RejectedRecord("source_robot too long")
         self.last_evaluation[robot] = ev
 
-    def check_broadcast(self, msg, stamp: float, now: float | None = None) -> None:
+    def check_broadcast(self, msg, stamp: float, now: float | None = None, kind: str | None = None) -> None:
         """Raise RejectedRecord unless ``msg`` (Genome or Memome) may have come from a robot of
-        the run. The evaluation may equal the budget (a broadcast after the last evaluation)."""
-        self._common(msg.sender, msg.evaluation, stamp, now, msg.active_sensors)
-        self._fitness("fitness", msg.fitness)
+        the run. The evaluation may equal the budget (a broadcast after the last evaluation).
+        Its evaluation counter must be strictly above the sender's last accepted broadcast of the
+        same ``kind`` (default: ``memome`` if it has weights, else ``genome``): a robot sends at
+        most one broadcast of each kind per evaluation, all stamped with that evaluation's index
+        (adapt/engine.py), so a repeated or older counter is a replay; on success it advances."""
         weights = getattr(msg, "weights", None)
+        kind = kind or ("genome" if weights is None else "memome")
+        self._common(msg.sender, msg.evaluation, stamp, now, msg.active_sensors)
+        key = (kind, msg.sender)
+        ev, last = int(msg.evaluation), self.last_broadcast.get(key, -1)
+        if ev <= last:
+            raise RejectedRecord(f"{kind} evaluation {ev} of {msg.sender} is not after its previous "
+                                 f"one ({last})", STALE_COUNTER)
+        self._fitness("fitness", msg.fitness)
         if weights is not None:
             if self.n_weights is not None and len(weights) != self.n_weights:
                 raise RejectedRecord(f"weights has {len(weights)} entries, expected {self.n_weights}")
@@ -254,11 +278,12 @@ class RecordFilter:
                 raise RejectedRecord("weights contain NaN or infinity")
             if self.weight_range is not None and np.any(np.abs(w) > self.weight_range):
                 raise RejectedRecord(f"weights outside [-{self.weight_range}, {self.weight_range}]")
+        self.last_broadcast[key] = ev
 
     def count(self, kind: str, exc: BaseException, who: str = "") -> str:
         """Count a reject; returns a one-line report (bounded in size)."""
         reason = str(exc)[:200]
-        self.rejected[f"{kind}: {reason.split(' ')[0]}"] += 1
+        self.rejected[f"{kind}: {getattr(exc, 'reason', None) or reason.split(' ')[0]}"] += 1
         line = f"{kind} from {who[:MAX_NAME]!r}: {reason}"
         self.reports.append(line)
         return line

@@ -2,9 +2,11 @@
 
 :class:`SocialFilter` decides what may reach a robot's stores: well-formed (lengths from the robot
 model and memome space, finite numbers, weights and fitness in range), from another robot, not
-the robot's own broadcast coming back (an echo, skipped, not counted). Rejects are counted per
-reason; the count goes into every fitness record. The ROS social node and the batch runner's
-agents use this same filter; the engine never validates again.
+the robot's own broadcast coming back (an echo, skipped, not counted), and with an evaluation
+counter strictly above the one of that sender's last accepted broadcast of the same kind (a
+replay or a stale copy is refused). Rejects are counted per reason; the count goes into every
+fitness record. The ROS social node and the batch runner's agents use this same filter; the
+engine never validates again.
 
 :class:`MemomePolicy` is the seed's social policy: what to send (the current memome when its
 fitness is above the threshold), what to keep (a LIFO store), when to use it (at rate ``rate``)
@@ -28,6 +30,10 @@ from .memome import MemomeStore
 MAX_NAME = 64
 #: distinct reject reasons counted separately (the rest as "other")
 MAX_REASONS = 64
+#: senders whose last counter is remembered when no roster bounds them (the oldest forgotten)
+MAX_SENDERS = 256
+#: the reason (after "<kind>: ") under which a broadcast whose counter does not advance is counted
+STALE_COUNTER = "evaluation counter not increasing"
 
 
 class RejectedMessage(ValueError):
@@ -61,6 +67,8 @@ class SocialFilter:
         #: the full message of the latest reject (for logs)
         self.last_reason: str | None = None
         self._own: deque = deque(maxlen=echo_memory)
+        #: (kind, sender) -> evaluation counter of its last accepted broadcast of that kind
+        self.last_evaluation: dict[tuple[str, str], int] = {}
 
     @classmethod
     def for_config(cls, cfg, own_name: str, space) -> "SocialFilter":
@@ -99,11 +107,26 @@ class SocialFilter:
                 self.validate_memome(msg)
             else:
                 raise RejectedMessage(f"not a broadcast: {type(msg).__name__}")
+            key, ev = self._check_counter(kind, msg)
         except (RejectedMessage, ValueError, TypeError, OverflowError) as exc:
             self.count_reject(kind, exc)
             return Verdict.REJECTED
+        if key not in self.last_evaluation and len(self.last_evaluation) >= MAX_SENDERS:
+            self.last_evaluation.pop(next(iter(self.last_evaluation)))
+        self.last_evaluation[key] = ev
         self.accepted += 1
         return Verdict.ACCEPTED
+
+    def _check_counter(self, kind: str, msg) -> tuple[tuple[str, str], int]:
+        """The sender's counter must advance, per kind: a robot sends at most one genome and one
+        memome per evaluation, both carrying that evaluation's index (adapt/engine.py), and a
+        sender's messages of one kind arrive in order (one reliable writer per robot and topic;
+        in the batch runner, evaluation by evaluation), so an equal or older counter is a replay."""
+        key, ev = (kind, msg.sender), int(msg.evaluation)
+        last = self.last_evaluation.get(key)
+        if last is not None and ev <= last:
+            raise RejectedMessage(f"{STALE_COUNTER}, {ev} from {msg.sender!r} after {last}")
+        return key, ev
 
     def count_reject(self, kind: str, exc: BaseException) -> str:
         """Count a reject (also one found before the message could be read); returns the reason."""

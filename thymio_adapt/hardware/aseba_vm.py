@@ -15,6 +15,13 @@ the host has not reset it to 0 for ``WATCHDOG_LIMIT`` periods (0.5 s) it sets bo
 to 0. The HAL resets the counter with every wheel command, so a dead HAL, controller, link or
 computer stops the robot within 0.5 s -- on the robot's own timer.
 
+:data:`WATCHDOG_SOURCE` is the same program in the Aseba language, for the Thymio Device Manager,
+which takes source code and compiles it itself (tdmclient's ``compile``); :func:`compile_aseba`
+compiles the small part of the language it uses (``var``, assignments of sums and differences,
+``if <comparison> then ... end``, ``onevent``) to the same kind of bytecode, so the fake TDM runs
+what it is sent on :class:`AsebaVM`. Anything outside that part is a :class:`CompileError`
+naming the line, as the TDM reports a compilation failure.
+
 Standard library only.
 """
 
@@ -60,6 +67,32 @@ expired:
     store wd_age           ; stays expired (no overflow) until the host writes 0
     stop
 """
+
+
+#: The watchdog in the Aseba language (for the TDM): the same behaviour as WATCHDOG_ASM. ``wd_age``
+#: is the program's first variable; the host writes 0 to it with every command.
+WATCHDOG_SOURCE = f"""# thymio_adapt robot-side watchdog: motors to zero 0.5 s after the last one
+var wd_age = 0
+timer.period[0] = {WATCHDOG_PERIOD_MS}
+
+onevent timer0
+    wd_age = wd_age + 1
+    if wd_age >= {WATCHDOG_LIMIT} then
+        motor.left.target = 0
+        motor.right.target = 0
+        wd_age = {WATCHDOG_LIMIT}
+    end
+"""
+#: the variable the host resets with every command (both programs)
+WATCHDOG_VARIABLE = "wd_age"
+
+
+class CompileError(ValueError):
+    """Source the compiler does not take; ``line`` (1-based) and ``column`` say where."""
+
+    def __init__(self, message: str, line: int, column: int = 0):
+        super().__init__(f"line {line}: {message}")
+        self.message, self.line, self.column = message, line, column
 
 
 class VMError(RuntimeError):
@@ -230,3 +263,170 @@ class AsebaVM:
             else:
                 raise VMError(f"unknown instruction 0x{ins:04x} at {pc}")
         raise VMError(f"event did not stop within {self.max_steps} steps")
+
+
+# -- a compiler for the part of the Aseba language the watchdog uses ------------------------------
+_COMPARISONS = {"==": 10, "!=": 11, ">": 12, ">=": 13, "<": 14, "<=": 15}
+_ADDITIVE = {"+": 2, "-": 3}
+#: keywords of the language this compiler does not take
+_UNSUPPORTED = {"while", "for", "do", "when", "else", "elseif", "call", "callsub", "sub", "emit",
+                "return", "const", "step", "in", "abs", "not", "and", "or"}
+
+
+def _tokens(text: str, line: int) -> list[tuple[str, int]]:
+    """(token, column) of one line; ``#`` starts a comment."""
+    import re
+
+    out, pos = [], 0
+    text = text.split("#", 1)[0]
+    pattern = re.compile(r"\s*(?:(\d+)|([A-Za-z_][\w.]*)|(==|!=|>=|<=|[-+<>=\[\](),]))")
+    while pos < len(text):
+        if not text[pos:].strip():
+            break
+        m = pattern.match(text, pos)
+        if m is None or m.end() == pos:
+            raise CompileError(f"unexpected character {text[pos:].strip()[0]!r}", line, pos + 1)
+        out.append((m.group(m.lastindex), m.start(m.lastindex) + 1))
+        pos = m.end()
+    return out
+
+
+@dataclass
+class _Compiler:
+    variables: dict[str, tuple[int, int]]
+    events: dict[str, int]
+    user_start: int
+    user_size: int
+    code: list[int] = field(default_factory=list)
+    user: dict[str, tuple[int, int]] = field(default_factory=dict)
+
+    def address(self, toks: list, i: int, line: int) -> tuple[int, int]:
+        """The address of the variable (or constant-indexed element) at ``toks[i]``, and the
+        index of the token after it."""
+        name, col = toks[i]
+        known = self.user.get(name) or self.variables.get(name)
+        if known is None:
+            raise CompileError(f"{name!r} is not a variable", line, col)
+        offset, size = known
+        if i + 1 < len(toks) and toks[i + 1][0] == "[":
+            if i + 3 >= len(toks) or not toks[i + 2][0].isdigit() or toks[i + 3][0] != "]":
+                raise CompileError("only constant array indices are supported", line, col)
+            index = int(toks[i + 2][0])
+            if not 0 <= index < size:
+                raise CompileError(f"index {index} out of {name}[0..{size - 1}]", line, col)
+            return offset + index, i + 4
+        if size != 1:
+            raise CompileError(f"{name!r} is an array of {size}: give an index", line, col)
+        return offset, i + 1
+
+    def push(self, value: int, line: int) -> None:
+        if not -32768 <= value <= 65535:
+            raise CompileError(f"constant {value} does not fit in 16 bits", line)
+        if -2048 <= value <= 2047:
+            self.code.append(0x1000 | (value & 0x0FFF))
+        else:
+            self.code.extend([0x2000, value & 0xFFFF])
+
+    def operand(self, toks: list, i: int, line: int) -> int:
+        tok, col = toks[i] if i < len(toks) else ("end of line", 0)
+        if tok.isdigit():
+            self.push(int(tok), line)
+            return i + 1
+        if tok == "(":
+            i = self.expression(toks, i + 1, line)
+            if i >= len(toks) or toks[i][0] != ")":
+                raise CompileError("missing ')'", line, col)
+            return i + 1
+        if tok[0].isalpha() or tok[0] == "_":
+            addr, i = self.address(toks, i, line)
+            self.code.append(0x3000 | addr)
+            return i
+        raise CompileError(f"unexpected {tok!r}", line, col)
+
+    def expression(self, toks: list, i: int, line: int) -> int:
+        i = self.operand(toks, i, line)
+        while i < len(toks) and toks[i][0] in _ADDITIVE:
+            op = _ADDITIVE[toks[i][0]]
+            i = self.operand(toks, i + 1, line)
+            self.code.append(0x8000 | op)
+        return i
+
+    def statement(self, toks: list, line: int, blocks: list) -> None:
+        head, col = toks[0]
+        if head in _UNSUPPORTED:
+            raise CompileError(f"{head!r} is not supported by this compiler", line, col)
+        if head == "var":
+            if len(toks) < 2 or toks[1][0] in self.user or toks[1][0] in self.variables:
+                raise CompileError("var needs a new name", line, col)
+            name = toks[1][0]
+            if self.user_start + len(self.user) >= self.user_start + self.user_size:
+                raise CompileError("no room left for variables", line, col)
+            self.user[name] = (self.user_start + len(self.user), 1)
+            if len(toks) > 2:
+                if toks[2][0] != "=":
+                    raise CompileError("expected '=' after the variable's name", line, toks[2][1])
+                self._assign(self.user[name][0], toks, 3, line)
+            return
+        if head == "if":
+            cmp = next((k for k, (t, _) in enumerate(toks) if t in _COMPARISONS), None)
+            if cmp is None or toks[-1][0] != "then":
+                raise CompileError("only 'if <a> <comparison> <b> then' is supported", line, col)
+            if self.expression(toks, 1, line) != cmp \
+                    or self.expression(toks, cmp + 1, line) != len(toks) - 1:
+                raise CompileError("malformed condition", line, col)
+            # branch when false; its displacement is set at 'end'
+            self.code.extend([0xA000 | _COMPARISONS[toks[cmp][0]], 0])
+            blocks.append(len(self.code) - 2)
+            return
+        if head == "end":
+            if not blocks or len(toks) != 1:
+                raise CompileError("'end' without 'if'", line, col)
+            branch = blocks.pop()
+            self.code[branch + 1] = (len(self.code) - branch) & 0xFFFF
+            return
+        addr, i = self.address(toks, 0, line)
+        if i >= len(toks) or toks[i][0] != "=":
+            raise CompileError("expected an assignment", line, col)
+        self._assign(addr, toks, i + 1, line)
+
+    def _assign(self, addr: int, toks: list, i: int, line: int) -> None:
+        if self.expression(toks, i, line) != len(toks):
+            raise CompileError(f"unexpected {toks[-1][0]!r}", line, toks[-1][1])
+        self.code.append(0x4000 | addr)
+
+
+def compile_aseba(source: str, variables: dict[str, tuple[int, int]], events: dict[str, int],
+                  user_start: int, user_size: int) -> tuple[list[int], dict[str, tuple[int, int]]]:
+    """Bytecode of ``source`` and its own variables ``{name: (address, size)}``.
+
+    ``variables``: the robot's ``{name: (address, size)}``; ``events``: its local events ``{name:
+    id}``; the program's variables are placed from ``user_start`` (``user_size`` words). The code
+    layout is the Aseba compiler's: the event table, then the init code (statements before the
+    first ``onevent``), then each handler, each ending with ``stop``."""
+    sections: list[tuple[int, list]] = [(EVENT_INIT, [])]
+    for n, text in enumerate(source.splitlines(), start=1):
+        toks = _tokens(text, n)
+        if not toks:
+            continue
+        if toks[0][0] == "onevent":
+            if len(toks) != 2 or toks[1][0] not in events:
+                what = " ".join(t for t, _ in toks[1:])
+                raise CompileError(f"unknown event {what!r}", n, toks[0][1])
+            if any(ev == events[toks[1][0]] for ev, _ in sections):
+                raise CompileError(f"a second handler of {toks[1][0]!r}", n, toks[0][1])
+            sections.append((events[toks[1][0]], []))
+            continue
+        sections[-1][1].append((n, toks))
+    c = _Compiler(variables, events, user_start, user_size)
+    table = 1 + 2 * len(sections)
+    c.code = [0] * table
+    c.code[0] = table
+    for k, (event, lines) in enumerate(sections):
+        c.code[1 + 2 * k], c.code[2 + 2 * k] = event, len(c.code)
+        blocks: list[int] = []
+        for n, toks in lines:
+            c.statement(toks, n, blocks)
+        if blocks:
+            raise CompileError("'if' without 'end'", lines[-1][0] if lines else 1)
+        c.code.append(0x0000)
+    return c.code, dict(c.user)

@@ -52,7 +52,11 @@ Two protocols, chosen with ``protocol=``:
     (:class:`tdmclient.ServerHandler`: handshake, nodes changed, VM description, lock/unlock, watch,
     set variables, ...) wrapped here with a localhost-only listener, clean shutdown, a lock that is
     released when its client disconnects, and VARIABLES_CHANGED pushed to watching clients when
-    :meth:`FakeThymio.set_proximity` changes the sensors. Needs ``tdmclient`` installed.
+    :meth:`FakeThymio.set_proximity` changes the sensors. COMPILE_AND_LOAD_CODE_ON_VM compiles
+    the Aseba source as the TDM does (:func:`~thymio_adapt.hardware.aseba_vm.compile_aseba`, the
+    part of the language the watchdog uses; anything else is a compilation failure sent back with
+    its line) and loads it into the same VM; SET_VM_EXECUTION_STATE run / stop / reset drive it,
+    and the program's own variables can be set by name. Needs ``tdmclient`` installed.
 
 With ``serial=True`` (Aseba only, POSIX) the fake also opens a pseudo-terminal and serves the same
 node on it, point to point like a robot on USB: :attr:`FakeThymio.serial_port` (``/dev/pts/N``) is
@@ -82,7 +86,7 @@ import uuid
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Sequence
 
-from .aseba_vm import EVENT_INIT, AsebaVM
+from .aseba_vm import EVENT_INIT, AsebaVM, CompileError, compile_aseba
 
 log = logging.getLogger(__name__)
 
@@ -420,6 +424,10 @@ class FakeThymio:
         # the robot's Aseba VM: runs what a client loads (SET_BYTECODE, RESET, RUN), on the
         # firmware's timers (aseba_vm.AsebaVM; timer0/timer1 from timer.period, prox at 10 Hz)
         self.vm = AsebaVM(self._memory, on_emit=self._emit)
+        #: the loaded program's own variables {name: (address, size)} (TDM: compiled source)
+        self.program_variables: dict[str, tuple[int, int]] = {}
+        #: the Aseba source the TDM side last compiled and loaded (None: none)
+        self.program_source: str | None = None
         self._init_pending = False
         self._firmware_thread: threading.Thread | None = None
         #: (time.monotonic(), (left, right)) each time the program changed the motor targets
@@ -564,7 +572,11 @@ class FakeThymio:
             self._writes.clear()
 
     def get_variable(self, name: str) -> list[int]:
+        """A named variable of the robot, or of the loaded program."""
         with self._lock:
+            if name in self.program_variables and name not in self._offsets:
+                off, size = self.program_variables[name]
+                return list(self._memory[off : off + size])
             off = self._offsets[name]
             return list(self._memory[off : off + self._sizes[name]])
 
@@ -906,12 +918,55 @@ class FakeThymio:
 
     def _tdm_write(self, variables: dict[str, Any]) -> None:
         for var_name, values in variables.items():
-            if var_name not in self._offsets:
+            if var_name in self._offsets:
+                off, size = self._offsets[var_name], self._sizes[var_name]
+            elif var_name in self.program_variables:      # the program's own (the TDM knows them)
+                off, size = self.program_variables[var_name]
+            else:
                 log.debug("TDM client wrote unknown variable %r (ignored)", var_name)
                 continue
             vals = values if isinstance(values, (list, tuple)) else [values]
-            size = self._sizes[var_name]
-            self._write_span(self._offsets[var_name], [int(v) for v in vals[:size]], "tdm")
+            self._write_span(off, [int(v) for v in vals[:size]], "tdm")
+
+    def _tdm_compile_and_load(self, language: int, program: str, load: bool) -> tuple | None:
+        """Compile Aseba source as the TDM does and load it (stopped; init runs on the next run).
+        None, or (message, character, line, column) of a compilation failure."""
+        if language != 1:            # ThymioFB.PROGRAMMING_LANGUAGE_ASEBA
+            return (f"language {language} is not supported (only Aseba)", 0, 0, 0)
+        variables = {n: (self._offsets[n], self._sizes[n]) for n, _ in THYMIO_II_VARIABLES}
+        events = {n: self._local_event(n) for n, _ in THYMIO_II_EVENTS}
+        try:
+            code, own = compile_aseba(program, variables, events, self.named_size,
+                                      self.variables_size - self.named_size)
+        except CompileError as exc:
+            return (exc.message, 0, exc.line, exc.column)
+        if load:
+            with self._lock:
+                self.vm.load(0, code)
+                self.program_variables = own
+                self.program_source = program
+                self._vm_flags = VM_STEP_BY_STEP_MASK
+                self._init_pending = True
+                self._version += 1
+                self._changed.notify_all()
+        return None
+
+    def _tdm_execution(self, command: str) -> None:
+        """SET_VM_EXECUTION_STATE: run (init first after a load or reset), stop, reset."""
+        with self._lock:
+            if command == "run":
+                self._vm_flags &= ~VM_STEP_BY_STEP_MASK
+                if self._init_pending:
+                    self._init_pending = False
+                    self._run_vm_event(EVENT_INIT)
+            elif command == "stop":
+                self._vm_flags = VM_STEP_BY_STEP_MASK
+            elif command == "reset":        # the TDM's reset restarts the program from init
+                self.vm.error = None
+                self._vm_flags &= ~VM_STEP_BY_STEP_MASK
+                self._run_vm_event(EVENT_INIT)
+            self._version += 1
+            self._changed.notify_all()
 
 
 def _aseba_string(s: str) -> bytes:
@@ -954,6 +1009,28 @@ class _TDMSide:
                 self.data_size = side.fake.variables_size
                 self.bytecode_size = 766 + 768
                 self.stack_size = 32
+                self.compile_error: tuple | None = None
+
+            def compile_and_load(self, language, program, options):
+                load = bool(options & ThymioFB.COMPILATION_OPTION_LOAD_ON_TARGET)
+                self.compile_error = side.fake._tdm_compile_and_load(language, program, load)
+                return self.compile_error
+
+            def run(self):
+                super().run()
+                side.fake._tdm_execution("run")
+
+            def stop(self):
+                super().stop()
+                side.fake._tdm_execution("stop")
+
+            def pause(self):
+                super().pause()
+                side.fake._tdm_execution("stop")
+
+            def reset(self):
+                super().reset()
+                side.fake._tdm_execution("reset")
 
             @property
             def status(self) -> int:
@@ -1020,6 +1097,12 @@ class _TDMSide:
                 # a LOCK_NODE on a node that is not AVAILABLE is answered "node busy" by ServerHandler
                 handler.process_message(packet)
                 owner_changed = owner_before is not self.lock_owner
+                if msg_type == self.ThymioFB.MESSAGE_TYPE_COMPILE_AND_LOAD_CODE_ON_VM \
+                        and view.compile_error is not None:
+                    # ServerHandler builds the failure message but never sends it
+                    self._send(conn, handler.thymio.create_msg_compilation_result_failure(
+                        self._request_id(packet), *view.compile_error))
+                    view.compile_error = None
                 if msg_type == self.ThymioFB.MESSAGE_TYPE_WATCH_NODE:
                     if flags & self.ThymioFB.WATCHABLE_INFO_VARIABLES:
                         self.watching.add(conn)
@@ -1040,6 +1123,11 @@ class _TDMSide:
             return msg_type, flags
         except Exception:  # malformed: let ServerHandler deal with it
             return -1, 0
+
+    def _request_id(self, packet: bytes) -> int:
+        fb = self.FlatBuffer()
+        fb.parse(packet, self.ThymioFB.SCHEMA)
+        return self.FlatBuffer.field_val(fb.root.union_data[0].fields[0], 0)
 
     def _send(self, conn: _Conn, packet: bytes) -> None:
         conn.send(struct.pack("<I", len(packet)) + packet)

@@ -32,6 +32,14 @@ tdm: the TDM pushes variable changes; reads process the queued packets and retur
 (the TDM sends nothing while values stay constant, so only a lost connection or a node reported
 disconnected is detected); writes are SET_VARIABLES requests whose result is checked on later calls.
 
+Robot-side watchdog (``watchdog=True``, the default): thymiodirect loads
+:data:`~thymio_adapt.hardware.aseba_vm.WATCHDOG_ASM` (assembled against the robot's description);
+over the TDM, which takes source code, the link sends :data:`~thymio_adapt.hardware.aseba_vm.
+WATCHDOG_SOURCE` with tdmclient's compile request (what ``ClientAsyncNode.compile`` sends) and
+starts it with the run request (``ClientAsyncNode.run``), both with deadlines. Every wheel command
+then first resets the program's ``wd_age`` (its own request, so it reaches the robot before the
+targets), and the robot zeroes its motors 0.5 s after the last one, on its own timer.
+
 Thread-safety: every public method takes the link's lock, so a ROS timer and a subscription callback
 (in one thread or in several) can share a link. The libraries' own threads (thymiodirect's input
 thread and the asyncio loop the link runs for it; the TDM transport's input thread) only exchange
@@ -191,10 +199,10 @@ def connect(
     answer (Aseba node id; for ``tdm`` the node's id string), default the first (lowest id).
     ``robot_name``: ``tdm`` only, pick the robot by name. ``refresh_period``: thymiodirect's polling
     period of ``prox.horizontal``. ``stale_after``: thymiodirect, seconds without a reply after which
-    reads raise (default ``timeout``). ``watchdog`` (thymiodirect kinds): load and run the
-    robot-side watchdog program (:data:`~thymio_adapt.hardware.aseba_vm.WATCHDOG_ASM`): the robot
-    zeroes its own motors 0.5 s after the last wheel command (every write resets it); over the TDM
-    no program is loaded (the TDM compiles Aseba source itself; not supported here yet).
+    reads raise (default ``timeout``). ``watchdog``: load and run the robot-side watchdog program
+    (:data:`~thymio_adapt.hardware.aseba_vm.WATCHDOG_ASM` for thymiodirect; its Aseba source,
+    ``WATCHDOG_SOURCE``, compiled by the TDM for ``tdm``): the robot zeroes its own motors 0.5 s
+    after the last wheel command (every write resets it).
 
     Raises :class:`RobotUnavailable` (within ``timeout`` plus a fraction of a second) when no robot
     answers, :class:`ValueError` for a bad ``kind``, :class:`ImportError` if the backend's library
@@ -229,6 +237,7 @@ def connect(
         backend = _TDMBackend(
             stream, f"tdm {host}:{p}", deadline, timeout,
             node_id=None if node_id is None else str(node_id), robot_name=robot_name, password=tdm_password,
+            watchdog=watchdog,
         )
     link = ThymioLink(backend)
     log.info("connected to %s", link.description)
@@ -768,7 +777,8 @@ class _TDMBackend(_Backend):
     kind = "tdm"
 
     def __init__(self, stream: _Stream, where: str, deadline: float, timeout: float, *,
-                 node_id: str | None, robot_name: str | None, password: str | None):
+                 node_id: str | None, robot_name: str | None, password: str | None,
+                 watchdog: bool = True):
         try:
             from tdmclient import ClientAsync, ThymioFB
         except ImportError as e:
@@ -781,12 +791,15 @@ class _TDMBackend(_Backend):
         self._node = None
         self._locked = False
         self._write_error: str | None = None
+        self._watchdog = False
         try:
             try:
                 self._client = ClientAsync(tdm_transport=self._transport, password=password)  # sends handshake
             except OSError as e:
                 raise RobotUnavailable(f"{where}: cannot send the TDM handshake: {e}. {_TDM_HINT}.") from None
             self._connect(node_id, robot_name, deadline, timeout)
+            if watchdog:
+                self._load_watchdog(deadline, timeout)
         except BaseException:
             self._transport.close()
             raise
@@ -860,6 +873,32 @@ class _TDMBackend(_Backend):
         if not self._pump_until(lambda: PROX_VAR in node.var, deadline):
             raise RobotUnavailable(f"{self.description}: the TDM sent no {PROX_VAR} within {timeout:g} s.")
 
+    def _load_watchdog(self, deadline: float, timeout: float) -> None:
+        """Compile and load :data:`~.aseba_vm.WATCHDOG_SOURCE` on the locked robot (the TDM
+        compiles it), then run it: from now on the robot zeroes its motors 0.5 s after the last
+        command, whatever happens to this computer or the TDM."""
+        from .aseba_vm import WATCHDOG_SOURCE
+
+        node = self._node
+        ok, result = self._request(functools.partial(node.send_program, WATCHDOG_SOURCE, True), deadline)
+        if not ok:
+            raise RobotUnavailable(f"{self.description}: the TDM sent no compilation result for the watchdog "
+                                   f"program within {timeout:g} s.")
+        if result is not None:
+            where = f" (line {result.get('error_line')})" if isinstance(result, dict) and "error_line" in result \
+                else ""
+            what = result.get("error_msg") if isinstance(result, dict) and "error_msg" in result \
+                else self._error_text(result)
+            raise RobotUnavailable(f"{self.description}: the TDM could not compile the watchdog program: "
+                                   f"{what}{where}.")
+        ok, result = self._request(functools.partial(node.set_vm_execution_state,
+                                                     self.FB.VM_EXECUTION_STATE_COMMAND_RUN), deadline)
+        if not ok or result is not None:
+            raise RobotUnavailable(f"{self.description}: starting the watchdog program failed: "
+                                   f"{'time-out' if not ok else self._error_text(result)}.")
+        self._watchdog = True
+        self.description += ", watchdog 0.5 s"
+
     def _check_node(self) -> None:
         if self._node.status in (self.FB.NODE_STATUS_DISCONNECTED, self.FB.NODE_STATUS_UNKNOWN):
             raise RobotUnavailable(f"{self.description}: the TDM reports the robot disconnected. {_TDM_HINT}.")
@@ -881,6 +920,10 @@ class _TDMBackend(_Backend):
         self._pump()
         self._check_node()
         try:
+            if self._watchdog:   # a command: the robot's watchdog starts again (before the targets)
+                from .aseba_vm import WATCHDOG_VARIABLE
+
+                self._node.send_set_variables({WATCHDOG_VARIABLE: [0]}, request_id_notify=self._on_write_result)
             self._node.send_set_variables({LEFT_VAR: [left], RIGHT_VAR: [right]},
                                           request_id_notify=self._on_write_result)
         except OSError as e:

@@ -1,14 +1,17 @@
 """Benchmark figures of the swarm's robustness (issue 9), printed, not timed tests.
 
-``python -m thymio_adapt.ros.attack_bench [--quick]`` measures, on a 3-robot swarm over DDS:
+``python -m thymio_adapt.ros.attack_bench [--quick] [--rates 1000,5000,10000] [--deadline 900]
+[--floods-only]`` measures, on a 3-robot swarm over DDS:
 
 - run time under a flood of junk memomes on ``/swarm/memome`` at 1, 5 and 10 kHz (requested;
-  the achieved rate is printed) against an undisturbed run;
+  the achieved rate and the evaluations recorded are printed) against an undisturbed run; a run
+  that reaches ``--deadline`` wall seconds is stopped (exit 124);
 - time from SIGKILL of the HAL to motors at zero on the fake robot (the robot-side watchdog;
-  goal <= 0.5 s);
+  goal <= 0.5 s), over the Aseba link (thymiodirect) and over the TDM link (tdmclient);
 - seconds of records a SIGKILLed supervisor loses (wall time between the last recovered
   record and the kill).
 
+The load average (1 min) is printed before and after: on shared cores the figures depend on it.
 Every process it starts is stopped at the end.
 """
 
@@ -33,8 +36,8 @@ def _intruder(domain: int):
     return ctx, rclpy.create_node("bench_flooder", context=ctx)
 
 
-def flood_run(cfg, rate_hz: float, out: Path) -> tuple[float, float, int]:
-    """(wall seconds of the run, achieved flood rate, exit code)."""
+def flood_run(cfg, rate_hz: float, out: Path, deadline: float = 900.0) -> tuple[float, float, int, int]:
+    """(wall seconds of the run, achieved flood rate, exit code, fitness records in its bag)."""
     import rclpy
     from thymio_adapt_msgs.msg import Memome
 
@@ -63,7 +66,8 @@ def flood_run(cfg, rate_hz: float, out: Path) -> tuple[float, float, int]:
         threading.Thread(target=flood, daemon=True).start()
     t0 = time.monotonic()
     try:
-        code, _ = run_graph(cfg, out, show_progress=False, domain_id=domain, deadline=900, check_domain=True)
+        code, graph = run_graph(cfg, out, show_progress=False, domain_id=domain, deadline=deadline,
+                                check_domain=True)
     finally:
         wall = time.monotonic() - t0
         stop.set()
@@ -71,11 +75,22 @@ def flood_run(cfg, rate_hz: float, out: Path) -> tuple[float, float, int]:
             time.sleep(0.05)
             node.destroy_node()
             rclpy.shutdown(context=ctx)
-    return wall, sent[0] / wall, code
+    return wall, sent[0] / wall, code, _records(graph.bag)
 
 
-def hal_kill_to_zero(tmp: Path) -> float:
-    """Seconds from SIGKILL of a thymio-backend HAL to the fake robot's motors at zero."""
+def _records(bag) -> int:
+    """Fitness records in a bag (-1: unreadable)."""
+    from ..bags.bagio import BagReadError, read_run
+
+    try:
+        return len(read_run(bag).fitness)
+    except (BagReadError, OSError, TypeError):
+        return -1
+
+
+def hal_kill_to_zero(tmp: Path, protocol: str = "aseba") -> float:
+    """Seconds from SIGKILL of a thymio-backend HAL to the fake robot's motors at zero
+    (``protocol``: the fake's, ``aseba`` for the thymiodirect link, ``tdm`` for the TDM one)."""
     import rclpy
     from thymio_adapt_msgs.msg import WheelTargets
 
@@ -84,11 +99,12 @@ def hal_kill_to_zero(tmp: Path) -> float:
     from .launcher import choose_domain
 
     domain = choose_domain(None)
-    with FakeThymio() as fake:
+    link = "thymiodirect-tcp" if protocol == "aseba" else "tdm"
+    with FakeThymio(protocol=protocol) as fake:
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-        with open(tmp / "hal.log", "w") as log:
+        with open(tmp / f"hal_{protocol}.log", "w") as log:
             hal = subprocess.Popen([sys.executable, "-m", "thymio_adapt.ros.hal_node", "--ros-args", "-r",
-                                    "__ns:=/bench", "-p", "backend:=thymio", "-p", "link:=thymiodirect-tcp",
+                                    "__ns:=/bench", "-p", "backend:=thymio", "-p", f"link:={link}",
                                     "-p", f"port:={fake.port}"], env=env, stdout=log, stderr=log)
         ctx, node = _intruder(domain)
         pub = node.create_publisher(WheelTargets, "/bench/" + topics.WHEEL_TARGETS, topics.CONTROL_QOS)
@@ -114,7 +130,6 @@ def hal_kill_to_zero(tmp: Path) -> float:
 
 def supervisor_loss(cfg, out: Path) -> tuple[float, int, int]:
     """(wall seconds of records lost, records seen before the kill, records recovered)."""
-    from ..bags.bagio import read_run
     from .launcher import run_graph
 
     seen: dict = {}
@@ -133,8 +148,11 @@ def supervisor_loss(cfg, out: Path) -> tuple[float, int, int]:
             graph.procs["supervisor"].send_signal(signal.SIGKILL)
         threading.Thread(target=worker, daemon=True).start()
 
-    _, graph = run_graph(cfg, out, show_progress=False, deadline=600)
-    n = len(read_run(graph.bag).fitness)
+    code, graph = run_graph(cfg, out, show_progress=False, deadline=600, on_start=on_start)
+    n = _records(graph.bag)
+    if "t" not in seen:     # the run ended before half of it (a failure): nothing was killed
+        print(f"supervisor run ended before the kill (exit {code}): {graph.reason}", flush=True)
+        return float("nan"), graph.progress, n
     # the wall time at which the last recovered record had been recorded
     t_last = next((t for t, p in times if p >= n), seen["t"])
     return seen["t"] - t_last, seen["progress"], n
@@ -145,27 +163,42 @@ def main(argv=None) -> int:
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="fewer evaluations")
+    p.add_argument("--rates", default="1000,5000,10000", help="flood rates in Hz, comma-separated")
+    p.add_argument("--deadline", type=float, default=900.0, help="wall seconds after which a run is stopped")
+    p.add_argument("--floods-only", action="store_true", help="only the flood rows")
     args = p.parse_args(argv)
+    try:
+        rates = [int(r) for r in args.rates.split(",") if r.strip()]
+    except ValueError:
+        p.error(f"--rates: {args.rates!r} is not a comma-separated list of integers")
+    if any(r <= 0 for r in rates) or not args.deadline > 0:
+        p.error("--rates and --deadline must be positive")
     evals = 4 if args.quick else 8
     cfg = config_from_dict(dict(name="bench", robots=3, evaluations=evals, seed=3,
                                 social={"enabled": True, "threshold": 0.0}, evolution={"enabled": False}))
-    rows = []
+    total = cfg.robots * cfg.evaluations
+    width = 52
+
+    def row(name: str, value: str, rel: str, code) -> None:      # as soon as it is measured
+        print(f"{name:<{width}}  {value:>10}  {rel:<30} {code}", flush=True)
+
+    print(f"load average (1 min) at start: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs", flush=True)
+    print(f"{'measurement':<{width}}  {'value':>10}  {'relative':<30} exit", flush=True)
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
-        base, _, code = flood_run(cfg, 0, tmp / "base")
-        rows.append(("no flood", f"{base:.1f} s", "", code))
-        for hz in (1000, 5000, 10000):
-            wall, rate, code = flood_run(cfg, hz, tmp / f"flood{hz}")
-            rows.append((f"flood {hz // 1000} kHz (achieved {rate / 1000:.1f} kHz)", f"{wall:.1f} s",
-                         f"x{wall / base:.2f}", code))
-        z = hal_kill_to_zero(tmp)
-        rows.append(("SIGKILL of the HAL -> motors at zero", f"{z:.3f} s", "goal <= 0.5 s", 0))
-        lost, seen, got = supervisor_loss(cfg.model_copy(update={"evaluations": evals * 2}), tmp / "sup")
-        rows.append(("SIGKILL of the supervisor: records lost", f"{lost:.2f} s", f"{seen} seen, {got} recovered", 0))
-    width = max(len(r[0]) for r in rows)
-    print(f"{'measurement':<{width}}  {'value':>10}  {'relative':<24} exit")
-    for name, value, rel, code in rows:
-        print(f"{name:<{width}}  {value:>10}  {rel:<24} {code}")
+        base, _, code, n = flood_run(cfg, 0, tmp / "base", args.deadline)
+        row("no flood", f"{base:.1f} s", f"{n}/{total} evaluations", code)
+        for hz in rates:
+            wall, rate, code, n = flood_run(cfg, hz, tmp / f"flood{hz}", args.deadline)
+            row(f"flood {hz / 1000:g} kHz (achieved {rate / 1000:.1f} kHz)", f"{wall:.1f} s",
+                f"x{wall / base:.2f}, {n}/{total} evaluations", code)
+        if not args.floods_only:
+            for protocol, label in (("aseba", "Aseba link"), ("tdm", "TDM link")):
+                z = hal_kill_to_zero(tmp, protocol)
+                row(f"SIGKILL of the HAL ({label}) -> motors at zero", f"{z:.3f} s", "goal <= 0.5 s", 0)
+            lost, seen, got = supervisor_loss(cfg.model_copy(update={"evaluations": evals * 2}), tmp / "sup")
+            row("SIGKILL of the supervisor: records lost", f"{lost:.2f} s", f"{seen} seen, {got} recovered", 0)
+    print(f"load average (1 min) at the end: {os.getloadavg()[0]:.2f}", flush=True)
     return 0
 
 

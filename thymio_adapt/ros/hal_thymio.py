@@ -10,6 +10,9 @@ USB, serial port auto-detected unless ``serial_port`` is set, or TCP when ``port
 ``serial_port``, ``host``, ``port`` (0: the link's default), ``connect_timeout`` (s).
 Odometry (``odom`` and TF ``<robot>/odom → <robot>/base_link``) is integrated from the wheel
 speeds sent to the robot (the link reads no motor speeds); the link state goes to ``/diagnostics``.
+Both links load the robot-side watchdog at connect (thymiodirect: its assembly; ``tdm``: its
+Aseba source, compiled by the TDM): the robot zeroes its own motors 0.5 s after the last command,
+so a killed HAL, a dropped link or a dead computer stops it.
 
 No robot at start -> RobotUnavailable with a one-paragraph message; robot lost while running ->
 error logged, publishing stops, motors to zero if the link still works, link closed, the node's

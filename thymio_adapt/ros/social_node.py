@@ -14,12 +14,19 @@ costs little. Rejects are counted by reason, published as a running total on ``s
 topics, are recognised (echo) and skipped; anything else claiming to come from this robot is a
 forgery and rejected. The swarm subscriptions have a callback group of their own; the robot
 process spins this node on an executor thread of its own (:mod:`.robot`), apart from the
-lock-step control. No callback can raise through the executor.
+lock-step control, and that thread lowers its own OS priority (``swarm_nice``), so under a
+flood the scheduler serves the control threads first. No callback can raise through the executor.
+
+Rejects are cheap: after the first 50, a reject is logged at most once a second by this node's
+own clock check -- rclpy's ``throttle_duration_sec`` inspects the caller's stack frames on
+every call, which cost about 0.8 ms per message and was most of a flood's cost.
 """
 
 from __future__ import annotations
 
+import os
 import sys
+import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -48,11 +55,19 @@ class SocialNode(Node):
             or robot_name(index)
         rate = float(declare(self, "sender_rate", 50.0, "broadcasts per second a sender may send on average"))
         burst = float(declare(self, "sender_burst", 100.0, "broadcasts a sender may send in one burst"))
+        #: niceness the thread running the swarm callbacks gives itself (0: unchanged)
+        self.swarm_nice = int(declare(self, "swarm_nice", 10, "OS niceness (0..19) of the thread that "
+                                      "handles swarm broadcasts, so control runs first under a flood"))
+        if not 0 <= self.swarm_nice <= 19:
+            raise ValueError(f"parameter swarm_nice: {self.swarm_nice}; allowed 0..19")
+        self._niced_thread: int | None = None
         self.cfg = config_from_node(self)
         self.filter = SocialFilter.for_config(self.cfg, self.robot, make_parts(self.cfg).space)
         self.rate = RateLimit(rate, burst)
         self.errors = 0
         self._logged = 0
+        self._logged_at = 0.0
+        self._unlogged = 0
         self._rejects_sent_at = 0.0
         self._rejects_dirty = False
         self.swarm_group = MutuallyExclusiveCallbackGroup()
@@ -99,7 +114,21 @@ class SocialNode(Node):
         self.filter.sent(convert(msg))
         pub.publish(msg)
 
+    def _lower_priority(self) -> None:
+        """Give the thread running the swarm callbacks the niceness ``swarm_nice`` (Linux: per
+        thread, by its native id), once per thread."""
+        tid = threading.get_native_id()
+        if self._niced_thread == tid:
+            return
+        self._niced_thread = tid
+        if self.swarm_nice and hasattr(os, "setpriority"):
+            try:
+                os.setpriority(os.PRIO_PROCESS, tid, max(os.getpriority(os.PRIO_PROCESS, tid), self.swarm_nice))
+            except OSError as exc:
+                self.get_logger().warning(f"cannot lower the swarm thread's priority: {exc}")
+
     def _check(self, raw: bytes, cls, convert, pub, kind: str) -> None:
+        self._lower_priority()
         if len(raw) > MAX_MESSAGE_BYTES:
             self._rejected(kind, "?", self.filter.count_reject(kind, RejectedMessage(f"oversized, {len(raw)} bytes")))
             return
@@ -121,11 +150,15 @@ class SocialNode(Node):
 
     def _rejected(self, kind: str, sender: str, reason: str) -> None:
         self._logged += 1
-        text = f"rejected {kind} from {sender[:64]!r}: {(self._last_reason(kind) or reason)[:300]}"
-        if self._logged <= 50:      # the first ones in full, then at most one a second
-            self.get_logger().warning(text)
+        now = time.monotonic()
+        if self._logged <= 50 or now - self._logged_at >= 1.0:   # the first ones, then one a second
+            self._logged_at = now
+            more = f" ({self._unlogged} more since the last one logged)" if self._unlogged else ""
+            self._unlogged = 0
+            self.get_logger().warning(f"rejected {kind} from {sender[:64]!r}: "
+                                      f"{(self._last_reason(kind) or reason)[:300]}{more}")
         else:
-            self.get_logger().warning(text, throttle_duration_sec=1.0)
+            self._unlogged += 1
         self._rejects_dirty = True
         if time.monotonic() - self._rejects_sent_at > 0.1:
             self._flush_rejects()

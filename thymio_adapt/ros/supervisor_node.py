@@ -158,10 +158,12 @@ class SupervisorNode(Node):
     # -- recording -----------------------------------------------------------------------------
     def _reject(self, kind: str, exc, who: str = "") -> None:
         line = self.filter.count(kind, exc, who)
-        if self.filter.rejected_total <= 50:     # the first ones in full, then at most one per 2 s
+        now = time.monotonic()
+        # the first ones in full, then at most one per 2 s -- by this clock check: rclpy's
+        # throttle_duration_sec inspects stack frames on every call (~0.8 ms, most of a flood's cost)
+        if self.filter.rejected_total <= 50 or now - getattr(self, "_reject_logged_at", 0.0) >= 2.0:
+            self._reject_logged_at = now
             self.get_logger().warning(f"rejected {line}")
-        else:
-            self.get_logger().warning(f"rejected {line}", throttle_duration_sec=2.0)
         if self.filter.should_report():
             self.rejects_pub.publish(String(data=line[:400]))
 
@@ -190,7 +192,7 @@ class SupervisorNode(Node):
         try:
             msg = deserialize_message(raw, cls)
             stamp = msg.stamp.sec + msg.stamp.nanosec * 1e-9
-            self.filter.check_broadcast(msg, stamp, self.now())
+            self.filter.check_broadcast(msg, stamp, self.now(), kind)
         except (RejectedRecord, ValueError, TypeError, OverflowError) as exc:
             self._reject(kind, exc, sender)
             return
