@@ -6,8 +6,10 @@ Figures (all printed, returned as a dict):
 - world alone: robot-steps/s of foraging evaluations with NEAT's starting network, 1 robot and
   4 robots in arenas of their own (:func:`thymio_adapt.world.planar.bench.foraging_steps_per_second`);
 - whole runs, NEAT included (:func:`~.r2r_runner.run_r2r`, no bag): 1 and 4 robots, design
-  configurations of each one-robot population size (20, 60, 100); wall seconds and robot-steps/s
-  end to end, extrapolated to the 20 000-evaluation budget when ``quick``;
+  configurations of each one-robot population size (20, 60, 100); wall and process-CPU seconds
+  and robot-steps/s end to end, extrapolated to the 20 000-evaluation budget when ``quick``
+  (NEAT's share grows over a run as genomes grow, so the extrapolation is optimistic); the
+  load average is printed first (the machine is shared);
 - the projected wall time of the full study (50 × 20 one-robot runs + 20 × 2 × 20
   robot-to-robot runs) on this machine with one job per core;
 - seed 000's full evolution run (6 robots × 800 evaluations) with ``world.backend: planar``
@@ -41,9 +43,11 @@ def whole_run(config_id: int, robots: int, evaluations: int) -> dict:
     from .r2r_runner import run_r2r
 
     cfg = _design_cfg(config_id, robots, evaluations)
+    cpu = time.process_time()
     res = run_r2r(cfg, keep_records=False)
+    cpu = time.process_time() - cpu
     return {"config_id": config_id, "robots": robots, "evaluations": evaluations, "wall_s": res.wall_seconds,
-            "neat_s": res.neat_seconds, "robot_steps": res.robot_steps,
+            "cpu_s": cpu, "neat_s": res.neat_seconds, "robot_steps": res.robot_steps,
             "robot_steps_per_s": res.robot_steps_per_second,
             "wall_s_per_20000": res.wall_seconds * FULL_BUDGET / evaluations}
 
@@ -66,12 +70,14 @@ def bench_seed001(quick: bool = False, seed000: bool = True) -> dict:
     from .r2r_runner import run_r2r
 
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    out: dict = {}
+    out: dict = {"load_average": os.getloadavg()[0]}  # the machine is shared: read figures with it
     t0 = time.perf_counter()
     run_r2r(_design_cfg(8, 1, 20), keep_records=False)  # compile / load the kernels and the controller
     out["compile_s"] = time.perf_counter() - t0
     out["world_1_robot_steps_per_s"] = foraging_steps_per_second(1, reps=2 if quick else 4)
     out["world_4_robots_steps_per_s"] = foraging_steps_per_second(4, reps=2 if quick else 4)
+    print(f"load average at the start: {out['load_average']:.2f} on {os.cpu_count()} cores "
+          f"(wall times stretch with it; CPU times much less)")
     print(f"seed 001 planar world alone (foraging, NEAT's starting network): 1 robot "
           f"{out['world_1_robot_steps_per_s']:.3g} robot-steps/s, 4 robots in own arenas "
           f"{out['world_4_robots_steps_per_s']:.3g} robot-steps/s")
@@ -83,7 +89,7 @@ def bench_seed001(quick: bool = False, seed000: bool = True) -> dict:
             r["population_size"] = size
             runs.append(r)
             print(f"seed 001 whole run, config {cid} (size {size}), {robots} robot(s), {budget} evaluations: "
-                  f"{r['wall_s']:.1f} s wall (NEAT + packing {r['neat_s']:.1f} s), "
+                  f"{r['wall_s']:.1f} s wall, {r['cpu_s']:.1f} s CPU (NEAT {r['neat_s']:.1f} s), "
                   f"{r['robot_steps_per_s']:.3g} robot-steps/s end to end"
                   + (f" -> {r['wall_s_per_20000']:.1f} s per 20 000-evaluation run" if quick else ""))
     out["runs"] = runs

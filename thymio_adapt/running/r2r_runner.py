@@ -109,11 +109,10 @@ def make_arena(cfg: ExperimentConfig, index: int):
 def evaluate_in_arena(world, task, candidate, robot) -> float:
     """One evaluation of ``candidate`` (an :class:`~..adapt.neat.r2r.Candidate` of ``robot``) in
     the robot's own arena: its fitness (the batch runner and the ROS node call exactly this)."""
-    from ..controllers.neat_network import pack_genome
-    from ..world.planar.neat_controller import neat_controller, pack_rows
+    from ..world.planar.neat_controller import neat_controller, pack_genome_rows
 
-    params, state = pack_rows([pack_genome(candidate.genome, robot.learner.neat_config)],
-                              float(world.robot.model.max_speed_units))
+    params, state = pack_genome_rows(candidate.genome, robot.learner.neat_config,
+                                     float(world.robot.model.max_speed_units))
     return float(task.evaluate(world, neat_controller, params, state)[0])
 
 

@@ -26,6 +26,10 @@ its way (JBotEvolver: robot and puck move half each); the body is the paper's 7 
 Seed 001 steps its world every 0.1 s (JBotSim Simulator.java ``timeDelta``): run this task with
 ``timing.control_period = 0.1`` and the world's ``sensor_period = 0.1``.
 
+The reward of a step is :func:`thymio_adapt.world.planar.kernel.delivered_reward` (the kernel's
+uncounted twin of the controllers' one); :meth:`Foraging.begin` asks the world to re-place robots
+only when one may be near a wall (:meth:`Foraging._clear_of_walls`).
+
 May import numpy, pydantic, :mod:`thymio_adapt.config` and :mod:`thymio_adapt.world.planar`.
 """
 
@@ -202,16 +206,45 @@ class Foraging(TaskBase):
         self.steps = int(cfg.steps)
         self._start: np.ndarray | None = None
         self.repositioned: np.ndarray | None = None
+        self._box_cache: tuple | None = None  # (world, plain-box bounds or None, |body offset|)
 
     def begin(self, world) -> None:
         """Start an evaluation: re-place robots pressed against a wall (the seed's rule)."""
         if world is None:
             raise RuntimeError("the foraging task needs the planar world (got no world)")
         if self.cfg.reposition:
-            self.repositioned = world.reposition_against_walls(self.cfg.wall_margin)
+            if self._clear_of_walls(world):
+                self.repositioned = np.zeros(world.n_robots, dtype=bool)
+            else:
+                self.repositioned = world.reposition_against_walls(self.cfg.wall_margin)
         else:
             self.repositioned = np.zeros(world.n_robots, dtype=bool)
         self._start = world.events()["pucks_delivered_total"].copy()
+
+    def _clear_of_walls(self, world) -> bool:
+        """True when no robot can be within ``wall_margin`` of a wall, tested on the poses alone:
+        in a plain walled box (walls outside the floor, nothing inside) a point's distance to any
+        wall is at least its distance to the rim of the floor, and the body centre is at most
+        ``|body_offset|`` from the pose point; 1e-9 m of slack covers rounding. Then
+        ``reposition_against_walls`` would move nobody and draw nothing, and its NumPy work
+        (about a tenth of a short evaluation's time) is skipped. False = ask the world."""
+        box = self._box_cache
+        if box is None or box[0] is not world:
+            from ..world.planar.arenas import is_plain_box
+
+            arena = getattr(world, "arena", None)
+            bounds = arena.bounds if arena is not None and is_plain_box(arena) else None
+            box = self._box_cache = (world, bounds, abs(float(world.model.body_offset)))
+        _, bounds, off = box
+        if bounds is None:
+            return False
+        x0, x1, y0, y1 = bounds
+        p = world.poses()
+        need = self.cfg.wall_margin + off + 1e-9
+        for x, y in zip(p[:, 0].tolist(), p[:, 1].tolist()):
+            if not min(x - x0, x1 - x, y - y0, y1 - y) > need:
+                return False
+        return True
 
     def step_reward(self, motors: np.ndarray, inputs: np.ndarray, world=None) -> np.ndarray:
         """Pucks delivered in the world's last step, per robot."""
@@ -231,7 +264,7 @@ class Foraging(TaskBase):
         """One whole evaluation in compiled code: :meth:`begin`, ``steps`` closed-loop steps with the
         numba ``controller`` (see :mod:`thymio_adapt.world.planar.controllers`); returns the
         (n,) fitness."""
-        from ..world.planar.controllers import delivered_reward
+        from ..world.planar.kernel import delivered_reward
 
         self.begin(world)
         return world.run_steps(controller, params, state, self.steps, reward=delivered_reward)

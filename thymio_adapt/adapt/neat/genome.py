@@ -21,6 +21,8 @@ May import neat-python and :mod:`.innovation`.
 from __future__ import annotations
 
 import random
+from bisect import bisect_right
+from operator import sub
 
 from neat.attributes import FloatAttribute
 from neat.config import ConfigParameter
@@ -48,12 +50,38 @@ def _uniform(attributes, names):
     return [UniformPerturbFloatAttribute(a.name) if a.name in names else a for a in attributes]
 
 
-class SeedNodeGene(DefaultNodeGene):
+class _QuickGene:
+    """``copy`` as neat-python's ``BaseGene.copy`` (the key, the innovation number of a connection
+    gene, every gene attribute; nothing else), without its per-attribute ``getattr``/``setattr``
+    and constructor checks: reproduction copies and then mutates every gene of every parent
+    (about 50 genes per evaluation late in a run), and the library's copy was the largest single
+    item of NEAT's time."""
+
+    _copied: tuple[str, ...] = ()
+
+    def copy(self):
+        new = object.__new__(type(self))
+        d = self.__dict__
+        new.__dict__.update({name: d[name] for name in self._copied})
+        return new
+
+    def mutate(self, config):
+        """``BaseGene.mutate``: every attribute in order through its ``mutate_value`` (the same
+        random draws), read and written in the instance dict instead of getattr / setattr."""
+        d = self.__dict__
+        for a in self._gene_attributes:
+            name = a.name
+            d[name] = a.mutate_value(d[name], config)
+
+
+class SeedNodeGene(_QuickGene, DefaultNodeGene):
     _gene_attributes = _uniform(DefaultNodeGene._gene_attributes, {"bias", "response"})
+    _copied = ("key",) + tuple(a.name for a in _gene_attributes)
 
 
-class SeedConnectionGene(DefaultConnectionGene):
+class SeedConnectionGene(_QuickGene, DefaultConnectionGene):
     _gene_attributes = _uniform(DefaultConnectionGene._gene_attributes, {"weight"})
+    _copied = ("key", "innovation") + tuple(a.name for a in _gene_attributes)
 
 
 class SeedGenomeConfig(DefaultGenomeConfig):
@@ -111,7 +139,8 @@ class SeedGenome(DefaultGenome):
         self.__dict__.pop("_summary", None)
 
     def summary(self, num_outputs: int):
-        """(innovation -> weight, hidden node ids, largest number, gene count) for :meth:`distance`.
+        """(innovation -> weight, hidden node ids, largest number, gene count, sorted innovations,
+        sorted hidden ids) for :meth:`distance`.
 
         Cached: speciation compares every genome with every representative, and genomes do not
         change once made (``mutate`` and ``configure_crossover`` drop the cache; code that edits
@@ -122,7 +151,8 @@ class SeedGenome(DefaultGenome):
             weights = {cg.innovation: cg.weight for cg in self.connections.values()}
             hidden = frozenset(k for k in self.nodes if k >= num_outputs)
             top = max(max(weights, default=-1), max(hidden, default=-1))
-            cached = self._summary = (weights, hidden, top, len(weights) + len(self.nodes))
+            cached = self._summary = (weights, hidden, top, len(weights) + len(self.nodes),
+                                      sorted(weights), sorted(hidden))
         return cached
 
     def distance(self, other, config):
@@ -130,17 +160,24 @@ class SeedGenome(DefaultGenome):
 
         N is the larger genome's gene count (the seed's NEAT4J normalises by it, without NEAT's
         N = 1 rule for small genomes); W̄ is the mean |Δweight| of matching connection genes.
+        A gene of one genome is excess when its number is beyond the other's largest, else
+        disjoint; the numbers beyond the other's largest are counted by bisection in the sorted
+        numbers (none of them can match), the rest are the unmatched ones minus those.
         """
-        wa, na, top_a, size_a = self.summary(config.num_outputs)
-        wb, nb, top_b, size_b = other.summary(config.num_outputs)
+        wa, na, top_a, size_a, sa, ha = self.summary(config.num_outputs)
+        wb, nb, top_b, size_b, sb, hb = other.summary(config.num_outputs)
         matching = wa.keys() & wb.keys()
-        excess = disjoint = 0
-        for only, top in ((wa.keys() - matching, top_b), (wb.keys() - matching, top_a),
-                          (na - nb, top_b), (nb - na, top_a)):  # fmt: skip
-            beyond = sum(1 for k in only if k > top)
-            excess += beyond
-            disjoint += len(only) - beyond
-        w_bar = sum([abs(wa[k] - wb[k]) for k in matching]) / len(matching) if matching else 0.0
+        m = len(matching)
+        shared = len(na & nb)
+        beyond = ((len(sa) - bisect_right(sa, top_b)) + (len(sb) - bisect_right(sb, top_a))
+                  + (len(ha) - bisect_right(ha, top_b)) + (len(hb) - bisect_right(hb, top_a)))
+        unmatched = (len(wa) - m) + (len(wb) - m) + (len(na) - shared) + (len(nb) - shared)
+        excess = beyond
+        disjoint = unmatched - beyond
+        # the same additions, in the same (the set's) order, as
+        # sum([abs(wa[k] - wb[k]) for k in matching]), without the Python-level loop
+        diffs = map(sub, map(wa.__getitem__, matching), map(wb.__getitem__, matching))
+        w_bar = sum(map(abs, diffs)) / m if matching else 0.0
         n = max(size_a, size_b, 1)
         return (
             config.compatibility_excess_coefficient * excess / n

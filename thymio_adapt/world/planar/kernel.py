@@ -23,6 +23,10 @@ One world step, for every robot in index order
 Random numbers come from two pools of pre-drawn numbers (standard normals, uniforms) that the
 Python side refills from seeded generators; a step that could run a pool dry returns first.
 
+The per-step functions (``_hot``) run without numba's reference counting: they allocate nothing,
+and the counting of their array arguments was most of a step's time. ``run_loop`` keeps it (the
+controllers it is given may allocate).
+
 May import numpy, numba and the shared ray tests of :mod:`thymio_adapt.world.raycast`.
 """
 
@@ -40,10 +44,14 @@ from numba import njit  # noqa: E402
 
 from ..raycast import ray_box, ray_circle  # noqa: E402
 
-#: no Python division-by-zero checks in the hot loops (a zero divisor cannot occur by construction)
-_jit = njit(cache=True, error_model="numpy")
 #: small helpers of the hot loops, inlined into their callers
 _inl = njit(cache=True, error_model="numpy", inline="always")
+#: the per-step functions (no Python division-by-zero checks: a zero divisor cannot occur by
+#: construction); they allocate nothing, so they run without numba's reference counting
+#: (``_nrt=False``). With it, every call increfs and decrefs each array argument (atomic updates):
+#: 20-50 of them per robot-step, about half of its time (the move alone: 170 -> 64 ns).
+#: Results are unchanged (no arithmetic differs).
+_hot = njit(cache=True, error_model="numpy", _nrt=False)
 
 # model parameters (mp)
 MP_RADIUS, MP_OFFSET, MP_AXIS, MP_UPM, MP_MAXU, MP_IR_RANGE, MP_WHEEL_NOISE, MP_IR_NOISE, \
@@ -169,7 +177,7 @@ def _disc_touches_walls(cx, cy, r, walls, wp):
     return _touches_walls(cx, cy, r, walls)
 
 
-@_jit
+@_hot
 def _separate_robots(poses, gstart, mp):
     """Push overlapping robot discs of the same arena apart, half each (JBotEvolver and pybullet
     both share the correction)."""
@@ -209,7 +217,7 @@ def _separate_robots(poses, gstart, mp):
     return moved
 
 
-@_jit
+@_hot
 def update_centres(poses, mp, centres):
     """``centres`` (n, 4) = body-disc centre x, y and cos, sin of the heading of every robot."""
     off = mp[MP_OFFSET]
@@ -222,7 +230,7 @@ def update_centres(poses, mp, centres):
         centres[i, 3] = st
 
 
-@_jit
+@_hot
 def _move_and_collide(poses, prev, cmd, mp, wp, walls, gstart, centres, npool, istate):
     n = poses.shape[0]
     dt = wp[WP_DT]
@@ -318,7 +326,7 @@ def _move_and_collide(poses, prev, cmd, mp, wp, walls, gstart, centres, npool, i
         update_centres(poses, mp, centres)
 
 
-@_jit
+@_hot
 def respawn_puck(pucks, g, p, fp, upool, istate):
     """New random place for puck p of arena g: radius U(r_min, r_max) and angle U(0, 2π) around
     the nest (RoundForageEnvironment.newRandomPosition)."""
@@ -330,7 +338,7 @@ def respawn_puck(pucks, g, p, fp, upool, istate):
     pucks[g, p, 1] = fp[FP_NEST_Y] + rad * math.sin(ang)
 
 
-@_jit
+@_hot
 def _forage(centres, mp, wp, fp, grp, pucks, carrier, carried, ev, upool, istate):
     n = centres.shape[0]
     r = mp[MP_RADIUS]
@@ -450,7 +458,7 @@ def _in_cone(dot, d2, cone, cone2):
     return dot >= 0.0 or dot * dot < d2 * cone2
 
 
-@_jit
+@_hot
 def sense(poses, mp, wp, fp, sens, rays, walls, curve_x, curve_y, gstart, grp, pucks, carrier,
           carried, prox, dist, inputs, centres, near, npool, istate):
     """Refresh every robot's IR values (``prox`` raw, ``dist`` nearest ray distance, ``inputs``
@@ -600,7 +608,15 @@ def sense(poses, mp, wp, fp, sens, rays, walls, curve_x, curve_y, gstart, grp, p
             inputs[i, k + 2] = val
 
 
-@_jit
+@_hot
+def delivered_reward(i, cmd, prox, inputs, ev, rparams):
+    """Pucks robot i delivered in the step (seed 001's fitness), a ``run_loop`` reward; the same
+    value as :func:`thymio_adapt.world.planar.controllers.delivered_reward`, without reference
+    counting."""
+    return ev[i, EV_DELIVERED]
+
+
+@_hot
 def clip_speeds(speeds, max_units, out):
     """Copy (n, 2) speeds clipped to ± max_units into ``out``; False (``out`` untouched) when any
     is NaN or infinite."""
@@ -615,7 +631,7 @@ def clip_speeds(speeds, max_units, out):
     return True
 
 
-@_jit
+@_hot
 def pools_ok(n, k, mp, wp, npool, upool, istate):
     """Whether both pools hold enough numbers for one more world step of n robots."""
     need_n = 0
@@ -627,7 +643,7 @@ def pools_ok(n, k, mp, wp, npool, upool, istate):
     return (npool.shape[0] - istate[IS_NPOS] >= need_n) and (upool.shape[0] - istate[IS_UPOS] >= need_u)
 
 
-@_jit
+@_hot
 def step_all(poses, prev, cmd, mp, wp, fp, sens, rays, walls, curve_x, curve_y, gstart, grp, pucks,
              carrier, carried, ev, prox, dist, inputs, centres, near, istate, npool, upool):
     """One control step of the whole world (the caller has checked :func:`pools_ok`)."""
@@ -644,7 +660,7 @@ def step_all(poses, prev, cmd, mp, wp, fp, sens, rays, walls, curve_x, curve_y, 
         istate[IS_NEXT_REFRESH] = int(math.floor(t / sp + _EPS_T)) + 1
 
 
-@_jit
+@_hot
 def step_n(n_steps, poses, prev, cmd, mp, wp, fp, sens, rays, walls, curve_x, curve_y, gstart, grp,
            pucks, carrier, carried, ev, prox, dist, inputs, centres, near, istate, npool, upool):
     """Up to ``n_steps`` steps with the held commands; returns the steps done (fewer when a pool

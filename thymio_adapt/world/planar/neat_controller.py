@@ -23,7 +23,11 @@ eval_agg, eval_bias, eval_resp (n_eval each), link_start (n_eval + 1), link_src,
 Here, next to the planar world's other compiled controllers (:mod:`.controllers`), because it is
 compiled for ``run_steps`` and cached on disk with the world's cache-folder fix (:mod:`._numba_cache`).
 
-May import numpy, numba, :mod:`._numba_cache` and :mod:`thymio_adapt.controllers.neat_network`.
+:func:`pack_genome_rows` makes the same (params, state) straight from a genome (the batch
+runner's per-evaluation path); the controller runs without numba's reference counting.
+
+May import numpy, numba, neat-python's graphs, :mod:`._numba_cache` and
+:mod:`thymio_adapt.controllers.neat_network`.
 """
 
 from __future__ import annotations
@@ -36,7 +40,10 @@ ensure_cache_dir()
 
 from numba import njit  # noqa: E402
 
-from ...controllers.neat_network import PackedNetwork, _act  # noqa: E402
+from neat.graphs import required_for_output  # noqa: E402
+
+from ...controllers.neat_network import (  # noqa: E402
+    ACTIVATION_CODES, AGGREGATION_CODES, PackedNetwork, _act, _function_names, pack_genome)
 
 H_NIN, H_REC, H_NEVAL, H_NLINK, H_NOUT, H_NSLOT, H_SPEED = range(7)
 HEADER = 7
@@ -85,7 +92,121 @@ def pack_rows(nets, max_speed: float) -> tuple[np.ndarray, np.ndarray]:
     return params, state
 
 
-@njit(cache=True, error_model="numpy")
+class _Codes:
+    """Activation / aggregation codes by the genes' names, as :func:`pack_genome` finds them
+    (the library's function for the name, then that function's name), per genome config."""
+
+    def __init__(self, gc):
+        acts = _function_names(gc.activation_defs)
+        aggs = _function_names(gc.aggregation_function_defs)
+        self.act = {name: ACTIVATION_CODES.get(acts.get(id(f)))
+                    for name, f in gc.activation_defs.functions.items()}
+        self.agg = {name: AGGREGATION_CODES.get(aggs.get(id(f)))
+                    for name, f in gc.aggregation_function_defs.functions.items()}
+
+
+def pack_genome_rows(genome, config, max_speed: float) -> tuple[np.ndarray, np.ndarray]:
+    """``pack_rows([pack_genome(genome, config)], max_speed)`` straight from the genome, without
+    building neat-python's network object and the intermediate arrays (the batch runner packs one
+    genome per evaluation, 20 000 per run). Same row, value for value: the same connections in the
+    same order (``RecurrentNetwork.create``: enabled, required for an output, grouped by target in
+    order of first appearance) and the same slots (inputs, outputs, then first use). A
+    feed-forward genome config goes through :func:`pack_genome`."""
+    gc = config.genome_config
+    if gc.feed_forward:
+        return pack_rows([pack_genome(genome, config)], max_speed)
+    codes = gc.__dict__.get("_thymio_pack_codes")
+    if codes is None:
+        codes = gc._thymio_pack_codes = _Codes(gc)
+    required = required_for_output(gc.input_keys, gc.output_keys, genome.connections)
+    node_inputs: dict = {}
+    for cg in genome.connections.values():
+        if not cg.enabled:
+            continue
+        i, o = cg.key
+        if o not in required and i not in required:
+            continue
+        links = node_inputs.get(o)
+        if links is None:
+            node_inputs[o] = [(i, cg.weight)]
+        else:
+            links.append((i, cg.weight))
+    slots = {k: j for j, k in enumerate(gc.input_keys)}
+    for k in gc.output_keys:
+        if k not in slots:
+            slots[k] = len(slots)
+    n_eval = len(node_inputs)
+    n_link = sum(len(v) for v in node_inputs.values())
+    n_out = len(gc.output_keys)
+    row = np.zeros((1, HEADER + 6 * n_eval + 1 + 2 * n_link + n_out))
+    r = row[0]
+    o_act = HEADER + n_eval
+    o_agg, o_bias, o_resp = o_act + n_eval, o_act + 2 * n_eval, o_act + 3 * n_eval
+    o_start = o_act + 4 * n_eval
+    o_src = o_start + n_eval + 1
+    o_w = o_src + n_link
+    nodes = genome.nodes
+    li = 0
+    max_links = 0
+    for k, (node_key, links) in enumerate(node_inputs.items()):
+        node = nodes[node_key]
+        act = codes.act.get(node.activation, -1)
+        agg = codes.agg.get(node.aggregation, -1)
+        if act is None or act < 0:
+            gc.activation_defs.get(node.activation)  # the library's error for an unknown name
+            raise ValueError(f"activation {node.activation!r} of node {node_key} has no compiled "
+                             "version")
+        if agg is None or agg < 0:
+            gc.aggregation_function_defs.get(node.aggregation)
+            raise ValueError(f"aggregation {node.aggregation!r} of node {node_key} has no compiled "
+                             "version")
+        if node_key not in slots:
+            slots[node_key] = len(slots)
+        r[HEADER + k] = slots[node_key]
+        r[o_act + k] = act
+        r[o_agg + k] = agg
+        r[o_bias + k] = node.bias
+        r[o_resp + k] = node.response
+        r[o_start + k] = li
+        for i, w in links:
+            if i not in slots:
+                slots[i] = len(slots)
+            r[o_src + li] = slots[i]
+            r[o_w + li] = w
+            li += 1
+        max_links = max(max_links, len(links))
+    r[o_start + n_eval] = li
+    for j, k in enumerate(gc.output_keys):
+        r[o_w + n_link + j] = slots[k]
+    r[H_NIN] = len(gc.input_keys)
+    r[H_REC] = 1.0
+    r[H_NEVAL] = n_eval
+    r[H_NLINK] = n_link
+    r[H_NOUT] = n_out
+    r[H_NSLOT] = len(slots)
+    r[H_SPEED] = max_speed
+    return row, np.zeros((1, max(1, len(slots) + n_eval + max_links)))
+
+
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def _before(u, v):
+    """Ascending order with NaN last, as ``np.sort``."""
+    return u < v or (v != v and u == u)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _sort_in_place(state, i, a, n):
+    """Insertion sort of state[i, a:a+n] (a few values; ``np.sort`` would allocate)."""
+    for p in range(a + 1, a + n):
+        v = state[i, p]
+        q = p - 1
+        while q >= a and _before(v, state[i, q]):
+            state[i, q + 1] = state[i, q]
+            q -= 1
+        state[i, q + 1] = v
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _aggregate_row(code, state, i, a, n):
     """neat-python's aggregation ``code`` over state[i, a:a+n] (codes of :mod:`.neat_network`)."""
     if code == 0:  # sum, left to right from 0 as Python's sum
@@ -113,17 +234,20 @@ def _aggregate_row(code, state, i, a, n):
             for k in range(n):
                 s += state[i, a + k]
             return s / n
-        v = np.sort(state[i, a:a + n])
+        _sort_in_place(state, i, a, n)  # the products are scratch: sorted where they lie
         if n % 2 == 1:
-            return v[n // 2]
-        return (v[n // 2 - 1] + v[n // 2]) / 2.0
+            return state[i, a + n // 2]
+        return (state[i, a + n // 2 - 1] + state[i, a + n // 2]) / 2.0
     s = 0.0  # mean
     for k in range(n):
         s += state[i, a + k]
     return s / n
 
 
-@njit(cache=True, error_model="numpy")
+# Without numba's reference counting (it allocates nothing; see the kernel's ``_hot``): the
+# counting of its five array arguments took about half of a step of the network. The median
+# aggregation's sort (which allocates) stays in :func:`_aggregate_row`, a counted function.
+@njit(cache=True, error_model="numpy", _nrt=False)
 def neat_controller(i, prox, inputs, params, state, out):
     """Robot ``i``'s NEAT network on its inputs scaled to [−1, 1]; wheels (o − 0.5)·2·max."""
     n_in = int(params[i, H_NIN])
@@ -178,5 +302,5 @@ def python_wheels(net, inputs: np.ndarray, max_speed: float) -> np.ndarray:
     return np.array([(o[0] - 0.5) * 2.0 * max_speed, (o[1] - 0.5) * 2.0 * max_speed])
 
 
-__all__ = ["HEADER", "neat_controller", "pack_row", "pack_rows", "python_wheels", "row_length", "state_length"]
-
+__all__ = ["HEADER", "neat_controller", "pack_genome_rows", "pack_row", "pack_rows", "python_wheels",
+           "row_length", "state_length"]

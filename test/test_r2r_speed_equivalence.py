@@ -1,0 +1,205 @@
+"""
+Seed 001's speed-ups change no result: each fast path against the path it replaced.
+
+- the direct genome packer against neat-python's network + :func:`pack_genome` + :func:`pack_rows`;
+- the quick gene copy and mutation against neat-python's ``BaseGene.copy`` and ``BaseGene.mutate``;
+- the bisecting compatibility distance against the straightforward set formula;
+- the allocation-free median sort against ``np.sort``;
+- the foraging task's wall pre-check against the world's own test;
+- whole short runs (1, 2 and 4 robots) against fingerprints of the records and exchanges the code
+  made before the speed-ups (sha256 of their ``repr``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+
+import numpy as np
+import pytest
+from neat.genes import BaseGene
+
+from thymio_adapt.adapt.neat import NeatLearner, NeatLearnerConfig
+from thymio_adapt.adapt.neat.reproduction import copy_genome
+from thymio_adapt.controllers.neat_network import ACTIVATIONS, AGGREGATIONS, pack_genome
+from thymio_adapt.tasks.foraging import Foraging, ForagingTaskConfig, make_foraging_world
+from thymio_adapt.world.planar.neat_controller import _sort_in_place, pack_genome_rows, pack_rows
+
+N_IN = 11
+MIXED = {"SeedGenome.activation_options": " ".join(ACTIVATIONS),
+         "SeedGenome.activation_default": "random", "SeedGenome.activation_mutate_rate": 0.3,
+         "SeedGenome.aggregation_options": " ".join(AGGREGATIONS),
+         "SeedGenome.aggregation_default": "random", "SeedGenome.aggregation_mutate_rate": 0.3}
+
+
+def _evolved(overrides=None, seed=5, generations=60):
+    """Genomes with hidden nodes, disabled and recurrent links (the highest structural levels)."""
+    cfg = NeatLearnerConfig(population_size=20, p_add_node=0.05, p_add_link=0.1,
+                            library_overrides=overrides or {})
+    learner = NeatLearner(cfg, N_IN, 2, seed=seed)
+    rng = np.random.default_rng(seed)
+    for _ in range(generations):
+        learner.tell(rng.integers(0, 6, len(learner.population())).astype(float).tolist())
+        learner.next_generation()
+    return learner, [g for _, g in learner.population()]
+
+
+@pytest.fixture(scope="module")
+def seed_genomes():
+    learner, genomes = _evolved()
+    assert max(len(g.nodes) for g in genomes) > 4                                # hidden nodes
+    assert any(not c.enabled for g in genomes for c in g.connections.values())  # disabled links
+    return learner, genomes
+
+
+@pytest.fixture(scope="module")
+def mixed_genomes():
+    return _evolved(MIXED, seed=9)
+
+
+def test_direct_packer_equals_library_network_packing(seed_genomes, mixed_genomes):
+    for learner, genomes in (seed_genomes, mixed_genomes):
+        for g in genomes:
+            params, state = pack_rows([pack_genome(g, learner.neat_config)], 0.2)
+            p2, s2 = pack_genome_rows(g, learner.neat_config, 0.2)
+            assert p2.shape == params.shape and s2.shape == state.shape
+            np.testing.assert_array_equal(p2, params)
+            np.testing.assert_array_equal(s2, state)
+
+
+def test_direct_packer_rejects_what_the_library_packer_rejects(seed_genomes):
+    learner, genomes = seed_genomes
+    g = copy_genome(genomes[0])
+    next(iter(g.nodes.values())).activation = "no_such_function"
+    with pytest.raises(Exception) as a:
+        pack_genome(g, learner.neat_config)
+    with pytest.raises(Exception) as b:
+        pack_genome_rows(g, learner.neat_config, 0.2)
+    assert type(a.value) is type(b.value)
+
+
+def test_quick_gene_copy_equals_library_copy(seed_genomes):
+    _, genomes = seed_genomes
+    for g in genomes[:5]:
+        for gene in itertools.chain(g.nodes.values(), g.connections.values()):
+            quick, slow = gene.copy(), BaseGene.copy(gene)
+            assert type(quick) is type(slow) and quick is not gene
+            assert vars(quick) == vars(slow)
+            names = [a.name for a in gene._gene_attributes]
+            first = names[0]
+            setattr(quick, first, 12345.0)  # an independent object
+            assert getattr(gene, first) != 12345.0
+
+
+def test_quick_gene_mutate_equals_library_mutate(seed_genomes):
+    import random
+
+    learner, genomes = seed_genomes
+    gc = learner.neat_config.genome_config
+    changed = 0
+    for g in genomes[:5]:
+        for gene in itertools.chain(g.nodes.values(), g.connections.values()):
+            a, b = gene.copy(), gene.copy()
+            random.seed(7)
+            a.mutate(gc)
+            random.seed(7)
+            BaseGene.mutate(b, gc)
+            assert vars(a) == vars(b)
+            changed += vars(a) != vars(gene)
+    assert changed > 0  # some attribute did mutate
+
+
+def _reference_distance(a, b, config):
+    """Return the compatibility δ as first written (sets, counting beyond the other's largest number)."""
+    def summ(g):
+        w = {cg.innovation: cg.weight for cg in g.connections.values()}
+        hidden = frozenset(k for k in g.nodes if k >= config.num_outputs)
+        return w, hidden, max(max(w, default=-1), max(hidden, default=-1)), len(w) + len(g.nodes)
+
+    wa, na, top_a, size_a = summ(a)
+    wb, nb, top_b, size_b = summ(b)
+    matching = wa.keys() & wb.keys()
+    excess = disjoint = 0
+    for only, top in ((wa.keys() - matching, top_b), (wb.keys() - matching, top_a),
+                      (na - nb, top_b), (nb - na, top_a)):
+        beyond = sum(1 for k in only if k > top)
+        excess += beyond
+        disjoint += len(only) - beyond
+    w_bar = sum([abs(wa[k] - wb[k]) for k in matching]) / len(matching) if matching else 0.0
+    n = max(size_a, size_b, 1)
+    return (config.compatibility_excess_coefficient * excess / n
+            + config.compatibility_disjoint_coefficient * disjoint / n
+            + config.compatibility_weight_coefficient * w_bar)
+
+
+def test_distance_equals_reference_formula(seed_genomes):
+    learner, genomes = seed_genomes
+    gc = learner.neat_config.genome_config
+    values = set()
+    for a, b in itertools.product(genomes, genomes):
+        d = a.distance(b, gc)
+        assert d == _reference_distance(a, b, gc)
+        values.add(d)
+    assert len(values) > 10  # the genomes differ in structure and weights
+
+
+def test_median_sort_in_place_equals_numpy_sort():
+    rng = np.random.default_rng(0)
+    for n in range(1, 12):
+        for _ in range(20):
+            special = [0.0, -0.0, 1.5, -2.0, np.nan, np.inf, -np.inf, 0.25]
+            v = rng.choice(special, n) if n % 3 == 0 else rng.normal(0, 1, n)
+            state = np.full((2, n + 4), 7.0)
+            state[1, 2:2 + n] = v
+            _sort_in_place(state, 1, 2, n)
+            np.testing.assert_array_equal(state[1, 2:2 + n], np.sort(v))
+            assert np.all(state[1, :2] == 7.0) and np.all(state[1, 2 + n:] == 7.0)
+            assert np.all(state[0] == 7.0)
+
+
+@pytest.mark.parametrize("robot", ["epuck", "thymio"])
+def test_wall_precheck_never_hides_a_robot_against_a_wall(robot):
+    cfg = ForagingTaskConfig(robot=robot)
+    world = make_foraging_world(cfg, 1, np.random.default_rng(0))
+    task = Foraging(cfg, 1)
+    rng = np.random.default_rng(1)
+    x0, x1, y0, y1 = world.arena.bounds
+    said_clear = against = 0
+    for _ in range(400):
+        if rng.random() < 0.5:
+            x = rng.uniform(x0, x1)
+        else:  # near a side wall
+            x = rng.choice([x0, x1]) + rng.uniform(-0.3, 0.3)
+        x = float(np.clip(x, x0 + 0.04, x1 - 0.04))
+        y = float(rng.uniform(y0 + 0.04, y1 - 0.04))
+        world.set_pose(0, x, y, float(rng.uniform(-np.pi, np.pi)))
+        clear = task._clear_of_walls(world)
+        hit = bool(world.against_walls(cfg.wall_margin).any())
+        assert not (clear and hit)
+        said_clear += clear
+        against += hit
+    assert said_clear > 50 and against > 50  # both cases occurred
+
+
+# (config id in config/seed001/design.csv, robots, evaluations) -> sha256 of the records and
+# exchanges
+# made by the code before the speed-ups (same numbers in separate processes)
+FINGERPRINTS = {
+    (8, 1, 200): "825e3e598aaf608c561c75c4cf2ae5d7e8b93c6f378a7b6f5fbb3baa8b0257fb",
+    (1, 4, 240): "0227307e8abc8f96867d69836b33f70c6195c7faf5099915469e2665f6b7a690",
+    (3, 2, 300): "c75cc81465644ec599c0ef46ffd02ea55b2a1d54f25f85ec5d4effa2c175e9a6",
+}
+
+
+@pytest.mark.parametrize("key", sorted(FINGERPRINTS))
+def test_short_runs_equal_the_runs_before_the_speed_ups(key):
+    from thymio_adapt.running.r2r_bench import _design_cfg
+    from thymio_adapt.running.r2r_runner import run_r2r
+
+    config_id, robots, evaluations = key
+    res = run_r2r(_design_cfg(config_id, robots, evaluations))
+    assert len(res.records) == evaluations
+    text = (repr([dataclasses.astuple(r) for r in res.records])
+            + repr([dataclasses.astuple(e) for e in res.exchanges]))
+    assert hashlib.sha256(text.encode()).hexdigest() == FINGERPRINTS[key]
