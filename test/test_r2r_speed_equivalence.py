@@ -111,7 +111,7 @@ def test_quick_gene_mutate_equals_library_mutate(seed_genomes):
 
 
 def _reference_distance(a, b, config):
-    """Return the compatibility δ as first written (sets, counting beyond the other's largest number)."""
+    """Return the compatibility δ as first written (sets, counting past the other's largest)."""
     def summ(g):
         w = {cg.innovation: cg.weight for cg in g.connections.values()}
         hidden = frozenset(k for k in g.nodes if k >= config.num_outputs)
