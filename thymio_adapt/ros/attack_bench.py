@@ -4,8 +4,10 @@
 [--floods-only]`` measures, on a 3-robot swarm over DDS:
 
 - run time under a flood of junk memomes on ``/swarm/memome`` at 1, 5 and 10 kHz (requested;
-  the achieved rate and the evaluations recorded are printed) against an undisturbed run; a run
-  that reaches ``--deadline`` wall seconds is stopped (exit 124);
+  the achieved rate and the evaluations recorded are printed) against an undisturbed run, and
+  against a control run with the same flooder on a topic no node hears (the flooder shares the
+  2 cores: flood/control is what the swarm's own handling of the junk costs); a run that
+  reaches ``--deadline`` wall seconds is stopped (exit 124);
 - time from SIGKILL of the HAL to motors at zero on the fake robot (the robot-side watchdog;
   goal <= 0.5 s), over the Aseba link (thymiodirect) and over the TDM link (tdmclient);
 - seconds of records a SIGKILLed supervisor loses (wall time between the last recovered
@@ -36,8 +38,13 @@ def _intruder(domain: int):
     return ctx, rclpy.create_node("bench_flooder", context=ctx)
 
 
-def flood_run(cfg, rate_hz: float, out: Path, deadline: float = 900.0) -> tuple[float, float, int, int]:
-    """(wall seconds of the run, achieved flood rate, exit code, fitness records in its bag)."""
+def flood_run(cfg, rate_hz: float, out: Path, deadline: float = 900.0,
+              topic: str = "/swarm/memome") -> tuple[float, float, int, int]:
+    """(wall seconds of the run, achieved flood rate, exit code, fitness records in its bag).
+
+    ``topic``: where the junk goes; a topic nobody subscribes to gives the control run, in which
+    the flooder costs the shared cores the same work but no node of the swarm hears it.
+    """
     import rclpy
     from thymio_adapt_msgs.msg import Memome
 
@@ -48,7 +55,7 @@ def flood_run(cfg, rate_hz: float, out: Path, deadline: float = 900.0) -> tuple[
     stop = threading.Event()
     sent = [0]
     if node is not None:
-        pub = node.create_publisher(Memome, "/swarm/memome", 10)
+        pub = node.create_publisher(Memome, topic, 10)
         msgs = [Memome(sender="thymio_1", evaluation=1, active_sensors=[True] * 7, weights=[9.0] * 16, fitness=1.0),
                 Memome(sender="junk", weights=[0.0] * 3)]
 
@@ -192,6 +199,11 @@ def main(argv=None) -> int:
             wall, rate, code, n = flood_run(cfg, hz, tmp / f"flood{hz}", args.deadline)
             row(f"flood {hz / 1000:g} kHz (achieved {rate / 1000:.1f} kHz)", f"{wall:.1f} s",
                 f"x{wall / base:.2f}, {n}/{total} evaluations", code)
+            # the same flooder on a topic no node hears: what sharing the cores alone costs
+            ctl, rate, code, n = flood_run(cfg, hz, tmp / f"control{hz}", args.deadline,
+                                           topic="/bench/unheard_memome")
+            row(f"  control: {hz / 1000:g} kHz to an unheard topic", f"{ctl:.1f} s",
+                f"x{ctl / base:.2f}; flood/control x{wall / ctl:.2f}", code)
         if not args.floods_only:
             for protocol, label in (("aseba", "Aseba link"), ("tdm", "TDM link")):
                 z = hal_kill_to_zero(tmp, protocol)
