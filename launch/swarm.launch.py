@@ -1,7 +1,9 @@
-"""Launch a simulated thymio_adapt swarm in a ROS 2 Jazzy install (``ros2 launch``).
+r"""
+Launch a simulated thymio_adapt swarm in a ROS 2 Jazzy install (``ros2 launch``).
 
-    ros2 launch thymio_adapt swarm.launch.py robots:=6 bag:=/tmp/swarm_bag \\
-        params_file:=$(ros2 pkg prefix thymio_adapt)/share/thymio_adapt/config/ros/seed000_learning_sl75.params.yaml
+    ros2 launch thymio_adapt swarm.launch.py robots:=6 bag:=/tmp/swarm_bag \
+        params_file:=$(ros2 pkg prefix
+        thymio_adapt)/share/thymio_adapt/config/ros/seed000_learning_sl75.params.yaml
 
 Starts the arena, one ``robot`` process per robot (its hal, engine and social nodes) in namespace
 ``/thymio_<i>``, and the supervisor that records the bag; all on simulated time. For real robots
@@ -32,16 +34,45 @@ def _nodes(context):
     bag = LaunchConfiguration("bag").perform(context)
     record_all = LaunchConfiguration("record_all").perform(context).lower() in ("1", "true", "yes")
     common = [params, {"use_sim_time": True, "robots": robots}]
-    nodes = [Node(package="thymio_adapt", executable="arena", name="arena", parameters=common, output="screen")]
+    nodes = [
+        Node(
+            package="thymio_adapt",
+            executable="arena",
+            name="arena",
+            parameters=common,
+            output="screen",
+        )
+    ]
     for i in range(robots):
-        nodes.append(Node(package="thymio_adapt", executable="robot", namespace=robot_name(i),
-                          parameters=[*common, {"robot_index": i, "wait_for_start": False}], output="screen"))
-    nodes.append(Node(package="thymio_adapt", executable="supervisor", name="supervisor",
-                      parameters=[*common, {"bag": bag, "record_all": record_all}], output="screen"))
+        nodes.append(
+            Node(
+                package="thymio_adapt",
+                executable="robot",
+                namespace=robot_name(i),
+                parameters=[*common, {"robot_index": i, "wait_for_start": False}],
+                output="screen",
+            )
+        )
+    nodes.append(
+        Node(
+            package="thymio_adapt",
+            executable="supervisor",
+            name="supervisor",
+            parameters=[*common, {"bag": bag, "record_all": record_all}],
+            output="screen",
+        )
+    )
     if LaunchConfiguration("rviz").perform(context).lower() in ("1", "true", "yes"):
         config = os.path.join(get_package_share_directory("thymio_adapt"), "rviz", "swarm.rviz")
-        nodes.append(Node(package="rviz2", executable="rviz2", arguments=["-d", config],
-                          parameters=[{"use_sim_time": True}], output="screen"))
+        nodes.append(
+            Node(
+                package="rviz2",
+                executable="rviz2",
+                arguments=["-d", config],
+                parameters=[{"use_sim_time": True}],
+                output="screen",
+            )
+        )
     return nodes
 
 
@@ -52,9 +83,14 @@ def generate_launch_description():
         DeclareLaunchArgument("robots", default_value="6"),
         DeclareLaunchArgument("params_file", default_value=default_params),
         DeclareLaunchArgument("bag", default_value="swarm_bag"),
-        DeclareLaunchArgument("rviz", default_value="false", description="open RViz (rviz/swarm.rviz)"),
-        DeclareLaunchArgument("record_all", default_value="false",
-                              description="also record /tf, /clock and the proximity topics"),
+        DeclareLaunchArgument(
+            "rviz", default_value="false", description="open RViz (rviz/swarm.rviz)"
+        ),
+        DeclareLaunchArgument(
+            "record_all",
+            default_value="false",
+            description="also record /tf, /clock and the proximity topics",
+        ),
     ]
     if "ROS_AUTOMATIC_DISCOVERY_RANGE" not in os.environ:
         actions.append(SetEnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"))

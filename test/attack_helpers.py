@@ -1,5 +1,8 @@
-"""Helpers of the attack suite (test/test_attacks.py) and its benchmark: an intruder on the
-graph's DDS domain, flooders, process checks."""
+"""
+Helpers of the attack suite (test/test_attacks.py) and its benchmark.
+
+An intruder on the graph's DDS domain, flooders, process checks.
+"""
 
 from __future__ import annotations
 
@@ -18,7 +21,9 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 import thymio_adapt_msgs.msg as msgs
 from std_msgs.msg import String
 
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 
 
 class Intruder:
@@ -49,7 +54,9 @@ class Intruder:
             time.sleep(0.02)
         return False
 
-    def flood(self, topic: str, msg, rate_hz: float, seconds: float | None = None) -> threading.Thread:
+    def flood(
+        self, topic: str, msg, rate_hz: float, seconds: float | None = None
+    ) -> threading.Thread:
         """Publish ``msg`` at ``rate_hz`` (as close as this process manages) on a thread."""
         p = self.pub(topic, type(msg), 10)
 
@@ -78,22 +85,43 @@ class Intruder:
 
 
 def forged_memome(**kw):
-    base = dict(sender="intruder", generation=0, evaluation=1, active_sensors=[True] * 7,
-                weights=[0.5] * 16, fitness=10.0)
+    base = dict(
+        sender="intruder",
+        generation=0,
+        evaluation=1,
+        active_sensors=[True] * 7,
+        weights=[0.5] * 16,
+        fitness=10.0,
+    )
     base.update(kw)
     return msgs.Memome(**base)
 
 
 def forged_genome(**kw):
-    base = dict(sender="intruder", generation=0, evaluation=1, active_sensors=[True] * 7, fitness=10.0)
+    base = dict(
+        sender="intruder", generation=0, evaluation=1, active_sensors=[True] * 7, fitness=10.0
+    )
     base.update(kw)
     return msgs.Genome(**base)
 
 
 def forged_fitness(robot: str, **kw):
-    base = dict(robot=robot, evaluation=2**32 - 1, generation=0, age=1, active_sensors=[True] * 7,
-                step_kind=1, fitness=1e6, current_fitness=1e6, accepted=True, sigma=1.0,
-                max_fitness=105000.0, rejected_messages=0, source_robot="", source_evaluation=-1)
+    base = dict(
+        robot=robot,
+        evaluation=2**32 - 1,
+        generation=0,
+        age=1,
+        active_sensors=[True] * 7,
+        step_kind=1,
+        fitness=1e6,
+        current_fitness=1e6,
+        accepted=True,
+        sigma=1.0,
+        max_fitness=105000.0,
+        rejected_messages=0,
+        source_robot="",
+        source_evaluation=-1,
+    )
     base.update(kw)
     return msgs.FitnessRecord(**base)
 
@@ -107,7 +135,7 @@ def alive(pid: int) -> bool:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
-    try:   # a zombie is dead for our purpose
+    try:  # a zombie is dead for our purpose
         with open(f"/proc/{pid}/stat") as f:
             return f.read().split(")")[-1].split()[0] != "Z"
     except OSError:
@@ -119,7 +147,7 @@ def graph_pids(graph) -> list[int]:
 
 
 def wait_all_dead(pids, timeout: float = 15.0) -> list[int]:
-    """The pids still alive after ``timeout`` s."""
+    """Wait, then return the pids still alive after ``timeout`` s."""
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         left = [p for p in pids if alive(p)]
@@ -155,13 +183,25 @@ def rss_mb(pid: int) -> float:
 
 
 def cli(*args, env=None, timeout=120, **kw) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "thymio_adapt.cli", *map(str, args)], capture_output=True,
-                          text=True, timeout=timeout, env=env, **kw)
+    return subprocess.run(
+        [sys.executable, "-m", "thymio_adapt.cli", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=env,
+        **kw,
+    )
 
 
 def start_cli(*args, env=None) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "thymio_adapt.cli", *map(str, args)], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "thymio_adapt.cli", *map(str, args)],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
 
 
 def kill_tree(marker: str) -> None:

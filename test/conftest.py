@@ -1,4 +1,5 @@
-"""Shared test fixtures: small configurations, the ROS environment, the world backends under test.
+"""
+Shared test fixtures: small configurations, the ROS environment, the world backends under test.
 
 The ROS environment is set here, before any test module imports rclpy: DDS discovery stays on
 this host (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) and the session runs in a ROS domain of
@@ -29,8 +30,11 @@ WORLD_BACKENDS: list[tuple[str, dict]] = [
     ("planar", {}),
 ]
 
-_domains = [d for d in random.Random(os.getpid()).sample(range(100, 200), 60)
-            if str(d) != os.environ.get("ROS_DOMAIN_ID")]
+_domains = [
+    d
+    for d in random.Random(os.getpid()).sample(range(100, 200), 60)
+    if str(d) != os.environ.get("ROS_DOMAIN_ID")
+]
 
 
 def pytest_configure(config):
@@ -38,16 +42,21 @@ def pytest_configure(config):
 
 
 def small_config(**kw):
-    """A small, fast swarm with social learning and evolution on (override anything)."""
-    base = dict(name="graph_test", robots=3, evaluations=6, seed=11,
-                social={"enabled": True, "threshold": 0.0},
-                evolution={"enabled": True, "lifetime": 3})
+    """Return a small, fast swarm with social learning and evolution on (override anything)."""
+    base = dict(
+        name="graph_test",
+        robots=3,
+        evaluations=6,
+        seed=11,
+        social={"enabled": True, "threshold": 0.0},
+        evolution={"enabled": True, "lifetime": 3},
+    )
     base.update(kw)
     return config_from_dict(base)
 
 
 def new_domain() -> int:
-    """A ROS domain id no other graph of this session uses."""
+    """Return a ROS domain id no other graph of this session uses."""
     return _domains.pop()
 
 
@@ -58,7 +67,7 @@ def ros_domain() -> int:
 
 @pytest.fixture
 def ros_context():
-    """An rclpy context of its own on the session's domain (shut down afterwards)."""
+    """Yield an rclpy context of its own on the session's domain (shut down afterwards)."""
     import rclpy
 
     context = rclpy.Context()
@@ -76,8 +85,12 @@ def world_id(param) -> str:
 
 @pytest.fixture(params=WORLD_BACKENDS, ids=world_id)
 def world_backend(request):
-    """``make(n, seed=0, start_poses=None, **fields)``: a world of this backend, built through
-    ``make_world`` from its validated config section only; closed at teardown."""
+    """
+    ``make(n, seed=0, start_poses=None, **fields)``.
+
+    A world of this backend, built through ``make_world`` from its validated config section only;
+    closed at teardown.
+    """
     import numpy as np
 
     from thymio_adapt.world import make_world
@@ -88,7 +101,14 @@ def world_backend(request):
     def make(n, seed=0, start_poses=None, **fields):
         cfg = config_from_dict({"robots": n, "world": {"backend": name, **extra, **fields}})
         kw = {} if start_poses is None else {"start_poses": np.asarray(start_poses, dtype=float)}
-        w = make_world(cfg.world, n, cfg.timing.control_period, np.random.default_rng(seed), cfg.robot_model(), **kw)
+        w = make_world(
+            cfg.world,
+            n,
+            cfg.timing.control_period,
+            np.random.default_rng(seed),
+            cfg.robot_model(),
+            **kw,
+        )
         made.append(w)
         return w
 
@@ -98,8 +118,11 @@ def world_backend(request):
 
 
 class OutsideNode:
-    """An outside tool's rclpy node (``name``) in a context of its own, spun in a thread; subclasses
-    add their subscriptions or clients in ``setup(node)``."""
+    """
+    An outside tool's rclpy node (``name``) in a context of its own, spun in a thread.
+
+    Subclasses add their subscriptions or clients in ``setup(node)``.
+    """
 
     spin_period = 0.05
 
@@ -129,7 +152,7 @@ class OutsideNode:
             self.executor.spin_once(timeout_sec=self.spin_period)
 
     def wait_matched(self, timeout=60.0) -> bool:
-        """True once every subscription has a publisher."""
+        """Wait until every subscription has a publisher (True once it has)."""
         import time
 
         deadline = time.monotonic() + timeout

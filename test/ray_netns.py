@@ -1,8 +1,11 @@
-"""Run study commands on a real two-node Ray cluster inside a private network namespace that has
-only a loopback interface (started by :func:`run_in_private_netns`, i.e. ``unshare -n``), and
-report, as JSON on stdout, what happened: each driver's exit code and stderr, every socket the
-Ray and driver processes listened on, the namespace's interfaces, processes left running and
-what was written into the cluster's $HOME.
+"""
+Run study commands on a two-node Ray cluster in a loopback-only network namespace.
+
+Run study commands on a real two-node Ray cluster inside a private network namespace that has only
+a loopback interface (started by :func:`run_in_private_netns`, i.e. ``unshare -n``), and report, as
+JSON on stdout, what happened: each driver's exit code and stderr, every socket the Ray and driver
+processes listened on, the namespace's interfaces, processes left running and what was written into
+the cluster's $HOME.
 
 Why a namespace: Ray's ``ray start`` refuses a second node when RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0
 (the switch that keeps a single node on 127.0.0.1), so the two nodes run with Ray's cluster mode
@@ -27,11 +30,21 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from ray_helpers import Cluster, descendants, listening_sockets, pids_mentioning, table_rows  # noqa: E402
+from ray_helpers import (  # noqa: E402
+    Cluster,
+    descendants,
+    listening_sockets,
+    pids_mentioning,
+    table_rows,
+)
 
 
 def interfaces() -> list[str]:
-    """The interfaces of this process's network namespace (/sys may still show the host's)."""
+    """
+    Return the interfaces of this process's network namespace.
+
+    /sys may still show the host's.
+    """
     lines = Path("/proc/self/net/dev").read_text().splitlines()[2:]
     return sorted(line.split(":", 1)[0].strip() for line in lines)
 
@@ -48,10 +61,18 @@ def busy_workers(node_pid: int) -> list[int]:
     return out
 
 
-def run_driver(cluster: Cluster, spec: dict, pids: dict[int, str | None], seen: dict[str, int]) -> dict:
+def run_driver(
+    cluster: Cluster, spec: dict, pids: dict[int, str | None], seen: dict[str, int]
+) -> dict:
     env = {**cluster.env, "MPLCONFIGDIR": str(cluster.root / "mpl")}
-    proc = subprocess.Popen([*spec["argv"], "--ray", cluster.address], env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    proc = subprocess.Popen(
+        [*spec["argv"], "--ray", cluster.address],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     kill_after = spec.get("kill_worker_after_rows")
     watch = Path(spec["watch"]) if spec.get("watch") else None
     rows_at_kill = None
@@ -64,11 +85,18 @@ def run_driver(cluster: Cluster, spec: dict, pids: dict[int, str | None], seen: 
             for p in tree:
                 pids.setdefault(p, _start_time(p))
             seen.update(listening_sockets(tree))
-            done = table_rows(watch) if (kill_after is not None and rows_at_kill is None and watch) else None
+            done = (
+                table_rows(watch)
+                if (kill_after is not None and rows_at_kill is None and watch)
+                else None
+            )
             # kill the worker node while it runs a run; should the polling never catch it busy (a
             # loaded machine), kill it anyway two runs later, still mid-study
-            if done is not None and done >= kill_after and (busy_workers(cluster.nodes[-1].pid)
-                                                            or done >= kill_after + 2):
+            if (
+                done is not None
+                and done >= kill_after
+                and (busy_workers(cluster.nodes[-1].pid) or done >= kill_after + 2)
+            ):
                 rows_at_kill = done
                 cluster.kill_node(cluster.nodes[-1])
             if time.monotonic() > deadline:
@@ -79,22 +107,37 @@ def run_driver(cluster: Cluster, spec: dict, pids: dict[int, str | None], seen: 
     finally:
         if proc.poll() is None:
             proc.kill()
-    return {"returncode": proc.returncode, "stdout": out, "stderr": err, "rows_at_kill": rows_at_kill}
+    return {
+        "returncode": proc.returncode,
+        "stdout": out,
+        "stderr": err,
+        "rows_at_kill": rows_at_kill,
+    }
 
 
 def main(spec_path: str) -> int:
     spec = json.loads(Path(spec_path).read_text())
     root = Path(spec["root"])
     root.mkdir(parents=True, exist_ok=True)
-    report: dict = {"interfaces": interfaces(), "drivers": [], "sockets": {}, "left": [], "home": []}
+    report: dict = {
+        "interfaces": interfaces(),
+        "drivers": [],
+        "sockets": {},
+        "left": [],
+        "home": [],
+    }
     if report["interfaces"] != ["lo"]:
-        report["error"] = f"not in a loopback-only network namespace: interfaces {report['interfaces']}"
+        report["error"] = (
+            f"not in a loopback-only network namespace: interfaces {report['interfaces']}"
+        )
         print(json.dumps(report))
         return 3
     cluster = Cluster(root)
     report["cluster_root"] = str(cluster.root)
-    (root / "cluster_root").write_text(str(cluster.root))  # for the caller's clean-up if this process dies
-    pids: dict[int, str | None] = {}   # pid -> its start time
+    (root / "cluster_root").write_text(
+        str(cluster.root)
+    )  # for the caller's clean-up if this process dies
+    pids: dict[int, str | None] = {}  # pid -> its start time
     seen: dict[str, int] = {}
     t0 = time.monotonic()
     try:
@@ -131,13 +174,22 @@ def main(spec_path: str) -> int:
 
 def _cmdline(pid: int) -> str:
     try:
-        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")[:300]
+        return (
+            Path(f"/proc/{pid}/cmdline")
+            .read_bytes()
+            .replace(b"\0", b" ")
+            .decode(errors="replace")[:300]
+        )
     except OSError:
         return "(gone)"
 
 
 def _start_time(pid: int) -> str | None:
-    """Field 22 of /proc/PID/stat (the start time in clock ticks): tells a pid's processes apart."""
+    """
+    Field 22 of /proc/PID/stat (the start time in clock ticks).
+
+    Tells a pid's processes apart.
+    """
     try:
         return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[19]
     except (OSError, IndexError):

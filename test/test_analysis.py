@@ -80,25 +80,54 @@ def test_active_count():
     assert active_count((False,) * 7) == 0
 
 
-def rec(robot, k, current, layout=ALL, generation=0, age=None, kind=StepKind.INDIVIDUAL, accepted=False,
-        rejected=0):
+def rec(
+    robot,
+    k,
+    current,
+    layout=ALL,
+    generation=0,
+    age=None,
+    kind=StepKind.INDIVIDUAL,
+    accepted=False,
+    rejected=0,
+):
     return FitnessRecord(
-        robot=robot, evaluation=k, generation=generation, age=k + 1 if age is None else age,
-        active_sensors=layout, step_kind=kind, fitness=current, current_fitness=current,
-        accepted=accepted, sigma=1.0, max_fitness=MAX, rejected_messages=rejected, stamp=10.25 * (k + 1),
+        robot=robot,
+        evaluation=k,
+        generation=generation,
+        age=k + 1 if age is None else age,
+        active_sensors=layout,
+        step_kind=kind,
+        fitness=current,
+        current_fitness=current,
+        accepted=accepted,
+        sigma=1.0,
+        max_fitness=MAX,
+        rejected_messages=rejected,
+        stamp=10.25 * (k + 1),
     )
 
 
 def test_run_metrics_generations_by_hand(tmp_path):
-    cfg = ExperimentConfig(name="evo", robots=2, evaluations=4, evolution={"enabled": True, "lifetime": 2})
+    cfg = ExperimentConfig(
+        name="evo", robots=2, evaluations=4, evolution={"enabled": True, "lifetime": 2}
+    )
     l0a, l0b = ALL, (False,) + (True,) * 6
     l1 = (False, False) + (True,) * 5
     fit = []
     for robot, first in (("thymio_0", l0a), ("thymio_1", l0b)):
         for k in range(4):
             g = k // 2
-            fit.append(rec(robot, k, MAX * (0.1 * (k + 1) + (0.1 if robot == "thymio_1" else 0.0)),
-                           layout=first if g == 0 else l1, generation=g, age=k % 2 + 1))
+            fit.append(
+                rec(
+                    robot,
+                    k,
+                    MAX * (0.1 * (k + 1) + (0.1 if robot == "thymio_1" else 0.0)),
+                    layout=first if g == 0 else l1,
+                    generation=g,
+                    age=k % 2 + 1,
+                )
+            )
     run = RunData(path=tmp_path / "evo", config=cfg, config_yaml=cfg.to_yaml(), fitness=fit)
     m = run_metrics(run)
     assert m.survivors == ["thymio_0", "thymio_1"] and m.dropped == []
@@ -106,19 +135,33 @@ def test_run_metrics_generations_by_hand(tmp_path):
     assert m.curve == pytest.approx([0.15, 0.25, 0.35, 0.45])
     assert m.final_fitness == pytest.approx(0.45)
     assert m.generations == [0, 1]
-    assert m.generation_fitness == pytest.approx([0.25, 0.45])  # end of generation = evaluations 1 and 3
+    assert m.generation_fitness == pytest.approx(
+        [0.25, 0.45]
+    )  # end of generation = evaluations 1 and 3
     assert m.active_sensors == [[7, 6], [5, 5]]
     assert m.agreement == [6, 7]
 
 
 def test_run_metrics_drops_dead_robot_and_incomplete_generation(tmp_path):
-    cfg = ExperimentConfig(name="x", robots=3, evaluations=20, evolution={"enabled": True, "lifetime": 4})
+    cfg = ExperimentConfig(
+        name="x", robots=3, evaluations=20, evolution={"enabled": True, "lifetime": 4}
+    )
     fit = []
     for r in range(3):
         n = 3 if r == 2 else (10 if r == 0 else 11)  # thymio_2 died after 3 evaluations
         for k in range(n):
-            fit.append(rec(f"thymio_{r}", k, MAX * 0.5, generation=k // 4, age=k % 4 + 1,
-                           kind=StepKind.SOCIAL, accepted=k % 2 == 0, rejected=k))
+            fit.append(
+                rec(
+                    f"thymio_{r}",
+                    k,
+                    MAX * 0.5,
+                    generation=k // 4,
+                    age=k % 4 + 1,
+                    kind=StepKind.SOCIAL,
+                    accepted=k % 2 == 0,
+                    rejected=k,
+                )
+            )
     run = RunData(path=tmp_path / "x", config=cfg, config_yaml=cfg.to_yaml(), fitness=fit)
     m = run_metrics(run)
     assert m.dropped == ["thymio_2"] and m.survivors == ["thymio_0", "thymio_1"]
@@ -131,11 +174,18 @@ def test_run_metrics_drops_dead_robot_and_incomplete_generation(tmp_path):
 # ------------------------------------------------------------------ synthetic bags
 
 
-def write_run(path, name, level, seed, robots=4, evals=24, evolution=False, lifetime=6, die_at=None):
-    """A run whose normalised current fitness climbs to about ``level``."""
+def write_run(
+    path, name, level, seed, robots=4, evals=24, evolution=False, lifetime=6, die_at=None
+):
+    """Write a run whose normalised current fitness climbs to about ``level``."""
     rng = np.random.default_rng(seed)
-    cfg = ExperimentConfig(name=name, robots=robots, evaluations=evals, seed=seed,
-                           evolution={"enabled": evolution, "lifetime": lifetime})
+    cfg = ExperimentConfig(
+        name=name,
+        robots=robots,
+        evaluations=evals,
+        seed=seed,
+        evolution={"enabled": evolution, "lifetime": lifetime},
+    )
     with BagRecorder(path, cfg.to_yaml()) as bag:
         for r in range(robots):
             robot = f"thymio_{r}"
@@ -146,18 +196,39 @@ def write_run(path, name, level, seed, robots=4, evals=24, evolution=False, life
                 layout = tuple(not (i == r % 7 and g < r) for i in range(7))
                 if evolution and k % lifetime == 0:
                     best = 0.0
-                raw = level * MAX * (1 - math.exp(-(k + 1) / 6)) * (1 + 0.05 * rng.standard_normal())
+                raw = (
+                    level * MAX * (1 - math.exp(-(k + 1) / 6)) * (1 + 0.05 * rng.standard_normal())
+                )
                 accepted = raw > best
                 best = max(best, raw)
                 kind = StepKind.INITIAL if k == 0 else StepKind(int(rng.integers(1, 4)))
-                bag.write_fitness(FitnessRecord(
-                    robot=robot, evaluation=k, generation=g, age=k % lifetime + 1 if evolution else k + 1,
-                    active_sensors=layout, step_kind=kind, fitness=raw, current_fitness=best,
-                    accepted=accepted and kind in (StepKind.INDIVIDUAL, StepKind.SOCIAL), sigma=1.0,
-                    max_fitness=MAX, rejected_messages=k // 10, stamp=10.25 * (k + 1) + 0.01 * r,
-                ))
-                bag.write_genome(GenomeBroadcast(sender=robot, generation=g, evaluation=k, active_sensors=layout,
-                                                 fitness=best, stamp=10.25 * (k + 1) + 0.01 * r + 0.001))
+                bag.write_fitness(
+                    FitnessRecord(
+                        robot=robot,
+                        evaluation=k,
+                        generation=g,
+                        age=k % lifetime + 1 if evolution else k + 1,
+                        active_sensors=layout,
+                        step_kind=kind,
+                        fitness=raw,
+                        current_fitness=best,
+                        accepted=accepted and kind in (StepKind.INDIVIDUAL, StepKind.SOCIAL),
+                        sigma=1.0,
+                        max_fitness=MAX,
+                        rejected_messages=k // 10,
+                        stamp=10.25 * (k + 1) + 0.01 * r,
+                    )
+                )
+                bag.write_genome(
+                    GenomeBroadcast(
+                        sender=robot,
+                        generation=g,
+                        evaluation=k,
+                        active_sensors=layout,
+                        fitness=best,
+                        stamp=10.25 * (k + 1) + 0.01 * r + 0.001,
+                    )
+                )
 
 
 @pytest.fixture(scope="module")
@@ -218,10 +289,15 @@ def test_analyze_ranks_and_writes_figures(bags, tmp_path):
 def test_summary_is_deterministic(bags, tmp_path):
     analyze([bags], tmp_path / "a")
     analyze([bags], tmp_path / "b")
-    assert (tmp_path / "a" / "summary.json").read_bytes() == (tmp_path / "b" / "summary.json").read_bytes()
-    # the provenance in summary.json is the bags' (one entry per bag); who analysed, when: beside it
+    assert (tmp_path / "a" / "summary.json").read_bytes() == (
+        tmp_path / "b" / "summary.json"
+    ).read_bytes()
+    # the provenance in summary.json is the bags' (one entry per bag); who analysed, when: beside
+    # it
     summary = json.loads((tmp_path / "a" / "summary.json").read_text())
-    assert list(summary["provenance"]) == ["runs"] and len(summary["provenance"]["runs"]) == len(find_bags([bags]))
+    assert list(summary["provenance"]) == ["runs"] and len(summary["provenance"]["runs"]) == len(
+        find_bags([bags])
+    )
     analysis = json.loads((tmp_path / "a" / ANALYSIS_PROVENANCE).read_text())
     assert analysis["package"] == "thymio_adapt" and analysis["date"] and analysis["command"]
 
@@ -255,17 +331,22 @@ def test_nothing_to_analyze(tmp_path):
         analyze([tmp_path / "empty"], tmp_path / "out")
 
 
-# ------------------------------------------------------------------ issue 12: statistics and figures
+# ------------------------------------------------------------------ issue 12: statistics and
+# figures
 
 
 def test_summary_trends_corrections_and_clipped_bands(bags, tmp_path):
     summary = analyze([bags / "good", bags / "bad", bags / "single"], tmp_path / "out")
     v = summary["variants"]["social"]
     fit = v["active_sensors_fit"]
-    assert fit["slope"] == pytest.approx(0.25) and fit["n"] == 48  # 6.25 -> 7.0 over generations 0..3
+    assert (
+        fit["slope"] == pytest.approx(0.25) and fit["n"] == 48
+    )  # 6.25 -> 7.0 over generations 0..3
     assert fit["p_value"] is not None and fit["p_value"] < 0.05 and fit["direction"] == "rises"
     assert summary["multiple_comparisons"]["correction"].startswith("Holm")
-    assert summary["multiple_comparisons"]["family_size"] == 1  # only individual–social is testable
+    assert (
+        summary["multiple_comparisons"]["family_size"] == 1
+    )  # only individual–social is testable
     for var in summary["variants"].values():
         for key in ("curve_ci90_low", "curve_ci90_high"):
             assert all(0.0 <= x <= 1.0 for x in var[key] if x is not None)
@@ -283,15 +364,22 @@ def test_figures_svg_written_deterministic_and_labelled(bags, tmp_path):
 
     loaded = load_runs([bags / "good", bags / "bad"])
     per_variant = {name: [run_metrics(r) for r in runs] for name, runs in loaded.variants.items()}
-    configs = {name: {"social": {"enabled": name == "social", "threshold": 0.75}, "evolution": {"enabled": True}}
-               for name in per_variant}
+    configs = {
+        name: {
+            "social": {"enabled": name == "social", "threshold": 0.75},
+            "evolution": {"enabled": True},
+        }
+        for name in per_variant
+    }
     summary = build_summary(per_variant, configs=configs)
     assert summary["variants"]["social"]["label"] == "evolution + social learning, threshold 75 %"
     assert summary["variants"]["individual"]["label"] == "evolution + individual learning"
     a = draw_all(summary["variants"], tmp_path)
     svg = (tmp_path / "fitness.svg").read_bytes()
     assert b"<svg" in svg[:2000]
-    assert "evolution + social learning, threshold 75 % (n=3)".encode() in svg  # legend text (an SVG comment)
+    assert (
+        "evolution + social learning, threshold 75 % (n=3)".encode() in svg
+    )  # legend text (an SVG comment)
     assert b"social (n=3)" not in svg  # not the internal name
     (tmp_path / "again").mkdir()
     draw_all(summary["variants"], tmp_path / "again")
@@ -306,7 +394,7 @@ def test_figures_svg_written_deterministic_and_labelled(bags, tmp_path):
 def test_analyze_labels_variants_from_the_configurations_in_their_bags(bags, tmp_path):
     summary = analyze([bags / "good", bags / "bad", bags / "single"], tmp_path / "out")
     v = summary["variants"]
-    assert v["lonely"]["label"] == "social learning, threshold 0 %"          # from its bag's config
+    assert v["lonely"]["label"] == "social learning, threshold 0 %"  # from its bag's config
     # "social" and "individual" have the same configuration but for the name: told apart by it
     assert v["social"]["label"] == "evolution + social learning, threshold 0 % (social)"
     assert v["individual"]["label"] == "evolution + social learning, threshold 0 % (individual)"

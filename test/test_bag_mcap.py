@@ -1,6 +1,10 @@
-"""Bags as an independent reader sees them: the ``mcap`` + ``mcap-ros2-support`` packages decode
-every message of a batch bag and of a swarm bag; metadata carries the offered QoS, the ROS
-distribution, the run's start time and its provenance."""
+"""
+Bags as an independent reader sees them.
+
+The ``mcap`` + ``mcap-ros2-support`` packages decode every message of a batch bag and of a swarm
+bag; metadata carries the offered QoS, the ROS distribution, the run's start time and its
+provenance.
+"""
 
 import time
 
@@ -28,7 +32,7 @@ def decode_all(bag):
         records = {m.name: m.metadata for m in reader.iter_metadata()}
         stats = summary.statistics
     total = sum(len(v) for v in got.values())
-    assert total == stats.message_count        # every message decoded
+    assert total == stats.message_count  # every message decoded
     return got, channels, records, stats
 
 
@@ -42,9 +46,14 @@ def check_metadata(bag, channels, records, stats, started_ns):
         (qos,) = yaml.safe_load(meta["offered_qos_profiles"])
         reliability, durability, depth = offered_qos(topic)
         assert (qos["reliability"], qos["durability"], qos["depth"]) == (
-            reliability.lower(), durability.lower(), depth), topic
+            reliability.lower(),
+            durability.lower(),
+            depth,
+        ), topic
     fitness = [t for t in channels if t.endswith("/fitness")]
-    assert fitness and all("transient_local" in channels[t]["offered_qos_profiles"] for t in fitness)
+    assert fitness and all(
+        "transient_local" in channels[t]["offered_qos_profiles"] for t in fitness
+    )
     # stamps from the run's start, not 1970
     assert started_ns - 60e9 < stats.message_start_time < time.time_ns()
     prov = bag_provenance(bag)
@@ -70,15 +79,26 @@ def test_swarm_bag_with_record_all_decodes_with_an_independent_reader(tmp_path):
     pytest.importorskip("tf2_msgs.msg")
     cfg = small_config(robots=2, evaluations=3, repetitions=10)
     started = time.time_ns()
-    code, graph = run_graph(cfg, tmp_path, show_progress=False, domain_id=new_domain(), timeout=180,
-                            supervisor_params={"record_all": "true"})
+    code, graph = run_graph(
+        cfg,
+        tmp_path,
+        show_progress=False,
+        domain_id=new_domain(),
+        timeout=180,
+        supervisor_params={"record_all": "true"},
+    )
     assert code == 0
     (bag,) = find_bags([graph.bag])
     got, channels, records, stats = decode_all(bag)
     check_metadata(bag, channels, records, stats, started)
-    assert yaml.safe_load(got["/experiment/config"][0].data)["repetitions"] == 1   # one run, one bag
+    assert (
+        yaml.safe_load(got["/experiment/config"][0].data)["repetitions"] == 1
+    )  # one run, one bag
     assert len(got["/thymio_0/fitness"]) == 3
     # --record-all: TF, the clock and proximity too
-    assert {t.child_frame_id for m in got["/tf"] for t in m.transforms} == {"thymio_0/base_link", "thymio_1/base_link"}
+    assert {t.child_frame_id for m in got["/tf"] for t in m.transforms} == {
+        "thymio_0/base_link",
+        "thymio_1/base_link",
+    }
     assert got["/tf_static"] and len(got["/clock"]) > 100
     assert got["/thymio_1/proximity/raw"] and "/thymio_0/proximity/left" in got

@@ -33,9 +33,18 @@ LAYOUT = (True, False, True, True, False, True, True)
 
 def fitness(robot="thymio_0", k=0, stamp=None, **kw) -> FitnessRecord:
     base = dict(
-        robot=robot, evaluation=k, generation=k // 10, age=k % 10 + 1, active_sensors=LAYOUT,
-        step_kind=StepKind(k % 4), fitness=100.0 * k + 0.5, current_fitness=90.0 * k + 0.25,
-        accepted=k % 2 == 1, sigma=1.0 / (k + 1), max_fitness=105000.0, rejected_messages=k // 3,
+        robot=robot,
+        evaluation=k,
+        generation=k // 10,
+        age=k % 10 + 1,
+        active_sensors=LAYOUT,
+        step_kind=StepKind(k % 4),
+        fitness=100.0 * k + 0.5,
+        current_fitness=90.0 * k + 0.25,
+        accepted=k % 2 == 1,
+        sigma=1.0 / (k + 1),
+        max_fitness=105000.0,
+        rejected_messages=k // 3,
         stamp=10.25 * (k + 1) if stamp is None else stamp,
     )
     base.update(kw)
@@ -43,14 +52,26 @@ def fitness(robot="thymio_0", k=0, stamp=None, **kw) -> FitnessRecord:
 
 
 def genome(sender="thymio_1", k=0) -> GenomeBroadcast:
-    return GenomeBroadcast(sender=sender, generation=k // 10, evaluation=k, active_sensors=LAYOUT,
-                           fitness=1234.5 + k, stamp=10.25 * (k + 1) + 0.001)
+    return GenomeBroadcast(
+        sender=sender,
+        generation=k // 10,
+        evaluation=k,
+        active_sensors=LAYOUT,
+        fitness=1234.5 + k,
+        stamp=10.25 * (k + 1) + 0.001,
+    )
 
 
 def memome(sender="thymio_1", k=0) -> MemomeBroadcast:
-    return MemomeBroadcast(sender=sender, generation=0, evaluation=k, active_sensors=LAYOUT,
-                           weights=tuple(0.25 * i - 2.0 for i in range(16)), fitness=99.5 + k,
-                           stamp=10.25 * (k + 1) + 0.002)
+    return MemomeBroadcast(
+        sender=sender,
+        generation=0,
+        evaluation=k,
+        active_sensors=LAYOUT,
+        weights=tuple(0.25 * i - 2.0 for i in range(16)),
+        fitness=99.5 + k,
+        stamp=10.25 * (k + 1) + 0.002,
+    )
 
 
 def config_yaml(**kw) -> str:
@@ -97,7 +118,9 @@ def test_raw_cdr_round_trip_and_bare_mcap(tmp_path):
     g, f, m = genome("thymio_3", 4), fitness("thymio_3", 4), memome("thymio_3", 4)
     with BagRecorder(tmp_path / "raw", config_yaml(name="raw")) as rec:
         rec.write_raw(GENOME_TOPIC, GENOME_TYPE, bagio.serialize(bagio.genome_to_msg(g)), 7)
-        rec.write_raw("/thymio_3/fitness", FITNESS_TYPE, bagio.serialize(bagio.fitness_to_msg(f)), 5)
+        rec.write_raw(
+            "/thymio_3/fitness", FITNESS_TYPE, bagio.serialize(bagio.fitness_to_msg(f)), 5
+        )
         rec.write_raw(MEMOME_TOPIC, MEMOME_TYPE, bagio.serialize(bagio.memome_to_msg(m)), 6)
         rec.write_fitness(fitness("thymio_3", 5))  # same connection as the raw one
         assert rec.message_count == 5
@@ -112,7 +135,7 @@ def test_raw_cdr_round_trip_and_bare_mcap(tmp_path):
 
 
 def test_stamp_fills_message_and_bag_time(tmp_path):
-    start = 1_800_000_000_000_000_000       # the run's start (wall time): bag times are after it
+    start = 1_800_000_000_000_000_000  # the run's start (wall time): bag times are after it
     with BagRecorder(tmp_path / "b", config_yaml(), config_t_ns=3, start_ns=start) as rec:
         rec.write_fitness(fitness(stamp=12.5))
     from rosbags.highlevel import AnyReader
@@ -206,7 +229,12 @@ def test_find_bags(tmp_path):
     (tmp_path / "b/notes.txt").write_text("x")
     found = find_bags([tmp_path / "a", tmp_path / "b", tmp_path / "a/run1"])
     assert found == sorted(
-        [tmp_path / "a/run1", tmp_path / "a/deeper/run2", tmp_path / "b/run3", tmp_path / "b/loose.mcap"],
+        [
+            tmp_path / "a/run1",
+            tmp_path / "a/deeper/run2",
+            tmp_path / "b/run3",
+            tmp_path / "b/loose.mcap",
+        ],
         key=str,
     )
     assert find_bags(tmp_path / "b/run3") == [tmp_path / "b/run3"]

@@ -1,9 +1,11 @@
-"""ament_copyright: the license is declared once, for the whole package, and consistently.
+"""
+ament_copyright: the license is declared once, for the whole package, and consistently.
 
 ament_python's template skips ament_copyright until the sources carry headers; this package
 declares its license in package.xml and setup.py (MIT) and carries no per-file headers, so the
 per-file check runs only where ament_copyright is installed *and* asked for
-(THYMIO_ADAPT_COPYRIGHT_HEADERS=1). The declarations are checked always."""
+(THYMIO_ADAPT_COPYRIGHT_HEADERS=1). The declarations are checked always.
+"""
 
 import os
 import re
@@ -25,8 +27,10 @@ def test_license_declared_consistently():
 
 @pytest.mark.copyright
 @pytest.mark.linter
-@pytest.mark.skipif(os.environ.get("THYMIO_ADAPT_COPYRIGHT_HEADERS") != "1",
-                    reason="no per-file copyright headers (the license is declared in package.xml)")
+@pytest.mark.skipif(
+    os.environ.get("THYMIO_ADAPT_COPYRIGHT_HEADERS") != "1",
+    reason="no per-file copyright headers (the license is declared in package.xml)",
+)
 def test_copyright():
     main = pytest.importorskip("ament_copyright.main").main
     rc = main(argv=[str(ROOT / "thymio_adapt"), str(ROOT / "test")])

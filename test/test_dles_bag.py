@@ -1,4 +1,8 @@
-"""Seed-002 bags: records survive the round trip through rosbag2/MCAP; readers tell DLES bags apart."""
+"""
+Seed-002 bags: records survive the round trip through rosbag2/MCAP.
+
+Readers tell DLES bags apart.
+"""
 
 from __future__ import annotations
 
@@ -7,12 +11,26 @@ import pytest
 from thymio_adapt.adapt.dles import DlesEvaluation, DlesGenerationBest
 from thymio_adapt.analysis.dles_load import read_dles_run
 from thymio_adapt.bags.bagio import BagReadError, BagRecorder
-from thymio_adapt.bags.dles_bag import (BEST_TOPIC, EVALUATION_TOPIC, DlesBagWriter, bag_config_yaml,
-                                        find_dles_bags, is_dles_bag, read_dles_bag)
+from thymio_adapt.bags.dles_bag import (
+    BEST_TOPIC,
+    EVALUATION_TOPIC,
+    DlesBagWriter,
+    bag_config_yaml,
+    find_dles_bags,
+    is_dles_bag,
+    read_dles_bag,
+)
 
 CONFIG = "kind: dles\nname: rt\nseed: 4\nrepetitions: 1\ndles:\n  variant: lamarckian\n"
-GENOME = {"key": 7, "fitness": 0.42, "body": {"nodes": [[0, 0.1, 1.0, "sin", "sum"]], "connections": []},
-          "brain": {"nodes": [[0, -0.2, 1.0, "gaussian", "sum"]], "connections": [[-1, 0, 0.5, True, 3]]}}
+GENOME = {
+    "key": 7,
+    "fitness": 0.42,
+    "body": {"nodes": [[0, 0.1, 1.0, "sin", "sum"]], "connections": []},
+    "brain": {
+        "nodes": [[0, -0.2, 1.0, "gaussian", "sum"]],
+        "connections": [[-1, 0, 0.5, True, 3]],
+    },
+}
 
 
 def records():
@@ -21,10 +39,22 @@ def records():
         DlesEvaluation(0, 0, 1, 0.5, (1, 2, 0, 1), "lamarckian"),
         DlesEvaluation(0, 0, None, 0.5, (1, 2, 0, 1), "lamarckian"),
         DlesEvaluation(0, 1, None, 0.0, (0, 0, 0, 0), "lamarckian", "no_actuators"),
-        DlesGenerationBest(0, 0, 0.5, (1, 2, 0, 1), "lamarckian", GENOME, 2 / 83521, 0.25,
-                           (("no_actuators", 1), ("ok", 1)), 1),
+        DlesGenerationBest(
+            0,
+            0,
+            0.5,
+            (1, 2, 0, 1),
+            "lamarckian",
+            GENOME,
+            2 / 83521,
+            0.25,
+            (("no_actuators", 1), ("ok", 1)),
+            1,
+        ),
         DlesEvaluation(1, 0, None, 0.75, (16, 0, 3, 0), "lamarckian"),
-        DlesGenerationBest(1, 0, 0.75, (16, 0, 3, 0), "lamarckian", GENOME, 1 / 83521, 0.75, (("ok", 1),), 0),
+        DlesGenerationBest(
+            1, 0, 0.75, (16, 0, 3, 0), "lamarckian", GENOME, 1 / 83521, 0.75, (("ok", 1),), 0
+        ),
     ]
 
 
@@ -40,8 +70,15 @@ def test_records_round_trip(tmp_path):
     assert run.evaluations[2].inner_generation is None and run.evaluations[2].code == "1201"
     assert bag_config_yaml(bag) == CONFIG
     plain = read_dles_bag(bag)  # the bag layer alone: plain field mappings
-    assert plain.evaluations[2] == dict(outer_generation=0, individual=0, inner_generation=None, fitness=0.5,
-                                        descriptor=(1, 2, 0, 1), variant="lamarckian", reason="ok")
+    assert plain.evaluations[2] == dict(
+        outer_generation=0,
+        individual=0,
+        inner_generation=None,
+        fitness=0.5,
+        descriptor=(1, 2, 0, 1),
+        variant="lamarckian",
+        reason="ok",
+    )
     assert plain.bests[0]["genome"] == GENOME
     assert is_dles_bag(bag) and find_dles_bags(tmp_path) == [bag]
 

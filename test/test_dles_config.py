@@ -9,7 +9,12 @@ from thymio_adapt.config import ConfigError
 def test_defaults_are_table_1():
     c = DlesConfig()
     b = c.budget
-    assert (b.outer_population, b.outer_generations, b.inner_population, b.inner_generations) == (50, 10, 25, 10)
+    assert (b.outer_population, b.outer_generations, b.inner_population, b.inner_generations) == (
+        50,
+        10,
+        25,
+        10,
+    )
     assert b.evaluations(True) == 125_500 and b.evaluations(False) == 500
     assert c.d_max == 1.06 and c.physics.evaluation_time == 30.0
 
@@ -22,16 +27,19 @@ def test_table_2_presets():
     assert dles_config(budget="setup5").budget.inner_generations == 20
 
 
-@pytest.mark.parametrize("data,field", [
-    ({"variant": "darwinian"}, "dles.variant"),
-    ({"arena": "maze"}, "dles.arena"),
-    ({"budget": {"outer_population": 1}}, "dles.budget.outer_population"),
-    ({"budget": {"inner_generations": 0}}, "dles.budget.inner_generations"),
-    ({"budget": "setup6"}, "dles.budget"),
-    ({"arenas": {"step_edges": [0.7, 0.5]}}, "dles.arenas"),
-    ({"physics": {"substeps": 0}}, "dles.physics.substeps"),
-    ({"bogus": 1}, "dles.bogus"),
-])
+@pytest.mark.parametrize(
+    "data,field",
+    [
+        ({"variant": "darwinian"}, "dles.variant"),
+        ({"arena": "maze"}, "dles.arena"),
+        ({"budget": {"outer_population": 1}}, "dles.budget.outer_population"),
+        ({"budget": {"inner_generations": 0}}, "dles.budget.inner_generations"),
+        ({"budget": "setup6"}, "dles.budget"),
+        ({"arenas": {"step_edges": [0.7, 0.5]}}, "dles.arenas"),
+        ({"physics": {"substeps": 0}}, "dles.physics.substeps"),
+        ({"bogus": 1}, "dles.bogus"),
+    ],
+)
 def test_bad_input_names_the_field(data, field):
     with pytest.raises(ConfigError) as err:
         dles_config(data)

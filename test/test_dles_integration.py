@@ -25,9 +25,21 @@ def write_study(tmp_path: Path, reps: int = 2, budget=TINY) -> Path:
     files = []
     for v in VARIANTS:
         p = tmp_path / f"tiny_{v}.yaml"
-        p.write_text(yaml.safe_dump({"name": f"tiny_{v}", "seed": 5, "repetitions": reps,
-                                     "dles": {"variant": v, "arena": "escape_amphitheatre", "budget": budget,
-                                              "physics": FAST}}))
+        p.write_text(
+            yaml.safe_dump(
+                {
+                    "name": f"tiny_{v}",
+                    "seed": 5,
+                    "repetitions": reps,
+                    "dles": {
+                        "variant": v,
+                        "arena": "escape_amphitheatre",
+                        "budget": budget,
+                        "physics": FAST,
+                    },
+                }
+            )
+        )
         files.append(p.name)
     study = tmp_path / "tiny_study.yaml"
     study.write_text(yaml.safe_dump({"name": "tiny", "experiments": files}))
@@ -36,7 +48,11 @@ def write_study(tmp_path: Path, reps: int = 2, budget=TINY) -> Path:
 
 def evaluations(budget, learning=True):
     outer = budget["outer_population"] * budget["outer_generations"]
-    return outer * (budget["inner_population"] * budget["inner_generations"] + 1) if learning else outer
+    return (
+        outer * (budget["inner_population"] * budget["inner_generations"] + 1)
+        if learning
+        else outer
+    )
 
 
 def test_cli_run_writes_bags_that_analyze_reads(tmp_path, capsys):
@@ -56,25 +72,40 @@ def test_cli_run_writes_bags_that_analyze_reads(tmp_path, capsys):
     assert set(summary["variants"]) == {f"tiny_{v}" for v in VARIANTS}
     for name, v in summary["variants"].items():
         assert v["n"] == 2 and v["seeds"] == [5, 6]
-        assert v["final_best_fitness_mean"] == pytest.approx(sum(v["final_best_fitness_per_run"]) / 2)
+        assert v["final_best_fitness_mean"] == pytest.approx(
+            sum(v["final_best_fitness_per_run"]) / 2
+        )
         assert "final_best_fitness_ci90" in v and len(v["best_fitness_mean"]) == 2
         assert len(v["diversity_mean"]) == 2
         assert bool(v["inner_best_mean"]) == (v["variant"] != "evolution_only")
     comps = summary["arenas"]["escape_amphitheatre"]["comparisons"]
-    assert {(c["a"], c["b"]) for c in comps} == {("tiny_baldwinian", "tiny_evolution_only"),
-                                                 ("tiny_baldwinian", "tiny_lamarckian"),
-                                                 ("tiny_evolution_only", "tiny_lamarckian")}
-    assert all({"p_value", "p_adjusted", "difference", "difference_ci90", "welch_t"} <= set(c) for c in comps)
-    assert set(summary["arenas"]["escape_amphitheatre"]["improvement"]) == {"tiny_baldwinian", "tiny_evolution_only"}
-    for stem in ("fig7_escape_amphitheatre", "fig8_escape_amphitheatre", "components_escape_amphitheatre"):
+    assert {(c["a"], c["b"]) for c in comps} == {
+        ("tiny_baldwinian", "tiny_evolution_only"),
+        ("tiny_baldwinian", "tiny_lamarckian"),
+        ("tiny_evolution_only", "tiny_lamarckian"),
+    }
+    assert all(
+        {"p_value", "p_adjusted", "difference", "difference_ci90", "welch_t"} <= set(c)
+        for c in comps
+    )
+    assert set(summary["arenas"]["escape_amphitheatre"]["improvement"]) == {
+        "tiny_baldwinian",
+        "tiny_evolution_only",
+    }
+    for stem in (
+        "fig7_escape_amphitheatre",
+        "fig8_escape_amphitheatre",
+        "components_escape_amphitheatre",
+    ):
         assert (out / f"{stem}.png").is_file() and (out / f"{stem}.svg").is_file()
     assert "final best fitness" in capsys.readouterr().out
     # analyze alone gives the same numbers
     again = tmp_path / "again"
     assert main(["analyze", str(out), "--out", str(again)]) == 0
     s2 = json.loads((again / "summary.json").read_text())
-    assert {n: v["final_best_fitness_mean"] for n, v in s2["variants"].items()} == \
-        {n: v["final_best_fitness_mean"] for n, v in summary["variants"].items()}
+    assert {n: v["final_best_fitness_mean"] for n, v in s2["variants"].items()} == {
+        n: v["final_best_fitness_mean"] for n, v in summary["variants"].items()
+    }
     # a rerun of the finished study runs nothing again and keeps the bags
     mtimes = {b: (b / "metadata.yaml").stat().st_mtime_ns for b in bags}
     assert main(["run", str(study), "--out", str(out), "--quiet"]) == 0
@@ -82,16 +113,31 @@ def test_cli_run_writes_bags_that_analyze_reads(tmp_path, capsys):
 
 
 def _spec(tmp_path, name, variant="lamarckian", budget=None):
-    exp = dles_experiment_from_dict({"name": "resume", "seed": 2, "repetitions": 1,
-                                     "dles": {"variant": variant, "budget": budget or dict(
-                                         outer_population=4, outer_generations=3, inner_population=3,
-                                         inner_generations=2)}})
+    exp = dles_experiment_from_dict(
+        {
+            "name": "resume",
+            "seed": 2,
+            "repetitions": 1,
+            "dles": {
+                "variant": variant,
+                "budget": budget
+                or dict(
+                    outer_population=4,
+                    outer_generations=3,
+                    inner_population=3,
+                    inner_generations=2,
+                ),
+            },
+        }
+    )
     return dles_repetitions(exp, tmp_path / name)[0]
 
 
 def _records(bag):
     run = read_dles_run(bag)
-    return run.evaluations, [(b.outer_generation, b.individual, b.fitness, b.genome) for b in run.bests]
+    return run.evaluations, [
+        (b.outer_generation, b.individual, b.fitness, b.genome) for b in run.bests
+    ]
 
 
 @pytest.mark.parametrize("stop_at", [3, 40, 60])  # inside generation 0, 1 and 2 (29 records each)
@@ -154,20 +200,30 @@ def test_rerun_with_another_configuration_is_refused_before_running(tmp_path, ca
     assert main(["run", str(study), "--out", str(out), "--quiet"]) == 0
     assert main(["run", str(study), "--out", str(out), "--quiet", "--set", "dles.d_max=2.0"]) == 2
     assert "--fresh" in capsys.readouterr().err
-    assert main(["run", str(study), "--out", str(out), "--quiet", "--fresh", "--set", "dles.d_max=2.0"]) == 0
+    assert (
+        main(
+            ["run", str(study), "--out", str(out), "--quiet", "--fresh", "--set", "dles.d_max=2.0"]
+        )
+        == 0
+    )
     assert read_dles_run(find_dles_bags(out)[0]).config.dles.d_max == 2.0
 
 
-@pytest.mark.parametrize("override,field", [
-    ("dles.budget.outer_population=1", "dles.budget.outer_population"),
-    ("dles.budget.inner_generations=-3", "dles.budget.inner_generations"),
-    ("dles.budget=setup9", "dles.budget"),
-    ("dles.arena=moon", "dles.arena"),
-    ("dles.variant=darwinian", "dles.variant"),
-])
+@pytest.mark.parametrize(
+    "override,field",
+    [
+        ("dles.budget.outer_population=1", "dles.budget.outer_population"),
+        ("dles.budget.inner_generations=-3", "dles.budget.inner_generations"),
+        ("dles.budget=setup9", "dles.budget"),
+        ("dles.arena=moon", "dles.arena"),
+        ("dles.variant=darwinian", "dles.variant"),
+    ],
+)
 def test_invalid_budget_arena_or_variant_fails_before_running(tmp_path, capsys, override, field):
     out = tmp_path / "runs"
-    rc = main(["run", "seed002_escape_room_lamarckian", "--out", str(out), "--quiet", "--set", override])
+    rc = main(
+        ["run", "seed002_escape_room_lamarckian", "--out", str(out), "--quiet", "--set", override]
+    )
     err = capsys.readouterr().err
     assert rc == 2
     assert f"{field}:" in err and "Traceback" not in err
@@ -181,10 +237,18 @@ def test_shipped_configs_validate():
         study, exps = expand_dles([f"seed002_{arena}"])
         assert [e.dles.variant for e in exps] == list(VARIANTS)
         assert all(e.dles.arena == arena and e.repetitions == 20 for e in exps)
-        assert all(e.dles.budget.evaluations(e.dles.learning) == (125_500 if e.dles.learning else 500) for e in exps)
+        assert all(
+            e.dles.budget.evaluations(e.dles.learning) == (125_500 if e.dles.learning else 500)
+            for e in exps
+        )
     _, abl = expand_dles(["seed002_ablation"])
     assert [tuple(e.dles.budget.model_dump().values()) for e in abl] == [
-        (50, 10, 25, 10), (100, 10, 25, 10), (50, 20, 25, 10), (50, 10, 50, 10), (50, 10, 25, 20)]
+        (50, 10, 25, 10),
+        (100, 10, 25, 10),
+        (50, 20, 25, 10),
+        (50, 10, 50, 10),
+        (50, 10, 25, 20),
+    ]
     _, quick = expand_dles(["seed002_quick"])
     assert [e.dles.variant for e in quick] == list(VARIANTS)
     assert {e.dles.arena for e in quick} == {"escape_amphitheatre"}
@@ -192,9 +256,23 @@ def test_shipped_configs_validate():
 
 def test_show_best_writes_the_replay_png_without_display(tmp_path, monkeypatch, capsys):
     monkeypatch.delenv("DISPLAY", raising=False)
-    exp = dles_experiment_from_dict({"name": "show", "seed": 1, "repetitions": 1, "dles": {
-        "variant": "evolution_only", "budget": dict(outer_population=8, outer_generations=1,
-                                                    inner_population=2, inner_generations=1), "physics": FAST}})
+    exp = dles_experiment_from_dict(
+        {
+            "name": "show",
+            "seed": 1,
+            "repetitions": 1,
+            "dles": {
+                "variant": "evolution_only",
+                "budget": dict(
+                    outer_population=8,
+                    outer_generations=1,
+                    inner_population=2,
+                    inner_generations=1,
+                ),
+                "physics": FAST,
+            },
+        }
+    )
     spec = dles_repetitions(exp, tmp_path)[0]
     run_dles_experiment(spec)
     best = max(read_dles_run(spec.bag).bests, key=lambda b: (b.fitness, b.outer_generation))
@@ -203,7 +281,8 @@ def test_show_best_writes_the_replay_png_without_display(tmp_path, monkeypatch, 
     out = capsys.readouterr().out
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     if "no actuator" not in out:
-        # evolution only: the assigned fitness is this very controller's evaluation, replayed exactly
+        # evolution only: the assigned fitness is this very controller's evaluation, replayed
+        # exactly
         assert f"replay fitness {best.fitness:.3f} (assigned {best.fitness:.3f})" in out
 
 
@@ -213,9 +292,12 @@ def test_show_of_a_missing_bag_is_a_clear_error(tmp_path, capsys):
 
 
 def test_ctrl_c_then_the_same_command_continues(tmp_path):
-    """A real SIGINT to the CLI's process group (as Ctrl-C in a terminal) with 2 worker processes:
-    exit 130, the finished generations are kept, and the same command finishes the run with the
-    bag an uninterrupted run writes."""
+    """
+    A real SIGINT to the CLI's process group (as Ctrl-C in a terminal) with 2 worker processes.
+
+    Exit 130, the finished generations are kept, and the same command finishes the run with the bag
+    an uninterrupted run writes.
+    """
     import os
     import signal
     import subprocess
@@ -226,8 +308,21 @@ def test_ctrl_c_then_the_same_command_continues(tmp_path):
     study = write_study(tmp_path, reps=1, budget=budget)
     lam = tmp_path / "tiny_lamarckian.yaml"
     out = tmp_path / "runs"
-    cmd = [sys.executable, "-m", "thymio_adapt.cli", "run", str(lam), "--out", str(out), "--quiet", "--jobs", "2"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    cmd = [
+        sys.executable,
+        "-m",
+        "thymio_adapt.cli",
+        "run",
+        str(lam),
+        "--out",
+        str(out),
+        "--quiet",
+        "--jobs",
+        "2",
+    ]
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
     committed = out / "tiny_lamarckian" / "rep00_seed5.work" / "committed.json"
     deadline = time.monotonic() + 60
     while not committed.exists() and proc.poll() is None and time.monotonic() < deadline:
@@ -243,11 +338,15 @@ def test_ctrl_c_then_the_same_command_continues(tmp_path):
     assert "1 run(s) resumed" in rerun.stderr
     ref = tmp_path / "ref"
     assert main(["run", str(lam), "--out", str(ref), "--quiet"]) == 0
-    assert _records(out / "tiny_lamarckian" / "rep00_seed5") == _records(ref / "tiny_lamarckian" / "rep00_seed5")
+    assert _records(out / "tiny_lamarckian" / "rep00_seed5") == _records(
+        ref / "tiny_lamarckian" / "rep00_seed5"
+    )
     del study
 
 
-def test_show_gui_without_a_display_and_bench_of_a_non_dles_config_are_clear_errors(tmp_path, monkeypatch, capsys):
+def test_show_gui_without_a_display_and_bench_of_a_non_dles_config_are_clear_errors(
+    tmp_path, monkeypatch, capsys
+):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     assert main(["show", str(tmp_path), "--best", "--gui"]) == 2

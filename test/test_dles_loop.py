@@ -4,7 +4,13 @@ import json
 
 import pytest
 
-from thymio_adapt.adapt.dles import CHECKPOINT, DlesEvaluation, DlesGenerationBest, _Outer, run_dles
+from thymio_adapt.adapt.dles import (
+    CHECKPOINT,
+    DlesEvaluation,
+    DlesGenerationBest,
+    _Outer,
+    run_dles,
+)
 from thymio_adapt.adapt.dles_config import dles_config
 from thymio_adapt.adapt.dles_genome import cppn_to_dict
 
@@ -54,7 +60,9 @@ def test_baldwinian_keeps_the_genome_controller_and_takes_the_learned_fitness(tm
     assert all(state[k]["brain"] == brains[k] for k in brains)
     evals = [r for r in recs if isinstance(r, DlesEvaluation)]
     for i, k in enumerate(sorted(state)):
-        learned = max(r.fitness for r in evals if r.individual == i and r.inner_generation is not None)
+        learned = max(
+            r.fitness for r in evals if r.individual == i and r.inner_generation is not None
+        )
         assert state[k]["fitness"] == pytest.approx(learned)
 
 
@@ -68,14 +76,17 @@ def test_lamarckian_overwrites_the_controller_when_learning_did_better(tmp_path)
     changed = 0
     for i, k in enumerate(sorted(state)):
         inner = [r for r in evals if r.individual == i and r.inner_generation is not None]
-        inherited = [r for r in inner if r.inner_generation == 0][-1].fitness  # evaluated last (highest key)
+        inherited = [r for r in inner if r.inner_generation == 0][
+            -1
+        ].fitness  # evaluated last (highest key)
         learned = max(r.fitness for r in inner)
         assert state[k]["fitness"] == pytest.approx(learned)
         outer_eval = [r for r in evals if r.individual == i and r.inner_generation is None][0]
         assert (state[k]["brain"] != brains[k]) == (learned > inherited)
         if state[k]["brain"] != brains[k]:
             changed += 1
-            # the genome now carries the learned controller: its outer evaluation scores the learned best
+            # the genome now carries the learned controller: its outer evaluation scores the
+            # learned best
             assert outer_eval.fitness == pytest.approx(learned)
     assert changed > 0 and best.overwritten == changed
 
@@ -118,9 +129,14 @@ def test_bodies_that_cannot_move_score_zero_with_the_reason_counted(tmp_path):
 
 
 def test_real_world_run_is_deterministic_over_workers(tmp_path):
-    c = dles_config(variant="lamarckian", arena="escape_room",
-                    budget=dict(outer_population=4, outer_generations=2, inner_population=3, inner_generations=2),
-                    physics=dict(evaluation_time=2.0))
+    c = dles_config(
+        variant="lamarckian",
+        arena="escape_room",
+        budget=dict(
+            outer_population=4, outer_generations=2, inner_population=3, inner_generations=2
+        ),
+        physics=dict(evaluation_time=2.0),
+    )
     one = run(c, tmp_path, "r1", workers=1, evaluator=None, seed=5)
     two = run(c, tmp_path, "r2", workers=2, evaluator=None, seed=5)
     assert one == two

@@ -14,11 +14,19 @@ S = P.voxel_size
 
 
 def cart(sensor_front=False):
-    """Base ring, wheels left and right, casters front and back (+ a front sensor)."""
+    """
+    Build a body: base ring, wheels left and right.
+
+    Casters front and back (+ a front sensor).
+    """
     vox, _ = repair_skeleton(np.zeros((P.n,) * 3, bool), P)
     r = 3 * S + S / 2
-    organs = [Organ(WHEEL, (0.0, r, S / 2), (0.0, 1.0, 0.0), 0.0), Organ(WHEEL, (0.0, -r, S / 2), (0.0, -1.0, 0.0), 0.0),
-              Organ(CASTER, (r, 0.0, S / 2), (1.0, 0.0, 0.0), 0.0), Organ(CASTER, (-r, 0.0, S / 2), (-1.0, 0.0, 0.0), 0.0)]
+    organs = [
+        Organ(WHEEL, (0.0, r, S / 2), (0.0, 1.0, 0.0), 0.0),
+        Organ(WHEEL, (0.0, -r, S / 2), (0.0, -1.0, 0.0), 0.0),
+        Organ(CASTER, (r, 0.0, S / 2), (1.0, 0.0, 0.0), 0.0),
+        Organ(CASTER, (-r, 0.0, S / 2), (-1.0, 0.0, 0.0), 0.0),
+    ]
     if sensor_front:
         organs.append(Organ(SENSOR, (r, 2 * S, S / 2), (1.0, 0.0, 0.0), 0.0))
     return Body(vox, tuple(organs), P)
@@ -64,12 +72,12 @@ def test_sensor_sees_walls_and_beacon():
     with world("escape_room") as w:
         w.load_body(cart(sensor_front=True))
         dist, beacon = w.sense()
-        assert 0.0 < dist < 1.0                 # the east wall is ~0.33 m ahead, inside the 1 m ray
-        assert beacon == 0.0                    # the beacon is behind the room's wall
+        assert 0.0 < dist < 1.0  # the east wall is ~0.33 m ahead, inside the 1 m ray
+        assert beacon == 0.0  # the beacon is behind the room's wall
     with world("amphitheatre") as w:
         w.load_body(cart(sensor_front=True), start_yaw=np.pi / 4)
         dist, beacon = w.sense()
-        assert beacon == 1.0                    # facing the beacon, nothing in between
+        assert beacon == 1.0  # facing the beacon, nothing in between
 
 
 def test_target_reached_stops_early():
@@ -84,12 +92,19 @@ def test_arena_layouts():
     room = make_layout("escape_room", g)
     amph = make_layout("amphitheatre", g)
     both = make_layout("escape_amphitheatre", g)
-    assert sum(b.kind == "wall" for b in room.boxes) == 4 and not any(b.kind == "step" for b in room.boxes)
+    assert sum(b.kind == "wall" for b in room.boxes) == 4 and not any(
+        b.kind == "step" for b in room.boxes
+    )
     assert sum(b.kind == "step" for b in amph.boxes) == 4 * len(g.step_edges)
     walls = [b for b in both.boxes if b.kind == "wall"]
     # narrower gaps in the escape amphitheatre: its walls are longer
-    assert sum(max(b.half[:2]) for b in walls) > sum(max(b.half[:2]) for b in room.boxes if b.kind == "wall")
-    assert amph.floor_height(0.75, 0.75) == pytest.approx(3 * g.step_height) and amph.floor_height(0, 0) == 0
+    assert sum(max(b.half[:2]) for b in walls) > sum(
+        max(b.half[:2]) for b in room.boxes if b.kind == "wall"
+    )
+    assert (
+        amph.floor_height(0.75, 0.75) == pytest.approx(3 * g.step_height)
+        and amph.floor_height(0, 0) == 0
+    )
 
 
 @pytest.mark.parametrize("arena", ["escape_room", "escape_amphitheatre"])
@@ -98,7 +113,11 @@ def test_only_the_north_east_gap_gives_sight_of_the_beacon(arena):
 
     with world(arena) as w:
         a = w.cfg.arenas.room_half_size
-        pts = [(x, y, 0.05) for x in np.linspace(-a + 0.05, a - 0.05, 9) for y in np.linspace(-a + 0.05, a - 0.05, 9)]
+        pts = [
+            (x, y, 0.05)
+            for x in np.linspace(-a + 0.05, a - 0.05, 9)
+            for y in np.linspace(-a + 0.05, a - 0.05, 9)
+        ]
         hits = pb.rayTestBatch(pts, [tuple(w.beacon)] * len(pts), physicsClientId=w.client)
         visible = [p for p, h in zip(pts, hits) if h[0] < 0]
         assert visible
@@ -107,7 +126,11 @@ def test_only_the_north_east_gap_gives_sight_of_the_beacon(arena):
             bx, by = w.beacon[:2]
             t = min((a - x) / (bx - x), (a - y) / (by - y))
             qx, qy = x + t * (bx - x), y + t * (by - y)
-            gap = w.cfg.arenas.escape_room_gap if arena == "escape_room" else w.cfg.arenas.escape_amphitheatre_gap
+            gap = (
+                w.cfg.arenas.escape_room_gap
+                if arena == "escape_room"
+                else w.cfg.arenas.escape_amphitheatre_gap
+            )
             assert qx > a - gap - 1e-6 and qy > a - gap - 1e-6
 
 
@@ -116,7 +139,7 @@ def test_a_body_without_actuators_scores_zero_without_simulation():
 
     empty = {"nodes": [[k, -1.0, 1.0, "nn2_linear", "sum"] for k in range(6)], "connections": []}
     ev = BodyEvaluator(dles_config(), empty)
-    assert ev.body.n_voxels == 24 and ev.descriptor == (0, 0, 0, 0)   # repaired to the base ring
+    assert ev.body.n_voxels == 24 and ev.descriptor == (0, 0, 0, 0)  # repaired to the base ring
     assert ev.reason == "no_actuators"
     assert ev.evaluate({"nodes": [[0, 0.0, 1.0, "nn2_linear", "sum"]], "connections": []}) == 0.0
     assert ev._world is None
@@ -142,6 +165,6 @@ def test_decoded_random_bodies_simulate():
         assert 0.0 <= f <= 1.0
         if ev._world is not None:
             moved += 1
-            assert abs(ev._world.position()[2]) < 1.0   # nothing exploded or fell through the floor
+            assert abs(ev._world.position()[2]) < 1.0  # nothing exploded or fell through the floor
         ev.close()
     assert moved > 0

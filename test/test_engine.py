@@ -1,5 +1,8 @@
-"""The adaptation engine's event protocol, re-evaluation, broadcasts, evolution; the agent's filter
-and rejects."""
+"""
+The adaptation engine's event protocol, re-evaluation, broadcasts, evolution.
+
+The agent's filter and rejects.
+"""
 
 import math
 
@@ -12,13 +15,17 @@ from thymio_adapt.adapt.social import SocialFilter, Verdict
 from thymio_adapt.config import config_from_dict
 from thymio_adapt.records import GenomeBroadcast, MemomeBroadcast, StepKind
 
-
 #: the project's rules before issue 7 (the event protocol tested here); the original code's rules,
 #: the defaults, are tested in test_fidelity.py
 LEGACY = {
     "social": {"full_store": "evict_oldest", "delivery_order": "sender"},
-    "evolution": {"full_store": "evict_oldest", "tournament_replacement": False, "empty_store": "mutate_own",
-                  "clear_memome_store": False, "initial_evaluation": "counted"},
+    "evolution": {
+        "full_store": "evict_oldest",
+        "tournament_replacement": False,
+        "empty_store": "mutate_own",
+        "clear_memome_store": False,
+        "initial_evaluation": "counted",
+    },
     "learning": {"sigma_after_social": False},
     "task": {"rotation_divisor": "twice_max_speed"},
 }
@@ -40,22 +47,37 @@ def engine(seed=0, **overrides):
 
 
 def agent(seed=0, **overrides):
-    """An engine behind the robot's social filter, as the runner and the ROS graph drive it."""
+    """
+    Return an engine behind the robot's social filter.
+
+    As the runner and the ROS graph drive it.
+    """
     cfg = config_from_dict(with_legacy(overrides))
     e = make_engine(cfg, "thymio_0", np.random.default_rng(seed))
     return RobotAgent(e, SocialFilter.for_config(cfg, "thymio_0", e.parts.space))
 
 
 def good_memome(**kw):
-    base = dict(sender="thymio_1", generation=0, evaluation=3, active_sensors=(True,) * 7,
-                weights=tuple(np.linspace(-1, 1, 16)), fitness=50_000.0)
+    base = dict(
+        sender="thymio_1",
+        generation=0,
+        evaluation=3,
+        active_sensors=(True,) * 7,
+        weights=tuple(np.linspace(-1, 1, 16)),
+        fitness=50_000.0,
+    )
     base.update(kw)
     return MemomeBroadcast(**base)
 
 
 def good_genome(**kw):
-    base = dict(sender="thymio_1", generation=0, evaluation=3, active_sensors=(True, False) * 3 + (True,),
-                fitness=1000.0)
+    base = dict(
+        sender="thymio_1",
+        generation=0,
+        evaluation=3,
+        active_sensors=(True, False) * 3 + (True,),
+        fitness=1000.0,
+    )
     base.update(kw)
     return GenomeBroadcast(**base)
 
@@ -66,7 +88,9 @@ def test_first_evaluation_is_the_initial_memome():
     assert c.kind is StepKind.INITIAL
     assert e.next_candidate() is c
     out = e.finish_evaluation(123.0)
-    assert out.record.current_fitness == 123.0 and out.record.evaluation == 0 and out.record.age == 1
+    assert (
+        out.record.current_fitness == 123.0 and out.record.evaluation == 0 and out.record.age == 1
+    )
 
 
 def test_reevaluation_blends_80_old_20_new():
@@ -143,14 +167,16 @@ def test_genome_broadcast_every_evaluation_with_evolution():
 
 
 def test_new_individual_after_lifetime():
-    e = engine(seed=2, evaluations=30, evolution={"enabled": True, "lifetime": 10, "mutation_rate": 0.0})
+    e = engine(
+        seed=2, evaluations=30, evolution={"enabled": True, "lifetime": 10, "mutation_rate": 0.0}
+    )
     first_weights = e.state.weights.copy()
     donor = (False,) * 7
     e.receive_genome(good_genome(active_sensors=donor, fitness=1e4))
     for _ in range(10):
         e.finish_evaluation(5.0)
     assert e.state.generation == 1 and e.state.age == 0
-    assert len(e.genome_store) == 0                      # cleaned
+    assert len(e.genome_store) == 0  # cleaned
     assert e.state.fitness is None and e.next_candidate().kind is StepKind.INITIAL
     assert not np.array_equal(e.state.weights, first_weights)
     assert e.learner.sigma == 1.0
@@ -174,19 +200,22 @@ def test_non_finite_fitness_is_refused():
         engine().finish_evaluation(math.nan)
 
 
-@pytest.mark.parametrize("bad", [
-    dict(weights=(math.nan,) + (0.0,) * 15),
-    dict(weights=(math.inf,) * 16),
-    dict(weights=(0.0,) * 15),
-    dict(weights=(0.0,) * 17),
-    dict(weights=(1e9,) * 16),
-    dict(weights=(4.5,) * 16),
-    dict(active_sensors=(True,) * 6),
-    dict(fitness=math.nan),
-    dict(fitness=1e12),
-    dict(sender="thymio_0"),
-    dict(sender=""),
-])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        dict(weights=(math.nan,) + (0.0,) * 15),
+        dict(weights=(math.inf,) * 16),
+        dict(weights=(0.0,) * 15),
+        dict(weights=(0.0,) * 17),
+        dict(weights=(1e9,) * 16),
+        dict(weights=(4.5,) * 16),
+        dict(active_sensors=(True,) * 6),
+        dict(fitness=math.nan),
+        dict(fitness=1e12),
+        dict(sender="thymio_0"),
+        dict(sender=""),
+    ],
+)
 def test_hostile_memomes_are_rejected_counted_and_never_adopted(bad):
     a = agent(learning={"reevaluation_rate": 0.0}, social={"rate": 1.0})
     a.finish_evaluation(10.0, 1.0)
@@ -197,12 +226,15 @@ def test_hostile_memomes_are_rejected_counted_and_never_adopted(bad):
     assert a.next_candidate().kind is StepKind.INDIVIDUAL
 
 
-@pytest.mark.parametrize("bad", [
-    dict(active_sensors=(True,) * 8),
-    dict(active_sensors=(1, 0, 1, 0, 1, 0, 1)),
-    dict(fitness=math.inf),
-    dict(sender="thymio_0"),
-])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        dict(active_sensors=(True,) * 8),
+        dict(active_sensors=(1, 0, 1, 0, 1, 0, 1)),
+        dict(fitness=math.inf),
+        dict(sender="thymio_0"),
+    ],
+)
 def test_hostile_genomes_are_rejected(bad):
     a = agent(evolution={"enabled": True})
     assert a.receive(good_genome(**bad)) is Verdict.REJECTED
@@ -214,7 +246,7 @@ def test_good_broadcasts_wait_in_the_inbox_until_the_next_boundary():
     a = agent(learning={"reevaluation_rate": 0.0}, social={"rate": 1.0})
     a.finish_evaluation(10.0, 1.0)
     assert a.receive(good_memome(stamp=1.0)) is Verdict.ACCEPTED
-    assert len(a.engine.memome_store) == 0 and len(a.inbox) == 1     # sent at this boundary
+    assert len(a.engine.memome_store) == 0 and len(a.inbox) == 1  # sent at this boundary
     a.finish_evaluation(5.0, 2.0)
     assert not a.inbox
     assert a.next_candidate().kind is StepKind.SOCIAL
@@ -225,7 +257,7 @@ def test_own_echo_is_skipped_not_counted():
     own = good_memome(sender="thymio_0")
     a.sent(own)
     assert a.receive(own) is Verdict.ECHO
-    assert a.receive(own) is Verdict.REJECTED          # a second copy is a forgery
+    assert a.receive(own) is Verdict.REJECTED  # a second copy is a forgery
     assert a.rejected_total == 1
 
 
@@ -247,20 +279,25 @@ def test_same_seed_same_decisions_other_seed_differs():
 
 @pytest.mark.parametrize("rule", ["none", "baldwinian", "lamarckian"])
 def test_inheritance_rule_decides_the_new_individuals_memome(rule):
-    e = engine(seed=3, evaluations=20, learning={"reevaluation_rate": 0.0}, social={"enabled": False},
-               evolution={"enabled": True, "lifetime": 5, "inheritance": rule})
+    e = engine(
+        seed=3,
+        evaluations=20,
+        learning={"reevaluation_rate": 0.0},
+        social={"enabled": False},
+        evolution={"enabled": True, "lifetime": 5, "inheritance": rule},
+    )
     born = e.state.weights.copy()
     e.finish_evaluation(1.0)
     for k in range(4):
         learned = e.next_candidate().weights
-        e.finish_evaluation(10.0 + k)          # every challenger is better: it becomes the memome
+        e.finish_evaluation(10.0 + k)  # every challenger is better: it becomes the memome
     assert e.state.generation == 1
     child = e.state.weights
     assert np.array_equal(child, e.state.inherited)
     assert not np.array_equal(learned, born)
     if rule == "baldwinian":
-        assert np.array_equal(child, born)                 # what the parent was born with
+        assert np.array_equal(child, born)  # what the parent was born with
     elif rule == "lamarckian":
-        assert np.array_equal(child, learned)              # what the parent learned
+        assert np.array_equal(child, learned)  # what the parent learned
     else:
-        assert not np.array_equal(child, born) and not np.array_equal(child, learned)   # fresh
+        assert not np.array_equal(child, born) and not np.array_equal(child, learned)  # fresh

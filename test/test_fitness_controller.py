@@ -19,8 +19,12 @@ def test_straight_free_run_scores_the_theoretical_maximum():
 
 
 def test_seed_worked_example_blind_robot_pressed_against_wall():
-    """Seed 000, III-C: front sensors disabled, full speed into a wall. v_sens over all 7 sensors
-    keeps the fitness low; were it over the active (rear) sensors only, it would be the maximum."""
+    """
+    Seed 000, III-C: front sensors disabled, full speed into a wall.
+
+    v_sens over all 7 sensors keeps the fitness low; were it over the active (rear) sensors only,
+    it would be the maximum.
+    """
     cfg = ExperimentConfig()
     genome = np.array([0, 0, 0, 0, 0, 1, 1], dtype=bool)      # only the rear sensors active
     weights = np.zeros(16)

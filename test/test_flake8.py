@@ -1,6 +1,9 @@
-"""ament_flake8 (the ROS 2 linter test of ament_python packages) on the package: 99 columns,
-ament's ignore list. Uses ament_flake8 when importable, else plain flake8 with the same
-configuration (test/lint/flake8.ini)."""
+"""
+ament_flake8 (the ROS 2 linter test of ament_python packages) on the package.
+
+99 columns, ament's ignore list. Uses ament_flake8 when importable, else plain flake8 with the same
+configuration (test/lint/flake8.ini).
+"""
 
 import os
 import subprocess
@@ -30,6 +33,10 @@ def test_flake8():
             os.chdir(cwd)
         assert rc == 0, f"Found {len(errors)} code style errors / warnings:\n" + "\n".join(errors)
     else:
-        res = subprocess.run([sys.executable, "-m", "flake8", "--config", str(CONFIG), *files], cwd=ROOT,
-                             capture_output=True, text=True)
+        res = subprocess.run(
+            [sys.executable, "-m", "flake8", "--config", str(CONFIG), *files],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+        )
         assert res.returncode == 0, res.stdout[-5000:]

@@ -1,5 +1,9 @@
-"""Seed 001's foraging task on the planar world: sensors, carry one, deliver, respawn, the wall
-rule, the Task contract, the compiled evaluation, config errors."""
+"""
+Seed 001's foraging task on the planar world.
+
+Sensors, carry one, deliver, respawn, the wall rule, the Task contract, the compiled evaluation,
+config errors.
+"""
 
 import math
 
@@ -8,8 +12,12 @@ import pytest
 from pydantic import ValidationError
 
 from thymio_adapt.robots import epuck
-from thymio_adapt.tasks.foraging import (Foraging, ForagingTaskConfig, make_foraging_world,
-                                         outputs_to_wheels)
+from thymio_adapt.tasks.foraging import (
+    Foraging,
+    ForagingTaskConfig,
+    make_foraging_world,
+    outputs_to_wheels,
+)
 from thymio_adapt.world.planar import controllers as C
 
 R = epuck.BODY_RADIUS
@@ -43,12 +51,15 @@ def test_eleven_inputs_for_the_epuck_and_ten_for_the_thymio():
     assert w.model.name == "thymio"
 
 
-@pytest.mark.parametrize("angle_deg, dist, expected", [
-    (0.0, 1.0, (2.5 - 1.0) / 2.5),     # straight ahead
-    (20.0, 1.0, (2.5 - 1.0) / 2.5),    # inside the 45 deg cone (half 22.5)
-    (25.0, 1.0, 0.0),                  # outside the cone
-    (0.0, 2.6, 0.0),                   # beyond the range
-])
+@pytest.mark.parametrize(
+    "angle_deg, dist, expected",
+    [
+        (0.0, 1.0, (2.5 - 1.0) / 2.5),  # straight ahead
+        (20.0, 1.0, (2.5 - 1.0) / 2.5),  # inside the 45 deg cone (half 22.5)
+        (25.0, 1.0, 0.0),  # outside the cone
+        (0.0, 2.6, 0.0),  # beyond the range
+    ],
+)
 def test_puck_sensor_cone_and_range(angle_deg, dist, expected):
     _, w = world(poses=[-1.0, 0.5, 0.0])
     a = math.radians(angle_deg)
@@ -63,8 +74,10 @@ def test_puck_sensor_reads_the_nearest_puck_in_the_cone():
     assert w.read_sensors()[0, 9] == pytest.approx((2.5 - d) / 2.5, abs=1e-12)
 
 
-@pytest.mark.parametrize("heading, expected", [(math.pi, (2.5 - 1.5) / 2.5), (0.0, 0.0),
-                                               (math.pi + math.radians(21), (2.5 - 1.5) / 2.5)])
+@pytest.mark.parametrize(
+    "heading, expected",
+    [(math.pi, (2.5 - 1.5) / 2.5), (0.0, 0.0), (math.pi + math.radians(21), (2.5 - 1.5) / 2.5)],
+)
 def test_nest_sensor(heading, expected):
     _, w = world(poses=[1.5, 0.0, heading])
     w.refresh_sensors()
@@ -165,7 +178,9 @@ def _python_evaluation(w, task, params):
         inp = w.read_sensors()
         motors = np.zeros((w.n_robots, 2))
         for i in range(w.n_robots):
-            C.sigmoid_perceptron(i, w.read_proximity(), inp, params, np.zeros((w.n_robots, 1)), out)
+            C.sigmoid_perceptron(
+                i, w.read_proximity(), inp, params, np.zeros((w.n_robots, 1)), out
+            )
             motors[i] = out
         w.set_wheel_speeds(motors)
         w.step()
@@ -208,8 +223,9 @@ def test_a_homing_controller_delivers_pucks():
 
 
 def test_outputs_to_wheels():
-    np.testing.assert_allclose(outputs_to_wheels(np.array([[0.0, 1.0], [0.5, 0.75]]), 0.2),
-                               [[-0.2, 0.2], [0.0, 0.1]])
+    np.testing.assert_allclose(
+        outputs_to_wheels(np.array([[0.0, 1.0], [0.5, 0.75]]), 0.2), [[-0.2, 0.2], [0.0, 0.1]]
+    )
 
 
 def test_same_seed_same_foraging_run():
@@ -237,10 +253,14 @@ def test_config_defaults_name_their_sources_and_bad_values_fail():
     with pytest.raises(ValidationError, match="respawn"):
         ForagingTaskConfig(arena_width=2.0)
     with pytest.raises(ValueError, match="body_radius"):
-        make_foraging_world(ForagingTaskConfig(robot="thymio", body_radius=0.05), 1, np.random.default_rng(0))
+        make_foraging_world(
+            ForagingTaskConfig(robot="thymio", body_radius=0.05), 1, np.random.default_rng(0)
+        )
 
 
 def test_jbot_body_radius_switch():
     cfg, w = world(body_radius=0.05)
     assert w.model.body_radius == 0.05 and w.model.wheel_axis == pytest.approx(0.1)
-    np.testing.assert_allclose(np.hypot(w.model.sensor_poses[:, 0], w.model.sensor_poses[:, 1]), 0.05)
+    np.testing.assert_allclose(
+        np.hypot(w.model.sensor_poses[:, 0], w.model.sensor_poses[:, 1]), 0.05
+    )

@@ -1,10 +1,11 @@
-"""The HAL node's ``thymio`` backend as a real process, over DDS, against a FakeThymio.
+"""
+The HAL node's ``thymio`` backend as a real process, over DDS, against a FakeThymio.
 
 The fake (the real Aseba protocol on 127.0.0.1) runs in this process; the HAL is started with
 ``python -m thymio_adapt.ros.hal_node`` and talked to from a probe node of this process: sensors
 out (``proximity/raw``, ``proximity/center``), commands in (``wheel_targets``, ``cmd_vel``), the
-safety stops (controller lost, SIGINT/SIGTERM) and the failures (no robot at start, robot lost while
-running: the process ends, it never hangs).
+safety stops (controller lost, SIGINT/SIGTERM) and the failures (no robot at start, robot lost
+while running: the process ends, it never hangs).
 """
 
 from __future__ import annotations
@@ -21,8 +22,12 @@ import time  # noqa: E402
 
 import pytest  # noqa: E402
 
-pytest.importorskip("thymiodirect", reason="the robot link needs thymiodirect (pip install thymiodirect)")
-pytest.importorskip("thymio_adapt_msgs.msg", reason="thymio_adapt_msgs is not installed (pip install ./msg_defs)")
+pytest.importorskip(
+    "thymiodirect", reason="the robot link needs thymiodirect (pip install thymiodirect)"
+)
+pytest.importorskip(
+    "thymio_adapt_msgs.msg", reason="thymio_adapt_msgs is not installed (pip install ./msg_defs)"
+)
 
 import rclpy  # noqa: E402
 from geometry_msgs.msg import Twist  # noqa: E402
@@ -42,7 +47,7 @@ STARTUP = 20.0  # s: process start, connect and DDS discovery on a slow machine
 
 
 def free_port() -> int:
-    """A loopback port with nothing listening (bound, then released)."""
+    """Return a loopback port with nothing listening (bound, then released)."""
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
@@ -52,17 +57,39 @@ class Hal:
     """A HAL subprocess; its stderr goes to a file (read with :meth:`stderr`)."""
 
     def __init__(self, port: int, log_path, *params: str):
-        cmd = [sys.executable, "-m", "thymio_adapt.ros.hal_node", "--ros-args", "-r", f"__ns:={NS}",
-               "-p", "backend:=thymio", "-p", "link:=thymiodirect-tcp", "-p", f"port:={port}",
-               "-p", f"timing.control_period:={CONTROL_PERIOD}",
-               "-p", f"controller_timeout:={CONTROLLER_TIMEOUT}", "-p", "connect_timeout:=3.0"]
+        cmd = [
+            sys.executable,
+            "-m",
+            "thymio_adapt.ros.hal_node",
+            "--ros-args",
+            "-r",
+            f"__ns:={NS}",
+            "-p",
+            "backend:=thymio",
+            "-p",
+            "link:=thymiodirect-tcp",
+            "-p",
+            f"port:={port}",
+            "-p",
+            f"timing.control_period:={CONTROL_PERIOD}",
+            "-p",
+            f"controller_timeout:={CONTROLLER_TIMEOUT}",
+            "-p",
+            "connect_timeout:=3.0",
+        ]
         for p in params:
             cmd += ["-p", p]
         self.log_path = log_path
         self._log = open(log_path, "w")
         env = dict(os.environ, PYTHONUNBUFFERED="1")
-        self.proc = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL, stdout=self._log,
-                                     stderr=subprocess.STDOUT, start_new_session=True)
+        self.proc = subprocess.Popen(
+            cmd,
+            env=env,
+            stdin=subprocess.DEVNULL,
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
         self.started = time.monotonic()
 
     def stderr(self) -> str:
@@ -84,7 +111,7 @@ class Hal:
 
 @pytest.fixture
 def hals(tmp_path):
-    """Start HAL processes with ``hals(port, *params)``; all are killed at teardown."""
+    """Start HAL processes: the fixture takes a port and params; all are killed at teardown."""
     started: list[Hal] = []
 
     def start(port: int, *params: str) -> Hal:
@@ -119,21 +146,35 @@ class Probe:
         self.executor.add_node(self.node)
         self.raw: list[tuple[float, Proximity]] = []
         self.center: list[Range] = []
-        self.node.create_subscription(Proximity, f"{NS}/{topics.PROXIMITY_RAW}",
-                                      lambda m: self.raw.append((time.monotonic(), m)), topics.CONTROL_QOS)
-        self.node.create_subscription(Range, f"{NS}/{topics.proximity_topic('center')}", self.center.append,
-                                      topics.SENSOR_QOS)
-        self.targets_pub = self.node.create_publisher(WheelTargets, f"{NS}/{topics.WHEEL_TARGETS}",
-                                                      topics.CONTROL_QOS)
-        self.cmd_pub = self.node.create_publisher(Twist, f"{NS}/{topics.CMD_VEL}", topics.SENSOR_QOS)
+        self.node.create_subscription(
+            Proximity,
+            f"{NS}/{topics.PROXIMITY_RAW}",
+            lambda m: self.raw.append((time.monotonic(), m)),
+            topics.CONTROL_QOS,
+        )
+        self.node.create_subscription(
+            Range,
+            f"{NS}/{topics.proximity_topic('center')}",
+            self.center.append,
+            topics.SENSOR_QOS,
+        )
+        self.targets_pub = self.node.create_publisher(
+            WheelTargets, f"{NS}/{topics.WHEEL_TARGETS}", topics.CONTROL_QOS
+        )
+        self.cmd_pub = self.node.create_publisher(
+            Twist, f"{NS}/{topics.CMD_VEL}", topics.SENSOR_QOS
+        )
         self.last_command = -math.inf
 
     def spin_for(self, seconds: float) -> None:
         self.spin_until(lambda: False, seconds)
 
     def spin_until(self, predicate, timeout: float, publish=None, period: float = 0.05) -> bool:
-        """Spin until ``predicate()`` (False after ``timeout`` s), calling ``publish()`` every
-        ``period`` s meanwhile (a controller's command stream)."""
+        """
+        Spin until ``predicate()`` (False after ``timeout`` s).
+
+        Calling ``publish()`` every ``period`` s meanwhile (a controller's command stream).
+        """
         deadline = time.monotonic() + timeout
         next_pub = 0.0
         while time.monotonic() < deadline:
@@ -195,7 +236,9 @@ def test_sensors_commands_safety_stops_and_sigint(fake, probe, hals):
     fake.set_variable("motor.right.target", -250)
     hal = hals(fake.port)
     wait_ready(probe, hal)
-    assert fake.wait_for(lambda f: f.motor_targets == (0, 0), 1.0), "the HAL must stop the robot on connect"
+    assert fake.wait_for(
+        lambda f: f.motor_targets == (0, 0), 1.0
+    ), "the HAL must stop the robot on connect"
 
     # -- sensors: the fake's values, every control period, Range on the center sensor
     assert probe.spin_until(lambda: probe.center, 3.0), "no proximity/center (Range) within 3 s"
@@ -214,34 +257,48 @@ def test_sensors_commands_safety_stops_and_sigint(fake, probe, hals):
     new = [4000, 3000, 3500, 1000, 500, 250, 1]
     fake.set_proximity(new)
     assert probe.spin_until(lambda: probe.latest_raw() == [float(v) for v in new], 2.0)
-    assert probe.spin_until(lambda: probe.center[-1].range == pytest.approx(raw_to_range(3500)), 2.0)
+    assert probe.spin_until(
+        lambda: probe.center[-1].range == pytest.approx(raw_to_range(3500)), 2.0
+    )
     assert probe.center[-1].range < raw_to_range(PROX[2]), "a higher reading is a nearer obstacle"
 
     # -- wheel_targets drive the motors, clipped at +-500
-    assert probe.spin_until(lambda: fake.motor_targets == (120, -80), 5.0, probe.send_targets(120, -80)), (
-        f"motors {fake.motor_targets}\n{hal.stderr()}")
-    assert probe.spin_until(lambda: fake.motor_targets == (500, -500), 2.0, probe.send_targets(900, -1e4))
+    assert probe.spin_until(
+        lambda: fake.motor_targets == (120, -80), 5.0, probe.send_targets(120, -80)
+    ), f"motors {fake.motor_targets}\n{hal.stderr()}"
+    assert probe.spin_until(
+        lambda: fake.motor_targets == (500, -500), 2.0, probe.send_targets(900, -1e4)
+    )
     assert all(-500 <= w.values[0] <= 500 for w in fake.writes)
 
     # -- the controller stops: motors to zero after controller_timeout, not at once
     stopped = time.monotonic()
-    assert probe.spin_until(lambda: fake.motor_targets == (0, 0), CONTROLLER_TIMEOUT + 1.0), (
-        f"motors still {fake.motor_targets} {CONTROLLER_TIMEOUT + 1.0} s after the last wheel_targets")
-    assert time.monotonic() - stopped > 0.6 * CONTROLLER_TIMEOUT, "zeroed before the controller timed out"
+    assert probe.spin_until(
+        lambda: fake.motor_targets == (0, 0), CONTROLLER_TIMEOUT + 1.0
+    ), (
+        f"motors still {fake.motor_targets} {CONTROLLER_TIMEOUT + 1.0} s after the last "
+        "wheel_targets"
+    )
+    assert (
+        time.monotonic() - stopped > 0.6 * CONTROLLER_TIMEOUT
+    ), "zeroed before the controller timed out"
 
     # -- cmd_vel (no wheel_targets recently): differential drive
     expected = expected_units(0.05, 0.5)
     assert expected == (78, 215)
-    assert probe.spin_until(lambda: fake.motor_targets == expected, 3.0, probe.send_twist(0.05, 0.5)), (
-        f"motors {fake.motor_targets}, expected {expected}")
+    assert probe.spin_until(
+        lambda: fake.motor_targets == expected, 3.0, probe.send_twist(0.05, 0.5)
+    ), f"motors {fake.motor_targets}, expected {expected}"
     spin = expected_units(0.0, -1.2)
     assert spin[0] == -spin[1] > 100
     assert probe.spin_until(lambda: fake.motor_targets == spin, 2.0, probe.send_twist(0.0, -1.2))
-    assert probe.spin_until(lambda: fake.motor_targets == (500, 500), 2.0, probe.send_twist(0.5, 0.0)), (
-        "cmd_vel must be clipped at 500 units")
+    assert probe.spin_until(
+        lambda: fake.motor_targets == (500, 500), 2.0, probe.send_twist(0.5, 0.0)
+    ), "cmd_vel must be clipped at 500 units"
     stopped = time.monotonic()
-    assert probe.spin_until(lambda: fake.motor_targets == (0, 0), CONTROLLER_TIMEOUT + 1.0), (
-        "cmd_vel went stale but the motors kept turning")
+    assert probe.spin_until(
+        lambda: fake.motor_targets == (0, 0), CONTROLLER_TIMEOUT + 1.0
+    ), "cmd_vel went stale but the motors kept turning"
     assert time.monotonic() - stopped > 0.6 * CONTROLLER_TIMEOUT
 
     # -- wheel_targets take precedence over cmd_vel
@@ -251,7 +308,9 @@ def test_sensors_commands_safety_stops_and_sigint(fake, probe, hals):
     assert fake.motor_targets == (-60, 60)
 
     # -- SIGINT while the controller still drives: exit 0, motors 0, link closed
-    assert probe.spin_until(lambda: fake.motor_targets == (300, 310), 2.0, probe.send_targets(300, 310))
+    assert probe.spin_until(
+        lambda: fake.motor_targets == (300, 310), 2.0, probe.send_targets(300, 310)
+    )
     hal.proc.send_signal(signal.SIGINT)
     t0 = time.monotonic()
     probe.spin_until(lambda: hal.proc.poll() is not None, 5.0, probe.send_targets(300, 310))
@@ -260,14 +319,18 @@ def test_sensors_commands_safety_stops_and_sigint(fake, probe, hals):
     assert time.monotonic() - t0 < 5.0
     assert fake.motor_targets == (0, 0), f"motors {fake.motor_targets} after SIGINT"
     assert fake.writes[-1].values[-1] == 0
-    assert fake.wait_for(lambda f: f.connection_count == 0, 2.0), "the HAL left its connection open"
+    assert fake.wait_for(
+        lambda f: f.connection_count == 0, 2.0
+    ), "the HAL left its connection open"
     assert "Traceback" not in hal.stderr()
 
 
 def test_sigterm_stops_the_motors(fake, probe, hals):
     hal = hals(fake.port, "controller_timeout:=30.0")
     wait_ready(probe, hal)
-    assert probe.spin_until(lambda: fake.motor_targets == (-333, 444), 5.0, probe.send_targets(-333, 444))
+    assert probe.spin_until(
+        lambda: fake.motor_targets == (-333, 444), 5.0, probe.send_targets(-333, 444)
+    )
     probe.spin_for(0.2)  # no command for a while: the long controller_timeout keeps them turning
     assert fake.motor_targets == (-333, 444)
     hal.proc.send_signal(signal.SIGTERM)
@@ -293,10 +356,13 @@ def test_nothing_listening_exits_quickly_with_a_clear_message(hals, tmp_path):
 
 @pytest.mark.parametrize("how", ["closed", "hung"])
 def test_robot_lost_mid_run_ends_the_process(fake, probe, hals, how):
-    # a hung robot is noticed when no prox.horizontal came for connect_timeout (the link's stale_after)
+    # a hung robot is noticed when no prox.horizontal came for connect_timeout (the link's
+    # stale_after)
     hal = hals(fake.port, "connect_timeout:=1.0")
     wait_ready(probe, hal)
-    assert probe.spin_until(lambda: fake.motor_targets == (100, 100), 5.0, probe.send_targets(100, 100))
+    assert probe.spin_until(
+        lambda: fake.motor_targets == (100, 100), 5.0, probe.send_targets(100, 100)
+    )
     t0 = time.monotonic()
     if how == "closed":
         fake.stop()
@@ -305,7 +371,9 @@ def test_robot_lost_mid_run_ends_the_process(fake, probe, hals, how):
     probe.spin_until(lambda: hal.proc.poll() is not None, 6.0, probe.send_targets(100, 100))
     code = hal.wait(0.1)
     out = hal.stderr()
-    assert code is not None, f"the HAL still runs {time.monotonic() - t0:.1f} s after the robot was lost:\n{out}"
+    assert (
+        code is not None
+    ), f"the HAL still runs {time.monotonic() - t0:.1f} s after the robot was lost:\n{out}"
     assert code == EXIT_ROBOT_LOST, out
     assert "robot lost" in out
     assert "Traceback" not in out, out

@@ -1,4 +1,5 @@
-"""The generated ROS 2 interface package ``thymio_adapt_msgs`` (built from msg_defs/).
+"""
+The generated ROS 2 interface package ``thymio_adapt_msgs`` (built from msg_defs/).
 
 Checks that the three messages import and construct, that their constants are right, that
 rclpy's CDR serialisation round-trips, that a Genome really travels over DDS inside one
@@ -90,7 +91,9 @@ SAMPLES = {"Genome": make_genome, "Memome": make_memome, "FitnessRecord": make_f
 def as_plain(value):
     """Field values of an rclpy or rosbags message as plain Python data, for comparison."""
     if hasattr(value, "get_fields_and_field_types"):  # rclpy message
-        return {name: as_plain(getattr(value, name)) for name in value.get_fields_and_field_types()}
+        return {
+            name: as_plain(getattr(value, name)) for name in value.get_fields_and_field_types()
+        }
     if dataclasses.is_dataclass(value):  # rosbags message (constants are ClassVars)
         return {
             field.name: as_plain(getattr(value, field.name))
@@ -140,9 +143,21 @@ def test_field_types():
         "fitness": "double",
     }
     assert list(FitnessRecord.get_fields_and_field_types()) == [
-        "stamp", "robot", "evaluation", "generation", "age", "active_sensors", "step_kind",
-        "fitness", "current_fitness", "accepted", "sigma", "max_fitness", "rejected_messages",
-        "source_robot", "source_evaluation",     # who a SOCIAL step learned from (issue 7)
+        "stamp",
+        "robot",
+        "evaluation",
+        "generation",
+        "age",
+        "active_sensors",
+        "step_kind",
+        "fitness",
+        "current_fitness",
+        "accepted",
+        "sigma",
+        "max_fitness",
+        "rejected_messages",
+        "source_robot",
+        "source_evaluation",  # who a SOCIAL step learned from (issue 7)
     ]
     types = FitnessRecord.get_fields_and_field_types()
     assert (types["source_robot"], types["source_evaluation"]) == ("string", "int32")
@@ -245,14 +260,14 @@ def test_installed_definitions_match_sources(name):
     if share is None:
         pytest.skip("installed share/thymio_adapt_msgs not found")
     installed = (share / "msg" / f"{name}.msg").read_text()
-    assert installed == (MSG_DIR / f"{name}.msg").read_text(), (
-        f"installed {name}.msg differs from msg_defs/msg: reinstall with pip install ./msg_defs"
-    )
+    assert (
+        installed == (MSG_DIR / f"{name}.msg").read_text()
+    ), f"installed {name}.msg differs from msg_defs/msg: reinstall with pip install ./msg_defs"
 
 
 @pytest.mark.parametrize("name", MSG_NAMES)
 def test_type_hash_matches_rosbags(typestore, name):
-    """rosidl's RIHS01 type hash (in the installed .json) equals the one rosbags computes."""
+    """Check that rosidl's RIHS01 type hash (installed .json) equals the one rosbags computes."""
     share = _installed_share_dir()
     if share is None:
         pytest.skip("installed share/thymio_adapt_msgs not found")

@@ -70,5 +70,7 @@ def test_noise_deterministic_per_seed():
 def test_kernel_in_place_2d():
     d = np.array([[0.0, 0.02, np.inf], [0.09, 0.05, 1.0]])
     out = np.full(d.shape, -1.0)
-    distances_to_values(d, np.zeros(d.shape), 0.0, ir_model.TABLE_DISTANCE, ir_model.TABLE_VALUE, out)
+    distances_to_values(
+        d, np.zeros(d.shape), 0.0, ir_model.TABLE_DISTANCE, ir_model.TABLE_VALUE, out
+    )
     assert out.tolist() == [[4235.0, 4139.0, 0.0], [1195.0, 2570.0, 0.0]]

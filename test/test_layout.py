@@ -19,15 +19,45 @@ FORBIDDEN = {
     "config": ("ros", "adapt", "running", "bags"),
     "hardware": ("ros", "adapt", "running", "bags", "world", "config"),
 }
-MINE = ["adapt/__init__.py", "adapt/agent.py", "adapt/engine.py", "adapt/genome.py", "adapt/memome.py",
-        "adapt/social.py", "adapt/inheritance.py", "adapt/learners", "bags/__init__.py", "bags/bagio.py",
-        "bags/convert.py", "robots/thymio.py", "robots/model.py", "robots/__init__.py", "tasks/__init__.py",
-        "tasks/obstacle_avoidance.py", "tasks/forward_speed.py", "controllers/__init__.py",
-        "controllers/perceptron.py", "running/runner.py", "running/evaluation.py", "running/agents.py",
-        "running/seeding.py", "running/study.py", "config/__init__.py", "config/base.py", "config/registry.py",
-        "hardware/__init__.py", "hardware/thymio_link.py", "hardware/fake_thymio.py", "world/__init__.py",
-        "world/sections.py", "world/pybullet_world.py", "world/base.py", "world/ir_model.py", "names.py",
-        "records.py"]
+MINE = [
+    "adapt/__init__.py",
+    "adapt/agent.py",
+    "adapt/engine.py",
+    "adapt/genome.py",
+    "adapt/memome.py",
+    "adapt/social.py",
+    "adapt/inheritance.py",
+    "adapt/learners",
+    "bags/__init__.py",
+    "bags/bagio.py",
+    "bags/convert.py",
+    "robots/thymio.py",
+    "robots/model.py",
+    "robots/__init__.py",
+    "tasks/__init__.py",
+    "tasks/obstacle_avoidance.py",
+    "tasks/forward_speed.py",
+    "controllers/__init__.py",
+    "controllers/perceptron.py",
+    "running/runner.py",
+    "running/evaluation.py",
+    "running/agents.py",
+    "running/seeding.py",
+    "running/study.py",
+    "config/__init__.py",
+    "config/base.py",
+    "config/registry.py",
+    "hardware/__init__.py",
+    "hardware/thymio_link.py",
+    "hardware/fake_thymio.py",
+    "world/__init__.py",
+    "world/sections.py",
+    "world/pybullet_world.py",
+    "world/base.py",
+    "world/ir_model.py",
+    "names.py",
+    "records.py",
+]
 
 
 def modules():
@@ -48,7 +78,9 @@ def imported(path: Path):
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.ImportFrom):
             if node.level:
-                mod = base[: len(base) - node.level + 1] + (node.module.split(".") if node.module else [])
+                mod = base[: len(base) - node.level + 1] + (
+                    node.module.split(".") if node.module else []
+                )
             else:
                 mod = (node.module or "").split(".")
             if mod[:1] == ["thymio_adapt"] and len(mod) > 1:

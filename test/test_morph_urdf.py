@@ -1,4 +1,8 @@
-"""URDF export of modular bodies: loads in pybullet with the links, joints and masses of the body."""
+"""
+URDF export of modular bodies.
+
+Loads in pybullet with the links, joints and masses of the body.
+"""
 
 import xml.etree.ElementTree as ET
 
@@ -6,22 +10,34 @@ import numpy as np
 import pybullet as pb
 import pytest
 
-from thymio_adapt.robots.modular import (CASTER, JOINT, SENSOR, WHEEL, MorphologyParams, body_to_urdf,
-                                         decode_body, expected_inertials)
+from thymio_adapt.robots.modular import (
+    CASTER,
+    JOINT,
+    SENSOR,
+    WHEEL,
+    MorphologyParams,
+    body_to_urdf,
+    decode_body,
+    expected_inertials,
+)
 from thymio_adapt.robots.modular.urdf import merge_voxels
 
 H = MorphologyParams().half_extent
 
 
 def mixed_cppn(x):
-    """Plate skeleton; organ type by the side of the body: wheels +-y, sensors +x, joints/legs -x, casters."""
+    """
+    Plate skeleton.
+
+    Organ type by the side of the body: wheels +-y, sensors +x, joints/legs -x, casters.
+    """
     i, j, k = (np.rint(x[:, a] * H) for a in range(3))
     out = np.full((len(x), 6), -1.0)
     out[:, 0] = np.where((k <= -4) & (np.abs(i) <= 4) & (np.abs(j) <= 3), 1.0, -1.0)
-    out[:, 1] = np.where(np.abs(x[:, 1]) > 0.55, 0.9, 0.0)   # wheel
-    out[:, 2] = np.where(x[:, 0] > 0.7, 0.8, 0.0)            # sensor
-    out[:, 3] = np.where(x[:, 0] < -0.7, 0.8, 0.0)           # joint
-    out[:, 4] = np.where(np.abs(x[:, 0]) < 0.3, 0.5, 0.0)    # caster
+    out[:, 1] = np.where(np.abs(x[:, 1]) > 0.55, 0.9, 0.0)  # wheel
+    out[:, 2] = np.where(x[:, 0] > 0.7, 0.8, 0.0)  # sensor
+    out[:, 3] = np.where(x[:, 0] < -0.7, 0.8, 0.0)  # joint
+    out[:, 4] = np.where(np.abs(x[:, 0]) < 0.3, 0.5, 0.0)  # caster
     out[:, 5] = 0.3
     return out
 
@@ -60,7 +76,9 @@ def test_urdf_round_trip_in_pybullet(body, tmp_path):
         n = pb.getNumJoints(uid, physicsClientId=cid)
         assert n == len(body.organs)
         expected = expected_inertials(body)
-        assert pb.getDynamicsInfo(uid, -1, physicsClientId=cid)[0] == pytest.approx(expected["base"][0], rel=1e-4)
+        assert pb.getDynamicsInfo(uid, -1, physicsClientId=cid)[0] == pytest.approx(
+            expected["base"][0], rel=1e-4
+        )
         kinds = {}
         for j in range(n):
             info = pb.getJointInfo(uid, j, physicsClientId=cid)
@@ -74,8 +92,14 @@ def test_urdf_round_trip_in_pybullet(body, tmp_path):
         assert kinds["sensor"] == {pb.JOINT_FIXED}
         total = sum(pb.getDynamicsInfo(uid, j, physicsClientId=cid)[0] for j in range(-1, n))
         p = body.params
-        organ_mass = (body.count(WHEEL) * p.wheel_mass + body.count(SENSOR) * p.sensor_mass
-                      + body.count(JOINT) * (p.joint_mass + p.cuboid_mass) + body.count(CASTER) * p.caster_mass)
-        assert total == pytest.approx(p.skeleton_mass(body.n_voxels) + p.head_mass + organ_mass, rel=1e-4)
+        organ_mass = (
+            body.count(WHEEL) * p.wheel_mass
+            + body.count(SENSOR) * p.sensor_mass
+            + body.count(JOINT) * (p.joint_mass + p.cuboid_mass)
+            + body.count(CASTER) * p.caster_mass
+        )
+        assert total == pytest.approx(
+            p.skeleton_mass(body.n_voxels) + p.head_mass + organ_mass, rel=1e-4
+        )
     finally:
         pb.disconnect(cid)

@@ -1,5 +1,8 @@
-"""ament_pep257 (the ROS 2 docstring linter test) with ament's convention; plain pydocstyle with
-the same ignore list when ament_pep257 is not importable."""
+"""
+ament_pep257 (the ROS 2 docstring linter test) with ament's convention.
+
+Plain pydocstyle with the same ignore list when ament_pep257 is not importable.
+"""
 
 import os
 import subprocess
@@ -30,6 +33,10 @@ def test_pep257():
             os.chdir(cwd)
         assert rc == 0, "Found code style errors / warnings"
     else:
-        res = subprocess.run([sys.executable, "-m", "pydocstyle", f"--ignore={AMENT_IGNORE}", *files], cwd=ROOT,
-                             capture_output=True, text=True)
+        res = subprocess.run(
+            [sys.executable, "-m", "pydocstyle", f"--ignore={AMENT_IGNORE}", *files],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+        )
         assert res.returncode == 0, res.stdout[-5000:]

@@ -1,5 +1,9 @@
-"""Plug-ins through configuration alone: a second learner (random search) and a second task
-(forward speed) run in the batch runner and through the ROS graph, and analyze reads the bags."""
+"""
+Plug-ins through configuration alone.
+
+A second learner (random search) and a second task (forward speed) run in the batch runner and
+through the ROS graph, and analyze reads the bags.
+"""
 
 from typing import Literal
 
@@ -15,31 +19,44 @@ from thymio_adapt.records import StepKind
 from thymio_adapt.running.runner import run_swarm
 from thymio_adapt.tasks import TaskBase
 
-PLUGGED = dict(name="plugged", robots=2, evaluations=8, seed=3,
-               learning={"type": "random_search", "reevaluation_rate": 0.0},
-               task={"name": "forward_speed"},
-               social={"enabled": True, "threshold": 0.0})
+PLUGGED = dict(
+    name="plugged",
+    robots=2,
+    evaluations=8,
+    seed=3,
+    learning={"type": "random_search", "reevaluation_rate": 0.0},
+    task={"name": "forward_speed"},
+    social={"enabled": True, "threshold": 0.0},
+)
 
 
 def seq(records):
-    return [(r.robot, r.evaluation, int(r.step_kind), r.fitness, r.current_fitness, r.sigma) for r in records]
+    return [
+        (r.robot, r.evaluation, int(r.step_kind), r.fitness, r.current_fitness, r.sigma)
+        for r in records
+    ]
 
 
 def test_random_search_and_forward_speed_in_the_batch_runner(tmp_path):
     cfg = config_from_dict(PLUGGED)
     res = run_swarm(cfg, tmp_path / "bag")
     recs = res.records
-    assert {r.max_fitness for r in recs} == {52_500.0}               # the forward-speed task's
-    assert {r.sigma for r in recs} == {0.0}                          # random search has no step size
+    assert {r.max_fitness for r in recs} == {52_500.0}  # the forward-speed task's
+    assert {r.sigma for r in recs} == {0.0}  # random search has no step size
     assert StepKind.INDIVIDUAL in {r.step_kind for r in recs}
     # forward speed: a straight full-speed run scores max_fitness; every score is within ±max
     assert all(abs(r.fitness) <= 52_500.0 for r in recs)
     # a different learner and task give a different run than the seed's assembly
-    seed000 = run_swarm(cfg.model_copy(update={"learning": config_from_dict({}).learning,
-                                               "task": config_from_dict({}).task}))
+    seed000 = run_swarm(
+        cfg.model_copy(
+            update={"learning": config_from_dict({}).learning, "task": config_from_dict({}).task}
+        )
+    )
     assert seq(seed000.records) != seq(recs)
     run = read_run(tmp_path / "bag")
-    assert run.config == cfg and seq(run.fitness) == seq(sorted(recs, key=lambda r: (r.robot, r.evaluation)))
+    assert run.config == cfg and seq(run.fitness) == seq(
+        sorted(recs, key=lambda r: (r.robot, r.evaluation))
+    )
     summary = analyze([tmp_path / "bag"], tmp_path / "analysis")
     assert summary["variants"]["plugged"]["n"] == 1
 
@@ -69,14 +86,20 @@ def test_a_new_task_registers_its_section_and_is_one_config_choice():
         def step_reward(self, motors, inputs, world=None):
             return -np.abs(motors).sum(axis=1)
 
-    with pytest.raises(ConfigError, match="task.name: must be one of: obstacle_avoidance, forward_speed"):
+    with pytest.raises(
+        ConfigError, match="task.name: must be one of: obstacle_avoidance, forward_speed"
+    ):
         config_from_dict({"task": {"name": "stand_still"}})
     register("task", Still, StandStill)
     try:
-        cfg = config_from_dict({"robots": 1, "evaluations": 2, "task": {"name": "stand_still", "max_fitness": 2.0}})
+        cfg = config_from_dict(
+            {"robots": 1, "evaluations": 2, "task": {"name": "stand_still", "max_fitness": 2.0}}
+        )
         assert isinstance(cfg.task, Still)
         assert all(r.fitness <= 0 and r.max_fitness == 2.0 for r in run_swarm(cfg).records)
-        with pytest.raises(ConfigError, match="task.sensor_max: unknown key; allowed: name, max_fitness"):
+        with pytest.raises(
+            ConfigError, match="task.sensor_max: unknown key; allowed: name, max_fitness"
+        ):
             config_from_dict({"task": {"name": "stand_still", "sensor_max": 3}})
     finally:
         unregister("task", "stand_still")
@@ -91,10 +114,14 @@ def test_random_search_and_forward_speed_through_the_ros_graph(tmp_path):
     from thymio_adapt.ros.launcher import run_graph
 
     cfg = config_from_dict(PLUGGED)
-    code, graph = run_graph(cfg, tmp_path, show_progress=False, domain_id=new_domain(), timeout=180)
+    code, graph = run_graph(
+        cfg, tmp_path, show_progress=False, domain_id=new_domain(), timeout=180
+    )
     assert code == 0
     run = read_run(graph.bag)
     assert run.config == cfg
-    assert seq(run.fitness) == seq(sorted(run_swarm(cfg).records, key=lambda r: (r.robot, r.evaluation)))
+    assert seq(run.fitness) == seq(
+        sorted(run_swarm(cfg).records, key=lambda r: (r.robot, r.evaluation))
+    )
     summary = analyze([graph.bag], tmp_path / "analysis")
     assert summary["variants"]["plugged"]["n"] == 1

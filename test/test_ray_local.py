@@ -1,12 +1,23 @@
-"""A private local Ray instance (``--ray`` alone): loopback only, nothing left behind, and a study
-interrupted with SIGINT resumes without redoing finished runs."""
+"""
+A private local Ray instance (``--ray`` alone).
+
+Loopback only, nothing left behind, and a study interrupted with SIGINT resumes without redoing
+finished runs.
+"""
 
 import os
 import signal
 import time
 
 import pytest
-from ray_helpers import descendants, driver, finished_bag_mtimes, is_loopback, listening_sockets, table_rows
+from ray_helpers import (
+    descendants,
+    driver,
+    finished_bag_mtimes,
+    is_loopback,
+    listening_sockets,
+    table_rows,
+)
 
 from thymio_adapt.running.seed000_runs import summary_results
 
@@ -32,13 +43,17 @@ def test_local_ray_listens_on_loopback_only_and_leaves_nothing(tmp_path):
         time.sleep(0.2)
     _, err = proc.communicate()
     assert proc.returncode == 0, err
-    assert len(seen) >= 4, seen                           # gcs, raylet, workers... were looked at
+    assert len(seen) >= 4, seen  # gcs, raylet, workers... were looked at
     outside = {a: p for a, p in seen.items() if not is_loopback(a)}
     assert not outside, f"bound outside loopback: {outside}"
     assert not any(home.iterdir()), list(home.rglob("*"))  # no ~/.ray token, no session files
     time.sleep(1.0)
-    alive = [p for p in pids if os.path.exists(f"/proc/{p}") and "zombie" not in
-             open(f"/proc/{p}/status").read().lower()]
+    alive = [
+        p
+        for p in pids
+        if os.path.exists(f"/proc/{p}")
+        and "zombie" not in open(f"/proc/{p}/status").read().lower()
+    ]
     assert not alive, f"processes left running: {alive}"
     assert (tmp_path / "s" / "summary.json").is_file()
 
@@ -67,5 +82,7 @@ def test_sigint_then_resume_on_local_ray(tmp_path):
     assert again.returncode == 0, err
     assert f"{6 - done} run(s) done" in err and f"{done} already finished" in err
     after = finished_bag_mtimes(out)
-    assert len(after) == 6 and all(after[b] == t for b, t in stamps.items())   # finished bags untouched
-    assert summary_results(out) == summary_results(tmp_path / "ref")           # all but its provenance
+    assert len(after) == 6 and all(
+        after[b] == t for b, t in stamps.items()
+    )  # finished bags untouched
+    assert summary_results(out) == summary_results(tmp_path / "ref")  # all but its provenance

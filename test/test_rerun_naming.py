@@ -1,5 +1,9 @@
-"""Results that cannot be mislabelled: variants changed by --set get their own name, shipped
-configs are listed, and ``rerun`` re-runs a bag and finds a changed configuration."""
+"""
+Results that cannot be mislabelled.
+
+Variants changed by --set get their own name, shipped configs are listed, and ``rerun`` re-runs a
+bag and finds a changed configuration.
+"""
 
 import subprocess
 import sys
@@ -18,11 +22,13 @@ from thymio_adapt.running.study import expand_all
 
 
 def test_a_set_that_changes_a_variant_renames_it_and_name_overrides():
-    _, (cfg,) = expand_all(["seed000_learning_il"], ["social.enabled=true", "social.threshold=0.3"])
+    _, (cfg,) = expand_all(
+        ["seed000_learning_il"], ["social.enabled=true", "social.threshold=0.3"]
+    )
     assert cfg.name == "seed000_learning_il__social.enabled-true__social.threshold-0.3"
     assert cfg.social.threshold == 0.3
     _, (same,) = expand_all(["seed000_learning_il"], ["evaluations=3", "seed=9", "robots=3"])
-    assert same.name == "seed000_learning_il"          # a shorter or other-seed look is the same variant
+    assert same.name == "seed000_learning_il"  # a shorter or other-seed look is the same variant
     _, (named,) = expand_all(["seed000_learning_il"], ["social.threshold=0.3", "name=my_sl30"])
     assert named.name == "my_sl30"
     study, configs = expand_all(["seed000_learning"], ["learning.sigma_max=2.0"])
@@ -30,9 +36,18 @@ def test_a_set_that_changes_a_variant_renames_it_and_name_overrides():
 
 
 def test_too_many_changes_demand_a_name():
-    many = ["world.arena=open", "social.threshold=0.31", "social.rate=0.41", "learning.sigma_max=3.5",
-            "evolution.lifetime=7", "evolution.mutation_rate=0.11", "evolution.tournament_size=3",
-            "social.store_size=11", "evolution.store_size=4", "learning.reevaluation_rate=0.13"]
+    many = [
+        "world.arena=open",
+        "social.threshold=0.31",
+        "social.rate=0.41",
+        "learning.sigma_max=3.5",
+        "evolution.lifetime=7",
+        "evolution.mutation_rate=0.11",
+        "evolution.tournament_size=3",
+        "social.store_size=11",
+        "evolution.store_size=4",
+        "learning.reevaluation_rate=0.13",
+    ]
     with pytest.raises(ConfigError, match="--name"):
         expand_all(["seed000_learning_il"], many)
 
@@ -49,26 +64,31 @@ def test_list_shows_every_shipped_config_and_study(capsys):
 
 
 def test_version():
-    res = subprocess.run([sys.executable, "-m", "thymio_adapt.cli", "--version"], capture_output=True, text=True)
+    res = subprocess.run(
+        [sys.executable, "-m", "thymio_adapt.cli", "--version"], capture_output=True, text=True
+    )
     assert res.returncode == 0 and __version__ in res.stdout
 
 
 def copy_with_config(src, dst, change):
-    """A copy of the bag ``src`` whose /experiment/config has ``change(dict)`` applied."""
+    """Return a copy of the bag ``src`` whose /experiment/config has ``change(dict)`` applied."""
     from rosbags.rosbag2 import Reader, Writer
 
     ts = typestore()
     with Reader(src) as reader, Writer(dst, version=9) as writer:
         conns = {}
         for c in reader.connections:
-            conns[c.id] = writer.add_connection(c.topic, c.msgtype, typestore=ts,
-                                                offered_qos_profiles=c.ext.offered_qos_profiles)
+            conns[c.id] = writer.add_connection(
+                c.topic, c.msgtype, typestore=ts, offered_qos_profiles=c.ext.offered_qos_profiles
+            )
         for c, t, raw in reader.messages():
             if c.topic == CONFIG_TOPIC:
                 data = yaml.safe_load(ts.deserialize_cdr(raw, c.msgtype).data)
                 change(data)
                 String = ts.types["std_msgs/msg/String"]
-                raw = ts.serialize_cdr(String(data=yaml.safe_dump(data, sort_keys=False)), c.msgtype)
+                raw = ts.serialize_cdr(
+                    String(data=yaml.safe_dump(data, sort_keys=False)), c.msgtype
+                )
             writer.write(conns[c.id], t, raw)
 
 
@@ -80,7 +100,9 @@ def test_rerun_matches_and_detects_a_changed_config_field(tmp_path, capsys):
     assert main(["rerun", str(tmp_path / "bag")]) == 0
     assert "MATCH: 12 of 12" in capsys.readouterr().out
 
-    copy_with_config(tmp_path / "bag", tmp_path / "changed", lambda d: d["learning"].update(sigma_max=2.0))
+    copy_with_config(
+        tmp_path / "bag", tmp_path / "changed", lambda d: d["learning"].update(sigma_max=2.0)
+    )
     assert read_run(tmp_path / "changed").config.learning.sigma_max == 2.0
     report = rerun(tmp_path / "changed")
     assert not report.ok and report.mismatches

@@ -1,5 +1,9 @@
-"""``ros2 param set`` on a running engine node: read-only fields refused with a reason, live ones
-validated by the schema and acting from the next evaluation on; every parameter described."""
+"""
+``ros2 param set`` on a running engine node.
+
+Read-only fields refused with a reason, live ones validated by the schema and acting from the next
+evaluation on; every parameter described.
+"""
 
 import time
 
@@ -22,10 +26,15 @@ from thymio_adapt.ros.social_node import SocialNode  # noqa: E402
 #: parameters rclpy declares itself (no description of ours)
 RCLPY_OWN = {"use_sim_time", "start_type_description_service"}
 
-SHORT = [Parameter("timing.evaluation_steps", value=4), Parameter("timing.recovery_steps", value=0),
-         Parameter("evaluations", value=200), Parameter("wait_for_start", value=False),
-         Parameter("social.enabled", value=False), Parameter("evolution.enabled", value=False),
-         Parameter("learning.reevaluation_rate", value=0.0)]
+SHORT = [
+    Parameter("timing.evaluation_steps", value=4),
+    Parameter("timing.recovery_steps", value=0),
+    Parameter("evaluations", value=200),
+    Parameter("wait_for_start", value=False),
+    Parameter("social.enabled", value=False),
+    Parameter("evolution.enabled", value=False),
+    Parameter("learning.reevaluation_rate", value=0.0),
+]
 
 
 class OutsideTool(OutsideNode):
@@ -40,9 +49,12 @@ class OutsideTool(OutsideNode):
         self.client = node.create_client(SetParameters, "/engine/set_parameters")
 
     def set(self, spin_engine, name: str, value):
-        """Result of setting ``name``; ``spin_engine()`` lets the engine answer meanwhile. A
-        request sent before DDS matched the reply path is lost (as with ``ros2 param set``):
-        asked again after a while."""
+        """
+        Return the result of setting ``name``; ``spin_engine()`` lets the engine answer meanwhile.
+
+        A request sent before DDS matched the reply path is lost (as with ``ros2 param set``):
+        asked again after a while.
+        """
         assert self.client.wait_for_service(timeout_sec=20.0)
         req = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
         for _ in range(10):
@@ -57,7 +69,11 @@ class OutsideTool(OutsideNode):
 
 
 def run_evaluations(node, n: int, sigmas: list) -> None:
-    """Feed ``n`` evaluations of constant readings straight to the engine; collect record sigmas."""
+    """
+    Feed ``n`` evaluations of constant readings straight to the engine.
+
+    Collect record sigmas.
+    """
     steps = node.cfg.timing.evaluation_steps + node.cfg.timing.recovery_steps
     for _ in range(n * steps):
         tick = node._cmd.tick + 1 if node._stepped else 0
@@ -99,7 +115,7 @@ def test_a_read_only_parameter_set_is_refused_with_a_reason(engine):
 
 def test_a_live_set_that_breaks_the_schema_is_refused_with_the_schema_message(engine):
     node, _, spin, tool = engine
-    result = tool.set(spin, "learning.sigma_max", 0.005)       # below sigma_min = 0.01
+    result = tool.set(spin, "learning.sigma_max", 0.005)  # below sigma_min = 0.01
     assert not result.successful and "sigma_min <= sigma_initial <= sigma_max" in result.reason
     assert node.engine.parts.learner.cfg.sigma_max == 4.0
 
@@ -111,7 +127,10 @@ def test_a_live_set_changes_the_next_evaluations(engine, ros_context):
     control.send_wheels = lambda cmd: None
     expected = []
     publish = control._publish
-    control._publish = lambda o: (expected.append(o.record.sigma) if o.record else None, publish(o))
+    control._publish = lambda o: (
+        expected.append(o.record.sigma) if o.record else None,
+        publish(o),
+    )
     run_evaluations(control, 120, expected)
     control.destroy_node()
     run_evaluations(node, 40, sigmas)
@@ -124,9 +143,9 @@ def test_a_live_set_changes_the_next_evaluations(engine, ros_context):
     run_evaluations(node, 80, sigmas)
     after, unchanged = sigmas[n:], expected[n:len(sigmas)]
     assert 0.5 in after and 0.5 not in unchanged
-    first = after.index(0.5)            # the first success after the set
-    assert min(after[first:]) == 0.5    # from then on never below the new minimum ...
-    assert min(unchanged[first:]) == 0.01   # ... where the unchanged robot goes back to 0.01
+    first = after.index(0.5)  # the first success after the set
+    assert min(after[first:]) == 0.5  # from then on never below the new minimum ...
+    assert min(unchanged[first:]) == 0.01  # ... where the unchanged robot goes back to 0.01
     assert node.cfg.learning.sigma_min == 0.5 and node.engine.parts.learner.cfg.sigma_min == 0.5
 
 
@@ -134,7 +153,11 @@ def test_every_parameter_has_a_description_and_only_live_fields_are_writable(ros
     from thymio_adapt.ros.params import _leaves
 
     fields = {n for n, _, _ in _leaves()}
-    nodes = [EngineNode(context=ros_context), SocialNode(context=ros_context), HalNode(context=ros_context)]
+    nodes = [
+        EngineNode(context=ros_context),
+        SocialNode(context=ros_context),
+        HalNode(context=ros_context),
+    ]
     try:
         for node in nodes:
             names = [n for n in node._parameters if n not in RCLPY_OWN]

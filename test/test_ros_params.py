@@ -28,8 +28,13 @@ def context(ros_context):
 def test_every_parameter_is_declared_with_its_range(context):
     node = EngineNode(context=context)
     try:
-        d = node.describe_parameters(["learning.sigma_max", "robots", "social.threshold", "world.sensing"])
-        assert d[0].floating_point_range[0].from_value == 0.0 and d[0].floating_point_range[0].to_value == 100.0
+        d = node.describe_parameters(
+            ["learning.sigma_max", "robots", "social.threshold", "world.sensing"]
+        )
+        assert (
+            d[0].floating_point_range[0].from_value == 0.0
+            and d[0].floating_point_range[0].to_value == 100.0
+        )
         assert (d[1].integer_range[0].from_value, d[1].integer_range[0].to_value) == (1, 64)
         assert d[2].floating_point_range[0].to_value == 1.0
         assert "analytic" in d[3].additional_constraints
@@ -56,7 +61,9 @@ def test_out_of_range_parameter_is_refused(context):
 
 def test_inconsistent_parameters_fail_validation_with_the_field_named(context):
     with pytest.raises(ConfigError, match="sigma_min <= sigma_initial"):
-        EngineNode(context=context, parameter_overrides=[Parameter("learning.sigma_min", value=2.0)])
+        EngineNode(
+            context=context, parameter_overrides=[Parameter("learning.sigma_min", value=2.0)]
+        )
 
 
 def test_launch_file_compiles():

@@ -1,4 +1,5 @@
-"""The swarm as RViz and Foxglove see it: TF per robot, namespaced Range frames, the URDF, markers.
+"""
+The swarm as RViz and Foxglove see it: TF per robot, namespaced Range frames, the URDF, markers.
 
 An outside node subscribes while a real graph runs (separate processes over DDS, loopback only).
 """
@@ -32,7 +33,10 @@ LATCHED = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 def test_shipped_urdf_is_built_from_the_robot_model():
     text = (ROOT / "urdf" / "thymio.urdf").read_text()
     assert text == robot_urdf(robot_model("thymio"))
-    links = {e.getAttribute("name") for e in xml.dom.minidom.parseString(text).getElementsByTagName("link")}
+    links = {
+        e.getAttribute("name")
+        for e in xml.dom.minidom.parseString(text).getElementsByTagName("link")
+    }
     assert {"base_link", "proximity_left_link", "proximity_rear_right_link"} <= links
 
 
@@ -46,14 +50,26 @@ class Watcher(OutsideNode):
 
     def setup(self, node):
         robots = self._robots
-        topics = [(tf2.TFMessage, "/tf", 100), (tf2.TFMessage, "/tf_static", LATCHED),
-                  (MarkerArray, "/arena/walls", LATCHED), (MarkerArray, "/arena/robots", 10),
-                  (DiagnosticArray, "/diagnostics", 100), (Clock, "/clock", 100)]
+        topics = [
+            (tf2.TFMessage, "/tf", 100),
+            (tf2.TFMessage, "/tf_static", LATCHED),
+            (MarkerArray, "/arena/walls", LATCHED),
+            (MarkerArray, "/arena/robots", 10),
+            (DiagnosticArray, "/diagnostics", 100),
+            (Clock, "/clock", 100),
+        ]
         for r in robots:
-            topics += [(Range, f"/{r}/proximity/center", 100), (Odometry, f"/{r}/odom", 100),
-                       (String, f"/{r}/robot_description", LATCHED)]
-        self.subs = [node.create_subscription(t, name, lambda m, n=name: self.got.setdefault(n, []).append(m), q)
-                     for t, name, q in topics]
+            topics += [
+                (Range, f"/{r}/proximity/center", 100),
+                (Odometry, f"/{r}/odom", 100),
+                (String, f"/{r}/robot_description", LATCHED),
+            ]
+        self.subs = [
+            node.create_subscription(
+                t, name, lambda m, n=name: self.got.setdefault(n, []).append(m), q
+            )
+            for t, name, q in topics
+        ]
 
 
 @pytest.mark.slow
@@ -64,17 +80,27 @@ def test_a_subscriber_sees_tf_for_every_robot_and_range_frames_that_differ_per_r
     watcher = Watcher(domain, robots)
     matched = []
     try:
-        code, _ = run_graph(cfg, tmp_path, show_progress=False, domain_id=domain, timeout=180,
-                            on_start=lambda g: matched.append(watcher.wait_matched()))
+        code, _ = run_graph(
+            cfg,
+            tmp_path,
+            show_progress=False,
+            domain_id=domain,
+            timeout=180,
+            on_start=lambda g: matched.append(watcher.wait_matched()),
+        )
     finally:
         watcher.close()
     assert code == 0 and matched == [True]
     got = watcher.got
     # world -> <robot>/base_link for every robot, ground truth of the arena
-    moving = {t.child_frame_id for m in got["/tf"] for t in m.transforms if t.header.frame_id == "world"}
+    moving = {
+        t.child_frame_id for m in got["/tf"] for t in m.transforms if t.header.frame_id == "world"
+    }
     assert moving == {"thymio_0/base_link", "thymio_1/base_link"}
     # <robot>/base_link -> <robot>/proximity_<name>_link, latched
-    static = {(t.header.frame_id, t.child_frame_id) for m in got["/tf_static"] for t in m.transforms}
+    static = {
+        (t.header.frame_id, t.child_frame_id) for m in got["/tf_static"] for t in m.transforms
+    }
     for r in robots:
         assert (f"{r}/base_link", f"{r}/proximity_center_link") in static
         assert len([s for s in static if s[0] == f"{r}/base_link"]) == 7

@@ -1,6 +1,10 @@
-"""Statistics of the seed-000 analysis: t-intervals clipped to a metric's range, Holm and
-Benjamini–Hochberg corrections against hand-computed examples, `better` only when the corrected
-p < 0.05, linregress trends with p-values, readable labels from configurations."""
+"""
+Statistics of the seed-000 analysis.
+
+T-intervals clipped to a metric's range, Holm and Benjamini–Hochberg corrections against
+hand-computed examples, `better` only when the corrected p < 0.05, linregress trends with p-values,
+readable labels from configurations.
+"""
 
 from __future__ import annotations
 
@@ -45,7 +49,11 @@ def test_benjamini_hochberg_by_hand():
 
 
 def _variant(values):
-    return {"n": len(values), "final_fitness_per_run": list(values), "final_fitness_mean": float(np.mean(values))}
+    return {
+        "n": len(values),
+        "final_fitness_per_run": list(values),
+        "final_fitness_mean": float(np.mean(values)),
+    }
 
 
 def test_better_only_when_corrected_p_is_below_alpha():
@@ -55,7 +63,9 @@ def test_better_only_when_corrected_p_is_below_alpha():
     assert 0.05 < raw < 0.5  # a higher mean that is not significant (like the issue's p = 0.21)
     (row,) = comparisons({"a": _variant(a), "b": _variant(b)})
     assert row["higher_mean"] == "b" and row["better"] is None and not row["significant"]
-    assert row["p_value"] == pytest.approx(raw) and row["p_adjusted"] == pytest.approx(raw)  # family of one
+    assert row["p_value"] == pytest.approx(raw) and row["p_adjusted"] == pytest.approx(
+        raw
+    )  # family of one
 
 
 def test_correction_can_remove_a_raw_significance():
@@ -72,10 +82,15 @@ def test_correction_can_remove_a_raw_significance():
         r = rows[pair]
         assert r["p_value"] == pytest.approx(raw) and r["p_adjusted"] == pytest.approx(2 * raw)
         assert r["p_adjusted"] >= ALPHA and r["better"] is None and r["higher_mean"] == pair[1]
-    assert rows[("base", "top")]["better"] == "top" and rows[("base", "top")]["correction"] == "holm"
+    assert (
+        rows[("base", "top")]["better"] == "top" and rows[("base", "top")]["correction"] == "holm"
+    )
     bh = {(r["a"], r["b"]): r for r in comparisons(variants, "bh")}
     # BH: the two equal p-values at ranks 2 and 3 of 3 become min(3p/2, 3p/3) = p
-    assert bh[("base", "mid")]["p_adjusted"] == pytest.approx(raw) and bh[("base", "mid")]["better"] == "mid"
+    assert (
+        bh[("base", "mid")]["p_adjusted"] == pytest.approx(raw)
+        and bh[("base", "mid")]["better"] == "mid"
+    )
 
 
 def test_t_interval_and_clipping_to_the_metric_range():
@@ -112,9 +127,21 @@ def test_trend_p_value_by_hand():
 
 def test_labels_from_configs():
     assert percent(0.75) == "75 %" and percent(0.0) == "0 %" and percent(1 / 3) == "33.3 %"
-    il = {"name": "x", "social": {"enabled": False, "threshold": 0.3}, "evolution": {"enabled": False}}
-    sl = {"name": "y", "social": {"enabled": True, "threshold": 0.75}, "evolution": {"enabled": False}}
-    evo = {"name": "z", "social": {"enabled": True, "threshold": 0.3}, "evolution": {"enabled": True}}
+    il = {
+        "name": "x",
+        "social": {"enabled": False, "threshold": 0.3},
+        "evolution": {"enabled": False},
+    }
+    sl = {
+        "name": "y",
+        "social": {"enabled": True, "threshold": 0.75},
+        "evolution": {"enabled": False},
+    }
+    evo = {
+        "name": "z",
+        "social": {"enabled": True, "threshold": 0.3},
+        "evolution": {"enabled": True},
+    }
     assert variant_label(il) == "individual learning"
     assert variant_label(sl) == "social learning, threshold 75 %"
     assert variant_label(evo) == "evolution + social learning, threshold 30 %"
@@ -124,5 +151,8 @@ def test_labels_from_configs():
     assert variant_label(None, fallback="raw") == "raw"
     # equal labels are told apart by name
     labels = unique_labels({"a": il, "b": dict(il, robots=3), "c": sl})
-    assert labels == {"a": "individual learning (a)", "b": "individual learning (b)",
-                      "c": "social learning, threshold 75 %"}
+    assert labels == {
+        "a": "individual learning (a)",
+        "b": "individual learning (b)",
+        "c": "social learning, threshold 75 %",
+    }

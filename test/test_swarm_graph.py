@@ -1,4 +1,5 @@
-"""End-to-end tests of the ROS 2 graph: separate processes talking over DDS (loopback only).
+"""
+End-to-end tests of the ROS 2 graph: separate processes talking over DDS (loopback only).
 
 Each test runs the real arena, robot and supervisor processes in a ROS domain of its own.
 """
@@ -24,9 +25,12 @@ from thymio_adapt.bags.bagio import read_run  # noqa: E402
 from thymio_adapt.ros.launcher import run_graph  # noqa: E402
 from thymio_adapt.running.runner import run_swarm  # noqa: E402
 
+
 def fitness_sequence(records):
-    return [(r.robot, r.evaluation, r.generation, int(r.step_kind), r.fitness, r.current_fitness)
-            for r in records]
+    return [
+        (r.robot, r.evaluation, r.generation, int(r.step_kind), r.fitness, r.current_fitness)
+        for r in records
+    ]
 
 
 class Listener(OutsideNode):
@@ -39,8 +43,10 @@ class Listener(OutsideNode):
 
     def setup(self, node):
         subscriptions, qos = self._wanted
-        self.subs = [node.create_subscription(msg_type, topic, self.received.append, qos or 100)
-                     for msg_type, topic in subscriptions]
+        self.subs = [
+            node.create_subscription(msg_type, topic, self.received.append, qos or 100)
+            for msg_type, topic in subscriptions
+        ]
 
 
 def test_graph_records_every_evaluation_reaches_outside_tools_and_matches_the_runner(tmp_path):
@@ -51,11 +57,19 @@ def test_graph_records_every_evaluation_reaches_outside_tools_and_matches_the_ru
     from rclpy.qos import DurabilityPolicy, QoSProfile
 
     qos = QoSProfile(depth=1000, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    listener = Listener(domain, [(msgs.FitnessRecord, f"/thymio_{i}/fitness") for i in range(cfg.robots)], qos)
+    listener = Listener(
+        domain, [(msgs.FitnessRecord, f"/thymio_{i}/fitness") for i in range(cfg.robots)], qos
+    )
     matched = []
     try:
-        code, graph = run_graph(cfg, tmp_path / "a", show_progress=False, domain_id=domain, timeout=180,
-                                on_start=lambda g: matched.append(listener.wait_matched()))
+        code, graph = run_graph(
+            cfg,
+            tmp_path / "a",
+            show_progress=False,
+            domain_id=domain,
+            timeout=180,
+            on_start=lambda g: matched.append(listener.wait_matched()),
+        )
     finally:
         listener.close()
     assert matched == [True]
@@ -63,14 +77,15 @@ def test_graph_records_every_evaluation_reaches_outside_tools_and_matches_the_ru
     run = read_run(graph.bag)
     by_robot = {r: sorted(x.evaluation for x in run.fitness if x.robot == r) for r in run.robots}
     assert by_robot == {f"thymio_{i}": list(range(cfg.evaluations)) for i in range(cfg.robots)}
-    assert {x.generation for x in run.fitness} == {0, 1, 2}       # lifetime 10 of 30 evaluations
+    assert {x.generation for x in run.fitness} == {0, 1, 2}  # lifetime 10 of 30 evaluations
     assert len(run.genomes) == cfg.robots * cfg.evaluations
     assert run.config == cfg
     heard = {(m.robot, m.evaluation) for m in listener.received}
     assert heard == {(x.robot, x.evaluation) for x in run.fitness}
     # the same engine and world as the in-process runner: the same run, number for number
     assert fitness_sequence(run.fitness) == fitness_sequence(
-        sorted(run_swarm(cfg).records, key=lambda r: (r.robot, r.evaluation)))
+        sorted(run_swarm(cfg).records, key=lambda r: (r.robot, r.evaluation))
+    )
     summary = analyze([graph.bag], tmp_path / "analysis")
     assert summary["variants"]["graph_test"]["n"] == 1
 
@@ -80,13 +95,24 @@ def test_same_seed_same_run_through_the_graph_twice(tmp_path):
     runs = []
     # the second time with every node in a process of its own: hal, engine and social over DDS
     for name, per_robot in (("first", True), ("second", False)):
-        code, graph = run_graph(cfg, tmp_path / name, show_progress=False, domain_id=new_domain(), timeout=180,
-                                per_robot_process=per_robot)
+        code, graph = run_graph(
+            cfg,
+            tmp_path / name,
+            show_progress=False,
+            domain_id=new_domain(),
+            timeout=180,
+            per_robot_process=per_robot,
+        )
         assert code == 0
         runs.append(fitness_sequence(read_run(graph.bag).fitness))
     assert runs[0] == runs[1] and len(runs[0]) == 8
-    code, graph = run_graph(cfg.model_copy(update={"seed": 6}), tmp_path / "other", show_progress=False,
-                            domain_id=new_domain(), timeout=180)
+    code, graph = run_graph(
+        cfg.model_copy(update={"seed": 6}),
+        tmp_path / "other",
+        show_progress=False,
+        domain_id=new_domain(),
+        timeout=180,
+    )
     assert code == 0
     assert fitness_sequence(read_run(graph.bag).fitness) != runs[0]
 
@@ -103,15 +129,22 @@ def test_killing_one_robot_the_others_finish_and_the_bag_stays_complete(tmp_path
             killed_at["progress"] = graph.progress
             for p in graph.robot_processes(1):
                 p.send_signal(signal.SIGKILL)
+
         threading.Thread(target=worker, daemon=True).start()
 
-    code, graph = run_graph(cfg, tmp_path, show_progress=False, domain_id=new_domain(), timeout=240,
-                            on_start=kill_robot_1)
+    code, graph = run_graph(
+        cfg,
+        tmp_path,
+        show_progress=False,
+        domain_id=new_domain(),
+        timeout=240,
+        on_start=kill_robot_1,
+    )
     assert code == 0
     assert killed_at["progress"] >= 6
     run = read_run(graph.bag)
     counts = {r: len([x for x in run.fitness if x.robot == r]) for r in run.robots}
-    assert counts["thymio_0"] == counts["thymio_2"] == cfg.evaluations    # survivors kept adapting
+    assert counts["thymio_0"] == counts["thymio_2"] == cfg.evaluations  # survivors kept adapting
     assert counts["thymio_1"] < cfg.evaluations
     for r in run.robots:
         assert sorted(x.evaluation for x in run.fitness if x.robot == r) == list(range(counts[r]))
@@ -128,18 +161,24 @@ HOSTILE = [
     ("memome", dict(weights=[1e9] * 16)),
     ("memome", dict(active_sensors=[True] * 8)),
     ("memome", dict(fitness=math.nan)),
-    ("memome", dict(sender="thymio_0")),          # a forged sender: the receiver's own id
+    ("memome", dict(sender="thymio_0")),  # a forged sender: the receiver's own id
     ("genome", dict(active_sensors=[True] * 3)),
     ("genome", dict(fitness=math.inf)),
     ("genome", dict(fitness=1e15)),
     ("genome", dict(sender="thymio_0")),
 ]
-MARK = 3.25       # weights of hostile memomes, to recognise them if ever adopted
+MARK = 3.25  # weights of hostile memomes, to recognise them if ever adopted
 MARK_EVAL = 99999
 
 
 def hostile_message(kind, fields):
-    base = dict(sender="intruder", generation=0, evaluation=MARK_EVAL, active_sensors=[True] * 7, fitness=1e4)
+    base = dict(
+        sender="intruder",
+        generation=0,
+        evaluation=MARK_EVAL,
+        active_sensors=[True] * 7,
+        fitness=1e4,
+    )
     if kind == "memome":
         base["weights"] = [MARK] * 16
     base.update(fields)
@@ -148,36 +187,50 @@ def hostile_message(kind, fields):
 
 def test_hostile_broadcasts_are_rejected_counted_and_never_adopted(tmp_path):
     # long enough for the intruder's DDS discovery (a few seconds) to happen early in the run
-    cfg = small_config(robots=1, evaluations=80, social={"enabled": True, "threshold": 0.0, "rate": 1.0},
-                       evolution={"enabled": True, "lifetime": 20})
+    cfg = small_config(
+        robots=1,
+        evaluations=80,
+        social={"enabled": True, "threshold": 0.0, "rate": 1.0},
+        evolution={"enabled": True, "lifetime": 20},
+    )
     domain = new_domain()
     sent = []
     sent_at_progress = []
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
     node = rclpy.create_node("intruder", context=ctx)
-    pubs = {"memome": node.create_publisher(msgs.Memome, "/swarm/memome", 100),
-            "genome": node.create_publisher(msgs.Genome, "/swarm/genome", 100)}
+    pubs = {
+        "memome": node.create_publisher(msgs.Memome, "/swarm/memome", 100),
+        "genome": node.create_publisher(msgs.Genome, "/swarm/genome", 100),
+    }
 
     def attack(graph):
         def worker():
             deadline = time.monotonic() + 60
             # wait for the robot's social node (and the supervisor) to listen
-            while min(p.get_subscription_count() for p in pubs.values()) < 2 and time.monotonic() < deadline:
+            while (
+                min(p.get_subscription_count() for p in pubs.values()) < 2
+                and time.monotonic() < deadline
+            ):
                 time.sleep(0.02)
             for kind, fields in HOSTILE:
                 pubs[kind].publish(hostile_message(kind, fields))
                 sent.append(kind)
             sent_at_progress.append(graph.progress)
+
         threading.Thread(target=worker, daemon=True).start()
 
     try:
-        code, graph = run_graph(cfg, tmp_path, show_progress=False, domain_id=domain, timeout=180, on_start=attack)
+        code, graph = run_graph(
+            cfg, tmp_path, show_progress=False, domain_id=domain, timeout=180, on_start=attack
+        )
     finally:
         node.destroy_node()
         rclpy.shutdown(context=ctx)
     assert code == 0 and len(sent) == len(HOSTILE)
-    assert sent_at_progress and sent_at_progress[0] < cfg.evaluations - 5, "attack came too late to be counted"
+    assert (
+        sent_at_progress and sent_at_progress[0] < cfg.evaluations - 5
+    ), "attack came too late to be counted"
     run = read_run(graph.bag)
     last = max(run.fitness, key=lambda r: r.evaluation)
     # every hostile message counted once; the robot's own echoes are not counted
@@ -193,9 +246,22 @@ def test_hostile_broadcasts_are_rejected_counted_and_never_adopted(tmp_path):
 
 def test_sigint_to_the_launcher_leaves_an_analysable_bag(tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(new_domain()))
-    cmd = [sys.executable, "-m", "thymio_adapt.cli", "swarm", "seed000_learning_sl0", "--robots", "3",
-           "--evaluations", "40", "--out", str(tmp_path)]
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    cmd = [
+        sys.executable,
+        "-m",
+        "thymio_adapt.cli",
+        "swarm",
+        "seed000_learning_sl0",
+        "--robots",
+        "3",
+        "--evaluations",
+        "40",
+        "--out",
+        str(tmp_path),
+    ]
+    proc = subprocess.Popen(
+        cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     seen = 0
     buf = ""
     deadline = time.monotonic() + 120
@@ -214,7 +280,19 @@ def test_sigint_to_the_launcher_leaves_an_analysable_bag(tmp_path):
     for r in run.robots:
         evals = sorted(x.evaluation for x in run.fitness if x.robot == r)
         assert evals == list(range(len(evals)))
-    res = subprocess.run([sys.executable, "-m", "thymio_adapt.cli", "analyze", str(bag), "--out",
-                          str(tmp_path / "analysis")], capture_output=True, text=True, timeout=120)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "thymio_adapt.cli",
+            "analyze",
+            str(bag),
+            "--out",
+            str(tmp_path / "analysis"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert res.returncode == 0, res.stderr
     assert (tmp_path / "analysis" / "summary.json").is_file()

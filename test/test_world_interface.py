@@ -1,4 +1,8 @@
-"""Every world backend through the WorldBackend interface only (backends: conftest.WORLD_BACKENDS)."""
+"""
+Every world backend through the WorldBackend interface only.
+
+Backends: conftest.WORLD_BACKENDS.
+"""
 
 from collections.abc import Mapping
 
@@ -32,7 +36,9 @@ def test_driving_forward_moves_along_the_heading_and_spinning_does_not(world_bac
     after = w.poses()
     assert after[0, 0] - before[0, 0] == pytest.approx(300 / 2930 * 20 * DT, rel=0.02)
     assert abs(after[0, 1] - before[0, 1]) < 1e-3
-    assert np.hypot(*(after[1, :2] - before[1, :2])) < 1e-3 and abs(after[1, 2] - before[1, 2]) > 0.5
+    assert (
+        np.hypot(*(after[1, :2] - before[1, :2])) < 1e-3 and abs(after[1, 2] - before[1, 2]) > 0.5
+    )
 
 
 def test_bad_wheel_speeds_are_refused(world_backend):
@@ -43,7 +49,9 @@ def test_bad_wheel_speeds_are_refused(world_backend):
 
 
 def test_sensors_see_a_wall_ahead(world_backend):
-    w = world_backend(1, start_poses=[[0.0, 1.25 - 0.30, np.pi / 2]], ir_noise_sd=0.0)   # facing the north wall
+    w = world_backend(
+        1, start_poses=[[0.0, 1.25 - 0.30, np.pi / 2]], ir_noise_sd=0.0
+    )  # facing the north wall
     w.set_wheel_speeds([[200.0, 200.0]])
     readings = []
     for _ in range(60):

@@ -7,7 +7,13 @@ import pybullet as p
 import pytest
 
 from thymio_adapt.config import ConfigError, config_from_dict
-from thymio_adapt.robots.thymio import BODY_OFFSET, BODY_RADIUS, SENSOR_NAMES, SENSOR_POSES, WHEEL_AXIS
+from thymio_adapt.robots.thymio import (
+    BODY_OFFSET,
+    BODY_RADIUS,
+    SENSOR_NAMES,
+    SENSOR_POSES,
+    WHEEL_AXIS,
+)
 from thymio_adapt.world import (
     PyBulletWorld,
     WorldBackend,
@@ -30,8 +36,14 @@ SHAPES = ["sphere", "cylinder"]
 def world(poses, arena=None, **kw):
     kw.setdefault("ir_noise_sd", 0.0)
     poses = np.asarray(poses, dtype=float)
-    return PyBulletWorld(len(poses), DT, np.random.default_rng(0), arena=arena or open_arena(),
-                         start_poses=poses, **kw)
+    return PyBulletWorld(
+        len(poses),
+        DT,
+        np.random.default_rng(0),
+        arena=arena or open_arena(),
+        start_poses=poses,
+        **kw,
+    )
 
 
 def drive(w, speeds, steps):
@@ -44,7 +56,9 @@ def drive(w, speeds, steps):
 
 
 def body_centres(poses):
-    return poses[:, :2] + BODY_OFFSET * np.stack((np.cos(poses[:, 2]), np.sin(poses[:, 2])), axis=1)
+    return poses[:, :2] + BODY_OFFSET * np.stack(
+        (np.cos(poses[:, 2]), np.sin(poses[:, 2])), axis=1
+    )
 
 
 # ---------------------------------------------------------------- interface / geometry
@@ -177,7 +191,8 @@ def test_robot_stops_at_outer_wall(units, substeps, heading, shape):
 @pytest.mark.parametrize("units", [300, 500])
 @pytest.mark.parametrize("shape", SHAPES)
 def test_no_tunnelling_through_thin_inner_wall(units, shape):
-    # seed arena: free-standing 2 cm wall on y = -0.60 for x in [-0.4, 0.4]; approach from the south
+    # seed arena: free-standing 2 cm wall on y = -0.60 for x in [-0.4, 0.4]; approach from the
+    # south
     arena = seed000_arena()
     w = world([[0.0, -0.9, math.pi / 2]], arena=arena, body_shape=shape)
     try:
@@ -330,7 +345,8 @@ def test_rear_sensors_see_wall_behind(sensing):
 
 @pytest.mark.parametrize("sensing", ["analytic", "raytest"])
 def test_sensors_see_other_robots(sensing):
-    # robot 1's body directly ahead of robot 0, its rim 3 cm from robot 0's centre sensor (x = 0.08);
+    # robot 1's body directly ahead of robot 0, its rim 3 cm from robot 0's centre sensor (x =
+    # 0.08);
     # robot 1 faces +y so none of its sensors points back at robot 0
     cx = 0.08 + 0.03 + BODY_RADIUS
     w = world([[0, 0, 0], [cx, -BODY_OFFSET, math.pi / 2]], sensing=sensing)
@@ -344,14 +360,16 @@ def test_sensors_see_other_robots(sensing):
 
 def _static_scene():
     """Six robots near walls, corners, an inner wall's end and each other (no grazing rays)."""
-    poses = np.array([
-        [0.90, 0.0, 0.0],  # facing the east wall, 1.8 cm from it
-        [-0.90, 1.15, 2.4],  # nose into the north-west corner
-        [0.46, -0.68, 1.3],  # just below the free-standing wall's east end
-        [0.0, 0.0, 0.0],  # a pair facing each other, 2.7 cm apart
-        [0.19, 0.02, math.pi],
-        [0.3, 0.22, -0.5],  # back to the dividing wall
-    ])
+    poses = np.array(
+        [
+            [0.90, 0.0, 0.0],  # facing the east wall, 1.8 cm from it
+            [-0.90, 1.15, 2.4],  # nose into the north-west corner
+            [0.46, -0.68, 1.3],  # just below the free-standing wall's east end
+            [0.0, 0.0, 0.0],  # a pair facing each other, 2.7 cm apart
+            [0.19, 0.02, math.pi],
+            [0.3, 0.22, -0.5],  # back to the dividing wall
+        ]
+    )
     arena = seed000_arena()
     c = body_centres(poses)
     assert min(arena.distance_to_walls(x, y) for x, y in c) > BODY_RADIUS + 0.005
@@ -375,7 +393,8 @@ def test_analytic_and_raytest_agree_on_static_scene(shape):
     seen = np.isfinite(a)
     assert seen.sum() >= 12  # the scene is not trivially empty
     assert np.array_equal(seen, np.isfinite(b))
-    # walls agree to float precision; pybullet's ray tests on robot bodies are ~1 mm off the exact disc
+    # walls agree to float precision; pybullet's ray tests on robot bodies are ~1 mm off the exact
+    # disc
     assert np.abs(a[seen] - b[seen]).max() < 0.0025
 
 
@@ -454,8 +473,14 @@ def test_noise_seeded_on_fixed_poses():
     poses = _static_scene()
 
     def readings(seed):
-        w = PyBulletWorld(6, DT, np.random.default_rng(seed), arena=seed000_arena(), ir_noise_sd=10.0,
-                          start_poses=poses)
+        w = PyBulletWorld(
+            6,
+            DT,
+            np.random.default_rng(seed),
+            arena=seed000_arena(),
+            ir_noise_sd=10.0,
+            start_poses=poses,
+        )
         try:
             return np.array([w.refresh_sensors() for _ in range(5)])
         finally:

@@ -1,4 +1,8 @@
-"""``thymio-adapt``: run experiments in simulation, analyse bags, benchmark, launch the ROS swarm."""
+"""
+``thymio-adapt``.
+
+Run experiments in simulation, analyse bags, benchmark, launch the ROS swarm.
+"""
 
 from __future__ import annotations
 
@@ -6,18 +10,40 @@ import argparse
 import sys
 from pathlib import Path
 
-from .cli_checks import debug, describe_error, domain_int, existing_path, out_dir, positive_int, positive_seconds, seed_int
+from .cli_checks import (
+    debug,
+    describe_error,
+    domain_int,
+    existing_path,
+    out_dir,
+    positive_int,
+    positive_seconds,
+    seed_int,
+)
 from .config import ConfigError
 
 
 def _common_run_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=seed_int, help="base seed (repetition r runs with seed + r)")
-    p.add_argument("--evaluations", type=positive_int, help="evaluations per robot (shortens a run for a quick look)")
+    p.add_argument(
+        "--evaluations",
+        type=positive_int,
+        help="evaluations per robot (shortens a run for a quick look)",
+    )
     p.add_argument("--out", type=out_dir, help="output directory (default: runs/<study>)")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a config field, e.g. --set social.threshold=0.75 (repeatable); a variant "
-                   "changed so gets a new name (<name>__<field>-<value>...) unless --name gives one")
-    p.add_argument("--name", help="name of the variant made by --set (the default is derived from the changes)")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a config field, e.g. --set social.threshold=0.75 (repeatable); a variant "
+        "changed so gets a new name (<name>__<field>-<value>...) unless --name gives one",
+    )
+    p.add_argument(
+        "--name",
+        help="name of the variant made by --set (the default is derived from the changes)",
+    )
 
 
 def _overrides(args) -> list[str]:
@@ -39,7 +65,9 @@ def cmd_list(args) -> int:
 
     dirs = config_dirs()
     if not dirs:
-        raise ConfigError("no shipped configs found (neither a source tree nor an installed share directory)")
+        raise ConfigError(
+            "no shipped configs found (neither a source tree nor an installed share directory)"
+        )
     base = dirs[0]
     print(f"shipped configs in {base}")
     for kind in ("studies", "experiments"):
@@ -71,7 +99,9 @@ def cmd_run(args) -> int:
 
     if dles_commands.is_dles_run(args.configs):  # seed 002 (DLES)
         if args.ray is not None and not getattr(dles_commands, "RUNS_ON_RAY", False):
-            raise ConfigError("--ray: seed-002 (DLES) studies do not run on Ray yet; run them without --ray")
+            raise ConfigError(
+                "--ray: seed-002 (DLES) studies do not run on Ray yet; run them without --ray"
+            )
         return dles_commands.cmd_run(args)
     from .running import r2r_commands
 
@@ -90,42 +120,68 @@ def cmd_run(args) -> int:
     specs = [s for c in configs for s in repetitions(c, out, args.reps)]
     runs = study_runs(specs, out)
     _study_dir_for(out, study, runs, force=getattr(args, "force", False))
-    print(f"{study}: {len(configs)} variant(s) × {len(specs) // len(configs)} repetition(s) -> {out} "
-          "(the same command again resumes it)", file=sys.stderr)
+    print(
+        f"{study}: {len(configs)} variant(s) × {len(specs) // len(configs)} repetition(s) -> "
+        f"{out} "
+        "(the same command again resumes it)",
+        file=sys.stderr,
+    )
     _sigterm_unwinds()
-    res = execute_study(runs, run_seed000, out, make_executor(args.jobs, args.ray), progress=not args.quiet,
-                        study=study)
+    res = execute_study(
+        runs,
+        run_seed000,
+        out,
+        make_executor(args.jobs, args.ray),
+        progress=not args.quiet,
+        study=study,
+    )
     ran = set(res.ran)
     wall = sum(r["wall_seconds"] or 0.0 for r in res.rows if r["run_id"] in ran)
     sim = sum(r["sim_seconds"] or 0.0 for r in res.rows if r["run_id"] in ran)
     if ran:
-        print(f"{len(ran)} run(s) done on {len(set(res.nodes.values()))} node(s), {len(res.skipped)} already "
-              f"finished; simulated {sim / 3600:.2f} h in {wall:.1f} s of run time "
-              f"({sim / max(wall, 1e-9):.0f}x real time)", file=sys.stderr)
+        print(
+            f"{len(ran)} run(s) done on {len(set(res.nodes.values()))} node(s), "
+            f"{len(res.skipped)} already "
+            f"finished; simulated {sim / 3600:.2f} h in {wall:.1f} s of run time "
+            f"({sim / max(wall, 1e-9):.0f}x real time)",
+            file=sys.stderr,
+        )
     else:
         print(f"0 run(s) done: all {len(res.skipped)} already finished", file=sys.stderr)
-    summary = summary_from_table(out)   # the same summary.json as `analyze` of the bags, without reading them
+    summary = summary_from_table(
+        out
+    )  # the same summary.json as `analyze` of the bags, without reading them
     _print_summary(summary, out)
     return 0
 
 
 def _study_dir_for(out: Path, study: str, runs: list, force: bool = False) -> None:
-    """An existing output folder is resumed when this study with this configuration made it
-    (its manifest says so), refused when another study or configuration made it or it holds
-    anything else, and deleted first with ``--force``."""
+    """
+    Return the study directory for ``out``, checked against its manifest.
+
+    An existing output folder is resumed when this study with this configuration made it (its
+    manifest says so), refused when another study or configuration made it or it holds anything
+    else, and deleted first with ``--force``.
+    """
     from .running.manifest import MANIFEST, Manifest, StudyDirError, remove_path, study_hash
 
     if not out.exists() or (out.is_dir() and not any(out.iterdir())):
         return
     if force:
         resolved = out.resolve()
-        if resolved in (Path("/"), Path.home().resolve()) or Path.cwd().resolve().is_relative_to(resolved):
-            raise ConfigError(f"--force: refusing to delete {out} (the root, home or current directory)")
+        if resolved in (Path("/"), Path.home().resolve()) or Path.cwd().resolve().is_relative_to(
+            resolved
+        ):
+            raise ConfigError(
+                f"--force: refusing to delete {out} (the root, home or current directory)"
+            )
         remove_path(out)
         return
     if not (out / MANIFEST).is_file():
-        raise ConfigError(f"{out} exists and was not made by a study run: choose another --out, or --force "
-                          "to delete it first")
+        raise ConfigError(
+            f"{out} exists and was not made by a study run: choose another --out, or --force "
+            "to delete it first"
+        )
     old = Manifest.read(out)  # unreadable -> StudyDirError (exit 2)
     if old.study != study or old.hash != study_hash(runs):
         try:
@@ -135,8 +191,12 @@ def _study_dir_for(out: Path, study: str, runs: list, force: bool = False) -> No
 
 
 def _sigterm_unwinds() -> None:
-    """SIGTERM (``timeout``, a batch scheduler) unwinds like Ctrl-C: workers and a private Ray
-    instance are stopped, finished runs stay recorded, the same command resumes."""
+    """
+    SIGTERM (``timeout``, a batch scheduler) unwinds like Ctrl-C.
+
+    Workers and a private Ray instance are stopped, finished runs stay recorded, the same command
+    resumes.
+    """
     import signal
     import threading
 
@@ -158,7 +218,9 @@ def cmd_analyze(args) -> int:
         return r2r_commands.cmd_analyze(args)
     from .analysis import analyze
 
-    out = args.out or (args.dirs[0] if len(args.dirs) == 1 and args.dirs[0].is_dir() else Path("analysis"))
+    out = args.out or (
+        args.dirs[0] if len(args.dirs) == 1 and args.dirs[0].is_dir() else Path("analysis")
+    )
     summary = None
     if len(args.dirs) == 1 and (args.dirs[0] / "results.sqlite").is_file():
         from .analysis.load import AnalysisError
@@ -215,8 +277,15 @@ def cmd_swarm(args) -> int:
     _, configs = expand_all([args.config], _overrides(args))
     if len(configs) != 1:
         raise ConfigError(f"swarm runs one experiment; {args.config} holds {len(configs)}")
-    return swarm(configs[0], args.out, quiet=args.quiet, process_per_node=args.process_per_node,
-                 domain_id=args.domain_id, deadline=args.deadline, record_all=args.record_all)
+    return swarm(
+        configs[0],
+        args.out,
+        quiet=args.quiet,
+        process_per_node=args.process_per_node,
+        domain_id=args.domain_id,
+        deadline=args.deadline,
+        record_all=args.record_all,
+    )
 
 
 def cmd_dump(args) -> int:
@@ -239,7 +308,10 @@ def cmd_dump(args) -> int:
         if args.ros_params:
             from .ros.params import params_yaml
 
-            text = f"# ROS 2 parameters of every thymio_adapt node for experiment {c.name}\n" + params_yaml(c)
+            text = (
+                f"# ROS 2 parameters of every thymio_adapt node for experiment {c.name}\n"
+                + params_yaml(c)
+            )
         else:
             text = c.to_yaml()
         print(text, end="---\n" if len(configs) > 1 else "")
@@ -250,87 +322,177 @@ def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
     p = argparse.ArgumentParser(prog="thymio-adapt", description=__doc__)
-    p.add_argument("--version", action="version", version=f"thymio-adapt {__version__} (ROS 2 jazzy)")
+    p.add_argument(
+        "--version", action="version", version=f"thymio-adapt {__version__} (ROS 2 jazzy)"
+    )
     sub = p.add_subparsers(dest="command", required=True)
 
-    r = sub.add_parser("run", help="run experiments in the in-process simulator, write bags, analyse")
-    r.add_argument("configs", nargs="*", help="experiment or study YAML files, or shipped config names "
-                   "(default: the seed 000 learning study)")
-    r.add_argument("--reps", type=positive_int, help="repetitions per experiment (default: from the config)")
-    r.add_argument("--jobs", type=positive_int, default=1, help="runs in parallel processes (default 1); "
-                   "with --ray alone, the CPUs of the private Ray instance")
-    r.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
-                   help="run on Ray: alone, a private local instance (127.0.0.1 only, nothing left behind); "
-                   "ADDRESS (host:port of `ray start --head`, or auto): join that cluster")
-    r.add_argument("--force", action="store_true", help="delete an existing output folder first (default: "
-                   "resume the study that made it; refuse anything else)")
+    r = sub.add_parser(
+        "run", help="run experiments in the in-process simulator, write bags, analyse"
+    )
+    r.add_argument(
+        "configs",
+        nargs="*",
+        help="experiment or study YAML files, or shipped config names "
+        "(default: the seed 000 learning study)",
+    )
+    r.add_argument(
+        "--reps", type=positive_int, help="repetitions per experiment (default: from the config)"
+    )
+    r.add_argument(
+        "--jobs",
+        type=positive_int,
+        default=1,
+        help="runs in parallel processes (default 1); "
+        "with --ray alone, the CPUs of the private Ray instance",
+    )
+    r.add_argument(
+        "--ray",
+        nargs="?",
+        const="local",
+        default=None,
+        metavar="ADDRESS",
+        help="run on Ray: alone, a private local instance (127.0.0.1 only, nothing left behind); "
+        "ADDRESS (host:port of `ray start --head`, or auto): join that cluster",
+    )
+    r.add_argument(
+        "--force",
+        action="store_true",
+        help="delete an existing output folder first (default: "
+        "resume the study that made it; refuse anything else)",
+    )
     r.add_argument("--quiet", action="store_true", help="no progress bar")
-    r.add_argument("--fresh", action="store_true", help="seed 002: start unfinished or finished runs anew "
-                   "(default: continue them; --jobs is then the number of evaluation worker processes)")
-    r.add_argument("--baseline", type=Path, help="seed 001: the baseline study directory whose ranking "
-                   "seed001_robot_to_robot uses (default: runs/seed001_baseline next to --out)")
+    r.add_argument(
+        "--fresh",
+        action="store_true",
+        help="seed 002: start unfinished or finished runs anew "
+        "(default: continue them; --jobs is then the number of evaluation worker processes)",
+    )
+    r.add_argument(
+        "--baseline",
+        type=Path,
+        help="seed 001: the baseline study directory whose ranking "
+        "seed001_robot_to_robot uses (default: runs/seed001_baseline next to --out)",
+    )
     _common_run_args(r)
     r.set_defaults(func=cmd_run)
 
     a = sub.add_parser("analyze", help="figures and summary.json from bags")
     a.add_argument("dirs", nargs="+", type=existing_path, help="bags or directories holding bags")
-    a.add_argument("--out", type=out_dir, help="output directory (default: the single input directory)")
+    a.add_argument(
+        "--out", type=out_dir, help="output directory (default: the single input directory)"
+    )
     a.set_defaults(func=cmd_analyze)
 
-    b = sub.add_parser("bench", help="real-time factor of the 6-robot world and one full evolution run")
+    b = sub.add_parser(
+        "bench", help="real-time factor of the 6-robot world and one full evolution run"
+    )
     b.add_argument("--quick", action="store_true", help="shorter measurement")
-    b.add_argument("--evaluations", type=positive_int, help="evaluations per robot of the timed run (default 800); "
-                   "with --executors, of every study run (default: the configs')")
-    b.add_argument("--executors", action="store_true", help="seed 000's study (2 setups x 4 variants x --reps) "
-                   "on the local process pool and on local Ray: wall time of each and the overhead per run")
-    b.add_argument("--jobs", type=positive_int, default=2, help="with --executors: processes / Ray CPUs (default 2)")
-    b.add_argument("--reps", type=positive_int, default=10, help="with --executors: repetitions per variant "
-                   "(default 10)")
+    b.add_argument(
+        "--evaluations",
+        type=positive_int,
+        help="evaluations per robot of the timed run (default 800); "
+        "with --executors, of every study run (default: the configs')",
+    )
+    b.add_argument(
+        "--executors",
+        action="store_true",
+        help="seed 000's study (2 setups x 4 variants x --reps) "
+        "on the local process pool and on local Ray: wall time of each and the overhead per run",
+    )
+    b.add_argument(
+        "--jobs",
+        type=positive_int,
+        default=2,
+        help="with --executors: processes / Ray CPUs (default 2)",
+    )
+    b.add_argument(
+        "--reps",
+        type=positive_int,
+        default=10,
+        help="with --executors: repetitions per variant " "(default 10)",
+    )
     b.add_argument("--no-graph", action="store_true", help="skip the ROS 2 graph measurement")
-    b.add_argument("config", nargs="?", help="seed 002: a DLES config (e.g. seed002_escape_amphitheatre_lamarckian): "
-                   "evaluations/s per physics setting and the projected core-hours of the full study")
+    b.add_argument(
+        "config",
+        nargs="?",
+        help="seed 002: a DLES config (e.g. seed002_escape_amphitheatre_lamarckian): "
+        "evaluations/s per physics setting and the projected core-hours of the full study",
+    )
     b.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     b.set_defaults(func=cmd_bench)
 
-    s = sub.add_parser("show", help="seed 002: replay the best robot of a run (pybullet GUI, or a trajectory "
-                       "PNG without a display)")
+    s = sub.add_parser(
+        "show",
+        help="seed 002: replay the best robot of a run (pybullet GUI, or a trajectory "
+        "PNG without a display)",
+    )
     s.add_argument("bag", type=Path, help="a seed-002 bag")
     s.add_argument("--best", action="store_true", required=True, help="the best robot of the run")
     s.add_argument("--out", type=Path, help="PNG path without a display (default: <bag>_best.png)")
-    s.add_argument("--gui", action=argparse.BooleanOptionalAction, default=None,
-                   help="force (or, with --no-gui, forbid) the GUI (default: GUI when DISPLAY is set)")
+    s.add_argument(
+        "--gui",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="force (or, with --no-gui, forbid) the GUI (default: GUI when DISPLAY is set)",
+    )
     s.set_defaults(func=cmd_show)
 
-    w = sub.add_parser("swarm", help="run the ROS 2 graph of a simulated swarm (separate processes, DDS)")
+    w = sub.add_parser(
+        "swarm", help="run the ROS 2 graph of a simulated swarm (separate processes, DDS)"
+    )
     w.add_argument("config", help="experiment YAML file or shipped config name")
     w.add_argument("--robots", type=positive_int, help="number of robots")
-    w.add_argument("--domain-id", type=domain_int, help="ROS_DOMAIN_ID, which must hold no nodes (default: "
-                   "$ROS_DOMAIN_ID, else a free one)")
-    w.add_argument("--deadline", type=positive_seconds, help="wall seconds after which the run is stopped "
-                   "cleanly (exit code 124)")
-    w.add_argument("--process-per-node", action="store_true",
-                   help="every node in a process of its own (default: one process per robot holding its "
-                   "hal, engine and social nodes, as on a robot's own computer)")
+    w.add_argument(
+        "--domain-id",
+        type=domain_int,
+        help="ROS_DOMAIN_ID, which must hold no nodes (default: "
+        "$ROS_DOMAIN_ID, else a free one)",
+    )
+    w.add_argument(
+        "--deadline",
+        type=positive_seconds,
+        help="wall seconds after which the run is stopped " "cleanly (exit code 124)",
+    )
+    w.add_argument(
+        "--process-per-node",
+        action="store_true",
+        help="every node in a process of its own (default: one process per robot holding its "
+        "hal, engine and social nodes, as on a robot's own computer)",
+    )
     w.add_argument("--quiet", action="store_true", help="no progress bar")
-    w.add_argument("--record-all", action="store_true", help="also record /tf, /tf_static, /clock and the "
-                   "robots' proximity topics in the bag (for replay in RViz/Foxglove; slower)")
+    w.add_argument(
+        "--record-all",
+        action="store_true",
+        help="also record /tf, /tf_static, /clock and the "
+        "robots' proximity topics in the bag (for replay in RViz/Foxglove; slower)",
+    )
     _common_run_args(w)
     w.set_defaults(func=cmd_swarm)
 
     d = sub.add_parser("config", help="print the fully resolved configuration(s)")
     d.add_argument("configs", nargs="*")
     d.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
-    d.add_argument("--ros-params", action="store_true", help="as a ros__parameters file for the nodes")
+    d.add_argument(
+        "--ros-params", action="store_true", help="as a ros__parameters file for the nodes"
+    )
     d.set_defaults(func=cmd_dump)
 
     li = sub.add_parser("list", help="every shipped experiment and study config")
     li.set_defaults(func=cmd_list)
 
-    rr = sub.add_parser("rerun", help="re-run a recorded run from its bag (config, seed) and report, record by "
-                        "record, whether it matches; names a software version mismatch")
+    rr = sub.add_parser(
+        "rerun",
+        help="re-run a recorded run from its bag (config, seed) and report, record by "
+        "record, whether it matches; names a software version mismatch",
+    )
     rr.add_argument("bag", type=Path, help="a run's bag (rosbag2 directory or .mcap)")
-    rr.add_argument("--graph", action="store_true", help="re-run through the ROS 2 graph instead of the batch "
-                    "runner (the two give the same records)")
+    rr.add_argument(
+        "--graph",
+        action="store_true",
+        help="re-run through the ROS 2 graph instead of the batch "
+        "runner (the two give the same records)",
+    )
     rr.set_defaults(func=cmd_rerun)
     return p
 

@@ -1,6 +1,9 @@
-"""Argument checks of the command line: argparse ``type=`` functions that refuse bad values with
-a message naming the argument's allowed range, and :func:`describe_error`, the one-line message
-of an error that reached the top (never a traceback; ``THYMIO_ADAPT_DEBUG=1`` shows it).
+"""
+Argument checks of the command line.
+
+Argparse ``type=`` functions that refuse bad values with a message naming the argument's allowed
+range, and :func:`describe_error`, the one-line message of an error that reached the top (never a
+traceback; ``THYMIO_ADAPT_DEBUG=1`` shows it).
 
 May import the standard library only.
 """
@@ -22,7 +25,7 @@ def _int(text: str) -> int:
 
 
 def positive_int(text: str) -> int:
-    """A whole number >= 1 (``--jobs 0`` and ``--jobs -1`` are refused)."""
+    """Parse a whole number >= 1 (``--jobs 0`` and ``--jobs -1`` are refused)."""
     v = _int(text)
     if v < 1:
         raise argparse.ArgumentTypeError(f"must be at least 1, not {v}")
@@ -54,8 +57,11 @@ def positive_seconds(text: str) -> float:
 
 
 def out_dir(text: str) -> Path:
-    """An output directory that exists and is writable, or can be created: not a file, not
-    read-only."""
+    """
+    Check an output directory: it exists and is writable, or can be created.
+
+    Not a file, not read-only.
+    """
     p = Path(text)
     probe = p
     while not probe.exists():
@@ -70,12 +76,14 @@ def out_dir(text: str) -> Path:
             with tempfile.TemporaryFile(dir=probe):
                 pass
         except OSError as exc:
-            raise argparse.ArgumentTypeError(f"{p}: cannot write in {probe} ({exc.strerror or exc})") from None
+            raise argparse.ArgumentTypeError(
+                f"{p}: cannot write in {probe} ({exc.strerror or exc})"
+            ) from None
     return p
 
 
 def existing_path(text: str) -> Path:
-    """A path that exists (a bag, a bag directory or a directory of bags)."""
+    """Check a path that exists (a bag, a bag directory or a directory of bags)."""
     p = Path(text)
     if not p.exists():
         raise argparse.ArgumentTypeError(f"{p}: no such file or directory")

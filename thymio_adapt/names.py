@@ -1,4 +1,5 @@
-"""Names shared by bags, the batch runner and the ROS graph: robots and topics, in one place.
+"""
+Names shared by bags, the batch runner and the ROS graph: robots and topics, in one place.
 
 A robot is called ``thymio_<index>`` (:func:`robot_name`); names sort naturally
 (:func:`natural_key`: ``thymio_2`` before ``thymio_10``). Topic names are the graph's; per-robot
@@ -32,7 +33,9 @@ def natural_key(text: str) -> tuple:
 def check_robot_name(robot: str) -> str:
     """``robot`` if it is a valid ROS name token (e.g. ``thymio_0``), else ValueError."""
     if not isinstance(robot, str) or not _ROBOT_RE.match(robot):
-        raise ValueError(f"robot name {robot!r} is not a valid ROS name token ([A-Za-z_][A-Za-z0-9_]*)")
+        raise ValueError(
+            f"robot name {robot!r} is not a valid ROS name token ([A-Za-z_][A-Za-z0-9_]*)"
+        )
     return robot
 
 
@@ -44,19 +47,19 @@ START = "/experiment/start"
 STOP = "/experiment/stop"
 CLOCK = "/clock"
 DIAGNOSTICS = "/diagnostics"
-ARENA_TICK = "/arena/tick"         # arena -> HAL (sim backend): all robots' sensors
+ARENA_TICK = "/arena/tick"  # arena -> HAL (sim backend): all robots' sensors
 
 # -- per robot (relative) ---------------------------------------------------------------------
 FITNESS = "fitness"
 PROXIMITY_RAW = "proximity/raw"
 WHEEL_TARGETS = "wheel_targets"
 CMD_VEL = "cmd_vel"
-SIM_WHEELS = "sim/wheels"          # HAL -> arena
-OUTBOX_GENOME = "social/outbox/genome"    # engine -> social node
+SIM_WHEELS = "sim/wheels"  # HAL -> arena
+OUTBOX_GENOME = "social/outbox/genome"  # engine -> social node
 OUTBOX_MEMOME = "social/outbox/memome"
-INBOX_GENOME = "social/inbox/genome"      # social node -> engine (validated)
+INBOX_GENOME = "social/inbox/genome"  # social node -> engine (validated)
 INBOX_MEMOME = "social/inbox/memome"
-REJECTED = "social/rejected"              # running count of rejected broadcasts
+REJECTED = "social/rejected"  # running count of rejected broadcasts
 
 
 def proximity_topic(sensor: str) -> str:
@@ -64,7 +67,7 @@ def proximity_topic(sensor: str) -> str:
 
 
 def robot_topic(robot: str, rel: str) -> str:
-    """The absolute name of a robot's relative topic: ``/<robot>/<rel>``."""
+    """Return the absolute name of a robot's relative topic: ``/<robot>/<rel>``."""
     return f"/{check_robot_name(robot)}/{rel}"
 
 

@@ -1,4 +1,5 @@
-"""Where a result came from: package version, git commit, command line, host, date, ROS distro.
+"""
+Where a result came from: package version, git commit, command line, host, date, ROS distro.
 
 Written into every bag's metadata (rosbag2 ``custom_data``) and into ``summary.json``, so a
 reviewer can tell which software made a result and re-run it (``thymio-adapt rerun``).
@@ -30,18 +31,29 @@ def package_version() -> str:
 
 
 def git_commit(root: Path | None = None) -> str:
-    """The commit of the source tree (``+dirty`` with uncommitted changes); '' when unknown
-    (an installed package, no git)."""
+    """
+    Return the commit of the source tree (``+dirty`` with uncommitted changes).
+
+    '' when unknown (an installed package, no git).
+    """
     root = root or Path(__file__).resolve().parent.parent
     if not (root / ".git").exists():
         return ""
     try:
-        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
-                              text=True, timeout=5)
+        head = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+        )
         if head.returncode != 0:
             return ""
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=10)
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
         return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
     except (OSError, subprocess.SubprocessError):
         return ""
@@ -51,7 +63,7 @@ _CACHE: dict[str, str] = {}
 
 
 def provenance(command: list[str] | None = None) -> dict[str, str]:
-    """The provenance of this process (strings only; the commit is looked up once)."""
+    """Return the provenance of this process (strings only; the commit is looked up once)."""
     if "commit" not in _CACHE:
         _CACHE["commit"] = os.environ.get("THYMIO_ADAPT_COMMIT") or git_commit()
     argv = command if command is not None else [Path(sys.argv[0]).name, *sys.argv[1:]]

@@ -1,4 +1,5 @@
-"""ROS-free records exchanged by robots and logged per evaluation (the swarm's vocabulary).
+"""
+ROS-free records exchanged by robots and logged per evaluation (the swarm's vocabulary).
 
 They mirror the interface files in ``msg_defs/msg`` field by field, so the in-process runner,
 the ROS nodes and the bag writer all speak the same data; conversion to and from messages is in

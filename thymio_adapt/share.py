@@ -1,4 +1,5 @@
-"""Where the files shipped with the package live: configs, launch files, the URDF, layouts.
+"""
+Where the files shipped with the package live: configs, launch files, the URDF, layouts.
 
 The same names work in the three ways the package is installed:
 
@@ -28,14 +29,19 @@ def _ament_share() -> Path | None:
         return None
     try:
         return Path(get_package_share_directory(PACKAGE))
-    except (PackageNotFoundError, ValueError, LookupError, OSError):  # OSError: no AMENT_PREFIX_PATH
+    except (
+        PackageNotFoundError,
+        ValueError,
+        LookupError,
+        OSError,
+    ):  # OSError: no AMENT_PREFIX_PATH
         return None
 
 
 def share_dirs() -> list[Path]:
     """Candidate roots holding ``config/``, ``urdf/``, ...: source tree first, then installs."""
-    here = Path(__file__).resolve().parent           # .../thymio_adapt
-    out = [here.parent]                               # the source tree (package.xml beside it)
+    here = Path(__file__).resolve().parent  # .../thymio_adapt
+    out = [here.parent]  # the source tree (package.xml beside it)
     ament = _ament_share()
     if ament is not None:
         out.append(ament)
@@ -55,14 +61,18 @@ def shared_dirs(kind: str) -> list[Path]:
     out = []
     for root in share_dirs():
         if root == Path(__file__).resolve().parent.parent and not (root / "package.xml").is_file():
-            continue    # a site-packages folder, not a source tree
+            continue  # a site-packages folder, not a source tree
         if (root / kind).is_dir():
             out.append(root / kind)
     return out
 
 
 def shared_file(kind: str, name: str) -> Path:
-    """The first ``<root>/<kind>/<name>`` that exists (FileNotFoundError naming where it looked)."""
+    """
+    Return the first ``<root>/<kind>/<name>`` that exists.
+
+    FileNotFoundError naming where it looked.
+    """
     tried = []
     for d in shared_dirs(kind) or [r / kind for r in share_dirs()]:
         p = d / name
@@ -73,6 +83,10 @@ def shared_file(kind: str, name: str) -> Path:
 
 
 def source_root() -> Path | None:
-    """The source tree when running from one (a checkout has package.xml beside the package)."""
+    """
+    Return the source tree when running from one.
+
+    A checkout has package.xml beside the package.
+    """
     root = Path(__file__).resolve().parent.parent
     return root if (root / "package.xml").is_file() else None

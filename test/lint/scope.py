@@ -1,7 +1,10 @@
-"""Which files the ament linter tests check: every Python file of the package, the launch file,
-setup.py and the tests, except those not yet reformatted to 99 columns / PEP 257 (listed in
-``pending_flake8.txt`` / ``pending_pep257.txt``; shrink those lists, never grow them: a new file
-must pass)."""
+"""
+Which files the ament linter tests check.
+
+Every Python file of the package, the launch file, setup.py and the tests, except those not yet
+reformatted to 99 columns / PEP 257 (listed in ``pending_flake8.txt`` / ``pending_pep257.txt``;
+shrink those lists, never grow them: a new file must pass).
+"""
 
 from __future__ import annotations
 
@@ -12,15 +15,26 @@ HERE = Path(__file__).resolve().parent
 
 
 def python_files() -> list[str]:
-    files = [ROOT / "setup.py", *sorted((ROOT / "launch").glob("*.py")),
-             *sorted((ROOT / "thymio_adapt").rglob("*.py")), *sorted((ROOT / "test").rglob("*.py"))]
+    files = [
+        ROOT / "setup.py",
+        *sorted((ROOT / "launch").glob("*.py")),
+        *sorted((ROOT / "thymio_adapt").rglob("*.py")),
+        *sorted((ROOT / "test").rglob("*.py")),
+    ]
     return [str(f.relative_to(ROOT)) for f in files if "__pycache__" not in f.parts]
 
 
 def pending(kind: str) -> set[str]:
     path = HERE / f"pending_{kind}.txt"
-    return {line.strip() for line in path.read_text().splitlines()
-            if line.strip() and not line.startswith("#")} if path.is_file() else set()
+    return (
+        {
+            line.strip()
+            for line in path.read_text().splitlines()
+            if line.strip() and not line.startswith("#")
+        }
+        if path.is_file()
+        else set()
+    )
 
 
 def checked(kind: str) -> list[str]:

@@ -1,5 +1,8 @@
-"""Adaptation parts: genome operators, memome spaces, learners, the social filter and policy,
-inheritance rules, the engine assembled from them, and the robot agent.
+"""
+Adaptation parts.
+
+Genome operators, memome spaces, learners, the social filter and policy, inheritance rules, the
+engine assembled from them, and the robot agent.
 
 - :mod:`.genome`, :mod:`.memome`: what is inherited and what is learned (seed 000: the sensor
   mask and the perceptron weights), with their stores and operators;

@@ -1,4 +1,5 @@
-"""The robot agent: one robot's engine, its inbox and its evaluation boundary -- the swarm protocol.
+"""
+The robot agent: one robot's engine, its inbox and its evaluation boundary -- the swarm protocol.
 
 Both the batch runner (:mod:`thymio_adapt.running.runner`, all robots in one process) and the ROS
 engine node (:mod:`thymio_adapt.ros.engine_node`, one robot per node) drive :class:`RobotAgent`,
@@ -48,7 +49,11 @@ STAMP_TOLERANCE = 1e-9
 
 
 def _instant_of(msg) -> int:
-    """The instant a broadcast belongs to, in whole nanoseconds (the stamps' resolution on ROS)."""
+    """
+    Return the instant a broadcast belongs to.
+
+    In whole nanoseconds (the stamps' resolution on ROS).
+    """
     return round(msg.stamp * 1e9)
 
 
@@ -58,8 +63,14 @@ def delivery_key(msg) -> tuple:
 
 
 class RobotAgent:
-    def __init__(self, engine: AdaptationEngine, social_filter: SocialFilter | None = None, cycle=None,
-                 world=None, delivery_rng: np.random.Generator | None = None):
+    def __init__(
+        self,
+        engine: AdaptationEngine,
+        social_filter: SocialFilter | None = None,
+        cycle=None,
+        world=None,
+        delivery_rng: np.random.Generator | None = None,
+    ):
         self.engine = engine
         social, evolution = engine.parts.social.cfg, engine.parts.evolution
         self.random_order = social.delivery_order == "random"
@@ -87,29 +98,38 @@ class RobotAgent:
 
     @property
     def rejected_total(self) -> int:
-        return self.remote_rejected + (self.filter.rejected_total if self.filter is not None else 0)
+        return self.remote_rejected + (
+            self.filter.rejected_total if self.filter is not None else 0
+        )
 
     # -- messages ----------------------------------------------------------------------------
     def receive(self, msg) -> Verdict:
-        """A broadcast from the swarm: filtered, and if accepted queued for the next boundary."""
+        """
+        Take a broadcast from the swarm.
+
+        Filtered, and if accepted queued for the next boundary.
+        """
         verdict = self.filter.check(msg) if self.filter is not None else Verdict.ACCEPTED
         if verdict is Verdict.ACCEPTED:
             self.inbox.append(msg)
         return verdict
 
     def accept(self, msg) -> None:
-        """A broadcast another component has already filtered (the ROS social node)."""
+        """Take a broadcast another component has already filtered (the ROS social node)."""
         self.inbox.append(msg)
 
     def sent(self, msg) -> None:
-        """An own broadcast went out (so its echo is recognised)."""
+        """Note that an own broadcast went out (so its echo is recognised)."""
         if self.filter is not None:
             self.filter.sent(msg)
 
     def delivery_order(self, due: list) -> list:
-        """The order in which this robot takes in ``due`` broadcasts: instant by instant; within
-        one instant the senders in natural order (``sender``) or in a permutation drawn from
-        :attr:`delivery_rng` (``random``, one draw per instant), a sender's genome first."""
+        """
+        Return the order in which this robot takes in ``due`` broadcasts: instant by instant.
+
+        Within one instant the senders in natural order (``sender``) or in a permutation drawn from
+        :attr:`delivery_rng` (``random``, one draw per instant), a sender's genome first.
+        """
         ordered = sorted(due, key=delivery_key)
         if not self.random_order:
             return ordered
@@ -124,8 +144,11 @@ class RobotAgent:
         return out
 
     def _stale(self, m) -> bool:
-        """A broadcast of (or before) the instant this robot started its current individual,
-        dropped under ``boundary_genomes: old_store``."""
+        """
+        Tell whether ``m`` is of (or before) the instant the current individual started.
+
+        Dropped under ``boundary_genomes: old_store``.
+        """
         cleared = self.engine.cleared_at
         if not self.drop_boundary or cleared is None or m.stamp > cleared + STAMP_TOLERANCE:
             return False
@@ -149,7 +172,7 @@ class RobotAgent:
         return self.engine.next_candidate()
 
     def finish_evaluation(self, fitness: float, now: float) -> Outcome:
-        """The evaluation boundary at sim time ``now`` (see the module docstring)."""
+        """Run the evaluation boundary at sim time ``now`` (see the module docstring)."""
         if not self.engine.evaluating_uncounted:
             self._take_in(now)
         outcome = self.engine.finish_evaluation(fitness, now, rejected=self.rejected_total)
@@ -158,9 +181,13 @@ class RobotAgent:
         return outcome
 
     def step(self, inputs, end_time: float):
-        """One control step of this robot's own cycle: ``(1, n_sensors)`` inputs → ``((1, 2)
-        motor targets, Outcome or None)``; ``end_time`` is the sim time at the end of the step
-        (the boundary's ``now`` when the evaluation ends with it)."""
+        """
+        One control step of this robot's own cycle.
+
+        ``(1, n_sensors)`` inputs → ``((1, 2) motor targets, Outcome or None)``; ``end_time`` is
+        the sim time at the end of the step (the boundary's ``now`` when the evaluation ends with
+        it).
+        """
         cycle = self.cycle
         if cycle.finished:
             cycle.begin([self.next_candidate()])

@@ -1,16 +1,19 @@
-"""Seed 002's dual-loop evolution (DLES, paper Alg. 1): the outer NEAT loop over body+controller
-genomes, one job per individual and generation (``dles_learner.run_job``), run in parallel worker
-processes, with the three variants' ways of using what the inner loop learned:
+"""
+Seed 002's dual-loop evolution (DLES, paper Alg. 1).
+
+The outer NEAT loop over body+controller genomes, one job per individual and generation
+(``dles_learner.run_job``), run in parallel worker processes, with the three variants' ways of
+using what the inner loop learned:
 
 - ``evolution_only``: no inner loop, the genome's own evaluation is its fitness;
 - ``baldwinian``: the best learned fitness is assigned, the genome keeps its controller;
-- ``lamarckian``: the best learned controller CPPN overwrites the genome's if it did better than the
-  inherited one, and the best learned fitness is assigned.
+- ``lamarckian``: the best learned controller CPPN overwrites the genome's if it did better than
+  the
 
 ``run_dles`` yields a :class:`DlesEvaluation` per evaluation and a :class:`DlesGenerationBest` per
 generation, in a fixed order. Same config and seed give the same records whatever the number of
-workers; a run resumes from the checkpoint (plain JSON) of its last finished generation.
-May import neat-python, numpy and this package (the world is reached through the evaluator plug-in).
+workers; a run resumes from the checkpoint (plain JSON) of its last finished generation. May import
+neat-python, numpy and this package (the world is reached through the evaluator plug-in).
 """
 
 from __future__ import annotations
@@ -58,7 +61,11 @@ class DlesEvaluation:
 
 @dataclass(frozen=True)
 class DlesGenerationBest:
-    """End of an outer generation: its best individual (genome as plain dict) and population figures."""
+    """
+    End of an outer generation.
+
+    Its best individual (genome as plain dict) and population figures.
+    """
 
     outer_generation: int
     individual: int
@@ -79,14 +86,19 @@ Progress = Callable[[int, int, int], None]  # (outer generation, jobs done, jobs
 def _split(cfg, seed):
     dles = getattr(cfg, "dles", cfg)
     if not isinstance(dles, DlesConfig):
-        raise TypeError(f"run_dles needs a DlesConfig (or a config with .dles), got {type(dles).__name__}")
+        raise TypeError(
+            f"run_dles needs a DlesConfig (or a config with .dles), got {type(dles).__name__}"
+        )
     if seed is None:
         seed = int(getattr(cfg, "seed", 0))
     return dles, int(seed)
 
 
 def config_hash(dles: DlesConfig, seed: int, evaluator: str | None) -> str:
-    text = json.dumps({"dles": dles.model_dump(mode="json"), "seed": seed, "evaluator": evaluator}, sort_keys=True)
+    text = json.dumps(
+        {"dles": dles.model_dump(mode="json"), "seed": seed, "evaluator": evaluator},
+        sort_keys=True,
+    )
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -97,26 +109,38 @@ class _Outer:
         self.dles, self.seed = dles, seed
         self.config = outer_config(dles.neat, dles.budget.outer_population)
         self.reporters = ReporterSet()
-        self.stagnation = self.config.stagnation_type(self.config.stagnation_config, self.reporters)
-        self.reproduction = self.config.reproduction_type(self.config.reproduction_config, self.reporters,
-                                                          self.stagnation)
+        self.stagnation = self.config.stagnation_type(
+            self.config.stagnation_config, self.reporters
+        )
+        self.reproduction = self.config.reproduction_type(
+            self.config.reproduction_config, self.reporters, self.stagnation
+        )
         self.species = self.config.species_set_type(self.config.species_set_config, self.reporters)
         self.population: dict = {}
 
     def start(self):
         random.seed(stream_seed(self.seed, _TAG_OUTER, 0))
-        self.population = self.reproduction.create_new(self.config.genome_type, self.config.genome_config,
-                                                       self.dles.budget.outer_population)
+        self.population = self.reproduction.create_new(
+            self.config.genome_type, self.config.genome_config, self.dles.budget.outer_population
+        )
         self.species.speciate(self.config, self.population, 0)
 
     def advance(self, generation: int):
-        """Reproduce after ``generation`` was evaluated; speciate the offspring as generation + 1."""
+        """
+        Reproduce after ``generation`` was evaluated.
+
+        Speciate the offspring as generation + 1.
+        """
         random.seed(stream_seed(self.seed, _TAG_OUTER, generation + 1))
-        self.population = self.reproduction.reproduce(self.config, self.species,
-                                                      self.dles.budget.outer_population, generation)
+        self.population = self.reproduction.reproduce(
+            self.config, self.species, self.dles.budget.outer_population, generation
+        )
         if not self.species.species:
-            self.population = self.reproduction.create_new(self.config.genome_type, self.config.genome_config,
-                                                           self.dles.budget.outer_population)
+            self.population = self.reproduction.create_new(
+                self.config.genome_type,
+                self.config.genome_config,
+                self.dles.budget.outer_population,
+            )
         self.species.speciate(self.config, self.population, generation + 1)
 
     # --- checkpoint as plain data ---------------------------------------------------------------
@@ -136,12 +160,22 @@ class _Outer:
         self.species.indexer = count(sk)
         return {
             "population": [dual_to_dict(self.population[k]) for k in sorted(self.population)],
-            "species": [{"key": s.key, "created": s.created, "last_improved": s.last_improved,
-                         "representative": s.representative.key, "members": sorted(s.members),
-                         "fitness": s.fitness, "adjusted_fitness": s.adjusted_fitness,
-                         "fitness_history": list(s.fitness_history)}
-                        for _, s in sorted(self.species.species.items())],
-            "genome_indexer": gk, "species_indexer": sk, "node_indexer": nxt,
+            "species": [
+                {
+                    "key": s.key,
+                    "created": s.created,
+                    "last_improved": s.last_improved,
+                    "representative": s.representative.key,
+                    "members": sorted(s.members),
+                    "fitness": s.fitness,
+                    "adjusted_fitness": s.adjusted_fitness,
+                    "fitness_history": list(s.fitness_history),
+                }
+                for _, s in sorted(self.species.species.items())
+            ],
+            "genome_indexer": gk,
+            "species_indexer": sk,
+            "node_indexer": nxt,
             "innovation_counter": self.reproduction.innovation_tracker.global_counter,
         }
 
@@ -175,12 +209,22 @@ def _write_checkpoint(path: Path, payload: dict):
     tmp.replace(path)
 
 
-def run_dles(cfg, out_dir, workers: int = 1, progress: Progress | None = None, *, seed: int | None = None,
-             evaluator: str | None = None, resume: bool = True) -> Iterator[DlesRecord]:
-    """Run (or resume) one DLES replicate; yields records as generations finish.
+def run_dles(
+    cfg,
+    out_dir,
+    workers: int = 1,
+    progress: Progress | None = None,
+    *,
+    seed: int | None = None,
+    evaluator: str | None = None,
+    resume: bool = True,
+) -> Iterator[DlesRecord]:
+    """
+    Run (or resume) one DLES replicate; yields records as generations finish.
 
-    ``cfg``: a DlesConfig, or a config object with ``.dles`` and ``.seed``. ``evaluator``: import path
-    ``module:Class`` of the per-body evaluator (default: the pybullet one)."""
+    ``cfg``: a DlesConfig, or a config object with ``.dles`` and ``.seed``. ``evaluator``: import
+    path ``module:Class`` of the per-body evaluator (default: the pybullet one).
+    """
     dles, seed = _split(cfg, seed)
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
@@ -193,7 +237,9 @@ def run_dles(cfg, out_dir, workers: int = 1, progress: Progress | None = None, *
     if resume and ck.exists():
         data = json.loads(ck.read_text())
         if data.get("version") != CHECKPOINT_VERSION or data.get("config_hash") != digest:
-            raise ValueError(f"{ck} belongs to another configuration or seed; use another output folder")
+            raise ValueError(
+                f"{ck} belongs to another configuration or seed; use another output folder"
+            )
         outer.restore(data["state"])
         last = int(data["generation"])
         if last + 1 >= dles.budget.outer_generations:
@@ -209,14 +255,30 @@ def run_dles(cfg, out_dir, workers: int = 1, progress: Progress | None = None, *
     try:
         for gen in range(start_gen, dles.budget.outer_generations):
             keys = sorted(outer.population)
-            jobs = [{"cfg": cfg_dict, "seed": seed, "generation": gen, "individual": i, "evaluator": evaluator,
-                     "genome": dual_to_dict(outer.population[k])} for i, k in enumerate(keys)]
+            jobs = [
+                {
+                    "cfg": cfg_dict,
+                    "seed": seed,
+                    "generation": gen,
+                    "individual": i,
+                    "evaluator": evaluator,
+                    "genome": dual_to_dict(outer.population[k]),
+                }
+                for i, k in enumerate(keys)
+            ]
             results = _run_jobs(jobs, pool, gen, progress)
             records = list(_finish_generation(dles, outer, gen, keys, results))
             # the checkpoint is written before the generation's records are handed out: a consumer
             # that stops after a generation's last record resumes at the next generation
-            _write_checkpoint(ck, {"version": CHECKPOINT_VERSION, "config_hash": digest, "generation": gen,
-                                   "state": outer.state()})
+            _write_checkpoint(
+                ck,
+                {
+                    "version": CHECKPOINT_VERSION,
+                    "config_hash": digest,
+                    "generation": gen,
+                    "state": outer.state(),
+                },
+            )
             yield from records
             if gen + 1 < dles.budget.outer_generations:
                 outer.advance(gen)
@@ -243,7 +305,9 @@ def _run_jobs(jobs, pool, gen, progress):
     return results
 
 
-def _finish_generation(dles: DlesConfig, outer: _Outer, gen: int, keys, results) -> Iterator[DlesRecord]:
+def _finish_generation(
+    dles: DlesConfig, outer: _Outer, gen: int, keys, results
+) -> Iterator[DlesRecord]:
     gc = outer.config.genome_config
     reasons = Counter()
     overwritten = 0
@@ -254,14 +318,26 @@ def _finish_generation(dles: DlesConfig, outer: _Outer, gen: int, keys, results)
         for inner_gen, f in res["records"]:
             yield DlesEvaluation(gen, i, inner_gen, float(f), desc, dles.variant, res["reason"])
         g.fitness = float(res["fitness"])
-        if dles.variant == "lamarckian" and res["learned"] is not None and \
-                res["learned_fitness"] > res["inherited_fitness"]:
+        if (
+            dles.variant == "lamarckian"
+            and res["learned"] is not None
+            and res["learned_fitness"] > res["inherited_fitness"]
+        ):
             g.brain = cppn_from_dict(res["learned"], gc.brain, g.key)
             gc.brain.reserve_node_ids(g.brain)
             overwritten += 1
     fits = [outer.population[k].fitness for k in keys]
     best_i = max(range(len(keys)), key=lambda i: (fits[i], -i))
     best = outer.population[keys[best_i]]
-    yield DlesGenerationBest(gen, best_i, float(best.fitness), tuple(results[best_i]["descriptor"]), dles.variant,
-                             dual_to_dict(best), diversity([r["descriptor"] for r in results]),
-                             float(sum(fits) / len(fits)), tuple(sorted(reasons.items())), overwritten)
+    yield DlesGenerationBest(
+        gen,
+        best_i,
+        float(best.fitness),
+        tuple(results[best_i]["descriptor"]),
+        dles.variant,
+        dual_to_dict(best),
+        diversity([r["descriptor"] for r in results]),
+        float(sum(fits) / len(fits)),
+        tuple(sorted(reasons.items())),
+        overwritten,
+    )

@@ -1,4 +1,7 @@
-"""One seed-002 experiment as a configuration file: a name, a seed, repetitions and a ``dles`` section.
+"""
+One seed-002 experiment as a configuration file.
+
+A name, a seed, repetitions and a ``dles`` section.
 
 An experiment YAML of seed 002 is recognised by its ``dles`` section (or ``kind: dles``)::
 
@@ -28,21 +31,39 @@ from .dles_config import DlesConfig
 
 KIND = "dles"
 #: P Sec. I: evolution only / learning, controller not inherited / learning, controller inherited
-VARIANT_LABELS = {"evolution_only": "evolution only", "baldwinian": "Baldwinian (not inherited)",
-                  "lamarckian": "Lamarckian (inherited)"}
+VARIANT_LABELS = {
+    "evolution_only": "evolution only",
+    "baldwinian": "Baldwinian (not inherited)",
+    "lamarckian": "Lamarckian (inherited)",
+}
 
 
 class DlesExperiment(Section):
     """Everything a seed-002 run needs: the DLES settings plus name, seed and repetitions."""
 
-    kind: Literal["dles"] = Field(KIND, description="experiment kind: seed 002 (dual-loop evolution)")
-    name: str = Field("dles", min_length=1, max_length=200, pattern=r"^[A-Za-z0-9_.\-]+$",
-                      description="variant name (bags and figures are grouped by it)")
-    label: str = Field("", max_length=200, description="readable label for legends (default: from variant, "
-                       "arena and budget)")
+    kind: Literal["dles"] = Field(
+        KIND, description="experiment kind: seed 002 (dual-loop evolution)"
+    )
+    name: str = Field(
+        "dles",
+        min_length=1,
+        max_length=200,
+        pattern=r"^[A-Za-z0-9_.\-]+$",
+        description="variant name (bags and figures are grouped by it)",
+    )
+    label: str = Field(
+        "",
+        max_length=200,
+        description="readable label for legends (default: from variant, " "arena and budget)",
+    )
     seed: int = Field(0, ge=0, le=2**32 - 1, description="fixes every random draw of the run")
-    repetitions: int = Field(20, ge=1, le=1000, description="P Sec. V: 20 replicates (5 in the ablation); "
-                             "repetition r runs with seed + r")
+    repetitions: int = Field(
+        20,
+        ge=1,
+        le=1000,
+        description="P Sec. V: 20 replicates (5 in the ablation); "
+        "repetition r runs with seed + r",
+    )
     dles: DlesConfig = Field(DlesConfig(), description="the DLES settings (adapt/dles_config.py)")
 
     def to_dict(self) -> dict[str, Any]:
@@ -52,7 +73,7 @@ class DlesExperiment(Section):
         return yaml.safe_dump(self.to_dict(), sort_keys=False)
 
     def repetition(self, r: int) -> "DlesExperiment":
-        """Repetition ``r``: seed + r, a single repetition (so its bag re-runs alone)."""
+        """Return repetition ``r``: seed + r, a single repetition, so its bag re-runs alone."""
         return self.model_copy(update={"seed": self.seed + r, "repetitions": 1})
 
 
@@ -75,20 +96,25 @@ def _format(err: ValidationError, source: str) -> str:
             continue
         if e["type"] == "extra_forbidden":
             msg = "unknown key"
-        elif e["type"] == "literal_error" or ("input" in e and e["type"] != "missing"
-                                              and not isinstance(e.get("input"), dict)):
+        elif e["type"] == "literal_error" or (
+            "input" in e and e["type"] != "missing" and not isinstance(e.get("input"), dict)
+        ):
             msg += f" (got {e['input']!r})"
         lines.append(f"  {field}: {msg}")
     return "\n".join(lines)
 
 
-def dles_experiment_from_dict(data: Any, overrides: list[str] | None = None,
-                              source: str = "dict") -> DlesExperiment:
+def dles_experiment_from_dict(
+    data: Any, overrides: list[str] | None = None, source: str = "dict"
+) -> DlesExperiment:
     """Validate a mapping (plus ``key=value`` overrides, e.g. ``dles.budget=setup3``)."""
     if data is None:
         data = {}
     if not isinstance(data, dict):
-        raise ConfigError(f"invalid configuration ({source}): top level must be a mapping, got {type(data).__name__}")
+        raise ConfigError(
+            f"invalid configuration ({source}): top level must be a mapping, got "
+            f"{type(data).__name__}"
+        )
     data = apply_overrides(data, overrides or [])
     try:
         return DlesExperiment.model_validate(data)
@@ -97,8 +123,12 @@ def dles_experiment_from_dict(data: Any, overrides: list[str] | None = None,
 
 
 def dles_label(exp: DlesExperiment | dict) -> str:
-    """Readable label: the explicit one, else 'Lamarckian (escape amphitheatre)' plus the budget
-    when it is not Table I's."""
+    """
+    Readable label.
+
+    The explicit one, else 'Lamarckian (escape amphitheatre)' plus the budget when it is not Table
+    I's.
+    """
     d = exp.to_dict() if isinstance(exp, DlesExperiment) else dict(exp or {})
     if str(d.get("label") or "").strip():
         return str(d["label"]).strip()
@@ -108,8 +138,10 @@ def dles_label(exp: DlesExperiment | dict) -> str:
     b = dl.get("budget") or {}
     default = DlesConfig().budget.model_dump()
     if isinstance(b, dict) and b and b != default:
-        text += f", budget {b.get('outer_population')}/{b.get('outer_generations')}/" \
-                f"{b.get('inner_population')}/{b.get('inner_generations')}"
+        text += (
+            f", budget {b.get('outer_population')}/{b.get('outer_generations')}/"
+            f"{b.get('inner_population')}/{b.get('inner_generations')}"
+        )
     return text
 
 

@@ -1,4 +1,5 @@
-"""The DLES genome: a body CPPN (4 -> 6) and a controller CPPN (4 -> 1) on one neat-python genome.
+"""
+The DLES genome: a body CPPN (4 -> 6) and a controller CPPN (4 -> 1) on one neat-python genome.
 
 Built on neat-python's plug-in points: ``CppnGenome`` is a ``DefaultGenome`` whose config registers
 the nn2 CPPN activation functions and hands out node ids that never collide with ids already in
@@ -23,8 +24,14 @@ from thymio_adapt.robots.modular.cppn import CPPN_ACTIVATIONS
 
 from .dles_config import DlesNeatConfig
 
-BODY_INPUTS, BODY_OUTPUTS = 4, 6     # P: x, y, z, d -> skeleton, wheel, sensor, joint, caster, orientation
-BRAIN_INPUTS, BRAIN_OUTPUTS = 4, 1   # substrate (x1, y1, x2, y2) -> weight (MNEAT query_weights_only)
+BODY_INPUTS, BODY_OUTPUTS = (
+    4,
+    6,
+)  # P: x, y, z, d -> skeleton, wheel, sensor, joint, caster, orientation
+BRAIN_INPUTS, BRAIN_OUTPUTS = (
+    4,
+    1,
+)  # substrate (x1, y1, x2, y2) -> weight (MNEAT query_weights_only)
 
 
 def _scalar(name):
@@ -123,48 +130,94 @@ class DualCppnGenome:
         self.brain.mutate(config.brain)
 
     def distance(self, other, config):
-        return self.body.distance(other.body, config.body) + self.brain.distance(other.brain, config.brain)
+        return self.body.distance(other.body, config.body) + self.brain.distance(
+            other.brain, config.brain
+        )
 
     def size(self):
         b, c = self.body.size(), self.brain.size()
         return b[0] + c[0], b[1] + c[1]
 
 
-# --- neat.Config from our settings ----------------------------------------------------------------
+# --- neat.Config from our settings
+# ----------------------------------------------------------------
+
 
 def genome_params(n: DlesNeatConfig) -> dict[str, object]:
     r = n.weight_range
     return {
-        "feed_forward": True, "num_hidden": 0, "initial_connection": "full_direct",
-        "compatibility_disjoint_coefficient": 1.0, "compatibility_weight_coefficient": 0.5,
-        "conn_add_prob": n.conn_add_prob, "conn_delete_prob": n.conn_delete_prob,
-        "node_add_prob": n.node_add_prob, "node_delete_prob": n.node_delete_prob,
-        "activation_default": "random", "activation_mutate_rate": n.activation_mutate_rate,
+        "feed_forward": True,
+        "num_hidden": 0,
+        "initial_connection": "full_direct",
+        "compatibility_disjoint_coefficient": 1.0,
+        "compatibility_weight_coefficient": 0.5,
+        "conn_add_prob": n.conn_add_prob,
+        "conn_delete_prob": n.conn_delete_prob,
+        "node_add_prob": n.node_add_prob,
+        "node_delete_prob": n.node_delete_prob,
+        "activation_default": "random",
+        "activation_mutate_rate": n.activation_mutate_rate,
         "activation_options": " ".join(CPPN_ACTIVATIONS),
-        "aggregation_default": "sum", "aggregation_mutate_rate": 0.0, "aggregation_options": "sum",
-        "bias_init_mean": 0.0, "bias_init_stdev": 1.0, "bias_max_value": r, "bias_min_value": -r,
-        "bias_mutate_power": n.weight_mutate_power, "bias_mutate_rate": n.weight_mutate_rate,
+        "aggregation_default": "sum",
+        "aggregation_mutate_rate": 0.0,
+        "aggregation_options": "sum",
+        "bias_init_mean": 0.0,
+        "bias_init_stdev": 1.0,
+        "bias_max_value": r,
+        "bias_min_value": -r,
+        "bias_mutate_power": n.weight_mutate_power,
+        "bias_mutate_rate": n.weight_mutate_rate,
         "bias_replace_rate": 0.0,
-        "response_init_mean": 1.0, "response_init_stdev": 0.0, "response_max_value": 1.0,
-        "response_min_value": 1.0, "response_mutate_power": 0.0, "response_mutate_rate": 0.0,
+        "response_init_mean": 1.0,
+        "response_init_stdev": 0.0,
+        "response_max_value": 1.0,
+        "response_min_value": 1.0,
+        "response_mutate_power": 0.0,
+        "response_mutate_rate": 0.0,
         "response_replace_rate": 0.0,
-        "weight_init_mean": 0.0, "weight_init_stdev": 1.0, "weight_max_value": r, "weight_min_value": -r,
-        "weight_mutate_power": n.weight_mutate_power, "weight_mutate_rate": n.weight_mutate_rate,
+        "weight_init_mean": 0.0,
+        "weight_init_stdev": 1.0,
+        "weight_max_value": r,
+        "weight_min_value": -r,
+        "weight_mutate_power": n.weight_mutate_power,
+        "weight_mutate_rate": n.weight_mutate_rate,
         "weight_replace_rate": 0.0,
-        "enabled_default": True, "enabled_mutate_rate": 0.01,
+        "enabled_default": True,
+        "enabled_mutate_rate": 0.01,
     }
 
 
-def config_text(genome_section: str, pop_size: int, n: DlesNeatConfig, extra: dict | None = None) -> str:
-    lines = ["[NEAT]", "fitness_criterion = max", "fitness_threshold = 1e9", "no_fitness_termination = True",
-             "reset_on_extinction = True", f"pop_size = {pop_size}", "", f"[{genome_section}]"]
+def config_text(
+    genome_section: str, pop_size: int, n: DlesNeatConfig, extra: dict | None = None
+) -> str:
+    lines = [
+        "[NEAT]",
+        "fitness_criterion = max",
+        "fitness_threshold = 1e9",
+        "no_fitness_termination = True",
+        "reset_on_extinction = True",
+        f"pop_size = {pop_size}",
+        "",
+        f"[{genome_section}]",
+    ]
     for k, v in {**genome_params(n), **(extra or {})}.items():
         lines.append(f"{k} = {v}")
-    lines += ["", "[DefaultSpeciesSet]", f"compatibility_threshold = {n.compatibility_threshold}", "",
-              "[DefaultStagnation]", "species_fitness_func = max", f"max_stagnation = {n.max_stagnation}",
-              "species_elitism = 1", "",
-              "[DefaultReproduction]", f"elitism = {n.elitism}", f"survival_threshold = {n.survival_threshold}",
-              "min_species_size = 1", ""]
+    lines += [
+        "",
+        "[DefaultSpeciesSet]",
+        f"compatibility_threshold = {n.compatibility_threshold}",
+        "",
+        "[DefaultStagnation]",
+        "species_fitness_func = max",
+        f"max_stagnation = {n.max_stagnation}",
+        "species_elitism = 1",
+        "",
+        "[DefaultReproduction]",
+        f"elitism = {n.elitism}",
+        f"survival_threshold = {n.survival_threshold}",
+        "min_species_size = 1",
+        "",
+    ]
     return "\n".join(lines)
 
 
@@ -173,8 +226,13 @@ def _config_from_text(genome_type, text: str) -> neat.Config:
     try:
         with os.fdopen(fd, "w") as f:
             f.write(text)
-        return neat.Config(genome_type, neat.DefaultReproduction, neat.DefaultSpeciesSet,
-                           neat.DefaultStagnation, path)
+        return neat.Config(
+            genome_type,
+            neat.DefaultReproduction,
+            neat.DefaultSpeciesSet,
+            neat.DefaultStagnation,
+            path,
+        )
     finally:
         os.unlink(path)
 
@@ -192,12 +250,17 @@ def inner_config(n: DlesNeatConfig, pop_size: int) -> neat.Config:
 
 # --- plain data --------------------------------------------------------------------------------
 
+
 def cppn_to_dict(g) -> dict:
     return {
-        "nodes": [[int(k), float(n.bias), float(n.response), str(n.activation), str(n.aggregation)]
-                  for k, n in sorted(g.nodes.items())],
-        "connections": [[int(k[0]), int(k[1]), float(c.weight), bool(c.enabled), int(c.innovation)]
-                        for k, c in sorted(g.connections.items())],
+        "nodes": [
+            [int(k), float(n.bias), float(n.response), str(n.activation), str(n.aggregation)]
+            for k, n in sorted(g.nodes.items())
+        ],
+        "connections": [
+            [int(k[0]), int(k[1]), float(c.weight), bool(c.enabled), int(c.innovation)]
+            for k, c in sorted(g.connections.items())
+        ],
     }
 
 
@@ -205,7 +268,12 @@ def cppn_from_dict(d: dict, genome_config, key: int) -> CppnGenome:
     g = CppnGenome(key)
     for k, bias, response, act, agg in d["nodes"]:
         ng = genome_config.node_gene_type(int(k))
-        ng.bias, ng.response, ng.activation, ng.aggregation = float(bias), float(response), act, agg
+        ng.bias, ng.response, ng.activation, ng.aggregation = (
+            float(bias),
+            float(response),
+            act,
+            agg,
+        )
         ng.time_constant = 1.0
         g.nodes[int(k)] = ng
     for i, o, w, en, inn in d["connections"]:
@@ -217,7 +285,12 @@ def cppn_from_dict(d: dict, genome_config, key: int) -> CppnGenome:
 
 def dual_to_dict(g: DualCppnGenome) -> dict:
     fit = None if g.fitness is None or not math.isfinite(g.fitness) else float(g.fitness)
-    return {"key": int(g.key), "fitness": fit, "body": cppn_to_dict(g.body), "brain": cppn_to_dict(g.brain)}
+    return {
+        "key": int(g.key),
+        "fitness": fit,
+        "body": cppn_to_dict(g.body),
+        "brain": cppn_to_dict(g.brain),
+    }
 
 
 def dual_from_dict(d: dict, config: DualCppnGenomeConfig) -> DualCppnGenome:

@@ -1,4 +1,5 @@
-"""One DLES job: everything that happens to one individual in one outer generation.
+"""
+One DLES job: everything that happens to one individual in one outer generation.
 
 Evolution only: one evaluation of the genome. Learning variants: the inner loop (paper Alg. 1,
 lines 6-10) -- a NEAT population of ``inner_population`` controller CPPNs, the inherited one plus
@@ -32,7 +33,9 @@ _TAG_OUTER = 2
 
 def stream_seed(seed: int, *key: int) -> int:
     """32-bit seed of the random stream keyed by ``key`` (SeedSequence spawn key)."""
-    return int(np.random.SeedSequence(seed, spawn_key=tuple(int(k) for k in key)).generate_state(1)[0])
+    return int(
+        np.random.SeedSequence(seed, spawn_key=tuple(int(k) for k in key)).generate_state(1)[0]
+    )
 
 
 def resolve(path: str):
@@ -45,14 +48,21 @@ def job_id_base(generation: int, individual: int) -> int:
 
 
 def run_job(job: dict) -> dict:
-    """Input: cfg (DlesConfig dict), seed, generation, individual, genome (dual dict), evaluator.
+    """
+    Input: cfg (DlesConfig dict), seed, generation, individual, genome (dual dict), evaluator.
+
     Output: descriptor, reason, records [(inner_generation | None, fitness)], fitness (assigned),
-    inherited_fitness, learned (best learned brain dict or None), learned_fitness."""
+    inherited_fitness, learned (best learned brain dict or None), learned_fitness.
+    """
     cfg = DlesConfig.model_validate(job["cfg"])
     ev = resolve(job.get("evaluator") or DEFAULT_EVALUATOR)(cfg, job["genome"]["body"])
     try:
         brain = job["genome"]["brain"]
-        out = {"descriptor": tuple(int(c) for c in ev.descriptor), "reason": ev.reason, "records": []}
+        out = {
+            "descriptor": tuple(int(c) for c in ev.descriptor),
+            "reason": ev.reason,
+            "records": [],
+        }
         if not cfg.learning:
             f = float(ev.evaluate(brain))
             out.update(fitness=f, inherited_fitness=f, learned=None, learned_fitness=None)
@@ -64,7 +74,12 @@ def run_job(job: dict) -> dict:
         else:
             final_brain = brain
         out["records"].append((None, float(ev.evaluate(final_brain))))  # Alg. 1 line 20
-        out.update(fitness=best_f, inherited_fitness=inherited_f, learned=best_dict, learned_fitness=best_f)
+        out.update(
+            fitness=best_f,
+            inherited_fitness=inherited_f,
+            learned=best_dict,
+            learned_fitness=best_f,
+        )
         return out
     finally:
         ev.close()
@@ -82,7 +97,8 @@ def _inner_loop(cfg: DlesConfig, job: dict, ev, brain: dict, records: list):
     reproduction = config.reproduction_type(config.reproduction_config, ReporterSet(), stagnation)
     tracker = InnovationTracker(start_number=base)
     inherited = cppn_from_dict(brain, gconf, key=0)
-    # fresh genomes' initial links get the inherited genome's innovation numbers (aligned crossover)
+    # fresh genomes' initial links get the inherited genome's innovation numbers (aligned
+    # crossover)
     for (i, o), cg in inherited.connections.items():
         tracker.generation_innovations[(i, o, "initial_connection")] = cg.innovation
     reproduction.innovation_tracker = tracker

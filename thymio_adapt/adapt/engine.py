@@ -1,4 +1,5 @@
-"""The adaptation engine of one robot, assembled from parts and driven by events (seed 000, III-F).
+"""
+The adaptation engine of one robot, assembled from parts and driven by events (seed 000, III-F).
 
 Parts (:class:`EngineParts`): the genome operators, the memome space, a learner, a social policy
 and an inheritance rule. :func:`make_engine` assembles them from a configuration through the
@@ -30,8 +31,11 @@ from .social import MemomePolicy
 
 @dataclass(frozen=True)
 class Candidate:
-    """A memome to evaluate next, with the genome it runs under and why it is evaluated;
-    ``source``: for a social step, the received memome it was recombined from."""
+    """
+    A memome to evaluate next, with the genome it runs under and why it is evaluated.
+
+    ``source``: for a social step, the received memome it was recombined from.
+    """
 
     weights: np.ndarray
     genome: np.ndarray
@@ -41,11 +45,13 @@ class Candidate:
 
 @dataclass
 class Outcome:
-    """What one finished evaluation produced: its record and the broadcasts to send.
+    """
+    What one finished evaluation produced: its record and the broadcasts to send.
 
     ``record`` is None for the first evaluation of an individual when it is outside the lifetime
     (``evolution.initial_evaluation: uncounted``, as in the original code, whose output file has
-    no line for it either: original_code_ICES.py:600, 673)."""
+    no line for it either: original_code_ICES.py:600, 673).
+    """
 
     record: FitnessRecord | None
     genome: GenomeBroadcast | None = None
@@ -62,8 +68,8 @@ class EngineState:
 
     genome: np.ndarray
     weights: np.ndarray
-    inherited: np.ndarray          # the memome the individual was born with
-    fitness: float | None = None   # None until the memome has been evaluated once
+    inherited: np.ndarray  # the memome the individual was born with
+    fitness: float | None = None  # None until the memome has been evaluated once
     generation: int = 0
     age: int = 0
 
@@ -72,19 +78,19 @@ class EngineState:
 class EngineParts:
     """What an engine is assembled from."""
 
-    genome: object         # genome operators: initial(rng), hear(genome, f), child(own, rng), store
-    space: object          # memome space: random(rng), used(genome), recombine(...), n_weights
-    learner: object        # adapt.learners.Learner
-    social: MemomePolicy   # what to send, keep and use
-    inheritance: object    # adapt.inheritance rule
-    evolution: object      # the evolution section (enabled, lifetime)
-    learning: object       # the learner section (reevaluation_rate, reevaluation_weight)
+    genome: object  # genome operators: initial(rng), hear(genome, f), child(own, rng), store
+    space: object  # memome space: random(rng), used(genome), recombine(...), n_weights
+    learner: object  # adapt.learners.Learner
+    social: MemomePolicy  # what to send, keep and use
+    inheritance: object  # adapt.inheritance rule
+    evolution: object  # the evolution section (enabled, lifetime)
+    learning: object  # the learner section (reevaluation_rate, reevaluation_weight)
     max_fitness: float
-    budget: int            # evaluations
+    budget: int  # evaluations
 
 
 def make_parts(cfg: ExperimentConfig) -> EngineParts:
-    """The parts ``cfg`` names, from the registries."""
+    """Return the parts ``cfg`` names, from the registries."""
     robot = cfg.robot_model()
     _, controller_extras = entry("controller", cfg.controller)
     space = controller_extras["memome_space"](cfg, robot)
@@ -139,21 +145,31 @@ class AdaptationEngine:
 
     @property
     def evaluating_uncounted(self) -> bool:
-        """Is the pending evaluation (chosen now if need be) an individual's first one outside its
-        lifetime (no record, no broadcast, no inbox read after it: original_code_ICES.py:597-606)?"""
+        """
+        Tell whether the pending evaluation is outside the individual's lifetime.
+
+        Is the pending evaluation (chosen now if need be) an individual's first one outside its
+        lifetime (no record, no broadcast, no inbox read after it: original_code_ICES.py:597-606)?
+        """
         return self.next_candidate().kind is StepKind.INITIAL and not self._initial_counted
 
     def next_candidate(self) -> Candidate:
-        """The memome to evaluate next (the same object until that evaluation is finished)."""
+        """
+        Return the memome to evaluate next.
+
+        The same object until that evaluation is finished.
+        """
         if self._pending is None:
             self._pending = self._choose()
         return self._pending
 
     # -- events ----------------------------------------------------------------------------
     def finish_evaluation(self, fitness: float, stamp: float = 0.0, rejected: int = 0) -> Outcome:
-        """Score the pending candidate, update the state, age the individual, maybe reproduce.
+        """
+        Score the pending candidate, update the state, age the individual, maybe reproduce.
 
-        ``rejected`` is the robot's running count of rejected broadcasts, for the record."""
+        ``rejected`` is the robot's running count of rejected broadcasts, for the record.
+        """
         if self.done:
             raise RuntimeError(f"{self.name}: evaluation budget of {self.parts.budget} is used up")
         if not np.isfinite(fitness):
@@ -171,8 +187,11 @@ class AdaptationEngine:
             accepted = fitness > st.fitness
             if accepted:
                 st.weights, st.fitness = cand.weights, fitness
-            # σ after a social step too: original_code_ICES.py:636-645 (learning.sigma_after_social)
-            if cand.kind is StepKind.INDIVIDUAL or getattr(self.parts.learning, "sigma_after_social", False):
+            # σ after a social step too: original_code_ICES.py:636-645
+            # (learning.sigma_after_social)
+            if cand.kind is StepKind.INDIVIDUAL or getattr(
+                self.parts.learning, "sigma_after_social", False
+            ):
                 self.learner.tell(accepted)
         self._pending = None
         if uncounted:
@@ -180,11 +199,19 @@ class AdaptationEngine:
         st.age += 1
         src = cand.source
         record = FitnessRecord(
-            robot=self.name, evaluation=self.evaluations, generation=st.generation, age=st.age,
-            active_sensors=tuple(bool(b) for b in cand.genome), step_kind=cand.kind,
-            fitness=float(fitness), current_fitness=float(st.fitness), accepted=accepted,
-            sigma=float(self.learner.sigma), max_fitness=self.parts.max_fitness,
-            rejected_messages=int(rejected), stamp=stamp,
+            robot=self.name,
+            evaluation=self.evaluations,
+            generation=st.generation,
+            age=st.age,
+            active_sensors=tuple(bool(b) for b in cand.genome),
+            step_kind=cand.kind,
+            fitness=float(fitness),
+            current_fitness=float(st.fitness),
+            accepted=accepted,
+            sigma=float(self.learner.sigma),
+            max_fitness=self.parts.max_fitness,
+            rejected_messages=int(rejected),
+            stamp=stamp,
             source_robot=src.sender if src is not None else "",
             source_evaluation=int(src.evaluation) if src is not None else -1,
         )
@@ -213,24 +240,38 @@ class AdaptationEngine:
         if parts.social.wants_step(self.rng):
             weights, source = parts.social.candidate(st.weights, st.genome)
             return Candidate(weights, st.genome, StepKind.SOCIAL, source)
-        return Candidate(self.learner.mutate(st.weights, st.genome, self.rng), st.genome, StepKind.INDIVIDUAL)
+        return Candidate(
+            self.learner.mutate(st.weights, st.genome, self.rng), st.genome, StepKind.INDIVIDUAL
+        )
 
     def _broadcasts(self, stamp: float) -> tuple[GenomeBroadcast | None, MemomeBroadcast | None]:
         st, parts = self.state, self.parts
         sensors = tuple(bool(b) for b in st.genome)
         genome_msg = memome_msg = None
         if parts.evolution.enabled:
-            genome_msg = GenomeBroadcast(self.name, st.generation, self.evaluations - 1, sensors,
-                                         float(st.fitness), stamp)
+            genome_msg = GenomeBroadcast(
+                self.name, st.generation, self.evaluations - 1, sensors, float(st.fitness), stamp
+            )
         if parts.social.should_send(st.fitness):
-            memome_msg = MemomeBroadcast(self.name, st.generation, self.evaluations - 1, sensors,
-                                         tuple(float(w) for w in st.weights), float(st.fitness), stamp)
+            memome_msg = MemomeBroadcast(
+                self.name,
+                st.generation,
+                self.evaluations - 1,
+                sensors,
+                tuple(float(w) for w in st.weights),
+                float(st.fitness),
+                stamp,
+            )
         return genome_msg, memome_msg
 
     def _new_individual(self, stamp: float) -> None:
-        """The genome operators' child (the genome store is emptied); the memome store emptied too
-        (``evolution.clear_memome_store``, original_code_ICES.py:579-580); the memome the
-        inheritance rule gives it; σ reset to its initial value (original_code_ICES.py:597)."""
+        """
+        Start the new individual: the genome operators' child (the genome store is emptied).
+
+        The memome store emptied too (``evolution.clear_memome_store``,
+        original_code_ICES.py:579-580); the memome the inheritance rule gives it; σ reset to its
+        initial value (original_code_ICES.py:597).
+        """
         st, parts = self.state, self.parts
         child = parts.genome.child(st.genome, self.rng)
         if parts.evolution.clear_memome_store:
@@ -238,4 +279,6 @@ class AdaptationEngine:
         self.cleared_at = stamp
         self.learner.reset()
         weights = parts.inheritance.memome(st, parts.space, self.rng)
-        self.state = EngineState(genome=child, weights=weights, inherited=weights, generation=st.generation + 1)
+        self.state = EngineState(
+            genome=child, weights=weights, inherited=weights, generation=st.generation + 1
+        )

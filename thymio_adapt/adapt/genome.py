@@ -1,4 +1,5 @@
-"""Inheritable features: the active-sensor mask genome and its evolutionary operators (seed 000).
+"""
+Inheritable features: the active-sensor mask genome and its evolutionary operators (seed 000).
 
 :class:`SensorMaskGenome` is the genome plug-in the engine is assembled with (``evolution.genome:
 sensor_mask``): one bit per sensor of the robot model. :data:`GENOMES` maps config names to
@@ -21,7 +22,9 @@ def all_active(n: int = N_SENSORS) -> np.ndarray:
     return np.ones(n, dtype=bool)
 
 
-def random_genome(rng: np.random.Generator, inactive_chance: float, n: int = N_SENSORS) -> np.ndarray:
+def random_genome(
+    rng: np.random.Generator, inactive_chance: float, n: int = N_SENSORS
+) -> np.ndarray:
     """Each sensor is inactive with probability ``inactive_chance``."""
     return rng.random(n) >= inactive_chance
 
@@ -38,7 +41,8 @@ def bit_flip(genome: np.ndarray, rate: float, rng: np.random.Generator) -> np.nd
 
 
 class GenomeStore:
-    """Up to ``capacity`` unique genomes with the last fitness heard for each.
+    """
+    Up to ``capacity`` unique genomes with the last fitness heard for each.
 
     A genome already present gets its fitness replaced by the newest one (seed 000, III-F). A full
     store (``full="ignore_new"``, the original code's rule, original_code_ICES.py:691, and the
@@ -48,7 +52,9 @@ class GenomeStore:
 
     def __init__(self, capacity: int, full: str = "evict_oldest"):
         if full not in FULL_STORE_POLICIES:
-            raise ValueError(f"full-store policy must be one of {FULL_STORE_POLICIES}, got {full!r}")
+            raise ValueError(
+                f"full-store policy must be one of {FULL_STORE_POLICIES}, got {full!r}"
+            )
         self.capacity = capacity
         self.full = full
         self._entries: OrderedDict[tuple[bool, ...], float] = OrderedDict()
@@ -75,10 +81,13 @@ class GenomeStore:
         return len(self._entries)
 
     def tournament(self, size: int, rng: np.random.Generator, replace: bool = False) -> np.ndarray:
-        """The fittest of ``size`` entries drawn at random and return its genome.
+        """
+        Pick the fittest of ``size`` entries drawn at random and return its genome.
 
-        ``replace``: draws with replacement, ties to the first drawn (original_code_ICES.py:556-560);
-        otherwise ``size`` distinct entries (all if fewer), ties to the one stored first."""
+        ``replace``: draws with replacement, ties to the first drawn
+        (original_code_ICES.py:556-560); otherwise ``size`` distinct entries (all if fewer), ties
+        to the one stored first.
+        """
         if not self._entries:
             raise ValueError("tournament on an empty genome store")
         entries = self.items()
@@ -94,7 +103,8 @@ class GenomeStore:
 
 
 class SensorMaskGenome:
-    """Genome operators of seed 000 for a robot with ``n_sensors`` sensors.
+    """
+    Genome operators of seed 000 for a robot with ``n_sensors`` sensors.
 
     Without evolution every sensor is active and nothing is stored; with it, the first genome is
     random, received genomes go to a :class:`GenomeStore`, and a child is a tournament winner
@@ -118,7 +128,7 @@ class SensorMaskGenome:
             self.store.add(genome, fitness)
 
     def child(self, own: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """The next individual's genome (the store is emptied)."""
+        """Return the next individual's genome (the store is emptied)."""
         cfg = self.cfg
         if len(self.store):
             winner = self.store.tournament(cfg.tournament_size, rng, cfg.tournament_replacement)

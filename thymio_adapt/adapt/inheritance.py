@@ -1,4 +1,5 @@
-"""What a new individual's memome starts from when evolution replaces the old one.
+"""
+What a new individual's memome starts from when evolution replaces the old one.
 
 - ``none`` (seed 000): a fresh random memome -- learned weights die with the individual;
 - ``baldwinian``: the memome the parent was born with -- learning shaped which genome was

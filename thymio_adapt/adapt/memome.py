@@ -1,5 +1,8 @@
-"""Learnable features: the perceptron's weight vector (its memome space), the LIFO memome store
-and social-learning recombination (seed 000).
+"""
+Learnable features.
+
+The perceptron's weight vector (its memome space), the LIFO memome store and social-learning
+recombination (seed 000).
 
 A memome space says how many weights a controller has, their range, and which of them a genome
 uses; learners and the social policy work through it, so another controller brings its own.
@@ -15,20 +18,28 @@ import numpy as np
 from ..records import N_WEIGHTS, MemomeBroadcast
 
 
-def random_memome(rng: np.random.Generator, weight_range: float, n_weights: int = N_WEIGHTS) -> np.ndarray:
+def random_memome(
+    rng: np.random.Generator, weight_range: float, n_weights: int = N_WEIGHTS
+) -> np.ndarray:
     """Uniform weights in [-weight_range, weight_range]."""
     return rng.uniform(-weight_range, weight_range, n_weights)
 
 
 def used_weights(genome: np.ndarray) -> np.ndarray:
-    """(2·(n+1),) mask of the weights a perceptron with this genome uses: active sensors and biases."""
+    """
+    (2·(n+1),) mask of the weights a perceptron with this genome uses.
+
+    Active sensors and biases.
+    """
     g = np.asarray(genome, dtype=bool)
     return np.concatenate([g, [True], g, [True]])
 
 
-def recombine(own: np.ndarray, own_genome: np.ndarray, received: np.ndarray,
-              sender_genome: np.ndarray) -> np.ndarray:
-    """Social-learning recombination (seed 000, sec. III-F).
+def recombine(
+    own: np.ndarray, own_genome: np.ndarray, received: np.ndarray, sender_genome: np.ndarray
+) -> np.ndarray:
+    """
+    Social-learning recombination (seed 000, sec. III-F).
 
     Start from a copy of the own weights and override those that are applicable to the own
     genome. A weight is applicable when the sender learned it too: its sensor is active in both
@@ -40,8 +51,11 @@ def recombine(own: np.ndarray, own_genome: np.ndarray, received: np.ndarray,
 
 
 class PerceptronMemomeSpace:
-    """Weights of the two-motor perceptron over ``n_sensors`` inputs: sensor weights + bias per
-    motor, left motor first, each in [-weight_range, weight_range]."""
+    """
+    Weights of the two-motor perceptron over ``n_sensors`` inputs.
+
+    Sensor weights + bias per motor, left motor first, each in [-weight_range, weight_range].
+    """
 
     def __init__(self, n_sensors: int, weight_range: float):
         self.n_sensors = n_sensors
@@ -59,7 +73,8 @@ class PerceptronMemomeSpace:
 
 
 class MemomeStore:
-    """Last-in-first-out store of received memomes (seed 000, III-F).
+    """
+    Last-in-first-out store of received memomes (seed 000, III-F).
 
     A full store ignores new arrivals (``full="ignore_new"``, original_code_ICES.py:703-706, the
     config default) or

@@ -1,7 +1,10 @@
-"""Analysis of recorded runs: ``analyze(dirs, out_dir)`` reads every bag, groups runs by variant
-(``config.name``, one bag = one repetition), draws the figures and writes ``summary.json``
-(a function of the bags alone: its ``provenance`` is the one each bag recorded at run time) and
-``analysis_provenance.json`` (the software, command, host and date of the analysis).
+"""
+Analysis of recorded runs.
+
+``analyze(dirs, out_dir)`` reads every bag, groups runs by variant (``config.name``, one bag = one
+repetition), draws the figures and writes ``summary.json`` (a function of the bags alone: its
+``provenance`` is the one each bag recorded at run time) and ``analysis_provenance.json`` (the
+software, command, host and date of the analysis).
 
 Modules: :mod:`.load` (find/read/group bags), :mod:`.metrics` (per-run measures),
 :mod:`.stats` (t confidence intervals, Welch's test, linear fit), :mod:`.summary` (per-variant
@@ -21,18 +24,23 @@ from .sources import plot_sources, variant_sources
 from .stats import mean_ci
 from .summary import build_summary, write_summary
 
-
 #: the file beside summary.json naming the process that made it (version, command, host, date);
 #: kept out of summary.json so that the summary of the same bags is byte-identical (issue 12)
 ANALYSIS_PROVENANCE = "analysis_provenance.json"
 
 
 def _provenance(loaded) -> dict[str, Any]:
-    """Who made the results: each bag's provenance, recorded when the run was made (so the
-    same bags give the same summary.json whenever and wherever they are analysed)."""
+    """
+    Who made the results.
+
+    Each bag's provenance, recorded when the run was made (so the same bags give the same
+    summary.json whenever and wherever they are analysed).
+    """
     from ..bags.bagio import bag_provenance
 
-    runs = {str(run.path): bag_provenance(run.path) for rs in loaded.variants.values() for run in rs}
+    runs = {
+        str(run.path): bag_provenance(run.path) for rs in loaded.variants.values() for run in rs
+    }
     return {"runs": runs}
 
 
@@ -48,8 +56,11 @@ def write_analysis_provenance(out_dir: str | Path) -> Path:
 
 
 def analyze(dirs: Iterable[str | Path] | str | Path, out_dir: str | Path) -> dict[str, Any]:
-    """Analyse all bags under ``dirs``; writes the figures and ``summary.json`` into ``out_dir``
-    (created if needed) and returns the summary dict (its ``figures`` key lists the PNGs).
+    """
+    Analyse all bags under ``dirs``.
+
+    Writes the figures and ``summary.json`` into ``out_dir`` (created if needed) and returns the
+    summary dict (its ``figures`` key lists the PNGs).
 
     Unreadable bags and bags without usable fitness records are skipped (listed under
     ``skipped``); raises :class:`AnalysisError` when nothing is left.
@@ -60,7 +71,7 @@ def analyze(dirs: Iterable[str | Path] | str | Path, out_dir: str | Path) -> dic
     skipped = list(loaded.skipped)
     per_variant: dict[str, list[RunMetrics]] = {}
     lifetimes: dict[str, int | None] = {}
-    records: dict[str, list] = {}   # per variant, the fitness records of each run (for .sources)
+    records: dict[str, list] = {}  # per variant, the fitness records of each run (for .sources)
     configs: dict[str, object] = {}
     for name, runs in loaded.variants.items():
         for run in runs:
@@ -73,11 +84,13 @@ def analyze(dirs: Iterable[str | Path] | str | Path, out_dir: str | Path) -> dic
             per_variant.setdefault(name, []).append(metrics)
             records.setdefault(name, []).append(run.fitness)
             lifetimes.setdefault(name, lifetime(run.config))
-            configs.setdefault(name, run.config)   # for the readable labels
+            configs.setdefault(name, run.config)  # for the readable labels
     if not per_variant:
-        raise AnalysisError("no bag holds usable fitness records: " + "; ".join(s["error"] for s in skipped))
+        raise AnalysisError(
+            "no bag holds usable fitness records: " + "; ".join(s["error"] for s in skipped)
+        )
     summary = build_summary(per_variant, lifetimes, skipped, configs=configs)
-    for name, runs_records in records.items():   # who learned from whom (issue 7)
+    for name, runs_records in records.items():  # who learned from whom (issue 7)
         src = variant_sources(runs_records)
         summary["variants"][name]["sources"] = src
         summary["variants"][name]["max_source_share"] = src["max_source_share"]

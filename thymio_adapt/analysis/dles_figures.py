@@ -1,5 +1,7 @@
-"""Figures of seed 002 (DLES) from the summary of :mod:`.dles_analysis`, in the style of
-:mod:`.figures` (7 in wide, PNG at 300 dpi + SVG, deterministic files):
+"""
+Figures of seed 002 (DLES) from the summary of :mod:`.dles_analysis`.
+
+In the style of :mod:`.figures` (7 in wide, PNG at 300 dpi + SVG, deterministic files):
 
 - ``fig7_<arena>``: best fitness per generation in the outer loop, in the inner (learning) loop
   (the run's best learner per learning generation), and diversity D per generation; mean ± sd over
@@ -26,11 +28,18 @@ from .figures import _arr, _band, _line_with_band, _new, save_figure, styled
 import matplotlib.pyplot as plt  # noqa: E402  (figures sets the Agg backend)
 
 VARIANT_ORDER = ("evolution_only", "baldwinian", "lamarckian")
-VARIANT_COLORS = {"evolution_only": "tab:blue", "baldwinian": "tab:orange", "lamarckian": "tab:green"}
+VARIANT_COLORS = {
+    "evolution_only": "tab:blue",
+    "baldwinian": "tab:orange",
+    "lamarckian": "tab:green",
+}
 COMPONENTS = ("wheels", "sensors", "joints", "casters")
-PARAMETER_TITLES = {"outer_population": "outer evolution population size", "outer_generations":
-                    "outer evolution generations", "inner_population": "inner learning population size",
-                    "inner_generations": "inner learning generations"}
+PARAMETER_TITLES = {
+    "outer_population": "outer evolution population size",
+    "outer_generations": "outer evolution generations",
+    "inner_population": "inner learning population size",
+    "inner_generations": "inner learning generations",
+}
 
 
 def _arena_title(arena: str) -> str:
@@ -83,18 +92,51 @@ def plot_fig7(summary: dict[str, Any], arena: str, path: Path) -> list[Path] | N
         c = VARIANT_COLORS.get(v["variant"], "0.3")
         x = np.array(v["generations"]) + 1
         y, lo, hi = _sd_band(v, "best_fitness")
-        _line_with_band(axes[0], x, y, np.clip(lo, 0, 1), np.clip(hi, 0, 1), c, _legend(v, n), "o-", ms=2.5, lw=1.2)
+        _line_with_band(
+            axes[0],
+            x,
+            y,
+            np.clip(lo, 0, 1),
+            np.clip(hi, 0, 1),
+            c,
+            _legend(v, n),
+            "o-",
+            ms=2.5,
+            lw=1.2,
+        )
         if v["inner_generations"]:
             xi = np.array(v["inner_generations"]) + 1
             yi, li, hi_ = _sd_band(v, "inner_best_max")
-            _line_with_band(axes[1], xi, yi, np.clip(li, 0, 1), np.clip(hi_, 0, 1), c, _legend(v, n), "o-",
-                            ms=2.5, lw=1.2)
+            _line_with_band(
+                axes[1],
+                xi,
+                yi,
+                np.clip(li, 0, 1),
+                np.clip(hi_, 0, 1),
+                c,
+                _legend(v, n),
+                "o-",
+                ms=2.5,
+                lw=1.2,
+            )
         yd, ld, hd = _sd_band(v, "diversity")
-        _line_with_band(axes[2], x, yd * 1e3, np.clip(ld, 0, None) * 1e3, hd * 1e3, c, _legend(v, n), "o-",
-                        ms=2.5, lw=1.2)
+        _line_with_band(
+            axes[2],
+            x,
+            yd * 1e3,
+            np.clip(ld, 0, None) * 1e3,
+            hd * 1e3,
+            c,
+            _legend(v, n),
+            "o-",
+            ms=2.5,
+            lw=1.2,
+        )
     _finish(axes[0], "outer generation", "best fitness", "evolution (outer loop)")
     _finish(axes[1], "learning generation", "best fitness", "learning (inner loop), best learner")
-    _finish(axes[2], "outer generation", "diversity D (×10⁻³)", "morphological diversity", ylim=None)
+    _finish(
+        axes[2], "outer generation", "diversity D (×10⁻³)", "morphological diversity", ylim=None
+    )
     axes[2].set_ylim(bottom=0)
     fig.suptitle(f"{_arena_title(arena)}: mean ± sd over repetitions")
     _figure_legend(fig, axes[0])
@@ -115,10 +157,17 @@ def plot_fig8(summary: dict[str, Any], arena: str, path: Path) -> list[Path] | N
         y = _arr(row["difference_mean"])
         lo, hi = _band(row["difference_ci90"])
         c = VARIANT_COLORS.get(variants[other]["variant"], "0.3")
-        _line_with_band(ax, x, y, lo, hi, c, f"Lamarckian − {_legend(variants[other], other)}", "o-", ms=3)
+        _line_with_band(
+            ax, x, y, lo, hi, c, f"Lamarckian − {_legend(variants[other], other)}", "o-", ms=3
+        )
     ax.axhline(0.0, color="0.4", lw=0.8)
-    _finish(ax, "outer generation", "difference of best fitness", ylim=None,
-            title=f"{_arena_title(arena)}: improvement of Lamarckian (band: 90 % Welch interval)")
+    _finish(
+        ax,
+        "outer generation",
+        "difference of best fitness",
+        ylim=None,
+        title=f"{_arena_title(arena)}: improvement of Lamarckian (band: 90 % Welch interval)",
+    )
     ax.legend(loc="upper left", fontsize="small")
     return save_figure(fig, path)
 
@@ -149,8 +198,10 @@ def plot_components(summary: dict[str, Any], arena: str, path: Path) -> list[Pat
         row[0].set_ylabel(f"{v.get('short_label') or n}\n{total} working", fontsize=6.5)
     for ax, name in zip(axes[0], COMPONENTS):
         ax.set_title(name)
-    fig.suptitle(f"{_arena_title(arena)}: components of individuals with fitness > "
-                 f"{summary['working_threshold']} (fraction of them)")
+    fig.suptitle(
+        f"{_arena_title(arena)}: components of individuals with fitness > "
+        f"{summary['working_threshold']} (fraction of them)"
+    )
     return save_figure(fig, path)
 
 
@@ -164,20 +215,43 @@ def plot_ablation(summary: dict[str, Any], key: str, path: Path) -> list[Path] |
         v = variants[n]
         setup = row["setup_baseline"] if n == row["baseline"] else row["setup_changed"]
         b = v["budget"]
-        label = f"{setup or n}: {b['outer_population']}/{b['outer_generations']}/{b['inner_population']}/" \
-                f"{b['inner_generations']} (n={v['n']})"
+        label = (
+            f"{setup or n}: "
+            f"{b['outer_population']}/{b['outer_generations']}/{b['inner_population']}/"
+            f"{b['inner_generations']} (n={v['n']})"
+        )
         y, lo, hi = _sd_band(v, "best_fitness")
-        _line_with_band(axes[0], np.array(v["generations"]) + 1, y, np.clip(lo, 0, 1), np.clip(hi, 0, 1), c,
-                        label, "o-", ms=2.5)
+        _line_with_band(
+            axes[0],
+            np.array(v["generations"]) + 1,
+            y,
+            np.clip(lo, 0, 1),
+            np.clip(hi, 0, 1),
+            c,
+            label,
+            "o-",
+            ms=2.5,
+        )
         if v["inner_generations"]:
             yi, li, hi_ = _sd_band(v, "inner_best_max")
-            _line_with_band(axes[1], np.array(v["inner_generations"]) + 1, yi, np.clip(li, 0, 1),
-                            np.clip(hi_, 0, 1), c, label, "o-", ms=2.5)
+            _line_with_band(
+                axes[1],
+                np.array(v["inner_generations"]) + 1,
+                yi,
+                np.clip(li, 0, 1),
+                np.clip(hi_, 0, 1),
+                c,
+                label,
+                "o-",
+                ms=2.5,
+            )
     _finish(axes[0], "outer generation", "best fitness", "evolution (outer loop)")
     _finish(axes[1], "learning generation", "best fitness", "learning (inner loop), best learner")
-    fig.suptitle(f"DLES, effect of the {PARAMETER_TITLES.get(row['parameter'], row['parameter'])} "
-                 f"({_arena_title(row['arena'])}, mean ± sd)\nsetup: population/generations/learning "
-                 "population/learning generations")
+    fig.suptitle(
+        f"DLES, effect of the {PARAMETER_TITLES.get(row['parameter'], row['parameter'])} "
+        f"({_arena_title(row['arena'])}, mean ± sd)\nsetup: population/generations/learning "
+        "population/learning generations"
+    )
     _figure_legend(fig, axes[0], ncol=2)
     return save_figure(fig, path, tight=False)
 
@@ -188,8 +262,11 @@ def draw_dles(summary: dict[str, Any], out_dir: str | Path) -> list[str]:
     written: list[str] = []
     jobs = []
     for arena in sorted(summary["arenas"]):
-        jobs += [(plot_fig7, arena, f"fig7_{arena}"), (plot_fig8, arena, f"fig8_{arena}"),
-                 (plot_components, arena, f"components_{arena}")]
+        jobs += [
+            (plot_fig7, arena, f"fig7_{arena}"),
+            (plot_fig8, arena, f"fig8_{arena}"),
+            (plot_components, arena, f"components_{arena}"),
+        ]
     for key in sorted(summary["ablation"]):
         jobs.append((plot_ablation, key, f"ablation_{key}"))
     for func, arg, stem in jobs:

@@ -1,4 +1,5 @@
-"""Seed-002 (DLES) bags as typed runs: the records of ``adapt.dles`` and the validated experiment.
+"""
+Seed-002 (DLES) bags as typed runs: the records of ``adapt.dles`` and the validated experiment.
 
 :func:`read_dles_run` turns what :func:`thymio_adapt.bags.dles_bag.read_dles_bag` reads (plain
 field mappings and the config YAML) into :class:`~thymio_adapt.adapt.dles.DlesEvaluation` /
@@ -37,13 +38,23 @@ class DlesRun:
     @property
     def name(self) -> str:
         c = self.config
-        return c.name if isinstance(c, DlesExperiment) else str((c or {}).get("name", self.path.name))
+        return (
+            c.name if isinstance(c, DlesExperiment) else str((c or {}).get("name", self.path.name))
+        )
 
     @property
     def dles(self) -> dict[str, Any]:
-        """The run's DLES settings as a plain mapping (also for a config that failed to validate)."""
+        """
+        Return the run's DLES settings as a plain mapping.
+
+        Also for a config that failed to validate.
+        """
         c = self.config
-        return c.dles.model_dump(mode="json") if isinstance(c, DlesExperiment) else dict((c or {}).get("dles") or {})
+        return (
+            c.dles.model_dump(mode="json")
+            if isinstance(c, DlesExperiment)
+            else dict((c or {}).get("dles") or {})
+        )
 
     @property
     def generations(self) -> int:
@@ -54,7 +65,9 @@ def parse_config(path: Path, text: str) -> tuple[DlesExperiment | dict[str, Any]
     try:
         data = yaml.safe_load(text) or {}
     except yaml.YAMLError as exc:
-        raise BagReadError(f"{path}: the {CONFIG_TOPIC} message is not valid YAML: {exc}") from None
+        raise BagReadError(
+            f"{path}: the {CONFIG_TOPIC} message is not valid YAML: {exc}"
+        ) from None
     if not isinstance(data, dict):
         raise BagReadError(f"{path}: the {CONFIG_TOPIC} message is not a YAML mapping")
     try:
@@ -64,11 +77,21 @@ def parse_config(path: Path, text: str) -> tuple[DlesExperiment | dict[str, Any]
 
 
 def read_dles_run(path: str | Path) -> DlesRun:
-    """Read one DLES bag (errors: :class:`~thymio_adapt.bags.bagio.BagReadError`, naming the path)."""
+    """
+    Read one DLES bag.
+
+    Errors: :class:`~thymio_adapt.bags.bagio.BagReadError`, naming the path.
+    """
     content = read_dles_bag(path)
     config, error = parse_config(content.path, content.config_yaml)
-    return DlesRun(content.path, config, content.config_yaml, [DlesEvaluation(**e) for e in content.evaluations],
-                   [DlesGenerationBest(**b) for b in content.bests], error)
+    return DlesRun(
+        content.path,
+        config,
+        content.config_yaml,
+        [DlesEvaluation(**e) for e in content.evaluations],
+        [DlesGenerationBest(**b) for b in content.bests],
+        error,
+    )
 
 
 __all__ = ["DlesRun", "parse_config", "read_dles_run"]

@@ -1,5 +1,8 @@
-"""Figures drawn from the per-variant summary data (see summary.py), each written as a 300 dpi PNG
-and an SVG at paper width (7 in), legends with the variants' readable labels (``label``).
+"""
+Figures drawn from the per-variant summary data (see summary.py).
+
+Each written as a 300 dpi PNG and an SVG at paper width (7 in), legends with the variants' readable
+labels (``label``).
 
 x axes: evaluations are shown 1-based ("evaluations done": index k is drawn at k + 1), and so are
 generations (generation 0 is drawn at 1). Bands are 90 % t-intervals clipped to the metric's
@@ -26,8 +29,13 @@ from ..records import N_SENSORS  # noqa: E402
 DPI = 300
 WIDTH_IN = 7.0  # two-column paper width
 FORMATS = ("png", "svg")
-_RC = {"svg.hashsalt": "thymio_adapt", "svg.fonttype": "path", "font.size": 8.0,
-       "axes.titlesize": 8.5, "legend.fontsize": 7.0}
+_RC = {
+    "svg.hashsalt": "thymio_adapt",
+    "svg.fonttype": "path",
+    "font.size": 8.0,
+    "axes.titlesize": 8.5,
+    "legend.fontsize": 7.0,
+}
 
 
 def _label(name: str, v: dict[str, Any]) -> str:
@@ -36,10 +44,12 @@ def _label(name: str, v: dict[str, Any]) -> str:
 
 def styled(func):
     """Run a figure function with the paper style (font sizes, deterministic SVG)."""
+
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
         with plt.rc_context(_RC):
             return func(*args, **kwargs)
+
     return wrapper
 
 
@@ -47,10 +57,15 @@ def _new(nrows: int = 1, ncols: int = 1, height: float = 3.2, **kw):
     return plt.subplots(nrows, ncols, figsize=(WIDTH_IN, height), **kw)
 
 
-def save_figure(fig, path: str | Path, formats: tuple[str, ...] = FORMATS, tight: bool = True) -> list[Path]:
-    """Write ``fig`` as ``path`` with each suffix in ``formats`` (PNG at :data:`DPI`); closes it.
+def save_figure(
+    fig, path: str | Path, formats: tuple[str, ...] = FORMATS, tight: bool = True
+) -> list[Path]:
+    """
+    Write ``fig`` as ``path`` with each suffix in ``formats`` (PNG at :data:`DPI`); closes it.
+
     Metadata carries no date or software version, so equal figures give equal files.
-    ``tight=False`` keeps the figure's own layout (e.g. one with a shared colour bar)."""
+    ``tight=False`` keeps the figure's own layout (e.g. one with a shared colour bar).
+    """
     base = Path(path).with_suffix("")
     written = []
     with plt.rc_context(_RC):
@@ -85,7 +100,7 @@ def _save(fig, path: Path) -> list[Path]:
 
 
 def _line_with_band(ax, x, y, lo, hi, color, label: str, fmt: str, **kw) -> None:
-    """A mean line and its confidence band (no band where the CI is undefined, n < 2)."""
+    """Return a mean line and its confidence band (no band where the CI is undefined, n < 2)."""
     ax.plot(x, y, fmt, color=color, label=label, **kw)
     if np.isfinite(lo).any():
         ax.fill_between(x, lo, hi, color=color, alpha=0.2, lw=0)
@@ -111,16 +126,34 @@ def plot_fitness(variants: dict[str, dict[str, Any]], path: Path) -> list[Path] 
     fig, ax = _new()
     for name in names:
         v = variants[name]
-        _line_with_band(ax, np.array(v["evaluations"]) + 1, _arr(v["mean_curve"]), _arr(v["curve_ci90_low"]),
-                        _arr(v["curve_ci90_high"]), colors[name], _label(name, v), "-", lw=1.2)
-    lifetimes = {variants[n]["lifetime"] for n in names if variants[n]["evolution"] and variants[n]["lifetime"]}
+        _line_with_band(
+            ax,
+            np.array(v["evaluations"]) + 1,
+            _arr(v["mean_curve"]),
+            _arr(v["curve_ci90_low"]),
+            _arr(v["curve_ci90_high"]),
+            colors[name],
+            _label(name, v),
+            "-",
+            lw=1.2,
+        )
+    lifetimes = {
+        variants[n]["lifetime"]
+        for n in names
+        if variants[n]["evolution"] and variants[n]["lifetime"]
+    }
     if len(lifetimes) == 1:
         life = lifetimes.pop()
         last = max(variants[n]["evaluations"][-1] + 1 for n in names)
         for b in range(life, last, life):
             ax.axvline(b, color="0.6", ls=":", lw=0.8)
-    return _finish_fitness_axes(fig, ax, path, "evaluations",
-                                "Current-memome fitness, mean over robots (band: 90 % CI over repetitions)")
+    return _finish_fitness_axes(
+        fig,
+        ax,
+        path,
+        "evaluations",
+        "Current-memome fitness, mean over robots (band: 90 % CI over repetitions)",
+    )
 
 
 def _evolution_names(variants) -> list[str]:
@@ -137,14 +170,29 @@ def plot_generation_fitness(variants: dict[str, dict[str, Any]], path: Path) -> 
     fig, ax = _new()
     for name in names:
         v = variants[name]
-        _line_with_band(ax, np.array(v["generations"]) + 1, _arr(v["generation_fitness_mean"]),
-                        *_band(v["generation_fitness_ci90"]), colors[name], _label(name, v), "o-", ms=3)
+        _line_with_band(
+            ax,
+            np.array(v["generations"]) + 1,
+            _arr(v["generation_fitness_mean"]),
+            *_band(v["generation_fitness_ci90"]),
+            colors[name],
+            _label(name, v),
+            "o-",
+            ms=3,
+        )
     ax.xaxis.get_major_locator().set_params(integer=True)
-    return _finish_fitness_axes(fig, ax, path, "generation",
-                                "Average population fitness at the end of a generation (band: 90 % CI over repetitions)")
+    return _finish_fitness_axes(
+        fig,
+        ax,
+        path,
+        "generation",
+        "Average population fitness at the end of a generation (band: 90 % CI over repetitions)",
+    )
 
 
-def _per_variant_panels(variants, path: Path, key: str, ylabel: str, title: str, ci_note: str) -> list[Path] | None:
+def _per_variant_panels(
+    variants, path: Path, key: str, ylabel: str, title: str, ci_note: str
+) -> list[Path] | None:
     names = _evolution_names(variants)
     if not names:
         return None
@@ -163,15 +211,28 @@ def _per_variant_panels(variants, path: Path, key: str, ylabel: str, title: str,
         lo, hi = _band(v[f"{key}_ci90"])
         err = np.vstack([y - lo, hi - y])
         if np.isfinite(err).any():
-            ax.errorbar(x, y, yerr=np.nan_to_num(err), fmt="o", color=colors[name], capsize=3, label="mean, 90 % CI")
+            ax.errorbar(
+                x,
+                y,
+                yerr=np.nan_to_num(err),
+                fmt="o",
+                color=colors[name],
+                capsize=3,
+                label="mean, 90 % CI",
+            )
         else:
             ax.plot(x, y, "o", color=colors[name], label="mean")
         fit = v[f"{key}_fit"]
         if fit["slope"] is not None:
             p = fit.get("p_value")
             ptxt = "p n/a" if p is None else (f"p = {p:.2g}" if p >= 1e-4 else "p < 0.0001")
-            ax.plot(x, fit["slope"] * gens + fit["intercept"], "--", color="0.3",
-                    label=f"linear trend {fit['slope']:+.2f}/gen, {ptxt}")
+            ax.plot(
+                x,
+                fit["slope"] * gens + fit["intercept"],
+                "--",
+                color="0.3",
+                label=f"linear trend {fit['slope']:+.2f}/gen, {ptxt}",
+            )
         ax.set_title(f"{v.get('label') or name}\n(n={v['n']} runs, {ci_note})")
         ax.set_xlabel("generation")
         ax.set_ylim(-0.2, N_SENSORS + 0.2)
@@ -188,8 +249,12 @@ def _per_variant_panels(variants, path: Path, key: str, ylabel: str, title: str,
 def plot_active_sensors(variants: dict[str, dict[str, Any]], path: Path) -> list[Path] | None:
     """Active sensors per individual at the end of each generation (seed fig. 10, top row)."""
     return _per_variant_panels(
-        variants, path, "active_sensors", "active sensors per individual",
-        "Active sensors at the end of each generation", "CI over individuals × runs",
+        variants,
+        path,
+        "active_sensors",
+        "active sensors per individual",
+        "Active sensors at the end of each generation",
+        "CI over individuals × runs",
     )
 
 
@@ -197,8 +262,12 @@ def plot_active_sensors(variants: dict[str, dict[str, Any]], path: Path) -> list
 def plot_agreement(variants: dict[str, dict[str, Any]], path: Path) -> list[Path] | None:
     """Level of agreement per generation (seed fig. 10, bottom row)."""
     return _per_variant_panels(
-        variants, path, "agreement", "level of agreement (sensors, of 7)",
-        "Level of agreement: sensors with the same status on all robots", "CI over runs",
+        variants,
+        path,
+        "agreement",
+        "level of agreement (sensors, of 7)",
+        "Level of agreement: sensors with the same status on all robots",
+        "CI over runs",
     )
 
 

@@ -1,6 +1,9 @@
-"""Readable variant labels for legends and tables, derived from a run's configuration (never from
-a table of variant names): "individual learning", "social learning, threshold 75 %",
-"evolution + social learning, threshold 30 %", "robot-to-robot learning, 4 robots".
+"""
+Readable variant labels for legends and tables.
+
+Derived from a run's configuration (never from a table of variant names): "individual learning",
+"social learning, threshold 75 %", "evolution + social learning, threshold 30 %", "robot-to-robot
+learning, 4 robots".
 
 Works on a validated config object (anything with ``model_dump()``) or a plain mapping, so a bag
 with an old or partial configuration still gets a label. An explicit top-level ``label`` field
@@ -33,7 +36,8 @@ def percent(fraction: float) -> str:
 
 
 def variant_label(config: Any, fallback: str = "") -> str:
-    """The readable label of the variant a configuration describes.
+    """
+    Return the readable label of the variant a configuration describes.
 
     Rules, in order: an explicit ``label``; seed 001 style configs (a ``neat`` section) →
     "individual learning" / "robot-to-robot learning, N robots"; seed 000 style (``social``
@@ -47,7 +51,9 @@ def variant_label(config: Any, fallback: str = "") -> str:
         return explicit.strip()
     robots = cfg.get("robots")
     if "neat" in cfg:
-        exchange = _section(cfg, "exchange") or _section(cfg, "robot_to_robot") or _section(cfg, "social")
+        exchange = (
+            _section(cfg, "exchange") or _section(cfg, "robot_to_robot") or _section(cfg, "social")
+        )
         enabled = exchange.get("enabled", isinstance(robots, int) and robots > 1)
         if enabled and isinstance(robots, int) and robots > 1:
             return f"robot-to-robot learning, {robots} robots"
@@ -68,14 +74,20 @@ def variant_label(config: Any, fallback: str = "") -> str:
 
 
 def unique_labels(configs: Mapping[str, Any]) -> dict[str, str]:
-    """Label per variant name; variants whose configs give the same label are told apart by their
-    name in parentheses (so two legends never read alike)."""
+    """
+    Label per variant name.
+
+    Variants whose configs give the same label are told apart by their name in parentheses (so two
+    legends never read alike).
+    """
     labels = {name: variant_label(cfg, fallback=name) for name, cfg in configs.items()}
     seen: dict[str, int] = {}
     for label in labels.values():
         seen[label] = seen.get(label, 0) + 1
-    return {name: (f"{label} ({name})" if seen[label] > 1 and label != name else label)
-            for name, label in sorted(labels.items())}
+    return {
+        name: (f"{label} ({name})" if seen[label] > 1 and label != name else label)
+        for name, label in sorted(labels.items())
+    }
 
 
 __all__ = ["percent", "unique_labels", "variant_label"]

@@ -21,7 +21,11 @@ def _section(config: Any, name: str) -> dict[str, Any]:
 
 
 def variant_name(config: ExperimentConfig | dict[str, Any]) -> str:
-    """The variant a run belongs to: ``config.name`` (also from a raw, non-validating mapping)."""
+    """
+    Return the variant a run belongs to.
+
+    ``config.name`` (also from a raw, non-validating mapping).
+    """
     if isinstance(config, ExperimentConfig):
         return config.name
     name = config.get("name") if isinstance(config, dict) else None
@@ -35,7 +39,7 @@ def evolution_enabled(config: ExperimentConfig | dict[str, Any]) -> bool:
 
 
 def lifetime(config: ExperimentConfig | dict[str, Any]) -> int | None:
-    """Evaluations per individual (generation length), or None when unknown."""
+    """Return the evaluations per individual (generation length), or None when unknown."""
     if isinstance(config, ExperimentConfig):
         return config.evolution.lifetime
     value = _section(config, "evolution").get("lifetime")
@@ -58,12 +62,18 @@ class LoadResult:
 
 
 def load_runs(dirs: Iterable[str | Path]) -> LoadResult:
-    """Read every bag under ``dirs``. Unreadable bags are skipped with a warning and listed in
-    ``skipped``; having no readable bag at all raises :class:`AnalysisError`."""
+    """
+    Read every bag under ``dirs``.
+
+    Unreadable bags are skipped with a warning and listed in ``skipped``; having no readable bag at
+    all raises :class:`AnalysisError`.
+    """
     dirs = [Path(d) for d in ([dirs] if isinstance(dirs, (str, Path)) else dirs)]
     bags = find_bags(dirs)
     if not bags:
-        raise AnalysisError(f"no bags (rosbag2 directories or .mcap files) under {', '.join(map(str, dirs))}")
+        raise AnalysisError(
+            f"no bags (rosbag2 directories or .mcap files) under {', '.join(map(str, dirs))}"
+        )
     grouped: dict[str, list[RunData]] = {}
     skipped: list[dict[str, str]] = []
     for bag in bags:
@@ -75,5 +85,7 @@ def load_runs(dirs: Iterable[str | Path]) -> LoadResult:
             continue
         grouped.setdefault(variant_name(run.config), []).append(run)
     if not grouped:
-        raise AnalysisError("none of the bags could be read: " + "; ".join(s["error"] for s in skipped))
+        raise AnalysisError(
+            "none of the bags could be read: " + "; ".join(s["error"] for s in skipped)
+        )
     return LoadResult(variants={k: grouped[k] for k in sorted(grouped)}, skipped=skipped)

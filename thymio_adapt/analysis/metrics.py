@@ -1,5 +1,8 @@
-"""Per-run measures: the normalised fitness curve, end-of-generation fitness, active sensors and
-the level of agreement (seed 000, sec. V, figs. 6–10).
+"""
+Per-run measures.
+
+The normalised fitness curve, end-of-generation fitness, active sensors and the level of agreement
+(seed 000, sec. V, figs. 6–10).
 
 Robots that died (ROS runs) are handled like the seed's broken robots, which it excludes from the
 graphs: a robot is a *survivor* when it has at least ``survival_fraction`` (default 90 %) as many
@@ -25,13 +28,17 @@ SURVIVAL_FRACTION = 0.9
 
 
 def active_count(layout: Sequence[bool]) -> int:
-    """Number of active sensors in one genome."""
+    """Return the number of active sensors in one genome."""
     return int(sum(bool(b) for b in layout))
 
 
 def agreement(layouts: Sequence[Sequence[bool]]) -> int:
-    """Level of agreement: how many of the sensors have the same status (all active or all
-    inactive) in every layout; ``N_SENSORS`` (7) means identical layouts."""
+    """
+    Level of agreement.
+
+    How many of the sensors have the same status (all active or all inactive) in every layout;
+    ``N_SENSORS`` (7) means identical layouts.
+    """
     rows = [tuple(bool(b) for b in layout) for layout in layouts]
     if not rows:
         raise ValueError("agreement needs at least one layout")
@@ -95,7 +102,9 @@ def run_metrics(run: RunData, survival_fraction: float = SURVIVAL_FRACTION) -> R
     if not common:
         raise ValueError(f"{run.path}: the surviving robots share no evaluation index")
     fallback = _fallback_max(run.config)
-    curve = [float(np.mean([_normalized(per_robot[r][k], fallback) for r in survivors])) for k in common]
+    curve = [
+        float(np.mean([_normalized(per_robot[r][k], fallback) for r in survivors])) for k in common
+    ]
 
     m = RunMetrics(
         bag=run.path.name,
@@ -118,17 +127,24 @@ def run_metrics(run: RunData, survival_fraction: float = SURVIVAL_FRACTION) -> R
     for rec in run.fitness:
         m.step_counts[rec.step_kind.name] += 1
         m.accepted_counts[rec.step_kind.name] += int(rec.accepted)
-    m.rejected_messages = int(sum(max(r.rejected_messages for r in recs.values()) for recs in per_robot.values()))
+    m.rejected_messages = int(
+        sum(max(r.rejected_messages for r in recs.values()) for recs in per_robot.values())
+    )
 
     if m.evolution:
         _generation_measures(m, per_robot, survivors, set(common), lifetime(run.config), fallback)
     return m
 
 
-def _generation_measures(m: RunMetrics, per_robot, survivors, common: set[int], life, fallback) -> None:
-    """End-of-generation record per survivor = its last record (within ``common``) of that
-    generation. A generation counts when it is complete for every survivor: the robot has moved on
-    to a later generation, or the last record's age reached the lifetime."""
+def _generation_measures(
+    m: RunMetrics, per_robot, survivors, common: set[int], life, fallback
+) -> None:
+    """
+    End-of-generation record per survivor = its last record (within ``common``) of that generation.
+
+    A generation counts when it is complete for every survivor: the robot has moved on to a later
+    generation, or the last record's age reached the lifetime.
+    """
     ends: dict[str, dict[int, FitnessRecord]] = {}
     complete: list[set[int]] = []
     for robot in survivors:

@@ -1,5 +1,8 @@
-"""Seed 001's analysis from its bags: per configuration and group size the paper's measures, the
-figures, and ``summary.json`` with every number.
+"""
+Seed 001's analysis from its bags.
+
+Per configuration and group size the paper's measures, the figures, and ``summary.json`` with every
+number.
 
 :func:`analyze_r2r` reads every seed-001 bag under the given directories
 (:func:`thymio_adapt.bags.neat_bag.read_neat_run`), takes per run the final generation's fitness
@@ -21,7 +24,8 @@ The final generation's fitness is each individual's *measured* fitness in that g
 the robots scored on-line), before the last exchange. ``summary.json`` is deterministic (sorted
 keys, no dates, paths relative to the output directory when possible).
 
-May import numpy, scipy, matplotlib, yaml, :mod:`thymio_adapt.bags` and :mod:`thymio_adapt.analysis`.
+May import numpy, scipy, matplotlib, yaml, :mod:`thymio_adapt.bags` and
+:mod:`thymio_adapt.analysis`.
 """
 
 from __future__ import annotations
@@ -42,8 +46,10 @@ SUMMARY = "summary.json"
 # ------------------------------------------------------------------ per run
 
 
-def run_curves(robot: np.ndarray, generation: np.ndarray, fitness: np.ndarray) -> tuple[list[float], list[float]]:
-    """(final generation's pooled fitness, performance per generation) of one run."""
+def run_curves(
+    robot: np.ndarray, generation: np.ndarray, fitness: np.ndarray
+) -> tuple[list[float], list[float]]:
+    """Return Return (final generation's pooled fitness, performance per generation) of one run."""
     if fitness.size == 0:
         raise ValueError("a run without fitness records")
     gens = np.unique(generation)
@@ -63,8 +69,13 @@ def run_measures(records, robots: int) -> dict[str, Any]:
     gen = np.array([r.generation for r in records], dtype=np.int64)
     fit = np.array([r.fitness for r in records], dtype=float)
     final, curve = run_curves(robot, gen, fit)
-    return {"final_fitness": final, "curve": curve, "generations": len(curve),
-            "final_performance": float(np.median(final)), "max_fitness": float(fit.max())}
+    return {
+        "final_fitness": final,
+        "curve": curve,
+        "generations": len(curve),
+        "final_performance": float(np.median(final)),
+        "max_fitness": float(fit.max()),
+    }
 
 
 def _config_key(meta: dict, config: dict):
@@ -78,8 +89,18 @@ def _config_key(meta: dict, config: dict):
 
 
 def _table_runs(study_dir: Path, groups: dict) -> bool:
-    """Add the runs of a study directory's results table (the per-run measures the run function
-    stored, computed from the same records as the bag); returns False when there is no table."""
+    """
+    Add the runs of a study directory's results table.
+
+    These are the per-run measures the run function stored, computed from the same records as the
+    bag; returns False when there is no table.
+
+    These are the per-run measures the run function stored, computed from the same records as the
+    bag; returns False when there is no table.
+
+    These are the per-run measures the run function stored, computed from the same records as the
+    bag; returns False when there is no table.
+    """
     table = study_dir / "results.sqlite"
     if not table.is_file():
         return False
@@ -95,18 +116,34 @@ def _table_runs(study_dir: Path, groups: dict) -> bool:
         cid = m.get("config_id")
         key = (cid if isinstance(cid, int) else _config_key({}, exp), int(m["robots"]))
         path = study_dir / (row["bag"] or row["run_id"])
-        groups.setdefault(key, []).append({
-            "path": path, "seed": row["seed"], "final": [float(v) for v in m["final_fitness"]],
-            "curve": [float(v) for v in m["curve"]], "accepted": int(m.get("accepted_exchanges", 0)),
-            "exchanges": int(m.get("exchanges", (m["generations"] * int(m["robots"])) if m["robots"] > 1 else 0)),
-            "name": m.get("variant")})
+        groups.setdefault(key, []).append(
+            {
+                "path": path,
+                "seed": row["seed"],
+                "final": [float(v) for v in m["final_fitness"]],
+                "curve": [float(v) for v in m["curve"]],
+                "accepted": int(m.get("accepted_exchanges", 0)),
+                "exchanges": int(
+                    m.get(
+                        "exchanges",
+                        (m["generations"] * int(m["robots"])) if m["robots"] > 1 else 0,
+                    )
+                ),
+                "name": m.get("variant"),
+            }
+        )
     return True
 
 
-def load_r2r_runs(dirs: Iterable[str | Path], prefer_tables: bool = False) -> tuple[dict[tuple, list[dict]], list[dict]]:
-    """{(config key, robots): [run data]} from every seed-001 bag under ``dirs`` (bag-path order),
-    and the bags skipped (unreadable, or not seed 001) with the reason. ``prefer_tables``: a
-    study directory's results table stands for its bags (same numbers, no bag to decode)."""
+def load_r2r_runs(
+    dirs: Iterable[str | Path], prefer_tables: bool = False
+) -> tuple[dict[tuple, list[dict]], list[dict]]:
+    """
+    {(config key, robots): [run data]} from every seed-001 bag under ``dirs`` (bag-path order).
+
+    And the bags skipped (unreadable, or not seed 001) with the reason. ``prefer_tables``: a study
+    directory's results table stands for its bags (same numbers, no bag to decode).
+    """
     from ..bags.bagio import BagReadError, find_bags
     from ..bags.neat_bag import is_neat_bag, read_neat_run
 
@@ -128,15 +165,22 @@ def load_r2r_runs(dirs: Iterable[str | Path], prefer_tables: bool = False) -> tu
             continue
         robots = int(data.config.get("robots", len(data.robots) or 1))
         key = (_config_key(data.meta, data.config), robots)
-        groups.setdefault(key, []).append({
-            "path": path, "seed": data.config.get("seed"), "final": final, "curve": curve,
-            "accepted": sum(1 for e in data.exchanges if e["accepted"]), "exchanges": len(data.exchanges),
-            "name": data.config.get("name")})
+        groups.setdefault(key, []).append(
+            {
+                "path": path,
+                "seed": data.config.get("seed"),
+                "final": final,
+                "curve": curve,
+                "accepted": sum(1 for e in data.exchanges if e["accepted"]),
+                "exchanges": len(data.exchanges),
+                "name": data.config.get("name"),
+            }
+        )
     return _sorted_groups(groups), skipped
 
 
 def _sorted_groups(groups: dict) -> dict:
-    """Runs of a group in bag-path order, whatever they were read from."""
+    """Return the runs of a group in bag-path order, whatever they were read from."""
     return {k: sorted(v, key=lambda r: str(r["path"])) for k, v in groups.items()}
 
 
@@ -159,8 +203,9 @@ def _rel(path: Path, base: Path) -> str:
         return str(path)
 
 
-def build_r2r_summary(groups: dict[tuple, list[dict]], skipped: list[dict] | None = None,
-                      base: Path | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
+def build_r2r_summary(
+    groups: dict[tuple, list[dict]], skipped: list[dict] | None = None, base: Path | None = None
+) -> tuple[dict[str, Any], dict[str, Any]]:
     """(summary, figure data) for grouped runs (see module docstring)."""
     if not groups:
         raise AnalysisError("no seed-001 bags found")
@@ -172,14 +217,16 @@ def build_r2r_summary(groups: dict[tuple, list[dict]], skipped: list[dict] | Non
     sizes = sorted({k for _, k in groups})
     experiments: dict[str, Any] = {}
     ls: dict[tuple, M.Value] = {}
-    for (c, k) in sorted(groups, key=lambda ck: (M.id_key(ck[0]), ck[1])):
+    for c, k in sorted(groups, key=lambda ck: (M.id_key(ck[0]), ck[1])):
         runs = groups[(c, k)]
         final = [r["final"] for r in runs]
         curves = _curves_matrix(runs)
         ls[(c, k)] = M.learning_speed(curves)
         q = M.quality(final)
         experiments[f"{_label(c)}_r{k}"] = {
-            "config": c, "robots": k, "runs": len(runs),
+            "config": c,
+            "robots": k,
+            "runs": len(runs),
             "seeds": [r["seed"] for r in runs],
             "bags": [_rel(r["path"], base) for r in runs],
             "quality": q.to_json(),
@@ -193,7 +240,9 @@ def build_r2r_summary(groups: dict[tuple, list[dict]], skipped: list[dict] | Non
             "exchanges_per_run": [r["exchanges"] for r in runs],
         }
     # ranking of the individual-learning (1-robot) experiments
-    qualities = {c: M.quality([r["final"] for r in groups[(c, 1)]]) for c in configs if (c, 1) in groups}
+    qualities = {
+        c: M.quality([r["final"] for r in groups[(c, 1)]]) for c in configs if (c, 1) in groups
+    }
     ranking = M.rank_configurations(qualities) if qualities else []
     groups_sel = M.select_groups(ranking) if len(ranking) >= M.MEDIAN_RANKS[-1] else {}
     late = [experiments[f"{_label(c)}_r1"]["late_increase"] for c in ranking]
@@ -205,18 +254,30 @@ def build_r2r_summary(groups: dict[tuple, list[dict]], skipped: list[dict] | Non
         for c in configs:
             if (c, 1) in groups and (c, k) in groups:
                 ind, r2r = groups[(c, 1)], groups[(c, k)]
-                row = M.compare([r["final"] for r in ind], [r["final"] for r in r2r], threshold,
-                                _curves_matrix(ind), _curves_matrix(r2r))
+                row = M.compare(
+                    [r["final"] for r in ind],
+                    [r["final"] for r in r2r],
+                    threshold,
+                    _curves_matrix(ind),
+                    _curves_matrix(r2r),
+                )
                 row["rank"] = ranking.index(c) + 1 if c in ranking else None
                 table[_label(c)] = row
         if table:
             comparisons[str(k)] = table
-    lsi = {k: {c: M.Value(**comparisons[str(k)][_label(c)]["LSI"]) for c in configs
-               if _label(c) in comparisons.get(str(k), {})} for k in (2, 4)}
+    lsi = {
+        k: {
+            c: M.Value(**comparisons[str(k)][_label(c)]["LSI"])
+            for c in configs
+            if _label(c) in comparisons.get(str(k), {})
+        }
+        for k in (2, 4)
+    }
     corr = M.lsi_correlation(lsi[2], lsi[4])
     summary = {
         "seed": "001",
-        "measures": "Heinerman, Haasdijk & Eiben 2019, sec. 2 (thymio_adapt.analysis.r2r_measures)",
+        "measures": "Heinerman, Haasdijk & Eiben 2019, sec. 2 "
+                    "(thymio_adapt.analysis.r2r_measures)",
         "runs": sum(len(v) for v in groups.values()),
         "max_observed_fitness": top,
         "good_fraction": M.GOOD_FRACTION,
@@ -227,20 +288,39 @@ def build_r2r_summary(groups: dict[tuple, list[dict]], skipped: list[dict] | Non
         "ranks": {_label(c): i + 1 for i, c in enumerate(ranking)},
         "groups": {g: list(v) for g, v in groups_sel.items()},
         "convergence_late_increase": (
-            {"median": float(np.median(late)), "q1": float(np.percentile(late, 25)),
-             "q3": float(np.percentile(late, 75)), "n": len(late)} if late else None),
+            {
+                "median": float(np.median(late)),
+                "q1": float(np.percentile(late, 25)),
+                "q3": float(np.percentile(late, 75)),
+                "n": len(late),
+            }
+            if late
+            else None
+        ),
         "experiments": experiments,
         "comparisons": comparisons,
         "lsi_correlation_2_vs_4": corr.to_json(),
         "skipped": skipped or [],
     }
-    figdata = {"qualities": qualities, "ranking": ranking, "groups": groups_sel, "groups_runs": groups,
-               "comparisons": comparisons, "sizes": sizes, "configs": configs, "top": top}
+    figdata = {
+        "qualities": qualities,
+        "ranking": ranking,
+        "groups": groups_sel,
+        "groups_runs": groups,
+        "comparisons": comparisons,
+        "sizes": sizes,
+        "configs": configs,
+        "top": top,
+    }
     return summary, figdata
 
 
 def _column_order(figdata) -> list:
-    """Configurations for Figs. 3-5: the compared ones in rank order (else all ranked)."""
+    """
+    Return the configurations for Figs. 3-5.
+
+    The compared ones in rank order (else all ranked).
+    """
     ranking = figdata["ranking"]
     compared = {c for t in figdata["comparisons"].values() for c in t}
     ordered = [c for c in ranking if _label(c) in compared] or list(ranking)
@@ -263,22 +343,39 @@ def draw_r2r_figures(figdata, out: Path) -> list[str]:
         written += plot_quality(quals, out / "fig2_quality", groups or None)
     cols = _column_order(figdata)
     g = figdata["groups_runs"]
-    strips = {k: {col(c): [r["final"] for r in g[(c, k)]] for c in cols if (c, k) in g} for k in figdata["sizes"]}
+    strips = {
+        k: {col(c): [r["final"] for r in g[(c, k)]] for c in cols if (c, k) in g}
+        for k in figdata["sizes"]
+    }
     strips = {k: v for k, v in strips.items() if v}
     if strips:
         written += plot_strips(strips, out / "fig3_final_generation", vmax=figdata["top"] or None)
     comps = figdata["comparisons"]
     if comps:
         by_label = {c_lab: c for c in figdata["configs"] for c_lab in [_label(c)]}
-        ratios = {int(k): {col(by_label[lab]): {"SRR": t[lab]["SRR"], "PFR": t[lab]["PFR"]}
-                           for lab in sorted(t, key=lambda lab: cols.index(by_label[lab]))} for k, t in comps.items()}
+        ratios = {
+            int(k): {
+                col(by_label[lab]): {"SRR": t[lab]["SRR"], "PFR": t[lab]["PFR"]}
+                for lab in sorted(t, key=lambda lab: cols.index(by_label[lab]))
+            }
+            for k, t in comps.items()
+        }
         written += plot_ratios(ratios, out / "fig4_srr_pfr")
-        lsi = {int(k): {col(by_label[lab]): t[lab]["LSI"]
-                        for lab in sorted(t, key=lambda lab: cols.index(by_label[lab]))} for k, t in comps.items()}
+        lsi = {
+            int(k): {
+                col(by_label[lab]): t[lab]["LSI"]
+                for lab in sorted(t, key=lambda lab: cols.index(by_label[lab]))
+            }
+            for k, t in comps.items()
+        }
         written += plot_lsi(lsi, out / "fig5_lsi")
     curve_cols = (cols or list(ranking) or figdata["configs"])[:4]
-    curves = {f"{_label(c)} ({k} robot{'s' if k > 1 else ''})": _curves_matrix(g[(c, k)])
-              for c in curve_cols for k in figdata["sizes"] if (c, k) in g}
+    curves = {
+        f"{_label(c)} ({k} robot{'s' if k > 1 else ''})": _curves_matrix(g[(c, k)])
+        for c in curve_cols
+        for k in figdata["sizes"]
+        if (c, k) in g
+    }
     if curves:
         written += plot_curves(curves, out / "fitness_curves")
     return sorted(_rel(p, out) for p in written if p.suffix == ".png")
@@ -296,10 +393,19 @@ def _json_safe(obj):
     return obj
 
 
-def analyze_r2r(dirs: Iterable[str | Path], out: str | Path, figures: bool = True,
-                extra: dict[str, Any] | None = None, prefer_tables: bool = False) -> dict[str, Any]:
-    """Analyse every seed-001 bag under ``dirs`` into ``out`` (summary.json, figures); returns the
-    summary. ``prefer_tables``: read a study directory's results table instead of its bags."""
+def analyze_r2r(
+    dirs: Iterable[str | Path],
+    out: str | Path,
+    figures: bool = True,
+    extra: dict[str, Any] | None = None,
+    prefer_tables: bool = False,
+) -> dict[str, Any]:
+    """
+    Analyse every seed-001 bag under ``dirs`` into ``out`` (summary.json, figures).
+
+    Returns the summary. ``prefer_tables``: read a study directory's results table instead of its
+    bags.
+    """
     out = Path(out)
     dirs = [Path(d) for d in dirs]
     groups, skipped = load_r2r_runs(dirs, prefer_tables)
@@ -326,34 +432,69 @@ def contains_r2r_bags(dirs: Iterable[str | Path]) -> bool:
 
 
 def table_rows(summary: dict[str, Any]) -> list[dict[str, Any]]:
-    """One row per (configuration, group size > 1): rank, SR/PF of both, SRR, PFR, LSI (for printing)."""
+    """
+    One row per (configuration, group size > 1).
+
+    Rank, SR/PF of both, SRR, PFR, LSI (for printing).
+    """
     rows = []
     for k, table in sorted(summary.get("comparisons", {}).items(), key=lambda kv: int(kv[0])):
         for lab, t in table.items():
-            rows.append({"config": lab, "robots": int(k), "rank": t.get("rank"),
-                         "SR_1": t["SR_individual"], "SR_k": t["SR_r2r"], "SRR": t["SRR"]["value"],
-                         "PF_1": t["PF_individual"], "PF_k": t["PF_r2r"], "PFR": t["PFR"]["value"],
-                         "LSI": t["LSI"]["value"] if "LSI" in t else None})
+            rows.append(
+                {
+                    "config": lab,
+                    "robots": int(k),
+                    "rank": t.get("rank"),
+                    "SR_1": t["SR_individual"],
+                    "SR_k": t["SR_r2r"],
+                    "SRR": t["SRR"]["value"],
+                    "PF_1": t["PF_individual"],
+                    "PF_k": t["PF_r2r"],
+                    "PFR": t["PFR"]["value"],
+                    "LSI": t["LSI"]["value"] if "LSI" in t else None,
+                }
+            )
     return rows
 
 
 def format_table(summary: dict[str, Any]) -> str:
-    """The SRR / PFR / LSI table as text (n/a for an undefined ratio)."""
+    """Return the SRR / PFR / LSI table as text (n/a for an undefined ratio)."""
+
     def f(v, fmt="{:.2f}"):
         return "n/a" if v is None else fmt.format(v)
 
-    lines = [f"{'config':<8} {'rank':>4} {'robots':>6} {'SR(1)':>6} {'SR(k)':>6} {'SRR':>6} "
-             f"{'PF(1)':>6} {'PF(k)':>6} {'PFR':>6} {'LSI':>7}"]
+    lines = [
+        f"{'config':<8} {'rank':>4} {'robots':>6} {'SR(1)':>6} {'SR(k)':>6} {'SRR':>6} "
+        f"{'PF(1)':>6} {'PF(k)':>6} {'PFR':>6} {'LSI':>7}"
+    ]
     for r in table_rows(summary):
-        lines.append(f"{r['config']:<8} {f(r['rank'], '{:d}'):>4} {r['robots']:>6} {f(r['SR_1']):>6} {f(r['SR_k']):>6} "
-                     f"{f(r['SRR']):>6} {f(r['PF_1']):>6} {f(r['PF_k']):>6} {f(r['PFR']):>6} {f(r['LSI'], '{:+.3f}'):>7}")
+        lines.append(
+            f"{r['config']:<8} {f(r['rank'], '{:d}'):>4} {r['robots']:>6} {f(r['SR_1']):>6} "
+            f"{f(r['SR_k']):>6} "
+            f"{f(r['SRR']):>6} {f(r['PF_1']):>6} {f(r['PF_k']):>6} {f(r['PFR']):>6} "
+            f"{f(r['LSI'], '{:+.3f}'):>7}"
+        )
     corr = summary.get("lsi_correlation_2_vs_4") or {}
-    lines.append(f"max observed fitness {summary['max_observed_fitness']:g}, good >= {summary['good_threshold']:g}; "
-                 f"LSI correlation 2 vs 4 robots: "
-                 + (f"r = {corr['r']:.3f}, p = {corr['p_value']:.3g} (n = {corr['n']})" if corr.get("r") is not None
-                    else f"n/a ({corr.get('reason')})"))
+    lines.append(
+        f"max observed fitness {summary['max_observed_fitness']:g}, good >= "
+        f"{summary['good_threshold']:g}; "
+        f"LSI correlation 2 vs 4 robots: "
+        + (
+            f"r = {corr['r']:.3f}, p = {corr['p_value']:.3g} (n = {corr['n']})"
+            if corr.get("r") is not None
+            else f"n/a ({corr.get('reason')})"
+        )
+    )
     return "\n".join(lines)
 
 
-__all__ = ["analyze_r2r", "build_r2r_summary", "contains_r2r_bags", "format_table", "load_r2r_runs", "run_curves",
-           "run_measures", "table_rows"]
+__all__ = [
+    "analyze_r2r",
+    "build_r2r_summary",
+    "contains_r2r_bags",
+    "format_table",
+    "load_r2r_runs",
+    "run_curves",
+    "run_measures",
+    "table_rows",
+]

@@ -1,5 +1,14 @@
-"""Seed 001's figures (Heinerman et al. 2019, Figs. 2–5, plus fitness curves) from plain arrays and
-dicts, each written as a 300 dpi PNG and an SVG at paper width (see :func:`.figures.save_figure`).
+"""
+Seed 001's figures (Heinerman et al. 2019, Figs. 2–5, plus fitness curves).
+
+Drawn from plain arrays and dicts, each written as a 300 dpi PNG and an SVG at paper width (see
+:func:`.figures.save_figure`).
+
+Drawn from plain arrays and dicts, each written as a 300 dpi PNG and an SVG at paper width (see
+:func:`.figures.save_figure`).
+
+Drawn from plain arrays and dicts, each written as a 300 dpi PNG and an SVG at paper width (see
+:func:`.figures.save_figure`).
 
 Each ``plot_*`` function takes its data and an output path (suffix ignored) and returns the
 written paths; the matching ``*_figure`` function builds the matplotlib Figure alone (for tests
@@ -28,7 +37,7 @@ CMAP = "turbo"  # blue (low) to red (high), as the seed's Fig. 3
 
 
 def _value(v: Any) -> float | None:
-    """A plain float or None from a float, None, a :class:`Value` or its JSON dict."""
+    """Return a plain float or None from a float, None, a :class:`Value` or its JSON dict."""
     if v is None:
         return None
     if isinstance(v, Value):
@@ -56,22 +65,46 @@ def _robots(n: Hashable) -> str:
 
 
 @styled
-def quality_figure(qualities: Mapping[Hashable, Any], groups: Mapping[str, Sequence[Hashable]] | None = None):
-    """Quality (median of the runs' final performance) and its interquartile range per
-    configuration, by rank (Fig. 2). ``qualities``: config id → Quality / {median, q1, q3} /
-    (median, q1, q3), in rank order; ``groups`` (e.g. ``select_groups``) are shaded."""
+def quality_figure(
+    qualities: Mapping[Hashable, Any], groups: Mapping[str, Sequence[Hashable]] | None = None
+):
+    """
+    Quality (median of the runs' final performance) and its interquartile range per configuration.
+
+    By rank (Fig. 2). ``qualities``: config id → Quality / {median, q1, q3} / (median, q1, q3), in
+    rank order; ``groups`` (e.g. ``select_groups``) are shaded.
+    """
     ids = list(qualities)
     if not ids:
         raise ValueError("quality_figure needs at least one configuration")
     vals = np.array([_quality(qualities[c]) for c in ids])
     x = np.arange(1, len(ids) + 1)
     fig, ax = plt.subplots(figsize=(WIDTH_IN, 2.8))
-    for (name, members), color in zip(sorted((groups or {}).items()), ("tab:green", "tab:orange", "tab:purple")):
+    for (name, members), color in zip(
+        sorted((groups or {}).items()), ("tab:green", "tab:orange", "tab:purple")
+    ):
         ranks = [ids.index(c) + 1 for c in members if c in ids]
         if ranks:
-            ax.axvspan(min(ranks) - 0.5, max(ranks) + 0.5, color=color, alpha=0.12, lw=0, label=f"{name} configurations")
-    ax.errorbar(x, vals[:, 0], yerr=np.vstack([vals[:, 0] - vals[:, 1], vals[:, 2] - vals[:, 0]]), fmt="o",
-                ms=3, color="k", ecolor="0.45", capsize=2, lw=0.8, label="quality (median), interquartile range")
+            ax.axvspan(
+                min(ranks) - 0.5,
+                max(ranks) + 0.5,
+                color=color,
+                alpha=0.12,
+                lw=0,
+                label=f"{name} configurations",
+            )
+    ax.errorbar(
+        x,
+        vals[:, 0],
+        yerr=np.vstack([vals[:, 0] - vals[:, 1], vals[:, 2] - vals[:, 0]]),
+        fmt="o",
+        ms=3,
+        color="k",
+        ecolor="0.45",
+        capsize=2,
+        lw=0.8,
+        label="quality (median), interquartile range",
+    )
     ax.set_xlabel("rank of the configuration")
     ax.set_ylabel("performance in the final generation\n(median fitness)")
     ax.set_xlim(0.3, len(ids) + 0.7)
@@ -83,8 +116,11 @@ def quality_figure(qualities: Mapping[Hashable, Any], groups: Mapping[str, Seque
     return fig
 
 
-def plot_quality(qualities: Mapping[Hashable, Any], path: str | Path,
-                 groups: Mapping[str, Sequence[Hashable]] | None = None) -> list[Path]:
+def plot_quality(
+    qualities: Mapping[Hashable, Any],
+    path: str | Path,
+    groups: Mapping[str, Sequence[Hashable]] | None = None,
+) -> list[Path]:
     """Fig. 2 as PNG + SVG; see :func:`quality_figure`."""
     return save_figure(quality_figure(qualities, groups), path)
 
@@ -102,23 +138,40 @@ def _strip_matrix(runs: Sequence[Sequence[float]]) -> np.ndarray:
 
 
 @styled
-def strips_figure(strips: Mapping[Hashable, Mapping[Hashable, Sequence[Sequence[float]]]],
-                  vmax: float | None = None):
-    """Final-generation fitness of every individual of every run (Fig. 3): one row of panels per
-    group size (``strips`` key, e.g. 1, 2, 4), one column per configuration (inner key, e.g. the
-    rank); in a panel one bar per run, runs sorted by their fitness sum and individuals by
-    fitness, colour = fitness (robots' individuals pooled)."""
+def strips_figure(
+    strips: Mapping[Hashable, Mapping[Hashable, Sequence[Sequence[float]]]],
+    vmax: float | None = None,
+):
+    """
+    Final-generation fitness of every individual of every run (Fig. 3).
+
+    One row of panels per group size (``strips`` key, e.g. 1, 2, 4), one column per configuration
+    (inner key, e.g. the rank); in a panel one bar per run, runs sorted by their fitness sum and
+    individuals by fitness, colour = fitness (robots' individuals pooled).
+    """
     sizes = list(strips)
     configs: list[Hashable] = []
     for s in sizes:
         configs += [c for c in strips[s] if c not in configs]
     if not sizes or not configs:
         raise ValueError("strips_figure needs at least one group size and one configuration")
-    top = vmax if vmax is not None else max(
-        float(np.max(np.concatenate([np.ravel(r) for r in runs]))) for s in sizes for runs in strips[s].values())
+    top = (
+        vmax
+        if vmax is not None
+        else max(
+            float(np.max(np.concatenate([np.ravel(r) for r in runs])))
+            for s in sizes
+            for runs in strips[s].values()
+        )
+    )
     top = top if top > 0 else 1.0
-    fig, axes = plt.subplots(len(sizes), len(configs), figsize=(WIDTH_IN, 1.5 * len(sizes) + 0.8),
-                             squeeze=False, sharey="row")
+    fig, axes = plt.subplots(
+        len(sizes),
+        len(configs),
+        figsize=(WIDTH_IN, 1.5 * len(sizes) + 0.8),
+        squeeze=False,
+        sharey="row",
+    )
     image = None
     for i, s in enumerate(sizes):
         for j, c in enumerate(configs):
@@ -127,21 +180,31 @@ def strips_figure(strips: Mapping[Hashable, Mapping[Hashable, Sequence[Sequence[
             ax.set_yticks([])
             if c in strips[s]:
                 m = _strip_matrix(strips[s][c])
-                image = ax.imshow(m, aspect="auto", cmap=CMAP, vmin=0.0, vmax=top, interpolation="nearest")
+                image = ax.imshow(
+                    m, aspect="auto", cmap=CMAP, vmin=0.0, vmax=top, interpolation="nearest"
+                )
             else:
-                ax.text(0.5, 0.5, "n/a", ha="center", va="center", transform=ax.transAxes, fontsize=6)
+                ax.text(
+                    0.5, 0.5, "n/a", ha="center", va="center", transform=ax.transAxes, fontsize=6
+                )
             if i == 0:
                 ax.set_title(str(c), fontsize=6.5)
             if j == 0:
                 ax.set_ylabel(_robots(s), fontsize=7)
-    fig.supxlabel("configuration (rank); in each panel: individuals sorted by fitness, one bar per run", fontsize=7)
+    fig.supxlabel(
+        "configuration (rank); in each panel: individuals sorted by fitness, one bar per run",
+        fontsize=7,
+    )
     if image is not None:
         fig.colorbar(image, ax=axes.ravel().tolist(), fraction=0.02, pad=0.01, label="fitness")
     return fig
 
 
-def plot_strips(strips: Mapping[Hashable, Mapping[Hashable, Sequence[Sequence[float]]]], path: str | Path,
-                vmax: float | None = None) -> list[Path]:
+def plot_strips(
+    strips: Mapping[Hashable, Mapping[Hashable, Sequence[Sequence[float]]]],
+    path: str | Path,
+    vmax: float | None = None,
+) -> list[Path]:
     """Fig. 3 as PNG + SVG; see :func:`strips_figure`."""
     return save_figure(strips_figure(strips, vmax), path, tight=False)  # the shared colour bar
 
@@ -149,18 +212,35 @@ def plot_strips(strips: Mapping[Hashable, Mapping[Hashable, Sequence[Sequence[fl
 # ------------------------------------------------------------------ Fig. 4 and 5
 
 
-def _bars(ax, configs: list[Hashable], series: list[tuple[str, list[float | None], str]], baseline: float) -> None:
+def _bars(
+    ax, configs: list[Hashable], series: list[tuple[str, list[float | None], str]], baseline: float
+) -> None:
     width = 0.8 / len(series)
     x = np.arange(len(configs))
     for k, (name, vals, color) in enumerate(series):
         pos = x - 0.4 + width * (k + 0.5)
         defined = [(p, v) for p, v in zip(pos, vals) if v is not None]
         if defined:
-            ax.bar([p for p, _ in defined], [v - baseline for _, v in defined], width, bottom=baseline,
-                   color=color, label=name)
+            ax.bar(
+                [p for p, _ in defined],
+                [v - baseline for _, v in defined],
+                width,
+                bottom=baseline,
+                color=color,
+                label=name,
+            )
         for p, v in zip(pos, vals):
             if v is None:
-                ax.text(p, baseline, "n/a", rotation=90, ha="center", va="bottom", fontsize=6.5, color=color)
+                ax.text(
+                    p,
+                    baseline,
+                    "n/a",
+                    rotation=90,
+                    ha="center",
+                    va="bottom",
+                    fontsize=6.5,
+                    color=color,
+                )
     ax.axhline(baseline, color="k", lw=1.2)
     values = [v for _, vals, _ in series for v in vals if v is not None] + [baseline]
     lo, hi = min(values), max(values)
@@ -176,29 +256,47 @@ def _panels(data: Mapping[Hashable, Mapping[Hashable, Any]]):
     sizes = list(data)
     if not sizes:
         raise ValueError("need at least one group size")
-    fig, axes = plt.subplots(len(sizes), 1, figsize=(WIDTH_IN, 2.2 * len(sizes) + 0.3), squeeze=False)
+    fig, axes = plt.subplots(
+        len(sizes), 1, figsize=(WIDTH_IN, 2.2 * len(sizes) + 0.3), squeeze=False
+    )
     return sizes, fig, [a[0] for a in axes]
 
 
 @styled
 def ratios_figure(ratios: Mapping[Hashable, Mapping[Hashable, Mapping[str, Any]]]):
-    """SRR and PFR per configuration (Fig. 4): one panel per group size (key, e.g. 2 and 4), the
-    inner mapping config → {"SRR": …, "PFR": …}; the line at 1 is "no benefit"."""
+    """
+    SRR and PFR per configuration (Fig. 4).
+
+    One panel per group size (key, e.g. 2 and 4), the inner mapping config → {"SRR": …, "PFR": …};
+    the line at 1 is "no benefit".
+    """
     sizes, fig, axes = _panels(ratios)
     for letter, s, ax in zip("ABCDEFGH", sizes, axes):
         configs = list(ratios[s])
         srr = [_value(ratios[s][c].get("SRR")) for c in configs]
         pfr = [_value(ratios[s][c].get("PFR")) for c in configs]
-        _bars(ax, configs, [("SRR (success rate ratio)", srr, "tab:red"),
-                            ("PFR (population failure ratio)", pfr, "tab:blue")], 1.0)
+        _bars(
+            ax,
+            configs,
+            [
+                ("SRR (success rate ratio)", srr, "tab:red"),
+                ("PFR (population failure ratio)", pfr, "tab:blue"),
+            ],
+            1.0,
+        )
         ax.set_ylabel("ratio")
-        ax.set_title(f"({letter}) {_robots(s)} vs individual learning; > 1: benefit of robot-to-robot learning")
+        ax.set_title(
+            f"({letter}) {_robots(s)} vs individual learning; > 1: benefit of robot-to-robot "
+            "learning"
+        )
         ax.legend(loc="upper right", ncols=2)
     axes[-1].set_xlabel("configuration (rank)")
     return fig
 
 
-def plot_ratios(ratios: Mapping[Hashable, Mapping[Hashable, Mapping[str, Any]]], path: str | Path) -> list[Path]:
+def plot_ratios(
+    ratios: Mapping[Hashable, Mapping[Hashable, Mapping[str, Any]]], path: str | Path
+) -> list[Path]:
     """Fig. 4 as PNG + SVG; see :func:`ratios_figure`."""
     return save_figure(ratios_figure(ratios), path)
 
@@ -209,8 +307,12 @@ def lsi_figure(lsi: Mapping[Hashable, Mapping[Hashable, Any]]):
     sizes, fig, axes = _panels(lsi)
     for letter, s, ax in zip("ABCDEFGH", sizes, axes):
         configs = list(lsi[s])
-        _bars(ax, configs, [("LSI (learning speed increase)", [_value(lsi[s][c]) for c in configs], "tab:green")],
-              0.0)
+        _bars(
+            ax,
+            configs,
+            [("LSI (learning speed increase)", [_value(lsi[s][c]) for c in configs], "tab:green")],
+            0.0,
+        )
         ax.set_ylabel("LSI")
         ax.set_title(f"({letter}) {_robots(s)} vs individual learning; > 0: faster learning")
     axes[-1].set_xlabel("configuration (rank)")
@@ -226,10 +328,16 @@ def plot_lsi(lsi: Mapping[Hashable, Mapping[Hashable, Any]], path: str | Path) -
 
 
 @styled
-def curves_figure(curves: Mapping[str, Any], generations: Mapping[str, Sequence[float]] | None = None,
-                  title: str = "Performance (median fitness of a generation): median and IQR over runs"):
-    """Performance over generations per experiment (label → runs × generations array): the
-    median over runs and the interquartile band."""
+def curves_figure(
+    curves: Mapping[str, Any],
+    generations: Mapping[str, Sequence[float]] | None = None,
+    title: str = "Performance (median fitness of a generation): median and IQR over runs",
+):
+    """
+    Draw the performance over generations per experiment (label → runs × generations array).
+
+    The median over runs and the interquartile band.
+    """
     if not curves:
         raise ValueError("curves_figure needs at least one curve set")
     fig, ax = plt.subplots(figsize=(WIDTH_IN, 3.0))
@@ -252,8 +360,11 @@ def curves_figure(curves: Mapping[str, Any], generations: Mapping[str, Sequence[
     return fig
 
 
-def plot_curves(curves: Mapping[str, Any], path: str | Path,
-                generations: Mapping[str, Sequence[float]] | None = None) -> list[Path]:
+def plot_curves(
+    curves: Mapping[str, Any],
+    path: str | Path,
+    generations: Mapping[str, Sequence[float]] | None = None,
+) -> list[Path]:
     """Fitness curves as PNG + SVG; see :func:`curves_figure`."""
     return save_figure(curves_figure(curves, generations), path)
 

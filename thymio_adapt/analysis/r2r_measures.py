@@ -1,4 +1,5 @@
-"""Seed 001's measures (Heinerman, Haasdijk & Eiben 2019, sec. 2 and 5) on plain arrays.
+"""
+Seed 001's measures (Heinerman, Haasdijk & Eiben 2019, sec. 2 and 5) on plain arrays.
 
 Inputs are fitness values, never bags: ``final`` is a sequence of runs, each the fitness of every
 individual of the run's final generation (with several robots: all robots' individuals pooled,
@@ -69,8 +70,16 @@ def _runs(final: Sequence[Sequence[float]], what: str) -> list[np.ndarray]:
 
 
 def performance(*fitness: Sequence[float]) -> float:
-    """Performance of a generation: the median fitness of its individuals (of all robots given)."""
-    pooled = np.concatenate([np.asarray(f, dtype=float).ravel() for f in fitness]) if fitness else np.array([])
+    """
+    Return the performance of a generation.
+
+    The median fitness of its individuals (of all robots given).
+    """
+    pooled = (
+        np.concatenate([np.asarray(f, dtype=float).ravel() for f in fitness])
+        if fitness
+        else np.array([])
+    )
     if pooled.size == 0:
         raise ValueError("performance of a generation without individuals")
     return float(np.median(pooled))
@@ -81,8 +90,18 @@ def performance(*fitness: Sequence[float]) -> float:
 
 @dataclass(frozen=True)
 class Quality:
-    """Quality of a configuration (median of the runs' final performance) with the quartiles of
-    the same values (Fig. 2's interquartile range; q3 breaks ties in the ranking)."""
+    """
+    Quality of a configuration (median of the runs' final performance).
+
+    With the quartiles of the same values (Fig. 2's interquartile range; q3 breaks ties in the
+    ranking).
+
+    With the quartiles of the same values (Fig. 2's interquartile range; q3 breaks ties in the
+    ranking).
+
+    With the quartiles of the same values (Fig. 2's interquartile range; q3 breaks ties in the
+    ranking).
+    """
 
     median: float
     q1: float
@@ -108,16 +127,24 @@ def id_key(c: Hashable) -> tuple:
 
 
 def rank_configurations(qualities: Mapping[Hashable, Quality]) -> list[Hashable]:
-    """Configuration ids, rank 1 (highest quality) first; equal medians: higher q3 first; still
-    equal: by id (so the order is deterministic)."""
+    """
+    Return the configuration ids, rank 1 (highest quality) first; equal medians: higher q3 first.
+
+    Still equal: by id (so the order is deterministic).
+    """
     return sorted(qualities, key=lambda c: (-qualities[c].median, -qualities[c].q3, id_key(c)))
 
 
 def select_groups(ranking: Sequence[Hashable]) -> dict[str, list[Hashable]]:
-    """The seed's best (ranks 1–10) and median (ranks 21–30) configurations of a ranking."""
+    """Return the seed's best (ranks 1–10) and median (ranks 21–30) configurations of a ranking."""
     if len(ranking) < MEDIAN_RANKS[-1]:
-        raise ValueError(f"need at least {MEDIAN_RANKS[-1]} ranked configurations, got {len(ranking)}")
-    return {"best": [ranking[r - 1] for r in BEST_RANKS], "median": [ranking[r - 1] for r in MEDIAN_RANKS]}
+        raise ValueError(
+            f"need at least {MEDIAN_RANKS[-1]} ranked configurations, got {len(ranking)}"
+        )
+    return {
+        "best": [ranking[r - 1] for r in BEST_RANKS],
+        "median": [ranking[r - 1] for r in MEDIAN_RANKS],
+    }
 
 
 # ------------------------------------------------------------------ performance: SR, PF
@@ -130,7 +157,7 @@ def max_observed(*studies: Sequence[Sequence[float]]) -> float:
 
 
 def good_threshold(max_fitness: float, fraction: float = GOOD_FRACTION) -> float:
-    """A *good* fitness is >= this (the seed: 75 % of 12 = 9)."""
+    """Return the threshold: a *good* fitness is >= this (the seed: 75 % of 12 = 9)."""
     if not (math.isfinite(max_fitness) and max_fitness >= 0):
         raise ValueError(f"max_fitness must be a finite number >= 0, got {max_fitness}")
     if not 0.0 < fraction <= 1.0:
@@ -158,14 +185,22 @@ def _ratio(num: float, den: float, what: str, den_name: str) -> Value:
 
 
 def success_rate_ratio(sr_r2r: float, sr_individual: float) -> Value:
-    """SRR = SR(robot-to-robot) / SR(individual); > 1: more successful runs with robot-to-robot
-    learning. Undefined when the individual-learning SR is 0 (the seed's configuration 29)."""
+    """
+    SRR = SR(robot-to-robot) / SR(individual).
+
+    > 1: more successful runs with robot-to-robot learning. Undefined when the individual-learning
+    SR is 0 (the seed's configuration 29).
+    """
     return _ratio(sr_r2r, sr_individual, "SRR", "the individual-learning SR")
 
 
 def population_failure_ratio(pf_individual: float, pf_r2r: float) -> Value:
-    """PFR = PF(individual) / PF(robot-to-robot); > 1: fewer failing individuals with
-    robot-to-robot learning. Undefined when the robot-to-robot PF is 0."""
+    """
+    PFR = PF(individual) / PF(robot-to-robot).
+
+    > 1: fewer failing individuals with robot-to-robot learning. Undefined when the robot-to-robot
+    PF is 0.
+    """
     return _ratio(pf_individual, pf_r2r, "PFR", "the robot-to-robot PF")
 
 
@@ -176,21 +211,30 @@ def median_curve(curves) -> np.ndarray:
     """Median over runs (rows) of the performance per generation (columns)."""
     m = np.asarray(curves, dtype=float)
     if m.ndim != 2 or m.shape[0] == 0 or m.shape[1] == 0:
-        raise ValueError(f"curves must be a non-empty (runs × generations) array, got shape {m.shape}")
+        raise ValueError(
+            f"curves must be a non-empty (runs × generations) array, got shape {m.shape}"
+        )
     if not np.all(np.isfinite(m)):
         raise ValueError("curves hold a non-finite performance")
     return np.median(m, axis=0)
 
 
 def learning_speed(curves, generations: Sequence[float] | None = None) -> Value:
-    """LS: trapezoidal area under the median performance curve divided by the area of the
-    rectangle max(median curve) × (last − first generation); in [0, 1].
+    """
+    Return LS, the normalised area under the median performance curve.
+
+    LS: trapezoidal area under the median performance curve divided by the area of the rectangle
+    max(median curve) × (last − first generation); in [0, 1].
 
     ``generations`` are the x positions (default 0, 1, …). Undefined with fewer than two
     generations or when the median curve is 0 throughout (no rectangle to normalise by).
     """
     med = median_curve(curves)
-    x = np.arange(med.size, dtype=float) if generations is None else np.asarray(generations, dtype=float)
+    x = (
+        np.arange(med.size, dtype=float)
+        if generations is None
+        else np.asarray(generations, dtype=float)
+    )
     if x.shape != med.shape:
         raise ValueError(f"generations has {x.size} entries, the curves {med.size}")
     if med.size < 2:
@@ -222,22 +266,41 @@ class Correlation:
     reason: str | None = None
 
     def to_json(self) -> dict[str, Any]:
-        return {"r": self.r, "p_value": self.p_value, "n": self.n, "df": max(self.n - 2, 0), "reason": self.reason}
+        return {
+            "r": self.r,
+            "p_value": self.p_value,
+            "n": self.n,
+            "df": max(self.n - 2, 0),
+            "reason": self.reason,
+        }
 
 
-def lsi_correlation(lsi_a: Mapping[Hashable, Value | float | None],
-                    lsi_b: Mapping[Hashable, Value | float | None]) -> Correlation:
-    """Pearson correlation of the LSI with one group size (e.g. 2 robots) against another (4),
-    paired by configuration; configurations with an undefined LSI in either are left out."""
+def lsi_correlation(
+    lsi_a: Mapping[Hashable, Value | float | None], lsi_b: Mapping[Hashable, Value | float | None]
+) -> Correlation:
+    """
+    Pearson correlation of the LSI with one group size (e.g. 2 robots) against another (4).
+
+    Paired by configuration; configurations with an undefined LSI in either are left out.
+    """
+
     def val(v):
         return v.value if isinstance(v, Value) else v
 
-    keys = sorted((k for k in lsi_a if k in lsi_b and val(lsi_a[k]) is not None and val(lsi_b[k]) is not None),
-                  key=id_key)
+    keys = sorted(
+        (
+            k
+            for k in lsi_a
+            if k in lsi_b and val(lsi_a[k]) is not None and val(lsi_b[k]) is not None
+        ),
+        key=id_key,
+    )
     a = np.array([val(lsi_a[k]) for k in keys], dtype=float)
     b = np.array([val(lsi_b[k]) for k in keys], dtype=float)
     if a.size < 3:
-        return Correlation(None, None, int(a.size), "fewer than three configurations with both LSI defined")
+        return Correlation(
+            None, None, int(a.size), "fewer than three configurations with both LSI defined"
+        )
     if np.ptp(a) == 0 or np.ptp(b) == 0:
         return Correlation(None, None, int(a.size), "an LSI series is constant")
     res = _st.pearsonr(a, b)
@@ -245,8 +308,12 @@ def lsi_correlation(lsi_a: Mapping[Hashable, Value | float | None],
 
 
 def late_increase(curves, fraction: float = 0.95) -> float:
-    """Increase of the median performance from ``fraction`` of the budget to its end (the seed's
-    convergence check, sec. 5.1: median 0 over the 50 configurations)."""
+    """
+    Return the increase of the median performance over the last part of the budget.
+
+    Increase of the median performance from ``fraction`` of the budget to its end (the seed's
+    convergence check, sec. 5.1: median 0 over the 50 configurations).
+    """
     med = median_curve(curves)
     i = min(int(math.floor(fraction * (med.size - 1) + 1e-9)), med.size - 1)
     return float(med[-1] - med[i])
@@ -256,8 +323,12 @@ def late_increase(curves, fraction: float = 0.95) -> float:
 
 
 def strip_order(final: Sequence[Sequence[float]]) -> list[np.ndarray]:
-    """Fig. 3's layout: runs sorted by the sum of their individuals' fitness (ascending, ties by
-    input order), each run's individuals sorted by fitness (ascending)."""
+    """
+    Fig. 3's layout.
+
+    Runs sorted by the sum of their individuals' fitness (ascending, ties by input order), each
+    run's individuals sorted by fitness (ascending).
+    """
     runs = _runs(final, "strip_order")
     order = sorted(range(len(runs)), key=lambda i: (float(runs[i].sum()), i))
     return [np.sort(runs[i]) for i in order]
@@ -266,10 +337,19 @@ def strip_order(final: Sequence[Sequence[float]]) -> list[np.ndarray]:
 # ------------------------------------------------------------------ one comparison
 
 
-def compare(individual: Sequence[Sequence[float]], r2r: Sequence[Sequence[float]], threshold: float,
-            curves_individual=None, curves_r2r=None) -> dict[str, Any]:
-    """Every measure of one configuration and group size: SR, PF (and LS when curves are given)
-    of both experiments and their SRR, PFR, LSI, as JSON-ready values."""
+def compare(
+    individual: Sequence[Sequence[float]],
+    r2r: Sequence[Sequence[float]],
+    threshold: float,
+    curves_individual=None,
+    curves_r2r=None,
+) -> dict[str, Any]:
+    """
+    Every measure of one configuration and group size.
+
+    SR, PF (and LS when curves are given) of both experiments and their SRR, PFR, LSI, as
+    JSON-ready values.
+    """
     sr_i, sr_r = success_rate(individual, threshold), success_rate(r2r, threshold)
     pf_i, pf_r = population_failure(individual), population_failure(r2r)
     out: dict[str, Any] = {
@@ -283,8 +363,13 @@ def compare(individual: Sequence[Sequence[float]], r2r: Sequence[Sequence[float]
     }
     if curves_individual is not None and curves_r2r is not None:
         ls_i, ls_r = learning_speed(curves_individual), learning_speed(curves_r2r)
-        out.update({"LS_individual": ls_i.to_json(), "LS_r2r": ls_r.to_json(),
-                    "LSI": learning_speed_increase(ls_r, ls_i).to_json()})
+        out.update(
+            {
+                "LS_individual": ls_i.to_json(),
+                "LS_r2r": ls_r.to_json(),
+                "LSI": learning_speed_increase(ls_r, ls_i).to_json(),
+            }
+        )
     return out
 
 

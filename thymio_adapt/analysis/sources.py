@@ -1,4 +1,5 @@
-"""Who learned from whom: the source of every social-learning step (seed 000 fidelity, issue 7).
+"""
+Who learned from whom: the source of every social-learning step (seed 000 fidelity, issue 7).
 
 Each SOCIAL fitness record names the robot whose memome was recombined (``source_robot``) and
 that robot's evaluation (``source_evaluation``). Per run this gives a receiver × source count
@@ -43,8 +44,11 @@ def max_source_share(pairs: Counter[tuple[str, str]]) -> float | None:
 
 
 def variant_sources(runs_records: list[list[FitnessRecord]]) -> dict[str, Any]:
-    """Per-variant source data for summary.json: robots, summed matrix (rows receivers, columns
-    sources), per-run and mean ``max_source_share``."""
+    """
+    Per-variant source data for summary.json.
+
+    Robots, summed matrix (rows receivers, columns sources), per-run and mean ``max_source_share``.
+    """
     per_run = [social_sources(recs) for recs in runs_records]
     robots = sorted({r.robot for recs in runs_records for r in recs}
                     | {s for pairs in per_run for (_, s) in pairs}, key=natural_key)
@@ -65,8 +69,12 @@ def variant_sources(runs_records: list[list[FitnessRecord]]) -> dict[str, Any]:
 
 
 def plot_sources(variants: dict[str, dict[str, Any]], path: Path) -> list[Path] | None:
-    """One heat map per variant with social learning: row = receiver, column = source, cell =
-    share of the receiver's social steps (summed over runs). None when no variant has any."""
+    """
+    One heat map per variant with social learning.
+
+    Row = receiver, column = source, cell = share of the receiver's social steps (summed over
+    runs). None when no variant has any.
+    """
     from .figures import _new, save_figure, styled
 
     names = [n for n in sorted(variants) if (variants[n].get("sources") or {}).get("social_steps")]

@@ -1,6 +1,8 @@
-"""Statistics helpers on plain arrays, all from scipy: t-intervals clipped to a metric's range,
-Welch's test, corrections for multiple comparisons (Holm, Benjamini–Hochberg) and linear trends
-with their p-values (``scipy.stats.linregress``).
+"""
+Statistics helpers on plain arrays, all from scipy.
+
+T-intervals clipped to a metric's range, Welch's test, corrections for multiple comparisons (Holm,
+Benjamini–Hochberg) and linear trends with their p-values (``scipy.stats.linregress``).
 
 May import numpy and scipy only.
 """
@@ -20,8 +22,12 @@ CORRECTIONS: tuple[str, ...] = ("holm", "bh")
 
 @dataclass(frozen=True)
 class Metric:
-    """A measured quantity and the range its values can take. Confidence bands are clipped to
-    that range (a mean of values in [0, 1] cannot lie outside it, a t-interval can)."""
+    """
+    A measured quantity and the range its values can take.
+
+    Confidence bands are clipped to that range (a mean of values in [0, 1] cannot lie outside it, a
+    t-interval can).
+    """
 
     name: str
     low: float = -math.inf
@@ -30,7 +36,9 @@ class Metric:
 
     def __post_init__(self):
         if not self.low < self.high:
-            raise ValueError(f"metric {self.name!r}: low ({self.low}) must be below high ({self.high})")
+            raise ValueError(
+                f"metric {self.name!r}: low ({self.low}) must be below high ({self.high})"
+            )
 
     @property
     def bounds(self) -> tuple[float, float]:
@@ -50,10 +58,14 @@ def _clip(value, bounds: tuple[float, float] | None):
     return np.clip(value, bounds[0], bounds[1])
 
 
-def mean_ci(values: Sequence[float], level: float = 0.9,
-            bounds: tuple[float, float] | None = None) -> tuple[float, float, float]:
-    """(mean, low, high): two-sided ``level`` CI of the mean from Student's t with df = n − 1
-    (``scipy.stats.t.interval`` with scale s/√n, s the sample standard deviation).
+def mean_ci(
+    values: Sequence[float], level: float = 0.9, bounds: tuple[float, float] | None = None
+) -> tuple[float, float, float]:
+    """
+    (mean, low, high).
+
+    Two-sided ``level`` CI of the mean from Student's t with df = n − 1 (``scipy.stats.t.interval``
+    with scale s/√n, s the sample standard deviation).
 
     ``bounds`` (low, high) clips the interval to the metric's range. With one value the interval
     is undefined and ``low``/``high`` are NaN. Empty input raises ValueError.
@@ -73,8 +85,9 @@ def mean_ci(values: Sequence[float], level: float = 0.9,
     return mean, float(_clip(lo, bounds)), float(_clip(hi, bounds))
 
 
-def mean_ci_columns(matrix, level: float = 0.9,
-                    bounds: tuple[float, float] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def mean_ci_columns(
+    matrix, level: float = 0.9, bounds: tuple[float, float] | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Column-wise :func:`mean_ci` of a (repetitions × points) array; bands are NaN if rows < 2."""
     m = np.asarray(matrix, dtype=float)
     if m.ndim != 2 or m.shape[0] == 0:
@@ -98,8 +111,11 @@ def _check_level(level: float) -> None:
 
 
 def welch_test(a: Sequence[float], b: Sequence[float]) -> tuple[float, float]:
-    """(t statistic, two-sided p-value) of Welch's unequal-variance t-test; NaN when undefined
-    (fewer than 2 values in a group, or both groups without variance)."""
+    """
+    (t statistic, two-sided p-value) of Welch's unequal-variance t-test.
+
+    NaN when undefined (fewer than 2 values in a group, or both groups without variance).
+    """
     x = np.asarray(a, dtype=float)
     y = np.asarray(b, dtype=float)
     if x.size < 2 or y.size < 2:
@@ -111,7 +127,8 @@ def welch_test(a: Sequence[float], b: Sequence[float]) -> tuple[float, float]:
 
 
 def holm(pvalues: Sequence[float]) -> np.ndarray:
-    """Holm–Bonferroni adjusted p-values (step-down, family-wise error control).
+    """
+    Holm–Bonferroni adjusted p-values (step-down, family-wise error control).
 
     With the m defined p-values sorted ascending, p_(i) (i = 1..m) becomes
     max_{j<=i} min(1, (m − j + 1)·p_(j)). NaN entries (tests that could not be run) stay NaN and do
@@ -132,8 +149,11 @@ def holm(pvalues: Sequence[float]) -> np.ndarray:
 
 
 def benjamini_hochberg(pvalues: Sequence[float]) -> np.ndarray:
-    """Benjamini–Hochberg adjusted p-values (false discovery rate), from
-    ``scipy.stats.false_discovery_control``; NaN entries stay NaN and do not count."""
+    """
+    Benjamini–Hochberg adjusted p-values (false discovery rate).
+
+    From ``scipy.stats.false_discovery_control``; NaN entries stay NaN and do not count.
+    """
     p = np.asarray(pvalues, dtype=float).ravel()
     out = np.full(p.shape, np.nan)
     ok = np.isfinite(p)
@@ -153,8 +173,16 @@ def adjust_pvalues(pvalues: Sequence[float], method: Correction = "holm") -> np.
 
 @dataclass(frozen=True)
 class Trend:
-    """Least-squares line y ≈ slope·x + intercept with the two-sided p-value of slope = 0 (Wald
-    test with a t-distribution, df = n − 2, as ``scipy.stats.linregress`` computes it)."""
+    """
+    Least-squares line y ≈ slope·x + intercept with the p-value of slope = 0.
+
+    Least-squares line y ≈ slope·x + intercept with the p-value of slope = 0.
+
+    Least-squares line y ≈ slope·x + intercept with the p-value of slope = 0.
+
+    Least-squares line y ≈ slope·x + intercept with the two-sided p-value of slope = 0 (Wald test
+    with a t-distribution, df = n − 2, as ``scipy.stats.linregress`` computes it).
+    """
 
     slope: float
     intercept: float
@@ -163,8 +191,13 @@ class Trend:
     stderr: float
     n: int
 
-    def direction(self, alpha: float = 0.05, rising: str = "rises", falling: str = "falls",
-                  flat: str = "no significant trend") -> str:
+    def direction(
+        self,
+        alpha: float = 0.05,
+        rising: str = "rises",
+        falling: str = "falls",
+        flat: str = "no significant trend",
+    ) -> str:
         """``falling``/``rising`` only when p < ``alpha``; otherwise ``flat``."""
         if not math.isfinite(self.p_value) or self.p_value >= alpha or self.slope == 0:
             return flat
@@ -172,8 +205,12 @@ class Trend:
 
 
 def trend(x: Sequence[float], y: Sequence[float]) -> Trend:
-    """:class:`Trend` of y over x. Fewer than two distinct x: all NaN. Fewer than three points or
-    y without variance: slope and intercept, p-value NaN (no test possible)."""
+    """
+    :class:`Trend` of y over x. Fewer than two distinct x: all NaN.
+
+    Fewer than three points or y without variance: slope and intercept, p-value NaN (no test
+    possible).
+    """
     xs = np.asarray(x, dtype=float).ravel()
     ys = np.asarray(y, dtype=float).ravel()
     if xs.size != ys.size:
@@ -185,7 +222,14 @@ def trend(x: Sequence[float], y: Sequence[float]) -> Trend:
         return Trend(0.0, float(ys[0]), nan, nan, nan, int(xs.size))
     res = _st.linregress(xs, ys)
     p = float(res.pvalue) if xs.size >= 3 else nan
-    return Trend(float(res.slope), float(res.intercept), float(res.rvalue), p, float(res.stderr), int(xs.size))
+    return Trend(
+        float(res.slope),
+        float(res.intercept),
+        float(res.rvalue),
+        p,
+        float(res.stderr),
+        int(xs.size),
+    )
 
 
 def linear_fit(x: Sequence[float], y: Sequence[float]) -> tuple[float, float]:

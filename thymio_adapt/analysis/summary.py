@@ -1,4 +1,5 @@
-"""Aggregate per-run measures into per-variant statistics and write ``summary.json``.
+"""
+Aggregate per-run measures into per-variant statistics and write ``summary.json``.
 
 All numbers are plain JSON types; NaN/undefined values (e.g. a CI from one repetition) are
 ``null``. Keys are sorted when written, so the same bags always give a byte-identical file.
@@ -22,7 +23,16 @@ import numpy as np
 from ..records import N_SENSORS, StepKind
 from .labels import unique_labels
 from .metrics import RunMetrics
-from .stats import CORRECTIONS, Correction, Metric, adjust_pvalues, mean_ci, mean_ci_columns, trend, welch_test
+from .stats import (
+    CORRECTIONS,
+    Correction,
+    Metric,
+    adjust_pvalues,
+    mean_ci,
+    mean_ci_columns,
+    trend,
+    welch_test,
+)
 
 LEVEL = 0.9
 ALPHA = 0.05
@@ -30,9 +40,15 @@ SCHEMA_VERSION = 2
 
 #: The range of every summarised quantity; bands are clipped to it.
 METRICS: dict[str, Metric] = {
-    "fitness": Metric("fitness", -1.0, 1.0, "current_fitness / max_fitness (backwards driving scores below 0)"),
-    "active_sensors": Metric("active_sensors", 0.0, float(N_SENSORS), "active sensors per individual"),
-    "agreement": Metric("agreement", 0.0, float(N_SENSORS), "sensors with the same status on all robots"),
+    "fitness": Metric(
+        "fitness", -1.0, 1.0, "current_fitness / max_fitness (backwards driving scores below 0)"
+    ),
+    "active_sensors": Metric(
+        "active_sensors", 0.0, float(N_SENSORS), "active sensors per individual"
+    ),
+    "agreement": Metric(
+        "agreement", 0.0, float(N_SENSORS), "sensors with the same status on all robots"
+    ),
 }
 
 
@@ -50,8 +66,12 @@ def _ci_pair(low, high) -> list[float] | None:
 
 
 def _fit(x: Sequence[float], y: Sequence[float]) -> dict[str, Any]:
-    """Linear trend over generations: slope, intercept, r, p-value of slope = 0, and the verdict
-    ("rises"/"falls" only when p < ALPHA)."""
+    """
+    Linear trend over generations.
+
+    Slope, intercept, r, p-value of slope = 0, and the verdict ("rises"/"falls" only when p <
+    ALPHA).
+    """
     t = trend(x, y)
     return {
         "slope": num(t.slope),
@@ -66,7 +86,8 @@ def _fit(x: Sequence[float], y: Sequence[float]) -> dict[str, Any]:
 
 
 def variant_summary(runs: list[RunMetrics], lifetime: int | None = None) -> dict[str, Any]:
-    """Statistics of one variant; each run is one repetition.
+    """
+    Statistics of one variant; each run is one repetition.
 
     The mean curve uses the evaluation indices that every run has; ``final_fitness`` of a run is
     its curve's last value (mean over its survivors at its last common evaluation).
@@ -149,7 +170,8 @@ def variant_summary(runs: list[RunMetrics], lifetime: int | None = None) -> dict
     acc = {k.name: sum(r.accepted_counts.get(k.name, 0) for r in runs) for k in StepKind}
     out["step_counts"] = steps
     out["acceptance_rate"] = {
-        k: (acc[k] / steps[k] if steps[k] else None) for k in (StepKind.INDIVIDUAL.name, StepKind.SOCIAL.name)
+        k: (acc[k] / steps[k] if steps[k] else None)
+        for k in (StepKind.INDIVIDUAL.name, StepKind.SOCIAL.name)
     }
     out["rejected_messages"] = int(sum(r.rejected_messages for r in runs))
     out["rejected_messages_per_run"] = [int(r.rejected_messages) for r in runs]
@@ -160,12 +182,17 @@ def variant_summary(runs: list[RunMetrics], lifetime: int | None = None) -> dict
     return out
 
 
-def comparisons(variants: dict[str, dict[str, Any]], correction: Correction = "holm") -> list[dict[str, Any]]:
-    """Every pair of variants (names in sorted order): means, difference, Welch's t and p-value
-    of the final fitness (null unless both have n >= 2), the p-value corrected over the family of
-    all pairs that could be tested (``correction``: holm or bh), and ``better``: the variant with
-    the higher mean only when the corrected p < ALPHA, else null (``higher_mean`` says which mean
-    is higher regardless)."""
+def comparisons(
+    variants: dict[str, dict[str, Any]], correction: Correction = "holm"
+) -> list[dict[str, Any]]:
+    """
+    Every pair of variants (names in sorted order).
+
+    Means, difference, Welch's t and p-value of the final fitness (null unless both have n >= 2),
+    the p-value corrected over the family of all pairs that could be tested (``correction``: holm
+    or bh), and ``better``: the variant with the higher mean only when the corrected p < ALPHA,
+    else null (``higher_mean`` says which mean is higher regardless).
+    """
     rows = []
     for a, b in itertools.combinations(sorted(variants), 2):
         va, vb = variants[a], variants[b]
@@ -188,7 +215,9 @@ def comparisons(variants: dict[str, dict[str, Any]], correction: Correction = "h
                 "p_value": num(p),
             }
         )
-    adjusted = adjust_pvalues([math.nan if r["p_value"] is None else r["p_value"] for r in rows], correction)
+    adjusted = adjust_pvalues(
+        [math.nan if r["p_value"] is None else r["p_value"] for r in rows], correction
+    )
     for row, padj in zip(rows, adjusted):
         row["p_adjusted"] = num(padj)
         row["correction"] = correction
@@ -199,6 +228,7 @@ def comparisons(variants: dict[str, dict[str, Any]], correction: Correction = "h
 
 def ranking(variants: dict[str, dict[str, Any]]) -> list[str]:
     """Variant names by final fitness, best first (ties and undefined means by name)."""
+
     def key(name):
         m = variants[name]["final_fitness_mean"]
         return (m is None, -(m or 0.0), name)
@@ -213,12 +243,19 @@ def build_summary(
     configs: dict[str, Any] | None = None,
     correction: Correction = "holm",
 ) -> dict[str, Any]:
-    """The whole summary. ``configs`` (variant name → one of its run configurations) gives the
-    readable labels; without it a variant's label is its name."""
+    """
+    Build the whole summary.
+
+    ``configs`` (variant name → one of its run configurations) gives the readable labels; without
+    it a variant's label is its name.
+    """
     if correction not in CORRECTIONS:
         raise ValueError(f"correction must be one of {', '.join(CORRECTIONS)}, got {correction!r}")
     lifetimes = lifetimes or {}
-    variants = {name: variant_summary(runs, lifetimes.get(name)) for name, runs in sorted(per_variant.items())}
+    variants = {
+        name: variant_summary(runs, lifetimes.get(name))
+        for name, runs in sorted(per_variant.items())
+    }
     labels = unique_labels({name: (configs or {}).get(name) for name in variants})
     for name, v in variants.items():
         v["label"] = labels[name]
@@ -230,8 +267,10 @@ def build_summary(
         "metric_ranges": {k: [m.low, m.high] for k, m in sorted(METRICS.items())},
         "multiple_comparisons": {
             "test": "Welch's two-sided t-test of the final fitness, every pair of variants",
-            "correction": {"holm": "Holm-Bonferroni (step-down)",
-                           "bh": "Benjamini-Hochberg (scipy.stats.false_discovery_control)"}[correction],
+            "correction": {
+                "holm": "Holm-Bonferroni (step-down)",
+                "bh": "Benjamini-Hochberg (scipy.stats.false_discovery_control)",
+            }[correction],
             "family_size": sum(1 for r in rows if r["p_value"] is not None),
             "alpha": ALPHA,
         },

@@ -1,4 +1,5 @@
-"""Bags: runs written to and read from rosbag2 (MCAP) with ``rosbags`` alone, no rclpy needed.
+"""
+Bags: runs written to and read from rosbag2 (MCAP) with ``rosbags`` alone, no rclpy needed.
 
 - :mod:`.bagio`: :class:`~.bagio.BagRecorder`, :func:`~.bagio.read_run`, :func:`~.bagio.find_bags`;
 - :mod:`.convert`: the record ↔ message field mapping (shared with the ROS nodes).

@@ -1,15 +1,17 @@
-"""Write and read experiment runs as rosbag2 (MCAP) bags with ``rosbags`` (no rclpy needed).
+"""
+Write and read experiment runs as rosbag2 (MCAP) bags with ``rosbags`` (no rclpy needed).
 
 One bag = one run (one repetition). Topics, the very ones the ROS graph publishes:
 
-============================  ====================================  ==================================
-topic                         type                                  content
-============================  ====================================  ==================================
-``/experiment/config``        ``std_msgs/msg/String``               the config YAML, once, at the start
-``/swarm/genome``             ``thymio_adapt_msgs/msg/Genome``      every genome broadcast
-``/swarm/memome``             ``thymio_adapt_msgs/msg/Memome``      every memome broadcast
-``/<robot>/fitness``          ``thymio_adapt_msgs/msg/FitnessRecord`` one record per evaluation
-============================  ====================================  ==================================
+============================  ====================================
+================================== topic                         type
+content ============================  ====================================
+================================== ``/experiment/config``        ``std_msgs/msg/String``
+the config YAML, once, at the start ``/swarm/genome``             ``thymio_adapt_msgs/msg/Genome``
+every genome broadcast ``/swarm/memome``             ``thymio_adapt_msgs/msg/Memome``      every
+memome broadcast ``/<robot>/fitness``          ``thymio_adapt_msgs/msg/FitnessRecord`` one record
+per evaluation ============================  ====================================
+==================================
 
 Timestamps: a record's ``stamp`` (seconds, sim time) becomes the message's ``stamp`` field
 (``builtin_interfaces/Time``); the bag timestamp is the run's start (``start_ns``, wall time) plus
@@ -21,8 +23,8 @@ monotone timestamps: messages may be written in any order, the MCAP chunk index 
 reading (as long as the bag was closed, which :class:`BagRecorder` always does, also after an
 exception). The reader never relies on order anyway: it sorts the records itself.
 
-May import numpy, yaml, rosbags, the config, :mod:`thymio_adapt.names`, :mod:`thymio_adapt.records`,
-:mod:`thymio_adapt.provenance` and :mod:`.convert`; never ``ros``.
+May import numpy, yaml, rosbags, the config, :mod:`thymio_adapt.names`,
+:mod:`thymio_adapt.records`, :mod:`thymio_adapt.provenance` and :mod:`.convert`; never ``ros``.
 """
 
 from __future__ import annotations
@@ -61,16 +63,22 @@ ROS_DISTRO = "jazzy"
 
 
 def offered_qos(topic: str) -> tuple[str, str, int]:
-    """(reliability, durability, depth) the graph offers on ``topic`` (:mod:`thymio_adapt.ros.topics`;
+    """
+    Return the QoS (reliability, durability, depth) the graph offers on ``topic``.
+
+    (reliability, durability, depth) the graph offers on ``topic`` (:mod:`thymio_adapt.ros.topics`;
     a test keeps the two in step): recorded in the bag, so a replay offers the same -- the
-    transient-local fitness topic replays as transient-local."""
+    transient-local fitness topic replays as transient-local.
+    """
     if topic == CONFIG_TOPIC or topic == "/tf_static" or topic.endswith("/robot_description"):
         return "RELIABLE", "TRANSIENT_LOCAL", 1
     if topic in (GENOME_TOPIC, MEMOME_TOPIC):
         return "RELIABLE", "VOLATILE", 1000
     if topic.endswith("/" + names.FITNESS):
         return "RELIABLE", "TRANSIENT_LOCAL", 10000
-    if topic in (names.CLOCK, "/" + names.PROXIMITY_RAW) or topic.endswith("/" + names.PROXIMITY_RAW):
+    if topic in (names.CLOCK, "/" + names.PROXIMITY_RAW) or topic.endswith(
+        "/" + names.PROXIMITY_RAW
+    ):
         return "RELIABLE", "VOLATILE", 50
     if topic == "/tf":
         return "RELIABLE", "VOLATILE", 100
@@ -78,12 +86,30 @@ def offered_qos(topic: str) -> tuple[str, str, int]:
 
 
 def _qos_profiles(topic: str) -> list:
-    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+    from rosbags.interfaces import (
+        Qos,
+        QosDurability,
+        QosHistory,
+        QosLiveliness,
+        QosReliability,
+        QosTime,
+    )
 
     reliability, durability, depth = offered_qos(topic)
-    infinite = QosTime(9223372036, 854775807)     # rmw's "no deadline / lifespan / lease"
-    return [Qos(QosHistory.KEEP_LAST, depth, QosReliability[reliability], QosDurability[durability],
-                infinite, infinite, QosLiveliness.AUTOMATIC, infinite, False)]
+    infinite = QosTime(9223372036, 854775807)  # rmw's "no deadline / lifespan / lease"
+    return [
+        Qos(
+            QosHistory.KEEP_LAST,
+            depth,
+            QosReliability[reliability],
+            QosDurability[durability],
+            infinite,
+            infinite,
+            QosLiveliness.AUTOMATIC,
+            infinite,
+            False,
+        )
+    ]
 
 
 class BagError(Exception):
@@ -91,14 +117,16 @@ class BagError(Exception):
 
 
 class BagReadError(BagError):
-    """A bag that cannot be read (missing, truncated, broken, or without a config message).
+    """
+    A bag that cannot be read (missing, truncated, broken, or without a config message).
 
     The message always starts with the offending path.
     """
 
 
 def msg_dir() -> Path:
-    """Directory holding Genome.msg, Memome.msg and FitnessRecord.msg.
+    """
+    Directory holding Genome.msg, Memome.msg and FitnessRecord.msg.
 
     Looks in the package (``thymio_adapt/msg``, the copy shipped in a wheel) first, then in the
     source tree (``thymio_adapt/../msg_defs/msg``).
@@ -125,7 +153,7 @@ def _base_store():
 
 @functools.lru_cache(maxsize=1)
 def typestore():
-    """The Jazzy typestore with every ``thymio_adapt_msgs`` type registered (cached)."""
+    """Return the Jazzy typestore with every ``thymio_adapt_msgs`` type registered (cached)."""
     from rosbags.typesys import get_types_from_msg
 
     store = _base_store()
@@ -197,7 +225,11 @@ def _with_distro(metadata: str) -> str:
 
 
 def bag_provenance(path: str | Path) -> dict[str, str]:
-    """The provenance a bag's metadata carries (:mod:`thymio_adapt.provenance`; {} if none)."""
+    """
+    Return the provenance a bag's metadata carries.
+
+    :mod:`thymio_adapt.provenance`; {} if none.
+    """
     from ..provenance import from_custom_data
 
     path = Path(path)
@@ -209,29 +241,43 @@ def bag_provenance(path: str | Path) -> dict[str, str]:
 
 
 class BagRecorder:
-    """Context manager writing one run to a new MCAP rosbag2 directory ``path``.
+    """
+    Context manager writing one run to a new MCAP rosbag2 directory ``path``.
 
     ``path`` must not exist yet (rosbags never overwrites). The config YAML is written first on
     ``/experiment/config`` at ``config_t_ns``. On leaving the ``with`` block the bag is always
     closed properly (index + metadata.yaml), also when an exception is propagating, so everything
     written so far stays readable. Without ``with``, call :meth:`open` (or just write: the first
     write opens the bag) and :meth:`close` (idempotent; a bag is finished only by close, a killed
-    process leaves an unreadable MCAP without index). Writing is serialised by a lock, so ROS callbacks from several
-    threads may share one recorder.
+    process leaves an unreadable MCAP without index). Writing is serialised by a lock, so ROS
+    callbacks from several threads may share one recorder.
     """
 
-    def __init__(self, path: str | Path, config_yaml: str, *, config_t_ns: int = 0,
-                 start_ns: int | None = None, provenance: dict[str, str] | None = None) -> None:
-        """``start_ns``: wall time [ns since the epoch] the run's time 0 maps to in the bag's
-        timestamps (default: now), so a player shows when the run happened, not 1970; the
-        messages' own ``stamp`` fields stay in run time. ``provenance``: written to the bag's
-        ``custom_data`` (default: :func:`thymio_adapt.provenance.provenance` of this process)."""
+    def __init__(
+        self,
+        path: str | Path,
+        config_yaml: str,
+        *,
+        config_t_ns: int = 0,
+        start_ns: int | None = None,
+        provenance: dict[str, str] | None = None,
+    ) -> None:
+        """
+        Open the bag writer.
+
+        ``start_ns``: wall time [ns since the epoch] the run's time 0 maps to in the bag's
+        timestamps (default: now), so a player shows when the run happened, not 1970; the messages'
+        own ``stamp`` fields stay in run time. ``provenance``: written to the bag's ``custom_data``
+        (default: :func:`thymio_adapt.provenance.provenance` of this process).
+        """
         import time
 
         from ..provenance import provenance as _provenance
 
         if not isinstance(config_yaml, str):
-            raise TypeError(f"config_yaml must be the YAML text (str), got {type(config_yaml).__name__}")
+            raise TypeError(
+                f"config_yaml must be the YAML text (str), got {type(config_yaml).__name__}"
+            )
         self.path = Path(path)
         self.config_yaml = config_yaml
         self.config_t_ns = int(config_t_ns)
@@ -262,7 +308,7 @@ class BagRecorder:
             writer.set_custom_data(key, value)
         storage_close = writer.storage.close
 
-        def close_with_distro(version, metadata: str):   # the metadata record inside the MCAP
+        def close_with_distro(version, metadata: str):  # the metadata record inside the MCAP
             storage_close(version, _with_distro(metadata))
 
         writer.storage.close = close_with_distro
@@ -305,14 +351,18 @@ class BagRecorder:
         if conn is None:
             ts = typestore()
             if msgtype not in ts.types:
-                raise BagError(f"{self.path}: unknown message type {msgtype!r} for topic {topic!r}")
-            conn = self._writer.add_connection(topic, msgtype, typestore=ts,
-                                               offered_qos_profiles=_qos_profiles(topic))
+                raise BagError(
+                    f"{self.path}: unknown message type {msgtype!r} for topic {topic!r}"
+                )
+            conn = self._writer.add_connection(
+                topic, msgtype, typestore=ts, offered_qos_profiles=_qos_profiles(topic)
+            )
             self._connections[key] = conn
         return conn
 
     def write_raw(self, topic: str, msgtype: str, cdr: bytes, t_ns: int) -> None:
-        """Append already-serialised CDR (e.g. from an rclpy raw subscription) at ``t_ns``.
+        """
+        Append already-serialised CDR (e.g. from an rclpy raw subscription) at ``t_ns``.
 
         ``msgtype`` is the full name, e.g. ``thymio_adapt_msgs/msg/Genome``; it must be known to
         :func:`typestore` (the three thymio types or any standard Jazzy type). Connections are
@@ -329,14 +379,18 @@ class BagRecorder:
             if self._writer is None:
                 raise BagError(f"{self.path}: recorder is not open (already closed)")
             conn = self._connection(topic, msgtype)
-            self._writer.write(conn, self.start_ns + t_ns, bytes(cdr))   # run time -> wall time
+            self._writer.write(conn, self.start_ns + t_ns, bytes(cdr))  # run time -> wall time
             self.message_count += 1
 
     def flush(self) -> int:
-        """Make everything written so far durable: close the pending MCAP chunk (a complete,
-        indexed record in the file) and push it to the disk (fsync). A writer killed later loses
-        only what came after; :func:`read_run` recovers the complete chunks. Returns the file's
-        size. OSError (disk full, file size limit) propagates: the caller stops the run."""
+        """
+        Make everything written so far durable.
+
+        Close the pending MCAP chunk (a complete, indexed record in the file) and push it to the
+        disk (fsync). A writer killed later loses only what came after; :func:`read_run` recovers
+        the complete chunks. Returns the file's size. OSError (disk full, file size limit)
+        propagates: the caller stops the run.
+        """
         import os
 
         with self._lock:
@@ -350,8 +404,11 @@ class BagRecorder:
             return storage.bio.tell()
 
     def abort(self) -> None:
-        """Give up a writer whose disk failed: release the file without writing more (what was
-        flushed stays recoverable)."""
+        """
+        Give up a writer whose disk failed.
+
+        Release the file without writing more (what was flushed stays recoverable).
+        """
         with self._lock:
             writer, self._writer = self._writer, None
             storage = getattr(writer, "storage", None)
@@ -379,7 +436,8 @@ class BagRecorder:
 
 @dataclass
 class RunData:
-    """Everything one bag holds.
+    """
+    Everything one bag holds.
 
     ``config`` is an :class:`ExperimentConfig`, or the raw mapping when the recorded YAML no
     longer validates (then ``config_error`` says why). ``fitness`` is sorted by (robot, evaluation)
@@ -405,7 +463,9 @@ def _parse_config(path: Path, text: str) -> tuple[ExperimentConfig | dict[str, A
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise BagReadError(f"{path}: the {CONFIG_TOPIC} message is not valid YAML: {exc}") from None
+        raise BagReadError(
+            f"{path}: the {CONFIG_TOPIC} message is not valid YAML: {exc}"
+        ) from None
     if data is None:
         data = {}
     if not isinstance(data, dict):
@@ -417,7 +477,8 @@ def _parse_config(path: Path, text: str) -> tuple[ExperimentConfig | dict[str, A
 
 
 def read_run(path: str | Path) -> RunData:
-    """Read one bag (rosbag2 directory or bare ``.mcap`` file) into a :class:`RunData`.
+    """
+    Read one bag (rosbag2 directory or bare ``.mcap`` file) into a :class:`RunData`.
 
     Raises :class:`BagReadError` (message starting with the path) when the bag is missing,
     truncated or otherwise unreadable, or has no ``/experiment/config`` message. Unknown topics
@@ -453,7 +514,9 @@ def read_run(path: str | Path) -> RunData:
         with AnyReader([path], default_typestore=typestore()) as reader:
             for conn, t_ns, raw in reader.messages():
                 take(conn.topic, conn.msgtype, t_ns, raw, reader.deserialize)
-    except Exception as exc:  # rosbags raises many kinds on broken files (ReaderError, struct.error...)
+    except (
+        Exception
+    ) as exc:  # rosbags raises many kinds on broken files (ReaderError, struct.error...)
         detail = str(exc) or type(exc).__name__
         # a bag whose writer died: recover its complete chunks (thymio_adapt.bags.recover)
         from .recover import find_mcap, scan_mcap
@@ -467,7 +530,9 @@ def read_run(path: str | Path) -> RunData:
                 detail += f"; cannot read {mcap}: {e.strerror or e}"
         if rec is None or not rec.messages:
             why = f"; recovery: {rec.problem}" if rec is not None and rec.problem else ""
-            raise BagReadError(f"{path}: not a readable rosbag2/MCAP bag (truncated or broken?): {detail}{why}") from None
+            raise BagReadError(
+                f"{path}: not a readable rosbag2/MCAP bag (truncated or broken?): {detail}{why}"
+            ) from None
         configs.clear(), fitness.clear(), genomes.clear(), memomes.clear()
         ts = typestore()
         deserialize = lambda raw, msgtype: ts.deserialize_cdr(raw, msgtype)  # noqa: E731
@@ -481,7 +546,9 @@ def read_run(path: str | Path) -> RunData:
 
         print(f"bag: {recovered}", file=sys.stderr)
     if not configs:
-        raise BagReadError(f"{path}: no {CONFIG_TOPIC} message; this bag was not written by a thymio_adapt run")
+        raise BagReadError(
+            f"{path}: no {CONFIG_TOPIC} message; this bag was not written by a thymio_adapt run"
+        )
     configs.sort(key=lambda c: c[0])
     config_yaml = configs[0][1]
     config, config_error = _parse_config(path, config_yaml)
@@ -501,7 +568,8 @@ def read_run(path: str | Path) -> RunData:
 
 
 def find_bags(dirs: Iterable[str | Path]) -> list[Path]:
-    """rosbag2 directories (with metadata.yaml) and bare ``.mcap`` files under ``dirs``, recursively.
+    """
+    rosbag2 directories (with metadata.yaml) and bare ``.mcap`` files under ``dirs``, recursively.
 
     A path given directly may itself be a bag directory or an ``.mcap`` file. Files inside a bag
     directory are not reported separately. The result is sorted and free of duplicates. A path that

@@ -1,4 +1,5 @@
-"""Records ↔ messages: the field-by-field mapping shared by the bag writer/reader and the ROS nodes.
+"""
+Records ↔ messages: the field-by-field mapping shared by the bag writer/reader and the ROS nodes.
 
 Works for rclpy messages and for rosbags' typestore messages alike (the caller builds the message
 class); sequences are built with ``sequence`` (lists for rclpy, numpy arrays for rosbags).
@@ -15,7 +16,10 @@ import numpy as np
 from ..records import StepKind
 
 _FROM_MESSAGE = {
-    "str": str, "int": int, "float": float, "bool": bool,
+    "str": str,
+    "int": int,
+    "float": float,
+    "bool": bool,
     "tuple[bool, ...]": lambda v: tuple(bool(b) for b in v),
     "tuple[float, ...]": lambda v: tuple(float(x) for x in v),
     "StepKind": lambda v: StepKind(int(v)),
@@ -23,8 +27,11 @@ _FROM_MESSAGE = {
 
 
 def message_fields(rec, sequence=list) -> dict:
-    """A record's fields (all but ``stamp``) as keyword arguments for its message type; arrays
-    are built with ``sequence`` (lists for rclpy, numpy arrays for rosbags)."""
+    """
+    Return a record's fields (all but ``stamp``) as keyword arguments for its message type.
+
+    Arrays are built with ``sequence`` (lists for rclpy, numpy arrays for rosbags).
+    """
     out = {}
     for f in fields(rec):
         if f.name == "stamp":
@@ -41,11 +48,20 @@ def message_fields(rec, sequence=list) -> dict:
 
 
 def record_from_message(cls, msg, stamp: float):
-    """The record of type ``cls`` that a (rclpy or rosbags) message holds. A field the message
-    lacks (a bag recorded before the field existed, e.g. ``source_robot``) keeps its default."""
-    return cls(stamp=stamp, **{f.name: _FROM_MESSAGE[f.type](getattr(msg, f.name))
-                               for f in fields(cls) if f.name != "stamp" and
-                               (hasattr(msg, f.name) or f.default is MISSING)})
+    """
+    Return the record of type ``cls`` that a (rclpy or rosbags) message holds.
+
+    A field the message lacks (a bag recorded before the field existed, e.g. ``source_robot``)
+    keeps its default.
+    """
+    return cls(
+        stamp=stamp,
+        **{
+            f.name: _FROM_MESSAGE[f.type](getattr(msg, f.name))
+            for f in fields(cls)
+            if f.name != "stamp" and (hasattr(msg, f.name) or f.default is MISSING)
+        },
+    )
 
 
 def seconds_to_ns(stamp: float) -> int:

@@ -1,14 +1,17 @@
-"""Seed-002 (DLES) runs as rosbag2 (MCAP) bags, written and read with ``rosbags`` (no rclpy).
+"""
+Seed-002 (DLES) runs as rosbag2 (MCAP) bags, written and read with ``rosbags`` (no rclpy).
 
 One bag = one repetition, on the machinery of :mod:`.bagio` (its typestore, recorder and errors):
 
-==========================  ==============================================  ==================================
-topic                       type                                            content
-==========================  ==============================================  ==================================
-``/experiment/config``      ``std_msgs/msg/String``                         the experiment YAML, once, at t = 0
-``/dles/evaluation``        ``thymio_adapt_msgs/msg/DlesEvaluation``        one record per evaluation
-``/dles/generation_best``   ``thymio_adapt_msgs/msg/DlesGenerationBest``    one per outer generation (best genome)
-==========================  ==============================================  ==================================
+==========================  ==============================================
+================================== topic                       type
+content ==========================  ==============================================
+================================== ``/experiment/config``      ``std_msgs/msg/String``
+the experiment YAML, once, at t = 0 ``/dles/evaluation``
+``thymio_adapt_msgs/msg/DlesEvaluation``        one record per evaluation ``/dles/generation_best``
+``thymio_adapt_msgs/msg/DlesGenerationBest``    one per outer generation (best genome)
+==========================  ==============================================
+==================================
 
 Every record carries ``sequence``, its index in the run's record stream (evaluations and
 generation ends share one counter); the bag timestamp is the logical clock ``(sequence + 1) ms``
@@ -17,8 +20,9 @@ generation ends share one counter); the bag timestamp is the logical clock ``(se
 
 Records are written duck-typed (anything with the fields of ``adapt.dles.DlesEvaluation`` /
 ``DlesGenerationBest``) and read back as plain field mappings (:func:`read_dles_bag`); the typed
-records and the validated configuration come from :func:`thymio_adapt.analysis.dles_load.read_dles_run`.
-May import what :mod:`.bagio` may, and ``robots`` (the descriptor code); never ``adapt``.
+records and the validated configuration come from
+:func:`thymio_adapt.analysis.dles_load.read_dles_run`. May import what :mod:`.bagio` may, and
+``robots`` (the descriptor code); never ``adapt``.
 """
 
 from __future__ import annotations
@@ -31,8 +35,16 @@ from typing import Any, Iterable
 import numpy as np
 import yaml
 
-from .bagio import (CONFIG_TOPIC, STRING_TYPE, BagReadError, BagRecorder, _time_msg, find_bags,
-                    serialize, typestore)
+from .bagio import (
+    CONFIG_TOPIC,
+    STRING_TYPE,
+    BagReadError,
+    BagRecorder,
+    _time_msg,
+    find_bags,
+    serialize,
+    typestore,
+)
 
 EVALUATION_TOPIC = "/dles/evaluation"
 BEST_TOPIC = "/dles/generation_best"
@@ -57,26 +69,46 @@ def evaluation_fields(rec, experiment: str, sequence: int, array=list) -> dict[s
     """Fields (all but ``stamp``) of a DlesEvaluation message for a ``DlesEvaluation`` record."""
     from thymio_adapt.robots.modular.body import descriptor_code
 
-    return dict(experiment=experiment, variant=rec.variant, sequence=int(sequence),
-                outer_generation=int(rec.outer_generation), individual=int(rec.individual),
-                inner_generation=OUTER if rec.inner_generation is None else int(rec.inner_generation),
-                fitness=float(rec.fitness), descriptor=array([int(c) for c in rec.descriptor]),
-                code=descriptor_code(rec.descriptor), reason=str(rec.reason))
+    return dict(
+        experiment=experiment,
+        variant=rec.variant,
+        sequence=int(sequence),
+        outer_generation=int(rec.outer_generation),
+        individual=int(rec.individual),
+        inner_generation=OUTER if rec.inner_generation is None else int(rec.inner_generation),
+        fitness=float(rec.fitness),
+        descriptor=array([int(c) for c in rec.descriptor]),
+        code=descriptor_code(rec.descriptor),
+        reason=str(rec.reason),
+    )
 
 
 def best_fields(rec, experiment: str, sequence: int, array=list) -> dict[str, Any]:
-    """Fields (all but ``stamp``) of a DlesGenerationBest message for a ``DlesGenerationBest`` record."""
+    """
+    Return the fields of a DlesGenerationBest message.
+
+    Fields (all but ``stamp``) of a DlesGenerationBest message for a ``DlesGenerationBest`` record.
+    """
     from thymio_adapt.robots.modular.body import descriptor_code
 
     names = [str(n) for n, _ in rec.reasons]
     counts = [int(c) for _, c in rec.reasons]
-    return dict(experiment=experiment, variant=rec.variant, sequence=int(sequence),
-                outer_generation=int(rec.outer_generation), individual=int(rec.individual),
-                fitness=float(rec.fitness), descriptor=array([int(c) for c in rec.descriptor]),
-                code=descriptor_code(rec.descriptor), genome_json=json.dumps(rec.genome, sort_keys=True),
-                diversity=float(rec.diversity), mean_fitness=float(rec.mean_fitness),
-                reason_names=names, reason_counts=array(counts) if array is not list else counts,
-                overwritten=int(rec.overwritten))
+    return dict(
+        experiment=experiment,
+        variant=rec.variant,
+        sequence=int(sequence),
+        outer_generation=int(rec.outer_generation),
+        individual=int(rec.individual),
+        fitness=float(rec.fitness),
+        descriptor=array([int(c) for c in rec.descriptor]),
+        code=descriptor_code(rec.descriptor),
+        genome_json=json.dumps(rec.genome, sort_keys=True),
+        diversity=float(rec.diversity),
+        mean_fitness=float(rec.mean_fitness),
+        reason_names=names,
+        reason_counts=array(counts) if array is not list else counts,
+        overwritten=int(rec.overwritten),
+    )
 
 
 def _is_best(rec) -> bool:
@@ -84,26 +116,42 @@ def _is_best(rec) -> bool:
 
 
 def evaluation_dict(msg) -> dict[str, Any]:
-    """The fields of a DlesEvaluation message as a record mapping (``inner_generation`` None for
-    the outer evaluation), without ``stamp``, ``sequence``, ``experiment`` and ``code``."""
+    """
+    Return the fields of a DlesEvaluation message as a record mapping.
+
+    The fields of a DlesEvaluation message as a record mapping (``inner_generation`` None for the
+    outer evaluation), without ``stamp``, ``sequence``, ``experiment`` and ``code``.
+    """
     inner = int(msg.inner_generation)
-    return dict(outer_generation=int(msg.outer_generation), individual=int(msg.individual),
-                inner_generation=None if inner < 0 else inner, fitness=float(msg.fitness),
-                descriptor=tuple(int(c) for c in msg.descriptor), variant=str(msg.variant), reason=str(msg.reason))
+    return dict(
+        outer_generation=int(msg.outer_generation),
+        individual=int(msg.individual),
+        inner_generation=None if inner < 0 else inner,
+        fitness=float(msg.fitness),
+        descriptor=tuple(int(c) for c in msg.descriptor),
+        variant=str(msg.variant),
+        reason=str(msg.reason),
+    )
 
 
 def best_dict(msg) -> dict[str, Any]:
-    """The fields of a DlesGenerationBest message as a record mapping (genome parsed)."""
-    return dict(outer_generation=int(msg.outer_generation), individual=int(msg.individual),
-                fitness=float(msg.fitness), descriptor=tuple(int(c) for c in msg.descriptor),
-                variant=str(msg.variant), genome=json.loads(msg.genome_json), diversity=float(msg.diversity),
-                mean_fitness=float(msg.mean_fitness),
-                reasons=tuple((str(n), int(c)) for n, c in zip(msg.reason_names, msg.reason_counts)),
-                overwritten=int(msg.overwritten))
+    """Return the fields of a DlesGenerationBest message as a record mapping (genome parsed)."""
+    return dict(
+        outer_generation=int(msg.outer_generation),
+        individual=int(msg.individual),
+        fitness=float(msg.fitness),
+        descriptor=tuple(int(c) for c in msg.descriptor),
+        variant=str(msg.variant),
+        genome=json.loads(msg.genome_json),
+        diversity=float(msg.diversity),
+        mean_fitness=float(msg.mean_fitness),
+        reasons=tuple((str(n), int(c)) for n, c in zip(msg.reason_names, msg.reason_counts)),
+        overwritten=int(msg.overwritten),
+    )
 
 
 def to_msg(rec, experiment: str, sequence: int):
-    """The rosbags typestore message of a DLES record."""
+    """Return the rosbags typestore message of a DLES record."""
     is_eval = not _is_best(rec)
     T = typestore().types[EVALUATION_TYPE if is_eval else BEST_TYPE]
     fields_of = evaluation_fields if is_eval else best_fields
@@ -117,9 +165,12 @@ def to_msg(rec, experiment: str, sequence: int):
 
 
 class DlesBagWriter:
-    """Writes one DLES run (a :class:`~.bagio.BagRecorder` underneath; same lifecycle: ``with``,
-    always closed cleanly). ``write(record, sequence)`` appends a DlesEvaluation or
-    DlesGenerationBest record."""
+    """
+    Writes one DLES run.
+
+    A :class:`~.bagio.BagRecorder` underneath; same lifecycle: ``with``, always closed cleanly.
+    ``write(record, sequence)`` appends a DlesEvaluation or DlesGenerationBest record.
+    """
 
     def __init__(self, path: str | Path, config_yaml: str, experiment: str):
         self.recorder = BagRecorder(path, config_yaml)
@@ -153,8 +204,12 @@ class DlesBagWriter:
 
 @dataclass
 class DlesBagContent:
-    """What one DLES bag holds, as plain data: the config YAML and the records' field mappings
-    (:func:`evaluation_dict`, :func:`best_dict`), each list in record order (``sequence``)."""
+    """
+    What one DLES bag holds, as plain data.
+
+    The config YAML and the records' field mappings (:func:`evaluation_dict`, :func:`best_dict`),
+    each list in record order (``sequence``).
+    """
 
     path: Path
     config_yaml: str
@@ -178,16 +233,28 @@ def is_dles_bag(path: str | Path) -> bool:
 
 def find_dles_bags(dirs: Iterable[str | Path] | str | Path) -> list[Path]:
     """DLES bags under ``dirs`` (recursively), skipping runs still being written (``*.work``)."""
-    return [p for p in find_bags(dirs) if is_dles_bag(p) and not any(part.endswith(WORK_SUFFIX) for part in p.parts)]
+    return [
+        p
+        for p in find_bags(dirs)
+        if is_dles_bag(p) and not any(part.endswith(WORK_SUFFIX) for part in p.parts)
+    ]
 
 
 def bag_config_yaml(path: str | Path) -> str | None:
-    """The configuration YAML a bag was recorded with (reads that topic only); None if unreadable."""
+    """
+    Return the configuration YAML a bag was recorded with (reads that topic only).
+
+    None if unreadable.
+    """
     from rosbags.highlevel import AnyReader
 
     try:
         with AnyReader([Path(path)], default_typestore=typestore()) as reader:
-            conns = [c for c in reader.connections if c.topic == CONFIG_TOPIC and c.msgtype == STRING_TYPE]
+            conns = [
+                c
+                for c in reader.connections
+                if c.topic == CONFIG_TOPIC and c.msgtype == STRING_TYPE
+            ]
             for conn, _, raw in reader.messages(connections=conns):
                 return str(reader.deserialize(raw, conn.msgtype).data)
     except Exception:
@@ -196,8 +263,12 @@ def bag_config_yaml(path: str | Path) -> str | None:
 
 
 def read_dles_bag(path: str | Path) -> DlesBagContent:
-    """Read one DLES bag. Raises :class:`~.bagio.BagReadError` (message starting with the path)
-    when the bag is missing, broken, has no config message or no DLES records."""
+    """
+    Read one DLES bag.
+
+    Raises :class:`~.bagio.BagReadError` (message starting with the path) when the bag is missing,
+    broken, has no config message or no DLES records.
+    """
     from rosbags.highlevel import AnyReader
 
     path = Path(path)
@@ -222,10 +293,14 @@ def read_dles_bag(path: str | Path) -> DlesBagContent:
     except BagReadError:
         raise
     except Exception as exc:  # rosbags raises many kinds on broken files
-        raise BagReadError(f"{path}: not a readable rosbag2/MCAP bag (truncated or broken?): "
-                           f"{str(exc) or type(exc).__name__}") from exc
+        raise BagReadError(
+            f"{path}: not a readable rosbag2/MCAP bag (truncated or broken?): "
+            f"{str(exc) or type(exc).__name__}"
+        ) from exc
     if not configs:
-        raise BagReadError(f"{path}: no {CONFIG_TOPIC} message; this bag was not written by a thymio_adapt run")
+        raise BagReadError(
+            f"{path}: no {CONFIG_TOPIC} message; this bag was not written by a thymio_adapt run"
+        )
     if not evals:
         raise BagReadError(f"{path}: no {EVALUATION_TOPIC} records; not a seed-002 (DLES) run")
     configs.sort(key=lambda c: c[0])
@@ -234,6 +309,20 @@ def read_dles_bag(path: str | Path) -> DlesBagContent:
     return DlesBagContent(path, configs[0][1], [e for _, e in evals], [b for _, b in bests])
 
 
-__all__ = ["BEST_TOPIC", "BEST_TYPE", "DlesBagContent", "DlesBagWriter", "EVALUATION_TOPIC", "EVALUATION_TYPE",
-           "bag_config_yaml", "best_dict", "best_fields", "evaluation_dict", "evaluation_fields", "find_dles_bags",
-           "is_dles_bag", "read_dles_bag", "record_t_ns"]
+__all__ = [
+    "BEST_TOPIC",
+    "BEST_TYPE",
+    "DlesBagContent",
+    "DlesBagWriter",
+    "EVALUATION_TOPIC",
+    "EVALUATION_TYPE",
+    "bag_config_yaml",
+    "best_dict",
+    "best_fields",
+    "evaluation_dict",
+    "evaluation_fields",
+    "find_dles_bags",
+    "is_dles_bag",
+    "read_dles_bag",
+    "record_t_ns",
+]

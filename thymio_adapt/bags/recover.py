@@ -1,4 +1,5 @@
-"""Recover the complete part of an MCAP bag whose writer died (SIGKILL, full disk, power loss).
+"""
+Recover the complete part of an MCAP bag whose writer died (SIGKILL, full disk, power loss).
 
 :meth:`~thymio_adapt.bags.bagio.BagRecorder.flush` writes a closed MCAP chunk (the supervisor
 flushes every second and after every round of fitness records); a killed writer leaves a file
@@ -18,7 +19,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 MAGIC = b"\x89MCAP0\r\n"
-OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_FOOTER, OP_DATA_END = 0x03, 0x04, 0x05, 0x06, 0x02, 0x0F
+OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_FOOTER, OP_DATA_END = (
+    0x03,
+    0x04,
+    0x05,
+    0x06,
+    0x02,
+    0x0F,
+)
 
 
 @dataclass
@@ -28,17 +36,24 @@ class Recovered:
     path: Path
     messages: list = field(default_factory=list)
     chunks: int = 0
-    complete: bool = False          # the footer was reached: nothing was lost
-    size: int = 0                   # bytes in the file
-    used: int = 0                   # bytes up to the end of the last complete record
+    complete: bool = False  # the footer was reached: nothing was lost
+    size: int = 0  # bytes in the file
+    used: int = 0  # bytes up to the end of the last complete record
     problem: str = ""
 
     def describe(self) -> str:
         if self.complete:
             return f"{self.path}: complete ({len(self.messages)} messages)"
-        tail = (f"; {self.size - self.used} bytes of an incomplete tail skipped" if self.used < self.size else "")
-        return (f"{self.path}: the writer did not finish the bag; recovered {len(self.messages)} messages "
-                f"from {self.chunks} complete chunk(s) ({self.used} of {self.size} bytes{tail})")
+        tail = (
+            f"; {self.size - self.used} bytes of an incomplete tail skipped"
+            if self.used < self.size
+            else ""
+        )
+        return (
+            f"{self.path}: the writer did not finish the bag; recovered {len(self.messages)} "
+            "messages "
+            f"from {self.chunks} complete chunk(s) ({self.used} of {self.size} bytes{tail})"
+        )
 
 
 def _string(b: memoryview, o: int) -> tuple[str, int]:
@@ -136,7 +151,7 @@ def scan_mcap(path: str | Path) -> Recovered:
 
 
 def find_mcap(path: Path) -> Path | None:
-    """The .mcap file of a bag directory (or the file itself)."""
+    """Return the .mcap file of a bag directory (or the file itself)."""
     if path.is_file():
         return path
     files = sorted(path.glob("*.mcap"))

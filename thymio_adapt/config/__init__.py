@@ -1,4 +1,5 @@
-"""One validated configuration for a whole experiment; defaults are seed 000's parameter table.
+"""
+One validated configuration for a whole experiment; defaults are seed 000's parameter table.
 
 Load with :func:`load_config` (YAML file + ``key=value`` overrides). Any unknown key, wrong type or
 out-of-range value raises :class:`ConfigError` naming the dotted field and what is allowed, before
@@ -24,77 +25,152 @@ from pydantic import BaseModel, Field, ValidationError, field_validator, model_v
 from pydantic.fields import FieldInfo
 
 from .base import ConfigError, Section
-from .registry import KINDS, PLUGINS_ENV, PluginKind, _on_change, choices, entry, load_plugins, register, unregister
+from .registry import (
+    KINDS,
+    PLUGINS_ENV,
+    PluginKind,
+    _on_change,
+    choices,
+    entry,
+    load_plugins,
+    register,
+    unregister,
+)
 
 
 class TimingConfig(Section):
     """Evaluation timing (seed: 10.25 s = 1.5 s recovery + 8.75 s measured, at 0.05 s steps)."""
 
-    control_period: float = Field(0.05, ge=0.001, le=1.0, description="controller step [s], 0.001..1 (our "
-                                  "bounds: a Thymio reads its sensors at 10-100 Hz); ASSUMPTION 20 Hz: "
-                                  "the paper gives only 1.5 s + 8.75 s; the original code runs tau=30 + "
-                                  "evaltime=175 steps (example_parameters_original_code_ICES.py:36-37) with "
-                                  "TIME_STEP = 0.05 s (algorithm/classes.py of the same repository)")
-    recovery_steps: int = Field(30, ge=0, le=10_000, description="unmeasured steps before each evaluation "
-                                "(seed: 1.5 s; original code: tau = 30)")
-    evaluation_steps: int = Field(175, ge=1, le=100_000, description="measured steps per evaluation "
-                                  "(seed: 8.75 s; original code: evaltime = 175)")
+    control_period: float = Field(
+        0.05,
+        ge=0.001,
+        le=1.0,
+        description="controller step [s], 0.001..1 (our "
+        "bounds: a Thymio reads its sensors at 10-100 Hz); ASSUMPTION 20 Hz: "
+        "the paper gives only 1.5 s + 8.75 s; the original code runs tau=30 + "
+        "evaltime=175 steps (example_parameters_original_code_ICES.py:36-37) with "
+        "TIME_STEP = 0.05 s (algorithm/classes.py of the same repository)",
+    )
+    recovery_steps: int = Field(
+        30,
+        ge=0,
+        le=10_000,
+        description="unmeasured steps before each evaluation "
+        "(seed: 1.5 s; original code: tau = 30)",
+    )
+    evaluation_steps: int = Field(
+        175,
+        ge=1,
+        le=100_000,
+        description="measured steps per evaluation "
+        "(seed: 8.75 s; original code: evaltime = 175)",
+    )
 
 
 class SocialConfig(Section):
     """Social learning: memome broadcasts above a threshold, LIFO store, recombination."""
 
     enabled: bool = Field(True, description="broadcast memomes and learn from received ones")
-    rate: float = Field(0.3, ge=0.0, le=1.0, description="chance a learning step is social (seed: 0.3)")
-    threshold: float = Field(0.0, ge=0.0, le=1.0, description="fraction of max fitness to exceed before "
-                             "broadcasting (seed: 0, 0.3, 0.75)")
-    store_size: int = Field(20, ge=1, le=10_000, description="memomes kept, last in first out (seed: 20)")
+    rate: float = Field(
+        0.3, ge=0.0, le=1.0, description="chance a learning step is social (seed: 0.3)"
+    )
+    threshold: float = Field(
+        0.0,
+        ge=0.0,
+        le=1.0,
+        description="fraction of max fitness to exceed before "
+        "broadcasting (seed: 0, 0.3, 0.75)",
+    )
+    store_size: int = Field(
+        20, ge=1, le=10_000, description="memomes kept, last in first out (seed: 20)"
+    )
     full_store: Literal["ignore_new", "evict_oldest"] = Field(
-        "ignore_new", description="a full memome store ignores new arrivals (original code: "
-        "original_code_ICES.py:703-706; the paper is silent) or evicts its oldest entry (project before issue 7)")
+        "ignore_new",
+        description="a full memome store ignores new arrivals (original code: "
+        "original_code_ICES.py:703-706; the paper is silent) or evicts its oldest entry (project "
+        "before issue 7)",
+    )
     delivery_order: Literal["random", "sender"] = Field(
-        "random", description="order in which a robot takes in the broadcasts of one instant: random = its own "
-        "seeded permutation of the senders (our choice, modelling the real robots' shared inbox filled in "
-        "network arrival order, original_code_ICES.py:105-124, 687); sender = sender-name order for every "
-        "robot (project before issue 7)")
+        "random",
+        description="order in which a robot takes in the broadcasts of one instant: random = its "
+                    "own seeded permutation of the senders (our choice, modelling the real "
+                    "robots' shared inbox filled in network arrival order, "
+                    "original_code_ICES.py:105-124, 687); sender = sender-name order for every "
+                    "robot (project before issue 7)",
+    )
 
 
 class EvolutionConfig(Section):
     """Genome evolution and what a new individual inherits."""
 
-    enabled: bool = Field(False, description="evolve the genome (the active-sensor mask in seed 000)")
-    lifetime: int = Field(100, ge=1, le=1_000_000, description="evaluations per individual (seed: 100)")
-    inactive_chance: float = Field(0.3, ge=0.0, le=1.0, description="chance a sensor starts inactive (seed: 0.3)")
-    tournament_size: int = Field(2, ge=1, le=100, description="genomes drawn per tournament (seed: 2)")
-    mutation_rate: float = Field(0.05, ge=0.0, le=1.0, description="bit-flip chance per sensor (seed: 0.05)")
-    store_size: int = Field(5, ge=1, le=128, description="unique genomes kept (seed paper: 5; "
-                            "example_parameters_original_code_ICES.py:22 has 7)")
+    enabled: bool = Field(
+        False, description="evolve the genome (the active-sensor mask in seed 000)"
+    )
+    lifetime: int = Field(
+        100, ge=1, le=1_000_000, description="evaluations per individual (seed: 100)"
+    )
+    inactive_chance: float = Field(
+        0.3, ge=0.0, le=1.0, description="chance a sensor starts inactive (seed: 0.3)"
+    )
+    tournament_size: int = Field(
+        2, ge=1, le=100, description="genomes drawn per tournament (seed: 2)"
+    )
+    mutation_rate: float = Field(
+        0.05, ge=0.0, le=1.0, description="bit-flip chance per sensor (seed: 0.05)"
+    )
+    store_size: int = Field(
+        5,
+        ge=1,
+        le=128,
+        description="unique genomes kept (seed paper: 5; "
+        "example_parameters_original_code_ICES.py:22 has 7)",
+    )
     full_store: Literal["ignore_new", "evict_oldest"] = Field(
-        "ignore_new", description="a full genome store ignores every arrival, fitness updates of stored genomes "
-        "included (original code: original_code_ICES.py:691-701), or a new genome evicts the one heard of "
-        "longest ago (project before issue 7)")
+        "ignore_new",
+        description="a full genome store ignores every arrival, fitness updates of stored genomes "
+                    "included (original code: original_code_ICES.py:691-701), or a new genome "
+                    "evicts the one heard of longest ago (project before issue 7)",
+    )
     tournament_replacement: bool = Field(
-        True, description="tournament draws with replacement, ties to the first drawn (original code: "
-        "original_code_ICES.py:556-560); false: distinct entries (project before issue 7)")
+        True,
+        description="tournament draws with replacement, ties to the first drawn (original code: "
+        "original_code_ICES.py:556-560); false: distinct entries (project before issue 7)",
+    )
     empty_store: Literal["random_genome", "mutate_own"] = Field(
-        "random_genome", description="child genome when the store is empty: a fresh random genome (original "
-        "code: original_code_ICES.py:544-550) or the own genome bit-flipped (project before issue 7)")
+        "random_genome",
+        description="child genome when the store is empty: a fresh random genome (original "
+        "code: original_code_ICES.py:544-550) or the own genome bit-flipped (project before issue "
+        "7)",
+    )
     clear_memome_store: bool = Field(
-        True, description="empty the memome store too when a new genome starts (original code: "
-        "original_code_ICES.py:580; the paper names only the genome store; false = project before issue 7)")
+        True,
+        description="empty the memome store too when a new genome starts (original code: "
+        "original_code_ICES.py:580; the paper names only the genome store; false = project before "
+        "issue 7)",
+    )
     boundary_genomes: Literal["new_store", "old_store"] = Field(
-        "new_store", description="broadcasts sent at the instant a robot starts a new individual enter its new, "
-        "emptied stores (original code: it reads its inbox right after its own send, original_code_ICES.py:"
-        "676-687, then empties the stores, :579-580) or are dropped as if read before the clearing")
+        "new_store",
+        description="broadcasts sent at the instant a robot starts a new individual enter its "
+                    "new, emptied stores (original code: it reads its inbox right after its own "
+                    "send, original_code_ICES.py:676-687, then empties the stores, :579-580) or "
+                    "are dropped as if read before the clearing",
+    )
     initial_evaluation: Literal["uncounted", "counted"] = Field(
-        "uncounted", description="an individual's first evaluation (also without evolution: the run's one "
-        "individual) is outside its lifetime: not in the budget 'evaluations' nor in the age, no fitness record, "
-        "no broadcast, no inbox read after it (original code: original_code_ICES.py:597-606, 673; a learning "
-        "run is 201 evaluations, an evolution run 8 x 101); counted = project before issue 7")
-    genome: Literal["sensor_mask"] = Field("sensor_mask", description="genome type (adapt.genome registry)")
+        "uncounted",
+        description="an individual's first evaluation (also without evolution: the run's one "
+                    "individual) is outside its lifetime: not in the budget 'evaluations' nor in "
+                    "the age, no fitness record, no broadcast, no inbox read after it (original "
+                    "code: original_code_ICES.py:597-606, 673; a learning run is 201 evaluations, "
+                    "an evolution run 8 x 101); counted = project before issue 7",
+    )
+    genome: Literal["sensor_mask"] = Field(
+        "sensor_mask", description="genome type (adapt.genome registry)"
+    )
     inheritance: Literal["none", "baldwinian", "lamarckian"] = Field(
-        "none", description="what a new individual's memome starts from: none = random (seed 000), "
-        "baldwinian = the parent's inherited memome, lamarckian = the parent's learned memome")
+        "none",
+        description="what a new individual's memome starts from: none = random (seed 000), "
+        "baldwinian = the parent's inherited memome, lamarckian = the parent's learned memome",
+    )
 
 
 _UNION_DOCS = {
@@ -108,15 +184,20 @@ _UNION_DOCS = {
 class ExperimentConfig(Section):
     """Everything a run needs. ``evaluations`` is each robot's evaluation budget."""
 
-    name: str = Field("experiment", min_length=1, max_length=200, pattern=r"^[A-Za-z0-9_.\-]+$",
-                      description="variant name (bags and figures are grouped by it)")
+    name: str = Field(
+        "experiment",
+        min_length=1,
+        max_length=200,
+        pattern=r"^[A-Za-z0-9_.\-]+$",
+        description="variant name (bags and figures are grouped by it)",
+    )
     robots: int = Field(6, ge=1, le=64, description="robots in the swarm (seed: 6)")
     evaluations: int = Field(200, ge=1, le=1_000_000, description="evaluations per robot")
     seed: int = Field(0, ge=0, le=2**32 - 1, description="fixes every random draw of the run")
     repetitions: int = Field(1, ge=1, le=1000, description="runs with seeds seed, seed+1, ...")
     robot: str = Field("thymio", description="robot model (thymio_adapt.robots registry)")
     timing: TimingConfig = TimingConfig()
-    controller: Section = Field(None, description=_UNION_DOCS["controller"])   # rebuilt below
+    controller: Section = Field(None, description=_UNION_DOCS["controller"])  # rebuilt below
     learning: Section = Field(None, description=_UNION_DOCS["learning"])
     social: SocialConfig = SocialConfig()
     evolution: EvolutionConfig = EvolutionConfig()
@@ -126,7 +207,7 @@ class ExperimentConfig(Section):
     @model_validator(mode="before")
     @classmethod
     def _default_discriminators(cls, data: Any) -> Any:
-        """A plug-in section without its discriminator is the kind's default variant."""
+        """Give a plug-in section without its discriminator the kind's default variant."""
         if isinstance(data, dict):
             for pk in KINDS.values():
                 sec = data.get(pk.field)
@@ -145,10 +226,12 @@ class ExperimentConfig(Section):
 
     @property
     def evaluation_seconds(self) -> float:
-        return (self.timing.recovery_steps + self.timing.evaluation_steps) * self.timing.control_period
+        return (
+            self.timing.recovery_steps + self.timing.evaluation_steps
+        ) * self.timing.control_period
 
     def robot_model(self):
-        """The :class:`~thymio_adapt.robots.RobotModel` named by ``robot``."""
+        """Return the :class:`~thymio_adapt.robots.RobotModel` named by ``robot``."""
         from ..robots import robot_model
 
         return robot_model(self.robot)
@@ -165,15 +248,24 @@ def _rebuild(pk: PluginKind) -> None:
     if pk.default not in pk.sections:
         return
     members = tuple(pk.sections.values())
-    ann = members[0] if len(members) == 1 else Annotated[Union[members], Field(discriminator=pk.discriminator)]
-    info = FieldInfo.from_annotated_attribute(Annotated[ann, Field(description=_UNION_DOCS[pk.field])],
-                                              pk.sections[pk.default]())
+    ann = (
+        members[0]
+        if len(members) == 1
+        else Annotated[Union[members], Field(discriminator=pk.discriminator)]
+    )
+    info = FieldInfo.from_annotated_attribute(
+        Annotated[ann, Field(description=_UNION_DOCS[pk.field])], pk.sections[pk.default]()
+    )
     ExperimentConfig.model_fields[pk.field] = info
     ExperimentConfig.model_rebuild(force=True)
 
 
 def union_variants(field_name: str) -> tuple[PluginKind, dict[str, type[Section]]] | None:
-    """(plug-in kind, {key: section}) when ``field_name`` of ExperimentConfig is a plug-in union."""
+    """
+    Return (plug-in kind, {key: section}) for a plug-in union field.
+
+    (plug-in kind, {key: section}) when ``field_name`` of ExperimentConfig is a plug-in union.
+    """
     for pk in KINDS.values():
         if pk.field == field_name:
             return pk, pk.sections
@@ -201,7 +293,7 @@ def _format_error(err: ValidationError, source: str) -> str:
                 if isinstance(e.get("input"), dict) and pk.discriminator in e["input"]:
                     msg += f" (got {short_repr(e['input'][pk.discriminator])})"
         elif "input" in e and e["type"] not in ("missing",):
-            msg += f" (got {short_repr(e['input'])})"     # bounded, whatever the input
+            msg += f" (got {short_repr(e['input'])})"  # bounded, whatever the input
         lines.append(f"  {field[:200]}: {msg[:600]}")
     if len(lines) > 21:
         lines = lines[:21] + [f"  ... and {len(lines) - 21} more errors"]
@@ -209,8 +301,11 @@ def _format_error(err: ValidationError, source: str) -> str:
 
 
 def _resolve(loc) -> tuple[list, type[BaseModel] | None]:
-    """The error location without the union tag pydantic inserts after a plug-in field, and the
-    section model that holds its last key."""
+    """
+    Return the error location without the union tag pydantic inserts after a plug-in field.
+
+    And the section model that holds its last key.
+    """
     parts = [str(p) for p in loc]
     out: list = []
     i = 0
@@ -239,14 +334,20 @@ def _model_at(path: list, loc) -> type[BaseModel] | None:
                 continue
             return None
         info = model.model_fields.get(part)
-        if info is None or not (isinstance(info.annotation, type) and issubclass(info.annotation, BaseModel)):
+        if info is None or not (
+            isinstance(info.annotation, type) and issubclass(info.annotation, BaseModel)
+        ):
             return None
         model = info.annotation
     return model
 
 
 def parse_override(text: str) -> tuple[list[str], Any]:
-    """Split ``a.b=value`` into (['a', 'b'], value); the value is read as YAML (so 0.3, true, x)."""
+    """
+    Split ``a.b=value`` into (['a', 'b'], value).
+
+    The value is read as YAML (so 0.3, true, x).
+    """
     if "=" not in text:
         raise ConfigError(f"override {text!r}: expected key=value, e.g. social.threshold=0.75")
     key, raw = text.split("=", 1)
@@ -276,11 +377,16 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any
     return data
 
 
-def config_from_dict(data: Any, overrides: list[str] | None = None, source: str = "dict") -> ExperimentConfig:
+def config_from_dict(
+    data: Any, overrides: list[str] | None = None, source: str = "dict"
+) -> ExperimentConfig:
     if data is None:
         data = {}
     if not isinstance(data, dict):
-        raise ConfigError(f"invalid configuration ({source}): top level must be a mapping, got {type(data).__name__}")
+        raise ConfigError(
+            f"invalid configuration ({source}): top level must be a mapping, got "
+            f"{type(data).__name__}"
+        )
     data = apply_overrides(data, overrides or [])
     try:
         return ExperimentConfig.model_validate(data)
@@ -289,18 +395,25 @@ def config_from_dict(data: Any, overrides: list[str] | None = None, source: str 
 
 
 def read_yaml(path: str | Path) -> Any:
-    """A configuration file's YAML, with bounded size, aliases and nesting, no duplicate keys,
-    UTF-8 only (:mod:`.safe_yaml`); any problem is a short ConfigError."""
+    """
+    Return a configuration file's YAML, with bounded size, aliases and nesting, no duplicate keys.
+
+    UTF-8 only (:mod:`.safe_yaml`); any problem is a short ConfigError.
+    """
     from .safe_yaml import YamlError, load_file
 
     try:
         return load_file(path)
     except YamlError as exc:
         text = str(exc)
-        raise ConfigError(text if text.startswith("cannot read") else f"configuration {path}: {text}") from None
+        raise ConfigError(
+            text if text.startswith("cannot read") else f"configuration {path}: {text}"
+        ) from None
 
 
-def load_config(path: str | Path | None = None, overrides: list[str] | None = None) -> ExperimentConfig:
+def load_config(
+    path: str | Path | None = None, overrides: list[str] | None = None
+) -> ExperimentConfig:
     """Read a YAML experiment file (or the defaults when ``path`` is None) and apply overrides."""
     data = read_yaml(path) if path is not None else {}
     return config_from_dict(data, overrides, source=str(path) if path else "defaults")
@@ -313,7 +426,21 @@ for _pk in KINDS.values():
         raise ImportError(f"no default {_pk.kind} plug-in {_pk.default!r} registered")
 
 __all__ = [
-    "ConfigError", "EvolutionConfig", "ExperimentConfig", "PLUGINS_ENV", "Section", "SocialConfig",
-    "TimingConfig", "apply_overrides", "choices", "config_from_dict", "entry", "load_config",
-    "load_plugins", "parse_override", "read_yaml", "register", "unregister",
+    "ConfigError",
+    "EvolutionConfig",
+    "ExperimentConfig",
+    "PLUGINS_ENV",
+    "Section",
+    "SocialConfig",
+    "TimingConfig",
+    "apply_overrides",
+    "choices",
+    "config_from_dict",
+    "entry",
+    "load_config",
+    "load_plugins",
+    "parse_override",
+    "read_yaml",
+    "register",
+    "unregister",
 ]

@@ -1,4 +1,5 @@
-"""What every configuration section is built on: :class:`Section` and :class:`ConfigError`.
+"""
+What every configuration section is built on: :class:`Section` and :class:`ConfigError`.
 
 Plug-in modules subclass :class:`Section` for their own section (with a ``Literal`` discriminator
 field, see :mod:`thymio_adapt.config.registry`). May import pydantic only.
@@ -16,10 +17,12 @@ class ConfigError(ValueError):
 
 
 class Section(BaseModel):
-    """A frozen configuration section: unknown keys are errors, defaults are validated too.
+    """
+    A frozen configuration section: unknown keys are errors, defaults are validated too.
 
     Every field needs a default (the seed's value) and a ``description`` saying what it is and
-    where its number comes from; both show up in ``thymio-adapt config`` and as ROS parameters."""
+    where its number comes from; both show up in ``thymio-adapt config`` and as ROS parameters.
+    """
 
     model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
 

@@ -1,10 +1,11 @@
-"""Plug-in points of the configuration: one registry per kind of part, keyed by a discriminator.
+"""
+Plug-in points of the configuration: one registry per kind of part, keyed by a discriminator.
 
 ========== ======================= ================= ===========================================
-kind       section field           discriminator     factory signature
-========== ======================= ================= ===========================================
-world      ``world``               ``backend``       ``(section, n_robots, control_period, rng, robot, **kw) -> WorldBackend``
-task       ``task``                ``name``          ``(cfg, robot) -> Task``
+kind       section field           discriminator     factory signature ==========
+======================= ================= =========================================== world
+``world``               ``backend``       ``(section, n_robots, control_period, rng, robot, **kw)
+-> WorldBackend`` task       ``task``                ``name``          ``(cfg, robot) -> Task``
 learner    ``learning``            ``type``          ``(section, memome_space) -> Learner``
 controller ``controller``          ``type``          ``(cfg, n_robots, robot) -> Controllers``
 ========== ======================= ================= ===========================================
@@ -86,14 +87,20 @@ _on_change: list[Callable[[PluginKind], None]] = []
 
 
 def register(kind: str, section: type[Section], factory: Callable, **extras: Any) -> type[Section]:
-    """Register ``section`` (a Section with a Literal discriminator field) and its ``factory``
-    under plug-in point ``kind``; ``extras`` are further per-variant callables (e.g. a
-    controller's ``memome_space``). Re-registering a key replaces it. Returns ``section``."""
+    """
+    Register ``section`` and its ``factory`` under plug-in point ``kind``.
+
+    Register ``section`` (a Section with a Literal discriminator field) and its ``factory`` under
+    plug-in point ``kind``; ``extras`` are further per-variant callables (e.g. a controller's
+    ``memome_space``). Re-registering a key replaces it. Returns ``section``.
+    """
     pk = KINDS[kind]
     info = section.model_fields.get(pk.discriminator)
     if info is None or not isinstance(info.default, str):
-        raise TypeError(f"{section.__name__}: a {kind} section needs a Literal field "
-                        f"{pk.discriminator!r} with a default")
+        raise TypeError(
+            f"{section.__name__}: a {kind} section needs a Literal field "
+            f"{pk.discriminator!r} with a default"
+        )
     key = info.default
     pk.sections[key] = section
     pk.factories[key] = factory
@@ -115,7 +122,7 @@ def unregister(kind: str, key: str) -> None:
 
 
 def entry(kind: str, section: Section) -> tuple[Callable, dict[str, Any]]:
-    """(factory, extras) registered for the variant ``section`` is an instance of."""
+    """Return (factory, extras) registered for the variant ``section`` is an instance of."""
     pk = KINDS[kind]
     key = pk.key_of(section)
     return pk.factories[key], pk.extras[key]
@@ -129,7 +136,11 @@ _loaded: set[str] = set()
 
 
 def load_plugins(modules=None) -> None:
-    """Import the built-in plug-ins and those named in ``$THYMIO_ADAPT_PLUGINS`` (or ``modules``)."""
+    """
+    Import the built-in plug-ins and the named ones.
+
+    Those named in ``$THYMIO_ADAPT_PLUGINS`` (or ``modules``).
+    """
     names = list(BUILTIN_PLUGINS) if modules is None else list(modules)
     if modules is None:
         names += [m.strip() for m in os.environ.get(PLUGINS_ENV, "").split(",") if m.strip()]

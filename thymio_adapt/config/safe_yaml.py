@@ -1,5 +1,8 @@
-"""YAML for configuration files that cannot hurt: bounded size, aliases and nesting, no
-duplicate keys, UTF-8 only, and error messages of bounded size.
+"""
+YAML for configuration files that cannot hurt.
+
+Bounded size, aliases and nesting, no duplicate keys, UTF-8 only, and error messages of bounded
+size.
 
 :func:`load_text` / :func:`load_file` parse like ``yaml.safe_load`` but raise :class:`YamlError`
 (a ValueError with a short message naming the line) for
@@ -66,12 +69,16 @@ class _BoundedLoader(yaml.SafeLoader):
             self._aliases += 1
             if self._aliases > MAX_ALIASES:
                 event = self.peek_event()
-                raise YamlError(f"more than {MAX_ALIASES} YAML aliases (at {_where(event)}): refused")
+                raise YamlError(
+                    f"more than {MAX_ALIASES} YAML aliases (at {_where(event)}): refused"
+                )
         else:
             self._depth += 1
             if self._depth > MAX_DEPTH:
                 event = self.peek_event()
-                raise YamlError(f"YAML nested deeper than {MAX_DEPTH} levels (at {_where(event)}): refused")
+                raise YamlError(
+                    f"YAML nested deeper than {MAX_DEPTH} levels (at {_where(event)}): refused"
+                )
         return super().compose_node(parent, index)
 
     def compose_sequence_node(self, anchor):
@@ -99,7 +106,9 @@ class _BoundedLoader(yaml.SafeLoader):
                 if isinstance(key_node, yaml.ScalarNode):
                     key = key_node.value
                     if key in seen and key != "<<":
-                        raise YamlError(f"duplicate key {short_repr(key, 60)} at {_where(key_node)}")
+                        raise YamlError(
+                            f"duplicate key {short_repr(key, 60)} at {_where(key_node)}"
+                        )
                     seen.add(key)
         return super().construct_mapping(node, deep=deep)
 
@@ -122,7 +131,7 @@ def load_text(text: str) -> Any:
 
 
 def read_text(path: str | Path) -> str:
-    """The text of a configuration file: a regular file of at most MAX_BYTES, UTF-8."""
+    """Return the text of a configuration file: a regular file of at most MAX_BYTES, UTF-8."""
     path = Path(path)
     try:
         st = path.stat()
@@ -139,7 +148,7 @@ def read_text(path: str | Path) -> str:
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        line = data[:exc.start].count(b"\n") + 1
+        line = data[: exc.start].count(b"\n") + 1
         raise YamlError(f"{path} is not UTF-8 text (byte {exc.start}, line {line})") from None
 
 

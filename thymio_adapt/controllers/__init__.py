@@ -1,4 +1,7 @@
-"""Controllers built from a factory: the seed-000 perceptron, compiled NEAT networks, HyperNEAT substrates.
+"""
+Controllers built from a factory.
+
+The seed-000 perceptron, compiled NEAT networks, HyperNEAT substrates.
 
 A controller plug-in is one module with its config section (``controller: {type: <key>}``), a
 factory ``(cfg, n_robots, robot) -> Controllers`` -- an object with ``load(index, weights,
@@ -14,7 +17,11 @@ from __future__ import annotations
 
 
 def make_controllers(cfg, n_robots: int):
-    """The controllers ``cfg.controller`` names for ``n_robots`` robots (a registry look-up)."""
+    """
+    Return the controllers ``cfg.controller`` names for ``n_robots`` robots.
+
+    A registry look-up.
+    """
     from ..config import entry
 
     factory, _ = entry("controller", cfg.controller)

@@ -1,4 +1,5 @@
-"""HyperNEAT controller of seed 002: a layered network whose weights a CPPN draws on a 2D substrate.
+"""
+HyperNEAT controller of seed 002: a layered network whose weights a CPPN draws on a 2D substrate.
 
 Network (P Sec. III-B): inputs from the body's sensors (2 per sensor organ: distance and beacon)
 plus one constant bias input, two hidden layers of 10 signed-sigmoid nodes, one signed-sigmoid
@@ -30,15 +31,20 @@ def _wrap(theta: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Substrate:
-    layers: tuple[np.ndarray, ...]   # each (n_nodes, 2) polar coordinates; first = inputs, last = outputs
+    layers: tuple[
+        np.ndarray, ...
+    ]  # each (n_nodes, 2) polar coordinates; first = inputs, last = outputs
 
     @property
     def shape(self) -> tuple[int, ...]:
         return tuple(len(layer) for layer in self.layers)
 
 
-def make_substrate(sensor_bearings: Sequence[float], actuator_bearings: Sequence[float],
-                   hidden: Sequence[int] = (10, 10)) -> Substrate:
+def make_substrate(
+    sensor_bearings: Sequence[float],
+    actuator_bearings: Sequence[float],
+    hidden: Sequence[int] = (10, 10),
+) -> Substrate:
     """Substrate for a body with sensors and actuators at the given bearings (rad, body frame)."""
     s = np.asarray(sensor_bearings, float)
     inputs = [(0.0, 0.0)]
@@ -51,7 +57,9 @@ def make_substrate(sensor_bearings: Sequence[float], actuator_bearings: Sequence
         th = _wrap(-math.pi + 2 * math.pi * np.arange(n) / n + li * math.pi / n)
         layers.append(np.column_stack([np.full(n, r), th]))
     a = np.asarray(actuator_bearings, float)
-    layers.append(np.column_stack([np.full(len(a), 0.8), _wrap(a)]) if len(a) else np.zeros((0, 2)))
+    layers.append(
+        np.column_stack([np.full(len(a), 0.8), _wrap(a)]) if len(a) else np.zeros((0, 2))
+    )
     return Substrate(tuple(layers))
 
 
@@ -60,21 +68,37 @@ def _ssigmoid(x: np.ndarray) -> np.ndarray:
 
 
 class HyperNeatController:
-    """Feed-forward network built from a weight CPPN on a substrate; ``step`` maps sensor inputs
-    (distance and beacon per sensor, without the bias) to actuator commands in [-1, 1]."""
+    """
+    Feed-forward network built from a weight CPPN on a substrate.
 
-    def __init__(self, substrate: Substrate, cppn: Cppn, link_threshold: float = 0.2, max_weight: float = 5.0):
+    ``step`` maps sensor inputs (distance and beacon per sensor, without the bias) to actuator
+    commands in [-1, 1].
+    """
+
+    def __init__(
+        self,
+        substrate: Substrate,
+        cppn: Cppn,
+        link_threshold: float = 0.2,
+        max_weight: float = 5.0,
+    ):
         self.substrate = substrate
         self.weights: list[np.ndarray] = []
         for src, dst in zip(substrate.layers[:-1], substrate.layers[1:]):
             if len(src) == 0 or len(dst) == 0:
                 self.weights.append(np.zeros((len(dst), len(src))))
                 continue
-            pairs = np.concatenate([np.repeat(dst, len(src), axis=0), np.tile(src, (len(dst), 1))], axis=1)
+            pairs = np.concatenate(
+                [np.repeat(dst, len(src), axis=0), np.tile(src, (len(dst), 1))], axis=1
+            )
             # CPPN inputs: (source r, source theta, target r, target theta)
             q = np.asarray(cppn(pairs[:, [2, 3, 0, 1]]))[:, 0]
             q = np.clip(np.nan_to_num(q), -1.0, 1.0)
-            mag = np.where(np.abs(q) > link_threshold, (np.abs(q) - link_threshold) / (1 - link_threshold), 0.0)
+            mag = np.where(
+                np.abs(q) > link_threshold,
+                (np.abs(q) - link_threshold) / (1 - link_threshold),
+                0.0,
+            )
             self.weights.append((np.sign(q) * mag * max_weight).reshape(len(dst), len(src)))
 
     @property

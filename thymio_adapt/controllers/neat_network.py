@@ -1,4 +1,5 @@
-"""NEAT networks compiled to flat arrays and stepped by numba, with neat-python's exact semantics.
+"""
+NEAT networks compiled to flat arrays and stepped by numba, with neat-python's exact semantics.
 
 :func:`pack_genome` builds neat-python's own ``FeedForwardNetwork`` or ``RecurrentNetwork`` from a
 genome (so node selection, evaluation order and link order are the library's) and flattens its
@@ -12,8 +13,9 @@ genome (so node selection, evaluation order and link order are the library's) an
 
 ``state`` holds the values of every slot (inputs first, then the nodes, pins' order as
 neat-python); zero it to reset, like ``RecurrentNetwork.reset``. ``scratch`` is a work buffer of at
-least ``n_eval + max_links`` floats (``new_scratch``), so a step allocates nothing. :class:`NetworkBatch` concatenates many packed networks so a compiled
-evaluation loop can step any of them with :func:`activate_in_batch` (views, no copies).
+least ``n_eval + max_links`` floats (``new_scratch``), so a step allocates nothing.
+:class:`NetworkBatch` concatenates many packed networks so a compiled evaluation loop can step any
+of them with :func:`activate_in_batch` (views, no copies).
 
 Activation and aggregation functions: all of neat-python's built-ins, by code
 (:data:`ACTIVATION_CODES`, :data:`AGGREGATION_CODES`), with the library's clamps.
@@ -81,7 +83,11 @@ def pack_genome(genome, config, recurrent: bool | None = None) -> PackedNetwork:
     gc = config.genome_config
     if recurrent is None:
         recurrent = not gc.feed_forward
-    net = RecurrentNetwork.create(genome, config) if recurrent else FeedForwardNetwork.create(genome, config)
+    net = (
+        RecurrentNetwork.create(genome, config)
+        if recurrent
+        else FeedForwardNetwork.create(genome, config)
+    )
     acts = _function_names(gc.activation_defs)
     aggs = _function_names(gc.aggregation_function_defs)
 
@@ -101,7 +107,9 @@ def pack_genome(genome, config, recurrent: bool | None = None) -> PackedNetwork:
             raise ValueError(f"activation {name or act!r} of node {node} has no compiled version")
         agg_name = aggs.get(id(agg))
         if agg_name not in AGGREGATION_CODES:
-            raise ValueError(f"aggregation {agg_name or agg!r} of node {node} has no compiled version")
+            raise ValueError(
+                f"aggregation {agg_name or agg!r} of node {node} has no compiled version"
+            )
         eval_slot.append(slot(node))
         eval_act.append(ACTIVATION_CODES[name])
         eval_agg.append(AGGREGATION_CODES[agg_name])
@@ -224,10 +232,14 @@ def _aggregate(code, values, n):
 
 @njit(cache=False)
 def activate(
-    n_in, recurrent, eval_slot, eval_act, eval_agg, eval_bias, eval_resp, link_start, link_src, link_w, out_slot,
-    inputs, state, scratch, outputs,
+    n_in, recurrent, eval_slot, eval_act, eval_agg, eval_bias, eval_resp, link_start, link_src,
+    link_w, out_slot, inputs, state, scratch, outputs,
 ):  # fmt: skip
-    """One step: write ``inputs`` into ``state``, update the nodes, copy outputs into ``outputs``."""
+    """
+    One step: write ``inputs`` into ``state``, update the nodes.
+
+    Copy outputs into ``outputs``.
+    """
     for k in range(n_in):
         state[k] = inputs[k]
     n_eval = eval_slot.shape[0]
@@ -252,14 +264,16 @@ def activate(
 def activate_packed(net: PackedNetwork, inputs, state, scratch, outputs) -> None:
     """:func:`activate` on a :class:`PackedNetwork` (convenience for Python callers)."""
     activate(
-        net.n_in, net.recurrent, net.eval_slot, net.eval_act, net.eval_agg, net.eval_bias, net.eval_resp,
-        net.link_start, net.link_src, net.link_w, net.out_slot, inputs, state, scratch, outputs,
+        net.n_in, net.recurrent, net.eval_slot, net.eval_act, net.eval_agg, net.eval_bias,
+        net.eval_resp, net.link_start, net.link_src, net.link_w, net.out_slot, inputs, state,
+        scratch, outputs,
     )  # fmt: skip
 
 
 @dataclass(frozen=True)
 class NetworkBatch:
-    """Many packed networks concatenated; network i's arrays are the [off[i]:off[i+1]] slices.
+    """
+    Many packed networks concatenated; network i's arrays are the [off[i]:off[i+1]] slices.
 
     Slot indices stay local to each network (``link_src`` indexes that network's state row).
     ``state`` for the batch is float64[n_networks, max_slots], ``scratch`` float64[max_scratch].
@@ -289,7 +303,11 @@ class NetworkBatch:
         def offsets(sizes):
             return np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
 
-        cat = lambda name, dtype: np.concatenate([getattr(n, name) for n in nets]).astype(dtype) if nets else np.zeros(0, dtype)  # noqa: E731
+        cat = lambda name, dtype: (  # noqa: E731
+            np.concatenate([getattr(n, name) for n in nets]).astype(dtype)
+            if nets
+            else np.zeros(0, dtype)
+        )
         return cls(
             n_in=np.asarray([n.n_in for n in nets], np.int64),
             recurrent=np.asarray([n.recurrent for n in nets], np.bool_),
@@ -310,10 +328,11 @@ class NetworkBatch:
         )
 
     def arrays(self) -> tuple:
-        """The arrays :func:`activate_in_batch` takes, in its argument order."""
+        """Return the arrays :func:`activate_in_batch` takes, in its argument order."""
         return (
-            self.n_in, self.recurrent, self.eval_off, self.link_off, self.out_off, self.eval_slot, self.eval_act,
-            self.eval_agg, self.eval_bias, self.eval_resp, self.link_start, self.link_src, self.link_w, self.out_slot,
+            self.n_in, self.recurrent, self.eval_off, self.link_off, self.out_off, self.eval_slot,
+            self.eval_act, self.eval_agg, self.eval_bias, self.eval_resp, self.link_start,
+            self.link_src, self.link_w, self.out_slot,
         )  # fmt: skip
 
     def new_state(self) -> np.ndarray:
@@ -325,8 +344,8 @@ class NetworkBatch:
 
 @njit(cache=False)
 def activate_in_batch(
-    n_in, recurrent, eval_off, link_off, out_off, eval_slot, eval_act, eval_agg, eval_bias, eval_resp,
-    link_start, link_src, link_w, out_slot, i, inputs, state_row, scratch, outputs,
+    n_in, recurrent, eval_off, link_off, out_off, eval_slot, eval_act, eval_agg, eval_bias,
+    eval_resp, link_start, link_src, link_w, out_slot, i, inputs, state_row, scratch, outputs,
 ):  # fmt: skip
     """Step network ``i`` of a :class:`NetworkBatch` (``state_row`` = that network's state row)."""
     e0, e1 = eval_off[i], eval_off[i + 1]
@@ -334,7 +353,7 @@ def activate_in_batch(
     o0, o1 = out_off[i], out_off[i + 1]
     s0 = e0 + i  # each network stores n_eval + 1 link offsets
     activate(
-        n_in[i], recurrent[i], eval_slot[e0:e1], eval_act[e0:e1], eval_agg[e0:e1], eval_bias[e0:e1],
-        eval_resp[e0:e1], link_start[s0 : s0 + (e1 - e0) + 1], link_src[l0:l1], link_w[l0:l1], out_slot[o0:o1],
-        inputs, state_row, scratch, outputs,
+        n_in[i], recurrent[i], eval_slot[e0:e1], eval_act[e0:e1], eval_agg[e0:e1],
+        eval_bias[e0:e1], eval_resp[e0:e1], link_start[s0:s0 + (e1 - e0) + 1], link_src[l0:l1],
+        link_w[l0:l1], out_slot[o0:o1], inputs, state_row, scratch, outputs,
     )  # fmt: skip

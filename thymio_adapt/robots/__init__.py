@@ -1,4 +1,7 @@
-"""Robot models as data: geometry, sensor poses, speed units, IR curves (Thymio II, e-puck, modular bodies).
+"""
+Robot models as data.
+
+Geometry, sensor poses, speed units, IR curves (Thymio II, e-puck, modular bodies).
 
 :class:`~.model.RobotModel` is what worlds, controllers, the social filter and the HAL take;
 :func:`robot_model` looks a registered model up by the name the configuration's ``robot`` field
@@ -31,7 +34,7 @@ def _load() -> None:
 
 
 def robot_model(name: str = "thymio") -> RobotModel:
-    """The registered model called ``name`` (KeyError naming the known ones)."""
+    """Return the registered model called ``name`` (KeyError naming the known ones)."""
     if name not in _MODELS:
         _load()
     try:

@@ -1,4 +1,5 @@
-"""The e-puck of seed 001 as data, with the numbers of the seed's own simulator set-up.
+"""
+The e-puck of seed 001 as data, with the numbers of the seed's own simulator set-up.
 
 Seed 001 ran JBotEvolver (``ci-group/ECAL_SocialLearning``); where the paper gives no number the
 original code decides. Each constant names its source: "paper" (seed 001 sec. 3.1), a file of the
@@ -16,13 +17,13 @@ Where paper and code disagree
 * IR range: the paper says "about 10 % of the arena width"; the code has 0.3 m in a 4 m arena
   (7.5 %). We take the code's 0.3 m.
 
-The JBotEvolver IR model (``JBotSim/src/simulation/robot/sensors/WallRaySensor.java``): 8 sensors at
-0°, 45°, …, 315° on the body rim (``ConeTypeSensor.setupPositions``: evenly spaced when no angles
-are given), each an opening cone of 30° sampled by 7 rays (``numberofrays`` default 7, forced odd);
-a ray hitting a wall at distance d < range reads (range − d)/range, the sensor reads the mean over
-its rays. The readings carry no noise (the noise term is commented out in ``ConeTypeSensor``); the
-wheels do: each wheel speed is multiplied by (1 + 0.05·N(0, 1)) every step before clipping
-(``TwoWheelActuator.NOISESTDEV``).
+The JBotEvolver IR model (``JBotSim/src/simulation/robot/sensors/WallRaySensor.java``): 8 sensors
+at 0°, 45°, …, 315° on the body rim (``ConeTypeSensor.setupPositions``: evenly spaced when no
+angles are given), each an opening cone of 30° sampled by 7 rays (``numberofrays`` default 7,
+forced odd); a ray hitting a wall at distance d < range reads (range − d)/range, the sensor reads
+the mean over its rays. The readings carry no noise (the noise term is commented out in
+``ConeTypeSensor``); the wheels do: each wheel speed is multiplied by (1 + 0.05·N(0, 1)) every step
+before clipping (``TwoWheelActuator.NOISESTDEV``).
 
 May import numpy only.
 """
@@ -37,11 +38,13 @@ from .model import RobotModel
 
 #: Body radius [m]: paper, "small (7 cm) differential drive wheeled mobile robot".
 BODY_RADIUS = 0.035
-#: The radius the original code actually simulated (JBotSim/src/simulation/robot/Robot.java default).
+#: The radius the original code actually simulated (JBotSim/src/simulation/robot/Robot.java
+#: default).
 JBOT_DEFAULT_RADIUS = 0.05
 #: Body disc centre ahead of the wheel axis [m]: JBotEvolver robots are discs centred on the axis.
 BODY_OFFSET = 0.0
-#: Distance between the wheels [m]: DifferentialDriveRobot.java, ``distancewheels`` = body diameter.
+#: Distance between the wheels [m]: DifferentialDriveRobot.java, ``distancewheels`` = body
+#: diameter.
 WHEEL_AXIS = 2 * BODY_RADIUS
 #: Wheel radius [m]: e-puck datasheet (41 mm wheels); documentation only, speeds are ground speeds.
 WHEEL_RADIUS = 0.0205
@@ -49,7 +52,8 @@ WHEEL_RADIUS = 0.0205
 SPEED_UNITS_PER_MPS = 1.0
 #: Max wheel speed [m/s]: EvolutionAutomator/forage.conf, TwoWheelActuator ``maxspeed=0.2``.
 MAX_SPEED = 0.2
-#: Multiplicative wheel-speed noise SD: JBotSim/.../actuators/TwoWheelActuator.java NOISESTDEV = 0.05.
+#: Multiplicative wheel-speed noise SD: JBotSim/.../actuators/TwoWheelActuator.java NOISESTDEV =
+#: 0.05.
 WHEEL_NOISE_SD = 0.05
 #: Body height [m] and mass [kg]: e-puck datasheet (documentation only in a planar world).
 BODY_HEIGHT = 0.05
@@ -67,15 +71,18 @@ IR_RAYS = 7
 IR_NOISE_SD = 0.0
 
 SENSOR_NAMES: tuple[str, ...] = tuple(f"ir{i}" for i in range(N_IR))
-#: Sensor i at angle i·45° (counter-clockwise from the front) on the rim: ConeTypeSensor.setupPositions
-#: and WallRaySensor.updateCones (sensor position = centre + radius·(cos, sin) of its angle).
+#: Sensor i at angle i·45° (counter-clockwise from the front) on the rim:
+#: ConeTypeSensor.setupPositions and WallRaySensor.updateCones (sensor position = centre +
+#: radius·(cos, sin) of its angle).
 _ANGLES = np.arange(N_IR) * (2 * math.pi / N_IR)
 _ANGLES = np.where(_ANGLES > math.pi, _ANGLES - 2 * math.pi, _ANGLES)
 SENSOR_POSES = np.stack(
-    (BODY_OFFSET + BODY_RADIUS * np.cos(_ANGLES), BODY_RADIUS * np.sin(_ANGLES), _ANGLES), axis=1)
+    (BODY_OFFSET + BODY_RADIUS * np.cos(_ANGLES), BODY_RADIUS * np.sin(_ANGLES), _ANGLES), axis=1
+)
 SENSOR_POSES.setflags(write=False)
 
-#: Reading vs distance along one ray: (range − d)/range (WallRaySensor.calculateContributionToSensor).
+#: Reading vs distance along one ray: (range − d)/range
+#: (WallRaySensor.calculateContributionToSensor).
 IR_DISTANCE = np.array([0.0, IR_RANGE])
 IR_VALUE = np.array([1.0, 0.0])
 IR_DISTANCE.setflags(write=False)

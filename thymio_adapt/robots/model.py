@@ -1,4 +1,5 @@
-"""The robot model a world, a controller and a HAL take as data (:class:`RobotModel`).
+"""
+The robot model a world, a controller and a HAL take as data (:class:`RobotModel`).
 
 A differential-drive robot with a ring of horizontal distance sensors: what they see (names,
 poses, the raw-value curve), how it moves (wheel axis, speed units) and how big it is (body
@@ -28,7 +29,7 @@ class RobotModel:
     wheel_radius: float
     speed_units_per_mps: float
     max_speed_units: float
-    body_offset: float     # body disc centre ahead of the wheel axis
+    body_offset: float  # body disc centre ahead of the wheel axis
     body_radius: float
     body_height: float
     mass: float
@@ -54,7 +55,11 @@ class RobotModel:
         return float(np.clip(units, -self.max_speed_units, self.max_speed_units))
 
     def twist_to_wheels(self, linear: float, angular: float) -> tuple[float, float]:
-        """Differential drive: a Twist (m/s, rad/s) as (left, right) wheel targets in speed units."""
+        """
+        Differential drive.
+
+        A Twist (m/s, rad/s) as (left, right) wheel targets in speed units.
+        """
         left = (linear - angular * self.wheel_axis / 2.0) * self.speed_units_per_mps
         right = (linear + angular * self.wheel_axis / 2.0) * self.speed_units_per_mps
         return self.clip_speed(left), self.clip_speed(right)
@@ -65,8 +70,11 @@ class RobotModel:
         return 0.5 * (vl + vr), (vr - vl) / self.wheel_axis
 
     def raw_to_range(self, value: float) -> float:
-        """Distance [m] for a raw reading by inverting the monotone part of the IR curve; +inf when
-        nothing is seen."""
+        """
+        Distance [m] for a raw reading by inverting the monotone part of the IR curve.
+
+        +inf when nothing is seen.
+        """
         if value <= 0:
             return math.inf
         mono = slice(int(np.argmax(self.ir_value)), None)

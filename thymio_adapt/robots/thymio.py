@@ -1,4 +1,5 @@
-"""The Thymio II robot model as data: geometry, wheel axis, sensor poses, speed units, IR curve.
+"""
+The Thymio II robot model as data: geometry, wheel axis, sensor poses, speed units, IR curve.
 
 The one place these numbers live; worlds, controllers, the HAL and the social filter take them
 from :data:`THYMIO` (a :class:`~thymio_adapt.robots.model.RobotModel`). Sources:
@@ -23,7 +24,13 @@ from .model import RobotModel
 
 #: Thymio ``prox.horizontal`` order; genome bit i switches sensor i.
 SENSOR_NAMES: tuple[str, ...] = (
-    "left", "center_left", "center", "center_right", "right", "rear_left", "rear_right",
+    "left",
+    "center_left",
+    "center",
+    "center_right",
+    "right",
+    "rear_left",
+    "rear_right",
 )
 
 #: (x, y, yaw) of each horizontal proximity sensor in base_link, :data:`SENSOR_NAMES` order.
@@ -50,13 +57,13 @@ MAX_SPEED_UNITS = 500.0
 #: Body disc centre, ahead of the wheel axis [m], and radius [m].
 #:
 #: The real Thymio is a rounded box 11 cm wide whose front arc carries five sensors and whose flat
-#: back carries two; its plan view spans x ∈ [−0.03, 0.08] (rear sensors to centre sensor). We model
-#: it as one disc (a cylinder in 3-D) whose rim passes through the sensors: the least-squares circle
-#: centred on the x axis through the seven sensor positions has its centre at x = 0.022 m and mean
-#: radius 0.0607 m (sensor-to-rim deviations −2 … +4 mm: centre sensor 2 mm inside, the left/right
-#: ones 3.7 mm outside). We round the radius to 0.060 m -- 12 cm across, 1 cm wider than the real
-#: robot and slightly longer (−0.038 … 0.082 m), a compromise that keeps every sensor within 4 mm of
-#: the rim, so a sensor touching a wall reads (nearly) the table's contact value.
+#: back carries two; its plan view spans x ∈ [−0.03, 0.08] (rear sensors to centre sensor). We
+#: model it as one disc (a cylinder in 3-D) whose rim passes through the sensors: the least-squares
+#: circle centred on the x axis through the seven sensor positions has its centre at x = 0.022 m
+#: and mean radius 0.0607 m (sensor-to-rim deviations −2 … +4 mm: centre sensor 2 mm inside, the
+#: left/right ones 3.7 mm outside). We round the radius to 0.060 m -- 12 cm across, 1 cm wider than
+#: the real robot and slightly longer (−0.038 … 0.082 m), a compromise that keeps every sensor
+#: within 4 mm of the rim, so a sensor touching a wall reads (nearly) the table's contact value.
 BODY_OFFSET = 0.022
 BODY_RADIUS = 0.060
 #: Height of the body (a cylinder body spans z ∈ [0.005, 0.045] in the pybullet world).

@@ -1,4 +1,5 @@
-"""URDF of a :class:`~.model.RobotModel` (the shipped ``urdf/thymio.urdf`` is built from it).
+"""
+URDF of a :class:`~.model.RobotModel` (the shipped ``urdf/thymio.urdf`` is built from it).
 
 Links: ``base_link`` (on the floor, at the midpoint of the wheel axis, x forward, y left), the
 body (a cylinder of the model's body disc), two wheels, and one ``proximity_<name>_link`` per
@@ -28,13 +29,16 @@ def _f(x: float) -> str:
 def _inertia(mass: float, radius: float, height: float) -> str:
     ixx = mass * (3 * radius**2 + height**2) / 12.0
     izz = mass * radius**2 / 2.0
-    return (f'    <inertial>\n      <mass value="{_f(mass)}"/>\n'
-            f'      <inertia ixx="{_f(ixx)}" ixy="0" ixz="0" iyy="{_f(ixx)}" iyz="0" izz="{_f(izz)}"/>\n'
-            "    </inertial>\n")
+    return (
+        f'    <inertial>\n      <mass value="{_f(mass)}"/>\n'
+        f'      <inertia ixx="{_f(ixx)}" ixy="0" ixz="0" iyy="{_f(ixx)}" iyz="0" '
+        f'izz="{_f(izz)}"/>\n'
+        "    </inertial>\n"
+    )
 
 
 def robot_urdf(model: RobotModel) -> str:
-    """The URDF text of ``model`` (deterministic: the same model gives the same bytes)."""
+    """Return the URDF text of ``model`` (deterministic: the same model gives the same bytes)."""
     r, h = model.body_radius, model.body_height
     wheel_r = model.wheel_radius
     out = [
@@ -71,7 +75,8 @@ def robot_urdf(model: RobotModel) -> str:
             "  </link>",
             f'  <joint name="{side}_wheel_joint" type="continuous">',
             f'    <parent link="base_link"/><child link="{side}_wheel_link"/>',
-            f'    <origin xyz="0 {_f(sign * model.wheel_axis / 2.0)} {_f(wheel_r)}" rpy="-1.5708 0 0"/>',
+            f'    <origin xyz="0 {_f(sign * model.wheel_axis / 2.0)} {_f(wheel_r)}" rpy="-1.5708 '
+            '0 0"/>',
             '    <axis xyz="0 0 1"/>',
             "  </joint>",
         ]
@@ -92,10 +97,14 @@ def robot_urdf(model: RobotModel) -> str:
     return "\n".join(out) + "\n"
 
 
-def sensor_frames(model: RobotModel, prefix: str = "") -> list[tuple[str, tuple[float, float, float]]]:
+def sensor_frames(
+    model: RobotModel, prefix: str = ""
+) -> list[tuple[str, tuple[float, float, float]]]:
     """(frame id, (x, y, z, yaw)) of each sensor link ``<prefix>proximity_<name>_link``."""
-    return [(f"{prefix}proximity_{n}_link", (float(x), float(y), BODY_Z, float(yaw)))
-            for n, (x, y, yaw) in zip(model.sensor_names, model.sensor_poses)]
+    return [
+        (f"{prefix}proximity_{n}_link", (float(x), float(y), BODY_Z, float(yaw)))
+        for n, (x, y, yaw) in zip(model.sensor_names, model.sensor_poses)
+    ]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,4 +1,5 @@
-"""ROS 2 adapters: thin rclpy nodes around the ROS-free agent, social filter, world and bag writer.
+"""
+ROS 2 adapters: thin rclpy nodes around the ROS-free agent, social filter, world and bag writer.
 
 Nodes (each a console script and a ``ros2 run thymio_adapt <name>`` target): ``arena``,
 ``hal`` (backends ``sim`` and ``thymio``: :mod:`.hal_sim`, :mod:`.hal_thymio`), ``engine``,

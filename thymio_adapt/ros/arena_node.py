@@ -1,4 +1,5 @@
-"""Simulated arena node: owns the one simulated world (``world.backend``) all simulated robots share.
+"""
+Simulated arena node: owns the one simulated world (``world.backend``) all simulated robots share.
 
 Lock-step: after each tick it publishes ``/clock`` and one ``/arena/tick`` with every robot's
 proximity readings, then waits until every live robot's ``sim/wheels`` for that tick is in before
@@ -31,31 +32,65 @@ class ArenaNode(Node):
         super().__init__("arena", **kwargs)
         declare_config(self)
         prefix = declare(self, "robot_prefix", ROBOT_PREFIX, "robots are <robot_prefix><index>")
-        self.tick_timeout = float(declare(self, "tick_timeout", 5.0, "wall seconds without a robot's wheel "
-                                          "command before it is declared lost"))
-        self.resend_after = float(declare(self, "resend_after", 0.5, "wall seconds before a tick whose "
-                                          "answers are late is sent again"))
+        self.tick_timeout = float(
+            declare(
+                self,
+                "tick_timeout",
+                5.0,
+                "wall seconds without a robot's wheel " "command before it is declared lost",
+            )
+        )
+        self.resend_after = float(
+            declare(
+                self,
+                "resend_after",
+                0.5,
+                "wall seconds before a tick whose " "answers are late is sent again",
+            )
+        )
         # /clock: every control tick while an outside tool (RViz, Foxglove, a recorder) listens;
         # the graph's own nodes (their sim-time clocks) need it only every clock_every ticks, and a
         # /clock per tick to all of them costs ~20 % of the graph's speed
-        self.clock_every = max(1, int(declare(self, "clock_every", 10, "publish /clock at least every this "
-                                              "many control ticks (every tick while outside tools listen)")))
-        self.own_clock_subscribers = int(declare(
-            self, "own_clock_subscribers", -1, "subscribers of /clock that belong to the graph (its nodes' "
-            "sim-time clocks); more means an outside tool listens (-1: 3 per robot + arena + supervisor)"))
+        self.clock_every = max(
+            1,
+            int(
+                declare(
+                    self,
+                    "clock_every",
+                    10,
+                    "publish /clock at least every this "
+                    "many control ticks (every tick while outside tools listen)",
+                )
+            ),
+        )
+        self.own_clock_subscribers = int(
+            declare(
+                self,
+                "own_clock_subscribers",
+                -1,
+                "subscribers of /clock that belong to the graph (its nodes' "
+                "sim-time clocks); more means an outside tool listens (-1: 3 per robot + arena + "
+                "supervisor)",
+            )
+        )
         self.cfg = config_from_node(self)
         if self.own_clock_subscribers < 0:
             self.own_clock_subscribers = 3 * self.cfg.robots + 2
         from ..world import make_world
 
         self.robots = robot_names(self.cfg.robots, prefix)
-        self.world = make_world(self.cfg.world, self.cfg.robots, self.cfg.timing.control_period,
-                                world_rng(self.cfg.seed), self.cfg.robot_model())
+        self.world = make_world(
+            self.cfg.world,
+            self.cfg.robots,
+            self.cfg.timing.control_period,
+            world_rng(self.cfg.seed),
+            self.cfg.robot_model(),
+        )
         self.tick = 0
         self.alive = [True] * self.cfg.robots
         self.commands: dict[int, tuple[float, float]] = {}
-        self.started = False      # start command received
-        self.running = False      # ticking
+        self.started = False  # start command received
+        self.running = False  # ticking
         self.stopped = False
         self.done = False
         self.sent = self.resent = 0.0
@@ -66,16 +101,22 @@ class ArenaNode(Node):
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, topics.CONTROL_QOS)
         self.tick_pub = self.create_publisher(ArenaTick, topics.ARENA_TICK, topics.SIM_QOS)
         self.wheel_subs = [
-            self.create_subscription(WheelTargets, topics.robot_topic(r, topics.SIM_WHEELS),
-                                     lambda msg, i=i: self._on_wheels(i, msg), topics.SIM_QOS)
-            for i, r in enumerate(self.robots)]
+            self.create_subscription(
+                WheelTargets,
+                topics.robot_topic(r, topics.SIM_WHEELS),
+                lambda msg, i=i: self._on_wheels(i, msg),
+                topics.SIM_QOS,
+            )
+            for i, r in enumerate(self.robots)
+        ]
         # only commands with the run's id count (thymio_adapt.ros.control)
         self.control = RunControl(self, on_start=self._on_start, on_stop=self._on_stop)
         self._msg = ArenaTick(robots=self.robots)
-        from .visuals import ArenaVisuals   # TF, odometry, markers for RViz/Foxglove (when watched)
+        from .visuals import ArenaVisuals  # TF, odometry, markers for RViz/Foxglove (when watched)
 
-        self.visuals = ArenaVisuals(self, self.world, self.robots, self.cfg.robot_model(),
-                                    self.cfg.timing.control_period)
+        self.visuals = ArenaVisuals(
+            self, self.world, self.robots, self.cfg.robot_model(), self.cfg.timing.control_period
+        )
         self.create_timer(0.1, self._on_watchdog, clock=topics.wall_clock())
         self.get_logger().info(f"arena with {self.cfg.robots} robots, waiting for {topics.START}")
 
@@ -98,21 +139,28 @@ class ArenaNode(Node):
         if not self.waiting_for():
             try:
                 self.advance()
-            except Exception as exc:   # the world must not take the arena down silently
-                self.get_logger().error(f"physics step failed at tick {self.tick}: {type(exc).__name__}: {exc}")
+            except Exception as exc:  # the world must not take the arena down silently
+                self.get_logger().error(
+                    f"physics step failed at tick {self.tick}: {type(exc).__name__}: {exc}"
+                )
                 self.done = True
                 return
             self.publish_tick()
 
     def _on_watchdog(self) -> None:
-        """Wall-clock housekeeping: start, resend a tick whose answer is late, declare robots lost."""
+        """
+        Wall-clock housekeeping.
+
+        Start, resend a tick whose answer is late, declare robots lost.
+        """
         now = time.monotonic()
         if self.stopped or not any(self.alive):
             self.done = True
             return
         if not self.running:
             connected = self.tick_pub.get_subscription_count() >= len(self.robots) and all(
-                s.get_publisher_count() > 0 for s in self.wheel_subs)
+                s.get_publisher_count() > 0 for s in self.wheel_subs
+            )
             if self.started and (connected or now > self.start_deadline):
                 self.running = True
                 self.publish_tick()
@@ -126,12 +174,14 @@ class ArenaNode(Node):
             for i in missing:
                 self.alive[i] = False
                 self.get_logger().warning(
-                    f"{self.robots[i]} sent no wheel command for tick {self.tick} within {self.tick_timeout} s: "
-                    "declared lost, its wheels stop")
+                    f"{self.robots[i]} sent no wheel command for tick {self.tick} within "
+                    f"{self.tick_timeout} s: "
+                    "declared lost, its wheels stop"
+                )
             if any(self.alive):
                 self.advance()
                 self.publish_tick()
-        elif now - self.resent > self.resend_after:   # a message may have been lost: ask again
+        elif now - self.resent > self.resend_after:  # a message may have been lost: ask again
             self.publish_tick(again=True)
 
     # -- lock-step -----------------------------------------------------------------------------
@@ -155,7 +205,7 @@ class ArenaNode(Node):
             self.sent = self.resent
 
     def _watched(self) -> bool:
-        """An outside tool subscribes to /clock (checked every 20 ticks, a C call)."""
+        """Tell whether an outside tool subscribes to /clock (checked every 20 ticks, a C call)."""
         if self.tick % 20 == 0:
             self._outside = self.clock_pub.get_subscription_count() > self.own_clock_subscribers
         return getattr(self, "_outside", False)
@@ -181,9 +231,11 @@ class ArenaNode(Node):
             return "TICKSTATS ticks=0"
         per_tick = wall / self.tick
         physics = self.physics_seconds / self.tick
-        return (f"TICKSTATS ticks={self.tick} wall={wall:.3f} ms_per_tick={per_tick * 1e3:.3f} "
-                f"physics_ms={physics * 1e3:.3f} physics_share={physics / per_tick:.3f} "
-                f"rtf={self.world.time / wall:.1f}")
+        return (
+            f"TICKSTATS ticks={self.tick} wall={wall:.3f} ms_per_tick={per_tick * 1e3:.3f} "
+            f"physics_ms={physics * 1e3:.3f} physics_share={physics / per_tick:.3f} "
+            f"rtf={self.world.time / wall:.1f}"
+        )
 
     def destroy_node(self):
         self.world.close()
@@ -191,7 +243,9 @@ class ArenaNode(Node):
 
 
 def _report(node: ArenaNode) -> None:
-    print(f"arena stopped at tick {node.tick} ({node.world.time:.1f} simulated s)", file=sys.stderr)
+    print(
+        f"arena stopped at tick {node.tick} ({node.world.time:.1f} simulated s)", file=sys.stderr
+    )
     print(node.tick_stats(), file=sys.stderr, flush=True)
 
 

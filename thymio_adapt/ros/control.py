@@ -1,5 +1,8 @@
-"""The run's control commands on a node: ``/experiment/start`` and ``/experiment/stop`` with the
-run's id (:func:`~thymio_adapt.adapt.roster.parse_control`).
+"""
+The run's control commands on a node.
+
+``/experiment/start`` and ``/experiment/stop`` with the run's id
+(:func:`~thymio_adapt.adapt.roster.parse_control`).
 
 :class:`RunControl` declares the ``run_id`` parameter (the launcher hands every process of its
 run the token the supervisor uses), subscribes to both commands and calls ``on_start`` /
@@ -20,19 +23,36 @@ from .params import declare
 class RunControl:
     def __init__(self, node, on_start=None, on_stop=None):
         self.node = node
-        self.run_id = str(declare(node, "run_id", "", "the run's id: start/stop commands without it are "
-                                  "ignored (empty: adopt the supervisor's roster's)"))
+        self.run_id = str(
+            declare(
+                node,
+                "run_id",
+                "",
+                "the run's id: start/stop commands without it are "
+                "ignored (empty: adopt the supervisor's roster's)",
+            )
+        )
         self.on_start = on_start
         self.on_stop = on_stop
         self.rejected = 0
         if on_start is not None:
-            node.create_subscription(String, topics.START, lambda m: self._on(m, "start", self.on_start),
-                                     topics.LATCHED_QOS)
+            node.create_subscription(
+                String,
+                topics.START,
+                lambda m: self._on(m, "start", self.on_start),
+                topics.LATCHED_QOS,
+            )
         if on_stop is not None:
-            node.create_subscription(String, topics.STOP, lambda m: self._on(m, "stop", self.on_stop),
-                                     topics.LATCHED_QOS)
+            node.create_subscription(
+                String,
+                topics.STOP,
+                lambda m: self._on(m, "stop", self.on_stop),
+                topics.LATCHED_QOS,
+            )
         if not self.run_id:
-            self._roster_sub = node.create_subscription(String, ROSTER_TOPIC, self._on_roster, topics.LATCHED_QOS)
+            self._roster_sub = node.create_subscription(
+                String, ROSTER_TOPIC, self._on_roster, topics.LATCHED_QOS
+            )
 
     def _on_roster(self, msg: String) -> None:
         if self.run_id:
@@ -49,10 +69,14 @@ class RunControl:
                 self.rejected += 1
                 self.node.get_logger().warning(
                     f"ignored a {verb} command without this run's id ({self.rejected} so far): "
-                    f"{msg.data[:80]!r}", throttle_duration_sec=2.0)
+                    f"{msg.data[:80]!r}",
+                    throttle_duration_sec=2.0,
+                )
                 return
             callback(detail)
         except Exception as exc:  # never raised through the executor
             self.rejected += 1
-            self.node.get_logger().error(f"{verb} command failed: {type(exc).__name__}: {str(exc)[:200]}",
-                                         throttle_duration_sec=2.0)
+            self.node.get_logger().error(
+                f"{verb} command failed: {type(exc).__name__}: {str(exc)[:200]}",
+                throttle_duration_sec=2.0,
+            )

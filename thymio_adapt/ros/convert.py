@@ -23,7 +23,7 @@ def from_time(t: Time) -> float:
 
 
 def to_ros(rec):
-    """The rclpy message of a GenomeBroadcast, MemomeBroadcast or FitnessRecord."""
+    """Return the rclpy message of a GenomeBroadcast, MemomeBroadcast or FitnessRecord."""
     return _MSG[type(rec)](stamp=to_time(rec.stamp), **message_fields(rec))
 
 

@@ -1,6 +1,8 @@
-"""``dles`` node (seed 002): runs one DLES repetition and publishes every record as it is made.
+"""
+``dles`` node (seed 002): runs one DLES repetition and publishes every record as it is made.
 
-    ros2 run thymio_adapt dles seed002_escape_amphitheatre_lamarckian --rep 0 --workers 2 --out runs/x
+    ros2 run thymio_adapt dles seed002_escape_amphitheatre_lamarckian --rep 0 --workers 2 --out
+    runs/x
 
 A thin adapter over :func:`~thymio_adapt.running.dles_runner.run_dles_experiment` (same bag,
 same resume: rerunning the same command continues an interrupted run). Topics:
@@ -44,24 +46,36 @@ from ..names import CONFIG
 
 def history_qos(depth: int) -> QoSProfile:
     """Reliable, transient local, keep the last ``depth`` (the whole run's records)."""
-    return QoSProfile(depth=max(1, min(int(depth), 2_000_000)), reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
+    return QoSProfile(
+        depth=max(1, min(int(depth), 2_000_000)),
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        history=HistoryPolicy.KEEP_LAST,
+    )
 
 
 class DlesNode(Node):
     def __init__(self, spec, workers: int, **kwargs):
         super().__init__("dles", **kwargs)
         exp = spec.experiment
-        for name, value, text in (("config", exp.name, "experiment name"),
-                                  ("seed", exp.seed, "seed of this repetition"),
-                                  ("workers", workers, "evaluation worker processes"),
-                                  ("bag", str(spec.bag), "bag path")):
-            self.declare_parameter(name, value, ParameterDescriptor(read_only=True, description=text))
+        for name, value, text in (
+            ("config", exp.name, "experiment name"),
+            ("seed", exp.seed, "seed of this repetition"),
+            ("workers", workers, "evaluation worker processes"),
+            ("bag", str(spec.bag), "bag path"),
+        ):
+            self.declare_parameter(
+                name, value, ParameterDescriptor(read_only=True, description=text)
+            )
         self.spec, self.workers = spec, workers
         d = exp.dles
         n_records = spec.evaluations + d.budget.outer_generations
-        self.eval_pub = self.create_publisher(DlesEvaluation, EVALUATION_TOPIC, history_qos(n_records))
-        self.best_pub = self.create_publisher(DlesGenerationBest, BEST_TOPIC, history_qos(d.budget.outer_generations))
+        self.eval_pub = self.create_publisher(
+            DlesEvaluation, EVALUATION_TOPIC, history_qos(n_records)
+        )
+        self.best_pub = self.create_publisher(
+            DlesGenerationBest, BEST_TOPIC, history_qos(d.budget.outer_generations)
+        )
         self.config_pub = self.create_publisher(String, CONFIG, history_qos(1))
         self.config_pub.publish(String(data=exp.to_yaml()))
         self.published = 0
@@ -70,9 +84,13 @@ class DlesNode(Node):
         stamp = self.get_clock().now().to_msg()
         name = self.spec.experiment.name
         if isinstance(rec, EvaluationRecord):
-            self.eval_pub.publish(DlesEvaluation(stamp=stamp, **evaluation_fields(rec, name, sequence)))
+            self.eval_pub.publish(
+                DlesEvaluation(stamp=stamp, **evaluation_fields(rec, name, sequence))
+            )
         else:
-            self.best_pub.publish(DlesGenerationBest(stamp=stamp, **best_fields(rec, name, sequence)))
+            self.best_pub.publish(
+                DlesGenerationBest(stamp=stamp, **best_fields(rec, name, sequence))
+            )
         self.published += 1
 
     def wait_subscribers(self, n: int, timeout: float = 120.0) -> bool:
@@ -85,23 +103,43 @@ class DlesNode(Node):
 
     def wait_acked(self, timeout: float) -> bool:
         end = Duration(seconds=max(timeout, 0.0))
-        return all(p.wait_for_all_acked(end) for p in (self.eval_pub, self.best_pub, self.config_pub))
+        return all(
+            p.wait_for_all_acked(end) for p in (self.eval_pub, self.best_pub, self.config_pub)
+        )
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="dles", description="seed 002: one DLES run, every record published")
+    p = argparse.ArgumentParser(
+        prog="dles", description="seed 002: one DLES run, every record published"
+    )
     p.add_argument("config", help="seed-002 experiment YAML or shipped name (one experiment)")
     p.add_argument("--rep", type=int, default=0, help="repetition r (seed + r; default 0)")
-    p.add_argument("--workers", type=int, default=1, help="evaluation worker processes (default 1)")
+    p.add_argument(
+        "--workers", type=int, default=1, help="evaluation worker processes (default 1)"
+    )
     p.add_argument("--out", type=Path, help="output directory (default: runs/<name>)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
-    p.add_argument("--fresh", action="store_true", help="start anew instead of continuing an unfinished run")
-    p.add_argument("--linger", type=float, default=5.0, help="seconds to stay up after the run for late "
-                   "subscribers (negative: until Ctrl-C; default 5)")
-    p.add_argument("--wait-for-subscribers", type=int, default=0, metavar="N",
-                   help="start only when N subscribers matched /dles/evaluation; then leave as soon as all "
-                   "acknowledged every record (default 0: do not wait)")
-    p.add_argument("--evaluator", help=argparse.SUPPRESS)  # tests: module:Class of a stand-in evaluator
+    p.add_argument(
+        "--fresh", action="store_true", help="start anew instead of continuing an unfinished run"
+    )
+    p.add_argument(
+        "--linger",
+        type=float,
+        default=5.0,
+        help="seconds to stay up after the run for late "
+        "subscribers (negative: until Ctrl-C; default 5)",
+    )
+    p.add_argument(
+        "--wait-for-subscribers",
+        type=int,
+        default=0,
+        metavar="N",
+        help="start only when N subscribers matched /dles/evaluation; then leave as soon as all "
+        "acknowledged every record (default 0: do not wait)",
+    )
+    p.add_argument(
+        "--evaluator", help=argparse.SUPPRESS
+    )  # tests: module:Class of a stand-in evaluator
     return p
 
 
@@ -143,12 +181,22 @@ def main(argv: list[str] | None = None) -> int:
     code = 0
     try:
         if args.wait_for_subscribers > 0:
-            log.info(f"waiting for {args.wait_for_subscribers} subscriber(s) of {EVALUATION_TOPIC}")
+            log.info(
+                f"waiting for {args.wait_for_subscribers} subscriber(s) of {EVALUATION_TOPIC}"
+            )
             if not node.wait_subscribers(args.wait_for_subscribers):
                 log.warning("subscribers did not show up within 120 s; running anyway")
-        log.info(f"{spec.experiment.name} seed {spec.experiment.seed}: {spec.evaluations} evaluations -> {spec.bag}")
-        res = run_dles_experiment(spec, args.workers, on_record=node.publish_record, fresh=args.fresh,
-                                  evaluator=args.evaluator)
+        log.info(
+            f"{spec.experiment.name} seed {spec.experiment.seed}: {spec.evaluations} evaluations "
+            f"-> {spec.bag}"
+        )
+        res = run_dles_experiment(
+            spec,
+            args.workers,
+            on_record=node.publish_record,
+            fresh=args.fresh,
+            evaluator=args.evaluator,
+        )
         if res.status == "exists":
             log.info(f"{spec.bag} is already complete; publishing its records")
             _republish(node, spec.bag)
@@ -158,7 +206,9 @@ def main(argv: list[str] | None = None) -> int:
                 time.sleep(0.2)
         elif args.wait_for_subscribers > 0:
             if not node.wait_acked(args.linger):
-                log.warning("not every subscriber acknowledged every record before --linger ran out")
+                log.warning(
+                    "not every subscriber acknowledged every record before --linger ran out"
+                )
         else:
             time.sleep(args.linger)
     except KeyboardInterrupt:
@@ -188,8 +238,12 @@ def _spin(executor, stop: threading.Event) -> None:
 
 
 def _republish(node: DlesNode, bag: Path) -> None:
-    """Publish a finished run's records again, in their original order (the sequence numbers of
-    the bag: each generation's evaluations, then its best)."""
+    """
+    Publish a finished run's records again.
+
+    In their original order (the sequence numbers of the bag: each generation's evaluations, then
+    its best).
+    """
     from ..analysis.dles_load import read_dles_run
 
     run = read_dles_run(bag)

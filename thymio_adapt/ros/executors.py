@@ -1,6 +1,10 @@
-"""The executor all nodes spin on: rclpy's C++ EventsExecutor where present (several times
-faster per callback than the Python SingleThreadedExecutor), else the SingleThreadedExecutor.
-Set ``THYMIO_ADAPT_EXECUTOR=single`` to force the latter."""
+"""
+The executor all nodes spin on.
+
+Rclpy's C++ EventsExecutor where present (several times faster per callback than the Python
+SingleThreadedExecutor), else the SingleThreadedExecutor. Set ``THYMIO_ADAPT_EXECUTOR=single`` to
+force the latter.
+"""
 
 from __future__ import annotations
 
@@ -30,9 +34,13 @@ callback_errors = 0
 
 
 def spin(executor, until=lambda: False, context=None) -> None:
-    """Spin until shutdown (or ``until()``): a ``spin_once`` loop, since this EventsExecutor's
-    own ``spin()`` delivers nothing from other processes. An exception escaping a callback is
-    counted and logged (throttled), never allowed to end the node."""
+    """
+    Spin until shutdown (or ``until()``).
+
+    A ``spin_once`` loop, since this EventsExecutor's own ``spin()`` delivers nothing from other
+    processes. An exception escaping a callback is counted and logged (throttled), never allowed to
+    end the node.
+    """
     import sys
     import time
 
@@ -52,14 +60,26 @@ def spin(executor, until=lambda: False, context=None) -> None:
             callback_errors += 1
             if time.monotonic() - last_report > 2.0:
                 last_report = time.monotonic()
-                print(f"callback error #{callback_errors} survived: {type(exc).__name__}: {str(exc)[:300]}",
-                      file=sys.stderr, flush=True)
+                print(
+                    f"callback error #{callback_errors} survived: {type(exc).__name__}: "
+                    f"{str(exc)[:300]}",
+                    file=sys.stderr,
+                    flush=True,
+                )
 
 
 def spin_in_thread(executor, name: str = "executor"):
-    """Spin ``executor`` on a daemon thread of its own (e.g. the social node, apart from the
-    lock-step control); returns ``stop()``, which ends the thread (call it before destroying the
-    executor's nodes)."""
+    """
+    Spin ``executor`` on a daemon thread of its own.
+
+    Spin ``executor`` on a daemon thread of its own.
+
+    Spin ``executor`` on a daemon thread of its own.
+
+    Spin ``executor`` on a daemon thread of its own (e.g. the social node, apart from the lock-step
+    control); returns ``stop()``, which ends the thread (call it before destroying the executor's
+    nodes).
+    """
     import threading
 
     from rclpy.executors import ExternalShutdownException
@@ -83,8 +103,12 @@ def spin_in_thread(executor, name: str = "executor"):
 
 
 def run_node(name: str, factory, args=None, until=None, on_exit=None) -> int:
-    """``main()`` of a node: init, build (a bad configuration exits 2 with its message), spin
-    until shutdown or ``until(node)``, then ``on_exit(node)`` and a clean shutdown."""
+    """
+    Run ``main()`` of a node.
+
+    Init, build (a bad configuration exits 2 with its message), spin until shutdown or
+    ``until(node)``, then ``on_exit(node)`` and a clean shutdown.
+    """
     import sys
 
     import rclpy

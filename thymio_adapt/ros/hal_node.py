@@ -1,11 +1,13 @@
-"""HAL node: one robot's sensors and motors, simulated or real, behind the same topics.
+"""
+HAL node: one robot's sensors and motors, simulated or real, behind the same topics.
 
-Publishes ``proximity/<name>`` (``sensor_msgs/Range``: the names, field of view and limits of
-the common Thymio driver, frames ``<robot>/proximity_<name>_link``) and ``proximity/raw`` (``thymio_adapt_msgs/Proximity``, the raw values with the control
-tick); takes ``wheel_targets`` (``thymio_adapt_msgs/WheelTargets``, the robot's speed units) and
-``cmd_vel`` (``geometry_msgs/Twist``, converted by the robot model). For RViz and Foxglove
-(:mod:`.visuals`): the robot's URDF (``robot_description``, latched), its sensor frames on
-``/tf_static``, and its link state on ``/diagnostics`` (once a second).
+Publishes ``proximity/<name>`` (``sensor_msgs/Range``: the names, field of view and limits of the
+common Thymio driver, frames ``<robot>/proximity_<name>_link``) and ``proximity/raw``
+(``thymio_adapt_msgs/Proximity``, the raw values with the control tick); takes ``wheel_targets``
+(``thymio_adapt_msgs/WheelTargets``, the robot's speed units) and ``cmd_vel``
+(``geometry_msgs/Twist``, converted by the robot model). For RViz and Foxglove (:mod:`.visuals`):
+the robot's URDF (``robot_description``, latched), its sensor frames on ``/tf_static``, and its
+link state on ``/diagnostics`` (once a second).
 
 The node holds what both kinds of robot share (topics, command checks, the manual command, the
 safety stops); a backend (parameter ``backend``, :data:`BACKENDS`) connects it to a robot:
@@ -15,10 +17,10 @@ safety stops); a backend (parameter ``backend``, :data:`BACKENDS`) connects it t
 - ``thymio`` (:mod:`.hal_thymio`): a real Thymio II (:mod:`thymio_adapt.hardware.thymio_link`).
 
 Safety: the motors go to zero when the node shuts down (SIGINT/SIGTERM included) or when no command
-has come for ``controller_timeout`` seconds. ``thymio`` backend: no robot at start -> a one-paragraph
-message on stderr, exit code 1 within ``connect_timeout``; robot lost while running -> error logged,
-publishing stops, motors to zero if the link still works, link closed, the node's context shut down
-and (``main``) exit code 2. Every parameter is read once at start (read-only).
+has come for ``controller_timeout`` seconds. ``thymio`` backend: no robot at start -> a
+one-paragraph message on stderr, exit code 1 within ``connect_timeout``; robot lost while running
+-> error logged, publishing stops, motors to zero if the link still works, link closed, the node's
+context shut down and (``main``) exit code 2. Every parameter is read once at start (read-only).
 """
 
 from __future__ import annotations
@@ -49,8 +51,8 @@ RANGE_MIN = 0.0215
 RANGE_MAX = 0.14
 FIELD_OF_VIEW = 0.3
 
-EXIT_NO_ROBOT = 1     # thymio backend: no robot at start (or a bad parameter)
-EXIT_ROBOT_LOST = 2   # thymio backend: the robot stopped answering while running
+EXIT_NO_ROBOT = 1  # thymio backend: no robot at start (or a bad parameter)
+EXIT_ROBOT_LOST = 2  # thymio backend: the robot stopped answering while running
 
 
 def _sim(node):
@@ -72,7 +74,11 @@ ALIASES = {"pybullet": "sim"}
 
 
 def raw_to_range(value: float) -> float:
-    """Distance [m] for a raw Thymio reading by inverting the IR table; +inf when nothing is seen."""
+    """
+    Distance [m] for a raw Thymio reading by inverting the IR table.
+
+    +inf when nothing is seen.
+    """
     return THYMIO.raw_to_range(value)
 
 
@@ -96,48 +102,84 @@ class HalNode(Node):
             self.destroy_node()
             raise
 
-    def number(self, name: str, default: float, description: str, *, positive: bool = True) -> float:
-        """A read-only number parameter ("-p connect_timeout:=2" must not fail as an int)."""
+    def number(
+        self, name: str, default: float, description: str, *, positive: bool = True
+    ) -> float:
+        """
+        Declare a read-only number parameter.
+
+        "-p connect_timeout:=2" must not fail as an int.
+        """
         value = declare(self, name, default, description, dynamic=True)
         try:
             value = float(value)
         except (TypeError, ValueError):
             raise ValueError(f"parameter {name}: {value!r} is not a number") from None
         if positive and not (math.isfinite(value) and value > 0):
-            raise ValueError(f"parameter {name}: must be a positive number of seconds, not {value!r}")
+            raise ValueError(
+                f"parameter {name}: must be a positive number of seconds, not {value!r}"
+            )
         return value
 
     def _setup(self) -> None:
-        backend = declare(self, "backend", "sim", "sim: a robot of the simulated arena node; thymio: a real "
-                          "Thymio II (pybullet: old name of sim)")
+        backend = declare(
+            self,
+            "backend",
+            "sim",
+            "sim: a robot of the simulated arena node; thymio: a real "
+            "Thymio II (pybullet: old name of sim)",
+        )
         if ALIASES.get(backend, backend) not in BACKENDS:
             raise ValueError(f"parameter backend: {backend!r}; allowed: {', '.join(BACKENDS)}")
         self.backend = ALIASES.get(backend, backend)
-        self.model = robot_model(declare(self, "robot", "thymio", "robot model (thymio_adapt.robots)"))
+        self.model = robot_model(
+            declare(self, "robot", "thymio", "robot model (thymio_adapt.robots)")
+        )
         self.n_sensors = self.model.n_sensors
-        self.control_period = self.number("timing.control_period", 0.05, "sensor read period of a real robot [s]")
-        self.controller_timeout = self.number("controller_timeout", 1.0, "seconds without wheel_targets "
-                                              "before the controller counts as lost (motors to zero)")
-        self.frame_prefix = declare(self, "frame_prefix", frame_prefix(self.get_namespace()),
-                                    "prefix of the robot's frame ids (default: the namespace, e.g. "
-                                    "'thymio_0/' for /thymio_0)")
+        self.control_period = self.number(
+            "timing.control_period", 0.05, "sensor read period of a real robot [s]"
+        )
+        self.controller_timeout = self.number(
+            "controller_timeout",
+            1.0,
+            "seconds without wheel_targets "
+            "before the controller counts as lost (motors to zero)",
+        )
+        self.frame_prefix = declare(
+            self,
+            "frame_prefix",
+            frame_prefix(self.get_namespace()),
+            "prefix of the robot's frame ids (default: the namespace, e.g. "
+            "'thymio_0/' for /thymio_0)",
+        )
         # In the lock-step arena, answer each tick with the controller's command for it (until it
         # is lost); false: answer at once with cmd_vel (driving by hand).
-        wait = bool(declare(self, "wait_for_controller", True, "sim: answer each tick with the controller's "
-                            "command (false: with cmd_vel, driving by hand)"))
+        wait = bool(
+            declare(
+                self,
+                "wait_for_controller",
+                True,
+                "sim: answer each tick with the controller's "
+                "command (false: with cmd_vel, driving by hand)",
+            )
+        )
         self.raw_pub = self.create_publisher(Proximity, topics.PROXIMITY_RAW, topics.CONTROL_QOS)
-        self.range_pubs = [self.create_publisher(Range, topics.proximity_topic(n), topics.SENSOR_QOS)
-                           for n in self.model.sensor_names]
-        self.create_subscription(WheelTargets, topics.WHEEL_TARGETS, self._on_targets, topics.CONTROL_QOS)
+        self.range_pubs = [
+            self.create_publisher(Range, topics.proximity_topic(n), topics.SENSOR_QOS)
+            for n in self.model.sensor_names
+        ]
+        self.create_subscription(
+            WheelTargets, topics.WHEEL_TARGETS, self._on_targets, topics.CONTROL_QOS
+        )
         self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd_vel, topics.SENSOR_QOS)
         self._ranges = [self._range_msg(n) for n in self.model.sensor_names]
         self._last_values: list[float] | None = None
         self.manual = (0.0, 0.0)
         self.manual_time = -math.inf
-        self.attached = wait           # a controller answers the ticks and is not lost
+        self.attached = wait  # a controller answers the ticks and is not lost
         self.last_target_wall = -math.inf
         self.frames = RobotFrames(self, self.model, self.frame_prefix)
-        self.ticks = 0                 # sensor readings published
+        self.ticks = 0  # sensor readings published
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self.impl = BACKENDS[self.backend](self)
         self.create_timer(1.0, self.publish_diagnostics, clock=topics.wall_clock())
@@ -159,8 +201,11 @@ class HalNode(Node):
     # -- link state ----------------------------------------------------------------------------
     def link_state(self) -> tuple[int, str, dict[str, str]]:
         """(level, message, values) of the HAL's link, for ``/diagnostics``."""
-        values = {"backend": self.backend, "controller_attached": str(self.attached).lower(),
-                  "readings": str(self.ticks)}
+        values = {
+            "backend": self.backend,
+            "controller_attached": str(self.attached).lower(),
+            "readings": str(self.ticks),
+        }
         if self.failure is not None:
             return DiagnosticStatus.ERROR, f"robot lost: {self.failure}", values
         state = getattr(self.impl, "link_state", None)
@@ -172,27 +217,34 @@ class HalNode(Node):
 
     def publish_diagnostics(self) -> None:
         level, message, values = self.link_state()
-        status = DiagnosticStatus(level=level, name=f"{self.get_fully_qualified_name()}: link",
-                                  message=message, hardware_id=self.frame_prefix.rstrip("/") or "robot",
-                                  values=[KeyValue(key=k, value=v) for k, v in sorted(values.items())])
+        status = DiagnosticStatus(
+            level=level,
+            name=f"{self.get_fully_qualified_name()}: link",
+            message=message,
+            hardware_id=self.frame_prefix.rstrip("/") or "robot",
+            values=[KeyValue(key=k, value=v) for k, v in sorted(values.items())],
+        )
         arr = DiagnosticArray(status=[status])
         arr.header.stamp = self.get_clock().now().to_msg()
         self.diag_pub.publish(arr)
 
     # -- sensor side -------------------------------------------------------------------------
     def publish_sensors(self, stamp, tick: int, values, refresh: bool = False) -> bool:
-        """Publish ``proximity/raw``, and the Range topics if the values changed (or ``refresh``).
-        Returns whether the Range topics were published."""
+        """
+        Publish ``proximity/raw``, and the Range topics if the values changed (or ``refresh``).
+
+        Returns whether the Range topics were published.
+        """
         msg = Proximity(stamp=stamp, tick=tick, values=list(values))
         self.ticks += 1
         if self.local_controller is None or self.raw_pub.get_subscription_count():
             self.raw_pub.publish(msg)
-        if self.local_controller is not None:   # an engine composed in this process
+        if self.local_controller is not None:  # an engine composed in this process
             self.local_controller(msg)
-        if refresh or values != self._last_values:     # Range topics at the sensors' own refresh rate
+        if refresh or values != self._last_values:  # Range topics at the sensors' own refresh rate
             self._last_values = list(values)
             for pub, m, v in zip(self.range_pubs, self._ranges, values):
-                if pub.get_subscription_count():        # nobody listening: no message to build
+                if pub.get_subscription_count():  # nobody listening: no message to build
                     m.header.stamp = stamp
                     m.range = self.to_range(v)
                     pub.publish(m)
@@ -213,7 +265,7 @@ class HalNode(Node):
         return self.manual if fresh else (0.0, 0.0)
 
     def on_wheel_targets(self, msg: WheelTargets) -> None:
-        """A wheel command, from the ``wheel_targets`` topic or from a composed engine."""
+        """Take a wheel command, from the ``wheel_targets`` topic or from a composed engine."""
         self._on_targets(msg)
 
     def _on_targets(self, msg: WheelTargets) -> None:
@@ -229,15 +281,22 @@ class HalNode(Node):
         self.impl.on_targets(left, right, msg)
 
     def shutdown(self) -> None:
-        """Motors to zero: the robot must not drive on without a controller. Safe to call more than
-        once, and on a node whose construction failed."""
+        """
+        Motors to zero: the robot must not drive on without a controller.
+
+        Safe to call more than once, and on a node whose construction failed.
+        """
         if getattr(self, "impl", None) is not None:
             self.impl.shutdown()
 
 
 def main(args=None) -> int:
-    """Run one HAL node. Exit code 0 on SIGINT/SIGTERM, EXIT_NO_ROBOT (1) when no robot answers at
-    start or a parameter is bad, EXIT_ROBOT_LOST (2) when the robot is lost while running."""
+    """
+    Run one HAL node.
+
+    Exit code 0 on SIGINT/SIGTERM, EXIT_NO_ROBOT (1) when no robot answers at start or a parameter
+    is bad, EXIT_ROBOT_LOST (2) when the robot is lost while running.
+    """
     rclpy.init(args=args)
     node = None
     code = 0

@@ -1,4 +1,5 @@
-"""HAL backend ``sim``: the robot is one robot of the simulated arena (the ``arena`` node).
+"""
+HAL backend ``sim``: the robot is one robot of the simulated arena (the ``arena`` node).
 
 Whatever world backend the arena runs (``world.backend``: pybullet today), this robot's row of each
 ``/arena/tick`` is passed on as its sensors; the answer for that tick (``sim/wheels``) is the
@@ -24,8 +25,9 @@ class SimBackend:
         self.node = node
         self.wheels_pub = node.create_publisher(WheelTargets, topics.SIM_WHEELS, topics.SIM_QOS)
         index = int(declare(node, "robot_index", 0, "index of this robot in the arena"))
-        self.robot = declare(node, "robot_name", "", "robot name in the arena (default: thymio_<robot_index>)") \
-            or robot_name(index)
+        self.robot = declare(
+            node, "robot_name", "", "robot name in the arena (default: thymio_<robot_index>)"
+        ) or robot_name(index)
         self.row: int | None = None
         node.create_subscription(ArenaTick, topics.ARENA_TICK, self._on_tick, topics.SIM_QOS)
         self.pending_tick: int | None = None
@@ -37,18 +39,22 @@ class SimBackend:
         node = self.node
         if self.row is None:
             if self.robot not in msg.robots:
-                node.get_logger().error(f"{self.robot} is not in the arena (robots: {list(msg.robots)})",
-                                        throttle_duration_sec=5.0)
+                node.get_logger().error(
+                    f"{self.robot} is not in the arena (robots: {list(msg.robots)})",
+                    throttle_duration_sec=5.0,
+                )
                 return
             self.row = list(msg.robots).index(self.robot)
-        if msg.tick == self.answered.tick:      # the arena repeats a tick whose answer it missed
+        if msg.tick == self.answered.tick:  # the arena repeats a tick whose answer it missed
             self.wheels_pub.publish(self.answered)
             return
-        k = len(msg.proximity) // max(1, len(msg.robots))    # sensors per robot
+        k = len(msg.proximity) // max(1, len(msg.robots))  # sensors per robot
         values = msg.proximity[self.row * k:(self.row + 1) * k]
         if k != node.n_sensors or len(values) != k:
-            node.get_logger().error(f"arena sent {len(msg.proximity)} proximity values for {len(msg.robots)} "
-                                    f"robots; this robot has {node.n_sensors} sensors")
+            node.get_logger().error(
+                f"arena sent {len(msg.proximity)} proximity values for {len(msg.robots)} "
+                f"robots; this robot has {node.n_sensors} sensors"
+            )
             return
         self.pending_tick = msg.tick
         self.pending_since = time.monotonic()
@@ -60,11 +66,22 @@ class SimBackend:
         """/diagnostics: whether the arena's ticks reach this robot and the controller answers."""
         from diagnostic_msgs.msg import DiagnosticStatus
 
-        values = {"robot": self.robot, "last_tick": str(self.answered.tick if self.row is not None else "none")}
+        values = {
+            "robot": self.robot,
+            "last_tick": str(self.answered.tick if self.row is not None else "none"),
+        }
         if self.row is None:
-            return DiagnosticStatus.WARN, f"sim: waiting for the arena's ticks ({self.robot})", values
+            return (
+                DiagnosticStatus.WARN,
+                f"sim: waiting for the arena's ticks ({self.robot})",
+                values,
+            )
         if not self.node.attached:
-            return DiagnosticStatus.WARN, f"sim: {self.robot}, no controller (cmd_vel drives)", values
+            return (
+                DiagnosticStatus.WARN,
+                f"sim: {self.robot}, no controller (cmd_vel drives)",
+                values,
+            )
         return DiagnosticStatus.OK, f"sim: {self.robot} of the arena", values
 
     def on_targets(self, left: float, right: float, msg) -> None:
@@ -72,7 +89,7 @@ class SimBackend:
             self._answer(left, right)
 
     def on_cmd_vel(self) -> None:
-        pass   # taken at the next tick
+        pass  # taken at the next tick
 
     def _answer(self, left: float, right: float) -> None:
         self.answered = WheelTargets(tick=self.pending_tick, left=left, right=right)
@@ -81,10 +98,15 @@ class SimBackend:
 
     def _watchdog(self) -> None:
         node = self.node
-        if (node.attached and self.pending_tick is not None
-                and time.monotonic() - self.pending_since > node.controller_timeout):
-            node.get_logger().warning(f"controller lost (no wheel_targets for tick {self.pending_tick}): "
-                                      "motors to zero")
+        if (
+            node.attached
+            and self.pending_tick is not None
+            and time.monotonic() - self.pending_since > node.controller_timeout
+        ):
+            node.get_logger().warning(
+                f"controller lost (no wheel_targets for tick {self.pending_tick}): "
+                "motors to zero"
+            )
             node.attached = False
             self._answer(0.0, 0.0)
 

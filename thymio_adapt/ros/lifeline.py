@@ -1,4 +1,5 @@
-"""A child of the swarm launcher dies with it: parent-death signal plus a watchdog thread.
+"""
+A child of the swarm launcher dies with it: parent-death signal plus a watchdog thread.
 
 The launcher starts every node process with ``THYMIO_ADAPT_PARENT_PID`` set to its own pid.
 :func:`hold_lifeline`, called first thing in a node's ``main``, asks the kernel for SIGTERM when
@@ -22,7 +23,7 @@ import time
 
 PARENT_ENV = "THYMIO_ADAPT_PARENT_PID"
 PR_SET_PDEATHSIG = 1
-GRACE = 8.0   # s between the SIGTERM and the hard exit
+GRACE = 8.0  # s between the SIGTERM and the hard exit
 
 
 def _prctl_pdeathsig(sig: int) -> bool:
@@ -42,8 +43,11 @@ def _orphaned(parent: int) -> bool:
 def _watch(parent: int, period: float) -> None:
     while not _orphaned(parent):
         time.sleep(period)
-    print(f"{os.path.basename(sys.argv[0])}: the launcher (pid {parent}) is gone: stopping", file=sys.stderr,
-          flush=True)
+    print(
+        f"{os.path.basename(sys.argv[0])}: the launcher (pid {parent}) is gone: stopping",
+        file=sys.stderr,
+        flush=True,
+    )
     os.kill(os.getpid(), signal.SIGTERM)
     time.sleep(GRACE)
     os._exit(143)
@@ -53,8 +57,11 @@ _held = False
 
 
 def hold_lifeline(period: float = 0.5) -> bool:
-    """Tie this process to the launcher named in the environment (no-op without it; once per
-    process). Returns whether a lifeline is held."""
+    """
+    Tie this process to the launcher named in the environment (no-op without it; once per process).
+
+    Returns whether a lifeline is held.
+    """
     global _held
     value = os.environ.get(PARENT_ENV)
     if _held:
@@ -66,7 +73,7 @@ def hold_lifeline(period: float = 0.5) -> bool:
     except ValueError:
         return False
     _prctl_pdeathsig(signal.SIGTERM)
-    if _orphaned(parent):     # the launcher died before prctl took effect
+    if _orphaned(parent):  # the launcher died before prctl took effect
         os.kill(os.getpid(), signal.SIGTERM)
     threading.Thread(target=_watch, args=(parent, period), name="lifeline", daemon=True).start()
     _held = True
@@ -74,8 +81,12 @@ def hold_lifeline(period: float = 0.5) -> bool:
 
 
 def main() -> None:
-    """``python -m thymio_adapt.ros.lifeline MODULE ARGS...``: hold the lifeline, then run MODULE
-    as ``__main__`` with ARGS (how the launcher starts every node process)."""
+    """
+    ``python -m thymio_adapt.ros.lifeline MODULE ARGS...``.
+
+    Hold the lifeline, then run MODULE as ``__main__`` with ARGS (how the launcher starts every
+    node process).
+    """
     import runpy
 
     if len(sys.argv) < 2:

@@ -1,4 +1,5 @@
-"""The experiment configuration as ROS parameters, with the schema's ranges and descriptions.
+"""
+The experiment configuration as ROS parameters, with the schema's ranges and descriptions.
 
 Every leaf of :class:`~thymio_adapt.config.ExperimentConfig` becomes a parameter with a dotted name
 (``learning.sigma_max``), so a ``ros__parameters`` YAML has the same nesting as an experiment
@@ -38,18 +39,33 @@ from ..config import ConfigError, ExperimentConfig, config_from_dict, union_vari
 
 #: fields that may change while the engine runs (read at each evaluation boundary): the social
 #: threshold and rate, the step-size bounds and the re-evaluation rate/weight of the learner
-LIVE = ("social.threshold", "social.rate", "learning.sigma_initial", "learning.sigma_min",
-        "learning.sigma_max", "learning.reevaluation_rate", "learning.reevaluation_weight")
+LIVE = (
+    "social.threshold",
+    "social.rate",
+    "learning.sigma_initial",
+    "learning.sigma_min",
+    "learning.sigma_max",
+    "learning.reevaluation_rate",
+    "learning.reevaluation_weight",
+)
 _LIVE_NOTE = " [live: a set takes effect at the next evaluation]"
 _START_NOTE = " [read-only: acts at start]"
 
-_TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
-          float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
+_TYPES = {
+    bool: ParameterType.PARAMETER_BOOL,
+    int: ParameterType.PARAMETER_INTEGER,
+    float: ParameterType.PARAMETER_DOUBLE,
+    str: ParameterType.PARAMETER_STRING,
+}
 
 
 def _leaves(model: type[BaseModel] = ExperimentConfig, prefix: str = ""):
-    """(dotted name, annotation, field info) of every leaf; a plug-in union contributes the
-    leaves of all its registered variants (each name once, the default variant first)."""
+    """
+    (dotted name, annotation, field info) of every leaf.
+
+    A plug-in union contributes the leaves of all its registered variants (each name once, the
+    default variant first).
+    """
     for name, info in model.model_fields.items():
         hit = union_variants(name) if model is ExperimentConfig else None
         ann = info.annotation
@@ -75,8 +91,11 @@ def _discriminator_choices(name: str) -> tuple:
 
 
 def _is_mapping(ann) -> bool:
-    """A dict/list field, or an optional one (``X | None``: a ROS parameter cannot hold None):
-    one string parameter holding its YAML."""
+    """
+    Return a dict/list field, or an optional one (``X | None``: a ROS parameter cannot hold None).
+
+    One string parameter holding its YAML.
+    """
     origin = typing.get_origin(ann)
     if origin in (typing.Union, types.UnionType) and type(None) in typing.get_args(ann):
         return True
@@ -95,7 +114,8 @@ def _descriptor(name: str, ann, info, live: bool = False) -> ParameterDescriptor
     inner = _optional(ann)
     ann = inner or ann
     choices = _discriminator_choices(name) or (
-        typing.get_args(ann) if typing.get_origin(ann) is typing.Literal else ())
+        typing.get_args(ann) if typing.get_origin(ann) is typing.Literal else ()
+    )
     py_type = str if _is_mapping(ann) else (type(choices[0]) if choices else ann)
     description = info.description or f"configuration field {name}"
     if _is_mapping(ann):
@@ -103,9 +123,10 @@ def _descriptor(name: str, ann, info, live: bool = False) -> ParameterDescriptor
     description += _LIVE_NOTE if live else _START_NOTE
     if inner is not None:
         description += " (unset: none)"
-    d = ParameterDescriptor(name=name, type=_TYPES[py_type], description=description,
-                            read_only=not live)
-    if inner is not None:     # unset (None) or a value: the type is checked by the schema
+    d = ParameterDescriptor(
+        name=name, type=_TYPES[py_type], description=description, read_only=not live
+    )
+    if inner is not None:  # unset (None) or a value: the type is checked by the schema
         d.type = ParameterType.PARAMETER_NOT_SET
         d.dynamic_typing = True
     lo = hi = None
@@ -115,7 +136,9 @@ def _descriptor(name: str, ann, info, live: bool = False) -> ParameterDescriptor
         elif isinstance(m, (at.Le, at.Lt)):
             hi = m.le if isinstance(m, at.Le) else m.lt
     if py_type is float and lo is not None and hi is not None:
-        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+        d.floating_point_range = [
+            FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)
+        ]
     elif py_type is int and lo is not None and hi is not None and hi <= 2**63 - 1:
         d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
     if choices:
@@ -128,7 +151,11 @@ def _mapping_leaves() -> set[str]:
 
 
 def _defaults(defaults: ExperimentConfig) -> dict[str, Any]:
-    """Default value of every leaf: the configuration's, else the variant section's own default."""
+    """
+    Return the default value of every leaf.
+
+    The configuration's, else the variant section's own default.
+    """
     flat: dict[str, Any] = {}
     mappings = _mapping_leaves()
     for name in ExperimentConfig.model_fields:
@@ -147,16 +174,24 @@ def declare(node, name: str, default, description: str, *, dynamic: bool = False
 
 
 def declare_config(node, defaults: ExperimentConfig | None = None, *, live: bool = False) -> None:
-    """Declare every configuration field on ``node`` (default values from ``defaults``);
-    ``live``: the :data:`LIVE` fields writable (the engine node, see :class:`LiveConfig`)."""
+    """
+    Declare every configuration field on ``node`` (default values from ``defaults``).
+
+    ``live``: the :data:`LIVE` fields writable (the engine node, see :class:`LiveConfig`).
+    """
     flat = _defaults(defaults or ExperimentConfig())
     for name, ann, info in _leaves():
-        node.declare_parameter(name, flat[name], _descriptor(name, ann, info, live and name in LIVE))
+        node.declare_parameter(
+            name, flat[name], _descriptor(name, ann, info, live and name in LIVE)
+        )
 
 
 def config_from_node(node) -> ExperimentConfig:
-    """Build the configuration from the node's parameters (raises ConfigError); of a plug-in
-    section only the fields of the variant its discriminator names are taken."""
+    """
+    Build the configuration from the node's parameters (raises ConfigError).
+
+    Of a plug-in section only the fields of the variant its discriminator names are taken.
+    """
     data: dict[str, Any] = {}
     active: dict[str, set[str]] = {}
     for name in ExperimentConfig.model_fields:
@@ -164,7 +199,9 @@ def config_from_node(node) -> ExperimentConfig:
         if hit:
             pk, variants = hit
             key = node.get_parameter(f"{name}.{pk.discriminator}").value
-            active[name] = set(variants[key].model_fields) if key in variants else {pk.discriminator}
+            active[name] = (
+                set(variants[key].model_fields) if key in variants else {pk.discriminator}
+            )
     for name, ann, _ in _leaves():
         head, _, rest = name.partition(".")
         if head in active and rest not in active[head]:
@@ -187,9 +224,15 @@ def _parse_mapping(name: str, text) -> Any:
         raise ConfigError(f"parameter {name}: not valid YAML: {exc}") from None
 
 
-def flatten(data: dict, prefix: str = "", mappings: set[str] | frozenset = frozenset()) -> dict[str, Any]:
-    """Dotted names of the leaves of ``data``; a name in ``mappings`` is one leaf (its YAML as a
-    string: a ROS parameter cannot hold a mapping)."""
+def flatten(
+    data: dict, prefix: str = "", mappings: set[str] | frozenset = frozenset()
+) -> dict[str, Any]:
+    """
+    Dotted names of the leaves of ``data``.
+
+    A name in ``mappings`` is one leaf (its YAML as a string: a ROS parameter cannot hold a
+    mapping).
+    """
     out = {}
     for k, v in data.items():
         name = f"{prefix}{k}"
@@ -214,17 +257,21 @@ def _nest(flat: dict[str, Any]) -> dict[str, Any]:
 
 
 class LiveConfig:
-    """The engine node's writable fields (:data:`LIVE`): an on-set callback that validates a
-    change with the schema, against the rest of the running configuration, and refuses it with
-    the schema's message if invalid. Accepted changes go to ``apply(cfg)`` at once; the engine
-    reads these fields only at evaluation boundaries, so they act from the next evaluation on.
+    """
+    The engine node's writable fields (:data:`LIVE`).
 
-    Register after every parameter is declared (declaring runs the callbacks too)."""
+    An on-set callback that validates a change with the schema, against the rest of the running
+    configuration, and refuses it with the schema's message if invalid. Accepted changes go to
+    ``apply(cfg)`` at once; the engine reads these fields only at evaluation boundaries, so they
+    act from the next evaluation on.
+
+    Register after every parameter is declared (declaring runs the callbacks too).
+    """
 
     def __init__(self, node, cfg: ExperimentConfig, apply):
         self.node, self.cfg, self.apply = node, cfg, apply
         self.names = {n for n, _, _ in _leaves() if n in LIVE}
-        self.changes: list[tuple[str, Any]] = []   # (name, value) accepted, in order
+        self.changes: list[tuple[str, Any]] = []  # (name, value) accepted, in order
         node.add_on_set_parameters_callback(self._on_set)
 
     def _on_set(self, params) -> SetParametersResult:
@@ -236,19 +283,23 @@ class LiveConfig:
         flat.update(update)
         data = _nest({k: (json.loads(v) if k in mappings else v) for k, v in flat.items()})
         try:
-            new = config_from_dict(data, source=f"parameter set on {self.node.get_fully_qualified_name()}")
+            new = config_from_dict(
+                data, source=f"parameter set on {self.node.get_fully_qualified_name()}"
+            )
         except ConfigError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         self.cfg = new
         self.changes += sorted(update.items())
         self.apply(new)
-        self.node.get_logger().info("live parameters set, from the next evaluation on: "
-                                    + ", ".join(f"{k}={v}" for k, v in sorted(update.items())))
+        self.node.get_logger().info(
+            "live parameters set, from the next evaluation on: "
+            + ", ".join(f"{k}={v}" for k, v in sorted(update.items()))
+        )
         return SetParametersResult(successful=True)
 
 
 def params_yaml(cfg: ExperimentConfig, extra: dict[str, Any] | None = None) -> str:
-    """A ``ros__parameters`` file giving every node of the graph this configuration."""
+    """Return a ``ros__parameters`` file giving every node of the graph this configuration."""
     mappings = _mapping_leaves()
     params = _nest(flatten(cfg.to_dict(), "", mappings)) if mappings else cfg.to_dict()
     params.update(extra or {})
@@ -261,5 +312,14 @@ def write_params(cfg: ExperimentConfig, path: Path, extra: dict[str, Any] | None
     return path
 
 
-__all__ = ["ConfigError", "LIVE", "LiveConfig", "declare", "declare_config", "config_from_node", "params_yaml",
-           "write_params", "flatten"]
+__all__ = [
+    "ConfigError",
+    "LIVE",
+    "LiveConfig",
+    "declare",
+    "declare_config",
+    "config_from_node",
+    "params_yaml",
+    "write_params",
+    "flatten",
+]

@@ -1,5 +1,8 @@
-"""``--record-all``: the supervisor also records what RViz shows -- ``/tf``, ``/tf_static``,
-``/clock`` and every robot's proximity readings (``proximity/raw`` and the Range topics).
+"""
+``--record-all``: the supervisor also records what RViz shows.
+
+``/tf``, ``/tf_static``, ``/clock`` and every robot's proximity readings (``proximity/raw`` and the
+Range topics).
 
 Raw subscriptions straight into the run's :class:`~thymio_adapt.bags.bagio.BagRecorder` (no
 deserialisation but of ``/clock``); every message is stamped with the latest ``/clock`` (run
@@ -30,21 +33,47 @@ class ExtraRecorder:
         self.recorder = recorder
         self.now_ns = 0
         self.count = 0
-        self.subs = [node.create_subscription(Clock, topics.CLOCK, self._on_clock, topics.CONTROL_QOS, raw=True)]
+        self.subs = [
+            node.create_subscription(
+                Clock, topics.CLOCK, self._on_clock, topics.CONTROL_QOS, raw=True
+            )
+        ]
         TFMessage = tf_message_type()
         if TFMessage is not None:
             self.subs += [
-                node.create_subscription(TFMessage, TF, lambda b: self._write(TF, TF_TYPE, b), TF_QOS, raw=True),
-                node.create_subscription(TFMessage, TF_STATIC, lambda b: self._write(TF_STATIC, TF_TYPE, b),
-                                         STATIC_QOS, raw=True)]
+                node.create_subscription(
+                    TFMessage, TF, lambda b: self._write(TF, TF_TYPE, b), TF_QOS, raw=True
+                ),
+                node.create_subscription(
+                    TFMessage,
+                    TF_STATIC,
+                    lambda b: self._write(TF_STATIC, TF_TYPE, b),
+                    STATIC_QOS,
+                    raw=True,
+                ),
+            ]
         for r in robots:
             raw = topics.robot_topic(r, topics.PROXIMITY_RAW)
-            self.subs.append(node.create_subscription(
-                Proximity, raw, lambda b, t=raw: self._write(t, PROXIMITY_TYPE, b), topics.CONTROL_QOS, raw=True))
+            self.subs.append(
+                node.create_subscription(
+                    Proximity,
+                    raw,
+                    lambda b, t=raw: self._write(t, PROXIMITY_TYPE, b),
+                    topics.CONTROL_QOS,
+                    raw=True,
+                )
+            )
             for name in model.sensor_names:
                 t = topics.robot_topic(r, topics.proximity_topic(name))
-                self.subs.append(node.create_subscription(
-                    Range, t, lambda b, t=t: self._write(t, RANGE_TYPE, b), topics.SENSOR_QOS, raw=True))
+                self.subs.append(
+                    node.create_subscription(
+                        Range,
+                        t,
+                        lambda b, t=t: self._write(t, RANGE_TYPE, b),
+                        topics.SENSOR_QOS,
+                        raw=True,
+                    )
+                )
 
     def _on_clock(self, raw: bytes) -> None:
         c = deserialize_message(raw, Clock).clock

@@ -1,4 +1,5 @@
-"""One robot's HAL, engine and social-learning nodes in one process (as on a robot's Raspberry Pi).
+"""
+One robot's HAL, engine and social-learning nodes in one process (as on a robot's Raspberry Pi).
 
 ``ros2 run thymio_adapt robot --ros-args -r __ns:=/thymio_0 -p robot_index:=0 --params-file ...``
 """
@@ -21,7 +22,9 @@ def main(args=None) -> int:
     from .lifeline import hold_lifeline
 
     hold_lifeline()
-    sys.setswitchinterval(0.0005)   # the control thread gets the GIL back quickly from the social one
+    sys.setswitchinterval(
+        0.0005
+    )  # the control thread gets the GIL back quickly from the social one
     rclpy.init(args=args)
     nodes = []
     try:

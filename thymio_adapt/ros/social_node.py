@@ -1,4 +1,5 @@
-"""Social-learning node: this robot's voice on the swarm-wide topics, and its filter.
+"""
+Social-learning node: this robot's voice on the swarm-wide topics, and its filter.
 
 Publishes the engine's genome and memome broadcasts (``social/outbox/*``) on ``/swarm/genome``
 and ``/swarm/memome``, and receives everybody's. Each received message passes the robot's
@@ -51,13 +52,27 @@ class SocialNode(Node):
         super().__init__("social", **kwargs)
         declare_config(self)
         index = int(declare(self, "robot_index", 0, "index of this robot in the swarm"))
-        self.robot = declare(self, "robot_name", "", "robot name (default: thymio_<robot_index>)") \
-            or robot_name(index)
-        rate = float(declare(self, "sender_rate", 50.0, "broadcasts per second a sender may send on average"))
-        burst = float(declare(self, "sender_burst", 100.0, "broadcasts a sender may send in one burst"))
+        self.robot = declare(
+            self, "robot_name", "", "robot name (default: thymio_<robot_index>)"
+        ) or robot_name(index)
+        rate = float(
+            declare(
+                self, "sender_rate", 50.0, "broadcasts per second a sender may send on average"
+            )
+        )
+        burst = float(
+            declare(self, "sender_burst", 100.0, "broadcasts a sender may send in one burst")
+        )
         #: niceness the thread running the swarm callbacks gives itself (0: unchanged)
-        self.swarm_nice = int(declare(self, "swarm_nice", 10, "OS niceness (0..19) of the thread that "
-                                      "handles swarm broadcasts, so control runs first under a flood"))
+        self.swarm_nice = int(
+            declare(
+                self,
+                "swarm_nice",
+                10,
+                "OS niceness (0..19) of the thread that "
+                "handles swarm broadcasts, so control runs first under a flood",
+            )
+        )
         if not 0 <= self.swarm_nice <= 19:
             raise ValueError(f"parameter swarm_nice: {self.swarm_nice}; allowed 0..19")
         self._niced_thread: int | None = None
@@ -77,21 +92,41 @@ class SocialNode(Node):
         self.in_memome = self.create_publisher(Memome, topics.INBOX_MEMOME, topics.RECORD_QOS)
         self.rejected_pub = self.create_publisher(UInt32, topics.REJECTED, topics.RECORD_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
-        self.create_subscription(Genome, topics.OUTBOX_GENOME,
-                                 lambda m: self._guard(self._send, m, genome_from_ros, self.swarm_genome),
-                                 topics.RECORD_QOS)
-        self.create_subscription(Memome, topics.OUTBOX_MEMOME,
-                                 lambda m: self._guard(self._send, m, memome_from_ros, self.swarm_memome),
-                                 topics.RECORD_QOS)
-        self.create_subscription(Genome, topics.GENOME,
-                                 lambda b: self._guard(self._check, b, Genome, genome_from_ros, self.in_genome,
-                                                       "genome"),
-                                 topics.RECORD_QOS, raw=True, callback_group=self.swarm_group)
-        self.create_subscription(Memome, topics.MEMOME,
-                                 lambda b: self._guard(self._check, b, Memome, memome_from_ros, self.in_memome,
-                                                       "memome"),
-                                 topics.RECORD_QOS, raw=True, callback_group=self.swarm_group)
-        self.create_timer(1.0, lambda: self._guard(self.publish_diagnostics), clock=topics.wall_clock())
+        self.create_subscription(
+            Genome,
+            topics.OUTBOX_GENOME,
+            lambda m: self._guard(self._send, m, genome_from_ros, self.swarm_genome),
+            topics.RECORD_QOS,
+        )
+        self.create_subscription(
+            Memome,
+            topics.OUTBOX_MEMOME,
+            lambda m: self._guard(self._send, m, memome_from_ros, self.swarm_memome),
+            topics.RECORD_QOS,
+        )
+        self.create_subscription(
+            Genome,
+            topics.GENOME,
+            lambda b: self._guard(
+                self._check, b, Genome, genome_from_ros, self.in_genome, "genome"
+            ),
+            topics.RECORD_QOS,
+            raw=True,
+            callback_group=self.swarm_group,
+        )
+        self.create_subscription(
+            Memome,
+            topics.MEMOME,
+            lambda b: self._guard(
+                self._check, b, Memome, memome_from_ros, self.in_memome, "memome"
+            ),
+            topics.RECORD_QOS,
+            raw=True,
+            callback_group=self.swarm_group,
+        )
+        self.create_timer(
+            1.0, lambda: self._guard(self.publish_diagnostics), clock=topics.wall_clock()
+        )
         self.create_timer(0.1, lambda: self._guard(self._flush_rejects), clock=topics.wall_clock())
 
     @property
@@ -107,39 +142,58 @@ class SocialNode(Node):
             fn(*args)
         except Exception as exc:  # counted and logged, never raised through the executor
             self.errors += 1
-            self.get_logger().error(f"unexpected error #{self.errors} in {fn.__name__}: {type(exc).__name__}: "
-                                    f"{str(exc)[:300]}", throttle_duration_sec=2.0)
+            self.get_logger().error(
+                f"unexpected error #{self.errors} in {fn.__name__}: {type(exc).__name__}: "
+                f"{str(exc)[:300]}",
+                throttle_duration_sec=2.0,
+            )
 
     def _send(self, msg, convert, pub) -> None:
         self.filter.sent(convert(msg))
         pub.publish(msg)
 
     def _lower_priority(self) -> None:
-        """Give the thread running the swarm callbacks the niceness ``swarm_nice`` (Linux: per
-        thread, by its native id), once per thread."""
+        """
+        Give the swarm-callback thread the niceness ``swarm_nice``, once per thread.
+
+        Give the thread running the swarm callbacks the niceness ``swarm_nice`` (Linux: per thread,
+        by its native id), once per thread.
+        """
         tid = threading.get_native_id()
         if self._niced_thread == tid:
             return
         self._niced_thread = tid
         if self.swarm_nice and hasattr(os, "setpriority"):
             try:
-                os.setpriority(os.PRIO_PROCESS, tid, max(os.getpriority(os.PRIO_PROCESS, tid), self.swarm_nice))
+                os.setpriority(
+                    os.PRIO_PROCESS,
+                    tid,
+                    max(os.getpriority(os.PRIO_PROCESS, tid), self.swarm_nice),
+                )
             except OSError as exc:
                 self.get_logger().warning(f"cannot lower the swarm thread's priority: {exc}")
 
     def _check(self, raw: bytes, cls, convert, pub, kind: str) -> None:
         self._lower_priority()
         if len(raw) > MAX_MESSAGE_BYTES:
-            self._rejected(kind, "?", self.filter.count_reject(kind, RejectedMessage(f"oversized, {len(raw)} bytes")))
+            self._rejected(
+                kind,
+                "?",
+                self.filter.count_reject(kind, RejectedMessage(f"oversized, {len(raw)} bytes")),
+            )
             return
         sender = peek_sender(raw)
         if sender is not None and sender != self.robot and not self.rate.allow(sender):
-            self._rejected(kind, sender, self.filter.count_reject(kind, RejectedMessage("rate limit exceeded")))
+            self._rejected(
+                kind,
+                sender,
+                self.filter.count_reject(kind, RejectedMessage("rate limit exceeded")),
+            )
             return
         try:
             msg = deserialize_message(raw, cls)
             record = convert(msg)
-        except (ValueError, TypeError, OverflowError, RuntimeError) as exc:   # not even readable
+        except (ValueError, TypeError, OverflowError, RuntimeError) as exc:  # not even readable
             self._rejected(kind, sender or "?", self.filter.count_reject(kind, exc))
             return
         verdict = self.filter.check(record, self.get_clock().now().nanoseconds / 1e9)
@@ -151,12 +205,14 @@ class SocialNode(Node):
     def _rejected(self, kind: str, sender: str, reason: str) -> None:
         self._logged += 1
         now = time.monotonic()
-        if self._logged <= 50 or now - self._logged_at >= 1.0:   # the first ones, then one a second
+        if self._logged <= 50 or now - self._logged_at >= 1.0:  # the first ones, then one a second
             self._logged_at = now
             more = f" ({self._unlogged} more since the last one logged)" if self._unlogged else ""
             self._unlogged = 0
-            self.get_logger().warning(f"rejected {kind} from {sender[:64]!r}: "
-                                      f"{(self._last_reason(kind) or reason)[:300]}{more}")
+            self.get_logger().warning(
+                f"rejected {kind} from {sender[:64]!r}: "
+                f"{(self._last_reason(kind) or reason)[:300]}{more}"
+            )
         else:
             self._unlogged += 1
         self._rejects_dirty = True
@@ -173,12 +229,14 @@ class SocialNode(Node):
         return getattr(self.filter, "last_reason", None)
 
     def publish_diagnostics(self) -> None:
-        top = sorted(self.rejected.items(), key=lambda kv: -kv[1])[:20]     # bounded, whatever was sent
+        top = sorted(self.rejected.items(), key=lambda kv: -kv[1])[
+            :20
+        ]  # bounded, whatever was sent
         status = DiagnosticStatus(
             level=DiagnosticStatus.WARN if self.rejected else DiagnosticStatus.OK,
             name=f"{self.get_fully_qualified_name()}",
             message=f"{self.rejected_total} broadcasts rejected, {self.filter.accepted} accepted, "
-                    f"{self.rate.dropped} over the rate limit, {self.errors} unexpected errors",
+            f"{self.rate.dropped} over the rate limit, {self.errors} unexpected errors",
             hardware_id=self.robot,
             values=[KeyValue(key=k[:100], value=str(v)) for k, v in top],
         )

@@ -28,26 +28,46 @@ from ..names import (  # noqa: F401  (the graph's topic names, re-exported for t
 
 
 def wall_clock():
-    """A steady clock for watchdogs: they must fire even when simulated time stands still."""
+    """
+    Return a steady clock for watchdogs.
+
+    They must fire even when simulated time stands still.
+    """
     from rclpy.clock import Clock, ClockType
 
     return Clock(clock_type=ClockType.STEADY_TIME)
 
 
 #: robot control traffic (proximity/raw, wheel_targets): reliable, so any tool can listen
-CONTROL_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+CONTROL_QOS = QoSProfile(
+    depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST
+)
 #: the arena's lock-step traffic (/arena/tick, sim/wheels): best effort, ~10 % faster here than
 #: reliable; a lost tick or answer is recovered by the arena's resend (a repeated tick is answered
 #: again, never stepped twice), so nothing is lost from a run
-SIM_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
+SIM_QOS = QoSProfile(
+    depth=50, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST
+)
 #: broadcasts and records: bursts must not drop (keep-last drops under bursts)
-RECORD_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+RECORD_QOS = QoSProfile(
+    depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST
+)
 #: fitness records: kept by the publisher, so a tool that subscribes late with TRANSIENT_LOCAL
 #: durability still gets the whole history (plain VOLATILE subscribers work too)
-FITNESS_QOS = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
+FITNESS_QOS = QoSProfile(
+    depth=10000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    history=HistoryPolicy.KEEP_LAST,
+)
 #: start / stop commands: late joiners still get them
-LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
+LATCHED_QOS = QoSProfile(
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    history=HistoryPolicy.KEEP_LAST,
+)
 #: sensor data for external tools
-SENSOR_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+SENSOR_QOS = QoSProfile(
+    depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST
+)

@@ -1,4 +1,5 @@
-"""What RViz and Foxglove need to show the swarm: TF, odometry, the URDF, markers, diagnostics.
+"""
+What RViz and Foxglove need to show the swarm: TF, odometry, the URDF, markers, diagnostics.
 
 Frames (REP 105 names, one set per robot, prefixed with the robot's namespace):
 
@@ -42,12 +43,20 @@ WALLS = "/arena/walls"
 ROBOTS = "/arena/robots"
 
 #: tf2_ros's QoS of /tf and /tf_static (DynamicBroadcasterQoS, StaticBroadcasterQoS)
-TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
-STATIC_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
+TF_QOS = QoSProfile(
+    depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST
+)
+STATIC_QOS = QoSProfile(
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    history=HistoryPolicy.KEEP_LAST,
+)
 #: robot_state_publisher's QoS of robot_description (late RViz displays still get it)
 LATCHED = STATIC_QOS
-ODOM_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+ODOM_QOS = QoSProfile(
+    depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST
+)
 
 
 def tf_message_type():
@@ -71,7 +80,9 @@ def _yaw_quaternion(q, yaw: float) -> None:
     q.w = math.cos(0.5 * yaw)
 
 
-def transform(stamp, parent: str, child: str, x: float, y: float, z: float, yaw: float) -> TransformStamped:
+def transform(
+    stamp, parent: str, child: str, x: float, y: float, z: float, yaw: float
+) -> TransformStamped:
     t = TransformStamped()
     t.header.stamp = stamp
     t.header.frame_id = parent
@@ -81,8 +92,9 @@ def transform(stamp, parent: str, child: str, x: float, y: float, z: float, yaw:
     return t
 
 
-def odometry(stamp, parent: str, child: str, x: float, y: float, yaw: float,
-             linear: float, angular: float) -> Odometry:
+def odometry(
+    stamp, parent: str, child: str, x: float, y: float, yaw: float, linear: float, angular: float
+) -> Odometry:
     m = Odometry()
     m.header.stamp = stamp
     m.header.frame_id = parent
@@ -100,7 +112,11 @@ def _wrap(a: float) -> float:
 
 # -- one robot (the HAL) ----------------------------------------------------------------------
 class RobotFrames:
-    """A robot's static frames and URDF, latched: ``/tf_static`` and ``<robot>/robot_description``."""
+    """
+    A robot's static frames and URDF, latched.
+
+    ``/tf_static`` and ``<robot>/robot_description``.
+    """
 
     def __init__(self, node, model, prefix: str):
         self.prefix = prefix
@@ -109,11 +125,15 @@ class RobotFrames:
         TFMessage = tf_message_type()
         self.static_pub = None
         if TFMessage is None:
-            node.get_logger().warning("tf2_msgs is not installed: no TF (see thymio_adapt.ros.visuals)")
+            node.get_logger().warning(
+                "tf2_msgs is not installed: no TF (see thymio_adapt.ros.visuals)"
+            )
             return
         stamp = node.get_clock().now().to_msg()
-        transforms = [transform(stamp, f"{prefix}base_link", frame, x, y, z, yaw)
-                      for frame, (x, y, z, yaw) in sensor_frames(model, prefix)]
+        transforms = [
+            transform(stamp, f"{prefix}base_link", frame, x, y, z, yaw)
+            for frame, (x, y, z, yaw) in sensor_frames(model, prefix)
+        ]
         self.static_pub = node.create_publisher(TFMessage, TF_STATIC, STATIC_QOS)
         self.static_pub.publish(TFMessage(transforms=transforms))
 
@@ -128,7 +148,9 @@ class WheelOdometry:
         self.odom_pub = node.create_publisher(Odometry, ODOM, ODOM_QOS)
         TFMessage = tf_message_type()
         self.TFMessage = TFMessage
-        self.tf_pub = node.create_publisher(TFMessage, TF, TF_QOS) if TFMessage is not None else None
+        self.tf_pub = (
+            node.create_publisher(TFMessage, TF, TF_QOS) if TFMessage is not None else None
+        )
 
     def update(self, left: float, right: float, dt: float) -> None:
         """Integrate ``dt`` seconds at wheel speeds (left, right) [speed units] (midpoint rule)."""
@@ -141,11 +163,26 @@ class WheelOdometry:
 
     def publish(self, stamp) -> None:
         if self.odom_pub.get_subscription_count():
-            self.odom_pub.publish(odometry(stamp, self.parent, self.child, self.x, self.y, self.yaw,
-                                           getattr(self, "v", 0.0), getattr(self, "w", 0.0)))
+            self.odom_pub.publish(
+                odometry(
+                    stamp,
+                    self.parent,
+                    self.child,
+                    self.x,
+                    self.y,
+                    self.yaw,
+                    getattr(self, "v", 0.0),
+                    getattr(self, "w", 0.0),
+                )
+            )
         if self.tf_pub is not None and self.tf_pub.get_subscription_count():
-            self.tf_pub.publish(self.TFMessage(transforms=[
-                transform(stamp, self.parent, self.child, self.x, self.y, 0.0, self.yaw)]))
+            self.tf_pub.publish(
+                self.TFMessage(
+                    transforms=[
+                        transform(stamp, self.parent, self.child, self.x, self.y, 0.0, self.yaw)
+                    ]
+                )
+            )
 
 
 # -- the whole arena (simulation) -------------------------------------------------------------
@@ -154,7 +191,7 @@ def _color(r: float, g: float, b: float, a: float = 1.0) -> ColorRGBA:
 
 
 def wall_markers(arena, stamp) -> MarkerArray:
-    """The arena's walls as CUBE markers in ``world`` (one per wall)."""
+    """Return the arena's walls as CUBE markers in ``world`` (one per wall)."""
     out = MarkerArray()
     for i, w in enumerate(getattr(arena, "walls", ()) or ()):
         cx, cy, half_length, half_thickness, yaw = w.box()
@@ -180,20 +217,29 @@ class ArenaVisuals:
         self.world, self.robots, self.model = world, list(robots), model
         self.period = control_period
         self.TFMessage = tf_message_type()
-        self.tf_pub = (node.create_publisher(self.TFMessage, TF, TF_QOS)
-                       if self.TFMessage is not None else None)
-        self.odom_pubs = [node.create_publisher(Odometry, topics.robot_topic(r, ODOM), ODOM_QOS)
-                          for r in self.robots]
+        self.tf_pub = (
+            node.create_publisher(self.TFMessage, TF, TF_QOS)
+            if self.TFMessage is not None
+            else None
+        )
+        self.odom_pubs = [
+            node.create_publisher(Odometry, topics.robot_topic(r, ODOM), ODOM_QOS)
+            for r in self.robots
+        ]
         self.robots_pub = node.create_publisher(MarkerArray, ROBOTS, ODOM_QOS)
         self.walls_pub = node.create_publisher(MarkerArray, WALLS, LATCHED)
-        self.walls_pub.publish(wall_markers(getattr(world, "arena", None), node.get_clock().now().to_msg()))
-        self._last = None        # poses of the previous tick, for the odometry's twist
+        self.walls_pub.publish(
+            wall_markers(getattr(world, "arena", None), node.get_clock().now().to_msg())
+        )
+        self._last = None  # poses of the previous tick, for the odometry's twist
 
     def wanted(self) -> bool:
         """Whether anybody listens to a per-tick topic (a few C calls)."""
-        return bool((self.tf_pub is not None and self.tf_pub.get_subscription_count())
-                    or self.robots_pub.get_subscription_count()
-                    or any(p.get_subscription_count() for p in self.odom_pubs))
+        return bool(
+            (self.tf_pub is not None and self.tf_pub.get_subscription_count())
+            or self.robots_pub.get_subscription_count()
+            or any(p.get_subscription_count() for p in self.odom_pubs)
+        )
 
     def publish(self, stamp) -> None:
         if not self.wanted():
@@ -201,9 +247,22 @@ class ArenaVisuals:
             return
         poses = self.world.poses()
         if self.tf_pub is not None and self.tf_pub.get_subscription_count():
-            self.tf_pub.publish(self.TFMessage(transforms=[
-                transform(stamp, WORLD_FRAME, f"{r}/base_link", float(p[0]), float(p[1]), 0.0, float(p[2]))
-                for r, p in zip(self.robots, poses)]))
+            self.tf_pub.publish(
+                self.TFMessage(
+                    transforms=[
+                        transform(
+                            stamp,
+                            WORLD_FRAME,
+                            f"{r}/base_link",
+                            float(p[0]),
+                            float(p[1]),
+                            0.0,
+                            float(p[2]),
+                        )
+                        for r, p in zip(self.robots, poses)
+                    ]
+                )
+            )
         last = self._last
         for i, (r, pub) in enumerate(zip(self.robots, self.odom_pubs)):
             if not pub.get_subscription_count():
@@ -238,8 +297,10 @@ class ArenaVisuals:
             heading = Marker()
             heading.header = body.header
             heading.ns, heading.id, heading.type = "heading", i, Marker.ARROW
-            heading.points = [Point(x=x, y=y, z=2 * BODY_Z),
-                              Point(x=x + 0.1 * math.cos(yaw), y=y + 0.1 * math.sin(yaw), z=2 * BODY_Z)]
+            heading.points = [
+                Point(x=x, y=y, z=2 * BODY_Z),
+                Point(x=x + 0.1 * math.cos(yaw), y=y + 0.1 * math.sin(yaw), z=2 * BODY_Z),
+            ]
             heading.scale.x, heading.scale.y, heading.scale.z = 0.01, 0.02, 0.02
             heading.color = _color(0.1, 0.4, 0.9)
             label = Marker()

@@ -1,4 +1,5 @@
-"""Running experiments: the batch runner, evaluation cycles, seeding, studies, the benchmark.
+"""
+Running experiments: the batch runner, evaluation cycles, seeding, studies, the benchmark.
 
 - :mod:`.runner`: the fast in-process batch runner (all robots in one process, one bag per run);
 - :mod:`.evaluation`: one evaluation period (recovery + measured steps) for n robots;

@@ -1,4 +1,5 @@
-"""Assembling robot agents from a configuration (used by the batch runner and the ROS nodes).
+"""
+Assembling robot agents from a configuration (used by the batch runner and the ROS nodes).
 
 May import the config, ``adapt`` and :mod:`.evaluation`.
 """
@@ -14,12 +15,21 @@ from .evaluation import EvaluationCycle
 from .seeding import delivery_rng, robot_rng
 
 
-def make_agent(cfg: ExperimentConfig, index: int, name: str | None = None, *, with_filter: bool = True,
-               with_cycle: bool = False) -> RobotAgent:
-    """Robot ``index`` of ``cfg``: its engine (seeded stream ``index``), its delivery order
-    (its own seeded stream), its social filter
-    (``with_filter``; the ROS engine node leaves it to the social node) and, ``with_cycle``, an
-    evaluation cycle of its own (the ROS engine node; the runner evaluates all robots at once)."""
+def make_agent(
+    cfg: ExperimentConfig,
+    index: int,
+    name: str | None = None,
+    *,
+    with_filter: bool = True,
+    with_cycle: bool = False,
+) -> RobotAgent:
+    """
+    Robot ``index`` of ``cfg``.
+
+    Its engine (seeded stream ``index``), its delivery order (its own seeded stream), its social
+    filter (``with_filter``; the ROS engine node leaves it to the social node) and, ``with_cycle``,
+    an evaluation cycle of its own (the ROS engine node; the runner evaluates all robots at once).
+    """
     name = name or robot_name(index)
     engine = make_engine(cfg, name, robot_rng(cfg.seed, index))
     flt = SocialFilter.for_config(cfg, name, engine.parts.space) if with_filter else None

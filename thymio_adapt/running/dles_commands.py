@@ -1,4 +1,5 @@
-"""The ``thymio-adapt`` subcommands for seed 002 (DLES): ``run``, ``analyze``, ``show``, ``bench``.
+"""
+The ``thymio-adapt`` subcommands for seed 002 (DLES): ``run``, ``analyze``, ``show``, ``bench``.
 
 ``cli.py`` hands a command over here when its configs or bags are seed-002 ones
 (:func:`is_dles_run`, :func:`is_dles_analysis`); the functions take the parsed arguments and
@@ -30,8 +31,10 @@ def is_dles_analysis(dirs) -> bool:
 
 def _overrides(args) -> list[str]:
     if getattr(args, "evaluations", None) is not None:
-        raise ConfigError("--evaluations does not apply to seed-002 (DLES) configs; shorten a run with e.g. "
-                          "--set dles.budget.outer_generations=2 (or dles.budget=setup1..setup5)")
+        raise ConfigError(
+            "--evaluations does not apply to seed-002 (DLES) configs; shorten a run with e.g. "
+            "--set dles.budget.outer_generations=2 (or dles.budget=setup1..setup5)"
+        )
     out = list(getattr(args, "overrides", []) or [])
     if getattr(args, "seed", None) is not None:
         out.append(f"seed={args.seed}")
@@ -39,7 +42,7 @@ def _overrides(args) -> list[str]:
 
 
 def print_summary(summary: dict, out: Path, file=None) -> None:
-    """Final best fitness per variant and the Welch tests per arena."""
+    """Print the final best fitness per variant and the Welch tests per arena."""
     file = file or sys.stdout
     variants = summary.get("variants", {})
     width = max([len(v) for v in variants] + [7])
@@ -47,7 +50,10 @@ def print_summary(summary: dict, out: Path, file=None) -> None:
     for name, v in variants.items():
         ci = v.get("final_best_fitness_ci90")
         ci_text = f"[{ci[0]:.3f}, {ci[1]:.3f}]" if ci else "(n < 2)"
-        print(f"{name:<{width}}  {v['n']:>3}  {v['final_best_fitness_mean']:.3f} {ci_text}", file=file)
+        print(
+            f"{name:<{width}}  {v['n']:>3}  {v['final_best_fitness_mean']:.3f} {ci_text}",
+            file=file,
+        )
     for arena, info in summary.get("arenas", {}).items():
         for r in info.get("comparisons", []):
             p, padj, ci = r.get("p_value"), r.get("p_adjusted"), r.get("difference_ci90")
@@ -55,7 +61,10 @@ def print_summary(summary: dict, out: Path, file=None) -> None:
                 continue
             ptxt = "n/a" if p is None else f"{p:.3g} (Holm {padj:.3g})"
             citxt = f" [{ci[0]:+.3f}, {ci[1]:+.3f}]" if ci else ""
-            print(f"{arena}: {r['a']} - {r['b']} = {r['difference']:+.3f}{citxt}, Welch p = {ptxt}", file=file)
+            print(
+                f"{arena}: {r['a']} - {r['b']} = {r['difference']:+.3f}{citxt}, Welch p = {ptxt}",
+                file=file,
+            )
     print(f"figures and summary.json in {out}", file=file)
 
 
@@ -64,12 +73,16 @@ RUNS_ON_RAY = True
 
 
 def cmd_run(args) -> int:
-    """Run a seed-002 study through :func:`~.execute.execute_study` (one task per repetition;
+    """
+    Run a seed-002 study, then analyse its bags.
+
+    Run a seed-002 study through :func:`~.execute.execute_study` (one task per repetition;
     resumable per run and, inside a run, per outer generation), then analyse its bags.
 
     Without ``--ray`` the repetitions run one after the other in this process, each spreading a
     generation's evaluations over ``--jobs`` worker processes; with ``--ray`` each repetition is
-    a Ray task (one CPU, evaluations in that task), ``--jobs`` CPUs for a private instance."""
+    a Ray task (one CPU, evaluations in that task), ``--jobs`` CPUs for a private instance.
+    """
     import functools
 
     from ..analysis.dles_analysis import analyze_dles
@@ -88,11 +101,18 @@ def cmd_run(args) -> int:
     runs = study_runs(specs, out)
     total = sum(s.evaluations for s in specs)
     adopted = prepare_study_dir(out, study, runs, fresh=bool(getattr(args, "fresh", False)))
-    where = (f"{workers} evaluation worker process(es)" if ray is None
-             else "on Ray, one CPU per run" + (f" ({workers} CPUs)" if ray in ("", "local") else ""))
-    print(f"{study}: {len(exps)} variant(s), {len(specs)} run(s), {total} evaluations, {where} -> {out} "
-          f"(a rerun continues unfinished runs)" + (f"; {adopted} finished bag(s) adopted" if adopted else ""),
-          file=sys.stderr)
+    where = (
+        f"{workers} evaluation worker process(es)"
+        if ray is None
+        else "on Ray, one CPU per run" + (f" ({workers} CPUs)" if ray in ("", "local") else "")
+    )
+    print(
+        f"{study}: {len(exps)} variant(s), {len(specs)} run(s), {total} evaluations, {where} -> "
+        f"{out} "
+        f"(a rerun continues unfinished runs)"
+        + (f"; {adopted} finished bag(s) adopted" if adopted else ""),
+        file=sys.stderr,
+    )
     if ray is None:
         executor = LocalPool(1)
         run_fn = functools.partial(run_seed002, workers=workers, progress=not args.quiet)
@@ -100,7 +120,9 @@ def cmd_run(args) -> int:
         executor = make_executor(workers, ray)
         run_fn = functools.partial(run_seed002, workers=1)
     try:  # the study directory made absolute: Ray workers have a working directory of their own
-        res = execute_study(runs, run_fn, out.resolve(), executor, progress=not args.quiet, study=study)
+        res = execute_study(
+            runs, run_fn, out.resolve(), executor, progress=not args.quiet, study=study
+        )
     except RunFailed as exc:
         print(f"thymio-adapt: {exc}", file=sys.stderr)
         return 1
@@ -108,10 +130,17 @@ def cmd_run(args) -> int:
     if ran:
         wall = sum(r["wall_seconds"] or 0.0 for r in ran)
         resumed = [r for r in ran if r["measures"].get("resumed_evaluations")]
-        done = sum(r["measures"]["evaluations"] - (r["measures"].get("resumed_evaluations") or 0) for r in ran)
-        print(f"{done} evaluations in {wall:.1f} s of run time ({done / max(wall, 1e-9):.2f} evaluations/s); "
-              f"{len(resumed)} run(s) resumed, {len(res.skipped)} already finished; study wall "
-              f"{res.wall_seconds:.1f} s", file=sys.stderr)
+        done = sum(
+            r["measures"]["evaluations"] - (r["measures"].get("resumed_evaluations") or 0)
+            for r in ran
+        )
+        print(
+            f"{done} evaluations in {wall:.1f} s of run time ({done / max(wall, 1e-9):.2f} "
+            "evaluations/s); "
+            f"{len(resumed)} run(s) resumed, {len(res.skipped)} already finished; study wall "
+            f"{res.wall_seconds:.1f} s",
+            file=sys.stderr,
+        )
     else:
         print(f"0 run(s) done: all {len(res.skipped)} already finished", file=sys.stderr)
     summary = analyze_dles([out], out)
@@ -123,7 +152,9 @@ def cmd_analyze(args) -> int:
     from ..analysis.dles_analysis import analyze_dles
     from ..analysis.load import AnalysisError
 
-    out = args.out or (args.dirs[0] if len(args.dirs) == 1 and args.dirs[0].is_dir() else Path("analysis"))
+    out = args.out or (
+        args.dirs[0] if len(args.dirs) == 1 and args.dirs[0].is_dir() else Path("analysis")
+    )
     try:
         summary = analyze_dles(args.dirs, out)
     except AnalysisError as exc:
@@ -139,20 +170,44 @@ def cmd_show(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    """Evaluations per second and real-time factor per physics setting, projected study cost."""
+    """
+    Measure evaluations per second and real-time factor per physics setting.
+
+    Projected study cost.
+    """
     from ..world.dles.bench import bench_dles
     from .dles_runner import expand_dles
 
     _, exps = expand_dles([args.config], list(getattr(args, "overrides", []) or []))
     arena = exps[0].dles.arena
-    res = bench_dles(n_bodies=4 if args.quick else 12, arena=arena,
-                     settings=((12, 50), (4, 10)) if args.quick else ((12, 50), (4, 10), (3, 10), (2, 10), (3, 5)))
-    chosen = res["settings"].get((exps[0].dles.physics.substeps, exps[0].dles.physics.solver_iterations))
+    res = bench_dles(
+        n_bodies=4 if args.quick else 12,
+        arena=arena,
+        settings=(
+            ((12, 50), (4, 10)) if args.quick else ((12, 50), (4, 10), (3, 10), (2, 10), (3, 5))
+        ),
+    )
+    chosen = res["settings"].get(
+        (exps[0].dles.physics.substeps, exps[0].dles.physics.solver_iterations)
+    )
     if chosen:
-        print(f"bench (seed 002, {arena}): {chosen['evaluations_per_second']:.2f} evaluations/s per core, "
-              f"median body {chosen['median_realtime_factor']:.0f}x real time; full study "
-              f"(3 arenas x 3 variants x 20 repetitions, Table I) ~{chosen['projected_core_hours']:.0f} core-hours")
+        print(
+            f"bench (seed 002, {arena}): {chosen['evaluations_per_second']:.2f} evaluations/s per "
+            "core, "
+            f"median body {chosen['median_realtime_factor']:.0f}x real time; full study "
+            "(3 arenas x 3 variants x 20 repetitions, Table I) "
+            f"~{chosen['projected_core_hours']:.0f} core-hours"
+        )
     return 0
 
 
-__all__ = ["RUNS_ON_RAY", "cmd_analyze", "cmd_bench", "cmd_run", "cmd_show", "is_dles_analysis", "is_dles_run", "print_summary"]
+__all__ = [
+    "RUNS_ON_RAY",
+    "cmd_analyze",
+    "cmd_bench",
+    "cmd_run",
+    "cmd_show",
+    "is_dles_analysis",
+    "is_dles_run",
+    "print_summary",
+]

@@ -1,6 +1,8 @@
-"""Runs of seed 002 (DLES): one repetition of a :class:`~thymio_adapt.adapt.dles_experiment.DlesExperiment`
-writes one bag; a rerun of the same command continues an interrupted run from its last finished
-outer generation.
+"""
+Runs of seed 002 (DLES).
+
+One repetition of a :class:`~thymio_adapt.adapt.dles_experiment.DlesExperiment` writes one bag; a
+rerun of the same command continues an interrupted run from its last finished outer generation.
 
 While repetition r runs, everything lives in ``<bag>.work/``: the checkpoint of
 :func:`~thymio_adapt.adapt.dles.run_dles` (``dles/``), a journal of the records of every finished
@@ -38,7 +40,7 @@ JOURNAL = "records.jsonl"
 COMMITTED = "committed.json"
 CONFIG_FILE = "config.yaml"
 
-OnRecord = Callable[[object, int], None]   # (record, sequence)
+OnRecord = Callable[[object, int], None]  # (record, sequence)
 
 
 # --------------------------------------------------------------------------------------------
@@ -61,7 +63,9 @@ def is_dles_target(names: Iterable[str | Path]) -> bool:
     return is_dles_data(data)
 
 
-def expand_dles(names: Iterable[str | Path], overrides: list[str] | None = None) -> tuple[str, list[DlesExperiment]]:
+def expand_dles(
+    names: Iterable[str | Path], overrides: list[str] | None = None
+) -> tuple[str, list[DlesExperiment]]:
     """(study name, experiments) of seed-002 experiment or study files; overrides apply to all."""
     names = list(names)
     study, exps = None, []
@@ -75,8 +79,10 @@ def expand_dles(names: Iterable[str | Path], overrides: list[str] | None = None)
             this = str(data.get("name") or path.stem)
         for sub, d in items:
             if not is_dles_data(d):
-                raise ConfigError(f"{sub}: not a seed-002 (DLES) experiment (no 'dles' section); "
-                                  "seed-002 and other experiments cannot be mixed in one run")
+                raise ConfigError(
+                    f"{sub}: not a seed-002 (DLES) experiment (no 'dles' section); "
+                    "seed-002 and other experiments cannot be mixed in one run"
+                )
             exps.append(dles_experiment_from_dict(d, overrides, source=str(sub)))
         if this is None:
             this = exps[-1].name
@@ -84,7 +90,9 @@ def expand_dles(names: Iterable[str | Path], overrides: list[str] | None = None)
     seen = set()
     for e in exps:
         if e.name in seen:
-            raise ConfigError(f"two experiments are both named {e.name!r}: variant names must differ")
+            raise ConfigError(
+                f"two experiments are both named {e.name!r}: variant names must differ"
+            )
         seen.add(e.name)
     return study or "dles", exps
 
@@ -95,9 +103,13 @@ def expand_dles(names: Iterable[str | Path], overrides: list[str] | None = None)
 
 @dataclass(frozen=True)
 class DlesRunSpec:
-    """One repetition (seed already set) and its bag; ``work_dir`` (default ``<bag>.work``) holds
-    the run while it is unfinished (a study run writes its bag in a staging folder but keeps its
-    work folder next to the bag's final place, so an interrupted attempt resumes there)."""
+    """
+    One repetition (seed already set) and its bag.
+
+    ``work_dir`` (default ``<bag>.work``) holds the run while it is unfinished (a study run writes
+    its bag in a staging folder but keeps its work folder next to the bag's final place, so an
+    interrupted attempt resumes there).
+    """
 
     experiment: DlesExperiment
     bag: Path
@@ -115,20 +127,24 @@ class DlesRunSpec:
         return d.budget.evaluations(d.learning)
 
 
-def dles_repetitions(exp: DlesExperiment, out_dir: Path, reps: int | None = None) -> list[DlesRunSpec]:
+def dles_repetitions(
+    exp: DlesExperiment, out_dir: Path, reps: int | None = None
+) -> list[DlesRunSpec]:
     """Repetition r runs with seed + r into ``<out>/<name>/repRR_seedS``."""
     count = exp.repetitions if reps is None else reps
     if count < 1:
         raise ConfigError("--reps: must be at least 1")
-    return [DlesRunSpec(exp.repetition(r), Path(out_dir) / exp.name / f"rep{r:02d}_seed{exp.seed + r}")
-            for r in range(count)]
+    return [
+        DlesRunSpec(exp.repetition(r), Path(out_dir) / exp.name / f"rep{r:02d}_seed{exp.seed + r}")
+        for r in range(count)
+    ]
 
 
 @dataclass
 class DlesRunResult:
     bag: Path
-    status: str             # "done" (ran now), "resumed", "exists" (bag already complete)
-    evaluations: int        # evaluations in the bag
+    status: str  # "done" (ran now), "resumed", "exists" (bag already complete)
+    evaluations: int  # evaluations in the bag
     resumed_evaluations: int
     wall_seconds: float
 
@@ -172,8 +188,10 @@ def _prepare_work(spec: DlesRunSpec, yaml_text: str, fresh: bool) -> list:
     if work.exists():
         old = (work / CONFIG_FILE).read_text() if (work / CONFIG_FILE).exists() else None
         if old != yaml_text:
-            raise ConfigError(f"{work}: an unfinished run of another configuration is there; "
-                              "rerun with --fresh to discard it, or use another --out")
+            raise ConfigError(
+                f"{work}: an unfinished run of another configuration is there; "
+                "rerun with --fresh to discard it, or use another --out"
+            )
     work.mkdir(parents=True, exist_ok=True)
     (work / CONFIG_FILE).write_text(yaml_text)
     dles_dir = work / "dles"
@@ -198,11 +216,21 @@ def _commit(work: Path, records: list) -> None:
     tmp.replace(work / COMMITTED)
 
 
-def run_dles_experiment(spec: DlesRunSpec, workers: int = 1, progress: Callable[[int], None] | None = None, *,
-                        evaluator: str | None = None, fresh: bool = False,
-                        on_record: OnRecord | None = None) -> DlesRunResult:
-    """Run (or continue) one repetition; ``progress(n)`` is told every ``n`` evaluations done,
-    ``on_record(record, sequence)`` every record (the ROS node publishes there)."""
+def run_dles_experiment(
+    spec: DlesRunSpec,
+    workers: int = 1,
+    progress: Callable[[int], None] | None = None,
+    *,
+    evaluator: str | None = None,
+    fresh: bool = False,
+    on_record: OnRecord | None = None,
+) -> DlesRunResult:
+    """
+    Run (or continue) one repetition.
+
+    ``progress(n)`` is told every ``n`` evaluations done, ``on_record(record, sequence)`` every
+    record (the ROS node publishes there).
+    """
     exp = spec.experiment
     yaml_text = exp.to_yaml()
     start = time.perf_counter()
@@ -212,8 +240,10 @@ def run_dles_experiment(spec: DlesRunSpec, workers: int = 1, progress: Callable[
                 progress(spec.evaluations)
             return DlesRunResult(spec.bag, "exists", spec.evaluations, spec.evaluations, 0.0)
         if not fresh:
-            raise ConfigError(f"{spec.bag}: a finished run of another configuration is there; "
-                              "rerun with --fresh to replace it, or use another --out")
+            raise ConfigError(
+                f"{spec.bag}: a finished run of another configuration is there; "
+                "rerun with --fresh to replace it, or use another --out"
+            )
         shutil.rmtree(spec.bag)
     records = _prepare_work(spec, yaml_text, fresh)
     resumed = sum(isinstance(r, DlesEvaluation) for r in records)
@@ -235,8 +265,15 @@ def run_dles_experiment(spec: DlesRunSpec, workers: int = 1, progress: Callable[
             if progress:
                 progress(per_job)
 
-        for rec in run_dles(d, spec.work / "dles", workers=workers, progress=jobs_done, seed=exp.seed,
-                            evaluator=evaluator, resume=True):
+        for rec in run_dles(
+            d,
+            spec.work / "dles",
+            workers=workers,
+            progress=jobs_done,
+            seed=exp.seed,
+            evaluator=evaluator,
+            resume=True,
+        ):
             bag.write(rec, seq)
             if on_record:
                 on_record(rec, seq)
@@ -248,9 +285,20 @@ def run_dles_experiment(spec: DlesRunSpec, workers: int = 1, progress: Callable[
     spec.bag.parent.mkdir(parents=True, exist_ok=True)
     os.replace(partial, spec.bag)
     shutil.rmtree(spec.work)
-    return DlesRunResult(spec.bag, "resumed" if resumed else "done", spec.evaluations, resumed,
-                         time.perf_counter() - start)
+    return DlesRunResult(
+        spec.bag,
+        "resumed" if resumed else "done",
+        spec.evaluations,
+        resumed,
+        time.perf_counter() - start,
+    )
 
 
-__all__ = ["DlesRunResult", "DlesRunSpec", "dles_repetitions", "expand_dles", "is_dles_target",
-           "run_dles_experiment"]
+__all__ = [
+    "DlesRunResult",
+    "DlesRunSpec",
+    "dles_repetitions",
+    "expand_dles",
+    "is_dles_target",
+    "run_dles_experiment",
+]

@@ -1,4 +1,5 @@
-"""``thymio-adapt show BAG --best``: the best robot of a seed-002 run, replayed.
+"""
+``thymio-adapt show BAG --best``: the best robot of a seed-002 run, replayed.
 
 The best genome of the run (highest assigned fitness over the generations' ``DlesGenerationBest``
 records; the later generation on ties) is decoded into its body and HyperNEAT controller with the
@@ -22,7 +23,7 @@ from ..config import ConfigError
 
 
 def best_of_run(run):
-    """The ``DlesGenerationBest`` with the highest fitness (later generation on ties)."""
+    """Return the ``DlesGenerationBest`` with the highest fitness (later generation on ties)."""
     if not run.bests:
         raise ConfigError(f"{run.path}: no finished generation in this bag")
     return max(run.bests, key=lambda b: (b.fitness, b.outer_generation))
@@ -52,7 +53,9 @@ def _load(bag: Path):
     except BagReadError as exc:
         raise ConfigError(str(exc)) from None
     if run.config_error or not hasattr(run.config, "dles"):
-        raise ConfigError(f"{bag}: its configuration does not validate any more: {run.config_error}")
+        raise ConfigError(
+            f"{bag}: its configuration does not validate any more: {run.config_error}"
+        )
     return run
 
 
@@ -71,8 +74,16 @@ def plot_trajectory(layout, trajectory, path: Path, title: str, target_radius: f
     for b in sorted(layout.boxes, key=lambda b: (b.kind != "step", b.centre[2])):
         (x, y, z), (hx, hy, hz) = b.centre, b.half
         if b.kind == "step":
-            ax.add_patch(Rectangle((x - hx, y - hy), 2 * hx, 2 * hy, color="tab:brown",
-                                   alpha=0.12 + 0.25 * (z + hz) / top, lw=0))
+            ax.add_patch(
+                Rectangle(
+                    (x - hx, y - hy),
+                    2 * hx,
+                    2 * hy,
+                    color="tab:brown",
+                    alpha=0.12 + 0.25 * (z + hz) / top,
+                    lw=0,
+                )
+            )
         else:
             ax.add_patch(Rectangle((x - hx, y - hy), 2 * hx, 2 * hy, color="0.25", lw=0))
     tx, ty = layout.target
@@ -96,22 +107,31 @@ def plot_trajectory(layout, trajectory, path: Path, title: str, target_radius: f
 
 
 def show_best(bag: str | Path, out: str | Path | None = None, gui: bool | None = None) -> int:
-    """Replay the best robot of ``bag`` (GUI with a display, else a trajectory PNG at ``out``,
-    default ``<bag>_best.png`` next to the bag)."""
+    """
+    Replay the best robot of ``bag``.
+
+    GUI with a display, else a trajectory PNG at ``out``, default ``<bag>_best.png`` next to the
+    bag.
+    """
     from ..robots.modular.body import descriptor_code
     from ..world.dles.evaluator import decode_genome_body, make_controller
     from ..world.dles.sim import DlesWorld
 
     bag = Path(bag)
     if gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        raise ConfigError("--gui: no display (DISPLAY is not set); without --gui a trajectory PNG is written")
+        raise ConfigError(
+            "--gui: no display (DISPLAY is not set); without --gui a trajectory PNG is written"
+        )
     run = _load(bag)
     cfg = run.config.dles
     best = best_of_run(run)
     body = decode_genome_body(cfg, best.genome["body"])
     code = descriptor_code(body.descriptor())
-    head = (f"{run.name} seed {run.config.seed}: best of generation {best.outer_generation + 1}, individual "
-            f"{best.individual}, assigned fitness {best.fitness:.3f}, body {code} ({body.summary()})")
+    head = (
+        f"{run.name} seed {run.config.seed}: best of generation {best.outer_generation + 1}, "
+        "individual "
+        f"{best.individual}, assigned fitness {best.fitness:.3f}, body {code} ({body.summary()})"
+    )
     print(head)
     if not body.actuators:
         print("this body has no actuator: it cannot move (nothing to replay)")
@@ -123,13 +143,22 @@ def show_best(bag: str | Path, out: str | Path | None = None, gui: bool | None =
         world = DlesWorld(cfg.arena, cfg, gui=True)
         try:
             world.load_body(body)
-            pb.resetDebugVisualizerCamera(1.8, 45, -50, (0.3, 0.3, 0), physicsClientId=world.client)
+            pb.resetDebugVisualizerCamera(
+                1.8, 45, -50, (0.3, 0.3, 0), physicsClientId=world.client
+            )
             print("replaying in the pybullet window (Ctrl-C or close the window to stop)")
             while True:
-                res = world.evaluate(_RealTime(make_controller(cfg, body, best.genome["brain"]),
-                                               cfg.physics.control_period))
-                print(f"replay: fitness {res.fitness:.3f}, final position ({res.final_xy[0]:.2f}, "
-                      f"{res.final_xy[1]:.2f}) after {res.sim_time:.1f} s, target reached: {res.reached}")
+                res = world.evaluate(
+                    _RealTime(
+                        make_controller(cfg, body, best.genome["brain"]),
+                        cfg.physics.control_period,
+                    )
+                )
+                print(
+                    f"replay: fitness {res.fitness:.3f}, final position ({res.final_xy[0]:.2f}, "
+                    f"{res.final_xy[1]:.2f}) after {res.sim_time:.1f} s, target reached: "
+                    f"{res.reached}"
+                )
                 time.sleep(1.0)
         except KeyboardInterrupt:
             pass
@@ -150,12 +179,20 @@ def show_best(bag: str | Path, out: str | Path | None = None, gui: bool | None =
         world.close()
     path = Path(out) if out is not None else bag.parent / f"{bag.name}_best.png"
     if res is not None:
-        text = (f"replay fitness {res.fitness:.3f} (assigned {best.fitness:.3f}), {res.sim_time:.1f} s"
-                f"{', target reached' if res.reached else ''}")
+        text = (
+            f"replay fitness {res.fitness:.3f} (assigned {best.fitness:.3f}), {res.sim_time:.1f} s"
+            f"{', target reached' if res.reached else ''}"
+        )
     else:
         text = "no actuator: the body stays at the start"
-    plot_trajectory(layout, traj, path, f"{run.name} seed {run.config.seed}, generation {best.outer_generation + 1}, "
-                    f"body {code}\n{text}", cfg.physics.target_radius)
+    plot_trajectory(
+        layout,
+        traj,
+        path,
+        f"{run.name} seed {run.config.seed}, generation {best.outer_generation + 1}, "
+        f"body {code}\n{text}",
+        cfg.physics.target_radius,
+    )
     print(f"{text}\nno display: trajectory written to {path}", file=sys.stdout)
     return 0
 

@@ -1,4 +1,5 @@
-"""Run a whole study: :func:`execute_study` (resumable, fault-tolerant, one progress bar).
+"""
+Run a whole study: :func:`execute_study` (resumable, fault-tolerant, one progress bar).
 
 Generic over the seed: it takes plain :class:`~.manifest.StudyRun` items and a picklable
 ``run_fn(run, bag_path) -> {"measures": {...}, "sim_seconds": s}``; seed 000's are in
@@ -19,8 +20,17 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
-from .manifest import (DONE, PENDING, STAGING, Manifest, StudyDirError, StudyRun, clear_staging, remove_path,
-                       run_finished)
+from .manifest import (
+    DONE,
+    PENDING,
+    STAGING,
+    Manifest,
+    StudyDirError,
+    StudyRun,
+    clear_staging,
+    remove_path,
+    run_finished,
+)
 from .ray_pool import Executor, LocalPool, RunFn, Task, place, study_marker, unpack_bag
 from .results_table import ResultsTable, RunRow
 
@@ -34,17 +44,23 @@ class StudyResults:
     ran: list[str] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
     wall_seconds: float = 0.0
-    nodes: dict[str, str] = field(default_factory=dict)  # run id -> Ray node id (or host) it ran on
+    nodes: dict[str, str] = field(
+        default_factory=dict
+    )  # run id -> Ray node id (or host) it ran on
 
     @property
     def table(self) -> Path:
         return ResultsTable(self.study_dir).path
 
 
-def plan(study_dir: Path, study: str, runs: list[StudyRun]) -> tuple[Manifest, ResultsTable, list[StudyRun], list[str]]:
-    """Check/create the manifest, decide which runs are finished, clean up the unfinished ones.
+def plan(
+    study_dir: Path, study: str, runs: list[StudyRun]
+) -> tuple[Manifest, ResultsTable, list[StudyRun], list[str]]:
+    """
+    Check/create the manifest, decide which runs are finished, clean up the unfinished ones.
 
-    Returns (manifest, table, runs to do, ids of finished runs)."""
+    Returns (manifest, table, runs to do, ids of finished runs).
+    """
     manifest = Manifest.prepare(study_dir, study, runs)
     table = ResultsTable(study_dir)
     in_table = table.run_ids()
@@ -68,11 +84,22 @@ def plan(study_dir: Path, study: str, runs: list[StudyRun]) -> tuple[Manifest, R
     return manifest, table, todo, finished
 
 
-def execute_study(runs: list[StudyRun], run_fn: RunFn, study_dir: str | Path, executor: Executor | None = None,
-                  progress: bool = True, *, study: str | None = None) -> StudyResults:
-    """Run every unfinished run of ``runs`` on ``executor`` (default: this process) into
-    ``study_dir`` and return the rows of all runs. ``study`` (default: the directory's name)
-    is recorded in the manifest; another study's directory is refused (StudyDirError)."""
+def execute_study(
+    runs: list[StudyRun],
+    run_fn: RunFn,
+    study_dir: str | Path,
+    executor: Executor | None = None,
+    progress: bool = True,
+    *,
+    study: str | None = None,
+) -> StudyResults:
+    """
+    Run every unfinished run of ``runs`` and return the rows of all runs.
+
+    Run every unfinished run of ``runs`` on ``executor`` (default: this process) into ``study_dir``
+    and return the rows of all runs. ``study`` (default: the directory's name) is recorded in the
+    manifest; another study's directory is refused (StudyDirError).
+    """
     study_dir = Path(study_dir)
     study = study or study_dir.name
     executor = executor or LocalPool(1)
@@ -96,7 +123,9 @@ class _StudyLock:
             fcntl.flock(self.f, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
             self.f.close()
-            raise StudyDirError(f"{self.path.parent} is being run by another process right now") from None
+            raise StudyDirError(
+                f"{self.path.parent} is being run by another process right now"
+            ) from None
         return self
 
     def __exit__(self, *exc):
@@ -104,15 +133,24 @@ class _StudyLock:
         return False
 
 
-def _execute(runs, run_fn, study_dir: Path, executor: Executor, progress: bool, study: str, start: float):
+def _execute(
+    runs, run_fn, study_dir: Path, executor: Executor, progress: bool, study: str, start: float
+):
     from tqdm import tqdm
 
     manifest, table, todo, finished = plan(study_dir, study, runs)
     by_id = {r.run_id: r for r in runs}
-    bar = tqdm(total=len(runs), initial=len(finished), unit="run", disable=not progress, dynamic_ncols=True,
-               desc=study, file=sys.stderr,
-               bar_format="{desc}: {percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} runs "
-                          "[{elapsed}<{remaining}{postfix}]")
+    bar = tqdm(
+        total=len(runs),
+        initial=len(finished),
+        unit="run",
+        disable=not progress,
+        dynamic_ncols=True,
+        desc=study,
+        file=sys.stderr,
+        bar_format="{desc}: {percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} runs "
+        "[{elapsed}<{remaining}{postfix}]",
+    )
     ran: list[str] = []
     nodes: dict[str, str] = {}
     t0 = time.monotonic()
@@ -135,12 +173,24 @@ def _execute(runs, run_fn, study_dir: Path, executor: Executor, progress: bool, 
     missing = [r.run_id for r in runs if r.run_id not in rows]
     if missing:  # cannot happen unless the table was tampered with meanwhile
         raise RuntimeError(f"{len(missing)} run(s) have no results row: {missing[:5]}")
-    return StudyResults(study_dir, [rows[r.run_id] for r in runs], ran, finished,
-                        time.perf_counter() - start, nodes)
+    return StudyResults(
+        study_dir,
+        [rows[r.run_id] for r in runs],
+        ran,
+        finished,
+        time.perf_counter() - start,
+        nodes,
+    )
 
 
-def _record(study_dir: Path, study: str, table: ResultsTable, manifest: Manifest, run: StudyRun,
-            result: dict[str, Any]) -> None:
+def _record(
+    study_dir: Path,
+    study: str,
+    table: ResultsTable,
+    manifest: Manifest,
+    run: StudyRun,
+    result: dict[str, Any],
+) -> None:
     """Put a finished run's bag (when shipped back) in place, then its row, then the manifest."""
     if result.get("bag_archive") is not None and run.bag is not None:
         stage = study_dir / STAGING / f"driver-{run.run_id.replace('/', '_')}"
@@ -155,10 +205,24 @@ def _record(study_dir: Path, study: str, table: ResultsTable, manifest: Manifest
     if not ok:
         raise RuntimeError(f"run {run.run_id} returned but its outputs are incomplete: {why}")
     now = datetime.now(timezone.utc).isoformat(timespec="seconds")
-    table.put(RunRow(run.run_id, study, run.variant, run.config_id, run.config_hash, run.seed, run.bag,
-                     result["wall_seconds"], result.get("sim_seconds"), result["host"],
-                     attempts=int(result.get("attempts", 1)), finished_at=now, config=run.config,
-                     measures=result["measures"]))
+    table.put(
+        RunRow(
+            run.run_id,
+            study,
+            run.variant,
+            run.config_id,
+            run.config_hash,
+            run.seed,
+            run.bag,
+            result["wall_seconds"],
+            result.get("sim_seconds"),
+            result["host"],
+            attempts=int(result.get("attempts", 1)),
+            finished_at=now,
+            config=run.config,
+            measures=result["measures"],
+        )
+    )
     manifest.set_status(run.run_id, DONE, host=result["host"])
 
 

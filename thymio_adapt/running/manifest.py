@@ -1,4 +1,7 @@
-"""The manifest of a study directory: which study and configurations made it, and where each run stands.
+"""
+The manifest of a study directory.
+
+Which study and configurations made it, and where each run stands.
 
 ``<study dir>/manifest.json`` names the study, holds a hash over every run's resolved configuration
 and lists the runs (id, variant, seed, configuration hash, bag path, status). Running the same
@@ -44,7 +47,11 @@ def _config_error_base() -> type[Exception]:
 
 
 class StudyDirError(_config_error_base()):
-    """The study directory belongs to another study or configuration, or its manifest is unreadable."""
+    """
+    The study directory belongs to another study or configuration.
+
+    Or its manifest is unreadable.
+    """
 
 
 def canonical_json(data: Any) -> str:
@@ -61,7 +68,8 @@ def config_hash(config: dict[str, Any], *, without: Iterable[str] = ()) -> str:
 
 @dataclass(frozen=True)
 class StudyRun:
-    """One unit of work (one repetition of one configuration), as plain picklable data.
+    """
+    One unit of work (one repetition of one configuration), as plain picklable data.
 
     ``bag`` is relative to the study directory (or None for a run without a bag);
     ``expected_records`` maps topic patterns (fnmatch, e.g. ``/*/fitness``) to the number of
@@ -81,7 +89,7 @@ class StudyRun:
 
     @property
     def config_id(self) -> str:
-        """The configuration without its seed: every repetition of a variant shares it."""
+        """Return the configuration without its seed: every repetition of a variant shares it."""
         return config_hash(self.config, without=("seed",))
 
 
@@ -107,8 +115,12 @@ def _mcap_closed(path: Path) -> tuple[bool, str]:
 
 
 def bag_finished(bag: Path, expected_records: dict[str, int] | None = None) -> tuple[bool, str]:
-    """(True, '') when ``bag`` (a rosbag2 directory or ``.mcap`` file) was closed and holds the
-    expected record counts, else (False, why). Reads only metadata.yaml and the MCAP footers."""
+    """
+    Tell whether ``bag`` was closed and holds the expected record counts.
+
+    (True, '') when ``bag`` (a rosbag2 directory or ``.mcap`` file) was closed and holds the
+    expected record counts, else (False, why). Reads only metadata.yaml and the MCAP footers.
+    """
     import yaml
 
     bag = Path(bag)
@@ -116,10 +128,14 @@ def bag_finished(bag: Path, expected_records: dict[str, int] | None = None) -> t
         files, counts = [bag], None
     elif (bag / "metadata.yaml").is_file():
         try:
-            info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+            info = yaml.safe_load((bag / "metadata.yaml").read_text())[
+                "rosbag2_bagfile_information"
+            ]
             files = [bag / p for p in info["relative_file_paths"]]
-            counts = {t["topic_metadata"]["name"]: int(t["message_count"])
-                      for t in info.get("topics_with_message_count") or []}
+            counts = {
+                t["topic_metadata"]["name"]: int(t["message_count"])
+                for t in info.get("topics_with_message_count") or []
+            }
         except Exception as exc:  # any malformed metadata means: not finished
             return False, f"{bag}: unreadable metadata.yaml ({type(exc).__name__}: {exc})"
     else:
@@ -194,16 +210,26 @@ class Manifest:
             return None
         try:
             data = json.loads(path.read_text())
-            return Manifest(Path(study_dir), str(data["study"]), str(data["study_hash"]),
-                            {r["run_id"]: r for r in data["runs"]})
+            return Manifest(
+                Path(study_dir),
+                str(data["study"]),
+                str(data["study_hash"]),
+                {r["run_id"]: r for r in data["runs"]},
+            )
         except Exception as exc:
-            raise StudyDirError(f"{path}: unreadable study manifest ({type(exc).__name__}: {exc}); "
-                                "delete the directory or choose another output directory") from None
+            raise StudyDirError(
+                f"{path}: unreadable study manifest ({type(exc).__name__}: {exc}); "
+                "delete the directory or choose another output directory"
+            ) from None
 
     @classmethod
     def prepare(cls, study_dir: str | Path, study: str, runs: list[StudyRun]) -> "Manifest":
-        """The manifest of ``study_dir`` for ``runs``: created when there is none, returned when it
-        matches, :class:`StudyDirError` when it was made by another study or configuration."""
+        """
+        Return the manifest of ``study_dir`` for ``runs``.
+
+        Created when there is none, returned when it matches, :class:`StudyDirError` when it was
+        made by another study or configuration.
+        """
         study_dir = Path(study_dir)
         ids = [r.run_id for r in runs]
         if len(set(ids)) != len(ids):
@@ -216,16 +242,29 @@ class Manifest:
                 raise StudyDirError(_mismatch_message(old, study, runs))
             return old
         study_dir.mkdir(parents=True, exist_ok=True)
-        entries = {r.run_id: {"run_id": r.run_id, "variant": r.variant, "seed": r.seed,
-                              "config_hash": r.config_hash, "config_id": r.config_id,
-                              "bag": r.bag, "status": PENDING} for r in runs}
+        entries = {
+            r.run_id: {
+                "run_id": r.run_id,
+                "variant": r.variant,
+                "seed": r.seed,
+                "config_hash": r.config_hash,
+                "config_id": r.config_id,
+                "bag": r.bag,
+                "status": PENDING,
+            }
+            for r in runs
+        }
         manifest = cls(study_dir, study, want, entries)
         manifest.save()
         return manifest
 
     def save(self) -> None:
-        data = {"schema_version": SCHEMA_VERSION, "study": self.study, "study_hash": self.hash,
-                "runs": [self.runs[k] for k in sorted(self.runs)]}
+        data = {
+            "schema_version": SCHEMA_VERSION,
+            "study": self.study,
+            "study_hash": self.hash,
+            "runs": [self.runs[k] for k in sorted(self.runs)],
+        }
         _atomic_write(self.path, json.dumps(data, indent=1, sort_keys=True) + "\n")
 
     def set_status(self, run_id: str, status: str, save: bool = True, **info: Any) -> None:
@@ -242,8 +281,10 @@ class Manifest:
 def _mismatch_message(old: Manifest, study: str, runs: list[StudyRun]) -> str:
     where = old.path.parent
     if old.study != study:
-        return (f"{where} holds study {old.study!r}, not {study!r}: choose another output directory "
-                "(--out) or delete that one")
+        return (
+            f"{where} holds study {old.study!r}, not {study!r}: choose another output directory "
+            "(--out) or delete that one"
+        )
     have = {k: v.get("config_hash") for k, v in old.runs.items()}
     want = {r.run_id: r.config_hash for r in runs}
     changed = sorted(k for k in want.keys() & have.keys() if want[k] != have[k])
@@ -254,16 +295,35 @@ def _mismatch_message(old: Manifest, study: str, runs: list[StudyRun]) -> str:
         if items:
             more = f" and {len(items) - 3} more" if len(items) > 3 else ""
             parts.append(f"{label}: {', '.join(items[:3])}{more}")
-    return (f"{where} was made by study {study!r} with a different configuration ("
-            + "; ".join(parts or ["bag paths differ"]) + "): choose another output directory (--out), "
-            "or delete it to start afresh")
+    return (
+        f"{where} was made by study {study!r} with a different configuration ("
+        + "; ".join(parts or ["bag paths differ"])
+        + "): choose another output directory (--out), "
+        "or delete it to start afresh"
+    )
 
 
 def clear_staging(study_dir: Path) -> None:
-    """Partial outputs of interrupted attempts (runs write into ``.staging`` and move when done)."""
+    """
+    Remove partial outputs of interrupted attempts.
+
+    Runs write into ``.staging`` and move when done.
+    """
     remove_path(Path(study_dir) / STAGING)
 
 
-__all__ = ["DONE", "MANIFEST", "Manifest", "PENDING", "StudyDirError", "StudyRun", "bag_finished",
-           "canonical_json", "clear_staging", "config_hash", "remove_path", "run_finished", "study_hash"]
-
+__all__ = [
+    "DONE",
+    "MANIFEST",
+    "Manifest",
+    "PENDING",
+    "StudyDirError",
+    "StudyRun",
+    "bag_finished",
+    "canonical_json",
+    "clear_staging",
+    "config_hash",
+    "remove_path",
+    "run_finished",
+    "study_hash",
+]

@@ -1,4 +1,5 @@
-"""A variant changed on the command line gets a name of its own, so results cannot be mislabelled.
+"""
+A variant changed on the command line gets a name of its own, so results cannot be mislabelled.
 
 ``--set social.enabled=true --set social.threshold=0.3`` on ``seed000_learning_il`` makes a
 social-learning run: it is named ``seed000_learning_il__social.enabled-true__social.threshold-0.3``
@@ -17,7 +18,7 @@ from ..config import ConfigError, ExperimentConfig
 #: fields that do not make another variant: which repetition, how long, how many robots
 #: (--evaluations, --robots: a quick look keeps the name), the name itself
 SAME_VARIANT = frozenset({"name", "seed", "repetitions", "evaluations", "robots"})
-_MAX = 200     # ExperimentConfig.name's max_length
+_MAX = 200  # ExperimentConfig.name's max_length
 
 
 def _flat(d: dict, prefix: str = "") -> dict:
@@ -39,12 +40,20 @@ def changed_fields(base: ExperimentConfig, cfg: ExperimentConfig) -> dict:
     """Fields (dotted) whose value ``cfg`` changes from ``base``, except :data:`SAME_VARIANT`."""
     a, b = _flat(base.to_dict()), _flat(cfg.to_dict())
     keys = list(b) + [k for k in a if k not in b]
-    return {k: b.get(k) for k in keys if a.get(k) != b.get(k) and k.split(".")[0] not in SAME_VARIANT}
+    return {
+        k: b.get(k) for k in keys if a.get(k) != b.get(k) and k.split(".")[0] not in SAME_VARIANT
+    }
 
 
-def variant_name(base: ExperimentConfig, cfg: ExperimentConfig, overrides: list[str]) -> ExperimentConfig:
-    """``cfg`` (``base`` with ``overrides``) renamed if the overrides made another variant and did
-    not name it; ConfigError when the derived name would be too long (then ``--name`` is needed)."""
+def variant_name(
+    base: ExperimentConfig, cfg: ExperimentConfig, overrides: list[str]
+) -> ExperimentConfig:
+    """
+    Return ``cfg``, renamed if the overrides made another variant.
+
+    ``cfg`` (``base`` with ``overrides``) renamed if the overrides made another variant and did not
+    name it; ConfigError when the derived name would be too long (then ``--name`` is needed).
+    """
     if any(o.split("=", 1)[0].strip() == "name" for o in overrides):
         return cfg
     changed = changed_fields(base, cfg)
@@ -52,6 +61,8 @@ def variant_name(base: ExperimentConfig, cfg: ExperimentConfig, overrides: list[
         return cfg
     name = base.name + "".join(f"__{k}-{_token(v)}" for k, v in changed.items())
     if len(name) > _MAX:
-        raise ConfigError(f"--set changes {len(changed)} fields of {base.name} ({', '.join(changed)}): the "
-                          "derived variant name is too long; name the variant with --name NAME")
+        raise ConfigError(
+            f"--set changes {len(changed)} fields of {base.name} ({', '.join(changed)}): the "
+            "derived variant name is too long; name the variant with --name NAME"
+        )
     return cfg.model_copy(update={"name": name})

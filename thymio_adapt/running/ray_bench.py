@@ -1,5 +1,8 @@
-"""Benchmark of the executors: seed 000's study (2 setups x 4 variants x 10 repetitions = 80 runs)
-with the local process pool and with a private local Ray instance, same jobs, same seeds.
+"""
+Benchmark of the executors.
+
+Seed 000's study (2 setups x 4 variants x 10 repetitions = 80 runs) with the local process pool and
+with a private local Ray instance, same jobs, same seeds.
 
 Prints the wall time of each, Ray's start-up/tear-down, and the overhead per run
 ((Ray - pool) / runs), and checks that both give the same summary.json (but for its provenance).
@@ -16,7 +19,9 @@ from typing import Any
 STUDIES = ["studies/seed000_learning", "studies/seed000_evolution"]
 
 
-def _one_study(name: str, overrides: list[str], reps: int | None, out: Path, executor) -> tuple[list, float]:
+def _one_study(
+    name: str, overrides: list[str], reps: int | None, out: Path, executor
+) -> tuple[list, float]:
     from .execute import execute_study
     from .seed000_runs import expand_study, run_seed000
 
@@ -26,8 +31,9 @@ def _one_study(name: str, overrides: list[str], reps: int | None, out: Path, exe
     return runs, time.perf_counter() - t
 
 
-def bench_executors(jobs: int = 2, evaluations: int | None = None, reps: int = 10,
-                    root: str | Path | None = None) -> dict[str, Any]:
+def bench_executors(
+    jobs: int = 2, evaluations: int | None = None, reps: int = 10, root: str | Path | None = None
+) -> dict[str, Any]:
     """Run both setups with each executor; returns (and prints) the figures."""
     from .ray_pool import LocalPool, RayExecutor
     from .seed000_runs import summary_from_table, summary_results
@@ -35,7 +41,11 @@ def bench_executors(jobs: int = 2, evaluations: int | None = None, reps: int = 1
     overrides = [] if evaluations is None else [f"evaluations={evaluations}"]
     tmp = tempfile.TemporaryDirectory(prefix="ray-bench-", dir=root)
     base = Path(tmp.name)
-    figures: dict[str, Any] = {"jobs": jobs, "evaluations": evaluations or "config default", "reps": reps}
+    figures: dict[str, Any] = {
+        "jobs": jobs,
+        "evaluations": evaluations or "config default",
+        "reps": reps,
+    }
     summaries: dict[str, list[bytes]] = {}
     try:
         for label in ("pool", "ray"):
@@ -47,7 +57,9 @@ def bench_executors(jobs: int = 2, evaluations: int | None = None, reps: int = 1
                     runs, wall = _one_study(name, overrides, reps, out, LocalPool(jobs))
                 else:
                     # the study's wall includes Ray's start and stop; measure those alone too
-                    runs, wall = _one_study(name, overrides, reps, out, RayExecutor(None, num_cpus=jobs))
+                    runs, wall = _one_study(
+                        name, overrides, reps, out, RayExecutor(None, num_cpus=jobs)
+                    )
                     t1 = time.perf_counter()
                     with RayExecutor(None, num_cpus=jobs):
                         pass
@@ -56,24 +68,44 @@ def bench_executors(jobs: int = 2, evaluations: int | None = None, reps: int = 1
                 n_runs += len(runs)
                 summary_from_table(out, figures=False)
                 summaries[label].append(summary_results(out))
-            figures[label] = {"wall_seconds": round(total, 2), "runs": n_runs,
-                              "runs_per_minute": round(n_runs / total * 60, 1)}
+            figures[label] = {
+                "wall_seconds": round(total, 2),
+                "runs": n_runs,
+                "runs_per_minute": round(n_runs / total * 60, 1),
+            }
             if label == "ray":
-                figures[label]["start_stop_seconds_per_study"] = round(start_stop / len(STUDIES), 2)
+                figures[label]["start_stop_seconds_per_study"] = round(
+                    start_stop / len(STUDIES), 2
+                )
         runs = figures["pool"]["runs"]
-        figures["overhead_per_run_seconds"] = round((figures["ray"]["wall_seconds"] - figures["pool"]["wall_seconds"])
-                                                    / runs, 3)
-        figures["ratio_ray_to_pool"] = round(figures["ray"]["wall_seconds"] / figures["pool"]["wall_seconds"], 3)
+        figures["overhead_per_run_seconds"] = round(
+            (figures["ray"]["wall_seconds"] - figures["pool"]["wall_seconds"]) / runs, 3
+        )
+        figures["ratio_ray_to_pool"] = round(
+            figures["ray"]["wall_seconds"] / figures["pool"]["wall_seconds"], 3
+        )
         figures["same_summaries"] = summaries["pool"] == summaries["ray"]
     finally:
         tmp.cleanup()
-    print(f"seed 000 study: {figures['pool']['runs']} runs ({len(STUDIES)} setups x 4 variants x {reps} reps, "
-          f"evaluations {figures['evaluations']}), {jobs} jobs")
-    print(f"  process pool : {figures['pool']['wall_seconds']:8.1f} s  ({figures['pool']['runs_per_minute']} runs/min)")
-    print(f"  local Ray    : {figures['ray']['wall_seconds']:8.1f} s  ({figures['ray']['runs_per_minute']} runs/min; "
-          f"start+stop {figures['ray']['start_stop_seconds_per_study']} s per study)")
-    print(f"  Ray / pool   : {figures['ratio_ray_to_pool']:.3f}; overhead {figures['overhead_per_run_seconds']:+.3f} s per run; "
-          f"same summary.json: {figures['same_summaries']}")
+    print(
+        f"seed 000 study: {figures['pool']['runs']} runs ({len(STUDIES)} setups x 4 variants x "
+        f"{reps} reps, "
+        f"evaluations {figures['evaluations']}), {jobs} jobs"
+    )
+    print(
+        f"  process pool : {figures['pool']['wall_seconds']:8.1f} s  "
+        f"({figures['pool']['runs_per_minute']} runs/min)"
+    )
+    print(
+        f"  local Ray    : {figures['ray']['wall_seconds']:8.1f} s  "
+        f"({figures['ray']['runs_per_minute']} runs/min; "
+        f"start+stop {figures['ray']['start_stop_seconds_per_study']} s per study)"
+    )
+    print(
+        f"  Ray / pool   : {figures['ratio_ray_to_pool']:.3f}; overhead "
+        f"{figures['overhead_per_run_seconds']:+.3f} s per run; "
+        f"same summary.json: {figures['same_summaries']}"
+    )
     return figures
 
 
@@ -91,8 +123,11 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _exit_cleanly_on_sigterm() -> None:
-    """SIGTERM (e.g. ``timeout``, a batch scheduler) unwinds like Ctrl-C, so a private Ray instance
-    and its temp directory are removed and finished runs stay recorded."""
+    """
+    SIGTERM (e.g. ``timeout``, a batch scheduler) unwinds like Ctrl-C.
+
+    So a private Ray instance and its temp directory are removed and finished runs stay recorded.
+    """
     import signal
 
     def stop(signum, frame):

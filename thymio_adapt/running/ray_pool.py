@@ -1,4 +1,5 @@
-"""Where the runs of a study execute: a local process pool (the default) or Ray.
+"""
+Where the runs of a study execute: a local process pool (the default) or Ray.
 
 The unit of work is one run (:class:`~.manifest.StudyRun`, plain data). :func:`execute_task` wraps
 the study's run function (``run_fn(run, bag_path) -> {"measures": {...}, "sim_seconds": s}``, a
@@ -14,10 +15,6 @@ finish):
 - :class:`LocalPool` — ``jobs`` spawned processes (``jobs=1``: in this process), today's behaviour;
   a pool broken by a dying worker is rebuilt and its unfinished runs resubmitted.
 - :class:`RayExecutor` — ``address=None``: a private local Ray instance (every listener on
-  127.0.0.1, no dashboard, no usage reporting, its session files and its authentication token in a
-  private temp directory that is deleted at the end, nothing under ``$HOME``); ``address="host:port"``
-  (or ``"auto"``): join an existing cluster, which is left running. Tasks are retried by Ray when
-  their worker process or node dies (``max_retries``), and on transient OS errors.
 
 Results never depend on the executor: a run's outcome depends on its configuration (seed) only.
 Imports Ray lazily (only :class:`RayExecutor` needs it); from the package only :mod:`.manifest`.
@@ -45,7 +42,11 @@ from .manifest import STAGING, StudyRun, remove_path
 RunFn = Callable[[StudyRun, "Path | None"], dict[str, Any]]
 
 #: Application errors Ray retries as transient (worker/node death is retried anyway).
-RETRY_EXCEPTIONS: tuple[type[BaseException], ...] = (ConnectionError, TimeoutError, InterruptedError)
+RETRY_EXCEPTIONS: tuple[type[BaseException], ...] = (
+    ConnectionError,
+    TimeoutError,
+    InterruptedError,
+)
 
 
 class RunFailed(RuntimeError):
@@ -62,7 +63,7 @@ class Task:
 
 
 def study_marker(study_dir: Path, study_hash: str) -> Path:
-    """A file a worker finds when it shares the driver's study directory."""
+    """Return a file a worker finds when it shares the driver's study directory."""
     return Path(study_dir) / f".study-{study_hash}"
 
 
@@ -83,7 +84,7 @@ def unpack_bag(archive: bytes, dest_dir: Path) -> None:
 
 
 def place(staged: Path, final: Path) -> None:
-    """Move a finished bag into place (replacing an older copy: a run is deterministic)."""
+    """Move a finished bag to its final path (replacing an older copy: a run is deterministic)."""
     final.parent.mkdir(parents=True, exist_ok=True)
     remove_path(final)
     os.replace(staged, final)
@@ -112,7 +113,9 @@ def execute_task(run_fn: RunFn, task: Task) -> dict[str, Any]:
             out = run_fn(run, bag)
             archive = pack_bag(bag)
     if not isinstance(out, dict) or not isinstance(out.get("measures", {}), dict):
-        raise TypeError(f"run function must return a dict with a 'measures' dict, got {type(out).__name__}")
+        raise TypeError(
+            f"run function must return a dict with a 'measures' dict, got {type(out).__name__}"
+        )
     return {
         "run_id": run.run_id,
         "measures": out.get("measures", {}),
@@ -126,7 +129,7 @@ def execute_task(run_fn: RunFn, task: Task) -> dict[str, Any]:
 
 
 def _node_id() -> str:
-    """The Ray node id when running in a Ray worker, else the host name."""
+    """Return the Ray node id when running in a Ray worker, else the host name."""
     import sys
 
     ray = sys.modules.get("ray")
@@ -156,7 +159,9 @@ class Executor:
     def close(self, aborted: bool = False) -> None:
         pass
 
-    def run_unordered(self, run_fn: RunFn, tasks: list[Task]) -> Iterator[tuple[Task, dict[str, Any]]]:
+    def run_unordered(
+        self, run_fn: RunFn, tasks: list[Task]
+    ) -> Iterator[tuple[Task, dict[str, Any]]]:
         raise NotImplementedError
 
     def describe(self) -> str:
@@ -206,7 +211,9 @@ class LocalPool(Executor):
                         broken = True
                         continue
                     except Exception as exc:
-                        raise RunFailed(f"run {futures[f].run.run_id} failed: {type(exc).__name__}: {exc}") from exc
+                        raise RunFailed(
+                            f"run {futures[f].run.run_id} failed: {type(exc).__name__}: {exc}"
+                        ) from exc
                     restarts = 0
                     todo.remove(futures[f])
                     yield futures[f], result
@@ -215,8 +222,10 @@ class LocalPool(Executor):
             if broken:
                 restarts += 1
                 if restarts > self.max_retries:
-                    raise RunFailed(f"worker processes kept dying ({restarts} times without a finished run); "
-                                    f"{len(todo)} run(s) left")
+                    raise RunFailed(
+                        f"worker processes kept dying ({restarts} times without a finished run); "
+                        f"{len(todo)} run(s) left"
+                    )
 
     def close(self, aborted: bool = False) -> None:
         pool, self._pool = self._pool, None
@@ -245,8 +254,13 @@ class RayExecutor(Executor):
 
     name = "ray"
 
-    def __init__(self, address: str | None = None, num_cpus: int | None = None, max_retries: int = 3,
-                 object_store_mb: int = 256) -> None:
+    def __init__(
+        self,
+        address: str | None = None,
+        num_cpus: int | None = None,
+        max_retries: int = 3,
+        object_store_mb: int = 256,
+    ) -> None:
         self.address = None if address in (None, "", "local") else address
         self.num_cpus = num_cpus
         self.max_retries = max_retries
@@ -295,22 +309,34 @@ class RayExecutor(Executor):
                 f.write(secrets.token_hex(32))
             # Every listener on 127.0.0.1 (Ray reads this on Linux too); the token stays here
             # instead of $HOME/.ray; no usage statistics.
-            self._setenv(RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER="0", RAY_AUTH_TOKEN_PATH=str(token),
-                         RAY_USAGE_STATS_ENABLED="0")
+            self._setenv(
+                RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER="0",
+                RAY_AUTH_TOKEN_PATH=str(token),
+                RAY_USAGE_STATS_ENABLED="0",
+            )
             try:
                 with _loopback_only():
-                    ray.init(address="local", num_cpus=self.num_cpus or os.cpu_count() or 1,
-                             object_store_memory=self.object_store_mb * 1024 * 1024,
-                             _temp_dir=str(self.tmp / "r"), **common)
+                    ray.init(
+                        address="local",
+                        num_cpus=self.num_cpus or os.cpu_count() or 1,
+                        object_store_memory=self.object_store_mb * 1024 * 1024,
+                        _temp_dir=str(self.tmp / "r"),
+                        **common,
+                    )
                 ips = {n.get("NodeManagerAddress") for n in ray.nodes()}
                 if ips != {"127.0.0.1"}:
-                    raise RuntimeError(f"the local Ray instance is not on 127.0.0.1 only (nodes at {sorted(ips)})")
+                    raise RuntimeError(
+                        f"the local Ray instance is not on 127.0.0.1 only (nodes at {sorted(ips)})"
+                    )
             except BaseException:
                 self.close(aborted=True)
                 raise
         else:
             self._setenv(RAY_USAGE_STATS_ENABLED="0")
-            ray.init(address=self.address, **{k: v for k, v in common.items() if k != "include_dashboard"})
+            ray.init(
+                address=self.address,
+                **{k: v for k, v in common.items() if k != "include_dashboard"},
+            )
         self._started = True
         self.slots = max(1, int(ray.cluster_resources().get("CPU", 1)))
 
@@ -318,8 +344,9 @@ class RayExecutor(Executor):
         import ray
         from ray.exceptions import RayError, RayTaskError
 
-        remote = ray.remote(num_cpus=1, max_retries=self.max_retries,
-                            retry_exceptions=list(RETRY_EXCEPTIONS))(execute_task)
+        remote = ray.remote(
+            num_cpus=1, max_retries=self.max_retries, retry_exceptions=list(RETRY_EXCEPTIONS)
+        )(execute_task)
         fn_ref = ray.put(run_fn)
         self._pending = {remote.remote(fn_ref, t): t for t in tasks}
         while self._pending:
@@ -329,11 +356,15 @@ class RayExecutor(Executor):
                 try:
                     result = ray.get(ref)
                 except RayTaskError as exc:
-                    cause = exc.as_instanceof_cause() if hasattr(exc, "as_instanceof_cause") else exc
+                    cause = (
+                        exc.as_instanceof_cause() if hasattr(exc, "as_instanceof_cause") else exc
+                    )
                     raise RunFailed(f"run {task.run.run_id} failed: {cause}") from exc
                 except RayError as exc:  # worker or node lost more often than max_retries
-                    raise RunFailed(f"run {task.run.run_id} could not be completed after "
-                                    f"{self.max_retries} retries: {type(exc).__name__}: {exc}") from exc
+                    raise RunFailed(
+                        f"run {task.run.run_id} could not be completed after "
+                        f"{self.max_retries} retries: {type(exc).__name__}: {exc}"
+                    ) from exc
                 yield task, result
 
     def close(self, aborted: bool = False) -> None:
@@ -359,8 +390,11 @@ class RayExecutor(Executor):
 
 
 def _reset_token_cache() -> None:
-    """Ray caches the authentication token per process: drop it, so a second instance started
-    (or joined) by the same process reads its own token."""
+    """
+    Ray caches the authentication token per process.
+
+    Drop it, so a second instance started (or joined) by the same process reads its own token.
+    """
     try:
         from ray._raylet import AuthenticationTokenLoader
 
@@ -370,9 +404,13 @@ def _reset_token_cache() -> None:
 
 
 class _loopback_only:
-    """Ray decides at import time whether a node may use a non-loopback address
+    """
+    Let Ray nodes use loopback addresses only.
+
+    Ray decides at import time whether a node may use a non-loopback address
     (``ray._private.ray_constants.ENABLE_RAY_CLUSTER``, from RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER);
-    when Ray was imported before the variable was set, turn it off for the start of the instance."""
+    when Ray was imported before the variable was set, turn it off for the start of the instance.
+    """
 
     def __enter__(self):
         import ray._private.ray_constants as rc
@@ -389,8 +427,12 @@ class _loopback_only:
 
 
 def _kill_leftovers(marker: str, timeout: float = 10.0) -> None:
-    """SIGKILL any process whose command line mentions ``marker`` (our private Ray session dir)
-    once ``ray.shutdown`` had ``timeout`` seconds to stop them."""
+    """
+    SIGKILL what is left of our private Ray session.
+
+    SIGKILL any process whose command line mentions ``marker`` (our private Ray session dir) once
+    ``ray.shutdown`` had ``timeout`` seconds to stop them.
+    """
     deadline = time.monotonic() + timeout
     while True:
         pids = _pids_mentioning(marker)
@@ -422,8 +464,12 @@ def _pids_mentioning(marker: str) -> list[int]:
 
 
 def make_executor(jobs: int = 1, ray: str | None = None, max_retries: int = 3) -> Executor:
-    """The CLI's choice: no ``--ray`` -> :class:`LocalPool` (``jobs``); ``--ray`` alone (``"local"``)
-    -> a private local Ray instance with ``jobs`` CPUs; ``--ray ADDRESS`` -> join that cluster."""
+    """
+    Return the CLI's choice: no ``--ray`` -> :class:`LocalPool` (``jobs``).
+
+    ``--ray`` alone (``"local"``) -> a private local Ray instance with ``jobs`` CPUs; ``--ray
+    ADDRESS`` -> join that cluster.
+    """
     if ray is None:
         return LocalPool(jobs, max_retries=max_retries)
     if ray in ("", "local"):
@@ -431,5 +477,17 @@ def make_executor(jobs: int = 1, ray: str | None = None, max_retries: int = 3) -
     return RayExecutor(ray, max_retries=max_retries)
 
 
-__all__ = ["Executor", "LocalPool", "RETRY_EXCEPTIONS", "RayExecutor", "RunFailed", "Task", "execute_task",
-           "make_executor", "pack_bag", "place", "study_marker", "unpack_bag"]
+__all__ = [
+    "Executor",
+    "LocalPool",
+    "RETRY_EXCEPTIONS",
+    "RayExecutor",
+    "RunFailed",
+    "Task",
+    "execute_task",
+    "make_executor",
+    "pack_bag",
+    "place",
+    "study_marker",
+    "unpack_bag",
+]

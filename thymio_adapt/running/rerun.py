@@ -1,12 +1,13 @@
-"""``thymio-adapt rerun BAG``: re-run a recorded run and say, record by record, whether it matches.
+"""
+``thymio-adapt rerun BAG``: re-run a recorded run and say, record by record, whether it matches.
 
 The bag holds everything a run depends on: the full configuration (with its seed) on
-``/experiment/config`` and the software that made it in its metadata (:mod:`thymio_adapt.provenance`).
-The run is repeated with the batch runner -- the ROS graph gives the same records number for
-number (test_swarm_graph), so a graph bag is checked the same way; ``--graph`` re-runs it through
-the graph instead. Every fitness record (robot, evaluation) is compared field by field, and the
-broadcasts by count; a different package version or commit is named first, since it explains a
-mismatch.
+``/experiment/config`` and the software that made it in its metadata
+(:mod:`thymio_adapt.provenance`). The run is repeated with the batch runner -- the ROS graph gives
+the same records number for number (test_swarm_graph), so a graph bag is checked the same way;
+``--graph`` re-runs it through the graph instead. Every fitness record (robot, evaluation) is
+compared field by field, and the broadcasts by count; a different package version or commit is
+named first, since it explains a mismatch.
 
 May import the config, the bags, :mod:`.runner` and :mod:`thymio_adapt.provenance`.
 """
@@ -43,8 +44,11 @@ def _differences(a, b) -> str:
         return "missing in the bag"
     if b is None:
         return "missing in the re-run"
-    diffs = [f"{f.name}: {getattr(a, f.name)!r} (bag) vs {getattr(b, f.name)!r} (re-run)"
-             for f in dataclasses.fields(a) if getattr(a, f.name) != getattr(b, f.name)]
+    diffs = [
+        f"{f.name}: {getattr(a, f.name)!r} (bag) vs {getattr(b, f.name)!r} (re-run)"
+        for f in dataclasses.fields(a)
+        if getattr(a, f.name) != getattr(b, f.name)
+    ]
     return "; ".join(diffs)
 
 
@@ -64,8 +68,18 @@ def version_note(recorded: dict[str, str]) -> str:
 
 
 def rerun(bag: str | Path, *, graph: bool = False) -> RerunReport:
-    """Re-run ``bag``'s configuration and compare (raises ConfigError for a bag that cannot be
-    re-run: unreadable, or a configuration that no longer validates)."""
+    """
+    Re-run ``bag``'s configuration and compare.
+
+    Raises ConfigError for a bag that cannot be re-run: unreadable, or a configuration that no
+    longer validates.
+
+    Raises ConfigError for a bag that cannot be re-run: unreadable, or a configuration that no
+    longer validates.
+
+    Raises ConfigError for a bag that cannot be re-run: unreadable, or a configuration that no
+    longer validates.
+    """
     from ..bags.bagio import BagReadError, bag_provenance, find_bags, read_run
     from .runner import run_swarm
 
@@ -76,8 +90,10 @@ def rerun(bag: str | Path, *, graph: bool = False) -> RerunReport:
     except (BagReadError, FileNotFoundError, ValueError) as exc:
         raise ConfigError(f"rerun: {exc}") from None
     if not isinstance(run.config, ExperimentConfig):
-        raise ConfigError(f"rerun: the configuration in {path} does not validate with this version: "
-                          f"{run.config_error}")
+        raise ConfigError(
+            f"rerun: the configuration in {path} does not validate with this version: "
+            f"{run.config_error}"
+        )
     cfg = run.config
     report = RerunReport(path, version_note=version_note(bag_provenance(path)))
     with tempfile.TemporaryDirectory(prefix="thymio_rerun_") as tmp:
@@ -92,7 +108,7 @@ def rerun(bag: str | Path, *, graph: bool = False) -> RerunReport:
             run_swarm(cfg, Path(tmp) / "bag")
             again = read_run(Path(tmp) / "bag")
     records, genomes, memomes = again.fitness, again.genomes, again.memomes
-    key = lambda r: (r.robot, r.evaluation)   # noqa: E731
+    key = lambda r: (r.robot, r.evaluation)  # noqa: E731
     old = {key(r): r for r in run.fitness}
     new = {key(r): r for r in records}
     from ..names import natural_key
@@ -106,8 +122,10 @@ def rerun(bag: str | Path, *, graph: bool = False) -> RerunReport:
             report.mismatches.append((k[0], k[1], _differences(a, b)))
     if (genomes, memomes) != (run.genomes, run.memomes):
         same = sum(a == b for a, b in zip(run.genomes + run.memomes, genomes + memomes))
-        report.broadcasts_note = (f"broadcasts: {len(run.genomes)} genomes / {len(run.memomes)} memomes in the "
-                                  f"bag, {len(genomes)} / {len(memomes)} in the re-run, {same} identical")
+        report.broadcasts_note = (
+            f"broadcasts: {len(run.genomes)} genomes / {len(run.memomes)} memomes in the "
+            f"bag, {len(genomes)} / {len(memomes)} in the re-run, {same} identical"
+        )
     return report
 
 
@@ -122,5 +140,8 @@ def print_report(report: RerunReport, out=None, limit: int = 20) -> None:
     if report.broadcasts_note:
         print(f"MISMATCH {report.broadcasts_note}", file=out)
     verdict = "MATCH" if report.ok else "DIFFERENT"
-    print(f"{verdict}: {report.matched} of {report.records} fitness records of {report.bag} re-ran identically",
-          file=out)
+    print(
+        f"{verdict}: {report.matched} of {report.records} fitness records of {report.bag} re-ran "
+        "identically",
+        file=out,
+    )

@@ -1,4 +1,5 @@
-"""One results table per study: a row per finished run, in ``<study dir>/results.sqlite``.
+"""
+One results table per study: a row per finished run, in ``<study dir>/results.sqlite``.
 
 Why SQLite (standard library) rather than Parquet: a row is committed in its own transaction the
 moment its run finishes, so the table never holds a half-written row and an interrupted study
@@ -71,7 +72,11 @@ class RunRow:
 
 
 def table_path(path: str | Path) -> Path:
-    """The table file: ``path`` itself when it names a ``.sqlite`` file, else inside the study directory."""
+    """
+    Return the table file.
+
+    ``path`` itself when it names a ``.sqlite`` file, else inside the study directory.
+    """
     path = Path(path)
     return path if path.suffix in (".sqlite", ".db") else path / TABLE_FILE
 
@@ -92,7 +97,11 @@ def _column_value(value: Any) -> tuple[str, Any]:
 
 
 def measure_column(name: str) -> str:
-    """The column of a measure: its name, or ``m_<name>`` when that is one of the fixed columns."""
+    """
+    Return the column of a measure.
+
+    Its name, or ``m_<name>`` when that is one of the fixed columns.
+    """
     return f"m_{name}" if name in FIXED_COLUMNS or name.startswith("m_") else name
 
 
@@ -120,11 +129,18 @@ class ResultsTable:
     def put(self, row: RunRow) -> None:
         """Insert (or replace) the row of one run, in one transaction."""
         values: dict[str, Any] = {
-            "run_id": row.run_id, "study": row.study, "variant": row.variant,
-            "config_id": row.config_id, "config_hash": row.config_hash, "seed": int(row.seed),
-            "bag": row.bag, "wall_seconds": float(row.wall_seconds),
+            "run_id": row.run_id,
+            "study": row.study,
+            "variant": row.variant,
+            "config_id": row.config_id,
+            "config_hash": row.config_hash,
+            "seed": int(row.seed),
+            "bag": row.bag,
+            "wall_seconds": float(row.wall_seconds),
             "sim_seconds": None if row.sim_seconds is None else float(row.sim_seconds),
-            "host": row.host, "attempts": int(row.attempts), "finished_at": row.finished_at,
+            "host": row.host,
+            "attempts": int(row.attempts),
+            "finished_at": row.finished_at,
             "config_json": json.dumps(row.config, sort_keys=True),
             "measures_json": json.dumps(row.measures, sort_keys=True, allow_nan=True),
         }
@@ -137,8 +153,11 @@ class ResultsTable:
             for name in sorted(types.keys() - existing):
                 db.execute(f"ALTER TABLE {TABLE} ADD COLUMN {_quote(name)} {types[name]}")
             names = list(values)
-            db.execute(f"INSERT OR REPLACE INTO {TABLE} ({', '.join(map(_quote, names))}) "
-                       f"VALUES ({', '.join('?' * len(names))})", [values[n] for n in names])
+            db.execute(
+                f"INSERT OR REPLACE INTO {TABLE} ({', '.join(map(_quote, names))}) "
+                f"VALUES ({', '.join('?' * len(names))})",
+                [values[n] for n in names],
+            )
 
     def delete(self, run_ids: list[str]) -> None:
         with closing(self._connect()) as db, db:
@@ -167,10 +186,23 @@ def iter_rows(path: str | Path) -> Iterator[dict[str, Any]]:
 
 
 def read_measures(path: str | Path) -> dict[str, dict[str, Any]]:
-    """``{run_id: measures}`` of every finished run in a study's table (``path``: the study
-    directory or the table file): what the analysis needs, without reopening any bag."""
+    """
+    Return ``{run_id: measures}`` of every finished run in a study's table.
+
+    ``{run_id: measures}`` of every finished run in a study's table (``path``: the study directory
+    or the table file): what the analysis needs, without reopening any bag.
+    """
     return {row["run_id"]: row["measures"] for row in iter_rows(path)}
 
 
-__all__ = ["FIXED_COLUMNS", "ResultsTable", "RunRow", "TABLE", "TABLE_FILE", "iter_rows", "measure_column", "read_measures",
-           "table_path"]
+__all__ = [
+    "FIXED_COLUMNS",
+    "ResultsTable",
+    "RunRow",
+    "TABLE",
+    "TABLE_FILE",
+    "iter_rows",
+    "measure_column",
+    "read_measures",
+    "table_path",
+]

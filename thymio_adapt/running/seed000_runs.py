@@ -1,5 +1,7 @@
-"""Seed 000's plug-in for :func:`~.execute.execute_study`: its runs, its run function, and its
-summary built from the results table instead of the bags.
+"""
+Seed 000's plug-in for :func:`~.execute.execute_study`.
+
+Its runs, its run function, and its summary built from the results table instead of the bags.
 
 - :func:`study_runs` turns the runner's repetitions into :class:`~.manifest.StudyRun` items
   (run id = bag path relative to the study directory, e.g. ``seed000_learning_il/rep03_seed3``);
@@ -23,14 +25,19 @@ from typing import Any
 from .manifest import StudyRun
 
 FITNESS_TOPICS = "/*/fitness"
-#: The measure holding a run's social-learning sources (what ``analysis.sources`` reads of its records).
+#: The measure holding a run's social-learning sources (what ``analysis.sources`` reads of its
+#: records).
 SOURCES = "social_sources"
 #: The measure holding the provenance recorded in a run's bag (issue 12).
 PROVENANCE = "bag_provenance"
 
 
 def _pkg(name: str):
-    """The package module ``name`` (``runner``, ``study`` or ``bagio``) wherever it lives now."""
+    """
+    Return the package module ``name`` wherever it lives now.
+
+    ``name``: ``runner``, ``study`` or ``bagio``.
+    """
     candidates = {
         "runner": ("thymio_adapt.running.runner", "thymio_adapt.runner"),
         "study": ("thymio_adapt.running.study", "thymio_adapt.study"),
@@ -46,21 +53,40 @@ def _pkg(name: str):
 
 
 def study_runs(specs: list, study_dir: str | Path) -> list[StudyRun]:
-    """StudyRun items for the runner's :class:`RunSpec` list (bags below ``study_dir``)."""
+    """
+    Return the StudyRun items for the runner's :class:`RunSpec` list.
+
+    Bags below ``study_dir``.
+    """
     study_dir = Path(study_dir)
     out = []
     for spec in specs:
         cfg = spec.config
         bag = None if spec.bag is None else Path(spec.bag).relative_to(study_dir).as_posix()
-        out.append(StudyRun(run_id=bag or f"{cfg.name}/seed{cfg.seed}", variant=cfg.name, seed=int(cfg.seed),
-                            config=cfg.to_dict(), bag=bag,
-                            expected_records={FITNESS_TOPICS: cfg.robots * cfg.evaluations}))
+        out.append(
+            StudyRun(
+                run_id=bag or f"{cfg.name}/seed{cfg.seed}",
+                variant=cfg.name,
+                seed=int(cfg.seed),
+                config=cfg.to_dict(),
+                bag=bag,
+                expected_records={FITNESS_TOPICS: cfg.robots * cfg.evaluations},
+            )
+        )
     return out
 
 
-def expand_study(names: list[str], overrides: list[str], study_dir: str | Path | None = None,
-                 reps: int | None = None) -> tuple[str, Path, list[StudyRun]]:
-    """(study name, study directory, runs) of study/experiment files, as ``thymio-adapt run`` does."""
+def expand_study(
+    names: list[str],
+    overrides: list[str],
+    study_dir: str | Path | None = None,
+    reps: int | None = None,
+) -> tuple[str, Path, list[StudyRun]]:
+    """
+    (study name, study directory, runs) of study/experiment files.
+
+    As ``thymio-adapt run`` does.
+    """
     study, configs = _pkg("study").expand_all(names, overrides)
     out = Path(study_dir) if study_dir is not None else Path("runs") / study
     repetitions = _pkg("runner").repetitions
@@ -80,8 +106,12 @@ def run_seed000(run: StudyRun, bag: Path | None) -> dict[str, Any]:
         data = bagio.read_run(bag)  # the very measures `analyze` computes from this bag
     else:
         key = bagio.natural_key
-        data = bagio.RunData(path=Path(run.run_id), config=cfg, config_yaml=cfg.to_yaml(),
-                             fitness=sorted(res.records, key=lambda r: (key(r.robot), r.evaluation, r.stamp)))
+        data = bagio.RunData(
+            path=Path(run.run_id),
+            config=cfg,
+            config_yaml=cfg.to_yaml(),
+            fitness=sorted(res.records, key=lambda r: (key(r.robot), r.evaluation, r.stamp)),
+        )
     measures: dict[str, Any] = {"lifetime": lifetime(cfg)}
     try:
         measures.update(dataclasses.asdict(run_metrics(data)))
@@ -90,23 +120,37 @@ def run_seed000(run: StudyRun, bag: Path | None) -> dict[str, Any]:
     measures[SOURCES] = run_sources(data.fitness)
     if bag is not None:  # what analyze() lists per bag under summary.json's provenance
         measures[PROVENANCE] = bagio.bag_provenance(bag)
-    return {"measures": measures, "sim_seconds": float(res.sim_seconds), "wall_seconds": float(res.wall_seconds)}
+    return {
+        "measures": measures,
+        "sim_seconds": float(res.sim_seconds),
+        "wall_seconds": float(res.wall_seconds),
+    }
 
 
 def run_sources(records: list) -> dict[str, Any]:
-    """Of one run's fitness records, what :func:`~thymio_adapt.analysis.sources.variant_sources`
-    uses: the robots that recorded, and (receiver, source, social steps) triples."""
+    """
+    Of one run's fitness records.
+
+    What :func:`~thymio_adapt.analysis.sources.variant_sources` uses: the robots that recorded, and
+    (receiver, source, social steps) triples.
+    """
     from thymio_adapt.analysis.sources import social_sources
 
     pairs = social_sources(records)
-    return {"robots": sorted({r.robot for r in records}),
-            "pairs": [[rcv, src, int(k)] for (rcv, src), k in sorted(pairs.items())]}
+    return {
+        "robots": sorted({r.robot for r in records}),
+        "pairs": [[rcv, src, int(k)] for (rcv, src), k in sorted(pairs.items())],
+    }
 
 
 def _records_of_sources(sources: dict[str, Any]) -> list:
-    """Stand-in fitness records carrying exactly the fields ``variant_sources`` reads (robot,
-    step kind, source robot), rebuilt from :func:`run_sources`' data, so the summary's source
-    data come from the analysis' own aggregation, not a copy of it."""
+    """
+    Build stand-in fitness records for ``variant_sources``.
+
+    Stand-in fitness records carrying exactly the fields ``variant_sources`` reads (robot, step
+    kind, source robot), rebuilt from :func:`run_sources`' data, so the summary's source data come
+    from the analysis' own aggregation, not a copy of it.
+    """
     from types import SimpleNamespace
 
     from thymio_adapt.records import StepKind
@@ -117,9 +161,15 @@ def _records_of_sources(sources: dict[str, Any]) -> list:
     return recs
 
 
-def metrics_from_table(study_dir: str | Path) -> tuple[dict[str, list], dict[str, int | None], list[dict[str, str]]]:
-    """(RunMetrics per variant, lifetime per variant, skipped runs) from a study's results table,
-    runs of a variant in bag-path order, as :func:`thymio_adapt.analysis.load.load_runs` orders them."""
+def metrics_from_table(
+    study_dir: str | Path,
+) -> tuple[dict[str, list], dict[str, int | None], list[dict[str, str]]]:
+    """
+    (RunMetrics per variant, lifetime per variant, skipped runs) from a study's results table.
+
+    Runs of a variant in bag-path order, as :func:`thymio_adapt.analysis.load.load_runs` orders
+    them.
+    """
     from thymio_adapt.analysis.metrics import RunMetrics
 
     from .results_table import iter_rows
@@ -128,13 +178,22 @@ def metrics_from_table(study_dir: str | Path) -> tuple[dict[str, list], dict[str
     per_variant: dict[str, list] = {}
     lifetimes: dict[str, int | None] = {}
     skipped: list[dict[str, str]] = []
-    rows = sorted(iter_rows(study_dir), key=lambda r: str(Path(study_dir) / (r["bag"] or r["run_id"])))
+    rows = sorted(
+        iter_rows(study_dir), key=lambda r: str(Path(study_dir) / (r["bag"] or r["run_id"]))
+    )
     for row in rows:
         m = row["measures"]
         if "metrics_error" in m:
-            skipped.append({"path": str(Path(study_dir) / (row["bag"] or row["run_id"])), "error": m["metrics_error"]})
+            skipped.append(
+                {
+                    "path": str(Path(study_dir) / (row["bag"] or row["run_id"])),
+                    "error": m["metrics_error"],
+                }
+            )
             continue
-        per_variant.setdefault(m["variant"], []).append(RunMetrics(**{k: v for k, v in m.items() if k in names}))
+        per_variant.setdefault(m["variant"], []).append(
+            RunMetrics(**{k: v for k, v in m.items() if k in names})
+        )
         lifetimes.setdefault(m["variant"], m.get("lifetime"))
     return per_variant, lifetimes, skipped
 
@@ -151,37 +210,56 @@ def configs_from_table(study_dir: str | Path) -> dict[str, dict]:
 
 
 def sources_from_table(study_dir: str | Path) -> dict[str, list[list]]:
-    """Per variant, the stand-in fitness records of each usable run (in the order of
-    :func:`metrics_from_table`), for ``variant_sources``."""
+    """
+    Return per variant the stand-in fitness records of each usable run.
+
+    Per variant, the stand-in fitness records of each usable run (in the order of
+    :func:`metrics_from_table`), for ``variant_sources``.
+    """
     from .results_table import iter_rows
 
     out: dict[str, list[list]] = {}
-    rows = sorted(iter_rows(study_dir), key=lambda r: str(Path(study_dir) / (r["bag"] or r["run_id"])))
+    rows = sorted(
+        iter_rows(study_dir), key=lambda r: str(Path(study_dir) / (r["bag"] or r["run_id"]))
+    )
     for row in rows:
         m = row["measures"]
         if "metrics_error" in m:
             continue
         if SOURCES not in m:
-            raise KeyError(f"{study_dir}: run {row['run_id']} has no {SOURCES!r} measure (made by an older version)")
+            raise KeyError(
+                f"{study_dir}: run {row['run_id']} has no {SOURCES!r} measure (made by an older "
+                "version)"
+            )
         out.setdefault(m["variant"], []).append(_records_of_sources(m[SOURCES]))
     return out
 
 
 def provenance_from_table(study_dir: str | Path) -> dict[str, Any]:
-    """summary.json's ``provenance`` as analyze() writes it: per bag (every run in the table,
-    usable or not, as analyze() lists every bag it read) the provenance its bag recorded, here
-    taken from the table."""
+    """
+    summary.json's ``provenance`` as analyze() writes it.
+
+    Per bag (every run in the table, usable or not, as analyze() lists every bag it read) the
+    provenance its bag recorded, here taken from the table.
+    """
     from .results_table import iter_rows
 
-    runs = {str(Path(study_dir) / row["bag"]): row["measures"].get(PROVENANCE, {})
-            for row in iter_rows(study_dir) if row["bag"]}
+    runs = {
+        str(Path(study_dir) / row["bag"]): row["measures"].get(PROVENANCE, {})
+        for row in iter_rows(study_dir)
+        if row["bag"]
+    }
     return {"runs": runs}
 
 
 def summary_results(path: str | Path) -> bytes:
-    """A summary.json (or the directory holding it) without its ``provenance`` entry (which
-    process, host, command and date made the runs and the summary), as canonical JSON: the
-    part that is byte-identical whatever executed the runs (process pool, local Ray, a cluster)."""
+    """
+    Return a summary.json without its provenance, as canonical JSON.
+
+    A summary.json (or the directory holding it) without its ``provenance`` entry (which process,
+    host, command and date made the runs and the summary), as canonical JSON: the part that is
+    byte-identical whatever executed the runs (process pool, local Ray, a cluster).
+    """
     import json
 
     path = Path(path)
@@ -190,9 +268,15 @@ def summary_results(path: str | Path) -> bytes:
     return json.dumps(data, sort_keys=True, indent=1, allow_nan=True).encode()
 
 
-def summary_from_table(study_dir: str | Path, out_dir: str | Path | None = None, figures: bool = True) -> dict:
-    """``summary.json`` (and the figures) of a study from its results table, exactly as
-    :func:`thymio_adapt.analysis.analyze` writes them from its bags; returns the summary."""
+def summary_from_table(
+    study_dir: str | Path, out_dir: str | Path | None = None, figures: bool = True
+) -> dict:
+    """
+    ``summary.json`` (and the figures) of a study from its results table.
+
+    Exactly as :func:`thymio_adapt.analysis.analyze` writes them from its bags; returns the
+    summary.
+    """
     from thymio_adapt.analysis.load import AnalysisError
     from thymio_adapt.analysis.sources import variant_sources
     from thymio_adapt.analysis import write_analysis_provenance
@@ -205,9 +289,13 @@ def summary_from_table(study_dir: str | Path, out_dir: str | Path | None = None,
         records = sources_from_table(study_dir)
     except KeyError as exc:
         raise AnalysisError(f"{exc.args[0]}; analyse its bags instead") from None
-    summary = build_summary({k: per_variant[k] for k in sorted(per_variant)}, lifetimes, skipped,
-                            configs=configs_from_table(study_dir))
-    for name, runs_records in records.items():   # who learned from whom, as analyze() adds it
+    summary = build_summary(
+        {k: per_variant[k] for k in sorted(per_variant)},
+        lifetimes,
+        skipped,
+        configs=configs_from_table(study_dir),
+    )
+    for name, runs_records in records.items():  # who learned from whom, as analyze() adds it
         src = variant_sources(runs_records)
         summary["variants"][name]["sources"] = src
         summary["variants"][name]["max_source_share"] = src["max_source_share"]
@@ -228,8 +316,11 @@ def summary_from_table(study_dir: str | Path, out_dir: str | Path | None = None,
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m thymio_adapt.running.seed000_runs STUDY... [--jobs J] [--ray [ADDRESS]]``: the
-    wiring ``thymio-adapt run`` needs, runnable on its own (used by the tests)."""
+    """
+    ``python -m thymio_adapt.running.seed000_runs STUDY... [--jobs J] [--ray [ADDRESS]]``.
+
+    The wiring ``thymio-adapt run`` needs, runnable on its own (used by the tests).
+    """
     import argparse
     import sys
 
@@ -259,8 +350,14 @@ def main(argv: list[str] | None = None) -> int:
         if args.jobs < 1:
             raise ConfigError("--jobs: must be at least 1")
         study, out, runs = expand_study(args.configs, overrides, args.out, args.reps)
-        res = execute_study(runs, run_seed000, out, make_executor(args.jobs, args.ray),
-                            progress=not args.quiet, study=study)
+        res = execute_study(
+            runs,
+            run_seed000,
+            out,
+            make_executor(args.jobs, args.ray),
+            progress=not args.quiet,
+            study=study,
+        )
         summary_from_table(out, figures=False)
     except ConfigError as exc:
         print(f"thymio-adapt: {exc}", file=sys.stderr)
@@ -271,19 +368,37 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("thymio-adapt: interrupted; run the same command again to resume", file=sys.stderr)
         return 130
-    print(f"{study}: {len(res.ran)} run(s) done on {len(set(res.nodes.values()))} node(s), "
-          f"{len(res.skipped)} already finished -> {out}", file=sys.stderr)
+    print(
+        f"{study}: {len(res.ran)} run(s) done on {len(set(res.nodes.values()))} node(s), "
+        f"{len(res.skipped)} already finished -> {out}",
+        file=sys.stderr,
+    )
     return 0
 
 
-__all__ = ["FITNESS_TOPICS", "PROVENANCE", "SOURCES", "expand_study", "main", "metrics_from_table",
-           "provenance_from_table", "run_seed000", "run_sources", "sources_from_table", "study_runs",
-           "summary_from_table", "summary_results"]
+__all__ = [
+    "FITNESS_TOPICS",
+    "PROVENANCE",
+    "SOURCES",
+    "expand_study",
+    "main",
+    "metrics_from_table",
+    "provenance_from_table",
+    "run_seed000",
+    "run_sources",
+    "sources_from_table",
+    "study_runs",
+    "summary_from_table",
+    "summary_results",
+]
 
 
 def _exit_cleanly_on_sigterm() -> None:
-    """SIGTERM (e.g. ``timeout``, a batch scheduler) unwinds like Ctrl-C, so a private Ray instance
-    and its temp directory are removed and finished runs stay recorded."""
+    """
+    SIGTERM (e.g. ``timeout``, a batch scheduler) unwinds like Ctrl-C.
+
+    So a private Ray instance and its temp directory are removed and finished runs stay recorded.
+    """
     import signal
 
     def stop(signum, frame):

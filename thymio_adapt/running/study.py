@@ -1,4 +1,5 @@
-"""Finding and expanding experiment files and study files (a list of experiments to compare).
+"""
+Finding and expanding experiment files and study files (a list of experiments to compare).
 
 May import the config, :mod:`thymio_adapt.share` and :mod:`.naming` only.
 """
@@ -14,16 +15,24 @@ DEFAULT_STUDY = "studies/seed000_learning.yaml"
 
 
 def config_dirs() -> list[Path]:
-    """Where shipped configs live: the source tree, then the installed share directory (the
-    ament share directory of a colcon install, or ``<sys.prefix>/share``): :mod:`..share`."""
+    """
+    Where shipped configs live.
+
+    The source tree, then the installed share directory (the ament share directory of a colcon
+    install, or ``<sys.prefix>/share``): :mod:`..share`.
+    """
     from ..share import shared_dirs
 
     return shared_dirs("config")
 
 
 def find_config(name: str | Path) -> Path:
-    """A path as given, else a file shipped with the package (``seed000_learning_il``,
-    ``experiments/seed000_learning_il.yaml`` and ``studies/seed000_learning`` all work)."""
+    """
+    Return a path as given.
+
+    Else a file shipped with the package (``seed000_learning_il``,
+    ``experiments/seed000_learning_il.yaml`` and ``studies/seed000_learning`` all work).
+    """
     path = Path(name)
     if path.exists():
         return path
@@ -34,16 +43,24 @@ def find_config(name: str | Path) -> Path:
                 p = base / sub / c
                 if p.is_file():
                     return p
-    raise ConfigError(f"cannot read configuration {name}: no such file (nor a shipped config of that name)")
+    raise ConfigError(
+        f"cannot read configuration {name}: no such file (nor a shipped config of that name)"
+    )
 
 
 def study_items(path: Path, data) -> list[tuple[Path, object]] | None:
-    """(file, YAML) of every experiment a study file ``path`` (read as ``data``) names, relative to
-    it; None when ``data`` is an experiment, not a study. Shared by every seed's study expansion."""
+    """
+    (file, YAML) of every experiment a study file ``path`` (read as ``data``) names.
+
+    Relative to it; None when ``data`` is an experiment, not a study. Shared by every seed's study
+    expansion.
+    """
     if isinstance(data, dict) and "experiments" in data:
         extra = set(data) - {"name", "experiments"}
         if extra:
-            raise ConfigError(f"study {path}: unknown key(s) {sorted(extra)}; allowed: name, experiments")
+            raise ConfigError(
+                f"study {path}: unknown key(s) {sorted(extra)}; allowed: name, experiments"
+            )
         items = data["experiments"]
         if not isinstance(items, list) or not items:
             raise ConfigError(f"study {path}: experiments must be a non-empty list of files")
@@ -55,8 +72,11 @@ def study_items(path: Path, data) -> list[tuple[Path, object]] | None:
     return None
 
 
-def expand(name: str | Path, overrides: list[str] | None = None) -> tuple[str, list[ExperimentConfig]]:
-    """(study name, experiment configs) for an experiment file or a study file.
+def expand(
+    name: str | Path, overrides: list[str] | None = None
+) -> tuple[str, list[ExperimentConfig]]:
+    """
+    (study name, experiment configs) for an experiment file or a study file.
 
     A study file has ``name`` and ``experiments`` (paths relative to the study file); overrides
     apply to every experiment.
@@ -72,7 +92,11 @@ def expand(name: str | Path, overrides: list[str] | None = None) -> tuple[str, l
 
 
 def _with_overrides(data, overrides: list[str] | None, source: str) -> ExperimentConfig:
-    """The experiment with ``overrides``; renamed when they make another variant (:mod:`.naming`)."""
+    """
+    Return the experiment with ``overrides``.
+
+    Renamed when they make another variant (:mod:`.naming`).
+    """
     from .naming import variant_name
 
     cfg = config_from_dict(data, overrides, source=source)
@@ -81,7 +105,9 @@ def _with_overrides(data, overrides: list[str] | None, source: str) -> Experimen
     return variant_name(config_from_dict(data, None, source=source), cfg, list(overrides))
 
 
-def expand_all(names: list[str], overrides: list[str] | None = None) -> tuple[str, list[ExperimentConfig]]:
+def expand_all(
+    names: list[str], overrides: list[str] | None = None
+) -> tuple[str, list[ExperimentConfig]]:
     """Expand several files; the study is named after the single file, else 'comparison'."""
     if not names:
         names = [DEFAULT_STUDY]
@@ -93,6 +119,8 @@ def expand_all(names: list[str], overrides: list[str] | None = None) -> tuple[st
     seen = set()
     for c in configs:
         if c.name in seen:
-            raise ConfigError(f"two experiments are both named {c.name!r}: variant names must differ")
+            raise ConfigError(
+                f"two experiments are both named {c.name!r}: variant names must differ"
+            )
         seen.add(c.name)
     return study, configs

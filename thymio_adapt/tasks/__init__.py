@@ -1,4 +1,5 @@
-"""Tasks: what a robot's behaviour is rewarded for, summed over an evaluation.
+"""
+Tasks: what a robot's behaviour is rewarded for, summed over an evaluation.
 
 The Task contract (a task plug-in implements it; :class:`TaskBase` gives the defaults):
 
@@ -41,7 +42,9 @@ class Task(Protocol):
 
     def begin(self, world: WorldView | None) -> None: ...
 
-    def step_reward(self, motors: np.ndarray, inputs: np.ndarray, world: WorldView | None = None) -> np.ndarray: ...
+    def step_reward(
+        self, motors: np.ndarray, inputs: np.ndarray, world: WorldView | None = None
+    ) -> np.ndarray: ...
 
     def end(self, world: WorldView | None) -> np.ndarray: ...
 
@@ -62,7 +65,7 @@ class TaskBase:
 
 
 def make_task(cfg, n_robots: int = 1) -> Task:
-    """The task ``cfg.task`` names, for ``n_robots`` robots (a registry look-up)."""
+    """Return the task ``cfg.task`` names, for ``n_robots`` robots (a registry look-up)."""
     from ..config import entry
 
     factory, _ = entry("task", cfg.task)

@@ -1,4 +1,5 @@
-"""A trivial second task: reward the forward wheel speed, f = Σ_t (left + right)/2.
+"""
+A trivial second task: reward the forward wheel speed, f = Σ_t (left + right)/2.
 
 ``task: {name: forward_speed}``. No sensors, no world: it shows that a task is one module and
 one config choice, and is the task of the plug-in test. May import numpy and the config.
@@ -20,8 +21,12 @@ class ForwardSpeedConfig(Section):
     """Mean commanded wheel speed, summed over the measured steps."""
 
     name: Literal["forward_speed"] = Field("forward_speed", description="task plug-in")
-    max_fitness: float = Field(52_500.0, gt=0.0, le=1e9, description="theoretical maximum (m_max·steps "
-                               "= 300·175, our choice)")
+    max_fitness: float = Field(
+        52_500.0,
+        gt=0.0,
+        le=1e9,
+        description="theoretical maximum (m_max·steps " "= 300·175, our choice)",
+    )
 
 
 class ForwardSpeed(TaskBase):

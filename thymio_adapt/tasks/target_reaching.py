@@ -1,4 +1,5 @@
-"""Seed 002's task: reach the target; fitness = 1 - d / d_max, 0 when d >= d_max (paper eq. 1).
+"""
+Seed 002's task: reach the target; fitness = 1 - d / d_max, 0 when d >= d_max (paper eq. 1).
 
 d is the horizontal distance of the robot's final position to the target, d_max = 1.06 m the
 start-target distance sqrt(0.75^2 + 0.75^2). Plain numpy, no world imports.
@@ -32,4 +33,6 @@ class TargetReaching:
         return target_fitness(final_xy, self.target, self.d_max)
 
     def reached(self, xy) -> bool:
-        return float(np.hypot(xy[0] - self.target[0], xy[1] - self.target[1])) <= self.target_radius
+        return (
+            float(np.hypot(xy[0] - self.target[0], xy[1] - self.target[1])) <= self.target_radius
+        )

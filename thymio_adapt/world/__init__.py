@@ -1,4 +1,5 @@
-"""Simulated worlds: the :class:`WorldBackend` interface, its registry and the pybullet backend.
+"""
+Simulated worlds: the :class:`WorldBackend` interface, its registry and the pybullet backend.
 
 ``make_world(cfg.world, n_robots, control_period, rng, robot)`` is the one way the runner and the
 arena node build a world: a registry look-up by ``world.backend``. A new backend is one module
@@ -39,7 +40,7 @@ _LAZY = {"ir_value": "ir_model", "PyBulletWorld": "pybullet_world"}
 
 
 def __getattr__(name: str):
-    """pybullet and numba load on first use, so the world sections stay cheap to import."""
+    """Load pybullet and numba on first use, so the world sections stay cheap to import."""
     if name in _LAZY:
         import importlib
 
@@ -49,10 +50,14 @@ def __getattr__(name: str):
 
 def make_world(world, n_robots: int, control_period: float, rng: np.random.Generator,
                robot: "RobotModel | None" = None, **kwargs) -> WorldBackend:
-    """Build the backend ``world.backend`` names (``world`` is its validated section) holding
-    ``n_robots`` robots of model ``robot`` (default the Thymio II) stepped every
-    ``control_period`` seconds; ``rng`` draws the start poses and all sensor noise (same
-    generator state ⇒ same world). ``kwargs`` go to the backend (e.g. ``start_poses``)."""
+    """
+    Build the world backend ``world.backend`` names.
+
+    Build the backend ``world.backend`` names (``world`` is its validated section) holding
+    ``n_robots`` robots of model ``robot`` (default the Thymio II) stepped every ``control_period``
+    seconds; ``rng`` draws the start poses and all sensor noise (same generator state ⇒ same
+    world). ``kwargs`` go to the backend (e.g. ``start_poses``).
+    """
     from ..config import entry
     from ..robots import robot_model
 

@@ -1,4 +1,5 @@
-"""Arena geometry as plain data, shared by the pybullet world and the analytic sensor.
+"""
+Arena geometry as plain data, shared by the pybullet world and the analytic sensor.
 
 The arena frame has its origin at the centre of the free floor, x to the east and y to the north;
 heading 0 points along +x. All lengths are metres.
@@ -72,7 +73,8 @@ class Arena:
         return x1 - x0, y1 - y0
 
     def wall_boxes(self) -> np.ndarray:
-        """(n_walls, 6) float64 rows ``cx, cy, cos(yaw), sin(yaw), half_length, half_thickness``.
+        """
+        (n_walls, 6) float64 rows ``cx, cy, cos(yaw), sin(yaw), half_length, half_thickness``.
 
         The layout the numba ray caster takes.
         """
@@ -99,12 +101,13 @@ class Arena:
         clearance: float = 0.03,
         max_tries: int = 100_000,
     ) -> np.ndarray:
-        """(n, 3) random poses x, y, heading whose bodies are clear of walls and of each other.
+        """
+        (n, 3) random poses x, y, heading whose bodies are clear of walls and of each other.
 
-        A robot's body is a disc of ``body_radius`` centred ``body_offset`` ahead of its pose point.
-        Each disc keeps ``clearance`` from every wall and ``2·clearance`` from every other disc.
-        Only ``rng`` is used (uniform draws, rejection sampling), so the same generator state gives
-        the same poses. Raises RuntimeError when the robots do not fit.
+        A robot's body is a disc of ``body_radius`` centred ``body_offset`` ahead of its pose
+        point. Each disc keeps ``clearance`` from every wall and ``2·clearance`` from every other
+        disc. Only ``rng`` is used (uniform draws, rejection sampling), so the same generator state
+        gives the same poses. Raises RuntimeError when the robots do not fit.
         """
         if n < 0:
             raise ValueError(f"n must be >= 0, got {n}")
@@ -118,15 +121,25 @@ class Arena:
         while placed < n:
             tries += 1
             if tries > max_tries:
-                raise RuntimeError(f"could not place {n} robots in arena {self.name!r} (placed {placed})")
+                raise RuntimeError(
+                    f"could not place {n} robots in arena {self.name!r} (placed {placed})"
+                )
             cx, cy = rng.uniform((x0 + margin, y0 + margin), (x1 - margin, y1 - margin))
             theta = rng.uniform(-math.pi, math.pi)
             if np.min(_point_box_distance(np.array([cx, cy]), boxes)) < margin:
                 continue
-            if placed and np.min(np.hypot(centres[:placed, 0] - cx, centres[:placed, 1] - cy)) < 2 * margin:
+            if (
+                placed
+                and np.min(np.hypot(centres[:placed, 0] - cx, centres[:placed, 1] - cy))
+                < 2 * margin
+            ):
                 continue
             centres[placed] = cx, cy
-            poses[placed] = cx - body_offset * math.cos(theta), cy - body_offset * math.sin(theta), theta
+            poses[placed] = (
+                cx - body_offset * math.cos(theta),
+                cy - body_offset * math.sin(theta),
+                theta,
+            )
             placed += 1
         return poses
 
@@ -152,7 +165,7 @@ def _outer_walls(x0: float, x1: float, y0: float, y1: float, t: float) -> list[W
 
 
 def seed000_arena() -> Arena:
-    """The 2 m × 2.5 m seed arena (layout in the module docstring)."""
+    """Return the 2 m × 2.5 m seed arena (layout in the module docstring)."""
     x0, x1, y0, y1 = -1.0, 1.0, -1.25, 1.25
     t = WALL_THICKNESS
     walls = _outer_walls(x0, x1, y0, y1, t) + [
@@ -165,7 +178,7 @@ def seed000_arena() -> Arena:
 
 
 def open_arena(width: float = 2.0, depth: float = 2.5) -> Arena:
-    """An empty walled box (tests and calibration)."""
+    """Return an empty walled box (tests and calibration)."""
     x0, x1, y0, y1 = -width / 2, width / 2, -depth / 2, depth / 2
     return Arena("open", (x0, x1, y0, y1), tuple(_outer_walls(x0, x1, y0, y1, WALL_THICKNESS)))
 

@@ -1,4 +1,5 @@
-"""Thymio II horizontal proximity sensor: distance → raw ``prox.horizontal`` value, plus noise.
+"""
+Thymio II horizontal proximity sensor: distance → raw ``prox.horizontal`` value, plus noise.
 
 Which public model, and why
 ---------------------------
@@ -59,7 +60,8 @@ def distances_to_values(
     ys: np.ndarray,
     out: np.ndarray,
 ) -> None:
-    """``out[i, j] = round(max(0, table(d) + sd·noise))`` for in-range d, else 0 (all 2-D, in place).
+    """
+    ``out[i, j] = round(max(0, table(d) + sd·noise))`` for in-range d, else 0 (all 2-D, in place).
 
     ``noise`` holds standard-normal draws of the same shape (ignored where the reading is 0).
     A distance of +inf (nothing hit) reads 0.
@@ -76,8 +78,11 @@ def distances_to_values(
             out[i, j] = v
 
 
-def ir_value(distance, noise_sd: float = 0.0, rng: np.random.Generator | None = None) -> np.ndarray:
-    """Raw value(s) for obstacle distance(s) in metres (array-like; inf = nothing in range).
+def ir_value(
+    distance, noise_sd: float = 0.0, rng: np.random.Generator | None = None
+) -> np.ndarray:
+    """
+    Raw value(s) for obstacle distance(s) in metres (array-like; inf = nothing in range).
 
     Without ``rng`` (or with ``noise_sd == 0``) the result is the noise-free interpolated table,
     not rounded, so it can be compared with the table directly.
@@ -92,5 +97,7 @@ def ir_value(distance, noise_sd: float = 0.0, rng: np.random.Generator | None = 
         raise ValueError(f"noise_sd must be >= 0, got {noise_sd}")
     d2 = np.ascontiguousarray(d.reshape(1, -1))
     out = np.empty_like(d2)
-    distances_to_values(d2, rng.standard_normal(d2.shape), float(noise_sd), TABLE_DISTANCE, TABLE_VALUE, out)
+    distances_to_values(
+        d2, rng.standard_normal(d2.shape), float(noise_sd), TABLE_DISTANCE, TABLE_VALUE, out
+    )
     return out.reshape(d.shape)

@@ -1,4 +1,5 @@
-"""A swarm of Thymio II robots in a pybullet arena (DIRECT mode, no gravity, kinematic bases).
+"""
+A swarm of Thymio II robots in a pybullet arena (DIRECT mode, no gravity, kinematic bases).
 
 How the physics is driven
 -------------------------
@@ -21,12 +22,11 @@ and after each control step any drift of z, roll or pitch beyond 1e-4 is reset. 
 always passed to ``changeDynamics`` -- without it a maximal-coordinates body is given mass 0 and
 the world turns NaN; poses are checked for finiteness every step (FloatingPointError).
 
-Sensors
--------
-Horizontal IR sensors at the robot model's sensor poses (the Thymio's seven, ``robots.thymio.SENSOR_NAMES`` order), the distance → value
-curve of :mod:`.ir_model`. Readings refresh every ``sensor_period`` of simulated time (the real
-``prox.horizontal`` refreshes at 10 Hz while the controller steps every 0.05 s):
-``read_proximity`` returns the values of the last refresh. Two ways to measure distances:
+Sensors ------- Horizontal IR sensors at the robot model's sensor poses (the Thymio's seven,
+``robots.thymio.SENSOR_NAMES`` order), the distance → value curve of :mod:`.ir_model`. Readings
+refresh every ``sensor_period`` of simulated time (the real ``prox.horizontal`` refreshes at 10 Hz
+while the controller steps every 0.05 s): ``read_proximity`` returns the values of the last
+refresh. Two ways to measure distances:
 
 * ``"analytic"`` (default): :func:`.raycast.cast_sensors`, numba ray vs wall-box / robot-disc on
   the poses pybullet returns (a few µs for 6 robots).
@@ -51,14 +51,14 @@ from .arena import Arena, make_arena
 # The robot (geometry, sensors, speed units, IR curve) is data: a RobotModel, default the Thymio II
 # (thymio_adapt.robots.thymio). What follows are choices of this simulation.
 
-#: Collision shapes of the body disc. ``"sphere"`` (default): a sphere of ``the robot's body radius centred on
-#: the body plane z = ``BODY_Z``. Robots never leave that plane and every wall is vertical and spans
-#: it (walls 0…5 cm, plane at 2.5 cm), so every contact -- sphere–box or sphere–sphere -- lies on
-#: the sphere's equator: penetration depth and horizontal normal are exactly those of a cylinder of
-#: the same radius, and a horizontal sensor ray at z = ``BODY_Z`` meets the same circle. Bullet's
-#: sphere contacts and ray tests are closed-form, while cylinder ones run GJK/EPA: with six robots
-#: pressed against walls the sphere world steps ≈ 1.4× faster and its ray tests are exact.
-#: ``"cylinder"`` is kept for comparison.
+#: Collision shapes of the body disc. ``"sphere"`` (default): a sphere of ``the robot's body radius
+#: centred on the body plane z = ``BODY_Z``. Robots never leave that plane and every wall is
+#: vertical and spans it (walls 0…5 cm, plane at 2.5 cm), so every contact -- sphere–box or
+#: sphere–sphere -- lies on the sphere's equator: penetration depth and horizontal normal are
+#: exactly those of a cylinder of the same radius, and a horizontal sensor ray at z = ``BODY_Z``
+#: meets the same circle. Bullet's sphere contacts and ray tests are closed-form, while cylinder
+#: ones run GJK/EPA: with six robots pressed against walls the sphere world steps ≈ 1.4× faster and
+#: its ray tests are exact. ``"cylinder"`` is kept for comparison.
 BODY_SHAPES = ("sphere", "cylinder")
 #: Height of the body's centre (and its centre of mass, and of the sensor rays) above the floor.
 BODY_Z = 0.025
@@ -76,9 +76,12 @@ _EPS_T = 1e-9
 
 @njit(cache=True)
 def wheel_kinematics(speeds, period, max_units, units_per_mps, axis, out):
-    """Validate and convert (n, 2) left/right speed units into ``out`` (n, 4) rows
-    ``v [m/s], ω [rad/s], chord speed, half turn ωT/2`` after clipping to ±``max_units``
-    (``units_per_mps`` units per m/s, wheels ``axis`` m apart).
+    """
+    Validate and convert left/right speed units into wheel kinematics.
+
+    Validate and convert (n, 2) left/right speed units into ``out`` (n, 4) rows ``v [m/s], ω
+    [rad/s], chord speed, half turn ωT/2`` after clipping to ±``max_units`` (``units_per_mps``
+    units per m/s, wheels ``axis`` m apart).
 
     Returns False, without touching ``out``, when any speed is NaN or infinite.
     """
@@ -105,8 +108,11 @@ def _yaw_quat(theta: float) -> tuple[float, float, float, float]:
 
 
 class PyBulletWorld:
-    """``n_robots`` robots of one :class:`~thymio_adapt.robots.RobotModel` (default the Thymio II)
-    in an arena; implements :class:`thymio_adapt.world.base.WorldBackend`.
+    """
+    ``n_robots`` robots of one robot model in an arena.
+
+    ``n_robots`` robots of one :class:`~thymio_adapt.robots.RobotModel` (default the Thymio II) in
+    an arena; implements :class:`thymio_adapt.world.base.WorldBackend`.
 
     Arguments after ``rng`` mirror :class:`~thymio_adapt.world.sections.PyBulletWorldConfig`, which
     validates them (the world does not check them again); ``arena`` may be a name or an
@@ -136,7 +142,7 @@ class PyBulletWorld:
         self.body_radius = float(robot.body_radius)
         self.body_offset = float(robot.body_offset)
         self.n_sensors = robot.n_sensors
-        self._sensor_poses = np.array(robot.sensor_poses, dtype=np.float64)   # writable, contiguous
+        self._sensor_poses = np.array(robot.sensor_poses, dtype=np.float64)  # writable, contiguous
         self._ir_distance = np.array(robot.ir_distance, dtype=np.float64)
         self._ir_value = np.array(robot.ir_value, dtype=np.float64)
         self._ir_range = float(robot.ir_max_range)
@@ -189,8 +195,15 @@ class PyBulletWorld:
             raise
 
     @classmethod
-    def from_config(cls, world, n_robots: int, control_period: float, rng: np.random.Generator,
-                    robot: RobotModel = THYMIO, **kwargs) -> "PyBulletWorld":
+    def from_config(
+        cls,
+        world,
+        n_robots: int,
+        control_period: float,
+        rng: np.random.Generator,
+        robot: RobotModel = THYMIO,
+        **kwargs,
+    ) -> "PyBulletWorld":
         """Build from a validated :class:`~thymio_adapt.world.sections.PyBulletWorldConfig`."""
         return cls(
             n_robots,
@@ -226,7 +239,8 @@ class PyBulletWorld:
         for w in self.arena.walls:
             cx, cy, hl, ht, yaw = w.box()
             shape = p.createCollisionShape(
-                p.GEOM_BOX, halfExtents=[hl, ht, 0.5 * w.height], physicsClientId=cid)
+                p.GEOM_BOX, halfExtents=[hl, ht, 0.5 * w.height], physicsClientId=cid
+            )
             p.createMultiBody(
                 baseMass=0.0,
                 baseCollisionShapeIndex=shape,
@@ -259,8 +273,10 @@ class PyBulletWorld:
                 physicsClientId=cid,
             )
             p.changeDynamics(
-                b, -1,
-                mass=self.robot.mass,  # always: a maximal-coordinates body would otherwise get mass 0
+                b,
+                -1,
+                # always: a maximal-coordinates body would otherwise get mass 0
+                mass=self.robot.mass,
                 localInertiaDiagonal=[INERTIA, INERTIA, INERTIA],
                 linearDamping=0.0,
                 angularDamping=0.0,
@@ -271,40 +287,63 @@ class PyBulletWorld:
 
     def _place(self, poses: np.ndarray) -> None:
         if poses.shape != (self.n_robots, 3) or not np.all(np.isfinite(poses)):
-            raise ValueError(f"start poses must be finite with shape ({self.n_robots}, 3), got {poses.shape}")
+            raise ValueError(
+                f"start poses must be finite with shape ({self.n_robots}, 3), got {poses.shape}"
+            )
         for i, (x, y, th) in enumerate(poses):
             self.set_pose(i, x, y, th)
 
     def _warm_up(self) -> None:
         # compile (or load from numba's cache) with exactly the runtime argument types
         kin = np.zeros_like(self._kin)
-        wheel_kinematics(self._speeds, self.control_period, self._max_units, self._units_per_mps, self._axis, kin)
+        wheel_kinematics(
+            self._speeds,
+            self.control_period,
+            self._max_units,
+            self._units_per_mps,
+            self._axis,
+            kin,
+        )
         d = np.empty_like(self._dist)
-        raycast.cast_sensors(self._poses, self._sensor_poses, self._walls, self.body_offset, self.body_radius,
-                             self._ir_range, d)
-        ir_model.distances_to_values(d, self._noise, 0.0, self._ir_distance,
-                                     self._ir_value, np.empty_like(self._prox))
+        raycast.cast_sensors(
+            self._poses,
+            self._sensor_poses,
+            self._walls,
+            self.body_offset,
+            self.body_radius,
+            self._ir_range,
+            d,
+        )
+        ir_model.distances_to_values(
+            d, self._noise, 0.0, self._ir_distance, self._ir_value, np.empty_like(self._prox)
+        )
 
     def sample_start_poses(self) -> np.ndarray:
         """Random non-overlapping poses clear of the walls, drawn from the world's rng."""
         return self.arena.sample_start_poses(
-            self.n_robots, self.rng, self.body_radius, self.body_offset, self.start_clearance)
+            self.n_robots, self.rng, self.body_radius, self.body_offset, self.start_clearance
+        )
 
     # ------------------------------------------------------------------ WorldBackend
     @property
     def time(self) -> float:
-        """Simulated seconds since construction / :meth:`reset`."""
+        """Return the simulated seconds since construction / :meth:`reset`."""
         return self._steps * self.control_period
 
     def set_wheel_speeds(self, speeds: np.ndarray) -> None:
-        """(n_robots, 2) left/right targets in the robot's speed units, clipped to ± its maximum, held until changed.
+        """
+        (n_robots, 2) left/right targets in the robot's speed units, clipped to ± its maximum.
+
+        Held until changed.
 
         Raises ValueError on a wrong shape or any NaN / infinite value (nothing is changed then).
         """
         a = np.ascontiguousarray(speeds, dtype=np.float64)
         if a.shape != (self.n_robots, 2):
             raise ValueError(f"wheel speeds must have shape ({self.n_robots}, 2), got {a.shape}")
-        if not wheel_kinematics(a, self.control_period, self._max_units, self._units_per_mps, self._axis, self._kin):  # checks before writing
+        if not wheel_kinematics(
+            a, self.control_period, self._max_units, self._units_per_mps, self._axis, self._kin
+        ):  # checks before writing
             raise ValueError("wheel speeds must be finite numbers (got NaN or infinity)")
         np.clip(a, -self._max_units, self._max_units, out=self._speeds)
         kin = self._kin.T.tolist()
@@ -314,7 +353,7 @@ class PyBulletWorld:
 
     @property
     def wheel_speeds(self) -> np.ndarray:
-        """The held (clipped) wheel speeds [speed units]."""
+        """Return the held (clipped) wheel speeds [speed units]."""
         return self._speeds.copy()
 
     def step(self) -> None:
@@ -329,7 +368,9 @@ class PyBulletWorld:
         for i in range(self.n_robots):
             a = theta[i] + half[i]
             s = chord[i]
-            reset_velocity(bodies[i], (s * math.cos(a), s * math.sin(a), 0.0), (0.0, 0.0, omega[i]), cid)
+            reset_velocity(
+                bodies[i], (s * math.cos(a), s * math.sin(a), 0.0), (0.0, 0.0, omega[i]), cid
+            )
         for _ in range(self.physics_substeps):
             p.stepSimulation(cid)
         self._steps += 1
@@ -361,15 +402,21 @@ class PyBulletWorld:
 
     # ------------------------------------------------------------------ extras
     def set_pose(self, i: int, x: float, y: float, theta: float) -> None:
-        """Teleport robot ``i`` (velocity zeroed). Sensors keep their values until the next refresh
-        (call :meth:`refresh_sensors` to read the new scene at once)."""
+        """
+        Teleport robot ``i`` (velocity zeroed).
+
+        Sensors keep their values until the next refresh (call :meth:`refresh_sensors` to read the
+        new scene at once).
+        """
         if not 0 <= i < self.n_robots:
             raise IndexError(f"robot index {i} out of range 0..{self.n_robots - 1}")
         if not all(math.isfinite(v) for v in (x, y, theta)):
             raise ValueError("pose must be finite")
         theta = math.atan2(math.sin(theta), math.cos(theta))
         b = self._bodies[i]
-        p.resetBasePositionAndOrientation(b, (x, y, BODY_Z), _yaw_quat(theta), physicsClientId=self._cid)
+        p.resetBasePositionAndOrientation(
+            b, (x, y, BODY_Z), _yaw_quat(theta), physicsClientId=self._cid
+        )
         p.resetBaseVelocity(b, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), physicsClientId=self._cid)
         self._poses[i] = x, y, theta
         self._theta[i] = theta
@@ -380,7 +427,11 @@ class PyBulletWorld:
         return self._prox.copy()
 
     def last_distances(self) -> np.ndarray:
-        """(n_robots, n_sensors) noise-free obstacle distances [m] of the last refresh (inf = none in range)."""
+        """
+        Return the noise-free obstacle distances [m] of the last refresh.
+
+        (n_robots, n_sensors); inf = none in range.
+        """
         return self._dist.copy()
 
     def reset(self, start_poses: np.ndarray | None = None) -> None:
@@ -419,7 +470,9 @@ class PyBulletWorld:
             if abs(z - BODY_Z) > _UPRIGHT_TOL or abs(qx) > _UPRIGHT_TOL or abs(qy) > _UPRIGHT_TOL:
                 s = x + y + z + th
                 if s - s != 0.0:
-                    raise FloatingPointError(f"robot {i} pose is not finite: {(x, y, z)} {(qx, qy, qz, qw)}")
+                    raise FloatingPointError(
+                        f"robot {i} pose is not finite: {(x, y, z)} {(qx, qy, qz, qw)}"
+                    )
                 p.resetBasePositionAndOrientation(b, (x, y, BODY_Z), _yaw_quat(th), cid)
                 self.upright_resets += 1
             theta[i] = th
@@ -431,14 +484,27 @@ class PyBulletWorld:
 
     def _refresh(self, schedule: bool = True) -> None:
         if self.sensing == "analytic":
-            raycast.cast_sensors(self._poses, self._sensor_poses, self._walls, self.body_offset, self.body_radius,
-                                 self._ir_range, self._dist)
+            raycast.cast_sensors(
+                self._poses,
+                self._sensor_poses,
+                self._walls,
+                self.body_offset,
+                self.body_radius,
+                self._ir_range,
+                self._dist,
+            )
         else:
             self._raytest(self._dist)
         if self.ir_noise_sd > 0.0:
             self.rng.standard_normal(out=self._noise)
-        ir_model.distances_to_values(self._dist, self._noise, self.ir_noise_sd,
-                                     self._ir_distance, self._ir_value, self._prox)
+        ir_model.distances_to_values(
+            self._dist,
+            self._noise,
+            self.ir_noise_sd,
+            self._ir_distance,
+            self._ir_value,
+            self._prox,
+        )
         if schedule:
             self._next_refresh = int(math.floor(self.time / self.sensor_period + _EPS_T)) + 1
 
@@ -455,7 +521,9 @@ class PyBulletWorld:
         flat = out.reshape(-1)
         for k0 in range(0, n_rays, MAX_RAYS_PER_BATCH):
             k1 = min(k0 + MAX_RAYS_PER_BATCH, n_rays)
-            hits = p.rayTestBatch(start[k0:k1].tolist(), end[k0:k1].tolist(), physicsClientId=self._cid)
+            hits = p.rayTestBatch(
+                start[k0:k1].tolist(), end[k0:k1].tolist(), physicsClientId=self._cid
+            )
             for k, hit in enumerate(hits, start=k0):
                 if hit[0] < 0:
                     flat[k] = math.inf
@@ -463,12 +531,16 @@ class PyBulletWorld:
                 if hit[0] == self._bodies[k // self.n_sensors]:
                     # rare (~1e-5 of rays): pybullet reported the body the ray starts in, at
                     # fraction 0. Cast again from just outside the own body disc.
-                    flat[k] = self._recast_outside_self(k // self.n_sensors, start[k], end[k], length)
+                    flat[k] = self._recast_outside_self(
+                        k // self.n_sensors, start[k], end[k], length
+                    )
                     continue
                 d = hit[2] * length - RAY_INSET
                 flat[k] = d if d > 0.0 else 0.0
 
-    def _recast_outside_self(self, i: int, start: np.ndarray, end: np.ndarray, length: float) -> float:
+    def _recast_outside_self(
+        self, i: int, start: np.ndarray, end: np.ndarray, length: float
+    ) -> float:
         x, y, th = self._poses[i]
         d = (end[:2] - start[:2]) / length
         px = start[0] - (x + self.body_offset * math.cos(th))

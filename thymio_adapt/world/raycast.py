@@ -1,4 +1,5 @@
-"""Analytic plan-view ray caster: rays vs oriented wall boxes and robot discs (numba).
+"""
+Analytic plan-view ray caster: rays vs oriented wall boxes and robot discs (numba).
 
 All sensors, walls and robot bodies overlap in height (rays run at the body's mid height, walls are
 5 cm high), so the 3-D ray test reduces to 2-D: a wall is an oriented rectangle, a robot a disc.
@@ -16,7 +17,11 @@ from numba import njit
 
 @njit(cache=True)
 def ray_box(ox, oy, dx, dy, cx, cy, c, s, hx, hy, max_dist):
-    """Distance along the unit ray (o, d) to the box (centre, cos/sin yaw, half extents), or inf."""
+    """
+    Distance along the unit ray (o, d) to the box (centre, cos/sin yaw, half extents).
+
+    Or inf.
+    """
     px = ox - cx
     py = oy - cy
     lx = c * px + s * py
@@ -76,7 +81,8 @@ def ray_circle(ox, oy, dx, dy, cx, cy, r, max_dist):
 
 @njit(cache=True)
 def cast_sensors(poses, sensors, walls, body_offset, body_radius, max_dist, out):
-    """Fill ``out`` (n, k) with the distance each robot's sensor sees (inf = nothing in range).
+    """
+    Fill ``out`` (n, k) with the distance each robot's sensor sees (inf = nothing in range).
 
     poses: (n, 3) x, y, heading of each robot's reference point (wheel-axis midpoint).
     sensors: (k, 3) x, y, yaw of each sensor in the robot frame.
@@ -104,8 +110,19 @@ def cast_sensors(poses, sensors, walls, body_offset, body_radius, max_dist, out)
             dy = math.sin(a)
             best = math.inf
             for w in range(m):
-                t = ray_box(ox, oy, dx, dy, walls[w, 0], walls[w, 1], walls[w, 2], walls[w, 3],
-                            walls[w, 4], walls[w, 5], max_dist)
+                t = ray_box(
+                    ox,
+                    oy,
+                    dx,
+                    dy,
+                    walls[w, 0],
+                    walls[w, 1],
+                    walls[w, 2],
+                    walls[w, 3],
+                    walls[w, 4],
+                    walls[w, 5],
+                    max_dist,
+                )
                 if t < best:
                     best = t
             for r in range(n):
@@ -120,7 +137,11 @@ def cast_sensors(poses, sensors, walls, body_offset, body_radius, max_dist, out)
 
 
 def sensor_rays(poses: np.ndarray, sensors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """World-frame sensor origins (n, k, 2) and unit directions (n, k, 2) -- numpy, for ray tests."""
+    """
+    World-frame sensor origins (n, k, 2) and unit directions (n, k, 2).
+
+    Numpy, for ray tests.
+    """
     x, y, th = poses[:, 0:1], poses[:, 1:2], poses[:, 2:3]
     ct, st = np.cos(th), np.sin(th)
     ox = x + ct * sensors[None, :, 0] - st * sensors[None, :, 1]

@@ -1,4 +1,5 @@
-"""Individual learners: what proposes the next memome to try, and how it adapts its step size.
+"""
+Individual learners: what proposes the next memome to try, and how it adapts its step size.
 
 A learner plug-in is one module holding its config section (``learning: {type: <key>}``, a
 :class:`~thymio_adapt.config.Section` with a ``Literal`` field ``type`` and the re-evaluation
@@ -23,8 +24,14 @@ class Learner(Protocol):
     def reset(self) -> None:
         """Forget what was learned about the step size (a new individual starts)."""
 
-    def mutate(self, weights: np.ndarray, genome: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """A challenger for the current memome ``weights`` under ``genome`` (a new array)."""
+    def mutate(
+        self, weights: np.ndarray, genome: np.ndarray, rng: np.random.Generator
+    ) -> np.ndarray:
+        """
+        Return a challenger for the current memome ``weights`` under ``genome``.
+
+        A new array.
+        """
 
     def tell(self, success: bool) -> None:
-        """The challenger replaced the champion (True) or not."""
+        """Tell whether the challenger replaced the champion (True) or not."""

@@ -1,4 +1,5 @@
-"""A baseline learner: every challenger is a fresh uniform draw of the used weights.
+"""
+A baseline learner: every challenger is a fresh uniform draw of the used weights.
 
 ``learning: {type: random_search}``. No step size (σ is reported as 0). It shows that a learner
 is one module and one config choice, and is the learner of the plug-in test.
@@ -19,8 +20,12 @@ from ...config.registry import register
 class RandomSearchConfig(Section):
     """Random search with the seed's re-evaluation."""
 
-    reevaluation_rate: float = Field(0.2, ge=0.0, le=1.0, description="chance the current memome is re-evaluated")
-    reevaluation_weight: float = Field(0.8, ge=0.0, le=1.0, description="weight of the old fitness")
+    reevaluation_rate: float = Field(
+        0.2, ge=0.0, le=1.0, description="chance the current memome is re-evaluated"
+    )
+    reevaluation_weight: float = Field(
+        0.8, ge=0.0, le=1.0, description="weight of the old fitness"
+    )
     type: Literal["random_search"] = Field("random_search", description="learner plug-in")
 
 
@@ -34,7 +39,9 @@ class RandomSearch:
     def reset(self) -> None:
         pass
 
-    def mutate(self, weights: np.ndarray, genome: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    def mutate(
+        self, weights: np.ndarray, genome: np.ndarray, rng: np.random.Generator
+    ) -> np.ndarray:
         fresh = self.space.random(rng)
         return np.where(self.space.used(genome), fresh, weights)
 

@@ -1,7 +1,10 @@
-"""A decoded modular body as plain data: skeleton voxels, organs, repair counts; descriptor and diversity.
+"""
+A decoded modular body as plain data: skeleton voxels, organs, repair counts.
 
-Body frame: x, y horizontal with the head's column at the origin, z up with the skeleton's bottom face
-at z = 0. Voxel index (i, j, k), each in -h..h, has its centre at (i·s, j·s, (k + h + 0.5)·s).
+Descriptor and diversity.
+
+Body frame: x, y horizontal with the head's column at the origin, z up with the skeleton's bottom
+face at z = 0. Voxel index (i, j, k), each in -h..h, has its centre at (i·s, j·s, (k + h + 0.5)·s).
 May import numpy and this package only.
 """
 
@@ -15,20 +18,24 @@ import numpy as np
 from .constants import CASTER, JOINT, ORGAN_TYPES, SENSOR, WHEEL, MorphologyParams
 
 DIGITS = "0123456789ABCDEFG"
-N_BODY_PLANS = 17 ** 4  # seed eq. (2): P = 17^4 = 83521
+N_BODY_PLANS = 17**4  # seed eq. (2): P = 17^4 = 83521
 
 
 @dataclass(frozen=True)
 class Organ:
-    """One organ at rest pose. ``parent`` is -1 for the head's skeleton, else the index (in
-    ``Body.organs``) of the joint whose end cuboid carries it."""
+    """
+    One organ at rest pose.
+
+    ``parent`` is -1 for the head's skeleton, else the index (in ``Body.organs``) of the joint
+    whose end cuboid carries it.
+    """
 
     kind: int
-    mount: tuple[float, float, float]      # centre of the surface face it sits on [m, body frame]
-    normal: tuple[float, float, float]     # outward unit normal (axis-aligned at rest)
-    roll: float                            # rotation about the normal [rad] (orientation output)
+    mount: tuple[float, float, float]  # centre of the surface face it sits on [m, body frame]
+    normal: tuple[float, float, float]  # outward unit normal (axis-aligned at rest)
+    roll: float  # rotation about the normal [rad] (orientation output)
     parent: int = -1
-    depth: int = 0                         # number of joints between it and the head
+    depth: int = 0  # number of joints between it and the head
 
     @property
     def name(self) -> str:
@@ -48,7 +55,7 @@ class Organ:
 
 @dataclass(frozen=True)
 class Body:
-    voxels: np.ndarray                      # bool (n, n, n), index [i + h, j + h, k + h]
+    voxels: np.ndarray  # bool (n, n, n), index [i + h, j + h, k + h]
     organs: tuple[Organ, ...]
     params: MorphologyParams = field(default_factory=MorphologyParams)
     repairs: dict[str, int] = field(default_factory=dict)
@@ -93,8 +100,10 @@ class Body:
         return np.column_stack([(idx[:, 0] - h) * s, (idx[:, 1] - h) * s, (idx[:, 2] + 0.5) * s])
 
     def summary(self) -> str:
-        return (f"{self.n_voxels} voxels, organs {dict(zip(ORGAN_TYPES, self.descriptor()))}, "
-                f"code {descriptor_code(self.descriptor())}")
+        return (
+            f"{self.n_voxels} voxels, organs {dict(zip(ORGAN_TYPES, self.descriptor()))}, "
+            f"code {descriptor_code(self.descriptor())}"
+        )
 
 
 def descriptor_code(desc: Sequence[int]) -> str:
@@ -105,7 +114,7 @@ def descriptor_code(desc: Sequence[int]) -> str:
 
 
 def descriptor_index(desc: Sequence[int]) -> int:
-    """The descriptor as one integer in 0..17^4-1."""
+    """Return the descriptor as one integer in 0..17^4-1."""
     return int(descriptor_code(desc), 17)
 
 

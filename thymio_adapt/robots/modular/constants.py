@@ -1,4 +1,5 @@
-"""Numbers of the modular (ARE) body: voxel matrix, head slot, organ sizes and masses, limits.
+"""
+Numbers of the modular (ARE) body: voxel matrix, head slot, organ sizes and masses, limits.
 
 Sources (AREFramework = the seed's original code, AutonomousRoboticEvolution/AREFramework):
 - MC  = simulation/include/simulatedER/morphology_constants.hpp
@@ -6,7 +7,8 @@ Sources (AREFramework = the seed's original code, AutonomousRoboticEvolution/ARE
 - MCM = simulation/src/Morphology_CPPNMatrix.cpp (organ placement, masses of head and skeleton)
 - ORG = simulation/src/Organ.cpp (organ offsets relative to the skeleton surface)
 - TQ  = simulation/models/organs/README.md (torques of the organ motors)
-- P   = the seed paper; OURS = our choice where neither says (organ CAD models are binary .ttm files).
+- P   = the seed paper; OURS = our choice where neither says (organ CAD models are binary .ttm
+  files).
 May import nothing but the standard library.
 """
 
@@ -18,44 +20,44 @@ from dataclasses import dataclass
 @dataclass(frozen=True)
 class MorphologyParams:
     # --- voxel matrix ---------------------------------------------------------------------------
-    voxel_size: float = 0.0198            # MC voxel_real_size [m]
-    half_extent: int = 5                  # MC real_matrix_size 11 -> indices -5..5 (11^3 = 1331 voxels)
-    skeleton_threshold: float = 1e-5      # GD decodeGenome: filled if output > 0.00001
+    voxel_size: float = 0.0198  # MC voxel_real_size [m]
+    half_extent: int = 5  # MC real_matrix_size 11 -> indices -5..5 (11^3 = 1331 voxels)
+    skeleton_threshold: float = 1e-5  # GD decodeGenome: filled if output > 0.00001
     # head slot (voxel indices, inclusive) and the skeleton base ring around it
-    head_limit: int = 2                   # MC x/yHeadUpper/LowerLimit = +-2
-    base_thickness: int = 1               # MC skeletonBaseThickness
-    base_height: int = 1                  # MC skeletonBaseHeight = 2 -> one layer (z = -5) in GD loops
+    head_limit: int = 2  # MC x/yHeadUpper/LowerLimit = +-2
+    base_thickness: int = 1  # MC skeletonBaseThickness
+    base_height: int = 1  # MC skeletonBaseHeight = 2 -> one layer (z = -5) in GD loops
     # --- organ limits ---------------------------------------------------------------------------
-    head_slots: int = 8                   # P + MCM check_repress_organs: at most 8 organs on the head
-    organs_per_joint: int = 1             # P: a joint daisy-chains one more component
-    max_organs: int = 16                  # P / MC organ_trait_limit
-    max_head_joints: int = 4              # MCM check_repress_organs: "Limit number of legs to 4"
-    max_chain_depth: int = 4              # MC dimension_limit 0.55 m = skeleton 0.23 + 4 joints x 0.08
-    organ_threshold: float = 0.0          # OURS: an organ needs its highest output > this (MCM places one
-                                          #   at every surface site; None-equivalent = -inf)
-    orientation_range: float = 0.523599   # MCM setOrganOrientation: output * 30 deg
+    head_slots: int = 8  # P + MCM check_repress_organs: at most 8 organs on the head
+    organs_per_joint: int = 1  # P: a joint daisy-chains one more component
+    max_organs: int = 16  # P / MC organ_trait_limit
+    max_head_joints: int = 4  # MCM check_repress_organs: "Limit number of legs to 4"
+    max_chain_depth: int = 4  # MC dimension_limit 0.55 m = skeleton 0.23 + 4 joints x 0.08
+    organ_threshold: float = 0.0  # OURS: an organ needs its highest output > this (MCM places one
+    #   at every surface site; None-equivalent = -inf)
+    orientation_range: float = 0.523599  # MCM setOrganOrientation: output * 30 deg
     # --- head and skeleton masses ---------------------------------------------------------------
-    head_size: tuple[float, float, float] = (0.084, 0.084, 0.11)   # MCM brainSize [m]
-    head_mass: float = 0.503              # MCM "Head organ weighs 503g" [kg]
-    voxel_mass: float = 0.00116           # MCM skeletonMass = n_voxels * 0.00116 + 0.114 [kg]
-    skeleton_base_mass: float = 0.114     # MCM (same formula)
+    head_size: tuple[float, float, float] = (0.084, 0.084, 0.11)  # MCM brainSize [m]
+    head_mass: float = 0.503  # MCM "Head organ weighs 503g" [kg]
+    voxel_mass: float = 0.00116  # MCM skeletonMass = n_voxels * 0.00116 + 0.114 [kg]
+    skeleton_base_mass: float = 0.114  # MCM (same formula)
     # --- organs (OURS unless noted; sizes of the printed organs, offsets from ORG) -------------
     wheel_radius: float = 0.035
     wheel_width: float = 0.015
-    wheel_offset: float = 0.025           # wheel disc centre plane beyond the surface [m]
-    wheel_drop: float = 0.013             # ORG wheel: -0.013 "relative to the floor" [m]
+    wheel_offset: float = 0.025  # wheel disc centre plane beyond the surface [m]
+    wheel_drop: float = 0.013  # ORG wheel: -0.013 "relative to the floor" [m]
     wheel_mass: float = 0.10
-    sensor_size: float = 0.03             # square face of the ToF + beacon sensor organ [m]
+    sensor_size: float = 0.03  # square face of the ToF + beacon sensor organ [m]
     sensor_depth: float = 0.02
     sensor_mass: float = 0.03
-    caster_radius: float = 0.02           # ball radius; ball bottom level with the wheel bottom
+    caster_radius: float = 0.02  # ball radius; ball bottom level with the wheel bottom
     caster_offset: float = 0.025
     caster_mass: float = 0.05
-    joint_size: float = 0.05              # MC organ_voxel_size 0.05 m: the servo housing cube
+    joint_size: float = 0.05  # MC organ_voxel_size 0.05 m: the servo housing cube
     joint_mass: float = 0.10
-    cuboid_size: float = 0.04             # P Fig. 3: "a cuboid skeleton with 4 cm side"
+    cuboid_size: float = 0.04  # P Fig. 3: "a cuboid skeleton with 4 cm side"
     cuboid_mass: float = 0.02
-    joint_range: float = 1.5708           # +-90 deg servo travel
+    joint_range: float = 1.5708  # +-90 deg servo travel
 
     @property
     def n(self) -> int:

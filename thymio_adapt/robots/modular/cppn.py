@@ -1,4 +1,5 @@
-"""Vectorised evaluation of a feed-forward CPPN over many query points at once.
+"""
+Vectorised evaluation of a feed-forward CPPN over many query points at once.
 
 A CPPN is given as plain data (node genes and enabled connections, neat-python's key convention:
 inputs -1..-n, outputs 0..m-1) so this module needs numpy only. Activation functions are the ones
@@ -50,14 +51,20 @@ class _Node:
 
 
 class CompiledCppn:
-    """Feed-forward network evaluated on an (N, num_inputs) array; returns (N, num_outputs).
+    """
+    Feed-forward network evaluated on an (N, num_inputs) array; returns (N, num_outputs).
 
     Nodes that cannot reach an output are dropped; an output with no incoming path gives
     act(bias). Recurrent connections (not produced with ``feed_forward = True``) are ignored.
     """
 
-    def __init__(self, num_inputs: int, num_outputs: int, nodes: Mapping[int, tuple[float, float, str]],
-                 connections: Iterable[tuple[int, int, float]]):
+    def __init__(
+        self,
+        num_inputs: int,
+        num_outputs: int,
+        nodes: Mapping[int, tuple[float, float, str]],
+        connections: Iterable[tuple[int, int, float]],
+    ):
         self.num_inputs = num_inputs
         self.num_outputs = num_outputs
         conns = [(i, o, w) for i, o, w in connections]
@@ -97,8 +104,14 @@ class CompiledCppn:
         for n in order:
             bias, response, act = nodes[n]
             if act not in CPPN_ACTIVATIONS:
-                raise ValueError(f"unknown CPPN activation {act!r}; allowed: {', '.join(CPPN_ACTIVATIONS)}")
-            ins = tuple((i, w) for i, w in incoming.get(n, ()) if (i < 0 or i in required) and i >= -num_inputs)
+                raise ValueError(
+                    f"unknown CPPN activation {act!r}; allowed: {', '.join(CPPN_ACTIVATIONS)}"
+                )
+            ins = tuple(
+                (i, w)
+                for i, w in incoming.get(n, ())
+                if (i < 0 or i in required) and i >= -num_inputs
+            )
             self._nodes.append(_Node(n, float(bias), float(response), CPPN_ACTIVATIONS[act], ins))
         self._position = {n.key: k for k, n in enumerate(self._nodes)}
 
@@ -111,9 +124,12 @@ class CompiledCppn:
 
     @classmethod
     def from_dict(cls, d: Mapping, num_inputs: int, num_outputs: int) -> "CompiledCppn":
-        """Build from the plain genome dict of ``adapt.dles_genome.cppn_to_dict``:
-        ``nodes`` [[key, bias, response, activation, aggregation]], ``connections``
-        [[in, out, weight, enabled, innovation]]."""
+        """
+        Build from the plain genome dict of ``adapt.dles_genome.cppn_to_dict``.
+
+        ``nodes`` [[key, bias, response, activation, aggregation]], ``connections`` [[in, out,
+        weight, enabled, innovation]].
+        """
         nodes = {int(n[0]): (float(n[1]), float(n[2]), str(n[3])) for n in d["nodes"]}
         conns = [(int(c[0]), int(c[1]), float(c[2])) for c in d["connections"] if c[3]]
         return cls(num_inputs, num_outputs, nodes, conns)
@@ -131,6 +147,9 @@ class CompiledCppn:
                 if v is not None:
                     s = s + w * v
             values[node.key] = node.act(node.bias + node.response * s)
-        out = np.stack([values[o] for o in range(self.num_outputs)], axis=1) if self.num_outputs else \
-            np.zeros((x.shape[0], 0))
+        out = (
+            np.stack([values[o] for o in range(self.num_outputs)], axis=1)
+            if self.num_outputs
+            else np.zeros((x.shape[0], 0))
+        )
         return np.nan_to_num(out, nan=0.0, posinf=0.0, neginf=0.0)  # original: NaN outputs -> 0

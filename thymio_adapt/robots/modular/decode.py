@@ -1,5 +1,7 @@
-"""CPPN -> body in the seed's four steps (paper Sec. III-A; AREFramework GenomeDecoder.cpp and
-Morphology_CPPNMatrix.cpp):
+"""
+CPPN -> body in the seed's four steps.
+
+Paper Sec. III-A; AREFramework GenomeDecoder.cpp and Morphology_CPPNMatrix.cpp:
 
 1. skeleton: the CPPN's first output at every voxel of the matrix (one vectorised query);
 2. repair: the base ring around the head slot is added, the head's column emptied, voxels not
@@ -34,15 +36,19 @@ _DIRS = ((1, 0), (-1, 0), (0, 1), (0, -1))
 
 
 def cppn_inputs(points_idx: np.ndarray, p: MorphologyParams) -> np.ndarray:
-    """(N, 3) voxel coordinates (index units, may be fractional) -> (N, 4) CPPN inputs
-    (x, y, z scaled to [-1, 1] by the half extent, and the distance to the matrix centre).
-    Scaling as in MCM generateOrgans (coordinate / (real_matrix_size / 2))."""
+    """
+    Map (N, 3) voxel coordinates to (N, 4) CPPN inputs.
+
+    (N, 3) voxel coordinates (index units, may be fractional) -> (N, 4) CPPN inputs (x, y, z scaled
+    to [-1, 1] by the half extent, and the distance to the matrix centre). Scaling as in MCM
+    generateOrgans (coordinate / (real_matrix_size / 2)).
+    """
     q = np.asarray(points_idx, float) / p.half_extent
     return np.column_stack([q, np.linalg.norm(q, axis=1)])
 
 
 def _shift(a: np.ndarray, d: tuple[int, int, int]) -> np.ndarray:
-    """a shifted by d with zero fill (out[x] = a[x - d])."""
+    """Return ``a`` shifted by ``d`` with zero fill (out[x] = a[x - d])."""
     out = np.zeros_like(a)
     src = tuple(slice(max(0, -k), a.shape[i] - max(0, k)) for i, k in enumerate(d))
     dst = tuple(slice(max(0, k), a.shape[i] - max(0, -k)) for i, k in enumerate(d))
@@ -50,7 +56,9 @@ def _shift(a: np.ndarray, d: tuple[int, int, int]) -> np.ndarray:
     return out
 
 
-_N26 = [(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1) if (a, b, c) != (0, 0, 0)]
+_N26 = [
+    (a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1) if (a, b, c) != (0, 0, 0)
+]
 
 
 def connected_to(seed: np.ndarray, filled: np.ndarray) -> np.ndarray:
@@ -70,7 +78,9 @@ def base_ring(p: MorphologyParams) -> np.ndarray:
     n, h = p.n, p.half_extent
     idx = np.arange(n) - h
     i, j = np.meshgrid(idx, idx, indexing="ij")
-    outer = (np.abs(i) <= p.head_limit + p.base_thickness) & (np.abs(j) <= p.head_limit + p.base_thickness)
+    outer = (np.abs(i) <= p.head_limit + p.base_thickness) & (
+        np.abs(j) <= p.head_limit + p.base_thickness
+    )
     inner = (np.abs(i) <= p.head_limit) & (np.abs(j) <= p.head_limit)
     ring = np.zeros((n, n, n), bool)
     ring[:, :, : p.base_height] = (outer & ~inner)[:, :, None]
@@ -109,9 +119,13 @@ def repair_skeleton(raw: np.ndarray, p: MorphologyParams) -> tuple[np.ndarray, d
 
 
 def surface_sites(vox: np.ndarray, p: MorphologyParams) -> list[tuple[int, int, int, int, int]]:
-    """Step 3a: (i, j, k, dx, dy) for faces of filled voxels whose +-x/+-y neighbour is inside the
-    matrix, empty and not the head's slot; sorted bottom-up, then by position (GD findSkeletonSurface
-    visits regions and sorts by z; within a layer our order is lexicographic)."""
+    """
+    Step 3a: find the surface sites of the skeleton.
+
+    Step 3a: (i, j, k, dx, dy) for faces of filled voxels whose +-x/+-y neighbour is inside the
+    matrix, empty and not the head's slot; sorted bottom-up, then by position (GD
+    findSkeletonSurface visits regions and sorts by z; within a layer our order is lexicographic).
+    """
     h = p.half_extent
     head = head_column(p)
     sites = []
@@ -149,7 +163,7 @@ class _Placer:
         lo_k, hi_k = max(lo_k, 0), min(hi_k, self.p.n - 1)
         if hi_i[0] < lo_i[0] or hi_i[1] < lo_i[1] or hi_k < lo_k:
             return False
-        return bool(self.vox[lo_i[0]: hi_i[0] + 1, lo_i[1]: hi_i[1] + 1, lo_k: hi_k + 1].any())
+        return bool(self.vox[lo_i[0]:hi_i[0] + 1, lo_i[1]:hi_i[1] + 1, lo_k:hi_k + 1].any())
 
     def try_add(self, organ: Organ, carrier: int | None = None) -> int | None:
         parts = organ_parts(organ, self.p)
@@ -176,7 +190,11 @@ class _Placer:
 
 
 def decode_body(cppn: Cppn, p: MorphologyParams | None = None) -> Body:
-    """Decode a body CPPN into a :class:`Body` (always buildable: the repair keeps the base ring)."""
+    """
+    Decode a body CPPN into a :class:`Body`.
+
+    Always buildable: the repair keeps the base ring.
+    """
     p = p or MorphologyParams()
     h, n = p.half_extent, p.n
     idx = np.arange(n) - h
@@ -205,7 +223,9 @@ def decode_body(cppn: Cppn, p: MorphologyParams | None = None) -> Body:
             placer.repairs["organs_limit"] += 1
             continue
         mount = (i * s + dx * s / 2, j * s + dy * s / 2, (k + h + 0.5) * s)
-        organ = Organ(kind, mount, (float(dx), float(dy), 0.0), float(s_out[si, 5]) * p.orientation_range)
+        organ = Organ(
+            kind, mount, (float(dx), float(dy), 0.0), float(s_out[si, 5]) * p.orientation_range
+        )
         idx_new = placer.try_add(organ)
         if idx_new is None:
             continue
@@ -218,8 +238,12 @@ def decode_body(cppn: Cppn, p: MorphologyParams | None = None) -> Body:
 
 
 def _grow_leg(cppn: Cppn, placer: _Placer, joint_idx: int, p: MorphologyParams) -> None:
-    """Query the faces of the joint's end cuboid; the strongest organ output places one organ
-    (a joint daisy-chains one more component); a joint placed there grows the leg further."""
+    """
+    Query the faces of the joint's end cuboid.
+
+    The strongest organ output places one organ (a joint daisy-chains one more component); a joint
+    placed there grows the leg further.
+    """
     while True:
         joint = placer.organs[joint_idx]
         if len(placer.organs) >= p.max_organs:
@@ -243,8 +267,14 @@ def _grow_leg(cppn: Cppn, placer: _Placer, joint_idx: int, p: MorphologyParams) 
                 placer.repairs["organs_limit"] += 1
                 return
         centre, normal = faces[f]
-        organ = Organ(int(kind), tuple(float(v) for v in centre), tuple(float(v) for v in normal),
-                      float(out[f, 5]) * p.orientation_range, parent=joint_idx, depth=joint.depth + 1)
+        organ = Organ(
+            int(kind),
+            tuple(float(v) for v in centre),
+            tuple(float(v) for v in normal),
+            float(out[f, 5]) * p.orientation_range,
+            parent=joint_idx,
+            depth=joint.depth + 1,
+        )
         new = placer.try_add(organ, carrier=joint_idx)
         if new is None or organ.kind != JOINT:
             return

@@ -1,4 +1,7 @@
-"""Rest-pose geometry of organs: primitive parts in the body frame, their boxes, the leg cuboid's faces.
+"""
+Rest-pose geometry of organs.
+
+Primitive parts in the body frame, their boxes, the leg cuboid's faces.
 
 Used by the decoder (collision test of step 4) and by the URDF export, so both see the same shapes.
 May import numpy and this package only.
@@ -16,15 +19,21 @@ from .constants import CASTER, JOINT, SENSOR, WHEEL, MorphologyParams
 
 @dataclass(frozen=True)
 class Part:
-    """A primitive of an organ. ``moving`` parts ride on the organ's own joint (wheel disc, leg
-    cuboid); ``fixed`` ones belong to the link the organ is mounted on; ``own`` is a separate
-    fixed link (caster ball, so it can have its own friction; sensor, so it has a frame)."""
+    """
+    A primitive of an organ.
 
-    role: str                 # "fixed" | "moving" | "own"
-    shape: str                # "box" | "cylinder" | "sphere"
-    centre: np.ndarray        # (3,) body frame
-    size: np.ndarray          # box: full extents (3,); cylinder: (radius, length, 0); sphere: (radius, 0, 0)
-    axis: np.ndarray          # cylinder axis (unit), else zeros
+    ``moving`` parts ride on the organ's own joint (wheel disc, leg cuboid); ``fixed`` ones belong
+    to the link the organ is mounted on; ``own`` is a separate fixed link (caster ball, so it can
+    have its own friction; sensor, so it has a frame).
+    """
+
+    role: str  # "fixed" | "moving" | "own"
+    shape: str  # "box" | "cylinder" | "sphere"
+    centre: np.ndarray  # (3,) body frame
+    size: (
+        np.ndarray
+    )  # box: full extents (3,); cylinder: (radius, length, 0); sphere: (radius, 0, 0)
+    axis: np.ndarray  # cylinder axis (unit), else zeros
     mass: float
 
     def half_extents(self) -> np.ndarray:
@@ -38,7 +47,9 @@ class Part:
 
 
 def _box(role, centre, size, mass):
-    return Part(role, "box", np.asarray(centre, float), np.abs(np.asarray(size, float)), np.zeros(3), mass)
+    return Part(
+        role, "box", np.asarray(centre, float), np.abs(np.asarray(size, float)), np.zeros(3), mass
+    )
 
 
 def _local(organ: Organ, dn: float, dt: float, dz: float) -> np.ndarray:
@@ -56,28 +67,61 @@ def organ_parts(organ: Organ, p: MorphologyParams) -> list[Part]:
     if k == WHEEL:
         hub = 0.03  # motor housing cross-section [m] (OURS)
         return [
-            _box("fixed", _local(organ, p.wheel_offset / 2, 0, 0), _aligned_size(organ, p.wheel_offset, hub, hub),
-                 0.3 * p.wheel_mass),
-            Part("moving", "cylinder", _local(organ, p.wheel_offset + p.wheel_width / 2, 0, -p.wheel_drop),
-                 np.array([p.wheel_radius, p.wheel_width, 0.0]), np.asarray(organ.normal, float), 0.7 * p.wheel_mass),
+            _box(
+                "fixed",
+                _local(organ, p.wheel_offset / 2, 0, 0),
+                _aligned_size(organ, p.wheel_offset, hub, hub),
+                0.3 * p.wheel_mass,
+            ),
+            Part(
+                "moving",
+                "cylinder",
+                _local(organ, p.wheel_offset + p.wheel_width / 2, 0, -p.wheel_drop),
+                np.array([p.wheel_radius, p.wheel_width, 0.0]),
+                np.asarray(organ.normal, float),
+                0.7 * p.wheel_mass,
+            ),
         ]
     if k == SENSOR:
-        return [_box("own", _local(organ, p.sensor_depth / 2, 0, 0),
-                     _aligned_size(organ, p.sensor_depth, p.sensor_size, p.sensor_size), p.sensor_mass)]
+        return [
+            _box(
+                "own",
+                _local(organ, p.sensor_depth / 2, 0, 0),
+                _aligned_size(organ, p.sensor_depth, p.sensor_size, p.sensor_size),
+                p.sensor_mass,
+            )
+        ]
     if k == CASTER:
         hub = 0.03
-        zc = -(p.wheel_drop + p.wheel_radius) + p.caster_radius  # ball bottom level with the wheel bottom
+        zc = (
+            -(p.wheel_drop + p.wheel_radius) + p.caster_radius
+        )  # ball bottom level with the wheel bottom
         return [
-            _box("fixed", _local(organ, p.caster_offset / 2, 0, 0), _aligned_size(organ, p.caster_offset, hub, hub),
-                 0.5 * p.caster_mass),
-            Part("own", "sphere", _local(organ, p.caster_offset, 0, zc), np.array([p.caster_radius, 0.0, 0.0]),
-                 np.zeros(3), 0.5 * p.caster_mass),
+            _box(
+                "fixed",
+                _local(organ, p.caster_offset / 2, 0, 0),
+                _aligned_size(organ, p.caster_offset, hub, hub),
+                0.5 * p.caster_mass,
+            ),
+            Part(
+                "own",
+                "sphere",
+                _local(organ, p.caster_offset, 0, zc),
+                np.array([p.caster_radius, 0.0, 0.0]),
+                np.zeros(3),
+                0.5 * p.caster_mass,
+            ),
         ]
     if k == JOINT:
         j, c = p.joint_size, p.cuboid_size
         return [
             _box("fixed", _local(organ, j / 2, 0, 0), _aligned_size(organ, j, j, j), p.joint_mass),
-            _box("moving", _local(organ, j + c / 2, 0, 0), _aligned_size(organ, c, c, c), p.cuboid_mass),
+            _box(
+                "moving",
+                _local(organ, j + c / 2, 0, 0),
+                _aligned_size(organ, c, c, c),
+                p.cuboid_mass,
+            ),
         ]
     raise ValueError(f"unknown organ kind {k}")
 
@@ -92,9 +136,12 @@ def hinge_point(organ: Organ, p: MorphologyParams) -> np.ndarray:
 
 
 def cuboid_faces(organ: Organ, p: MorphologyParams) -> list[tuple[np.ndarray, np.ndarray]]:
-    """(face centre, outward normal) of the leg cuboid's faces that may carry an organ: the end face
-    and the two side faces; top and bottom are excluded as on the head's skeleton (RoboFab cannot
-    place organs pointing up or down, GD exploreSkeleton)."""
+    """
+    (face centre, outward normal) of the leg cuboid's faces that may carry an organ.
+
+    The end face and the two side faces; top and bottom are excluded as on the head's skeleton
+    (RoboFab cannot place organs pointing up or down, GD exploreSkeleton).
+    """
     n, t, _ = organ.frame()
     j, c = p.joint_size, p.cuboid_size
     centre = _local(organ, j + c / 2, 0, 0)

@@ -1,4 +1,5 @@
-"""Body -> kinematic model (links, joints, inertials) -> URDF text that pybullet and RViz load.
+"""
+Body -> kinematic model (links, joints, inertials) -> URDF text that pybullet and RViz load.
 
 All link frames keep the body frame's orientation at rest, so a joint's origin is a translation
 and its axis is written in body coordinates. Skeleton voxels are merged into few boxes (greedy
@@ -13,22 +14,22 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .body import Body
-from .constants import CASTER, JOINT, SENSOR, WHEEL
+from .constants import JOINT, SENSOR, WHEEL
 from .geometry import Part, hinge_point, organ_parts
 
 
 @dataclass
 class LinkSpec:
     name: str
-    origin: np.ndarray                       # body frame position of the link frame at rest
+    origin: np.ndarray  # body frame position of the link frame at rest
     parts: list[Part] = field(default_factory=list)
-    organ: int = -1                          # index into Body.organs (-1: the base)
+    organ: int = -1  # index into Body.organs (-1: the base)
 
 
 @dataclass(frozen=True)
 class JointSpec:
     name: str
-    kind: str                                # "continuous" | "revolute" | "fixed"
+    kind: str  # "continuous" | "revolute" | "fixed"
     parent: str
     child: str
     axis: tuple[float, float, float]
@@ -36,7 +37,11 @@ class JointSpec:
 
 
 def merge_voxels(vox: np.ndarray) -> list[tuple[tuple[int, int, int], tuple[int, int, int]]]:
-    """Greedy box cover of a boolean 3D array: [(lo index, hi index exclusive)], disjoint, exact."""
+    """
+    Greedy box cover of a boolean 3D array.
+
+    [(lo index, hi index exclusive)], disjoint, exact.
+    """
     todo = vox.copy()
     boxes = []
     nx, ny, nz = vox.shape
@@ -70,9 +75,20 @@ def skeleton_parts(body: Body) -> list[Part]:
         lo_m = np.array([(lo[0] - h - 0.5) * s, (lo[1] - h - 0.5) * s, lo[2] * s])
         hi_m = np.array([(hi[0] - h - 0.5) * s, (hi[1] - h - 0.5) * s, hi[2] * s])
         count = (hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2])
-        parts.append(Part("fixed", "box", (lo_m + hi_m) / 2, hi_m - lo_m, np.zeros(3), mass * count / n_vox))
+        parts.append(
+            Part("fixed", "box", (lo_m + hi_m) / 2, hi_m - lo_m, np.zeros(3), mass * count / n_vox)
+        )
     hx, hy, hz = p.head_size
-    parts.append(Part("fixed", "box", np.array([0.0, 0.0, hz / 2]), np.array(p.head_size), np.zeros(3), p.head_mass))
+    parts.append(
+        Part(
+            "fixed",
+            "box",
+            np.array([0.0, 0.0, hz / 2]),
+            np.array(p.head_size),
+            np.zeros(3),
+            p.head_mass,
+        )
+    )
     return parts
 
 
@@ -98,15 +114,25 @@ def build_model(body: Body) -> tuple[list[LinkSpec], list[JointSpec]]:
                 axis = nrm if nrm.sum() > 0 else -nrm
             else:
                 axis = organ.hinge_axis()
-            joints.append(JointSpec(f"{name}_joint", "continuous" if organ.kind == WHEEL else "revolute",
-                                    parent.name, name, tuple(float(v) for v in axis), idx))
+            joints.append(
+                JointSpec(
+                    f"{name}_joint",
+                    "continuous" if organ.kind == WHEEL else "revolute",
+                    parent.name,
+                    name,
+                    tuple(float(v) for v in axis),
+                    idx,
+                )
+            )
             if organ.kind == JOINT:
                 carrier_link[idx] = link
         else:
             own = [pt for pt in parts if pt.role == "own"]
             name = f"{'sensor' if organ.kind == SENSOR else 'caster'}_{idx}"
             link = LinkSpec(name, own[0].centre.copy(), own, idx)
-            joints.append(JointSpec(f"{name}_joint", "fixed", parent.name, name, (1.0, 0.0, 0.0), idx))
+            joints.append(
+                JointSpec(f"{name}_joint", "fixed", parent.name, name, (1.0, 0.0, 0.0), idx)
+            )
         links[idx] = link
         order.append(link)
     return order, joints
@@ -159,14 +185,19 @@ def _geometry(pt: Part) -> tuple[str, str]:
     return f'<cylinder radius="{pt.size[0]:.6g}" length="{pt.size[1]:.6g}"/>', rpy
 
 
-_COLOURS = {"base": "0.9 0.9 0.85 1", "wheel": "0.8 0.1 0.1 1", "sensor": "0.1 0.7 0.1 1",
-            "leg": "0.1 0.2 0.8 1", "caster": "0.1 0.1 0.1 1"}
+_COLOURS = {
+    "base": "0.9 0.9 0.85 1",
+    "wheel": "0.8 0.1 0.1 1",
+    "sensor": "0.1 0.7 0.1 1",
+    "leg": "0.1 0.2 0.8 1",
+    "caster": "0.1 0.1 0.1 1",
+}
 
 
 def body_to_urdf(body: Body, name: str = "are_robot") -> str:
     """URDF text of the body (primitives only, no meshes; one material per organ type)."""
     links, joints = build_model(body)
-    out = [f'<?xml version="1.0"?>', f'<robot name="{name}">']
+    out = ['<?xml version="1.0"?>', f'<robot name="{name}">']
     for key, rgba in _COLOURS.items():
         out.append(f'  <material name="{key}"><color rgba="{rgba}"/></material>')
     for ln in links:
@@ -174,16 +205,25 @@ def body_to_urdf(body: Body, name: str = "are_robot") -> str:
         mass = max(mass, 1e-4)
         inertia = inertia + np.eye(3) * 1e-9
         out.append(f'  <link name="{ln.name}">')
-        out.append(f'    <inertial><origin xyz="{_f(com)}" rpy="0 0 0"/><mass value="{mass:.6g}"/>'
-                   f'<inertia ixx="{inertia[0, 0]:.6g}" ixy="{inertia[0, 1]:.6g}" ixz="{inertia[0, 2]:.6g}" '
-                   f'iyy="{inertia[1, 1]:.6g}" iyz="{inertia[1, 2]:.6g}" izz="{inertia[2, 2]:.6g}"/></inertial>')
+        out.append(
+            f'    <inertial><origin xyz="{_f(com)}" rpy="0 0 0"/><mass value="{mass:.6g}"/>'
+            f'<inertia ixx="{inertia[0, 0]:.6g}" ixy="{inertia[0, 1]:.6g}" '
+            f'ixz="{inertia[0, 2]:.6g}" '
+            f'iyy="{inertia[1, 1]:.6g}" iyz="{inertia[1, 2]:.6g}" '
+            f'izz="{inertia[2, 2]:.6g}"/></inertial>'
+        )
         material = ln.name.split("_")[0]
         for pt in ln.parts:
             geom, rpy = _geometry(pt)
             xyz = _f(pt.centre - ln.origin)
-            out.append(f'    <visual><origin xyz="{xyz}" rpy="{rpy}"/><geometry>{geom}</geometry>'
-                       f'<material name="{material}"/></visual>')
-            out.append(f'    <collision><origin xyz="{xyz}" rpy="{rpy}"/><geometry>{geom}</geometry></collision>')
+            out.append(
+                f'    <visual><origin xyz="{xyz}" rpy="{rpy}"/><geometry>{geom}</geometry>'
+                f'<material name="{material}"/></visual>'
+            )
+            out.append(
+                f'    <collision><origin xyz="{xyz}" '
+                f'rpy="{rpy}"/><geometry>{geom}</geometry></collision>'
+            )
         out.append("  </link>")
     origin = {ln.name: ln.origin for ln in links}
     p = body.params
@@ -195,7 +235,10 @@ def body_to_urdf(body: Body, name: str = "are_robot") -> str:
         if j.kind != "fixed":
             out.append(f'    <axis xyz="{_f(j.axis)}"/>')
         if j.kind == "revolute":
-            out.append(f'    <limit lower="{-p.joint_range:.6g}" upper="{p.joint_range:.6g}" effort="1" velocity="10"/>')
+            out.append(
+                f'    <limit lower="{-p.joint_range:.6g}" upper="{p.joint_range:.6g}" effort="1" '
+                'velocity="10"/>'
+            )
         out.append("  </joint>")
     out.append("</robot>")
     return "\n".join(out) + "\n"

@@ -1,4 +1,5 @@
-"""pybullet world of seed 002 (DLES): the three arenas and one modular body at a time.
+"""
+pybullet world of seed 002 (DLES): the three arenas and one modular body at a time.
 
 May import numpy, pybullet, ``robots``, ``tasks`` and ``controllers``; never ``adapt`` or ``ros``.
 """

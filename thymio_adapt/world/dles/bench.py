@@ -1,4 +1,5 @@
-"""Speed of seed 002's evaluations, and the physics settings checked against a finer one.
+"""
+Speed of seed 002's evaluations, and the physics settings checked against a finer one.
 
 ``bench_dles()`` decodes bodies from random genomes of the outer loop's initial population (the
 bodies a run starts with), evaluates each with its own controller for the full 30 s (or until the
@@ -40,11 +41,19 @@ def _bodies(cfg, n: int, seed: int):
     return out
 
 
-def bench_dles(n_bodies: int = 12, seed: int = 0, arena: str = "escape_amphitheatre",
-               settings: tuple[tuple[int, int], ...] = ((12, 50), (4, 10), (3, 10), (2, 10), (3, 5)),
-               evaluation_time: float = 30.0, print_fn=print) -> dict:
-    """``settings``: (physics substeps per 50 ms control period, solver iterations); the first is
-    the reference (12 x 4.17 ms = pybullet's default 1/240 s, 50 iterations)."""
+def bench_dles(
+    n_bodies: int = 12,
+    seed: int = 0,
+    arena: str = "escape_amphitheatre",
+    settings: tuple[tuple[int, int], ...] = ((12, 50), (4, 10), (3, 10), (2, 10), (3, 5)),
+    evaluation_time: float = 30.0,
+    print_fn=print,
+) -> dict:
+    """
+    Measure DLES evaluation speed and fidelity per physics setting.
+
+    The first is the reference (12 x 4.17 ms = pybullet's default 1/240 s, 50 iterations).
+    """
     from thymio_adapt.adapt.dles_config import dles_config
     from .evaluator import make_controller
     from .sim import DlesWorld
@@ -54,8 +63,12 @@ def bench_dles(n_bodies: int = 12, seed: int = 0, arena: str = "escape_amphithea
     results = {}
     ref = None
     for substeps, iters in settings:
-        cfg = dles_config(arena=arena, physics=dict(substeps=substeps, solver_iterations=iters,
-                                                    evaluation_time=evaluation_time))
+        cfg = dles_config(
+            arena=arena,
+            physics=dict(
+                substeps=substeps, solver_iterations=iters, evaluation_time=evaluation_time
+            ),
+        )
         walls, sims, fits, pos = [], [], [], []
         for d, body in samples:
             with DlesWorld(arena, cfg) as w:
@@ -69,25 +82,45 @@ def bench_dles(n_bodies: int = 12, seed: int = 0, arena: str = "escape_amphithea
             pos.append(r.final_xy)
         med = int(np.argsort(walls)[len(walls) // 2])
         row = {
-            "substeps": substeps, "solver_iterations": iters, "time_step": cfg.physics.control_period / substeps,
+            "substeps": substeps,
+            "solver_iterations": iters,
+            "time_step": cfg.physics.control_period / substeps,
             "evaluations_per_second": len(walls) / sum(walls),
-            "median_wall_s": walls[med], "median_realtime_factor": sims[med] / walls[med],
+            "median_wall_s": walls[med],
+            "median_realtime_factor": sims[med] / walls[med],
             "projected_core_hours": STUDY_EVALUATIONS * statistics.median(walls) / 3600.0,
-            "fitness": fits, "final_xy": pos,
+            "fitness": fits,
+            "final_xy": pos,
         }
         if ref is None:
             ref = row
         else:
-            row["mean_abs_fitness_diff"] = float(np.mean(np.abs(np.array(fits) - np.array(ref["fitness"]))))
-            row["max_position_diff_m"] = float(np.max(np.linalg.norm(np.array(pos) - np.array(ref["final_xy"]), axis=1)))
+            row["mean_abs_fitness_diff"] = float(
+                np.mean(np.abs(np.array(fits) - np.array(ref["fitness"])))
+            )
+            row["max_position_diff_m"] = float(
+                np.max(np.linalg.norm(np.array(pos) - np.array(ref["final_xy"]), axis=1))
+            )
         results[(substeps, iters)] = row
-        print_fn(f"dt={row['time_step'] * 1000:.2f} ms iters={iters:3d}: {row['evaluations_per_second']:.2f} eval/s, "
-                 f"median body {row['median_realtime_factor']:.0f}x real time, study "
-                 f"{row['projected_core_hours']:.0f} core-h"
-                 + (f", |dfit| {row['mean_abs_fitness_diff']:.3f}, max |dpos| {row['max_position_diff_m']:.3f} m"
-                    if "mean_abs_fitness_diff" in row else " (reference)"))
-    return {"arena": arena, "n_bodies": len(samples), "descriptors": [b.descriptor() for _, b in samples],
-            "settings": results, "study_evaluations": STUDY_EVALUATIONS}
+        print_fn(
+            f"dt={row['time_step'] * 1000:.2f} ms iters={iters:3d}: "
+            f"{row['evaluations_per_second']:.2f} eval/s, "
+            f"median body {row['median_realtime_factor']:.0f}x real time, study "
+            f"{row['projected_core_hours']:.0f} core-h"
+            + (
+                f", |dfit| {row['mean_abs_fitness_diff']:.3f}, max |dpos| "
+                f"{row['max_position_diff_m']:.3f} m"
+                if "mean_abs_fitness_diff" in row
+                else " (reference)"
+            )
+        )
+    return {
+        "arena": arena,
+        "n_bodies": len(samples),
+        "descriptors": [b.descriptor() for _, b in samples],
+        "settings": results,
+        "study_evaluations": STUDY_EVALUATIONS,
+    }
 
 
 if __name__ == "__main__":

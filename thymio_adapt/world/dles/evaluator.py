@@ -1,4 +1,5 @@
-"""Evaluate controllers of one body: genome dicts in, fitness out (the unit a DLES worker runs).
+"""
+Evaluate controllers of one body: genome dicts in, fitness out (the unit a DLES worker runs).
 
 ``BodyEvaluator(cfg, body_cppn)`` decodes the body once, builds the pybullet world once, and scores
 any number of controller CPPNs on it (HyperNEAT network on the body's substrate, 30 s or until
@@ -20,13 +21,22 @@ BRAIN_IO = (4, 1)
 
 
 def morphology_params(body_cfg) -> MorphologyParams:
-    """MorphologyParams from a ``DlesBodyConfig``."""
+    """Return the MorphologyParams of a ``DlesBodyConfig``."""
     return MorphologyParams(
-        head_slots=body_cfg.head_slots, max_organs=body_cfg.max_organs, max_head_joints=body_cfg.max_head_joints,
-        max_chain_depth=body_cfg.max_chain_depth, organ_threshold=body_cfg.organ_threshold,
-        head_mass=body_cfg.head_mass, voxel_mass=body_cfg.voxel_mass, wheel_mass=body_cfg.wheel_mass,
-        sensor_mass=body_cfg.sensor_mass, joint_mass=body_cfg.joint_mass, caster_mass=body_cfg.caster_mass,
-        wheel_radius=body_cfg.wheel_radius, caster_radius=body_cfg.caster_radius)
+        head_slots=body_cfg.head_slots,
+        max_organs=body_cfg.max_organs,
+        max_head_joints=body_cfg.max_head_joints,
+        max_chain_depth=body_cfg.max_chain_depth,
+        organ_threshold=body_cfg.organ_threshold,
+        head_mass=body_cfg.head_mass,
+        voxel_mass=body_cfg.voxel_mass,
+        wheel_mass=body_cfg.wheel_mass,
+        sensor_mass=body_cfg.sensor_mass,
+        joint_mass=body_cfg.joint_mass,
+        caster_mass=body_cfg.caster_mass,
+        wheel_radius=body_cfg.wheel_radius,
+        caster_radius=body_cfg.caster_radius,
+    )
 
 
 def decode_genome_body(cfg, body_cppn: dict) -> Body:
@@ -38,9 +48,15 @@ def bearings(body: Body, indices) -> list[float]:
 
 
 def make_controller(cfg, body: Body, brain_cppn: dict) -> HyperNeatController:
-    sub = make_substrate(bearings(body, body.sensors), bearings(body, body.actuators), cfg.controller.hidden_layers)
-    return HyperNeatController(sub, CompiledCppn.from_dict(brain_cppn, *BRAIN_IO),
-                               cfg.controller.link_threshold, cfg.controller.max_weight)
+    sub = make_substrate(
+        bearings(body, body.sensors), bearings(body, body.actuators), cfg.controller.hidden_layers
+    )
+    return HyperNeatController(
+        sub,
+        CompiledCppn.from_dict(brain_cppn, *BRAIN_IO),
+        cfg.controller.link_threshold,
+        cfg.controller.max_weight,
+    )
 
 
 class BodyEvaluator:

@@ -1,4 +1,5 @@
-"""pybullet world for one modular body at a time (seed 002).
+"""
+pybullet world for one modular body at a time (seed 002).
 
 The body is loaded from its URDF (so what is simulated is what is exported): skeleton voxels and
 head as one compound collision shape on the base link, wheels on velocity-controlled continuous
@@ -36,7 +37,11 @@ class EvalResult:
 
 
 class DlesWorld:
-    """One pybullet client with an arena; ``load_body`` then ``evaluate`` any number of controllers."""
+    """
+    One pybullet client with an arena.
+
+    ``load_body`` then ``evaluate`` any number of controllers.
+    """
 
     def __init__(self, arena: str, cfg, gui: bool = False):
         """``cfg`` is a ``DlesConfig`` (physics, sensors, motors, arenas, d_max are read)."""
@@ -47,13 +52,17 @@ class DlesWorld:
         ph = cfg.physics
         self.dt = ph.control_period / ph.substeps
         pb.setTimeStep(self.dt, physicsClientId=self.client)
-        pb.setPhysicsEngineParameter(numSolverIterations=ph.solver_iterations, physicsClientId=self.client)
+        pb.setPhysicsEngineParameter(
+            numSolverIterations=ph.solver_iterations, physicsClientId=self.client
+        )
         pb.setGravity(0, 0, -9.81, physicsClientId=self.client)
         self._build_arena()
         self.robot = None
         self._state = None
         tx, ty = self.layout.target
-        self.beacon = np.array([tx, ty, self.layout.floor_height(tx, ty) + cfg.sensors.beacon_height])
+        self.beacon = np.array(
+            [tx, ty, self.layout.floor_height(tx, ty) + cfg.sensors.beacon_height]
+        )
 
     def close(self):
         if self.client is not None:
@@ -72,17 +81,32 @@ class DlesWorld:
         plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=c)
         self.ground = pb.createMultiBody(0, plane, physicsClientId=c)
         boxes = self.layout.boxes
-        shapes = [pb.createCollisionShape(pb.GEOM_BOX, halfExtents=b.half, physicsClientId=c) for b in boxes]
-        visuals = [pb.createVisualShape(pb.GEOM_BOX, halfExtents=b.half,
-                                        rgbaColor=(0.6, 0.6, 0.6, 1) if b.kind != "step" else (0.8, 0.7, 0.5, 1),
-                                        physicsClientId=c) for b in boxes]
+        shapes = [
+            pb.createCollisionShape(pb.GEOM_BOX, halfExtents=b.half, physicsClientId=c)
+            for b in boxes
+        ]
+        visuals = [
+            pb.createVisualShape(
+                pb.GEOM_BOX,
+                halfExtents=b.half,
+                rgbaColor=(0.6, 0.6, 0.6, 1) if b.kind != "step" else (0.8, 0.7, 0.5, 1),
+                physicsClientId=c,
+            )
+            for b in boxes
+        ]
         self.statics = [self.ground]
         for b, s, v in zip(boxes, shapes, visuals):
-            self.statics.append(pb.createMultiBody(0, s, v, basePosition=b.centre, physicsClientId=c))
+            self.statics.append(
+                pb.createMultiBody(0, s, v, basePosition=b.centre, physicsClientId=c)
+            )
         for uid in self.statics:
-            pb.changeDynamics(uid, -1, lateralFriction=self.cfg.physics.ground_friction, physicsClientId=c)
+            pb.changeDynamics(
+                uid, -1, lateralFriction=self.cfg.physics.ground_friction, physicsClientId=c
+            )
 
-    def load_body(self, body: Body, start_yaw: float = 0.0, start_xy: tuple[float, float] = (0.0, 0.0)) -> None:
+    def load_body(
+        self, body: Body, start_yaw: float = 0.0, start_xy: tuple[float, float] = (0.0, 0.0)
+    ) -> None:
         c = self.client
         if self.robot is not None:
             pb.removeBody(self.robot, physicsClientId=c)
@@ -94,9 +118,13 @@ class DlesWorld:
                 f.write(body_to_urdf(body))
             lowest = self._lowest_point(body)
             floor = self.layout.floor_height(*start_xy)
-            self.robot = pb.loadURDF(path, basePosition=(start_xy[0], start_xy[1], floor - lowest + 0.002),
-                                     baseOrientation=pb.getQuaternionFromEuler((0, 0, start_yaw)),
-                                     flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
+            self.robot = pb.loadURDF(
+                path,
+                basePosition=(start_xy[0], start_xy[1], floor - lowest + 0.002),
+                baseOrientation=pb.getQuaternionFromEuler((0, 0, start_yaw)),
+                flags=pb.URDF_USE_INERTIA_FROM_FILE,
+                physicsClientId=c,
+            )
         finally:
             os.unlink(path)
         names = {}
@@ -113,13 +141,23 @@ class DlesWorld:
         pb.changeDynamics(self.robot, -1, lateralFriction=ph.wheel_friction, physicsClientId=c)
         for name, j in names.items():
             if name.startswith("caster_"):
-                pb.changeDynamics(self.robot, j, lateralFriction=ph.caster_friction, rollingFriction=0.0,
-                                  spinningFriction=0.0, physicsClientId=c)
+                pb.changeDynamics(
+                    self.robot,
+                    j,
+                    lateralFriction=ph.caster_friction,
+                    rollingFriction=0.0,
+                    spinningFriction=0.0,
+                    physicsClientId=c,
+                )
             else:
-                pb.changeDynamics(self.robot, j, lateralFriction=ph.wheel_friction, physicsClientId=c)
+                pb.changeDynamics(
+                    self.robot, j, lateralFriction=ph.wheel_friction, physicsClientId=c
+                )
         # release the default joint motors; ours are set every control step
         for j in self.wheel_joints + self.leg_joints:
-            pb.setJointMotorControl2(self.robot, j, pb.VELOCITY_CONTROL, force=0, physicsClientId=c)
+            pb.setJointMotorControl2(
+                self.robot, j, pb.VELOCITY_CONTROL, force=0, physicsClientId=c
+            )
         self._state = pb.saveState(physicsClientId=c)
 
     @staticmethod
@@ -131,15 +169,22 @@ class DlesWorld:
                 low = min(low, float(pt.centre[2] - pt.half_extents()[2]))
         return low
 
-    # --- sensing and acting -------------------------------------------------------------------------
+    # --- sensing and acting
+    # -------------------------------------------------------------------------
     def sense(self) -> np.ndarray:
-        """[distance, beacon] per sensor: distance = 1 - hit fraction of a ``range`` ray (0: nothing),
-        beacon = 1 if the beacon is within the field of view and not occluded."""
+        """
+        [distance, beacon] per sensor.
+
+        Distance = 1 - hit fraction of a ``range`` ray (0: nothing), beacon = 1 if the beacon is
+        within the field of view and not occluded.
+        """
         n = len(self.sensor_links)
         if n == 0:
             return np.zeros(0)
         c = self.client
-        states = pb.getLinkStates(self.robot, self.sensor_links, computeForwardKinematics=1, physicsClientId=c)
+        states = pb.getLinkStates(
+            self.robot, self.sensor_links, computeForwardKinematics=1, physicsClientId=c
+        )
         rng = self.cfg.sensors.range
         half_fov = math.radians(self.cfg.sensors.beacon_fov) / 2
         starts, ends, beacon_rows = [], [], []
@@ -172,24 +217,47 @@ class DlesWorld:
         c, mo = self.client, self.cfg.motors
         nw = len(self.wheel_joints)
         if nw:
-            pb.setJointMotorControlArray(self.robot, self.wheel_joints, pb.VELOCITY_CONTROL,
-                                         targetVelocities=list(command[:nw] * mo.wheel_max_speed),
-                                         forces=[mo.wheel_torque] * nw, physicsClientId=c)
+            pb.setJointMotorControlArray(
+                self.robot,
+                self.wheel_joints,
+                pb.VELOCITY_CONTROL,
+                targetVelocities=list(command[:nw] * mo.wheel_max_speed),
+                forces=[mo.wheel_torque] * nw,
+                physicsClientId=c,
+            )
         for k, j in enumerate(self.leg_joints):
-            pb.setJointMotorControl2(self.robot, j, pb.POSITION_CONTROL, targetPosition=float(command[nw + k]) * mo.joint_range,
-                                     force=mo.joint_torque, maxVelocity=mo.joint_max_speed, physicsClientId=c)
+            pb.setJointMotorControl2(
+                self.robot,
+                j,
+                pb.POSITION_CONTROL,
+                targetPosition=float(command[nw + k]) * mo.joint_range,
+                force=mo.joint_torque,
+                maxVelocity=mo.joint_max_speed,
+                physicsClientId=c,
+            )
 
     def position(self) -> np.ndarray:
-        return np.asarray(pb.getBasePositionAndOrientation(self.robot, physicsClientId=self.client)[0])
+        return np.asarray(
+            pb.getBasePositionAndOrientation(self.robot, physicsClientId=self.client)[0]
+        )
 
-    # --- one evaluation ----------------------------------------------------------------------------
-    def evaluate(self, controller, max_time: float | None = None, trajectory: list | None = None) -> EvalResult:
-        """Run ``controller`` (``step(sensors) -> commands``) from the start pose until the target is
-        reached or ``max_time`` (default: the configured 30 s) is over."""
+    # --- one evaluation
+    # ----------------------------------------------------------------------------
+    def evaluate(
+        self, controller, max_time: float | None = None, trajectory: list | None = None
+    ) -> EvalResult:
+        """
+        Run ``controller`` from the start pose until the target or the time limit.
+
+        Run ``controller`` (``step(sensors) -> commands``) from the start pose until the target is
+        reached or ``max_time`` (default: the configured 30 s) is over.
+        """
         c = self.client
         pb.restoreState(self._state, physicsClientId=c)
         ph = self.cfg.physics
-        steps = int(round((max_time if max_time is not None else ph.evaluation_time) / ph.control_period))
+        steps = int(
+            round((max_time if max_time is not None else ph.evaluation_time) / ph.control_period)
+        )
         t = 0.0
         reached = False
         for _ in range(steps):
