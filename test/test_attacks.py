@@ -1,15 +1,17 @@
-"""Attack suite (issue 9): real processes over DDS (loopback only, a ROS domain per test), each
-attack of the issue run against a swarm, asserting that the run finishes or fails with a named
-reason within a deadline, that every accepted record is genuine, that no process is left and
-that memory stays bounded. Numbers in the test names are the issue's attack numbers."""
+"""
+Attack suite (issue 9).
+
+Real processes over DDS (loopback only, a ROS domain per test), each attack of the issue run
+against a swarm, asserting that the run finishes or fails with a named reason within a deadline,
+that every accepted record is genuine, that no process is left and that memory stays bounded.
+Numbers in the test names are the issue's attack numbers.
+"""
 
 from __future__ import annotations
 
-import math
 import os
 import resource
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -22,8 +24,19 @@ from conftest import new_domain, small_config
 rclpy = pytest.importorskip("rclpy")
 msgs = pytest.importorskip("thymio_adapt_msgs.msg")
 
-from attack_helpers import (Intruder, alive, cli, control, forged_fitness, forged_genome,  # noqa: E402
-                            forged_memome, graph_pids, processes_with, rss_mb, start_cli, wait_all_dead)
+from attack_helpers import (  # noqa: E402
+    Intruder,
+    cli,
+    control,
+    forged_fitness,
+    forged_genome,
+    forged_memome,
+    graph_pids,
+    processes_with,
+    rss_mb,
+    start_cli,
+    wait_all_dead,
+)
 
 from thymio_adapt.bags.bagio import read_run  # noqa: E402
 from thymio_adapt.ros.launcher import DomainBusy, choose_domain, run_graph  # noqa: E402
@@ -31,8 +44,10 @@ from thymio_adapt.running.runner import run_swarm  # noqa: E402
 
 
 def fitness_sequence(records):
-    return [(r.robot, r.evaluation, r.generation, int(r.step_kind), r.fitness, r.current_fitness)
-            for r in records]
+    return [
+        (r.robot, r.evaluation, r.generation, int(r.step_kind), r.fitness, r.current_fitness)
+        for r in records
+    ]
 
 
 def bag_bytes(bag: Path) -> int:
@@ -45,17 +60,19 @@ def when_progress(graph, n: int, action, timeout: float = 120):
         while graph.progress < n and time.monotonic() < end:
             time.sleep(0.05)
         action()
+
     threading.Thread(target=worker, daemon=True).start()
 
 
-# -- 1, 2 (stop), 3, 4 (second swarm): hostile messages ------------------------------------------------
+# -- 1, 2 (stop), 3, 4 (second swarm): hostile messages
+# ------------------------------------------------
 def test_1_2_3_4_hostile_messages_and_a_second_swarm_leave_a_genuine_run(tmp_path):
     cfg = small_config(evaluations=12, evolution={"enabled": True, "lifetime": 4})
     domain = new_domain()
     intruder = Intruder(domain)
     done = {}
 
-    captured = []      # genuine genomes, for a replay (a counter that does not advance)
+    captured = []  # genuine genomes, for a replay (a counter that does not advance)
     intruder.node.create_subscription(msgs.Genome, "/swarm/genome", captured.append, 100)
 
     def attack(graph):
@@ -64,46 +81,68 @@ def test_1_2_3_4_hostile_messages_and_a_second_swarm_leave_a_genuine_run(tmp_pat
             M, G, S = "/swarm/memome", "/swarm/genome", "/experiment/stop"
             big = 105000.0
             hostile = [
-                (M, forged_memome(sender="thymio_1", stamp=msgs.Memome().stamp.__class__(sec=-5))),   # 1
-                (G, forged_genome(sender="thymio_1", stamp=msgs.Genome().stamp.__class__(sec=-5))),   # 1
-                (M, forged_memome(sender="thymio_2", stamp=msgs.Memome().stamp.__class__(sec=10**9))),  # future
-                (M, forged_memome(sender="x" * 5000)),                                      # long sender
-                (M, forged_memome(sender="thymio_1", weights=[1e6] * 1_000_000)),           # 8 MB
-                (M, forged_memome(sender="thymio_1", fitness=1.9 * big)),                    # 2 x max
+                (
+                    M,
+                    forged_memome(sender="thymio_1", stamp=msgs.Memome().stamp.__class__(sec=-5)),
+                ),  # 1
+                (
+                    G,
+                    forged_genome(sender="thymio_1", stamp=msgs.Genome().stamp.__class__(sec=-5)),
+                ),  # 1
+                (
+                    M,
+                    forged_memome(
+                        sender="thymio_2", stamp=msgs.Memome().stamp.__class__(sec=10**9)
+                    ),
+                ),  # future
+                (M, forged_memome(sender="x" * 5000)),  # long sender
+                (M, forged_memome(sender="thymio_1", weights=[1e6] * 1_000_000)),  # 8 MB
+                (M, forged_memome(sender="thymio_1", fitness=1.9 * big)),  # 2 x max
                 (G, forged_genome(sender="thymio_2", evaluation=2**32 - 1)),
-                ("/thymio_0/fitness", forged_fitness("thymio_0")),                           # 3: 2^32-1
-                ("/thymio_0/fitness", forged_fitness("thymio_1", evaluation=1, fitness=1.0, current_fitness=1.0)),
+                ("/thymio_0/fitness", forged_fitness("thymio_0")),  # 3: 2^32-1
+                (
+                    "/thymio_0/fitness",
+                    forged_fitness("thymio_1", evaluation=1, fitness=1.0, current_fitness=1.0),
+                ),
                 ("/thymio_1/fitness", forged_fitness("thymio_1", evaluation=3, fitness=1.9 * big)),
                 ("/thymio_2/fitness", forged_fitness("intruder", evaluation=2)),
-                (S, control("stop")),                                                        # 2
+                (S, control("stop")),  # 2
                 (S, control("stop 0123456789abcdef0123456789abcdef")),
             ]
             from thymio_adapt.ros import topics as t
 
-            for topic, msg in hostile:   # each with the QoS its subscribers accept
-                qos = t.FITNESS_QOS if topic.endswith("fitness") else t.LATCHED_QOS if topic == S else 10
+            for topic, msg in hostile:  # each with the QoS its subscribers accept
+                qos = (
+                    t.FITNESS_QOS
+                    if topic.endswith("fitness")
+                    else t.LATCHED_QOS if topic == S else 10
+                )
                 intruder.pub(topic, type(msg), qos).publish(msg)
             done["sent_at"] = graph.progress
-            end = time.monotonic() + 60          # 3: replay a genuine genome of thymio_1, unchanged
+            end = time.monotonic() + 60  # 3: replay a genuine genome of thymio_1, unchanged
 
-            def genuine():      # not one of the hostile genomes above, which it hears too
+            def genuine():  # not one of the hostile genomes above, which it hears too
                 return [m for m in captured if m.sender == "thymio_1" and m.stamp.sec > 0]
+
             while not genuine() and time.monotonic() < end:
                 intruder.executor.spin_once(timeout_sec=0.05)
             original = genuine()[0]
-            time.sleep(0.3)                      # the original has reached everybody
+            time.sleep(0.3)  # the original has reached everybody
             for _ in range(3):
                 intruder.pub(G, msgs.Genome, 10).publish(original)
             done["replayed_at"] = graph.progress
-            try:   # 4: a second swarm on this domain must be refused
+            try:  # 4: a second swarm on this domain must be refused
                 choose_domain(domain, wait=2.0)
                 done["second"] = "accepted"
             except DomainBusy as exc:
                 done["second"] = str(exc)
+
         threading.Thread(target=worker, daemon=True).start()
 
     try:
-        code, graph = run_graph(cfg, tmp_path, show_progress=False, domain_id=domain, deadline=240, on_start=attack)
+        code, graph = run_graph(
+            cfg, tmp_path, show_progress=False, domain_id=domain, deadline=240, on_start=attack
+        )
     finally:
         intruder.close()
     assert code == 0, graph.reason
@@ -112,7 +151,8 @@ def test_1_2_3_4_hostile_messages_and_a_second_swarm_leave_a_genuine_run(tmp_pat
     run = read_run(graph.bag)
     # every accepted record is genuine: the very run the in-process runner makes, nothing more
     assert fitness_sequence(run.fitness) == fitness_sequence(
-        sorted(run_swarm(cfg).records, key=lambda r: (r.robot, r.evaluation)))
+        sorted(run_swarm(cfg).records, key=lambda r: (r.robot, r.evaluation))
+    )
     assert all(m.sender in run.robots and m.stamp >= 0 for m in run.genomes + run.memomes)
     # the replayed genome was not recorded again: one genome per robot and evaluation
     keys = [(m.sender, m.evaluation) for m in run.genomes]
@@ -122,15 +162,20 @@ def test_1_2_3_4_hostile_messages_and_a_second_swarm_leave_a_genuine_run(tmp_pat
     sup = (graph.logs / "supervisor.log").read_text()
     import re
 
-    assert "not on the roster" in sup and "is negative" in sup and "ahead of the run's clock" in sup
-    assert "is not after its previous one" in sup                      # the replay
-    assert int(re.search(r"(\d+) rejected", sup).group(1)) >= 11      # every hostile broadcast and record
+    assert (
+        "not on the roster" in sup and "is negative" in sup and "ahead of the run's clock" in sup
+    )
+    assert "is not after its previous one" in sup  # the replay
+    assert (
+        int(re.search(r"(\d+) rejected", sup).group(1)) >= 11
+    )  # every hostile broadcast and record
     arena = (graph.logs / "arena.log").read_text()
     assert "ignored a stop command without this run's id" in arena
     assert not wait_all_dead(graph_pids(graph), 5)
 
 
-# -- 2: a dead HAL with a process per node; 7: a flood from t = 0 ---------------------------------------
+# -- 2: a dead HAL with a process per node; 7: a flood from t = 0
+# ---------------------------------------
 @pytest.mark.slow
 def test_2_dead_hal_with_process_per_node_ends_the_run_with_the_robot_lost(tmp_path):
     cfg = small_config(robots=2, evaluations=5, evolution={"enabled": False})
@@ -138,12 +183,25 @@ def test_2_dead_hal_with_process_per_node_ends_the_run_with_the_robot_lost(tmp_p
     killed = []
 
     def on_start(graph):
-        when_progress(graph, 2, lambda: (killed.append(graph.progress),
-                                         graph.procs["thymio_1/hal"].send_signal(signal.SIGKILL)))
+        when_progress(
+            graph,
+            2,
+            lambda: (
+                killed.append(graph.progress),
+                graph.procs["thymio_1/hal"].send_signal(signal.SIGKILL),
+            ),
+        )
 
-    code, graph = run_graph(cfg, tmp_path, show_progress=False, domain_id=new_domain(), deadline=200,
-                            per_robot_process=False, on_start=on_start,
-                            supervisor_params={"stall_min": 10.0, "lost_after": 3.0})
+    code, graph = run_graph(
+        cfg,
+        tmp_path,
+        show_progress=False,
+        domain_id=new_domain(),
+        deadline=200,
+        per_robot_process=False,
+        on_start=on_start,
+        supervisor_params={"stall_min": 10.0, "lost_after": 3.0},
+    )
     assert killed and code == 0, graph.reason
     assert time.monotonic() - t0 < 200
     run = read_run(graph.bag)
@@ -158,34 +216,56 @@ def test_2_7_a_junk_flood_from_the_start_neither_hangs_the_run_nor_grows_memory(
     domain = new_domain()
     intruder = Intruder(domain)
     rss = []
-    floods = [intruder.flood("/swarm/memome", forged_memome(sender="thymio_1", weights=[9.0] * 16), 2500),
-              intruder.flood("/swarm/memome", forged_memome(sender="junk", weights=[0.0] * 3), 2500)]
+    floods = [
+        intruder.flood(
+            "/swarm/memome", forged_memome(sender="thymio_1", weights=[9.0] * 16), 2500
+        ),
+        intruder.flood("/swarm/memome", forged_memome(sender="junk", weights=[0.0] * 3), 2500),
+    ]
     t0 = time.monotonic()
 
     def on_start(graph):
-        when_progress(graph, 6, lambda: rss.extend(rss_mb(p.pid) for k, p in graph.procs.items() if "robot" in k))
+        when_progress(
+            graph,
+            6,
+            lambda: rss.extend(rss_mb(p.pid) for k, p in graph.procs.items() if "robot" in k),
+        )
 
     try:
-        code, graph = run_graph(cfg, tmp_path, show_progress=False, domain_id=domain, deadline=240, on_start=on_start)
+        code, graph = run_graph(
+            cfg, tmp_path, show_progress=False, domain_id=domain, deadline=240, on_start=on_start
+        )
         rate = intruder.sent / (time.monotonic() - t0)
     finally:
         intruder.close()
     assert floods and code == 0, graph.reason
     assert rate > 3000, f"the flood reached only {rate:.0f} Hz"
     run = read_run(graph.bag)
-    assert {r: len([x for x in run.fitness if x.robot == r]) for r in run.robots} == \
-        {f"thymio_{i}": cfg.evaluations for i in range(cfg.robots)}
-    assert all(m.weights[0] != 9.0 for m in run.memomes)          # no flooded message recorded
+    assert {r: len([x for x in run.fitness if x.robot == r]) for r in run.robots} == {
+        f"thymio_{i}": cfg.evaluations for i in range(cfg.robots)
+    }
+    assert all(m.weights[0] != 9.0 for m in run.memomes)  # no flooded message recorded
     assert rss and max(rss) < 400, rss
     assert bag_bytes(graph.bag) < 300_000
 
 
-# -- 4: orphans ------------------------------------------------------------------------------------------
+# -- 4: orphans
+# ------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGHUP])
 def test_4_killing_or_hanging_up_the_launcher_leaves_no_process(tmp_path, sig):
     env = dict(os.environ, ROS_DOMAIN_ID=str(new_domain()))
-    proc = start_cli("swarm", "seed000_learning_sl0", "--robots", 2, "--evaluations", 40, "--out", tmp_path,
-                     "--quiet", env=env)
+    proc = start_cli(
+        "swarm",
+        "seed000_learning_sl0",
+        "--robots",
+        2,
+        "--evaluations",
+        40,
+        "--out",
+        tmp_path,
+        "--quiet",
+        env=env,
+    )
     log = tmp_path / "logs" / "supervisor.log"
     end = time.monotonic() + 90
     while time.monotonic() < end and not (log.is_file() and "start" in log.read_text()):
@@ -200,12 +280,13 @@ def test_4_killing_or_hanging_up_the_launcher_leaves_no_process(tmp_path, sig):
         for p in left:
             os.kill(p, signal.SIGKILL)
     assert not left, f"orphans after {signal.Signals(sig).name}: {left}"
-    if sig == signal.SIGHUP:     # a closed terminal: a clean stop, the bag readable
+    if sig == signal.SIGHUP:  # a closed terminal: a clean stop, the bag readable
         assert proc.returncode == 128 + signal.SIGHUP
         read_run(tmp_path / "seed000_learning_sl0" / "rep00_seed0")
 
 
-# -- 5: real motors stop on the robot's own timer --------------------------------------------------------
+# -- 5: real motors stop on the robot's own timer
+# --------------------------------------------------------
 def test_5_the_robot_zeroes_its_motors_when_the_hal_is_killed(tmp_path):
     from thymio_adapt.hardware.fake_thymio import FakeThymio
     from thymio_adapt.ros import topics
@@ -214,10 +295,28 @@ def test_5_the_robot_zeroes_its_motors_when_the_hal_is_killed(tmp_path):
     with FakeThymio() as fake:
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED="1")
         log = open(tmp_path / "hal.log", "w")
-        hal = subprocess.Popen([sys.executable, "-m", "thymio_adapt.ros.hal_node", "--ros-args", "-r", "__ns:=/t5",
-                                "-p", "backend:=thymio", "-p", "link:=thymiodirect-tcp", "-p", f"port:={fake.port}",
-                                "-p", "connect_timeout:=5.0"], env=env, stdout=log, stderr=log,
-                               start_new_session=True)
+        hal = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "thymio_adapt.ros.hal_node",
+                "--ros-args",
+                "-r",
+                "__ns:=/t5",
+                "-p",
+                "backend:=thymio",
+                "-p",
+                "link:=thymiodirect-tcp",
+                "-p",
+                f"port:={fake.port}",
+                "-p",
+                "connect_timeout:=5.0",
+            ],
+            env=env,
+            stdout=log,
+            stderr=log,
+            start_new_session=True,
+        )
         node = Intruder(domain, "controller")
         pub = node.pub("/t5/" + topics.WHEEL_TARGETS, msgs.WheelTargets, topics.CONTROL_QOS)
         try:
@@ -226,7 +325,7 @@ def test_5_the_robot_zeroes_its_motors_when_the_hal_is_killed(tmp_path):
                 pub.publish(msgs.WheelTargets(left=300.0, right=242.0))
                 time.sleep(0.05)
             assert fake.motor_targets == (300, 242), (tmp_path / "hal.log").read_text()[-2000:]
-            assert fake.program_running          # the watchdog runs on the robot
+            assert fake.program_running  # the watchdog runs on the robot
             for _ in range(10):
                 pub.publish(msgs.WheelTargets(left=300.0, right=242.0))
                 time.sleep(0.05)
@@ -240,23 +339,28 @@ def test_5_the_robot_zeroes_its_motors_when_the_hal_is_killed(tmp_path):
                 hal.kill()
             hal.wait(5)
             log.close()
-    assert stopped_after <= 0.6, f"motors at zero only {stopped_after:.2f} s after SIGKILL of the HAL"
+    assert (
+        stopped_after <= 0.6
+    ), f"motors at zero only {stopped_after:.2f} s after SIGKILL of the HAL"
 
 
-# -- 6: killed supervisor, full disk -------------------------------------------------------------------
+# -- 6: killed supervisor, full disk
+# -------------------------------------------------------------------
 def test_6_a_killed_supervisor_loses_at_most_seconds_and_the_bag_is_recovered(tmp_path):
     cfg = small_config(evaluations=20, evolution={"enabled": False})
     seen = {}
 
     def on_start(graph):
         def kill():
-            time.sleep(1.5)         # more than one flush period after the progress was seen
+            time.sleep(1.5)  # more than one flush period after the progress was seen
             seen["progress"] = graph.progress
             graph.procs["supervisor"].send_signal(signal.SIGKILL)
+
         when_progress(graph, 9, kill)
 
-    code, graph = run_graph(cfg, tmp_path, show_progress=False, domain_id=new_domain(), deadline=200,
-                            on_start=on_start)
+    code, graph = run_graph(
+        cfg, tmp_path, show_progress=False, domain_id=new_domain(), deadline=200, on_start=on_start
+    )
     assert code == 3 and "supervisor exited" in graph.reason
     assert not (graph.bag / "metadata.yaml").exists()
     run = read_run(graph.bag)
@@ -274,11 +378,15 @@ def test_6_a_full_disk_stops_the_run_with_a_clear_message_and_the_bag_stays_read
     def on_start(graph):
         def limit():
             size = sum(f.stat().st_size for f in graph.bag.glob("*.mcap"))
-            resource.prlimit(graph.procs["supervisor"].pid, resource.RLIMIT_FSIZE, (size + 6000, size + 6000))
+            resource.prlimit(
+                graph.procs["supervisor"].pid, resource.RLIMIT_FSIZE, (size + 6000, size + 6000)
+            )
+
         when_progress(graph, 3, limit)
 
-    code, graph = run_graph(cfg, tmp_path, show_progress=False, domain_id=new_domain(), deadline=200,
-                            on_start=on_start)
+    code, graph = run_graph(
+        cfg, tmp_path, show_progress=False, domain_id=new_domain(), deadline=200, on_start=on_start
+    )
     assert code == 3 and "cannot write the bag" in graph.reason, graph.reason
     run = read_run(graph.bag)
     assert 3 <= len(run.fitness) < cfg.robots * cfg.evaluations
@@ -288,33 +396,53 @@ def test_6_a_full_disk_stops_the_run_with_a_clear_message_and_the_bag_stays_read
     assert not wait_all_dead(graph_pids(graph), 5)
 
 
-# -- 8: bad files and arguments; a mid-run arena death; a second Ctrl-C ------------------------------------
+# -- 8: bad files and arguments; a mid-run arena death; a second Ctrl-C
+# ------------------------------------
 BAD_FILES = {
-    "alias_bomb.yaml": ("a: &a [x,x,x,x,x,x,x,x,x]\nb: &b [*a,*a,*a,*a,*a,*a,*a,*a,*a]\n"
-                        "c: &c [*b,*b,*b,*b,*b,*b,*b,*b,*b]\nd: &d [*c,*c,*c,*c,*c,*c,*c,*c,*c]\n"
-                        "e: &e [*d,*d,*d,*d,*d,*d,*d,*d,*d]\nf: &f [*e,*e,*e,*e,*e,*e,*e,*e,*e]\n"
-                        "g: &g [*f,*f,*f,*f,*f,*f,*f,*f,*f]\nh: &h [*g,*g,*g,*g,*g,*g,*g,*g,*g]\n"
-                        "i: &i [*h,*h,*h,*h,*h,*h,*h,*h,*h]\nj: &j [*i,*i,*i,*i,*i,*i,*i,*i,*i]\n"
-                        "k: &k [*j,*j,*j,*j,*j,*j,*j,*j,*j]\nl: &l [*k,*k,*k,*k,*k,*k,*k,*k,*k]\n"
-                        "social: {rate: *l}\n").encode(),
+    "alias_bomb.yaml": (
+        "a: &a [x,x,x,x,x,x,x,x,x]\nb: &b [*a,*a,*a,*a,*a,*a,*a,*a,*a]\n"
+        "c: &c [*b,*b,*b,*b,*b,*b,*b,*b,*b]\nd: &d [*c,*c,*c,*c,*c,*c,*c,*c,*c]\n"
+        "e: &e [*d,*d,*d,*d,*d,*d,*d,*d,*d]\nf: &f [*e,*e,*e,*e,*e,*e,*e,*e,*e]\n"
+        "g: &g [*f,*f,*f,*f,*f,*f,*f,*f,*f]\nh: &h [*g,*g,*g,*g,*g,*g,*g,*g,*g]\n"
+        "i: &i [*h,*h,*h,*h,*h,*h,*h,*h,*h]\nj: &j [*i,*i,*i,*i,*i,*i,*i,*i,*i]\n"
+        "k: &k [*j,*j,*j,*j,*j,*j,*j,*j,*j]\nl: &l [*k,*k,*k,*k,*k,*k,*k,*k,*k]\n"
+        "social: {rate: *l}\n"
+    ).encode(),
     "latin1.yaml": b"name: caf\xe9\n",
     "deep.yaml": ("robots: " + "[" * 5000 + "]" * 5000 + "\n").encode(),
     "duplicate.yaml": b"robots: 3\nrobots: 4\n",
 }
 
 
-@pytest.mark.parametrize("args", [
-    ["config", "{alias_bomb.yaml}"], ["config", "{latin1.yaml}"], ["config", "{deep.yaml}"],
-    ["config", "{duplicate.yaml}"], ["config", "/dev/zero"], ["config", "--set", "robots=true"],
-    ["config", "--set", "timing.control_period=1e-300"], ["run", "--jobs", "0"], ["run", "--jobs", "-1"],
-    ["swarm", "seed000_learning_sl0", "--out", "{file}"], ["swarm", "seed000_learning_sl0", "--out", "/proc/x"],
-    ["analyze", "{missing}"], ["analyze", "{file}"], ["swarm", "seed000_learning_sl0", "--deadline", "-1"],
-], ids=lambda a: "-".join(a)[:40])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["config", "{alias_bomb.yaml}"],
+        ["config", "{latin1.yaml}"],
+        ["config", "{deep.yaml}"],
+        ["config", "{duplicate.yaml}"],
+        ["config", "/dev/zero"],
+        ["config", "--set", "robots=true"],
+        ["config", "--set", "timing.control_period=1e-300"],
+        ["run", "--jobs", "0"],
+        ["run", "--jobs", "-1"],
+        ["swarm", "seed000_learning_sl0", "--out", "{file}"],
+        ["swarm", "seed000_learning_sl0", "--out", "/proc/x"],
+        ["analyze", "{missing}"],
+        ["analyze", "{file}"],
+        ["swarm", "seed000_learning_sl0", "--deadline", "-1"],
+    ],
+    ids=lambda a: "-".join(a)[:40],
+)
 def test_8_bad_files_and_arguments_give_a_short_message(tmp_path, args):
     for name, data in BAD_FILES.items():
         (tmp_path / name).write_bytes(data)
     (tmp_path / "file").write_text("not a directory\n")
-    names = {**{n: tmp_path / n for n in BAD_FILES}, "file": tmp_path / "file", "missing": tmp_path / "nope"}
+    names = {
+        **{n: tmp_path / n for n in BAD_FILES},
+        "file": tmp_path / "file",
+        "missing": tmp_path / "nope",
+    }
     args = [str(names[a[1:-1]]) if a.startswith("{") else a for a in args]
     t0 = time.monotonic()
     res = cli(*args, timeout=60)
@@ -323,9 +451,25 @@ def test_8_bad_files_and_arguments_give_a_short_message(tmp_path, args):
     assert len(res.stderr) < 4000
     assert time.monotonic() - t0 < 20
     lowered = res.stderr.lower()
-    assert any(w in lowered for w in ("robots", "control_period", "jobs", "--out", "utf-8", "alias", "nested",
-                                      "duplicate", "regular file", "no such", "no bags", "deadline", "number",
-                                      "valid")), res.stderr
+    assert any(
+        w in lowered
+        for w in (
+            "robots",
+            "control_period",
+            "jobs",
+            "--out",
+            "utf-8",
+            "alias",
+            "nested",
+            "duplicate",
+            "regular file",
+            "no such",
+            "no bags",
+            "deadline",
+            "number",
+            "valid",
+        )
+    ), res.stderr
 
 
 def test_8_a_mid_run_arena_death_is_a_failure_with_its_reason(tmp_path):
@@ -335,10 +479,13 @@ def test_8_a_mid_run_arena_death_is_a_failure_with_its_reason(tmp_path):
         when_progress(graph, 3, lambda: graph.procs["arena"].send_signal(signal.SIGKILL))
 
     t0 = time.monotonic()
-    code, graph = run_graph(cfg, tmp_path, show_progress=False, domain_id=new_domain(), deadline=200,
-                            on_start=on_start)
+    code, graph = run_graph(
+        cfg, tmp_path, show_progress=False, domain_id=new_domain(), deadline=200, on_start=on_start
+    )
     assert code != 0 and time.monotonic() - t0 < 120
-    assert "arena" in graph.reason and "before the experiment started" not in graph.reason, graph.reason
+    assert (
+        "arena" in graph.reason and "before the experiment started" not in graph.reason
+    ), graph.reason
     assert "evaluations" in graph.reason
     read_run(graph.bag)
     assert not wait_all_dead(graph_pids(graph), 5)
@@ -347,8 +494,18 @@ def test_8_a_mid_run_arena_death_is_a_failure_with_its_reason(tmp_path):
 @pytest.mark.slow
 def test_8_a_second_ctrl_c_is_a_faster_stop_not_a_crash(tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(new_domain()))
-    proc = start_cli("swarm", "seed000_learning_sl0", "--robots", 2, "--evaluations", 40, "--out", tmp_path,
-                     "--quiet", env=env)
+    proc = start_cli(
+        "swarm",
+        "seed000_learning_sl0",
+        "--robots",
+        2,
+        "--evaluations",
+        40,
+        "--out",
+        tmp_path,
+        "--quiet",
+        env=env,
+    )
     log = tmp_path / "logs" / "supervisor.log"
     end = time.monotonic() + 90
     while time.monotonic() < end and not (log.is_file() and "start" in log.read_text()):

@@ -1,5 +1,9 @@
-"""Seed 001's per-robot NEAT learner: Algorithm 1's exchange, the global innovation registry
-(across learners and processes), determinism, and the checks on received genomes."""
+"""
+Seed 001's per-robot NEAT learner.
+
+Algorithm 1's exchange, the global innovation registry (across learners and processes),
+determinism, and the checks on received genomes.
+"""
 
 import copy
 import json
@@ -15,14 +19,19 @@ import pytest
 
 from thymio_adapt.adapt.neat import NeatLearner, NeatLearnerConfig
 from thymio_adapt.adapt.neat.innovation import REGISTRY, InnovationRegistry, node_depth
-from thymio_adapt.adapt.neat.serialize import GenomeRejected, genome_from_dict, genome_to_dict, validate_genome_dict
+from thymio_adapt.adapt.neat.serialize import (
+    GenomeRejected,
+    genome_from_dict,
+    genome_to_dict,
+    validate_genome_dict,
+)
 
 CFG = NeatLearnerConfig(population_size=20, p_add_node=0.05, p_add_link=0.1)
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
 def fitness_of(genome) -> float:
-    """A deterministic stand-in for an evaluation, with ties (like puck counts)."""
+    """Return a deterministic stand-in for a fitness, with ties (like puck counts)."""
     return float(int(abs(sum(c.weight for c in genome.connections.values() if c.enabled)) * 3) % 5)
 
 
@@ -70,9 +79,19 @@ def _in_process(seed, generations, order=(0, 1)):
 
 
 def _two_processes(seed, generations):
-    code = f"import sys; sys.path.insert(0, {HERE!r}); from test_neat_learner import _child; _child(int(sys.argv[1]), 2, {seed}, {generations})"
-    procs = [subprocess.Popen([sys.executable, "-c", code, str(i)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
-             for i in range(2)]
+    code = (
+        f"import sys; sys.path.insert(0, {HERE!r}); from test_neat_learner import _child; "
+        f"_child(int(sys.argv[1]), 2, {seed}, {generations})"
+    )
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", code, str(i)],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        for i in range(2)
+    ]
     try:
         for _ in range(generations):
             msgs = [json.loads(p.stdout.readline()) for p in procs]
@@ -91,12 +110,16 @@ def _two_processes(seed, generations):
 def test_two_robots_in_two_processes_equal_one_process():
     generations = 12
     with warnings.catch_warnings():
-        warnings.simplefilter("error", RuntimeWarning)  # no innovation collision when crossing migrants
+        warnings.simplefilter(
+            "error", RuntimeWarning
+        )  # no innovation collision when crossing migrants
         one = _in_process(7, generations)
         swapped = _in_process(7, generations, order=(1, 0))
     assert one == swapped
     assert _two_processes(7, generations) == one
-    assert any(node_depth(n["key"]) > 0 for pop in one for g in pop for n in g["nodes"])  # structure grew
+    assert any(
+        node_depth(n["key"]) > 0 for pop in one for g in pop for n in g["nodes"]
+    )  # structure grew
 
 
 def test_innovation_numbers_agree_across_learners_and_fresh_registries():
@@ -167,6 +190,7 @@ def test_interleaved_learners_equal_learners_run_alone():
 
 # ---- Algorithm 1: exchange ---------------------------------------------------------------------
 
+
 def _told(seed=0, fitness=None):
     learner = NeatLearner(CFG, 4, 2, seed=seed)
     pop = learner.population()
@@ -214,10 +238,13 @@ def test_the_newcomer_keeps_the_replaced_species_alive():
     for k in list(species.species[sid].members):
         if k != worst:
             del species.species[sid].members[k]
-            other = next(s for s in species.species if s != sid) if len(species.species) > 1 else None
+            other = (
+                next(s for s in species.species if s != sid) if len(species.species) > 1 else None
+            )
             if other is None:
                 other = max(species.species) + 1
                 from neat.species import Species
+
                 species.species[other] = Species(other, 0)
                 species.species[other].representative = pop[k]
             species.species[other].members[k] = pop[k]
@@ -248,7 +275,9 @@ def test_call_order_is_enforced():
         learner.tell([math.nan] * 20)
 
 
-# ---- genome messages -----------------------------------------------------------------------------
+# ---- genome messages
+# -----------------------------------------------------------------------------
+
 
 def _valid():
     learner = NeatLearner(CFG, 4, 2, seed=9)
@@ -279,21 +308,30 @@ def _set(path, value):
         for p in path[:-1]:
             target = target[p]
         target[path[-1]] = value
+
     return change
 
 
 CASES = {
-    "too_large": lambda d: d["nodes"].extend({**d["nodes"][0], "key": 10_000 + i} for i in range(1001)),
+    "too_large": lambda d: d["nodes"].extend(
+        {**d["nodes"][0], "key": 10_000 + i} for i in range(1001)
+    ),
     "non_finite": _set(("connections", 0, "weight"), math.nan),
     "non_finite_inf": _set(("nodes", 0, "bias"), math.inf),
     "out_of_range": _set(("connections", 0, "weight"), 1e9),
     "unknown_activation": _set(("nodes", 0, "activation"), "rm -rf"),
     "unknown_aggregation": _set(("nodes", 0, "aggregation"), "mystery"),
     "dangling_in": lambda d: d["connections"].append({**d["connections"][0], "in": 777, "out": 0}),
-    "dangling_out": lambda d: d["connections"].append({**d["connections"][0], "in": -1, "out": 778}),
-    "dangling_input_pin": lambda d: d["connections"].append({**d["connections"][0], "in": -9, "out": 1}),
-    "missing_output": lambda d: d.update(nodes=[n for n in d["nodes"] if n["key"] != 1],
-                                         connections=[c for c in d["connections"] if 1 not in (c["in"], c["out"])]),
+    "dangling_out": lambda d: d["connections"].append(
+        {**d["connections"][0], "in": -1, "out": 778}
+    ),
+    "dangling_input_pin": lambda d: d["connections"].append(
+        {**d["connections"][0], "in": -9, "out": 1}
+    ),
+    "missing_output": lambda d: d.update(
+        nodes=[n for n in d["nodes"] if n["key"] != 1],
+        connections=[c for c in d["connections"] if 1 not in (c["in"], c["out"])],
+    ),
     "duplicate_node": lambda d: d["nodes"].append(dict(d["nodes"][0])),
     "duplicate_connection": lambda d: d["connections"].append(dict(d["connections"][0])),
     "bad_type": _set(("connections", 0, "enabled"), "yes"),
@@ -301,9 +339,16 @@ CASES = {
     "missing_field": lambda d: d["connections"][0].pop("innovation"),
     "input_as_node": _set(("nodes", 0, "key"), -1),
 }
-REASONS = {"non_finite_inf": "non_finite", "dangling_in": "dangling", "dangling_out": "dangling",
-           "dangling_input_pin": "dangling", "duplicate_node": "duplicate", "duplicate_connection": "duplicate",
-           "bad_type_key": "bad_type", "input_as_node": "bad_node"}
+REASONS = {
+    "non_finite_inf": "non_finite",
+    "dangling_in": "dangling",
+    "dangling_out": "dangling",
+    "dangling_input_pin": "dangling",
+    "duplicate_node": "duplicate",
+    "duplicate_connection": "duplicate",
+    "bad_type_key": "bad_type",
+    "input_as_node": "bad_node",
+}
 
 
 @pytest.mark.parametrize("case", sorted(CASES))

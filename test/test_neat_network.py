@@ -1,4 +1,4 @@
-"""Compiled NEAT networks step exactly like neat-python's own FeedForwardNetwork / RecurrentNetwork."""
+"""Compiled NEAT networks step exactly like neat-python's FeedForwardNetwork / RecurrentNetwork."""
 
 import numpy as np
 import pytest
@@ -68,7 +68,9 @@ def test_random_genomes_cover_the_interesting_cases(random_genomes):
     aggs = {n.aggregation for g in genomes for n in g.nodes.values()}
     assert len(acts) >= 15 and len(aggs) == len(AGGREGATIONS)
     assert any(len(g.nodes) > N_OUT for g in genomes)
-    cyclic = [g for g in genomes if any(i == o or (i >= N_OUT and o >= N_OUT) for i, o in g.connections)]
+    cyclic = [
+        g for g in genomes if any(i == o or (i >= N_OUT and o >= N_OUT) for i, o in g.connections)
+    ]
     assert cyclic
 
 
@@ -84,7 +86,12 @@ def test_reset_state_restarts_a_recurrent_network(random_genomes):
     genomes, config = random_genomes
     g = max(genomes, key=lambda g: len(g.connections))
     net = pack_genome(g, config)
-    state, scratch, out, first = net.new_state(), net.new_scratch(), np.zeros(N_OUT), np.zeros(N_OUT)
+    state, scratch, out, first = (
+        net.new_state(),
+        net.new_scratch(),
+        np.zeros(N_OUT),
+        np.zeros(N_OUT),
+    )
     x = np.full(N_IN, 0.3)
     activate_packed(net, x, state, scratch, first)
     for _ in range(5):

@@ -55,8 +55,14 @@ def test_each_parameter_reaches_the_library(name):
 
 
 def test_translation_values():
-    cfg = NeatLearnerConfig(p_mutation=0.4, p_weight_replaced=0.5, max_species_age=30,
-                            species_age_threshold=0.75, species_youth_threshold=0.25, population_size=100)
+    cfg = NeatLearnerConfig(
+        p_mutation=0.4,
+        p_weight_replaced=0.5,
+        max_species_age=30,
+        species_age_threshold=0.75,
+        species_youth_threshold=0.25,
+        population_size=100,
+    )
     c = neat_config(cfg, 11, 2, pop_size=25)
     g = c.genome_config
     assert math.isclose(g.weight_mutate_rate, 0.2) and math.isclose(g.weight_replace_rate, 0.2)
@@ -86,30 +92,49 @@ def test_unknown_keys_fail_naming_them():
         NeatLearnerConfig(library_overrides={"SeedGenome.conn_add_prob": 0.5})
     with pytest.raises(NameError, match="typo_key"):
         values = P.library_values(NeatLearnerConfig(), 11, 2, 60)["SeedGenome"]
-        SeedGenome.parse_config({**{k: str(v).lower() if isinstance(v, bool) else str(v) for k, v in values.items()},
-                                 "typo_key": "1"})
+        SeedGenome.parse_config(
+            {
+                **{
+                    k: str(v).lower() if isinstance(v, bool) else str(v) for k, v in values.items()
+                },
+                "typo_key": "1",
+            }
+        )
 
 
 def test_override_reaches_the_library_and_bad_values_fail_cleanly():
-    c = neat_config(NeatLearnerConfig(library_overrides={"SeedGenome.weight_max_value": 5.0}), 11, 2)
+    c = neat_config(
+        NeatLearnerConfig(library_overrides={"SeedGenome.weight_max_value": 5.0}), 11, 2
+    )
     assert c.genome_config.weight_max_value == 5.0
     with pytest.raises(ConfigError, match="neat-python rejected"):
-        neat_config(NeatLearnerConfig(library_overrides={"SeedGenome.initial_connection": "nonsense"}), 11, 2)
+        neat_config(
+            NeatLearnerConfig(library_overrides={"SeedGenome.initial_connection": "nonsense"}),
+            11,
+            2,
+        )
 
 
 def test_population_split_over_robots_and_generations_for_the_budget():
-    assert [robot_population_size(NeatLearnerConfig(population_size=100), k) for k in (1, 2, 4)] == [100, 50, 25]
+    assert [
+        robot_population_size(NeatLearnerConfig(population_size=100), k) for k in (1, 2, 4)
+    ] == [100, 50, 25]
     assert robot_population_size(NeatLearnerConfig(population_size=20), 4) == 5
     with pytest.raises(ConfigError, match="3 robots"):
         robot_population_size(NeatLearnerConfig(population_size=20), 3)
     # paper Sec. 4: 200, 334 and 1000 generations
-    assert [generations_for_budget(20_000, NeatLearnerConfig(population_size=s)) for s in (100, 60, 20)] == [200, 334, 1000]
+    assert [
+        generations_for_budget(20_000, NeatLearnerConfig(population_size=s)) for s in (100, 60, 20)
+    ] == [200, 334, 1000]
 
 
 # ---- the mechanisms neat-python lacks ---------------------------------------------------------
 
+
 def test_threshold_moves_towards_the_target_species_count():
-    cfg = SeedSpeciesSet.parse_config({"compatibility_threshold": "0.5", "threshold_change": "0.1", "target_species_count": "6"})
+    cfg = SeedSpeciesSet.parse_config(
+        {"compatibility_threshold": "0.5", "threshold_change": "0.1", "target_species_count": "6"}
+    )
     s = SeedSpeciesSet(cfg, reporters=None)
     s.adapt_threshold(9)
     assert math.isclose(s.threshold, 0.6)
@@ -164,8 +189,18 @@ def test_species_die_after_max_age_without_improvement_unless_champion():
 
 
 def test_age_penalty_and_youth_boost_by_species_age():
-    learner = NeatLearner(NeatLearnerConfig(max_species_age=30, species_age_threshold=0.7,
-                                            species_youth_threshold=0.2, age_penalty=0.5, youth_boost=1.4), 3, 2, seed=0)
+    learner = NeatLearner(
+        NeatLearnerConfig(
+            max_species_age=30,
+            species_age_threshold=0.7,
+            species_youth_threshold=0.2,
+            age_penalty=0.5,
+            youth_boost=1.4,
+        ),
+        3,
+        2,
+        seed=0,
+    )
     repro = learner.reproduction
     s = _Species(1, [1.0])
     for age, expected in [(0, 1.4), (5, 1.4), (6, 1.0), (21, 1.0), (22, 0.5)]:
@@ -202,7 +237,11 @@ def test_compatibility_is_neat_delta_with_separate_excess_and_disjoint_coefficie
     b, _ = _genome([((-1, 0), 0.0, 1), ((-2, 0), 0.5, 3)])
     # a vs b: matching innovation 1 (|Δw| = 1); disjoint: 2 (a), 3 (b); excess: 10 and node 5 (a)
     n = max(3 + 2, 2 + 1)
-    gc.compatibility_excess_coefficient, gc.compatibility_disjoint_coefficient, gc.compatibility_weight_coefficient = 1.5, 0.5, 0.7
+    (
+        gc.compatibility_excess_coefficient,
+        gc.compatibility_disjoint_coefficient,
+        gc.compatibility_weight_coefficient,
+    ) = (1.5, 0.5, 0.7)
     assert math.isclose(a.distance(b, gc), 1.5 * 2 / n + 0.5 * 2 / n + 0.7 * 1.0)
     gc.compatibility_excess_coefficient = 0.5
     assert math.isclose(a.distance(b, gc), 0.5 * 2 / n + 0.5 * 2 / n + 0.7 * 1.0)
@@ -227,17 +266,23 @@ def test_crossover_probability_sets_the_share_of_crossed_children():
 
 
 def test_add_node_probability_changes_growth():
-    hidden = lambda l: sum(len(g.nodes) - 2 for _, g in l.population())  # noqa: E731
+    hidden = lambda l: sum(len(g.nodes) - 2 for _, g in l.population())  # noqa: E731, E741
     assert hidden(_run(NeatLearnerConfig(p_add_node=0.01, population_size=100))) < hidden(
-        _run(NeatLearnerConfig(p_add_node=0.05, population_size=100)))
+        _run(NeatLearnerConfig(p_add_node=0.05, population_size=100))
+    )
 
 
 def test_copy_best_carries_each_species_best_unchanged():
     for copy_best in (True, False):
-        learner = NeatLearner(NeatLearnerConfig(copy_best=copy_best, population_size=20), 4, 2, seed=2)
+        learner = NeatLearner(
+            NeatLearnerConfig(copy_best=copy_best, population_size=20), 4, 2, seed=2
+        )
         pop = dict(learner.population())
         learner.tell({k: float(k % 7) for k in pop})
-        bests = {max(s.members, key=lambda k: (s.members[k].fitness, k)) for s in learner.species_set.species.values()}
+        bests = {
+            max(s.members, key=lambda k: (s.members[k].fitness, k))
+            for s in learner.species_set.species.values()
+        }
         learner.next_generation()
         new = dict(learner.population())
         if copy_best:
@@ -247,27 +292,45 @@ def test_copy_best_carries_each_species_best_unchanged():
 
 
 def test_keep_best_ever_puts_the_best_so_far_back():
-    learner = NeatLearner(NeatLearnerConfig(copy_best=False, keep_best_ever=True, population_size=20), 4, 2, seed=3)
+    learner = NeatLearner(
+        NeatLearnerConfig(copy_best=False, keep_best_ever=True, population_size=20), 4, 2, seed=3
+    )
     pop = dict(learner.population())
     star = max(pop)
     learner.tell({k: (100.0 if k == star else 1.0) for k in pop})
     learner.next_generation()
-    for _ in range(2):  # the champion stays although the live population never scores as high again
+    for _ in range(
+        2
+    ):  # the champion stays although the live population never scores as high again
         new = learner.population()
         learner.tell([1.0] * len(new))
         learner.next_generation()
     wanted = {k: (g.weight, g.enabled) for k, g in pop[star].connections.items()}
-    clones = [g for _, g in learner.population() if {k: (c.weight, c.enabled) for k, c in g.connections.items()} == wanted]
+    clones = [
+        g
+        for _, g in learner.population()
+        if {k: (c.weight, c.enabled) for k, c in g.connections.items()} == wanted
+    ]
     assert clones and learner.reproduction.best_ever.fitness == 100.0
-    off = NeatLearner(NeatLearnerConfig(copy_best=False, keep_best_ever=False, population_size=20), 4, 2, seed=3)
+    off = NeatLearner(
+        NeatLearnerConfig(copy_best=False, keep_best_ever=False, population_size=20), 4, 2, seed=3
+    )
     p = dict(off.population())
     off.tell({k: (100.0 if k == max(p) else 1.0) for k in p})
     off.next_generation()
-    assert all({k: (c.weight, c.enabled) for k, c in g.connections.items()} != wanted for _, g in off.population())
+    assert all(
+        {k: (c.weight, c.enabled) for k, c in g.connections.items()} != wanted
+        for _, g in off.population()
+    )
 
 
 def test_survival_threshold_limits_the_parents():
-    learner = NeatLearner(NeatLearnerConfig(survival_threshold=0.1, copy_best=False, population_size=100), 4, 2, seed=4)
+    learner = NeatLearner(
+        NeatLearnerConfig(survival_threshold=0.1, copy_best=False, population_size=100),
+        4,
+        2,
+        seed=4,
+    )
     pop = dict(learner.population())
     learner.tell({k: float(k) for k in pop})
     allowed = set()

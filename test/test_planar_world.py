@@ -1,5 +1,9 @@
-"""The planar world: sensors against hand-computed geometry, exact kinematics, walls, determinism,
-the compiled closed loop, and cross-validation against the pybullet world on seed 000."""
+"""
+The planar world.
+
+Sensors against hand-computed geometry, exact kinematics, walls, determinism, the compiled closed
+loop, and cross-validation against the pybullet world on seed 000.
+"""
 
 import math
 
@@ -16,12 +20,18 @@ from thymio_adapt.world.arena import open_arena, seed000_arena
 
 def thymio_world(n=1, arena="open", **kw):
     kw.setdefault("ir_noise_sd", 0.0)
-    kw.setdefault("start_poses", np.tile([0.0, 0.0, 0.0], (n, 1)) + np.arange(n)[:, None] * [0.5, 0, 0])
+    kw.setdefault(
+        "start_poses", np.tile([0.0, 0.0, 0.0], (n, 1)) + np.arange(n)[:, None] * [0.5, 0, 0]
+    )
     return PlanarWorld(n, 0.05, np.random.default_rng(0), arena=arena, **kw)
 
 
 def table(d):
-    return float(np.interp(d, thymio.TABLE_DISTANCE, thymio.TABLE_VALUE, right=0.0)) if d < thymio.MAX_RANGE else 0.0
+    return (
+        float(np.interp(d, thymio.TABLE_DISTANCE, thymio.TABLE_VALUE, right=0.0))
+        if d < thymio.MAX_RANGE
+        else 0.0
+    )
 
 
 # ---------------------------------------------------------------- interface and arenas
@@ -48,7 +58,9 @@ def test_thymio_centre_sensor_reads_table_value_of_wall_distance(gap):
     w = thymio_world(start_poses=np.array([[x, 0.0, 0.0]]))
     prox = w.read_proximity()[0]
     assert prox[2] == pytest.approx(table(gap), abs=0.5 + 1e-9)
-    assert w.last_distances()[0, 2] == (pytest.approx(gap, abs=1e-12) if gap < thymio.MAX_RANGE else math.inf)
+    assert w.last_distances()[0, 2] == (
+        pytest.approx(gap, abs=1e-12) if gap < thymio.MAX_RANGE else math.inf
+    )
     assert prox[5] == prox[6] == 0.0  # rear sensors see nothing
 
 
@@ -91,8 +103,14 @@ def test_epuck_sensor_is_mean_of_seven_rays_over_a_30_degree_cone():
 
     gap = 0.1
     x = 2.0 - epuck.BODY_RADIUS - gap
-    w = PlanarWorld(1, 0.1, np.random.default_rng(0), arena="forage", robot="epuck",
-                    start_poses=np.array([[x, 0.0, 0.0]]))
+    w = PlanarWorld(
+        1,
+        0.1,
+        np.random.default_rng(0),
+        arena="forage",
+        robot="epuck",
+        start_poses=np.array([[x, 0.0, 0.0]]),
+    )
     offsets = np.radians(np.linspace(-15, 15, 7))
     expected = np.mean(np.clip((0.3 - gap / np.cos(offsets)) / 0.3, 0.0, None))
     s = w.read_sensors()[0]
@@ -107,8 +125,14 @@ def test_epuck_sensor_is_mean_of_seven_rays_over_a_30_degree_cone():
 
 # ---------------------------------------------------------------- kinematics
 def _free_world(speeds, period=0.05):
-    w = PlanarWorld(1, period, np.random.default_rng(0), arena=open_arena(20.0, 20.0),
-                    ir_noise_sd=0.0, start_poses=np.array([[0.0, 0.0, 0.3]]))
+    w = PlanarWorld(
+        1,
+        period,
+        np.random.default_rng(0),
+        arena=open_arena(20.0, 20.0),
+        ir_noise_sd=0.0,
+        start_poses=np.array([[0.0, 0.0, 0.3]]),
+    )
     w.set_wheel_speeds(np.array([speeds], dtype=float))
     return w
 
@@ -117,7 +141,9 @@ def test_straight_line_is_exact():
     w = _free_world([300.0, 300.0])
     w.step_many(100)
     d = 300.0 / thymio.SPEED_UNITS_PER_MPS * 100 * 0.05
-    np.testing.assert_allclose(w.poses()[0], [d * math.cos(0.3), d * math.sin(0.3), 0.3], atol=1e-12)
+    np.testing.assert_allclose(
+        w.poses()[0], [d * math.cos(0.3), d * math.sin(0.3), 0.3], atol=1e-12
+    )
 
 
 def test_spin_in_place_is_exact():
@@ -158,8 +184,9 @@ def test_speeds_are_clipped_and_validated():
 def test_no_passing_through_walls_at_max_speed(collision):
     # seed-000 arena: robots driven at full speed in random directions for 40 s never overlap walls
     rng = np.random.default_rng(3)
-    w = PlanarWorld(6, 0.05, np.random.default_rng(3), arena="seed000", ir_noise_sd=0.0,
-                    collision=collision)
+    w = PlanarWorld(
+        6, 0.05, np.random.default_rng(3), arena="seed000", ir_noise_sd=0.0, collision=collision
+    )
     arena = seed000_arena()
     r = thymio.BODY_RADIUS
     for k in range(800):
@@ -191,14 +218,23 @@ def test_robots_cannot_pass_each_other():
 def test_revert_keeps_previous_position_at_a_wall():
     # JBotEvolver: a robot that would touch the wall stays where it was (heading still turns)
     x = 2.0 - 0.035 - 0.01
-    w = PlanarWorld(1, 0.1, np.random.default_rng(0), arena="forage", robot="epuck", collision="revert",
-                    wheel_noise_sd=0.0, start_poses=np.array([[x, 0.0, 0.0]]))
+    w = PlanarWorld(
+        1,
+        0.1,
+        np.random.default_rng(0),
+        arena="forage",
+        robot="epuck",
+        collision="revert",
+        wheel_noise_sd=0.0,
+        start_poses=np.array([[x, 0.0, 0.0]]),
+    )
     w.set_wheel_speeds(np.array([[0.2, 0.2]]))
     w.step()
     np.testing.assert_allclose(w.poses()[0], [x, 0.0, 0.0], atol=1e-15)
 
 
-# ---------------------------------------------------------------- determinism and the compiled loop
+# ---------------------------------------------------------------- determinism and the compiled
+# loop
 def _random_drive(world, steps, seed):
     rng = np.random.default_rng(seed)
     out = []
@@ -232,7 +268,9 @@ def test_pools_make_chunking_irrelevant():
 
 
 @pytest.mark.parametrize("rotation_divisor", ["max_speed", "twice_max_speed"])
-def test_compiled_perceptron_equals_python_controllers_and_run_steps_equals_python_loop(rotation_divisor):
+def test_compiled_perceptron_equals_python_controllers_and_run_steps_equals_python_loop(
+    rotation_divisor,
+):
     from thymio_adapt.config import ExperimentConfig
     from thymio_adapt.controllers.perceptron import Controllers
     from thymio_adapt.tasks.obstacle_avoidance import ObstacleAvoidance
@@ -264,8 +302,15 @@ def test_compiled_perceptron_equals_python_controllers_and_run_steps_equals_pyth
         w1.set_wheel_speeds(motors)
         w1.step()
     rp = C.obstacle_avoidance_params(cc.max_speed, cfg.task.sensor_max, cfg.task.rotation_divisor)
-    fit2 = w2.run_steps(C.perceptron, params, np.zeros((n, 1)), 120, reward=C.obstacle_avoidance_reward,
-                        reward_params=rp, measure_from=20)
+    fit2 = w2.run_steps(
+        C.perceptron,
+        params,
+        np.zeros((n, 1)),
+        120,
+        reward=C.obstacle_avoidance_reward,
+        reward_params=rp,
+        measure_from=20,
+    )
     np.testing.assert_allclose(w2.poses(), w1.poses(), atol=1e-9)
     np.testing.assert_allclose(fit2, fit, rtol=1e-9, atol=1e-6)
 
@@ -296,7 +341,11 @@ def test_ir_readings_match_pybullet_for_the_same_poses():
 
 
 def test_fitness_distributions_match_pybullet_on_seed000():
-    """Same random controllers from the same starts: two-sample tests cannot tell the worlds apart."""
+    """
+    Same random controllers from the same starts.
+
+    Two-sample tests cannot tell the worlds apart.
+    """
     from thymio_adapt.world.planar.crossval import compare, fitness_samples
 
     a, b = fitness_samples(n_controllers=36, seed=1)

@@ -1,4 +1,4 @@
-"""The compiled NEAT controller in the planar world steps exactly like neat-python's own networks."""
+"""The compiled NEAT controller in the planar world steps exactly like neat-python's networks."""
 
 import numpy as np
 import pytest
@@ -6,7 +6,12 @@ from neat.nn import FeedForwardNetwork, RecurrentNetwork
 
 from thymio_adapt.adapt.neat import NeatLearner, NeatLearnerConfig
 from thymio_adapt.controllers.neat_network import ACTIVATIONS, AGGREGATIONS, pack_genome
-from thymio_adapt.world.planar.neat_controller import neat_controller, pack_rows, python_wheels, row_length
+from thymio_adapt.world.planar.neat_controller import (
+    neat_controller,
+    pack_rows,
+    python_wheels,
+    row_length,
+)
 from thymio_adapt.tasks.foraging import ForagingTaskConfig, make_foraging_world
 
 N_IN = 11
@@ -14,7 +19,9 @@ MAX_SPEED = 0.2
 
 
 def _evolved(overrides=None, seed=5, generations=20):
-    cfg = NeatLearnerConfig(population_size=20, p_add_node=0.05, p_add_link=0.1, library_overrides=overrides or {})
+    cfg = NeatLearnerConfig(
+        population_size=20, p_add_node=0.05, p_add_link=0.1, library_overrides=overrides or {}
+    )
     learner = NeatLearner(cfg, N_IN, 2, seed=seed)
     rng = np.random.default_rng(seed)
     for _ in range(generations):
@@ -26,7 +33,7 @@ def _evolved(overrides=None, seed=5, generations=20):
 
 @pytest.fixture(scope="module")
 def seed_genomes():
-    """The seed's set-up (sigmoid, sum), with hidden nodes and recurrent links."""
+    """Return the seed's set-up (sigmoid, sum), with hidden nodes and recurrent links."""
     learner, genomes = _evolved()
     assert len(genomes[0].nodes) > 2  # hidden nodes exist (the test would be weak otherwise)
     return learner, genomes[:4]
@@ -35,11 +42,17 @@ def seed_genomes():
 @pytest.fixture(scope="module")
 def mixed_genomes():
     """Every activation and aggregation neat-python has."""
-    return _evolved({"SeedGenome.activation_options": " ".join(ACTIVATIONS),
-                     "SeedGenome.activation_default": "random", "SeedGenome.activation_mutate_rate": 0.3,
-                     "SeedGenome.aggregation_options": " ".join(AGGREGATIONS),
-                     "SeedGenome.aggregation_default": "random", "SeedGenome.aggregation_mutate_rate": 0.3},
-                    seed=9)
+    return _evolved(
+        {
+            "SeedGenome.activation_options": " ".join(ACTIVATIONS),
+            "SeedGenome.activation_default": "random",
+            "SeedGenome.activation_mutate_rate": 0.3,
+            "SeedGenome.aggregation_options": " ".join(AGGREGATIONS),
+            "SeedGenome.aggregation_default": "random",
+            "SeedGenome.aggregation_mutate_rate": 0.3,
+        },
+        seed=9,
+    )
 
 
 def _compare(learner, genomes, recurrent: bool, steps=300):
@@ -76,8 +89,12 @@ def test_feed_forward_controller_equals_neat_python(seed_genomes):
 
 
 def test_every_activation_and_aggregation(mixed_genomes):
-    """Called directly on random inputs (outputs of e.g. identity nodes leave [0, 1], and the world
-    would clip such commands differently from the held ones)."""
+    """
+    Test every activation and aggregation, called directly on random inputs.
+
+    Not in the world: outputs of e.g. identity nodes leave [0, 1], and the world would clip such
+    commands differently from the held ones.
+    """
     learner, genomes = mixed_genomes
     genomes = genomes[:8]
     py_nets = [RecurrentNetwork.create(g, learner.neat_config) for g in genomes]
@@ -93,7 +110,11 @@ def test_every_activation_and_aggregation(mixed_genomes):
 
 
 def test_inputs_are_scaled_to_minus_one_one(seed_genomes):
-    """A network reading only input 0 with weight 1 and bias 0: wheel = (σ(5(2s − 1)) − 0.5)·2·max."""
+    """
+    A network reading only input 0 with weight 1 and bias 0.
+
+    Wheel = (σ(5(2s − 1)) − 0.5)·2·max.
+    """
     learner, genomes = seed_genomes
     g = genomes[-1]
     for c in g.connections.values():

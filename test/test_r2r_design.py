@@ -1,6 +1,9 @@
-"""Seed 001's design of experiments (tools/make_seed001_design.py, config/seed001/design.csv):
+"""
+Seed 001's design of experiments (tools/make_seed001_design.py, config/seed001/design.csv).
+
 50 configurations, every value one of its parameter's levels, full rank for main effects plus
-squares, roughly balanced levels, and a deterministic generator."""
+squares, roughly balanced levels, and a deterministic generator.
+"""
 
 from __future__ import annotations
 
@@ -19,7 +22,9 @@ META = ROOT / "config" / "seed001" / "design.json"
 
 
 def _tool():
-    spec = importlib.util.spec_from_file_location("make_seed001_design", ROOT / "tools" / "make_seed001_design.py")
+    spec = importlib.util.spec_from_file_location(
+        "make_seed001_design", ROOT / "tools" / "make_seed001_design.py"
+    )
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
@@ -29,13 +34,26 @@ tool = _tool()
 
 # the seed's appendix, transcribed here independently of the tool
 APPENDIX = {
-    "p_xover": (0.05, 0.20, 0.35), "p_mutation": (0.1, 0.25, 0.4), "p_weight_replaced": (0.0, 0.25, 0.5),
-    "max_perturb": (0.25, 0.5, 0.75), "p_add_link": (0.01, 0.05, 0.1), "p_add_node": (0.01, 0.03, 0.05),
-    "species_count": (3, 6, 9), "max_species_age": (6, 18, 30), "excess_coeff": (0.5, 1.0, 1.5),
-    "disjoint_coeff": (0.5, 1.0, 1.5), "weight_coeff": (0.1, 0.4, 0.7), "threshold": (0.3, 0.5, 0.7),
-    "threshold_change": (0.01, 0.1, 0.2), "species_age_threshold": (0.7, 0.75, 0.8),
-    "species_youth_threshold": (0.2, 0.25, 0.3), "age_penalty": (0.5, 0.7, 0.9), "youth_boost": (1.1, 1.25, 1.4),
-    "population_size": (20, 60, 100), "survival_threshold": (0.1, 0.45, 0.8), "copy_best": (True, False),
+    "p_xover": (0.05, 0.20, 0.35),
+    "p_mutation": (0.1, 0.25, 0.4),
+    "p_weight_replaced": (0.0, 0.25, 0.5),
+    "max_perturb": (0.25, 0.5, 0.75),
+    "p_add_link": (0.01, 0.05, 0.1),
+    "p_add_node": (0.01, 0.03, 0.05),
+    "species_count": (3, 6, 9),
+    "max_species_age": (6, 18, 30),
+    "excess_coeff": (0.5, 1.0, 1.5),
+    "disjoint_coeff": (0.5, 1.0, 1.5),
+    "weight_coeff": (0.1, 0.4, 0.7),
+    "threshold": (0.3, 0.5, 0.7),
+    "threshold_change": (0.01, 0.1, 0.2),
+    "species_age_threshold": (0.7, 0.75, 0.8),
+    "species_youth_threshold": (0.2, 0.25, 0.3),
+    "age_penalty": (0.5, 0.7, 0.9),
+    "youth_boost": (1.1, 1.25, 1.4),
+    "population_size": (20, 60, 100),
+    "survival_threshold": (0.1, 0.45, 0.8),
+    "copy_best": (True, False),
     "keep_best_ever": (True, False),
 }
 
@@ -64,8 +82,20 @@ def test_shipped_design_uses_only_the_seeds_levels():
 
 def test_shipped_design_is_full_rank_and_roughly_balanced():
     _, rows = _rows()
-    coded = np.array([[(APPENDIX[n].index(_parse(r[n])) - 1) if len(APPENDIX[n]) == 3
-                       else (1 if _parse(r[n]) else -1) for n in APPENDIX] for r in rows], dtype=float)
+    coded = np.array(
+        [
+            [
+                (
+                    (APPENDIX[n].index(_parse(r[n])) - 1)
+                    if len(APPENDIX[n]) == 3
+                    else (1 if _parse(r[n]) else -1)
+                )
+                for n in APPENDIX
+            ]
+            for r in rows
+        ],
+        dtype=float,
+    )
     x3, x2 = coded[:, :19], coded[:, 19:]
     X = np.column_stack([np.ones(50), np.sqrt(1.5) * x3, x2, (3 * x3**2 - 2) / np.sqrt(2)])
     assert np.linalg.matrix_rank(X) == 41  # every main effect and every square estimable
@@ -75,7 +105,10 @@ def test_shipped_design_is_full_rank_and_roughly_balanced():
     assert d_eff == pytest.approx(meta["d_efficiency_percent"], abs=1e-3) and d_eff > 70.0
     for j, name in enumerate(APPENDIX):
         counts = [int(np.sum(coded[:, j] == c)) for c in np.unique(coded[:, j])]
-        assert len(counts) == len(APPENDIX[name]) and min(counts) >= 8, (name, counts)  # every level used often
+        assert len(counts) == len(APPENDIX[name]) and min(counts) >= 8, (
+            name,
+            counts,
+        )  # every level used often
     # main effects nearly orthogonal: no two linear columns correlate strongly
     corr = np.corrcoef(coded.T)
     assert np.max(np.abs(corr - np.eye(21))) < 0.5

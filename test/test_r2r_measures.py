@@ -1,5 +1,8 @@
-"""Seed 001's measures (quality, ranking, SR/SRR, PF/PFR, LS/LSI, LSI correlation) against worked
-examples computed by hand in the comments."""
+"""
+Seed 001's measures against worked examples computed by hand in the comments.
+
+The measures: quality, ranking, SR/SRR, PF/PFR, LS/LSI, LSI correlation.
+"""
 
 from __future__ import annotations
 
@@ -63,8 +66,12 @@ def test_quality_by_hand():
 
 
 def test_ranking_ties_broken_by_third_quartile():
-    qs = {"a": Quality(2.0, 1.0, 3.0, 20), "b": Quality(2.0, 0.0, 4.0, 20), "c": Quality(5.0, 4.0, 6.0, 20),
-          "d": Quality(0.0, 0.0, 0.0, 20)}
+    qs = {
+        "a": Quality(2.0, 1.0, 3.0, 20),
+        "b": Quality(2.0, 0.0, 4.0, 20),
+        "c": Quality(5.0, 4.0, 6.0, 20),
+        "d": Quality(0.0, 0.0, 0.0, 20),
+    }
     assert rank_configurations(qs) == ["c", "b", "a", "d"]
     # numeric ids sort numerically on a full tie
     assert rank_configurations({10: Quality(1, 1, 1, 1), 2: Quality(1, 1, 1, 1)}) == [2, 10]
@@ -123,7 +130,9 @@ def test_learning_speed_and_increase_by_hand():
     # a curve that reaches its maximum at once has LS 1 (up to the first trapezoid)
     assert learning_speed([[2, 2, 2]]).value == pytest.approx(1.0)
     # generations as x positions (non-uniform spacing changes the trapezoids)
-    assert learning_speed([[0, 2, 2]], generations=[0, 1, 3]).value == pytest.approx((1 + 4) / (2 * 3))
+    assert learning_speed([[0, 2, 2]], generations=[0, 1, 3]).value == pytest.approx(
+        (1 + 4) / (2 * 3)
+    )
 
 
 def test_learning_speed_undefined_cases():
@@ -139,7 +148,14 @@ def test_learning_speed_undefined_cases():
 
 def test_lsi_correlation_by_hand():
     lsi2 = {1: 0.1, 2: 0.2, 3: 0.3, 4: None, 5: 0.5}
-    lsi4 = {1: Value(0.2), 2: Value(0.1), 3: Value(0.4), 4: Value(0.9), 5: Value(0.6), 6: Value(0.0)}
+    lsi4 = {
+        1: Value(0.2),
+        2: Value(0.1),
+        3: Value(0.4),
+        4: Value(0.9),
+        5: Value(0.6),
+        6: Value(0.0),
+    }
     c = lsi_correlation(lsi2, lsi4)
     # pairs (0.1, 0.2), (0.2, 0.1), (0.3, 0.4), (0.5, 0.6): sum da*db = 0.1025,
     # sum da^2 = 0.0875, sum db^2 = 0.1475
@@ -164,7 +180,11 @@ def test_compare_gathers_every_measure():
 
 def test_strip_order_and_late_increase():
     runs = strip_order([[3, 1], [0, 0], [2, 0]])
-    assert [r.tolist() for r in runs] == [[0, 0], [0, 2], [1, 3]]  # sums 0, 2, 4; individuals ascending
+    assert [r.tolist() for r in runs] == [
+        [0, 0],
+        [0, 2],
+        [1, 3],
+    ]  # sums 0, 2, 4; individuals ascending
     # 21 generations: 95 % of the budget is generation 19
     curve = [list(range(19)) + [19, 20.5]]
     assert late_increase(curve) == pytest.approx(1.5)

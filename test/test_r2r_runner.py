@@ -25,10 +25,33 @@ def _cfg(robots, seed=3, extra=()):
 
 
 def _trace(res):
-    return ([(r.robot, r.generation, r.individual, r.genome_key, r.fitness, r.nodes, r.connections, r.species,
-              r.received) for r in res.records],
-            [(e.generation, e.receiver, e.sender, e.fitness, e.accepted, json.dumps(e.genome, sort_keys=True))
-             for e in res.exchanges])
+    return (
+        [
+            (
+                r.robot,
+                r.generation,
+                r.individual,
+                r.genome_key,
+                r.fitness,
+                r.nodes,
+                r.connections,
+                r.species,
+                r.received,
+            )
+            for r in res.records
+        ],
+        [
+            (
+                e.generation,
+                e.receiver,
+                e.sender,
+                e.fitness,
+                e.accepted,
+                json.dumps(e.genome, sort_keys=True),
+            )
+            for e in res.exchanges
+        ],
+    )
 
 
 @pytest.mark.parametrize("robots", [1, 2, 4])
@@ -57,17 +80,24 @@ def test_bag_holds_every_evaluation_and_exchange(tmp_path):
     cfg = _cfg(2)
     res = run_r2r(cfg, tmp_path / "bag", meta={"config_id": 7})
     data = read_neat_run(tmp_path / "bag")
-    assert data.meta["config_id"] == 7 and data.meta["generations"] == 3 and "[SeedGenome]" in data.meta["neat_ini"]
+    assert (
+        data.meta["config_id"] == 7
+        and data.meta["generations"] == 3
+        and "[SeedGenome]" in data.meta["neat_ini"]
+    )
     assert data.config["learning"]["type"] == "neat"
     assert data.robots == ["epuck_0", "epuck_1"]
     assert data.fitness.size == len(res.records)
-    got = sorted((data.robots[f["robot"]], int(f["generation"]), int(f["individual"]), float(f["fitness"]))
-                 for f in data.fitness)
+    got = sorted(
+        (data.robots[f["robot"]], int(f["generation"]), int(f["individual"]), float(f["fitness"]))
+        for f in data.fitness
+    )
     want = sorted((r.robot, r.generation, r.individual, r.fitness) for r in res.records)
     assert got == want
     assert len(data.exchanges) == len(res.exchanges) == 6
-    assert [e["accepted"] for e in data.exchanges] == [e.accepted for e in sorted(
-        res.exchanges, key=lambda e: (e.generation, e.receiver))]
+    assert [e["accepted"] for e in data.exchanges] == [
+        e.accepted for e in sorted(res.exchanges, key=lambda e: (e.generation, e.receiver))
+    ]
     assert data.exchanges[0]["genome"]["connections"]
 
 
@@ -84,13 +114,21 @@ def _study(tmp_path, name, body):
 def test_cli_run_and_analyze(tmp_path, capsys):
     """Baseline (1 robot) and a robot-to-robot study ranked by it; analyze reads the bags."""
     steps = "set: [evaluations=40, task.steps=60]\n"
-    base = _study(tmp_path, "tiny_baseline", "configurations: [8, 10, 13]\nrobots: [1]\nrepetitions: 3\n" + steps)
+    base = _study(
+        tmp_path,
+        "tiny_baseline",
+        "configurations: [8, 10, 13]\nrobots: [1]\nrepetitions: 3\n" + steps,
+    )
     out = tmp_path / "runs"
     assert main(["run", str(base), "--out", str(out / "tiny_baseline"), "--quiet"]) == 0
     summary = json.loads((out / "tiny_baseline" / "summary.json").read_text())
     assert sorted(summary["ranking"]) == [8, 10, 13] and summary["runs"] == 9
-    r2r = _study(tmp_path, "tiny_r2r", "configurations: {ranking: tiny_baseline, ranks: [1, 3]}\n"
-                 "robots: [2, 4]\nrepetitions: 3\n" + steps)
+    r2r = _study(
+        tmp_path,
+        "tiny_r2r",
+        "configurations: {ranking: tiny_baseline, ranks: [1, 3]}\n"
+        "robots: [2, 4]\nrepetitions: 3\n" + steps,
+    )
     assert main(["run", str(r2r), "--out", str(out / "tiny_r2r"), "--quiet"]) == 0
     s = json.loads((out / "tiny_r2r" / "summary.json").read_text())
     picked = [summary["ranking"][0], summary["ranking"][2]]
@@ -101,22 +139,32 @@ def test_cli_run_and_analyze(tmp_path, capsys):
             for m in ("SRR", "PFR", "LSI"):
                 assert set(row[m]) == {"value", "reason"}
                 assert (row[m]["value"] is None) == (row[m]["reason"] is not None)
-    assert (out / "tiny_r2r" / "fig4_srr_pfr.png").is_file() and (out / "tiny_r2r" / "fig5_lsi.png").is_file()
+    assert (out / "tiny_r2r" / "fig4_srr_pfr.png").is_file() and (
+        out / "tiny_r2r" / "fig5_lsi.png"
+    ).is_file()
     capsys.readouterr()
     again = tmp_path / "again"
-    assert main(["analyze", str(out / "tiny_baseline"), str(out / "tiny_r2r"), "--out", str(again)]) == 0
+    assert (
+        main(["analyze", str(out / "tiny_baseline"), str(out / "tiny_r2r"), "--out", str(again)])
+        == 0
+    )
     assert "SRR" in capsys.readouterr().out
     t = json.loads((again / "summary.json").read_text())
     assert t["comparisons"] == s["comparisons"] and t["ranking"] == summary["ranking"]
 
 
-@pytest.mark.parametrize("setting, needle", [
-    ("learning.p_xover=0.3", "learning.p_xover"),
-    ("learning.population_size=50", "learning.population_size"),
-    ("learning.pxover=0.2", "learning.pxover: unknown key"),
-])
+@pytest.mark.parametrize(
+    "setting, needle",
+    [
+        ("learning.p_xover=0.3", "learning.p_xover"),
+        ("learning.population_size=50", "learning.population_size"),
+        ("learning.pxover=0.2", "learning.pxover: unknown key"),
+    ],
+)
 def test_bad_parameter_fails_before_running(tmp_path, capsys, setting, needle):
-    study = _study(tmp_path, "bad", f"configurations: [1]\nrobots: [1]\nrepetitions: 1\nset: [{setting}]\n")
+    study = _study(
+        tmp_path, "bad", f"configurations: [1]\nrobots: [1]\nrepetitions: 1\nset: [{setting}]\n"
+    )
     assert main(["run", str(study), "--out", str(tmp_path / "out"), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert needle in err and "Traceback" not in err
@@ -134,7 +182,18 @@ def test_unknown_neat_key_and_bad_split_fail(tmp_path, capsys):
 
 
 def test_robot_to_robot_needs_the_baseline(tmp_path, capsys):
-    assert main(["run", "seed001_robot_to_robot", "--out", str(tmp_path / "seed001_robot_to_robot"), "--quiet"]) == 2
+    assert (
+        main(
+            [
+                "run",
+                "seed001_robot_to_robot",
+                "--out",
+                str(tmp_path / "seed001_robot_to_robot"),
+                "--quiet",
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert "seed001_baseline" in err and "summary.json" in err
 
@@ -154,8 +213,12 @@ def test_shipped_studies_expand():
 
 @pytest.mark.slow
 def test_two_jobs_give_the_same_study_and_a_rerun_resumes(tmp_path, capsys):
-    study = _study(tmp_path, "jobs", "configurations: [8, 13]\nrobots: [1, 2]\nrepetitions: 2\n"
-                   "set: [evaluations=40, task.steps=60]\n")
+    study = _study(
+        tmp_path,
+        "jobs",
+        "configurations: [8, 13]\nrobots: [1, 2]\nrepetitions: 2\n"
+        "set: [evaluations=40, task.steps=60]\n",
+    )
     a, b = tmp_path / "a", tmp_path / "b"
     assert main(["run", str(study), "--out", str(a), "--quiet"]) == 0
     assert main(["run", str(study), "--out", str(b), "--quiet", "--jobs", "2"]) == 0

@@ -1,5 +1,8 @@
-"""The run's validation rules (adapt/roster.py), the recovery of unfinished bags and the fake
-robot's Aseba VM, without ROS."""
+"""
+The run's validation rules (adapt/roster.py).
+
+The recovery of unfinished bags and the fake robot's Aseba VM, without ROS.
+"""
 
 from __future__ import annotations
 
@@ -8,31 +11,49 @@ from types import SimpleNamespace
 
 import pytest
 
-from thymio_adapt.adapt.roster import (RateLimit, RecordFilter, RejectedRecord, Roster, control_message,
-                                       parse_control, peek_sender)
+from thymio_adapt.adapt.roster import (
+    RateLimit,
+    RecordFilter,
+    RejectedRecord,
+    Roster,
+    control_message,
+    parse_control,
+    peek_sender,
+)
 
 ROSTER = Roster(("thymio_0", "thymio_1"), evaluations=5, max_fitness=100.0, run_id="abc123")
 
 
 def record(**kw):
-    base = dict(robot="thymio_0", evaluation=0, active_sensors=[True] * 7, fitness=10.0, current_fitness=10.0,
-                sigma=1.0, max_fitness=100.0, source_robot="")
+    base = dict(
+        robot="thymio_0",
+        evaluation=0,
+        active_sensors=[True] * 7,
+        fitness=10.0,
+        current_fitness=10.0,
+        sigma=1.0,
+        max_fitness=100.0,
+        source_robot="",
+    )
     base.update(kw)
     return SimpleNamespace(**base)
 
 
-@pytest.mark.parametrize("kw, topic, stamp, why", [
-    ({}, "thymio_1", 1.0, "published on the fitness topic"),
-    ({"robot": "intruder"}, "intruder", 1.0, "not on the roster"),
-    ({"evaluation": 2**32 - 1}, "thymio_0", 1.0, "budget"),
-    ({"evaluation": 5}, "thymio_0", 1.0, "budget"),
-    ({"fitness": 150.0}, "thymio_0", 1.0, "outside"),
-    ({"current_fitness": float("nan")}, "thymio_0", 1.0, "not finite"),
-    ({"max_fitness": 1.0}, "thymio_0", 1.0, "max_fitness"),
-    ({"robot": "x" * 100}, "thymio_0", 1.0, "characters"),
-    ({}, "thymio_0", -5.0, "negative"),
-    ({}, "thymio_0", 1e9, "ahead"),
-])
+@pytest.mark.parametrize(
+    "kw, topic, stamp, why",
+    [
+        ({}, "thymio_1", 1.0, "published on the fitness topic"),
+        ({"robot": "intruder"}, "intruder", 1.0, "not on the roster"),
+        ({"evaluation": 2**32 - 1}, "thymio_0", 1.0, "budget"),
+        ({"evaluation": 5}, "thymio_0", 1.0, "budget"),
+        ({"fitness": 150.0}, "thymio_0", 1.0, "outside"),
+        ({"current_fitness": float("nan")}, "thymio_0", 1.0, "not finite"),
+        ({"max_fitness": 1.0}, "thymio_0", 1.0, "max_fitness"),
+        ({"robot": "x" * 100}, "thymio_0", 1.0, "characters"),
+        ({}, "thymio_0", -5.0, "negative"),
+        ({}, "thymio_0", 1e9, "ahead"),
+    ],
+)
 def test_forged_fitness_records_are_refused(kw, topic, stamp, why):
     f = RecordFilter(ROSTER, stamp_tolerance=10.0, n_sensors=7)
     with pytest.raises(RejectedRecord, match=why):
@@ -45,7 +66,7 @@ def test_evaluations_must_increase_per_robot():
     f.check_fitness("thymio_0", record(evaluation=2), 1.0)
     with pytest.raises(RejectedRecord, match="not after"):
         f.check_fitness("thymio_0", record(evaluation=2), 1.0)
-    f.check_fitness("thymio_1", record(robot="thymio_1", evaluation=0), 1.0)   # per robot
+    f.check_fitness("thymio_1", record(robot="thymio_1", evaluation=0), 1.0)  # per robot
 
 
 def test_control_commands_need_the_run_id():
@@ -62,7 +83,7 @@ def test_rate_limit_per_sender_and_bounded():
     assert sum(r.allow("a") for _ in range(100)) == 5
     assert r.allow("b")
     now[0] += 1.0
-    assert sum(r.allow("a") for _ in range(100)) == 5    # refilled: burst capped
+    assert sum(r.allow("a") for _ in range(100)) == 5  # refilled: burst capped
     for i in range(100):
         r.allow(f"forged{i}")
     assert len(r._buckets) <= 3
@@ -72,8 +93,18 @@ def test_peek_sender_reads_the_serialised_sender():
     from thymio_adapt.bags.bagio import genome_to_msg, serialize
     from thymio_adapt.records import GenomeBroadcast
 
-    raw = serialize(genome_to_msg(GenomeBroadcast(stamp=1.5, sender="thymio_3", generation=0, evaluation=2,
-                                                  active_sensors=(True,) * 7, fitness=1.0)))
+    raw = serialize(
+        genome_to_msg(
+            GenomeBroadcast(
+                stamp=1.5,
+                sender="thymio_3",
+                generation=0,
+                evaluation=2,
+                active_sensors=(True,) * 7,
+                fitness=1.0,
+            )
+        )
+    )
     assert peek_sender(raw) == "thymio_3"
     assert peek_sender(raw[:14]) is None
 
@@ -90,9 +121,9 @@ def test_a_bag_whose_writer_died_is_recovered_up_to_its_last_flush(tmp_path):
         rec.write_fitness(r)
     rec.flush()
     for r in records[5:]:
-        rec.write_fitness(r)          # never flushed: the writer "dies" here
+        rec.write_fitness(r)  # never flushed: the writer "dies" here
     mcap = next((tmp_path / "bag").glob("*.mcap"))
-    with open(mcap, "ab") as f:       # and a half-written record at the end
+    with open(mcap, "ab") as f:  # and a half-written record at the end
         f.write(b"\x06" + (10_000).to_bytes(8, "little") + b"partial")
     run = read_run(tmp_path / "bag")
     assert len(run.fitness) == 5 and run.recovered and "recovered" in run.recovered
@@ -107,16 +138,19 @@ def test_the_fake_robot_runs_the_watchdog_program_it_is_given():
         with connect("thymiodirect-tcp", port=fake.port, timeout=5) as link:
             assert fake.wait_for(lambda f: f.program_running, 2.0)
             link.set_wheel_targets(200, -100)
-            assert fake.motor_targets == (200, -100) or fake.wait_for(lambda f: f.motor_targets == (200, -100))
+            assert fake.motor_targets == (200, -100) or fake.wait_for(
+                lambda f: f.motor_targets == (200, -100)
+            )
             t = time.monotonic()
-            for _ in range(8):                    # commands keep it going
+            for _ in range(8):  # commands keep it going
                 link.set_wheel_targets(200, -100)
                 time.sleep(0.1)
             assert fake.motor_targets == (200, -100)
             t = time.monotonic()
             assert fake.wait_for(lambda f: f.motor_targets == (0, 0), 2.0)
             assert 0.3 < time.monotonic() - t <= 0.55
-        # without the program (watchdog=False) nothing stops the motors: the VM only runs what it got
+        # without the program (watchdog=False) nothing stops the motors: the VM only runs what it
+        # got
     with FakeThymio() as fake:
         with connect("thymiodirect-tcp", port=fake.port, timeout=5, watchdog=False) as link:
             link.set_wheel_targets(200, -100)

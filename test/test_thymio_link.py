@@ -12,7 +12,9 @@ import time
 import numpy as np
 import pytest
 
-pytest.importorskip("thymiodirect", reason="the robot link needs thymiodirect (pip install thymiodirect)")
+pytest.importorskip(
+    "thymiodirect", reason="the robot link needs thymiodirect (pip install thymiodirect)"
+)
 
 from thymio_adapt.hardware.fake_thymio import FakeThymio  # noqa: E402
 from thymio_adapt.hardware.thymio_link import (  # noqa: E402
@@ -36,7 +38,7 @@ def wait_until(predicate, timeout: float = 2.0) -> bool:
 
 
 def free_port() -> int:
-    """A loopback port with nothing listening (bound, then released)."""
+    """Return a loopback port with nothing listening (bound, then released)."""
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
@@ -46,9 +48,9 @@ def free_port() -> int:
 def no_thread_leak():
     before = set(threading.enumerate())
     yield
-    assert wait_until(lambda: not (set(threading.enumerate()) - before), 3.0), (
-        f"threads left running: {[t.name for t in set(threading.enumerate()) - before]}"
-    )
+    assert wait_until(
+        lambda: not (set(threading.enumerate()) - before), 3.0
+    ), f"threads left running: {[t.name for t in set(threading.enumerate()) - before]}"
 
 
 @pytest.fixture(params=["aseba", "tdm"])
@@ -94,7 +96,10 @@ def test_wheel_targets_reach_the_fake_clipped_and_rounded(link, fake):
     assert fake.wait_for(lambda f: f.motor_targets == (0, 500))
     assert link.last_targets == (0, 500)
     names = {w.name for w in fake.writes}
-    assert names == {"motor.left.target", "motor.right.target"}, "the link writes the wheel targets only"
+    assert names == {
+        "motor.left.target",
+        "motor.right.target",
+    }, "the link writes the wheel targets only"
     assert all(-500 <= w.values[0] <= 500 for w in fake.writes)
 
 
@@ -149,8 +154,11 @@ def test_concurrent_reads_and_writes_from_threads(link, fake):
         except BaseException as e:  # pragma: no cover
             errors.append(e)
 
-    threads = [threading.Thread(target=reader), threading.Thread(target=writer, args=(1,)),
-               threading.Thread(target=writer, args=(-1,))]
+    threads = [
+        threading.Thread(target=reader),
+        threading.Thread(target=writer, args=(1,)),
+        threading.Thread(target=writer, args=(-1,)),
+    ]
     for t in threads:
         t.start()
     time.sleep(0.4)
@@ -209,7 +217,9 @@ def test_silent_endpoint_times_out(protocol_, no_thread_leak):
         elapsed = time.monotonic() - t0
         assert 0.9 < elapsed < 1.0 + 2.0
         assert f"127.0.0.1:{fake.port}" in str(info.value)
-        assert fake.wait_for(lambda f: f.connection_count == 0), "a failed connect must not leave its socket open"
+        assert fake.wait_for(
+            lambda f: f.connection_count == 0
+        ), "a failed connect must not leave its socket open"
 
 
 def test_robot_that_stops_answering_is_reported_by_reads(no_thread_leak):
@@ -235,7 +245,9 @@ def _raises(fn) -> bool:
 def test_missing_serial_port_raises_quickly(no_thread_leak):
     t0 = time.monotonic()
     with pytest.raises(RobotUnavailable) as info:
-        connect("thymiodirect-serial", serial_port="/dev/ttyACM-thymio-does-not-exist", timeout=5.0)
+        connect(
+            "thymiodirect-serial", serial_port="/dev/ttyACM-thymio-does-not-exist", timeout=5.0
+        )
     assert time.monotonic() - t0 < 1.0
     assert "/dev/ttyACM-thymio-does-not-exist" in str(info.value)
     # kind "thymiodirect" with a serial port goes to the serial backend
@@ -243,8 +255,10 @@ def test_missing_serial_port_raises_quickly(no_thread_leak):
         connect("thymiodirect", serial_port="/dev/ttyACM-thymio-does-not-exist")
 
 
-@pytest.mark.skipif(bool(glob.glob("/dev/ttyACM*")) or not sys.platform.startswith("linux"),
-                    reason="auto-detection would find a real robot here")
+@pytest.mark.skipif(
+    bool(glob.glob("/dev/ttyACM*")) or not sys.platform.startswith("linux"),
+    reason="auto-detection would find a real robot here",
+)
 def test_default_kind_without_a_serial_port_raises(no_thread_leak):
     t0 = time.monotonic()
     with pytest.raises(RobotUnavailable, match="no Thymio serial port found"):
@@ -284,7 +298,14 @@ def test_bad_arguments():
     with pytest.raises(ValueError, match="unknown Thymio link kind"):
         connect("bluetooth")
     assert "tdm" in KINDS and "thymiodirect-serial" in KINDS
-    assert [clip_target(v) for v in (-501, -0.4, 0.6, 499.5, 1e6, float("nan"))] == [-500, 0, 1, 500, 500, 0]
+    assert [clip_target(v) for v in (-501, -0.4, 0.6, 499.5, 1e6, float("nan"))] == [
+        -500,
+        0,
+        1,
+        500,
+        500,
+        0,
+    ]
     assert issubclass(RobotUnavailable, RuntimeError) and ThymioLink.__enter__
 
 
@@ -297,15 +318,26 @@ def test_fake_serves_thymiodirects_own_thymio_class(no_thread_leak):
 
     with FakeThymio(proximity=PROX) as fake:
         # its loop only sees received messages when it wakes up: discover often, for a fast test
-        th = Thymio(use_tcp=True, host="127.0.0.1", tcp_port=fake.port, loop=asyncio.new_event_loop(),
-                    refreshing_coverage={"prox.horizontal"}, discover_rate=0.1)
-        connector = threading.Thread(target=th.connect, daemon=True)  # Thymio.connect has no time-out
+        th = Thymio(
+            use_tcp=True,
+            host="127.0.0.1",
+            tcp_port=fake.port,
+            loop=asyncio.new_event_loop(),
+            refreshing_coverage={"prox.horizontal"},
+            discover_rate=0.1,
+        )
+        connector = threading.Thread(
+            target=th.connect, daemon=True
+        )  # Thymio.connect has no time-out
         connector.start()
         connector.join(5.0)
         assert not connector.is_alive()
         node = th.first_node()
         assert node == fake.node_id
-        assert len(th.variables(node)) == len(fake.variable_names) and th.variable_size(node, "prox.horizontal") == 7
+        assert (
+            len(th.variables(node)) == len(fake.variable_names)
+            and th.variable_size(node, "prox.horizontal") == 7
+        )
         assert wait_until(lambda: th[node]["prox.horizontal"] == PROX)
         th[node]["motor.left.target"] = -321
         th[node]["motor.right.target"] = 123
@@ -315,7 +347,9 @@ def test_fake_serves_thymiodirects_own_thymio_class(no_thread_leak):
         connection.shutdown()  # its refresh task sends once more, then stops the library's loop
         th.thread.join(3.0)
         assert not th.thread.is_alive()
-        connection.io.socket.shutdown(socket.SHUT_RDWR)  # its input thread waits in recv(): wake it
+        connection.io.socket.shutdown(
+            socket.SHUT_RDWR
+        )  # its input thread waits in recv(): wake it
         connection.input_thread.join(2.0)
         assert not connection.input_thread.is_alive()
     loop = th.thymio_proxy.loop  # stopped by the library on shutdown; end its tasks quietly
@@ -337,7 +371,9 @@ def test_fake_serves_tdmclients_own_client(no_thread_leak):
             await node.lock()
             await node.wait_for_variables({"prox.horizontal"})
             result["prox"] = list(node.v.prox.horizontal)
-            result["set"] = await node.set_variables({"motor.left.target": [-5], "motor.right.target": [6]})
+            result["set"] = await node.set_variables(
+                {"motor.left.target": [-5], "motor.right.target": [6]}
+            )
             result["unlock"] = await node.unlock()
 
         runner = threading.Thread(target=client.run_async_program, args=(prog,), daemon=True)

@@ -8,7 +8,7 @@ using what the inner loop learned:
 - ``evolution_only``: no inner loop, the genome's own evaluation is its fitness;
 - ``baldwinian``: the best learned fitness is assigned, the genome keeps its controller;
 - ``lamarckian``: the best learned controller CPPN overwrites the genome's if it did better than
-  the
+  the inherited one, and the best learned fitness is assigned.
 
 ``run_dles`` yields a :class:`DlesEvaluation` per evaluation and a :class:`DlesGenerationBest` per
 generation, in a fixed order. Same config and seed give the same records whatever the number of

@@ -1,4 +1,5 @@
-"""The run's roster and the rules a message must meet to count in it (ROS-free).
+"""
+The run's roster and the rules a message must meet to count in it (ROS-free).
 
 A swarm run has a fixed roster -- its robots, their evaluation budget, the fitness range and an
 id (a random token). Everything that arrives from the network is judged against it here, so the
@@ -52,8 +53,11 @@ STALE_COUNTER = "counter_not_increasing"
 
 
 class RejectedRecord(ValueError):
-    """A message that must not be counted or recorded; ``reason``: the name it is counted under
-    (default: the message's first word)."""
+    """
+    A message that must not be counted or recorded.
+
+    ``reason``: the name it is counted under (default: the message's first word).
+    """
 
     def __init__(self, message: str, reason: str | None = None):
         super().__init__(message)
@@ -61,7 +65,7 @@ class RejectedRecord(ValueError):
 
 
 def new_run_id() -> str:
-    """A random token identifying one run (128 bits, hex)."""
+    """Return a random token identifying one run (128 bits, hex)."""
     return secrets.token_hex(16)
 
 
@@ -77,9 +81,17 @@ class Roster:
     seed: int = 0
 
     def to_json(self) -> str:
-        return json.dumps({"robots": list(self.robots), "evaluations": self.evaluations,
-                           "max_fitness": self.max_fitness, "run_id": self.run_id,
-                           "name": self.name, "seed": self.seed}, sort_keys=True)
+        return json.dumps(
+            {
+                "robots": list(self.robots),
+                "evaluations": self.evaluations,
+                "max_fitness": self.max_fitness,
+                "run_id": self.run_id,
+                "name": self.name,
+                "seed": self.seed,
+            },
+            sort_keys=True,
+        )
 
     @classmethod
     def from_json(cls, text: str) -> "Roster":
@@ -87,8 +99,14 @@ class Roster:
             raise RejectedRecord("roster message too long")
         try:
             d = json.loads(text)
-            return cls(tuple(str(r) for r in d["robots"]), int(d["evaluations"]), float(d["max_fitness"]),
-                       str(d["run_id"]), str(d.get("name", "")), int(d.get("seed", 0)))
+            return cls(
+                tuple(str(r) for r in d["robots"]),
+                int(d["evaluations"]),
+                float(d["max_fitness"]),
+                str(d["run_id"]),
+                str(d.get("name", "")),
+                int(d.get("seed", 0)),
+            )
         except (ValueError, KeyError, TypeError) as exc:
             raise RejectedRecord(f"not a roster: {exc}") from None
 
@@ -98,13 +116,17 @@ class Roster:
 
 # -- control commands --------------------------------------------------------------------------
 def control_message(verb: str, run_id: str, detail: str = "") -> str:
-    """The text of a start/stop command of run ``run_id``: ``<verb> <run_id> [detail]``."""
+    """Return the text of a start/stop command of run ``run_id``: ``<verb> <run_id> [detail]``."""
     return f"{verb} {run_id} {detail}".strip()
 
 
 def parse_control(text: str, run_id: str, verb: str) -> str | None:
-    """The detail of a ``verb`` command of run ``run_id``, or None when the text is not one
-    (another run's, forged, malformed). Constant-time comparison of the token."""
+    """
+    Return the detail of a ``verb`` command of run ``run_id``.
+
+    None when the text is not one (another run's, forged, malformed). Constant-time comparison
+    of the token.
+    """
     if not isinstance(text, str) or len(text) > 1024:
         return None
     parts = text.split(" ", 2)
@@ -117,9 +139,12 @@ def parse_control(text: str, run_id: str, verb: str) -> str | None:
 
 # -- rate limit --------------------------------------------------------------------------------
 class RateLimit:
-    """Token bucket per sender: ``rate`` messages per second on average, bursts of ``burst``.
-    At most ``max_senders`` buckets are kept (the oldest forgotten), so forged senders cannot
-    grow it."""
+    """
+    Token bucket per sender: ``rate`` messages per second on average, bursts of ``burst``.
+
+    At most ``max_senders`` buckets are kept (the oldest forgotten), so forged senders cannot grow
+    it.
+    """
 
     def __init__(self, rate: float, burst: float, max_senders: int = 256, clock=time.monotonic):
         self.rate = float(rate)
@@ -147,9 +172,13 @@ class RateLimit:
 
 # -- cheap look into CDR bytes ------------------------------------------------------------------
 def peek_sender(raw: bytes) -> str | None:
-    """The first string field after the stamp (``sender`` / ``robot``) of a CDR-serialised
-    Genome, Memome or FitnessRecord, or None when the bytes cannot hold one. Layout: 4 bytes of
-    encapsulation header, builtin_interfaces/Time (8 bytes), uint32 length (with the NUL), bytes."""
+    """
+    Return the ``sender`` / ``robot`` field of a CDR-serialised Genome, Memome or FitnessRecord.
+
+    It is the first string field after the stamp; None when the bytes cannot hold one. Layout: 4
+    bytes of encapsulation header, builtin_interfaces/Time (8 bytes), uint32 length (with the NUL),
+    bytes.
+    """
     if len(raw) < 16:
         return None
     little = raw[1] == 1
@@ -183,12 +212,14 @@ def _name(field_name: str, v) -> str:
 
 @dataclass
 class RecordFilter:
-    """Which fitness records and broadcasts of the swarm count in the run (the bag's gate).
+    """
+    Which fitness records and broadcasts of the swarm count in the run (the bag's gate).
 
     ``stamp_tolerance``: seconds a stamp may lie ahead of the run's clock (``now``, the
     supervisor's sim time) -- genuine records are stamped at the simulated instant they were made.
     ``n_sensors``/``n_weights``: expected lengths (None: not checked here; the robots' social
-    filters check them for what they adopt)."""
+    filters check them for what they adopt).
+    """
 
     roster: Roster
     stamp_tolerance: float = 30.0
@@ -215,35 +246,49 @@ class RecordFilter:
             raise RejectedRecord(f"sender {sender[:MAX_NAME]!r} is not on the roster")
         ev = int(evaluation)
         if not 0 <= ev < self.roster.evaluations + 1:
-            raise RejectedRecord(f"evaluation {ev} outside the budget 0..{self.roster.evaluations - 1}")
+            raise RejectedRecord(
+                f"evaluation {ev} outside the budget 0..{self.roster.evaluations - 1}"
+            )
         stamp = _finite("stamp", stamp)
         if stamp < 0:
             raise RejectedRecord(f"stamp {stamp} s is negative")
         if now is not None and stamp > now + self.stamp_tolerance:
             raise RejectedRecord(f"stamp {stamp:.3f} s is ahead of the run's clock ({now:.3f} s)")
         if self.n_sensors is not None and len(active) != self.n_sensors:
-            raise RejectedRecord(f"active_sensors has {len(active)} entries, expected {self.n_sensors}")
+            raise RejectedRecord(
+                f"active_sensors has {len(active)} entries, expected {self.n_sensors}"
+            )
 
     def _fitness(self, name: str, v) -> None:
         f = _finite(name, v)
         if abs(f) > self.roster.max_fitness:
-            raise RejectedRecord(f"{name} {f} outside [-{self.roster.max_fitness}, {self.roster.max_fitness}]")
+            raise RejectedRecord(
+                f"{name} {f} outside [-{self.roster.max_fitness}, {self.roster.max_fitness}]"
+            )
 
     def check_fitness(self, topic_robot: str, msg, stamp: float, now: float | None = None) -> None:
-        """Raise RejectedRecord unless ``msg`` (a FitnessRecord message or record, published on
-        ``/<topic_robot>/fitness``) is a genuine next record of that robot; on success the robot's
-        counter advances."""
+        """
+        Raise RejectedRecord unless ``msg`` is a genuine next record of that robot.
+
+        ``msg`` is a FitnessRecord message or record, published on ``/<topic_robot>/fitness``; on
+        success the robot's counter advances.
+        """
         robot = _name("robot", msg.robot)
         if robot != topic_robot:
-            raise RejectedRecord(f"robot {robot!r} published on the fitness topic of {topic_robot!r}")
+            raise RejectedRecord(
+                f"robot {robot!r} published on the fitness topic of {topic_robot!r}"
+            )
         self._common(robot, msg.evaluation, stamp, now, msg.active_sensors)
         ev = int(msg.evaluation)
         if ev >= self.roster.evaluations:
-            raise RejectedRecord(f"evaluation {ev} outside the budget 0..{self.roster.evaluations - 1}")
+            raise RejectedRecord(
+                f"evaluation {ev} outside the budget 0..{self.roster.evaluations - 1}"
+            )
         last = self.last_evaluation.get(robot, -1)
         if ev <= last:
-            raise RejectedRecord(f"evaluation {ev} of {robot} is not after its previous one ({last})",
-                                 STALE_COUNTER)
+            raise RejectedRecord(
+                f"evaluation {ev} of {robot} is not after its previous one ({last})", STALE_COUNTER
+            )
         for name in ("fitness", "current_fitness"):
             self._fitness(name, getattr(msg, name))
         _finite("sigma", msg.sigma)
@@ -254,30 +299,43 @@ class RecordFilter:
             raise RejectedRecord("source_robot too long")
         self.last_evaluation[robot] = ev
 
-    def check_broadcast(self, msg, stamp: float, now: float | None = None, kind: str | None = None) -> None:
-        """Raise RejectedRecord unless ``msg`` (Genome or Memome) may have come from a robot of
-        the run. The evaluation may equal the budget (a broadcast after the last evaluation).
-        Its evaluation counter must be strictly above the sender's last accepted broadcast of the
-        same ``kind`` (default: ``memome`` if it has weights, else ``genome``): a robot sends at
-        most one broadcast of each kind per evaluation, all stamped with that evaluation's index
-        (adapt/engine.py), so a repeated or older counter is a replay; on success it advances."""
+    def check_broadcast(
+        self, msg, stamp: float, now: float | None = None, kind: str | None = None
+    ) -> None:
+        """
+        Raise RejectedRecord unless ``msg`` may have come from a robot of the run.
+
+        ``msg`` is a Genome or Memome. The evaluation may equal the budget (a broadcast after the
+        last evaluation). Its evaluation counter must be strictly above the sender's last accepted
+        broadcast of the same ``kind`` (default: ``memome`` if it has weights, else ``genome``): a
+        robot sends at most one broadcast of each kind per evaluation, all stamped with that
+        evaluation's index (adapt/engine.py), so a repeated or older counter is a replay; on
+        success it advances.
+        """
         weights = getattr(msg, "weights", None)
         kind = kind or ("genome" if weights is None else "memome")
         self._common(msg.sender, msg.evaluation, stamp, now, msg.active_sensors)
         key = (kind, msg.sender)
         ev, last = int(msg.evaluation), self.last_broadcast.get(key, -1)
         if ev <= last:
-            raise RejectedRecord(f"{kind} evaluation {ev} of {msg.sender} is not after its previous "
-                                 f"one ({last})", STALE_COUNTER)
+            raise RejectedRecord(
+                f"{kind} evaluation {ev} of {msg.sender} is not after its previous "
+                f"one ({last})",
+                STALE_COUNTER,
+            )
         self._fitness("fitness", msg.fitness)
         if weights is not None:
             if self.n_weights is not None and len(weights) != self.n_weights:
-                raise RejectedRecord(f"weights has {len(weights)} entries, expected {self.n_weights}")
+                raise RejectedRecord(
+                    f"weights has {len(weights)} entries, expected {self.n_weights}"
+                )
             w = np.asarray(weights, dtype=float)
             if not np.all(np.isfinite(w)):
                 raise RejectedRecord("weights contain NaN or infinity")
             if self.weight_range is not None and np.any(np.abs(w) > self.weight_range):
-                raise RejectedRecord(f"weights outside [-{self.weight_range}, {self.weight_range}]")
+                raise RejectedRecord(
+                    f"weights outside [-{self.weight_range}, {self.weight_range}]"
+                )
         self.last_broadcast[key] = ev
 
     def count(self, kind: str, exc: BaseException, who: str = "") -> str:
@@ -296,13 +354,19 @@ class RecordFilter:
         return True
 
     def summary(self) -> str:
-        top = ", ".join(f"{k} x{v}" for k, v in sorted(self.rejected.items(), key=lambda kv: -kv[1])[:8])
-        return f"{self.accepted} accepted, {self.rejected_total} rejected" + (f" ({top})" if top else "")
+        top = ", ".join(
+            f"{k} x{v}" for k, v in sorted(self.rejected.items(), key=lambda kv: -kv[1])[:8]
+        )
+        return f"{self.accepted} accepted, {self.rejected_total} rejected" + (
+            f" ({top})" if top else ""
+        )
 
 
 def roster_for(cfg, run_id: str, prefix: str | None = None) -> Roster:
-    """The roster of a configuration's run."""
+    """Return the roster of a configuration's run."""
     from ..names import ROBOT_PREFIX, robot_names
 
     robots = tuple(sorted(robot_names(cfg.robots, prefix or ROBOT_PREFIX), key=natural_key))
-    return Roster(robots, int(cfg.evaluations), float(cfg.task.max_fitness), run_id, cfg.name, int(cfg.seed))
+    return Roster(
+        robots, int(cfg.evaluations), float(cfg.task.max_fitness), run_id, cfg.name, int(cfg.seed)
+    )

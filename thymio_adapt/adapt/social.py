@@ -1,4 +1,5 @@
-"""Social learning: the one filter every received broadcast passes, and the seed-000 social policy.
+"""
+Social learning: the one filter every received broadcast passes, and the seed-000 social policy.
 
 :class:`SocialFilter` decides what may reach a robot's stores: well-formed (lengths from the robot
 model and memome space, finite numbers, weights and fitness in range), from another robot, not
@@ -42,16 +43,26 @@ class RejectedMessage(ValueError):
 
 class Verdict(Enum):
     ACCEPTED = "accepted"
-    ECHO = "echo"          # the robot's own broadcast coming back: skipped, not counted
+    ECHO = "echo"  # the robot's own broadcast coming back: skipped, not counted
     REJECTED = "rejected"
 
 
 class SocialFilter:
     """Validation, echo detection and reject counts of one robot (``own_name``)."""
 
-    def __init__(self, own_name: str, n_sensors: int, n_weights: int, weight_range: float,
-                 max_fitness: float, echo_memory: int = 64, *, roster=None, budget: int | None = None,
-                 stamp_tolerance: float = 30.0):
+    def __init__(
+        self,
+        own_name: str,
+        n_sensors: int,
+        n_weights: int,
+        weight_range: float,
+        max_fitness: float,
+        echo_memory: int = 64,
+        *,
+        roster=None,
+        budget: int | None = None,
+        stamp_tolerance: float = 30.0,
+    ):
         self.own_name = own_name
         #: robots allowed to send (None: anyone but this robot); ``budget``: evaluations per robot
         self.roster = frozenset(roster) if roster is not None else None
@@ -74,9 +85,16 @@ class SocialFilter:
     def for_config(cls, cfg, own_name: str, space) -> "SocialFilter":
         from ..names import robot_names
 
-        return cls(own_name, cfg.robot_model().n_sensors, space.n_weights, space.weight_range,
-                   cfg.task.max_fitness, roster=robot_names(cfg.robots), budget=cfg.evaluations,
-                   stamp_tolerance=max(1.0, cfg.evaluation_seconds))
+        return cls(
+            own_name,
+            cfg.robot_model().n_sensors,
+            space.n_weights,
+            space.weight_range,
+            cfg.task.max_fitness,
+            roster=robot_names(cfg.robots),
+            budget=cfg.evaluations,
+            stamp_tolerance=max(1.0, cfg.evaluation_seconds),
+        )
 
     @property
     def rejected_total(self) -> int:
@@ -94,8 +112,11 @@ class SocialFilter:
         return False
 
     def check(self, msg, now: float | None = None) -> Verdict:
-        """Judge one received broadcast (a GenomeBroadcast or MemomeBroadcast); ``now``: the
-        receiver's clock (simulated seconds), for the stamp check (None: not checked)."""
+        """
+        Judge one received broadcast (a GenomeBroadcast or MemomeBroadcast).
+
+        ``now``: the receiver's clock (simulated seconds), for the stamp check (None: not checked).
+        """
         if self._is_echo(msg):
             return Verdict.ECHO
         kind = "genome" if isinstance(msg, GenomeBroadcast) else "memome"
@@ -118,10 +139,14 @@ class SocialFilter:
         return Verdict.ACCEPTED
 
     def _check_counter(self, kind: str, msg) -> tuple[tuple[str, str], int]:
-        """The sender's counter must advance, per kind: a robot sends at most one genome and one
-        memome per evaluation, both carrying that evaluation's index (adapt/engine.py), and a
-        sender's messages of one kind arrive in order (one reliable writer per robot and topic;
-        in the batch runner, evaluation by evaluation), so an equal or older counter is a replay."""
+        """
+        Check that the sender's counter advances, per kind.
+
+        A robot sends at most one genome and one memome per evaluation, both carrying that
+        evaluation's index (adapt/engine.py), and a sender's messages of one kind arrive in order
+        (one reliable writer per robot and topic; in the batch runner, evaluation by evaluation),
+        so an equal or older counter is a replay.
+        """
         key, ev = (kind, msg.sender), int(msg.evaluation)
         last = self.last_evaluation.get(key)
         if last is not None and ev <= last:
@@ -132,7 +157,7 @@ class SocialFilter:
         """Count a reject (also one found before the message could be read); returns the reason."""
         reason = f"{kind}: {str(exc).split(',')[0]}"[:120]
         if reason not in self.rejected and len(self.rejected) >= MAX_REASONS:
-            reason = f"{kind}: other"      # forged senders must not grow the counter without bound
+            reason = f"{kind}: other"  # forged senders must not grow the counter without bound
         self.rejected[reason] += 1
         self.last_reason = str(exc)[:500]
         return reason
@@ -143,8 +168,12 @@ class SocialFilter:
         sender = getattr(msg, "sender", None)
         if isinstance(sender, str) and len(sender) > MAX_NAME:
             raise RejectedMessage(f"sender name of {len(sender)} characters (at most {MAX_NAME})")
-        if self.roster is not None and isinstance(sender, str) and sender != self.own_name \
-                and sender not in self.roster:
+        if (
+            self.roster is not None
+            and isinstance(sender, str)
+            and sender != self.own_name
+            and sender not in self.roster
+        ):
             raise RejectedMessage(f"sender {sender!r} is not on the roster")
         ev = getattr(msg, "evaluation", 0)
         if self.budget is not None and not 0 <= int(ev) <= self.budget:
@@ -161,7 +190,9 @@ class SocialFilter:
         if msg.sender == self.own_name:
             raise RejectedMessage(f"sender {msg.sender!r} is this robot")
         if len(msg.active_sensors) != self.n_sensors:
-            raise RejectedMessage(f"active_sensors has {len(msg.active_sensors)} entries, expected {self.n_sensors}")
+            raise RejectedMessage(
+                f"active_sensors has {len(msg.active_sensors)} entries, expected {self.n_sensors}"
+            )
         if not all(isinstance(b, (bool, np.bool_)) for b in msg.active_sensors):
             raise RejectedMessage("active_sensors must be booleans")
         if not isinstance(msg.fitness, (int, float)) or not math.isfinite(msg.fitness):
@@ -177,7 +208,9 @@ class SocialFilter:
         """Raise RejectedMessage unless ``msg`` is a well-formed memome from another robot."""
         self._check_common(msg)
         if len(msg.weights) != self.n_weights:
-            raise RejectedMessage(f"weights has {len(msg.weights)} entries, expected {self.n_weights}")
+            raise RejectedMessage(
+                f"weights has {len(msg.weights)} entries, expected {self.n_weights}"
+            )
         w = np.asarray(msg.weights, dtype=float)
         if not np.all(np.isfinite(w)):
             raise RejectedMessage("weights contain NaN or infinity")
@@ -186,7 +219,11 @@ class SocialFilter:
 
 
 class MemomePolicy:
-    """Seed-000 social learning (``social`` section): threshold broadcasts, LIFO store, recombination."""
+    """
+    Seed-000 social learning (``social`` section).
+
+    Threshold broadcasts, LIFO store, recombination.
+    """
 
     def __init__(self, social, max_fitness: float, space):
         self.cfg = social
@@ -204,14 +241,27 @@ class MemomePolicy:
             self.store.push(msg)
 
     def wants_step(self, rng: np.random.Generator) -> bool:
-        """Is this learning step social? (draws from ``rng`` only when social learning is on)"""
+        """Is this learning step social? (draws from ``rng`` only when social learning is on)."""
         return self.cfg.enabled and rng.random() < self.cfg.rate and len(self.store) > 0
 
-    def candidate(self, weights: np.ndarray, genome: np.ndarray) -> tuple[np.ndarray, MemomeBroadcast]:
-        """The newest stored memome recombined into the own one, and that memome (its source)."""
+    def candidate(
+        self, weights: np.ndarray, genome: np.ndarray
+    ) -> tuple[np.ndarray, MemomeBroadcast]:
+        """
+        Return the newest stored memome recombined into the own one.
+
+        Also return that memome (its source).
+        """
         msg = self.store.pop()
-        return self.space.recombine(weights, genome, np.asarray(msg.weights, dtype=float),
-                                    np.asarray(msg.active_sensors, dtype=bool)), msg
+        return (
+            self.space.recombine(
+                weights,
+                genome,
+                np.asarray(msg.weights, dtype=float),
+                np.asarray(msg.active_sensors, dtype=bool),
+            ),
+            msg,
+        )
 
     def should_send(self, fitness: float) -> bool:
         return self.cfg.enabled and fitness > self.cfg.threshold * self.max_fitness

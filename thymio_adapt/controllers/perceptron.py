@@ -1,4 +1,5 @@
-"""The seed-000 perceptron controller, vectorised over robots: m = m_max·tanh(Σ w·s).
+"""
+The seed-000 perceptron controller, vectorised over robots: m = m_max·tanh(Σ w·s).
 
 ``controller: {type: perceptron}`` (the default); its memome space is
 :class:`~thymio_adapt.adapt.memome.PerceptronMemomeSpace`. The motor commands come from one
@@ -25,10 +26,23 @@ from ..config.registry import register
 class PerceptronConfig(Section):
     """Perceptron controller m = m_max·tanh(Σ w·s), s = (v − offset)/scale clipped to [-1, 1]."""
 
-    max_speed: float = Field(300.0, gt=0.0, le=500.0, description="m_max in Thymio units (ASSUMPTION 300: the original code uses 0.6 x 500, example_parameters_original_code_ICES.py:17, 40; the paper implies it through max fitness 105000 = 2 x 300 x 175; hardware max 500)")
-    weight_range: float = Field(4.0, gt=0.0, le=100.0, description="weights lie in [-r, r] (seed: 4)")
-    sensor_offset: float = Field(2250.0, ge=0.0, le=5000.0, description="input offset: s = (v - offset)/scale "
-                                 "(seed: 2250, half the sensor range)")
+    max_speed: float = Field(
+        300.0,
+        gt=0.0,
+        le=500.0,
+        description="m_max in Thymio units (ASSUMPTION 300: the original code uses 0.6 x 500, "
+                    "example_parameters_original_code_ICES.py:17, 40; the paper implies it "
+                    "through max fitness 105000 = 2 x 300 x 175; hardware max 500)",
+    )
+    weight_range: float = Field(
+        4.0, gt=0.0, le=100.0, description="weights lie in [-r, r] (seed: 4)"
+    )
+    sensor_offset: float = Field(
+        2250.0,
+        ge=0.0,
+        le=5000.0,
+        description="input offset: s = (v - offset)/scale " "(seed: 2250, half the sensor range)",
+    )
     sensor_scale: float = Field(2250.0, gt=0.0, le=5000.0, description="input scale (seed: 2250)")
     type: Literal["perceptron"] = Field("perceptron", description="controller plug-in")
 
@@ -41,7 +55,8 @@ def params_width(n_sensors: int) -> int:
 
 
 def _perceptron(i, prox, inputs, params, state, out):
-    """Robot i's (left, right) = m_max·tanh(Σ_j w_j·s_j + w_bias), s_j = clip((raw_j − o)/scale).
+    """
+    Robot i's (left, right) = m_max·tanh(Σ_j w_j·s_j + w_bias), s_j = clip((raw_j − o)/scale).
 
     The sum runs from 0 over the sensors in order, the bias last (as ``np.einsum`` summed it
     before this kernel existed, so runs keep their numbers up to tanh's last bit); tanh is libm's
@@ -82,8 +97,12 @@ _PERCEPTRON_ALL = None
 
 
 def _jit(fn):
-    """``@njit(cache=True)``, or without the on-disk cache when the package folder is read-only
-    (numba then refuses ``cache=True`` at decoration)."""
+    """
+    Apply ``@njit(cache=True)`` to ``fn``.
+
+    Without the on-disk cache when the package folder is read-only (numba then refuses
+    ``cache=True`` at decoration).
+    """
     from numba import njit
 
     try:
@@ -93,8 +112,12 @@ def _jit(fn):
 
 
 def perceptron_kernel():
-    """The numba kernel ``ctrl(i, prox, inputs, params, state, out2)`` (the contract of
-    :meth:`thymio_adapt.world.planar.world.PlanarWorld.run_steps`), compiled on first use."""
+    """
+    Return the numba kernel ``ctrl(i, prox, inputs, params, state, out2)``.
+
+    It follows the contract of :meth:`thymio_adapt.world.planar.world.PlanarWorld.run_steps`;
+    compiled on first use.
+    """
     global _PERCEPTRON, _PERCEPTRON_ALL
     if _PERCEPTRON is None:
         _PERCEPTRON = _jit(_perceptron)
@@ -103,10 +126,14 @@ def perceptron_kernel():
 
 
 class CompiledController(NamedTuple):
-    """A controller's compiled equivalent for a world's compiled loop: ``step`` is a numba
-    ``ctrl(i, prox, inputs, params, state, out2)``; ``params`` (n, P) and ``state`` (n, S) are
-    the live float64 arrays it reads (``load`` writes into them); ``max_output``: no command
-    exceeds it in absolute value; ``n_sensors``: the raw readings per robot it expects."""
+    """
+    A controller's compiled equivalent for a world's compiled loop.
+
+    ``step`` is a numba ``ctrl(i, prox, inputs, params, state, out2)``; ``params`` (n, P) and
+    ``state`` (n, S) are the live float64 arrays it reads (``load`` writes into them);
+    ``max_output``: no command exceeds it in absolute value; ``n_sensors``: the raw readings per
+    robot it expects.
+    """
 
     step: object
     params: np.ndarray
@@ -116,7 +143,11 @@ class CompiledController(NamedTuple):
 
 
 class Controllers:
-    """Motor commands for ``n`` robots with ``n_sensors`` inputs, each with its own weights and genome."""
+    """
+    Motor commands for ``n`` robots with ``n_sensors`` inputs.
+
+    Each robot has its own weights and genome.
+    """
 
     def __init__(self, cfg: PerceptronConfig, n: int, n_sensors: int = 7):
         self.cfg = cfg
@@ -134,7 +165,7 @@ class Controllers:
         k = self.n_sensors
         w = np.asarray(weights, dtype=float).reshape(2, k + 1).T.copy()
         w[:k][~np.asarray(genome, dtype=bool)] = 0.0
-        self._params[index, :2 * (k + 1)] = w.reshape(-1)
+        self._params[index, : 2 * (k + 1)] = w.reshape(-1)
 
     def __call__(self, raw: np.ndarray) -> np.ndarray:
         """(n, n_sensors) raw proximity → (n, 2) left/right targets in Thymio units."""
@@ -147,11 +178,12 @@ class Controllers:
         return out
 
     def compiled(self) -> CompiledController | None:
-        """The compiled equivalent of ``__call__`` (None in a subclass that changes it)."""
+        """Return the compiled equivalent of ``__call__`` (None in a subclass that changes it)."""
         if type(self).__call__ is not Controllers.__call__:
             return None
-        return CompiledController(perceptron_kernel(), self._params, self._state,
-                                  self.cfg.max_speed, self.n_sensors)
+        return CompiledController(
+            perceptron_kernel(), self._params, self._state, self.cfg.max_speed, self.n_sensors
+        )
 
 
 def _make(cfg, n: int, robot) -> Controllers:

@@ -1,10 +1,11 @@
-"""Hardware: the link to real Thymio II robots and a fake robot speaking their protocols.
+"""
+Hardware: the link to real Thymio II robots and a fake robot speaking their protocols.
 
 - :mod:`thymio_adapt.hardware.thymio_link`: :func:`connect` / :class:`ThymioLink` /
   :class:`RobotUnavailable`, the link to one robot (``thymiodirect`` over USB serial or TCP, or
   ``tdmclient`` through the Thymio Device Manager).
-- :mod:`thymio_adapt.hardware.fake_thymio`: :class:`FakeThymio`, a local TCP server speaking the real
-  protocols, for tests and dry runs without a robot.
+- :mod:`thymio_adapt.hardware.fake_thymio`: :class:`FakeThymio`, a local TCP server speaking the
+  real protocols, for tests and dry runs without a robot.
 
 Names are imported lazily, so ``import thymio_adapt.hardware`` needs neither client library.
 May import numpy and the client libraries only (no ROS); the HAL node's ``thymio`` backend uses it.

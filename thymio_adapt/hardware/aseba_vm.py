@@ -1,5 +1,7 @@
-"""The Aseba virtual machine of a Thymio II, for the fake robot -- and the watchdog program the
-HAL loads onto real robots.
+"""
+The Aseba virtual machine of a Thymio II (for the fake robot) and the watchdog program.
+
+The watchdog program is what the HAL loads onto real robots.
 
 :class:`AsebaVM` executes Aseba bytecode as the firmware does (aseba ``vm/vm.c``): an event table
 at the start of the bytecode (word 0: its size; then ``(event id, address)`` pairs; ``init`` is
@@ -156,7 +158,7 @@ class AsebaVM:
         self.error = None
 
     def handler(self, event: int) -> int | None:
-        """The address of ``event``'s code, or None (no handler: nothing runs)."""
+        """Return the address of ``event``'s code, or None (no handler: nothing runs)."""
         size = self.bytecode[0]
         if not 1 <= size <= len(self.bytecode):
             return None
@@ -301,8 +303,11 @@ class _Compiler:
     user: dict[str, tuple[int, int]] = field(default_factory=dict)
 
     def address(self, toks: list, i: int, line: int) -> tuple[int, int]:
-        """The address of the variable (or constant-indexed element) at ``toks[i]``, and the
-        index of the token after it."""
+        """
+        Return the address of the variable (or constant-indexed element) at ``toks[i]``.
+
+        Also return the index of the token after it.
+        """
         name, col = toks[i]
         known = self.user.get(name) or self.variables.get(name)
         if known is None:
@@ -397,12 +402,14 @@ class _Compiler:
 
 def compile_aseba(source: str, variables: dict[str, tuple[int, int]], events: dict[str, int],
                   user_start: int, user_size: int) -> tuple[list[int], dict[str, tuple[int, int]]]:
-    """Bytecode of ``source`` and its own variables ``{name: (address, size)}``.
+    """
+    Bytecode of ``source`` and its own variables ``{name: (address, size)}``.
 
     ``variables``: the robot's ``{name: (address, size)}``; ``events``: its local events ``{name:
     id}``; the program's variables are placed from ``user_start`` (``user_size`` words). The code
     layout is the Aseba compiler's: the event table, then the init code (statements before the
-    first ``onevent``), then each handler, each ending with ``stop``."""
+    first ``onevent``), then each handler, each ending with ``stop``.
+    """
     sections: list[tuple[int, list]] = [(EVENT_INIT, [])]
     for n, text in enumerate(source.splitlines(), start=1):
         toks = _tokens(text, n)

@@ -1,4 +1,5 @@
-"""A fake Thymio II on a local TCP port that speaks the robot's real protocols.
+"""
+A fake Thymio II on a local TCP port that speaks the robot's real protocols.
 
 :class:`FakeThymio` lets the real client libraries, unmodified, talk to "a robot" on a machine
 without one: the tests of :mod:`thymio_adapt.hardware.thymio_link`, and dry runs of the HAL node
@@ -49,10 +50,10 @@ Two protocols, chosen with ``protocol=``:
 ``"tdm"``
     The Thymio Device Manager's protocol (FlatBuffers packets with a uint32 length prefix on TCP),
     what ``tdmclient`` speaks. Requests are answered by ``tdmclient``'s own reference server logic
-    (:class:`tdmclient.ServerHandler`: handshake, nodes changed, VM description, lock/unlock, watch,
-    set variables, ...) wrapped here with a localhost-only listener, clean shutdown, a lock that is
-    released when its client disconnects, and VARIABLES_CHANGED pushed to watching clients when
-    :meth:`FakeThymio.set_proximity` changes the sensors. COMPILE_AND_LOAD_CODE_ON_VM compiles
+    (:class:`tdmclient.ServerHandler`: handshake, nodes changed, VM description, lock/unlock,
+    watch, set variables, ...) wrapped here with a localhost-only listener, clean shutdown, a lock
+    that is released when its client disconnects, and VARIABLES_CHANGED pushed to watching clients
+    when :meth:`FakeThymio.set_proximity` changes the sensors. COMPILE_AND_LOAD_CODE_ON_VM compiles
     the Aseba source as the TDM does (:func:`~thymio_adapt.hardware.aseba_vm.compile_aseba`, the
     part of the language the watchdog uses; anything else is a compilation failure sent back with
     its line) and loads it into the same VM; SET_VM_EXECUTION_STATE run / stop / reset drive it,
@@ -290,7 +291,7 @@ class VariableWrite:
 
 
 def _int16(v: Any) -> int:
-    """A Python number as a signed 16-bit word (wrapping like the robot's memory)."""
+    """Return a Python number as a signed 16-bit word (wrapping like the robot's memory)."""
     v = int(round(float(v)))
     return ((v + 0x8000) & 0xFFFF) - 0x8000
 
@@ -319,9 +320,12 @@ class _Conn:
 
 
 class _PtyEnd:
-    """The master side of a pseudo-terminal with the socket methods :class:`_Conn` uses. Writes
-    never block (bytes nobody reads are dropped, like on a serial line); the slave stays open
-    here, so that clients may open and close the port at will."""
+    """
+    The master side of a pseudo-terminal with the socket methods :class:`_Conn` uses.
+
+    Writes never block (bytes nobody reads are dropped, like on a serial line); the slave stays
+    open here, so that clients may open and close the port at will.
+    """
 
     def __init__(self) -> None:
         import tty
@@ -364,7 +368,8 @@ class _PtyEnd:
 
 
 class FakeThymio:
-    """A fake Thymio II on ``127.0.0.1:port`` (``port=0``: an ephemeral port, see :attr:`port`).
+    """
+    A fake Thymio II on ``127.0.0.1:port`` (``port=0``: an ephemeral port, see :attr:`port`).
 
     ``protocol``: ``"aseba"`` (what ``thymiodirect`` speaks) or ``"tdm"`` (what ``tdmclient``
     speaks). ``node_id`` is the Aseba node id (``_id``); ``name`` the robot's name (Aseba device
@@ -387,7 +392,9 @@ class FakeThymio:
         if protocol not in ("aseba", "tdm"):
             raise ValueError(f"protocol must be 'aseba' or 'tdm', not {protocol!r}")
         if serial and protocol != "aseba":
-            raise ValueError("serial=True needs protocol='aseba' (the TDM is reached over TCP only)")
+            raise ValueError(
+                "serial=True needs protocol='aseba' (the TDM is reached over TCP only)"
+            )
         self.serial = serial
         self.serial_port: str | None = None  # the pty's path once started with serial=True
         if not 0 < node_id < 0xFFFF:
@@ -413,10 +420,10 @@ class FakeThymio:
         self.variables_size = max(620, offset)  # the firmware's VM variable memory (words)
         self._memory = [0] * self.variables_size
         self._memory[self._offsets["_id"]] = _int16(node_id)
-        self._memory[self._offsets["_fwversion"] : self._offsets["_fwversion"] + 2] = [14, 0]
+        self._memory[self._offsets["_fwversion"]:self._offsets["_fwversion"] + 2] = [14, 0]
         self._memory[self._offsets["_productId"]] = ASEBA_PID_THYMIO2
         self._memory[self._offsets["temperature"]] = 250  # 25.0 degrees C
-        self._memory[self._offsets["timer.period"] : self._offsets["timer.period"] + 2] = [0, 0]
+        self._memory[self._offsets["timer.period"]:self._offsets["timer.period"] + 2] = [0, 0]
         self._writes: list[VariableWrite] = []
         self._version = 0  # bumps on every memory change (TDM variable snapshot cache)
         self._snapshot_cache: tuple[int, dict[str, list[int]]] | None = None
@@ -466,8 +473,9 @@ class FakeThymio:
             target=self._accept_loop, name=f"FakeThymio-accept-{self.port}", daemon=True
         )
         self._accept_thread.start()
-        self._firmware_thread = threading.Thread(target=self._firmware_loop, name=f"FakeThymio-vm-{self.port}",
-                                                 daemon=True)
+        self._firmware_thread = threading.Thread(
+            target=self._firmware_loop, name=f"FakeThymio-vm-{self.port}", daemon=True
+        )
         self._firmware_thread.start()
         if self.serial:
             end = _PtyEnd()
@@ -477,7 +485,10 @@ class FakeThymio:
                 conn = _Conn(end, end.path, self._conn_count, is_pty=True)
                 self._conns.append(conn)
             conn.thread = threading.Thread(
-                target=self._serve, args=(conn,), name=f"FakeThymio-serial-{self.port}", daemon=True
+                target=self._serve,
+                args=(conn,),
+                name=f"FakeThymio-serial-{self.port}",
+                daemon=True,
             )
             conn.thread.start()
         log.info("FakeThymio (%s) listening on %s:%d", self.protocol, HOST, self.port)
@@ -500,8 +511,11 @@ class FakeThymio:
             self._listener.close()
         if self._firmware_thread is not None:
             self._firmware_thread.join(timeout)
-        leftover = [t.name for t in [thread, self._firmware_thread, *(c.thread for c in conns)]
-                    if t is not None and t.is_alive()]
+        leftover = [
+            t.name
+            for t in [thread, self._firmware_thread, *(c.thread for c in conns)]
+            if t is not None and t.is_alive()
+        ]
         self._firmware_thread = None
         self._accept_thread = None
         if leftover:
@@ -515,7 +529,7 @@ class FakeThymio:
 
     @property
     def port(self) -> int:
-        """The TCP port actually bound (after :meth:`start`)."""
+        """Return the TCP port actually bound (after :meth:`start`)."""
         if self._listener is None:
             return self._requested_port
         return self._listener.getsockname()[1]
@@ -536,7 +550,7 @@ class FakeThymio:
 
     @property
     def threads(self) -> list[threading.Thread]:
-        """The fake's live threads (for leak checks)."""
+        """Return the fake's live threads, for leak checks."""
         with self._lock:
             ts = [self._accept_thread, *(c.thread for c in self._conns)]
         return [t for t in ts if t is not None and t.is_alive()]
@@ -544,8 +558,11 @@ class FakeThymio:
     # ----------------------------------------------------------------------------- robot state
 
     def set_proximity(self, values: Sequence[float]) -> None:
-        """Set ``prox.horizontal`` (7 values: left, center-left, center, center-right, right,
-        rear-left, rear-right; a real robot reads 0 ... ~4500)."""
+        """
+        Set ``prox.horizontal`` (7 values; a real robot reads 0 ... ~4500).
+
+        The values: left, center-left, center, center-right, right, rear-left, rear-right.
+        """
         vals = [_int16(v) for v in values]
         if len(vals) != self._sizes[PROX_VAR]:
             raise ValueError(f"prox.horizontal has 7 values, got {len(vals)}")
@@ -572,13 +589,13 @@ class FakeThymio:
             self._writes.clear()
 
     def get_variable(self, name: str) -> list[int]:
-        """A named variable of the robot, or of the loaded program."""
+        """Return a named variable of the robot, or of the loaded program."""
         with self._lock:
             if name in self.program_variables and name not in self._offsets:
                 off, size = self.program_variables[name]
-                return list(self._memory[off : off + size])
+                return list(self._memory[off:off + size])
             off = self._offsets[name]
-            return list(self._memory[off : off + self._sizes[name]])
+            return list(self._memory[off:off + self._sizes[name]])
 
     def set_variable(self, name: str, values: Sequence[float] | float) -> None:
         """Set any named variable from the robot's side (not logged as a client write)."""
@@ -592,8 +609,11 @@ class FakeThymio:
         return [n for n, _ in THYMIO_II_VARIABLES]
 
     def wait_for(self, predicate: Callable[["FakeThymio"], bool], timeout: float = 2.0) -> bool:
-        """Wait until ``predicate(self)`` holds (re-checked on every memory change); False on
-        time-out."""
+        """
+        Wait until ``predicate(self)`` holds (re-checked on every memory change).
+
+        False on time-out.
+        """
         deadline = time.monotonic() + timeout
         with self._changed:
             while not predicate(self):
@@ -606,7 +626,7 @@ class FakeThymio:
     def _set(self, name: str, vals: list[int], *, log_write: bool, protocol: str = "") -> None:
         with self._lock:
             off = self._offsets[name]
-            self._memory[off : off + len(vals)] = vals
+            self._memory[off:off + len(vals)] = vals
             if log_write:
                 self._writes.append(VariableWrite(time.monotonic(), name, tuple(vals), protocol))
                 self._after_client_write({name})
@@ -616,7 +636,11 @@ class FakeThymio:
             self._tdm.variables_changed([name])
 
     def _write_span(self, start: int, words: list[int], protocol: str) -> None:
-        """A client wrote ``words`` at ``start``: update memory and log it per named variable."""
+        """
+        Update memory with the ``words`` a client wrote at ``start``.
+
+        Log them per named variable.
+        """
         with self._lock:
             end = min(start + len(words), self.variables_size)
             if start >= end:
@@ -629,7 +653,9 @@ class FakeThymio:
                 lo, hi = max(off, start), min(off + size, end)
                 if lo < hi:
                     touched.add(var_name)
-                    self._writes.append(VariableWrite(now, var_name, tuple(self._memory[lo:hi]), protocol))
+                    self._writes.append(
+                        VariableWrite(now, var_name, tuple(self._memory[lo:hi]), protocol)
+                    )
             self._after_client_write(touched)
             self._version += 1
             self._changed.notify_all()
@@ -661,10 +687,15 @@ class FakeThymio:
             with self._lock:
                 self._conn_count += 1
                 conn = _Conn(sock, peer, self._conn_count)
-                self._conns = [c for c in self._conns if c.alive or (c.thread and c.thread.is_alive())]
+                self._conns = [
+                    c for c in self._conns if c.alive or (c.thread and c.thread.is_alive())
+                ]
                 self._conns.append(conn)
             conn.thread = threading.Thread(
-                target=self._serve, args=(conn,), name=f"FakeThymio-client-{self.port}-{conn.index}", daemon=True
+                target=self._serve,
+                args=(conn,),
+                name=f"FakeThymio-client-{self.port}-{conn.index}",
+                daemon=True,
             )
             conn.thread.start()
 
@@ -727,14 +758,20 @@ class FakeThymio:
                 return
             if not self.responsive:
                 continue
-            name = _MSG_NAMES.get(msg_type, "USER_EVENT" if msg_type < 0x8000 else f"0x{msg_type:04x}")
+            name = _MSG_NAMES.get(
+                msg_type, "USER_EVENT" if msg_type < 0x8000 else f"0x{msg_type:04x}"
+            )
             with self._lock:
                 self.received[name] += 1
             for reply_type, reply_payload in self._aseba_handle(msg_type, payload):
                 self._aseba_reply(conn, reply_type, reply_payload)
 
     def _aseba_reply(self, requester: _Conn, msg_type: int, payload: bytes) -> None:
-        """The serial end is point to point; TCP clients share a bus (a switch broadcasts)."""
+        """
+        Send a reply frame.
+
+        The serial end is point to point, TCP clients share a bus (a switch broadcasts).
+        """
         frame = struct.pack("<HHH", len(payload), self.node_id, msg_type) + payload
         if requester.is_pty:
             conns = [requester]
@@ -776,7 +813,7 @@ class FakeThymio:
                 values = list(self._memory[start:end])
             replies = []
             for i in range(0, len(values), MAX_VARIABLES_PER_MESSAGE):
-                chunk = values[i : i + MAX_VARIABLES_PER_MESSAGE]
+                chunk = values[i:i + MAX_VARIABLES_PER_MESSAGE]
                 replies.append((MSG_VARIABLES, struct.pack(f"<H{len(chunk)}h", start + i, *chunk)))
             return replies
         if msg_type == MSG_SET_VARIABLES and args:
@@ -790,7 +827,7 @@ class FakeThymio:
         if msg_type in (MSG_RESET, MSG_STOP, MSG_PAUSE):
             with self._lock:
                 self._vm_flags = VM_STEP_BY_STEP_MASK
-                if msg_type == MSG_RESET:        # the firmware sets the init event up on reset
+                if msg_type == MSG_RESET:  # the firmware sets the init event up on reset
                     self._init_pending = True
                     self.vm.error = None
             return [self._execution_state()]
@@ -809,13 +846,19 @@ class FakeThymio:
 
     @property
     def program_running(self) -> bool:
-        """A program is loaded and the VM runs it (not stopped, paused or failed)."""
-        return not (self._vm_flags & VM_STEP_BY_STEP_MASK) and self.vm.handler(EVENT_INIT) is not None \
+        """Tell whether a program is loaded and the VM runs it (not stopped, paused or failed)."""
+        return (
+            not (self._vm_flags & VM_STEP_BY_STEP_MASK)
+            and self.vm.handler(EVENT_INIT) is not None
             and self.vm.error is None
+        )
 
     def _run_vm_event(self, event: int) -> None:
-        """Run one event of the loaded program (caller holds the lock), then what the firmware
-        does after it: the motor controller follows the targets."""
+        """
+        Run one event of the loaded program (caller holds the lock).
+
+        Then do what the firmware does after it: the motor controller follows the targets.
+        """
         before = (self._memory[self._offsets[LEFT_VAR]], self._memory[self._offsets[RIGHT_VAR]])
         if not self.vm.run_event(event):
             return
@@ -832,18 +875,28 @@ class FakeThymio:
         return 0xFFFE - [n for n, _ in THYMIO_II_EVENTS].index(name)
 
     def _firmware_loop(self) -> None:
-        """The firmware's periodic events: timer0 and timer1 every ``timer.period[0/1]`` ms (when
-        > 0), prox at 10 Hz; each runs the program's handler, if any, while the VM runs."""
+        """
+        Run the firmware's periodic events.
+
+        timer0 and timer1 every ``timer.period[0/1]`` ms (when > 0), prox at 10 Hz; each runs the
+        program's handler, if any, while the VM runs.
+        """
         timer_off = self._offsets["timer.period"]
-        events = {"timer0": self._local_event("timer0"), "timer1": self._local_event("timer1"),
-                  "prox": self._local_event("prox")}
+        events = {
+            "timer0": self._local_event("timer0"),
+            "timer1": self._local_event("timer1"),
+            "prox": self._local_event("prox"),
+        }
         due: dict[str, float] = {}
         while not self._stop.is_set():
             now = time.monotonic()
             with self._lock:
                 running = not (self._vm_flags & VM_STEP_BY_STEP_MASK)
-                periods = {"timer0": self._memory[timer_off] / 1000.0, "timer1": self._memory[timer_off + 1] / 1000.0,
-                           "prox": 0.1}
+                periods = {
+                    "timer0": self._memory[timer_off] / 1000.0,
+                    "timer1": self._memory[timer_off + 1] / 1000.0,
+                    "prox": 0.1,
+                }
                 for name, period in periods.items():
                     if period <= 0 or not running:
                         due.pop(name, None)
@@ -851,13 +904,15 @@ class FakeThymio:
                     if name not in due:
                         due[name] = now + period
                     elif now >= due[name]:
-                        due[name] = max(due[name] + period, now)    # no catch-up bursts after a stall
+                        due[name] = max(
+                            due[name] + period, now
+                        )  # no catch-up bursts after a stall
                         self._run_vm_event(events[name])
             wake = min(due.values(), default=now + _POLL)
             self._stop.wait(max(0.0005, min(_POLL, wake - time.monotonic())))
 
     def _emit(self, event: int, data: list[int]) -> None:
-        """A user event the program emits: to every client, as the firmware sends it."""
+        """Send a user event the program emits to every client, as the firmware sends it."""
         payload = struct.pack(f"<{len(data)}h", *[_int16(v) for v in data])
         frame = struct.pack("<HHH", len(payload), self.node_id, event & 0xFFFF) + payload
         with self._lock:
@@ -869,31 +924,40 @@ class FakeThymio:
         return (MSG_EXECUTION_STATE_CHANGED, struct.pack("<HH", 0, self._vm_flags))
 
     def _description(self, fragment: int) -> list[tuple[int, bytes]]:
-        """The node description like AsebaSendDescriptionFragment: head if fragment < 0, every
-        item if fragment == -2, else only the fragment-th (variables, then events, natives)."""
+        """
+        Return the node description like AsebaSendDescriptionFragment.
+
+        Head if fragment < 0, every item if fragment == -2, else only the fragment-th (variables,
+        then events, natives).
+        """
         out: list[tuple[int, bytes]] = []
         if fragment < 0:
-            head = (
-                _aseba_string("thymio-II")
-                + struct.pack(
-                    "<HHHHHHH",
-                    self.protocol_version,
-                    766 + 768,  # bytecode size (words)
-                    32,  # stack size
-                    self.variables_size,
-                    len(THYMIO_II_VARIABLES),
-                    len(THYMIO_II_EVENTS),
-                    len(THYMIO_II_NATIVES),
-                )
+            head = _aseba_string("thymio-II") + struct.pack(
+                "<HHHHHHH",
+                self.protocol_version,
+                766 + 768,  # bytecode size (words)
+                32,  # stack size
+                self.variables_size,
+                len(THYMIO_II_VARIABLES),
+                len(THYMIO_II_EVENTS),
+                len(THYMIO_II_NATIVES),
             )
             out.append((MSG_DESCRIPTION, head))
         items: list[tuple[int, bytes]] = []
         for var_name, size in THYMIO_II_VARIABLES:
-            items.append((MSG_NAMED_VARIABLE_DESCRIPTION, struct.pack("<H", size) + _aseba_string(var_name)))
+            items.append(
+                (MSG_NAMED_VARIABLE_DESCRIPTION, struct.pack("<H", size) + _aseba_string(var_name))
+            )
         for event_name, doc in THYMIO_II_EVENTS:
-            items.append((MSG_LOCAL_EVENT_DESCRIPTION, _aseba_string(event_name) + _aseba_string(doc)))
+            items.append(
+                (MSG_LOCAL_EVENT_DESCRIPTION, _aseba_string(event_name) + _aseba_string(doc))
+            )
         for fun_name, sizes in THYMIO_II_NATIVES:
-            body = _aseba_string(fun_name) + _aseba_string(f"{fun_name} (fake)") + struct.pack("<H", len(sizes))
+            body = (
+                _aseba_string(fun_name)
+                + _aseba_string(f"{fun_name} (fake)")
+                + struct.pack("<H", len(sizes))
+            )
             for i, size in enumerate(sizes):
                 body += struct.pack("<h", size) + _aseba_string(f"arg{i}")
             items.append((MSG_NATIVE_FUNCTION_DESCRIPTION, body))
@@ -906,21 +970,29 @@ class FakeThymio:
     # ----------------------------------------------------------------------------- TDM helpers
 
     def _tdm_snapshot(self) -> tuple[int, dict[str, list[int]]]:
-        """{name: values} of every named variable (cached per memory version: ServerHandler reads
-        ``node.variables[name]`` in loops; callers must not mutate it)."""
+        """
+        Return {name: values} of every named variable.
+
+        Cached per memory version: ServerHandler reads ``node.variables[name]`` in loops; callers
+        must not mutate it.
+        """
         with self._lock:
             cached = self._snapshot_cache
             if cached is None or cached[0] != self._version:
-                cached = self._snapshot_cache = (self._version, {
-                    n: list(self._memory[self._offsets[n] : self._offsets[n] + s]) for n, s in THYMIO_II_VARIABLES
-                })
+                cached = self._snapshot_cache = (
+                    self._version,
+                    {
+                        n: list(self._memory[self._offsets[n]:self._offsets[n] + s])
+                        for n, s in THYMIO_II_VARIABLES
+                    },
+                )
             return cached
 
     def _tdm_write(self, variables: dict[str, Any]) -> None:
         for var_name, values in variables.items():
             if var_name in self._offsets:
                 off, size = self._offsets[var_name], self._sizes[var_name]
-            elif var_name in self.program_variables:      # the program's own (the TDM knows them)
+            elif var_name in self.program_variables:  # the program's own (the TDM knows them)
                 off, size = self.program_variables[var_name]
             else:
                 log.debug("TDM client wrote unknown variable %r (ignored)", var_name)
@@ -929,15 +1001,19 @@ class FakeThymio:
             self._write_span(off, [int(v) for v in vals[:size]], "tdm")
 
     def _tdm_compile_and_load(self, language: int, program: str, load: bool) -> tuple | None:
-        """Compile Aseba source as the TDM does and load it (stopped; init runs on the next run).
-        None, or (message, character, line, column) of a compilation failure."""
-        if language != 1:            # ThymioFB.PROGRAMMING_LANGUAGE_ASEBA
+        """
+        Compile Aseba source as the TDM does and load it (stopped; init runs on the next run).
+
+        None, or (message, character, line, column) of a compilation failure.
+        """
+        if language != 1:  # ThymioFB.PROGRAMMING_LANGUAGE_ASEBA
             return (f"language {language} is not supported (only Aseba)", 0, 0, 0)
         variables = {n: (self._offsets[n], self._sizes[n]) for n, _ in THYMIO_II_VARIABLES}
         events = {n: self._local_event(n) for n, _ in THYMIO_II_EVENTS}
         try:
-            code, own = compile_aseba(program, variables, events, self.named_size,
-                                      self.variables_size - self.named_size)
+            code, own = compile_aseba(
+                program, variables, events, self.named_size, self.variables_size - self.named_size
+            )
         except CompileError as exc:
             return (exc.message, 0, exc.line, exc.column)
         if load:
@@ -961,7 +1037,7 @@ class FakeThymio:
                     self._run_vm_event(EVENT_INIT)
             elif command == "stop":
                 self._vm_flags = VM_STEP_BY_STEP_MASK
-            elif command == "reset":        # the TDM's reset restarts the program from init
+            elif command == "reset":  # the TDM's reset restarts the program from init
                 self.vm.error = None
                 self._vm_flags &= ~VM_STEP_BY_STEP_MASK
                 self._run_vm_event(EVENT_INIT)
@@ -975,7 +1051,8 @@ def _aseba_string(s: str) -> bytes:
 
 
 class _TDMSide:
-    """The TDM protocol for a :class:`FakeThymio`, on top of tdmclient's reference server logic.
+    """
+    The TDM protocol for a :class:`FakeThymio`, on top of tdmclient's reference server logic.
 
     Each client gets its own view of the one robot (a ``ServerNode`` whose ``variables`` are the
     fake's memory and whose ``status`` depends on who holds the lock): READY for the client that
@@ -986,7 +1063,9 @@ class _TDMSide:
         try:
             from tdmclient import FlatBuffer, ServerHandler, ServerNode, ThymioFB
         except ImportError as e:  # pragma: no cover - depends on the environment
-            raise RuntimeError("FakeThymio(protocol='tdm') needs tdmclient: pip install tdmclient") from e
+            raise RuntimeError(
+                "FakeThymio(protocol='tdm') needs tdmclient: pip install tdmclient"
+            ) from e
         self.fake = fake
         self.FlatBuffer = FlatBuffer
         self.ThymioFB = ThymioFB
@@ -1004,8 +1083,12 @@ class _TDMSide:
         class _NodeView(ServerNode):
             def __init__(self, conn: _Conn | None):
                 self._conn = conn
-                super().__init__(id=side.node_id, group_id=side.group_id, type=ThymioFB.NODE_TYPE_THYMIO2,
-                                 name=side.fake.name)
+                super().__init__(
+                    id=side.node_id,
+                    group_id=side.group_id,
+                    type=ThymioFB.NODE_TYPE_THYMIO2,
+                    name=side.fake.name,
+                )
                 self.data_size = side.fake.variables_size
                 self.bytecode_size = 766 + 768
                 self.stack_size = 32
@@ -1037,7 +1120,11 @@ class _TDMSide:
                 owner = side.lock_owner
                 if owner is None:
                     return ThymioFB.NODE_STATUS_AVAILABLE
-                return ThymioFB.NODE_STATUS_READY if owner is self._conn else ThymioFB.NODE_STATUS_BUSY
+                return (
+                    ThymioFB.NODE_STATUS_READY
+                    if owner is self._conn
+                    else ThymioFB.NODE_STATUS_BUSY
+                )
 
             @status.setter
             def status(self, value: int) -> None:
@@ -1069,7 +1156,7 @@ class _TDMSide:
 
     @property
     def status(self) -> int:
-        """The robot's status as a client that does not hold the lock sees it."""
+        """Return the robot's status as a client that does not hold the lock sees it."""
         return self._NodeView(None).status
 
     def serve(self, conn: _Conn) -> None:
@@ -1094,14 +1181,21 @@ class _TDMSide:
                 fake.received[f"tdm:{msg_type}"] += 1
             with self.lock:
                 owner_before = self.lock_owner
-                # a LOCK_NODE on a node that is not AVAILABLE is answered "node busy" by ServerHandler
+                # a LOCK_NODE on a node that is not AVAILABLE is answered "node busy" by
+                # ServerHandler
                 handler.process_message(packet)
                 owner_changed = owner_before is not self.lock_owner
-                if msg_type == self.ThymioFB.MESSAGE_TYPE_COMPILE_AND_LOAD_CODE_ON_VM \
-                        and view.compile_error is not None:
+                if (
+                    msg_type == self.ThymioFB.MESSAGE_TYPE_COMPILE_AND_LOAD_CODE_ON_VM
+                    and view.compile_error is not None
+                ):
                     # ServerHandler builds the failure message but never sends it
-                    self._send(conn, handler.thymio.create_msg_compilation_result_failure(
-                        self._request_id(packet), *view.compile_error))
+                    self._send(
+                        conn,
+                        handler.thymio.create_msg_compilation_result_failure(
+                            self._request_id(packet), *view.compile_error
+                        ),
+                    )
                     view.compile_error = None
                 if msg_type == self.ThymioFB.MESSAGE_TYPE_WATCH_NODE:
                     if flags & self.ThymioFB.WATCHABLE_INFO_VARIABLES:
@@ -1173,37 +1267,70 @@ class _TDMSide:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m thymio_adapt.hardware.fake_thymio",
-        description="Serve a fake Thymio II on 127.0.0.1 for dry runs of the HAL node without a robot.",
+        description="Serve a fake Thymio II on 127.0.0.1 for dry runs of the HAL node without a "
+                    "robot.",
     )
-    parser.add_argument("--protocol", choices=("aseba", "tdm"), default="aseba",
-                        help="aseba: for kind thymiodirect-tcp (default); tdm: for kind tdm")
-    parser.add_argument("--port", type=int, default=None,
-                        help=f"TCP port (default {DEFAULT_ASEBA_PORT} for aseba, {DEFAULT_TDM_PORT} for tdm; 0 = any)")
-    parser.add_argument("--prox", default="0,0,0,0,0,0,0",
-                        help="initial prox.horizontal, 7 comma-separated values")
+    parser.add_argument(
+        "--protocol",
+        choices=("aseba", "tdm"),
+        default="aseba",
+        help="aseba: for kind thymiodirect-tcp (default); tdm: for kind tdm",
+    )
+    parser.add_argument(
+        "--port",
+        type=int,
+        default=None,
+        help=f"TCP port (default {DEFAULT_ASEBA_PORT} for aseba, {DEFAULT_TDM_PORT} for tdm; 0 = "
+             "any)",
+    )
+    parser.add_argument(
+        "--prox", default="0,0,0,0,0,0,0", help="initial prox.horizontal, 7 comma-separated values"
+    )
     parser.add_argument("--node-id", type=int, default=52_006, help="Aseba node id")
     parser.add_argument("--name", default="fake-thymio", help="robot name")
-    parser.add_argument("--serial", action="store_true",
-                        help="aseba only: also serve the robot on a pseudo-terminal (for kind thymiodirect-serial)")
-    parser.add_argument("-v", "--verbose", action="store_true", help="log every motor target written")
+    parser.add_argument(
+        "--serial",
+        action="store_true",
+        help="aseba only: also serve the robot on a pseudo-terminal (for kind "
+             "thymiodirect-serial)",
+    )
+    parser.add_argument(
+        "-v", "--verbose", action="store_true", help="log every motor target written"
+    )
     args = parser.parse_args(argv)
     if args.serial and args.protocol != "aseba":
         parser.error("--serial needs --protocol aseba")
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
-    port = args.port if args.port is not None else (DEFAULT_ASEBA_PORT if args.protocol == "aseba" else DEFAULT_TDM_PORT)
+    port = (
+        args.port
+        if args.port is not None
+        else (DEFAULT_ASEBA_PORT if args.protocol == "aseba" else DEFAULT_TDM_PORT)
+    )
     prox = [float(v) for v in args.prox.split(",")]
-    fake = FakeThymio(port, protocol=args.protocol, node_id=args.node_id, name=args.name, proximity=prox,
-                      serial=args.serial)
+    fake = FakeThymio(
+        port,
+        protocol=args.protocol,
+        node_id=args.node_id,
+        name=args.name,
+        proximity=prox,
+        serial=args.serial,
+    )
     done = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: done.set())
     with fake:
         kind = "thymiodirect-tcp" if args.protocol == "aseba" else "tdm"
-        print(f"fake Thymio ({args.protocol}) on {HOST}:{fake.port}: connect with kind={kind!r}, "
-              f"port={fake.port}; Ctrl-C to stop", flush=True)
+        print(
+            f"fake Thymio ({args.protocol}) on {HOST}:{fake.port}: connect with kind={kind!r}, "
+            f"port={fake.port}; Ctrl-C to stop",
+            flush=True,
+        )
         if fake.serial_port:
-            print(f"  and on serial port {fake.serial_port}: kind='thymiodirect-serial', "
-                  f"serial_port={fake.serial_port!r}", flush=True)
+            print(
+                f"  and on serial port {fake.serial_port}: kind='thymiodirect-serial', "
+                f"serial_port={fake.serial_port!r}",
+                flush=True,
+            )
         seen = 0
         while not done.wait(0.1):
             writes = fake.writes

@@ -1,22 +1,27 @@
-"""The HAL node's link to one real Thymio II: read ``prox.horizontal``, write the wheel targets.
+"""
+The HAL node's link to one real Thymio II: read ``prox.horizontal``, write the wheel targets.
 
 Open one with :func:`connect`; it returns a :class:`ThymioLink` or raises
 :class:`RobotUnavailable` within ``timeout`` seconds (it never hangs: every connect, read and write
 is bounded). Backends (``kind``):
 
-=======================  ===========================================================================
-kind                     what it reaches
-=======================  ===========================================================================
-``thymiodirect-serial``  a robot on USB (cable or wireless dongle): ``thymiodirect`` speaking the
+=======================
+=========================================================================== kind
+what it reaches =======================
+=========================================================================== ``thymiodirect-serial``
+a robot on USB (cable or wireless dongle): ``thymiodirect`` speaking the
                          Aseba binary protocol on the serial port ``serial_port`` (default: the
                          first ``/dev/ttyACM*``). Thymio Suite / the TDM must not hold the port.
 ``thymiodirect-tcp``     an Aseba node behind a TCP switch (asebaswitch, the Thymio simulator,
-                         :mod:`~thymio_adapt.hardware.fake_thymio`) at ``host:port`` (default port 33333).
-``tdm``                  a robot managed by the Thymio Device Manager (what Thymio Suite runs), through
+                         :mod:`~thymio_adapt.hardware.fake_thymio`) at ``host:port`` (default port
+                         33333).
+``tdm``                  a robot managed by the Thymio Device Manager (what Thymio Suite runs),
+through
                          ``tdmclient`` over the TDM's TCP port (default 8596): the node is locked
                          for this program and its variables watched.
-``thymiodirect``         ``-serial`` when ``serial_port`` is given or ``port`` is not, else ``-tcp``.
-=======================  ===========================================================================
+``thymiodirect``         ``-serial`` when ``serial_port`` is given or ``port`` is not, else
+``-tcp``. =======================
+===========================================================================
 
 Both client libraries are used unmodified, but not their blocking helpers (``thymiodirect.Thymio.
 connect`` and tdmclient's coroutines wait forever): this module drives their protocol objects
@@ -27,10 +32,11 @@ Data flow. thymiodirect: the library polls ``prox.horizontal`` (GET_VARIABLES) e
 ``refresh_period`` s; each reply lands in the link's cache, and :meth:`ThymioLink.read_proximity`
 returns the latest sample without waiting, or raises :class:`RobotUnavailable` if the robot has not
 answered for ``stale_after`` s (default ``timeout``) or the library dropped the node (3 s of
-silence). A wheel write is one SET_VARIABLES covering both targets (adjacent on a Thymio II).
-tdm: the TDM pushes variable changes; reads process the queued packets and return the cached value
-(the TDM sends nothing while values stay constant, so only a lost connection or a node reported
-disconnected is detected); writes are SET_VARIABLES requests whose result is checked on later calls.
+silence). A wheel write is one SET_VARIABLES covering both targets (adjacent on a Thymio II). tdm:
+the TDM pushes variable changes; reads process the queued packets and return the cached value (the
+TDM sends nothing while values stay constant, so only a lost connection or a node reported
+disconnected is detected); writes are SET_VARIABLES requests whose result is checked on later
+calls.
 
 Robot-side watchdog (``watchdog=True``, the default): thymiodirect loads
 :data:`~thymio_adapt.hardware.aseba_vm.WATCHDOG_ASM` (assembled against the robot's description);
@@ -40,10 +46,10 @@ starts it with the run request (``ClientAsyncNode.run``), both with deadlines. E
 then first resets the program's ``wd_age`` (its own request, so it reaches the robot before the
 targets), and the robot zeroes its motors 0.5 s after the last one, on its own timer.
 
-Thread-safety: every public method takes the link's lock, so a ROS timer and a subscription callback
-(in one thread or in several) can share a link. The libraries' own threads (thymiodirect's input
-thread and the asyncio loop the link runs for it; the TDM transport's input thread) only exchange
-data with the link through locked state and the loop's thread-safe calls.
+Thread-safety: every public method takes the link's lock, so a ROS timer and a subscription
+callback (in one thread or in several) can share a link. The libraries' own threads (thymiodirect's
+input thread and the asyncio loop the link runs for it; the TDM transport's input thread) only
+exchange data with the link through locked state and the loop's thread-safe calls.
 """
 
 from __future__ import annotations
@@ -80,8 +86,11 @@ _LIST_NODES_EVERY = 1.0  # s: LIST_NODES is re-sent while no node has answered
 
 
 class RobotUnavailable(RuntimeError):
-    """No Thymio answered (or it stopped answering); the message says what was tried and how to
-    fix it."""
+    """
+    No Thymio answered (or it stopped answering).
+
+    The message says what was tried and how to fix it.
+    """
 
 
 # ------------------------------------------------------------------------------------------------
@@ -89,7 +98,11 @@ class RobotUnavailable(RuntimeError):
 
 
 def clip_target(value: float) -> int:
-    """A wheel target as the robot takes it: clipped to [-500, 500], rounded to an int; NaN -> 0."""
+    """
+    Return a wheel target as the robot takes it: clipped to [-500, 500], rounded to an int.
+
+    NaN -> 0.
+    """
     v = float(value)
     if math.isnan(v):
         return 0
@@ -97,8 +110,11 @@ def clip_target(value: float) -> int:
 
 
 class ThymioLink:
-    """A connection to one Thymio II (make one with :func:`connect`). Thread-safe; a context
-    manager (leaving it calls :meth:`close`, which stops the motors)."""
+    """
+    A connection to one Thymio II (make one with :func:`connect`).
+
+    Thread-safe; a context manager (leaving it calls :meth:`close`, which stops the motors).
+    """
 
     def __init__(self, backend: "_Backend"):
         self._backend = backend
@@ -108,7 +124,11 @@ class ThymioLink:
 
     @property
     def description(self) -> str:
-        """What this link is connected to, e.g. ``thymiodirect tcp 127.0.0.1:33333, node 52006``."""
+        """
+        Return what this link is connected to.
+
+        For example ``thymiodirect tcp 127.0.0.1:33333, node 52006``.
+        """
         return self._backend.description
 
     @property
@@ -121,22 +141,28 @@ class ThymioLink:
 
     @property
     def last_targets(self) -> tuple[int, int]:
-        """The (left, right) wheel targets last sent."""
+        """Return the (left, right) wheel targets last sent."""
         return self._targets
 
     def read_proximity(self) -> np.ndarray:
-        """The latest ``prox.horizontal``: 7 floats (left, center-left, center, center-right, right,
-        rear-left, rear-right; 0 ... ~4500). Does not block; raises :class:`RobotUnavailable` if the
-        robot stopped answering."""
+        """
+        Return the latest ``prox.horizontal``.
+
+        7 floats (left, center-left, center, center-right, right, rear-left, rear-right; 0 ...
+        ~4500). Does not block; raises :class:`RobotUnavailable` if the robot stopped answering.
+        """
         with self._lock:
             self._check_open()
             values = self._backend.read_proximity()
         return np.asarray(values, dtype=float).reshape(N_PROX).copy()
 
     def set_wheel_targets(self, left: float, right: float) -> tuple[int, int]:
-        """Send ``motor.left.target`` / ``motor.right.target`` (clipped to +-500, rounded; NaN is
-        sent as 0). Returns the values sent. Raises :class:`RobotUnavailable` if the robot is
-        gone."""
+        """
+        Send the wheel targets ``motor.left.target`` / ``motor.right.target``.
+
+        Clipped to +-500, rounded; NaN is sent as 0. Returns the values sent. Raises
+        :class:`RobotUnavailable` if the robot is gone.
+        """
         targets = (clip_target(left), clip_target(right))
         with self._lock:
             self._check_open()
@@ -149,8 +175,11 @@ class ThymioLink:
         self.set_wheel_targets(0, 0)
 
     def close(self) -> None:
-        """Stop the motors (if the robot still answers), then release the robot and every thread.
-        Idempotent."""
+        """
+        Stop the motors (if the robot still answers), then release the robot and every thread.
+
+        Idempotent.
+        """
         with self._lock:
             if self._closed:
                 return
@@ -190,19 +219,20 @@ def connect(
     tdm_password: str | None = None,
     watchdog: bool = True,
 ) -> ThymioLink:
-    """Connect to a Thymio II and wait until its first ``prox.horizontal`` arrived.
+    """
+    Connect to a Thymio II and wait until its first ``prox.horizontal`` arrived.
 
-    ``kind``: see the module doc (:data:`KINDS`). ``serial_port``: for the serial backend (``None``:
-    the first ``/dev/ttyACM*``). ``host`` / ``port``: for the TCP backends (port default 33333 for
-    ``thymiodirect-tcp``, 8596 for ``tdm``). ``timeout``: seconds for the whole connection (TCP
-    connect, node discovery, description, lock, first sample). ``node_id``: which robot when several
-    answer (Aseba node id; for ``tdm`` the node's id string), default the first (lowest id).
-    ``robot_name``: ``tdm`` only, pick the robot by name. ``refresh_period``: thymiodirect's polling
-    period of ``prox.horizontal``. ``stale_after``: thymiodirect, seconds without a reply after which
-    reads raise (default ``timeout``). ``watchdog``: load and run the robot-side watchdog program
-    (:data:`~thymio_adapt.hardware.aseba_vm.WATCHDOG_ASM` for thymiodirect; its Aseba source,
-    ``WATCHDOG_SOURCE``, compiled by the TDM for ``tdm``): the robot zeroes its own motors 0.5 s
-    after the last wheel command (every write resets it).
+    ``kind``: see the module doc (:data:`KINDS`). ``serial_port``: for the serial backend
+    (``None``: the first ``/dev/ttyACM*``). ``host`` / ``port``: for the TCP backends (port default
+    33333 for ``thymiodirect-tcp``, 8596 for ``tdm``). ``timeout``: seconds for the whole
+    connection (TCP connect, node discovery, description, lock, first sample). ``node_id``: which
+    robot when several answer (Aseba node id; for ``tdm`` the node's id string), default the first
+    (lowest id). ``robot_name``: ``tdm`` only, pick the robot by name. ``refresh_period``:
+    thymiodirect's polling period of ``prox.horizontal``. ``stale_after``: thymiodirect, seconds
+    without a reply after which reads raise (default ``timeout``). ``watchdog``: load and run the
+    robot-side watchdog program (:data:`~thymio_adapt.hardware.aseba_vm.WATCHDOG_ASM` for
+    thymiodirect; its Aseba source, ``WATCHDOG_SOURCE``, compiled by the TDM for ``tdm``): the
+    robot zeroes its own motors 0.5 s after the last wheel command (every write resets it).
 
     Raises :class:`RobotUnavailable` (within ``timeout`` plus a fraction of a second) when no robot
     answers, :class:`ValueError` for a bad ``kind``, :class:`ImportError` if the backend's library
@@ -213,30 +243,55 @@ def connect(
     if not timeout > 0:
         raise ValueError(f"timeout must be > 0, not {timeout}")
     if kind == "thymiodirect":
-        kind = "thymiodirect-serial" if serial_port is not None or port is None else "thymiodirect-tcp"
+        kind = (
+            "thymiodirect-serial"
+            if serial_port is not None or port is None
+            else "thymiodirect-tcp"
+        )
     deadline = time.monotonic() + timeout
     stale = timeout if stale_after is None else stale_after
     if kind == "thymiodirect-serial":
         stream, where = _open_serial(serial_port, timeout)
         backend: _Backend = _AsebaBackend(
-            stream, f"thymiodirect serial {where}", kind, deadline, timeout,
-            node_id=_aseba_node_id(node_id), refresh_period=refresh_period, stale_after=stale,
-            hint=_SERIAL_HINT, watchdog=watchdog,
+            stream,
+            f"thymiodirect serial {where}",
+            kind,
+            deadline,
+            timeout,
+            node_id=_aseba_node_id(node_id),
+            refresh_period=refresh_period,
+            stale_after=stale,
+            hint=_SERIAL_HINT,
+            watchdog=watchdog,
         )
     elif kind == "thymiodirect-tcp":
         p = DEFAULT_ASEBA_TCP_PORT if port is None else port
-        stream = _open_tcp(host, p, deadline, timeout, "an Aseba TCP switch / Thymio simulator", _ASEBA_TCP_HINT)
+        stream = _open_tcp(
+            host, p, deadline, timeout, "an Aseba TCP switch / Thymio simulator", _ASEBA_TCP_HINT
+        )
         backend = _AsebaBackend(
-            stream, f"thymiodirect tcp {host}:{p}", kind, deadline, timeout,
-            node_id=_aseba_node_id(node_id), refresh_period=refresh_period, stale_after=stale,
-            hint=_ASEBA_TCP_HINT, watchdog=watchdog,
+            stream,
+            f"thymiodirect tcp {host}:{p}",
+            kind,
+            deadline,
+            timeout,
+            node_id=_aseba_node_id(node_id),
+            refresh_period=refresh_period,
+            stale_after=stale,
+            hint=_ASEBA_TCP_HINT,
+            watchdog=watchdog,
         )
     else:
         p = DEFAULT_TDM_PORT if port is None else port
         stream = _open_tcp(host, p, deadline, timeout, "a Thymio Device Manager", _TDM_HINT)
         backend = _TDMBackend(
-            stream, f"tdm {host}:{p}", deadline, timeout,
-            node_id=None if node_id is None else str(node_id), robot_name=robot_name, password=tdm_password,
+            stream,
+            f"tdm {host}:{p}",
+            deadline,
+            timeout,
+            node_id=None if node_id is None else str(node_id),
+            robot_name=robot_name,
+            password=tdm_password,
             watchdog=watchdog,
         )
     link = ThymioLink(backend)
@@ -251,16 +306,18 @@ _FAKE_HINT = "to dry-run without a robot: python -m thymio_adapt.hardware.fake_t
 _SERIAL_HINT = (
     "Check that the robot (or its wireless dongle) is plugged in and switched on, the port name "
     "(ls /dev/ttyACM*), that you may open it (group 'dialout'), and that no other program (Thymio "
-    "Suite, its Device Manager, another HAL node) holds it; with Thymio Suite running use kind='tdm'"
+    "Suite, its Device Manager, another HAL node) holds it; with Thymio Suite running use "
+    "kind='tdm'"
 )
 _ASEBA_TCP_HINT = (
-    "Is the Aseba switch / Thymio simulator running and listening on that host and port? For a robot "
-    "on USB use kind='thymiodirect-serial', through Thymio Suite use kind='tdm'; " + _FAKE_HINT
+    "Is the Aseba switch / Thymio simulator running and listening on that host and port? For a "
+    "robot on USB use kind='thymiodirect-serial', through Thymio Suite use "
+    "kind='tdm'; " + _FAKE_HINT
 )
 _TDM_HINT = (
-    "Is Thymio Suite (which runs the Thymio Device Manager) running, with the robot switched on and "
-    "listed? The TDM's TCP port is 8596 unless configured otherwise (python -m tdmclient list shows "
-    "the robots); for a robot on USB without Thymio Suite use kind='thymiodirect-serial'"
+    "Is Thymio Suite (which runs the Thymio Device Manager) running, with the robot switched on "
+    "and listed? The TDM's TCP port is 8596 unless configured otherwise (python -m tdmclient list "
+    "shows the robots); for a robot on USB without Thymio Suite use kind='thymiodirect-serial'"
 )
 
 
@@ -270,7 +327,9 @@ def _aseba_node_id(node_id: int | str | None) -> int | None:
     try:
         return int(node_id)
     except (TypeError, ValueError):
-        raise ValueError(f"node_id for thymiodirect must be an int (Aseba node id), not {node_id!r}") from None
+        raise ValueError(
+            f"node_id for thymiodirect must be an int (Aseba node id), not {node_id!r}"
+        ) from None
 
 
 # ------------------------------------------------------------------------------------------------
@@ -278,17 +337,30 @@ def _aseba_node_id(node_id: int | str | None) -> int | None:
 
 
 class _StreamClosed(TimeoutError):
-    """Raised by a stream's read once it is closed or lost. A TimeoutError, so that
-    thymiodirect's input thread (which ignores those and re-checks its running flag) ends."""
+    """
+    Raised by a stream's read once it is closed or lost.
+
+    A TimeoutError, so that thymiodirect's input thread (which ignores those and re-checks its
+    running flag) ends.
+    """
 
 
 class _Stream(io.RawIOBase):
-    """A byte stream (TCP socket or serial port) whose ``read(n)`` returns exactly ``n`` bytes,
-    polling every ``_POLL`` s so that :meth:`close` ends a blocked reader promptly; end of stream
-    or an I/O error marks it lost. Drop-in for thymiodirect's ``io`` object."""
+    """
+    A byte stream (TCP socket or serial port) whose ``read(n)`` returns exactly ``n`` bytes.
 
-    def __init__(self, recv: Callable[[int], bytes | None], send: Callable[[bytes], None],
-                 interrupt: Callable[[], None], release: Callable[[], None], where: str):
+    Polling every ``_POLL`` s so that :meth:`close` ends a blocked reader promptly; end of stream
+    or an I/O error marks it lost. Drop-in for thymiodirect's ``io`` object.
+    """
+
+    def __init__(
+        self,
+        recv: Callable[[int], bytes | None],
+        send: Callable[[bytes], None],
+        interrupt: Callable[[], None],
+        release: Callable[[], None],
+        where: str,
+    ):
         super().__init__()
         self._recv = recv
         self._send = send
@@ -312,7 +384,11 @@ class _Stream(io.RawIOBase):
             return b""
         buf = bytearray()
         while len(buf) < n:
-            if self._closing.is_set() or self.lost is not None or not threading.main_thread().is_alive():
+            if (
+                self._closing.is_set()
+                or self.lost is not None
+                or not threading.main_thread().is_alive()
+            ):
                 self._end_reader()
                 raise _StreamClosed(self.lost or "stream closed")
             try:
@@ -337,8 +413,11 @@ class _Stream(io.RawIOBase):
         return len(b)
 
     def close(self) -> None:
-        """Stop readers (they return within ``_POLL`` s); the OS handle is freed by
-        :meth:`release`, once the reader threads are joined."""
+        """
+        Stop readers (they return within ``_POLL`` s).
+
+        The OS handle is freed by :meth:`release`, once the reader threads are joined.
+        """
         if not self._closing.is_set():
             self._closing.set()
             try:
@@ -373,21 +452,27 @@ class _Stream(io.RawIOBase):
             t.terminate()
 
 
-def _open_tcp(host: str, port: int, deadline: float, timeout: float, what: str, hint: str) -> _Stream:
+def _open_tcp(
+    host: str, port: int, deadline: float, timeout: float, what: str, hint: str
+) -> _Stream:
     where = f"{host}:{port}"
     budget = max(0.05, deadline - time.monotonic())
     try:
         sock = socket.create_connection((host, port), timeout=budget)
     except socket.timeout:
         raise RobotUnavailable(
-            f"no TCP connection to {what} at {where} within {timeout:g} s (tried TCP {where}). {hint}."
+            f"no TCP connection to {what} at {where} within {timeout:g} s (tried TCP {where}). "
+            f"{hint}."
         ) from None
     except ConnectionRefusedError:
         raise RobotUnavailable(
-            f"nothing listens at {where}: the connection to {what} was refused (tried TCP {where}). {hint}."
+            f"nothing listens at {where}: the connection to {what} was refused (tried TCP "
+            f"{where}). {hint}."
         ) from None
     except OSError as e:
-        raise RobotUnavailable(f"cannot reach {what} at {where}: {e} (tried TCP {where}). {hint}.") from None
+        raise RobotUnavailable(
+            f"cannot reach {what} at {where}: {e} (tried TCP {where}). {hint}."
+        ) from None
     sock.settimeout(_POLL)
     sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
 
@@ -417,27 +502,39 @@ def _open_serial(serial_port: str | None, timeout: float) -> tuple[_Stream, str]
     try:
         import serial  # pyserial, a dependency of thymiodirect
     except ImportError as e:
-        raise ImportError("kind='thymiodirect-serial' needs pyserial: pip install thymiodirect") from e
+        raise ImportError(
+            "kind='thymiodirect-serial' needs pyserial: pip install thymiodirect"
+        ) from e
     if serial_port is None:
         from thymiodirect import Connection
 
         try:
             ports = Connection.serial_ports()
         except Exception as e:
-            raise RobotUnavailable(f"cannot list serial ports: {e}. {_SERIAL_HINT}; or pass serial_port=...") from None
+            raise RobotUnavailable(
+                f"cannot list serial ports: {e}. {_SERIAL_HINT}; or pass serial_port=..."
+            ) from None
         if not ports:
             raise RobotUnavailable(
-                "no Thymio serial port found (tried /dev/ttyACM* and the like). " + _SERIAL_HINT
+                "no Thymio serial port found (tried /dev/ttyACM* and the like). "
+                + _SERIAL_HINT
                 + "; or pass serial_port=... (or use kind='thymiodirect-tcp' / 'tdm')."
             )
         serial_port = sorted(ports)[0]
         if len(ports) > 1:
-            log.info("several serial ports %s: using %s (pass serial_port= to choose)", sorted(ports), serial_port)
+            log.info(
+                "several serial ports %s: using %s (pass serial_port= to choose)",
+                sorted(ports),
+                serial_port,
+            )
     try:
-        ser = serial.Serial(serial_port, timeout=_POLL, write_timeout=max(_POLL, timeout), exclusive=True)
+        ser = serial.Serial(
+            serial_port, timeout=_POLL, write_timeout=max(_POLL, timeout), exclusive=True
+        )
     except (serial.SerialException, OSError, ValueError) as e:
         raise RobotUnavailable(
-            f"cannot open serial port {serial_port} (tried serial {serial_port}): {e}. {_SERIAL_HINT}."
+            f"cannot open serial port {serial_port} (tried serial {serial_port}): {e}. "
+            f"{_SERIAL_HINT}."
         ) from None
 
     def recv(n: int) -> bytes | None:
@@ -473,10 +570,14 @@ class _Backend:
 
 
 class _ThreadSafeLoop(asyncio.SelectorEventLoop):
-    """thymiodirect's input thread schedules each received message with ``asyncio.ensure_future(
-    ..., loop=loop)`` from its own thread, which asyncio does not support (the loop neither
-    notices nor is safe against it). Here ``create_task`` from another thread goes through
-    ``call_soon_threadsafe``."""
+    """
+    An event loop whose ``create_task`` is safe to call from another thread.
+
+    thymiodirect's input thread schedules each received message with ``asyncio.ensure_future( ...,
+    loop=loop)`` from its own thread, which asyncio does not support (the loop neither notices nor
+    is safe against it). Here ``create_task`` from another thread goes through
+    ``call_soon_threadsafe``.
+    """
 
     owner: int | None = None
 
@@ -493,21 +594,39 @@ class _ThreadSafeLoop(asyncio.SelectorEventLoop):
 def _loop_exception_handler(loop: asyncio.AbstractEventLoop, context: dict[str, Any]) -> None:
     # thymiodirect's tasks fail noisily once a node is dropped (KeyError in its refresh task);
     # the link reports the loss itself
-    log.debug("thymiodirect event loop: %s", context.get("message"), exc_info=context.get("exception"))
+    log.debug(
+        "thymiodirect event loop: %s", context.get("message"), exc_info=context.get("exception")
+    )
 
 
 class _AsebaBackend(_Backend):
-    """thymiodirect ``Connection`` over a :class:`_Stream`, driven by an asyncio loop in a thread
-    of the link's own."""
+    """
+    thymiodirect ``Connection`` over a :class:`_Stream`.
 
-    def __init__(self, stream: _Stream, where: str, kind: str, deadline: float, timeout: float, *,
-                 node_id: int | None, refresh_period: float, stale_after: float, hint: str,
-                 watchdog: bool = True):
+    Driven by an asyncio loop in a thread of the link's own.
+    """
+
+    def __init__(
+        self,
+        stream: _Stream,
+        where: str,
+        kind: str,
+        deadline: float,
+        timeout: float,
+        *,
+        node_id: int | None,
+        refresh_period: float,
+        stale_after: float,
+        hint: str,
+        watchdog: bool = True,
+    ):
         try:
             from thymiodirect import Connection
         except ImportError as e:
             stream.release()
-            raise ImportError("kind='thymiodirect-*' needs thymiodirect: pip install thymiodirect") from e
+            raise ImportError(
+                "kind='thymiodirect-*' needs thymiodirect: pip install thymiodirect"
+            ) from e
         self.kind = kind
         self.where = where
         self.description = where
@@ -526,15 +645,23 @@ class _AsebaBackend(_Backend):
         self._loop.set_exception_handler(_loop_exception_handler)
         started = threading.Event()
         self._loop_thread = threading.Thread(
-            target=self._run_loop, args=(started,), name=f"ThymioLink-aseba-loop[{where}]", daemon=True
+            target=self._run_loop,
+            args=(started,),
+            name=f"ThymioLink-aseba-loop[{where}]",
+            daemon=True,
         )
         self._loop_thread.start()
         started.wait()
         self._conn = None
         self._watchdog_addr: int | None = None
         try:
-            self._conn = Connection(stream, refreshing_rate=refresh_period,
-                                    refreshing_coverage={PROX_VAR}, discover_rate=None, loop=self._loop)
+            self._conn = Connection(
+                stream,
+                refreshing_rate=refresh_period,
+                refreshing_coverage={PROX_VAR},
+                discover_rate=None,
+                loop=self._loop,
+            )
             self._conn.on_connection_changed = self._on_connection_changed
             self._conn.on_variables_received = self._on_variables_received
             self._conn.on_comm_error = lambda error: log.debug("%s: %s", where, error)
@@ -546,9 +673,13 @@ class _AsebaBackend(_Backend):
             raise
 
     def _load_watchdog(self) -> None:
-        """Assemble :data:`~.aseba_vm.WATCHDOG_ASM` against the robot's own description
-        (thymiodirect's assembler), load it and run it: from now on the robot zeroes its motors
-        0.5 s after the last command, whatever happens to this computer."""
+        """
+        Load the watchdog: the robot zeroes its motors 0.5 s after the last command.
+
+        Assemble :data:`~.aseba_vm.WATCHDOG_ASM` against the robot's own description
+        (thymiodirect's assembler), load it and run it: from now on the robot zeroes its motors 0.5
+        s after the last command, whatever happens to this computer.
+        """
         from thymiodirect.assembler import Assembler
 
         from .aseba_vm import WATCHDOG_ASM
@@ -556,14 +687,16 @@ class _AsebaBackend(_Backend):
         node = self._node
         remote = self._call_in_loop(lambda: self._conn.remote_nodes[node])
         bytecode = Assembler(remote, WATCHDOG_ASM).assemble()
-        self._watchdog_addr = int(remote.var_total_size)     # wd_age: the first user variable
+        self._watchdog_addr = int(remote.var_total_size)  # wd_age: the first user variable
         try:
             self._conn.set_variables(node, self._watchdog_addr, [0])
             self._conn.set_bytecode(node, bytecode)
             self._conn.reset(node)
             self._conn.run(node)
         except OSError as e:
-            raise RobotUnavailable(f"{self.description}: cannot load the watchdog program: {e}. {self._hint}.") from None
+            raise RobotUnavailable(
+                f"{self.description}: cannot load the watchdog program: {e}. {self._hint}."
+            ) from None
         self.description += ", watchdog 0.5 s"
 
     # -- loop thread
@@ -629,9 +762,13 @@ class _AsebaBackend(_Backend):
             while True:
                 now = time.monotonic()
                 if self._lost is not None:
-                    raise RobotUnavailable(f"{self.where}: {self._lost} while connecting. {self._hint}.")
+                    raise RobotUnavailable(
+                        f"{self.where}: {self._lost} while connecting. {self._hint}."
+                    )
                 if self._node is None:
-                    candidates = sorted(self._present if node_id is None else self._present & {node_id})
+                    candidates = sorted(
+                        self._present if node_id is None else self._present & {node_id}
+                    )
                     if candidates:
                         self._node = candidates[0]
                         # thymiodirect polls the covered span; this reply becomes the first sample
@@ -645,7 +782,9 @@ class _AsebaBackend(_Backend):
                     try:
                         self._conn.handshake()  # LIST_NODES; NODE_PRESENT triggers the description
                     except OSError as e:
-                        raise RobotUnavailable(f"{self.where}: cannot send: {e}. {self._hint}.") from None
+                        raise RobotUnavailable(
+                            f"{self.where}: cannot send: {e}. {self._hint}."
+                        ) from None
                     finally:
                         self._cond.acquire()
                 self._cond.wait(min(_POLL, max(0.0, deadline - now)))
@@ -654,8 +793,10 @@ class _AsebaBackend(_Backend):
         sizes = self._call_in_loop(lambda: dict(self._conn.remote_nodes[node].var_size))
         missing = [n for n in (PROX_VAR, LEFT_VAR, RIGHT_VAR) if n not in names]
         if missing or sizes.get(PROX_VAR) != N_PROX:
-            raise RobotUnavailable(f"{self.where}: node {node} is not a Thymio II (variables {missing} missing "
-                                   f"or {PROX_VAR} not of size {N_PROX})")
+            raise RobotUnavailable(
+                f"{self.where}: node {node} is not a Thymio II (variables {missing} missing "
+                f"or {PROX_VAR} not of size {N_PROX})"
+            )
         self._left = names[LEFT_VAR]
         self._right = names[RIGHT_VAR]
         self.description = f"{self.where}, node {node}"
@@ -666,17 +807,25 @@ class _AsebaBackend(_Backend):
         except Exception:
             seen = []
         if node_id is not None and (self._present or seen):
-            return (f"{self.where}: no node {node_id} within {timeout:g} s; nodes that answered: "
-                    f"{sorted(self._present | set(seen))} (pass node_id=None for the first one).")
+            return (
+                f"{self.where}: no node {node_id} within {timeout:g} s; nodes that answered: "
+                f"{sorted(self._present | set(seen))} (pass node_id=None for the first one)."
+            )
         if self._node is not None:
-            return (f"{self.where}: node {self._node} answered but sent no {PROX_VAR} within {timeout:g} s "
-                    f"(robot busy or link too slow; try a larger timeout). {self._hint}.")
+            return (
+                f"{self.where}: node {self._node} answered but sent no {PROX_VAR} within "
+                f"{timeout:g} s (robot busy or link too slow; try a larger timeout). {self._hint}."
+            )
         if seen:
-            return (f"{self.where}: node(s) {seen} announced themselves but their description did not "
-                    f"complete within {timeout:g} s (try a larger timeout). {self._hint}.")
-        return (f"{self.where}: connected, but no Thymio answered the Aseba LIST_NODES request within "
-                f"{timeout:g} s (robot switched off or out of radio range, or not an Aseba endpoint). "
-                f"{self._hint}.")
+            return (
+                f"{self.where}: node(s) {seen} announced themselves but their description did not "
+                f"complete within {timeout:g} s (try a larger timeout). {self._hint}."
+            )
+        return (
+            f"{self.where}: connected, but no Thymio answered the Aseba LIST_NODES request within "
+            f"{timeout:g} s (robot switched off or out of radio range, or not an Aseba endpoint). "
+            f"{self._hint}."
+        )
 
     # -- I/O
 
@@ -686,8 +835,10 @@ class _AsebaBackend(_Backend):
                 raise RobotUnavailable(f"{self.description}: {self._lost}. {self._hint}.")
             age = time.monotonic() - self._last_sample
             if age > self._stale_after:
-                raise RobotUnavailable(f"{self.description}: no {PROX_VAR} from the robot for {age:.1f} s "
-                                       f"(switched off, out of range or hung?). {self._hint}.")
+                raise RobotUnavailable(
+                    f"{self.description}: no {PROX_VAR} from the robot for {age:.1f} s "
+                    f"(switched off, out of range or hung?). {self._hint}."
+                )
             assert self._prox is not None
             return list(self._prox)
 
@@ -698,7 +849,7 @@ class _AsebaBackend(_Backend):
         if lost is not None:
             raise RobotUnavailable(f"{self.description}: {lost}. {self._hint}.")
         try:
-            if self._watchdog_addr is not None:   # a command: the robot's watchdog starts again
+            if self._watchdog_addr is not None:  # a command: the robot's watchdog starts again
                 self._conn.set_variables(self._node, self._watchdog_addr, [0])
             if self._right == self._left + 1:  # one message, both wheels at once
                 self._conn.set_variables(self._node, self._left, [left & 0xFFFF, right & 0xFFFF])
@@ -706,7 +857,9 @@ class _AsebaBackend(_Backend):
                 self._conn.set_variables(self._node, self._left, [left & 0xFFFF])
                 self._conn.set_variables(self._node, self._right, [right & 0xFFFF])
         except OSError as e:
-            raise RobotUnavailable(f"{self.description}: cannot send the wheel targets: {e}. {self._hint}.") from None
+            raise RobotUnavailable(
+                f"{self.description}: cannot send the wheel targets: {e}. {self._hint}."
+            ) from None
 
     def close(self) -> None:
         conn = self._conn
@@ -727,8 +880,12 @@ class _AsebaBackend(_Backend):
 
 
 class _TDMTransport:
-    """Drop-in for ``tdmclient.TDMConnection`` (packets with a uint32 little-endian length prefix
-    on TCP) over a :class:`_Stream`, with an input thread that ends on :meth:`close`."""
+    """
+    Drop-in for ``tdmclient.TDMConnection`` over a :class:`_Stream`.
+
+    Packets with a uint32 little-endian length prefix on TCP, with an input thread that ends on
+    :meth:`close`.
+    """
 
     def __init__(self, stream: _Stream):
         self.stream = stream
@@ -736,7 +893,9 @@ class _TDMTransport:
         self._out = threading.Lock()
         self.comm_error: str | None = None
         self.on_comm_error = None
-        self._thread = threading.Thread(target=self._run, name=f"ThymioLink-tdm-input[{stream.where}]", daemon=True)
+        self._thread = threading.Thread(
+            target=self._run, name=f"ThymioLink-tdm-input[{stream.where}]", daemon=True
+        )
         self._thread.start()
 
     def _run(self) -> None:
@@ -771,14 +930,26 @@ class _TDMTransport:
 
 
 class _TDMBackend(_Backend):
-    """tdmclient's ``ClientAsync`` state machine, pumped by the link with deadlines (its
-    coroutines wait without time-out)."""
+    """
+    tdmclient's ``ClientAsync`` state machine.
+
+    Pumped by the link with deadlines (its coroutines wait without time-out).
+    """
 
     kind = "tdm"
 
-    def __init__(self, stream: _Stream, where: str, deadline: float, timeout: float, *,
-                 node_id: str | None, robot_name: str | None, password: str | None,
-                 watchdog: bool = True):
+    def __init__(
+        self,
+        stream: _Stream,
+        where: str,
+        deadline: float,
+        timeout: float,
+        *,
+        node_id: str | None,
+        robot_name: str | None,
+        password: str | None,
+        watchdog: bool = True,
+    ):
         try:
             from tdmclient import ClientAsync, ThymioFB
         except ImportError as e:
@@ -794,9 +965,13 @@ class _TDMBackend(_Backend):
         self._watchdog = False
         try:
             try:
-                self._client = ClientAsync(tdm_transport=self._transport, password=password)  # sends handshake
+                self._client = ClientAsync(
+                    tdm_transport=self._transport, password=password
+                )  # sends handshake
             except OSError as e:
-                raise RobotUnavailable(f"{where}: cannot send the TDM handshake: {e}. {_TDM_HINT}.") from None
+                raise RobotUnavailable(
+                    f"{where}: cannot send the TDM handshake: {e}. {_TDM_HINT}."
+                ) from None
             self._connect(node_id, robot_name, deadline, timeout)
             if watchdog:
                 self._load_watchdog(deadline, timeout)
@@ -806,14 +981,18 @@ class _TDMBackend(_Backend):
 
     def _pump(self) -> None:
         if self._transport.stream.lost is not None:
-            raise RobotUnavailable(f"{self.description}: connection to the TDM lost "
-                                   f"({self._transport.stream.lost}). {_TDM_HINT}.")
+            raise RobotUnavailable(
+                f"{self.description}: connection to the TDM lost "
+                f"({self._transport.stream.lost}). {_TDM_HINT}."
+            )
         try:
             self._client.process_waiting_messages()
         except RobotUnavailable:
             raise
         except Exception as e:
-            raise RobotUnavailable(f"{self.description}: bad message from the TDM: {e!r}") from None
+            raise RobotUnavailable(
+                f"{self.description}: bad message from the TDM: {e!r}"
+            ) from None
 
     def _pump_until(self, done: Callable[[], bool], deadline: float) -> bool:
         while True:
@@ -834,11 +1013,17 @@ class _TDMBackend(_Backend):
         code = result.get("error_code") if isinstance(result, dict) else None
         return self.FB.ERROR_MSG_DICT.get(code, str(result))
 
-    def _connect(self, node_id: str | None, robot_name: str | None, deadline: float, timeout: float) -> None:
+    def _connect(
+        self, node_id: str | None, robot_name: str | None, deadline: float, timeout: float
+    ) -> None:
         FB = self.FB
 
         def matching() -> list[Any]:
-            return list(self._client.filter_nodes(self._client.nodes, node_id=node_id, node_name=robot_name))
+            return list(
+                self._client.filter_nodes(
+                    self._client.nodes, node_id=node_id, node_name=robot_name
+                )
+            )
 
         def available() -> bool:
             return any(n.status == FB.NODE_STATUS_AVAILABLE for n in matching())
@@ -846,62 +1031,101 @@ class _TDMBackend(_Backend):
         if not self._pump_until(available, deadline):
             nodes = [(n.props.get("name"), n.id_str, n.status) for n in self._client.nodes]
             if not nodes:
-                what = ("the TDM did not answer the handshake" if self._client.protocol_version is None
-                        else "the TDM lists no robot")
+                what = (
+                    "the TDM did not answer the handshake"
+                    if self._client.protocol_version is None
+                    else "the TDM lists no robot"
+                )
                 raise RobotUnavailable(f"{self.where}: {what} within {timeout:g} s. {_TDM_HINT}.")
             busy = [n for n in matching() if n.status == FB.NODE_STATUS_BUSY]
             if busy:
-                raise RobotUnavailable(f"{self.where}: robot {busy[0].props.get('name')!r} is locked by another "
-                                       "client of the TDM (Thymio Suite, another program): release it and retry.")
-            raise RobotUnavailable(f"{self.where}: no available robot matching node_id={node_id!r}, "
-                                   f"robot_name={robot_name!r} within {timeout:g} s; the TDM lists "
-                                   f"(name, id, status): {nodes}.")
+                raise RobotUnavailable(
+                    f"{self.where}: robot {busy[0].props.get('name')!r} is locked by another "
+                    "client of the TDM (Thymio Suite, another program): release it and retry."
+                )
+            raise RobotUnavailable(
+                f"{self.where}: no available robot matching node_id={node_id!r}, "
+                f"robot_name={robot_name!r} within {timeout:g} s; the TDM lists "
+                f"(name, id, status): {nodes}."
+            )
         node = next(n for n in matching() if n.status == FB.NODE_STATUS_AVAILABLE)
         self._node = node
         self.description = f"{self.where}, robot {node.props.get('name')!r} ({node.id_str})"
         ok, result = self._request(node.send_lock_node, deadline)
         if not ok:
-            raise RobotUnavailable(f"{self.description}: the TDM did not confirm the lock within {timeout:g} s.")
+            raise RobotUnavailable(
+                f"{self.description}: the TDM did not confirm the lock within {timeout:g} s."
+            )
         if result is not None:
-            raise RobotUnavailable(f"{self.description}: the TDM refused to lock the robot: "
-                                   f"{self._error_text(result)}.")
+            raise RobotUnavailable(
+                f"{self.description}: the TDM refused to lock the robot: "
+                f"{self._error_text(result)}."
+            )
         self._locked = True
-        ok, result = self._request(functools.partial(node.watch_node, FB.WATCHABLE_INFO_VARIABLES), deadline)
+        ok, result = self._request(
+            functools.partial(node.watch_node, FB.WATCHABLE_INFO_VARIABLES), deadline
+        )
         if not ok or result is not None:
-            raise RobotUnavailable(f"{self.description}: watching the robot's variables failed: "
-                                   f"{'time-out' if not ok else self._error_text(result)}.")
+            raise RobotUnavailable(
+                f"{self.description}: watching the robot's variables failed: "
+                f"{'time-out' if not ok else self._error_text(result)}."
+            )
         if not self._pump_until(lambda: PROX_VAR in node.var, deadline):
-            raise RobotUnavailable(f"{self.description}: the TDM sent no {PROX_VAR} within {timeout:g} s.")
+            raise RobotUnavailable(
+                f"{self.description}: the TDM sent no {PROX_VAR} within {timeout:g} s."
+            )
 
     def _load_watchdog(self, deadline: float, timeout: float) -> None:
-        """Compile and load :data:`~.aseba_vm.WATCHDOG_SOURCE` on the locked robot (the TDM
-        compiles it), then run it: from now on the robot zeroes its motors 0.5 s after the last
-        command, whatever happens to this computer or the TDM."""
+        """
+        Load the watchdog: the robot zeroes its motors 0.5 s after the last command.
+
+        Compile and load :data:`~.aseba_vm.WATCHDOG_SOURCE` on the locked robot (the TDM compiles
+        it), then run it: from now on the robot zeroes its motors 0.5 s after the last command,
+        whatever happens to this computer or the TDM.
+        """
         from .aseba_vm import WATCHDOG_SOURCE
 
         node = self._node
-        ok, result = self._request(functools.partial(node.send_program, WATCHDOG_SOURCE, True), deadline)
+        ok, result = self._request(
+            functools.partial(node.send_program, WATCHDOG_SOURCE, True), deadline
+        )
         if not ok:
-            raise RobotUnavailable(f"{self.description}: the TDM sent no compilation result for the watchdog "
-                                   f"program within {timeout:g} s.")
+            raise RobotUnavailable(
+                f"{self.description}: the TDM sent no compilation result for the watchdog "
+                f"program within {timeout:g} s."
+            )
         if result is not None:
-            where = f" (line {result.get('error_line')})" if isinstance(result, dict) and "error_line" in result \
+            where = (
+                f" (line {result.get('error_line')})"
+                if isinstance(result, dict) and "error_line" in result
                 else ""
-            what = result.get("error_msg") if isinstance(result, dict) and "error_msg" in result \
+            )
+            what = (
+                result.get("error_msg")
+                if isinstance(result, dict) and "error_msg" in result
                 else self._error_text(result)
-            raise RobotUnavailable(f"{self.description}: the TDM could not compile the watchdog program: "
-                                   f"{what}{where}.")
-        ok, result = self._request(functools.partial(node.set_vm_execution_state,
-                                                     self.FB.VM_EXECUTION_STATE_COMMAND_RUN), deadline)
+            )
+            raise RobotUnavailable(
+                f"{self.description}: the TDM could not compile the watchdog program: "
+                f"{what}{where}."
+            )
+        ok, result = self._request(
+            functools.partial(node.set_vm_execution_state, self.FB.VM_EXECUTION_STATE_COMMAND_RUN),
+            deadline,
+        )
         if not ok or result is not None:
-            raise RobotUnavailable(f"{self.description}: starting the watchdog program failed: "
-                                   f"{'time-out' if not ok else self._error_text(result)}.")
+            raise RobotUnavailable(
+                f"{self.description}: starting the watchdog program failed: "
+                f"{'time-out' if not ok else self._error_text(result)}."
+            )
         self._watchdog = True
         self.description += ", watchdog 0.5 s"
 
     def _check_node(self) -> None:
         if self._node.status in (self.FB.NODE_STATUS_DISCONNECTED, self.FB.NODE_STATUS_UNKNOWN):
-            raise RobotUnavailable(f"{self.description}: the TDM reports the robot disconnected. {_TDM_HINT}.")
+            raise RobotUnavailable(
+                f"{self.description}: the TDM reports the robot disconnected. {_TDM_HINT}."
+            )
         if self._write_error is not None:
             err, self._write_error = self._write_error, None
             raise RobotUnavailable(f"{self.description}: setting the wheel targets failed: {err}.")
@@ -920,14 +1144,19 @@ class _TDMBackend(_Backend):
         self._pump()
         self._check_node()
         try:
-            if self._watchdog:   # a command: the robot's watchdog starts again (before the targets)
+            if self._watchdog:  # a command: the robot's watchdog starts again (before the targets)
                 from .aseba_vm import WATCHDOG_VARIABLE
 
-                self._node.send_set_variables({WATCHDOG_VARIABLE: [0]}, request_id_notify=self._on_write_result)
-            self._node.send_set_variables({LEFT_VAR: [left], RIGHT_VAR: [right]},
-                                          request_id_notify=self._on_write_result)
+                self._node.send_set_variables(
+                    {WATCHDOG_VARIABLE: [0]}, request_id_notify=self._on_write_result
+                )
+            self._node.send_set_variables(
+                {LEFT_VAR: [left], RIGHT_VAR: [right]}, request_id_notify=self._on_write_result
+            )
         except OSError as e:
-            raise RobotUnavailable(f"{self.description}: cannot send the wheel targets: {e}. {_TDM_HINT}.") from None
+            raise RobotUnavailable(
+                f"{self.description}: cannot send the wheel targets: {e}. {_TDM_HINT}."
+            ) from None
 
     def close(self) -> None:
         try:

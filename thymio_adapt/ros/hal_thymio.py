@@ -1,5 +1,7 @@
-"""HAL backend ``thymio``: a real Thymio II through ``thymiodirect``/``tdmclient``
-(:mod:`thymio_adapt.hardware.thymio_link`).
+"""
+HAL backend ``thymio``.
+
+A real Thymio II through ``thymiodirect``/``tdmclient`` (:mod:`thymio_adapt.hardware.thymio_link`).
 
 Sensors are read every ``timing.control_period`` of wall time (``proximity/raw`` every period
 with a counter as tick; the Range topics when the values change, and at least once a second for
@@ -29,8 +31,8 @@ from . import topics
 from .params import declare
 
 _RANGE_REFRESH = 1.0  # s: Range topics are re-sent at least this often
-_RESEND = 0.2         # s: the current manual/zero command is re-sent this often (< the robot-side
-                      # watchdog of 0.5 s, hardware.aseba_vm, which each command resets)
+_RESEND = 0.2  # s: the current manual/zero command is re-sent this often (< the robot-side
+# watchdog of 0.5 s, hardware.aseba_vm, which each command resets)
 
 
 class ThymioBackend:
@@ -42,7 +44,10 @@ class ThymioBackend:
         self.node = node
         self.link = None
         kind = declare(node, "link", "thymiodirect", "robot link: " + ", ".join(KINDS))
-        serial_port = declare(node, "serial_port", "", "serial port of the robot (empty: auto-detect)") or None
+        serial_port = (
+            declare(node, "serial_port", "", "serial port of the robot (empty: auto-detect)")
+            or None
+        )
         host = declare(node, "host", "127.0.0.1", "host of a TCP link") or "127.0.0.1"
         port = int(declare(node, "port", 0, "TCP port of the link (0: the link's default)"))
         timeout = node.number("connect_timeout", 5.0, "seconds to wait for the robot at start")
@@ -50,7 +55,7 @@ class ThymioBackend:
             raise ValueError(f"parameter link: {kind!r}; allowed: {', '.join(KINDS)}")
         if not 0 <= port <= 65535:
             raise ValueError(f"parameter port: {port} is not a TCP port (0: the link's default)")
-        node.attached = False   # no controller yet: cmd_vel (zero when stale) drives
+        node.attached = False  # no controller yet: cmd_vel (zero when stale) drives
         self.tick = 0
         self._range_time = -math.inf
         self._sent_time = -math.inf
@@ -59,7 +64,7 @@ class ThymioBackend:
         if port:
             kw["port"] = port
         try:
-            self.link = connect(kind, **kw)   # within ~timeout: a link or RobotUnavailable
+            self.link = connect(kind, **kw)  # within ~timeout: a link or RobotUnavailable
         except RobotUnavailable as exc:
             used = [f"link:={kind}"]
             if serial_port:
@@ -70,16 +75,18 @@ class ThymioBackend:
                 used.append(f"port:={port}")
             used.append(f"connect_timeout:={timeout:g}")
             raise RobotUnavailable(
-                f"{node.get_fully_qualified_name()}: no Thymio II answered ({', '.join(used)}): {exc} "
-                "The HAL node exits without driving anything."
+                f"{node.get_fully_qualified_name()}: no Thymio II answered ({', '.join(used)}): "
+                f"{exc} The HAL node exits without driving anything."
             ) from None
         self._robot_unavailable = RobotUnavailable
         node.get_logger().info(f"connected to {self.link.description}")
-        self._drive(0.0, 0.0)   # whatever ran before, the robot starts standing still
+        self._drive(0.0, 0.0)  # whatever ran before, the robot starts standing still
         from .visuals import WheelOdometry
 
         self.odometry = WheelOdometry(node, node.model, node.frame_prefix)
-        self.timer = node.create_timer(node.control_period, self._on_timer, clock=topics.wall_clock())
+        self.timer = node.create_timer(
+            node.control_period, self._on_timer, clock=topics.wall_clock()
+        )
 
     # -- commands ----------------------------------------------------------------------------
     def on_targets(self, left: float, right: float, msg) -> None:
@@ -115,25 +122,32 @@ class ThymioBackend:
         stamp = node.get_clock().now().to_msg()
         self.odometry.update(*self.link.last_targets, dt=node.control_period)
         self.odometry.publish(stamp)
-        if node.publish_sensors(stamp, self.tick, values,
-                                refresh=now - self._range_time >= _RANGE_REFRESH):
+        if node.publish_sensors(
+            stamp, self.tick, values, refresh=now - self._range_time >= _RANGE_REFRESH
+        ):
             self._range_time = now
         self.tick += 1
         if node.attached and now - node.last_target_wall > node.controller_timeout:
-            node.get_logger().warning(f"controller lost (no wheel_targets for {node.controller_timeout:g} s): "
-                                      "motors to zero unless cmd_vel drives")
+            node.get_logger().warning(
+                f"controller lost (no wheel_targets for {node.controller_timeout:g} s): "
+                "motors to zero unless cmd_vel drives"
+            )
             node.attached = False
-            self._sent_time = -math.inf     # the manual command (zero when stale) goes out now
+            self._sent_time = -math.inf  # the manual command (zero when stale) goes out now
         if not node.attached:
             command = node.manual_command()
             stale = command == (0.0, 0.0) and now - node.manual_time >= node.controller_timeout
             if stale and not self._manual_stale and math.isfinite(node.manual_time):
-                node.get_logger().warning(f"no cmd_vel for {node.controller_timeout:g} s: motors to zero")
+                node.get_logger().warning(
+                    f"no cmd_vel for {node.controller_timeout:g} s: motors to zero"
+                )
                 self._sent_time = -math.inf
             self._manual_stale = stale
             targets = tuple(node.model.clip_speed(v) for v in command)
-            if (tuple(round(v) for v in targets) != tuple(self.link.last_targets)
-                    or now - self._sent_time >= _RESEND):
+            if (
+                tuple(round(v) for v in targets) != tuple(self.link.last_targets)
+                or now - self._sent_time >= _RESEND
+            ):
                 self._drive(*targets)
 
     def link_state(self):
@@ -151,8 +165,12 @@ class ThymioBackend:
 
     # -- failure and shutdown ------------------------------------------------------------------
     def _robot_lost(self, exc: BaseException) -> None:
-        """The robot stopped answering: stop publishing, motors to zero if the link still works,
-        close the link and shut the node's context down (``main`` exits with EXIT_ROBOT_LOST)."""
+        """
+        Handle a robot that stopped answering.
+
+        Stop publishing, motors to zero if the link still works, close the link and shut the node's
+        context down (``main`` exits with EXIT_ROBOT_LOST).
+        """
         node = self.node
         if node.failure is not None:
             return
@@ -163,7 +181,7 @@ class ThymioBackend:
             timer.cancel()
         self._close_link()
         try:
-            node.context.try_shutdown()     # ends spin() here and in a robot process
+            node.context.try_shutdown()  # ends spin() here and in a robot process
         except Exception as e:  # pragma: no cover - context already shut down
             node.get_logger().debug(f"context shutdown: {e}")
 
@@ -172,7 +190,7 @@ class ThymioBackend:
         if link is None:
             return
         try:
-            link.close()    # stops the motors if the robot still answers; releases the link anyway
+            link.close()  # stops the motors if the robot still answers; releases the link anyway
         except Exception as e:
             print(f"hal: closing the robot link failed: {e}", file=sys.stderr)
 

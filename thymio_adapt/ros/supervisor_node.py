@@ -1,4 +1,5 @@
-"""Supervisor node: starts the experiment, records what is genuine into a bag, ends it.
+"""
+Supervisor node: starts the experiment, records what is genuine into a bag, ends it.
 
 - Publishes the run's roster (robots, budget, fitness range, run id; ``/experiment/roster``,
   latched, JSON) and, once every robot's ``engine``, ``social`` and ``hal`` nodes (and the arena,
@@ -19,9 +20,9 @@
   not yet durable. Both checks also run on the write path, so a starved timer cannot stretch the
   period. A write error (full disk) stops the run with the reason, and what was flushed stays
   readable (``thymio-adapt analyze`` recovers it).
-- A robot is lost when its engine or HAL leaves the graph for ``lost_after`` s or it makes no progress
-  for ``stall_factor`` times the expected evaluation time (at least ``stall_min`` s); the arena
-  leaving the graph, another graph sharing the domain, every robot lost or the ``deadline``
+- A robot is lost when its engine or HAL leaves the graph for ``lost_after`` s or it makes no
+  progress for ``stall_factor`` times the expected evaluation time (at least ``stall_min`` s); the
+  arena leaving the graph, another graph sharing the domain, every robot lost or the ``deadline``
   end the run as a failure with its reason. The run ends when every robot has finished or is lost.
 
 stdout: ``PROGRESS <done> <total>`` lines and a final ``RESULT ok|failed <reason>`` line (the
@@ -46,8 +47,18 @@ from std_msgs.msg import String
 from thymio_adapt_msgs.msg import FitnessRecord as FitnessMsg
 from thymio_adapt_msgs.msg import Genome, Memome
 
-from ..adapt.roster import (MAX_MESSAGE_BYTES, REJECTS_TOPIC, ROSTER_TOPIC, RateLimit, RecordFilter,
-                            RejectedRecord, control_message, new_run_id, peek_sender, roster_for)
+from ..adapt.roster import (
+    MAX_MESSAGE_BYTES,
+    REJECTS_TOPIC,
+    ROSTER_TOPIC,
+    RateLimit,
+    RecordFilter,
+    RejectedRecord,
+    control_message,
+    new_run_id,
+    peek_sender,
+    roster_for,
+)
 from ..bags.bagio import FITNESS_TYPE, GENOME_TYPE, MEMOME_TYPE, BagError, BagRecorder
 from ..config import ConfigError
 from ..names import ROBOT_PREFIX
@@ -64,27 +75,84 @@ class SupervisorNode(Node):
     def __init__(self, **kwargs):
         super().__init__("supervisor", **kwargs)
         declare_config(self)
-        self.bag_path = Path(declare(self, "bag", "swarm_bag", "directory of the bag to record (must not exist)"))
+        self.bag_path = Path(
+            declare(self, "bag", "swarm_bag", "directory of the bag to record (must not exist)")
+        )
         prefix = declare(self, "robot_prefix", ROBOT_PREFIX, "robots are <robot_prefix><index>")
-        self.simulated = bool(declare(self, "simulated", True, "wait for the arena node before starting"))
-        self.lost_after = float(declare(self, "lost_after", 3.0, "wall seconds a robot's engine may be "
-                                        "missing from the graph before it is declared lost"))
-        self.quiet_period = float(declare(self, "quiet_period", 0.5, "wall seconds of quiet swarm topics "
-                                          "after the last evaluation before the bag is closed"))
-        self.start_timeout = float(declare(self, "start_timeout", 120.0, "wall seconds to wait for every "
-                                           "robot before giving up"))
-        self.stall_factor = float(declare(self, "stall_factor", 6.0, "a robot without an evaluation for this "
-                                          "many expected evaluation times is lost"))
-        self.stall_min = float(declare(self, "stall_min", 30.0, "wall seconds a robot may go without an "
-                                       "evaluation in any case"))
-        self.flush_period = float(declare(self, "flush_period", 1.0, "wall seconds between bag flushes "
-                                          "(what a killed supervisor may lose)"))
-        self.flush_records = int(declare(self, "flush_records", 0, "flush the bag once this many fitness "
-                                         "records are unflushed (0: one per robot); bounds the evaluations "
-                                         "a killed supervisor may lose however fast the simulation runs"))
-        self.deadline = float(declare(self, "deadline", 0.0, "wall seconds after which the run ends as "
-                                      "failed (0: none)"))
-        run_id = str(declare(self, "run_id", "", "the run's id (token on start/stop; empty: a new one)"))
+        self.simulated = bool(
+            declare(self, "simulated", True, "wait for the arena node before starting")
+        )
+        self.lost_after = float(
+            declare(
+                self,
+                "lost_after",
+                3.0,
+                "wall seconds a robot's engine may be "
+                "missing from the graph before it is declared lost",
+            )
+        )
+        self.quiet_period = float(
+            declare(
+                self,
+                "quiet_period",
+                0.5,
+                "wall seconds of quiet swarm topics "
+                "after the last evaluation before the bag is closed",
+            )
+        )
+        self.start_timeout = float(
+            declare(
+                self,
+                "start_timeout",
+                120.0,
+                "wall seconds to wait for every " "robot before giving up",
+            )
+        )
+        self.stall_factor = float(
+            declare(
+                self,
+                "stall_factor",
+                6.0,
+                "a robot without an evaluation for this " "many expected evaluation times is lost",
+            )
+        )
+        self.stall_min = float(
+            declare(
+                self,
+                "stall_min",
+                30.0,
+                "wall seconds a robot may go without an " "evaluation in any case",
+            )
+        )
+        self.flush_period = float(
+            declare(
+                self,
+                "flush_period",
+                1.0,
+                "wall seconds between bag flushes " "(what a killed supervisor may lose)",
+            )
+        )
+        self.flush_records = int(
+            declare(
+                self,
+                "flush_records",
+                0,
+                "flush the bag once this many fitness "
+                "records are unflushed (0: one per robot); bounds the evaluations "
+                "a killed supervisor may lose however fast the simulation runs",
+            )
+        )
+        self.deadline = float(
+            declare(
+                self,
+                "deadline",
+                0.0,
+                "wall seconds after which the run ends as " "failed (0: none)",
+            )
+        )
+        run_id = str(
+            declare(self, "run_id", "", "the run's id (token on start/stop; empty: a new one)")
+        )
         self.cfg = config_from_node(self)
         self.run_id = run_id or new_run_id()
         self.roster = roster_for(self.cfg, self.run_id, prefix)
@@ -96,8 +164,13 @@ class SupervisorNode(Node):
         from ..adapt.engine import make_parts
 
         space = make_parts(self.cfg).space
-        self.filter = RecordFilter(self.roster, stamp_tolerance=max(5.0, 2 * self.cfg.evaluation_seconds),
-                                   n_sensors=n_sensors, n_weights=space.n_weights, weight_range=space.weight_range)
+        self.filter = RecordFilter(
+            self.roster,
+            stamp_tolerance=max(5.0, 2 * self.cfg.evaluation_seconds),
+            n_sensors=n_sensors,
+            n_weights=space.n_weights,
+            weight_range=space.weight_range,
+        )
         # a genuine robot sends at most two broadcasts per evaluation (>= hundreds of ticks)
         self.rate = RateLimit(rate=100.0, burst=200.0)
         self.errors = 0
@@ -109,7 +182,9 @@ class SupervisorNode(Node):
         self.last_message = time.monotonic()
         self._all_done_at: float | None = None
         # one bag = one run: it says repetitions 1 (its seed is this run's), so it re-runs alone
-        self.recorder = BagRecorder(self.bag_path, self.cfg.model_copy(update={"repetitions": 1}).to_yaml()).open()
+        self.recorder = BagRecorder(
+            self.bag_path, self.cfg.model_copy(update={"repetitions": 1}).to_yaml()
+        ).open()
         self.started = False
         self.finished = False
         self.started_at = 0.0
@@ -122,18 +197,52 @@ class SupervisorNode(Node):
         self.roster_pub.publish(String(data=self.roster.to_json()))
         n = len(self.robots)
         self.subs = [
-            (self.create_subscription(Genome, topics.GENOME, lambda b: self._guard(
-                self._on_broadcast, topics.GENOME, GENOME_TYPE, Genome, b), topics.RECORD_QOS, raw=True), n),
-            (self.create_subscription(Memome, topics.MEMOME, lambda b: self._guard(
-                self._on_broadcast, topics.MEMOME, MEMOME_TYPE, Memome, b), topics.RECORD_QOS, raw=True), n),
+            (
+                self.create_subscription(
+                    Genome,
+                    topics.GENOME,
+                    lambda b: self._guard(
+                        self._on_broadcast, topics.GENOME, GENOME_TYPE, Genome, b
+                    ),
+                    topics.RECORD_QOS,
+                    raw=True,
+                ),
+                n,
+            ),
+            (
+                self.create_subscription(
+                    Memome,
+                    topics.MEMOME,
+                    lambda b: self._guard(
+                        self._on_broadcast, topics.MEMOME, MEMOME_TYPE, Memome, b
+                    ),
+                    topics.RECORD_QOS,
+                    raw=True,
+                ),
+                n,
+            ),
         ]
         for r in self.robots:
             topic = topics.robot_topic(r, topics.FITNESS)
-            self.subs.append((self.create_subscription(
-                FitnessMsg, topic, lambda b, r=r, t=topic: self._guard(self._on_fitness, r, t, b),
-                topics.FITNESS_QOS, raw=True), 1))
-        if declare(self, "record_all", False, "also record /tf, /tf_static, /clock and the robots' "
-                   "proximity topics (slower: the arena and HALs then publish them)"):
+            self.subs.append(
+                (
+                    self.create_subscription(
+                        FitnessMsg,
+                        topic,
+                        lambda b, r=r, t=topic: self._guard(self._on_fitness, r, t, b),
+                        topics.FITNESS_QOS,
+                        raw=True,
+                    ),
+                    1,
+                )
+            )
+        if declare(
+            self,
+            "record_all",
+            False,
+            "also record /tf, /tf_static, /clock and the robots' "
+            "proximity topics (slower: the arena and HALs then publish them)",
+        ):
             from .record_all import ExtraRecorder
 
             self.extra = ExtraRecorder(self, self.recorder, self.robots, self.cfg.robot_model())
@@ -141,7 +250,9 @@ class SupervisorNode(Node):
         self.last_flush = self.created
         self.create_timer(0.25, lambda: self._guard(self._check_graph), clock=topics.wall_clock())
         self.total = self.cfg.robots * self.cfg.evaluations
-        self.get_logger().info(f"recording to {self.bag_path}; waiting for {len(self.robots)} robots")
+        self.get_logger().info(
+            f"recording to {self.bag_path}; waiting for {len(self.robots)} robots"
+        )
 
     # -- no callback may take the node down ---------------------------------------------------
     def _guard(self, fn, *args) -> None:
@@ -149,8 +260,11 @@ class SupervisorNode(Node):
             fn(*args)
         except Exception as exc:  # counted and logged, never raised through the executor
             self.errors += 1
-            self.get_logger().error(f"unexpected error #{self.errors} in {fn.__name__}: {type(exc).__name__}: "
-                                    f"{str(exc)[:300]}", throttle_duration_sec=2.0)
+            self.get_logger().error(
+                f"unexpected error #{self.errors} in {fn.__name__}: {type(exc).__name__}: "
+                f"{str(exc)[:300]}",
+                throttle_duration_sec=2.0,
+            )
 
     def now(self) -> float:
         return self.get_clock().now().nanoseconds / 1e9
@@ -160,16 +274,23 @@ class SupervisorNode(Node):
         line = self.filter.count(kind, exc, who)
         now = time.monotonic()
         # the first ones in full, then at most one per 2 s -- by this clock check: rclpy's
-        # throttle_duration_sec inspects stack frames on every call (~0.8 ms, most of a flood's cost)
-        if self.filter.rejected_total <= 50 or now - getattr(self, "_reject_logged_at", 0.0) >= 2.0:
+        # throttle_duration_sec inspects stack frames on every call (~0.8 ms, most of a flood's
+        # cost)
+        if (
+            self.filter.rejected_total <= 50
+            or now - getattr(self, "_reject_logged_at", 0.0) >= 2.0
+        ):
             self._reject_logged_at = now
             self.get_logger().warning(f"rejected {line}")
         if self.filter.should_report():
             self.rejects_pub.publish(String(data=line[:400]))
 
     def _screen(self, kind: str, raw: bytes) -> str | None:
-        """Cheap checks before deserialising: size, sender on the roster, rate. The sender, or
-        None (rejected)."""
+        """
+        Cheap checks before deserialising: size, sender on the roster, rate.
+
+        The sender, or None (rejected).
+        """
         if len(raw) > MAX_MESSAGE_BYTES:
             self._reject(kind, RejectedRecord(f"oversized: {len(raw)} bytes"))
             return None
@@ -210,10 +331,12 @@ class SupervisorNode(Node):
         except (RejectedRecord, ValueError, TypeError, OverflowError) as exc:
             self._reject("fitness", exc, robot)
             return
-        if not self._write(topic, FITNESS_TYPE, raw, msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec):
+        if not self._write(
+            topic, FITNESS_TYPE, raw, msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec
+        ):
             return
         self.unflushed_records += 1
-        if self.unflushed_records >= self.flush_records:   # durable before it is reported
+        if self.unflushed_records >= self.flush_records:  # durable before it is reported
             self.flush()
             if self.finished:
                 return
@@ -228,8 +351,10 @@ class SupervisorNode(Node):
         try:
             self.recorder.write_raw(topic, msgtype, raw, t_ns)
         except OSError as exc:
-            self.fail(f"cannot write the bag {self.bag_path} ({exc.strerror or exc}); the part flushed "
-                      "before stays readable")
+            self.fail(
+                f"cannot write the bag {self.bag_path} ({exc.strerror or exc}); the part flushed "
+                "before stays readable"
+            )
             return False
         except (BagError, ValueError) as exc:
             self.errors += 1
@@ -237,7 +362,9 @@ class SupervisorNode(Node):
             return False
         self.filter.accepted += 1
         self.last_message = time.monotonic()
-        if self.last_message - self.last_flush >= self.flush_period:   # also when the timer is starved
+        if (
+            self.last_message - self.last_flush >= self.flush_period
+        ):  # also when the timer is starved
             self.flush()
             return not self.finished
         return True
@@ -248,8 +375,10 @@ class SupervisorNode(Node):
         try:
             self.recorder.flush()
         except OSError as exc:
-            self.fail(f"cannot write the bag {self.bag_path} ({exc.strerror or exc}); the part flushed "
-                      "before stays readable")
+            self.fail(
+                f"cannot write the bag {self.bag_path} ({exc.strerror or exc}); the part flushed "
+                "before stays readable"
+            )
 
     @property
     def done_evaluations(self) -> int:
@@ -263,8 +392,14 @@ class SupervisorNode(Node):
         for name, ns in self.get_node_names_and_namespaces():
             nodes.setdefault(ns, set()).add(name)
             seen[(ns, name)] = seen.get((ns, name), 0) + 1
-        ours = {("/", "supervisor"), ("/", "arena")} | {(f"/{r}", k) for r in self.robots for k in OWN_NODES}
-        twice = [f"{ns.rstrip('/')}/{name}" for (ns, name), c in seen.items() if c > 1 and (ns, name) in ours]
+        ours = {("/", "supervisor"), ("/", "arena")} | {
+            (f"/{r}", k) for r in self.robots for k in OWN_NODES
+        }
+        twice = [
+            f"{ns.rstrip('/')}/{name}"
+            for (ns, name), c in seen.items()
+            if c > 1 and (ns, name) in ours
+        ]
         return nodes, twice
 
     def _check_graph(self) -> None:
@@ -276,16 +411,22 @@ class SupervisorNode(Node):
             if self.finished:
                 return
         if self.deadline > 0 and now - self.created > self.deadline:
-            self.fail(f"deadline of {self.deadline:g} s reached after {self.done_evaluations} of "
-                      f"{self.total} evaluations")
+            self.fail(
+                f"deadline of {self.deadline:g} s reached after {self.done_evaluations} of "
+                f"{self.total} evaluations"
+            )
             return
         present, twice = self._present()
         if twice:
-            self.fail(f"another graph shares this ROS domain (nodes seen twice: {', '.join(sorted(twice))}); "
-                      "its messages would mix with this run's")
+            self.fail(
+                "another graph shares this ROS domain (nodes seen twice: "
+                f"{', '.join(sorted(twice))}); its messages would mix with this run's"
+            )
             return
         if not self.started:
-            ready = all({"engine", "social", "hal"} <= present.get(f"/{r}", set()) for r in self.robots)
+            ready = all(
+                {"engine", "social", "hal"} <= present.get(f"/{r}", set()) for r in self.robots
+            )
             # and every robot's publishers matched with the recorder's subscriptions
             ready = ready and all(s.get_publisher_count() >= n for s, n in self.subs)
             if self.simulated:
@@ -294,8 +435,13 @@ class SupervisorNode(Node):
                 self.started = True
                 self.started_at = now
                 self.last_progress = {r: now for r in self.robots}
-                self.start_pub.publish(String(data=control_message(
-                    "start", self.run_id, f"{self.cfg.name} seed {self.cfg.seed}")))
+                self.start_pub.publish(
+                    String(
+                        data=control_message(
+                            "start", self.run_id, f"{self.cfg.name} seed {self.cfg.seed}"
+                        )
+                    )
+                )
                 self.get_logger().info("all robots present: start")
             elif now - self.created > self.start_timeout:
                 self.fail(f"the robots did not all appear within {self.start_timeout:g} s")
@@ -307,7 +453,10 @@ class SupervisorNode(Node):
                 if self.arena_missing_since is None:
                     self.arena_missing_since = now
                 if now - self.arena_missing_since > self.lost_after:
-                    self.fail(f"the arena left the graph after {self.done_evaluations} of {self.total} evaluations")
+                    self.fail(
+                        f"the arena left the graph after {self.done_evaluations} of {self.total} "
+                        "evaluations"
+                    )
                     return
         limit = self.stall_limit()
         for r in self.robots:
@@ -324,7 +473,10 @@ class SupervisorNode(Node):
                 self._lose(r, f"no evaluation for {limit:.1f} s (stalled)")
         if all(self._settled(r) for r in self.robots):
             if len(self.lost) == len(self.robots):
-                self.fail("every robot was lost: " + "; ".join(f"{r}: {why}" for r, why in self.lost.items()))
+                self.fail(
+                    "every robot was lost: "
+                    + "; ".join(f"{r}: {why}" for r, why in self.lost.items())
+                )
                 return
             # the last broadcasts travel one hop more (engine -> social node -> swarm) than the
             # fitness records: record until the swarm topics have been quiet for a moment
@@ -337,7 +489,7 @@ class SupervisorNode(Node):
         """Wall seconds without an evaluation after which a robot counts as stalled."""
         if len(self.intervals) >= 3:
             expected = statistics.median(self.intervals)
-        else:   # before any measurement: two simulated evaluations (the first is unrecorded)
+        else:  # before any measurement: two simulated evaluations (the first is unrecorded)
             expected = 2 * self.cfg.evaluation_seconds
         return max(self.stall_min, self.stall_factor * expected)
 
@@ -346,7 +498,7 @@ class SupervisorNode(Node):
         self.get_logger().warning(f"{robot} lost after {self.counts[robot]} evaluations: {why}")
 
     def _settled(self, robot: str) -> bool:
-        """The robot has done all its evaluations, or is lost."""
+        """Tell whether the robot has done all its evaluations, or is lost."""
         return robot in self.lost or self.counts[robot] >= self.cfg.evaluations
 
     def fail(self, reason: str) -> None:
@@ -361,7 +513,9 @@ class SupervisorNode(Node):
             return
         self.finished = True
         try:
-            self.stop_pub.publish(String(data=control_message("stop", self.run_id, self.failure or "done")))
+            self.stop_pub.publish(
+                String(data=control_message("stop", self.run_id, self.failure or "done"))
+            )
         except Exception as exc:  # context already shut down
             self.get_logger().debug(f"stop command not sent: {exc}")
         try:
@@ -371,16 +525,21 @@ class SupervisorNode(Node):
             if self.failure is None:
                 self.failure = f"cannot finish the bag {self.bag_path} ({exc.strerror or exc})"
         complete = [r for r in self.robots if self.counts[r] >= self.cfg.evaluations]
-        self.get_logger().info(f"experiment over: {self.done_evaluations} evaluations recorded, "
-                               f"{len(complete)} of {len(self.robots)} robots finished; messages: "
-                               f"{self.filter.summary()}; {self.errors} unexpected errors; bag {self.bag_path}")
+        self.get_logger().info(
+            f"experiment over: {self.done_evaluations} evaluations recorded, "
+            f"{len(complete)} of {len(self.robots)} robots finished; messages: "
+            f"{self.filter.summary()}; {self.errors} unexpected errors; bag {self.bag_path}"
+        )
         print(f"RESULT {'failed ' + self.failure if self.failure else 'ok'}", flush=True)
 
 
 def run_supervisor(make_node, args=None) -> int:
-    """Run a supervisor node made by ``make_node()`` until its experiment is over: SIGINT, SIGTERM
-    and SIGHUP close the bag (exit 130), a configuration or bag error exits 2, a failed run
-    ``EXIT_FAILED``. Shared by the seed-000 and the seed-001 supervisors."""
+    """
+    Run a supervisor node made by ``make_node()`` until its experiment is over.
+
+    SIGINT, SIGTERM and SIGHUP close the bag (exit 130), a configuration or bag error exits 2, a
+    failed run ``EXIT_FAILED``. Shared by the seed-000 and the seed-001 supervisors.
+    """
     hold_lifeline()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     try:
@@ -393,7 +552,9 @@ def run_supervisor(make_node, args=None) -> int:
     interrupted = []
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, lambda *_: interrupted.append(1))
-    if hasattr(signal, "SIGXFSZ"):   # a file size limit: the write fails (EFBIG) instead of killing us
+    if hasattr(
+        signal, "SIGXFSZ"
+    ):  # a file size limit: the write fails (EFBIG) instead of killing us
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     executor = make_executor(node)
     try:

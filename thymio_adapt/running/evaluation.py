@@ -1,4 +1,5 @@
-"""One evaluation period for n robots in lock-step: recovery steps, then measured steps.
+"""
+One evaluation period for n robots in lock-step: recovery steps, then measured steps.
 
 Shared by the batch runner (all robots of the arena at once) and the robot agent of the ROS
 engine node (n = 1): feed it the sensor inputs of each control step (and the world view tasks
@@ -36,8 +37,11 @@ class EvaluationCycle:
         self.steps = self.total_steps  # nothing running until begin()
 
     def begin(self, candidates) -> None:
-        """Start evaluating one candidate per robot (engine.Candidate or anything with
-        ``weights`` and ``genome``)."""
+        """
+        Start evaluating one candidate per robot.
+
+        A candidate is an engine.Candidate or anything with ``weights`` and ``genome``.
+        """
         if len(candidates) != self.n:
             raise ValueError(f"expected {self.n} candidates, got {len(candidates)}")
         for i, c in enumerate(candidates):
@@ -54,7 +58,11 @@ class EvaluationCycle:
         return self.recovery_steps <= self.steps < self.total_steps
 
     def step(self, raw: np.ndarray, world=None) -> np.ndarray:
-        """(n, n_sensors) raw inputs → (n, 2) wheel targets; accumulates fitness outside recovery."""
+        """
+        (n, n_sensors) raw inputs → (n, 2) wheel targets.
+
+        Accumulates fitness outside recovery.
+        """
         if self.finished:
             raise RuntimeError("step() after the evaluation finished; call begin() first")
         motors = self.controllers(raw)
@@ -82,7 +90,7 @@ class EvaluationCycle:
         return self.end(world)
 
     def compiled_loop(self, world):
-        """The world's compiled loop for this controller and task, or None (then step)."""
+        """Return the world's compiled loop for this controller and task, or None (then step)."""
         if not self.fast_path:
             return None
         offer = getattr(world, "compiled_loop", None)
@@ -96,6 +104,10 @@ class EvaluationCycle:
         return offer(controller, reward)
 
     def end(self, world=None) -> np.ndarray:
-        """The evaluation's (n,) fitness: the summed rewards plus the task's final reward."""
+        """
+        Return the evaluation's (n,) fitness.
+
+        The summed rewards plus the task's final reward.
+        """
         self.fitness += self.task.end(world)
         return self.fitness

@@ -15,6 +15,11 @@ finish):
 - :class:`LocalPool` — ``jobs`` spawned processes (``jobs=1``: in this process), today's behaviour;
   a pool broken by a dying worker is rebuilt and its unfinished runs resubmitted.
 - :class:`RayExecutor` — ``address=None``: a private local Ray instance (every listener on
+  127.0.0.1, no dashboard, no usage reporting, its session files and its authentication token in
+  a private temp directory that is deleted at the end, nothing under ``$HOME``);
+  ``address="host:port"`` (or ``"auto"``): join an existing cluster, which is left running. Tasks
+  are retried by Ray when their worker process or node dies (``max_retries``), and on transient
+  OS errors.
 
 Results never depend on the executor: a run's outcome depends on its configuration (seed) only.
 Imports Ray lazily (only :class:`RayExecutor` needs it); from the package only :mod:`.manifest`.

@@ -1,4 +1,5 @@
-"""The fast in-process batch runner: all robots in one arena, in one process.
+"""
+The fast in-process batch runner: all robots in one arena, in one process.
 
 Every robot is a :class:`~thymio_adapt.adapt.agent.RobotAgent` (the swarm protocol: inbox,
 delivery order, evaluation boundary); evaluations run in lock-step (they all last the same number
@@ -36,16 +37,21 @@ class RunResult:
     bag: Path | None
     wall_seconds: float
     sim_seconds: float
-    cpu_seconds: float = 0.0   # this process's CPU time over the same span (shared machines)
+    cpu_seconds: float = 0.0  # this process's CPU time over the same span (shared machines)
 
     @property
     def real_time_factor(self) -> float:
         return self.sim_seconds / self.wall_seconds if self.wall_seconds > 0 else float("inf")
 
 
-def run_swarm(cfg: ExperimentConfig, bag_path: Path | None = None,
-              progress: Callable[[int], None] | None = None, fast_path: bool = True) -> RunResult:
-    """One repetition of ``cfg`` (its ``seed`` fixes everything). Optionally records a bag.
+def run_swarm(
+    cfg: ExperimentConfig,
+    bag_path: Path | None = None,
+    progress: Callable[[int], None] | None = None,
+    fast_path: bool = True,
+) -> RunResult:
+    """
+    One repetition of ``cfg`` (its ``seed`` fixes everything). Optionally records a bag.
 
     Each evaluation runs compiled in one go when the world, the controller and the task allow it
     (:meth:`~.evaluation.EvaluationCycle.run`; the same bits as stepping); ``fast_path=False``
@@ -57,7 +63,9 @@ def run_swarm(cfg: ExperimentConfig, bag_path: Path | None = None,
     n = cfg.robots
     agents = [make_agent(cfg, i) for i in range(n)]
     cycle = EvaluationCycle(cfg, n, fast_path=fast_path)
-    world = make_world(cfg.world, n, cfg.timing.control_period, world_rng(cfg.seed), cfg.robot_model())
+    world = make_world(
+        cfg.world, n, cfg.timing.control_period, world_rng(cfg.seed), cfg.robot_model()
+    )
     recorder = None
     if bag_path is not None:
         from ..bags.bagio import BagRecorder
@@ -67,7 +75,7 @@ def run_swarm(cfg: ExperimentConfig, bag_path: Path | None = None,
     try:
         loop = cycle.compiled_loop(world)
         if loop is not None:
-            loop(0, False)   # compile (numba) now: zero steps change nothing
+            loop(0, False)  # compile (numba) now: zero steps change nothing
         start, cpu = time.perf_counter(), time.process_time()
         while not agents[0].done:
             cycle.begin([a.next_candidate() for a in agents])
@@ -76,14 +84,18 @@ def run_swarm(cfg: ExperimentConfig, bag_path: Path | None = None,
             # each agent takes in what it heard before now, scores, and picks its next candidate
             outcomes = [a.finish_evaluation(float(f), now) for a, f in zip(agents, fitness)]
             for sender, out in enumerate(outcomes):
-                if out.record is None:   # an individual's first evaluation outside its lifetime
+                if out.record is None:  # an individual's first evaluation outside its lifetime
                     continue
                 records.append(out.record)
                 if recorder:
                     recorder.write_fitness(out.record)
                 for msg in out.broadcasts:
                     if recorder:
-                        (recorder.write_genome if isinstance(msg, GenomeBroadcast) else recorder.write_memome)(msg)
+                        (
+                            recorder.write_genome
+                            if isinstance(msg, GenomeBroadcast)
+                            else recorder.write_memome
+                        )(msg)
                     for i, a in enumerate(agents):
                         if i != sender:
                             a.receive(msg)
@@ -94,8 +106,9 @@ def run_swarm(cfg: ExperimentConfig, bag_path: Path | None = None,
         world.close()
         if recorder:
             recorder.close()
-    return RunResult(cfg, records, bag_path, time.perf_counter() - start, sim_seconds,
-                     time.process_time() - cpu)
+    return RunResult(
+        cfg, records, bag_path, time.perf_counter() - start, sim_seconds, time.process_time() - cpu
+    )
 
 
 # -- many runs ---------------------------------------------------------------------------------
@@ -107,13 +120,21 @@ class RunSpec:
     bag: Path | None
 
 
-def repetitions(cfg: ExperimentConfig, out_dir: Path | None, reps: int | None = None) -> list[RunSpec]:
-    """Repetition r of seed s runs with seed s + r and ``repetitions: 1``, so its bag re-runs alone."""
+def repetitions(
+    cfg: ExperimentConfig, out_dir: Path | None, reps: int | None = None
+) -> list[RunSpec]:
+    """
+    Repetition r of seed s runs with seed s + r and ``repetitions: 1``.
+
+    Its bag then re-runs alone.
+    """
     count = reps if reps is not None else cfg.repetitions
     specs = []
     for r in range(count):
         rep_cfg = cfg.model_copy(update={"seed": cfg.seed + r, "repetitions": 1})
-        bag = out_dir / cfg.name / f"rep{r:02d}_seed{cfg.seed + r}" if out_dir is not None else None
+        bag = (
+            out_dir / cfg.name / f"rep{r:02d}_seed{cfg.seed + r}" if out_dir is not None else None
+        )
         specs.append(RunSpec(rep_cfg, bag))
     return specs
 
@@ -124,16 +145,24 @@ def _run_in_worker(cfg_dict: dict, bag: str | None, queue) -> tuple[float, float
     return res.wall_seconds, res.sim_seconds
 
 
-def run_many(specs: list[RunSpec], jobs: int = 1, show_progress: bool = True) -> list[tuple[float, float]]:
-    """Run the repetitions (in ``jobs`` processes) with one progress bar over all evaluations.
+def run_many(
+    specs: list[RunSpec], jobs: int = 1, show_progress: bool = True
+) -> list[tuple[float, float]]:
+    """
+    Run the repetitions (in ``jobs`` processes) with one progress bar over all evaluations.
 
     Returns (wall, simulated) seconds per run, in the order of ``specs``.
     """
     from tqdm import tqdm
 
     total = sum(s.config.robots * s.config.evaluations for s in specs)
-    bar = tqdm(total=total, unit="eval", disable=not show_progress, dynamic_ncols=True,
-               desc=f"{len(specs)} run(s)")
+    bar = tqdm(
+        total=total,
+        unit="eval",
+        disable=not show_progress,
+        dynamic_ncols=True,
+        desc=f"{len(specs)} run(s)",
+    )
     for s in specs:
         if s.bag is not None:
             s.bag.parent.mkdir(parents=True, exist_ok=True)
@@ -146,10 +175,17 @@ def run_many(specs: list[RunSpec], jobs: int = 1, show_progress: bool = True) ->
                 out.append((res.wall_seconds, res.sim_seconds))
             return out
         ctx = mp.get_context("spawn")
-        with ctx.Manager() as manager, ProcessPoolExecutor(min(jobs, len(specs)), mp_context=ctx) as pool:
+        with (
+            ctx.Manager() as manager,
+            ProcessPoolExecutor(min(jobs, len(specs)), mp_context=ctx) as pool,
+        ):
             queue = manager.Queue()
-            futures = [pool.submit(_run_in_worker, s.config.to_dict(), str(s.bag) if s.bag else None, queue)
-                       for s in specs]
+            futures = [
+                pool.submit(
+                    _run_in_worker, s.config.to_dict(), str(s.bag) if s.bag else None, queue
+                )
+                for s in specs
+            ]
             while not all(f.done() for f in futures):
                 try:
                     bar.update(queue.get(timeout=0.2))

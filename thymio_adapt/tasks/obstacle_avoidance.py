@@ -1,4 +1,5 @@
-"""Obstacle-avoidance fitness of seed 000: f = Σ_t s_trans·(1 − s_rot)·(1 − v_sens).
+"""
+Obstacle-avoidance fitness of seed 000: f = Σ_t s_trans·(1 − s_rot)·(1 − v_sens).
 
 ``task: {name: obstacle_avoidance}`` (the default). Its compiled equivalent
 (:meth:`ObstacleAvoidance.compiled`, a numba kernel doing the same float operations as
@@ -23,19 +24,32 @@ class ObstacleAvoidanceConfig(Section):
     """Obstacle-avoidance fitness f = Σ s_trans·(1 − s_rot)·(1 − v_sens)."""
 
     name: Literal["obstacle_avoidance"] = Field("obstacle_avoidance", description="task plug-in")
-    max_fitness: float = Field(105_000.0, gt=0.0, le=1e9, description="theoretical maximum "
-                               "(2·m_max·steps = 2·300·175, seed 000)")
-    sensor_max: float = Field(4500.0, gt=0.0, le=10_000.0, description="raw reading mapped to v_sens = 1 "
-                              "(Thymio's largest raw value, seed 000)")
+    max_fitness: float = Field(
+        105_000.0,
+        gt=0.0,
+        le=1e9,
+        description="theoretical maximum " "(2·m_max·steps = 2·300·175, seed 000)",
+    )
+    sensor_max: float = Field(
+        4500.0,
+        gt=0.0,
+        le=10_000.0,
+        description="raw reading mapped to v_sens = 1 " "(Thymio's largest raw value, seed 000)",
+    )
     rotation_divisor: Literal["max_speed", "twice_max_speed"] = Field(
-        "max_speed", description="s_rot = |left - right| / m_max clipped to 1 (original code: "
-        "original_code_ICES.py:480-487, m_max = 300) or / (2 m_max) (project before issue 7)")
+        "max_speed",
+        description="s_rot = |left - right| / m_max clipped to 1 (original code: "
+        "original_code_ICES.py:480-487, m_max = 300) or / (2 m_max) (project before issue 7)",
+    )
 
 
 def _reward(i, cmd, prox, inputs, ev, rparams):
-    """Robot i's s_trans·(1 − s_rot)·(1 − v_sens) from row i of ``cmd`` and ``prox``;
+    """
+    Robot i's s_trans·(1 − s_rot)·(1 − v_sens) from row i of ``cmd`` and ``prox``.
+
     ``rparams`` = (s_rot's divisor, sensor_max). Same operations, in the same order, as
-    :meth:`ObstacleAvoidance.step_reward` (readings are >= 0, so a max started at 0 is theirs)."""
+    :meth:`ObstacleAvoidance.step_reward` (readings are >= 0, so a max started at 0 is theirs).
+    """
     left = cmd[i, 0]
     right = cmd[i, 1]
     s_rot = min(abs(left - right) / rparams[0], 1.0)
@@ -51,8 +65,12 @@ _REWARD = None
 
 
 def reward_kernel():
-    """The numba kernel ``reward(i, cmd, prox_seen, inputs_seen, ev, rparams) -> float`` (the
-    contract of :meth:`thymio_adapt.world.planar.world.PlanarWorld.run_steps`), compiled once."""
+    """
+    Return the numba kernel ``reward(i, cmd, prox_seen, inputs_seen, ev, rparams) -> float``.
+
+    It follows the contract of :meth:`thymio_adapt.world.planar.world.PlanarWorld.run_steps`;
+    compiled once.
+    """
     global _REWARD
     if _REWARD is None:
         from numba import njit
@@ -65,16 +83,21 @@ def reward_kernel():
 
 
 class CompiledReward(NamedTuple):
-    """A task's compiled per-step reward: ``step`` is a numba ``reward(i, cmd, prox_seen,
-    inputs_seen, ev, rparams) -> float`` and ``params`` its float64 ``rparams``. The task's
-    ``begin`` and ``end`` still run in Python around the compiled steps."""
+    """
+    A task's compiled per-step reward.
+
+    ``step`` is a numba ``reward(i, cmd, prox_seen, inputs_seen, ev, rparams) -> float`` and
+    ``params`` its float64 ``rparams``. The task's ``begin`` and ``end`` still run in Python around
+    the compiled steps.
+    """
 
     step: object
     params: np.ndarray
 
 
 class ObstacleAvoidance(TaskBase):
-    """Per-step reward from the commanded wheel speeds and all proximity sensors.
+    """
+    Per-step reward from the commanded wheel speeds and all proximity sensors.
 
     - s_trans: left + right speed as assigned to the motors (not normalised);
     - s_rot: |left − right| / m_max clipped to 1 (``rotation_divisor: max_speed``, the original
@@ -89,7 +112,9 @@ class ObstacleAvoidance(TaskBase):
         self.max_speed = cfg.controller.max_speed
         self.sensor_max = cfg.task.sensor_max
         self.max_fitness = cfg.task.max_fitness
-        self.rotation_scale = self.max_speed * (2.0 if cfg.task.rotation_divisor == "twice_max_speed" else 1.0)
+        self.rotation_scale = self.max_speed * (
+            2.0 if cfg.task.rotation_divisor == "twice_max_speed" else 1.0
+        )
 
     def step_reward(self, motors: np.ndarray, raw: np.ndarray, world=None) -> np.ndarray:
         left, right = motors[:, 0], motors[:, 1]
@@ -99,7 +124,11 @@ class ObstacleAvoidance(TaskBase):
         return s_trans * (1.0 - s_rot) * (1.0 - v_sens)
 
     def compiled(self) -> CompiledReward | None:
-        """The compiled equivalent of :meth:`step_reward` (None in a subclass that changes it)."""
+        """
+        Return the compiled equivalent of :meth:`step_reward`.
+
+        None in a subclass that changes it.
+        """
         if type(self).step_reward is not ObstacleAvoidance.step_reward:
             return None
         return CompiledReward(reward_kernel(), np.array([self.rotation_scale, self.sensor_max]))

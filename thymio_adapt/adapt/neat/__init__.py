@@ -1,7 +1,9 @@
-"""Seed 001's per-robot NEAT learner on neat-python, extended only through its plug-in classes.
+"""
+Seed 001's per-robot NEAT learner on neat-python, extended only through its plug-in classes.
 
 - :mod:`.params`: the 21 parameters (``NeatLearnerConfig``) and the generated ``neat.Config``;
-- :mod:`.genome`, :mod:`.speciation`, :mod:`.reproduction`: the seed's mechanisms neat-python lacks;
+- :mod:`.genome`, :mod:`.speciation`, :mod:`.reproduction`: the seed's mechanisms neat-python
+  lacks;
 - :mod:`.innovation`: the global innovation registry (ids derived from structure);
 - :mod:`.learner`: ``NeatLearner`` (ask/tell, robot-to-robot exchange as Algorithm 1);
 - :mod:`.serialize`: genomes as plain dicts and the checks for received ones.
@@ -12,4 +14,10 @@ ROS-free; may import numpy, neat-python and the project's ``config``.
 from .learner import NeatLearner
 from .params import NeatLearnerConfig, generations_for_budget, neat_config, robot_population_size
 
-__all__ = ["NeatLearner", "NeatLearnerConfig", "generations_for_budget", "neat_config", "robot_population_size"]
+__all__ = [
+    "NeatLearner",
+    "NeatLearnerConfig",
+    "generations_for_budget",
+    "neat_config",
+    "robot_population_size",
+]

@@ -1,11 +1,13 @@
-"""The seed's NEAT genome as a neat-python genome plug-in (``genome_type`` passed to ``neat.Config``).
+"""
+The seed's NEAT genome as a neat-python genome plug-in (``genome_type`` passed to ``neat.Config``).
 
 What differs from ``neat.DefaultGenome`` and why (all from the seed's NEAT4J code in
 ``ci-group/ECAL_SocialLearning``, ``JBotEvolver/src/evolutionaryrobotics/evolution/neat/``):
 
 - weights, biases and responses are perturbed by a *uniform* step in ±maxPerturb
   (``NEATMutator.mutateLink/mutateNode``: ``MathUtils.nextClampedDouble(-perturb, perturb)``)
-  instead of neat-python's Gaussian; replacement draws uniformly from [-1, 1] (``nextPlusMinusOne``);
+  instead of neat-python's Gaussian; replacement draws uniformly from [-1, 1]
+  (``nextPlusMinusOne``);
 - compatibility is NEAT's δ = c_excess·E/N + c_disjoint·D/N + c_weight·W̄ (``NEATSpecieManager``)
   with separate excess and disjoint coefficients (neat-python has only a disjoint one);
 - a new node splits an *enabled* connection and takes its id from the global
@@ -33,7 +35,11 @@ from .innovation import REGISTRY, InnovationRegistry
 
 
 class UniformPerturbFloatAttribute(FloatAttribute):
-    """A float gene attribute mutated by a uniform step in ±mutate_power (NEAT4J), else replaced."""
+    """
+    A float gene attribute mutated by a uniform step in ±mutate_power (NEAT4J).
+
+    Else it is replaced.
+    """
 
     def mutate_value(self, value, config):
         mutate_rate = getattr(config, self.mutate_rate_name)
@@ -51,11 +57,15 @@ def _uniform(attributes, names):
 
 
 class _QuickGene:
-    """``copy`` as neat-python's ``BaseGene.copy`` (the key, the innovation number of a connection
+    """
+    A gene ``copy`` like neat-python's ``BaseGene.copy``, without its checks.
+
+    ``copy`` as neat-python's ``BaseGene.copy`` (the key, the innovation number of a connection
     gene, every gene attribute; nothing else), without its per-attribute ``getattr``/``setattr``
-    and constructor checks: reproduction copies and then mutates every gene of every parent
-    (about 50 genes per evaluation late in a run), and the library's copy was the largest single
-    item of NEAT's time."""
+    and constructor checks: reproduction copies and then mutates every gene of every parent (about
+    50 genes per evaluation late in a run), and the library's copy was the largest single item of
+    NEAT's time.
+    """
 
     _copied: tuple[str, ...] = ()
 
@@ -66,8 +76,12 @@ class _QuickGene:
         return new
 
     def mutate(self, config):
-        """``BaseGene.mutate``: every attribute in order through its ``mutate_value`` (the same
-        random draws), read and written in the instance dict instead of getattr / setattr."""
+        """
+        ``BaseGene.mutate``.
+
+        Every attribute in order through its ``mutate_value`` (the same random draws), read and
+        written in the instance dict instead of getattr / setattr.
+        """
         d = self.__dict__
         for a in self._gene_attributes:
             name = a.name
@@ -98,11 +112,15 @@ class SeedGenomeConfig(DefaultGenomeConfig):
         known = {p.name for p in self._params} | {"node_gene_type", "connection_gene_type"}
         unknown = sorted(set(params) - known)
         if unknown:  # neat-python ignores unknown genome keys silently; a typo must not pass
-            raise NameError(f"unknown configuration item(s) in [{section_name}]: {', '.join(unknown)}")
+            raise NameError(
+                f"unknown configuration item(s) in [{section_name}]: {', '.join(unknown)}"
+            )
         self.innovation_registry: InnovationRegistry = REGISTRY
 
     def get_new_node_key(self, node_dict):
-        raise RuntimeError("node ids come from the innovation registry (SeedGenome.mutate_add_node)")
+        raise RuntimeError(
+            "node ids come from the innovation registry (SeedGenome.mutate_add_node)"
+        )
 
 
 class SeedGenome(DefaultGenome):
@@ -127,8 +145,17 @@ class SeedGenome(DefaultGenome):
         self.nodes[node_id] = node
         conn.enabled = False
         tracker = config.innovation_tracker
-        self.add_connection(config, i, node_id, 1.0, True, innovation=tracker.get_innovation_number(i, node_id))
-        self.add_connection(config, node_id, o, conn.weight, True, innovation=tracker.get_innovation_number(node_id, o))
+        self.add_connection(
+            config, i, node_id, 1.0, True, innovation=tracker.get_innovation_number(i, node_id)
+        )
+        self.add_connection(
+            config,
+            node_id,
+            o,
+            conn.weight,
+            True,
+            innovation=tracker.get_innovation_number(node_id, o),
+        )
 
     def mutate(self, config):
         super().mutate(config)
@@ -139,8 +166,11 @@ class SeedGenome(DefaultGenome):
         self.__dict__.pop("_summary", None)
 
     def summary(self, num_outputs: int):
-        """(innovation -> weight, hidden node ids, largest number, gene count, sorted innovations,
-        sorted hidden ids) for :meth:`distance`.
+        """
+        Return the genome's summary for :meth:`distance`.
+
+        A tuple (innovation -> weight, hidden node ids, largest number, gene count, sorted
+        innovations, sorted hidden ids).
 
         Cached: speciation compares every genome with every representative, and genomes do not
         change once made (``mutate`` and ``configure_crossover`` drop the cache; code that edits
@@ -151,12 +181,19 @@ class SeedGenome(DefaultGenome):
             weights = {cg.innovation: cg.weight for cg in self.connections.values()}
             hidden = frozenset(k for k in self.nodes if k >= num_outputs)
             top = max(max(weights, default=-1), max(hidden, default=-1))
-            cached = self._summary = (weights, hidden, top, len(weights) + len(self.nodes),
-                                      sorted(weights), sorted(hidden))
+            cached = self._summary = (
+                weights,
+                hidden,
+                top,
+                len(weights) + len(self.nodes),
+                sorted(weights),
+                sorted(hidden),
+            )
         return cached
 
     def distance(self, other, config):
-        """NEAT compatibility δ over connection genes (by innovation) and hidden node genes (by id).
+        """
+        NEAT compatibility δ over connection genes (by innovation) and hidden node genes (by id).
 
         N is the larger genome's gene count (the seed's NEAT4J normalises by it, without NEAT's
         N = 1 rule for small genomes); W̄ is the mean |Δweight| of matching connection genes.
@@ -169,8 +206,12 @@ class SeedGenome(DefaultGenome):
         matching = wa.keys() & wb.keys()
         m = len(matching)
         shared = len(na & nb)
-        beyond = ((len(sa) - bisect_right(sa, top_b)) + (len(sb) - bisect_right(sb, top_a))
-                  + (len(ha) - bisect_right(ha, top_b)) + (len(hb) - bisect_right(hb, top_a)))
+        beyond = (
+            (len(sa) - bisect_right(sa, top_b))
+            + (len(sb) - bisect_right(sb, top_a))
+            + (len(ha) - bisect_right(ha, top_b))
+            + (len(hb) - bisect_right(hb, top_a))
+        )
         unmatched = (len(wa) - m) + (len(wb) - m) + (len(na) - shared) + (len(nb) - shared)
         excess = beyond
         disjoint = unmatched - beyond

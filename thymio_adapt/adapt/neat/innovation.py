@@ -1,4 +1,5 @@
-"""The global innovation registry: node ids and innovation numbers as pure functions of structure.
+"""
+The global innovation registry: node ids and innovation numbers as pure functions of structure.
 
 The seed keeps "a centralized global innovation database" (paper, Sec. 3.3); its NEAT4J code
 (``InnovationDatabase.java``) gives a link (from, to) the same innovation number for the whole run
@@ -34,7 +35,7 @@ _KEY = b"thymio_adapt.neat.v1"
 
 
 def node_depth(node_id: int) -> int:
-    """Splits between this node and the pins (0 for input and output pins)."""
+    """Return the splits between this node and the pins (0 for input and output pins)."""
     return node_id >> DEPTH_SHIFT if node_id > HASH_MASK else 0
 
 
@@ -44,7 +45,8 @@ def _hash44(text: str) -> int:
 
 
 class InnovationRegistry:
-    """Deterministic node ids and innovation numbers; caches and checks for hash collisions.
+    """
+    Deterministic node ids and innovation numbers; caches and checks for hash collisions.
 
     Every instance computes the same numbers, so "one global registry" holds across processes;
     an instance only remembers what it has handed out, to warn if two structures ever share a
@@ -72,7 +74,8 @@ class InnovationRegistry:
         return number
 
     def split_node(self, in_node: int, out_node: int, existing=()) -> int:
-        """Id of the node that splits connection (in_node -> out_node).
+        """
+        Id of the node that splits connection (in_node -> out_node).
 
         The same split gets the same id in every genome and process. If a genome already holds that
         id (it split the same connection before, which neat-python allows), the next variant
@@ -105,7 +108,9 @@ class InnovationRegistry:
 
     def _collision(self, what: str, number: int, first, second) -> None:
         self.collisions += 1
-        warnings.warn(f"{what} {number} derived for both {first} and {second}", RuntimeWarning, stacklevel=3)
+        warnings.warn(
+            f"{what} {number} derived for both {first} and {second}", RuntimeWarning, stacklevel=3
+        )
 
 
 #: the process-wide registry (all instances agree anyway; one instance shares the caches)
@@ -113,12 +118,18 @@ REGISTRY = InnovationRegistry()
 
 
 class RegistryTracker:
-    """neat-python ``InnovationTracker`` interface backed by the registry (set on the reproduction)."""
+    """
+    neat-python ``InnovationTracker`` interface backed by the registry.
+
+    Set on the reproduction.
+    """
 
     def __init__(self, registry: InnovationRegistry = REGISTRY) -> None:
         self.registry = registry
 
-    def get_innovation_number(self, input_node: int, output_node: int, mutation_type: str = "add_connection") -> int:
+    def get_innovation_number(
+        self, input_node: int, output_node: int, mutation_type: str = "add_connection"
+    ) -> int:
         # The mutation type does not matter: a connection is the same innovation however it arose,
         # as in the seed's database (``submitLinkInnovation(from, to)``).
         return self.registry.connection_innovation(input_node, output_node)

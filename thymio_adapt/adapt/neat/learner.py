@@ -1,19 +1,20 @@
-"""One robot's NEAT learner (seed 001, Algorithm 1) with an ask/tell interface over neat-python.
+"""
+One robot's NEAT learner (seed 001, Algorithm 1) with an ask/tell interface over neat-python.
 
 Per generation::
 
-    for key, genome in learner.population():   # evaluate in this order (on-line: one after another)
+    for key, genome in learner.population():  # evaluate in this order (on-line: one after another)
         ...
     learner.tell({key: fitness, ...})
-    genome, fitness = other_learner.best()      # robot-to-robot learning (Algorithm 1)
-    learner.receive(genome, fitness)            # replaces own worst only if fitter
+    genome, fitness = other_learner.best()    # robot-to-robot learning (Algorithm 1)
+    learner.receive(genome, fitness)          # replaces own worst only if fitter
     learner.next_generation()
 
 Randomness: neat-python draws from the global ``random`` module. Every call into the library runs
-inside :class:`RandomScope`, which swaps the learner's own ``random`` state in and the caller's back
-out, so learners in one process never share a stream and a learner's run depends only on its seed
-(a numpy ``SeedSequence``), not on how calls of several learners interleave or which process runs
-them. Not thread-safe (the global state is process-wide).
+inside :class:`RandomScope`, which swaps the learner's own ``random`` state in and the caller's
+back out, so learners in one process never share a stream and a learner's run depends only on its
+seed (a numpy ``SeedSequence``), not on how calls of several learners interleave or which process
+runs them. Not thread-safe (the global state is process-wide).
 
 May import numpy, neat-python, the project's ``config`` and this package.
 """
@@ -53,7 +54,11 @@ class RandomScope:
 
 
 class NeatLearner:
-    """NEAT for one robot of ``robots``; population size = one-robot size / robots (paper Sec. 4)."""
+    """
+    NEAT for one robot of ``robots``.
+
+    Population size = one-robot size / robots (paper Sec. 4).
+    """
 
     def __init__(
         self,
@@ -70,7 +75,9 @@ class NeatLearner:
         ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
         self._random = RandomScope(ss)
         with self._random:
-            self._pop = neat.Population(self.neat_config)  # no seed argument: never reseeds `random`
+            self._pop = neat.Population(
+                self.neat_config
+            )  # no seed argument: never reseeds `random`
         self._fitness: dict[int, float] | None = None
         self._best = None
         self._replaced: set[int] = set()
@@ -108,7 +115,10 @@ class NeatLearner:
         missing = set(pop) - set(fitnesses)
         extra = set(fitnesses) - set(pop)
         if missing or extra:
-            raise ValueError(f"fitness keys do not match the population (missing {sorted(missing)}, unknown {sorted(extra)})")
+            raise ValueError(
+                f"fitness keys do not match the population (missing {sorted(missing)}, unknown "
+                f"{sorted(extra)})"
+            )
         for key, value in fitnesses.items():
             value = float(value)
             if not math.isfinite(value):
@@ -120,13 +130,18 @@ class NeatLearner:
         self._replaced = set()
 
     def best(self):
-        """(genome copy, fitness) of this robot's best own individual of the evaluated generation."""
+        """
+        Return (genome copy, fitness) of this robot's best own individual.
+
+        The individual is of the evaluated generation.
+        """
         if self._best is None:
             raise RuntimeError("best() before tell()")
         return self._best
 
     def receive(self, genome, fitness: float) -> bool:
-        """Algorithm 1: the received individual replaces this robot's worst if strictly fitter.
+        """
+        Algorithm 1: the received individual replaces this robot's worst if strictly fitter.
 
         The newcomer gets a fresh key of this population and joins the species of the one it
         replaces if that would otherwise be empty, else the closest compatible species, else a
@@ -189,9 +204,15 @@ class NeatLearner:
             raise RuntimeError("next_generation() before tell()")
         pop = self._pop
         with self._random:
-            pop.population = pop.reproduction.reproduce(pop.config, pop.species, self.pop_size, pop.generation)
-            if not pop.species.species:  # cannot happen with the seed's champion rule; neat-python's remedy
-                pop.population = pop.reproduction.create_new(pop.config.genome_type, pop.config.genome_config, self.pop_size)
+            pop.population = pop.reproduction.reproduce(
+                pop.config, pop.species, self.pop_size, pop.generation
+            )
+            if (
+                not pop.species.species
+            ):  # cannot happen with the seed's champion rule; neat-python's remedy
+                pop.population = pop.reproduction.create_new(
+                    pop.config.genome_type, pop.config.genome_config, self.pop_size
+                )
             pop.species.speciate(pop.config, pop.population, pop.generation)
         pop.generation += 1
         self._fitness = None

@@ -1,4 +1,5 @@
-"""Seed 001's 21 NEAT parameters as a config section, and their translation into a ``neat.Config``.
+"""
+Seed 001's 21 NEAT parameters as a config section, and their translation into a ``neat.Config``.
 
 The levels are the paper's appendix table (low / mid / high; copyBest and keepBestEver are
 two-level). Names follow the seed's code (``EvolutionAutomator/forage.conf`` and
@@ -66,7 +67,11 @@ LIBRARY_KEYS: dict[str, tuple[str, ...]] = {
         "SeedGenome.response_mutate_rate",
     ),
     "p_weight_replaced": ("SeedGenome.weight_mutate_rate", "SeedGenome.weight_replace_rate"),
-    "max_perturb": ("SeedGenome.weight_mutate_power", "SeedGenome.bias_mutate_power", "SeedGenome.response_mutate_power"),
+    "max_perturb": (
+        "SeedGenome.weight_mutate_power",
+        "SeedGenome.bias_mutate_power",
+        "SeedGenome.response_mutate_power",
+    ),
     "p_add_link": ("SeedGenome.conn_add_prob",),
     "p_add_node": ("SeedGenome.node_add_prob",),
     "species_count": ("SeedSpeciesSet.target_species_count",),
@@ -94,33 +99,66 @@ LIBRARY_KEYS: dict[str, tuple[str, ...]] = {
 FIXED_KEYS: dict[str, tuple[object, str]] = {
     "NEAT.fitness_criterion": ("max", "unused (no fitness termination)"),
     "NEAT.fitness_threshold": (1e300, "unused (no fitness termination)"),
-    "NEAT.reset_on_extinction": (True, "our choice; cannot happen (a species always survives, as in the seed)"),
+    "NEAT.reset_on_extinction": (
+        True,
+        "our choice; cannot happen (a species always survives, as in the seed)",
+    ),
     "NEAT.no_fitness_termination": (True, "the budget ends a run (paper Sec. 4)"),
     "SeedGenome.num_hidden": (0, "paper Sec. 3.2: feed-forward start without hidden layers"),
-    "SeedGenome.feed_forward": (False, "paper Sec. 3.2: recurrent connections may form (NEATEvolution recurrencyAllowed=1)"),
-    "SeedGenome.initial_connection": ("full_direct", "every input to every output (InnovationDatabase.initialiseInnovations)"),
+    "SeedGenome.feed_forward": (
+        False,
+        "paper Sec. 3.2: recurrent connections may form (NEATEvolution recurrencyAllowed=1)",
+    ),
+    "SeedGenome.initial_connection": (
+        "full_direct",
+        "every input to every output (InnovationDatabase.initialiseInnovations)",
+    ),
     "SeedGenome.conn_delete_prob": (0.0, "NEAT4J has no deletion (NEATMutator)"),
     "SeedGenome.node_delete_prob": (0.0, "NEAT4J has no deletion (NEATMutator)"),
-    "SeedGenome.single_structural_mutation": (False, "NEATMutator tries add-link and add-node independently"),
+    "SeedGenome.single_structural_mutation": (
+        False,
+        "NEATMutator tries add-link and add-node independently",
+    ),
     "SeedGenome.structural_mutation_surer": ("false", "NEATMutator"),
-    "SeedGenome.activation_default": ("sigmoid", "paper Sec. 3.2: all nodes sigmoid (the seed's code uses tanh on hidden nodes)"),
+    "SeedGenome.activation_default": (
+        "sigmoid",
+        "paper Sec. 3.2: all nodes sigmoid (the seed's code uses tanh on hidden nodes)",
+    ),
     "SeedGenome.activation_options": ("sigmoid", "paper Sec. 3.2"),
     "SeedGenome.activation_mutate_rate": (0.0, "paper Sec. 3.2"),
     "SeedGenome.aggregation_default": ("sum", "NEATNeuron.activate: weighted sum"),
     "SeedGenome.aggregation_options": ("sum", "NEATNeuron.activate"),
     "SeedGenome.aggregation_mutate_rate": (0.0, "NEATNeuron.activate"),
-    "SeedGenome.weight_init_type": ("uniform", "NEATPopulation4J: MathUtils.nextPlusMinusOne, uniform [-1, 1]"),
-    "SeedGenome.weight_init_mean": (0.0, "uniform [-1, 1] = mean 0 ± 2·0.5 in neat-python's uniform init"),
+    "SeedGenome.weight_init_type": (
+        "uniform",
+        "NEATPopulation4J: MathUtils.nextPlusMinusOne, uniform [-1, 1]",
+    ),
+    "SeedGenome.weight_init_mean": (
+        0.0,
+        "uniform [-1, 1] = mean 0 ± 2·0.5 in neat-python's uniform init",
+    ),
     "SeedGenome.weight_init_stdev": (0.5, "see weight_init_mean"),
-    "SeedGenome.weight_max_value": (100.0, "our choice: NEAT4J is unbounded; keeps weights finite"),
-    "SeedGenome.weight_min_value": (-100.0, "our choice: NEAT4J is unbounded; keeps weights finite"),
+    "SeedGenome.weight_max_value": (
+        100.0,
+        "our choice: NEAT4J is unbounded; keeps weights finite",
+    ),
+    "SeedGenome.weight_min_value": (
+        -100.0,
+        "our choice: NEAT4J is unbounded; keeps weights finite",
+    ),
     "SeedGenome.bias_init_type": ("uniform", "NEATPopulation4J: uniform initial bias"),
-    "SeedGenome.bias_init_mean": (0.0, "uniform [-1, 1] (the seed's effective bias sigF·b lies in [-1, 1])"),
+    "SeedGenome.bias_init_mean": (
+        0.0,
+        "uniform [-1, 1] (the seed's effective bias sigF·b lies in [-1, 1])",
+    ),
     "SeedGenome.bias_init_stdev": (0.5, "see bias_init_mean"),
     "SeedGenome.bias_replace_rate": (0.0, "NEATMutator.mutateNode only perturbs"),
     "SeedGenome.bias_max_value": (100.0, "our choice"),
     "SeedGenome.bias_min_value": (-100.0, "our choice"),
-    "SeedGenome.response_init_type": ("uniform", "NEATPopulation4J: sigmoid factor uniform [-1, 1]"),
+    "SeedGenome.response_init_type": (
+        "uniform",
+        "NEATPopulation4J: sigmoid factor uniform [-1, 1]",
+    ),
     "SeedGenome.response_init_mean": (0.0, "see response_init_type"),
     "SeedGenome.response_init_stdev": (0.5, "see response_init_type"),
     "SeedGenome.response_replace_rate": (0.0, "NEATMutator.mutateNode only perturbs"),
@@ -137,44 +175,95 @@ def _levels_text(levels: tuple) -> str:
 
 def _field(name: str, default, description: str):
     levels = LEVELS[name]
-    return Field(default, description=f"{description} [levels {_levels_text(levels)}; paper appendix]")
+    return Field(
+        default, description=f"{description} [levels {_levels_text(levels)}; paper appendix]"
+    )
 
 
 class NeatLearnerConfig(Section):
-    """Seed 001's NEAT learner: the 21 parameters of the paper's appendix (defaults: mid levels;
-    copyBest/keepBestEver as the seed's base setting, forage.conf: copyBest=1, keepBestEver=0)."""
+    """
+    Seed 001's NEAT learner.
+
+    The 21 parameters of the paper's appendix (defaults: mid levels; copyBest/keepBestEver as the
+    seed's base setting, forage.conf: copyBest=1, keepBestEver=0).
+    """
 
     type: Literal["neat"] = "neat"
-    p_xover: float = _field("p_xover", 0.20, "pXover: chance a child is made by crossover (else a copy of one parent)")
-    p_mutation: float = _field("p_mutation", 0.25, "pMutation: chance to mutate each link weight, node bias and node response")
-    p_weight_replaced: float = _field("p_weight_replaced", 0.25, "pWeightReplaced: share of weight mutations that replace the weight")
-    max_perturb: float = _field("max_perturb", 0.5, "maxPerturb: largest change of a weight/bias/response in one mutation (uniform)")
+    p_xover: float = _field(
+        "p_xover", 0.20, "pXover: chance a child is made by crossover (else a copy of one parent)"
+    )
+    p_mutation: float = _field(
+        "p_mutation",
+        0.25,
+        "pMutation: chance to mutate each link weight, node bias and node response",
+    )
+    p_weight_replaced: float = _field(
+        "p_weight_replaced",
+        0.25,
+        "pWeightReplaced: share of weight mutations that replace the weight",
+    )
+    max_perturb: float = _field(
+        "max_perturb",
+        0.5,
+        "maxPerturb: largest change of a weight/bias/response in one mutation (uniform)",
+    )
     p_add_link: float = _field("p_add_link", 0.05, "pAddLink: chance per child to add a link")
     p_add_node: float = _field("p_add_node", 0.03, "pAddNode: chance per child to add a node")
-    species_count: int = _field("species_count", 6, "specieCount: target number of species (the threshold adapts)")
-    max_species_age: int = _field("max_species_age", 18, "maxSpecieAge: generations without improvement before a species dies")
-    excess_coeff: float = _field("excess_coeff", 1.0, "excessCoeff: weight of excess genes in compatibility")
-    disjoint_coeff: float = _field("disjoint_coeff", 1.0, "disjointCoeff: weight of disjoint genes in compatibility")
-    weight_coeff: float = _field("weight_coeff", 0.4, "weightCoeff: weight of the mean weight difference in compatibility")
+    species_count: int = _field(
+        "species_count", 6, "specieCount: target number of species (the threshold adapts)"
+    )
+    max_species_age: int = _field(
+        "max_species_age",
+        18,
+        "maxSpecieAge: generations without improvement before a species dies",
+    )
+    excess_coeff: float = _field(
+        "excess_coeff", 1.0, "excessCoeff: weight of excess genes in compatibility"
+    )
+    disjoint_coeff: float = _field(
+        "disjoint_coeff", 1.0, "disjointCoeff: weight of disjoint genes in compatibility"
+    )
+    weight_coeff: float = _field(
+        "weight_coeff", 0.4, "weightCoeff: weight of the mean weight difference in compatibility"
+    )
     threshold: float = _field("threshold", 0.5, "threshold: initial compatibility threshold")
-    threshold_change: float = _field("threshold_change", 0.1, "thresholdChange: step of the threshold towards specieCount")
+    threshold_change: float = _field(
+        "threshold_change", 0.1, "thresholdChange: step of the threshold towards specieCount"
+    )
     species_age_threshold: float = _field(
-        "species_age_threshold", 0.75, "specieAgeThreshold: fraction of maxSpecieAge after which a species is old"
+        "species_age_threshold",
+        0.75,
+        "specieAgeThreshold: fraction of maxSpecieAge after which a species is old",
     )
     species_youth_threshold: float = _field(
-        "species_youth_threshold", 0.25, "specieYouthThreshold: fraction of maxSpecieAge before which a species is young"
+        "species_youth_threshold",
+        0.25,
+        "specieYouthThreshold: fraction of maxSpecieAge before which a species is young",
     )
-    age_penalty: float = _field("age_penalty", 0.7, "agePenalty: fitness multiplier for members of old species")
-    youth_boost: float = _field("youth_boost", 1.25, "youthBoost: fitness multiplier for members of young species")
-    population_size: int = _field("population_size", 60, "size: population size of one robot (k robots: size/k each)")
-    survival_threshold: float = _field("survival_threshold", 0.45, "survialThreshold: top share of a species that can be parents")
-    copy_best: bool = _field("copy_best", True, "copyBest: every species carries its best member over unchanged")
+    age_penalty: float = _field(
+        "age_penalty", 0.7, "agePenalty: fitness multiplier for members of old species"
+    )
+    youth_boost: float = _field(
+        "youth_boost", 1.25, "youthBoost: fitness multiplier for members of young species"
+    )
+    population_size: int = _field(
+        "population_size", 60, "size: population size of one robot (k robots: size/k each)"
+    )
+    survival_threshold: float = _field(
+        "survival_threshold", 0.45, "survialThreshold: top share of a species that can be parents"
+    )
+    copy_best: bool = _field(
+        "copy_best", True, "copyBest: every species carries its best member over unchanged"
+    )
     keep_best_ever: bool = _field(
-        "keep_best_ever", False, "keepBestEver: the best individual so far is kept (cloned back; its species protected)"
+        "keep_best_ever",
+        False,
+        "keepBestEver: the best individual so far is kept (cloned back; its species protected)",
     )
     library_overrides: dict[str, float | int | bool | str] = Field(
         default_factory=dict,
-        description="neat-python keys not among the 21 parameters, as 'Section.key' (see FIXED_KEYS); our extension",
+        description="neat-python keys not among the 21 parameters, as 'Section.key' (see "
+                    "FIXED_KEYS); our extension",
     )
 
     @field_validator(*[n for n in LEVELS if not isinstance(LEVELS[n][0], bool)], mode="after")
@@ -182,8 +271,15 @@ class NeatLearnerConfig(Section):
     def _on_a_level(cls, value, info):
         levels = LEVELS[info.field_name]
         if not any(math.isclose(value, level, rel_tol=0.0, abs_tol=1e-9) for level in levels):
-            raise ValueError(f"{info.field_name} must be one of the seed's levels {_levels_text(levels)}, got {value}")
-        return type(levels[0])(value) if isinstance(value, float) and float(value).is_integer() else value
+            raise ValueError(
+                f"{info.field_name} must be one of the seed's levels {_levels_text(levels)}, got "
+                f"{value}"
+            )
+        return (
+            type(levels[0])(value)
+            if isinstance(value, float) and float(value).is_integer()
+            else value
+        )
 
     @field_validator("library_overrides", mode="after")
     @classmethod
@@ -191,9 +287,13 @@ class NeatLearnerConfig(Section):
         owned = {key: name for name, keys in LIBRARY_KEYS.items() for key in keys}
         for key in overrides:
             if key in owned:
-                raise ValueError(f"NEAT key {key!r} is set by the parameter {owned[key]!r}; change that instead")
+                raise ValueError(
+                    f"NEAT key {key!r} is set by the parameter {owned[key]!r}; change that instead"
+                )
             if key not in FIXED_KEYS:
-                raise ValueError(f"unknown NEAT key {key!r}; allowed: {', '.join(sorted(FIXED_KEYS))}")
+                raise ValueError(
+                    f"unknown NEAT key {key!r}; allowed: {', '.join(sorted(FIXED_KEYS))}"
+                )
         return overrides
 
 
@@ -203,7 +303,11 @@ def java_round(x: float) -> int:
 
 
 def robot_population_size(cfg: NeatLearnerConfig, robots: int) -> int:
-    """Each robot's population: the one-robot size divided by the number of robots (paper Sec. 4)."""
+    """
+    Each robot's population.
+
+    The one-robot size divided by the number of robots (paper Sec. 4).
+    """
     if robots < 1 or cfg.population_size % robots:
         raise ConfigError(
             f"population_size {cfg.population_size} cannot be split evenly over {robots} robots "
@@ -211,19 +315,34 @@ def robot_population_size(cfg: NeatLearnerConfig, robots: int) -> int:
         )
     size = cfg.population_size // robots
     if size < 2:
-        raise ConfigError(f"population_size {cfg.population_size} over {robots} robots leaves {size} per robot; need >= 2")
+        raise ConfigError(
+            f"population_size {cfg.population_size} over {robots} robots leaves {size} per robot; "
+            "need >= 2"
+        )
     return size
 
 
 def generations_for_budget(evaluations: int, cfg: NeatLearnerConfig) -> int:
-    """Generations for an evaluation budget, rounded up as the paper's 334 for size 60 (Sec. 4)."""
+    """
+    Return the generations for an evaluation budget.
+
+    Rounded up as the paper's 334 for size 60 (Sec. 4).
+    """
     return math.ceil(evaluations / cfg.population_size)
 
 
-def library_values(cfg: NeatLearnerConfig, num_inputs: int, num_outputs: int, pop_size: int) -> dict[str, dict[str, object]]:
+def library_values(
+    cfg: NeatLearnerConfig, num_inputs: int, num_outputs: int, pop_size: int
+) -> dict[str, dict[str, object]]:
     """Every neat-python key by section: the 21 parameters' translation plus the fixed keys."""
     pm, wr = cfg.p_mutation, cfg.p_weight_replaced
-    sections: dict[str, dict[str, object]] = {"NEAT": {}, "SeedGenome": {}, "SeedSpeciesSet": {}, "SeedStagnation": {}, "SeedReproduction": {}}
+    sections: dict[str, dict[str, object]] = {
+        "NEAT": {},
+        "SeedGenome": {},
+        "SeedSpeciesSet": {},
+        "SeedStagnation": {},
+        "SeedReproduction": {},
+    }
     fixed = {**{k: v for k, (v, _) in FIXED_KEYS.items()}, **cfg.library_overrides}
     for dotted, value in fixed.items():
         section, key = dotted.split(".", 1)
@@ -269,7 +388,11 @@ def library_values(cfg: NeatLearnerConfig, num_inputs: int, num_outputs: int, po
 
 
 def config_text(cfg: NeatLearnerConfig, num_inputs: int, num_outputs: int, pop_size: int) -> str:
-    """The neat-python configuration as INI text (what :func:`neat_config` parses; record it in bags)."""
+    """
+    Return the neat-python configuration as INI text.
+
+    What :func:`neat_config` parses; record it in bags.
+    """
     lines = []
     for section, values in library_values(cfg, num_inputs, num_outputs, pop_size).items():
         lines.append(f"[{section}]")
@@ -283,8 +406,13 @@ def config_text(cfg: NeatLearnerConfig, num_inputs: int, num_outputs: int, pop_s
     return "\n".join(lines)
 
 
-def neat_config(cfg: NeatLearnerConfig, num_inputs: int, num_outputs: int, pop_size: int | None = None) -> neat.Config:
-    """A ``neat.Config`` with the seed's plug-in classes, parsed by neat-python from generated text.
+def neat_config(
+    cfg: NeatLearnerConfig, num_inputs: int, num_outputs: int, pop_size: int | None = None
+) -> neat.Config:
+    """
+    Return a ``neat.Config`` with the seed's plug-in classes.
+
+    Parsed by neat-python from generated text.
 
     neat-python only reads files, so the text goes through a private temporary file that is
     removed at once. Errors from the library (e.g. a bad override value) become ConfigError.
@@ -303,13 +431,18 @@ def neat_config(cfg: NeatLearnerConfig, num_inputs: int, num_outputs: int, pop_s
 
 
 def _not_a_memome_learner(section, memome_space=None):
-    """The registry's learner factory is the seed-000 engine's ``(section, memome_space)``: one
-    memome improved by a (1+1) learner. NEAT is a population learner with its own loop
+    """
+    Refuse NEAT through the seed-000 engine's learner factory ``(section, memome_space)``.
+
+    One memome improved by a (1+1) learner. NEAT is a population learner with its own loop
     (Algorithm 1), so ``learning.type: neat`` runs through the seed-001 run system
     (``thymio_adapt.running.r2r_commands`` / ``r2r_runner``, chosen by the learner type); the
-    seed-000 engine asking for it gets this error."""
-    raise ConfigError("learning.type 'neat' is a population learner: run it with the seed-001 runner "
-                      "(thymio-adapt run seed001_...), not the seed-000 engine")
+    seed-000 engine asking for it gets this error.
+    """
+    raise ConfigError(
+        "learning.type 'neat' is a population learner: run it with the seed-001 runner "
+        "(thymio-adapt run seed001_...), not the seed-000 engine"
+    )
 
 
 register("learner", NeatLearnerConfig, _not_a_memome_learner)

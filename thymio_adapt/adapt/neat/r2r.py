@@ -1,4 +1,5 @@
-"""Robot-to-robot learning, Algorithm 1 of seed 001, as one event-driven object per robot.
+"""
+Robot-to-robot learning, Algorithm 1 of seed 001, as one event-driven object per robot.
 
 :class:`R2RRobot` wraps one robot's :class:`~.learner.NeatLearner` and says what happens next;
 whoever drives it -- the batch runner (:mod:`thymio_adapt.running.r2r_runner`, all robots in
@@ -7,15 +8,15 @@ same order, so the protocol is written once (the same principle as seed 000's
 :class:`thymio_adapt.adapt.agent.RobotAgent`)::
 
     while not robot.done:
-        while (c := robot.next_candidate()) is not None:     # evaluate the population in order,
-            fitness = evaluate(c.genome)                      # on-line, one after another
-            record = robot.finish_evaluation(fitness)         # -> EvaluationRecord (publish it)
-        offer = robot.offer()                                 # own best of the generation (others ask for it)
-        partner = robot.choose_partner()                      # random other robot, or None alone
+        while (c := robot.next_candidate()) is not None:   # evaluate the population in order,
+            fitness = evaluate(c.genome)                   # on-line, one after another
+            record = robot.finish_evaluation(fitness)      # -> EvaluationRecord (publish it)
+        offer = robot.offer()                              # own best of the generation, for others
+        partner = robot.choose_partner()                   # random other robot, or None alone
         if partner is not None:
             genome, fit = <partner's offer for this generation>
-            exchange = robot.receive(genome, fit, sender)     # -> ExchangeRecord (replaced its worst?)
-        robot.end_generation()                                # NEAT makes the next population
+            exchange = robot.receive(genome, fit, sender)  # -> ExchangeRecord (worst replaced?)
+        robot.end_generation()                             # NEAT makes the next population
 
 Algorithm 1 (paper sec. 3.3): every individual of the population is evaluated and its fitness
 stored; the individuals are sorted; with robot-to-robot learning the robot picks a random other
@@ -56,8 +57,12 @@ PARTNER_KEY = 3_000_000
 
 @dataclass(frozen=True)
 class Candidate:
-    """The individual to evaluate next: its generation, index in evaluation order, key, genome,
-    and whether it came from another robot (a received individual carried over by NEAT)."""
+    """
+    The individual to evaluate next.
+
+    Its generation, index in evaluation order, key, genome, and whether it came from another robot
+    (a received individual carried over by NEAT).
+    """
 
     generation: int
     index: int
@@ -76,10 +81,10 @@ class EvaluationRecord:
     individual: int
     genome_key: int
     fitness: float
-    nodes: int          # node genes (outputs + hidden)
-    connections: int    # enabled connection genes
+    nodes: int  # node genes (outputs + hidden)
+    connections: int  # enabled connection genes
     species: int
-    received: bool      # this individual entered the population from another robot
+    received: bool  # this individual entered the population from another robot
 
 
 @dataclass(frozen=True)
@@ -89,11 +94,11 @@ class ExchangeRecord:
     generation: int
     receiver: str
     sender: str
-    fitness: float            # the sender's measured fitness of the offered individual
-    replaced_fitness: float   # the receiver's worst fitness it was compared with
-    accepted: bool            # fitness > replaced_fitness: the worst was replaced
-    genome: dict              # serialize.genome_to_dict of the offered individual
-    reason: str = ""          # reject code when the genome failed validation (then accepted False)
+    fitness: float  # the sender's measured fitness of the offered individual
+    replaced_fitness: float  # the receiver's worst fitness it was compared with
+    accepted: bool  # fitness > replaced_fitness: the worst was replaced
+    genome: dict  # serialize.genome_to_dict of the offered individual
+    reason: str = ""  # reject code when the genome failed validation (then accepted False)
 
 
 def neat_seed(seed: int, index: int) -> np.random.SeedSequence:
@@ -101,11 +106,14 @@ def neat_seed(seed: int, index: int) -> np.random.SeedSequence:
 
 
 def partner_rng(seed: int, index: int) -> np.random.Generator:
-    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(PARTNER_KEY, int(index))))
+    return np.random.default_rng(
+        np.random.SeedSequence(int(seed), spawn_key=(PARTNER_KEY, int(index)))
+    )
 
 
 class R2RRobot:
-    """One robot of a seed-001 run: its NEAT population, evaluated in order, and the exchange.
+    """
+    One robot of a seed-001 run: its NEAT population, evaluated in order, and the exchange.
 
     ``n_robots`` robots share the one-robot population size (each gets size / n_robots);
     ``generations`` is the run's length (:func:`~.params.generations_for_budget`).
@@ -113,8 +121,18 @@ class R2RRobot:
 
     EVALUATE, EXCHANGE, DONE = "evaluate", "exchange", "done"
 
-    def __init__(self, cfg: NeatLearnerConfig, index: int, n_robots: int, num_inputs: int, num_outputs: int,
-                 *, seed: int, generations: int, name: str | None = None):
+    def __init__(
+        self,
+        cfg: NeatLearnerConfig,
+        index: int,
+        n_robots: int,
+        num_inputs: int,
+        num_outputs: int,
+        *,
+        seed: int,
+        generations: int,
+        name: str | None = None,
+    ):
         if not 0 <= index < n_robots:
             raise ValueError(f"robot index {index} outside 0..{n_robots - 1}")
         if generations < 1:
@@ -125,7 +143,9 @@ class R2RRobot:
         self.name = name or f"robot_{index}"
         self.num_inputs, self.num_outputs = int(num_inputs), int(num_outputs)
         self.generations = int(generations)
-        self.learner = NeatLearner(cfg, num_inputs, num_outputs, seed=neat_seed(seed, index), robots=n_robots)
+        self.learner = NeatLearner(
+            cfg, num_inputs, num_outputs, seed=neat_seed(seed, index), robots=n_robots
+        )
         self._partners = partner_rng(seed, index)
         self._order: list[tuple[int, object]] = self.learner.population()
         self._fitness: list[float] = []
@@ -155,7 +175,11 @@ class R2RRobot:
 
     # ------------------------------------------------------------------ evaluation
     def next_candidate(self) -> Candidate | None:
-        """The next individual to evaluate, or None once the whole generation is evaluated."""
+        """
+        Return the next individual to evaluate.
+
+        None once the whole generation is evaluated.
+        """
         if self.phase != self.EVALUATE:
             return None
         j = len(self._fitness)
@@ -163,8 +187,11 @@ class R2RRobot:
         return Candidate(self.generation, j, key, genome, key in self._received_keys)
 
     def finish_evaluation(self, fitness: float) -> EvaluationRecord:
-        """Store the fitness of the candidate just evaluated; the last one of the generation
-        tells NEAT (Algorithm 1: store fitness, then sort)."""
+        """
+        Store the fitness of the candidate just evaluated.
+
+        The last one of the generation tells NEAT (Algorithm 1: store fitness, then sort).
+        """
         if self.phase != self.EVALUATE:
             raise RuntimeError(f"{self.name}: finish_evaluation() in phase {self.phase!r}")
         fitness = float(fitness)
@@ -174,10 +201,17 @@ class R2RRobot:
         key, genome = self._order[j]
         species = self.learner.species_set.genome_to_species.get(key, -1)
         record = EvaluationRecord(
-            robot=self.name, robot_index=self.index, generation=self.generation, individual=j, genome_key=int(key),
-            fitness=fitness, nodes=len(genome.nodes),
+            robot=self.name,
+            robot_index=self.index,
+            generation=self.generation,
+            individual=j,
+            genome_key=int(key),
+            fitness=fitness,
+            nodes=len(genome.nodes),
             connections=sum(1 for c in genome.connections.values() if c.enabled),
-            species=int(species), received=key in self._received_keys)
+            species=int(species),
+            received=key in self._received_keys,
+        )
         self._fitness.append(fitness)
         if len(self._fitness) == len(self._order):
             self.learner.tell(self._fitness)
@@ -197,7 +231,7 @@ class R2RRobot:
         return genome_to_dict(genome), float(fitness)
 
     def choose_partner(self) -> int | None:
-        """A random other robot's index (from this robot's own stream), None when alone."""
+        """Return a random other robot's index (from this robot's own stream), None when alone."""
         if self.phase != self.EXCHANGE:
             raise RuntimeError(f"{self.name}: choose_partner() in phase {self.phase!r}")
         if self.n_robots < 2:
@@ -219,20 +253,45 @@ class R2RRobot:
             self._received_keys |= set(pop) - before
             self.accepted_total += 1
         self._exchanged = True
-        return ExchangeRecord(self.generation, self.name, str(sender), float(fitness), float(worst), bool(accepted),
-                              genome_to_dict(genome))
+        return ExchangeRecord(
+            self.generation,
+            self.name,
+            str(sender),
+            float(fitness),
+            float(worst),
+            bool(accepted),
+            genome_to_dict(genome),
+        )
 
     def receive_dict(self, d, fitness: float, sender: str) -> ExchangeRecord:
-        """:meth:`receive` for a genome as plain data (a message): validated first; a reject is
-        counted by reason and returned as a record with ``accepted`` False and its ``reason``."""
+        """
+        :meth:`receive` for a genome as plain data (a message): validated first.
+
+        A reject is counted by reason and returned as a record with ``accepted`` False and its
+        ``reason``.
+        """
         try:
-            validate_genome_dict(d, num_inputs=self.num_inputs, num_outputs=self.num_outputs, sender=sender,
-                                 self_id=self.name, fitness=fitness)
+            validate_genome_dict(
+                d,
+                num_inputs=self.num_inputs,
+                num_outputs=self.num_outputs,
+                sender=sender,
+                self_id=self.name,
+                fitness=fitness,
+            )
         except GenomeRejected as exc:
             self.rejected[exc.reason] += 1
             self._exchanged = True
-            return ExchangeRecord(self.generation, self.name, str(sender), float("nan"), float("nan"), False,
-                                  {}, exc.reason)
+            return ExchangeRecord(
+                self.generation,
+                self.name,
+                str(sender),
+                float("nan"),
+                float("nan"),
+                False,
+                {},
+                exc.reason,
+            )
         genome = genome_from_dict(d, self.learner.neat_config.genome_config)
         return self.receive(genome, float(fitness), sender)
 
@@ -253,4 +312,12 @@ class R2RRobot:
         self.phase = self.EVALUATE
 
 
-__all__ = ["Candidate", "EvaluationRecord", "ExchangeRecord", "PARTNER_KEY", "R2RRobot", "neat_seed", "partner_rng"]
+__all__ = [
+    "Candidate",
+    "EvaluationRecord",
+    "ExchangeRecord",
+    "PARTNER_KEY",
+    "R2RRobot",
+    "neat_seed",
+    "partner_rng",
+]

@@ -1,4 +1,5 @@
-"""The seed's NEAT reproduction as a neat-python reproduction plug-in (``reproduction_type``).
+"""
+The seed's NEAT reproduction as a neat-python reproduction plug-in (``reproduction_type``).
 
 Follows NEAT4J as run by the seed (``ci-group/ECAL_SocialLearning``,
 ``JBotEvolver/src/evolutionaryrobotics/evolution/neat/core/``), with neat-python's genomes,
@@ -27,7 +28,8 @@ crossover, mutation, genome indexer and reporters:
   individual so far" says, a copy of that individual is put into the next generation when it is
   not there already. Without it the champion is the generation's best.
 
-Innovation numbers and node ids come from the global registry (:class:`~.innovation.RegistryTracker`).
+Innovation numbers and node ids come from the global registry
+(:class:`~.innovation.RegistryTracker`).
 
 May import neat-python, :mod:`.innovation`.
 """
@@ -66,7 +68,9 @@ class SeedReproduction(DefaultReproduction):
     def __init__(self, config, reporters, stagnation):
         super().__init__(config, reporters, stagnation)
         self.innovation_tracker = RegistryTracker()
-        self.best_ever = None  # a snapshot: the live genome's fitness is overwritten when re-evaluated
+        self.best_ever = (
+            None  # a snapshot: the live genome's fitness is overwritten when re-evaluated
+        )
         self.best_ever_key: int | None = None
         self.best_ever_species: int | None = None
         self.crossovers = 0
@@ -95,7 +99,9 @@ class SeedReproduction(DefaultReproduction):
             self.best_ever = copy_genome(gen_best)
             self.best_ever_key = gen_best.key
             self.best_ever_species = species.get_species_id(gen_best.key)
-        champion = self.best_ever_species if cfg.keep_best_ever else species.get_species_id(gen_best.key)
+        champion = (
+            self.best_ever_species if cfg.keep_best_ever else species.get_species_id(gen_best.key)
+        )
 
         for s in species.species.values():
             s.fitness_multiplier = self.fitness_multiplier(s)
@@ -128,7 +134,9 @@ class SeedReproduction(DefaultReproduction):
                 key, best = ranked[0]
                 new_population[key] = best
                 count -= 1
-            parents = [g for _, g in ranked[: max(1, math.ceil(cfg.survival_threshold * len(ranked)))]]
+            parents = [
+                g for _, g in ranked[: max(1, math.ceil(cfg.survival_threshold * len(ranked)))]
+            ]
             for _ in range(count):
                 p1, p2 = self._tournament(parents), self._tournament(parents)
                 gid = next(self.genome_indexer)
@@ -159,11 +167,19 @@ class SeedReproduction(DefaultReproduction):
 
     @staticmethod
     def _allocate(remaining, pop_size):
-        """The seed's offspring counts: floor of the fitness share, the last species the remainder."""
-        shares = [s.fitness_multiplier * sum(s.get_fitnesses()) / len(s.members) for s in remaining]
+        """
+        Return the seed's offspring counts.
+
+        Floor of the fitness share, the last species the remainder.
+        """
+        shares = [
+            s.fitness_multiplier * sum(s.get_fitnesses()) / len(s.members) for s in remaining
+        ]
         total = sum(shares)
         if total <= 0:
-            shares, total = [float(len(s.members)) for s in remaining], float(sum(len(s.members) for s in remaining))
+            shares, total = [float(len(s.members)) for s in remaining], float(
+                sum(len(s.members) for s in remaining)
+            )
         counts = [int(math.floor(share / total * pop_size)) for share in shares[:-1]]
         counts.append(pop_size - sum(counts))
         return counts
@@ -181,7 +197,11 @@ class SeedReproduction(DefaultReproduction):
 
 
 def copy_genome(genome):
-    """An independent copy (genes copied with neat-python's ``Gene.copy``; much faster than deepcopy)."""
+    """
+    Return an independent copy.
+
+    Genes copied with neat-python's ``Gene.copy``; much faster than deepcopy.
+    """
     clone = type(genome)(genome.key)
     _copy_genes(genome, clone)
     clone.fitness = genome.fitness

@@ -1,9 +1,11 @@
-"""NEAT genomes as plain dicts for messages and bags, and the checks a received genome must pass.
+"""
+NEAT genomes as plain dicts for messages and bags, and the checks a received genome must pass.
 
 A genome dict::
 
     {"key": 7,
-     "nodes": [{"key": 0, "bias": 0.1, "response": 1.0, "activation": "sigmoid", "aggregation": "sum"}, ...],
+     "nodes": [{"key": 0, "bias": 0.1, "response": 1.0, "activation": "sigmoid",
+                "aggregation": "sum"}, ...],
      "connections": [{"in": -1, "out": 0, "innovation": 123, "weight": 0.5, "enabled": True}, ...]}
 
 Node keys: outputs 0..n_out-1, hidden nodes >= 0 (registry ids); connection ends may also be
@@ -78,7 +80,9 @@ def genome_from_dict(d: Mapping, genome_config, key: int | None = None, genome_t
         node.time_constant = 1.0  # unused by these networks; neat-python's default
         genome.nodes[node.key] = node
     for c in d["connections"]:
-        gene = genome_config.connection_gene_type((int(c["in"]), int(c["out"])), innovation=int(c["innovation"]))
+        gene = genome_config.connection_gene_type(
+            (int(c["in"]), int(c["out"])), innovation=int(c["innovation"])
+        )
         gene.weight = float(c["weight"])
         gene.enabled = bool(c["enabled"])
         genome.connections[gene.key] = gene
@@ -145,16 +149,26 @@ def validate_genome_dict(
             raise GenomeRejected("missing_field", f"node {i} lacks {', '.join(sorted(lacking))}")
         k = _int(n["key"], f"node {i} key")
         if k < 0:
-            raise GenomeRejected("bad_node", f"node key {k} is an input pin (inputs are not node genes)")
+            raise GenomeRejected(
+                "bad_node", f"node key {k} is an input pin (inputs are not node genes)"
+            )
         if k in node_keys:
             raise GenomeRejected("duplicate", f"node {k} appears twice")
         node_keys.add(k)
         _finite(n["bias"], f"node {k} bias", max_abs_value)
         _finite(n["response"], f"node {k} response", max_abs_value)
         if n["activation"] not in activations:
-            raise GenomeRejected("unknown_activation", f"node {k} activation {n['activation']!r}; known: {', '.join(sorted(activations))}")
+            raise GenomeRejected(
+                "unknown_activation",
+                f"node {k} activation {n['activation']!r}; known: "
+                f"{', '.join(sorted(activations))}",
+            )
         if n["aggregation"] not in aggregations:
-            raise GenomeRejected("unknown_aggregation", f"node {k} aggregation {n['aggregation']!r}; known: {', '.join(sorted(aggregations))}")
+            raise GenomeRejected(
+                "unknown_aggregation",
+                f"node {k} aggregation {n['aggregation']!r}; known: "
+                f"{', '.join(sorted(aggregations))}",
+            )
     absent = [o for o in range(num_outputs) if o not in node_keys]
     if absent:
         raise GenomeRejected("missing_output", f"output node(s) {absent} missing")
@@ -166,7 +180,9 @@ def validate_genome_dict(
             raise GenomeRejected("bad_type", f"connection {i} must be a mapping")
         lacking = {"in", "out", "innovation", "weight", "enabled"} - set(c)
         if lacking:
-            raise GenomeRejected("missing_field", f"connection {i} lacks {', '.join(sorted(lacking))}")
+            raise GenomeRejected(
+                "missing_field", f"connection {i} lacks {', '.join(sorted(lacking))}"
+            )
         a, b = _int(c["in"], f"connection {i} in"), _int(c["out"], f"connection {i} out")
         _int(c["innovation"], f"connection {i} innovation")
         if a not in node_keys and a not in inputs:

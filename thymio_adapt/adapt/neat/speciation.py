@@ -1,5 +1,8 @@
-"""Species plug-ins for neat-python: a target species count with an adapting threshold, and the
-seed's species stagnation ("maximum age of species") with champion protection.
+"""
+Species plug-ins for neat-python.
+
+A target species count with an adapting threshold, and the seed's species stagnation ("maximum age
+of species") with champion protection.
 
 Both follow the seed's NEAT4J code (``ci-group/ECAL_SocialLearning``,
 ``JBotEvolver/src/evolutionaryrobotics/evolution/neat/``):
@@ -43,7 +46,8 @@ class SeedSpeciesSet(DefaultSpeciesSet):
         self.threshold = config.compatibility_threshold
         self._threshold_config = config
         # DefaultSpeciesSet.speciate reads species_set_config.compatibility_threshold; give it a
-        # per-population view whose threshold this species set owns (the parsed config stays as is).
+        # per-population view whose threshold this species set owns (the parsed config stays as
+        # is).
         self.species_set_config = _ThresholdView(config, self)
 
     def adapt_threshold(self, species_count: int) -> None:
@@ -86,7 +90,9 @@ class SeedStagnation(DefaultStagnation):
 
     @classmethod
     def parse_config(cls, param_dict):
-        return DefaultClassConfig(param_dict, [ConfigParameter("max_species_age", int)], cls.__name__)
+        return DefaultClassConfig(
+            param_dict, [ConfigParameter("max_species_age", int)], cls.__name__
+        )
 
     def __init__(self, config, reporters):
         self.stagnation_config = config
@@ -94,7 +100,8 @@ class SeedStagnation(DefaultStagnation):
         self.champion_species: int | None = None
 
     def update(self, species_set, generation):
-        """(sid, species, stagnant) for every species, in id order.
+        """
+        (sid, species, stagnant) for every species, in id order.
 
         Reads ``species.fitness_multiplier`` (the age penalty/youth boost the reproduction set) as
         the seed does, whose fitness age is computed on age-adjusted fitness.
@@ -117,7 +124,10 @@ class SeedStagnation(DefaultStagnation):
             s.fitness_history.append(mean_adjusted)
             if s.fitness_age == 0:
                 s.last_improved = generation
-            stagnant = s.fitness_age >= self.stagnation_config.max_species_age and sid != self.champion_species
+            stagnant = (
+                s.fitness_age >= self.stagnation_config.max_species_age
+                and sid != self.champion_species
+            )
             result.append((sid, s, stagnant))
         if result and all(stagnant for _, _, stagnant in result):
             # the seed always keeps at least one species (removeExtinctSpecies: size() > 1)

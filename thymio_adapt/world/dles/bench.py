@@ -52,7 +52,8 @@ def bench_dles(
     """
     Measure DLES evaluation speed and fidelity per physics setting.
 
-    The first is the reference (12 x 4.17 ms = pybullet's default 1/240 s, 50 iterations).
+    ``settings``: (physics substeps per 50 ms control period, solver iterations); the first is
+    the reference (12 x 4.17 ms = pybullet's default 1/240 s, 50 iterations).
     """
     from thymio_adapt.adapt.dles_config import dles_config
     from .evaluator import make_controller
