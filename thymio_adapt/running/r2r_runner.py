@@ -5,8 +5,9 @@ Every robot is an :class:`~thymio_adapt.adapt.neat.r2r.R2RRobot` in an arena of 
 ``task.separate_arenas``), each drawing from its own stream :func:`arena_rng` keyed by (seed, robot
 index), so robot i's arena gives the same numbers here and alone in its ROS node
 (:mod:`thymio_adapt.ros.r2r_node`). Individual j of every robot is evaluated in turn, each in one
-compiled ``run_steps`` block of ``task.steps`` (1000) control steps with
-:func:`~thymio_adapt.world.planar.neat_controller.neat_controller`; the task
+compiled block of ``task.steps`` (1000) control steps with
+:func:`~thymio_adapt.world.planar.neat_controller.neat_controller` (the arena's closed loop,
+bound once by the task, runs the NEAT pair's loop numba caches on disk); the task
 re-places robots pressed against a wall at the start of each evaluation (the seed's rule) and
 nothing else is reset (on-line learning). After the generation each robot picks a random other
 robot, receives its best individual (replacing its own worst if fitter) and NEAT makes the next

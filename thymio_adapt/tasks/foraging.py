@@ -207,6 +207,7 @@ class Foraging(TaskBase):
         self._start: np.ndarray | None = None
         self.repositioned: np.ndarray | None = None
         self._box_cache: tuple | None = None  # (world, plain-box bounds or None, |body offset|)
+        self._loop_cache: tuple | None = None  # (world, controller, the world's bound loop)
 
     def begin(self, world) -> None:
         """Start an evaluation: re-place robots pressed against a wall (the seed's rule)."""
@@ -263,11 +264,23 @@ class Foraging(TaskBase):
     def evaluate(self, world, controller, params: np.ndarray, state: np.ndarray) -> np.ndarray:
         """One whole evaluation in compiled code: :meth:`begin`, ``steps`` closed-loop steps with the
         numba ``controller`` (see :mod:`thymio_adapt.world.planar.controllers`); returns the
-        (n,) fitness."""
-        from ..world.planar.kernel import delivered_reward
+        (n,) fitness. The world's loop for the controller is bound once
+        (:meth:`~thymio_adapt.world.planar.world.PlanarWorld.closed_loop`) and kept for the
+        next evaluation in the same world."""
+        loop = self._loop_cache
+        if loop is None or loop[0] is not world or loop[1] is not controller:
+            from ..world.planar.kernel import delivered_reward
 
+            bind = getattr(world, "closed_loop", None)
+            if bind is not None:
+                run = bind(controller, delivered_reward)
+            else:
+                def run(params, state, n_steps):
+                    return world.run_steps(controller, params, state, n_steps,
+                                           reward=delivered_reward)
+            loop = self._loop_cache = (world, controller, run)
         self.begin(world)
-        return world.run_steps(controller, params, state, self.steps, reward=delivered_reward)
+        return loop[2](params, state, self.steps)
 
 
 def make_foraging_task(cfg, n_robots: int = 1, robot=None) -> Foraging:

@@ -114,3 +114,21 @@ def sigmoid_perceptron(i, prox, inputs, params, state, out):
     o0 = 1.0 / (1.0 + math.exp(-a0))
     o1 = 1.0 / (1.0 + math.exp(-a1))
     sigmoid_outputs_to_wheels(o0, o1, params[i, 2 * k + 2], out)
+
+
+# The known pairs' closed loops, cached on disk (:func:`.kernel.cached_loop`; the world's arrays
+# come as one tuple, ``PlanarWorld``'s kernel arguments in :func:`.kernel.step_all` order).
+@K.cached_loop(perceptron, obstacle_avoidance_reward)
+def loop_perceptron_obstacle_avoidance(cparams, cstate, rparams, n_steps, measure_from, rewards,
+                                       seen_prox, seen_inputs, world_args):
+    """Seed 000's closed loop: :func:`perceptron` and :func:`obstacle_avoidance_reward`."""
+    return K.run_loop_inline(perceptron, cparams, cstate, obstacle_avoidance_reward, rparams,
+                             n_steps, measure_from, rewards, seen_prox, seen_inputs, world_args)
+
+
+@K.cached_loop(sigmoid_perceptron, K.delivered_reward)
+def loop_sigmoid_perceptron_delivered(cparams, cstate, rparams, n_steps, measure_from, rewards,
+                                      seen_prox, seen_inputs, world_args):
+    """Foraging with NEAT's starting network (the world-alone benchmark)."""
+    return K.run_loop_inline(sigmoid_perceptron, cparams, cstate, K.delivered_reward, rparams,
+                             n_steps, measure_from, rewards, seen_prox, seen_inputs, world_args)

@@ -25,14 +25,20 @@ Python side refills from seeded generators; a step that could run a pool dry ret
 
 The per-step functions (``_hot``) run without numba's reference counting: they allocate nothing,
 and the counting of their array arguments was most of a step's time. ``run_loop`` keeps it (the
-controllers it is given may allocate).
+controllers it is given may allocate). The closed loop of a known (controller, reward) pair is
+cached on disk (:func:`cached_loop`, with a freshness stamp covering every file it inlines).
 
-May import numpy, numba and the shared ray tests of :mod:`thymio_adapt.world.raycast`.
+May import numpy, numba, the standard library and the shared ray tests of
+:mod:`thymio_adapt.world.raycast`.
 """
 
 from __future__ import annotations
 
+import hashlib
+import inspect
 import math
+import os
+from pathlib import Path
 
 import numpy as np
 
@@ -675,17 +681,12 @@ def step_n(n_steps, poses, prev, cmd, mp, wp, fp, sens, rays, walls, curve_x, cu
     return n_steps
 
 
-# Not cached on disk: the controller and reward arrive as first-class functions, so every process
-# compiles its own specialisation and numba's cache index for it only grows (and was seen to
-# break: 'underlying object has vanished'). Compiling it costs ~2 s once per process.
-@njit(cache=False, error_model="numpy")
-def run_loop(ctrl, cparams, cstate, reward, rparams, n_steps, measure_from, rewards, seen_prox,
-             seen_inputs, poses, prev, cmd, mp, wp, fp, sens, rays, walls, curve_x, curve_y, gstart,
-             grp, pucks, carrier, carried, ev, prox, dist, inputs, centres, near, istate, npool,
-             upool):
+def _run_loop(ctrl, cparams, cstate, reward, rparams, n_steps, measure_from, rewards, seen_prox,
+              seen_inputs, world_args):
     """Closed loop, compiled: every step each robot's controller turns its sensors into wheel
     commands, the world steps, and from step ``measure_from`` on the reward of the step is added
     to ``rewards``. Returns the steps done (fewer when a pool ran low; call again for the rest).
+    ``world_args``: the world's arrays as one tuple, in :func:`step_all` order.
 
     ``ctrl(i, prox, inputs, params, state, out2)`` writes robot i's (left, right) commands in
     robot speed units into ``out2``, reading row i of the 2-D arrays ``prox`` (n, n_ir) raw IR,
@@ -694,6 +695,8 @@ def run_loop(ctrl, cparams, cstate, reward, rparams, n_steps, measure_from, rewa
     robot i's step from row i of the commands, of the sensor values the controller saw and of the
     step's events (``ev[i, EV_DELIVERED]``). Both must be numba-compiled functions.
     """
+    (poses, prev, cmd, mp, wp, fp, sens, rays, walls, curve_x, curve_y, gstart, grp, pucks, carrier,
+     carried, ev, prox, dist, inputs, centres, near, istate, npool, upool) = world_args
     n = poses.shape[0]
     k = sens.shape[0]
     n_in = inputs.shape[1]
@@ -721,3 +724,100 @@ def run_loop(ctrl, cparams, cstate, reward, rparams, n_steps, measure_from, rewa
             for i in range(n):
                 rewards[i] += reward(i, cmd, seen_prox, seen_inputs, ev, rparams)
     return n_steps
+
+
+# Not cached on disk: the controller and reward arrive as first-class functions, so every process
+# compiles its own specialisation and numba's cache index for it only grows (and was seen to
+# break: 'underlying object has vanished'). Compiling it costs ~2 s once per process; the known
+# pairs run cached loops instead (:func:`cached_loop`).
+run_loop = njit(cache=False, error_model="numpy")(_run_loop)
+#: the same loop, inlined into a :func:`cached_loop` (there the pair are globals, no function
+#: pointers, so numba can cache the whole)
+run_loop_inline = njit(error_model="numpy", inline="always")(_run_loop)
+
+
+# ------------------------------------------------------------------ cached closed loops
+# ``run_loop`` takes the controller and the reward as arguments, so it cannot be cached and every
+# process compiles it (1-2 s). For the known (controller, reward) pairs a module defines a
+# *specialised* loop with :func:`cached_loop`: a plain ``@njit(cache=True)`` function that calls
+# ``run_loop_inline`` with the pair as globals (the same code, so the same bits; passed on to
+# ``run_loop``, a dispatcher, the pair would become function pointers, which numba refuses to
+# cache: "uses dynamic globals"). Like ``run_loop`` it takes the world's arrays as one tuple
+# (cheap to dispatch: numba type-checks a tuple of arrays in C, while each function argument
+# costs microseconds per call). ``PlanarWorld`` runs a pair's cached loop when one is
+# registered, ``run_loop`` otherwise.
+#
+# Staleness: numba only checks the hash of the file that defines a cached function, yet the
+# specialised loop holds the compiled code of everything it calls (this file, the controller's
+# and the reward's modules, :mod:`thymio_adapt.world.raycast`, ...). :func:`cached_loop`
+# therefore adds the hashes of all those files to the cache's freshness stamp: a change to any
+# callee's source file makes the stored loop stale and it is compiled anew.
+_LOOPS: dict = {}
+
+
+def _code_names(code) -> set:
+    names = set(code.co_names)
+    for c in code.co_consts:
+        if hasattr(c, "co_names"):
+            names |= _code_names(c)
+    return names
+
+
+def compiled_sources(dispatcher) -> list[str]:
+    """Source files of ``dispatcher`` and of every numba function it reaches through its globals
+    (also as ``module.function``), sorted."""
+    from types import ModuleType
+
+    from numba.core.dispatcher import Dispatcher
+
+    seen: set = set()
+    files: set = set()
+    todo = [dispatcher]
+    while todo:
+        d = todo.pop()
+        if id(d) in seen:
+            continue
+        seen.add(id(d))
+        py = d.py_func
+        files.add(os.path.abspath(inspect.getfile(py)))
+        names = _code_names(py.__code__)
+        for name in names:
+            obj = py.__globals__.get(name)
+            if isinstance(obj, Dispatcher):
+                todo.append(obj)
+            elif isinstance(obj, ModuleType):
+                attrs = (getattr(obj, n, None) for n in names)
+                todo.extend(a for a in attrs if isinstance(a, Dispatcher))
+    return sorted(files)
+
+
+def _sources_stamp(files) -> tuple:
+    return tuple((f, hashlib.sha256(Path(f).read_bytes()).hexdigest()) for f in files)
+
+
+def cached_loop(ctrl, reward):
+    """Decorator registering ``fn(cparams, cstate, rparams, n_steps, measure_from, rewards,
+    seen_prox, seen_inputs, world_args)`` -- which must return ``run_loop_inline(ctrl, ...,
+    world_args)`` with ``ctrl`` and ``reward`` as globals -- as the cached loop of that pair.
+    Compiled with ``cache=True``, its cache fresh only while every source file it reaches is
+    unchanged (see above); where numba's cache internals differ from 0.68's, it is compiled
+    uncached instead."""
+
+    def register(fn):
+        try:
+            loop = njit(cache=True, error_model="numpy")(fn)
+            stamp_file = loop._cache._cache_file
+            stamp_file._source_stamp = (stamp_file._source_stamp,
+                                        _sources_stamp(compiled_sources(loop)))
+        except (AttributeError, OSError, RuntimeError):
+            # not numba 0.68's cache, or no cache folder (read-only install): compile per process
+            loop = njit(cache=False, error_model="numpy")(fn)
+        _LOOPS[(ctrl, reward)] = loop
+        return loop
+
+    return register
+
+
+def loop_for(ctrl, reward):
+    """The registered cached loop of (``ctrl``, ``reward``), or None (then use ``run_loop``)."""
+    return _LOOPS.get((ctrl, reward))

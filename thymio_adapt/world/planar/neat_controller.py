@@ -26,7 +26,7 @@ compiled for ``run_steps`` and cached on disk with the world's cache-folder fix 
 :func:`pack_genome_rows` makes the same (params, state) straight from a genome (the batch
 runner's per-evaluation path); the controller runs without numba's reference counting.
 
-May import numpy, numba, neat-python's graphs, :mod:`._numba_cache` and
+May import numpy, numba, neat-python's graphs, :mod:`._numba_cache`, :mod:`.kernel` and
 :mod:`thymio_adapt.controllers.neat_network`.
 """
 
@@ -44,6 +44,7 @@ from neat.graphs import required_for_output  # noqa: E402
 
 from ...controllers.neat_network import (  # noqa: E402
     ACTIVATION_CODES, AGGREGATION_CODES, PackedNetwork, _act, _function_names, pack_genome)
+from . import kernel as K  # noqa: E402
 
 H_NIN, H_REC, H_NEVAL, H_NLINK, H_NOUT, H_NSLOT, H_SPEED = range(7)
 HEADER = 7
@@ -103,6 +104,9 @@ class _Codes:
                     for name, f in gc.activation_defs.functions.items()}
         self.agg = {name: AGGREGATION_CODES.get(aggs.get(id(f)))
                     for name, f in gc.aggregation_function_defs.functions.items()}
+        # ``required_for_output`` tests ``x not in inputs``: a set answers as the key list does,
+        # without the list's linear search (a third of a small genome's packing)
+        self.inputs = frozenset(gc.input_keys)
 
 
 def pack_genome_rows(genome, config, max_speed: float) -> tuple[np.ndarray, np.ndarray]:
@@ -118,7 +122,7 @@ def pack_genome_rows(genome, config, max_speed: float) -> tuple[np.ndarray, np.n
     codes = gc.__dict__.get("_thymio_pack_codes")
     if codes is None:
         codes = gc._thymio_pack_codes = _Codes(gc)
-    required = required_for_output(gc.input_keys, gc.output_keys, genome.connections)
+    required = required_for_output(codes.inputs, gc.output_keys, genome.connections)
     node_inputs: dict = {}
     for cg in genome.connections.values():
         if not cg.enabled:
@@ -138,17 +142,13 @@ def pack_genome_rows(genome, config, max_speed: float) -> tuple[np.ndarray, np.n
     n_eval = len(node_inputs)
     n_link = sum(len(v) for v in node_inputs.values())
     n_out = len(gc.output_keys)
-    row = np.zeros((1, HEADER + 6 * n_eval + 1 + 2 * n_link + n_out))
-    r = row[0]
-    o_act = HEADER + n_eval
-    o_agg, o_bias, o_resp = o_act + n_eval, o_act + 2 * n_eval, o_act + 3 * n_eval
-    o_start = o_act + 4 * n_eval
-    o_src = o_start + n_eval + 1
-    o_w = o_src + n_link
+    # the row's parts as Python lists, made into one array at the end (numpy item assignment
+    # costs ~3x a list append; the values, all exact in float64, are the same)
+    e_slot, e_act, e_agg, e_bias, e_resp, e_start, l_src, l_w = [], [], [], [], [], [], [], []
     nodes = genome.nodes
     li = 0
     max_links = 0
-    for k, (node_key, links) in enumerate(node_inputs.items()):
+    for node_key, links in node_inputs.items():
         node = nodes[node_key]
         act = codes.act.get(node.activation, -1)
         agg = codes.agg.get(node.aggregation, -1)
@@ -162,29 +162,30 @@ def pack_genome_rows(genome, config, max_speed: float) -> tuple[np.ndarray, np.n
                              "version")
         if node_key not in slots:
             slots[node_key] = len(slots)
-        r[HEADER + k] = slots[node_key]
-        r[o_act + k] = act
-        r[o_agg + k] = agg
-        r[o_bias + k] = node.bias
-        r[o_resp + k] = node.response
-        r[o_start + k] = li
+        e_slot.append(slots[node_key])
+        e_act.append(act)
+        e_agg.append(agg)
+        e_bias.append(node.bias)
+        e_resp.append(node.response)
+        e_start.append(li)
         for i, w in links:
             if i not in slots:
                 slots[i] = len(slots)
-            r[o_src + li] = slots[i]
-            r[o_w + li] = w
-            li += 1
+            l_src.append(slots[i])
+            l_w.append(w)
+        li += len(links)
         max_links = max(max_links, len(links))
-    r[o_start + n_eval] = li
-    for j, k in enumerate(gc.output_keys):
-        r[o_w + n_link + j] = slots[k]
-    r[H_NIN] = len(gc.input_keys)
-    r[H_REC] = 1.0
-    r[H_NEVAL] = n_eval
-    r[H_NLINK] = n_link
-    r[H_NOUT] = n_out
-    r[H_NSLOT] = len(slots)
-    r[H_SPEED] = max_speed
+    e_start.append(li)
+    header = [0.0] * HEADER
+    header[H_NIN] = len(gc.input_keys)
+    header[H_REC] = 1.0
+    header[H_NEVAL] = n_eval
+    header[H_NLINK] = n_link
+    header[H_NOUT] = n_out
+    header[H_NSLOT] = len(slots)
+    header[H_SPEED] = max_speed
+    row = np.array([header + e_slot + e_act + e_agg + e_bias + e_resp + e_start + l_src + l_w
+                    + [slots[k] for k in gc.output_keys]], dtype=np.float64)
     return row, np.zeros((1, max(1, len(slots) + n_eval + max_links)))
 
 
@@ -304,3 +305,12 @@ def python_wheels(net, inputs: np.ndarray, max_speed: float) -> np.ndarray:
 
 __all__ = ["HEADER", "neat_controller", "pack_genome_rows", "pack_row", "pack_rows", "python_wheels",
            "row_length", "state_length"]
+
+
+# Seed 001's closed loop, cached on disk (:func:`.kernel.cached_loop`).
+@K.cached_loop(neat_controller, K.delivered_reward)
+def loop_neat_delivered(cparams, cstate, rparams, n_steps, measure_from, rewards, seen_prox,
+                        seen_inputs, world_args):
+    """Seed 001's closed loop: :func:`neat_controller` and the pucks delivered."""
+    return K.run_loop_inline(neat_controller, cparams, cstate, K.delivered_reward, rparams,
+                             n_steps, measure_from, rewards, seen_prox, seen_inputs, world_args)

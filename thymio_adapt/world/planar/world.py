@@ -376,20 +376,67 @@ class PlanarWorld:
         rewards = np.zeros(n)
         seen_p = np.zeros_like(self._prox)
         seen_i = np.zeros_like(self._inputs)
+        loop = K.loop_for(controller, reward)
         done = 0
         while done < n_steps:
-            done += K.run_loop(controller, params, state, reward, rp, n_steps - done,
-                               measure_from - done, rewards, seen_p, seen_i, *self._args())
+            if loop is None:
+                done += K.run_loop(controller, params, state, reward, rp, n_steps - done,
+                                   measure_from - done, rewards, seen_p, seen_i, self._args())
+            else:
+                done += loop(params, state, rp, n_steps - done, measure_from - done, rewards,
+                             seen_p, seen_i, self._args())
             if done < n_steps:
                 self._refill()
         return rewards
+
+    def closed_loop(self, controller, reward=None, reward_params: np.ndarray | None = None):
+        """:meth:`run_steps` bound once to ``controller`` and ``reward``: ``run(params, state,
+        n_steps, measure_from=0) -> rewards``, the same steps and sums, for a caller that runs
+        many evaluations (seed 001: 20 000 per run). The pair's cached loop and the scratch
+        arrays are looked up and made here, not per call, and C-contiguous float64 ``params`` /
+        ``state`` with one row per robot go straight to the compiled loop (anything else through
+        :meth:`run_steps`, which converts or names the problem)."""
+        from .controllers import no_reward
+
+        if reward is None:
+            reward = no_reward
+        rp = np.zeros(1) if reward_params is None else np.array(reward_params, dtype=np.float64)
+        n = self.n_robots
+        seen_p = np.zeros_like(self._prox)
+        seen_i = np.zeros_like(self._inputs)
+        loop = K.loop_for(controller, reward)
+        if loop is None:
+            def loop(cparams, cstate, rparams, n_steps, measure_from, rewards, seen_p, seen_i,
+                     args):
+                return K.run_loop(controller, cparams, cstate, reward, rparams, n_steps,
+                                  measure_from, rewards, seen_p, seen_i, args)
+        f64 = np.dtype(np.float64)
+
+        def ready(a):
+            return (type(a) is np.ndarray and a.dtype == f64 and a.ndim == 2 and a.shape[0] == n
+                    and a.flags.c_contiguous)
+
+        def run(params, state, n_steps: int, measure_from: int = 0) -> np.ndarray:
+            if not (ready(params) and ready(state)):
+                return self.run_steps(controller, params, state, n_steps, reward, rp, measure_from)
+            rewards = np.zeros(n)
+            done = loop(params, state, rp, n_steps, measure_from, rewards, seen_p, seen_i,
+                        self._cached_args)
+            while done < n_steps:
+                self._refill()
+                done += loop(params, state, rp, n_steps - done, measure_from - done, rewards,
+                             seen_p, seen_i, self._cached_args)
+            return rewards
+
+        return run
 
     def compiled_loop(self, controller, reward):
         """The fast path of :class:`~thymio_adapt.world.base.CompiledLoop`.
 
         ``run(n_steps, measure)`` runs ``n_steps`` closed-loop steps in one compiled call
-        (:func:`.kernel.run_loop`) and returns the (n_robots,) summed rewards (zeros unless
-        ``measure``); ``run(0, ...)`` only compiles. Same bits as the step loop
+        (the pair's cached loop, :func:`.kernel.loop_for`, else :func:`.kernel.run_loop`) and
+        returns the (n_robots,) summed rewards (zeros unless ``measure``); ``run(0, ...)`` only
+        compiles (or loads the cached loop). Same bits as the step loop
         (``read_proximity`` → controller → ``set_wheel_speeds`` → ``step``, rewards from the
         commands and the readings seen) as long as no command exceeds the robot's maximum
         (``set_wheel_speeds`` would clip it first, the kernel clips after the wheel noise):
@@ -411,16 +458,22 @@ class PlanarWorld:
         seen_p = np.zeros_like(self._prox)
         seen_i = np.zeros_like(self._inputs)
 
+        loop = K.loop_for(ctrl, rstep)
+        if loop is None:
+            def loop(cparams, cstate, rparams, n_steps, measure_from, rewards, seen_p, seen_i,
+                     args):
+                return K.run_loop(ctrl, cparams, cstate, rstep, rparams, n_steps, measure_from,
+                                  rewards, seen_p, seen_i, args)
+
         def run(n_steps: int, measure: bool) -> np.ndarray:
             rewards = np.zeros(n)
             measure_from = 0 if measure else n_steps
-            done = K.run_loop(ctrl, cparams, cstate, rstep, rparams, n_steps, measure_from,
-                              rewards, seen_p, seen_i, *self._cached_args)
+            done = loop(cparams, cstate, rparams, n_steps, measure_from, rewards, seen_p, seen_i,
+                        self._cached_args)
             while done < n_steps:
                 self._refill()
-                done += K.run_loop(ctrl, cparams, cstate, rstep, rparams, n_steps - done,
-                                   measure_from - done, rewards, seen_p, seen_i,
-                                   *self._cached_args)
+                done += loop(cparams, cstate, rparams, n_steps - done, measure_from - done,
+                             rewards, seen_p, seen_i, self._cached_args)
             return rewards
 
         return run

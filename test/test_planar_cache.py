@@ -1,0 +1,133 @@
+"""
+The planar world's cached closed loops (:func:`thymio_adapt.world.planar.kernel.cached_loop`).
+
+The known (controller, reward) pairs run loops numba caches on disk; they must give the bits of
+the generic uncached loop, and a change to any file holding code they inline (not only the
+file defining them, all numba itself checks) must make the stored loop stale.
+"""
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from thymio_adapt.controllers.neat_network import __file__ as NEAT_NETWORK_FILE
+from thymio_adapt.controllers.perceptron import __file__ as PERCEPTRON_FILE
+from thymio_adapt.tasks.obstacle_avoidance import __file__ as OA_FILE
+from thymio_adapt.world import raycast
+from thymio_adapt.world.planar import controllers as C
+from thymio_adapt.world.planar import kernel as K
+from thymio_adapt.world.planar import neat_controller as N
+from thymio_adapt.world.planar.world import PlanarWorld
+
+
+def _real(path):
+    return os.path.abspath(path)
+
+
+def test_known_pairs_have_cached_loops_stamped_with_every_inlined_file():
+    seed000 = K.loop_for(C.perceptron, C.obstacle_avoidance_reward)
+    seed001 = K.loop_for(N.neat_controller, K.delivered_reward)
+    assert seed000 is C.loop_perceptron_obstacle_avoidance
+    assert seed001 is N.loop_neat_delivered
+    assert K.loop_for(C.fixed_wheels, C.no_reward) is None  # others: the generic loop
+    for loop, files in ((seed000, (PERCEPTRON_FILE, OA_FILE, C.__file__)),
+                        (seed001, (NEAT_NETWORK_FILE, N.__file__))):
+        assert type(loop._cache).__name__ == "FunctionCache"  # cached on disk, not a NullCache
+        sources = K.compiled_sources(loop)
+        for f in files + (K.__file__, raycast.__file__):
+            assert _real(f) in sources
+        stamp = loop._cache._cache_file._source_stamp
+        assert dict(stamp[1]).keys() == set(sources)
+
+
+def _seed000_world():
+    return PlanarWorld(6, 0.05, np.random.default_rng(3))
+
+
+def test_cached_seed000_loop_gives_the_generic_loops_bits():
+    rng = np.random.default_rng(4)
+    params = C.perceptron_params(rng.uniform(-4, 4, (6, 16)), np.ones((6, 7), dtype=bool), 300.0,
+                                 2250.0, 2250.0)
+    rp = C.obstacle_avoidance_params(300.0, 4500.0)
+    out = []
+    for loop in (None, C.loop_perceptron_obstacle_avoidance):
+        w = _seed000_world()
+        rewards = np.zeros(6)
+        seen_p, seen_i = np.zeros_like(w._prox), np.zeros_like(w._inputs)
+        args = (params, np.zeros((6, 1)), rp, 205, 30, rewards, seen_p, seen_i, w._cached_args)
+        if loop is None:
+            done = K.run_loop(C.perceptron, args[0], args[1], C.obstacle_avoidance_reward,
+                              *args[2:])
+        else:
+            done = loop(*args)
+        out.append((done, rewards, w.poses(), w.read_proximity()))
+    (d0, r0, p0, s0), (d1, r1, p1, s1) = out
+    assert d0 == d1 == 205
+    assert r0.tobytes() == r1.tobytes() and np.any(r0 != 0.0)
+    assert p0.tobytes() == p1.tobytes() and s0.tobytes() == s1.tobytes()
+
+
+def test_closed_loop_equals_run_steps():
+    rng = np.random.default_rng(5)
+    params = C.perceptron_params(rng.uniform(-4, 4, (6, 16)), np.ones((6, 7), dtype=bool), 300.0,
+                                 2250.0, 2250.0)
+    rp = C.obstacle_avoidance_params(300.0, 4500.0)
+    a, b = _seed000_world(), _seed000_world()
+    run = b.closed_loop(C.perceptron, C.obstacle_avoidance_reward, rp)
+    for _ in range(3):
+        fa = a.run_steps(C.perceptron, params, np.zeros((6, 1)), 60, C.obstacle_avoidance_reward,
+                         rp, measure_from=10)
+        fb = run(params, np.zeros((6, 1)), 60, 10)
+        assert fa.tobytes() == fb.tobytes()
+    assert a.poses().tobytes() == b.poses().tobytes()
+    with pytest.raises(ValueError, match="6 rows"):
+        run(params[:2], np.zeros((2, 1)), 5)
+
+
+_CALLEE = '''
+from numba import njit
+
+
+@njit(cache=True)
+def ctrl(x):
+    return x * {factor}
+'''
+
+_LOOP = '''
+import callee
+from thymio_adapt.world.planar import kernel as K
+
+
+@K.cached_loop(callee.ctrl, None)
+def loop(x):
+    return callee.ctrl(x)
+
+
+print(loop(2.0), sum(loop.stats.cache_hits.values()), sum(loop.stats.cache_misses.values()))
+'''
+
+
+def test_a_changed_callee_file_makes_the_cached_loop_stale(tmp_path):
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    (pkg / "callee.py").write_text(textwrap.dedent(_CALLEE.format(factor=3.0)))
+    (pkg / "user.py").write_text(textwrap.dedent(_LOOP))
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), PYTHONPATH=str(pkg))
+
+    def run():
+        out = subprocess.run([sys.executable, str(pkg / "user.py")], env=env, cwd=pkg,
+                             capture_output=True, text=True, timeout=120)
+        assert out.returncode == 0, out.stderr
+        value, hits, misses = out.stdout.split()
+        return float(value), int(hits), int(misses)
+
+    assert run() == (6.0, 0, 1)     # compiled and stored
+    assert run() == (6.0, 1, 0)     # loaded
+    # same size, new content: numba alone would load the stale loop (user.py is unchanged)
+    (pkg / "callee.py").write_text(textwrap.dedent(_CALLEE.format(factor=5.0)))
+    assert run() == (10.0, 0, 1)
+    assert run() == (10.0, 1, 0)
