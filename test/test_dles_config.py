@@ -44,3 +44,16 @@ def test_bad_input_names_the_field(data, field):
     with pytest.raises(ConfigError) as err:
         dles_config(data)
     assert field in str(err.value)
+
+
+def test_errors_stay_short_whatever_the_input():
+    """A huge value, a huge key and many bad fields give a bounded message naming the fields."""
+    from thymio_adapt.adapt.dles_experiment import dles_experiment_from_dict
+
+    bad = {"dles": {"budget": {"outer_population": "x" * 100_000}, "k" * 10_000: 1}}
+    bad["dles"].update({f"bogus{i}": i for i in range(50)})
+    with pytest.raises(ConfigError) as err:
+        dles_experiment_from_dict(bad)
+    text = str(err.value)
+    assert "dles.budget.outer_population" in text and "dles.bogus0" in text
+    assert "more errors" in text and len(text) < 20_000

@@ -83,7 +83,10 @@ def is_dles_data(data: Any) -> bool:
 
 
 def _format(err: ValidationError, source: str) -> str:
-    lines = [f"invalid configuration ({source}):"]
+    """Return the errors one per line, bounded in size whatever the input (as seed 000's)."""
+    from ..config.safe_yaml import short_repr
+
+    lines = [f"invalid configuration ({str(source)[:300]}):"]
     for e in err.errors():
         field = ".".join(str(p) for p in e["loc"]) or "(top level)"
         msg = e["msg"]
@@ -92,15 +95,17 @@ def _format(err: ValidationError, source: str) -> str:
             head, sep, rest = msg.partition(": ")
             if sep and head.isidentifier():
                 field, msg = f"{field}.{head}" if field != "(top level)" else head, rest
-            lines.append(f"  {field}: {msg}")
+            lines.append(f"  {field[:200]}: {msg[:600]}")
             continue
         if e["type"] == "extra_forbidden":
             msg = "unknown key"
         elif e["type"] == "literal_error" or (
             "input" in e and e["type"] != "missing" and not isinstance(e.get("input"), dict)
         ):
-            msg += f" (got {e['input']!r})"
-        lines.append(f"  {field}: {msg}")
+            msg += f" (got {short_repr(e['input'])})"
+        lines.append(f"  {field[:200]}: {msg[:600]}")
+    if len(lines) > 21:
+        lines = lines[:21] + [f"  ... and {len(lines) - 21} more errors"]
     return "\n".join(lines)
 
 
