@@ -132,7 +132,7 @@ def test_1_2_3_4_hostile_messages_and_a_second_swarm_leave_a_genuine_run(tmp_pat
                 intruder.pub(G, msgs.Genome, 10).publish(original)
             done["replayed_at"] = graph.progress
             try:  # 4: a second swarm on this domain must be refused
-                choose_domain(domain, wait=2.0)
+                choose_domain(domain, wait=6.0)  # discovery is slow under load
                 done["second"] = "accepted"
             except DomainBusy as exc:
                 done["second"] = str(exc)

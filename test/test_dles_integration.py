@@ -304,7 +304,7 @@ def test_ctrl_c_then_the_same_command_continues(tmp_path):
     import sys
     import time
 
-    budget = dict(outer_population=4, outer_generations=4, inner_population=2, inner_generations=2)
+    budget = dict(outer_population=4, outer_generations=8, inner_population=2, inner_generations=2)
     study = write_study(tmp_path, reps=1, budget=budget)
     lam = tmp_path / "tiny_lamarckian.yaml"
     out = tmp_path / "runs"

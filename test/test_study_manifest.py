@@ -198,16 +198,17 @@ def test_results_table_reads_into_pandas_in_one_line(tmp_path):
 
 def test_sigint_then_resume_keeps_finished_runs(tmp_path):
     """The study command interrupted (SIGINT) while the process pool runs, then run again."""
+    # runs long enough (about 1 s each) that the interrupt lands mid-study on a loaded machine
     import os
     import signal
     import time
 
     from ray_helpers import driver, finished_bag_mtimes, table_rows
 
-    ref = driver(tmp_path / "ref", reps=3, evaluations=10)
+    ref = driver(tmp_path / "ref", reps=3, evaluations=30)
     assert ref.wait(300) == 0, ref.communicate()
     out = tmp_path / "s"
-    proc = driver(out, "--jobs", "2", reps=3, evaluations=10)
+    proc = driver(out, "--jobs", "2", reps=3, evaluations=30)
     deadline = time.monotonic() + 120
     while table_rows(out) < 2:
         assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
@@ -218,7 +219,7 @@ def test_sigint_then_resume_keeps_finished_runs(tmp_path):
     done = table_rows(out)
     assert 2 <= done < 6
     stamps = finished_bag_mtimes(out)
-    again = driver(out, "--jobs", "2", reps=3, evaluations=10)
+    again = driver(out, "--jobs", "2", reps=3, evaluations=30)
     _, err = again.communicate(timeout=300)
     assert again.returncode == 0, err
     assert f"{6 - done} run(s) done" in err and f"{done} already finished" in err
