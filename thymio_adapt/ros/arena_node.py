@@ -10,6 +10,7 @@ lost: its wheels stop and the others go on without it.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 
@@ -50,7 +51,9 @@ class ArenaNode(Node):
         )
         # /clock: every control tick while an outside tool (RViz, Foxglove, a recorder) listens;
         # the graph's own nodes (their sim-time clocks) need it only every clock_every ticks, and a
-        # /clock per tick to all of them costs ~20 % of the graph's speed
+        # /clock per tick to all of them costs ~20 % of the graph's speed; the arena and the robot
+        # processes set their clocks from the ticks (topics.clocks_from_ticks), so this is for the
+        # supervisor and nodes run one per process
         self.clock_every = max(
             1,
             int(
@@ -69,16 +72,18 @@ class ArenaNode(Node):
                 "own_clock_subscribers",
                 -1,
                 "subscribers of /clock that belong to the graph (its nodes' "
-                "sim-time clocks); more means an outside tool listens (-1: 3 per robot + arena + "
-                "supervisor)",
+                "sim-time clocks); more means an outside tool listens (-1: by node, at most one "
+                "for each node of the graph)",
             )
         )
         self.cfg = config_from_node(self)
-        if self.own_clock_subscribers < 0:
-            self.own_clock_subscribers = 3 * self.cfg.robots + 2
         from ..world import make_world
 
         self.robots = robot_names(self.cfg.robots, prefix)
+        #: (namespace, name) of the graph's nodes: their own /clock subscription is no listener
+        self.own_nodes = {("/", "arena"), ("/", "supervisor")} | {
+            (f"/{r}", kind) for r in self.robots for kind in ("hal", "engine", "social")
+        }
         self.world = make_world(
             self.cfg.world,
             self.cfg.robots,
@@ -88,6 +93,7 @@ class ArenaNode(Node):
         )
         self.tick = 0
         self.alive = [True] * self.cfg.robots
+        self.n_alive = self.cfg.robots
         self.commands: dict[int, tuple[float, float]] = {}
         self.started = False  # start command received
         self.running = False  # ticking
@@ -95,29 +101,36 @@ class ArenaNode(Node):
         self.done = False
         self.sent = self.resent = 0.0
         self.physics_seconds = 0.0
+        self.clock_msgs = 0  # /clock messages published
         self.first_tick_wall: float | None = None
         self.last_tick_wall = 0.0
         self.start_deadline = float("inf")
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, topics.CONTROL_QOS)
         self.tick_pub = self.create_publisher(ArenaTick, topics.ARENA_TICK, topics.SIM_QOS)
+        # both lock-step topics as bytes (topics.ArenaTickWire, topics.unpack_wheels): building and
+        # reading rosidl objects cost more per tick than DDS does
         self.wheel_subs = [
             self.create_subscription(
                 WheelTargets,
                 topics.robot_topic(r, topics.SIM_WHEELS),
-                lambda msg, i=i: self._on_wheels(i, msg),
+                lambda raw, i=i: self._on_wheels(i, raw),
                 topics.SIM_QOS,
+                raw=True,
             )
             for i, r in enumerate(self.robots)
         ]
         # only commands with the run's id count (thymio_adapt.ros.control)
         self.control = RunControl(self, on_start=self._on_start, on_stop=self._on_stop)
-        self._msg = ArenaTick(robots=self.robots)
+        self._wire = topics.ArenaTickWire(self.robots, self.world.read_proximity().shape[1])
         from .visuals import ArenaVisuals  # TF, odometry, markers for RViz/Foxglove (when watched)
 
+        self._visuals_on = False
         self.visuals = ArenaVisuals(
             self, self.world, self.robots, self.cfg.robot_model(), self.cfg.timing.control_period
         )
         self.create_timer(0.1, self._on_watchdog, clock=topics.wall_clock())
+        # this node's sim time from its own ticks, not from its /clock (topics.clocks_from_ticks)
+        self._set_time = topics.clocks_from_ticks([self])
         self.get_logger().info(f"arena with {self.cfg.robots} robots, waiting for {topics.START}")
 
     # -- callbacks ---------------------------------------------------------------------------
@@ -130,13 +143,14 @@ class ArenaNode(Node):
         self.get_logger().info(f"stop: {detail[:200]}")
         self.stopped = True
 
-    def _on_wheels(self, i: int, msg: WheelTargets) -> None:
-        if not self.running or msg.tick != self.tick or not self.alive[i]:
+    def _on_wheels(self, i: int, raw: bytes) -> None:
+        answer = topics.unpack_wheels(raw)
+        if answer is None or not self.running or answer[0] != self.tick or not self.alive[i]:
             return
-        left, right = float(msg.left), float(msg.right)
-        if np.isfinite(left) and np.isfinite(right):
+        _, left, right = answer
+        if math.isfinite(left) and math.isfinite(right):
             self.commands[i] = (left, right)
-        if not self.waiting_for():
+        if len(self.commands) >= self.n_alive and not self.waiting_for():
             try:
                 self.advance()
             except Exception as exc:  # the world must not take the arena down silently
@@ -173,6 +187,7 @@ class ArenaNode(Node):
         if now - self.sent > self.tick_timeout:
             for i in missing:
                 self.alive[i] = False
+                self.n_alive -= 1
                 self.get_logger().warning(
                     f"{self.robots[i]} sent no wheel command for tick {self.tick} within "
                     f"{self.tick_timeout} s: "
@@ -188,14 +203,19 @@ class ArenaNode(Node):
     def publish_tick(self, again: bool = False) -> None:
         """Every robot's sensors for the current tick (``again``: the same tick, re-sent)."""
         stamp = to_time(self.world.time)
+        if not again and self._set_time is not None:
+            self._set_time(stamp.sec, stamp.nanosec)
         if not again and (self._watched() or self.tick % self.clock_every == 0):
             self.clock_pub.publish(Clock(clock=stamp))
-        msg = self._msg
-        msg.stamp = stamp
-        msg.tick = self.tick
-        msg.proximity = self.world.read_proximity().ravel().tolist()
-        self.tick_pub.publish(msg)
-        if not again:
+            self.clock_msgs += 1
+        readings = np.ascontiguousarray(self.world.read_proximity(), dtype=np.float64)
+        self.tick_pub.publish(self._wire.pack(stamp.sec, stamp.nanosec, self.tick, readings))
+        # TF, odometry, markers: who listens is asked every 20 ticks (8 C calls; every tick they
+        # were a tenth of the arena's time), and on those ticks publish() also forgets old poses
+        if not again and self.tick % 20 == 0:
+            self._visuals_on = self.visuals.wanted()
+            self.visuals.publish(stamp)
+        elif not again and self._visuals_on:
             self.visuals.publish(stamp)
         self.last_tick_wall = time.perf_counter()
         if self.first_tick_wall is None:
@@ -205,9 +225,25 @@ class ArenaNode(Node):
             self.sent = self.resent
 
     def _watched(self) -> bool:
-        """Tell whether an outside tool subscribes to /clock (checked every 20 ticks, a C call)."""
+        """
+        Tell whether an outside tool subscribes to /clock (checked every 20 ticks).
+
+        Outside: a node not of the graph, or a second subscription of a graph node (the
+        supervisor's ``record_all``).
+        """
         if self.tick % 20 == 0:
-            self._outside = self.clock_pub.get_subscription_count() > self.own_clock_subscribers
+            if self.own_clock_subscribers >= 0:
+                count = self.clock_pub.get_subscription_count()
+                self._outside = count > self.own_clock_subscribers
+            else:
+                seen = set()
+                self._outside = False
+                for info in self.get_subscriptions_info_by_topic(topics.CLOCK):
+                    node = (info.node_namespace, info.node_name)
+                    if node not in self.own_nodes or node in seen:
+                        self._outside = True
+                        break
+                    seen.add(node)
         return getattr(self, "_outside", False)
 
     def waiting_for(self) -> list[int]:
@@ -234,7 +270,7 @@ class ArenaNode(Node):
         return (
             f"TICKSTATS ticks={self.tick} wall={wall:.3f} ms_per_tick={per_tick * 1e3:.3f} "
             f"physics_ms={physics * 1e3:.3f} physics_share={physics / per_tick:.3f} "
-            f"rtf={self.world.time / wall:.1f}"
+            f"rtf={self.world.time / wall:.1f} clock_msgs={self.clock_msgs}"
         )
 
     def destroy_node(self):

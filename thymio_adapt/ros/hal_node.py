@@ -39,6 +39,7 @@ from sensor_msgs.msg import Range
 from thymio_adapt_msgs.msg import Proximity, WheelTargets
 
 from ..robots import robot_model
+from ..robots.model import RobotModel
 from ..robots.thymio import THYMIO
 from . import topics
 from .executors import make_executor, spin
@@ -50,6 +51,10 @@ from .visuals import RobotFrames, frame_prefix
 RANGE_MIN = 0.0215
 RANGE_MAX = 0.14
 FIELD_OF_VIEW = 0.3
+
+#: wall seconds between two looks at who listens to the sensor topics (a C call per topic: asked
+#: every reading, they were a tenth of the robot process's time per lock-step tick)
+LISTENERS_REFRESH = 0.05
 
 EXIT_NO_ROBOT = 1  # thymio backend: no robot at start (or a bad parameter)
 EXIT_ROBOT_LOST = 2  # thymio backend: the robot stopped answering while running
@@ -136,6 +141,13 @@ class HalNode(Node):
             declare(self, "robot", "thymio", "robot model (thymio_adapt.robots)")
         )
         self.n_sensors = self.model.n_sensors
+        # the model's bounds by min/max: its clip_speed (np.clip on a scalar) costs more than the
+        # rest of a wheel command; a model with a clip_speed of its own keeps it
+        self.max_speed = (
+            float(self.model.max_speed_units)
+            if type(self.model).clip_speed is RobotModel.clip_speed
+            else None
+        )
         self.control_period = self.number(
             "timing.control_period", 0.05, "sensor read period of a real robot [s]"
         )
@@ -174,6 +186,9 @@ class HalNode(Node):
         self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd_vel, topics.SENSOR_QOS)
         self._ranges = [self._range_msg(n) for n in self.model.sensor_names]
         self._last_values: list[float] | None = None
+        self._listeners_until = -math.inf  # when to look again who listens (LISTENERS_REFRESH)
+        self._raw_heard = True
+        self._range_heard = [True] * len(self.range_pubs)
         self.manual = (0.0, 0.0)
         self.manual_time = -math.inf
         self.attached = wait  # a controller answers the ticks and is not lost
@@ -237,14 +252,19 @@ class HalNode(Node):
         """
         msg = Proximity(stamp=stamp, tick=tick, values=list(values))
         self.ticks += 1
-        if self.local_controller is None or self.raw_pub.get_subscription_count():
+        now = time.monotonic()
+        if now >= self._listeners_until:
+            self._listeners_until = now + LISTENERS_REFRESH
+            self._raw_heard = self.raw_pub.get_subscription_count() > 0
+            self._range_heard = [p.get_subscription_count() > 0 for p in self.range_pubs]
+        if self.local_controller is None or self._raw_heard:
             self.raw_pub.publish(msg)
         if self.local_controller is not None:  # an engine composed in this process
             self.local_controller(msg)
         if refresh or values != self._last_values:  # Range topics at the sensors' own refresh rate
             self._last_values = list(values)
-            for pub, m, v in zip(self.range_pubs, self._ranges, values):
-                if pub.get_subscription_count():  # nobody listening: no message to build
+            for pub, m, v, heard in zip(self.range_pubs, self._ranges, values, self._range_heard):
+                if heard:  # nobody listening: no message to build
                     m.header.stamp = stamp
                     m.range = self.to_range(v)
                     pub.publish(m)
@@ -273,7 +293,11 @@ class HalNode(Node):
         if not (math.isfinite(left) and math.isfinite(right)):
             self.get_logger().warning("non-finite wheel target ignored")
             return
-        left, right = self.model.clip_speed(left), self.model.clip_speed(right)
+        limit = self.max_speed
+        if limit is None:
+            left, right = self.model.clip_speed(left), self.model.clip_speed(right)
+        else:
+            left, right = min(max(left, -limit), limit), min(max(right, -limit), limit)
         if not self.attached:
             self.get_logger().info("controller attached")
         self.attached = True

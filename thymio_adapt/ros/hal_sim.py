@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 
+from builtin_interfaces.msg import Time
 from thymio_adapt_msgs.msg import ArenaTick, WheelTargets
 
 from ..names import robot_name
@@ -29,15 +30,26 @@ class SimBackend:
             node, "robot_name", "", "robot name in the arena (default: thymio_<robot_index>)"
         ) or robot_name(index)
         self.row: int | None = None
-        node.create_subscription(ArenaTick, topics.ARENA_TICK, self._on_tick, topics.SIM_QOS)
+        # the lock-step topics as bytes: this robot's row read by offset (topics.ArenaTickReader)
+        # and the answer written by topics.pack_wheels -- rosidl objects cost more than DDS here
+        self.reader = topics.ArenaTickReader(self.robot, node.n_sensors)
+        node.create_subscription(
+            ArenaTick, topics.ARENA_TICK, self._on_tick, topics.SIM_QOS, raw=True
+        )
         self.pending_tick: int | None = None
+        self.pending_stamp = (0, 0)
         self.pending_since = 0.0
-        self.answered = WheelTargets(tick=2**64 - 1)  # last answer, re-sent on a repeated tick
+        self.answered_tick = 2**64 - 1  # last answer, re-sent on a repeated tick
+        self.answered = b""
+        #: set_time(sec, nanosec) of this process's sim-time clocks (topics.clocks_from_ticks)
+        self.on_time = None
         node.create_timer(0.05, self._watchdog, clock=topics.wall_clock())
 
-    def _on_tick(self, msg: ArenaTick) -> None:
+    def _on_tick(self, raw: bytes) -> None:
         node = self.node
-        if self.row is None:
+        got = self.reader.read(raw)
+        if got is None:  # the first tick, or one of another layout: read it in full
+            msg = self.reader.learn(raw)
             if self.robot not in msg.robots:
                 node.get_logger().error(
                     f"{self.robot} is not in the arena (robots: {list(msg.robots)})",
@@ -45,20 +57,25 @@ class SimBackend:
                 )
                 return
             self.row = list(msg.robots).index(self.robot)
-        if msg.tick == self.answered.tick:  # the arena repeats a tick whose answer it missed
+            k = node.n_sensors
+            if len(msg.proximity) != k * len(msg.robots):
+                node.get_logger().error(
+                    f"arena sent {len(msg.proximity)} proximity values for {len(msg.robots)} "
+                    f"robots; this robot has {node.n_sensors} sensors"
+                )
+                return
+            row = msg.proximity[self.row * k:(self.row + 1) * k]
+            got = msg.stamp.sec, msg.stamp.nanosec, msg.tick, row
+        sec, nanosec, tick, values = got
+        if tick == self.answered_tick:  # the arena repeats a tick whose answer it missed
             self.wheels_pub.publish(self.answered)
             return
-        k = len(msg.proximity) // max(1, len(msg.robots))  # sensors per robot
-        values = msg.proximity[self.row * k:(self.row + 1) * k]
-        if k != node.n_sensors or len(values) != k:
-            node.get_logger().error(
-                f"arena sent {len(msg.proximity)} proximity values for {len(msg.robots)} "
-                f"robots; this robot has {node.n_sensors} sensors"
-            )
-            return
-        self.pending_tick = msg.tick
+        if self.on_time is not None:
+            self.on_time(sec, nanosec)
+        self.pending_tick = tick
+        self.pending_stamp = (sec, nanosec)
         self.pending_since = time.monotonic()
-        node.publish_sensors(msg.stamp, msg.tick, list(values))
+        node.publish_sensors(Time(sec=sec, nanosec=nanosec), tick, list(values))
         if not node.attached:
             self._answer(*node.manual_command())
 
@@ -68,7 +85,7 @@ class SimBackend:
 
         values = {
             "robot": self.robot,
-            "last_tick": str(self.answered.tick if self.row is not None else "none"),
+            "last_tick": str(self.answered_tick if self.answered else "none"),
         }
         if self.row is None:
             return (
@@ -92,7 +109,8 @@ class SimBackend:
         pass  # taken at the next tick
 
     def _answer(self, left: float, right: float) -> None:
-        self.answered = WheelTargets(tick=self.pending_tick, left=left, right=right)
+        self.answered_tick = self.pending_tick
+        self.answered = topics.pack_wheels(*self.pending_stamp, self.pending_tick, left, right)
         self.wheels_pub.publish(self.answered)
         self.pending_tick = None
 

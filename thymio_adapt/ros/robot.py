@@ -16,6 +16,7 @@ from .engine_node import EngineNode
 from .executors import make_executor, spin, spin_in_thread
 from .hal_node import HalNode
 from .social_node import SocialNode
+from .topics import clocks_from_ticks
 
 
 def main(args=None) -> int:
@@ -39,6 +40,7 @@ def main(args=None) -> int:
     hal, engine, social = nodes
     if hal.backend == "sim":
         engine.attach_local(hal)
+        hal.impl.on_time = clocks_from_ticks(nodes)  # sim time from the ticks, not /clock
     executor = make_executor(hal, engine)
     # swarm traffic on an executor thread of its own: a flood must not queue ahead of the control
     stop_social = spin_in_thread(make_executor(social), name="social")

@@ -54,7 +54,8 @@ def evolution_run_figures(evaluations: int, backend: str = "pybullet",
                           experiment: str = "seed000_evolution_sl30") -> dict[str, float]:
     """One seed-000 evolution run through :func:`.runner.run_swarm` on ``backend``: its wall
     seconds (the runner's clock: learning and records included, set-up excluded), the call's
-    whole wall (plus building the world and compiling the fast path's loop once per process),
+    whole wall (plus building the world and loading the fast path's cached loop -- compiled
+    once, when the cache is cold or a source it inlines changed),
     the process CPU seconds of the runner's span and of the whole call, and the simulated
     seconds."""
     from ..config import config_from_dict, read_yaml
@@ -86,6 +87,30 @@ def graph_tick_stats(evaluations: int, robots: int = 6) -> dict[str, float]:
     if code != 0 or not line:
         raise RuntimeError(f"graph run failed (exit {code})")
     return {k: float(v) for k, v in (kv.split("=") for kv in line[-1].split()[1:])}
+
+
+#: swarm sizes of the graph measurement: 6 robots (the goal's), and how it scales
+GRAPH_ROBOTS = (6, 12, 24)
+
+
+def graph_bench(robots=GRAPH_ROBOTS, quick: bool = False) -> list[tuple[int, dict[str, float]]]:
+    """The graph part of the bench alone: one line per swarm size, with the load average.
+
+    ``python -c "from thymio_adapt.running.bench import graph_bench; graph_bench()"`` runs only
+    this part. Larger swarms run fewer evaluations (about the same robot-ticks; at least 4)."""
+    rows = []
+    for n in robots:
+        load = os.getloadavg()[0]
+        st = graph_tick_stats(4 if quick else max(4, 72 // n), n)
+        dds = st["ms_per_tick"] - st["physics_ms"]
+        print(f"ROS 2 graph, {n} robots (arena + {n} robot processes + supervisor, DDS on "
+              f"loopback): {st['rtf']:.1f}x real time; a {st['ms_per_tick']:.2f} ms tick = "
+              f"physics+sensing {st['physics_ms']:.2f} ms ({100 * st['physics_share']:.0f} %) + "
+              f"DDS and nodes {dds:.2f} ms ({100 * (1 - st['physics_share']):.0f} %) over "
+              f"{st['ticks']:.0f} ticks; load average {load:.1f} -> {os.getloadavg()[0]:.1f} on "
+              f"{os.cpu_count()} cores", flush=True)
+        rows.append((n, st))
+    return rows
 
 
 def executors(jobs: int = 2, evaluations: int | None = None, reps: int = 10) -> int:
@@ -122,19 +147,15 @@ def main(quick: bool = False, evaluations: int = 800, graph: bool = True, seed00
     pb = runs["pybullet"]
     print(f"{label}, world.backend planar (compiled fast path): {pl['wall_s']:.2f} s wall, "
           f"{pl['cpu_s']:.2f} CPU s (target <= 3 s for 800; + {pl['call_s'] - pl['wall_s']:.1f} s "
-          f"wall, {pl['call_cpu_s'] - pl['cpu_s']:.1f} CPU s once per process to build and "
-          f"compile); pybullet {wall:.2f} s wall, {pb['cpu_s']:.2f} CPU s: planar "
+          f"wall, {pl['call_cpu_s'] - pl['cpu_s']:.1f} CPU s to build the world and load the "
+          f"cached loop, compiled only when its cache is cold or stale); "
+          f"pybullet {wall:.2f} s wall, {pb['cpu_s']:.2f} CPU s: planar "
           f"{wall / pl['wall_s']:.1f}x faster in wall, {pb['cpu_s'] / pl['cpu_s']:.1f}x in CPU; "
           f"load average {load:.1f} -> {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     graph_text = ""
     if graph:
-        st = graph_tick_stats(4 if quick else 12)
-        dds = st["ms_per_tick"] - st["physics_ms"]
-        print(f"ROS 2 graph, 6 robots (arena + 6 robot processes + supervisor, DDS on loopback): "
-              f"{st['rtf']:.1f}x real time; a {st['ms_per_tick']:.2f} ms tick = physics+sensing "
-              f"{st['physics_ms']:.2f} ms ({100 * st['physics_share']:.0f} %) + DDS and nodes {dds:.2f} ms "
-              f"({100 * (1 - st['physics_share']):.0f} %) over {st['ticks']:.0f} ticks")
-        graph_text = f"; ROS graph {st['rtf']:.1f}x"
+        rows = graph_bench((6,) if quick else GRAPH_ROBOTS, quick=quick)
+        graph_text = "; ROS graph " + ", ".join(f"{st['rtf']:.1f}x ({n} robots)" for n, st in rows)
     print(f"bench: world {rtf:.0f}x real time; {label} {wall:.1f} s wall "
           f"({simulated / wall:.0f}x), planar {pl['wall_s']:.2f} s{graph_text}")
     if seed001:
