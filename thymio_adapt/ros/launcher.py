@@ -1,4 +1,5 @@
-"""``thymio-adapt swarm``: the ROS 2 graph of a simulated swarm, as separate processes.
+"""
+``thymio-adapt swarm``: the ROS 2 graph of a simulated swarm, as separate processes.
 
 Starts the arena, every robot's HAL, engine and social-learning nodes, and the supervisor (which
 records the bag); shows progress; shuts everything down cleanly (also on Ctrl-C, SIGTERM and
@@ -46,11 +47,11 @@ NODE_MODULES = {
     "social": "thymio_adapt.ros.social_node",
     "robot": "thymio_adapt.ros.robot",
     "supervisor": "thymio_adapt.ros.supervisor_node",
-    "r2r": "thymio_adapt.ros.r2r_node",                    # seed 001: a robot's learner and arena
+    "r2r": "thymio_adapt.ros.r2r_node",  # seed 001: a robot's learner and arena
     "r2r_supervisor": "thymio_adapt.ros.r2r_supervisor",
 }
 PROBE_NODE = "thymio_adapt_domain_probe"
-EXIT_FAILED = 3       # the run failed (reason printed)
+EXIT_FAILED = 3  # the run failed (reason printed)
 EXIT_DEADLINE = 124
 EXIT_DOMAIN_BUSY = 2
 
@@ -60,7 +61,7 @@ class DomainBusy(ConfigError):
 
 
 def ros_env(domain_id: int | None = None) -> dict[str, str]:
-    """The environment for the graph: loopback-only discovery and its own domain."""
+    """Return the environment for the graph: loopback-only discovery and its own domain."""
     env = dict(os.environ)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.pop("ROS_LOCALHOST_ONLY", None)
@@ -74,11 +75,15 @@ def ros_env(domain_id: int | None = None) -> dict[str, str]:
 
 
 def domain_nodes(domain_id: int, wait: float = 1.5, enough=None) -> list[str]:
-    """The nodes another process runs in ROS domain ``domain_id`` (on this host), after waiting
-    up to ``wait`` s for discovery; early once ``enough(found)`` holds (default: any node).
+    """
+    Return the nodes another process runs in ROS domain ``domain_id`` (on this host).
+
+    After waiting up to ``wait`` s for discovery; early once ``enough(found)`` holds (default: any
+    node).
 
     Discovery is gradual: an observer can show up well before a swarm's nodes, so a caller that
-    looks for swarm nodes passes ``enough`` and waits the whole time otherwise."""
+    looks for swarm nodes passes ``enough`` and waits the whole time otherwise.
+    """
     enough = enough or bool
     import rclpy
 
@@ -87,17 +92,24 @@ def domain_nodes(domain_id: int, wait: float = 1.5, enough=None) -> list[str]:
     context = rclpy.Context()
     try:
         rclpy.init(context=context, domain_id=int(domain_id))
-        node = rclpy.create_node(PROBE_NODE, context=context, enable_rosout=False,
-                                 start_parameter_services=False)
+        node = rclpy.create_node(
+            PROBE_NODE, context=context, enable_rosout=False, start_parameter_services=False
+        )
         found: list[str] = []
         end = time.monotonic() + wait
         while time.monotonic() < end:
-            found = sorted(f"{ns.rstrip('/')}/{name}" for name, ns in node.get_node_names_and_namespaces()
-                           if name != PROBE_NODE)
+            found = sorted(
+                f"{ns.rstrip('/')}/{name}"
+                for name, ns in node.get_node_names_and_namespaces()
+                if name != PROBE_NODE
+            )
             if enough(found):
-                time.sleep(0.2)    # let a few more show up, for the message
-                found = sorted(f"{ns.rstrip('/')}/{name}" for name, ns in node.get_node_names_and_namespaces()
-                               if name != PROBE_NODE)
+                time.sleep(0.2)  # let a few more show up, for the message
+                found = sorted(
+                    f"{ns.rstrip('/')}/{name}"
+                    for name, ns in node.get_node_names_and_namespaces()
+                    if name != PROBE_NODE
+                )
                 break
             time.sleep(0.05)
         node.destroy_node()
@@ -111,19 +123,28 @@ def domain_nodes(domain_id: int, wait: float = 1.5, enough=None) -> list[str]:
 
 
 def _swarm_node(name: str) -> bool:
-    """A node of a swarm run (``/supervisor``, ``/arena``, ``/<robot>/engine|social|hal``)."""
+    """
+    Tell whether ``name`` is a node of a swarm run.
+
+    ``/supervisor``, ``/arena``, ``/<robot>/engine|social|hal``.
+    """
     parts = name.strip("/").split("/")
-    return parts in (["supervisor"], ["arena"]) or (len(parts) == 2 and parts[1] in ("engine", "social", "hal",
-                                                                                      "r2r"))
+    return parts in (["supervisor"], ["arena"]) or (
+        len(parts) == 2 and parts[1] in ("engine", "social", "hal", "r2r")
+    )
 
 
 def is_r2r(cfg: ExperimentConfig) -> bool:
-    """A seed-001 (robot-to-robot NEAT) configuration: its graph is r2r nodes and their supervisor."""
+    """
+    Tell whether ``cfg`` is a seed-001 (robot-to-robot NEAT) configuration.
+
+    Its graph is r2r nodes and their supervisor.
+    """
     return getattr(cfg.learning, "type", None) == "neat"
 
 
 def total_evaluations(cfg: ExperimentConfig) -> int:
-    """Evaluations the run records, all robots together."""
+    """Return the evaluations the run records, all robots together."""
     if is_r2r(cfg):
         from ..running.r2r_runner import total_evaluations as r2r_total
 
@@ -132,10 +153,21 @@ def total_evaluations(cfg: ExperimentConfig) -> int:
 
 
 def choose_domain(domain_id: int | None, *, wait: float = 1.5, tries: int = 8) -> int:
-    """``domain_id`` (or ``$ROS_DOMAIN_ID``) unless another swarm runs there (DomainBusy; other
-    nodes are reported and allowed); without either an empty domain from 100..199."""
-    given = domain_id if domain_id is not None else (int(os.environ["ROS_DOMAIN_ID"])
-                                                      if os.environ.get("ROS_DOMAIN_ID", "").strip() else None)
+    """
+    Return the ROS domain to run in.
+
+    ``domain_id`` (or ``$ROS_DOMAIN_ID``) unless another swarm runs there (DomainBusy; other nodes
+    are reported and allowed); without either an empty domain from 100..199.
+    """
+    given = (
+        domain_id
+        if domain_id is not None
+        else (
+            int(os.environ["ROS_DOMAIN_ID"])
+            if os.environ.get("ROS_DOMAIN_ID", "").strip()
+            else None
+        )
+    )
     if given is not None:
         if not 0 <= given <= 232:
             raise ConfigError(f"--domain-id: {given} is not a ROS domain id (0..232)")
@@ -143,12 +175,17 @@ def choose_domain(domain_id: int | None, *, wait: float = 1.5, tries: int = 8) -
         busy = [n for n in present if _swarm_node(n)]
         if busy:
             shown = ", ".join(busy[:8]) + (f" and {len(busy) - 8} more" if len(busy) > 8 else "")
-            raise DomainBusy(f"ROS domain {given} is in use by another swarm ({shown}: another run or its "
-                             "leftover processes); pick another with --domain-id, or leave it out (and unset "
-                             "ROS_DOMAIN_ID) to get a free one")
-        if present:   # observers (a listener, rviz, ros2 bag) are welcome
-            print(f"swarm: ROS domain {given} also holds {', '.join(present[:5])}"
-                  f"{' ...' if len(present) > 5 else ''}", file=sys.stderr)
+            raise DomainBusy(
+                f"ROS domain {given} is in use by another swarm ({shown}: another run or its "
+                "leftover processes); pick another with --domain-id, or leave it out (and unset "
+                "ROS_DOMAIN_ID) to get a free one"
+            )
+        if present:  # observers (a listener, rviz, ros2 bag) are welcome
+            print(
+                f"swarm: ROS domain {given} also holds {', '.join(present[:5])}"
+                f"{' ...' if len(present) > 5 else ''}",
+                file=sys.stderr,
+            )
         return given
     rng = random.SystemRandom()
     for d in rng.sample(range(100, 200), tries):
@@ -166,13 +203,13 @@ class Graph:
     env: dict[str, str]
     per_robot_process: bool = True
     procs: dict[str, subprocess.Popen] = field(default_factory=dict)
-    progress: int = 0   # evaluations recorded by the supervisor so far
+    progress: int = 0  # evaluations recorded by the supervisor so far
     run_id: str = field(default_factory=new_run_id)
     supervisor_params: dict = field(default_factory=dict)
-    result: str | None = None   # the supervisor's RESULT line (without the prefix)
+    result: str | None = None  # the supervisor's RESULT line (without the prefix)
     pgid: int | None = None
-    fast: bool = False           # a second Ctrl-C: stop quickly
-    reason: str = ""             # why the run failed (empty: it did not)
+    fast: bool = False  # a second Ctrl-C: stop quickly
+    reason: str = ""  # why the run failed (empty: it did not)
 
     @property
     def bag(self) -> Path:
@@ -189,12 +226,28 @@ class Graph:
     def _spawn(self, key: str, module: str, ros_args: list[str], stdout=None) -> subprocess.Popen:
         self.logs.mkdir(parents=True, exist_ok=True)
         log = open(self.logs / f"{key.replace('/', '_')}.log", "w")
-        cmd = [sys.executable, "-m", "thymio_adapt.ros.lifeline", module, "--ros-args",
-               "--params-file", str(self.params), "-p", "use_sim_time:=true", *ros_args]
+        cmd = [
+            sys.executable,
+            "-m",
+            "thymio_adapt.ros.lifeline",
+            module,
+            "--ros-args",
+            "--params-file",
+            str(self.params),
+            "-p",
+            "use_sim_time:=true",
+            *ros_args,
+        ]
         try:
-            proc = subprocess.Popen(cmd, env=self.env, stdout=stdout or log, stderr=log,
-                                    stdin=subprocess.DEVNULL, text=True,
-                                    process_group=0 if self.pgid is None else self.pgid)
+            proc = subprocess.Popen(
+                cmd,
+                env=self.env,
+                stdout=stdout or log,
+                stderr=log,
+                stdin=subprocess.DEVNULL,
+                text=True,
+                process_group=0 if self.pgid is None else self.pgid,
+            )
         finally:
             log.close()
         if self.pgid is None:
@@ -209,9 +262,11 @@ class Graph:
             self.bag.parent.mkdir(parents=True, exist_ok=True)
             write_params(self.cfg, self.params, {"run_id": self.run_id})
         except OSError as exc:
-            raise ConfigError(f"--out {self.out}: cannot write there ({exc.strerror or exc})") from None
+            raise ConfigError(
+                f"--out {self.out}: cannot write there ({exc.strerror or exc})"
+            ) from None
         extra = [a for k, v in self.supervisor_params.items() for a in ("-p", f"{k}:={v}")]
-        if is_r2r(self.cfg):   # seed 001: each robot's arena lives in its r2r node
+        if is_r2r(self.cfg):  # seed 001: each robot's arena lives in its r2r node
             from ..running.r2r_runner import check_seed001, robot_names
 
             check_seed001(self.cfg)
@@ -219,35 +274,64 @@ class Graph:
             try:
                 exp.write_text(self.cfg.to_yaml())
             except OSError as exc:
-                raise ConfigError(f"--out {self.out}: cannot write there ({exc.strerror or exc})") from None
+                raise ConfigError(
+                    f"--out {self.out}: cannot write there ({exc.strerror or exc})"
+                ) from None
             extra += ["-p", f"experiment:={exp}"]
             for i, name in enumerate(robot_names(self.cfg)):
-                self._spawn(f"{name}/r2r", NODE_MODULES["r2r"], ["-r", f"__ns:=/{name}", "-p", f"robot_index:={i}",
-                                                                 *extra[-2:]])
-            return self._spawn("supervisor", NODE_MODULES["r2r_supervisor"], ["-p", f"bag:={self.bag}", *extra],
-                               stdout=subprocess.PIPE)
+                self._spawn(
+                    f"{name}/r2r",
+                    NODE_MODULES["r2r"],
+                    ["-r", f"__ns:=/{name}", "-p", f"robot_index:={i}", *extra[-2:]],
+                )
+            return self._spawn(
+                "supervisor",
+                NODE_MODULES["r2r_supervisor"],
+                ["-p", f"bag:={self.bag}", *extra],
+                stdout=subprocess.PIPE,
+            )
         self._spawn("arena", NODE_MODULES["arena"], [])
         for i in range(self.cfg.robots):
             # the arena ticks only after the start command: each tick is the robot's go
-            ns = ["-r", f"__ns:=/{robot_name(i)}", "-p", f"robot_index:={i}", "-p", "wait_for_start:=false"]
+            ns = [
+                "-r",
+                f"__ns:=/{robot_name(i)}",
+                "-p",
+                f"robot_index:={i}",
+                "-p",
+                "wait_for_start:=false",
+            ]
             kinds = ["robot"] if self.per_robot_process else ["hal", "engine", "social"]
             for kind in kinds:
                 self._spawn(f"{robot_name(i)}/{kind}", NODE_MODULES[kind], ns)
-        return self._spawn("supervisor", NODE_MODULES["supervisor"], ["-p", f"bag:={self.bag}", *extra],
-                           stdout=subprocess.PIPE)
+        return self._spawn(
+            "supervisor",
+            NODE_MODULES["supervisor"],
+            ["-p", f"bag:={self.bag}", *extra],
+            stdout=subprocess.PIPE,
+        )
 
     def last_log_line(self, key: str) -> str:
         try:
-            lines = [ln for ln in (self.logs / f"{key.replace('/', '_')}.log").read_text(errors="replace").splitlines()
-                     if ln.strip()]
+            lines = [
+                ln
+                for ln in (self.logs / f"{key.replace('/', '_')}.log")
+                .read_text(errors="replace")
+                .splitlines()
+                if ln.strip()
+            ]
         except OSError:
             return ""
         return lines[-1][:300] if lines else ""
 
     def failed_before_start(self) -> str | None:
-        """The name of a process that died while the graph was still coming up."""
+        """Return the name of a process that died while the graph was still coming up."""
         for key, p in self.procs.items():
-            if p.poll() not in (None, 0) and self.progress == 0 and key not in ("supervisor", "arena"):
+            if (
+                p.poll() not in (None, 0)
+                and self.progress == 0
+                and key not in ("supervisor", "arena")
+            ):
                 return key
         return None
 
@@ -262,8 +346,11 @@ class Graph:
             time.sleep(0.05)
 
     def stop(self, timeout: float = 10.0) -> None:
-        """SIGINT to every process still running (supervisor first), SIGKILL to stragglers, then
-        the whole process group (nothing of the run outlives this)."""
+        """
+        SIGINT to every process still running (supervisor first), SIGKILL to stragglers.
+
+        Then the whole process group (nothing of the run outlives this).
+        """
         order = ["supervisor"] + [k for k in self.procs if k != "supervisor"]
         for key in order:
             p = self.procs.get(key)
@@ -307,13 +394,20 @@ class _Stop(Exception):
         self.signum = signum
 
 
-def follow_progress(graph: "Graph", proc: subprocess.Popen, total: int, show: bool) -> threading.Thread:
-    """Progress bar (and ``graph.progress``) driven by the supervisor's ``PROGRESS done total``
-    lines; its ``RESULT`` line goes to ``graph.result``."""
+def follow_progress(
+    graph: "Graph", proc: subprocess.Popen, total: int, show: bool
+) -> threading.Thread:
+    """
+    Drive a progress bar from the supervisor's ``PROGRESS done total`` lines.
+
+    Also ``graph.progress``; its ``RESULT`` line goes to ``graph.result``.
+    """
     from tqdm import tqdm
 
     def run():
-        with tqdm(total=total, unit="eval", disable=not show, dynamic_ncols=True, desc="swarm") as bar:
+        with tqdm(
+            total=total, unit="eval", disable=not show, dynamic_ncols=True, desc="swarm"
+        ) as bar:
             for line in proc.stdout:
                 if line.startswith("PROGRESS "):
                     try:
@@ -329,20 +423,38 @@ def follow_progress(graph: "Graph", proc: subprocess.Popen, total: int, show: bo
     return t
 
 
-def run_graph(cfg: ExperimentConfig, out: Path, *, show_progress: bool = True, per_robot_process: bool = True,
-              domain_id: int | None = None, timeout: float | None = None, deadline: float | None = None,
-              on_start=None, supervisor_params: dict | None = None, check_domain: bool = True,
-              arena_grace: float = 5.0) -> tuple[int, Graph]:
-    """Run the graph to the end (or a signal / deadline). Returns (exit code, graph).
+def run_graph(
+    cfg: ExperimentConfig,
+    out: Path,
+    *,
+    show_progress: bool = True,
+    per_robot_process: bool = True,
+    domain_id: int | None = None,
+    timeout: float | None = None,
+    deadline: float | None = None,
+    on_start=None,
+    supervisor_params: dict | None = None,
+    check_domain: bool = True,
+    arena_grace: float = 5.0,
+) -> tuple[int, Graph]:
+    """
+    Run the graph to the end (or a signal / deadline). Returns (exit code, graph).
 
     ``deadline`` (alias ``timeout``): wall seconds after which the run is stopped cleanly (exit
     124). ``check_domain``: refuse a ROS domain that holds nodes (:func:`choose_domain`), or pick
     a free one when ``domain_id`` is None and ``$ROS_DOMAIN_ID`` unset. ``on_start(graph)`` is
-    called once the processes are up (tests use it to meddle)."""
+    called once the processes are up (tests use it to meddle).
+    """
     deadline = deadline if deadline is not None else timeout
     if check_domain:
         domain_id = choose_domain(domain_id)
-    graph = Graph(cfg, out, ros_env(domain_id), per_robot_process, supervisor_params=dict(supervisor_params or {}))
+    graph = Graph(
+        cfg,
+        out,
+        ros_env(domain_id),
+        per_robot_process,
+        supervisor_params=dict(supervisor_params or {}),
+    )
     code = 0
     reason = ""
     main_thread = threading.current_thread() is threading.main_thread()
@@ -350,7 +462,7 @@ def run_graph(cfg: ExperimentConfig, out: Path, *, show_progress: bool = True, p
 
     def on_signal(signum, _frame):
         if stopping:
-            graph.fast = True         # a second signal: a faster stop, not a crash
+            graph.fast = True  # a second signal: a faster stop, not a crash
             return
         raise _Stop(signum)
 
@@ -369,22 +481,33 @@ def run_graph(cfg: ExperimentConfig, out: Path, *, show_progress: bool = True, p
         while supervisor.poll() is None:
             time.sleep(0.1)
             if deadline is not None and time.monotonic() - start > deadline:
-                code, reason = EXIT_DEADLINE, f"deadline of {deadline:g} s reached at {graph.progress} evaluations"
+                code, reason = (
+                    EXIT_DEADLINE,
+                    f"deadline of {deadline:g} s reached at {graph.progress} evaluations",
+                )
                 break
             failed = graph.failed_before_start()
             if failed:
                 code = 1
-                reason = (f"{failed} exited (code {graph.procs[failed].returncode}) before the experiment started: "
-                          f"{graph.last_log_line(failed)}")
+                reason = (
+                    f"{failed} exited (code {graph.procs[failed].returncode}) before the "
+                    f"experiment started: {graph.last_log_line(failed)}"
+                )
                 break
-            arena = graph.procs.get("arena")   # seed 001 has none
+            arena = graph.procs.get("arena")  # seed 001 has none
             if arena is not None and arena.poll() is not None and graph.result is None:
                 arena_gone_at = arena_gone_at or time.monotonic()
-                if time.monotonic() - arena_gone_at > arena_grace:   # not the normal end of a run
-                    when = "before the experiment started" if graph.progress == 0 else \
-                        f"at {graph.progress} of {total_evaluations(cfg)} evaluations"
+                if time.monotonic() - arena_gone_at > arena_grace:  # not the normal end of a run
+                    when = (
+                        "before the experiment started"
+                        if graph.progress == 0
+                        else f"at {graph.progress} of {total_evaluations(cfg)} evaluations"
+                    )
                     code = 1
-                    reason = f"the arena exited (code {arena.returncode}) {when}: {graph.last_log_line('arena')}"
+                    reason = (
+                        f"the arena exited (code {arena.returncode}) {when}: "
+                        f"{graph.last_log_line('arena')}"
+                    )
                     break
     except _Stop as stop:
         code = 130 if stop.signum == signal.SIGINT else 128 + stop.signum
@@ -402,7 +525,7 @@ def run_graph(cfg: ExperimentConfig, out: Path, *, show_progress: bool = True, p
         if progress is not None:
             progress.join(timeout=2)
     sup = graph.procs.get("supervisor")
-    if sup is None:   # interrupted while starting
+    if sup is None:  # interrupted while starting
         graph.reason = reason
         return code or 130, graph
     if code == 0:
@@ -410,30 +533,55 @@ def run_graph(cfg: ExperimentConfig, out: Path, *, show_progress: bool = True, p
             code, reason = EXIT_FAILED, f"run failed: {graph.result[len('failed'):].strip()}"
         elif sup.returncode not in (0, None) or graph.result is None:
             code = EXIT_FAILED
-            reason = (f"the supervisor exited (code {sup.returncode}) before the run was over: "
-                      f"{graph.last_log_line('supervisor')}; the bag holds what it flushed")
+            reason = (
+                f"the supervisor exited (code {sup.returncode}) before the run was over: "
+                f"{graph.last_log_line('supervisor')}; the bag holds what it flushed"
+            )
     if reason:
         print(f"swarm: {reason} (logs in {graph.logs})", file=sys.stderr)
     graph.reason = reason
     return code, graph
 
 
-def swarm(cfg: ExperimentConfig, out: Path | None, *, quiet: bool = False, process_per_node: bool = False,
-          domain_id: int | None = None, deadline: float | None = None, record_all: bool = False) -> int:
-    """``thymio-adapt swarm``: run the graph, then analyse its bag; returns the exit code.
-    ``record_all``: the bag also holds /tf, /clock and the proximity topics (slower)."""
+def swarm(
+    cfg: ExperimentConfig,
+    out: Path | None,
+    *,
+    quiet: bool = False,
+    process_per_node: bool = False,
+    domain_id: int | None = None,
+    deadline: float | None = None,
+    record_all: bool = False,
+) -> int:
+    """
+    ``thymio-adapt swarm``: run the graph, then analyse its bag; returns the exit code.
+
+    ``record_all``: the bag also holds /tf, /clock and the proximity topics (slower).
+    """
     from ..analysis import analyze
 
     out = out or Path("runs") / "swarm" / cfg.name
-    print(f"swarm: {cfg.robots} robots x {cfg.evaluations} evaluations of {cfg.name}, seed {cfg.seed} -> {out}",
-          file=sys.stderr)
+    print(
+        f"swarm: {cfg.robots} robots x {cfg.evaluations} evaluations of {cfg.name}, seed "
+        f"{cfg.seed} -> {out}",
+        file=sys.stderr,
+    )
     t0 = time.monotonic()
-    code, graph = run_graph(cfg, out, show_progress=not quiet, per_robot_process=not process_per_node,
-                            domain_id=domain_id, deadline=deadline,
-                            supervisor_params={"record_all": "true"} if record_all else None)
+    code, graph = run_graph(
+        cfg,
+        out,
+        show_progress=not quiet,
+        per_robot_process=not process_per_node,
+        domain_id=domain_id,
+        deadline=deadline,
+        supervisor_params={"record_all": "true"} if record_all else None,
+    )
     wall = time.monotonic() - t0
     sim = cfg.evaluations * cfg.evaluation_seconds
-    print(f"swarm: {wall:.1f} s wall for at most {sim:.0f} simulated s (logs in {out / 'logs'})", file=sys.stderr)
+    print(
+        f"swarm: {wall:.1f} s wall for at most {sim:.0f} simulated s (logs in {out / 'logs'})",
+        file=sys.stderr,
+    )
     try:
         if is_r2r(cfg):
             from ..analysis.r2r_analysis import analyze_r2r

@@ -1,4 +1,5 @@
-"""``thymio-adapt bench``: speed of the simulated world and of one full evolution run.
+"""
+``thymio-adapt bench``: speed of the simulated world and of one full evolution run.
 
 Prints its figures; the last line is a one-line summary. Targets: one seed-000 evolution run,
 6 robots × 800 evaluations (2.3 simulated hours), in ≤ 30 s wall on one core with the pybullet
@@ -50,14 +51,17 @@ def evolution_run(evaluations: int, backend: str = "pybullet") -> tuple[float, f
     return figures["wall_s"], figures["sim_s"]
 
 
-def evolution_run_figures(evaluations: int, backend: str = "pybullet",
-                          experiment: str = "seed000_evolution_sl30") -> dict[str, float]:
-    """One seed-000 evolution run through :func:`.runner.run_swarm` on ``backend``: its wall
-    seconds (the runner's clock: learning and records included, set-up excluded), the call's
-    whole wall (plus building the world and loading the fast path's cached loop -- compiled
-    once, when the cache is cold or a source it inlines changed),
-    the process CPU seconds of the runner's span and of the whole call, and the simulated
-    seconds."""
+def evolution_run_figures(
+    evaluations: int, backend: str = "pybullet", experiment: str = "seed000_evolution_sl30"
+) -> dict[str, float]:
+    """
+    One seed-000 evolution run through :func:`.runner.run_swarm` on ``backend``.
+
+    Its wall seconds (the runner's clock: learning and records included, set-up excluded), the
+    call's whole wall (plus building the world and loading the fast path's cached loop -- compiled
+    once, when the cache is cold or a source it inlines changed), the process CPU seconds of the
+    runner's span and of the whole call, and the simulated seconds.
+    """
     from ..config import config_from_dict, read_yaml
     from .runner import run_swarm
     from .study import find_config
@@ -66,13 +70,21 @@ def evolution_run_figures(evaluations: int, backend: str = "pybullet",
     cfg = config_from_dict(read_yaml(find_config(experiment)), overrides)
     cpu, start = time.process_time(), time.perf_counter()
     res = run_swarm(cfg)
-    return {"wall_s": res.wall_seconds, "call_s": time.perf_counter() - start,
-            "cpu_s": res.cpu_seconds, "call_cpu_s": time.process_time() - cpu,
-            "sim_s": res.sim_seconds}
+    return {
+        "wall_s": res.wall_seconds,
+        "call_s": time.perf_counter() - start,
+        "cpu_s": res.cpu_seconds,
+        "call_cpu_s": time.process_time() - cpu,
+        "sim_s": res.sim_seconds,
+    }
 
 
 def graph_tick_stats(evaluations: int, robots: int = 6) -> dict[str, float]:
-    """Run the ROS 2 graph (separate processes, DDS on loopback) and read the arena's tick stats."""
+    """
+    Run the ROS 2 graph and read the arena's tick stats.
+
+    Separate processes, DDS on loopback.
+    """
     import tempfile
     from pathlib import Path
 
@@ -94,29 +106,38 @@ GRAPH_ROBOTS = (6, 12, 24)
 
 
 def graph_bench(robots=GRAPH_ROBOTS, quick: bool = False) -> list[tuple[int, dict[str, float]]]:
-    """The graph part of the bench alone: one line per swarm size, with the load average.
+    """
+    Run the graph part of the bench alone: one line per swarm size, with the load average.
 
     ``python -c "from thymio_adapt.running.bench import graph_bench; graph_bench()"`` runs only
-    this part. Larger swarms run fewer evaluations (about the same robot-ticks; at least 4)."""
+    this part. Larger swarms run fewer evaluations (about the same robot-ticks; at least 4).
+    """
     rows = []
     for n in robots:
         load = os.getloadavg()[0]
         st = graph_tick_stats(4 if quick else max(4, 72 // n), n)
         dds = st["ms_per_tick"] - st["physics_ms"]
-        print(f"ROS 2 graph, {n} robots (arena + {n} robot processes + supervisor, DDS on "
-              f"loopback): {st['rtf']:.1f}x real time; a {st['ms_per_tick']:.2f} ms tick = "
-              f"physics+sensing {st['physics_ms']:.2f} ms ({100 * st['physics_share']:.0f} %) + "
-              f"DDS and nodes {dds:.2f} ms ({100 * (1 - st['physics_share']):.0f} %) over "
-              f"{st['ticks']:.0f} ticks; load average {load:.1f} -> {os.getloadavg()[0]:.1f} on "
-              f"{os.cpu_count()} cores", flush=True)
+        print(
+            f"ROS 2 graph, {n} robots (arena + {n} robot processes + supervisor, DDS on "
+            f"loopback): {st['rtf']:.1f}x real time; a {st['ms_per_tick']:.2f} ms tick = "
+            f"physics+sensing {st['physics_ms']:.2f} ms ({100 * st['physics_share']:.0f} %) + "
+            f"DDS and nodes {dds:.2f} ms ({100 * (1 - st['physics_share']):.0f} %) over "
+            f"{st['ticks']:.0f} ticks; load average {load:.1f} -> {os.getloadavg()[0]:.1f} on "
+            f"{os.cpu_count()} cores",
+            flush=True,
+        )
         rows.append((n, st))
     return rows
 
 
 def executors(jobs: int = 2, evaluations: int | None = None, reps: int = 10) -> int:
-    """``thymio-adapt bench --executors``: seed 000's study (2 setups x 4 variants x ``reps``) on
-    the local process pool and on a private local Ray instance (:mod:`.ray_bench`): wall time
-    of each, overhead per run, and whether both gave the same summary.json (exit 1 if not)."""
+    """
+    ``thymio-adapt bench --executors``.
+
+    Seed 000's study (2 setups x 4 variants x ``reps``) on the local process pool and on a private
+    local Ray instance (:mod:`.ray_bench`): wall time of each, overhead per run, and whether both
+    gave the same summary.json (exit 1 if not).
+    """
     from .ray_bench import bench_executors
 
     os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -124,14 +145,19 @@ def executors(jobs: int = 2, evaluations: int | None = None, reps: int = 10) -> 
     return 0 if figures["same_summaries"] else 1
 
 
-def main(quick: bool = False, evaluations: int = 800, graph: bool = True, seed001: bool = True) -> int:
+def main(
+    quick: bool = False, evaluations: int = 800, graph: bool = True, seed001: bool = True
+) -> int:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     sim = 120.0 if quick else 600.0
     world_rtf(5.0)  # warm up numba caches and pybullet
     rtf = world_rtf(sim)
     print(f"world, 6 robots, analytic IR sensing: {rtf:8.0f}x real time ({sim:.0f} simulated s)")
     rtf_ray = world_rtf(sim / 4, sensing="raytest")
-    print(f"world, 6 robots, rayTestBatch sensing: {rtf_ray:7.0f}x real time ({sim / 4:.0f} simulated s)")
+    print(
+        f"world, 6 robots, rayTestBatch sensing: {rtf_ray:7.0f}x real time ({sim / 4:.0f} "
+        "simulated s)"
+    )
     if quick:
         evaluations = min(evaluations, 100)
     load = os.getloadavg()[0]
@@ -140,24 +166,30 @@ def main(quick: bool = False, evaluations: int = 800, graph: bool = True, seed00
     full = evaluations == 800
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     label = "full evolution run" if full else f"evolution run, {evaluations} evaluations/robot"
-    print(f"{label}: 6 robots x {evaluations} evaluations = {simulated / 3600:.2f} simulated h "
-          f"in {wall:.1f} s wall ({simulated / wall:.0f}x real time; target <= 30 s for 800), "
-          f"peak RSS {rss:.0f} MiB")
+    print(
+        f"{label}: 6 robots x {evaluations} evaluations = {simulated / 3600:.2f} simulated h "
+        f"in {wall:.1f} s wall ({simulated / wall:.0f}x real time; target <= 30 s for 800), "
+        f"peak RSS {rss:.0f} MiB"
+    )
     pl = runs["planar"]
     pb = runs["pybullet"]
-    print(f"{label}, world.backend planar (compiled fast path): {pl['wall_s']:.2f} s wall, "
-          f"{pl['cpu_s']:.2f} CPU s (target <= 3 s for 800; + {pl['call_s'] - pl['wall_s']:.1f} s "
-          f"wall, {pl['call_cpu_s'] - pl['cpu_s']:.1f} CPU s to build the world and load the "
-          f"cached loop, compiled only when its cache is cold or stale); "
-          f"pybullet {wall:.2f} s wall, {pb['cpu_s']:.2f} CPU s: planar "
-          f"{wall / pl['wall_s']:.1f}x faster in wall, {pb['cpu_s'] / pl['cpu_s']:.1f}x in CPU; "
-          f"load average {load:.1f} -> {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    print(
+        f"{label}, world.backend planar (compiled fast path): {pl['wall_s']:.2f} s wall, "
+        f"{pl['cpu_s']:.2f} CPU s (target <= 3 s for 800; + {pl['call_s'] - pl['wall_s']:.1f} s "
+        f"wall, {pl['call_cpu_s'] - pl['cpu_s']:.1f} CPU s to build the world and load the "
+        f"cached loop, compiled only when its cache is cold or stale); "
+        f"pybullet {wall:.2f} s wall, {pb['cpu_s']:.2f} CPU s: planar "
+        f"{wall / pl['wall_s']:.1f}x faster in wall, {pb['cpu_s'] / pl['cpu_s']:.1f}x in CPU; "
+        f"load average {load:.1f} -> {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
+    )
     graph_text = ""
     if graph:
         rows = graph_bench((6,) if quick else GRAPH_ROBOTS, quick=quick)
         graph_text = "; ROS graph " + ", ".join(f"{st['rtf']:.1f}x ({n} robots)" for n, st in rows)
-    print(f"bench: world {rtf:.0f}x real time; {label} {wall:.1f} s wall "
-          f"({simulated / wall:.0f}x), planar {pl['wall_s']:.2f} s{graph_text}")
+    print(
+        f"bench: world {rtf:.0f}x real time; {label} {wall:.1f} s wall "
+        f"({simulated / wall:.0f}x), planar {pl['wall_s']:.2f} s{graph_text}"
+    )
     if seed001:
         from .r2r_bench import bench_seed001
 

@@ -1,17 +1,18 @@
-"""Seed 001's batch runner: one run = k robots (1, 2 or 4) learning foraging with NEAT, Algorithm 1.
+"""
+Seed 001's batch runner: one run = k robots (1, 2 or 4) learning foraging with NEAT, Algorithm 1.
 
-Every robot is an :class:`~thymio_adapt.adapt.neat.r2r.R2RRobot` in an arena of its own: a one-robot
-:class:`~thymio_adapt.world.planar.world.PlanarWorld` per robot (robots never meet in seed 001,
-``task.separate_arenas``), each drawing from its own stream :func:`arena_rng` keyed by (seed, robot
-index), so robot i's arena gives the same numbers here and alone in its ROS node
+Every robot is an :class:`~thymio_adapt.adapt.neat.r2r.R2RRobot` in an arena of its own: a
+one-robot :class:`~thymio_adapt.world.planar.world.PlanarWorld` per robot (robots never meet in
+seed 001, ``task.separate_arenas``), each drawing from its own stream :func:`arena_rng` keyed by
+(seed, robot index), so robot i's arena gives the same numbers here and alone in its ROS node
 (:mod:`thymio_adapt.ros.r2r_node`). Individual j of every robot is evaluated in turn, each in one
 compiled block of ``task.steps`` (1000) control steps with
-:func:`~thymio_adapt.world.planar.neat_controller.neat_controller` (the arena's closed loop,
-bound once by the task, runs the NEAT pair's loop numba caches on disk); the task
-re-places robots pressed against a wall at the start of each evaluation (the seed's rule) and
-nothing else is reset (on-line learning). After the generation each robot picks a random other
-robot, receives its best individual (replacing its own worst if fitter) and NEAT makes the next
-generation -- the event sequence a ROS node would drive on the same per-robot object.
+:func:`~thymio_adapt.world.planar.neat_controller.neat_controller` (the arena's closed loop, bound
+once by the task, runs the NEAT pair's loop numba caches on disk); the task re-places robots
+pressed against a wall at the start of each evaluation (the seed's rule) and nothing else is reset
+(on-line learning). After the generation each robot picks a random other robot, receives its best
+individual (replacing its own worst if fitter) and NEAT makes the next generation -- the event
+sequence a ROS node would drive on the same per-robot object.
 
 Budget (paper sec. 4): ``evaluations`` is the *run's* budget, all robots together (the paper's
 20 000; note: seed 000 counts evaluations per robot); generations = ceil(budget / one-robot
@@ -41,18 +42,24 @@ N_OUTPUTS = 2  # left and right wheel (paper sec. 3.2)
 
 
 def check_seed001(cfg: ExperimentConfig) -> None:
-    """ConfigError unless ``cfg`` is a seed-001 configuration this runner can run."""
+    """Raise ConfigError unless ``cfg`` is a seed-001 configuration this runner can run."""
     from ..adapt.neat.params import robot_population_size
 
     problems = []
     if getattr(cfg.learning, "type", None) != "neat":
-        problems.append(f"learning.type must be 'neat' (got {getattr(cfg.learning, 'type', None)!r})")
+        problems.append(
+            f"learning.type must be 'neat' (got {getattr(cfg.learning, 'type', None)!r})"
+        )
     if getattr(cfg.task, "name", None) != "foraging":
         problems.append(f"task.name must be 'foraging' (got {getattr(cfg.task, 'name', None)!r})")
     if getattr(cfg.world, "backend", None) != "planar":
-        problems.append(f"world.backend must be 'planar' (got {getattr(cfg.world, 'backend', None)!r})")
+        problems.append(
+            f"world.backend must be 'planar' (got {getattr(cfg.world, 'backend', None)!r})"
+        )
     elif cfg.task.name == "foraging" and cfg.robot != cfg.task.robot:
-        problems.append(f"robot ({cfg.robot!r}) must be the task's robot task.robot ({cfg.task.robot!r})")
+        problems.append(
+            f"robot ({cfg.robot!r}) must be the task's robot task.robot ({cfg.task.robot!r})"
+        )
     if problems:
         raise ConfigError(f"{cfg.name}: not a seed-001 run: " + "; ".join(problems))
     robot_population_size(cfg.learning, cfg.robots)  # ConfigError when the split is impossible
@@ -65,7 +72,7 @@ def generations(cfg: ExperimentConfig) -> int:
 
 
 def total_evaluations(cfg: ExperimentConfig) -> int:
-    """Evaluations the run makes, all robots together (generations × one-robot size)."""
+    """Return the evaluations the run makes, all robots together (generations × one-robot size)."""
     return generations(cfg) * cfg.learning.population_size
 
 
@@ -78,13 +85,13 @@ def robot_names(cfg: ExperimentConfig) -> list[str]:
 @dataclass
 class R2RRunResult:
     config: ExperimentConfig
-    records: list = field(default_factory=list)      # EvaluationRecord, in evaluation order
-    exchanges: list = field(default_factory=list)    # ExchangeRecord, per generation in robot order
+    records: list = field(default_factory=list)  # EvaluationRecord, in evaluation order
+    exchanges: list = field(default_factory=list)  # ExchangeRecord, per generation in robot order
     bag: Path | None = None
     wall_seconds: float = 0.0
     sim_seconds: float = 0.0
     robot_steps: int = 0
-    neat_seconds: float = 0.0                        # NEAT (not the world, nor network packing)
+    neat_seconds: float = 0.0  # NEAT (not the world, nor network packing)
 
     @property
     def robot_steps_per_second(self) -> float:
@@ -92,9 +99,14 @@ class R2RRunResult:
 
 
 def arena_rng(seed: int, index: int) -> np.random.Generator:
-    """Generator of robot ``index``'s own arena (start pose, noise, puck respawns, re-placement):
-    keyed, so the arena is the same whichever process holds it."""
-    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(WORLD_KEY, int(index))))
+    """
+    Return robot ``index``'s own arena generator (start pose, noise, puck respawns, re-placement).
+
+    Keyed, so the arena is the same whichever process holds it.
+    """
+    return np.random.default_rng(
+        np.random.SeedSequence(int(seed), spawn_key=(WORLD_KEY, int(index)))
+    )
 
 
 def make_arena(cfg: ExperimentConfig, index: int):
@@ -102,18 +114,29 @@ def make_arena(cfg: ExperimentConfig, index: int):
     from ..tasks import make_task
     from ..world import make_world
 
-    world = make_world(cfg.world, 1, cfg.timing.control_period, arena_rng(cfg.seed, index), cfg.robot_model(),
-                       task=cfg.task)
+    world = make_world(
+        cfg.world,
+        1,
+        cfg.timing.control_period,
+        arena_rng(cfg.seed, index),
+        cfg.robot_model(),
+        task=cfg.task,
+    )
     return world, make_task(cfg, 1)
 
 
 def evaluate_in_arena(world, task, candidate, robot) -> float:
-    """One evaluation of ``candidate`` (an :class:`~..adapt.neat.r2r.Candidate` of ``robot``) in
-    the robot's own arena: its fitness (the batch runner and the ROS node call exactly this)."""
+    """
+    Return the fitness of one evaluation of ``candidate`` in the robot's own arena.
+
+    ``candidate`` is an :class:`~..adapt.neat.r2r.Candidate` of ``robot``; the batch runner and the
+    ROS node call exactly this.
+    """
     from ..world.planar.neat_controller import neat_controller, pack_genome_rows
 
-    params, state = pack_genome_rows(candidate.genome, robot.learner.neat_config,
-                                     float(world.robot.model.max_speed_units))
+    params, state = pack_genome_rows(
+        candidate.genome, robot.learner.neat_config, float(world.robot.model.max_speed_units)
+    )
     return float(task.evaluate(world, neat_controller, params, state)[0])
 
 
@@ -121,18 +144,35 @@ def make_robot(cfg: ExperimentConfig, index: int):
     """Robot ``index``'s :class:`~..adapt.neat.r2r.R2RRobot` (the same in any process)."""
     from ..adapt.neat.r2r import R2RRobot
 
-    return R2RRobot(cfg.learning, index, cfg.robots, cfg.task.n_inputs, N_OUTPUTS, seed=cfg.seed,
-                    generations=generations(cfg), name=robot_names(cfg)[index])
+    return R2RRobot(
+        cfg.learning,
+        index,
+        cfg.robots,
+        cfg.task.n_inputs,
+        N_OUTPUTS,
+        seed=cfg.seed,
+        generations=generations(cfg),
+        name=robot_names(cfg)[index],
+    )
 
 
 def make_robots(cfg: ExperimentConfig):
     return [make_robot(cfg, i) for i in range(cfg.robots)]
 
 
-def run_r2r(cfg: ExperimentConfig, bag_path: Path | None = None, progress: Callable[[int], None] | None = None,
-            keep_records: bool = True, meta: dict | None = None) -> R2RRunResult:
-    """One repetition of seed 001 (``cfg.seed`` fixes everything); optionally writes a bag whose
-    metadata message holds ``meta`` (e.g. the design's config_id) plus the run's own facts."""
+def run_r2r(
+    cfg: ExperimentConfig,
+    bag_path: Path | None = None,
+    progress: Callable[[int], None] | None = None,
+    keep_records: bool = True,
+    meta: dict | None = None,
+) -> R2RRunResult:
+    """
+    One repetition of seed 001 (``cfg.seed`` fixes everything).
+
+    Optionally writes a bag whose metadata message holds ``meta`` (e.g. the design's config_id)
+    plus the run's own facts.
+    """
     from ..adapt.neat.params import config_text
     from ..bags.neat_bag import NeatBagWriter
 
@@ -146,9 +186,14 @@ def run_r2r(cfg: ExperimentConfig, bag_path: Path | None = None, progress: Calla
     writer = None
     if bag_path is not None:
         info = dict(meta or {})
-        info.update(robots=k, generations=generations(cfg), population_per_robot=robots[0].pop_size,
-                    total_evaluations=total_evaluations(cfg), robot_names=[r.name for r in robots],
-                    neat_ini=config_text(cfg.learning, cfg.task.n_inputs, N_OUTPUTS, robots[0].pop_size))
+        info.update(
+            robots=k,
+            generations=generations(cfg),
+            population_per_robot=robots[0].pop_size,
+            total_evaluations=total_evaluations(cfg),
+            robot_names=[r.name for r in robots],
+            neat_ini=config_text(cfg.learning, cfg.task.n_inputs, N_OUTPUTS, robots[0].pop_size),
+        )
         writer = NeatBagWriter(bag_path, cfg.to_yaml(), info).__enter__()
     neat_time = 0.0
     evaluation = 0
@@ -160,7 +205,10 @@ def run_r2r(cfg: ExperimentConfig, bag_path: Path | None = None, progress: Calla
                 if cands[0] is None:
                     break
                 neat_time += time.perf_counter() - t0
-                fitness = [evaluate_in_arena(w, task, c, r) for (w, task), c, r in zip(arenas, cands, robots)]
+                fitness = [
+                    evaluate_in_arena(w, task, c, r)
+                    for (w, task), c, r in zip(arenas, cands, robots)
+                ]
                 t0 = time.perf_counter()
                 now = arenas[0][0].time
                 for i, r in enumerate(robots):
@@ -177,7 +225,9 @@ def run_r2r(cfg: ExperimentConfig, bag_path: Path | None = None, progress: Calla
             t0 = time.perf_counter()
             offers = [r.offer() for r in robots]
             now = arenas[0][0].time
-            for r in robots:   # Algorithm 1: a random other robot's best replaces the worst if fitter
+            for (
+                r
+            ) in robots:  # Algorithm 1: a random other robot's best replaces the worst if fitter
                 partner = r.choose_partner()
                 if partner is None:
                     continue
@@ -201,5 +251,17 @@ def run_r2r(cfg: ExperimentConfig, bag_path: Path | None = None, progress: Calla
     return res
 
 
-__all__ = ["N_OUTPUTS", "R2RRunResult", "arena_rng", "check_seed001", "evaluate_in_arena", "generations",
-           "make_arena", "make_robot", "make_robots", "robot_names", "run_r2r", "total_evaluations"]
+__all__ = [
+    "N_OUTPUTS",
+    "R2RRunResult",
+    "arena_rng",
+    "check_seed001",
+    "evaluate_in_arena",
+    "generations",
+    "make_arena",
+    "make_robot",
+    "make_robots",
+    "robot_names",
+    "run_r2r",
+    "total_evaluations",
+]

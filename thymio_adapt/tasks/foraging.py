@@ -1,4 +1,5 @@
-"""Seed 001's foraging task: collect pucks, bring them to the nest in the centre of the arena.
+"""
+Seed 001's foraging task: collect pucks, bring them to the nest in the centre of the arena.
 
 The mechanics run inside the planar world's numba kernel (:mod:`thymio_adapt.world.planar.kernel`:
 pick-up, delivery, respawn, puck and nest sensors); this module holds the task's configuration,
@@ -8,8 +9,9 @@ Rules (paper sec. 3.1-3.2; original code ``ci-group/ECAL_SocialLearning``)
 - each robot in a square arena of its own, nest in the centre, ``pucks`` pucks placed at random at
   the start of a run; a robot carries one puck at a time; a puck brought into the nest is counted
   and moved at once to a new random place (RoundForageEnvironment.update);
-- fitness of one evaluation = pucks delivered in ``steps`` control steps (ForagingEvaluationFunction:
-  1000 × pucks, the carrying term is never added; the paper reports pucks);
+- fitness of one evaluation = pucks delivered in ``steps`` control steps
+  (ForagingEvaluationFunction: 1000 × pucks, the carrying term is never added; the paper reports
+  pucks);
 - on-line: nothing is reset between evaluations, except that a robot whose centre is within
   ``wall_margin`` of a wall is put at a random place at the start of an evaluation
   (RoundForageEnvironment.placeRobots);
@@ -52,64 +54,139 @@ class ForagingTaskConfig(Section):
 
     name: Literal["foraging"] = "foraging"
     robot: Literal["epuck", "thymio"] = Field(
-        "epuck", description="epuck: the seed's robot, 8 IR -> 11 inputs; thymio: 7 IR -> 10 inputs")
-    pucks: int = Field(5, ge=1, le=1000, description="pucks per arena (paper; forage.conf numberofpreys=5)")
-    steps: int = Field(1000, ge=1, le=1_000_000,
-                       description="control steps per evaluation (paper; forage.conf steps=1000)")
+        "epuck",
+        description="epuck: the seed's robot, 8 IR -> 11 inputs; thymio: 7 IR -> 10 inputs",
+    )
+    pucks: int = Field(
+        5, ge=1, le=1000, description="pucks per arena (paper; forage.conf numberofpreys=5)"
+    )
+    steps: int = Field(
+        1000,
+        ge=1,
+        le=1_000_000,
+        description="control steps per evaluation (paper; forage.conf steps=1000)",
+    )
     max_fitness: float = Field(
-        12.0, gt=0.0, le=1e6, description="reference maximum: the seed's maximum observed fitness (paper sec. 2)")
+        12.0,
+        gt=0.0,
+        le=1e6,
+        description="reference maximum: the seed's maximum observed fitness (paper sec. 2)",
+    )
     arena_width: float = Field(
-        4.0, gt=0.2, le=100.0, description="side of the square floor [m] (JBotSim Environment.java default 4)")
+        4.0,
+        gt=0.2,
+        le=100.0,
+        description="side of the square floor [m] (JBotSim Environment.java default 4)",
+    )
     wall_thickness: float = Field(
-        0.1, gt=0.0, le=1.0, description="outer wall thickness [m] (RoundForageEnvironment.java wallThickness)")
+        0.1,
+        gt=0.0,
+        le=1.0,
+        description="outer wall thickness [m] (RoundForageEnvironment.java wallThickness)",
+    )
     nest_radius: float = Field(
-        0.5, gt=0.0, le=50.0, description="nest radius [m] (RoundForageEnvironment.java nestlimit default 0.5)")
+        0.5,
+        gt=0.0,
+        le=50.0,
+        description="nest radius [m] (RoundForageEnvironment.java nestlimit default 0.5)",
+    )
     forage_limit: float = Field(
-        2.0, gt=0.0, le=50.0, description="puck respawn radius = U*(forage_limit - nest - wall) + 1.1*nest [m] "
-                                          "(RoundForageEnvironment.java foragelimit 2.0, newRandomPosition)")
+        2.0,
+        gt=0.0,
+        le=50.0,
+        description="puck respawn radius = U*(forage_limit - nest - wall) + 1.1*nest [m] "
+        "(RoundForageEnvironment.java foragelimit 2.0, newRandomPosition)",
+    )
     pick_distance: float = Field(
-        0.05, ge=0.0, le=1.0, description="a puck is picked when its centre is this close to the robot's rim [m] "
-                                          "(RoundForageEnvironment.java maxpickdistance 0.05)")
-    puck_radius: float = Field(0.025, gt=0.0, le=0.5, description="[m] (RoundForageEnvironment.java PREY_RADIUS)")
+        0.05,
+        ge=0.0,
+        le=1.0,
+        description="a puck is picked when its centre is this close to the robot's rim [m] "
+        "(RoundForageEnvironment.java maxpickdistance 0.05)",
+    )
+    puck_radius: float = Field(
+        0.025, gt=0.0, le=0.5, description="[m] (RoundForageEnvironment.java PREY_RADIUS)"
+    )
     sensor_cone_deg: float = Field(
-        45.0, gt=0.0, lt=360.0, description="opening of the puck and nest sensors [deg] (paper; forage.conf angle=45)")
+        45.0,
+        gt=0.0,
+        lt=360.0,
+        description="opening of the puck and nest sensors [deg] (paper; forage.conf angle=45)",
+    )
     puck_sensor_range: float = Field(
-        2.5, gt=0.0, le=100.0, description="[m] (forage.conf PreySensor range=2.5; paper: 'about 60' % of the width)")
+        2.5,
+        gt=0.0,
+        le=100.0,
+        description="[m] (forage.conf PreySensor range=2.5; paper: 'about 60' % of the width)",
+    )
     nest_sensor_range: float = Field(
-        2.5, gt=0.0, le=100.0, description="[m] (forage.conf NestSensor range=2.5)")
-    reposition: bool = Field(True, description="move a robot pressed against a wall at the start of an evaluation "
-                                               "(paper sec. 3.2)")
+        2.5, gt=0.0, le=100.0, description="[m] (forage.conf NestSensor range=2.5)"
+    )
+    reposition: bool = Field(
+        True,
+        description="move a robot pressed against a wall at the start of an evaluation "
+        "(paper sec. 3.2)",
+    )
     wall_margin: float = Field(
-        0.1, ge=0.0, le=1.0, description="'against a wall' = centre closer than this to a wall [m]; new place uniform "
-                                         "over the floor shrunk by 2x this (RoundForageEnvironment.placeRobots, "
-                                         "wallThickness)")
-    separate_arenas: bool = Field(True, description="each robot in an arena of its own (paper sec. 3.3, 4)")
+        0.1,
+        ge=0.0,
+        le=1.0,
+        description="'against a wall' = centre closer than this to a wall [m]; new place uniform "
+        "over the floor shrunk by 2x this (RoundForageEnvironment.placeRobots, "
+        "wallThickness)",
+    )
+    separate_arenas: bool = Field(
+        True, description="each robot in an arena of its own (paper sec. 3.3, 4)"
+    )
     collision: Literal["revert", "slide"] = Field(
-        "revert", description="robot at a wall: revert = back to its previous position (JBotEvolver "
-                              "SimpleCollisionManager); slide = pushed out along the wall")
-    push_pucks: bool = Field(True, description="free pucks a robot runs into are pushed aside (JBotEvolver moves "
-                                               "robot and puck half each; ours moves the puck only: our choice)")
+        "revert",
+        description="robot at a wall: revert = back to its previous position (JBotEvolver "
+        "SimpleCollisionManager); slide = pushed out along the wall",
+    )
+    push_pucks: bool = Field(
+        True,
+        description="free pucks a robot runs into are pushed aside (JBotEvolver moves "
+        "robot and puck half each; ours moves the puck only: our choice)",
+    )
     body_radius: float | None = Field(
-        None, gt=0.0, le=0.5, description="None = the robot model's (e-puck 0.035 m, paper '7 cm'; the original "
-                                          "code ran JBotEvolver's default 0.05, Robot.java). e-puck only: sensors "
-                                          "stay on the rim and the wheel axis = diameter (DifferentialDriveRobot)")
+        None,
+        gt=0.0,
+        le=0.5,
+        description="None = the robot model's (e-puck 0.035 m, paper '7 cm'; the original "
+        "code ran JBotEvolver's default 0.05, Robot.java). e-puck only: sensors "
+        "stay on the rim and the wheel axis = diameter (DifferentialDriveRobot)",
+    )
     wheel_noise_sd: float | None = Field(
-        None, ge=0.0, le=1.0, description="None = the robot's own (e-puck 0.05, TwoWheelActuator.java NOISESTDEV)")
+        None,
+        ge=0.0,
+        le=1.0,
+        description="None = the robot's own (e-puck 0.05, TwoWheelActuator.java NOISESTDEV)",
+    )
     ir_noise_sd: float | None = Field(
-        None, ge=0.0, le=1000.0, description="None = the robot's own (e-puck 0: ConeTypeSensor.java has no noise) "
-                                             "for the e-puck, the world's ir_noise_sd for the Thymio")
+        None,
+        ge=0.0,
+        le=1000.0,
+        description="None = the robot's own (e-puck 0: ConeTypeSensor.java has no noise) "
+        "for the e-puck, the world's ir_noise_sd for the Thymio",
+    )
 
     @model_validator(mode="after")
     def _geometry(self):
         half = self.arena_width / 2
         if self.forage_limit - self.nest_radius - self.wall_thickness < 0:
-            raise ValueError(f"need forage_limit >= nest_radius + wall_thickness, got {self.forage_limit}, "
-                             f"{self.nest_radius}, {self.wall_thickness}")
+            raise ValueError(
+                f"need forage_limit >= nest_radius + wall_thickness, got {self.forage_limit}, "
+                f"{self.nest_radius}, {self.wall_thickness}"
+            )
         if self.respawn_max >= half:
-            raise ValueError(f"pucks would respawn outside the arena: respawn radius up to {self.respawn_max:.3f} m "
-                             f">= arena_width/2 = {half}")
+            raise ValueError(
+                "pucks would respawn outside the arena: respawn radius up to "
+                f"{self.respawn_max:.3f} m >= arena_width/2 = {half}"
+            )
         if 4 * self.wall_margin >= self.arena_width:
-            raise ValueError(f"wall_margin {self.wall_margin} leaves no floor for re-placed robots")
+            raise ValueError(
+                f"wall_margin {self.wall_margin} leaves no floor for re-placed robots"
+            )
         return self
 
     @property
@@ -126,18 +203,25 @@ class ForagingTaskConfig(Section):
 
 
 def foraging_setup(cfg: ForagingTaskConfig):
-    """The kernel's :class:`~thymio_adapt.world.planar.world.ForagingSetup` for ``cfg``."""
+    """Return the kernel's :class:`~thymio_adapt.world.planar.world.ForagingSetup` for ``cfg``."""
     from ..world.planar.world import ForagingSetup
 
     return ForagingSetup(
-        n_pucks=cfg.pucks, nest_radius=cfg.nest_radius, pick_distance=cfg.pick_distance,
-        cone=math.radians(cfg.sensor_cone_deg), puck_range=cfg.puck_sensor_range,
-        nest_range=cfg.nest_sensor_range, respawn_min=cfg.respawn_min, respawn_max=cfg.respawn_max,
-        puck_radius=cfg.puck_radius, push_pucks=cfg.push_pucks)
+        n_pucks=cfg.pucks,
+        nest_radius=cfg.nest_radius,
+        pick_distance=cfg.pick_distance,
+        cone=math.radians(cfg.sensor_cone_deg),
+        puck_range=cfg.puck_sensor_range,
+        nest_range=cfg.nest_sensor_range,
+        respawn_min=cfg.respawn_min,
+        respawn_max=cfg.respawn_max,
+        puck_radius=cfg.puck_radius,
+        push_pucks=cfg.push_pucks,
+    )
 
 
 def foraging_robot(cfg: ForagingTaskConfig, world_ir_noise_sd: float | None = None):
-    """The :class:`~thymio_adapt.world.planar.model.PlanarRobot` the task runs."""
+    """Return the :class:`~thymio_adapt.world.planar.model.PlanarRobot` the task runs."""
     from ..world.planar.model import planar_robot
 
     ir_sd = cfg.ir_noise_sd
@@ -146,7 +230,9 @@ def foraging_robot(cfg: ForagingTaskConfig, world_ir_noise_sd: float | None = No
     robot = planar_robot(cfg.robot, ir_noise_sd=ir_sd, wheel_noise_sd=cfg.wheel_noise_sd)
     if cfg.body_radius is not None:
         if cfg.robot != "epuck":
-            raise ValueError("task.body_radius: only the e-puck's body can be resized (got robot 'thymio')")
+            raise ValueError(
+                "task.body_radius: only the e-puck's body can be resized (got robot 'thymio')"
+            )
         r = cfg.body_radius
         m = robot.model
         poses = m.sensor_poses.copy()
@@ -158,8 +244,12 @@ def foraging_robot(cfg: ForagingTaskConfig, world_ir_noise_sd: float | None = No
 
 
 def planar_world_kwargs(cfg: ForagingTaskConfig, world_cfg=None) -> dict:
-    """Keyword arguments of :class:`~thymio_adapt.world.planar.world.PlanarWorld` for this task
-    (robot, arena, mechanics, arenas, collisions; noise left to the robot unless set)."""
+    """
+    Return the keyword arguments of a planar world for this task.
+
+    For :class:`~thymio_adapt.world.planar.world.PlanarWorld`: robot, arena, mechanics, arenas,
+    collisions; noise left to the robot unless set.
+    """
     from ..world.planar.arenas import forage_arena
 
     world_sd = getattr(world_cfg, "ir_noise_sd", None)
@@ -174,13 +264,20 @@ def planar_world_kwargs(cfg: ForagingTaskConfig, world_cfg=None) -> dict:
     )
 
 
-def make_foraging_world(cfg: ForagingTaskConfig, n_robots: int, rng: np.random.Generator,
-                        control_period: float = 0.1, world_cfg=None):
-    """A planar world set up for the task (seed 001: 0.1 s steps, sensors every step)."""
+def make_foraging_world(
+    cfg: ForagingTaskConfig,
+    n_robots: int,
+    rng: np.random.Generator,
+    control_period: float = 0.1,
+    world_cfg=None,
+):
+    """Return a planar world set up for the task (seed 001: 0.1 s steps, sensors every step)."""
     from ..world.planar.config import PlanarWorldConfig, make_planar_world
 
     if world_cfg is None:
-        world_cfg = PlanarWorldConfig(arena="forage", robot=cfg.robot, sensor_period=control_period)
+        world_cfg = PlanarWorldConfig(
+            arena="forage", robot=cfg.robot, sensor_period=control_period
+        )
     return make_planar_world(world_cfg, n_robots, control_period, rng, task=cfg)
 
 
@@ -190,8 +287,11 @@ def outputs_to_wheels(outputs: np.ndarray, max_speed: float) -> np.ndarray:
 
 
 class Foraging(TaskBase):
-    """Scores evaluations: a robot's reward of a step is the pucks it delivered in that step, so an
-    evaluation's fitness is the pucks delivered between :meth:`begin` and the end.
+    """
+    Scores evaluations.
+
+    A robot's reward of a step is the pucks it delivered in that step, so an evaluation's fitness
+    is the pucks delivered between :meth:`begin` and the end.
 
     Task contract (:mod:`thymio_adapt.tasks`): ``begin(world)``, ``step_reward(motors, inputs,
     world) -> (n,)``, ``end(world) -> (n,)`` (a final bonus: zeros here), ``max_fitness``.
@@ -223,12 +323,15 @@ class Foraging(TaskBase):
         self._start = world.events()["pucks_delivered_total"].copy()
 
     def _clear_of_walls(self, world) -> bool:
-        """True when no robot can be within ``wall_margin`` of a wall, tested on the poses alone:
-        in a plain walled box (walls outside the floor, nothing inside) a point's distance to any
+        """
+        Tell whether no robot can be within ``wall_margin`` of a wall, tested on the poses alone.
+
+        In a plain walled box (walls outside the floor, nothing inside) a point's distance to any
         wall is at least its distance to the rim of the floor, and the body centre is at most
         ``|body_offset|`` from the pose point; 1e-9 m of slack covers rounding. Then
-        ``reposition_against_walls`` would move nobody and draw nothing, and its NumPy work
-        (about a tenth of a short evaluation's time) is skipped. False = ask the world."""
+        ``reposition_against_walls`` would move nobody and draw nothing, and its NumPy work (about
+        a tenth of a short evaluation's time) is skipped. False = ask the world.
+        """
         box = self._box_cache
         if box is None or box[0] is not world:
             from ..world.planar.arenas import is_plain_box
@@ -262,11 +365,15 @@ class Foraging(TaskBase):
         return world.events()["pucks_delivered_total"] - self._start
 
     def evaluate(self, world, controller, params: np.ndarray, state: np.ndarray) -> np.ndarray:
-        """One whole evaluation in compiled code: :meth:`begin`, ``steps`` closed-loop steps with the
-        numba ``controller`` (see :mod:`thymio_adapt.world.planar.controllers`); returns the
-        (n,) fitness. The world's loop for the controller is bound once
-        (:meth:`~thymio_adapt.world.planar.world.PlanarWorld.closed_loop`) and kept for the
-        next evaluation in the same world."""
+        """
+        One whole evaluation in compiled code.
+
+        :meth:`begin`, ``steps`` closed-loop steps with the numba ``controller`` (see
+        :mod:`thymio_adapt.world.planar.controllers`); returns the (n,) fitness. The world's loop
+        for the controller is bound once
+        (:meth:`~thymio_adapt.world.planar.world.PlanarWorld.closed_loop`) and kept for the next
+        evaluation in the same world.
+        """
         loop = self._loop_cache
         if loop is None or loop[0] is not world or loop[1] is not controller:
             from ..world.planar.kernel import delivered_reward
@@ -275,17 +382,23 @@ class Foraging(TaskBase):
             if bind is not None:
                 run = bind(controller, delivered_reward)
             else:
+
                 def run(params, state, n_steps):
-                    return world.run_steps(controller, params, state, n_steps,
-                                           reward=delivered_reward)
+                    return world.run_steps(
+                        controller, params, state, n_steps, reward=delivered_reward
+                    )
+
             loop = self._loop_cache = (world, controller, run)
         self.begin(world)
         return loop[2](params, state, self.steps)
 
 
 def make_foraging_task(cfg, n_robots: int = 1, robot=None) -> Foraging:
-    """Task-registry factory: ``cfg`` is the experiment configuration (``cfg.task`` a
-    :class:`ForagingTaskConfig`)."""
+    """
+    Task-registry factory.
+
+    ``cfg`` is the experiment configuration (``cfg.task`` a :class:`ForagingTaskConfig`).
+    """
     return Foraging(cfg.task, n_robots)
 
 

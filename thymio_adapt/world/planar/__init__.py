@@ -1,4 +1,5 @@
-"""The planar (2-D kinematic) world compiled with numba: ``world.backend: planar``.
+"""
+The planar (2-D kinematic) world compiled with numba: ``world.backend: planar``.
 
 :class:`PlanarWorld` implements :class:`thymio_adapt.world.base.WorldBackend` (plus ``events()``,
 ``read_sensors()`` and a compiled closed loop ``run_steps``); :func:`make_planar_world` builds it

@@ -1,4 +1,5 @@
-"""Make numba's on-disk cache usable when the package is installed read-only.
+"""
+Make numba's on-disk cache usable when the package is installed read-only.
 
 numba writes its ``cache=True`` files next to the source; in a wheel or colcon install that folder
 is read-only and the decorators fail at import (see the team's library facts). Call

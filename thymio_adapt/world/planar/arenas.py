@@ -1,5 +1,8 @@
-"""Arenas of the planar world beyond :mod:`thymio_adapt.world.arena`: seed 001's foraging square,
-and the test that lets the kernel treat a plain walled box analytically.
+"""
+Arenas of the planar world beyond :mod:`thymio_adapt.world.arena`.
+
+Seed 001's foraging square, and the test that lets the kernel treat a plain walled box
+analytically.
 
 May import numpy and :mod:`thymio_adapt.world.arena`.
 """
@@ -18,8 +21,14 @@ FORAGE_WIDTH = 4.0
 FORAGE_WALL_THICKNESS = 0.1
 
 
-def forage_arena(width: float = FORAGE_WIDTH, wall_thickness: float = FORAGE_WALL_THICKNESS) -> Arena:
-    """Seed 001's empty square arena, free floor ``width`` × ``width`` centred on the origin (the nest)."""
+def forage_arena(
+    width: float = FORAGE_WIDTH, wall_thickness: float = FORAGE_WALL_THICKNESS
+) -> Arena:
+    """
+    Seed 001's empty square arena.
+
+    Free floor ``width`` × ``width`` centred on the origin (the nest).
+    """
     if not (width > 0 and wall_thickness > 0):
         raise ValueError(f"width and wall_thickness must be > 0, got {width}, {wall_thickness}")
     h = width / 2
@@ -34,15 +43,23 @@ def forage_arena(width: float = FORAGE_WIDTH, wall_thickness: float = FORAGE_WAL
 
 
 def planar_arena(name: str) -> Arena:
-    """Arena by name: ``forage`` (seed 001) or any of :func:`thymio_adapt.world.arena.make_arena`."""
+    """
+    Arena by name.
+
+    ``forage`` (seed 001) or any of :func:`thymio_adapt.world.arena.make_arena`.
+    """
     if name == "forage":
         return forage_arena()
     return make_arena(name)
 
 
 def is_plain_box(arena: Arena) -> bool:
-    """True when the free floor is exactly ``arena.bounds`` closed by walls and nothing else stands
-    inside: then a ray's wall distance is its exit distance from the bounds rectangle."""
+    """
+    Tell whether the floor is just ``arena.bounds`` closed by walls.
+
+    True when the free floor is exactly ``arena.bounds`` closed by walls and nothing else stands
+    inside: then a ray's wall distance is its exit distance from the bounds rectangle.
+    """
     boxes = arena.wall_boxes()
     if boxes.shape[0] == 0:
         return False
@@ -59,10 +76,14 @@ def is_plain_box(arena: Arena) -> bool:
     eps = 1e-6
     xs = np.linspace(x0 - eps, x1 + eps, 101)
     ys = np.linspace(y0 - eps, y1 + eps, 101)
-    pts = np.concatenate([
-        np.stack((xs, np.full_like(xs, y0 - eps)), 1), np.stack((xs, np.full_like(xs, y1 + eps)), 1),
-        np.stack((np.full_like(ys, x0 - eps), ys), 1), np.stack((np.full_like(ys, x1 + eps), ys), 1),
-    ])
+    pts = np.concatenate(
+        [
+            np.stack((xs, np.full_like(xs, y0 - eps)), 1),
+            np.stack((xs, np.full_like(xs, y1 + eps)), 1),
+            np.stack((np.full_like(ys, x0 - eps), ys), 1),
+            np.stack((np.full_like(ys, x1 + eps), ys), 1),
+        ]
+    )
     for px, py in pts:
         dx = px - boxes[:, 0]
         dy = py - boxes[:, 1]
@@ -81,4 +102,3 @@ def wall_distance(arena: Arena, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     lx = np.abs(b[:, 2] * dx + b[:, 3] * dy) - b[:, 4]
     ly = np.abs(-b[:, 3] * dx + b[:, 2] * dy) - b[:, 5]
     return np.min(np.hypot(np.maximum(lx, 0.0), np.maximum(ly, 0.0)), axis=1)
-

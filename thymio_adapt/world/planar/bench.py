@@ -1,4 +1,5 @@
-"""Speed of the planar world: :func:`bench_planar` prints and returns its figures.
+"""
+Speed of the planar world: :func:`bench_planar` prints and returns its figures.
 
 * seed 001 foraging, world alone (compiled closed loop with NEAT's starting network: 11 inputs
   fully connected to 2 sigmoid outputs), 1 robot and a batch of robots in arenas of their own:
@@ -36,7 +37,9 @@ def foraging_steps_per_second(n_robots: int, steps: int = 1000, reps: int = 3) -
 
     cfg, w = _foraging_world(n_robots)
     rng = np.random.default_rng(1)
-    params = np.concatenate([rng.normal(0, 2, (n_robots, 24)), np.full((n_robots, 1), 0.2)], axis=1)
+    params = np.concatenate(
+        [rng.normal(0, 2, (n_robots, 24)), np.full((n_robots, 1), 0.2)], axis=1
+    )
     state = np.zeros((n_robots, 1))
     task = Foraging(cfg.model_copy(update={"steps": steps}), n_robots)
     task.evaluate(w, C.sigmoid_perceptron, params, state)  # compile / load
@@ -49,7 +52,11 @@ def foraging_steps_per_second(n_robots: int, steps: int = 1000, reps: int = 3) -
 
 
 def seed000_world_rtf(sim_seconds: float = 300.0, compiled: bool = False) -> float:
-    """Real-time factor of the bare seed-000 world, 6 Thymios, random wheel speeds changed every s."""
+    """
+    Real-time factor of the bare seed-000 world, 6 Thymios.
+
+    Random wheel speeds changed every s.
+    """
     from .world import PlanarWorld
 
     w = PlanarWorld(6, 0.05, np.random.default_rng(0))
@@ -69,8 +76,12 @@ def seed000_world_rtf(sim_seconds: float = 300.0, compiled: bool = False) -> flo
 
 
 def seed000_run_seconds(evaluations: int = 800, python_loop: bool = False) -> float:
-    """Wall seconds of world + controller + reward for seed 000's run (6 robots × evaluations ×
-    (30 recovery + 175 measured) steps), new random perceptron weights every evaluation."""
+    """
+    Return the wall seconds of world + controller + reward for seed 000's run.
+
+    6 robots × evaluations × (30 recovery + 175 measured) steps, new random perceptron weights
+    every evaluation.
+    """
     from . import controllers as C
     from .world import PlanarWorld
 
@@ -78,7 +89,7 @@ def seed000_run_seconds(evaluations: int = 800, python_loop: bool = False) -> fl
     w = PlanarWorld(n, 0.05, np.random.default_rng(0))
     rng = np.random.default_rng(0)
     genomes = np.ones((n, 7), dtype=bool)
-    rp = C.obstacle_avoidance_params(300.0, 4500.0)   # seed 000's defaults
+    rp = C.obstacle_avoidance_params(300.0, 4500.0)  # seed 000's defaults
     state = np.zeros((n, 1))
     if python_loop:
         from ...config import ExperimentConfig
@@ -90,8 +101,14 @@ def seed000_run_seconds(evaluations: int = 800, python_loop: bool = False) -> fl
         task = ObstacleAvoidance(cfg, n)
     else:
         C.perceptron_params(rng.uniform(-4, 4, (n, 16)), genomes, 300.0, 2250.0, 2250.0)
-        w.run_steps(C.perceptron, C.perceptron_params(np.zeros((n, 16)), genomes, 300.0, 2250.0, 2250.0),
-                    state, 2, reward=C.obstacle_avoidance_reward, reward_params=rp)
+        w.run_steps(
+            C.perceptron,
+            C.perceptron_params(np.zeros((n, 16)), genomes, 300.0, 2250.0, 2250.0),
+            state,
+            2,
+            reward=C.obstacle_avoidance_reward,
+            reward_params=rp,
+        )
     t = time.perf_counter()
     for _ in range(evaluations):
         weights = rng.uniform(-4, 4, (n, 16))
@@ -108,8 +125,15 @@ def seed000_run_seconds(evaluations: int = 800, python_loop: bool = False) -> fl
                 w.step()
         else:
             params = C.perceptron_params(weights, genomes, 300.0, 2250.0, 2250.0)
-            w.run_steps(C.perceptron, params, state, rec + meas, reward=C.obstacle_avoidance_reward,
-                        reward_params=rp, measure_from=rec)
+            w.run_steps(
+                C.perceptron,
+                params,
+                state,
+                rec + meas,
+                reward=C.obstacle_avoidance_reward,
+                reward_params=rp,
+                measure_from=rec,
+            )
     return time.perf_counter() - t
 
 
@@ -131,16 +155,25 @@ def bench_planar(quick: bool = False) -> dict:
     study = 3.6e10
     out["seed001_study_world_hours_per_core"] = study / out["foraging_batched_steps_per_s"] / 3600
     print(f"planar kernels compiled/loaded in {out['compile_or_load_s']:.2f} s")
-    print(f"seed 001 foraging, world + starting network: 1 robot {out['foraging_1_robot_steps_per_s']:.3g} "
-          f"robot-steps/s; {batch} robots in own arenas {out['foraging_batched_steps_per_s']:.3g} robot-steps/s")
-    print(f"seed 000 arena, 6 Thymios: {out['seed000_world_rtf_python_steps']:.0f}x real time stepped from "
-          f"Python, {out['seed000_world_rtf_compiled']:.0f}x in compiled blocks")
-    print(f"seed 000 run, 6 robots x {evals} evaluations x 205 steps, world + perceptron + reward: "
-          f"{out['seed000_run_compiled_s']:.2f} s compiled loop, {out['seed000_run_python_loop_s']:.2f} s "
-          f"Python loop (the whole run with learning through the runner: see its line, "
-          f"goal <= 3 s for 800)")
-    print(f"full seed-001 study (3.6e10 robot-steps), world alone: "
-          f"{out['seed001_study_world_hours_per_core']:.2f} core-hours")
+    print(
+        "seed 001 foraging, world + starting network: 1 robot "
+        f"{out['foraging_1_robot_steps_per_s']:.3g} robot-steps/s; {batch} robots in own arenas "
+        f"{out['foraging_batched_steps_per_s']:.3g} robot-steps/s"
+    )
+    print(
+        f"seed 000 arena, 6 Thymios: {out['seed000_world_rtf_python_steps']:.0f}x real time "
+        f"stepped from Python, {out['seed000_world_rtf_compiled']:.0f}x in compiled blocks"
+    )
+    print(
+        f"seed 000 run, 6 robots x {evals} evaluations x 205 steps, world + perceptron + reward: "
+        f"{out['seed000_run_compiled_s']:.2f} s compiled loop, "
+        f"{out['seed000_run_python_loop_s']:.2f} s Python loop (the whole run with learning "
+        "through the runner: see its line, goal <= 3 s for 800)"
+    )
+    print(
+        f"full seed-001 study (3.6e10 robot-steps), world alone: "
+        f"{out['seed001_study_world_hours_per_core']:.2f} core-hours"
+    )
     return out
 
 

@@ -1,4 +1,5 @@
-"""Configuration section of the planar world (``world.backend: planar``) and its factory.
+"""
+Configuration section of the planar world (``world.backend: planar``) and its factory.
 
 Defaults reproduce seed 000's set-up on the Thymio (the pybullet world's numbers); seed 001's
 foraging task switches robot, arena, collisions and noise through :func:`make_planar_world`'s
@@ -23,33 +24,67 @@ class PlanarWorldConfig(Section):
 
     backend: Literal["planar"] = "planar"
     arena: Literal["seed000", "open", "forage"] = Field(
-        "seed000", description="arena layout: seed000 (world/arena.py, our design of seed 000's 2 x 2.5 m), "
-                               "open (empty box), forage (seed 001: 4 x 4 m, JBotEvolver Environment.java)")
+        "seed000",
+        description="arena layout: seed000 (world/arena.py, our design of seed 000's 2 x 2.5 m), "
+        "open (empty box), forage (seed 001: 4 x 4 m, JBotEvolver Environment.java)",
+    )
     robot: Literal["thymio", "epuck"] = Field(
-        "thymio", description="robot model (thymio_adapt.robots); a task may override it")
+        "thymio", description="robot model (thymio_adapt.robots); a task may override it"
+    )
     separate_arenas: bool = Field(
-        False, description="every robot in an arena of its own (seed 001 sec. 4: robots never meet)")
+        False,
+        description="every robot in an arena of its own (seed 001 sec. 4: robots never meet)",
+    )
     sensor_period: float = Field(
-        0.1, gt=0.0, le=1.0, description="IR refresh [s] (Thymio prox.horizontal: 0.1, as the pybullet world)")
+        0.1,
+        gt=0.0,
+        le=1.0,
+        description="IR refresh [s] (Thymio prox.horizontal: 0.1, as the pybullet world)",
+    )
     ir_noise_sd: float | None = Field(
-        None, ge=0.0, le=1000.0, description="Gaussian IR noise [raw units]; None = the robot's own (Thymio 10, "
-                                             "the pybullet world's default; e-puck 0, ConeTypeSensor.java)")
+        None,
+        ge=0.0,
+        le=1000.0,
+        description="Gaussian IR noise [raw units]; None = the robot's own (Thymio 10, "
+        "the pybullet world's default; e-puck 0, ConeTypeSensor.java)",
+    )
     wheel_noise_sd: float | None = Field(
-        None, ge=0.0, le=1.0, description="multiplicative wheel-speed noise SD; None = the robot's own "
-                                          "(Thymio 0, e-puck 0.05 TwoWheelActuator.java)")
+        None,
+        ge=0.0,
+        le=1.0,
+        description="multiplicative wheel-speed noise SD; None = the robot's own "
+        "(Thymio 0, e-puck 0.05 TwoWheelActuator.java)",
+    )
     collision: Literal["slide", "revert"] = Field(
-        "slide", description="slide: pushed out along the contact normal (like the pybullet contacts); "
-                             "revert: back to the previous position (JBotEvolver SimpleCollisionManager)")
+        "slide",
+        description="slide: pushed out along the contact normal (like the pybullet contacts); "
+        "revert: back to the previous position (JBotEvolver SimpleCollisionManager)",
+    )
     start_clearance: float = Field(
-        0.03, ge=0.0, le=1.0, description="gap to walls / robots of random start poses [m] (pybullet world's)")
+        0.03,
+        ge=0.0,
+        le=1.0,
+        description="gap to walls / robots of random start poses [m] (pybullet world's)",
+    )
 
 
-def make_planar_world(cfg_section: PlanarWorldConfig, n_robots: int, control_period: float,
-                      rng: np.random.Generator, robot=None, task=None, **overrides):
-    """Build a :class:`~.world.PlanarWorld` from its config section (the world registry's factory
-    signature). ``robot``: a :class:`~thymio_adapt.robots.model.RobotModel` (default: the
-    section's ``robot``); ``task``: a task section that brings its own robot and mechanics
-    (``ForagingTaskConfig``), else seed 000's set-up; ``overrides`` go to the world."""
+def make_planar_world(
+    cfg_section: PlanarWorldConfig,
+    n_robots: int,
+    control_period: float,
+    rng: np.random.Generator,
+    robot=None,
+    task=None,
+    **overrides,
+):
+    """
+    Build a :class:`~.world.PlanarWorld` from its config section.
+
+    The world registry's factory signature. ``robot``: a
+    :class:`~thymio_adapt.robots.model.RobotModel` (default: the section's ``robot``); ``task``: a
+    task section that brings its own robot and mechanics (``ForagingTaskConfig``), else seed 000's
+    set-up; ``overrides`` go to the world.
+    """
     from .model import as_planar_robot
     from .world import PlanarWorld
 

@@ -1,4 +1,5 @@
-"""Compiled controllers and rewards for :meth:`PlanarWorld.run_steps`, and how to pack their data.
+"""
+Compiled controllers and rewards for :meth:`PlanarWorld.run_steps`, and how to pack their data.
 
 Contract (all ``@njit``):
 
@@ -43,10 +44,20 @@ PERCEPTRON_PARAMS = PERCEPTRON_WEIGHTS + 3
 perceptron = _perceptron_kernel()
 
 
-def perceptron_params(weights, genomes, max_speed: float, sensor_offset: float,
-                      sensor_scale: float, n_sensors: int = 7) -> np.ndarray:
-    """(n, 19) rows for :func:`perceptron` from per-robot memome weights (left motor's 7 + bias,
-    then the right motor's) and genomes (active-sensor masks), as ``Controllers.load`` does."""
+def perceptron_params(
+    weights,
+    genomes,
+    max_speed: float,
+    sensor_offset: float,
+    sensor_scale: float,
+    n_sensors: int = 7,
+) -> np.ndarray:
+    """
+    Return (n, 19) rows for :func:`perceptron` from per-robot memome weights and genomes.
+
+    Weights: left motor's 7 + bias, then the right motor's; genomes: active-sensor masks; as
+    ``Controllers.load`` does.
+    """
     rows = []
     for w, g in zip(weights, genomes):
         m = np.asarray(w, dtype=float).reshape(2, n_sensors + 1).T.copy()
@@ -66,15 +77,24 @@ def fixed_wheels(i, prox, inputs, params, state, out):
 ROTATION_DIVISORS = {"max_speed": 1.0, "twice_max_speed": 2.0}
 
 
-def obstacle_avoidance_params(max_speed: float, sensor_max: float,
-                              rotation_divisor: str = "max_speed") -> np.ndarray:
-    """rparams of :func:`obstacle_avoidance_reward`: (s_rot's divisor, sensor_max), the divisor
-    being m_max (``max_speed``, the original code's) or 2·m_max (``twice_max_speed``), as
-    ``task.rotation_divisor`` chooses in :class:`~thymio_adapt.tasks.obstacle_avoidance.ObstacleAvoidance`."""
+def obstacle_avoidance_params(
+    max_speed: float, sensor_max: float, rotation_divisor: str = "max_speed"
+) -> np.ndarray:
+    """
+    Return the rparams of :func:`obstacle_avoidance_reward`.
+
+    (s_rot's divisor, sensor_max), the divisor being m_max (``max_speed``, the original code's) or
+    2·m_max (``twice_max_speed``), as ``task.rotation_divisor`` chooses in
+    :class:`~thymio_adapt.tasks.obstacle_avoidance.ObstacleAvoidance`.
+    """
     if rotation_divisor not in ROTATION_DIVISORS:
-        raise ValueError(f"rotation_divisor must be one of {sorted(ROTATION_DIVISORS)}, "
-                         f"not {rotation_divisor!r}")
-    return np.array([ROTATION_DIVISORS[rotation_divisor] * max_speed, sensor_max], dtype=np.float64)
+        raise ValueError(
+            f"rotation_divisor must be one of {sorted(ROTATION_DIVISORS)}, "
+            f"not {rotation_divisor!r}"
+        )
+    return np.array(
+        [ROTATION_DIVISORS[rotation_divisor] * max_speed, sensor_max], dtype=np.float64
+    )
 
 
 #: seed 000's obstacle-avoidance reward: the kernel of
@@ -95,16 +115,20 @@ def no_reward(i, cmd, prox, inputs, ev, rparams):
 
 @njit(cache=True, inline="always")
 def sigmoid_outputs_to_wheels(o_left, o_right, max_speed, out):
-    """Outputs in [0, 1] → wheel speeds (o − 0.5)·2·max (JBotEvolver TwoWheelActuator)."""
+    """Map outputs in [0, 1] to wheel speeds (o − 0.5)·2·max (JBotEvolver TwoWheelActuator)."""
     out[0] = (o_left - 0.5) * 2.0 * max_speed
     out[1] = (o_right - 0.5) * 2.0 * max_speed
 
 
 @njit(cache=True)
 def sigmoid_perceptron(i, prox, inputs, params, state, out):
-    """NEAT's starting network (inputs fully connected to 2 sigmoid outputs, no hidden nodes) on
-    the network inputs: o = σ(b + Σ w·x), wheels (o − 0.5)·2·max. params row: n_in×2 weights
-    (input-major: w[j, left], w[j, right]), then 2 biases, then max speed."""
+    """
+    Run NEAT's starting network on the network inputs.
+
+    Inputs fully connected to 2 sigmoid outputs, no hidden nodes: o = σ(b + Σ w·x), wheels
+    (o − 0.5)·2·max. params row: n_in×2 weights (input-major: w[j, left], w[j, right]), then 2
+    biases, then max speed.
+    """
     k = inputs.shape[1]
     a0 = params[i, 2 * k]
     a1 = params[i, 2 * k + 1]
@@ -119,16 +143,40 @@ def sigmoid_perceptron(i, prox, inputs, params, state, out):
 # The known pairs' closed loops, cached on disk (:func:`.kernel.cached_loop`; the world's arrays
 # come as one tuple, ``PlanarWorld``'s kernel arguments in :func:`.kernel.step_all` order).
 @K.cached_loop(perceptron, obstacle_avoidance_reward)
-def loop_perceptron_obstacle_avoidance(cparams, cstate, rparams, n_steps, measure_from, rewards,
-                                       seen_prox, seen_inputs, world_args):
+def loop_perceptron_obstacle_avoidance(
+    cparams, cstate, rparams, n_steps, measure_from, rewards, seen_prox, seen_inputs, world_args
+):
     """Seed 000's closed loop: :func:`perceptron` and :func:`obstacle_avoidance_reward`."""
-    return K.run_loop_inline(perceptron, cparams, cstate, obstacle_avoidance_reward, rparams,
-                             n_steps, measure_from, rewards, seen_prox, seen_inputs, world_args)
+    return K.run_loop_inline(
+        perceptron,
+        cparams,
+        cstate,
+        obstacle_avoidance_reward,
+        rparams,
+        n_steps,
+        measure_from,
+        rewards,
+        seen_prox,
+        seen_inputs,
+        world_args,
+    )
 
 
 @K.cached_loop(sigmoid_perceptron, K.delivered_reward)
-def loop_sigmoid_perceptron_delivered(cparams, cstate, rparams, n_steps, measure_from, rewards,
-                                      seen_prox, seen_inputs, world_args):
+def loop_sigmoid_perceptron_delivered(
+    cparams, cstate, rparams, n_steps, measure_from, rewards, seen_prox, seen_inputs, world_args
+):
     """Foraging with NEAT's starting network (the world-alone benchmark)."""
-    return K.run_loop_inline(sigmoid_perceptron, cparams, cstate, K.delivered_reward, rparams,
-                             n_steps, measure_from, rewards, seen_prox, seen_inputs, world_args)
+    return K.run_loop_inline(
+        sigmoid_perceptron,
+        cparams,
+        cstate,
+        K.delivered_reward,
+        rparams,
+        n_steps,
+        measure_from,
+        rewards,
+        seen_prox,
+        seen_inputs,
+        world_args,
+    )

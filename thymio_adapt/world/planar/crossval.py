@@ -1,4 +1,7 @@
-"""Planar world vs pybullet world on seed 000: do they agree enough to swap one for the other?
+"""
+Planar world vs pybullet world on seed 000.
+
+Do they agree enough to swap one for the other?
 
 Two checks (the issue's acceptance criteria):
 
@@ -29,8 +32,11 @@ IR_TOLERANCE = 1.0
 
 
 def ir_agreement(n_poses: int = 300, seed: int = 0, robots: int = 6) -> dict:
-    """Max |planar − pybullet| IR difference over ``n_poses`` random poses (groups of ``robots``
-    at once, so robot-robot rays are covered), noise off."""
+    """
+    Return the max |planar − pybullet| IR difference over ``n_poses`` random poses, noise off.
+
+    Poses in groups of ``robots`` at once, so robot-robot rays are covered.
+    """
     from ..pybullet_world import PyBulletWorld
     from .world import PlanarWorld
 
@@ -52,12 +58,21 @@ def ir_agreement(n_poses: int = 300, seed: int = 0, robots: int = 6) -> dict:
     finally:
         pb.close()
     d = np.concatenate(diffs)
-    return {"max_abs_diff": float(d.max()), "mean_abs_diff": float(d.mean()),
-            "readings": int(d.size), "nonzero_readings": seen, "tolerance": IR_TOLERANCE}
+    return {
+        "max_abs_diff": float(d.max()),
+        "mean_abs_diff": float(d.mean()),
+        "readings": int(d.size),
+        "nonzero_readings": seen,
+        "tolerance": IR_TOLERANCE,
+    }
 
 
 def _evaluate(world, weights: np.ndarray, recovery: int, steps: int, cfg) -> np.ndarray:
-    """Seed 000's evaluation loop (EvaluationCycle semantics) on any world, one controller per robot."""
+    """
+    Seed 000's evaluation loop (EvaluationCycle semantics) on any world.
+
+    One controller per robot.
+    """
     from ...controllers.perceptron import Controllers
     from ...tasks.obstacle_avoidance import ObstacleAvoidance
 
@@ -78,10 +93,15 @@ def _evaluate(world, weights: np.ndarray, recovery: int, steps: int, cfg) -> np.
     return fit
 
 
-def fitness_samples(n_controllers: int = 48, seed: int = 1, recovery: int = 30, steps: int = 175,
-                    robots: int = 6) -> tuple[np.ndarray, np.ndarray]:
-    """(pybullet, planar) obstacle-avoidance fitness of the same random controllers from the same
-    start poses, ``robots`` controllers evaluated at once, seed 000's timing by default."""
+def fitness_samples(
+    n_controllers: int = 48, seed: int = 1, recovery: int = 30, steps: int = 175, robots: int = 6
+) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return (pybullet, planar) obstacle-avoidance fitness of the same random controllers.
+
+    From the same start poses, ``robots`` controllers evaluated at once, seed 000's timing by
+    default.
+    """
     from ...config import ExperimentConfig
     from ..pybullet_world import PyBulletWorld
     from .world import PlanarWorld
@@ -93,15 +113,24 @@ def fitness_samples(n_controllers: int = 48, seed: int = 1, recovery: int = 30, 
     for b in range(math.ceil(n_controllers / robots)):
         weights = rng.uniform(-r, r, (robots, 16))
         wseed = int(rng.integers(2**31))
-        pb = PyBulletWorld(robots, cfg.timing.control_period, np.random.default_rng(wseed),
-                           ir_noise_sd=cfg.world.ir_noise_sd)
+        pb = PyBulletWorld(
+            robots,
+            cfg.timing.control_period,
+            np.random.default_rng(wseed),
+            ir_noise_sd=cfg.world.ir_noise_sd,
+        )
         try:
             start = pb.poses()
             out_pb.append(_evaluate(pb, weights, recovery, steps, cfg))
         finally:
             pb.close()
-        pl = PlanarWorld(robots, cfg.timing.control_period, np.random.default_rng(wseed),
-                         ir_noise_sd=cfg.world.ir_noise_sd, start_poses=start)
+        pl = PlanarWorld(
+            robots,
+            cfg.timing.control_period,
+            np.random.default_rng(wseed),
+            ir_noise_sd=cfg.world.ir_noise_sd,
+            start_poses=start,
+        )
         out_pl.append(_evaluate(pl, weights, recovery, steps, cfg))
     return np.concatenate(out_pb)[:n_controllers], np.concatenate(out_pl)[:n_controllers]
 
@@ -116,10 +145,14 @@ def compare(a: np.ndarray, b: np.ndarray) -> dict:
     wil = stats.wilcoxon(diff) if np.any(diff != 0) else None
     return {
         "n": int(len(a)),
-        "median_pybullet": float(np.median(a)), "median_planar": float(np.median(b)),
-        "ks_p": float(ks.pvalue), "mannwhitney_p": float(mw.pvalue),
+        "median_pybullet": float(np.median(a)),
+        "median_planar": float(np.median(b)),
+        "ks_p": float(ks.pvalue),
+        "mannwhitney_p": float(mw.pvalue),
         "wilcoxon_paired_p": float(wil.pvalue) if wil is not None else 1.0,
-        "pearson_r_paired": float(np.corrcoef(a, b)[0, 1]) if np.std(a) > 0 and np.std(b) > 0 else float("nan"),
+        "pearson_r_paired": (
+            float(np.corrcoef(a, b)[0, 1]) if np.std(a) > 0 and np.std(b) > 0 else float("nan")
+        ),
     }
 
 
@@ -143,15 +176,19 @@ def crossval_figure(path: str | Path, n_controllers: int = 60, seed: int = 1) ->
     ax[0].set_xlabel("obstacle-avoidance fitness (205 steps)")
     ax[0].set_ylabel("ECDF")
     f = res["fitness"]
-    ax[0].set_title(f"{f['n']} random controllers: KS p={f['ks_p']:.2f}, MW p={f['mannwhitney_p']:.2f}")
+    ax[0].set_title(
+        f"{f['n']} random controllers: KS p={f['ks_p']:.2f}, MW p={f['mannwhitney_p']:.2f}"
+    )
     ax[0].legend()
     lim = [min(a.min(), b.min()), max(a.max(), b.max())]
     ax[1].plot(lim, lim, color="0.6", lw=1)
     ax[1].scatter(a, b, s=12)
     ax[1].set_xlabel("pybullet fitness")
     ax[1].set_ylabel("planar fitness (same controller, same start)")
-    ax[1].set_title(f"paired r={f['pearson_r_paired']:.2f}; IR max |diff| {ir['max_abs_diff']:.2g} "
-                    f"(tol {IR_TOLERANCE:g})")
+    ax[1].set_title(
+        f"paired r={f['pearson_r_paired']:.2f}; IR max |diff| {ir['max_abs_diff']:.2g} "
+        f"(tol {IR_TOLERANCE:g})"
+    )
     for a_ in ax:
         a_.xaxis.set_major_formatter(kilo)
     ax[1].yaxis.set_major_formatter(kilo)
@@ -166,4 +203,8 @@ if __name__ == "__main__":  # pragma: no cover
     import json
     import sys
 
-    print(json.dumps(crossval_figure(sys.argv[1] if len(sys.argv) > 1 else "planar_crossval.png"), indent=2))
+    print(
+        json.dumps(
+            crossval_figure(sys.argv[1] if len(sys.argv) > 1 else "planar_crossval.png"), indent=2
+        )
+    )

@@ -1,4 +1,5 @@
-"""The numba kernel of the planar world: n differential-drive robots, IR rays, collisions, foraging.
+"""
+The numba kernel of the planar world: n differential-drive robots, IR rays, collisions, foraging.
 
 Everything here works on plain arrays (struct of arrays, robot index first) so one call advances
 many robots -- and many independent arenas -- at once. :class:`~.world.PlanarWorld` owns the
@@ -60,16 +61,38 @@ _inl = njit(cache=True, error_model="numpy", inline="always")
 _hot = njit(cache=True, error_model="numpy", _nrt=False)
 
 # model parameters (mp)
-MP_RADIUS, MP_OFFSET, MP_AXIS, MP_UPM, MP_MAXU, MP_IR_RANGE, MP_WHEEL_NOISE, MP_IR_NOISE, \
-    MP_IR_ROUND, MP_IR_SCALE, MP_REACH = range(11)
+(
+    MP_RADIUS,
+    MP_OFFSET,
+    MP_AXIS,
+    MP_UPM,
+    MP_MAXU,
+    MP_IR_RANGE,
+    MP_WHEEL_NOISE,
+    MP_IR_NOISE,
+    MP_IR_ROUND,
+    MP_IR_SCALE,
+    MP_REACH,
+) = range(11)
 N_MP = 11
 # world parameters (wp)
 WP_DT, WP_SENSOR_PERIOD, WP_BOX, WP_X0, WP_X1, WP_Y0, WP_Y1, WP_COLLISION, WP_FORAGE = range(9)
 N_WP = 9
 COLLISION_SLIDE, COLLISION_REVERT = 0, 1
 # foraging parameters (fp)
-FP_NEST_X, FP_NEST_Y, FP_NEST_R, FP_PICK, FP_CONE_COS, FP_PUCK_RANGE, FP_NEST_RANGE, FP_RMIN, \
-    FP_RMAX, FP_PUCK_R, FP_PUSH = range(11)
+(
+    FP_NEST_X,
+    FP_NEST_Y,
+    FP_NEST_R,
+    FP_PICK,
+    FP_CONE_COS,
+    FP_PUCK_RANGE,
+    FP_NEST_RANGE,
+    FP_RMIN,
+    FP_RMAX,
+    FP_PUCK_R,
+    FP_PUSH,
+) = range(11)
 N_FP = 11
 # integer state (istate)
 IS_NPOS, IS_UPOS, IS_STEPS, IS_NEXT_REFRESH = range(4)
@@ -85,8 +108,11 @@ _EPS_T = 1e-9
 
 @_inl
 def interp_curve(d, xs, ys):
-    """Linear interpolation of the IR value curve; ``ys[0]`` at or below ``xs[0]``, 0 at or beyond
-    the last distance (and for d = inf)."""
+    """
+    Linear interpolation of the IR value curve.
+
+    ``ys[0]`` at or below ``xs[0]``, 0 at or beyond the last distance (and for d = inf).
+    """
     n = xs.shape[0]
     if d >= xs[n - 1]:
         return 0.0
@@ -179,14 +205,17 @@ def _keep_out_of_walls(cx, cy, r, walls, wp):
 @_inl
 def _disc_touches_walls(cx, cy, r, walls, wp):
     if wp[WP_BOX] != 0.0:
-        return (cx < wp[WP_X0] + r or cx > wp[WP_X1] - r or cy < wp[WP_Y0] + r or cy > wp[WP_Y1] - r)
+        return cx < wp[WP_X0] + r or cx > wp[WP_X1] - r or cy < wp[WP_Y0] + r or cy > wp[WP_Y1] - r
     return _touches_walls(cx, cy, r, walls)
 
 
 @_hot
 def _separate_robots(poses, gstart, mp):
-    """Push overlapping robot discs of the same arena apart, half each (JBotEvolver and pybullet
-    both share the correction)."""
+    """
+    Push overlapping robot discs of the same arena apart.
+
+    Half each (JBotEvolver and pybullet both share the correction).
+    """
     r = mp[MP_RADIUS]
     off = mp[MP_OFFSET]
     two_r = 2.0 * r
@@ -300,7 +329,9 @@ def _move_and_collide(poses, prev, cmd, mp, wp, walls, gstart, centres, npool, i
                     y = prev[i, 1]
                     cx = x + off * ct
                     cy = y + off * st
-                    if off != 0.0 and _disc_touches_walls(cx, cy, r, walls, wp):  # turning an offset body
+                    if off != 0.0 and _disc_touches_walls(
+                        cx, cy, r, walls, wp
+                    ):  # turning an offset body
                         cx, cy = _keep_out_of_walls(cx, cy, r, walls, wp)
                         x = cx - off * ct
                         y = cy - off * st
@@ -334,8 +365,12 @@ def _move_and_collide(poses, prev, cmd, mp, wp, walls, gstart, centres, npool, i
 
 @_hot
 def respawn_puck(pucks, g, p, fp, upool, istate):
-    """New random place for puck p of arena g: radius U(r_min, r_max) and angle U(0, 2π) around
-    the nest (RoundForageEnvironment.newRandomPosition)."""
+    """
+    Put puck p of arena g in a new random place.
+
+    Radius U(r_min, r_max) and angle U(0, 2π) around the nest
+    (RoundForageEnvironment.newRandomPosition).
+    """
     u = istate[IS_UPOS]
     rad = fp[FP_RMIN] + upool[u] * (fp[FP_RMAX] - fp[FP_RMIN])
     ang = upool[u + 1] * 2.0 * math.pi
@@ -371,7 +406,8 @@ def _forage(centres, mp, wp, fp, grp, pucks, carrier, carried, ev, upool, istate
                 ev[i, EV_DELIVERED] += 1.0
                 ev[i, EV_DELIVERED_TOTAL] += 1.0
             else:
-                # a carried puck rides on its robot (Prey.getPosition returns the holder's position)
+                # a carried puck rides on its robot (Prey.getPosition returns the holder's
+                # position)
                 pucks[g, p, 0] = cx
                 pucks[g, p, 1] = cy
         if carried[i] < 0:
@@ -416,8 +452,11 @@ def _forage(centres, mp, wp, fp, grp, pucks, carrier, carried, ev, upool, istate
 
 @_inl
 def _box_exit(ox, oy, dx, dy, x0, x1, y0, y1, max_d):
-    """Distance along the unit ray to the rim of the rectangle (0 if o is outside it), or inf when
-    farther than max_d (divides only when a wall is in range)."""
+    """
+    Distance along the unit ray to the rim of the rectangle (0 if o is outside it).
+
+    Or inf when farther than max_d (divides only when a wall is in range).
+    """
     if ox <= x0 or ox >= x1 or oy <= y0 or oy >= y1:
         return 0.0
     t = math.inf
@@ -438,8 +477,12 @@ def _box_exit(ox, oy, dx, dy, x0, x1, y0, y1, max_d):
 
 @_inl
 def _cone_reaches_box(ox, oy, ca, sa, hc, hs, x0, x1, y0, y1, max_d):
-    """Can any direction of the cone (axis (ca, sa), half opening with cos hc, sin hs < pi/2) reach
-    the rim of the rectangle within max_d from o? Always True when o is outside the rectangle."""
+    """
+    Tell whether any direction of the cone can reach the rectangle's rim within max_d from o.
+
+    Cone: axis (ca, sa), half opening with cos hc, sin hs < pi/2. Always True when o is outside the
+    rectangle.
+    """
     if ox <= x0 or ox >= x1 or oy <= y0 or oy >= y1:
         return True
     c_lo = ca * hc + sa * hs  # cos(a - h)
@@ -450,13 +493,21 @@ def _cone_reaches_box(ox, oy, ca, sa, hc, hs, x0, x1, y0, y1, max_d):
     min_dx = -1.0 if -ca >= hc else min(c_lo, c_hi)
     max_dy = 1.0 if sa >= hc else max(s_lo, s_hi)
     min_dy = -1.0 if -sa >= hc else min(s_lo, s_hi)
-    return ((max_dx > 0.0 and x1 - ox < max_d * max_dx) or (min_dx < 0.0 and ox - x0 < -max_d * min_dx)
-            or (max_dy > 0.0 and y1 - oy < max_d * max_dy) or (min_dy < 0.0 and oy - y0 < -max_d * min_dy))
+    return (
+        (max_dx > 0.0 and x1 - ox < max_d * max_dx)
+        or (min_dx < 0.0 and ox - x0 < -max_d * min_dx)
+        or (max_dy > 0.0 and y1 - oy < max_d * max_dy)
+        or (min_dy < 0.0 and oy - y0 < -max_d * min_dy)
+    )
 
 
 @_inl
 def _in_cone(dot, d2, cone, cone2):
-    """dot > sqrt(d2)·cone without the root (cone = cos of the half opening); d2 = 0 counts as in."""
+    """
+    Tell whether dot > sqrt(d2)·cone, without the root (cone = cos of the half opening).
+
+    d2 = 0 counts as in.
+    """
     if d2 == 0.0:
         return True
     if cone >= 0.0:
@@ -465,11 +516,35 @@ def _in_cone(dot, d2, cone, cone2):
 
 
 @_hot
-def sense(poses, mp, wp, fp, sens, rays, walls, curve_x, curve_y, gstart, grp, pucks, carrier,
-          carried, prox, dist, inputs, centres, near, npool, istate):
-    """Refresh every robot's IR values (``prox`` raw, ``dist`` nearest ray distance, ``inputs``
-    normalised) and, when foraging, the carrying / puck / nest inputs. ``centres`` must be current
-    (:func:`update_centres`)."""
+def sense(
+    poses,
+    mp,
+    wp,
+    fp,
+    sens,
+    rays,
+    walls,
+    curve_x,
+    curve_y,
+    gstart,
+    grp,
+    pucks,
+    carrier,
+    carried,
+    prox,
+    dist,
+    inputs,
+    centres,
+    near,
+    npool,
+    istate,
+):
+    """
+    Refresh every robot's IR values and, when foraging, the carrying / puck / nest inputs.
+
+    IR values: ``prox`` raw, ``dist`` nearest ray distance, ``inputs`` normalised. ``centres`` must
+    be current (:func:`update_centres`).
+    """
     n = poses.shape[0]
     k = sens.shape[0]
     n_rays = rays.shape[0]
@@ -543,7 +618,9 @@ def sense(poses, mp, wp, fp, sens, rays, walls, curve_x, curve_y, gstart, grp, p
                 sa = st * sens[s_i, 3] + ct * sens[s_i, 4]
                 see_walls = wall_near
                 if box and see_walls:
-                    see_walls = _cone_reaches_box(ox, oy, ca, sa, h_cos, h_sin, x0, x1, y0, y1, rng_ir)
+                    see_walls = _cone_reaches_box(
+                        ox, oy, ca, sa, h_cos, h_sin, x0, x1, y0, y1, rng_ir
+                    )
                 if see_walls or robot_near:
                     for q in range(n_rays):
                         dx = ca * rays[q, 0] - sa * rays[q, 1]
@@ -555,14 +632,27 @@ def sense(poses, mp, wp, fp, sens, rays, walls, curve_x, curve_y, gstart, grp, p
                             else:
                                 for t in range(n_near):
                                     w = near[t]
-                                    dd = ray_box(ox, oy, dx, dy, walls[w, 0], walls[w, 1], walls[w, 2],
-                                                 walls[w, 3], walls[w, 4], walls[w, 5], rng_ir)
+                                    dd = ray_box(
+                                        ox,
+                                        oy,
+                                        dx,
+                                        dy,
+                                        walls[w, 0],
+                                        walls[w, 1],
+                                        walls[w, 2],
+                                        walls[w, 3],
+                                        walls[w, 4],
+                                        walls[w, 5],
+                                        rng_ir,
+                                    )
                                     if dd < d:
                                         d = dd
                         if robot_near:
                             for j in range(lo, hi):
                                 if j != i:
-                                    dd = ray_circle(ox, oy, dx, dy, centres[j, 0], centres[j, 1], r, rng_ir)
+                                    dd = ray_circle(
+                                        ox, oy, dx, dy, centres[j, 0], centres[j, 1], r, rng_ir
+                                    )
                                     if dd < d:
                                         d = dd
                         if d < rng_ir:
@@ -616,16 +706,22 @@ def sense(poses, mp, wp, fp, sens, rays, walls, curve_x, curve_y, gstart, grp, p
 
 @_hot
 def delivered_reward(i, cmd, prox, inputs, ev, rparams):
-    """Pucks robot i delivered in the step (seed 001's fitness), a ``run_loop`` reward; the same
-    value as :func:`thymio_adapt.world.planar.controllers.delivered_reward`, without reference
-    counting."""
+    """
+    Pucks robot i delivered in the step (seed 001's fitness), a ``run_loop`` reward.
+
+    The same value as :func:`thymio_adapt.world.planar.controllers.delivered_reward`, without
+    reference counting.
+    """
     return ev[i, EV_DELIVERED]
 
 
 @_hot
 def clip_speeds(speeds, max_units, out):
-    """Copy (n, 2) speeds clipped to ± max_units into ``out``; False (``out`` untouched) when any
-    is NaN or infinite."""
+    """
+    Copy (n, 2) speeds clipped to ± max_units into ``out``.
+
+    False (``out`` untouched) when any is NaN or infinite.
+    """
     n = speeds.shape[0]
     for i in range(n):
         for j in range(2):
@@ -646,12 +742,39 @@ def pools_ok(n, k, mp, wp, npool, upool, istate):
     if mp[MP_IR_NOISE] > 0.0:
         need_n += k * n
     need_u = 2 * n if wp[WP_FORAGE] != 0.0 else 0
-    return (npool.shape[0] - istate[IS_NPOS] >= need_n) and (upool.shape[0] - istate[IS_UPOS] >= need_u)
+    return (npool.shape[0] - istate[IS_NPOS] >= need_n) and (
+        upool.shape[0] - istate[IS_UPOS] >= need_u
+    )
 
 
 @_hot
-def step_all(poses, prev, cmd, mp, wp, fp, sens, rays, walls, curve_x, curve_y, gstart, grp, pucks,
-             carrier, carried, ev, prox, dist, inputs, centres, near, istate, npool, upool):
+def step_all(
+    poses,
+    prev,
+    cmd,
+    mp,
+    wp,
+    fp,
+    sens,
+    rays,
+    walls,
+    curve_x,
+    curve_y,
+    gstart,
+    grp,
+    pucks,
+    carrier,
+    carried,
+    ev,
+    prox,
+    dist,
+    inputs,
+    centres,
+    near,
+    istate,
+    npool,
+    upool,
+):
     """One control step of the whole world (the caller has checked :func:`pools_ok`)."""
     _move_and_collide(poses, prev, cmd, mp, wp, walls, gstart, centres, npool, istate)
     if wp[WP_FORAGE] != 0.0:
@@ -661,32 +784,121 @@ def step_all(poses, prev, cmd, mp, wp, fp, sens, rays, walls, curve_x, curve_y, 
     sp = wp[WP_SENSOR_PERIOD]
     t = istate[IS_STEPS] * dt
     if t + _EPS_T >= istate[IS_NEXT_REFRESH] * sp:
-        sense(poses, mp, wp, fp, sens, rays, walls, curve_x, curve_y, gstart, grp, pucks, carrier,
-              carried, prox, dist, inputs, centres, near, npool, istate)
+        sense(
+            poses,
+            mp,
+            wp,
+            fp,
+            sens,
+            rays,
+            walls,
+            curve_x,
+            curve_y,
+            gstart,
+            grp,
+            pucks,
+            carrier,
+            carried,
+            prox,
+            dist,
+            inputs,
+            centres,
+            near,
+            npool,
+            istate,
+        )
         istate[IS_NEXT_REFRESH] = int(math.floor(t / sp + _EPS_T)) + 1
 
 
 @_hot
-def step_n(n_steps, poses, prev, cmd, mp, wp, fp, sens, rays, walls, curve_x, curve_y, gstart, grp,
-           pucks, carrier, carried, ev, prox, dist, inputs, centres, near, istate, npool, upool):
-    """Up to ``n_steps`` steps with the held commands; returns the steps done (fewer when a pool
-    ran low)."""
+def step_n(
+    n_steps,
+    poses,
+    prev,
+    cmd,
+    mp,
+    wp,
+    fp,
+    sens,
+    rays,
+    walls,
+    curve_x,
+    curve_y,
+    gstart,
+    grp,
+    pucks,
+    carrier,
+    carried,
+    ev,
+    prox,
+    dist,
+    inputs,
+    centres,
+    near,
+    istate,
+    npool,
+    upool,
+):
+    """
+    Up to ``n_steps`` steps with the held commands.
+
+    Returns the steps done (fewer when a pool ran low).
+    """
     n = poses.shape[0]
     k = sens.shape[0]
     for s in range(n_steps):
         if not pools_ok(n, k, mp, wp, npool, upool, istate):
             return s
-        step_all(poses, prev, cmd, mp, wp, fp, sens, rays, walls, curve_x, curve_y, gstart, grp,
-                 pucks, carrier, carried, ev, prox, dist, inputs, centres, near, istate, npool, upool)
+        step_all(
+            poses,
+            prev,
+            cmd,
+            mp,
+            wp,
+            fp,
+            sens,
+            rays,
+            walls,
+            curve_x,
+            curve_y,
+            gstart,
+            grp,
+            pucks,
+            carrier,
+            carried,
+            ev,
+            prox,
+            dist,
+            inputs,
+            centres,
+            near,
+            istate,
+            npool,
+            upool,
+        )
     return n_steps
 
 
-def _run_loop(ctrl, cparams, cstate, reward, rparams, n_steps, measure_from, rewards, seen_prox,
-              seen_inputs, world_args):
-    """Closed loop, compiled: every step each robot's controller turns its sensors into wheel
-    commands, the world steps, and from step ``measure_from`` on the reward of the step is added
-    to ``rewards``. Returns the steps done (fewer when a pool ran low; call again for the rest).
-    ``world_args``: the world's arrays as one tuple, in :func:`step_all` order.
+def _run_loop(
+    ctrl,
+    cparams,
+    cstate,
+    reward,
+    rparams,
+    n_steps,
+    measure_from,
+    rewards,
+    seen_prox,
+    seen_inputs,
+    world_args,
+):
+    """
+    Run the closed loop, compiled.
+
+    Every step each robot's controller turns its sensors into wheel commands, the world steps, and
+    from step ``measure_from`` on the reward of the step is added to ``rewards``. Returns the steps
+    done (fewer when a pool ran low; call again for the rest). ``world_args``: the world's arrays
+    as one tuple, in :func:`step_all` order.
 
     ``ctrl(i, prox, inputs, params, state, out2)`` writes robot i's (left, right) commands in
     robot speed units into ``out2``, reading row i of the 2-D arrays ``prox`` (n, n_ir) raw IR,
@@ -695,8 +907,33 @@ def _run_loop(ctrl, cparams, cstate, reward, rparams, n_steps, measure_from, rew
     robot i's step from row i of the commands, of the sensor values the controller saw and of the
     step's events (``ev[i, EV_DELIVERED]``). Both must be numba-compiled functions.
     """
-    (poses, prev, cmd, mp, wp, fp, sens, rays, walls, curve_x, curve_y, gstart, grp, pucks, carrier,
-     carried, ev, prox, dist, inputs, centres, near, istate, npool, upool) = world_args
+    (
+        poses,
+        prev,
+        cmd,
+        mp,
+        wp,
+        fp,
+        sens,
+        rays,
+        walls,
+        curve_x,
+        curve_y,
+        gstart,
+        grp,
+        pucks,
+        carrier,
+        carried,
+        ev,
+        prox,
+        dist,
+        inputs,
+        centres,
+        near,
+        istate,
+        npool,
+        upool,
+    ) = world_args
     n = poses.shape[0]
     k = sens.shape[0]
     n_in = inputs.shape[1]
@@ -718,8 +955,33 @@ def _run_loop(ctrl, cparams, cstate, reward, rparams, n_steps, measure_from, rew
                     seen_prox[i, j] = prox[i, j]
                 for j in range(n_in):
                     seen_inputs[i, j] = inputs[i, j]
-        step_all(poses, prev, cmd, mp, wp, fp, sens, rays, walls, curve_x, curve_y, gstart, grp,
-                 pucks, carrier, carried, ev, prox, dist, inputs, centres, near, istate, npool, upool)
+        step_all(
+            poses,
+            prev,
+            cmd,
+            mp,
+            wp,
+            fp,
+            sens,
+            rays,
+            walls,
+            curve_x,
+            curve_y,
+            gstart,
+            grp,
+            pucks,
+            carrier,
+            carried,
+            ev,
+            prox,
+            dist,
+            inputs,
+            centres,
+            near,
+            istate,
+            npool,
+            upool,
+        )
         if s >= measure_from:
             for i in range(n):
                 rewards[i] += reward(i, cmd, seen_prox, seen_inputs, ev, rparams)
@@ -764,8 +1026,11 @@ def _code_names(code) -> set:
 
 
 def compiled_sources(dispatcher) -> list[str]:
-    """Source files of ``dispatcher`` and of every numba function it reaches through its globals
-    (also as ``module.function``), sorted."""
+    """
+    Return the source files of ``dispatcher`` and of every numba function it reaches, sorted.
+
+    Reached through its globals (also as ``module.function``).
+    """
     from types import ModuleType
 
     from numba.core.dispatcher import Dispatcher
@@ -796,19 +1061,24 @@ def _sources_stamp(files) -> tuple:
 
 
 def cached_loop(ctrl, reward):
-    """Decorator registering ``fn(cparams, cstate, rparams, n_steps, measure_from, rewards,
-    seen_prox, seen_inputs, world_args)`` -- which must return ``run_loop_inline(ctrl, ...,
-    world_args)`` with ``ctrl`` and ``reward`` as globals -- as the cached loop of that pair.
-    Compiled with ``cache=True``, its cache fresh only while every source file it reaches is
-    unchanged (see above); where numba's cache internals differ from 0.68's, it is compiled
-    uncached instead."""
+    """
+    Register the decorated loop as the cached loop of its (controller, reward) pair.
+
+    Decorator registering ``fn(cparams, cstate, rparams, n_steps, measure_from, rewards, seen_prox,
+    seen_inputs, world_args)`` -- which must return ``run_loop_inline(ctrl, ..., world_args)`` with
+    ``ctrl`` and ``reward`` as globals -- as the cached loop of that pair. Compiled with
+    ``cache=True``, its cache fresh only while every source file it reaches is unchanged (see
+    above); where numba's cache internals differ from 0.68's, it is compiled uncached instead.
+    """
 
     def register(fn):
         try:
             loop = njit(cache=True, error_model="numpy")(fn)
             stamp_file = loop._cache._cache_file
-            stamp_file._source_stamp = (stamp_file._source_stamp,
-                                        _sources_stamp(compiled_sources(loop)))
+            stamp_file._source_stamp = (
+                stamp_file._source_stamp,
+                _sources_stamp(compiled_sources(loop)),
+            )
         except (AttributeError, OSError, RuntimeError):
             # not numba 0.68's cache, or no cache folder (read-only install): compile per process
             loop = njit(cache=False, error_model="numpy")(fn)
@@ -819,5 +1089,9 @@ def cached_loop(ctrl, reward):
 
 
 def loop_for(ctrl, reward):
-    """The registered cached loop of (``ctrl``, ``reward``), or None (then use ``run_loop``)."""
+    """
+    Return the registered cached loop of (``ctrl``, ``reward``).
+
+    Or None (then use ``run_loop``).
+    """
     return _LOOPS.get((ctrl, reward))

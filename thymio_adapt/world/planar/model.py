@@ -1,5 +1,8 @@
-"""What the planar world needs to know about a robot: a :class:`RobotModel` plus how its IR
-sensors sample space (rays per sensor, cone), its noise and its input scaling.
+"""
+What the planar world needs to know about a robot.
+
+A :class:`RobotModel` plus how its IR sensors sample space (rays per sensor, cone), its noise and
+its input scaling.
 
 :func:`planar_robot` is the one place that turns a robot name into these data (the Thymio from
 :mod:`thymio_adapt.robots.thymio`, the e-puck from :mod:`thymio_adapt.robots.epuck`).
@@ -49,8 +52,11 @@ class PlanarRobot:
         return self.model.n_sensors
 
     def ray_offsets(self) -> np.ndarray:
-        """(n_rays, 2) cos, sin of each ray's angle relative to its sensor's axis
-        (WallRaySensor.updateCones: orientation − cone/2 + i·cone/(n_rays − 1))."""
+        """
+        Return the (n_rays, 2) cos, sin of each ray's angle relative to its sensor's axis.
+
+        WallRaySensor.updateCones: orientation − cone/2 + i·cone/(n_rays − 1).
+        """
         if self.n_rays == 1:
             a = np.zeros(1)
         else:
@@ -66,25 +72,44 @@ class PlanarRobot:
         return replace(self, **changes)
 
 
-def planar_robot(name: str, *, ir_noise_sd: float | None = None,
-                 wheel_noise_sd: float | None = None) -> PlanarRobot:
-    """The planar data of robot ``name`` (see :data:`PLANAR_ROBOTS`); the noise levels default to
-    the robot's own (Thymio: none on the wheels, 10 raw units on IR as in the pybullet world;
-    e-puck: the original code's, 5 % on the wheels, none on IR)."""
+def planar_robot(
+    name: str, *, ir_noise_sd: float | None = None, wheel_noise_sd: float | None = None
+) -> PlanarRobot:
+    """
+    Return the planar data of robot ``name`` (see :data:`PLANAR_ROBOTS`).
+
+    The noise levels default to the robot's own (Thymio: none on the wheels, 10 raw units on IR as
+    in the pybullet world; e-puck: the original code's, 5 % on the wheels, none on IR).
+    """
     if name == "thymio":
         from ...robots import thymio
 
         # IR noise 10 raw units: the pybullet world's default (our choice)
-        base = PlanarRobot(thymio.THYMIO, n_rays=1, cone=0.0, wheel_noise_sd=0.0, ir_noise_sd=10.0,
-                           ir_round=True, ir_input_scale=thymio.MAX_VALUE)
+        base = PlanarRobot(
+            thymio.THYMIO,
+            n_rays=1,
+            cone=0.0,
+            wheel_noise_sd=0.0,
+            ir_noise_sd=10.0,
+            ir_round=True,
+            ir_input_scale=thymio.MAX_VALUE,
+        )
     elif name == "epuck":
         from ...robots import epuck
 
-        base = PlanarRobot(epuck.EPUCK, n_rays=epuck.IR_RAYS, cone=epuck.IR_CONE,
-                           wheel_noise_sd=epuck.WHEEL_NOISE_SD, ir_noise_sd=epuck.IR_NOISE_SD,
-                           ir_round=False, ir_input_scale=1.0)
+        base = PlanarRobot(
+            epuck.EPUCK,
+            n_rays=epuck.IR_RAYS,
+            cone=epuck.IR_CONE,
+            wheel_noise_sd=epuck.WHEEL_NOISE_SD,
+            ir_noise_sd=epuck.IR_NOISE_SD,
+            ir_round=False,
+            ir_input_scale=1.0,
+        )
     else:
-        raise ValueError(f"unknown robot {name!r} for the planar world; known: {', '.join(PLANAR_ROBOTS)}")
+        raise ValueError(
+            f"unknown robot {name!r} for the planar world; known: {', '.join(PLANAR_ROBOTS)}"
+        )
     changes = {}
     if ir_noise_sd is not None:
         changes["ir_noise_sd"] = float(ir_noise_sd)
@@ -94,9 +119,12 @@ def planar_robot(name: str, *, ir_noise_sd: float | None = None,
 
 
 def as_planar_robot(robot) -> PlanarRobot:
-    """A name, a :class:`RobotModel` or a :class:`PlanarRobot` as a PlanarRobot: a known model name
-    keeps its planar extras (rays, cone, noise) with the given model's geometry; an unknown model
-    gets one ray per sensor, no noise, inputs scaled by its largest IR value."""
+    """
+    Convert a name, a :class:`RobotModel` or a :class:`PlanarRobot` to a PlanarRobot.
+
+    A known model name keeps its planar extras (rays, cone, noise) with the given model's geometry;
+    an unknown model gets one ray per sensor, no noise, inputs scaled by its largest IR value.
+    """
     if isinstance(robot, PlanarRobot):
         return robot
     if isinstance(robot, str):

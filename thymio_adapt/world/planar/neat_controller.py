@@ -1,9 +1,11 @@
-"""NEAT networks as planar-world controllers: one padded parameter row per robot, one compiled step.
+"""
+NEAT networks as planar-world controllers: one padded parameter row per robot, one compiled step.
 
-The bridge between the packed NEAT networks (:mod:`thymio_adapt.controllers.neat_network`) and the planar world's compiled
-closed loop (:meth:`thymio_adapt.world.planar.world.PlanarWorld.run_steps`): :func:`pack_rows`
-flattens one :class:`~thymio_adapt.controllers.neat_network.PackedNetwork` per robot into one float64 row each (padded to
-the longest), and :func:`neat_controller` (``@njit``, the world's controller signature
+The bridge between the packed NEAT networks (:mod:`thymio_adapt.controllers.neat_network`) and the
+planar world's compiled closed loop
+(:meth:`thymio_adapt.world.planar.world.PlanarWorld.run_steps`): :func:`pack_rows` flattens one
+:class:`~thymio_adapt.controllers.neat_network.PackedNetwork` per robot into one float64 row each
+(padded to the longest), and :func:`neat_controller` (``@njit``, the world's controller signature
 ``ctrl(i, prox, inputs, params, state, out2)``) steps robot ``i``'s network on its row.
 
 What the controller does per step (seed 001, original code ``ci-group/ECAL_SocialLearning``):
@@ -21,7 +23,8 @@ eval_agg, eval_bias, eval_resp (n_eval each), link_start (n_eval + 1), link_src,
 ``RecurrentNetwork.create``).
 
 Here, next to the planar world's other compiled controllers (:mod:`.controllers`), because it is
-compiled for ``run_steps`` and cached on disk with the world's cache-folder fix (:mod:`._numba_cache`).
+compiled for ``run_steps`` and cached on disk with the world's cache-folder fix
+(:mod:`._numba_cache`).
 
 :func:`pack_genome_rows` makes the same (params, state) straight from a genome (the batch
 runner's per-evaluation path); the controller runs without numba's reference counting.
@@ -43,7 +46,13 @@ from numba import njit  # noqa: E402
 from neat.graphs import required_for_output  # noqa: E402
 
 from ...controllers.neat_network import (  # noqa: E402
-    ACTIVATION_CODES, AGGREGATION_CODES, PackedNetwork, _act, _function_names, pack_genome)
+    ACTIVATION_CODES,
+    AGGREGATION_CODES,
+    PackedNetwork,
+    _act,
+    _function_names,
+    pack_genome,
+)
 from . import kernel as K  # noqa: E402
 
 H_NIN, H_REC, H_NEVAL, H_NLINK, H_NOUT, H_NSLOT, H_SPEED = range(7)
@@ -74,8 +83,17 @@ def pack_row(net: PackedNetwork, max_speed: float, out: np.ndarray | None = None
     row[H_NSLOT] = net.n_slots
     row[H_SPEED] = max_speed
     k = HEADER
-    for part in (net.eval_slot, net.eval_act, net.eval_agg, net.eval_bias, net.eval_resp, net.link_start,
-                 net.link_src, net.link_w, net.out_slot):
+    for part in (
+        net.eval_slot,
+        net.eval_act,
+        net.eval_agg,
+        net.eval_bias,
+        net.eval_resp,
+        net.link_start,
+        net.link_src,
+        net.link_w,
+        net.out_slot,
+    ):
         row[k:k + len(part)] = part
         k += len(part)
     return row
@@ -94,28 +112,39 @@ def pack_rows(nets, max_speed: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 class _Codes:
-    """Activation / aggregation codes by the genes' names, as :func:`pack_genome` finds them
-    (the library's function for the name, then that function's name), per genome config."""
+    """
+    Activation / aggregation codes by the genes' names.
+
+    As :func:`pack_genome` finds them (the library's function for the name, then that function's
+    name), per genome config.
+    """
 
     def __init__(self, gc):
         acts = _function_names(gc.activation_defs)
         aggs = _function_names(gc.aggregation_function_defs)
-        self.act = {name: ACTIVATION_CODES.get(acts.get(id(f)))
-                    for name, f in gc.activation_defs.functions.items()}
-        self.agg = {name: AGGREGATION_CODES.get(aggs.get(id(f)))
-                    for name, f in gc.aggregation_function_defs.functions.items()}
+        self.act = {
+            name: ACTIVATION_CODES.get(acts.get(id(f)))
+            for name, f in gc.activation_defs.functions.items()
+        }
+        self.agg = {
+            name: AGGREGATION_CODES.get(aggs.get(id(f)))
+            for name, f in gc.aggregation_function_defs.functions.items()
+        }
         # ``required_for_output`` tests ``x not in inputs``: a set answers as the key list does,
         # without the list's linear search (a third of a small genome's packing)
         self.inputs = frozenset(gc.input_keys)
 
 
 def pack_genome_rows(genome, config, max_speed: float) -> tuple[np.ndarray, np.ndarray]:
-    """``pack_rows([pack_genome(genome, config)], max_speed)`` straight from the genome, without
-    building neat-python's network object and the intermediate arrays (the batch runner packs one
-    genome per evaluation, 20 000 per run). Same row, value for value: the same connections in the
-    same order (``RecurrentNetwork.create``: enabled, required for an output, grouped by target in
-    order of first appearance) and the same slots (inputs, outputs, then first use). A
-    feed-forward genome config goes through :func:`pack_genome`."""
+    """
+    ``pack_rows([pack_genome(genome, config)], max_speed)`` straight from the genome.
+
+    Without building neat-python's network object and the intermediate arrays (the batch runner
+    packs one genome per evaluation, 20 000 per run). Same row, value for value: the same
+    connections in the same order (``RecurrentNetwork.create``: enabled, required for an output,
+    grouped by target in order of first appearance) and the same slots (inputs, outputs, then first
+    use). A feed-forward genome config goes through :func:`pack_genome`.
+    """
     gc = config.genome_config
     if gc.feed_forward:
         return pack_rows([pack_genome(genome, config)], max_speed)
@@ -154,12 +183,14 @@ def pack_genome_rows(genome, config, max_speed: float) -> tuple[np.ndarray, np.n
         agg = codes.agg.get(node.aggregation, -1)
         if act is None or act < 0:
             gc.activation_defs.get(node.activation)  # the library's error for an unknown name
-            raise ValueError(f"activation {node.activation!r} of node {node_key} has no compiled "
-                             "version")
+            raise ValueError(
+                f"activation {node.activation!r} of node {node_key} has no compiled " "version"
+            )
         if agg is None or agg < 0:
             gc.aggregation_function_defs.get(node.aggregation)
-            raise ValueError(f"aggregation {node.aggregation!r} of node {node_key} has no compiled "
-                             "version")
+            raise ValueError(
+                f"aggregation {node.aggregation!r} of node {node_key} has no compiled " "version"
+            )
         if node_key not in slots:
             slots[node_key] = len(slots)
         e_slot.append(slots[node_key])
@@ -184,8 +215,21 @@ def pack_genome_rows(genome, config, max_speed: float) -> tuple[np.ndarray, np.n
     header[H_NOUT] = n_out
     header[H_NSLOT] = len(slots)
     header[H_SPEED] = max_speed
-    row = np.array([header + e_slot + e_act + e_agg + e_bias + e_resp + e_start + l_src + l_w
-                    + [slots[k] for k in gc.output_keys]], dtype=np.float64)
+    row = np.array(
+        [
+            header
+            + e_slot
+            + e_act
+            + e_agg
+            + e_bias
+            + e_resp
+            + e_start
+            + l_src
+            + l_w
+            + [slots[k] for k in gc.output_keys]
+        ],
+        dtype=np.float64,
+    )
     return row, np.zeros((1, max(1, len(slots) + n_eval + max_links)))
 
 
@@ -197,7 +241,7 @@ def _before(u, v):
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _sort_in_place(state, i, a, n):
-    """Insertion sort of state[i, a:a+n] (a few values; ``np.sort`` would allocate)."""
+    """Sort state[i, a:a+n] in place by insertion (a few values; ``np.sort`` would allocate)."""
     for p in range(a + 1, a + n):
         v = state[i, p]
         q = p - 1
@@ -298,19 +342,43 @@ def neat_controller(i, prox, inputs, params, state, out):
 
 
 def python_wheels(net, inputs: np.ndarray, max_speed: float) -> np.ndarray:
-    """Reference: the same step through neat-python's own network object ``net`` (tests)."""
+    """
+    Run the same step through neat-python's own network object ``net``.
+
+    Reference, for tests.
+    """
     o = net.activate([2.0 * float(v) - 1.0 for v in inputs])
     return np.array([(o[0] - 0.5) * 2.0 * max_speed, (o[1] - 0.5) * 2.0 * max_speed])
 
 
-__all__ = ["HEADER", "neat_controller", "pack_genome_rows", "pack_row", "pack_rows", "python_wheels",
-           "row_length", "state_length"]
+__all__ = [
+    "HEADER",
+    "neat_controller",
+    "pack_genome_rows",
+    "pack_row",
+    "pack_rows",
+    "python_wheels",
+    "row_length",
+    "state_length",
+]
 
 
 # Seed 001's closed loop, cached on disk (:func:`.kernel.cached_loop`).
 @K.cached_loop(neat_controller, K.delivered_reward)
-def loop_neat_delivered(cparams, cstate, rparams, n_steps, measure_from, rewards, seen_prox,
-                        seen_inputs, world_args):
+def loop_neat_delivered(
+    cparams, cstate, rparams, n_steps, measure_from, rewards, seen_prox, seen_inputs, world_args
+):
     """Seed 001's closed loop: :func:`neat_controller` and the pucks delivered."""
-    return K.run_loop_inline(neat_controller, cparams, cstate, K.delivered_reward, rparams,
-                             n_steps, measure_from, rewards, seen_prox, seen_inputs, world_args)
+    return K.run_loop_inline(
+        neat_controller,
+        cparams,
+        cstate,
+        K.delivered_reward,
+        rparams,
+        n_steps,
+        measure_from,
+        rewards,
+        seen_prox,
+        seen_inputs,
+        world_args,
+    )

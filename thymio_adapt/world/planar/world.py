@@ -1,5 +1,8 @@
-"""The planar (2-D kinematic) world: :class:`PlanarWorld`, the :class:`~thymio_adapt.world.base.WorldBackend`
-on top of :mod:`.kernel`, plus seed 001's foraging mechanics (:class:`ForagingSetup`).
+"""
+The planar (2-D kinematic) world.
+
+:class:`PlanarWorld`, the :class:`~thymio_adapt.world.base.WorldBackend` on top of :mod:`.kernel`,
+plus seed 001's foraging mechanics (:class:`ForagingSetup`).
 
 Two ways to drive it
 --------------------
@@ -15,7 +18,8 @@ from it feed the normal pool (wheel and IR noise), the uniform pool (puck respaw
 re-placement of robots. Pools keep their unused numbers when refilled, so a run is the same
 whether it is stepped one step at a time or in compiled blocks.
 
-May import numpy, :mod:`.kernel`, :mod:`.model`, :mod:`.arenas` and :mod:`thymio_adapt.world.arena`.
+May import numpy, :mod:`.kernel`, :mod:`.model`, :mod:`.arenas` and
+:mod:`thymio_adapt.world.arena`.
 """
 
 from __future__ import annotations
@@ -33,8 +37,12 @@ from .model import PlanarRobot, as_planar_robot, planar_robot
 
 @dataclass(frozen=True)
 class ForagingSetup:
-    """Foraging mechanics the kernel runs (lengths in metres; defaults are seed 001's, sources in
-    :class:`thymio_adapt.tasks.foraging.ForagingTaskConfig`)."""
+    """
+    Foraging mechanics the kernel runs.
+
+    Lengths in metres; defaults are seed 001's, sources in
+    :class:`thymio_adapt.tasks.foraging.ForagingTaskConfig`.
+    """
 
     n_pucks: int = 5
     nest_x: float = 0.0
@@ -53,7 +61,9 @@ class ForagingSetup:
         if self.n_pucks < 0:
             raise ValueError(f"n_pucks must be >= 0, got {self.n_pucks}")
         if not 0 <= self.respawn_min <= self.respawn_max:
-            raise ValueError(f"need 0 <= respawn_min <= respawn_max, got {self.respawn_min}, {self.respawn_max}")
+            raise ValueError(
+                f"need 0 <= respawn_min <= respawn_max, got {self.respawn_min}, {self.respawn_max}"
+            )
         if not 0 < self.cone < 2 * math.pi:
             raise ValueError(f"cone must be in (0, 2 pi), got {self.cone}")
 
@@ -74,7 +84,10 @@ class ForagingSetup:
 
 
 class PlanarWorld:
-    """``n_robots`` robots in a plan-view arena; implements :class:`~thymio_adapt.world.base.WorldBackend`.
+    """
+    ``n_robots`` robots in a plan-view arena.
+
+    Implements :class:`~thymio_adapt.world.base.WorldBackend`.
 
     ``robot``: a name (``"thymio"``, ``"epuck"``) or a :class:`~.model.PlanarRobot`; wheel speeds
     are in that robot's units (Thymio: ±500, 2930 per m/s; e-puck: m/s, ±0.2). ``ir_noise_sd`` /
@@ -139,8 +152,12 @@ class PlanarWorld:
         m = self.model
         k = m.n_sensors
         self.n_groups = n if self.separate_arenas else 1
-        self._gstart = np.arange(n + 1, dtype=np.int64) if self.separate_arenas else np.array([0, n], np.int64)
-        self._grp = (np.arange(n, dtype=np.int64) if self.separate_arenas else np.zeros(n, np.int64))
+        self._gstart = (
+            np.arange(n + 1, dtype=np.int64)
+            if self.separate_arenas
+            else np.array([0, n], np.int64)
+        )
+        self._grp = np.arange(n, dtype=np.int64) if self.separate_arenas else np.zeros(n, np.int64)
         self._box = is_plain_box(self.arena)
 
         mp = np.zeros(K.N_MP)
@@ -172,7 +189,9 @@ class PlanarWorld:
         self._mp, self._wp, self._fp = mp, wp, fp
         sp = np.asarray(m.sensor_poses, dtype=np.float64)
         # sensor x, y, yaw, cos(yaw), sin(yaw)
-        self._sens = np.ascontiguousarray(np.concatenate((sp, np.cos(sp[:, 2:3]), np.sin(sp[:, 2:3])), axis=1))
+        self._sens = np.ascontiguousarray(
+            np.concatenate((sp, np.cos(sp[:, 2:3]), np.sin(sp[:, 2:3])), axis=1)
+        )
         self._rays = robot.ray_offsets()
         self._walls = walls
         self._cx = np.ascontiguousarray(m.ir_distance, dtype=np.float64)
@@ -206,33 +225,72 @@ class PlanarWorld:
 
     # ------------------------------------------------------------------ construction helpers
     @classmethod
-    def from_config(cls, cfg, n_robots: int, control_period: float, rng: np.random.Generator,
-                    **kwargs) -> "PlanarWorld":
-        """Build from a :class:`~.config.PlanarWorldConfig`; ``kwargs`` (robot, foraging, arena, …)
-        override it -- a task that needs its own robot and mechanics passes them here."""
+    def from_config(
+        cls, cfg, n_robots: int, control_period: float, rng: np.random.Generator, **kwargs
+    ) -> "PlanarWorld":
+        """
+        Build from a :class:`~.config.PlanarWorldConfig`.
+
+        ``kwargs`` (robot, foraging, arena, …) override it -- a task that needs its own robot and
+        mechanics passes them here.
+        """
         args = dict(
-            arena=cfg.arena, robot=cfg.robot, sensor_period=cfg.sensor_period,
-            ir_noise_sd=cfg.ir_noise_sd, wheel_noise_sd=cfg.wheel_noise_sd, collision=cfg.collision,
-            separate_arenas=cfg.separate_arenas, start_clearance=cfg.start_clearance,
+            arena=cfg.arena,
+            robot=cfg.robot,
+            sensor_period=cfg.sensor_period,
+            ir_noise_sd=cfg.ir_noise_sd,
+            wheel_noise_sd=cfg.wheel_noise_sd,
+            collision=cfg.collision,
+            separate_arenas=cfg.separate_arenas,
+            start_clearance=cfg.start_clearance,
         )
         args.update(kwargs)
         return cls(n_robots, control_period, rng, **args)
 
     def _args(self):
-        """The kernel's array arguments, in :func:`.kernel.step_all` order (cached; rebuilt when
-        a pool is refilled)."""
+        """
+        Return the kernel's array arguments.
+
+        In :func:`.kernel.step_all` order (cached; rebuilt when a pool is refilled).
+        """
         self._cached_args = self._make_args()
         return self._cached_args
 
     def _make_args(self):
-        return (self._poses, self._prev, self._cmd, self._mp, self._wp, self._fp, self._sens,
-                self._rays, self._walls, self._cx, self._cy, self._gstart, self._grp, self._pucks,
-                self._carrier, self._carried, self._ev, self._prox, self._dist, self._inputs,
-                self._centres, self._near, self._istate, self._npool, self._upool)
+        return (
+            self._poses,
+            self._prev,
+            self._cmd,
+            self._mp,
+            self._wp,
+            self._fp,
+            self._sens,
+            self._rays,
+            self._walls,
+            self._cx,
+            self._cy,
+            self._gstart,
+            self._grp,
+            self._pucks,
+            self._carrier,
+            self._carried,
+            self._ev,
+            self._prox,
+            self._dist,
+            self._inputs,
+            self._centres,
+            self._near,
+            self._istate,
+            self._npool,
+            self._upool,
+        )
 
     def _refill(self) -> None:
-        """Top up the pool(s) running low, keeping the numbers not yet used: each pool has its own
-        generator, so when and how often it is refilled never changes a run."""
+        """
+        Top up the pool(s) running low, keeping the numbers not yet used.
+
+        Each pool has its own generator, so when and how often it is refilled never changes a run.
+        """
         n, k = self.n_robots, self.model.n_sensors
         need_n = n * (2 * (self.robot.wheel_noise_sd > 0) + k * (self.robot.ir_noise_sd > 0))
         need_u = 2 * n * (self.foraging is not None)
@@ -249,35 +307,73 @@ class PlanarWorld:
 
     def _place(self, poses: np.ndarray) -> None:
         if poses.shape != (self.n_robots, 3) or not np.all(np.isfinite(poses)):
-            raise ValueError(f"start poses must be finite with shape ({self.n_robots}, 3), got {poses.shape}")
+            raise ValueError(
+                f"start poses must be finite with shape ({self.n_robots}, 3), got {poses.shape}"
+            )
         self._poses[:] = poses
         self._poses[:, 2] = np.arctan2(np.sin(poses[:, 2]), np.cos(poses[:, 2]))
         self._prev[:] = self._poses
 
     def sample_start_poses(self) -> np.ndarray:
-        """Random poses clear of the walls (and of the other robots of the same arena), from ``rng``."""
+        """
+        Random poses clear of the walls (and of the other robots of the same arena).
+
+        From ``rng``.
+        """
         m = self.model
         if self.separate_arenas:
-            return np.concatenate([
-                self.arena.sample_start_poses(1, self.rng, m.body_radius, m.body_offset, self.start_clearance)
-                for _ in range(self.n_robots)])
-        return self.arena.sample_start_poses(self.n_robots, self.rng, m.body_radius, m.body_offset,
-                                             self.start_clearance)
+            return np.concatenate(
+                [
+                    self.arena.sample_start_poses(
+                        1, self.rng, m.body_radius, m.body_offset, self.start_clearance
+                    )
+                    for _ in range(self.n_robots)
+                ]
+            )
+        return self.arena.sample_start_poses(
+            self.n_robots, self.rng, m.body_radius, m.body_offset, self.start_clearance
+        )
 
     def _sense(self) -> None:
-        if not K.pools_ok(self.n_robots, self.model.n_sensors, self._mp, self._wp, self._npool,
-                          self._upool, self._istate):
+        if not K.pools_ok(
+            self.n_robots,
+            self.model.n_sensors,
+            self._mp,
+            self._wp,
+            self._npool,
+            self._upool,
+            self._istate,
+        ):
             self._refill()
         K.update_centres(self._poses, self._mp, self._centres)
-        K.sense(self._poses, self._mp, self._wp, self._fp, self._sens, self._rays, self._walls,
-                self._cx, self._cy, self._gstart, self._grp, self._pucks, self._carrier,
-                self._carried, self._prox, self._dist, self._inputs, self._centres, self._near,
-                self._npool, self._istate)
+        K.sense(
+            self._poses,
+            self._mp,
+            self._wp,
+            self._fp,
+            self._sens,
+            self._rays,
+            self._walls,
+            self._cx,
+            self._cy,
+            self._gstart,
+            self._grp,
+            self._pucks,
+            self._carrier,
+            self._carried,
+            self._prox,
+            self._dist,
+            self._inputs,
+            self._centres,
+            self._near,
+            self._npool,
+            self._istate,
+        )
 
     # ------------------------------------------------------------------ WorldBackend
     @property
     def time(self) -> float:
-        """Simulated seconds since construction / :meth:`reset`."""
+        """Return the simulated seconds since construction / :meth:`reset`."""
         return int(self._istate[K.IS_STEPS]) * self.control_period
 
     @property
@@ -285,12 +381,16 @@ class PlanarWorld:
         return int(self._istate[K.IS_STEPS])
 
     def set_wheel_speeds(self, speeds: np.ndarray) -> None:
-        """(n_robots, 2) left/right targets in robot units, clipped to ± max, held until changed.
+        """
+        (n_robots, 2) left/right targets in robot units, clipped to ± max, held until changed.
 
         Raises ValueError on a wrong shape or any NaN / infinite value (nothing changes then).
         """
-        a = speeds if type(speeds) is np.ndarray and speeds.dtype == np.float64 else \
-            np.asarray(speeds, dtype=np.float64)
+        a = (
+            speeds
+            if type(speeds) is np.ndarray and speeds.dtype == np.float64
+            else np.asarray(speeds, dtype=np.float64)
+        )
         if a.shape != (self.n_robots, 2):
             raise ValueError(f"wheel speeds must have shape ({self.n_robots}, 2), got {a.shape}")
         if not K.clip_speeds(a, self._max_units, self._cmd):
@@ -298,7 +398,7 @@ class PlanarWorld:
 
     @property
     def wheel_speeds(self) -> np.ndarray:
-        """The held (clipped) wheel speeds [robot units]."""
+        """Return the held (clipped) wheel speeds [robot units]."""
         return self._cmd.copy()
 
     def step(self) -> None:
@@ -319,8 +419,12 @@ class PlanarWorld:
         return self._prox.copy()
 
     def read_sensors(self) -> np.ndarray:
-        """(n_robots, n_inputs) network inputs: IR values / ``ir_input_scale``, then, when foraging,
-        carrying (0/1), puck and nest ((range − d)/range inside the cone, else 0)."""
+        """
+        (n_robots, n_inputs) network inputs.
+
+        IR values / ``ir_input_scale``, then, when foraging, carrying (0/1), puck and nest
+        ((range − d)/range inside the cone, else 0).
+        """
         return self._inputs.copy()
 
     def poses(self) -> np.ndarray:
@@ -328,8 +432,12 @@ class PlanarWorld:
         return self._poses.copy()
 
     def events(self) -> dict[str, np.ndarray]:
-        """What happened in the last step, per robot: ``pucks_delivered``, ``pucks_picked``
-        (counts of that step), their totals since construction / :meth:`reset`, and ``carrying``."""
+        """
+        Return what happened in the last step, per robot.
+
+        ``pucks_delivered``, ``pucks_picked`` (counts of that step), their totals since
+        construction / :meth:`reset`, and ``carrying``.
+        """
         ev = self._ev
         return {
             "pucks_delivered": ev[:, K.EV_DELIVERED].copy(),
@@ -349,11 +457,21 @@ class PlanarWorld:
         self.close()
 
     # ------------------------------------------------------------------ compiled closed loop
-    def run_steps(self, controller, params: np.ndarray, state: np.ndarray, n_steps: int,
-                  reward=None, reward_params: np.ndarray | None = None,
-                  measure_from: int = 0) -> np.ndarray:
-        """Run ``n_steps`` closed-loop steps in compiled code; returns (n_robots,) summed rewards of
-        the steps from ``measure_from`` on (zeros when ``reward`` is None).
+    def run_steps(
+        self,
+        controller,
+        params: np.ndarray,
+        state: np.ndarray,
+        n_steps: int,
+        reward=None,
+        reward_params: np.ndarray | None = None,
+        measure_from: int = 0,
+    ) -> np.ndarray:
+        """
+        Run ``n_steps`` closed-loop steps in compiled code.
+
+        Returns (n_robots,) summed rewards of the steps from ``measure_from`` on (zeros when
+        ``reward`` is None).
 
         ``controller(i, prox, inputs, params, state, out2)`` and
         ``reward(i, cmd, prox_seen, inputs_seen, ev, reward_params) -> float`` are numba
@@ -369,10 +487,16 @@ class PlanarWorld:
         params = np.ascontiguousarray(params, dtype=np.float64)
         state = np.ascontiguousarray(state, dtype=np.float64)
         if params.ndim != 2 or params.shape[0] != n or state.ndim != 2 or state.shape[0] != n:
-            raise ValueError(f"params and state must be 2-D with {n} rows, got {params.shape}, {state.shape}")
+            raise ValueError(
+                f"params and state must be 2-D with {n} rows, got {params.shape}, {state.shape}"
+            )
         if reward is None:
             reward = no_reward
-        rp = np.zeros(1) if reward_params is None else np.ascontiguousarray(reward_params, dtype=np.float64)
+        rp = (
+            np.zeros(1)
+            if reward_params is None
+            else np.ascontiguousarray(reward_params, dtype=np.float64)
+        )
         rewards = np.zeros(n)
         seen_p = np.zeros_like(self._prox)
         seen_i = np.zeros_like(self._inputs)
@@ -380,22 +504,45 @@ class PlanarWorld:
         done = 0
         while done < n_steps:
             if loop is None:
-                done += K.run_loop(controller, params, state, reward, rp, n_steps - done,
-                                   measure_from - done, rewards, seen_p, seen_i, self._args())
+                done += K.run_loop(
+                    controller,
+                    params,
+                    state,
+                    reward,
+                    rp,
+                    n_steps - done,
+                    measure_from - done,
+                    rewards,
+                    seen_p,
+                    seen_i,
+                    self._args(),
+                )
             else:
-                done += loop(params, state, rp, n_steps - done, measure_from - done, rewards,
-                             seen_p, seen_i, self._args())
+                done += loop(
+                    params,
+                    state,
+                    rp,
+                    n_steps - done,
+                    measure_from - done,
+                    rewards,
+                    seen_p,
+                    seen_i,
+                    self._args(),
+                )
             if done < n_steps:
                 self._refill()
         return rewards
 
     def closed_loop(self, controller, reward=None, reward_params: np.ndarray | None = None):
-        """:meth:`run_steps` bound once to ``controller`` and ``reward``: ``run(params, state,
-        n_steps, measure_from=0) -> rewards``, the same steps and sums, for a caller that runs
-        many evaluations (seed 001: 20 000 per run). The pair's cached loop and the scratch
-        arrays are looked up and made here, not per call, and C-contiguous float64 ``params`` /
-        ``state`` with one row per robot go straight to the compiled loop (anything else through
-        :meth:`run_steps`, which converts or names the problem)."""
+        """
+        :meth:`run_steps` bound once to ``controller`` and ``reward``.
+
+        ``run(params, state, n_steps, measure_from=0) -> rewards``, the same steps and sums, for a
+        caller that runs many evaluations (seed 001: 20 000 per run). The pair's cached loop and
+        the scratch arrays are looked up and made here, not per call, and C-contiguous float64
+        ``params`` / ``state`` with one row per robot go straight to the compiled loop (anything
+        else through :meth:`run_steps`, which converts or names the problem).
+        """
         from .controllers import no_reward
 
         if reward is None:
@@ -406,32 +553,70 @@ class PlanarWorld:
         seen_i = np.zeros_like(self._inputs)
         loop = K.loop_for(controller, reward)
         if loop is None:
-            def loop(cparams, cstate, rparams, n_steps, measure_from, rewards, seen_p, seen_i,
-                     args):
-                return K.run_loop(controller, cparams, cstate, reward, rparams, n_steps,
-                                  measure_from, rewards, seen_p, seen_i, args)
+
+            def loop(
+                cparams, cstate, rparams, n_steps, measure_from, rewards, seen_p, seen_i, args
+            ):
+                return K.run_loop(
+                    controller,
+                    cparams,
+                    cstate,
+                    reward,
+                    rparams,
+                    n_steps,
+                    measure_from,
+                    rewards,
+                    seen_p,
+                    seen_i,
+                    args,
+                )
+
         f64 = np.dtype(np.float64)
 
         def ready(a):
-            return (type(a) is np.ndarray and a.dtype == f64 and a.ndim == 2 and a.shape[0] == n
-                    and a.flags.c_contiguous)
+            return (
+                type(a) is np.ndarray
+                and a.dtype == f64
+                and a.ndim == 2
+                and a.shape[0] == n
+                and a.flags.c_contiguous
+            )
 
         def run(params, state, n_steps: int, measure_from: int = 0) -> np.ndarray:
             if not (ready(params) and ready(state)):
                 return self.run_steps(controller, params, state, n_steps, reward, rp, measure_from)
             rewards = np.zeros(n)
-            done = loop(params, state, rp, n_steps, measure_from, rewards, seen_p, seen_i,
-                        self._cached_args)
+            done = loop(
+                params,
+                state,
+                rp,
+                n_steps,
+                measure_from,
+                rewards,
+                seen_p,
+                seen_i,
+                self._cached_args,
+            )
             while done < n_steps:
                 self._refill()
-                done += loop(params, state, rp, n_steps - done, measure_from - done, rewards,
-                             seen_p, seen_i, self._cached_args)
+                done += loop(
+                    params,
+                    state,
+                    rp,
+                    n_steps - done,
+                    measure_from - done,
+                    rewards,
+                    seen_p,
+                    seen_i,
+                    self._cached_args,
+                )
             return rewards
 
         return run
 
     def compiled_loop(self, controller, reward):
-        """The fast path of :class:`~thymio_adapt.world.base.CompiledLoop`.
+        """
+        Return the fast path of :class:`~thymio_adapt.world.base.CompiledLoop`.
 
         ``run(n_steps, measure)`` runs ``n_steps`` closed-loop steps in one compiled call
         (the pair's cached loop, :func:`.kernel.loop_for`, else :func:`.kernel.run_loop`) and
@@ -446,12 +631,21 @@ class PlanarWorld:
         n = self.n_robots
 
         def usable(a, ndim):
-            return (isinstance(a, np.ndarray) and a.dtype == np.float64 and a.ndim == ndim
-                    and a.flags.c_contiguous and (ndim == 1 or a.shape[0] == n))
+            return (
+                isinstance(a, np.ndarray)
+                and a.dtype == np.float64
+                and a.ndim == ndim
+                and a.flags.c_contiguous
+                and (ndim == 1 or a.shape[0] == n)
+            )
 
-        if not (controller.max_output <= self._max_units
-                and controller.n_sensors == self.model.n_sensors and usable(controller.params, 2)
-                and usable(controller.state, 2) and usable(reward.params, 1)):
+        if not (
+            controller.max_output <= self._max_units
+            and controller.n_sensors == self.model.n_sensors
+            and usable(controller.params, 2)
+            and usable(controller.state, 2)
+            and usable(reward.params, 1)
+        ):
             return None
         ctrl, cparams, cstate = controller.step, controller.params, controller.state
         rstep, rparams = reward.step, reward.params
@@ -460,28 +654,63 @@ class PlanarWorld:
 
         loop = K.loop_for(ctrl, rstep)
         if loop is None:
-            def loop(cparams, cstate, rparams, n_steps, measure_from, rewards, seen_p, seen_i,
-                     args):
-                return K.run_loop(ctrl, cparams, cstate, rstep, rparams, n_steps, measure_from,
-                                  rewards, seen_p, seen_i, args)
+
+            def loop(
+                cparams, cstate, rparams, n_steps, measure_from, rewards, seen_p, seen_i, args
+            ):
+                return K.run_loop(
+                    ctrl,
+                    cparams,
+                    cstate,
+                    rstep,
+                    rparams,
+                    n_steps,
+                    measure_from,
+                    rewards,
+                    seen_p,
+                    seen_i,
+                    args,
+                )
 
         def run(n_steps: int, measure: bool) -> np.ndarray:
             rewards = np.zeros(n)
             measure_from = 0 if measure else n_steps
-            done = loop(cparams, cstate, rparams, n_steps, measure_from, rewards, seen_p, seen_i,
-                        self._cached_args)
+            done = loop(
+                cparams,
+                cstate,
+                rparams,
+                n_steps,
+                measure_from,
+                rewards,
+                seen_p,
+                seen_i,
+                self._cached_args,
+            )
             while done < n_steps:
                 self._refill()
-                done += loop(cparams, cstate, rparams, n_steps - done, measure_from - done,
-                             rewards, seen_p, seen_i, self._cached_args)
+                done += loop(
+                    cparams,
+                    cstate,
+                    rparams,
+                    n_steps - done,
+                    measure_from - done,
+                    rewards,
+                    seen_p,
+                    seen_i,
+                    self._cached_args,
+                )
             return rewards
 
         return run
 
     # ------------------------------------------------------------------ extras
     def set_pose(self, i: int, x: float, y: float, theta: float) -> None:
-        """Teleport robot ``i``; sensors keep their values until the next refresh
-        (:meth:`refresh_sensors` reads the new scene at once)."""
+        """
+        Teleport robot ``i``.
+
+        Sensors keep their values until the next refresh (:meth:`refresh_sensors` reads the new
+        scene at once).
+        """
         if not 0 <= i < self.n_robots:
             raise IndexError(f"robot index {i} out of range 0..{self.n_robots - 1}")
         if not all(math.isfinite(v) for v in (x, y, theta)):
@@ -499,15 +728,25 @@ class PlanarWorld:
         return self._prox.copy()
 
     def last_distances(self) -> np.ndarray:
-        """(n_robots, n_ir) noise-free nearest-ray distances [m] of the last refresh (inf = none)."""
+        """
+        (n_robots, n_ir) noise-free nearest-ray distances [m] of the last refresh.
+
+        Inf = none.
+        """
         return self._dist.copy()
 
     def reset(self, start_poses: np.ndarray | None = None) -> None:
-        """Stop all robots, place them at ``start_poses`` (default: fresh random ones), time 0,
-        event totals 0, pucks scattered anew and dropped by their carriers."""
+        """
+        Stop all robots, place them at ``start_poses`` (default: fresh random ones), time 0.
+
+        Event totals 0, pucks scattered anew and dropped by their carriers.
+        """
         self._cmd[:] = 0.0
-        self._place(np.asarray(self.sample_start_poses() if start_poses is None else start_poses,
-                               dtype=np.float64))
+        self._place(
+            np.asarray(
+                self.sample_start_poses() if start_poses is None else start_poses, dtype=np.float64
+            )
+        )
         self._istate[K.IS_STEPS] = 0
         self._ev[:] = 0.0
         if self.foraging is not None:
@@ -525,22 +764,39 @@ class PlanarWorld:
         return self._carrier.copy()
 
     def set_pucks(self, positions: np.ndarray) -> None:
-        """Place the free pucks (n_arenas, n_pucks, 2) and drop carried ones there (tests, replays)."""
+        """
+        Place the free pucks (n_arenas, n_pucks, 2) and drop carried ones there.
+
+        Tests, replays.
+        """
         pos = np.asarray(positions, dtype=np.float64)
         if pos.shape != self._pucks.shape or not np.all(np.isfinite(pos)):
-            raise ValueError(f"puck positions must be finite with shape {self._pucks.shape}, got {pos.shape}")
+            raise ValueError(
+                f"puck positions must be finite with shape {self._pucks.shape}, got {pos.shape}"
+            )
         self._pucks[:] = pos
         self._carrier[:] = -1
         self._carried[:] = -1
 
     def scatter_pucks(self) -> None:
-        """Every puck free at a random place (radius U(r_min, r_max) around the nest, angle U(0, 2π))."""
+        """
+        Every puck free at a random place.
+
+        Radius U(r_min, r_max) around the nest, angle U(0, 2π).
+        """
         self._carrier[:] = -1
         self._carried[:] = -1
         for g in range(self.n_groups):
             for p in range(self._pucks.shape[1]):
-                if not K.pools_ok(self.n_robots, self.model.n_sensors, self._mp, self._wp,
-                                  self._npool, self._upool, self._istate):
+                if not K.pools_ok(
+                    self.n_robots,
+                    self.model.n_sensors,
+                    self._mp,
+                    self._wp,
+                    self._npool,
+                    self._upool,
+                    self._istate,
+                ):
                     self._refill()
                 K.respawn_puck(self._pucks, g, p, self._fp, self._upool, self._istate)
 
@@ -550,11 +806,15 @@ class PlanarWorld:
         return wall_distance(self.arena, c[:, 0], c[:, 1]) < margin
 
     def reposition_against_walls(self, margin: float, max_tries: int = 10_000) -> np.ndarray:
-        """Seed 001's on-line rule: every robot whose centre is within ``margin`` of a wall goes to a
-        random free place -- x, y uniform over the floor shrunk by 2·margin on each side, heading
-        turned by U(−2π, 2π) (RoundForageEnvironment.placeRobots / generateRandomPosition with
-        ``wallThickness`` = margin) -- clear of walls and of the robots of its arena. A carried puck
-        stays carried. Returns the mask of robots moved; sensors are refreshed when any moved."""
+        """
+        Seed 001's on-line rule.
+
+        Every robot whose centre is within ``margin`` of a wall goes to a random free place -- x, y
+        uniform over the floor shrunk by 2·margin on each side, heading turned by U(−2π, 2π)
+        (RoundForageEnvironment.placeRobots / generateRandomPosition with ``wallThickness`` =
+        margin) -- clear of walls and of the robots of its arena. A carried puck stays carried.
+        Returns the mask of robots moved; sensors are refreshed when any moved.
+        """
         if not margin >= 0:
             raise ValueError(f"margin must be >= 0, got {margin!r}")
         moved = self.against_walls(margin)
@@ -572,7 +832,10 @@ class PlanarWorld:
             for _ in range(max_tries):
                 cx, cy = self._prng.uniform(lo, hi)
                 turn = self._prng.uniform(-1.0, 1.0) * 2 * math.pi
-                if not self._box and wall_distance(self.arena, np.array([cx]), np.array([cy]))[0] < need:
+                if (
+                    not self._box
+                    and wall_distance(self.arena, np.array([cx]), np.array([cy]))[0] < need
+                ):
                     continue
                 g = self._grp[i]
                 others = [j for j in range(self._gstart[g], self._gstart[g + 1]) if j != i]
@@ -584,7 +847,9 @@ class PlanarWorld:
                 self.set_pose(int(i), cx - off * math.cos(th), cy - off * math.sin(th), th)
                 break
             else:
-                raise RuntimeError(f"could not find a free place for robot {i} in arena {self.arena.name!r}")
+                raise RuntimeError(
+                    f"could not find a free place for robot {i} in arena {self.arena.name!r}"
+                )
         self._sense()
         return moved
 
