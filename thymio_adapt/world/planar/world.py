@@ -497,41 +497,59 @@ class PlanarWorld:
             if reward_params is None
             else np.ascontiguousarray(reward_params, dtype=np.float64)
         )
-        rewards = np.zeros(n)
+        return self._bound_loop(controller, reward)(params, state, rp, n_steps, measure_from)
+
+    def _bound_loop(self, ctrl, reward):
+        """
+        Return ``run(cparams, cstate, rparams, n_steps, measure_from) -> rewards``.
+
+        The pair's cached loop (:func:`.kernel.loop_for`), else :func:`.kernel.run_loop`, called
+        until ``n_steps`` are done (once at least, so ``n_steps=0`` only compiles or loads it),
+        refilling the noise pools when one runs low; the scratch arrays are made once here.
+        """
+        n = self.n_robots
         seen_p = np.zeros_like(self._prox)
         seen_i = np.zeros_like(self._inputs)
-        loop = K.loop_for(controller, reward)
-        done = 0
-        while done < n_steps:
-            if loop is None:
-                done += K.run_loop(
-                    controller,
-                    params,
-                    state,
+        loop = K.loop_for(ctrl, reward)
+        if loop is None:
+
+            def loop(
+                cparams, cstate, rparams, n_steps, measure_from, rewards, seen_p, seen_i, args
+            ):
+                return K.run_loop(
+                    ctrl,
+                    cparams,
+                    cstate,
                     reward,
-                    rp,
-                    n_steps - done,
-                    measure_from - done,
+                    rparams,
+                    n_steps,
+                    measure_from,
                     rewards,
                     seen_p,
                     seen_i,
-                    self._args(),
+                    args,
                 )
-            else:
+
+        def run(cparams, cstate, rparams, n_steps: int, measure_from: int) -> np.ndarray:
+            rewards = np.zeros(n)
+            done = 0
+            while True:   # at least one call: run(0, ...) compiles (or loads) the loop
                 done += loop(
-                    params,
-                    state,
-                    rp,
+                    cparams,
+                    cstate,
+                    rparams,
                     n_steps - done,
                     measure_from - done,
                     rewards,
                     seen_p,
                     seen_i,
-                    self._args(),
+                    self._cached_args,
                 )
-            if done < n_steps:
+                if done >= n_steps:
+                    return rewards
                 self._refill()
-        return rewards
+
+        return run
 
     def closed_loop(self, controller, reward=None, reward_params: np.ndarray | None = None):
         """
@@ -549,28 +567,7 @@ class PlanarWorld:
             reward = no_reward
         rp = np.zeros(1) if reward_params is None else np.array(reward_params, dtype=np.float64)
         n = self.n_robots
-        seen_p = np.zeros_like(self._prox)
-        seen_i = np.zeros_like(self._inputs)
-        loop = K.loop_for(controller, reward)
-        if loop is None:
-
-            def loop(
-                cparams, cstate, rparams, n_steps, measure_from, rewards, seen_p, seen_i, args
-            ):
-                return K.run_loop(
-                    controller,
-                    cparams,
-                    cstate,
-                    reward,
-                    rparams,
-                    n_steps,
-                    measure_from,
-                    rewards,
-                    seen_p,
-                    seen_i,
-                    args,
-                )
-
+        loop = self._bound_loop(controller, reward)
         f64 = np.dtype(np.float64)
 
         def ready(a):
@@ -585,32 +582,7 @@ class PlanarWorld:
         def run(params, state, n_steps: int, measure_from: int = 0) -> np.ndarray:
             if not (ready(params) and ready(state)):
                 return self.run_steps(controller, params, state, n_steps, reward, rp, measure_from)
-            rewards = np.zeros(n)
-            done = loop(
-                params,
-                state,
-                rp,
-                n_steps,
-                measure_from,
-                rewards,
-                seen_p,
-                seen_i,
-                self._cached_args,
-            )
-            while done < n_steps:
-                self._refill()
-                done += loop(
-                    params,
-                    state,
-                    rp,
-                    n_steps - done,
-                    measure_from - done,
-                    rewards,
-                    seen_p,
-                    seen_i,
-                    self._cached_args,
-                )
-            return rewards
+            return loop(params, state, rp, n_steps, measure_from)
 
         return run
 
@@ -649,57 +621,10 @@ class PlanarWorld:
             return None
         ctrl, cparams, cstate = controller.step, controller.params, controller.state
         rstep, rparams = reward.step, reward.params
-        seen_p = np.zeros_like(self._prox)
-        seen_i = np.zeros_like(self._inputs)
-
-        loop = K.loop_for(ctrl, rstep)
-        if loop is None:
-
-            def loop(
-                cparams, cstate, rparams, n_steps, measure_from, rewards, seen_p, seen_i, args
-            ):
-                return K.run_loop(
-                    ctrl,
-                    cparams,
-                    cstate,
-                    rstep,
-                    rparams,
-                    n_steps,
-                    measure_from,
-                    rewards,
-                    seen_p,
-                    seen_i,
-                    args,
-                )
+        loop = self._bound_loop(ctrl, rstep)
 
         def run(n_steps: int, measure: bool) -> np.ndarray:
-            rewards = np.zeros(n)
-            measure_from = 0 if measure else n_steps
-            done = loop(
-                cparams,
-                cstate,
-                rparams,
-                n_steps,
-                measure_from,
-                rewards,
-                seen_p,
-                seen_i,
-                self._cached_args,
-            )
-            while done < n_steps:
-                self._refill()
-                done += loop(
-                    cparams,
-                    cstate,
-                    rparams,
-                    n_steps - done,
-                    measure_from - done,
-                    rewards,
-                    seen_p,
-                    seen_i,
-                    self._cached_args,
-                )
-            return rewards
+            return loop(cparams, cstate, rparams, n_steps, 0 if measure else n_steps)
 
         return run
 
