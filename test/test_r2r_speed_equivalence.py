@@ -12,6 +12,7 @@ Seed 001's speed-ups change no result: each fast path against the path it replac
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import hashlib
 import itertools
@@ -92,10 +93,11 @@ def test_quick_gene_copy_equals_library_copy(seed_genomes):
             assert getattr(gene, first) != 12345.0
 
 
-def test_quick_gene_mutate_equals_library_mutate(seed_genomes):
+@pytest.mark.parametrize("which", ["seed_genomes", "mixed_genomes"])
+def test_quick_gene_mutate_equals_library_mutate(which, request):
     import random
 
-    learner, genomes = seed_genomes
+    learner, genomes = request.getfixturevalue(which)
     gc = learner.neat_config.genome_config
     changed = 0
     for g in genomes[:5]:
@@ -103,11 +105,34 @@ def test_quick_gene_mutate_equals_library_mutate(seed_genomes):
             a, b = gene.copy(), gene.copy()
             random.seed(7)
             a.mutate(gc)
+            after_quick = random.random()
             random.seed(7)
             BaseGene.mutate(b, gc)
             assert vars(a) == vars(b)
+            assert random.random() == after_quick  # the same number of draws
             changed += vars(a) != vars(gene)
     assert changed > 0  # some attribute did mutate
+
+
+def test_quick_gene_mutate_follows_a_changed_config(seed_genomes):
+    """The bound numbers are remade when the config's change (checked per genome mutation)."""
+    import random
+
+    learner, genomes = seed_genomes
+    gc = copy.copy(learner.neat_config.genome_config)
+    gc.__dict__.pop("_thymio_gene_plans", None)
+    genome = copy_genome(genomes[0])
+    genome.mutate(gc)  # plans made for the config as it is
+    gc.weight_mutate_rate, gc.weight_mutate_power = 1.0, 0.25
+    for gene in genome.connections.values():
+        a, b = gene.copy(), gene.copy()
+        random.seed(3)
+        type(gene).mutation_plan(gc)  # what SeedGenome.mutate does once per genome
+        a.mutate(gc)
+        random.seed(3)
+        BaseGene.mutate(b, gc)
+        assert vars(a) == vars(b)
+        assert a.weight != gene.weight and abs(a.weight - gene.weight) <= 0.25 + 1e-12
 
 
 def _reference_distance(a, b, config):

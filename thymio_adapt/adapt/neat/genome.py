@@ -26,7 +26,7 @@ import random
 from bisect import bisect_right
 from operator import sub
 
-from neat.attributes import FloatAttribute
+from neat.attributes import BoolAttribute, FloatAttribute, StringAttribute
 from neat.config import ConfigParameter
 from neat.genes import DefaultConnectionGene, DefaultNodeGene
 from neat.genome import DefaultGenome, DefaultGenomeConfig
@@ -56,15 +56,100 @@ def _uniform(attributes, names):
     return [UniformPerturbFloatAttribute(a.name) if a.name in names else a for a in attributes]
 
 
+def _attribute_step(a, config):
+    """
+    Return ``a.mutate_value(value, config)`` with the numbers bound, or None when it never acts.
+
+    The same random draws in the same order, and the same arithmetic, as the attribute classes'
+    own methods (neat-python's ``FloatAttribute``, ``BoolAttribute``, ``StringAttribute`` and
+    :class:`UniformPerturbFloatAttribute`), so a run is value for value the same; any other
+    attribute class is called as it is. None only where the library draws nothing either (a
+    string or bool attribute whose rates are all 0).
+    """
+    kind = type(a)
+    rand = random.random
+    if kind is UniformPerturbFloatAttribute or kind is FloatAttribute:
+        rate = getattr(config, a.mutate_rate_name)
+        both = rate + getattr(config, a.replace_rate_name)
+        power = getattr(config, a.mutate_power_name)
+        lo = getattr(config, a.min_value_name)
+        hi = getattr(config, a.max_value_name)
+        init = a.init_value
+        if kind is UniformPerturbFloatAttribute:
+            low = -power
+            span = power - low  # random.uniform(a, b) is a + (b - a) * random()
+
+            def step(v):
+                r = rand()
+                if r < rate:
+                    return max(min(v + (low + span * rand()), hi), lo)
+                if r < both:
+                    return init(config)
+                return v
+
+        else:
+            gauss = random.gauss
+
+            def step(v):
+                r = rand()
+                if r < rate:
+                    return max(min(v + gauss(0.0, power), hi), lo)
+                if r < both:
+                    return init(config)
+                return v
+
+        return step
+    if kind is BoolAttribute:
+        rate = getattr(config, a.mutate_rate_name)
+        if_true = rate + getattr(config, a.rate_to_false_add_name)
+        if_false = rate + getattr(config, a.rate_to_true_add_name)
+        if if_true <= 0 and if_false <= 0:
+            return None
+
+        def step(v):
+            m = if_true if v else if_false
+            if m > 0 and rand() < m:
+                return rand() < 0.5
+            return v
+
+        return step
+    if kind is StringAttribute:
+        rate = getattr(config, a.mutate_rate_name)
+        if not rate > 0:
+            return None
+        options = getattr(config, a.options_name)
+        choice = random.choice
+
+        def step(v):
+            return choice(options) if rand() < rate else v
+
+        return step
+    return lambda v: a.mutate_value(v, config)
+
+
+_ITEM_NAMES: dict = {}
+
+
+def _config_stamp(config, gene_class) -> list:
+    """Return the config's values of every item of ``gene_class``'s attributes (a plan's key)."""
+    names = _ITEM_NAMES.get(gene_class)
+    if names is None:
+        names = _ITEM_NAMES[gene_class] = [
+            a.config_item_name(n) for a in gene_class._gene_attributes for n in a._config_items
+        ]
+    return [getattr(config, name) for name in names]
+
+
 class _QuickGene:
     """
-    A gene ``copy`` like neat-python's ``BaseGene.copy``, without its checks.
+    Gene ``copy`` and ``mutate`` as neat-python's ``BaseGene``, without its per-gene overhead.
 
-    ``copy`` as neat-python's ``BaseGene.copy`` (the key, the innovation number of a connection
-    gene, every gene attribute; nothing else), without its per-attribute ``getattr``/``setattr``
-    and constructor checks: reproduction copies and then mutates every gene of every parent (about
-    50 genes per evaluation late in a run), and the library's copy was the largest single item of
-    NEAT's time.
+    ``copy`` takes the key, the innovation number of a connection gene and every gene attribute
+    (nothing else), without the library's per-attribute ``getattr``/``setattr`` and constructor
+    checks; ``mutate`` runs every attribute's mutation in order with the config's numbers bound
+    once (:func:`_attribute_step`): the same draws, the same values. Reproduction copies and then
+    mutates every gene of every parent (about 50 genes per evaluation late in a run); these two
+    were the largest items of NEAT's time.
     """
 
     _copied: tuple[str, ...] = ()
@@ -72,20 +157,40 @@ class _QuickGene:
     def copy(self):
         new = object.__new__(type(self))
         d = self.__dict__
-        new.__dict__.update({name: d[name] for name in self._copied})
+        if len(d) == len(self._copied):  # only the copied names (the dict's own copy is quicker)
+            new.__dict__ = d.copy()
+        else:
+            new.__dict__.update({name: d[name] for name in self._copied})
         return new
+
+    @classmethod
+    def mutation_plan(cls, config):
+        """
+        ``[(attribute name, step)]`` for ``config``, made once and remade when its numbers change.
+
+        Kept on the config object, per gene class.
+        """
+        plans = config.__dict__.setdefault("_thymio_gene_plans", {})
+        stamp = _config_stamp(config, cls)
+        held = plans.get(cls)
+        if held is None or held[0] != stamp:
+            steps = [(a.name, _attribute_step(a, config)) for a in cls._gene_attributes]
+            held = plans[cls] = (stamp, [(n, f) for n, f in steps if f is not None])
+        return held[1]
 
     def mutate(self, config):
         """
-        ``BaseGene.mutate``.
+        ``BaseGene.mutate``: every attribute in order, the same random draws.
 
-        Every attribute in order through its ``mutate_value`` (the same random draws), read and
-        written in the instance dict instead of getattr / setattr.
+        Read and written in the instance dict; the plan is the one :meth:`SeedGenome.mutate`
+        refreshed for this genome.
         """
+        plans = config.__dict__.get("_thymio_gene_plans")
+        held = plans.get(type(self)) if plans else None
+        plan = held[1] if held is not None else self.mutation_plan(config)
         d = self.__dict__
-        for a in self._gene_attributes:
-            name = a.name
-            d[name] = a.mutate_value(d[name], config)
+        for name, step in plan:
+            d[name] = step(d[name])
 
 
 class SeedNodeGene(_QuickGene, DefaultNodeGene):
@@ -158,6 +263,9 @@ class SeedGenome(DefaultGenome):
         )
 
     def mutate(self, config):
+        # the genes' mutation plans, checked against the config's numbers once per genome
+        config.node_gene_type.mutation_plan(config)
+        config.connection_gene_type.mutation_plan(config)
         super().mutate(config)
         self.__dict__.pop("_summary", None)
 
