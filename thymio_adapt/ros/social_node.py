@@ -6,8 +6,10 @@ and ``/swarm/memome``, and receives everybody's. Each received message passes th
 :class:`~thymio_adapt.adapt.social.SocialFilter` -- the same filter the batch runner's agents use:
 sender on the run's roster and not this robot, evaluation within the budget, stamp not ahead of
 the run's clock, lengths, finite values, weight and fitness range -- before it may reach the
-engine (``social/inbox/*``). Cheap checks come first, on the raw bytes: oversized messages,
-senders off the roster and senders over their rate (a token bucket each,
+engine (``social/inbox/*``). The swarm topics are not spun but polled, at most ``swarm_per_poll``
+messages per topic every 10 ms (:mod:`.polled_reader`): under a flood the excess is dropped by
+DDS, in C++, before any Python runs for it. Cheap checks come first, on the raw bytes: oversized
+messages, senders off the roster and senders over their rate (a token bucket each,
 :class:`~thymio_adapt.adapt.roster.RateLimit`) are refused before being deserialised, so a flood
 costs little. Rejects are counted by reason, published as a running total on ``social/rejected``
 (the count the engine's fitness records carry; at most every 0.1 s) and on ``/diagnostics``
@@ -45,6 +47,7 @@ from . import topics
 from .convert import genome_from_ros, memome_from_ros
 from .executors import run_node
 from .params import config_from_node, declare, declare_config
+from .polled_reader import PER_POLL, PERIOD_S, PolledReader
 
 
 class SocialNode(Node):
@@ -104,30 +107,46 @@ class SocialNode(Node):
             lambda m: self._guard(self._send, m, memome_from_ros, self.swarm_memome),
             topics.RECORD_QOS,
         )
-        self.create_subscription(
+        # the swarm topics are polled at a bounded rate (:mod:`.polled_reader`): under a flood
+        # DDS sheds what exceeds the budget, and the executor runs no Python per message
+        self.swarm_reader = PolledReader(
+            self,
+            "social_swarm",
+            per_poll=int(
+                declare(
+                    self,
+                    "swarm_per_poll",
+                    PER_POLL,
+                    f"swarm broadcasts taken per topic every {PERIOD_S * 1000:g} ms at most "
+                    "(the rest wait in the reader's history; the oldest are dropped)",
+                )
+            ),
+            callback_group=self.swarm_group,
+        )
+        self.swarm_reader.add(
             Genome,
             topics.GENOME,
+            topics.SWARM_READER_QOS,
             lambda b: self._guard(
                 self._check, b, Genome, genome_from_ros, self.in_genome, "genome"
             ),
-            topics.RECORD_QOS,
-            raw=True,
-            callback_group=self.swarm_group,
         )
-        self.create_subscription(
+        self.swarm_reader.add(
             Memome,
             topics.MEMOME,
+            topics.SWARM_READER_QOS,
             lambda b: self._guard(
                 self._check, b, Memome, memome_from_ros, self.in_memome, "memome"
             ),
-            topics.RECORD_QOS,
-            raw=True,
-            callback_group=self.swarm_group,
         )
         self.create_timer(
             1.0, lambda: self._guard(self.publish_diagnostics), clock=topics.wall_clock()
         )
         self.create_timer(0.1, lambda: self._guard(self._flush_rejects), clock=topics.wall_clock())
+
+    def destroy_node(self):
+        self.swarm_reader.destroy()
+        return super().destroy_node()
 
     @property
     def rejected(self):
@@ -153,12 +172,7 @@ class SocialNode(Node):
         pub.publish(msg)
 
     def _lower_priority(self) -> None:
-        """
-        Give the swarm-callback thread the niceness ``swarm_nice``, once per thread.
-
-        Give the thread running the swarm callbacks the niceness ``swarm_nice`` (Linux: per thread,
-        by its native id), once per thread.
-        """
+        """Give the thread running the swarm callbacks the niceness ``swarm_nice`` (once each)."""
         tid = threading.get_native_id()
         if self._niced_thread == tid:
             return
@@ -236,7 +250,8 @@ class SocialNode(Node):
             level=DiagnosticStatus.WARN if self.rejected else DiagnosticStatus.OK,
             name=f"{self.get_fully_qualified_name()}",
             message=f"{self.rejected_total} broadcasts rejected, {self.filter.accepted} accepted, "
-            f"{self.rate.dropped} over the rate limit, {self.errors} unexpected errors",
+            f"{self.rate.dropped} over the rate limit, {self.swarm_reader.saturated} polls at "
+            f"the budget (the history may have dropped some), {self.errors} unexpected errors",
             hardware_id=self.robot,
             values=[KeyValue(key=k[:100], value=str(v)) for k, v in top],
         )

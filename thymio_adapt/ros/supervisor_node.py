@@ -66,6 +66,7 @@ from . import topics
 from .executors import make_executor
 from .lifeline import hold_lifeline
 from .params import config_from_node, declare, declare_config
+from .polled_reader import PolledReader
 
 EXIT_FAILED = 3
 OWN_NODES = ("engine", "social", "hal", "robot")
@@ -196,32 +197,20 @@ class SupervisorNode(Node):
         self.rejects_pub = self.create_publisher(String, REJECTS_TOPIC, 10)
         self.roster_pub.publish(String(data=self.roster.to_json()))
         n = len(self.robots)
-        self.subs = [
-            (
-                self.create_subscription(
-                    Genome,
-                    topics.GENOME,
-                    lambda b: self._guard(
-                        self._on_broadcast, topics.GENOME, GENOME_TYPE, Genome, b
-                    ),
-                    topics.RECORD_QOS,
-                    raw=True,
-                ),
-                n,
-            ),
-            (
-                self.create_subscription(
-                    Memome,
-                    topics.MEMOME,
-                    lambda b: self._guard(
-                        self._on_broadcast, topics.MEMOME, MEMOME_TYPE, Memome, b
-                    ),
-                    topics.RECORD_QOS,
-                    raw=True,
-                ),
-                n,
-            ),
-        ]
+        # the swarm topics polled at a bounded rate (:mod:`.polled_reader`): a flood is shed by
+        # DDS instead of costing the recorder Python work per message
+        self.swarm_reader = PolledReader(self, "supervisor_swarm")
+        for topic, msgtype, cls in (
+            (topics.GENOME, GENOME_TYPE, Genome),
+            (topics.MEMOME, MEMOME_TYPE, Memome),
+        ):
+            self.swarm_reader.add(
+                cls,
+                topic,
+                topics.SWARM_READER_QOS,
+                lambda b, t=topic, m=msgtype, c=cls: self._guard(self._on_broadcast, t, m, c, b),
+            )
+        self.subs = [(e.sub, n) for e in self.swarm_reader.entries]
         for r in self.robots:
             topic = topics.robot_topic(r, topics.FITNESS)
             self.subs.append(
@@ -253,6 +242,10 @@ class SupervisorNode(Node):
         self.get_logger().info(
             f"recording to {self.bag_path}; waiting for {len(self.robots)} robots"
         )
+
+    def destroy_node(self):
+        self.swarm_reader.destroy()
+        return super().destroy_node()
 
     # -- no callback may take the node down ---------------------------------------------------
     def _guard(self, fn, *args) -> None:

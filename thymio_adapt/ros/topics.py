@@ -87,6 +87,11 @@ SIM_QOS = QoSProfile(
 RECORD_QOS = QoSProfile(
     depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST
 )
+#: the swarm topics as a :class:`~.polled_reader.PolledReader` reads them: a short history (the
+#: newest 200, 0.1 s at the default polling budget), so a flood's backlog is dropped, not queued
+SWARM_READER_QOS = QoSProfile(
+    depth=200, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST
+)
 #: fitness records: kept by the publisher, so a tool that subscribes late with TRANSIENT_LOCAL
 #: durability still gets the whole history (plain VOLATILE subscribers work too)
 FITNESS_QOS = QoSProfile(
