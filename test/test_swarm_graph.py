@@ -93,8 +93,13 @@ def test_graph_records_every_evaluation_reaches_outside_tools_and_matches_the_ru
 def test_same_seed_same_run_through_the_graph_twice(tmp_path):
     cfg = small_config(robots=2, evaluations=4, seed=5)
     runs = []
-    # the second time with every node in a process of its own: hal, engine and social over DDS
-    for name, per_robot in (("first", True), ("second", False)):
+    # the second time with every node in a process of its own: hal, engine and social over DDS;
+    # the third with robot processes but the lock-step over DDS instead of shared memory
+    for name, per_robot, lockstep in (
+        ("first", True, "shm"),
+        ("second", False, "dds"),
+        ("third", True, "dds"),
+    ):
         code, graph = run_graph(
             cfg,
             tmp_path / name,
@@ -102,10 +107,13 @@ def test_same_seed_same_run_through_the_graph_twice(tmp_path):
             domain_id=new_domain(),
             timeout=180,
             per_robot_process=per_robot,
+            lockstep=lockstep,
         )
         assert code == 0
         runs.append(fitness_sequence(read_run(graph.bag).fitness))
-    assert runs[0] == runs[1] and len(runs[0]) == 8
+        log = (graph.out / "logs" / "arena.log").read_text()
+        assert ("shared-memory lock-step" in log) == (lockstep == "shm" and per_robot)
+    assert runs[0] == runs[1] == runs[2] and len(runs[0]) == 8
     code, graph = run_graph(
         cfg.model_copy(update={"seed": 6}),
         tmp_path / "other",

@@ -285,6 +285,7 @@ def cmd_swarm(args) -> int:
         domain_id=args.domain_id,
         deadline=args.deadline,
         record_all=args.record_all,
+        lockstep=args.lockstep,
     )
 
 
@@ -459,6 +460,14 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="every node in a process of its own (default: one process per robot holding its "
         "hal, engine and social nodes, as on a robot's own computer)",
+    )
+    w.add_argument(
+        "--lockstep",
+        choices=("shm", "dds"),
+        default="shm",
+        help="how the arena's ticks and the robots' answers travel: shm (shared memory and "
+        "pipes, robot processes on this host; the default) or dds (/arena/tick and sim/wheels "
+        "topics, as ros2 launch does); with --process-per-node always dds",
     )
     w.add_argument("--quiet", action="store_true", help="no progress bar")
     w.add_argument(

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import sys
+import threading
 import time
 
 import numpy as np
@@ -119,6 +120,31 @@ class ArenaNode(Node):
             )
             for i, r in enumerate(self.robots)
         ]
+        # the lock-step through shared memory and pipes when the launcher made its directory
+        # (lockstep_shm): same host, same determinism, a fraction of DDS's cost per tick
+        self.lockstep_dir = str(
+            declare(
+                self,
+                "lockstep_dir",
+                "",
+                "directory of the shared-memory lock-step made by the swarm launcher "
+                "(empty: ticks and answers over DDS)",
+            )
+        )
+        self.shm = None
+        self._lock = threading.RLock()
+        if self.lockstep_dir:
+            from .lockstep_shm import ArenaSide
+
+            # the waiter thread steps the world itself (one thread hop less per tick than
+            # handing over to the executor); the lock keeps the watchdog out meanwhile
+            self.shm = ArenaSide(
+                self.lockstep_dir,
+                self.cfg.robots,
+                self.world.read_proximity().shape[1],
+                self._on_shm_answers,
+            )
+            self.shm.alive = self.alive  # the same list: a robot declared lost is not awaited
         # only commands with the run's id count (thymio_adapt.ros.control)
         self.control = RunControl(self, on_start=self._on_start, on_stop=self._on_stop)
         self._wire = topics.ArenaTickWire(self.robots, self.world.read_proximity().shape[1])
@@ -131,7 +157,10 @@ class ArenaNode(Node):
         self.create_timer(0.1, self._on_watchdog, clock=topics.wall_clock())
         # this node's sim time from its own ticks, not from its /clock (topics.clocks_from_ticks)
         self._set_time = topics.clocks_from_ticks([self])
-        self.get_logger().info(f"arena with {self.cfg.robots} robots, waiting for {topics.START}")
+        how = "shared-memory lock-step" if self.shm is not None else "lock-step over DDS"
+        self.get_logger().info(
+            f"arena with {self.cfg.robots} robots ({how}), waiting for {topics.START}"
+        )
 
     # -- callbacks ---------------------------------------------------------------------------
     def _on_start(self, detail: str) -> None:
@@ -144,7 +173,27 @@ class ArenaNode(Node):
         self.stopped = True
 
     def _on_wheels(self, i: int, raw: bytes) -> None:
-        answer = topics.unpack_wheels(raw)
+        self._take(i, topics.unpack_wheels(raw))
+
+    def _on_shm_answers(self) -> None:
+        """
+        Every live robot answered this tick through shared memory: take the answers.
+
+        On the lock-step's waiter thread, under the lock the watchdog also takes.
+        """
+        with self._lock:
+            try:
+                for i in range(self.cfg.robots):
+                    if self.alive[i] and i not in self.commands:
+                        self._take(i, self.shm.answer(i))
+            except Exception as exc:  # the waiter thread must live on; the watchdog sees a stall
+                self.get_logger().error(
+                    f"lock-step error at tick {self.tick}: {type(exc).__name__}: {exc}",
+                    throttle_duration_sec=2.0,
+                )
+
+    def _take(self, i: int, answer) -> None:
+        """Robot i's (tick, left, right); the last answer of a tick steps the world."""
         if answer is None or not self.running or answer[0] != self.tick or not self.alive[i]:
             return
         _, left, right = answer
@@ -167,20 +216,32 @@ class ArenaNode(Node):
 
         Start, resend a tick whose answer is late, declare robots lost.
         """
+        with self._lock:
+            self._watchdog()
+
+    def _watchdog(self) -> None:
         now = time.monotonic()
         if self.stopped or not any(self.alive):
             self.done = True
             return
         if not self.running:
-            connected = self.tick_pub.get_subscription_count() >= len(self.robots) and all(
-                s.get_publisher_count() > 0 for s in self.wheel_subs
-            )
+            if self.shm is not None:
+                connected = all(self.shm.ready())
+            else:
+                connected = self.tick_pub.get_subscription_count() >= len(
+                    self.robots
+                ) and all(s.get_publisher_count() > 0 for s in self.wheel_subs)
             if self.started and (connected or now > self.start_deadline):
                 self.running = True
                 self.publish_tick()
             elif not self.started:
                 self.start_deadline = now + 10.0
             return
+        if self.shm is not None:  # the answers that did come (the waiter posts only a full set)
+            tick = self.tick
+            for i in range(self.cfg.robots):
+                if self.tick == tick and self.alive[i] and i not in self.commands:
+                    self._take(i, self.shm.answer(i))
         missing = self.waiting_for()
         if not missing:
             return
@@ -209,7 +270,12 @@ class ArenaNode(Node):
             self.clock_pub.publish(Clock(clock=stamp))
             self.clock_msgs += 1
         readings = np.ascontiguousarray(self.world.read_proximity(), dtype=np.float64)
-        self.tick_pub.publish(self._wire.pack(stamp.sec, stamp.nanosec, self.tick, readings))
+        if self.shm is not None:
+            if again:
+                self.shm.renotify()
+            self.shm.publish(self.tick, stamp.sec, stamp.nanosec, readings)
+        else:
+            self.tick_pub.publish(self._wire.pack(stamp.sec, stamp.nanosec, self.tick, readings))
         # TF, odometry, markers: who listens is asked every 20 ticks (8 C calls; every tick they
         # were a tenth of the arena's time), and on those ticks publish() also forgets old poses
         if not again and self.tick % 20 == 0:
@@ -274,6 +340,8 @@ class ArenaNode(Node):
         )
 
     def destroy_node(self):
+        if self.shm is not None:
+            self.shm.close()
         self.world.close()
         return super().destroy_node()
 

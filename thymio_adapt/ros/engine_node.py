@@ -25,13 +25,14 @@ from ..names import robot_name
 from ..records import GenomeBroadcast
 from ..running.agents import make_agent
 from . import topics
+from .callback_lock import LockedCallbacks
 from .control import RunControl
 from .convert import genome_from_ros, memome_from_ros, to_ros
 from .executors import run_node
 from .params import LiveConfig, config_from_node, declare, declare_config
 
 
-class EngineNode(Node):
+class EngineNode(LockedCallbacks, Node):
     def __init__(self, **kwargs):
         super().__init__("engine", **kwargs)
         declare_config(self, live=True)  # LIVE fields writable: LiveConfig below

@@ -29,6 +29,20 @@ def make_executor(*nodes):
     return executor
 
 
+def freeze_startup_heap() -> None:
+    """
+    Move everything built so far out of the cyclic garbage collector's sight (``gc.freeze``).
+
+    Called once a process's nodes are built: the imports, the world and rclpy's objects are
+    long-lived, yet every collection walked them; in the arena that was a tenth of its time per
+    lock-step tick. Later garbage is collected as usual.
+    """
+    import gc
+
+    gc.collect()
+    gc.freeze()
+
+
 #: unexpected callback errors survived by :func:`spin` in this process
 callback_errors = 0
 
@@ -130,6 +144,7 @@ def run_node(name: str, factory, args=None, until=None, on_exit=None) -> int:
         print(f"{name}: cannot start: {type(exc).__name__}: {str(exc)[:500]}", file=sys.stderr)
         rclpy.try_shutdown()
         return 1
+    freeze_startup_heap()
     try:
         spin(make_executor(node), until=(lambda: until(node)) if until else (lambda: False))
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -42,6 +42,7 @@ from ..robots import robot_model
 from ..robots.model import RobotModel
 from ..robots.thymio import THYMIO
 from . import topics
+from .callback_lock import LockedCallbacks
 from .executors import make_executor, spin
 from .params import declare
 from .visuals import RobotFrames, frame_prefix
@@ -92,7 +93,7 @@ def twist_to_wheels(linear: float, angular: float) -> tuple[float, float]:
     return THYMIO.twist_to_wheels(linear, angular)
 
 
-class HalNode(Node):
+class HalNode(LockedCallbacks, Node):
     def __init__(self, **kwargs):
         super().__init__("hal", **kwargs)
         self.impl = None
@@ -326,7 +327,10 @@ def main(args=None) -> int:
     code = 0
     try:
         node = HalNode()
-        spin(make_executor(node), until=lambda: node.failure is not None)
+        executor = make_executor(node)
+        if hasattr(node.impl, "ready"):
+            node.impl.ready()  # no engine composed: cmd_vel or wheel_targets answer the ticks
+        spin(executor, until=lambda: node.failure is not None)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as exc:  # RobotUnavailable, bad parameter: a clear message, no hang

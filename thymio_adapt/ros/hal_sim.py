@@ -33,14 +33,31 @@ class SimBackend:
         # the lock-step topics as bytes: this robot's row read by offset (topics.ArenaTickReader)
         # and the answer written by topics.pack_wheels -- rosidl objects cost more than DDS here
         self.reader = topics.ArenaTickReader(self.robot, node.n_sensors)
-        node.create_subscription(
-            ArenaTick, topics.ARENA_TICK, self._on_tick, topics.SIM_QOS, raw=True
+        lockstep_dir = str(
+            declare(
+                node,
+                "lockstep_dir",
+                "",
+                "directory of the shared-memory lock-step made by the swarm launcher (empty: "
+                "ticks and answers over DDS)",
+            )
         )
+        #: the shared-memory lock-step (:mod:`.lockstep_shm`): this robot's row is its index
+        self.shm = None
+        if lockstep_dir:
+            from .lockstep_shm import RobotSide
+
+            self.shm = RobotSide(lockstep_dir, index, node.n_sensors, self._on_shm_wake)
+            self.row = index
+        else:
+            node.create_subscription(
+                ArenaTick, topics.ARENA_TICK, self._on_tick, topics.SIM_QOS, raw=True
+            )
         self.pending_tick: int | None = None
         self.pending_stamp = (0, 0)
         self.pending_since = 0.0
         self.answered_tick = 2**64 - 1  # last answer, re-sent on a repeated tick
-        self.answered = b""
+        self.answered: tuple = ()
         #: set_time(sec, nanosec) of this process's sim-time clocks (topics.clocks_from_ticks)
         self.on_time = None
         node.create_timer(0.05, self._watchdog, clock=topics.wall_clock())
@@ -66,9 +83,43 @@ class SimBackend:
                 return
             row = msg.proximity[self.row * k:(self.row + 1) * k]
             got = msg.stamp.sec, msg.stamp.nanosec, msg.tick, row
-        sec, nanosec, tick, values = got
+        self._tick(*got)
+
+    def _on_shm_wake(self) -> None:
+        """
+        Handle a tick signalled through shared memory (called on the lock-step's waiter thread).
+
+        With the process's callback lock (:mod:`.callback_lock`, the robot process) it is handled
+        right here, holding the lock; else it is handed to the node's executor.
+        """
+        node = self.node
+        lock = node.callback_lock
+        if lock is None:
+            topics.post(node, self._on_shm_tick)
+            return
+        with lock:
+            try:
+                self._on_shm_tick()
+            except Exception as exc:  # the waiter thread must live on (the arena resends)
+                node.get_logger().error(
+                    f"lock-step tick failed: {type(exc).__name__}: {str(exc)[:300]}",
+                    throttle_duration_sec=2.0,
+                )
+
+    def _on_shm_tick(self) -> None:
+        self._tick(*self.shm.read())
+
+    def ready(self) -> None:
+        """Tell the arena the controller is attached: the shared-memory lock-step may start."""
+        if self.shm is not None:
+            self.shm.set_ready()
+
+    def _tick(self, sec: int, nanosec: int, tick: int, values) -> None:
+        node = self.node
         if tick == self.answered_tick:  # the arena repeats a tick whose answer it missed
-            self.wheels_pub.publish(self.answered)
+            self._send(*self.answered)
+            return
+        if tick == self.pending_tick:  # signalled again while its answer is still awaited
             return
         if self.on_time is not None:
             self.on_time(sec, nanosec)
@@ -86,6 +137,7 @@ class SimBackend:
         values = {
             "robot": self.robot,
             "last_tick": str(self.answered_tick if self.answered else "none"),
+            "lockstep": "shared memory" if self.shm is not None else "DDS",
         }
         if self.row is None:
             return (
@@ -110,9 +162,15 @@ class SimBackend:
 
     def _answer(self, left: float, right: float) -> None:
         self.answered_tick = self.pending_tick
-        self.answered = topics.pack_wheels(*self.pending_stamp, self.pending_tick, left, right)
-        self.wheels_pub.publish(self.answered)
+        self.answered = (self.pending_stamp, self.pending_tick, left, right)
+        self._send(*self.answered)
         self.pending_tick = None
+
+    def _send(self, stamp, tick: int, left: float, right: float) -> None:
+        if self.shm is not None:
+            self.shm.answer(tick, left, right)
+        else:
+            self.wheels_pub.publish(topics.pack_wheels(*stamp, tick, left, right))
 
     def _watchdog(self) -> None:
         node = self.node
@@ -136,3 +194,5 @@ class SimBackend:
                 import sys
 
                 print(f"hal: could not send the final zero command: {e}", file=sys.stderr)
+        if self.shm is not None:
+            self.shm.close()

@@ -210,6 +210,10 @@ class Graph:
     pgid: int | None = None
     fast: bool = False  # a second Ctrl-C: stop quickly
     reason: str = ""  # why the run failed (empty: it did not)
+    #: the arena's lock-step: "shm" (shared memory and pipes, :mod:`.lockstep_shm`; robots in
+    #: processes of their own) or "dds" (/arena/tick and sim/wheels)
+    lockstep: str = "shm"
+    lockstep_dir: Path | None = None
 
     @property
     def bag(self) -> Path:
@@ -290,7 +294,10 @@ class Graph:
                 ["-p", f"bag:={self.bag}", *extra],
                 stdout=subprocess.PIPE,
             )
-        self._spawn("arena", NODE_MODULES["arena"], [])
+        shm = []
+        if self.lockstep == "shm" and self.per_robot_process:
+            shm = ["-p", f"lockstep_dir:={self._make_lockstep_dir()}"]
+        self._spawn("arena", NODE_MODULES["arena"], shm)
         for i in range(self.cfg.robots):
             # the arena ticks only after the start command: each tick is the robot's go
             ns = [
@@ -303,13 +310,30 @@ class Graph:
             ]
             kinds = ["robot"] if self.per_robot_process else ["hal", "engine", "social"]
             for kind in kinds:
-                self._spawn(f"{robot_name(i)}/{kind}", NODE_MODULES[kind], ns)
+                self._spawn(f"{robot_name(i)}/{kind}", NODE_MODULES[kind], ns + shm)
         return self._spawn(
             "supervisor",
             NODE_MODULES["supervisor"],
             ["-p", f"bag:={self.bag}", *extra],
             stdout=subprocess.PIPE,
         )
+
+    def _make_lockstep_dir(self) -> Path:
+        """Make the shared-memory lock-step's block and pipes (in RAM where there is /dev/shm)."""
+        import tempfile
+
+        from .lockstep_shm import create
+
+        ram = Path("/dev/shm")
+        base = ram if ram.is_dir() and os.access(ram, os.W_OK) else None
+        self.lockstep_dir = Path(tempfile.mkdtemp(prefix="thymio-lockstep-", dir=base))
+        n_sensors = self.cfg.robot_model().n_sensors
+        return create(self.lockstep_dir, self.cfg.robots, n_sensors)
+
+    def remove_lockstep_dir(self) -> None:
+        if self.lockstep_dir is not None:
+            shutil.rmtree(self.lockstep_dir, ignore_errors=True)
+            self.lockstep_dir = None
 
     def last_log_line(self, key: str) -> str:
         try:
@@ -370,6 +394,7 @@ class Graph:
                 p.wait(timeout=5)
             except subprocess.TimeoutExpired:
                 pass
+        self.remove_lockstep_dir()
 
     def kill_group(self) -> None:
         if self.pgid is not None:
@@ -436,6 +461,7 @@ def run_graph(
     supervisor_params: dict | None = None,
     check_domain: bool = True,
     arena_grace: float = 5.0,
+    lockstep: str = "shm",
 ) -> tuple[int, Graph]:
     """
     Run the graph to the end (or a signal / deadline). Returns (exit code, graph).
@@ -443,8 +469,12 @@ def run_graph(
     ``deadline`` (alias ``timeout``): wall seconds after which the run is stopped cleanly (exit
     124). ``check_domain``: refuse a ROS domain that holds nodes (:func:`choose_domain`), or pick
     a free one when ``domain_id`` is None and ``$ROS_DOMAIN_ID`` unset. ``on_start(graph)`` is
-    called once the processes are up (tests use it to meddle).
+    called once the processes are up (tests use it to meddle). ``lockstep``: "shm" (the arena and
+    the robot processes share memory, :mod:`.lockstep_shm`; with ``per_robot_process`` only) or
+    "dds".
     """
+    if lockstep not in ("shm", "dds"):
+        raise ValueError(f"lockstep must be 'shm' or 'dds', not {lockstep!r}")
     deadline = deadline if deadline is not None else timeout
     if check_domain:
         domain_id = choose_domain(domain_id)
@@ -454,6 +484,7 @@ def run_graph(
         ros_env(domain_id),
         per_robot_process,
         supervisor_params=dict(supervisor_params or {}),
+        lockstep=lockstep,
     )
     code = 0
     reason = ""
@@ -552,6 +583,7 @@ def swarm(
     domain_id: int | None = None,
     deadline: float | None = None,
     record_all: bool = False,
+    lockstep: str = "shm",
 ) -> int:
     """
     ``thymio-adapt swarm``: run the graph, then analyse its bag; returns the exit code.
@@ -575,6 +607,7 @@ def swarm(
         domain_id=domain_id,
         deadline=deadline,
         supervisor_params={"record_all": "true"} if record_all else None,
+        lockstep=lockstep,
     )
     wall = time.monotonic() - t0
     sim = cfg.evaluations * cfg.evaluation_seconds

@@ -57,10 +57,14 @@ class PolledReader:
         if not period > 0 or per_poll < 1:
             raise ValueError(f"period must be > 0 and per_poll >= 1, got {period}, {per_poll}")
         self.per_poll = int(per_poll)
+        # not the process's global arguments: a ``use_sim_time`` there would give this node a
+        # /clock subscription, which the arena counts as an outside listener (then /clock goes
+        # out every tick)
         self.node = Node(
             name,
             namespace=owner.get_namespace(),
             context=owner.context,
+            use_global_arguments=False,
             enable_rosout=False,
             start_parameter_services=False,
         )

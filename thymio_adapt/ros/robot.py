@@ -7,13 +7,14 @@ One robot's HAL, engine and social-learning nodes in one process (as on a robot'
 from __future__ import annotations
 
 import sys
+import threading
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
 
 from ..config import ConfigError
 from .engine_node import EngineNode
-from .executors import make_executor, spin, spin_in_thread
+from .executors import freeze_startup_heap, make_executor, spin, spin_in_thread
 from .hal_node import HalNode
 from .social_node import SocialNode
 from .topics import clocks_from_ticks
@@ -38,12 +39,18 @@ def main(args=None) -> int:
         rclpy.try_shutdown()
         return 2 if isinstance(exc, ConfigError) else 1
     hal, engine, social = nodes
+    # one lock for the HAL's and engine's callbacks and the shared-memory lock-step's ticks,
+    # which are answered on their own thread (callback_lock, lockstep_shm)
+    hal.callback_lock = engine.callback_lock = threading.RLock()
     if hal.backend == "sim":
         engine.attach_local(hal)
         hal.impl.on_time = clocks_from_ticks(nodes)  # sim time from the ticks, not /clock
     executor = make_executor(hal, engine)
+    if hal.backend == "sim":
+        hal.impl.ready()  # the shared-memory lock-step may start: its ticks reach the executor
     # swarm traffic on an executor thread of its own: a flood must not queue ahead of the control
     stop_social = spin_in_thread(make_executor(social), name="social")
+    freeze_startup_heap()
     try:
         spin(executor, until=lambda: hal.failure is not None)
     except (KeyboardInterrupt, ExternalShutdownException):

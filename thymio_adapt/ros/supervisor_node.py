@@ -63,7 +63,7 @@ from ..bags.bagio import FITNESS_TYPE, GENOME_TYPE, MEMOME_TYPE, BagError, BagRe
 from ..config import ConfigError
 from ..names import ROBOT_PREFIX
 from . import topics
-from .executors import make_executor
+from .executors import freeze_startup_heap, make_executor
 from .lifeline import hold_lifeline
 from .params import config_from_node, declare, declare_config
 from .polled_reader import PolledReader
@@ -550,6 +550,7 @@ def run_supervisor(make_node, args=None) -> int:
     ):  # a file size limit: the write fails (EFBIG) instead of killing us
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     executor = make_executor(node)
+    freeze_startup_heap()
     try:
         while not node.finished and not interrupted:
             executor.spin_once(timeout_sec=0.1)

@@ -29,6 +29,18 @@ from ..names import (  # noqa: F401  (the graph's topic names, re-exported for t
 )
 
 
+def post(node, fn) -> None:
+    """
+    Run ``fn()`` on the thread of ``node``'s executor, in turn with its callbacks.
+
+    From any thread (``create_task`` wakes the executor; rclpy's EventsExecutor has no guard
+    conditions). Before the node is added to an executor there is nobody to run it: dropped.
+    """
+    executor = node.executor
+    if executor is not None:
+        executor.create_task(fn)
+
+
 def wall_clock():
     """
     Return a steady clock for watchdogs.

@@ -79,11 +79,12 @@ def evolution_run_figures(
     }
 
 
-def graph_tick_stats(evaluations: int, robots: int = 6) -> dict[str, float]:
+def graph_tick_stats(evaluations: int, robots: int = 6, lockstep: str = "shm") -> dict[str, float]:
     """
     Run the ROS 2 graph and read the arena's tick stats.
 
-    Separate processes, DDS on loopback.
+    Separate processes, DDS on loopback; the lock-step through shared memory (``shm``, the
+    launcher's default) or over DDS (``dds``).
     """
     import tempfile
     from pathlib import Path
@@ -93,7 +94,9 @@ def graph_tick_stats(evaluations: int, robots: int = 6) -> dict[str, float]:
 
     _, (cfg,) = expand("seed000_learning_sl0", [f"evaluations={evaluations}", f"robots={robots}"])
     with tempfile.TemporaryDirectory(prefix="thymio-bench-") as tmp:
-        code, graph = run_graph(cfg, Path(tmp), show_progress=False, timeout=600)
+        code, graph = run_graph(
+            cfg, Path(tmp), show_progress=False, timeout=600, lockstep=lockstep
+        )
         log = (graph.out / "logs" / "arena.log").read_text()
     line = [ln for ln in log.splitlines() if ln.startswith("TICKSTATS")]
     if code != 0 or not line:
@@ -113,20 +116,33 @@ def graph_bench(robots=GRAPH_ROBOTS, quick: bool = False) -> list[tuple[int, dic
     this part. Larger swarms run fewer evaluations (about the same robot-ticks; at least 4).
     """
     rows = []
-    for n in robots:
+    # every size with the launcher's shared-memory lock-step; 6 robots also over DDS (the
+    # lock-step of ros2 launch), measured in the same run for the ratio
+    plan = [(n, "shm") for n in robots] + ([(6, "dds")] if 6 in robots else [])
+    for n, lockstep in plan:
         load = os.getloadavg()[0]
-        st = graph_tick_stats(4 if quick else max(4, 72 // n), n)
-        dds = st["ms_per_tick"] - st["physics_ms"]
+        st = graph_tick_stats(4 if quick else max(4, 72 // n), n, lockstep)
+        rest = st["ms_per_tick"] - st["physics_ms"]
+        how = "shared-memory lock-step" if lockstep == "shm" else "lock-step over DDS"
         print(
-            f"ROS 2 graph, {n} robots (arena + {n} robot processes + supervisor, DDS on "
+            f"ROS 2 graph, {n} robots (arena + {n} robot processes + supervisor, {how}, DDS on "
             f"loopback): {st['rtf']:.1f}x real time; a {st['ms_per_tick']:.2f} ms tick = "
             f"physics+sensing {st['physics_ms']:.2f} ms ({100 * st['physics_share']:.0f} %) + "
-            f"DDS and nodes {dds:.2f} ms ({100 * (1 - st['physics_share']):.0f} %) over "
+            f"lock-step and nodes {rest:.2f} ms ({100 * (1 - st['physics_share']):.0f} %) over "
             f"{st['ticks']:.0f} ticks; load average {load:.1f} -> {os.getloadavg()[0]:.1f} on "
             f"{os.cpu_count()} cores",
             flush=True,
         )
+        st["lockstep"] = lockstep
         rows.append((n, st))
+    shm6 = [st for n, st in rows if n == 6 and st["lockstep"] == "shm"]
+    dds6 = [st for n, st in rows if n == 6 and st["lockstep"] == "dds"]
+    if shm6 and dds6:
+        print(
+            f"6 robots, shared memory / DDS lock-step: x{shm6[0]['rtf'] / dds6[0]['rtf']:.2f} "
+            "(goal: >= 50x real time)",
+            flush=True,
+        )
     return rows
 
 
@@ -185,7 +201,9 @@ def main(
     graph_text = ""
     if graph:
         rows = graph_bench((6,) if quick else GRAPH_ROBOTS, quick=quick)
-        graph_text = "; ROS graph " + ", ".join(f"{st['rtf']:.1f}x ({n} robots)" for n, st in rows)
+        graph_text = "; ROS graph " + ", ".join(
+            f"{st['rtf']:.1f}x ({n} robots, {st['lockstep']})" for n, st in rows
+        )
     print(
         f"bench: world {rtf:.0f}x real time; {label} {wall:.1f} s wall "
         f"({simulated / wall:.0f}x), planar {pl['wall_s']:.2f} s{graph_text}"

@@ -1,0 +1,110 @@
+"""
+The shared-memory lock-step (issue 12, graph speed): block, pipes and waiter threads.
+
+In one process, both ends: what the arena writes is what the robot reads, the arena hears of a
+tick only when every live robot answered it, and the layout is checked.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from thymio_adapt.ros.lockstep_shm import ArenaSide, RobotSide, create
+
+
+def _wait(event: threading.Event, timeout: float = 2.0) -> bool:
+    return event.wait(timeout)
+
+
+@pytest.fixture
+def ends(tmp_path):
+    n, k = 3, 7
+    create(tmp_path, n, k)
+    done = threading.Event()
+    ticks = [threading.Event() for _ in range(n)]
+    arena = ArenaSide(tmp_path, n, k, done.set)
+    robots = [RobotSide(tmp_path, i, k, ticks[i].set) for i in range(n)]
+    try:
+        yield arena, robots, done, ticks
+    finally:
+        for r in robots:
+            r.close()
+        arena.close()
+
+
+def test_a_tick_reaches_every_robot_with_its_own_row(ends):
+    arena, robots, _, ticks = ends
+    readings = np.arange(21, dtype=float).reshape(3, 7) * 10.0
+    arena.publish(4, 12, 500, readings)
+    for i, r in enumerate(robots):
+        assert _wait(ticks[i])
+        assert r.read() == (12, 500, 4, readings[i].tolist())
+
+
+def test_the_arena_hears_once_every_live_robot_answered(ends):
+    arena, robots, done, ticks = ends
+    assert arena.ready() == [False] * 3
+    robots[1].set_ready()
+    assert arena.ready() == [False, True, False]
+    arena.publish(0, 0, 0, np.zeros((3, 7)))
+    assert not done.is_set()  # nobody answered tick 0 yet (answers start at tick -1)
+    robots[0].answer(0, 1.5, -2.5)
+    robots[1].answer(0, 3.0, 4.0)
+    assert not _wait(done, 0.3)  # robot 2 is still missing
+    assert arena.answer(0) == (0, 1.5, -2.5)
+    robots[2].answer(1, 0.0, 0.0)  # an answer for another tick does not count
+    assert not _wait(done, 0.3)
+    robots[2].answer(0, 5.0, 6.0)
+    assert _wait(done)
+    assert [arena.answer(i) for i in range(3)] == [(0, 1.5, -2.5), (0, 3.0, 4.0), (0, 5.0, 6.0)]
+
+
+def test_a_robot_declared_lost_is_not_awaited(ends):
+    arena, robots, done, _ = ends
+    arena.publish(7, 0, 0, np.zeros((3, 7)))
+    arena.alive[1] = False
+    robots[0].answer(7, 1.0, 1.0)
+    robots[2].answer(7, 1.0, 1.0)
+    assert _wait(done)
+
+
+def test_a_completed_tick_is_reported_once_unless_renotified(ends):
+    arena, robots, done, _ = ends
+    arena.publish(2, 0, 0, np.zeros((3, 7)))
+    for r in robots:
+        r.answer(2, 0.0, 0.0)
+    assert _wait(done)
+    done.clear()
+    robots[0].answer(2, 0.0, 0.0)  # a repeated answer
+    assert not _wait(done, 0.3)
+    arena.renotify()
+    arena.publish(2, 0, 0, np.zeros((3, 7)))  # the same tick re-sent
+    robots[0].answer(2, 0.0, 0.0)
+    assert _wait(done)
+
+
+def test_a_block_of_another_layout_is_refused(tmp_path):
+    create(tmp_path, 2, 7)
+    with pytest.raises(ValueError, match="need"):
+        ArenaSide(tmp_path, 3, 7, lambda: None)
+    with pytest.raises(ValueError, match="outside"):
+        RobotSide(tmp_path, 2, 7, lambda: None)
+
+
+def test_closing_stops_the_waiter_threads(tmp_path):
+    create(tmp_path, 1, 7)
+    before = threading.active_count()
+    arena = ArenaSide(tmp_path, 1, 7, lambda: None)
+    robot = RobotSide(tmp_path, 0, 7, lambda: None)
+    assert threading.active_count() == before + 2
+    robot.close()
+    arena.close()
+    deadline = time.monotonic() + 2
+    while threading.active_count() > before and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert threading.active_count() == before
+    robot.answer(0, 1.0, 1.0)  # after close: ignored, no error
