@@ -108,3 +108,33 @@ def test_closing_stops_the_waiter_threads(tmp_path):
         time.sleep(0.02)
     assert threading.active_count() == before
     robot.answer(0, 1.0, 1.0)  # after close: ignored, no error
+
+
+def test_the_launcher_removes_folders_of_dead_launchers_and_its_own(tmp_path, monkeypatch):
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    from conftest import small_config
+    from thymio_adapt.ros import launcher
+    from thymio_adapt.ros.launcher import LOCKSTEP_PREFIX, Graph
+
+    base = tmp_path / "ram"
+    base.mkdir()
+    monkeypatch.setattr(tempfile, "gettempdir", lambda: str(base))
+    monkeypatch.setattr(launcher.os, "access", lambda *a: False)  # not /dev/shm: base instead
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    stale = base / f"{LOCKSTEP_PREFIX}{dead}-abc"
+    alive = base / f"{LOCKSTEP_PREFIX}{os.getppid()}-def"
+    stale.mkdir()
+    alive.mkdir()
+    graph = Graph(small_config(robots=2), tmp_path / "out", {})
+    made = graph._make_lockstep_dir()
+    assert not stale.exists() and alive.exists()
+    assert made.parent == base and made.name.startswith(f"{LOCKSTEP_PREFIX}{os.getpid()}-")
+    assert sorted(p.name for p in made.iterdir()) == [
+        "block", "tick_0", "tick_1", "wheels_0", "wheels_1"]
+    graph.remove_lockstep_dir()
+    assert not made.exists()

@@ -52,6 +52,8 @@ NODE_MODULES = {
 }
 PROBE_NODE = "thymio_adapt_domain_probe"
 EXIT_FAILED = 3  # the run failed (reason printed)
+#: name prefix of the shared-memory lock-step folders (``<prefix><launcher pid>-<random>``)
+LOCKSTEP_PREFIX = "thymio-lockstep-"
 EXIT_DEADLINE = 124
 EXIT_DOMAIN_BUSY = 2
 
@@ -319,14 +321,29 @@ class Graph:
         )
 
     def _make_lockstep_dir(self) -> Path:
-        """Make the shared-memory lock-step's block and pipes (in RAM where there is /dev/shm)."""
+        """
+        Make the shared-memory lock-step's block and pipes (in RAM where there is /dev/shm).
+
+        The folder's name holds this launcher's pid; folders of launchers no longer alive (killed
+        before they could clean up) are removed first.
+        """
         import tempfile
 
         from .lockstep_shm import create
 
         ram = Path("/dev/shm")
-        base = ram if ram.is_dir() and os.access(ram, os.W_OK) else None
-        self.lockstep_dir = Path(tempfile.mkdtemp(prefix="thymio-lockstep-", dir=base))
+        base = ram if ram.is_dir() and os.access(ram, os.W_OK) else Path(tempfile.gettempdir())
+        for old in base.glob(f"{LOCKSTEP_PREFIX}*-*"):
+            try:
+                pid = int(old.name[len(LOCKSTEP_PREFIX):].split("-", 1)[0])
+                os.kill(pid, 0)
+            except ProcessLookupError:
+                shutil.rmtree(old, ignore_errors=True)
+            except (ValueError, PermissionError, OSError):
+                pass  # not ours to judge
+        self.lockstep_dir = Path(
+            tempfile.mkdtemp(prefix=f"{LOCKSTEP_PREFIX}{os.getpid()}-", dir=base)
+        )
         n_sensors = self.cfg.robot_model().n_sensors
         return create(self.lockstep_dir, self.cfg.robots, n_sensors)
 
