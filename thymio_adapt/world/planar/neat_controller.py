@@ -289,6 +289,31 @@ def _aggregate_row(code, state, i, a, n):
     return s / n
 
 
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def _general_nodes(
+    i, params, state, recurrent, n_eval, o_slot, o_act, o_agg, o_bias, o_resp, o_start, o_src,
+    o_w, work, prod
+):
+    """Every node of robot ``i``'s network with its own aggregation and activation."""
+    for k in range(n_eval):
+        a = int(params[i, o_start + k])
+        b = int(params[i, o_start + k + 1])
+        agg = int(params[i, o_agg + k])
+        if agg == 0:
+            s = 0.0
+            for j in range(a, b):
+                s += state[i, int(params[i, o_src + j])] * params[i, o_w + j]
+        else:
+            for j in range(a, b):
+                state[i, prod + j - a] = state[i, int(params[i, o_src + j])] * params[i, o_w + j]
+            s = _aggregate_row(agg, state, i, prod, b - a)
+        value = _act(int(params[i, o_act + k]), params[i, o_bias + k] + params[i, o_resp + k] * s)
+        if recurrent:
+            state[i, work + k] = value
+        else:
+            state[i, int(params[i, o_slot + k])] = value
+
+
 # Without numba's reference counting (it allocates nothing; see the kernel's ``_hot``): the
 # counting of its five array arguments took about half of a step of the network. The median
 # aggregation's sort (which allocates) stays in :func:`_aggregate_row`, a counted function.
@@ -314,23 +339,22 @@ def neat_controller(i, prox, inputs, params, state, out):
     m = inputs.shape[1]
     for k in range(n_in):
         state[i, k] = (2.0 * inputs[i, k] - 1.0) if k < m else -1.0
+    plain = recurrent  # the seed's networks: recurrent, every node a sum into a sigmoid
     for k in range(n_eval):
-        a = int(params[i, o_start + k])
-        b = int(params[i, o_start + k + 1])
-        agg = int(params[i, o_agg + k])
-        if agg == 0:
+        if params[i, o_act + k] != 0.0 or params[i, o_agg + k] != 0.0:
+            plain = False
+    if plain:  # the same operations in the same order, without the per-node dispatch
+        a = int(params[i, o_start])
+        for k in range(n_eval):
+            b = int(params[i, o_start + k + 1])
             s = 0.0
             for j in range(a, b):
                 s += state[i, int(params[i, o_src + j])] * params[i, o_w + j]
-        else:
-            for j in range(a, b):
-                state[i, prod + j - a] = state[i, int(params[i, o_src + j])] * params[i, o_w + j]
-            s = _aggregate_row(agg, state, i, prod, b - a)
-        value = _act(int(params[i, o_act + k]), params[i, o_bias + k] + params[i, o_resp + k] * s)
-        if recurrent:
-            state[i, work + k] = value
-        else:
-            state[i, int(params[i, o_slot + k])] = value
+            state[i, work + k] = _act(0, params[i, o_bias + k] + params[i, o_resp + k] * s)
+            a = b
+    else:
+        _general_nodes(i, params, state, recurrent, n_eval, o_slot, o_act, o_agg, o_bias,
+                       o_resp, o_start, o_src, o_w, work, prod)
     if recurrent:
         for k in range(n_eval):
             state[i, int(params[i, o_slot + k])] = state[i, work + k]
