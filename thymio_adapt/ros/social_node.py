@@ -46,6 +46,7 @@ from ..names import robot_name
 from . import topics
 from .convert import genome_from_ros, memome_from_ros
 from .executors import run_node
+from .log_limit import LogLimit
 from .params import config_from_node, declare, declare_config
 from .polled_reader import PER_POLL, PERIOD_S, PolledReader
 
@@ -83,9 +84,7 @@ class SocialNode(Node):
         self.filter = SocialFilter.for_config(self.cfg, self.robot, make_parts(self.cfg).space)
         self.rate = RateLimit(rate, burst)
         self.errors = 0
-        self._logged = 0
-        self._logged_at = 0.0
-        self._unlogged = 0
+        self._log_limit = LogLimit(first=50, period=1.0)
         self._rejects_sent_at = 0.0
         self._rejects_dirty = False
         self.swarm_group = MutuallyExclusiveCallbackGroup()
@@ -217,18 +216,13 @@ class SocialNode(Node):
             self._rejected(kind, msg.sender, "see the counts on /diagnostics")
 
     def _rejected(self, kind: str, sender: str, reason: str) -> None:
-        self._logged += 1
-        now = time.monotonic()
-        if self._logged <= 50 or now - self._logged_at >= 1.0:  # the first ones, then one a second
-            self._logged_at = now
-            more = f" ({self._unlogged} more since the last one logged)" if self._unlogged else ""
-            self._unlogged = 0
+        log, suppressed = self._log_limit.allow()  # the first ones, then one a second
+        if log:
+            more = f" ({suppressed} more since the last one logged)" if suppressed else ""
             self.get_logger().warning(
                 f"rejected {kind} from {sender[:64]!r}: "
                 f"{(self._last_reason(kind) or reason)[:300]}{more}"
             )
-        else:
-            self._unlogged += 1
         self._rejects_dirty = True
         if time.monotonic() - self._rejects_sent_at > 0.1:
             self._flush_rejects()

@@ -65,6 +65,7 @@ from ..names import ROBOT_PREFIX
 from . import topics
 from .executors import freeze_startup_heap, make_executor
 from .lifeline import hold_lifeline
+from .log_limit import LogLimit
 from .params import config_from_node, declare, declare_config
 from .polled_reader import PolledReader
 
@@ -195,6 +196,7 @@ class SupervisorNode(Node):
         self.stop_pub = self.create_publisher(String, topics.STOP, topics.LATCHED_QOS)
         self.roster_pub = self.create_publisher(String, ROSTER_TOPIC, topics.LATCHED_QOS)
         self.rejects_pub = self.create_publisher(String, REJECTS_TOPIC, 10)
+        self._reject_log = LogLimit(first=50, period=2.0)
         self.roster_pub.publish(String(data=self.roster.to_json()))
         n = len(self.robots)
         # the swarm topics polled at a bounded rate (:mod:`.polled_reader`): a flood is shed by
@@ -265,16 +267,10 @@ class SupervisorNode(Node):
     # -- recording -----------------------------------------------------------------------------
     def _reject(self, kind: str, exc, who: str = "") -> None:
         line = self.filter.count(kind, exc, who)
-        now = time.monotonic()
-        # the first ones in full, then at most one per 2 s -- by this clock check: rclpy's
-        # throttle_duration_sec inspects stack frames on every call (~0.8 ms, most of a flood's
-        # cost)
-        if (
-            self.filter.rejected_total <= 50
-            or now - getattr(self, "_reject_logged_at", 0.0) >= 2.0
-        ):
-            self._reject_logged_at = now
-            self.get_logger().warning(f"rejected {line}")
+        log, suppressed = self._reject_log.allow()  # the first ones, then one per 2 s
+        if log:
+            more = f" ({suppressed} more since the last one logged)" if suppressed else ""
+            self.get_logger().warning(f"rejected {line}{more}")
         if self.filter.should_report():
             self.rejects_pub.publish(String(data=line[:400]))
 
