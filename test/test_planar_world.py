@@ -359,7 +359,7 @@ def test_numba_cache_goes_to_a_user_folder_when_the_package_is_read_only(monkeyp
 
     from numba.core import config as nb_config
 
-    from thymio_adapt.world.planar import _numba_cache
+    from thymio_adapt import numba_cache as _numba_cache
 
     old = nb_config.CACHE_DIR
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)

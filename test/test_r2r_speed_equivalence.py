@@ -164,7 +164,9 @@ def test_distance_equals_reference_formula(seed_genomes):
     values = set()
     for a, b in itertools.product(genomes, genomes):
         d = a.distance(b, gc)
-        assert d == _reference_distance(a, b, gc)
+        # the compiled merge adds the weight differences in innovation order: equal to rounding
+        assert d == pytest.approx(_reference_distance(a, b, gc), rel=1e-12, abs=1e-15)
+        assert d == b.distance(a, gc)
         values.add(d)
     assert len(values) > 10  # the genomes differ in structure and weights
 

@@ -17,20 +17,20 @@ What differs from ``neat.DefaultGenome`` and why (all from the seed's NEAT4J cod
 Everything else (crossover by innovation number, add-connection, the gene attributes' config
 keys and their parsing) is neat-python's own.
 
-May import neat-python and :mod:`.innovation`.
+May import numpy, neat-python, :mod:`.distance` and :mod:`.innovation`.
 """
 
 from __future__ import annotations
 
 import random
-from bisect import bisect_right
-from operator import sub
 
 from neat.attributes import BoolAttribute, FloatAttribute, StringAttribute
 from neat.config import ConfigParameter
 from neat.genes import DefaultConnectionGene, DefaultNodeGene
 from neat.genome import DefaultGenome, DefaultGenomeConfig
+import numpy as np
 
+from .distance import compatibility, pack
 from .innovation import REGISTRY, InnovationRegistry
 
 
@@ -273,12 +273,9 @@ class SeedGenome(DefaultGenome):
         super().configure_crossover(genome1, genome2, config)
         self.__dict__.pop("_summary", None)
 
-    def summary(self, num_outputs: int):
+    def summary(self, num_outputs: int) -> np.ndarray:
         """
-        Return the genome's summary for :meth:`distance`.
-
-        A tuple (innovation -> weight, hidden node ids, largest number, gene count, sorted
-        innovations, sorted hidden ids).
+        Return the genome packed for :meth:`distance` (:func:`.distance.pack`).
 
         Cached: speciation compares every genome with every representative, and genomes do not
         change once made (``mutate`` and ``configure_crossover`` drop the cache; code that edits
@@ -287,49 +284,25 @@ class SeedGenome(DefaultGenome):
         cached = self.__dict__.get("_summary")
         if cached is None:
             weights = {cg.innovation: cg.weight for cg in self.connections.values()}
-            hidden = frozenset(k for k in self.nodes if k >= num_outputs)
-            top = max(max(weights, default=-1), max(hidden, default=-1))
-            cached = self._summary = (
-                weights,
-                hidden,
-                top,
-                len(weights) + len(self.nodes),
-                sorted(weights),
-                sorted(hidden),
-            )
+            hidden = [k for k in self.nodes if k >= num_outputs]
+            cached = self._summary = pack(weights, hidden, len(weights) + len(self.nodes))
         return cached
 
     def distance(self, other, config):
         """
         NEAT compatibility δ over connection genes (by innovation) and hidden node genes (by id).
 
-        N is the larger genome's gene count (the seed's NEAT4J normalises by it, without NEAT's
-        N = 1 rule for small genomes); W̄ is the mean |Δweight| of matching connection genes.
-        A gene of one genome is excess when its number is beyond the other's largest, else
-        disjoint; the numbers beyond the other's largest are counted by bisection in the sorted
-        numbers (none of them can match), the rest are the unmatched ones minus those.
+        δ = c_excess·E/N + c_disjoint·D/N + c_weight·W̄. N is the larger genome's gene count (the
+        seed's NEAT4J normalises by it, without NEAT's N = 1 rule for small genomes); W̄ is the
+        mean |Δweight| of matching connection genes. A gene of one genome is excess when its
+        number is beyond the other's largest, else disjoint. Compiled
+        (:func:`.distance.compatibility`).
         """
-        wa, na, top_a, size_a, sa, ha = self.summary(config.num_outputs)
-        wb, nb, top_b, size_b, sb, hb = other.summary(config.num_outputs)
-        matching = wa.keys() & wb.keys()
-        m = len(matching)
-        shared = len(na & nb)
-        beyond = (
-            (len(sa) - bisect_right(sa, top_b))
-            + (len(sb) - bisect_right(sb, top_a))
-            + (len(ha) - bisect_right(ha, top_b))
-            + (len(hb) - bisect_right(hb, top_a))
-        )
-        unmatched = (len(wa) - m) + (len(wb) - m) + (len(na) - shared) + (len(nb) - shared)
-        excess = beyond
-        disjoint = unmatched - beyond
-        # the same additions, in the same (the set's) order, as
-        # sum([abs(wa[k] - wb[k]) for k in matching]), without the Python-level loop
-        diffs = map(sub, map(wa.__getitem__, matching), map(wb.__getitem__, matching))
-        w_bar = sum(map(abs, diffs)) / m if matching else 0.0
-        n = max(size_a, size_b, 1)
-        return (
-            config.compatibility_excess_coefficient * excess / n
-            + config.compatibility_disjoint_coefficient * disjoint / n
-            + config.compatibility_weight_coefficient * w_bar
+        n_out = config.num_outputs
+        return compatibility(
+            self.summary(n_out),
+            other.summary(n_out),
+            config.compatibility_excess_coefficient,
+            config.compatibility_disjoint_coefficient,
+            config.compatibility_weight_coefficient,
         )

@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._numba_cache import ensure_cache_dir
+from ...numba_cache import ensure_cache_dir
 
 ensure_cache_dir()
 

@@ -24,20 +24,20 @@ eval_agg, eval_bias, eval_resp (n_eval each), link_start (n_eval + 1), link_src,
 
 Here, next to the planar world's other compiled controllers (:mod:`.controllers`), because it is
 compiled for ``run_steps`` and cached on disk with the world's cache-folder fix
-(:mod:`._numba_cache`).
+(:mod:`thymio_adapt.numba_cache`).
 
 :func:`pack_genome_rows` makes the same (params, state) straight from a genome (the batch
 runner's per-evaluation path); the controller runs without numba's reference counting.
 
-May import numpy, numba, neat-python's graphs, :mod:`._numba_cache`, :mod:`.kernel` and
-:mod:`thymio_adapt.controllers.neat_network`.
+May import numpy, numba, neat-python's graphs, :mod:`thymio_adapt.numba_cache`, :mod:`.kernel`
+and :mod:`thymio_adapt.controllers.neat_network`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ._numba_cache import ensure_cache_dir
+from ...numba_cache import ensure_cache_dir
 
 ensure_cache_dir()
 

@@ -1,0 +1,110 @@
+"""
+NEAT's compatibility distance, compiled: one genome's genes as one sorted array, a merge per pair.
+
+Why: speciation compares every genome with every species representative (about 225 pairs per
+generation at a population of 20, 10 species), and the dictionary-and-set version cost about
+6 us a pair, half of NEAT's time in a 20 000-evaluation run. Here each genome is packed once
+(:func:`pack`, cached on the genome) and a pair is one compiled merge over the two sorted
+innovation lists (0.6 us). The formula is :meth:`~.genome.SeedGenome.distance`'s; only the order in which the
+weight differences of matching genes are added differs (ascending innovation number instead of a
+set's order), so values agree to rounding (tested against the reference formula).
+
+Layout of a packed genome (float64; integers are exact): connection count c, hidden-node count h,
+gene count (connections + nodes), largest number (innovation or hidden id, -1 if none), then the
+c innovation numbers ascending, their c weights, the h hidden-node ids ascending.
+
+May import numpy, numba and :mod:`thymio_adapt.numba_cache`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...numba_cache import ensure_cache_dir
+
+ensure_cache_dir()
+
+from numba import njit  # noqa: E402
+
+HEAD = 4
+
+
+def pack(weights: dict, hidden, n_genes: int) -> np.ndarray:
+    """Pack ``{innovation: weight}``, the hidden node ids and the gene count (see the layout)."""
+    inn = sorted(weights)
+    hid = sorted(hidden)
+    top = max(inn[-1] if inn else -1, hid[-1] if hid else -1)
+    return np.array(
+        [len(inn), len(hid), n_genes, top] + inn + [weights[k] for k in inn] + hid,
+        dtype=np.float64,
+    )
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _beyond(a, start, n, top):
+    """How many of the n ascending values a[start:start+n] exceed top."""
+    k = 0
+    for j in range(n - 1, -1, -1):
+        if a[start + j] > top:
+            k += 1
+        else:
+            break
+    return k
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def compatibility(a, b, c_excess, c_disjoint, c_weight):
+    """Return the compatibility δ of two packed genomes (``SeedGenome.distance``'s formula)."""
+    ca = int(a[0])
+    ha = int(a[1])
+    cb = int(b[0])
+    hb = int(b[1])
+    top_a = a[3]
+    top_b = b[3]
+    # matching connection genes, by a merge of the ascending innovation numbers
+    i = 0
+    j = 0
+    m = 0
+    wsum = 0.0
+    while i < ca and j < cb:
+        x = a[HEAD + i]
+        y = b[HEAD + j]
+        if x == y:
+            wsum += abs(a[HEAD + ca + i] - b[HEAD + cb + j])
+            m += 1
+            i += 1
+            j += 1
+        elif x < y:
+            i += 1
+        else:
+            j += 1
+    # shared hidden nodes
+    i = 0
+    j = 0
+    shared = 0
+    oa = HEAD + 2 * ca
+    ob = HEAD + 2 * cb
+    while i < ha and j < hb:
+        x = a[oa + i]
+        y = b[ob + j]
+        if x == y:
+            shared += 1
+            i += 1
+            j += 1
+        elif x < y:
+            i += 1
+        else:
+            j += 1
+    beyond = (
+        _beyond(a, HEAD, ca, top_b)
+        + _beyond(b, HEAD, cb, top_a)
+        + _beyond(a, oa, ha, top_b)
+        + _beyond(b, ob, hb, top_a)
+    )
+    unmatched = (ca - m) + (cb - m) + (ha - shared) + (hb - shared)
+    w_bar = wsum / m if m > 0 else 0.0
+    n = max(a[2], b[2], 1.0)
+    return c_excess * beyond / n + c_disjoint * (unmatched - beyond) / n + c_weight * w_bar
+
+
+__all__ = ["compatibility", "pack"]
