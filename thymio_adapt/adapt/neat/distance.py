@@ -5,9 +5,10 @@ Why: speciation compares every genome with every species representative (about 2
 generation at a population of 20, 10 species), and the dictionary-and-set version cost about
 6 us a pair, half of NEAT's time in a 20 000-evaluation run. Here each genome is packed once
 (:func:`pack`, cached on the genome) and a pair is one compiled merge over the two sorted
-innovation lists (0.6 us). The formula is :meth:`~.genome.SeedGenome.distance`'s; only the order in which the
-weight differences of matching genes are added differs (ascending innovation number instead of a
-set's order), so values agree to rounding (tested against the reference formula).
+innovation lists (0.6 us). The formula is :meth:`~.genome.SeedGenome.distance`'s; only the
+order in which the weight differences of matching genes are added differs (ascending innovation
+number instead of a set's order), so values agree to rounding (tested against the reference
+formula).
 
 Layout of a packed genome (float64; integers are exact): connection count c, hidden-node count h,
 gene count (connections + nodes), largest number (innovation or hidden id, -1 if none), then the
