@@ -114,6 +114,28 @@ def test_quick_gene_mutate_equals_library_mutate(which, request):
     assert changed > 0  # some attribute did mutate
 
 
+def test_quick_gene_crossover_equals_library_crossover(seed_genomes):
+    import random
+
+    _, genomes = seed_genomes
+    a, b = genomes[0], genomes[1]
+    pairs = [(a.nodes[k], b.nodes[k]) for k in a.nodes.keys() & b.nodes.keys()]
+    pairs += [(a.connections[k], b.connections[k]) for k in a.connections.keys() & b.connections.keys()]
+    assert any(not g1.enabled or not g2.enabled for g1, g2 in pairs if hasattr(g1, "enabled"))
+    differ = 0
+    for g1, g2 in pairs:
+        for seed in range(4):
+            random.seed(seed)
+            quick = g1.crossover(g2)
+            after = random.random()
+            random.seed(seed)
+            slow = BaseGene.crossover(g1, g2)
+            assert type(quick) is type(slow) and vars(quick) == vars(slow)
+            assert random.random() == after  # the same number of draws
+            differ += vars(quick) != vars(g1)
+    assert differ > 0
+
+
 def test_quick_gene_mutate_follows_a_changed_config(seed_genomes):
     """The bound numbers are remade when the config's change (checked per genome mutation)."""
     import random

@@ -163,6 +163,36 @@ class _QuickGene:
             new.__dict__.update({name: d[name] for name in self._copied})
         return new
 
+    def crossover(self, gene2):
+        """
+        ``BaseGene.crossover``: each attribute from either parent, the same draws in order.
+
+        Then NEAT's rule: a link disabled in either parent is disabled in the child with
+        probability 0.75. Without the library's constructor and its per-attribute getattr/setattr.
+        """
+        d1 = self.__dict__
+        d2 = gene2.__dict__
+        if self.key != gene2.key:
+            raise AssertionError(f"crossover of genes {self.key!r} and {gene2.key!r}")
+        new = {"key": d1["key"]}
+        if "innovation" in d1:
+            if d2.get("innovation") != d1["innovation"]:
+                raise AssertionError(
+                    f"genes with key {self.key!r} have innovation numbers "
+                    f"{d1['innovation']} and {d2.get('innovation')}"
+                )
+            new["innovation"] = d1["innovation"]
+        rand = random.random
+        for a in self._gene_attributes:
+            name = a.name
+            new[name] = d1[name] if rand() > 0.5 else d2[name]
+        if "enabled" in new and (not d1["enabled"] or not d2["enabled"]):
+            if rand() < 0.75:
+                new["enabled"] = False
+        child = object.__new__(type(self))
+        child.__dict__ = new
+        return child
+
     @classmethod
     def mutation_plan(cls, config):
         """
