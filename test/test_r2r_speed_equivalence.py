@@ -120,7 +120,8 @@ def test_quick_gene_crossover_equals_library_crossover(seed_genomes):
     _, genomes = seed_genomes
     a, b = genomes[0], genomes[1]
     pairs = [(a.nodes[k], b.nodes[k]) for k in a.nodes.keys() & b.nodes.keys()]
-    pairs += [(a.connections[k], b.connections[k]) for k in a.connections.keys() & b.connections.keys()]
+    shared = a.connections.keys() & b.connections.keys()
+    pairs += [(a.connections[k], b.connections[k]) for k in shared]
     assert any(not g1.enabled or not g2.enabled for g1, g2 in pairs if hasattr(g1, "enabled"))
     differ = 0
     for g1, g2 in pairs:
