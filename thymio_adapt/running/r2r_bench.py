@@ -146,7 +146,9 @@ def bench_seed001(quick: bool = False, seed000: bool = True) -> dict:
         f"seed 001 full study ({steps:.2g} robot-steps: 50 x 20 one-robot runs + 20 x 2 x 20 "
         f"robot-to-robot runs): ~{core_s / 3600:.1f} core-hours, ~{out['study_hours']:.1f} h on "
         f"this machine with {cores} jobs (per 20 000-evaluation run: 1 robot {t1:.1f} s, 4 robots "
-        f"{t4:.1f} s; goal: whole study <= 3 h, one run <= 10 s)"
+        f"{t4:.1f} s; goal: whole study <= 3 h, one run <= 10 s); from three design "
+        "configurations, one per population size: the design's mix runs slower (large genomes), "
+        "so measure a slice with `thymio-adapt run seed001_baseline --reps 1 --jobs 2`"
     )
     if seed000:
         evals = 200 if quick else 800
