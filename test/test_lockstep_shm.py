@@ -97,16 +97,16 @@ def test_a_block_of_another_layout_is_refused(tmp_path):
 
 def test_closing_stops_the_waiter_threads(tmp_path):
     create(tmp_path, 1, 7)
-    before = threading.active_count()
     arena = ArenaSide(tmp_path, 1, 7, lambda: None)
     robot = RobotSide(tmp_path, 0, 7, lambda: None)
-    assert threading.active_count() == before + 2
+    threads = [arena._thread, robot._thread]
+    assert all(t.is_alive() and t.daemon for t in threads)
     robot.close()
     arena.close()
     deadline = time.monotonic() + 2
-    while threading.active_count() > before and time.monotonic() < deadline:
+    while any(t.is_alive() for t in threads) and time.monotonic() < deadline:
         time.sleep(0.02)
-    assert threading.active_count() == before
+    assert not any(t.is_alive() for t in threads)
     robot.answer(0, 1.0, 1.0)  # after close: ignored, no error
 
 

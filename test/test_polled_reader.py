@@ -70,7 +70,7 @@ def test_a_poll_takes_at_most_its_budget_and_counts_the_saturation(pair):
     _, pub, reader, got = pair
     for k in range(12):
         pub.publish(UInt32(data=k))
-    time.sleep(0.5)
+    time.sleep(1.5)  # all delivered into the history, even on a loaded machine
     assert reader.poll() == 5 and reader.saturated == 1
     assert reader.poll() == 5 and reader.saturated == 2
     assert reader.poll() == 2 and reader.saturated == 2  # the rest, then empty: not saturated
@@ -82,7 +82,7 @@ def test_a_burst_beyond_the_history_keeps_the_newest_and_drops_the_oldest(pair):
     _, pub, reader, got = pair
     for k in range(100):  # depth 30
         pub.publish(UInt32(data=k))
-    time.sleep(0.8)
+    time.sleep(2.0)  # all delivered (the history keeps the newest 30), even on a loaded machine
     _wait_taken(reader, got, 30)
     assert reader.poll() == 0
     assert _numbers(got) == list(range(70, 100))
@@ -109,7 +109,8 @@ def test_the_timer_polls_on_the_owners_executor_and_loses_nothing_at_a_low_rate(
     pub = talker.create_publisher(UInt32, TOPIC + "2", WRITER_QOS)
     got: list[bytes] = []
     reader = PolledReader(owner, "polled_owner2_swarm", period=0.01, per_poll=20)
-    reader.add(UInt32, TOPIC + "2", QOS, got.append)
+    deep = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE)  # room for late polls
+    reader.add(UInt32, TOPIC + "2", deep, got.append)
     executor = _executor(owner)
     try:
         deadline = time.monotonic() + 10
