@@ -955,33 +955,7 @@ def _run_loop(
                     seen_prox[i, j] = prox[i, j]
                 for j in range(n_in):
                     seen_inputs[i, j] = inputs[i, j]
-        step_all(
-            poses,
-            prev,
-            cmd,
-            mp,
-            wp,
-            fp,
-            sens,
-            rays,
-            walls,
-            curve_x,
-            curve_y,
-            gstart,
-            grp,
-            pucks,
-            carrier,
-            carried,
-            ev,
-            prox,
-            dist,
-            inputs,
-            centres,
-            near,
-            istate,
-            npool,
-            upool,
-        )
+        step_all(*world_args)
         if s >= measure_from:
             for i in range(n):
                 rewards[i] += reward(i, cmd, seen_prox, seen_inputs, ev, rparams)

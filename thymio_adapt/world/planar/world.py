@@ -334,7 +334,8 @@ class PlanarWorld:
             self.n_robots, self.rng, m.body_radius, m.body_offset, self.start_clearance
         )
 
-    def _sense(self) -> None:
+    def _ensure_pools(self) -> None:
+        """Refill the noise pools when they cannot serve one more world step."""
         if not K.pools_ok(
             self.n_robots,
             self.model.n_sensors,
@@ -345,6 +346,9 @@ class PlanarWorld:
             self._istate,
         ):
             self._refill()
+
+    def _sense(self) -> None:
+        self._ensure_pools()
         K.update_centres(self._poses, self._mp, self._centres)
         K.sense(
             self._poses,
@@ -713,16 +717,7 @@ class PlanarWorld:
         self._carried[:] = -1
         for g in range(self.n_groups):
             for p in range(self._pucks.shape[1]):
-                if not K.pools_ok(
-                    self.n_robots,
-                    self.model.n_sensors,
-                    self._mp,
-                    self._wp,
-                    self._npool,
-                    self._upool,
-                    self._istate,
-                ):
-                    self._refill()
+                self._ensure_pools()
                 K.respawn_puck(self._pucks, g, p, self._fp, self._upool, self._istate)
 
     def against_walls(self, margin: float) -> np.ndarray:
