@@ -138,13 +138,14 @@ class ArenaNode(Node):
 
             # the waiter thread steps the world itself (one thread hop less per tick than
             # handing over to the executor); the lock keeps the watchdog out meanwhile
+            # alive: this node's own list, so a robot declared lost is not awaited
             self.shm = ArenaSide(
                 self.lockstep_dir,
                 self.cfg.robots,
                 self.world.read_proximity().shape[1],
                 self._on_shm_answers,
+                alive=self.alive,
             )
-            self.shm.alive = self.alive  # the same list: a robot declared lost is not awaited
         # only commands with the run's id count (thymio_adapt.ros.control)
         self.control = RunControl(self, on_start=self._on_start, on_stop=self._on_stop)
         self._wire = topics.ArenaTickWire(self.robots, self.world.read_proximity().shape[1])
@@ -183,14 +184,18 @@ class ArenaNode(Node):
         """
         with self._lock:
             try:
-                for i in range(self.cfg.robots):
-                    if self.alive[i] and i not in self.commands:
-                        self._take(i, self.shm.answer(i))
+                self._take_shm_answers()
             except Exception as exc:  # the waiter thread must live on; the watchdog sees a stall
                 self.get_logger().error(
                     f"lock-step error at tick {self.tick}: {type(exc).__name__}: {exc}",
                     throttle_duration_sec=2.0,
                 )
+
+    def _take_shm_answers(self) -> None:
+        """Take the shared-memory answers of the live robots not yet in (the last one steps)."""
+        for i in range(self.cfg.robots):
+            if self.alive[i] and i not in self.commands:
+                self._take(i, self.shm.answer(i))
 
     def _take(self, i: int, answer) -> None:
         """Robot i's (tick, left, right); the last answer of a tick steps the world."""
@@ -238,10 +243,7 @@ class ArenaNode(Node):
                 self.start_deadline = now + 10.0
             return
         if self.shm is not None:  # the answers that did come (the waiter posts only a full set)
-            tick = self.tick
-            for i in range(self.cfg.robots):
-                if self.tick == tick and self.alive[i] and i not in self.commands:
-                    self._take(i, self.shm.answer(i))
+            self._take_shm_answers()
         missing = self.waiting_for()
         if not missing:
             return

@@ -5,11 +5,12 @@ Why: one DDS message costs two thread wake-ups plus Fast DDS's and rclpy's work;
 machine a DDS round trip between two Python nodes takes about 0.7 ms, a pipe round trip about
 30 us. With six robots the graph spent nine tenths of a tick in DDS. Here the tick and the answers
 go through one memory-mapped block; a one-byte write to a named pipe (FIFO) per robot says "a new
-tick" and one per answer says "answered". Each side has a waiter thread blocked on its pipes that
-hands the handling to the node's executor (``create_task``, :func:`.topics.post`), so the tick
-and the answers are still handled on the executor's thread, in turn with the node's other
-callbacks (no locks, the same determinism); the arena's waiter posts once per tick, when every
-live robot has answered, instead of once per answer.
+tick" and one per answer says "answered". Each side has a waiter thread blocked on its pipes
+that handles the tick or the answers itself, holding a lock the node's own callbacks also take
+(the arena's watchdog lock; the robot process's callback lock, :mod:`.callback_lock`), so nothing
+interleaves with them and the run stays the same; without such a lock (a HAL alone) the handling
+is handed to the node's executor (:func:`.topics.post`). The arena's waiter acts once per tick,
+when every live robot has answered, instead of once per answer.
 
 Everything else stays on DDS (start and stop, records, broadcasts, TF, /clock, diagnostics), and
 the DDS lock-step (``/arena/tick``, ``sim/wheels``) stays the default of ``ros2 launch`` and of
@@ -125,11 +126,14 @@ class ArenaSide:
     """
     The arena's end: publish a tick to every robot, learn when every live robot has answered.
 
-    ``on_all_answered`` is called from the waiter thread once per tick (post the handling to the
-    node's executor there); :meth:`answer` then reads robot i's answer.
+    ``on_all_answered`` is called from the waiter thread once per tick; :meth:`answer` then
+    reads robot i's answer. ``alive``: the caller's list of live robots (shared, so a robot it
+    declares lost is no longer awaited); default: all.
     """
 
-    def __init__(self, directory: Path, n_robots: int, n_sensors: int, on_all_answered):
+    def __init__(
+        self, directory: Path, n_robots: int, n_sensors: int, on_all_answered, alive=None
+    ):
         self.block = _Block(directory, n_robots, n_sensors)
         self.n = n_robots
         d = Path(directory)
@@ -137,7 +141,7 @@ class ArenaSide:
         self.wheel_fds = [_open_pipe(d / f"wheels_{i}") for i in range(n_robots)]
         self._fd_robot = {fd: i for i, fd in enumerate(self.wheel_fds)}
         self.tick = -1  # the tick whose answers are awaited (-1: none)
-        self.alive = [True] * n_robots
+        self.alive = [True] * n_robots if alive is None else alive
         self._notified = -1
         self._on_all = on_all_answered
         self._stop = threading.Event()
@@ -212,8 +216,8 @@ class RobotSide:
     """
     Robot i's end: learn of each tick, read its row, answer.
 
-    ``on_tick`` is called from the waiter thread when a tick was signalled (post the
-    handling to the node's executor there); :meth:`read` then returns (sec, nanosec, tick, values).
+    ``on_tick`` is called from the waiter thread when a tick was signalled; :meth:`read` then
+    returns (sec, nanosec, tick, values).
     """
 
     def __init__(self, directory: Path, index: int, n_sensors: int, on_tick):

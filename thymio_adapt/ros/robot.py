@@ -47,7 +47,7 @@ def main(args=None) -> int:
         hal.impl.on_time = clocks_from_ticks(nodes)  # sim time from the ticks, not /clock
     executor = make_executor(hal, engine)
     if hal.backend == "sim":
-        hal.impl.ready()  # the shared-memory lock-step may start: its ticks reach the executor
+        hal.impl.ready()  # the shared-memory lock-step may start (once everything is built)
     # swarm traffic on an executor thread of its own: a flood must not queue ahead of the control
     stop_social = spin_in_thread(make_executor(social), name="social")
     freeze_startup_heap()
