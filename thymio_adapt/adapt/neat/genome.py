@@ -142,14 +142,15 @@ def _config_stamp(config, gene_class) -> list:
 
 class _QuickGene:
     """
-    Gene ``copy`` and ``mutate`` as neat-python's ``BaseGene``, without its per-gene overhead.
+    Gene ``copy``, ``crossover`` and ``mutate`` as neat-python's ``BaseGene``, quicker.
 
     ``copy`` takes the key, the innovation number of a connection gene and every gene attribute
     (nothing else), without the library's per-attribute ``getattr``/``setattr`` and constructor
-    checks; ``mutate`` runs every attribute's mutation in order with the config's numbers bound
-    once (:func:`_attribute_step`): the same draws, the same values. Reproduction copies and then
-    mutates every gene of every parent (about 50 genes per evaluation late in a run); these two
-    were the largest items of NEAT's time.
+    checks; ``crossover`` makes the library's draws without its constructor; ``mutate`` runs every
+    attribute's mutation in order with the config's numbers bound once (:func:`_attribute_step`):
+    the same draws, the same values. Reproduction copies (or crosses) and then mutates every gene
+    of every parent (about 50 genes per evaluation late in a run, up to 180 in large genomes);
+    these were the largest items of NEAT's time.
     """
 
     _copied: tuple[str, ...] = ()
