@@ -6,6 +6,7 @@ from neat.nn import FeedForwardNetwork, RecurrentNetwork
 from numba import njit
 
 from thymio_adapt.adapt.neat import NeatLearner, NeatLearnerConfig
+from thymio_adapt.adapt.neat.genome import own_genes
 from thymio_adapt.controllers.neat_network import (
     ACTIVATIONS,
     AGGREGATIONS,
@@ -39,6 +40,7 @@ def random_genomes():
         learner.next_generation()
     genomes = [g for _, g in learner.population()]
     for g in genomes[::2]:  # wide weights and biases so every clamp and branch is exercised
+        own_genes(g)  # genomes share unchanged genes (copy on write): edit this one's own
         for c in g.connections.values():
             c.weight = rng.uniform(-4, 4)
         for n in g.nodes.values():

@@ -61,7 +61,7 @@ def test_cached_seed000_loop_gives_the_generic_loops_bits():
         args = (params, np.zeros((6, 1)), rp, 205, 30, rewards, seen_p, seen_i, w._cached_args)
         if loop is None:
             done = K.run_loop(C.perceptron, args[0], args[1], C.obstacle_avoidance_reward,
-                              *args[2:])
+                              *args[2:-1], True, args[-1])
         else:
             done = loop(*args)
         out.append((done, rewards, w.poses(), w.read_proximity()))

@@ -5,6 +5,7 @@ import pytest
 from neat.nn import FeedForwardNetwork, RecurrentNetwork
 
 from thymio_adapt.adapt.neat import NeatLearner, NeatLearnerConfig
+from thymio_adapt.adapt.neat.genome import own_genes
 from thymio_adapt.controllers.neat_network import ACTIVATIONS, AGGREGATIONS, pack_genome
 from thymio_adapt.world.planar.neat_controller import (
     neat_controller,
@@ -117,6 +118,7 @@ def test_inputs_are_scaled_to_minus_one_one(seed_genomes):
     """
     learner, genomes = seed_genomes
     g = genomes[-1]
+    own_genes(g)  # genomes share genes: edit this one's own
     for c in g.connections.values():
         c.weight = 1.0 if c.key == (-1, 0) else 0.0
         c.enabled = True

@@ -3,6 +3,9 @@ Seed 001's speed-ups change no result: each fast path against the path it replac
 
 - the direct genome packer against neat-python's network + :func:`pack_genome` + :func:`pack_rows`;
 - the quick gene copy and mutation against neat-python's ``BaseGene.copy`` and ``BaseGene.mutate``;
+- copy-on-write genome mutation against ``DefaultGenome.mutate`` on genomes of their own, and no
+  generation's genes edited by making the next one;
+- the layered search for required nodes against neat-python's ``required_for_output``;
 - the bisecting compatibility distance against the straightforward set formula;
 - the allocation-free median sort against ``np.sort``;
 - the foraging task's wall pre-check against the world's own test;
@@ -22,6 +25,7 @@ import pytest
 from neat.genes import BaseGene
 
 from thymio_adapt.adapt.neat import NeatLearner, NeatLearnerConfig
+from thymio_adapt.adapt.neat.genome import own_genes
 from thymio_adapt.adapt.neat.reproduction import copy_genome
 from thymio_adapt.controllers.neat_network import ACTIVATIONS, AGGREGATIONS, pack_genome
 from thymio_adapt.tasks.foraging import Foraging, ForagingTaskConfig, make_foraging_world
@@ -72,6 +76,7 @@ def test_direct_packer_equals_library_network_packing(seed_genomes, mixed_genome
 def test_direct_packer_rejects_what_the_library_packer_rejects(seed_genomes):
     learner, genomes = seed_genomes
     g = copy_genome(genomes[0])
+    own_genes(g)  # the copy shares its genes with genomes[0]
     next(iter(g.nodes.values())).activation = "no_such_function"
     with pytest.raises(Exception) as a:
         pack_genome(g, learner.neat_config)
@@ -135,6 +140,99 @@ def test_quick_gene_crossover_equals_library_crossover(seed_genomes):
             assert random.random() == after  # the same number of draws
             differ += vars(quick) != vars(g1)
     assert differ > 0
+
+
+def _genes(genome):
+    """Every gene's values, by kind and key (to see whether anything edited them)."""
+    return {("node", k): vars(g).copy() for k, g in genome.nodes.items()} | {
+        ("link", k): vars(g).copy() for k, g in genome.connections.items()
+    }
+
+
+@pytest.mark.parametrize("which", ["seed_genomes", "mixed_genomes"])
+def test_copy_on_write_mutation_equals_library_genome_mutation(which, request):
+    import random
+
+    from neat.genome import DefaultGenome
+
+    learner, genomes = request.getfixturevalue(which)
+    gc = learner.neat_config.genome_config
+    kept = changed = 0
+    for seed, parent in enumerate(genomes):
+        before = _genes(parent)
+        quick, slow = copy_genome(parent), copy_genome(parent)
+        own_genes(slow)  # the library's mutation edits genes in place
+        random.seed(seed)
+        quick.mutate(gc)
+        after_quick = random.random()
+        random.seed(seed)
+        DefaultGenome.mutate(slow, gc)
+        assert random.random() == after_quick  # the same draws
+        assert _genes(quick) == _genes(slow)
+        assert list(quick.connections) == list(slow.connections)  # the same order
+        assert list(quick.nodes) == list(slow.nodes)
+        assert _genes(parent) == before  # the parent's genes are untouched
+        for kind in ("nodes", "connections"):
+            for k, g in getattr(quick, kind).items():
+                held = getattr(parent, kind).get(k)
+                if held is not None and vars(g) == vars(held):
+                    kept += g is held
+                else:
+                    changed += g is not held
+    assert kept > 0 and changed > 0  # unchanged genes are shared, changed ones are new objects
+
+
+def test_a_shared_gene_crosses_over_into_itself_after_the_same_draws(seed_genomes):
+    import random
+
+    _, genomes = seed_genomes
+    genes = list(genomes[0].nodes.values()) + list(genomes[0].connections.values())
+    assert any(not getattr(g, "enabled", True) for g in genes)  # the 0.75 rule's draw too
+    for seed, gene in enumerate(genes):
+        random.seed(seed)
+        same = gene.crossover(gene)
+        after = random.random()
+        random.seed(seed)
+        slow = BaseGene.crossover(gene, gene.copy())
+        assert random.random() == after
+        assert same is gene and vars(slow) == vars(gene)
+
+
+def test_making_generations_never_edits_the_previous_generation():
+    """Genes are shared between parents and children: none may be edited in place."""
+    cfg = NeatLearnerConfig(population_size=20, p_add_node=0.05, p_add_link=0.1, p_xover=0.35,
+                            copy_best=True, keep_best_ever=True)
+    learner = NeatLearner(cfg, N_IN, 2, seed=3)
+    rng = np.random.default_rng(3)
+    splits = 0
+    for _ in range(40):
+        parents = [g for _, g in learner.population()]
+        before = [_genes(g) for g in parents]
+        hidden = sum(len(g.nodes) for g in parents)
+        learner.tell(rng.integers(0, 6, len(parents)).astype(float).tolist())
+        learner.next_generation()
+        assert [_genes(g) for g in parents] == before
+        splits += sum(len(g.nodes) for _, g in learner.population()) > hidden
+    assert splits > 0  # new nodes were made (each disables the link it splits)
+
+
+def test_required_nodes_equal_the_library_search():
+    from neat.graphs import required_for_output
+
+    from thymio_adapt.world.planar.neat_controller import required_nodes
+
+    rng = np.random.default_rng(4)
+    inputs, outputs = [-1, -2, -3], [0, 1]
+    nodes = inputs + outputs + list(range(2, 12))
+    differ = 0
+    for _ in range(300):
+        n = int(rng.integers(0, 30))
+        links = {(int(rng.choice(nodes)), int(rng.choice(nodes))) for _ in range(n)}
+        # links into inputs too: the library stops at a layer of inputs only, so must we
+        expected = required_for_output(inputs, outputs, links)
+        assert required_nodes(frozenset(inputs), outputs, links) == expected
+        differ += expected != set(outputs)
+    assert differ > 100
 
 
 def test_quick_gene_mutate_follows_a_changed_config(seed_genomes):

@@ -36,6 +36,7 @@ from typing import Callable
 import numpy as np
 
 from ..config import ConfigError, ExperimentConfig
+from .heap import frozen_heap
 from .seeding import WORLD_KEY
 
 N_OUTPUTS = 2  # left and right wheel (paper sec. 3.2)
@@ -197,55 +198,57 @@ def run_r2r(
         writer = NeatBagWriter(bag_path, cfg.to_yaml(), info).__enter__()
     neat_time = 0.0
     evaluation = 0
-    try:
-        while not robots[0].done:
-            while True:
+    with frozen_heap():  # the genes made during the run are the collector's only work
+        try:
+            while not robots[0].done:
+                while True:
+                    t0 = time.perf_counter()
+                    cands = [r.next_candidate() for r in robots]
+                    if cands[0] is None:
+                        break
+                    neat_time += time.perf_counter() - t0
+                    fitness = [
+                        evaluate_in_arena(w, task, c, r)
+                        for (w, task), c, r in zip(arenas, cands, robots)
+                    ]
+                    t0 = time.perf_counter()
+                    now = arenas[0][0].time
+                    for i, r in enumerate(robots):
+                        rec = r.finish_evaluation(fitness[i])
+                        if keep_records:
+                            res.records.append(rec)
+                        if writer:
+                            writer.write_fitness(
+                                rec, evaluation, now, max_fitness, r.rejected_total
+                            )
+                    evaluation += 1
+                    res.robot_steps += k * arenas[0][1].steps
+                    neat_time += time.perf_counter() - t0
+                    if progress:
+                        progress(k)
                 t0 = time.perf_counter()
-                cands = [r.next_candidate() for r in robots]
-                if cands[0] is None:
-                    break
-                neat_time += time.perf_counter() - t0
-                fitness = [
-                    evaluate_in_arena(w, task, c, r)
-                    for (w, task), c, r in zip(arenas, cands, robots)
-                ]
-                t0 = time.perf_counter()
+                offers = [r.offer() for r in robots]
                 now = arenas[0][0].time
-                for i, r in enumerate(robots):
-                    rec = r.finish_evaluation(fitness[i])
+                # Algorithm 1: a random other robot's best replaces the worst if fitter
+                for r in robots:
+                    partner = r.choose_partner()
+                    if partner is None:
+                        continue
+                    genome, fit = offers[partner]
+                    ex = r.receive(genome, fit, robots[partner].name)
                     if keep_records:
-                        res.records.append(rec)
+                        res.exchanges.append(ex)
                     if writer:
-                        writer.write_fitness(rec, evaluation, now, max_fitness, r.rejected_total)
-                evaluation += 1
-                res.robot_steps += k * arenas[0][1].steps
+                        writer.write_exchange(ex, now)
+                for r in robots:
+                    r.end_generation()
                 neat_time += time.perf_counter() - t0
-                if progress:
-                    progress(k)
-            t0 = time.perf_counter()
-            offers = [r.offer() for r in robots]
-            now = arenas[0][0].time
-            for (
-                r
-            ) in robots:  # Algorithm 1: a random other robot's best replaces the worst if fitter
-                partner = r.choose_partner()
-                if partner is None:
-                    continue
-                genome, fit = offers[partner]
-                ex = r.receive(genome, fit, robots[partner].name)
-                if keep_records:
-                    res.exchanges.append(ex)
-                if writer:
-                    writer.write_exchange(ex, now)
-            for r in robots:
-                r.end_generation()
-            neat_time += time.perf_counter() - t0
-        res.sim_seconds = arenas[0][0].time
-    finally:
-        for w, _ in arenas:
-            w.close()
-        if writer:
-            writer.__exit__(None, None, None)
+            res.sim_seconds = arenas[0][0].time
+        finally:
+            for w, _ in arenas:
+                w.close()
+            if writer:
+                writer.__exit__(None, None, None)
     res.wall_seconds = time.perf_counter() - start
     res.neat_seconds = neat_time
     return res

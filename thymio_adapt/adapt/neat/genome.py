@@ -17,6 +17,12 @@ What differs from ``neat.DefaultGenome`` and why (all from the seed's NEAT4J cod
 Everything else (crossover by innovation number, add-connection, the gene attributes' config
 keys and their parsing) is neat-python's own.
 
+Speed without other results: genes are copied on write. A child shares its parents' gene objects
+and mutation replaces only the genes it changes (the library copied every gene of every child and
+then mutated each in place; at 20 000 children per run that was most of NEAT's time). Hence the
+rule: nothing edits a gene of a finished genome in place; code that wants to calls
+:func:`own_genes` first.
+
 May import numpy, neat-python, :mod:`.distance` and :mod:`.innovation`.
 """
 
@@ -170,8 +176,17 @@ class _QuickGene:
 
         Then NEAT's rule: a link disabled in either parent is disabled in the child with
         probability 0.75. Without the library's constructor and its per-attribute getattr/setattr.
+        A gene both parents share (copy on write, :func:`_mutate_genes`) is its own child, after
+        the same draws.
         """
         d1 = self.__dict__
+        rand = random.random
+        if gene2 is self:
+            for _ in self._gene_attributes:
+                rand()
+            if "enabled" in d1 and not d1["enabled"]:
+                rand()
+            return self
         d2 = gene2.__dict__
         if self.key != gene2.key:
             raise AssertionError(f"crossover of genes {self.key!r} and {gene2.key!r}")
@@ -183,7 +198,6 @@ class _QuickGene:
                     f"{d1['innovation']} and {d2.get('innovation')}"
                 )
             new["innovation"] = d1["innovation"]
-        rand = random.random
         for a in self._gene_attributes:
             name = a.name
             new[name] = d1[name] if rand() > 0.5 else d2[name]
@@ -222,6 +236,44 @@ class _QuickGene:
         d = self.__dict__
         for name, step in plan:
             d[name] = step(d[name])
+
+
+def _mutate_genes(genes: dict, plan) -> None:
+    """
+    Mutate every gene of ``genes`` (a genome's dict) by ``plan``; copy only the genes that change.
+
+    Each attribute's step (:func:`_attribute_step`) makes the library's draws and returns its
+    value object itself when it leaves it alone; a gene with any new value is replaced in the dict
+    by a new gene holding the new values, one with none is kept as it is. Genes are therefore
+    shared between a parent and its children until one of them changes: nothing may edit a gene of
+    a finished genome in place (:meth:`SeedGenome.mutate_add_node` disables a copy).
+    """
+    for key, gene in genes.items():
+        d = gene.__dict__
+        new = None
+        for name, step in plan:
+            v = d[name]
+            nv = step(v)
+            if nv is not v:
+                if new is None:
+                    new = d.copy()
+                new[name] = nv
+        if new is not None:
+            child = object.__new__(type(gene))
+            child.__dict__ = new
+            genes[key] = child  # an existing key: the dict's size and order are unchanged
+
+
+def own_genes(genome) -> None:
+    """
+    Give ``genome`` copies of its genes, so that code may edit them in place.
+
+    Genes are shared between genomes until mutation changes them (:func:`_mutate_genes`); editing
+    a shared gene would edit every genome holding it. Drops the packed summary too.
+    """
+    genome.connections = {k: g.copy() for k, g in genome.connections.items()}
+    genome.nodes = {k: g.copy() for k, g in genome.nodes.items()}
+    genome.__dict__.pop("_summary", None)
 
 
 class SeedNodeGene(_QuickGene, DefaultNodeGene):
@@ -279,6 +331,7 @@ class SeedGenome(DefaultGenome):
         node = self.create_node(config, node_id)
         node.bias = 0.0  # as neat-python: the split starts close to the connection it replaces
         self.nodes[node_id] = node
+        conn = self.connections[conn.key] = conn.copy()  # genes may be shared: disable a copy
         conn.enabled = False
         tracker = config.innovation_tracker
         self.add_connection(
@@ -294,11 +347,66 @@ class SeedGenome(DefaultGenome):
         )
 
     def mutate(self, config):
+        """
+        ``DefaultGenome.mutate``: the same draws in the same order, the genes copied on write.
+
+        The structural part is the library's (:meth:`_mutate_structure`); then every connection
+        gene and every node gene mutates as ``BaseGene.mutate`` would, but a gene none of whose
+        attributes changed stays the object it was (shared with the parent it came from, see
+        :func:`_mutate_genes`).
+        """
         # the genes' mutation plans, checked against the config's numbers once per genome
-        config.node_gene_type.mutation_plan(config)
-        config.connection_gene_type.mutation_plan(config)
-        super().mutate(config)
+        node_plan = config.node_gene_type.mutation_plan(config)
+        conn_plan = config.connection_gene_type.mutation_plan(config)
+        if config.check_structural_mutation_surer():
+            # neat-python's add-connection then re-enables an existing link in place
+            own_genes(self)
+        self._mutate_structure(config)
+        _mutate_genes(self.connections, conn_plan)
+        _mutate_genes(self.nodes, node_plan)
         self.__dict__.pop("_summary", None)
+
+    def _mutate_structure(self, config):
+        """Run the structural half of ``DefaultGenome.mutate`` (neat-python 2.0), draw for draw."""
+        rand = random.random
+        if config.single_structural_mutation:
+            div = max(
+                1,
+                (
+                    config.node_add_prob
+                    + config.node_delete_prob
+                    + config.conn_add_prob
+                    + config.conn_delete_prob
+                ),
+            )
+            r = rand()
+            if r < (config.node_add_prob / div):
+                self.mutate_add_node(config)
+            elif r < ((config.node_add_prob + config.node_delete_prob) / div):
+                self.mutate_delete_node(config)
+            elif r < (
+                (config.node_add_prob + config.node_delete_prob + config.conn_add_prob) / div
+            ):
+                self.mutate_add_connection(config)
+            elif r < (
+                (
+                    config.node_add_prob
+                    + config.node_delete_prob
+                    + config.conn_add_prob
+                    + config.conn_delete_prob
+                )
+                / div
+            ):
+                self.mutate_delete_connection()
+        else:
+            if rand() < config.node_add_prob:
+                self.mutate_add_node(config)
+            if rand() < config.node_delete_prob:
+                self.mutate_delete_node(config)
+            if rand() < config.conn_add_prob:
+                self.mutate_add_connection(config)
+            if rand() < config.conn_delete_prob:
+                self.mutate_delete_connection()
 
     def configure_crossover(self, genome1, genome2, config):
         super().configure_crossover(genome1, genome2, config)
@@ -310,7 +418,7 @@ class SeedGenome(DefaultGenome):
 
         Cached: speciation compares every genome with every representative, and genomes do not
         change once made (``mutate`` and ``configure_crossover`` drop the cache; code that edits
-        genes by hand must call ``genome.__dict__.pop("_summary", None)``).
+        genes by hand calls :func:`own_genes` first, which drops it too).
         """
         cached = self.__dict__.get("_summary")
         if cached is None:

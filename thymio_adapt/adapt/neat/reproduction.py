@@ -198,9 +198,10 @@ class SeedReproduction(DefaultReproduction):
 
 def copy_genome(genome):
     """
-    Return an independent copy.
+    Return a copy whose gene dicts are its own.
 
-    Genes copied with neat-python's ``Gene.copy``; much faster than deepcopy.
+    The genes themselves are shared: genes of a finished genome are never edited in place, and
+    mutation replaces the genes it changes (copy on write, :meth:`.genome.SeedGenome.mutate`).
     """
     clone = type(genome)(genome.key)
     _copy_genes(genome, clone)
@@ -209,5 +210,6 @@ def copy_genome(genome):
 
 
 def _copy_genes(source, target) -> None:
-    target.nodes = {k: g.copy() for k, g in source.nodes.items()}
-    target.connections = {k: g.copy() for k, g in source.connections.items()}
+    """Give ``target`` ``source``'s genes: new dicts, the same (immutable) gene objects."""
+    target.nodes = dict(source.nodes)
+    target.connections = dict(source.connections)

@@ -158,6 +158,7 @@ def loop_perceptron_obstacle_avoidance(
         rewards,
         seen_prox,
         seen_inputs,
+        True,  # its reward reads the IR values seen
         world_args,
     )
 
@@ -178,5 +179,6 @@ def loop_sigmoid_perceptron_delivered(
         rewards,
         seen_prox,
         seen_inputs,
+        False,  # pucks delivered reads no sensor
         world_args,
     )

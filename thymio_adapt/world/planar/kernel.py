@@ -890,6 +890,7 @@ def _run_loop(
     rewards,
     seen_prox,
     seen_inputs,
+    keep_seen,
     world_args,
 ):
     """
@@ -906,6 +907,8 @@ def _run_loop(
     is created per call); ``reward(i, cmd, prox_seen, inputs_seen, ev, rparams) -> float`` scores
     robot i's step from row i of the commands, of the sensor values the controller saw and of the
     step's events (``ev[i, EV_DELIVERED]``). Both must be numba-compiled functions.
+    ``keep_seen`` False skips the copies into ``seen_prox`` / ``seen_inputs`` for a reward that
+    never reads them (seed 001's pucks delivered: 4 % of a step).
     """
     (
         poses,
@@ -949,7 +952,7 @@ def _run_loop(
             b = out[1]
             cmd[i, 0] = a if math.isfinite(a) else 0.0
             cmd[i, 1] = b if math.isfinite(b) else 0.0
-        if s >= measure_from:
+        if keep_seen and s >= measure_from:
             for i in range(n):
                 for j in range(k):
                     seen_prox[i, j] = prox[i, j]
@@ -1039,10 +1042,11 @@ def cached_loop(ctrl, reward):
     Register the decorated loop as the cached loop of its (controller, reward) pair.
 
     Decorator registering ``fn(cparams, cstate, rparams, n_steps, measure_from, rewards, seen_prox,
-    seen_inputs, world_args)`` -- which must return ``run_loop_inline(ctrl, ..., world_args)`` with
-    ``ctrl`` and ``reward`` as globals -- as the cached loop of that pair. Compiled with
-    ``cache=True``, its cache fresh only while every source file it reaches is unchanged (see
-    above); where numba's cache internals differ from 0.68's, it is compiled uncached instead.
+    seen_inputs, world_args)`` -- which must return ``run_loop_inline(ctrl, ..., keep_seen,
+    world_args)`` with ``ctrl`` and ``reward`` as globals and ``keep_seen`` a constant -- as the
+    cached loop of that pair. Compiled with ``cache=True``, its cache fresh only while every
+    source file it reaches is unchanged (see above); where numba's cache internals differ from
+    0.68's, it is compiled uncached instead.
     """
 
     def register(fn):

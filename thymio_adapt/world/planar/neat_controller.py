@@ -29,7 +29,7 @@ compiled for ``run_steps`` and cached on disk with the world's cache-folder fix
 :func:`pack_genome_rows` makes the same (params, state) straight from a genome (the batch
 runner's per-evaluation path); the controller runs without numba's reference counting.
 
-May import numpy, numba, neat-python's graphs, :mod:`thymio_adapt.numba_cache`, :mod:`.kernel`
+May import numpy, numba, :mod:`thymio_adapt.numba_cache`, :mod:`.kernel`
 and :mod:`thymio_adapt.controllers.neat_network`.
 """
 
@@ -42,8 +42,6 @@ from ...numba_cache import ensure_cache_dir
 ensure_cache_dir()
 
 from numba import njit  # noqa: E402
-
-from neat.graphs import required_for_output  # noqa: E402
 
 from ...controllers.neat_network import (  # noqa: E402
     ACTIVATION_CODES,
@@ -135,6 +133,41 @@ class _Codes:
         self.inputs = frozenset(gc.input_keys)
 
 
+def required_nodes(inputs: frozenset, outputs, connections) -> set:
+    """
+    neat-python's ``required_for_output(inputs, outputs, connections)``, layer by layer.
+
+    The same set: each layer is the nodes outside the set so far that feed the previous layer
+    (the library scans every connection for every layer; here each node's sources are listed
+    once), and the search stops at the first layer holding inputs only.
+    """
+    sources: dict = {}
+    for a, b in connections:
+        got = sources.get(b)
+        if got is None:
+            sources[b] = [a]
+        else:
+            got.append(a)
+    required = set(outputs)
+    seen = set(outputs)
+    layer = seen
+    while True:
+        found = set()
+        for b in layer:
+            for a in sources.get(b, ()):
+                if a not in seen:
+                    found.add(a)
+        if not found:
+            break
+        hidden = found - inputs
+        if not hidden:
+            break
+        required |= hidden
+        seen |= found
+        layer = found
+    return required
+
+
 def pack_genome_rows(genome, config, max_speed: float) -> tuple[np.ndarray, np.ndarray]:
     """
     ``pack_rows([pack_genome(genome, config)], max_speed)`` straight from the genome.
@@ -151,13 +184,11 @@ def pack_genome_rows(genome, config, max_speed: float) -> tuple[np.ndarray, np.n
     codes = gc.__dict__.get("_thymio_pack_codes")
     if codes is None:
         codes = gc._thymio_pack_codes = _Codes(gc)
-    required = required_for_output(codes.inputs, gc.output_keys, genome.connections)
+    genes = genome.connections
+    required = required_nodes(codes.inputs, gc.output_keys, genes)
     node_inputs: dict = {}
-    for cg in genome.connections.values():
-        if not cg.enabled:
-            continue
-        i, o = cg.key
-        if o not in required and i not in required:
+    for (i, o), cg in genes.items():
+        if not cg.enabled or (o not in required and i not in required):
             continue
         links = node_inputs.get(o)
         if links is None:
@@ -404,5 +435,6 @@ def loop_neat_delivered(
         rewards,
         seen_prox,
         seen_inputs,
+        False,  # pucks delivered reads no sensor
         world_args,
     )

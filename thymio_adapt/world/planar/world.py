@@ -531,6 +531,7 @@ class PlanarWorld:
                     rewards,
                     seen_p,
                     seen_i,
+                    True,  # any reward may read the sensor values seen
                     args,
                 )
 
