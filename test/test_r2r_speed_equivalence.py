@@ -5,7 +5,8 @@ Seed 001's speed-ups change no result: each fast path against the path it replac
 - the quick gene copy and mutation against neat-python's ``BaseGene.copy`` and ``BaseGene.mutate``;
 - copy-on-write genome mutation against ``DefaultGenome.mutate`` on genomes of their own, and no
   generation's genes edited by making the next one;
-- the layered search for required nodes against neat-python's ``required_for_output``;
+- the compiled search for required nodes against neat-python's ``required_for_output``;
+- the compiled speciation against neat-python's ``DefaultSpeciesSet.speciate``;
 - the bisecting compatibility distance against the straightforward set formula;
 - the allocation-free median sort against ``np.sort``;
 - the foraging task's wall pre-check against the world's own test;
@@ -19,6 +20,7 @@ import copy
 import dataclasses
 import hashlib
 import itertools
+import pickle
 
 import numpy as np
 import pytest
@@ -83,6 +85,14 @@ def test_direct_packer_rejects_what_the_library_packer_rejects(seed_genomes):
     with pytest.raises(Exception) as b:
         pack_genome_rows(g, learner.neat_config, 0.2)
     assert type(a.value) is type(b.value)
+    g = copy_genome(genomes[1])  # a link into a node the genome lacks (feeding an output)
+    g.add_connection(learner.neat_config.genome_config, 777, 0, 0.5, True, innovation=10**6)
+    g.add_connection(learner.neat_config.genome_config, -1, 777, 0.5, True, innovation=10**6 + 1)
+    with pytest.raises(Exception) as a:
+        pack_genome(g, learner.neat_config)
+    with pytest.raises(Exception) as b:
+        pack_genome_rows(g, learner.neat_config, 0.2)
+    assert type(a.value) is type(b.value) is KeyError and a.value.args == b.value.args
 
 
 def test_quick_gene_copy_equals_library_copy(seed_genomes):
@@ -216,21 +226,73 @@ def test_making_generations_never_edits_the_previous_generation():
     assert splits > 0  # new nodes were made (each disables the link it splits)
 
 
+class _Lines:
+    """A neat-python reporter that keeps the info lines."""
+
+    def __init__(self):
+        self.lines = []
+
+    def info(self, msg):
+        self.lines.append(msg)
+
+    def __getattr__(self, name):  # every other reporter hook: nothing
+        return lambda *a, **k: None
+
+
+@pytest.mark.parametrize("threshold", [0.3, 1.0, 3.0])
+def test_compiled_speciation_equals_the_library_speciation(threshold):
+    """Low thresholds found new species, high ones put everything into the old ones."""
+    from neat.species import DefaultSpeciesSet
+
+    cfg = NeatLearnerConfig(population_size=20, p_add_node=0.05, p_add_link=0.1, threshold=0.5)
+    learner = NeatLearner(cfg, N_IN, 2, seed=11)
+    rng = np.random.default_rng(11)
+    founded = grouped = 0
+    for generation in range(30):
+        learner.tell(rng.integers(0, 6, len(learner.population())).astype(float).tolist())
+        learner.next_generation()
+        pop = learner._pop
+        # one snapshot (copying the species set advances its id counter, so copy it once)
+        snapshot = pickle.dumps((pop.species, pop.population))
+        results = []
+        for packed in (True, False):
+            species, population = pickle.loads(snapshot)
+            species.threshold = threshold
+            lines = _Lines()
+            species.reporters.reporters = [lines]
+            if packed:
+                species._speciate_packed(pop.config, population, generation)
+            else:
+                DefaultSpeciesSet.speciate(species, pop.config, population, generation)
+            results.append((
+                species.genome_to_species,
+                {sid: (s.representative.key, list(s.members), s.created)
+                 for sid, s in species.species.items()},
+                next(species.indexer),
+                lines.lines,
+            ))
+        assert results[0] == results[1]
+        founded += results[0][2] > next(pickle.loads(snapshot)[0].indexer)
+        grouped += any(len(m) > 1 for _, m, _ in results[0][1].values())
+    assert founded > 0 if threshold < 1.0 else grouped > 0
+
+
 def test_required_nodes_equal_the_library_search():
     from neat.graphs import required_for_output
 
-    from thymio_adapt.world.planar.neat_controller import required_nodes
+    from thymio_adapt.world.planar.neat_controller import required_keys
 
     rng = np.random.default_rng(4)
     inputs, outputs = [-1, -2, -3], [0, 1]
-    nodes = inputs + outputs + list(range(2, 12))
+    nodes = inputs + outputs + list(range(2, 12)) + [-7, 900]  # -7: a hidden key, not an input
     differ = 0
     for _ in range(300):
         n = int(rng.integers(0, 30))
-        links = {(int(rng.choice(nodes)), int(rng.choice(nodes))) for _ in range(n)}
+        links = list({(int(rng.choice(nodes)), int(rng.choice(nodes))) for _ in range(n)})
         # links into inputs too: the library stops at a layer of inputs only, so must we
         expected = required_for_output(inputs, outputs, links)
-        assert required_nodes(frozenset(inputs), outputs, links) == expected
+        got = required_keys(np.array(links, dtype=float).reshape(-1, 2), 3, 2)
+        assert len(got) == len(set(got)) and set(got.astype(int)) == expected
         differ += expected != set(outputs)
     assert differ > 100
 

@@ -108,4 +108,73 @@ def compatibility(a, b, c_excess, c_disjoint, c_weight):
     return c_excess * beyond / n + c_disjoint * (unmatched - beyond) / n + c_weight * w_bar
 
 
-__all__ = ["compatibility", "pack"]
+@njit(cache=True, error_model="numpy")
+def assign_species(flat, off, n_old, c_excess, c_disjoint, c_weight, threshold):
+    """
+    ``DefaultSpeciesSet.speciate``'s two passes over packed genomes, compiled.
+
+    Packed genome k is ``flat[off[k]:off[k + 1]]``: first the ``n_old`` species' representatives
+    (ascending species id), then the population (ascending genome key). Pass 1: each species'
+    new representative is the first genome, in the order of those not yet taken, closest to its
+    old one. Pass 2: every other genome in key order joins the first closest representative
+    (old species first, then new ones in creation order) nearer than ``threshold``, else founds a
+    new species. Returns (rep, assign, pairs, dists): the population index of every species
+    slot's representative (old species, then new), every genome's slot, and the (rep, genome)
+    pairs measured with their distances (rep < 0: old representative -1 - rep), or ``rep`` empty
+    when there are more old species than genomes.
+    """
+    n_pop = off.shape[0] - 1 - n_old
+    free = np.arange(n_pop)
+    n_free = n_pop
+    rep = np.empty(n_old + n_pop, np.int64)
+    assign = np.full(n_pop, -1, np.int64)
+    pairs = np.empty((n_old * n_pop + n_pop * (n_old + n_pop), 2), np.int64)
+    dists = np.empty(pairs.shape[0])
+    n_pairs = 0
+    for s in range(n_old):
+        if n_free == 0:
+            return rep[:0], assign, pairs[:0], dists[:0]
+        a = flat[off[s]:off[s + 1]]
+        best = -1
+        best_d = 0.0
+        for t in range(n_free):
+            g = free[t] + n_old
+            d = compatibility(a, flat[off[g]:off[g + 1]], c_excess, c_disjoint, c_weight)
+            pairs[n_pairs, 0] = -1 - s
+            pairs[n_pairs, 1] = free[t]
+            dists[n_pairs] = d
+            n_pairs += 1
+            if best < 0 or d < best_d:
+                best = t
+                best_d = d
+        rep[s] = free[best]
+        assign[free[best]] = s
+        for t in range(best, n_free - 1):
+            free[t] = free[t + 1]
+        n_free -= 1
+    n_slots = n_old
+    for t in range(n_free):
+        g = free[t]
+        b = flat[off[g + n_old]:off[g + n_old + 1]]
+        best = -1
+        best_d = 0.0
+        for slot in range(n_slots):
+            r = rep[slot] + n_old
+            d = compatibility(flat[off[r]:off[r + 1]], b, c_excess, c_disjoint, c_weight)
+            pairs[n_pairs, 0] = rep[slot]
+            pairs[n_pairs, 1] = g
+            dists[n_pairs] = d
+            n_pairs += 1
+            if d < threshold and (best < 0 or d < best_d):
+                best = slot
+                best_d = d
+        if best >= 0:
+            assign[g] = best
+        else:
+            rep[n_slots] = g
+            assign[g] = n_slots
+            n_slots += 1
+    return rep[:n_slots].copy(), assign, pairs[:n_pairs].copy(), dists[:n_pairs].copy()
+
+
+__all__ = ["assign_species", "compatibility", "pack"]

@@ -2,7 +2,8 @@
 Species plug-ins for neat-python.
 
 A target species count with an adapting threshold, and the seed's species stagnation ("maximum age
-of species") with champion protection.
+of species") with champion protection. The library's speciation itself runs compiled on the packed
+genomes (:func:`.distance.assign_species`), with the same outcome.
 
 Both follow the seed's NEAT4J code (``ci-group/ECAL_SocialLearning``,
 ``JBotEvolver/src/evolutionaryrobotics/evolution/neat/``):
@@ -16,14 +17,18 @@ Both follow the seed's NEAT4J code (``ci-group/ECAL_SocialLearning``,
   (both start at 0); otherwise it grows by one; at ``maxSpecieAge`` the species dies, unless it
   holds the champion (``Species.removeExtinctSpecies``).
 
-May import neat-python.
+May import numpy, neat-python and :mod:`.distance`.
 """
 
 from __future__ import annotations
 
 from neat.config import ConfigParameter, DefaultClassConfig
-from neat.species import DefaultSpeciesSet
+from neat.math_util import mean, stdev
+from neat.species import DefaultSpeciesSet, Species
 from neat.stagnation import DefaultStagnation
+import numpy as np
+
+from .distance import assign_species
 
 
 class SeedSpeciesSet(DefaultSpeciesSet):
@@ -65,7 +70,64 @@ class SeedSpeciesSet(DefaultSpeciesSet):
             # after reproduction (not the first speciation): the species that reproduced are
             # the seed's "valid species"
             self.adapt_threshold(len(self.species))
-        super().speciate(config, population, generation)
+        genomes = list(population.values()) + [s.representative for s in self.species.values()]
+        if all(hasattr(g, "summary") for g in genomes):
+            self._speciate_packed(config, population, generation)
+        else:  # genomes without a packed form: the library's own pass
+            super().speciate(config, population, generation)
+
+    def _speciate_packed(self, config, population, generation):
+        """
+        Run ``DefaultSpeciesSet.speciate`` with the distances compiled (``assign_species``).
+
+        The same species, representatives, member order and new species ids (the library calls
+        the genome's ``distance`` for each pair through a cache, about 360 pairs per generation
+        at a population of 20, and that Python call cost more than the distance); the
+        reporters' mean and deviation line is made only when someone listens.
+        """
+        gc = config.genome_config
+        n_out = gc.num_outputs
+        threshold = self.species_set_config.compatibility_threshold
+        sids = sorted(self.species)
+        keys = sorted(population)
+        packed = [self.species[sid].representative.summary(n_out) for sid in sids]
+        packed += [population[k].summary(n_out) for k in keys]
+        off = np.zeros(len(packed) + 1, dtype=np.int64)
+        np.cumsum([len(p) for p in packed], out=off[1:])
+        rep, assign, pairs, dists = assign_species(
+            np.concatenate(packed),
+            off,
+            len(sids),
+            gc.compatibility_excess_coefficient,
+            gc.compatibility_disjoint_coefficient,
+            gc.compatibility_weight_coefficient,
+            threshold,
+        )
+        if len(rep) < len(sids):
+            raise ValueError("min() arg is an empty sequence")  # the library's error
+        slot_ids = sids + [next(self.indexer) for _ in range(len(rep) - len(sids))]
+        new_members: dict = {sid: [keys[r]] for sid, r in zip(slot_ids, rep)}
+        for g, slot in enumerate(assign.tolist()):
+            if keys[g] != keys[rep[slot]]:
+                new_members[slot_ids[slot]].append(keys[g])
+        self.genome_to_species = {}
+        for sid in sorted(new_members):
+            members = new_members[sid]
+            s = self.species.get(sid)
+            if s is None:
+                s = self.species[sid] = Species(sid, generation)
+            for gid in members:
+                self.genome_to_species[gid] = sid
+            s.update(population[members[0]], {gid: population[gid] for gid in members})
+        if len(population) > 1 and self.reporters.reporters:
+            cache = {}
+            for (a, b), d in zip(pairs.tolist(), dists.tolist()):
+                k0 = self.species[sids[-1 - a]].representative.key if a < 0 else keys[a]
+                cache[k0, keys[b]] = cache[keys[b], k0] = d
+            self.reporters.info(
+                f"Mean genetic distance {mean(cache.values()):.3f}, "
+                f"standard deviation {stdev(cache.values()):.3f}"
+            )
 
 
 class _ThresholdView:

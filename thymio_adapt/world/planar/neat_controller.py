@@ -120,52 +120,176 @@ class _Codes:
     def __init__(self, gc):
         acts = _function_names(gc.activation_defs)
         aggs = _function_names(gc.aggregation_function_defs)
+        # -1: a function with no compiled version
         self.act = {
-            name: ACTIVATION_CODES.get(acts.get(id(f)))
+            name: ACTIVATION_CODES.get(acts.get(id(f)), -1)
             for name, f in gc.activation_defs.functions.items()
         }
         self.agg = {
-            name: AGGREGATION_CODES.get(aggs.get(id(f)))
+            name: AGGREGATION_CODES.get(aggs.get(id(f)), -1)
             for name, f in gc.aggregation_function_defs.functions.items()
         }
-        # ``required_for_output`` tests ``x not in inputs``: a set answers as the key list does,
-        # without the list's linear search (a third of a small genome's packing)
-        self.inputs = frozenset(gc.input_keys)
+        self.n_in = len(gc.input_keys)
+        self.n_out = len(gc.output_keys)
+        if list(gc.input_keys) != [-(k + 1) for k in range(self.n_in)] or list(
+            gc.output_keys
+        ) != list(range(self.n_out)):  # neat-python's own numbering, which the packer assumes
+            raise ValueError(f"unexpected pin keys {gc.input_keys} / {gc.output_keys}")
 
 
-def required_nodes(inputs: frozenset, outputs, connections) -> set:
+@njit(cache=True, error_model="numpy")
+def _has(keys, n, k) -> bool:
+    for j in range(n):
+        if keys[j] == k:
+            return True
+    return False
+
+
+@njit(cache=True, error_model="numpy")
+def required_keys(conn, n_in, n_out):
     """
-    neat-python's ``required_for_output(inputs, outputs, connections)``, layer by layer.
+    neat-python's ``required_for_output(inputs, outputs, connections)``, compiled.
 
-    The same set: each layer is the nodes outside the set so far that feed the previous layer
-    (the library scans every connection for every layer; here each node's sources are listed
-    once), and the search stops at the first layer holding inputs only.
+    ``conn`` (n, >= 2): source and target key of every connection (enabled or not, as the library
+    is given them); the inputs are keys -1 … -n_in, the outputs 0 … n_out - 1. The same set, as an
+    array (outputs first, then layer by layer): each layer is the nodes outside the set so far
+    that feed the previous layer, and the search stops at the first layer holding inputs only.
     """
-    sources: dict = {}
-    for a, b in connections:
-        got = sources.get(b)
-        if got is None:
-            sources[b] = [a]
-        else:
-            got.append(a)
-    required = set(outputs)
-    seen = set(outputs)
-    layer = seen
+    n_c = conn.shape[0]
+    cap = 2 * n_c + n_out + 1
+    req = np.empty(cap)
+    seen = np.empty(cap)
+    layer = np.empty(cap)
+    found = np.empty(cap)
+    for k in range(n_out):
+        req[k] = k
+        seen[k] = k
+        layer[k] = k
+    n_req = n_seen = n_layer = n_out
     while True:
-        found = set()
-        for b in layer:
-            for a in sources.get(b, ()):
-                if a not in seen:
-                    found.add(a)
-        if not found:
+        n_found = 0
+        for c in range(n_c):
+            a = conn[c, 0]
+            if _has(layer, n_layer, conn[c, 1]) and not _has(seen, n_seen, a):
+                if not _has(found, n_found, a):
+                    found[n_found] = a
+                    n_found += 1
+        if n_found == 0:
             break
-        hidden = found - inputs
-        if not hidden:
+        hidden = 0
+        for j in range(n_found):
+            a = found[j]
+            if not (-n_in <= a <= -1):
+                req[n_req] = a
+                n_req += 1
+                hidden += 1
+        if hidden == 0:
             break
-        required |= hidden
-        seen |= found
-        layer = found
-    return required
+        for j in range(n_found):
+            seen[n_seen] = found[j]
+            n_seen += 1
+            layer[j] = found[j]
+        n_layer = n_found
+    return req[:n_req].copy()
+
+
+@njit(cache=True, error_model="numpy")
+def _slot(slots, n, k):
+    """Return (slot of key k, slots used): k's slot, given the next one when it has none yet."""
+    for j in range(n):
+        if slots[j] == k:
+            return j, n
+    slots[n] = k
+    return n, n + 1
+
+
+@njit(cache=True, error_model="numpy")
+def _pack_recurrent_row(conn, nodes, n_in, n_out, max_speed):
+    """
+    Return the controller row of a recurrent genome (see :func:`pack_genome_rows`), compiled.
+
+    ``conn`` (n_c, 4): source, target, enabled (0/1), weight of every connection gene in the
+    genome's order; ``nodes`` (n_n, 5): key, activation code, aggregation code, bias, response of
+    every node gene (code -1: none compiled). Returns (row, state length, failed): ``failed`` is
+    the index in ``nodes`` of the first evaluated node without compiled functions, -2 - j when
+    target key ``conn[j, 1]`` has no node gene, else -1 (and the row is then complete).
+    """
+    n_c = conn.shape[0]
+    req = required_keys(conn, n_in, n_out)
+    n_r = req.shape[0]
+    kept = np.zeros(n_c, np.bool_)
+    targets = np.empty(n_c)
+    n_t = 0
+    for c in range(n_c):  # RecurrentNetwork.create: enabled, required, grouped by target
+        if conn[c, 2] == 0.0:
+            continue
+        if not (_has(req, n_r, conn[c, 1]) or _has(req, n_r, conn[c, 0])):
+            continue
+        kept[c] = True
+        if not _has(targets, n_t, conn[c, 1]):
+            targets[n_t] = conn[c, 1]
+            n_t += 1
+    n_link = 0
+    for c in range(n_c):
+        n_link += kept[c]
+    slots = np.empty(n_in + n_out + n_t + n_link)
+    for j in range(n_in):
+        slots[j] = -(j + 1)
+    for j in range(n_out):
+        slots[n_in + j] = j
+    n_s = n_in + n_out
+    length = HEADER + 6 * n_t + 1 + 2 * n_link + n_out
+    row = np.zeros(length)
+    o_slot = HEADER
+    o_act = o_slot + n_t
+    o_agg = o_act + n_t
+    o_bias = o_agg + n_t
+    o_resp = o_bias + n_t
+    o_start = o_resp + n_t
+    o_src = o_start + n_t + 1
+    o_w = o_src + n_link
+    li = 0
+    max_links = 0
+    for t in range(n_t):
+        key = targets[t]
+        found = -1
+        for j in range(nodes.shape[0]):
+            if nodes[j, 0] == key:
+                found = j
+                break
+        if found < 0:
+            for c in range(n_c):
+                if kept[c] and conn[c, 1] == key:
+                    return row, 0, -2 - c
+        if nodes[found, 1] < 0.0 or nodes[found, 2] < 0.0:
+            return row, 0, found
+        slot, n_s = _slot(slots, n_s, key)
+        row[o_slot + t] = slot
+        row[o_act + t] = nodes[found, 1]
+        row[o_agg + t] = nodes[found, 2]
+        row[o_bias + t] = nodes[found, 3]
+        row[o_resp + t] = nodes[found, 4]
+        row[o_start + t] = li
+        links = 0
+        for c in range(n_c):
+            if kept[c] and conn[c, 1] == key:
+                slot, n_s = _slot(slots, n_s, conn[c, 0])
+                row[o_src + li] = slot
+                row[o_w + li] = conn[c, 3]
+                li += 1
+                links += 1
+        max_links = max(max_links, links)
+    row[o_start + n_t] = li
+    for j in range(n_out):
+        row[o_w + n_link + j] = n_in + j
+    row[H_NIN] = n_in
+    row[H_REC] = 1.0
+    row[H_NEVAL] = n_t
+    row[H_NLINK] = n_link
+    row[H_NOUT] = n_out
+    row[H_NSLOT] = n_s
+    row[H_SPEED] = max_speed
+    return row, max(1, n_s + n_t + max_links), -1
 
 
 def pack_genome_rows(genome, config, max_speed: float) -> tuple[np.ndarray, np.ndarray]:
@@ -176,7 +300,8 @@ def pack_genome_rows(genome, config, max_speed: float) -> tuple[np.ndarray, np.n
     packs one genome per evaluation, 20 000 per run). Same row, value for value: the same
     connections in the same order (``RecurrentNetwork.create``: enabled, required for an output,
     grouped by target in order of first appearance) and the same slots (inputs, outputs, then first
-    use). A feed-forward genome config goes through :func:`pack_genome`.
+    use). The genes' numbers are read in Python, the rest is compiled
+    (:func:`_pack_recurrent_row`). A feed-forward genome config goes through :func:`pack_genome`.
     """
     gc = config.genome_config
     if gc.feed_forward:
@@ -184,84 +309,30 @@ def pack_genome_rows(genome, config, max_speed: float) -> tuple[np.ndarray, np.n
     codes = gc.__dict__.get("_thymio_pack_codes")
     if codes is None:
         codes = gc._thymio_pack_codes = _Codes(gc)
-    genes = genome.connections
-    required = required_nodes(codes.inputs, gc.output_keys, genes)
-    node_inputs: dict = {}
-    for (i, o), cg in genes.items():
-        if not cg.enabled or (o not in required and i not in required):
-            continue
-        links = node_inputs.get(o)
-        if links is None:
-            node_inputs[o] = [(i, cg.weight)]
-        else:
-            links.append((i, cg.weight))
-    slots = {k: j for j, k in enumerate(gc.input_keys)}
-    for k in gc.output_keys:
-        if k not in slots:
-            slots[k] = len(slots)
-    n_eval = len(node_inputs)
-    n_link = sum(len(v) for v in node_inputs.values())
-    n_out = len(gc.output_keys)
-    # the row's parts as Python lists, made into one array at the end (numpy item assignment
-    # costs ~3x a list append; the values, all exact in float64, are the same)
-    e_slot, e_act, e_agg, e_bias, e_resp, e_start, l_src, l_w = [], [], [], [], [], [], [], []
-    nodes = genome.nodes
-    li = 0
-    max_links = 0
-    for node_key, links in node_inputs.items():
-        node = nodes[node_key]
-        act = codes.act.get(node.activation, -1)
-        agg = codes.agg.get(node.aggregation, -1)
-        if act is None or act < 0:
-            gc.activation_defs.get(node.activation)  # the library's error for an unknown name
-            raise ValueError(
-                f"activation {node.activation!r} of node {node_key} has no compiled " "version"
-            )
-        if agg is None or agg < 0:
-            gc.aggregation_function_defs.get(node.aggregation)
-            raise ValueError(
-                f"aggregation {node.aggregation!r} of node {node_key} has no compiled " "version"
-            )
-        if node_key not in slots:
-            slots[node_key] = len(slots)
-        e_slot.append(slots[node_key])
-        e_act.append(act)
-        e_agg.append(agg)
-        e_bias.append(node.bias)
-        e_resp.append(node.response)
-        e_start.append(li)
-        for i, w in links:
-            if i not in slots:
-                slots[i] = len(slots)
-            l_src.append(slots[i])
-            l_w.append(w)
-        li += len(links)
-        max_links = max(max_links, len(links))
-    e_start.append(li)
-    header = [0.0] * HEADER
-    header[H_NIN] = len(gc.input_keys)
-    header[H_REC] = 1.0
-    header[H_NEVAL] = n_eval
-    header[H_NLINK] = n_link
-    header[H_NOUT] = n_out
-    header[H_NSLOT] = len(slots)
-    header[H_SPEED] = max_speed
-    row = np.array(
-        [
-            header
-            + e_slot
-            + e_act
-            + e_agg
-            + e_bias
-            + e_resp
-            + e_start
-            + l_src
-            + l_w
-            + [slots[k] for k in gc.output_keys]
-        ],
-        dtype=np.float64,
+    flat: list = []
+    for (i, o), cg in genome.connections.items():
+        flat += (i, o, cg.enabled, cg.weight)
+    conn = np.array(flat, dtype=np.float64).reshape(-1, 4)
+    act, agg = codes.act, codes.agg
+    flat = []
+    for k, n in genome.nodes.items():
+        flat += (k, act.get(n.activation, -1), agg.get(n.aggregation, -1), n.bias, n.response)
+    nodes = np.array(flat, dtype=np.float64).reshape(-1, 5)
+    row, n_state, failed = _pack_recurrent_row(
+        conn, nodes, codes.n_in, codes.n_out, float(max_speed)
     )
-    return row, np.zeros((1, max(1, len(slots) + n_eval + max_links)))
+    if failed <= -2:
+        raise KeyError(int(conn[-2 - failed, 1]))  # as the library: genome.nodes[target]
+    if failed >= 0:
+        key, node = list(genome.nodes.items())[failed]
+        for name, defs, what in (
+            (node.activation, gc.activation_defs, "activation"),
+            (node.aggregation, gc.aggregation_function_defs, "aggregation"),
+        ):
+            if (act if what == "activation" else agg).get(name, -1) < 0:
+                defs.get(name)  # the library's error for an unknown name
+                raise ValueError(f"{what} {name!r} of node {key} has no compiled version")
+    return row.reshape(1, -1), np.zeros((1, n_state))
 
 
 @njit(cache=True, error_model="numpy", _nrt=False, inline="always")
