@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+import struct
 from typing import Any
 
 import numpy as np
@@ -147,6 +148,58 @@ def genome_dict_from_msg(msg) -> dict:
 # writer
 
 
+_FITNESS_LAYOUTS: dict = {}
+
+
+def _fitness_layout(name_bytes: int) -> struct.Struct:
+    """
+    Return the CDR layout of a NeatFitnessRecord whose robot name has ``name_bytes`` bytes.
+
+    Little-endian CDR: a 4-byte encapsulation header, then every field at a multiple of its own
+    size counted from the end of the header (the string: a uint32 length with its NUL, the bytes,
+    the NUL).
+    """
+    layout = _FITNESS_LAYOUTS.get(name_bytes)
+    if layout is None:
+        fmt, off = ["<4s"], 0
+        for code, size in (("i", 4), ("I", 4), ("I", 4), (f"{name_bytes + 1}s", 1), ("I", 4),
+                           ("I", 4), ("I", 4), ("q", 8), ("d", 8), ("I", 4), ("I", 4), ("i", 4),
+                           ("?", 1), ("d", 8), ("I", 4)):  # fmt: skip
+            pad = -off % size
+            fmt.append("x" * pad + code)
+            off += pad + (name_bytes + 1 if code.endswith("s") else size)
+        layout = _FITNESS_LAYOUTS[name_bytes] = struct.Struct("".join(fmt))
+    return layout
+
+
+def fitness_cdr(rec, evaluation: int, t_ns: int, max_fitness: float, rejected: int = 0) -> bytes:
+    """
+    Return the CDR bytes of :func:`fitness_fields`'s message stamped ``t_ns``.
+
+    What rosbags' ``serialize_cdr`` makes of it, byte for byte (tested), without building the
+    message object: a run writes 20 000 of them, and the generic path cost about 30 us each.
+    """
+    name = rec.robot.encode()
+    return _fitness_layout(len(name)).pack(
+        b"\x00\x01\x00\x00",
+        t_ns // 1_000_000_000,
+        t_ns % 1_000_000_000,
+        len(name) + 1,
+        name,
+        int(evaluation),
+        int(rec.generation),
+        int(rec.individual),
+        int(rec.genome_key),
+        float(rec.fitness),
+        int(rec.nodes),
+        int(rec.connections),
+        int(rec.species),
+        bool(rec.received),
+        float(max_fitness),
+        int(rejected),
+    )
+
+
 class NeatBagWriter:
     """
     Writes one seed-001 run.
@@ -176,11 +229,12 @@ class NeatBagWriter:
     def write_fitness(
         self, rec, evaluation: int, stamp: float, max_fitness: float, rejected: int = 0
     ) -> None:
-        T = typestore().types[FITNESS_TYPE]
+        """Append one evaluation's NeatFitnessRecord (packed by :func:`fitness_cdr`)."""
         t_ns = seconds_to_ns(stamp)
-        self._write(
+        self.recorder.write_raw(
             names.fitness_topic(rec.robot),
-            T(stamp=_time_msg(t_ns), **fitness_fields(rec, evaluation, max_fitness, rejected)),
+            FITNESS_TYPE,
+            fitness_cdr(rec, evaluation, t_ns, max_fitness, rejected),
             t_ns,
         )
 
