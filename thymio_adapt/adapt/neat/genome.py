@@ -93,6 +93,7 @@ def _attribute_step(a, config):
                     return init(config)
                 return v
 
+            step.uniform = (a.name, rate, both, lo, hi, low, span, init, config)
         else:
             gauss = random.gauss
 
@@ -220,7 +221,11 @@ class _QuickGene:
         held = plans.get(cls)
         if held is None or held[0] != stamp:
             steps = [(a.name, _attribute_step(a, config)) for a in cls._gene_attributes]
-            held = plans[cls] = (stamp, [(n, f) for n, f in steps if f is not None])
+            plan = _Plan((n, f) for n, f in steps if f is not None)
+            uniform = [getattr(f, "uniform", None) for _, f in plan]
+            if plan and None not in uniform:
+                plan.uniform = uniform
+            held = plans[cls] = (stamp, plan)
         return held[1]
 
     def mutate(self, config):
@@ -238,6 +243,38 @@ class _QuickGene:
             d[name] = step(d[name])
 
 
+class _Plan(list):
+    """A gene class's ``[(attribute name, step)]``; ``uniform``: their numbers if all uniform."""
+
+    uniform: list | None = None
+
+
+def _mutate_uniform_genes(genes: dict, specs) -> None:
+    """
+    :func:`_mutate_genes` for plans of uniform-perturbation attributes only (the seed's genes).
+
+    Each step of :func:`_attribute_step` written out: one draw decides, and a gene whose draws all
+    leave it alone is not touched (most genes: the seed's mutation rates are 0.1-0.4).
+    """
+    rand = random.random
+    for key, gene in genes.items():
+        new = None
+        for name, rate, both, lo, hi, low, span, init, config in specs:
+            r = rand()
+            if r >= both:
+                continue
+            if new is None:
+                new = gene.__dict__.copy()
+            if r < rate:
+                new[name] = max(min(new[name] + (low + span * rand()), hi), lo)
+            else:
+                new[name] = init(config)
+        if new is not None:
+            child = object.__new__(type(gene))
+            child.__dict__ = new
+            genes[key] = child
+
+
 def _mutate_genes(genes: dict, plan) -> None:
     """
     Mutate every gene of ``genes`` (a genome's dict) by ``plan``; copy only the genes that change.
@@ -248,6 +285,9 @@ def _mutate_genes(genes: dict, plan) -> None:
     shared between a parent and its children until one of them changes: nothing may edit a gene of
     a finished genome in place (:meth:`SeedGenome.mutate_add_node` disables a copy).
     """
+    if getattr(plan, "uniform", None) is not None:
+        _mutate_uniform_genes(genes, plan.uniform)
+        return
     for key, gene in genes.items():
         d = gene.__dict__
         new = None

@@ -42,6 +42,7 @@ May import numpy, neat-python and this package.
 from __future__ import annotations
 
 import math
+import operator
 from collections import Counter
 from dataclasses import dataclass
 
@@ -99,6 +100,10 @@ class ExchangeRecord:
     accepted: bool  # fitness > replaced_fitness: the worst was replaced
     genome: dict  # serialize.genome_to_dict of the offered individual
     reason: str = ""  # reject code when the genome failed validation (then accepted False)
+
+
+#: a connection gene's ``enabled`` flag (summed as 0/1: the enabled count of a genome)
+_ENABLED = operator.attrgetter("enabled")
 
 
 def neat_seed(seed: int, index: int) -> np.random.SeedSequence:
@@ -208,7 +213,7 @@ class R2RRobot:
             genome_key=int(key),
             fitness=fitness,
             nodes=len(genome.nodes),
-            connections=sum(1 for c in genome.connections.values() if c.enabled),
+            connections=sum(map(_ENABLED, genome.connections.values())),
             species=int(species),
             received=key in self._received_keys,
         )
