@@ -65,6 +65,27 @@ def mixed_genomes():
     return _evolved(MIXED, seed=9)
 
 
+@pytest.fixture(scope="module")
+def gaussian_genomes():
+    """
+    Return genomes with a Gaussian float attribute that mutates (the time constant) too.
+
+    Set on the library's config directly: the seed's configuration keeps its rates at 0.
+    """
+    learner, _ = _evolved(seed=13, generations=1)
+    gc = learner.neat_config.genome_config
+    gc.time_constant_mutate_rate, gc.time_constant_replace_rate = 0.5, 0.2
+    gc.time_constant_min_value, gc.time_constant_max_value = 0.1, 10.0
+    gc.time_constant_mutate_power = gc.time_constant_init_stdev = 0.5
+    rng = np.random.default_rng(13)
+    for _ in range(30):
+        learner.tell(rng.integers(0, 6, len(learner.population())).astype(float).tolist())
+        learner.next_generation()
+    genomes = [g for _, g in learner.population()]
+    assert len({n.time_constant for g in genomes for n in g.nodes.values()}) > 10
+    return learner, genomes
+
+
 def test_direct_packer_equals_library_network_packing(seed_genomes, mixed_genomes):
     for learner, genomes in (seed_genomes, mixed_genomes):
         for g in genomes:
@@ -159,7 +180,7 @@ def _genes(genome):
     }
 
 
-@pytest.mark.parametrize("which", ["seed_genomes", "mixed_genomes"])
+@pytest.mark.parametrize("which", ["seed_genomes", "mixed_genomes", "gaussian_genomes"])
 def test_copy_on_write_mutation_equals_library_genome_mutation(which, request):
     import random
 
@@ -167,6 +188,8 @@ def test_copy_on_write_mutation_equals_library_genome_mutation(which, request):
 
     learner, genomes = request.getfixturevalue(which)
     gc = learner.neat_config.genome_config
+    floats = gc.node_gene_type.mutation_plan(gc).floats is not None
+    assert floats == (which != "mixed_genomes")  # the float-only path and the general one
     kept = changed = 0
     for seed, parent in enumerate(genomes):
         before = _genes(parent)

@@ -93,7 +93,7 @@ def _attribute_step(a, config):
                     return init(config)
                 return v
 
-            step.uniform = (a.name, rate, both, lo, hi, low, span, init, config)
+            step.float_spec = (a.name, rate, both, lo, hi, low, span, None, init, config)
         else:
             gauss = random.gauss
 
@@ -104,6 +104,8 @@ def _attribute_step(a, config):
                 if r < both:
                     return init(config)
                 return v
+
+            step.float_spec = (a.name, rate, both, lo, hi, 0.0, 0.0, power, init, config)
 
         return step
     if kind is BoolAttribute:
@@ -222,9 +224,9 @@ class _QuickGene:
         if held is None or held[0] != stamp:
             steps = [(a.name, _attribute_step(a, config)) for a in cls._gene_attributes]
             plan = _Plan((n, f) for n, f in steps if f is not None)
-            uniform = [getattr(f, "uniform", None) for _, f in plan]
-            if plan and None not in uniform:
-                plan.uniform = uniform
+            specs = [getattr(f, "float_spec", None) for _, f in plan]
+            if plan and None not in specs:
+                plan.floats = specs
             held = plans[cls] = (stamp, plan)
         return held[1]
 
@@ -244,31 +246,35 @@ class _QuickGene:
 
 
 class _Plan(list):
-    """A gene class's ``[(attribute name, step)]``; ``uniform``: their numbers if all uniform."""
+    """A gene class's ``[(attribute name, step)]``; ``floats``: their numbers if all are floats."""
 
-    uniform: list | None = None
+    floats: list | None = None
 
 
-def _mutate_uniform_genes(genes: dict, specs) -> None:
+def _mutate_float_genes(genes: dict, specs) -> None:
     """
-    :func:`_mutate_genes` for plans of uniform-perturbation attributes only (the seed's genes).
+    :func:`_mutate_genes` for plans of float attributes only (the seed's genes).
 
-    Each step of :func:`_attribute_step` written out: one draw decides, and a gene whose draws all
-    leave it alone is not touched (most genes: the seed's mutation rates are 0.1-0.4).
+    Each step of :func:`_attribute_step` written out (uniform perturbation, or Gaussian where
+    ``power`` is given): one draw decides, and a gene whose draws all leave it alone is not
+    touched (most genes: the seed's mutation rates are 0.1-0.4).
     """
     rand = random.random
+    gauss = random.gauss
     for key, gene in genes.items():
         new = None
-        for name, rate, both, lo, hi, low, span, init, config in specs:
+        for name, rate, both, lo, hi, low, span, power, init, config in specs:
             r = rand()
             if r >= both:
                 continue
             if new is None:
                 new = gene.__dict__.copy()
-            if r < rate:
+            if r >= rate:
+                new[name] = init(config)
+            elif power is None:
                 new[name] = max(min(new[name] + (low + span * rand()), hi), lo)
             else:
-                new[name] = init(config)
+                new[name] = max(min(new[name] + gauss(0.0, power), hi), lo)
         if new is not None:
             child = object.__new__(type(gene))
             child.__dict__ = new
@@ -285,8 +291,8 @@ def _mutate_genes(genes: dict, plan) -> None:
     shared between a parent and its children until one of them changes: nothing may edit a gene of
     a finished genome in place (:meth:`SeedGenome.mutate_add_node` disables a copy).
     """
-    if getattr(plan, "uniform", None) is not None:
-        _mutate_uniform_genes(genes, plan.uniform)
+    if getattr(plan, "floats", None) is not None:
+        _mutate_float_genes(genes, plan.floats)
         return
     for key, gene in genes.items():
         d = gene.__dict__
