@@ -66,6 +66,12 @@ def mixed_genomes():
 
 
 @pytest.fixture(scope="module")
+def single_genomes():
+    """Return genomes made with one structural mutation at most per child (and 'surer' links)."""
+    return _evolved({"SeedGenome.single_structural_mutation": "true"}, seed=17, generations=30)
+
+
+@pytest.fixture(scope="module")
 def gaussian_genomes():
     """
     Return genomes with a Gaussian float attribute that mutates (the time constant) too.
@@ -180,7 +186,9 @@ def _genes(genome):
     }
 
 
-@pytest.mark.parametrize("which", ["seed_genomes", "mixed_genomes", "gaussian_genomes"])
+@pytest.mark.parametrize(
+    "which", ["seed_genomes", "mixed_genomes", "gaussian_genomes", "single_genomes"]
+)
 def test_copy_on_write_mutation_equals_library_genome_mutation(which, request):
     import random
 

@@ -416,33 +416,17 @@ class SeedGenome(DefaultGenome):
         """Run the structural half of ``DefaultGenome.mutate`` (neat-python 2.0), draw for draw."""
         rand = random.random
         if config.single_structural_mutation:
-            div = max(
-                1,
-                (
-                    config.node_add_prob
-                    + config.node_delete_prob
-                    + config.conn_add_prob
-                    + config.conn_delete_prob
-                ),
-            )
+            a, b = config.node_add_prob, config.node_delete_prob
+            c, d = config.conn_add_prob, config.conn_delete_prob
+            div = max(1, (a + b + c + d))  # the library's sums, in its order
             r = rand()
-            if r < (config.node_add_prob / div):
+            if r < (a / div):
                 self.mutate_add_node(config)
-            elif r < ((config.node_add_prob + config.node_delete_prob) / div):
+            elif r < ((a + b) / div):
                 self.mutate_delete_node(config)
-            elif r < (
-                (config.node_add_prob + config.node_delete_prob + config.conn_add_prob) / div
-            ):
+            elif r < ((a + b + c) / div):
                 self.mutate_add_connection(config)
-            elif r < (
-                (
-                    config.node_add_prob
-                    + config.node_delete_prob
-                    + config.conn_add_prob
-                    + config.conn_delete_prob
-                )
-                / div
-            ):
+            elif r < ((a + b + c + d) / div):
                 self.mutate_delete_connection()
         else:
             if rand() < config.node_add_prob:
