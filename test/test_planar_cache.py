@@ -11,6 +11,7 @@ import subprocess
 import sys
 import textwrap
 
+from numba import njit
 import numpy as np
 import pytest
 
@@ -58,10 +59,11 @@ def test_cached_seed000_loop_gives_the_generic_loops_bits():
         w = _seed000_world()
         rewards = np.zeros(6)
         seen_p, seen_i = np.zeros_like(w._prox), np.zeros_like(w._inputs)
-        args = (params, np.zeros((6, 1)), rp, 205, 30, rewards, seen_p, seen_i, w._cached_args)
+        args = (params, np.zeros((6, 1)), rp, 205, 30, rewards, seen_p, seen_i, np.zeros(2),
+                w._cached_args)
         if loop is None:
             done = K.run_loop(C.perceptron, args[0], args[1], C.obstacle_avoidance_reward,
-                              *args[2:-1], True, args[-1])
+                              *args[2:-2], True, *args[-2:])
         else:
             done = loop(*args)
         out.append((done, rewards, w.poses(), w.read_proximity()))
@@ -86,6 +88,25 @@ def test_closed_loop_equals_run_steps():
     assert a.poses().tobytes() == b.poses().tobytes()
     with pytest.raises(ValueError, match="6 rows"):
         run(params[:2], np.zeros((2, 1)), 5)
+
+
+@njit
+def _allocating_wheels(i, prox, inputs, params, state, out):
+    """fixed_wheels through a temporary array (a cached loop, uncounted, could not hold it)."""
+    tmp = np.zeros(2)
+    tmp[0] = params[i, 0]
+    tmp[1] = params[i, 1]
+    out[0] = tmp[0]
+    out[1] = tmp[1]
+
+
+def test_a_controller_that_allocates_runs_in_the_generic_loop():
+    params = np.tile([120.0, -80.0], (6, 1))
+    a, b = _seed000_world(), _seed000_world()
+    a.run_steps(_allocating_wheels, params, np.zeros((6, 1)), 40)
+    b.run_steps(C.fixed_wheels, params, np.zeros((6, 1)), 40)
+    assert a.poses().tobytes() == b.poses().tobytes()
+    assert np.any(a.poses() != _seed000_world().poses())  # the robots moved
 
 
 _CALLEE = '''

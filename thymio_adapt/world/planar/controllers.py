@@ -144,7 +144,8 @@ def sigmoid_perceptron(i, prox, inputs, params, state, out):
 # come as one tuple, ``PlanarWorld``'s kernel arguments in :func:`.kernel.step_all` order).
 @K.cached_loop(perceptron, obstacle_avoidance_reward)
 def loop_perceptron_obstacle_avoidance(
-    cparams, cstate, rparams, n_steps, measure_from, rewards, seen_prox, seen_inputs, world_args
+    cparams, cstate, rparams, n_steps, measure_from, rewards, seen_prox, seen_inputs, out,
+    world_args,
 ):
     """Seed 000's closed loop: :func:`perceptron` and :func:`obstacle_avoidance_reward`."""
     return K.run_loop_inline(
@@ -159,13 +160,15 @@ def loop_perceptron_obstacle_avoidance(
         seen_prox,
         seen_inputs,
         True,  # its reward reads the IR values seen
+        out,
         world_args,
     )
 
 
 @K.cached_loop(sigmoid_perceptron, K.delivered_reward)
 def loop_sigmoid_perceptron_delivered(
-    cparams, cstate, rparams, n_steps, measure_from, rewards, seen_prox, seen_inputs, world_args
+    cparams, cstate, rparams, n_steps, measure_from, rewards, seen_prox, seen_inputs, out,
+    world_args,
 ):
     """Foraging with NEAT's starting network (the world-alone benchmark)."""
     return K.run_loop_inline(
@@ -180,5 +183,6 @@ def loop_sigmoid_perceptron_delivered(
         seen_prox,
         seen_inputs,
         False,  # pucks delivered reads no sensor
+        out,
         world_args,
     )

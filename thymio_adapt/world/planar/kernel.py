@@ -40,6 +40,7 @@ import inspect
 import math
 import os
 from pathlib import Path
+import types
 
 import numpy as np
 
@@ -891,6 +892,7 @@ def _run_loop(
     seen_prox,
     seen_inputs,
     keep_seen,
+    out,
     world_args,
 ):
     """
@@ -908,7 +910,8 @@ def _run_loop(
     robot i's step from row i of the commands, of the sensor values the controller saw and of the
     step's events (``ev[i, EV_DELIVERED]``). Both must be numba-compiled functions.
     ``keep_seen`` False skips the copies into ``seen_prox`` / ``seen_inputs`` for a reward that
-    never reads them (seed 001's pucks delivered: 4 % of a step).
+    never reads them (seed 001's pucks delivered: 4 % of a step). ``out``: a scratch of 2 floats
+    for the controller's commands (the loop allocates nothing, see :data:`run_loop`).
     """
     (
         poses,
@@ -940,7 +943,6 @@ def _run_loop(
     n = poses.shape[0]
     k = sens.shape[0]
     n_in = inputs.shape[1]
-    out = np.zeros(2)
     for s in range(n_steps):
         if not pools_ok(n, k, mp, wp, npool, upool, istate):
             return s
@@ -958,7 +960,33 @@ def _run_loop(
                     seen_prox[i, j] = prox[i, j]
                 for j in range(n_in):
                     seen_inputs[i, j] = inputs[i, j]
-        step_all(*world_args)
+        step_all(  # spelled out: numba inlines no call with *args
+            poses,
+            prev,
+            cmd,
+            mp,
+            wp,
+            fp,
+            sens,
+            rays,
+            walls,
+            curve_x,
+            curve_y,
+            gstart,
+            grp,
+            pucks,
+            carrier,
+            carried,
+            ev,
+            prox,
+            dist,
+            inputs,
+            centres,
+            near,
+            istate,
+            npool,
+            upool,
+        )
         if s >= measure_from:
             for i in range(n):
                 rewards[i] += reward(i, cmd, seen_prox, seen_inputs, ev, rparams)
@@ -968,11 +996,40 @@ def _run_loop(
 # Not cached on disk: the controller and reward arrive as first-class functions, so every process
 # compiles its own specialisation and numba's cache index for it only grows (and was seen to
 # break: 'underlying object has vanished'). Compiling it costs ~2 s once per process; the known
-# pairs run cached loops instead (:func:`cached_loop`).
+# pairs run cached loops instead (:func:`cached_loop`). With reference counting: its controller
+# and reward may allocate.
 run_loop = njit(cache=False, error_model="numpy")(_run_loop)
-#: the same loop, inlined into a :func:`cached_loop` (there the pair are globals, no function
-#: pointers, so numba can cache the whole)
-run_loop_inline = njit(error_model="numpy", inline="always")(_run_loop)
+
+
+def _twin(fn, **callees):
+    """
+    Return an inlined twin of the ``_hot`` function ``fn``: its code, callees swapped by name.
+
+    For the cached closed loops, which run without reference counting: there the parts of a world
+    step are inlined (numba IR) instead of called. Called, each took its array arguments as
+    separate scalars (nine per 2-D array, about 500 per robot-step): inlined, a seed-001 step
+    takes 0.29 instead of 0.42 us, the same operations in the same order. Not for counted
+    callers (:data:`run_loop`, whose controllers may allocate): inlined there, every array use
+    would be counted and cost more, not less. Not cached itself (only ever inlined).
+    """
+    py = fn.py_func if hasattr(fn, "py_func") else fn
+    scope = dict(py.__globals__)
+    scope.update(callees)
+    twin = types.FunctionType(py.__code__, scope, py.__name__, py.__defaults__, py.__closure__)
+    twin.__qualname__ = py.__qualname__
+    return njit(error_model="numpy", _nrt=False, inline="always")(twin)
+
+
+_step_all_inline = _twin(
+    step_all,
+    _move_and_collide=_twin(_move_and_collide),
+    _forage=_twin(_forage),
+    sense=_twin(sense),
+)
+#: :func:`_run_loop` for a :func:`cached_loop`, inlined into it with the step's parts inlined too
+#: (there the pair are globals, no function pointers, so numba can cache the whole). The loop
+#: allocates nothing and is compiled without reference counting: so must be the pair.
+run_loop_inline = _twin(_run_loop, step_all=_step_all_inline, pools_ok=_twin(pools_ok))
 
 
 # ------------------------------------------------------------------ cached closed loops
@@ -1042,16 +1099,17 @@ def cached_loop(ctrl, reward):
     Register the decorated loop as the cached loop of its (controller, reward) pair.
 
     Decorator registering ``fn(cparams, cstate, rparams, n_steps, measure_from, rewards, seen_prox,
-    seen_inputs, world_args)`` -- which must return ``run_loop_inline(ctrl, ..., keep_seen,
-    world_args)`` with ``ctrl`` and ``reward`` as globals and ``keep_seen`` a constant -- as the
-    cached loop of that pair. Compiled with ``cache=True``, its cache fresh only while every
-    source file it reaches is unchanged (see above); where numba's cache internals differ from
-    0.68's, it is compiled uncached instead.
+    seen_inputs, out, world_args)`` -- which must return ``run_loop_inline(ctrl, ..., keep_seen,
+    out, world_args)`` with ``ctrl`` and ``reward`` as globals and ``keep_seen`` a constant -- as
+    the cached loop of that pair. Compiled with ``cache=True`` and without reference counting (the
+    pair must allocate nothing), its cache fresh only while every source file it reaches is
+    unchanged (see above); where numba's cache internals differ from 0.68's, it is compiled
+    uncached instead.
     """
 
     def register(fn):
         try:
-            loop = njit(cache=True, error_model="numpy")(fn)
+            loop = njit(cache=True, error_model="numpy", _nrt=False)(fn)
             stamp_file = loop._cache._cache_file
             stamp_file._source_stamp = (
                 stamp_file._source_stamp,
@@ -1059,7 +1117,7 @@ def cached_loop(ctrl, reward):
             )
         except (AttributeError, OSError, RuntimeError):
             # not numba 0.68's cache, or no cache folder (read-only install): compile per process
-            loop = njit(cache=False, error_model="numpy")(fn)
+            loop = njit(cache=False, error_model="numpy", _nrt=False)(fn)
         _LOOPS[(ctrl, reward)] = loop
         return loop
 

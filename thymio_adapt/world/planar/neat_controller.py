@@ -419,7 +419,7 @@ def _general_nodes(
 # Without numba's reference counting (it allocates nothing; see the kernel's ``_hot``): the
 # counting of its five array arguments took about half of a step of the network. The median
 # aggregation's sort (which allocates) stays in :func:`_aggregate_row`, a counted function.
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def neat_controller(i, prox, inputs, params, state, out):
     """Robot ``i``'s NEAT network on its inputs scaled to [−1, 1]; wheels (o − 0.5)·2·max."""
     n_in = int(params[i, H_NIN])
@@ -492,7 +492,8 @@ __all__ = [
 # Seed 001's closed loop, cached on disk (:func:`.kernel.cached_loop`).
 @K.cached_loop(neat_controller, K.delivered_reward)
 def loop_neat_delivered(
-    cparams, cstate, rparams, n_steps, measure_from, rewards, seen_prox, seen_inputs, world_args
+    cparams, cstate, rparams, n_steps, measure_from, rewards, seen_prox, seen_inputs, out,
+    world_args,
 ):
     """Seed 001's closed loop: :func:`neat_controller` and the pucks delivered."""
     return K.run_loop_inline(
@@ -507,5 +508,6 @@ def loop_neat_delivered(
         seen_prox,
         seen_inputs,
         False,  # pucks delivered reads no sensor
+        out,
         world_args,
     )

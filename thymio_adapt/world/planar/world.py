@@ -514,11 +514,13 @@ class PlanarWorld:
         n = self.n_robots
         seen_p = np.zeros_like(self._prox)
         seen_i = np.zeros_like(self._inputs)
+        out2 = np.zeros(2)
         loop = K.loop_for(ctrl, reward)
         if loop is None:
 
             def loop(
-                cparams, cstate, rparams, n_steps, measure_from, rewards, seen_p, seen_i, args
+                cparams, cstate, rparams, n_steps, measure_from, rewards, seen_p, seen_i, out2,
+                args
             ):
                 return K.run_loop(
                     ctrl,
@@ -532,6 +534,7 @@ class PlanarWorld:
                     seen_p,
                     seen_i,
                     True,  # any reward may read the sensor values seen
+                    out2,
                     args,
                 )
 
@@ -548,6 +551,7 @@ class PlanarWorld:
                     rewards,
                     seen_p,
                     seen_i,
+                    out2,
                     self._cached_args,
                 )
                 if done >= n_steps:
