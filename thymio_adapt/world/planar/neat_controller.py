@@ -137,6 +137,25 @@ class _Codes:
             raise ValueError(f"unexpected pin keys {gc.input_keys} / {gc.output_keys}")
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def row_offsets(n_eval, n_link):
+    """
+    Where the parts of a row begin (the module docstring's layout), and its output slots.
+
+    (eval_slot, eval_act, eval_agg, eval_bias, eval_resp, link_start, link_src, link_w, out_slot)
+    for ``n_eval`` evaluated nodes and ``n_link`` links: the packer and the controller share it.
+    """
+    o_slot = HEADER
+    o_act = o_slot + n_eval
+    o_agg = o_act + n_eval
+    o_bias = o_agg + n_eval
+    o_resp = o_bias + n_eval
+    o_start = o_resp + n_eval
+    o_src = o_start + n_eval + 1
+    o_w = o_src + n_link
+    return o_slot, o_act, o_agg, o_bias, o_resp, o_start, o_src, o_w, o_w + n_link
+
+
 @njit(cache=True, error_model="numpy")
 def _has(keys, n, k) -> bool:
     for j in range(n):
@@ -238,16 +257,8 @@ def _pack_recurrent_row(conn, nodes, n_in, n_out, max_speed):
     for j in range(n_out):
         slots[n_in + j] = j
     n_s = n_in + n_out
-    length = HEADER + 6 * n_t + 1 + 2 * n_link + n_out
-    row = np.zeros(length)
-    o_slot = HEADER
-    o_act = o_slot + n_t
-    o_agg = o_act + n_t
-    o_bias = o_agg + n_t
-    o_resp = o_bias + n_t
-    o_start = o_resp + n_t
-    o_src = o_start + n_t + 1
-    o_w = o_src + n_link
+    o_slot, o_act, o_agg, o_bias, o_resp, o_start, o_src, o_w, o_out = row_offsets(n_t, n_link)
+    row = np.zeros(o_out + n_out)
     li = 0
     max_links = 0
     for t in range(n_t):
@@ -281,7 +292,7 @@ def _pack_recurrent_row(conn, nodes, n_in, n_out, max_speed):
         max_links = max(max_links, links)
     row[o_start + n_t] = li
     for j in range(n_out):
-        row[o_w + n_link + j] = n_in + j
+        row[o_out + j] = n_in + j
     row[H_NIN] = n_in
     row[H_REC] = 1.0
     row[H_NEVAL] = n_t
@@ -427,15 +438,7 @@ def neat_controller(i, prox, inputs, params, state, out):
     n_eval = int(params[i, H_NEVAL])
     n_link = int(params[i, H_NLINK])
     n_slot = int(params[i, H_NSLOT])
-    o_slot = HEADER
-    o_act = o_slot + n_eval
-    o_agg = o_act + n_eval
-    o_bias = o_agg + n_eval
-    o_resp = o_bias + n_eval
-    o_start = o_resp + n_eval
-    o_src = o_start + n_eval + 1
-    o_w = o_src + n_link
-    o_out = o_w + n_link
+    o_slot, o_act, o_agg, o_bias, o_resp, o_start, o_src, o_w, o_out = row_offsets(n_eval, n_link)
     work = n_slot  # per-node results (recurrent), then the link products
     prod = n_slot + n_eval
     m = inputs.shape[1]
