@@ -53,6 +53,34 @@ def _beyond(a, start, n, top):
     return k
 
 
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def _matches(a, oa, na, wa, b, ob, nb, wb):
+    """
+    Count the values a[oa:oa+na] and b[ob:ob+nb] (both ascending) share, by a merge.
+
+    With weight offsets ``wa``, ``wb`` >= 0 also the sum of |a[wa+i] - b[wb+j]| over the matches,
+    in ascending order; else 0.
+    """
+    i = 0
+    j = 0
+    m = 0
+    wsum = 0.0
+    while i < na and j < nb:
+        x = a[oa + i]
+        y = b[ob + j]
+        if x == y:
+            if wa >= 0:
+                wsum += abs(a[wa + i] - b[wb + j])
+            m += 1
+            i += 1
+            j += 1
+        elif x < y:
+            i += 1
+        else:
+            j += 1
+    return m, wsum
+
+
 @njit(cache=True, error_model="numpy", _nrt=False)
 def compatibility(a, b, c_excess, c_disjoint, c_weight):
     """Return the compatibility δ of two packed genomes (``SeedGenome.distance``'s formula)."""
@@ -62,40 +90,11 @@ def compatibility(a, b, c_excess, c_disjoint, c_weight):
     hb = int(b[1])
     top_a = a[3]
     top_b = b[3]
-    # matching connection genes, by a merge of the ascending innovation numbers
-    i = 0
-    j = 0
-    m = 0
-    wsum = 0.0
-    while i < ca and j < cb:
-        x = a[HEAD + i]
-        y = b[HEAD + j]
-        if x == y:
-            wsum += abs(a[HEAD + ca + i] - b[HEAD + cb + j])
-            m += 1
-            i += 1
-            j += 1
-        elif x < y:
-            i += 1
-        else:
-            j += 1
-    # shared hidden nodes
-    i = 0
-    j = 0
-    shared = 0
+    # matching connection genes (with their weight differences), then shared hidden nodes
+    m, wsum = _matches(a, HEAD, ca, HEAD + ca, b, HEAD, cb, HEAD + cb)
     oa = HEAD + 2 * ca
     ob = HEAD + 2 * cb
-    while i < ha and j < hb:
-        x = a[oa + i]
-        y = b[ob + j]
-        if x == y:
-            shared += 1
-            i += 1
-            j += 1
-        elif x < y:
-            i += 1
-        else:
-            j += 1
+    shared, _ = _matches(a, oa, ha, -1, b, ob, hb, -1)
     beyond = (
         _beyond(a, HEAD, ca, top_b)
         + _beyond(b, HEAD, cb, top_a)
