@@ -68,6 +68,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Proximity.msg"
   "msg/WheelTargets.msg"
   "msg/ArenaTick.msg"
+  "msg/SimWheels.msg"
   "msg/DlesEvaluation.msg"
   "msg/DlesGenerationBest.msg"
   "msg/NeatFitnessRecord.msg"

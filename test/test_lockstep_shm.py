@@ -39,10 +39,10 @@ def ends(tmp_path):
 def test_a_tick_reaches_every_robot_with_its_own_row(ends):
     arena, robots, _, ticks = ends
     readings = np.arange(21, dtype=float).reshape(3, 7) * 10.0
-    arena.publish(4, 12, 500, readings)
+    arena.publish(4, 12, 500, readings, 9)
     for i, r in enumerate(robots):
         assert _wait(ticks[i])
-        assert r.read() == (12, 500, 4, readings[i].tolist())
+        assert r.read() == (12, 500, 4, readings[i].tolist(), 9)
 
 
 def test_the_arena_hears_once_every_live_robot_answered(ends):
@@ -52,15 +52,19 @@ def test_the_arena_hears_once_every_live_robot_answered(ends):
     assert arena.ready() == [False, True, False]
     arena.publish(0, 0, 0, np.zeros((3, 7)))
     assert not done.is_set()  # nobody answered tick 0 yet (answers start at tick -1)
-    robots[0].answer(0, 1.5, -2.5)
+    robots[0].answer(0, 1.5, -2.5, 3)
     robots[1].answer(0, 3.0, 4.0)
     assert not _wait(done, 0.3)  # robot 2 is still missing
-    assert arena.answer(0) == (0, 1.5, -2.5)
+    assert arena.answer(0) == (0, 1.5, -2.5, 3)
     robots[2].answer(1, 0.0, 0.0)  # an answer for another tick does not count
     assert not _wait(done, 0.3)
-    robots[2].answer(0, 5.0, 6.0)
+    robots[2].answer(0, 5.0, 6.0, 2**40)
     assert _wait(done)
-    assert [arena.answer(i) for i in range(3)] == [(0, 1.5, -2.5), (0, 3.0, 4.0), (0, 5.0, 6.0)]
+    assert [arena.answer(i) for i in range(3)] == [
+        (0, 1.5, -2.5, 3),
+        (0, 3.0, 4.0, 0),
+        (0, 5.0, 6.0, 2**40),
+    ]
 
 
 def test_a_robot_declared_lost_is_not_awaited(ends):

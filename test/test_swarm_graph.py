@@ -90,30 +90,61 @@ def test_graph_records_every_evaluation_reaches_outside_tools_and_matches_the_ru
     assert summary["variants"]["graph_test"]["n"] == 1
 
 
-def test_same_seed_same_run_through_the_graph_twice(tmp_path):
+def _hog(seconds: float) -> None:
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        pass
+
+
+def test_same_seed_same_run_through_the_graph_twice_and_under_load(tmp_path):
     cfg = small_config(robots=2, evaluations=4, seed=5)
-    runs = []
-    # the second time with every node in a process of its own: hal, engine and social over DDS;
-    # the third with robot processes but the lock-step over DDS instead of shared memory
-    for name, per_robot, lockstep in (
-        ("first", True, "shm"),
-        ("second", False, "dds"),
-        ("third", True, "dds"),
-    ):
-        code, graph = run_graph(
-            cfg,
-            tmp_path / name,
-            show_progress=False,
-            domain_id=new_domain(),
-            timeout=180,
-            per_robot_process=per_robot,
-            lockstep=lockstep,
-        )
+    reference = fitness_sequence(
+        sorted(run_swarm(cfg).records, key=lambda r: (r.robot, r.evaluation))
+    )
+    # robot processes (the delivery barrier): the shared-memory lock-step with both cores kept
+    # busy by two other processes (a broadcast's way through DDS then takes longer than an
+    # evaluation), and the lock-step over DDS; the runs are the batch runner's
+    import multiprocessing as mp
+
+    for name, lockstep, load in (("first", "shm", 2), ("third", "dds", 0)):
+        hogs = [mp.get_context("spawn").Process(target=_hog, args=(60.0,)) for _ in range(load)]
+        for h in hogs:
+            h.start()
+        try:
+            code, graph = run_graph(
+                cfg,
+                tmp_path / name,
+                show_progress=False,
+                domain_id=new_domain(),
+                timeout=180,
+                lockstep=lockstep,
+            )
+        finally:
+            for h in hogs:
+                h.terminate()
+                h.join()
         assert code == 0
-        runs.append(fitness_sequence(read_run(graph.bag).fitness))
+        assert fitness_sequence(read_run(graph.bag).fitness) == reference, name
         log = (graph.out / "logs" / "arena.log").read_text()
-        assert ("shared-memory lock-step" in log) == (lockstep == "shm" and per_robot)
-    assert runs[0] == runs[1] == runs[2] and len(runs[0]) == 8
+        assert ("shared-memory lock-step" in log) == (lockstep == "shm")
+        robot_logs = "".join(p.read_text() for p in (graph.out / "logs").glob("*robot.log"))
+        assert "not heard within" not in robot_logs  # nothing waited for in vain
+    # every node in a process of its own (hal, engine and social over DDS): no barrier, the
+    # broadcasts are taken in when they arrive, as on a network; the run is complete
+    code, graph = run_graph(
+        cfg,
+        tmp_path / "second",
+        show_progress=False,
+        domain_id=new_domain(),
+        timeout=180,
+        per_robot_process=False,
+        lockstep="dds",
+    )
+    assert code == 0
+    run = read_run(graph.bag)
+    assert sorted((r.robot, r.evaluation) for r in run.fitness) == [
+        (f"thymio_{i}", e) for i in range(2) for e in range(4)
+    ]
     code, graph = run_graph(
         cfg.model_copy(update={"seed": 6}),
         tmp_path / "other",
@@ -122,7 +153,7 @@ def test_same_seed_same_run_through_the_graph_twice(tmp_path):
         timeout=180,
     )
     assert code == 0
-    assert fitness_sequence(read_run(graph.bag).fitness) != runs[0]
+    assert fitness_sequence(read_run(graph.bag).fitness) != reference
 
 
 def test_killing_one_robot_the_others_finish_and_the_bag_stays_complete(tmp_path):

@@ -87,6 +87,8 @@ class RobotAgent:
         self.inbox: list = []
         #: rejects counted outside this process (the ROS social node's running total)
         self.remote_rejected = 0
+        #: called before each take-in, to make the inbox whole first (the ROS delivery barrier)
+        self.before_take_in = None
 
     @property
     def name(self) -> str:
@@ -174,6 +176,8 @@ class RobotAgent:
     def finish_evaluation(self, fitness: float, now: float) -> Outcome:
         """Run the evaluation boundary at sim time ``now`` (see the module docstring)."""
         if not self.engine.evaluating_uncounted:
+            if self.before_take_in is not None:
+                self.before_take_in()
             self._take_in(now)
         outcome = self.engine.finish_evaluation(fitness, now, rejected=self.rejected_total)
         if not self.engine.done:

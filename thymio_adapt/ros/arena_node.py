@@ -4,8 +4,11 @@ Simulated arena node: owns the one simulated world (``world.backend``) all simul
 Lock-step: after each tick it publishes ``/clock`` and one ``/arena/tick`` with every robot's
 proximity readings, then waits until every live robot's ``sim/wheels`` for that tick is in before
 stepping the physics. Results therefore do not depend on CPU load, and the world runs as fast as
-the graph answers. A robot that does not answer within ``tick_timeout`` wall seconds is declared
-lost: its wheels stop and the others go on without it.
+the graph answers. Each answer also carries the robot's count of swarm broadcasts sent so far; the
+sum goes out with the next tick, so a robot knows how many broadcasts it must have heard before it
+takes in an instant's (the delivery barrier of :mod:`.engine_node`). A robot that does not answer
+within ``tick_timeout`` wall seconds is declared lost: its wheels stop and the others go on
+without it.
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ import time
 import numpy as np
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from thymio_adapt_msgs.msg import ArenaTick, WheelTargets
+from thymio_adapt_msgs.msg import ArenaTick, SimWheels
 
 from ..names import ROBOT_PREFIX, robot_names
 from ..running.seeding import world_rng
@@ -96,6 +99,9 @@ class ArenaNode(Node):
         self.alive = [True] * self.cfg.robots
         self.n_alive = self.cfg.robots
         self.commands: dict[int, tuple[float, float]] = {}
+        #: each robot's count of swarm broadcasts sent, from its answers; their sum goes out with
+        #: every tick, so each robot knows how many it must have heard (the delivery barrier)
+        self.broadcasts = [0] * self.cfg.robots
         self.started = False  # start command received
         self.running = False  # ticking
         self.stopped = False
@@ -112,7 +118,7 @@ class ArenaNode(Node):
         # reading rosidl objects cost more per tick than DDS does
         self.wheel_subs = [
             self.create_subscription(
-                WheelTargets,
+                SimWheels,
                 topics.robot_topic(r, topics.SIM_WHEELS),
                 lambda raw, i=i: self._on_wheels(i, raw),
                 topics.SIM_QOS,
@@ -198,10 +204,12 @@ class ArenaNode(Node):
                 self._take(i, self.shm.answer(i))
 
     def _take(self, i: int, answer) -> None:
-        """Robot i's (tick, left, right); the last answer of a tick steps the world."""
+        """Robot i's (tick, left, right, broadcasts); the last answer of a tick steps the world."""
         if answer is None or not self.running or answer[0] != self.tick or not self.alive[i]:
             return
-        _, left, right = answer
+        _, left, right, sent = answer
+        if sent > self.broadcasts[i]:
+            self.broadcasts[i] = sent
         if math.isfinite(left) and math.isfinite(right):
             self.commands[i] = (left, right)
         if len(self.commands) >= self.n_alive and not self.waiting_for():
@@ -275,9 +283,13 @@ class ArenaNode(Node):
         if self.shm is not None:
             if again:
                 self.shm.renotify()
-            self.shm.publish(self.tick, stamp.sec, stamp.nanosec, readings)
+            self.shm.publish(self.tick, stamp.sec, stamp.nanosec, readings, sum(self.broadcasts))
         else:
-            self.tick_pub.publish(self._wire.pack(stamp.sec, stamp.nanosec, self.tick, readings))
+            self.tick_pub.publish(
+                self._wire.pack(
+                    stamp.sec, stamp.nanosec, self.tick, readings, sum(self.broadcasts)
+                )
+            )
         # TF, odometry, markers: who listens is asked every 20 ticks (8 C calls; every tick they
         # were a tenth of the arena's time), and on those ticks publish() also forgets old poses
         if not again and self.tick % 20 == 0:

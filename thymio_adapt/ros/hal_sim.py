@@ -5,6 +5,10 @@ Whatever world backend the arena runs (``world.backend``: pybullet today), this 
 ``/arena/tick`` is passed on as its sensors; the answer for that tick (``sim/wheels``) is the
 controller's ``wheel_targets``, or -- with no controller attached, or when it is lost -- the
 ``cmd_vel`` command (zero when stale). A repeated tick is answered again, never stepped twice.
+
+The delivery barrier: each tick brings the swarm's count of broadcasts sent
+(:attr:`SimBackend.swarm_broadcasts`), each answer this robot's own (``sent_count()``, set by an
+engine composed in the process, :meth:`~.engine_node.EngineNode.attach_social`; else 0).
 """
 
 from __future__ import annotations
@@ -12,7 +16,7 @@ from __future__ import annotations
 import time
 
 from builtin_interfaces.msg import Time
-from thymio_adapt_msgs.msg import ArenaTick, WheelTargets
+from thymio_adapt_msgs.msg import ArenaTick, SimWheels
 
 from ..names import robot_name
 from . import topics
@@ -24,7 +28,7 @@ class SimBackend:
 
     def __init__(self, node):
         self.node = node
-        self.wheels_pub = node.create_publisher(WheelTargets, topics.SIM_WHEELS, topics.SIM_QOS)
+        self.wheels_pub = node.create_publisher(SimWheels, topics.SIM_WHEELS, topics.SIM_QOS)
         index = int(declare(node, "robot_index", 0, "index of this robot in the arena"))
         self.robot = declare(
             node, "robot_name", "", "robot name in the arena (default: thymio_<robot_index>)"
@@ -53,6 +57,10 @@ class SimBackend:
             node.create_subscription(
                 ArenaTick, topics.ARENA_TICK, self._on_tick, topics.SIM_QOS, raw=True
             )
+        #: the swarm's broadcasts sent before the current tick (the arena's sum of the answers)
+        self.swarm_broadcasts = 0
+        #: this robot's broadcasts sent so far, for its answers (a composed engine sets it)
+        self.sent_count = _none_sent
         self.pending_tick: int | None = None
         self.pending_stamp = (0, 0)
         self.pending_since = 0.0
@@ -82,7 +90,7 @@ class SimBackend:
                 )
                 return
             row = msg.proximity[self.row * k:(self.row + 1) * k]
-            got = msg.stamp.sec, msg.stamp.nanosec, msg.tick, row
+            got = msg.stamp.sec, msg.stamp.nanosec, msg.tick, row, msg.broadcasts
         self._tick(*got)
 
     def _on_shm_wake(self) -> None:
@@ -114,7 +122,7 @@ class SimBackend:
         if self.shm is not None:
             self.shm.set_ready()
 
-    def _tick(self, sec: int, nanosec: int, tick: int, values) -> None:
+    def _tick(self, sec: int, nanosec: int, tick: int, values, broadcasts: int = 0) -> None:
         node = self.node
         if tick == self.answered_tick:  # the arena repeats a tick whose answer it missed
             self._send(*self.answered)
@@ -125,6 +133,8 @@ class SimBackend:
             self.on_time(sec, nanosec)
         self.pending_tick = tick
         self.pending_stamp = (sec, nanosec)
+        if broadcasts > self.swarm_broadcasts:
+            self.swarm_broadcasts = broadcasts
         self.pending_since = time.monotonic()
         node.publish_sensors(Time(sec=sec, nanosec=nanosec), tick, list(values))
         if not node.attached:
@@ -162,15 +172,15 @@ class SimBackend:
 
     def _answer(self, left: float, right: float) -> None:
         self.answered_tick = self.pending_tick
-        self.answered = (self.pending_stamp, self.pending_tick, left, right)
+        self.answered = (self.pending_stamp, self.pending_tick, left, right, self.sent_count())
         self._send(*self.answered)
         self.pending_tick = None
 
-    def _send(self, stamp, tick: int, left: float, right: float) -> None:
+    def _send(self, stamp, tick: int, left: float, right: float, sent: int) -> None:
         if self.shm is not None:
-            self.shm.answer(tick, left, right)
+            self.shm.answer(tick, left, right, sent)
         else:
-            self.wheels_pub.publish(topics.pack_wheels(*stamp, tick, left, right))
+            self.wheels_pub.publish(topics.pack_wheels(*stamp, tick, left, right, sent))
 
     def _watchdog(self) -> None:
         node = self.node
@@ -196,3 +206,7 @@ class SimBackend:
                 print(f"hal: could not send the final zero command: {e}", file=sys.stderr)
         if self.shm is not None:
             self.shm.close()
+
+
+def _none_sent() -> int:  # no engine composed here: nothing counted
+    return 0

@@ -17,12 +17,13 @@ the DDS lock-step (``/arena/tick``, ``sim/wheels``) stays the default of ``ros2 
 robots in processes of their own; the swarm launcher makes the directory (:func:`create`) and
 hands it to the arena and to the robot processes as the ``lockstep_dir`` parameter.
 
-Layout of ``block`` (little-endian 8-byte words): a header (tick, sec, nanosec, robots, sensors),
-then one slot per robot: ready (the robot is attached), answered tick, left, right, then the
-robot's proximity values. Pipes: ``tick_<i>`` (arena to robot i), ``wheels_<i>`` (robot i to the
-arena). Both sides open every pipe read-write, so opening never blocks and never fails whoever
-comes first, and a dead peer cannot make a write fail (a robot that stops answering is found by
-the arena's tick timeout, as over DDS).
+Layout of ``block`` (little-endian 8-byte words): a header (tick, sec, nanosec, robots, sensors,
+broadcasts: the swarm's sent count, as over DDS in ``ArenaTick``), then one slot per robot: ready
+(the robot is attached), answered tick, left, right, broadcasts (the robot's sent count, as in
+``SimWheels``), then the robot's proximity values. Pipes: ``tick_<i>`` (arena to robot i),
+``wheels_<i>`` (robot i to the arena). Both sides open every pipe read-write, so opening never
+blocks and never fails whoever comes first, and a dead peer cannot make a write fail (a robot that
+stops answering is found by the arena's tick timeout, as over DDS).
 """
 
 from __future__ import annotations
@@ -35,8 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
-HEADER = 5  # tick, sec, nanosec, robots, sensors
-SLOT_FIXED = 4  # ready, answered tick, left, right
+HEADER = 6  # tick, sec, nanosec, robots, sensors, broadcasts
+SLOT_FIXED = 5  # ready, answered tick, left, right, broadcasts
 _DRAIN = 4096
 
 
@@ -156,13 +157,16 @@ class ArenaSide:
         ints, b = self.block.ints, self.block.base
         return [bool(ints[b(i)]) for i in range(self.n)]
 
-    def publish(self, tick: int, sec: int, nanosec: int, readings: np.ndarray) -> None:
+    def publish(
+        self, tick: int, sec: int, nanosec: int, readings: np.ndarray, broadcasts: int = 0
+    ) -> None:
         """Write the tick's header and every robot's readings, then signal every robot."""
         blk = self.block
         ints, floats, k = blk.ints, blk.floats, blk.n_sensors
         ints[0] = tick
         ints[1] = sec
         ints[2] = nanosec
+        ints[5] = broadcasts
         for i in range(self.n):
             b = blk.base(i) + SLOT_FIXED
             floats[b:b + k] = readings[i]
@@ -170,12 +174,11 @@ class ArenaSide:
         for fd in self.tick_fds:
             _signal(fd)
 
-    def answer(self, i: int) -> tuple[int, float, float]:
-        """(answered tick, left, right) of robot i."""
+    def answer(self, i: int) -> tuple[int, float, float, int]:
+        """(answered tick, left, right, broadcasts) of robot i."""
         b = self.block.base(i)
-        return int(self.block.ints[b + 1]), float(self.block.floats[b + 2]), float(
-            self.block.floats[b + 3]
-        )
+        ints, floats = self.block.ints, self.block.floats
+        return int(ints[b + 1]), float(floats[b + 2]), float(floats[b + 3]), int(ints[b + 4])
 
     def _all_answered(self) -> bool:
         ints, b, t = self.block.ints, self.block.base, self.tick
@@ -239,7 +242,8 @@ class RobotSide:
     def set_ready(self, ready: bool = True) -> None:
         self.block.ints[self.base] = 1 if ready else 0
 
-    def read(self) -> tuple[int, int, int, list[float]]:
+    def read(self) -> tuple[int, int, int, list[float], int]:
+        """(sec, nanosec, tick, this robot's readings, the swarm's broadcasts) of the tick."""
         blk = self.block
         ints = blk.ints
         b = self.base + SLOT_FIXED
@@ -248,14 +252,16 @@ class RobotSide:
             int(ints[2]),
             int(ints[0]),
             blk.floats[b:b + blk.n_sensors].tolist(),
+            int(ints[5]),
         )
 
-    def answer(self, tick: int, left: float, right: float) -> None:
+    def answer(self, tick: int, left: float, right: float, broadcasts: int = 0) -> None:
         blk, b = self.block, self.base
         if blk.ints is None:  # closed (the HAL shut down)
             return
         blk.floats[b + 2] = left
         blk.floats[b + 3] = right
+        blk.ints[b + 4] = broadcasts
         blk.ints[b + 1] = tick  # last: the arena reads the speeds once it sees the tick
         _signal(self.wheels_fd)
 

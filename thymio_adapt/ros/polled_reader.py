@@ -79,13 +79,14 @@ class PolledReader:
         sub = self.node.create_subscription(msg_type, topic, _never, qos, raw=True)
         self.entries.append(_Entry(sub, handler))
 
-    def poll(self) -> int:
-        """Take up to ``per_poll`` messages per topic; returns how many were taken."""
+    def poll(self, limit: int | None = None) -> int:
+        """Take up to ``limit`` (default ``per_poll``) messages per topic; return how many."""
         total = 0
+        budget = self.per_poll if limit is None else limit
         for e in self.entries:
             sub = e.sub
             n = 0
-            while n < self.per_poll:
+            while n < budget:
                 with sub.handle:
                     got = sub.handle.take_message(sub.msg_type, True)
                 if got is None:
@@ -106,8 +107,14 @@ class PolledReader:
     def taken(self) -> int:
         return sum(e.taken for e in self.entries)
 
+    def stop_polling(self) -> None:
+        """Stop the timer: from now on only explicit :meth:`poll` calls read the topics."""
+        if self.timer is not None:
+            self._owner.destroy_timer(self.timer)
+            self.timer = None
+
     def destroy(self) -> None:
-        self._owner.destroy_timer(self.timer)
+        self.stop_polling()
         self.node.destroy_node()
 
 

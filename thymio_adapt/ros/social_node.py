@@ -20,6 +20,13 @@ process spins this node on an executor thread of its own (:mod:`.robot`), apart 
 lock-step control, and that thread lowers its own OS priority (``swarm_nice``), so under a
 flood the scheduler serves the control threads first. No callback can raise through the executor.
 
+Composed with its robot's engine in one simulated robot process (:meth:`attach_engine`, the
+delivery barrier of :mod:`.engine_node`), the node sends the engine's broadcasts when the engine
+calls :meth:`send_now`, and the swarm topics are read only when the engine calls :meth:`drain`,
+on the engine's thread: what passes the filter goes straight into the engine's inbox, and no
+timer reads the swarm topics any more (the filter, the rate limits and the counts stay the
+same). The timers for ``social/rejected`` and ``/diagnostics`` go on.
+
 Rejects are cheap: after the first 50, a reject is logged at most once a second by this node's
 own clock check -- rclpy's ``throttle_duration_sec`` inspects the caller's stack frames on
 every call, which cost about 0.8 ms per message and was most of a flood's cost.
@@ -87,6 +94,8 @@ class SocialNode(Node):
         self._log_limit = LogLimit(first=50, period=1.0)
         self._rejects_sent_at = 0.0
         self._rejects_dirty = False
+        #: the engine's inbox when composed with it (:meth:`attach_engine`); None: the inbox topics
+        self._deliver = None
         self.swarm_group = MutuallyExclusiveCallbackGroup()
         self.swarm_genome = self.create_publisher(Genome, topics.GENOME, topics.RECORD_QOS)
         self.swarm_memome = self.create_publisher(Memome, topics.MEMOME, topics.RECORD_QOS)
@@ -170,6 +179,31 @@ class SocialNode(Node):
         self.filter.sent(convert(msg))
         pub.publish(msg)
 
+    # -- composed with the engine (one simulated robot process) --------------------------------
+    def attach_engine(self, deliver) -> None:
+        """
+        Hand broadcasts that pass the filter to ``deliver(record)`` when :meth:`drain` is called.
+
+        The swarm topics are no longer read by a timer; the caller reads them (:meth:`drain`) on
+        its own thread, and that thread keeps its priority.
+        """
+        self._deliver = deliver
+        self.swarm_reader.stop_polling()
+
+    def send_now(self, record, msg) -> None:
+        """Put one of this robot's broadcasts (``record`` and its ROS ``msg``) on the swarm."""
+        self.filter.sent(record)
+        (self.swarm_genome if isinstance(msg, Genome) else self.swarm_memome).publish(msg)
+
+    def drain(self, limit: int = 2 * topics.SWARM_HISTORY) -> int:
+        """Read what the swarm topics hold (at most ``limit`` per topic); return how many."""
+        return self.swarm_reader.poll(limit)
+
+    @property
+    def heard(self) -> int:
+        """Swarm messages read so far (own echoes, rejects and junk included)."""
+        return self.swarm_reader.taken
+
     def _lower_priority(self) -> None:
         """Give the thread running the swarm callbacks the niceness ``swarm_nice`` (once each)."""
         tid = threading.get_native_id()
@@ -187,7 +221,8 @@ class SocialNode(Node):
                 self.get_logger().warning(f"cannot lower the swarm thread's priority: {exc}")
 
     def _check(self, raw: bytes, cls, convert, pub, kind: str) -> None:
-        self._lower_priority()
+        if self._deliver is None:  # not on the engine's thread
+            self._lower_priority()
         if len(raw) > MAX_MESSAGE_BYTES:
             self._rejected(
                 kind,
@@ -211,7 +246,10 @@ class SocialNode(Node):
             return
         verdict = self.filter.check(record, self.get_clock().now().nanoseconds / 1e9)
         if verdict is Verdict.ACCEPTED:
-            pub.publish(msg)
+            if self._deliver is not None:
+                self._deliver(record)
+            else:
+                pub.publish(msg)
         elif verdict is Verdict.REJECTED:
             self._rejected(kind, msg.sender, "see the counts on /diagnostics")
 
@@ -237,7 +275,7 @@ class SocialNode(Node):
         return getattr(self.filter, "last_reason", None)
 
     def publish_diagnostics(self) -> None:
-        top = sorted(self.rejected.items(), key=lambda kv: -kv[1])[
+        top = sorted(dict(self.rejected).items(), key=lambda kv: -kv[1])[
             :20
         ]  # bounded, whatever was sent
         status = DiagnosticStatus(

@@ -101,8 +101,9 @@ RECORD_QOS = QoSProfile(
 )
 #: the swarm topics as a :class:`~.polled_reader.PolledReader` reads them: a short history (the
 #: newest 200, 0.1 s at the default polling budget), so a flood's backlog is dropped, not queued
+SWARM_HISTORY = 200
 SWARM_READER_QOS = QoSProfile(
-    depth=200, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST
+    depth=SWARM_HISTORY, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST
 )
 #: fitness records: kept by the publisher, so a tool that subscribes late with TRANSIENT_LOCAL
 #: durability still gets the whole history (plain VOLATILE subscribers work too)
@@ -132,23 +133,26 @@ SENSOR_QOS = QoSProfile(
 # test/test_graph_speed_wire.py). Little-endian CDR: 4 bytes encapsulation, then the fields with
 # each aligned to its size, counted from the end of the encapsulation.
 _CDR_HEADER = b"\x00\x01\x00\x00"
-#: builtin_interfaces/Time stamp, uint64 tick (both messages start with them: bytes 4..20)
-_STAMP_TICK = struct.Struct("<iIQ")
-#: WheelTargets: encapsulation, stamp, tick, left, right
-_WHEELS = struct.Struct("<4siIQdd")
+#: ArenaTick's builtin_interfaces/Time stamp, uint64 tick, uint64 broadcasts (bytes 4..28)
+_STAMP_TICK = struct.Struct("<iIQQ")
+_NAMES_AT = 4 + _STAMP_TICK.size
+#: SimWheels: encapsulation, stamp, tick, left, right, broadcasts
+_WHEELS = struct.Struct("<4siIQddQ")
 
 
-def pack_wheels(sec: int, nanosec: int, tick: int, left: float, right: float) -> bytes:
-    """Return the serialised ``WheelTargets`` of one answer."""
-    return _WHEELS.pack(_CDR_HEADER, sec, nanosec, tick, left, right)
+def pack_wheels(
+    sec: int, nanosec: int, tick: int, left: float, right: float, broadcasts: int = 0
+) -> bytes:
+    """Return the serialised ``SimWheels`` of one answer."""
+    return _WHEELS.pack(_CDR_HEADER, sec, nanosec, tick, left, right, broadcasts)
 
 
-def unpack_wheels(raw: bytes) -> tuple[int, float, float] | None:
-    """Return (tick, left, right) of a serialised ``WheelTargets``; None if it is not one."""
+def unpack_wheels(raw: bytes) -> tuple[int, float, float, int] | None:
+    """Return (tick, left, right, broadcasts) of a serialised ``SimWheels``; None if not one."""
     if len(raw) != _WHEELS.size or raw[:4] != _CDR_HEADER:
         return None
-    _, _, _, tick, left, right = _WHEELS.unpack(raw)
-    return tick, left, right
+    _, _, _, tick, left, right, broadcasts = _WHEELS.unpack(raw)
+    return tick, left, right, broadcasts
 
 
 class ArenaTickWire:
@@ -168,13 +172,17 @@ class ArenaTickWire:
         )
         self.offset = len(self.template) - 8 * self.count  # where the readings start
 
-    def pack(self, sec: int, nanosec: int, tick: int, proximity) -> bytes:
-        """Return the bytes of one tick (``proximity``: the float64 readings, row-major)."""
+    def pack(self, sec: int, nanosec: int, tick: int, proximity, broadcasts: int = 0) -> bytes:
+        """
+        Return the bytes of one tick.
+
+        ``proximity``: the float64 readings, row-major; ``broadcasts``: the swarm's sent count.
+        """
         data = memoryview(proximity).cast("B")
         if data.nbytes != 8 * self.count:
             raise ValueError(f"{data.nbytes // 8} readings for a tick of {self.count}")
         buf = self.template
-        _STAMP_TICK.pack_into(buf, 4, sec, nanosec, tick)
+        _STAMP_TICK.pack_into(buf, 4, sec, nanosec, tick, broadcasts)
         buf[self.offset:] = data
         return bytes(buf)
 
@@ -206,7 +214,7 @@ class ArenaTickReader:
         fits = self.robot in robots and len(msg.proximity) == k * len(robots)
         if fits and raw[:4] == _CDR_HEADER:
             first = len(raw) - 8 * len(msg.proximity)
-            self.names = raw[20:first]
+            self.names = raw[_NAMES_AT:first]
             self.start = first + 8 * k * robots.index(self.robot)
             self.row = struct.Struct(f"<{k}d")
             self.size = len(raw)
@@ -214,11 +222,11 @@ class ArenaTickReader:
 
     def read(self, raw: bytes):
         """
-        Return (sec, nanosec, tick, readings) of this robot; None when the layout is new.
+        Return (sec, nanosec, tick, readings, broadcasts) of this robot; None for a new layout.
 
         Then :meth:`learn` tells what the message holds.
         """
-        if len(raw) != self.size or raw[20:20 + len(self.names)] != self.names:
+        if len(raw) != self.size or raw[_NAMES_AT:_NAMES_AT + len(self.names)] != self.names:
             return None
-        sec, nanosec, tick = _STAMP_TICK.unpack_from(raw, 4)
-        return sec, nanosec, tick, self.row.unpack_from(raw, self.start)
+        sec, nanosec, tick, broadcasts = _STAMP_TICK.unpack_from(raw, 4)
+        return sec, nanosec, tick, self.row.unpack_from(raw, self.start), broadcasts

@@ -1,0 +1,102 @@
+"""
+The delivery barrier of a simulated robot process (``EngineNode.attach_social``).
+
+A real engine node and social node composed in one context, as the robot process composes them,
+with the HAL's two counters (the swarm's sent count from the tick, this robot's for the answer)
+set by hand; the swarm traffic is real DDS from another node.
+"""
+
+import threading
+import time
+from types import SimpleNamespace
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+msgs = pytest.importorskip("thymio_adapt_msgs.msg")
+
+from rclpy.parameter import Parameter  # noqa: E402
+
+from thymio_adapt.adapt.engine import Outcome  # noqa: E402
+from thymio_adapt.records import N_SENSORS, N_WEIGHTS, MemomeBroadcast  # noqa: E402
+from thymio_adapt.ros import topics  # noqa: E402
+from thymio_adapt.ros.convert import to_ros  # noqa: E402
+
+TIMEOUT = 0.5
+
+
+def memome(sender: str, evaluation: int = 0) -> MemomeBroadcast:
+    return MemomeBroadcast(
+        sender, 0, evaluation, (True,) * N_SENSORS, (0.25,) * N_WEIGHTS, 10.0, stamp=0.5
+    )
+
+
+@pytest.fixture
+def robot(ros_context):
+    from thymio_adapt.ros.engine_node import EngineNode
+    from thymio_adapt.ros.social_node import SocialNode
+
+    engine = EngineNode(
+        context=ros_context,
+        namespace="/thymio_0",
+        parameter_overrides=[Parameter("delivery_timeout", value=TIMEOUT)],
+    )
+    social = SocialNode(context=ros_context, namespace="/thymio_0")
+    hal = SimpleNamespace(impl=SimpleNamespace(swarm_broadcasts=0, sent_count=None))
+    engine.attach_social(social, hal)
+    other = rclpy.create_node("sender", namespace="/thymio_1", context=ros_context)
+    pub = other.create_publisher(msgs.Memome, topics.MEMOME, topics.RECORD_QOS)
+    deadline = time.monotonic() + 10
+    while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert pub.get_subscription_count() >= 1
+    try:
+        yield SimpleNamespace(engine=engine, social=social, hal=hal.impl, pub=pub)
+    finally:
+        for node in (other, social, engine):
+            node.destroy_node()
+
+
+def test_the_boundary_waits_for_a_broadcast_the_arena_counted_but_dds_has_not_delivered(robot):
+    late = memome("thymio_1")
+    timer = threading.Timer(0.3, lambda: robot.pub.publish(to_ros(late)))
+    robot.hal.swarm_broadcasts = 1  # the arena's sum: thymio_1 sent one before this tick
+    start = time.monotonic()
+    timer.start()
+    try:
+        robot.engine.agent.before_take_in()
+    finally:
+        timer.join()
+    waited = time.monotonic() - start
+    assert robot.engine.agent.inbox == [late]  # in, before the take-in
+    assert 0.25 < waited < TIMEOUT + 0.2
+    assert robot.engine.lost_broadcasts == 0
+
+
+def test_a_broadcast_never_delivered_is_waited_for_once_then_taken_as_lost(robot):
+    robot.hal.swarm_broadcasts = 1
+    start = time.monotonic()
+    robot.engine.agent.before_take_in()
+    assert TIMEOUT <= time.monotonic() - start < TIMEOUT + 0.5
+    assert robot.engine.lost_broadcasts == 1 and robot.engine.agent.inbox == []
+    start = time.monotonic()
+    robot.engine.agent.before_take_in()  # the same count: no second wait
+    assert time.monotonic() - start < 0.2
+
+
+def test_a_rejected_message_counts_as_heard_is_not_adopted_and_its_reject_is_recorded(robot):
+    robot.pub.publish(to_ros(memome("intruder")))  # not on the roster
+    robot.hal.swarm_broadcasts = 1
+    robot.engine.agent.before_take_in()
+    assert robot.engine.agent.inbox == []
+    assert robot.engine.lost_broadcasts == 0  # heard, so nothing was waited for in vain
+    assert robot.engine.agent.remote_rejected == robot.social.rejected_total == 1
+
+
+def test_own_broadcasts_go_out_before_the_answer_and_are_counted_for_it(robot):
+    own = memome("thymio_0", evaluation=2)
+    robot.engine._publish(Outcome(None, None, own))
+    assert robot.engine.sent == 1 and robot.hal.sent_count() == 1  # what the answer carries
+    robot.hal.swarm_broadcasts = 1
+    robot.engine.agent.before_take_in()  # its echo is the one message to hear
+    assert robot.engine.lost_broadcasts == 0 and robot.engine.agent.inbox == []
