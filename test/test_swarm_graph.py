@@ -156,6 +156,32 @@ def test_same_seed_same_run_through_the_graph_twice_and_under_load(tmp_path):
     assert fitness_sequence(read_run(graph.bag).fitness) != reference
 
 
+@pytest.mark.parametrize("lockstep", ["shm", "dds"])
+def test_with_evaluations_shorter_than_a_broadcasts_way_the_barrier_keeps_the_run(
+    tmp_path, lockstep
+):
+    # 3 ticks per evaluation: a boundary every millisecond or so, far less than a broadcast's way
+    # through DDS and a 10 ms poll (without the delivery barrier this run differs from the
+    # runner's, over either lock-step)
+    cfg = small_config(
+        robots=3, evaluations=12, seed=5, timing={"recovery_steps": 0, "evaluation_steps": 3}
+    )
+    reference = sorted(run_swarm(cfg).records, key=lambda r: (r.robot, r.evaluation))
+    assert any(r.step_kind == 2 for r in reference)  # social steps are part of it
+    code, graph = run_graph(
+        cfg,
+        tmp_path / lockstep,
+        show_progress=False,
+        domain_id=new_domain(),
+        timeout=180,
+        lockstep=lockstep,
+    )
+    assert code == 0
+    assert fitness_sequence(read_run(graph.bag).fitness) == fitness_sequence(reference)
+    robot_logs = "".join(p.read_text() for p in (graph.out / "logs").glob("*robot.log"))
+    assert "not heard within" not in robot_logs
+
+
 def test_killing_one_robot_the_others_finish_and_the_bag_stays_complete(tmp_path):
     cfg = small_config(evaluations=8, evolution={"enabled": False})
     killed_at = {}
