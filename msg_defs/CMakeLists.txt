@@ -69,6 +69,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/WheelTargets.msg"
   "msg/ArenaTick.msg"
   "msg/SimWheels.msg"
+  "msg/SocialProgress.msg"
   "msg/DlesEvaluation.msg"
   "msg/DlesGenerationBest.msg"
   "msg/NeatFitnessRecord.msg"

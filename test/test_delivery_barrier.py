@@ -2,10 +2,11 @@
 The delivery barrier of a simulated robot process (``EngineNode.attach_social``).
 
 A real engine node and social node composed in one context, as the robot process composes them,
-with the HAL's two counters (the swarm's sent count from the tick, this robot's for the answer)
-set by hand; the swarm traffic is real DDS from another node.
+with the swarm's sent count of the tick set by hand; the swarm traffic is real DDS from another
+node.
 """
 
+import dataclasses
 import threading
 import time
 from types import SimpleNamespace
@@ -42,8 +43,7 @@ def robot(ros_context):
         parameter_overrides=[Parameter("delivery_timeout", value=TIMEOUT)],
     )
     social = SocialNode(context=ros_context, namespace="/thymio_0")
-    hal = SimpleNamespace(impl=SimpleNamespace(swarm_broadcasts=0, sent_count=None))
-    engine.attach_social(social, hal)
+    engine.attach_social(social)
     other = rclpy.create_node("sender", namespace="/thymio_1", context=ros_context)
     pub = other.create_publisher(msgs.Memome, topics.MEMOME, topics.RECORD_QOS)
     deadline = time.monotonic() + 10
@@ -51,7 +51,7 @@ def robot(ros_context):
         time.sleep(0.01)
     assert pub.get_subscription_count() >= 1
     try:
-        yield SimpleNamespace(engine=engine, social=social, hal=hal.impl, pub=pub)
+        yield SimpleNamespace(engine=engine, social=social, pub=pub)
     finally:
         for node in (other, social, engine):
             node.destroy_node()
@@ -60,7 +60,7 @@ def robot(ros_context):
 def test_the_boundary_waits_for_a_broadcast_the_arena_counted_but_dds_has_not_delivered(robot):
     late = memome("thymio_1")
     timer = threading.Timer(0.3, lambda: robot.pub.publish(to_ros(late)))
-    robot.hal.swarm_broadcasts = 1  # the arena's sum: thymio_1 sent one before this tick
+    robot.engine._swarm_count = 1  # the arena's sum: thymio_1 sent one before this tick
     start = time.monotonic()
     timer.start()
     try:
@@ -74,7 +74,7 @@ def test_the_boundary_waits_for_a_broadcast_the_arena_counted_but_dds_has_not_de
 
 
 def test_a_broadcast_never_delivered_is_waited_for_once_then_taken_as_lost(robot):
-    robot.hal.swarm_broadcasts = 1
+    robot.engine._swarm_count = 1
     start = time.monotonic()
     robot.engine.agent.before_take_in()
     assert TIMEOUT <= time.monotonic() - start < TIMEOUT + 0.5
@@ -86,7 +86,7 @@ def test_a_broadcast_never_delivered_is_waited_for_once_then_taken_as_lost(robot
 
 def test_a_rejected_message_counts_as_heard_is_not_adopted_and_its_reject_is_recorded(robot):
     robot.pub.publish(to_ros(memome("intruder")))  # not on the roster
-    robot.hal.swarm_broadcasts = 1
+    robot.engine._swarm_count = 1
     robot.engine.agent.before_take_in()
     assert robot.engine.agent.inbox == []
     assert robot.engine.lost_broadcasts == 0  # heard, so nothing was waited for in vain
@@ -94,9 +94,14 @@ def test_a_rejected_message_counts_as_heard_is_not_adopted_and_its_reject_is_rec
 
 
 def test_own_broadcasts_go_out_before_the_answer_and_are_counted_for_it(robot):
+    answers = []
+    robot.engine.send_wheels = answers.append
     own = memome("thymio_0", evaluation=2)
+    own = dataclasses.replace(own, stamp=23 * 0.05)  # 1.1500000000000001 s: 1.15 on the wire
     robot.engine._publish(Outcome(None, None, own))
-    assert robot.engine.sent == 1 and robot.hal.sent_count() == 1  # what the answer carries
-    robot.hal.swarm_broadcasts = 1
+    robot.engine._on_proximity(msgs.Proximity(tick=1, values=[0.0] * N_SENSORS))
+    assert robot.engine.sent == 1 and answers[-1].broadcasts == 1  # what the answer carries
+    robot.engine._swarm_count = 1
     robot.engine.agent.before_take_in()  # its echo is the one message to hear
     assert robot.engine.lost_broadcasts == 0 and robot.engine.agent.inbox == []
+    assert robot.social.rejected_total == 0  # recognised as its echo, not taken for a forgery

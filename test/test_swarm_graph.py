@@ -101,9 +101,8 @@ def test_same_seed_same_run_through_the_graph_twice_and_under_load(tmp_path):
     reference = fitness_sequence(
         sorted(run_swarm(cfg).records, key=lambda r: (r.robot, r.evaluation))
     )
-    # robot processes (the delivery barrier): the shared-memory lock-step with both cores kept
-    # busy by two other processes (a broadcast's way through DDS then takes longer than an
-    # evaluation), and the lock-step over DDS; the runs are the batch runner's
+    # robot processes: the shared-memory lock-step with both cores kept busy by two other
+    # processes, and the lock-step over DDS; the runs are the batch runner's
     import multiprocessing as mp
 
     for name, lockstep, load in (("first", "shm", 2), ("third", "dds", 0)):
@@ -127,10 +126,10 @@ def test_same_seed_same_run_through_the_graph_twice_and_under_load(tmp_path):
         assert fitness_sequence(read_run(graph.bag).fitness) == reference, name
         log = (graph.out / "logs" / "arena.log").read_text()
         assert ("shared-memory lock-step" in log) == (lockstep == "shm")
-        robot_logs = "".join(p.read_text() for p in (graph.out / "logs").glob("*robot.log"))
-        assert "not heard within" not in robot_logs  # nothing waited for in vain
-    # every node in a process of its own (hal, engine and social over DDS): no barrier, the
-    # broadcasts are taken in when they arrive, as on a network; the run is complete
+        logs = "".join(p.read_text() for p in (graph.out / "logs").glob("thymio_*.log"))
+        assert "not heard within" not in logs  # nothing waited for in vain
+    # every node in a process of its own (hal, engine and social over DDS): the barrier through
+    # WheelTargets/Proximity counts and the social node's progress reports
     code, graph = run_graph(
         cfg,
         tmp_path / "second",
@@ -141,10 +140,7 @@ def test_same_seed_same_run_through_the_graph_twice_and_under_load(tmp_path):
         lockstep="dds",
     )
     assert code == 0
-    run = read_run(graph.bag)
-    assert sorted((r.robot, r.evaluation) for r in run.fitness) == [
-        (f"thymio_{i}", e) for i in range(2) for e in range(4)
-    ]
+    assert fitness_sequence(read_run(graph.bag).fitness) == reference
     code, graph = run_graph(
         cfg.model_copy(update={"seed": 6}),
         tmp_path / "other",
@@ -156,13 +152,17 @@ def test_same_seed_same_run_through_the_graph_twice_and_under_load(tmp_path):
     assert fitness_sequence(read_run(graph.bag).fitness) != reference
 
 
-@pytest.mark.parametrize("lockstep", ["shm", "dds"])
+@pytest.mark.parametrize(
+    "lockstep, per_robot_process",
+    [("shm", True), ("dds", True), ("dds", False)],
+    ids=["robot-shm", "robot-dds", "process-per-node"],
+)
 def test_with_evaluations_shorter_than_a_broadcasts_way_the_barrier_keeps_the_run(
-    tmp_path, lockstep
+    tmp_path, lockstep, per_robot_process
 ):
     # 3 ticks per evaluation: a boundary every millisecond or so, far less than a broadcast's way
     # through DDS and a 10 ms poll (without the delivery barrier this run differs from the
-    # runner's, over either lock-step)
+    # runner's, in every layout)
     cfg = small_config(
         robots=3, evaluations=12, seed=5, timing={"recovery_steps": 0, "evaluation_steps": 3}
     )
@@ -175,11 +175,12 @@ def test_with_evaluations_shorter_than_a_broadcasts_way_the_barrier_keeps_the_ru
         domain_id=new_domain(),
         timeout=180,
         lockstep=lockstep,
+        per_robot_process=per_robot_process,
     )
     assert code == 0
     assert fitness_sequence(read_run(graph.bag).fitness) == fitness_sequence(reference)
-    robot_logs = "".join(p.read_text() for p in (graph.out / "logs").glob("*robot.log"))
-    assert "not heard within" not in robot_logs
+    logs = "".join(p.read_text() for p in (graph.out / "logs").glob("thymio_*.log"))
+    assert "not heard within" not in logs and "controller lost" not in logs
 
 
 def test_killing_one_robot_the_others_finish_and_the_bag_stays_complete(tmp_path):

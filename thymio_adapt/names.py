@@ -60,6 +60,7 @@ OUTBOX_MEMOME = "social/outbox/memome"
 INBOX_GENOME = "social/inbox/genome"  # social node -> engine (validated)
 INBOX_MEMOME = "social/inbox/memome"
 REJECTED = "social/rejected"  # running count of rejected broadcasts
+SOCIAL_PROGRESS = "social/progress"  # how far the social node has read the swarm (barrier)
 
 
 def proximity_topic(sensor: str) -> str:

@@ -4,3 +4,5 @@ builtin_interfaces/Time stamp
 uint64 tick                # the control step this command answers (lock-step simulation)
 float64 left
 float64 right
+uint64 broadcasts          # simulated robot: swarm broadcasts its engine has sent so far (the
+                           # delivery barrier, passed on in SimWheels); 0 from other controllers

@@ -10,17 +10,22 @@ inbox; the social node's reject count (``social/rejected``) is the count the rec
 
 The robot stays idle (zero wheels) until the supervisor's start command, and after its budget.
 
-The delivery barrier (a simulated robot's process, :meth:`EngineNode.attach_social`): the engine
-calls its social node directly, on its own thread. It sends its broadcasts before it answers the
-tick they end, and each answer carries its count of broadcasts sent; the arena sums the counts
-into the next tick. Before an evaluation boundary takes in the inbox, the engine reads the swarm
-topics until it has heard at least that many messages -- so every broadcast of an earlier instant
-is in, whatever the load and the scheduling, and the run is the batch runner's. It waits at most
-``delivery_timeout`` wall seconds (a broadcast lost with a killed robot, a reader that was not yet
-matched), warns, and goes on counting that broadcast as lost. Before its first step it waits until
-every robot's swarm readers are seen. Separate HAL, engine and social processes have no barrier:
-the broadcasts go through the ``social/outbox`` and ``social/inbox`` topics and are taken in at the
-first boundary after they arrive, as on robots on a network.
+The delivery barrier (simulated robots): each answer carries the count of broadcasts this engine
+has sent (``WheelTargets.broadcasts``, passed on by the HAL in ``SimWheels``); the arena sums the
+counts into the next tick, which the HAL passes on (``Proximity.broadcasts``). An evaluation
+boundary takes in the inbox only once this robot's social node has read at least that many swarm
+messages (its own echoes, rejects and junk included) -- so every broadcast of an earlier instant
+is in, whatever the load and the scheduling, and the run is the batch runner's:
+
+- composed in one robot process (:meth:`EngineNode.attach_social`), the engine sends through its
+  social node and reads the swarm through it (its filter) on its own thread, at the boundary;
+- with a social node in a process of its own, that node reports after each read how many
+  messages it has read and passed on (``social/progress``); a boundary tick is answered once
+  the report reaches the count and the passed-on broadcasts are in.
+
+It waits at most ``delivery_timeout`` wall seconds (a broadcast lost with a killed robot), warns,
+and counts that broadcast as lost. Before its first step a simulated engine waits until the
+broadcasts' topics are matched (every robot's swarm readers; its own social node's).
 """
 
 from __future__ import annotations
@@ -33,9 +38,9 @@ from rcl_interfaces.msg import FloatingPointRange
 from rclpy.node import Node
 from std_msgs.msg import UInt32
 from thymio_adapt_msgs.msg import FitnessRecord as FitnessMsg
-from thymio_adapt_msgs.msg import Genome, Memome, Proximity, WheelTargets
+from thymio_adapt_msgs.msg import Genome, Memome, Proximity, SocialProgress, WheelTargets
 
-from ..names import robot_name
+from ..names import robot_name, robot_names
 from ..records import GenomeBroadcast
 from ..running.agents import make_agent
 from . import topics
@@ -85,13 +90,13 @@ class EngineNode(LockedCallbacks, Node):
             self.create_subscription(
                 Genome,
                 topics.INBOX_GENOME,
-                lambda m: self._accept(genome_from_ros(m)),
+                lambda m: self._on_inbox(genome_from_ros(m)),
                 topics.RECORD_QOS,
             ),
             self.create_subscription(
                 Memome,
                 topics.INBOX_MEMOME,
-                lambda m: self._accept(memome_from_ros(m)),
+                lambda m: self._on_inbox(memome_from_ros(m)),
                 topics.RECORD_QOS,
             ),
         ]
@@ -113,9 +118,19 @@ class EngineNode(LockedCallbacks, Node):
             )
         )
         self.social = None  # the social node when composed (attach_social)
-        self.sent = 0  # broadcasts sent through a composed social node
+        self.sent = 0  # broadcasts sent (WheelTargets.broadcasts)
         self.lost_broadcasts = 0  # broadcasts the barrier gave up waiting for
-        self._swarm_sent = None
+        self._swarm_count = 0  # the swarm's sent count of the current tick (Proximity.broadcasts)
+        # a social node of its own process reports how far it has read (social/progress)
+        self.progress_sub = self.create_subscription(
+            SocialProgress, topics.SOCIAL_PROGRESS, self._on_progress, topics.RECORD_QOS
+        )
+        self.heard = self.forwarded = self.progress_rejected = 0
+        self._progress_seen = False
+        self.inbox_received = 0  # broadcasts received on social/inbox/*
+        self._deferred: Proximity | None = None  # a tick that waits for the swarm's broadcasts
+        self._deferred_since = 0.0
+        self.create_timer(0.02, self._try_resume, clock=topics.wall_clock())
         self.control = RunControl(self, on_start=self._on_start)  # only with the run's id
         self._raw = np.zeros((1, self.n_sensors))
         self._cmd = WheelTargets()
@@ -159,25 +174,91 @@ class EngineNode(LockedCallbacks, Node):
         self.started = True
 
     def _on_rejected(self, msg: UInt32) -> None:
-        self.agent.remote_rejected = int(msg.data)
+        if not self._progress_seen:  # else the count comes with the progress, at the boundary
+            self.agent.remote_rejected = int(msg.data)
+
+    def _on_inbox(self, record) -> None:
+        self.inbox_received += 1
+        self._accept(record)
+        self._try_resume()
+
+    def _on_progress(self, msg: SocialProgress) -> None:
+        self._progress_seen = True
+        if msg.heard >= self.heard:
+            self.heard, self.forwarded = int(msg.heard), int(msg.forwarded)
+            self.progress_rejected = int(msg.rejected)
+        self._try_resume()
+
+    def _ends_evaluation(self) -> bool:
+        """Tell whether the next step ends an evaluation (its boundary takes in the inbox)."""
+        cycle = self.agent.cycle
+        return (0 if cycle.finished else cycle.steps) + 1 >= cycle.total_steps
+
+    def _heard_all(self, count: int) -> bool:
+        return self.heard >= count - self.lost_broadcasts and self.inbox_received >= self.forwarded
+
+    def _must_wait(self, msg: Proximity) -> bool:
+        """
+        Tell whether this tick waits for the swarm (a social node in a process of its own).
+
+        It waits when it ends an evaluation and that social node has not yet reported reading
+        ``msg.broadcasts`` messages, or the engine has not yet received what it passed on.
+        """
+        if self.social is not None or msg.broadcasts == 0 or not self._ends_evaluation():
+            return False
+        if not self._progress_seen and self.progress_sub.get_publisher_count() == 0:
+            return False  # no social node reports its reading: nothing to wait for
+        if not self._heard_all(msg.broadcasts):
+            return True
+        self.agent.remote_rejected = self.progress_rejected
+        return False
+
+    def _try_resume(self) -> None:
+        """Step a waiting tick once the swarm's broadcasts are in (or after delivery_timeout)."""
+        msg = self._deferred
+        if msg is None:
+            return
+        if not self._heard_all(msg.broadcasts):
+            if time.monotonic() - self._deferred_since < self.delivery_timeout:
+                return
+            missing = max(msg.broadcasts - self.lost_broadcasts - self.heard, 0)
+            self.inbox_received = max(self.inbox_received, self.forwarded)
+            self._give_up(missing)
+        self._deferred = None
+        self._on_proximity(msg)
+
+    def _give_up(self, missing: int) -> None:
+        self.lost_broadcasts += missing
+        self.get_logger().warning(
+            f"{missing} swarm broadcast(s) not heard within {self.delivery_timeout:g} s "
+            f"({self.lost_broadcasts} so far): taken as lost; this run may differ from "
+            "another with the same seed"
+        )
 
     def _on_proximity(self, msg: Proximity) -> None:
         cmd = self._cmd
         if msg.tick == cmd.tick and self._stepped:  # a repeated tick: answer again, do not step
             self.send_wheels(cmd)
             return
+        active = self.started and not self.agent.done and len(msg.values) == self.n_sensors
+        if active and self._must_wait(msg):  # answered once the broadcasts are in
+            if self._deferred is None or self._deferred.tick != msg.tick:
+                self._deferred, self._deferred_since = msg, time.monotonic()
+            return
         self._stepped = True
         cmd.stamp, cmd.tick = msg.stamp, msg.tick
         cmd.left = cmd.right = 0.0
-        if self.started and not self.agent.done and len(msg.values) == self.n_sensors:
-            if self._swarm_sent is not None and not self._swarm_seen:
+        if active:
+            if not self._swarm_seen and self._simulated():
                 self._wait_for_swarm()
-                self._swarm_seen = True
+            self._swarm_seen = True
+            self._swarm_count = msg.broadcasts
             self._raw[0] = msg.values
             motors, outcome = self.agent.step(self._raw, (msg.tick + 1) * self.T)
             cmd.left, cmd.right = float(motors[0, 0]), float(motors[0, 1])
             if outcome is not None:
                 self._publish(outcome)
+        cmd.broadcasts = self.sent
         self.send_wheels(cmd)
 
     def attach_local(self, hal) -> None:
@@ -192,58 +273,63 @@ class EngineNode(LockedCallbacks, Node):
         hal.local_controller = self._on_proximity
         self.send_wheels = hal.on_wheel_targets
 
-    def attach_social(self, social, hal) -> None:
+    def attach_social(self, social) -> None:
         """
-        Composed with its social node and a sim HAL in one process: the delivery barrier.
+        Composed with its social node (and a sim HAL) in one process: the delivery barrier.
 
         Broadcasts go out through ``social.send_now`` and come in through ``social.drain`` on this
         node's thread, straight into the inbox (see the module docstring); the inbox and rejects
         topics are no longer read.
         """
-        for sub in (*self.inbox_subs, self.rejected_sub):
+        for sub in (*self.inbox_subs, self.rejected_sub, self.progress_sub):
             self.destroy_subscription(sub)
         self.social = social
         social.attach_engine(self._accept)
-        hal.impl.sent_count = lambda: self.sent
-        self._swarm_sent = lambda: hal.impl.swarm_broadcasts
         self.agent.before_take_in = self._delivery_barrier
 
     def _delivery_barrier(self) -> None:
         """Read the swarm until every broadcast the arena counted before this tick is heard."""
         social = self.social
         social.drain()
-        want = self._swarm_sent() - self.lost_broadcasts
+        want = self._swarm_count - self.lost_broadcasts
         if social.heard < want:
             deadline = time.monotonic() + self.delivery_timeout
             while social.heard < want and time.monotonic() < deadline:
                 time.sleep(0.0002)
                 social.drain()
             if social.heard < want:
-                missing = want - social.heard
-                self.lost_broadcasts += missing
-                self.get_logger().warning(
-                    f"{missing} swarm broadcast(s) not heard within {self.delivery_timeout:g} s "
-                    f"({self.lost_broadcasts} so far): taken as lost; this run may differ from "
-                    "another with the same seed"
-                )
+                self._give_up(want - social.heard)
         self.agent.remote_rejected = social.rejected_total
 
+    def _simulated(self) -> bool:
+        """Tell whether this engine runs in the simulated arena (its composed HAL or sim time)."""
+        return self.social is not None or self.get_clock().ros_time_is_active
+
     def _wait_for_swarm(self) -> None:
-        """Before the first step: wait until every robot's swarm readers are seen (or time out)."""
-        roster = self.social.filter.roster
-        if not roster:
-            return
-        wanted = {f"/{name}" for name in roster | {self.robot}}
+        """
+        Before the first step: wait until the broadcasts' way is open (or time out).
+
+        Every robot's swarm readers are seen and, with a social node of its own process, the
+        outbox, inbox and progress topics are matched with it: a broadcast sent before would
+        reach nobody, and the barrier would wait for it in vain.
+        """
+        wanted = {f"/{name}" for name in robot_names(self.cfg.robots)} | {f"/{self.robot}"}
         deadline = time.monotonic() + max(self.delivery_timeout, 1.0)
         while time.monotonic() < deadline:
             seen = [
                 {i.node_namespace for i in self.get_subscriptions_info_by_topic(topic)}
                 for topic in (topics.GENOME, topics.MEMOME)
             ]
-            if all(wanted <= s for s in seen):
+            linked = self.social is not None or (
+                all(p.get_subscription_count() > 0 for p in (self.out_genome, self.out_memome))
+                and all(
+                    s.get_publisher_count() > 0 for s in (*self.inbox_subs, self.progress_sub)
+                )
+            )
+            if linked and all(wanted <= s for s in seen):
                 return
             time.sleep(0.01)
-        self.get_logger().warning("not every robot's swarm readers were seen: starting anyway")
+        self.get_logger().warning("the swarm's topics are not all matched: starting anyway")
 
     def _publish(self, outcome) -> None:
         if (
@@ -254,12 +340,12 @@ class EngineNode(LockedCallbacks, Node):
         for b in outcome.broadcasts:
             msg = to_ros(b)
             if social is not None:
-                social.send_now(b, msg)
-                self.sent += 1
+                social.send_now(msg)
             else:
                 (self.out_genome if isinstance(b, GenomeBroadcast) else self.out_memome).publish(
                     msg
                 )
+            self.sent += 1
         if self.agent.done:
             self.get_logger().info(f"{self.robot}: all {self.cfg.evaluations} evaluations done")
 

@@ -245,13 +245,16 @@ class HalNode(LockedCallbacks, Node):
         self.diag_pub.publish(arr)
 
     # -- sensor side -------------------------------------------------------------------------
-    def publish_sensors(self, stamp, tick: int, values, refresh: bool = False) -> bool:
+    def publish_sensors(
+        self, stamp, tick: int, values, refresh: bool = False, broadcasts: int = 0
+    ) -> bool:
         """
         Publish ``proximity/raw``, and the Range topics if the values changed (or ``refresh``).
 
-        Returns whether the Range topics were published.
+        ``broadcasts``: the arena's swarm count of the tick. Returns whether the Range topics
+        were published.
         """
-        msg = Proximity(stamp=stamp, tick=tick, values=list(values))
+        msg = Proximity(stamp=stamp, tick=tick, values=list(values), broadcasts=broadcasts)
         self.ticks += 1
         now = time.monotonic()
         if now >= self._listeners_until:

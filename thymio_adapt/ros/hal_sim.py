@@ -6,9 +6,9 @@ Whatever world backend the arena runs (``world.backend``: pybullet today), this 
 controller's ``wheel_targets``, or -- with no controller attached, or when it is lost -- the
 ``cmd_vel`` command (zero when stale). A repeated tick is answered again, never stepped twice.
 
-The delivery barrier: each tick brings the swarm's count of broadcasts sent
-(:attr:`SimBackend.swarm_broadcasts`), each answer this robot's own (``sent_count()``, set by an
-engine composed in the process, :meth:`~.engine_node.EngineNode.attach_social`; else 0).
+The delivery barrier (:mod:`.engine_node`): each tick's count of the swarm's broadcasts sent is
+passed on to the controller in ``proximity/raw`` (``Proximity.broadcasts``), and the controller's
+own count (``WheelTargets.broadcasts``) goes back to the arena in the answer.
 """
 
 from __future__ import annotations
@@ -59,8 +59,8 @@ class SimBackend:
             )
         #: the swarm's broadcasts sent before the current tick (the arena's sum of the answers)
         self.swarm_broadcasts = 0
-        #: this robot's broadcasts sent so far, for its answers (a composed engine sets it)
-        self.sent_count = _none_sent
+        #: this robot's broadcasts sent so far, as its controller last reported them
+        self.sent = 0
         self.pending_tick: int | None = None
         self.pending_stamp = (0, 0)
         self.pending_since = 0.0
@@ -127,7 +127,14 @@ class SimBackend:
         if tick == self.answered_tick:  # the arena repeats a tick whose answer it missed
             self._send(*self.answered)
             return
-        if tick == self.pending_tick:  # signalled again while its answer is still awaited
+        if tick == self.pending_tick:  # re-sent while its answer is still awaited: a controller
+            if node.local_controller is None:  # of its own process may have missed it
+                node.publish_sensors(
+                    Time(sec=sec, nanosec=nanosec),
+                    tick,
+                    list(values),
+                    broadcasts=self.swarm_broadcasts,
+                )
             return
         if self.on_time is not None:
             self.on_time(sec, nanosec)
@@ -136,7 +143,9 @@ class SimBackend:
         if broadcasts > self.swarm_broadcasts:
             self.swarm_broadcasts = broadcasts
         self.pending_since = time.monotonic()
-        node.publish_sensors(Time(sec=sec, nanosec=nanosec), tick, list(values))
+        node.publish_sensors(
+            Time(sec=sec, nanosec=nanosec), tick, list(values), broadcasts=self.swarm_broadcasts
+        )
         if not node.attached:
             self._answer(*node.manual_command())
 
@@ -165,6 +174,8 @@ class SimBackend:
 
     def on_targets(self, left: float, right: float, msg) -> None:
         if self.pending_tick is not None and msg.tick == self.pending_tick:
+            if msg.broadcasts > self.sent:
+                self.sent = int(msg.broadcasts)
             self._answer(left, right)
 
     def on_cmd_vel(self) -> None:
@@ -172,7 +183,7 @@ class SimBackend:
 
     def _answer(self, left: float, right: float) -> None:
         self.answered_tick = self.pending_tick
-        self.answered = (self.pending_stamp, self.pending_tick, left, right, self.sent_count())
+        self.answered = (self.pending_stamp, self.pending_tick, left, right, self.sent)
         self._send(*self.answered)
         self.pending_tick = None
 
@@ -206,7 +217,3 @@ class SimBackend:
                 print(f"hal: could not send the final zero command: {e}", file=sys.stderr)
         if self.shm is not None:
             self.shm.close()
-
-
-def _none_sent() -> int:  # no engine composed here: nothing counted
-    return 0

@@ -312,7 +312,10 @@ class Graph:
             ]
             kinds = ["robot"] if self.per_robot_process else ["hal", "engine", "social"]
             for kind in kinds:
-                self._spawn(f"{robot_name(i)}/{kind}", NODE_MODULES[kind], ns + shm)
+                # a HAL of its own process must not count its engine lost while the engine waits
+                # up to delivery_timeout (2 s) for the swarm's broadcasts (the delivery barrier)
+                slow = ["-p", "controller_timeout:=4.0"] if kind == "hal" else []
+                self._spawn(f"{robot_name(i)}/{kind}", NODE_MODULES[kind], ns + shm + slow)
         return self._spawn(
             "supervisor",
             NODE_MODULES["supervisor"],

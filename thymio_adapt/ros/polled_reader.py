@@ -53,6 +53,7 @@ class PolledReader:
         period: float = PERIOD_S,
         per_poll: int = PER_POLL,
         callback_group=None,
+        on_poll=None,
     ):
         if not period > 0 or per_poll < 1:
             raise ValueError(f"period must be > 0 and per_poll >= 1, got {period}, {per_poll}")
@@ -69,8 +70,10 @@ class PolledReader:
             start_parameter_services=False,
         )
         self.entries: list[_Entry] = []
+        #: called with the number taken after each timed poll that took any
+        self.on_poll = on_poll
         self.timer = owner.create_timer(
-            period, self.poll, clock=wall_clock(), callback_group=callback_group
+            period, self._timed_poll, clock=wall_clock(), callback_group=callback_group
         )
         self._owner = owner
 
@@ -78,6 +81,11 @@ class PolledReader:
         """Subscribe to ``topic``; ``handler(raw_bytes)`` gets each message taken."""
         sub = self.node.create_subscription(msg_type, topic, _never, qos, raw=True)
         self.entries.append(_Entry(sub, handler))
+
+    def _timed_poll(self) -> None:
+        n = self.poll()
+        if n and self.on_poll is not None:
+            self.on_poll(n)
 
     def poll(self, limit: int | None = None) -> int:
         """Take up to ``limit`` (default ``per_poll``) messages per topic; return how many."""

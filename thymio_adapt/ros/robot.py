@@ -45,7 +45,7 @@ def main(args=None) -> int:
     if hal.backend == "sim":
         engine.attach_local(hal)
         # broadcasts sent and taken in on the control thread, behind the delivery barrier
-        engine.attach_social(social, hal)
+        engine.attach_social(social)
         hal.impl.on_time = clocks_from_ticks(nodes)  # sim time from the ticks, not /clock
     executor = make_executor(hal, engine)
     if hal.backend == "sim":

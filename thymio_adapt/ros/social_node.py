@@ -20,6 +20,9 @@ process spins this node on an executor thread of its own (:mod:`.robot`), apart 
 lock-step control, and that thread lowers its own OS priority (``swarm_nice``), so under a
 flood the scheduler serves the control threads first. No callback can raise through the executor.
 
+After each timed read that took messages it reports on ``social/progress`` how many it has read
+and passed on (its engine's delivery barrier, :mod:`.engine_node`).
+
 Composed with its robot's engine in one simulated robot process (:meth:`attach_engine`, the
 delivery barrier of :mod:`.engine_node`), the node sends the engine's broadcasts when the engine
 calls :meth:`send_now`, and the swarm topics are read only when the engine calls :meth:`drain`,
@@ -44,7 +47,7 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import UInt32
-from thymio_adapt_msgs.msg import Genome, Memome
+from thymio_adapt_msgs.msg import Genome, Memome, SocialProgress
 
 from ..adapt.engine import make_parts
 from ..adapt.roster import MAX_MESSAGE_BYTES, RateLimit, peek_sender
@@ -102,6 +105,11 @@ class SocialNode(Node):
         self.in_genome = self.create_publisher(Genome, topics.INBOX_GENOME, topics.RECORD_QOS)
         self.in_memome = self.create_publisher(Memome, topics.INBOX_MEMOME, topics.RECORD_QOS)
         self.rejected_pub = self.create_publisher(UInt32, topics.REJECTED, topics.RECORD_QOS)
+        #: after each read that took messages: how far (the engine's delivery barrier)
+        self.progress_pub = self.create_publisher(
+            SocialProgress, topics.SOCIAL_PROGRESS, topics.RECORD_QOS
+        )
+        self.forwarded = 0  # broadcasts passed to the engine on social/inbox/*
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self.create_subscription(
             Genome,
@@ -130,6 +138,7 @@ class SocialNode(Node):
                 )
             ),
             callback_group=self.swarm_group,
+            on_poll=lambda _n: self._guard(self._publish_progress),
         )
         self.swarm_reader.add(
             Genome,
@@ -176,6 +185,7 @@ class SocialNode(Node):
             )
 
     def _send(self, msg, convert, pub) -> None:
+        # the echo is recognised by the record as it comes back (stamps rounded to nanoseconds)
         self.filter.sent(convert(msg))
         pub.publish(msg)
 
@@ -190,10 +200,12 @@ class SocialNode(Node):
         self._deliver = deliver
         self.swarm_reader.stop_polling()
 
-    def send_now(self, record, msg) -> None:
-        """Put one of this robot's broadcasts (``record`` and its ROS ``msg``) on the swarm."""
-        self.filter.sent(record)
-        (self.swarm_genome if isinstance(msg, Genome) else self.swarm_memome).publish(msg)
+    def send_now(self, msg) -> None:
+        """Put one of this robot's broadcasts (a ROS ``Genome`` or ``Memome``) on the swarm."""
+        if isinstance(msg, Genome):
+            self._send(msg, genome_from_ros, self.swarm_genome)
+        else:
+            self._send(msg, memome_from_ros, self.swarm_memome)
 
     def drain(self, limit: int = 2 * topics.SWARM_HISTORY) -> int:
         """Read what the swarm topics hold (at most ``limit`` per topic); return how many."""
@@ -203,6 +215,15 @@ class SocialNode(Node):
     def heard(self) -> int:
         """Swarm messages read so far (own echoes, rejects and junk included)."""
         return self.swarm_reader.taken
+
+    def _publish_progress(self) -> None:
+        self.progress_pub.publish(
+            SocialProgress(
+                heard=self.heard,
+                forwarded=self.forwarded,
+                rejected=min(self.rejected_total, 2**32 - 1),
+            )
+        )
 
     def _lower_priority(self) -> None:
         """Give the thread running the swarm callbacks the niceness ``swarm_nice`` (once each)."""
@@ -250,6 +271,7 @@ class SocialNode(Node):
                 self._deliver(record)
             else:
                 pub.publish(msg)
+                self.forwarded += 1
         elif verdict is Verdict.REJECTED:
             self._rejected(kind, msg.sender, "see the counts on /diagnostics")
 

@@ -21,6 +21,7 @@ from ..names import (  # noqa: F401  (the graph's topic names, re-exported for t
     PROXIMITY_RAW,
     REJECTED,
     SIM_WHEELS,
+    SOCIAL_PROGRESS,
     START,
     STOP,
     WHEEL_TARGETS,
