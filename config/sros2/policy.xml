@@ -164,6 +164,7 @@
             <topic>social/inbox/genome</topic>
             <topic>social/inbox/memome</topic>
             <topic>social/rejected</topic>
+            <topic>social/progress</topic>
           </topics>
         </profile>
         <profile ns="/thymio_0" node="social">
@@ -193,6 +194,7 @@
             <topic>social/inbox/genome</topic>
             <topic>social/inbox/memome</topic>
             <topic>social/rejected</topic>
+            <topic>social/progress</topic>
             <topic>/diagnostics</topic>
           </topics>
           <topics subscribe="ALLOW">
@@ -273,6 +275,7 @@
             <topic>social/inbox/genome</topic>
             <topic>social/inbox/memome</topic>
             <topic>social/rejected</topic>
+            <topic>social/progress</topic>
           </topics>
         </profile>
         <profile ns="/thymio_1" node="social">
@@ -302,6 +305,7 @@
             <topic>social/inbox/genome</topic>
             <topic>social/inbox/memome</topic>
             <topic>social/rejected</topic>
+            <topic>social/progress</topic>
             <topic>/diagnostics</topic>
           </topics>
           <topics subscribe="ALLOW">
@@ -382,6 +386,7 @@
             <topic>social/inbox/genome</topic>
             <topic>social/inbox/memome</topic>
             <topic>social/rejected</topic>
+            <topic>social/progress</topic>
           </topics>
         </profile>
         <profile ns="/thymio_2" node="social">
@@ -411,6 +416,7 @@
             <topic>social/inbox/genome</topic>
             <topic>social/inbox/memome</topic>
             <topic>social/rejected</topic>
+            <topic>social/progress</topic>
             <topic>/diagnostics</topic>
           </topics>
           <topics subscribe="ALLOW">
@@ -491,6 +497,7 @@
             <topic>social/inbox/genome</topic>
             <topic>social/inbox/memome</topic>
             <topic>social/rejected</topic>
+            <topic>social/progress</topic>
           </topics>
         </profile>
         <profile ns="/thymio_3" node="social">
@@ -520,6 +527,7 @@
             <topic>social/inbox/genome</topic>
             <topic>social/inbox/memome</topic>
             <topic>social/rejected</topic>
+            <topic>social/progress</topic>
             <topic>/diagnostics</topic>
           </topics>
           <topics subscribe="ALLOW">
@@ -600,6 +608,7 @@
             <topic>social/inbox/genome</topic>
             <topic>social/inbox/memome</topic>
             <topic>social/rejected</topic>
+            <topic>social/progress</topic>
           </topics>
         </profile>
         <profile ns="/thymio_4" node="social">
@@ -629,6 +638,7 @@
             <topic>social/inbox/genome</topic>
             <topic>social/inbox/memome</topic>
             <topic>social/rejected</topic>
+            <topic>social/progress</topic>
             <topic>/diagnostics</topic>
           </topics>
           <topics subscribe="ALLOW">
@@ -709,6 +719,7 @@
             <topic>social/inbox/genome</topic>
             <topic>social/inbox/memome</topic>
             <topic>social/rejected</topic>
+            <topic>social/progress</topic>
           </topics>
         </profile>
         <profile ns="/thymio_5" node="social">
@@ -738,6 +749,7 @@
             <topic>social/inbox/genome</topic>
             <topic>social/inbox/memome</topic>
             <topic>social/rejected</topic>
+            <topic>social/progress</topic>
             <topic>/diagnostics</topic>
           </topics>
           <topics subscribe="ALLOW">
