@@ -5,6 +5,7 @@ Each test runs the real arena, robot and supervisor processes in a ROS domain of
 """
 
 import math
+import multiprocessing as mp
 import os
 import re
 import signal
@@ -96,51 +97,43 @@ def _hog(seconds: float) -> None:
         pass
 
 
-def test_same_seed_same_run_through_the_graph_twice_and_under_load(tmp_path):
-    cfg = small_config(robots=2, evaluations=4, seed=5)
-    reference = fitness_sequence(
-        sorted(run_swarm(cfg).records, key=lambda r: (r.robot, r.evaluation))
-    )
-    # robot processes: the shared-memory lock-step with both cores kept busy by two other
-    # processes, and the lock-step over DDS; the runs are the batch runner's
-    import multiprocessing as mp
+def _runners_run(cfg):
+    return fitness_sequence(sorted(run_swarm(cfg).records, key=lambda r: (r.robot, r.evaluation)))
 
-    for name, lockstep, load in (("first", "shm", 2), ("third", "dds", 0)):
-        hogs = [mp.get_context("spawn").Process(target=_hog, args=(60.0,)) for _ in range(load)]
-        for h in hogs:
-            h.start()
-        try:
-            code, graph = run_graph(
-                cfg,
-                tmp_path / name,
-                show_progress=False,
-                domain_id=new_domain(),
-                timeout=180,
-                lockstep=lockstep,
-            )
-        finally:
-            for h in hogs:
-                h.terminate()
-                h.join()
-        assert code == 0
-        assert fitness_sequence(read_run(graph.bag).fitness) == reference, name
-        log = (graph.out / "logs" / "arena.log").read_text()
-        assert ("shared-memory lock-step" in log) == (lockstep == "shm")
-        logs = "".join(p.read_text() for p in (graph.out / "logs").glob("thymio_*.log"))
-        assert "not heard within" not in logs  # nothing waited for in vain
-    # every node in a process of its own (hal, engine and social over DDS): the barrier through
-    # WheelTargets/Proximity counts and the social node's progress reports
+
+def _assert_graph_gives(reference, cfg, out, **layout):
+    """Run ``cfg`` through the graph: the runner's records, no broadcast or controller lost."""
     code, graph = run_graph(
-        cfg,
-        tmp_path / "second",
-        show_progress=False,
-        domain_id=new_domain(),
-        timeout=180,
-        per_robot_process=False,
-        lockstep="dds",
+        cfg, out, show_progress=False, domain_id=new_domain(), timeout=180, **layout
     )
     assert code == 0
-    assert fitness_sequence(read_run(graph.bag).fitness) == reference
+    assert fitness_sequence(read_run(graph.bag).fitness) == reference, out.name
+    logs = "".join(p.read_text() for p in (graph.out / "logs").glob("thymio_*.log"))
+    assert "not heard within" not in logs and "controller lost" not in logs
+    return graph
+
+
+def test_same_seed_same_run_through_the_graph_twice_and_under_load(tmp_path):
+    cfg = small_config(robots=2, evaluations=4, seed=5)
+    reference = _runners_run(cfg)
+    # robot processes: the shared-memory lock-step with both cores kept busy by two other
+    # processes, then the lock-step over DDS; then every node in a process of its own (hal,
+    # engine and social over DDS: the barrier through the social node's progress reports)
+    hogs = [mp.get_context("spawn").Process(target=_hog, args=(60.0,)) for _ in range(2)]
+    for h in hogs:
+        h.start()
+    try:
+        graph = _assert_graph_gives(reference, cfg, tmp_path / "loaded", lockstep="shm")
+    finally:
+        for h in hogs:
+            h.terminate()
+            h.join()
+    assert "shared-memory lock-step" in (graph.out / "logs" / "arena.log").read_text()
+    graph = _assert_graph_gives(reference, cfg, tmp_path / "dds", lockstep="dds")
+    assert "shared-memory lock-step" not in (graph.out / "logs" / "arena.log").read_text()
+    _assert_graph_gives(
+        reference, cfg, tmp_path / "per_node", lockstep="dds", per_robot_process=False
+    )
     code, graph = run_graph(
         cfg.model_copy(update={"seed": 6}),
         tmp_path / "other",
@@ -166,21 +159,11 @@ def test_with_evaluations_shorter_than_a_broadcasts_way_the_barrier_keeps_the_ru
     cfg = small_config(
         robots=3, evaluations=12, seed=5, timing={"recovery_steps": 0, "evaluation_steps": 3}
     )
-    reference = sorted(run_swarm(cfg).records, key=lambda r: (r.robot, r.evaluation))
-    assert any(r.step_kind == 2 for r in reference)  # social steps are part of it
-    code, graph = run_graph(
-        cfg,
-        tmp_path / lockstep,
-        show_progress=False,
-        domain_id=new_domain(),
-        timeout=180,
-        lockstep=lockstep,
-        per_robot_process=per_robot_process,
+    reference = _runners_run(cfg)
+    assert any(kind == 2 for _, _, _, kind, _, _ in reference)  # social steps are part of it
+    _assert_graph_gives(
+        reference, cfg, tmp_path / "run", lockstep=lockstep, per_robot_process=per_robot_process
     )
-    assert code == 0
-    assert fitness_sequence(read_run(graph.bag).fitness) == fitness_sequence(reference)
-    logs = "".join(p.read_text() for p in (graph.out / "logs").glob("thymio_*.log"))
-    assert "not heard within" not in logs and "controller lost" not in logs
 
 
 def test_killing_one_robot_the_others_finish_and_the_bag_stays_complete(tmp_path):
