@@ -130,7 +130,7 @@ class EngineNode(LockedCallbacks, Node):
         self.inbox_received = 0  # broadcasts received on social/inbox/*
         self._deferred: Proximity | None = None  # a tick that waits for the swarm's broadcasts
         self._deferred_since = 0.0
-        self.create_timer(0.02, self._try_resume, clock=topics.wall_clock())
+        self.resume_timer = self.create_timer(0.02, self._try_resume, clock=topics.wall_clock())
         self.control = RunControl(self, on_start=self._on_start)  # only with the run's id
         self._raw = np.zeros((1, self.n_sensors))
         self._cmd = WheelTargets()
@@ -208,10 +208,7 @@ class EngineNode(LockedCallbacks, Node):
             return False
         if not self._progress_seen and self.progress_sub.get_publisher_count() == 0:
             return False  # no social node reports its reading: nothing to wait for
-        if not self._heard_all(msg.broadcasts):
-            return True
-        self.agent.remote_rejected = self.progress_rejected
-        return False
+        return not self._heard_all(msg.broadcasts)
 
     def _try_resume(self) -> None:
         """Step a waiting tick once the swarm's broadcasts are in (or after delivery_timeout)."""
@@ -253,6 +250,8 @@ class EngineNode(LockedCallbacks, Node):
                 self._wait_for_swarm()
             self._swarm_seen = True
             self._swarm_count = msg.broadcasts
+            if self._progress_seen:  # the social node's count as of the reading waited for
+                self.agent.remote_rejected = self.progress_rejected
             self._raw[0] = msg.values
             motors, outcome = self.agent.step(self._raw, (msg.tick + 1) * self.T)
             cmd.left, cmd.right = float(motors[0, 0]), float(motors[0, 1])
@@ -278,11 +277,12 @@ class EngineNode(LockedCallbacks, Node):
         Composed with its social node (and a sim HAL) in one process: the delivery barrier.
 
         Broadcasts go out through ``social.send_now`` and come in through ``social.drain`` on this
-        node's thread, straight into the inbox (see the module docstring); the inbox and rejects
-        topics are no longer read.
+        node's thread, straight into the inbox (see the module docstring); the inbox, rejects and
+        progress topics are no longer read, and no tick waits to be resumed.
         """
         for sub in (*self.inbox_subs, self.rejected_sub, self.progress_sub):
             self.destroy_subscription(sub)
+        self.destroy_timer(self.resume_timer)
         self.social = social
         social.attach_engine(self._accept)
         self.agent.before_take_in = self._delivery_barrier

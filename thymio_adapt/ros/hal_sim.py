@@ -129,12 +129,7 @@ class SimBackend:
             return
         if tick == self.pending_tick:  # re-sent while its answer is still awaited: a controller
             if node.local_controller is None:  # of its own process may have missed it
-                node.publish_sensors(
-                    Time(sec=sec, nanosec=nanosec),
-                    tick,
-                    list(values),
-                    broadcasts=self.swarm_broadcasts,
-                )
+                self._sensors(sec, nanosec, tick, values)
             return
         if self.on_time is not None:
             self.on_time(sec, nanosec)
@@ -143,11 +138,15 @@ class SimBackend:
         if broadcasts > self.swarm_broadcasts:
             self.swarm_broadcasts = broadcasts
         self.pending_since = time.monotonic()
-        node.publish_sensors(
-            Time(sec=sec, nanosec=nanosec), tick, list(values), broadcasts=self.swarm_broadcasts
-        )
+        self._sensors(sec, nanosec, tick, values)
         if not node.attached:
             self._answer(*node.manual_command())
+
+    def _sensors(self, sec: int, nanosec: int, tick: int, values) -> None:
+        """Pass the tick on as ``proximity/raw`` (to the controller), with the swarm's count."""
+        self.node.publish_sensors(
+            Time(sec=sec, nanosec=nanosec), tick, list(values), broadcasts=self.swarm_broadcasts
+        )
 
     def link_state(self):
         """/diagnostics: whether the arena's ticks reach this robot and the controller answers."""
