@@ -376,12 +376,11 @@ class RayExecutor(Executor):
         try:
             import ray
 
-            if self._pending and ray.is_initialized():
-                for ref in list(self._pending):
-                    try:
-                        ray.cancel(ref, force=True)
-                    except Exception:
-                        pass
+            # no ray.cancel of the pending runs: a cancel racing a run's reply aborts the driver's
+            # core worker ("Tried to complete task that was not pending", a RAY_CHECK; Ray PR
+            # 54798 fixed its retry twin), so Ctrl-C ended with a crash instead of exit 130.
+            # ray.shutdown() ends them anyway: Ray kills the workers of a task whose owner (this
+            # driver) is gone, and a private instance is torn down below.
             self._pending = {}
             if ray.is_initialized():
                 ray.shutdown()
