@@ -107,9 +107,15 @@ def _assert_graph_gives(reference, cfg, out, **layout):
         cfg, out, show_progress=False, domain_id=new_domain(), timeout=180, **layout
     )
     assert code == 0
-    assert fitness_sequence(read_run(graph.bag).fitness) == reference, out.name
     logs = "".join(p.read_text() for p in (graph.out / "logs").glob("thymio_*.log"))
-    assert "not heard within" not in logs and "controller lost" not in logs
+    # what would change a run, named before the records are compared
+    bad = [
+        line
+        for line in logs.splitlines()
+        if any(w in line for w in ("not heard within", "controller lost", "rejected"))
+    ]
+    assert not bad, "\n".join(bad[:20])
+    assert fitness_sequence(read_run(graph.bag).fitness) == reference, out.name
     return graph
 
 
@@ -163,6 +169,23 @@ def test_with_evaluations_shorter_than_a_broadcasts_way_the_barrier_keeps_the_ru
     assert any(kind == 2 for _, _, _, kind, _, _ in reference)  # social steps are part of it
     _assert_graph_gives(
         reference, cfg, tmp_path / "run", lockstep=lockstep, per_robot_process=per_robot_process
+    )
+
+
+def test_a_social_node_whose_clock_lags_takes_the_swarms_broadcasts_all_the_same(tmp_path):
+    # a social node of its own process takes its clock from /clock, sent every clock_every ticks
+    # and handled in turn: here it lags up to 40 ticks (2 s), twice what one short evaluation's
+    # tolerance allowed (genuine broadcasts were then rejected as ahead of the clock)
+    cfg = small_config(
+        robots=3, evaluations=12, seed=5, timing={"recovery_steps": 0, "evaluation_steps": 3}
+    )
+    _assert_graph_gives(
+        _runners_run(cfg),
+        cfg,
+        tmp_path / "run",
+        lockstep="dds",
+        per_robot_process=False,
+        arena_params={"clock_every": 40},
     )
 
 

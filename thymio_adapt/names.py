@@ -61,6 +61,7 @@ INBOX_GENOME = "social/inbox/genome"  # social node -> engine (validated)
 INBOX_MEMOME = "social/inbox/memome"
 REJECTED = "social/rejected"  # running count of rejected broadcasts
 SOCIAL_PROGRESS = "social/progress"  # how far the social node has read the swarm (barrier)
+SOCIAL_READY = "social/ready"  # latched: this robot's broadcasts reach every robot (the start)
 
 
 def proximity_topic(sensor: str) -> str:

@@ -48,11 +48,17 @@
             <topic>/swarm/genome</topic>
             <topic>/swarm/memome</topic>
             <topic>/thymio_0/fitness</topic>
+            <topic>/thymio_0/social/ready</topic>
             <topic>/thymio_1/fitness</topic>
+            <topic>/thymio_1/social/ready</topic>
             <topic>/thymio_2/fitness</topic>
+            <topic>/thymio_2/social/ready</topic>
             <topic>/thymio_3/fitness</topic>
+            <topic>/thymio_3/social/ready</topic>
             <topic>/thymio_4/fitness</topic>
+            <topic>/thymio_4/social/ready</topic>
             <topic>/thymio_5/fitness</topic>
+            <topic>/thymio_5/social/ready</topic>
           </topics>
         </profile>
       </profiles>
@@ -195,6 +201,7 @@
             <topic>social/inbox/memome</topic>
             <topic>social/rejected</topic>
             <topic>social/progress</topic>
+            <topic>social/ready</topic>
             <topic>/diagnostics</topic>
           </topics>
           <topics subscribe="ALLOW">
@@ -306,6 +313,7 @@
             <topic>social/inbox/memome</topic>
             <topic>social/rejected</topic>
             <topic>social/progress</topic>
+            <topic>social/ready</topic>
             <topic>/diagnostics</topic>
           </topics>
           <topics subscribe="ALLOW">
@@ -417,6 +425,7 @@
             <topic>social/inbox/memome</topic>
             <topic>social/rejected</topic>
             <topic>social/progress</topic>
+            <topic>social/ready</topic>
             <topic>/diagnostics</topic>
           </topics>
           <topics subscribe="ALLOW">
@@ -528,6 +537,7 @@
             <topic>social/inbox/memome</topic>
             <topic>social/rejected</topic>
             <topic>social/progress</topic>
+            <topic>social/ready</topic>
             <topic>/diagnostics</topic>
           </topics>
           <topics subscribe="ALLOW">
@@ -639,6 +649,7 @@
             <topic>social/inbox/memome</topic>
             <topic>social/rejected</topic>
             <topic>social/progress</topic>
+            <topic>social/ready</topic>
             <topic>/diagnostics</topic>
           </topics>
           <topics subscribe="ALLOW">
@@ -750,6 +761,7 @@
             <topic>social/inbox/memome</topic>
             <topic>social/rejected</topic>
             <topic>social/progress</topic>
+            <topic>social/ready</topic>
             <topic>/diagnostics</topic>
           </topics>
           <topics subscribe="ALLOW">

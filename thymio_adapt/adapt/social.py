@@ -47,6 +47,19 @@ class Verdict(Enum):
     REJECTED = "rejected"
 
 
+def clock_tolerance(cfg) -> float:
+    """
+    Seconds a genuine stamp may lie ahead of the receiver's clock: 5 s, or two evaluations.
+
+    A node of its own process in the simulated graph takes its clock from ``/clock``, which the
+    arena sends every few ticks, best effort, and the node handles in turn with the rest of its
+    work: under load its clock lags the sender's by a tick count that depends on the scheduler.
+    Against one evaluation (1 s for short ones) such a lag rejected genuine broadcasts, and so
+    changed a seeded run; a stamp far in the future is still rejected.
+    """
+    return max(5.0, 2.0 * cfg.evaluation_seconds)
+
+
 class SocialFilter:
     """Validation, echo detection and reject counts of one robot (``own_name``)."""
 
@@ -93,7 +106,7 @@ class SocialFilter:
             cfg.task.max_fitness,
             roster=robot_names(cfg.robots),
             budget=cfg.evaluations,
-            stamp_tolerance=max(1.0, cfg.evaluation_seconds),
+            stamp_tolerance=clock_tolerance(cfg),
         )
 
     @property

@@ -86,13 +86,8 @@ def spin_in_thread(executor, name: str = "executor"):
     """
     Spin ``executor`` on a daemon thread of its own.
 
-    Spin ``executor`` on a daemon thread of its own.
-
-    Spin ``executor`` on a daemon thread of its own.
-
-    Spin ``executor`` on a daemon thread of its own (e.g. the social node, apart from the lock-step
-    control); returns ``stop()``, which ends the thread (call it before destroying the executor's
-    nodes).
+    E.g. the social node, apart from the lock-step control. Returns ``stop()``, which ends the
+    thread (call it before destroying the executor's nodes).
     """
     import threading
 
@@ -120,20 +115,29 @@ def run_node(name: str, factory, args=None, until=None, on_exit=None) -> int:
     """
     Run ``main()`` of a node.
 
-    Init, build (a bad configuration exits 2 with its message), spin until shutdown or
+    Init, build (a bad configuration exits 2 with its message), spin until SIGINT/SIGTERM or
     ``until(node)``, then ``on_exit(node)`` and a clean shutdown.
+
+    A signal only sets a flag the spin loop reads (as in the supervisor): with rclpy's handlers
+    it raised KeyboardInterrupt inside whatever callback ran, which the EventsExecutor logged as
+    a FATAL error at the normal end of every run.
     """
+    import signal
     import sys
 
     import rclpy
     from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
 
     from ..config import ConfigError
 
     from .lifeline import hold_lifeline
 
     hold_lifeline()
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.append(1))
     try:
         node = factory()
     except ConfigError as exc:
@@ -146,7 +150,8 @@ def run_node(name: str, factory, args=None, until=None, on_exit=None) -> int:
         return 1
     freeze_startup_heap()
     try:
-        spin(make_executor(node), until=(lambda: until(node)) if until else (lambda: False))
+        done = (lambda: bool(stop) or until(node)) if until else (lambda: bool(stop))
+        spin(make_executor(node), until=done)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -208,6 +208,8 @@ class Graph:
     progress: int = 0  # evaluations recorded by the supervisor so far
     run_id: str = field(default_factory=new_run_id)
     supervisor_params: dict = field(default_factory=dict)
+    #: parameters of the arena node beyond the configuration's (e.g. clock_every)
+    arena_params: dict = field(default_factory=dict)
     result: str | None = None  # the supervisor's RESULT line (without the prefix)
     pgid: int | None = None
     fast: bool = False  # a second Ctrl-C: stop quickly
@@ -299,7 +301,8 @@ class Graph:
         shm = []
         if self.lockstep == "shm" and self.per_robot_process:
             shm = ["-p", f"lockstep_dir:={self._make_lockstep_dir()}"]
-        self._spawn("arena", NODE_MODULES["arena"], shm)
+        arena = [a for k, v in self.arena_params.items() for a in ("-p", f"{k}:={v}")]
+        self._spawn("arena", NODE_MODULES["arena"], shm + arena)
         for i in range(self.cfg.robots):
             # the arena ticks only after the start command: each tick is the robot's go
             ns = [
@@ -482,6 +485,7 @@ def run_graph(
     check_domain: bool = True,
     arena_grace: float = 5.0,
     lockstep: str = "shm",
+    arena_params: dict | None = None,
 ) -> tuple[int, Graph]:
     """
     Run the graph to the end (or a signal / deadline). Returns (exit code, graph).
@@ -491,7 +495,7 @@ def run_graph(
     a free one when ``domain_id`` is None and ``$ROS_DOMAIN_ID`` unset. ``on_start(graph)`` is
     called once the processes are up (tests use it to meddle). ``lockstep``: "shm" (the arena and
     the robot processes share memory, :mod:`.lockstep_shm`; with ``per_robot_process`` only) or
-    "dds".
+    "dds". ``arena_params``: more ``-p name:=value`` of the arena node (e.g. ``clock_every``).
     """
     if lockstep not in ("shm", "dds"):
         raise ValueError(f"lockstep must be 'shm' or 'dds', not {lockstep!r}")
@@ -504,6 +508,7 @@ def run_graph(
         ros_env(domain_id),
         per_robot_process,
         supervisor_params=dict(supervisor_params or {}),
+        arena_params=dict(arena_params or {}),
         lockstep=lockstep,
     )
     code = 0

@@ -23,6 +23,12 @@ flood the scheduler serves the control threads first. No callback can raise thro
 After each timed read that took messages it reports on ``social/progress`` how many it has read
 and passed on (its engine's delivery barrier, :mod:`.engine_node`).
 
+Once its broadcasts' way is open -- every robot of the run has a reader on both swarm topics in
+this node's view of the graph, matched with its writers, and (engine in a process of its own) the
+engine reads ``social/inbox/*`` and ``social/progress`` -- it says so on ``social/ready``
+(``std_msgs/Bool``, latched); the supervisor starts the run only when every robot has. A
+broadcast sent before a reader matched would never reach it (the topics are volatile).
+
 Composed with its robot's engine in one simulated robot process (:meth:`attach_engine`, the
 delivery barrier of :mod:`.engine_node`), the node sends the engine's broadcasts when the engine
 calls :meth:`send_now`, and the swarm topics are read only when the engine calls :meth:`drain`,
@@ -46,13 +52,13 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
-from std_msgs.msg import UInt32
+from std_msgs.msg import Bool, UInt32
 from thymio_adapt_msgs.msg import Genome, Memome, SocialProgress
 
 from ..adapt.engine import make_parts
 from ..adapt.roster import MAX_MESSAGE_BYTES, RateLimit, peek_sender
 from ..adapt.social import RejectedMessage, SocialFilter, Verdict
-from ..names import robot_name
+from ..names import robot_name, robot_names
 from . import topics
 from .convert import genome_from_ros, memome_from_ros
 from .executors import run_node
@@ -160,6 +166,12 @@ class SocialNode(Node):
             1.0, lambda: self._guard(self.publish_diagnostics), clock=topics.wall_clock()
         )
         self.create_timer(0.1, lambda: self._guard(self._flush_rejects), clock=topics.wall_clock())
+        self.ready_pub = self.create_publisher(Bool, topics.SOCIAL_READY, topics.LATCHED_QOS)
+        self._swarm = {f"/{r}" for r in robot_names(self.cfg.robots)} | {self.get_namespace()}
+        self._waiting_since = time.monotonic()
+        self._ready_timer = self.create_timer(
+            0.05, lambda: self._guard(self._check_ready), clock=topics.wall_clock()
+        )
 
     def destroy_node(self):
         self.swarm_reader.destroy()
@@ -215,6 +227,32 @@ class SocialNode(Node):
     def heard(self) -> int:
         """Swarm messages read so far (own echoes, rejects and junk included)."""
         return self.swarm_reader.taken
+
+    def missing_readers(self) -> list[str]:
+        """Return who cannot yet get this robot's broadcasts (empty: the way is open)."""
+        missing = []
+        for topic, pub in ((topics.GENOME, self.swarm_genome), (topics.MEMOME, self.swarm_memome)):
+            seen = {i.node_namespace for i in self.get_subscriptions_info_by_topic(topic)}
+            missing += [f"{ns}: {topic}" for ns in sorted(self._swarm - seen)]
+            if not missing and pub.get_subscription_count() < len(self._swarm):
+                missing.append(f"{topic}: readers not yet matched")
+        if self._deliver is None:  # the engine in a process of its own
+            for pub in (self.in_genome, self.in_memome, self.progress_pub):
+                if pub.get_subscription_count() == 0:
+                    missing.append(f"engine: {pub.topic_name}")
+        return missing
+
+    def _check_ready(self) -> None:
+        missing = self.missing_readers()
+        if not missing:
+            self.destroy_timer(self._ready_timer)
+            self.ready_pub.publish(Bool(data=True))
+            self.get_logger().info("every robot reads this robot's broadcasts: ready")
+        elif time.monotonic() - self._waiting_since > 5.0:
+            self._waiting_since = time.monotonic()
+            self.get_logger().warning(
+                f"waiting until every robot reads this robot's broadcasts: {', '.join(missing)}"
+            )
 
     def _publish_progress(self) -> None:
         self.progress_pub.publish(

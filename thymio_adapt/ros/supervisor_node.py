@@ -3,7 +3,8 @@ Supervisor node: starts the experiment, records what is genuine into a bag, ends
 
 - Publishes the run's roster (robots, budget, fitness range, run id; ``/experiment/roster``,
   latched, JSON) and, once every robot's ``engine``, ``social`` and ``hal`` nodes (and the arena,
-  when simulated) are in the graph, the start command (``/experiment/start``, latched) carrying
+  when simulated) are in the graph and every robot's social node said on ``social/ready`` that
+  every robot reads its broadcasts, the start command (``/experiment/start``, latched) carrying
   the run's id -- nodes of the run act only on commands with it.
 - Records ``/swarm/genome``, ``/swarm/memome`` and every ``/<robot>/fitness`` through raw
   subscriptions into an MCAP bag (plus the configuration). Only what passes the run's
@@ -43,7 +44,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
-from std_msgs.msg import String
+from std_msgs.msg import Bool, String
 from thymio_adapt_msgs.msg import FitnessRecord as FitnessMsg
 from thymio_adapt_msgs.msg import Genome, Memome
 
@@ -164,11 +165,12 @@ class SupervisorNode(Node):
         self.unflushed_records = 0
         n_sensors = self.cfg.robot_model().n_sensors
         from ..adapt.engine import make_parts
+        from ..adapt.social import clock_tolerance
 
         space = make_parts(self.cfg).space
         self.filter = RecordFilter(
             self.roster,
-            stamp_tolerance=max(5.0, 2 * self.cfg.evaluation_seconds),
+            stamp_tolerance=clock_tolerance(self.cfg),
             n_sensors=n_sensors,
             n_weights=space.n_weights,
             weight_range=space.weight_range,
@@ -226,6 +228,15 @@ class SupervisorNode(Node):
                     ),
                     1,
                 )
+            )
+        #: robots whose social node said every robot reads its broadcasts (social/ready)
+        self.ready: set[str] = set()
+        for r in self.robots:
+            self.create_subscription(
+                Bool,
+                topics.robot_topic(r, topics.SOCIAL_READY),
+                lambda m, r=r: self.ready.add(r) if m.data else None,
+                topics.LATCHED_QOS,
             )
         if declare(
             self,
@@ -418,6 +429,7 @@ class SupervisorNode(Node):
             )
             # and every robot's publishers matched with the recorder's subscriptions
             ready = ready and all(s.get_publisher_count() >= n for s, n in self.subs)
+            ready = ready and self.ready >= set(self.robots)
             if self.simulated:
                 ready = ready and "arena" in present.get("/", set())
             if ready:
@@ -433,7 +445,11 @@ class SupervisorNode(Node):
                 )
                 self.get_logger().info("all robots present: start")
             elif now - self.created > self.start_timeout:
-                self.fail(f"the robots did not all appear within {self.start_timeout:g} s")
+                waiting = ", ".join(r for r in self.robots if r not in self.ready)
+                self.fail(
+                    f"the robots did not all appear within {self.start_timeout:g} s"
+                    + (f" (not ready: {waiting}, see their social nodes' logs)" if waiting else "")
+                )
             return
         if self.simulated:
             if "arena" in present.get("/", set()):

@@ -22,6 +22,7 @@ from ..names import (  # noqa: F401  (the graph's topic names, re-exported for t
     REJECTED,
     SIM_WHEELS,
     SOCIAL_PROGRESS,
+    SOCIAL_READY,
     START,
     STOP,
     WHEEL_TARGETS,
