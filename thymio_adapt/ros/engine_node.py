@@ -24,8 +24,9 @@ is in, whatever the load and the scheduling, and the run is the batch runner's:
   the report reaches the count and the passed-on broadcasts are in.
 
 It waits at most ``delivery_timeout`` wall seconds (a broadcast lost with a killed robot), warns,
-and counts that broadcast as lost. Before its first step a simulated engine waits until the
-broadcasts' topics are matched (every robot's swarm readers; its own social node's).
+and counts that broadcast as lost. Before its first step a simulated engine with a social node of
+its own process waits until their topics are matched; every robot's swarm readers are the social
+nodes' to wait for (``social/ready``, before the start).
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ from std_msgs.msg import UInt32
 from thymio_adapt_msgs.msg import FitnessRecord as FitnessMsg
 from thymio_adapt_msgs.msg import Genome, Memome, Proximity, SocialProgress, WheelTargets
 
-from ..names import robot_name, robot_names
+from ..names import robot_name
 from ..records import GenomeBroadcast
 from ..running.agents import make_agent
 from . import topics
@@ -246,8 +247,8 @@ class EngineNode(LockedCallbacks, Node):
         cmd.stamp, cmd.tick = msg.stamp, msg.tick
         cmd.left = cmd.right = 0.0
         if active:
-            if not self._swarm_seen and self._simulated():
-                self._wait_for_swarm()
+            if not self._swarm_seen and self.social is None and self._simulated():
+                self._wait_for_social_node()
             self._swarm_seen = True
             self._swarm_count = msg.broadcasts
             if self._progress_seen:  # the social node's count as of the reading waited for
@@ -305,31 +306,22 @@ class EngineNode(LockedCallbacks, Node):
         """Tell whether this engine runs in the simulated arena (its composed HAL or sim time)."""
         return self.social is not None or self.get_clock().ros_time_is_active
 
-    def _wait_for_swarm(self) -> None:
+    def _wait_for_social_node(self) -> None:
         """
-        Before the first step: wait until the broadcasts' way is open (or time out).
+        Before the first step: wait until the links with a social node of its own process match.
 
-        Every robot's swarm readers are seen and, with a social node of its own process, the
-        outbox, inbox and progress topics are matched with it: a broadcast sent before would
-        reach nobody, and the barrier would wait for it in vain.
+        The outbox, inbox and progress topics: a broadcast sent before would reach nobody, and
+        the barrier would wait for it in vain. The swarm's own links are the social nodes' to
+        check (``social/ready``, which the supervisor's start waits for).
         """
-        wanted = {f"/{name}" for name in robot_names(self.cfg.robots)} | {f"/{self.robot}"}
         deadline = time.monotonic() + max(self.delivery_timeout, 1.0)
         while time.monotonic() < deadline:
-            seen = [
-                {i.node_namespace for i in self.get_subscriptions_info_by_topic(topic)}
-                for topic in (topics.GENOME, topics.MEMOME)
-            ]
-            linked = self.social is not None or (
-                all(p.get_subscription_count() > 0 for p in (self.out_genome, self.out_memome))
-                and all(
-                    s.get_publisher_count() > 0 for s in (*self.inbox_subs, self.progress_sub)
-                )
-            )
-            if linked and all(wanted <= s for s in seen):
+            if all(
+                p.get_subscription_count() > 0 for p in (self.out_genome, self.out_memome)
+            ) and all(s.get_publisher_count() > 0 for s in (*self.inbox_subs, self.progress_sub)):
                 return
             time.sleep(0.01)
-        self.get_logger().warning("the swarm's topics are not all matched: starting anyway")
+        self.get_logger().warning("the social node's topics are not all matched: starting anyway")
 
     def _publish(self, outcome) -> None:
         if (

@@ -273,7 +273,7 @@ class Graph:
             raise ConfigError(
                 f"--out {self.out}: cannot write there ({exc.strerror or exc})"
             ) from None
-        extra = [a for k, v in self.supervisor_params.items() for a in ("-p", f"{k}:={v}")]
+        extra = _ros_params(self.supervisor_params)
         if is_r2r(self.cfg):  # seed 001: each robot's arena lives in its r2r node
             from ..running.r2r_runner import check_seed001, robot_names
 
@@ -301,8 +301,7 @@ class Graph:
         shm = []
         if self.lockstep == "shm" and self.per_robot_process:
             shm = ["-p", f"lockstep_dir:={self._make_lockstep_dir()}"]
-        arena = [a for k, v in self.arena_params.items() for a in ("-p", f"{k}:={v}")]
-        self._spawn("arena", NODE_MODULES["arena"], shm + arena)
+        self._spawn("arena", NODE_MODULES["arena"], shm + _ros_params(self.arena_params))
         for i in range(self.cfg.robots):
             # the arena ticks only after the start command: each tick is the robot's go
             ns = [
@@ -469,6 +468,11 @@ def follow_progress(
     t = threading.Thread(target=run, daemon=True)
     t.start()
     return t
+
+
+def _ros_params(params: dict) -> list[str]:
+    """``-p name:=value`` arguments of a node for ``params``."""
+    return [a for k, v in params.items() for a in ("-p", f"{k}:={v}")]
 
 
 def run_graph(

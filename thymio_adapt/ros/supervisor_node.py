@@ -230,12 +230,12 @@ class SupervisorNode(Node):
                 )
             )
         #: robots whose social node said every robot reads its broadcasts (social/ready)
-        self.ready: set[str] = set()
+        self.ready_robots: set[str] = set()
         for r in self.robots:
             self.create_subscription(
                 Bool,
                 topics.robot_topic(r, topics.SOCIAL_READY),
-                lambda m, r=r: self.ready.add(r) if m.data else None,
+                lambda m, r=r: self.ready_robots.add(r) if m.data else None,
                 topics.LATCHED_QOS,
             )
         if declare(
@@ -429,7 +429,7 @@ class SupervisorNode(Node):
             )
             # and every robot's publishers matched with the recorder's subscriptions
             ready = ready and all(s.get_publisher_count() >= n for s, n in self.subs)
-            ready = ready and self.ready >= set(self.robots)
+            ready = ready and self.ready_robots >= set(self.robots)
             if self.simulated:
                 ready = ready and "arena" in present.get("/", set())
             if ready:
@@ -445,7 +445,7 @@ class SupervisorNode(Node):
                 )
                 self.get_logger().info("all robots present: start")
             elif now - self.created > self.start_timeout:
-                waiting = ", ".join(r for r in self.robots if r not in self.ready)
+                waiting = ", ".join(r for r in self.robots if r not in self.ready_robots)
                 self.fail(
                     f"the robots did not all appear within {self.start_timeout:g} s"
                     + (f" (not ready: {waiting}, see their social nodes' logs)" if waiting else "")
