@@ -67,7 +67,9 @@ def when_progress(graph, n: int, action, timeout: float = 120):
 # -- 1, 2 (stop), 3, 4 (second swarm): hostile messages
 # ------------------------------------------------
 def test_1_2_3_4_hostile_messages_and_a_second_swarm_leave_a_genuine_run(tmp_path):
-    cfg = small_config(evaluations=12, evolution={"enabled": True, "lifetime": 4})
+    # 30 evaluations (about 5 s at the lock-step's speed): with 12 the run sometimes ended before
+    # the replay, which comes a varying 9 to 42 evaluations in
+    cfg = small_config(evaluations=30, evolution={"enabled": True, "lifetime": 4})
     domain = new_domain()
     intruder = Intruder(domain)
     done = {}
