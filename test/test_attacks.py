@@ -24,6 +24,7 @@ from conftest import new_domain, small_config
 rclpy = pytest.importorskip("rclpy")
 msgs = pytest.importorskip("thymio_adapt_msgs.msg")
 
+from holds import acted, run_held, swarm_held, when_progress  # noqa: E402
 from attack_helpers import (  # noqa: E402
     Intruder,
     cli,
@@ -54,22 +55,12 @@ def bag_bytes(bag: Path) -> int:
     return sum(f.stat().st_size for f in bag.glob("*") if f.is_file())
 
 
-def when_progress(graph, n: int, action, timeout: float = 120):
-    def worker():
-        end = time.monotonic() + timeout
-        while graph.progress < n and time.monotonic() < end:
-            time.sleep(0.05)
-        action()
-
-    threading.Thread(target=worker, daemon=True).start()
-
-
 # -- 1, 2 (stop), 3, 4 (second swarm): hostile messages
 # ------------------------------------------------
+@pytest.mark.moment
 def test_1_2_3_4_hostile_messages_and_a_second_swarm_leave_a_genuine_run(tmp_path):
-    # 30 evaluations (about 5 s at the lock-step's speed): with 12 the run sometimes ended before
-    # the replay, which comes a varying 9 to 42 evaluations in
-    cfg = small_config(evaluations=30, evolution={"enabled": True, "lifetime": 4})
+    # the attack is made with the run held (holds.run_held): it lands mid-run at any speed
+    cfg = small_config(evaluations=12, evolution={"enabled": True, "lifetime": 4})
     domain = new_domain()
     intruder = Intruder(domain)
     done = {}
@@ -77,69 +68,64 @@ def test_1_2_3_4_hostile_messages_and_a_second_swarm_leave_a_genuine_run(tmp_pat
     captured = []  # genuine genomes, for a replay (a counter that does not advance)
     intruder.node.create_subscription(msgs.Genome, "/swarm/genome", captured.append, 100)
 
+    def genuine():  # a genome of thymio_1's own (the intruder hears its hostile ones too)
+        return [m for m in captured if m.sender == "thymio_1" and m.stamp.sec > 0]
+
     def attack(graph):
         def worker():
-            intruder.wait_for_subscribers("/swarm/memome", msgs.Memome, cfg.robots + 1)
-            M, G, S = "/swarm/memome", "/swarm/genome", "/experiment/stop"
-            big = 105000.0
-            hostile = [
-                (
-                    M,
-                    forged_memome(sender="thymio_1", stamp=msgs.Memome().stamp.__class__(sec=-5)),
-                ),  # 1
-                (
-                    G,
-                    forged_genome(sender="thymio_1", stamp=msgs.Genome().stamp.__class__(sec=-5)),
-                ),  # 1
-                (
-                    M,
-                    forged_memome(
-                        sender="thymio_2", stamp=msgs.Memome().stamp.__class__(sec=10**9)
-                    ),
-                ),  # future
-                (M, forged_memome(sender="x" * 5000)),  # long sender
-                (M, forged_memome(sender="thymio_1", weights=[1e6] * 1_000_000)),  # 8 MB
-                (M, forged_memome(sender="thymio_1", fitness=1.9 * big)),  # 2 x max
-                (G, forged_genome(sender="thymio_2", evaluation=2**32 - 1)),
-                ("/thymio_0/fitness", forged_fitness("thymio_0")),  # 3: 2^32-1
-                (
-                    "/thymio_0/fitness",
-                    forged_fitness("thymio_1", evaluation=1, fitness=1.0, current_fitness=1.0),
-                ),
-                ("/thymio_1/fitness", forged_fitness("thymio_1", evaluation=3, fitness=1.9 * big)),
-                ("/thymio_2/fitness", forged_fitness("intruder", evaluation=2)),
-                (S, control("stop")),  # 2
-                (S, control("stop 0123456789abcdef0123456789abcdef")),
-            ]
-            from thymio_adapt.ros import topics as t
+            try:
+                intruder.wait_for_subscribers("/swarm/memome", msgs.Memome, cfg.robots + 1)
+                end = time.monotonic() + 60
+                while not genuine() and time.monotonic() < end:
+                    intruder.executor.spin_once(timeout_sec=0.01)
+                with run_held(graph) as progress:
+                    done["held_at"] = progress
+                    hostile_attack(graph)
+            except Exception as exc:  # asserted by the test thread
+                done["error"] = f"{type(exc).__name__}: {exc}"
 
-            for topic, msg in hostile:  # each with the QoS its subscribers accept
-                qos = (
-                    t.FITNESS_QOS
-                    if topic.endswith("fitness")
-                    else t.LATCHED_QOS if topic == S else 10
-                )
-                intruder.pub(topic, type(msg), qos).publish(msg)
-            done["sent_at"] = graph.progress
-            end = time.monotonic() + 60  # 3: replay a genuine genome of thymio_1, unchanged
+        done["thread"] = threading.Thread(target=worker, daemon=True)
+        done["thread"].start()
 
-            def genuine():  # not one of the hostile genomes above, which it hears too
-                return [m for m in captured if m.sender == "thymio_1" and m.stamp.sec > 0]
+    def hostile_attack(graph):
+        M, G, S = "/swarm/memome", "/swarm/genome", "/experiment/stop"
+        Stamp = type(msgs.Memome().stamp)
+        big = 105000.0
+        hostile = [
+            (M, forged_memome(sender="thymio_1", stamp=Stamp(sec=-5))),  # 1
+            (G, forged_genome(sender="thymio_1", stamp=Stamp(sec=-5))),  # 1
+            (M, forged_memome(sender="thymio_2", stamp=Stamp(sec=10**9))),  # future
+            (M, forged_memome(sender="x" * 5000)),  # long sender
+            (M, forged_memome(sender="thymio_1", weights=[1e6] * 1_000_000)),  # 8 MB
+            (M, forged_memome(sender="thymio_1", fitness=1.9 * big)),  # 2 x max
+            (G, forged_genome(sender="thymio_2", evaluation=2**32 - 1)),
+            ("/thymio_0/fitness", forged_fitness("thymio_0")),  # 3: 2^32-1
+            (
+                "/thymio_0/fitness",
+                forged_fitness("thymio_1", evaluation=1, fitness=1.0, current_fitness=1.0),
+            ),
+            ("/thymio_1/fitness", forged_fitness("thymio_1", evaluation=3, fitness=1.9 * big)),
+            ("/thymio_2/fitness", forged_fitness("intruder", evaluation=2)),
+            (S, control("stop")),  # 2
+            (S, control("stop 0123456789abcdef0123456789abcdef")),
+        ]
+        from thymio_adapt.ros import topics as t
 
-            while not genuine() and time.monotonic() < end:
-                intruder.executor.spin_once(timeout_sec=0.05)
-            original = genuine()[0]
-            time.sleep(0.3)  # the original has reached everybody
-            for _ in range(3):
-                intruder.pub(G, msgs.Genome, 10).publish(original)
-            done["replayed_at"] = graph.progress
-            try:  # 4: a second swarm on this domain must be refused
-                choose_domain(domain, wait=6.0)  # discovery is slow under load
-                done["second"] = "accepted"
-            except DomainBusy as exc:
-                done["second"] = str(exc)
-
-        threading.Thread(target=worker, daemon=True).start()
+        for topic, msg in hostile:  # each with the QoS its subscribers accept
+            qos = (
+                t.FITNESS_QOS if topic.endswith("fitness") else t.LATCHED_QOS if topic == S else 10
+            )
+            intruder.pub(topic, type(msg), qos).publish(msg)
+        # 3: replay a genuine genome of thymio_1, unchanged (whichever copy a reader takes first,
+        # the others carry a counter that does not advance)
+        original = genuine()[0]
+        for _ in range(3):
+            intruder.pub(G, msgs.Genome, 10).publish(original)
+        try:  # 4: a second swarm on this domain must be refused
+            choose_domain(domain, wait=6.0)  # discovery is slow under load
+            done["second"] = "accepted"
+        except DomainBusy as exc:
+            done["second"] = str(exc)
 
     try:
         code, graph = run_graph(
@@ -148,7 +134,9 @@ def test_1_2_3_4_hostile_messages_and_a_second_swarm_leave_a_genuine_run(tmp_pat
     finally:
         intruder.close()
     assert code == 0, graph.reason
-    assert done["replayed_at"] < cfg.robots * cfg.evaluations - 3, "the attack came too late"
+    done["thread"].join(5)
+    assert "error" not in done, done["error"]
+    assert done["held_at"] < cfg.robots * (cfg.evaluations - 1), "held too late to count"
     assert "another swarm" in done["second"]
     run = read_run(graph.bag)
     # every accepted record is genuine: the very run the in-process runner makes, nothing more
@@ -178,21 +166,16 @@ def test_1_2_3_4_hostile_messages_and_a_second_swarm_leave_a_genuine_run(tmp_pat
 
 # -- 2: a dead HAL with a process per node; 7: a flood from t = 0
 # ---------------------------------------
+@pytest.mark.moment
 @pytest.mark.slow
 def test_2_dead_hal_with_process_per_node_ends_the_run_with_the_robot_lost(tmp_path):
     cfg = small_config(robots=2, evaluations=5, evolution={"enabled": False})
     t0 = time.monotonic()
-    killed = []
+    moment = {}
 
     def on_start(graph):
-        when_progress(
-            graph,
-            2,
-            lambda: (
-                killed.append(graph.progress),
-                graph.procs["thymio_1/hal"].send_signal(signal.SIGKILL),
-            ),
-        )
+        hal = graph.procs["thymio_1/hal"]
+        when_progress(graph, 2, lambda: hal.send_signal(signal.SIGKILL), moment)
 
     code, graph = run_graph(
         cfg,
@@ -204,7 +187,8 @@ def test_2_dead_hal_with_process_per_node_ends_the_run_with_the_robot_lost(tmp_p
         on_start=on_start,
         supervisor_params={"stall_min": 10.0, "lost_after": 3.0},
     )
-    assert killed and code == 0, graph.reason
+    assert code == 0, graph.reason
+    acted(moment)
     assert time.monotonic() - t0 < 200
     run = read_run(graph.bag)
     assert len([r for r in run.fitness if r.robot == "thymio_0"]) == cfg.evaluations
@@ -212,6 +196,7 @@ def test_2_dead_hal_with_process_per_node_ends_the_run_with_the_robot_lost(tmp_p
     assert not wait_all_dead(graph_pids(graph), 5)
 
 
+@pytest.mark.moment
 @pytest.mark.slow
 def test_2_7_a_junk_flood_from_the_start_neither_hangs_the_run_nor_grows_memory(tmp_path):
     cfg = small_config(robots=3, evaluations=5, evolution={"enabled": False})
@@ -226,12 +211,11 @@ def test_2_7_a_junk_flood_from_the_start_neither_hangs_the_run_nor_grows_memory(
     ]
     t0 = time.monotonic()
 
+    moment = {}
+
     def on_start(graph):
-        when_progress(
-            graph,
-            6,
-            lambda: rss.extend(rss_mb(p.pid) for k, p in graph.procs.items() if "robot" in k),
-        )
+        robots = [p.pid for k, p in graph.procs.items() if "robot" in k]
+        when_progress(graph, 6, lambda: rss.extend(map(rss_mb, robots)), moment)
 
     try:
         code, graph = run_graph(
@@ -241,6 +225,7 @@ def test_2_7_a_junk_flood_from_the_start_neither_hangs_the_run_nor_grows_memory(
     finally:
         intruder.close()
     assert floods and code == 0, graph.reason
+    acted(moment)
     assert rate > 3000, f"the flood reached only {rate:.0f} Hz"
     run = read_run(graph.bag)
     assert {r: len([x for x in run.fitness if x.robot == r]) for r in run.robots} == {
@@ -253,6 +238,7 @@ def test_2_7_a_junk_flood_from_the_start_neither_hangs_the_run_nor_grows_memory(
 
 # -- 4: orphans
 # ------------------------------------------------------------------------------------------
+@pytest.mark.moment
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGHUP])
 def test_4_killing_or_hanging_up_the_launcher_leaves_no_process(tmp_path, sig):
     env = dict(os.environ, ROS_DOMAIN_ID=str(new_domain()))
@@ -268,13 +254,10 @@ def test_4_killing_or_hanging_up_the_launcher_leaves_no_process(tmp_path, sig):
         "--quiet",
         env=env,
     )
-    log = tmp_path / "logs" / "supervisor.log"
-    end = time.monotonic() + 90
-    while time.monotonic() < end and not (log.is_file() and "start" in log.read_text()):
-        time.sleep(0.2)
-    children = processes_with(str(tmp_path))
-    assert len(children) >= 4, children
-    proc.send_signal(sig)
+    with swarm_held(tmp_path):  # the signal lands mid-run, at any speed
+        children = processes_with(str(tmp_path))
+        assert len(children) >= 4, children
+        proc.send_signal(sig)
     try:
         proc.communicate(timeout=40)
     finally:
@@ -289,6 +272,7 @@ def test_4_killing_or_hanging_up_the_launcher_leaves_no_process(tmp_path, sig):
 
 # -- 5: real motors stop on the robot's own timer
 # --------------------------------------------------------
+@pytest.mark.moment
 def test_5_the_robot_zeroes_its_motors_when_the_hal_is_killed(tmp_path):
     from thymio_adapt.hardware.fake_thymio import FakeThymio
     from thymio_adapt.ros import topics
@@ -348,34 +332,39 @@ def test_5_the_robot_zeroes_its_motors_when_the_hal_is_killed(tmp_path):
 
 # -- 6: killed supervisor, full disk
 # -------------------------------------------------------------------
+@pytest.mark.moment
 def test_6_a_killed_supervisor_loses_at_most_seconds_and_the_bag_is_recovered(tmp_path):
     cfg = small_config(evaluations=20, evolution={"enabled": False})
-    seen = {}
+    moment = {}
 
     def on_start(graph):
-        def kill():
-            time.sleep(1.5)  # more than one flush period after the progress was seen
-            seen["progress"] = graph.progress
+        def kill():  # the run held: its evaluations so far counted, its broadcasts all sent
+            time.sleep(1.5)  # more than one flush period of the supervisor (1 s)
             graph.procs["supervisor"].send_signal(signal.SIGKILL)
 
-        when_progress(graph, 9, kill)
+        when_progress(graph, 9, kill, moment)
 
     code, graph = run_graph(
         cfg, tmp_path, show_progress=False, domain_id=new_domain(), deadline=200, on_start=on_start
     )
-    assert code == 3 and "supervisor exited" in graph.reason
+    assert code == 3 and "supervisor exited" in graph.reason, graph.reason
+    progress = acted(moment)
     assert not (graph.bag / "metadata.yaml").exists()
     run = read_run(graph.bag)
     assert run.recovered and "recovered" in run.recovered
-    assert len(run.fitness) >= seen["progress"] - cfg.robots
+    # every evaluation it reported is in the bag (flushed before its PROGRESS line)
+    assert len(run.fitness) >= progress
     res = cli("analyze", graph.bag, "--out", tmp_path / "analysis")
     assert res.returncode == 0, res.stderr
     assert "recovered" in res.stderr and "Traceback" not in res.stderr
     assert not wait_all_dead(graph_pids(graph), 5)
 
 
+@pytest.mark.moment
 def test_6_a_full_disk_stops_the_run_with_a_clear_message_and_the_bag_stays_readable(tmp_path):
     cfg = small_config(evaluations=30, evolution={"enabled": False})
+
+    moment = {}
 
     def on_start(graph):
         def limit():
@@ -384,12 +373,13 @@ def test_6_a_full_disk_stops_the_run_with_a_clear_message_and_the_bag_stays_read
                 graph.procs["supervisor"].pid, resource.RLIMIT_FSIZE, (size + 6000, size + 6000)
             )
 
-        when_progress(graph, 3, limit)
+        when_progress(graph, 3, limit, moment)
 
     code, graph = run_graph(
         cfg, tmp_path, show_progress=False, domain_id=new_domain(), deadline=200, on_start=on_start
     )
     assert code == 3 and "cannot write the bag" in graph.reason, graph.reason
+    acted(moment)
     run = read_run(graph.bag)
     assert 3 <= len(run.fitness) < cfg.robots * cfg.evaluations
     for r in run.robots:
@@ -474,17 +464,22 @@ def test_8_bad_files_and_arguments_give_a_short_message(tmp_path, args):
     ), res.stderr
 
 
+@pytest.mark.moment
 def test_8_a_mid_run_arena_death_is_a_failure_with_its_reason(tmp_path):
     cfg = small_config(evaluations=12, evolution={"enabled": False})
 
+    moment = {}
+
     def on_start(graph):
-        when_progress(graph, 3, lambda: graph.procs["arena"].send_signal(signal.SIGKILL))
+        arena = graph.procs["arena"]
+        when_progress(graph, 3, lambda: arena.send_signal(signal.SIGKILL), moment)
 
     t0 = time.monotonic()
     code, graph = run_graph(
         cfg, tmp_path, show_progress=False, domain_id=new_domain(), deadline=200, on_start=on_start
     )
     assert code != 0 and time.monotonic() - t0 < 120
+    acted(moment)
     assert (
         "arena" in graph.reason and "before the experiment started" not in graph.reason
     ), graph.reason
@@ -493,6 +488,7 @@ def test_8_a_mid_run_arena_death_is_a_failure_with_its_reason(tmp_path):
     assert not wait_all_dead(graph_pids(graph), 5)
 
 
+@pytest.mark.moment
 @pytest.mark.slow
 def test_8_a_second_ctrl_c_is_a_faster_stop_not_a_crash(tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(new_domain()))
@@ -508,14 +504,11 @@ def test_8_a_second_ctrl_c_is_a_faster_stop_not_a_crash(tmp_path):
         "--quiet",
         env=env,
     )
-    log = tmp_path / "logs" / "supervisor.log"
-    end = time.monotonic() + 90
-    while time.monotonic() < end and not (log.is_file() and "start" in log.read_text()):
-        time.sleep(0.2)
-    children = processes_with(str(tmp_path))
-    proc.send_signal(signal.SIGINT)
-    time.sleep(0.2)
-    proc.send_signal(signal.SIGINT)
+    with swarm_held(tmp_path):  # both interrupts land mid-run, at any speed
+        children = processes_with(str(tmp_path))
+        proc.send_signal(signal.SIGINT)
+        time.sleep(0.2)  # two key presses
+        proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=40)
     assert proc.returncode == 130, err[-2000:]
     assert "Traceback" not in err

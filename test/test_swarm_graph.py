@@ -16,6 +16,7 @@ import time
 
 import pytest
 from conftest import OutsideNode, new_domain, small_config
+from holds import acted, run_held, swarm_held, when_progress
 
 rclpy = pytest.importorskip("rclpy")
 msgs = pytest.importorskip("thymio_adapt_msgs.msg")
@@ -189,20 +190,14 @@ def test_a_social_node_whose_clock_lags_takes_the_swarms_broadcasts_all_the_same
     )
 
 
+@pytest.mark.moment
 def test_killing_one_robot_the_others_finish_and_the_bag_stays_complete(tmp_path):
     cfg = small_config(evaluations=8, evolution={"enabled": False})
     killed_at = {}
 
-    def kill_robot_1(graph):
-        def worker():
-            deadline = time.monotonic() + 120
-            while graph.progress < 6 and time.monotonic() < deadline:
-                time.sleep(0.05)
-            killed_at["progress"] = graph.progress
-            for p in graph.robot_processes(1):
-                p.send_signal(signal.SIGKILL)
-
-        threading.Thread(target=worker, daemon=True).start()
+    def kill_robot_1(graph):  # with the run held: the kill lands mid-run at any speed
+        procs = graph.robot_processes(1)
+        when_progress(graph, 6, lambda: [p.send_signal(signal.SIGKILL) for p in procs], killed_at)
 
     code, graph = run_graph(
         cfg,
@@ -213,7 +208,7 @@ def test_killing_one_robot_the_others_finish_and_the_bag_stays_complete(tmp_path
         on_start=kill_robot_1,
     )
     assert code == 0
-    assert killed_at["progress"] >= 6
+    assert acted(killed_at) >= 6
     run = read_run(graph.bag)
     counts = {r: len([x for x in run.fitness if x.robot == r]) for r in run.robots}
     assert counts["thymio_0"] == counts["thymio_2"] == cfg.evaluations  # survivors kept adapting
@@ -257,6 +252,7 @@ def hostile_message(kind, fields):
     return (msgs.Memome if kind == "memome" else msgs.Genome)(**base)
 
 
+@pytest.mark.moment
 def test_hostile_broadcasts_are_rejected_counted_and_never_adopted(tmp_path):
     # long enough for the intruder's DDS discovery (a few seconds) to happen early in the run
     cfg = small_config(
@@ -285,10 +281,14 @@ def test_hostile_broadcasts_are_rejected_counted_and_never_adopted(tmp_path):
                 and time.monotonic() < deadline
             ):
                 time.sleep(0.02)
-            for kind, fields in HOSTILE:
-                pubs[kind].publish(hostile_message(kind, fields))
-                sent.append(kind)
-            sent_at_progress.append(graph.progress)
+            try:  # with the run held, at least 5 evaluations before its end, at any speed
+                with run_held(graph, per_tick=5) as progress:
+                    for kind, fields in HOSTILE:
+                        pubs[kind].publish(hostile_message(kind, fields))
+                        sent.append(kind)
+                    sent_at_progress.append(progress)
+            except Exception as exc:  # asserted by the test thread
+                sent_at_progress.append(f"{type(exc).__name__}: {exc}")
 
         threading.Thread(target=worker, daemon=True).start()
 
@@ -299,10 +299,9 @@ def test_hostile_broadcasts_are_rejected_counted_and_never_adopted(tmp_path):
     finally:
         node.destroy_node()
         rclpy.shutdown(context=ctx)
+    assert sent_at_progress and isinstance(sent_at_progress[0], int), sent_at_progress
     assert code == 0 and len(sent) == len(HOSTILE)
-    assert (
-        sent_at_progress and sent_at_progress[0] < cfg.evaluations - 5
-    ), "attack came too late to be counted"
+    assert sent_at_progress[0] < cfg.evaluations - 5, "attack came too late to be counted"
     run = read_run(graph.bag)
     last = max(run.fitness, key=lambda r: r.evaluation)
     # every hostile message counted once; the robot's own echoes are not counted
@@ -316,6 +315,7 @@ def test_hostile_broadcasts_are_rejected_counted_and_never_adopted(tmp_path):
     assert "rejected memome from 'thymio_0'" in log
 
 
+@pytest.mark.moment
 def test_sigint_to_the_launcher_leaves_an_analysable_bag(tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(new_domain()))
     cmd = [
@@ -343,7 +343,8 @@ def test_sigint_to_the_launcher_leaves_an_analysable_bag(tmp_path):
         if found:
             seen = int(found[-1])
     assert seen >= 7, buf[-2000:]
-    proc.send_signal(signal.SIGINT)
+    with swarm_held(tmp_path):  # the interrupt lands mid-run, at any speed
+        proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err[-2000:]
     bag = tmp_path / "seed000_learning_sl0" / "rep00_seed0"
