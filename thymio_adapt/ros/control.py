@@ -8,16 +8,22 @@ The run's control commands on a node.
 run the token the supervisor uses), subscribes to both commands and calls ``on_start`` /
 ``on_stop`` only for commands carrying that id; anything else is counted in :attr:`rejected` and
 logged (throttled). Without a ``run_id`` (a graph started by hand or from a launch file) the id of
-the first roster the supervisor publishes (latched) is adopted.
+the first roster the supervisor publishes (latched) is adopted; a command that comes before that
+roster (both are latched, so a late node may get them in any order) is kept (the newest
+:data:`EARLY_KEPT`) and judged once the roster is in.
 """
 
 from __future__ import annotations
+
+from collections import deque
 
 from std_msgs.msg import String
 
 from ..adapt.roster import ROSTER_TOPIC, Roster, parse_control
 from . import topics
 from .params import declare
+
+EARLY_KEPT = 16  # commands kept while the roster is awaited (a flood cannot grow the list)
 
 
 class RunControl:
@@ -35,6 +41,8 @@ class RunControl:
         self.on_start = on_start
         self.on_stop = on_stop
         self.rejected = 0
+        #: commands heard before the roster (verb, message, callback): the newest EARLY_KEPT
+        self._early: deque = deque(maxlen=EARLY_KEPT)
         if on_start is not None:
             node.create_subscription(
                 String,
@@ -61,8 +69,16 @@ class RunControl:
             self.run_id = Roster.from_json(msg.data).run_id
         except ValueError as exc:
             self.node.get_logger().warning(f"ignored a malformed roster: {str(exc)[:200]}")
+            return
+        early = list(self._early)
+        self._early.clear()
+        for verb, command, callback in early:
+            self._on(command, verb, callback)
 
     def _on(self, msg: String, verb: str, callback) -> None:
+        if not self.run_id:  # no roster yet: judge the command when it comes
+            self._early.append((verb, msg, callback))
+            return
         try:
             detail = parse_control(msg.data, self.run_id, verb)
             if detail is None:
