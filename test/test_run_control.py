@@ -31,7 +31,8 @@ class Pair:
         self.node = rclpy.create_node("arena", context=context)
         self.sup = rclpy.create_node("supervisor", context=context)
         self.starts, self.stops = [], []
-        self.control = RunControl(self.node, on_start=self.starts.append, on_stop=self.stops.append)
+        on_start, on_stop = self.starts.append, self.stops.append
+        self.control = RunControl(self.node, on_start=on_start, on_stop=on_stop)
         self.pubs = {
             t: self.sup.create_publisher(String, t, topics.LATCHED_QOS)
             for t in (topics.START, topics.STOP, ROSTER_TOPIC)
