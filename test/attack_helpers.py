@@ -19,6 +19,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 import thymio_adapt_msgs.msg as msgs
+from holds import alive  # noqa: F401 (the suite's process checks)
 from std_msgs.msg import String
 
 LATCHED = QoSProfile(
@@ -128,18 +129,6 @@ def forged_fitness(robot: str, **kw):
 
 def control(text: str) -> String:
     return String(data=text)
-
-
-def alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    try:  # a zombie is dead for our purpose
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().split(")")[-1].split()[0] != "Z"
-    except OSError:
-        return False
 
 
 def graph_pids(graph) -> list[int]:

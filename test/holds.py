@@ -7,7 +7,8 @@ Here the processes that make a run advance are stopped (SIGSTOP) before the acti
 (SIGCONT) after it, and the run is checked to be unfinished while it is held: with the pacer
 stopped, nothing can finish it in between, however fast the machine.
 
-- :func:`held` stops and continues given processes (a context manager).
+- :func:`held` stops and continues given processes (a context manager); :func:`state`,
+  :func:`alive`, :func:`pending_signals`, :func:`cmdline`, :func:`wait_until` look at them.
 - :func:`graph_pacers`: the processes that pace a swarm run (the arena; else every robot process).
 - :func:`run_held`: hold a graph run and check that it cannot end while held; :func:`when_progress`
   does that once the supervisor has counted ``n`` evaluations and acts (on a thread;
@@ -37,34 +38,62 @@ def _signal(pid: int, sig: int) -> bool:
 
 
 @contextlib.contextmanager
-def held(pids):
-    """Stop ``pids`` (SIGSTOP) for the body of the block, then continue them (SIGCONT)."""
+def held(pids, timeout: float = 30.0):
+    """
+    Stop ``pids`` (SIGSTOP) for the body of the block, then continue them (SIGCONT).
+
+    SIGSTOP is asynchronous (a process in a long system call stops when it returns): the block
+    starts only once every one of them is stopped, or fails after ``timeout`` s. Processes that
+    have ended are left out; the others are continued whatever happens in the block.
+    """
     pids = list(pids)
     stopped = [p for p in pids if _signal(p, signal.SIGSTOP)]
-    for p in stopped:  # SIGSTOP is asynchronous: wait until each one is stopped
-        _wait_state(p, "T", 2.0)
     try:
+        if not wait_until(lambda: all(state(p) in "TtXZ" for p in stopped), timeout):
+            raise AssertionError(
+                f"not all of {stopped} stopped in {timeout:g} s: {[state(p) for p in stopped]}"
+            )
         yield stopped
     finally:
         for p in stopped:
             _signal(p, signal.SIGCONT)
 
 
-def _state(pid: int) -> str:
+def state(pid: int) -> str:
+    """The process state letter of ``pid`` (R, S, T, Z, ...; "X": gone)."""
     try:
         with open(f"/proc/{pid}/stat") as f:
             return f.read().rsplit(")", 1)[-1].split()[0]
-    except OSError:
+    except (OSError, IndexError):
         return "X"
 
 
-def _wait_state(pid: int, states: str, timeout: float) -> bool:
+def alive(pid: int) -> bool:
+    """Whether ``pid`` runs (a zombie is dead for our purpose)."""
+    return state(pid) not in "XZ"
+
+
+def pending_signals(pid: int) -> set[int]:
+    """Return the signals sent to ``pid`` not yet delivered (a stopped process keeps them)."""
+    mask = 0
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith(("SigPnd:", "ShdPnd:")):
+                mask |= int(line.split()[1], 16)
+    except OSError:
+        return set()
+    return {n for n in range(1, 65) if mask >> (n - 1) & 1}
+
+
+def wait_until(condition, timeout: float, every: float = 0.01) -> bool:
+    """Poll ``condition`` until true (True) or ``timeout`` s have passed (False)."""
     end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if _state(pid) in states + "XZ":
+    while True:
+        if condition():
             return True
-        time.sleep(0.002)
-    return False
+        if time.monotonic() >= end:
+            return False
+        time.sleep(every)
 
 
 def graph_pacers(graph) -> list[int]:
@@ -174,12 +203,12 @@ def acted(outcome: dict, timeout: float = 5.0) -> int:
     return outcome["progress"]
 
 
-def _cmdline(pid: int) -> str:
+def cmdline(pid: int) -> bytes:
+    """The raw command line of ``pid`` (NUL-separated; empty when it is gone)."""
     try:
-        raw = Path(f"/proc/{pid}/cmdline").read_bytes()
+        return Path(f"/proc/{pid}/cmdline").read_bytes()
     except OSError:
-        return ""
-    return raw.replace(b"\0", b" ").decode(errors="replace")
+        return b""
 
 
 def pids_in_cmdline(*markers: str) -> list[int]:
@@ -187,8 +216,8 @@ def pids_in_cmdline(*markers: str) -> list[int]:
     out = []
     for d in Path("/proc").iterdir():
         if d.name.isdigit() and int(d.name) != os.getpid():
-            cmd = _cmdline(int(d.name))
-            if cmd and all(m in cmd for m in markers) and _state(int(d.name)) not in "XZ":
+            cmd = cmdline(int(d.name)).replace(b"\0", b" ").decode(errors="replace")
+            if cmd and all(m in cmd for m in markers) and alive(int(d.name)):
                 out.append(int(d.name))
     return out
 

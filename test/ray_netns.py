@@ -15,8 +15,9 @@ nothing they open can be reached from outside this machine, whatever address the
 ``python ray_netns.py SPEC.json`` (inside the namespace); SPEC: ``{"root": dir, "nodes": 2,
 "drivers": [{"argv": [...], "watch": study dir, "kill_worker_after_rows": n or null}, ...]}``;
 ``--ray ADDRESS`` is appended to every driver's argv; the last node is killed (SIGKILL, all its
-processes) once ``kill_worker_after_rows`` runs are in the results table and it is executing one.
-Test helper; imports :mod:`ray_helpers`.
+processes) once ``kill_worker_after_rows`` runs are in the results table and it is executing one,
+with every Ray worker held (SIGSTOP) and runs still to do (:func:`kill_mid_study`). Test helper;
+imports :mod:`ray_helpers` and :mod:`study_holds`.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from holds import RunEnded  # noqa: E402
 from ray_helpers import (  # noqa: E402
     Cluster,
     descendants,
@@ -37,6 +39,7 @@ from ray_helpers import (  # noqa: E402
     pids_mentioning,
     table_rows,
 )
+from study_holds import ray_workers, study_held, unplaced_runs  # noqa: E402
 
 
 def interfaces() -> list[str]:
@@ -49,16 +52,27 @@ def interfaces() -> list[str]:
     return sorted(line.split(":", 1)[0].strip() for line in lines)
 
 
-def busy_workers(node_pid: int) -> list[int]:
-    """Ray worker processes of a node executing a run (Ray titles them ``ray::execute_task``)."""
-    out = []
-    for pid in descendants(node_pid):
-        try:
-            if Path(f"/proc/{pid}/cmdline").read_bytes().startswith(b"ray::execute_task"):
-                out.append(pid)
-        except OSError:
-            pass
-    return out
+def kill_mid_study(cluster: Cluster, watch: Path, idle_too: bool) -> dict | None:
+    """
+    SIGKILL the last node with every Ray worker of the cluster held and runs still to do.
+
+    While held no run can finish (:func:`study_holds.unplaced_runs` is read then), so the kill
+    provably lands mid-study, while the node executes a run (unless ``idle_too``: then also on an
+    idle node). None (and no kill) when the node was idle; RunEnded when nothing was left to do.
+    The workers of the other nodes continue afterwards.
+    """
+    node = cluster.nodes[-1]
+
+    def workers():
+        return {p for n in cluster.nodes for p in ray_workers(n.pid)}
+
+    with study_held(workers, lambda: unplaced_runs(watch)) as (_, left):
+        busy = ray_workers(node.pid, busy=True)
+        if not busy and not idle_too:
+            return None
+        rows = table_rows(watch)
+        cluster.kill_node(node)
+    return {"rows_at_kill": rows, "runs_left_at_kill": left, "busy_at_kill": len(busy)}
 
 
 def run_driver(
@@ -75,7 +89,7 @@ def run_driver(
     )
     kill_after = spec.get("kill_worker_after_rows")
     watch = Path(spec["watch"]) if spec.get("watch") else None
-    rows_at_kill = None
+    kill: dict = {"rows_at_kill": None}
     deadline = time.monotonic() + spec.get("timeout", 300)
     try:
         while proc.poll() is None:
@@ -87,18 +101,21 @@ def run_driver(
             seen.update(listening_sockets(tree))
             done = (
                 table_rows(watch)
-                if (kill_after is not None and rows_at_kill is None and watch)
+                if (kill_after is not None and kill["rows_at_kill"] is None and watch)
                 else None
             )
-            # kill the worker node while it runs a run; should the polling never catch it busy (a
-            # loaded machine), kill it anyway two runs later, still mid-study
+            # kill the worker node while it runs a run, all workers held (so: mid-study); should
+            # the polling never catch it busy (a loaded machine), kill it anyway two runs later
             if (
                 done is not None
                 and done >= kill_after
-                and (busy_workers(cluster.nodes[-1].pid) or done >= kill_after + 2)
+                and (ray_workers(cluster.nodes[-1].pid, busy=True) or done >= kill_after + 2)
+                and kill.get("kill_error") is None
             ):
-                rows_at_kill = done
-                cluster.kill_node(cluster.nodes[-1])
+                try:
+                    kill = kill_mid_study(cluster, watch, done >= kill_after + 2) or kill
+                except RunEnded as exc:
+                    kill["kill_error"] = str(exc)
             if time.monotonic() > deadline:
                 proc.kill()
                 break
@@ -111,7 +128,7 @@ def run_driver(
         "returncode": proc.returncode,
         "stdout": out,
         "stderr": err,
-        "rows_at_kill": rows_at_kill,
+        **kill,
     }
 
 

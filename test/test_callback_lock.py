@@ -10,6 +10,8 @@ from __future__ import annotations
 import threading
 import time
 
+import pytest
+from node_waits import PATIENCE, WatchedLock, matched, wait_for
 from rclpy.node import Node
 from std_msgs.msg import UInt32
 
@@ -42,27 +44,26 @@ def _spin_in_thread(node):
     return close
 
 
+@pytest.mark.moment
 def test_no_callback_runs_while_the_lock_is_held(ros_context):
     node = _Locked("locked_cb", context=ros_context)
-    node.callback_lock = threading.RLock()
+    node.callback_lock = lock = WatchedLock()
     got, ticks = [], []
-    node.create_subscription(UInt32, "/test_locked/x", lambda m: got.append(m.data), 10)
+    sub = node.create_subscription(UInt32, "/test_locked/x", lambda m: got.append(m.data), 10)
     node.create_timer(0.02, lambda: ticks.append(1))
     pub = node.create_publisher(UInt32, "/test_locked/x", 10)
     close = _spin_in_thread(node)
     try:
-        deadline = time.monotonic() + 5
-        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
-            time.sleep(0.02)
+        matched(pub, sub)
         with node.callback_lock:
-            n_ticks = len(ticks)
+            n_ticks, waited = len(ticks), lock.waited
             pub.publish(UInt32(data=7))
-            time.sleep(0.3)
+            # not a time: the executor has come to a callback and waits for the lock
+            wait_for(lambda: lock.waited > waited, what="a callback waiting for the lock")
             assert got == [] and len(ticks) == n_ticks  # all waiting for the lock
-        deadline = time.monotonic() + 3
-        while not got and time.monotonic() < deadline:
-            time.sleep(0.02)
-        assert got == [7] and len(ticks) > n_ticks
+        wait_for(lambda: got, what="the message, once the lock is released")
+        assert got == [7]
+        wait_for(lambda: len(ticks) > n_ticks, what="a timer tick, once the lock is released")
     finally:
         close()
         node.destroy_node()
@@ -74,7 +75,7 @@ def test_without_a_lock_callbacks_run_as_usual(ros_context):
     node.create_timer(0.02, lambda: ticks.append(1))
     close = _spin_in_thread(node)
     try:
-        deadline = time.monotonic() + 3
+        deadline = time.monotonic() + PATIENCE
         while len(ticks) < 3 and time.monotonic() < deadline:
             time.sleep(0.02)
         assert len(ticks) >= 3

@@ -64,6 +64,42 @@ def _in_workspace(ws: Path, script: str, timeout: float) -> subprocess.Completed
     )
 
 
+def _parameter_names(node: str, alive, timeout: float = 60.0) -> list[str]:
+    """
+    Return the parameter names ``node`` lists (``ros2 param list``), from a node of this process.
+
+    A request sent before DDS matched the reply path is lost: asked again, until ``timeout`` s or
+    ``alive()`` is false.
+    """
+    import rclpy
+    from rcl_interfaces.srv import ListParameters
+    from rclpy.executors import SingleThreadedExecutor
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(os.environ["ROS_DOMAIN_ID"]))
+    try:
+        tool = rclpy.create_node("param_list", context=context)
+        client = tool.create_client(ListParameters, f"{node}/list_parameters")
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(tool)
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and alive():
+            if not client.service_is_ready():
+                executor.spin_once(timeout_sec=0.05)
+                continue
+            future = client.call_async(ListParameters.Request())
+            asked = time.monotonic()
+            while not future.done() and time.monotonic() - asked < 2.0 and alive():
+                executor.spin_once(timeout_sec=0.05)
+            if future.done():
+                return list(future.result().result.names)
+            client.remove_pending_request(future)
+        raise AssertionError(f"{node} never answered list_parameters (alive: {alive()})")
+    finally:
+        rclpy.shutdown(context=context)
+
+
+@pytest.mark.moment
 def test_colcon_build_then_run_from_install(tmp_path):
     ws = tmp_path / "ws"
     (ws / "src").mkdir(parents=True)
@@ -136,7 +172,9 @@ def test_colcon_build_then_run_from_install(tmp_path):
         while "engine ready" not in seen and time.monotonic() < deadline and proc.poll() is None:
             seen += proc.stdout.readline()
         assert "engine ready" in seen, seen
-        time.sleep(1.0)  # "ready" is logged in the constructor; then it spins
+        # "ready" is logged in the constructor: it spins once it answers on its parameter service
+        names = _parameter_names("/engine", lambda: proc.poll() is None)
+        assert {"delivery_timeout", "evaluations", "wait_for_start"} <= set(names), names
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=30) == 0
     finally:

@@ -12,6 +12,7 @@ import time
 from types import SimpleNamespace
 
 import pytest
+from node_waits import PATIENCE, wait_for
 
 rclpy = pytest.importorskip("rclpy")
 msgs = pytest.importorskip("thymio_adapt_msgs.msg")
@@ -23,7 +24,10 @@ from thymio_adapt.records import N_SENSORS, N_WEIGHTS, MemomeBroadcast  # noqa: 
 from thymio_adapt.ros import topics  # noqa: E402
 from thymio_adapt.ros.convert import to_ros  # noqa: E402
 
-TIMEOUT = 0.5
+TIMEOUT = 0.5  # the give-up test's delivery_timeout
+#: the others': a delivery takes longer on a loaded machine, and a barrier that gives up early
+#: would make the test fail for the machine's speed, not for the barrier
+PATIENT = PATIENCE
 
 
 def memome(sender: str, evaluation: int = 0) -> MemomeBroadcast:
@@ -40,16 +44,13 @@ def robot(ros_context):
     engine = EngineNode(
         context=ros_context,
         namespace="/thymio_0",
-        parameter_overrides=[Parameter("delivery_timeout", value=TIMEOUT)],
+        parameter_overrides=[Parameter("delivery_timeout", value=PATIENT)],
     )
     social = SocialNode(context=ros_context, namespace="/thymio_0")
     engine.attach_social(social)
     other = rclpy.create_node("sender", namespace="/thymio_1", context=ros_context)
     pub = other.create_publisher(msgs.Memome, topics.MEMOME, topics.RECORD_QOS)
-    deadline = time.monotonic() + 10
-    while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
-        time.sleep(0.01)
-    assert pub.get_subscription_count() >= 1
+    wait_for(lambda: pub.get_subscription_count() >= 1, what="the social node reads the swarm")
     try:
         yield SimpleNamespace(engine=engine, social=social, pub=pub)
     finally:
@@ -57,23 +58,40 @@ def robot(ros_context):
             node.destroy_node()
 
 
+@pytest.mark.moment
 def test_the_boundary_waits_for_a_broadcast_the_arena_counted_but_dds_has_not_delivered(robot):
     late = memome("thymio_1")
-    timer = threading.Timer(0.3, lambda: robot.pub.publish(to_ros(late)))
+    drains, sent = [], []
+    drain = robot.social.drain
+
+    def counted_drain():
+        drains.append(time.monotonic())
+        return drain()
+
+    robot.social.drain = counted_drain
+
+    def send_once_waiting():  # not after a time: once the barrier reads the swarm again
+        wait_for(lambda: len(drains) >= 2, what="the barrier waiting")
+        sent.append(time.monotonic())
+        robot.pub.publish(to_ros(late))
+
+    sender = threading.Thread(target=send_once_waiting, daemon=True)
     robot.engine._swarm_count = 1  # the arena's sum: thymio_1 sent one before this tick
-    start = time.monotonic()
-    timer.start()
+    sender.start()
     try:
         robot.engine.agent.before_take_in()
     finally:
-        timer.join()
-    waited = time.monotonic() - start
+        sender.join(PATIENCE)
+    done = time.monotonic()
+    assert sent, "the barrier never waited"
     assert robot.engine.agent.inbox == [late]  # in, before the take-in
-    assert 0.25 < waited < TIMEOUT + 0.2
-    assert robot.engine.lost_broadcasts == 0
+    assert done > sent[0]  # waited for it ...
+    assert robot.engine.lost_broadcasts == 0  # ... and ended on its delivery, not on a time-out
+    assert done - sent[0] < PATIENT
 
 
 def test_a_broadcast_never_delivered_is_waited_for_once_then_taken_as_lost(robot):
+    robot.engine.delivery_timeout = TIMEOUT  # nothing comes: the time-out is what is tested
     robot.engine._swarm_count = 1
     start = time.monotonic()
     robot.engine.agent.before_take_in()
@@ -81,7 +99,9 @@ def test_a_broadcast_never_delivered_is_waited_for_once_then_taken_as_lost(robot
     assert robot.engine.lost_broadcasts == 1 and robot.engine.agent.inbox == []
     start = time.monotonic()
     robot.engine.agent.before_take_in()  # the same count: no second wait
-    assert time.monotonic() - start < 0.2
+    # a second wait would last the whole time-out (nothing can come) and count another loss
+    assert robot.engine.lost_broadcasts == 1
+    assert time.monotonic() - start < TIMEOUT
 
 
 def test_a_rejected_message_counts_as_heard_is_not_adopted_and_its_reject_is_recorded(robot):

@@ -291,6 +291,7 @@ def test_show_of_a_missing_bag_is_a_clear_error(tmp_path, capsys):
     assert "no such file" in capsys.readouterr().err
 
 
+@pytest.mark.moment
 def test_ctrl_c_then_the_same_command_continues(tmp_path):
     """
     A real SIGINT to the CLI's process group (as Ctrl-C in a terminal) with 2 worker processes.
@@ -298,11 +299,11 @@ def test_ctrl_c_then_the_same_command_continues(tmp_path):
     Exit 130, the finished generations are kept, and the same command finishes the run with the bag
     an uninterrupted run writes.
     """
-    import os
-    import signal
     import subprocess
     import sys
     import time
+
+    from study_holds import committed_generation, interrupt_held, interrupted, pool_workers
 
     budget = dict(outer_population=4, outer_generations=8, inner_population=2, inner_generations=2)
     study = write_study(tmp_path, reps=1, budget=budget)
@@ -323,12 +324,18 @@ def test_ctrl_c_then_the_same_command_continues(tmp_path):
     proc = subprocess.Popen(
         cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
     )
-    committed = out / "tiny_lamarckian" / "rep00_seed5.work" / "committed.json"
+    work = out / "tiny_lamarckian" / "rep00_seed5.work"
+    committed = work / "committed.json"
     deadline = time.monotonic() + 60
     while not committed.exists() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
     assert proc.poll() is None, "the run finished before it could be interrupted"
-    os.killpg(proc.pid, signal.SIGINT)
+    # with the evaluation workers held the driver can commit at most one more generation: two
+    # must be left after the committed one for the run to be unfinished whatever the machine's
+    # speed; the workers continue with the SIGINT pending (their jobs stop)
+    last = budget["outer_generations"] - 1
+    interrupt_held(proc, pool_workers, lambda: last - 1 - committed_generation(work),
+                   interrupted, group=True)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     assert "interrupted" in err

@@ -20,6 +20,7 @@ from contextlib import chdir
 from pathlib import Path
 
 import pytest
+from study_holds import committed_generation, interrupt_held, ray_workers, terminated
 
 from thymio_adapt.cli import main
 from thymio_adapt.running.seed000_runs import summary_results
@@ -153,6 +154,7 @@ def test_local_ray_gives_the_table_and_summary_of_the_pool(pool_study, tmp_path)
 @pytest.mark.slow
 # Ray 2.61's core worker can abort on SIGINT with an internal check failure ('Tried to complete
 # task that was not pending', task_manager.cc) -- a Ray race, not ours: one rerun.
+@pytest.mark.moment
 @pytest.mark.flaky(reruns=1, reruns_delay=2)
 def test_interrupted_ray_study_continues_from_the_last_finished_generation(tmp_path):
     """
@@ -164,13 +166,17 @@ def test_interrupted_ray_study_continues_from_the_last_finished_generation(tmp_p
     _, env = private_env(tmp_path)
     exp = "seed002_quick_lamarckian"
     args = run_args("--ray", "--jobs", "1", budget=LONGER, reps=1, study=exp)
-    committed = tmp_path / "study" / exp / "rep00_seed0.work" / "committed.json"
+    work = tmp_path / "study" / exp / "rep00_seed0.work"
+    committed = work / "committed.json"
     proc = cli(args, tmp_path, env)
     deadline = time.monotonic() + 90
     while not committed.exists() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
     assert proc.poll() is None, "the run finished (or failed) before it could be interrupted"
-    os.kill(proc.pid, signal.SIGINT)   # the driver (as test_ray_local.py does)
+    # the driver (as test_ray_local.py does), with the run's Ray worker held while generations
+    # are left to do; it continues once the driver's shutdown has terminated it
+    last = 3  # LONGER's last outer generation
+    interrupt_held(proc, ray_workers, lambda: last - committed_generation(work), terminated)
     rc, err = finish(proc, timeout=90)
     assert rc == 130, err
     assert committed.exists() and not (tmp_path / "study" / exp / "rep00_seed0").exists()

@@ -11,9 +11,11 @@ import time
 
 import pytest
 from conftest import new_domain
+from node_waits import PATIENCE
 
 rclpy = pytest.importorskip("rclpy")
 
+from thymio_adapt.ros import launcher  # noqa: E402
 from thymio_adapt.ros.launcher import DomainBusy, choose_domain, domain_nodes  # noqa: E402
 
 
@@ -36,19 +38,48 @@ class Nodes:
             rclpy.shutdown(context=context)
 
 
-def test_a_swarm_appearing_after_an_observer_is_refused():
+def _watched_domain_nodes(monkeypatch) -> list[list[str]]:
+    """Let the domain check run as it is; return what it sees each time it looks (filled on)."""
+    seen: list[list[str]] = []
+    real = launcher.domain_nodes
+
+    def watched(domain_id, wait=1.5, enough=None):
+        def look(found):
+            seen.append(list(found))
+            return (enough or bool)(found)
+
+        return real(domain_id, wait, look)
+
+    monkeypatch.setattr(launcher, "domain_nodes", watched)
+    return seen
+
+
+@pytest.mark.moment
+def test_a_swarm_appearing_after_an_observer_is_refused(monkeypatch):
     domain = new_domain()
     others = Nodes(domain)
     try:
         others.add("listener")
-        assert domain_nodes(domain, wait=5.0) == ["/listener"]     # seen first, alone
-        late = threading.Timer(0.8, others.add, ("supervisor",))
+        assert domain_nodes(domain, wait=PATIENCE) == ["/listener"]     # seen first, alone
+        seen = _watched_domain_nodes(monkeypatch)
+
+        def swarm_after_the_observer():  # not after a time: once the check has seen the listener
+            deadline = time.monotonic() + PATIENCE
+            while not any("/listener" in found for found in seen):
+                if time.monotonic() > deadline:
+                    return
+                time.sleep(0.01)
+            others.add("supervisor")
+
+        late = threading.Thread(target=swarm_after_the_observer, daemon=True)
         late.start()
         t = time.monotonic()
         with pytest.raises(DomainBusy, match="in use by another swarm.*/supervisor"):
-            choose_domain(domain, wait=8.0)
-        assert time.monotonic() - t < 8.0                           # early once the swarm shows
-        late.join()
+            choose_domain(domain, wait=PATIENCE)
+        assert time.monotonic() - t < PATIENCE                       # early once the swarm shows
+        late.join(PATIENCE)
+        first = next(found for found in seen if found)
+        assert first == ["/listener"], seen  # the observer alone first, then the swarm
     finally:
         others.close()
 
@@ -59,7 +90,13 @@ def test_observers_alone_are_welcome(capsys):
     try:
         others.add("listener")
         others.add("rviz", "/tools")
-        assert choose_domain(domain, wait=1.5) == domain
-        assert "also holds" in capsys.readouterr().err
+        # every check takes the domain; one that discovered the observers within its 1.5 s (not
+        # given on a loaded machine: checked again then) names them
+        deadline = time.monotonic() + PATIENCE
+        err = ""
+        while "also holds" not in err and time.monotonic() < deadline:
+            assert choose_domain(domain, wait=1.5) == domain
+            err = capsys.readouterr().err
+        assert "also holds" in err and "/listener" in err, err
     finally:
         others.close()

@@ -14,6 +14,7 @@ from __future__ import annotations
 # subprocesses get the same environment.
 import math  # noqa: E402
 import os  # noqa: E402
+import re  # noqa: E402
 import signal  # noqa: E402
 import socket  # noqa: E402
 import subprocess  # noqa: E402
@@ -44,6 +45,7 @@ PROX = [0, 120, 2300, 4500, 7, 1000, 3999]
 CONTROL_PERIOD = 0.05
 CONTROLLER_TIMEOUT = 0.5
 STARTUP = 20.0  # s: process start, connect and DDS discovery on a slow machine
+LOG_FORMAT = "[{severity}] [{time}] [{name}]: {message}"  # the HAL's log lines (time: wall s)
 
 
 def free_port() -> int:
@@ -81,7 +83,7 @@ class Hal:
             cmd += ["-p", p]
         self.log_path = log_path
         self._log = open(log_path, "w")
-        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        env = dict(os.environ, PYTHONUNBUFFERED="1", RCUTILS_CONSOLE_OUTPUT_FORMAT=LOG_FORMAT)
         self.proc = subprocess.Popen(
             cmd,
             env=env,
@@ -231,17 +233,18 @@ def expected_units(linear: float, angular: float) -> tuple[int, int]:
 # ------------------------------------------------------------------------------------------------
 
 
+@pytest.mark.moment
 def test_sensors_commands_safety_stops_and_sigint(fake, probe, hals):
     fake.set_variable("motor.left.target", 250)  # a robot left driving by a previous program
     fake.set_variable("motor.right.target", -250)
     hal = hals(fake.port)
     wait_ready(probe, hal)
     assert fake.wait_for(
-        lambda f: f.motor_targets == (0, 0), 1.0
+        lambda f: f.motor_targets == (0, 0), 5.0
     ), "the HAL must stop the robot on connect"
 
     # -- sensors: the fake's values, every control period, Range on the center sensor
-    assert probe.spin_until(lambda: probe.center, 3.0), "no proximity/center (Range) within 3 s"
+    assert probe.spin_until(lambda: probe.center, 10.0), "no proximity/center (Range) within 10 s"
     assert probe.latest_raw() == [float(v) for v in PROX]
     assert probe.center[-1].range == pytest.approx(raw_to_range(PROX[2]))
     assert 0.0 < probe.center[-1].range < probe.center[-1].max_range
@@ -271,8 +274,9 @@ def test_sensors_commands_safety_stops_and_sigint(fake, probe, hals):
     )
     assert all(-500 <= w.values[0] <= 500 for w in fake.writes)
 
-    # -- the controller stops: motors to zero after controller_timeout, not at once
-    stopped = time.monotonic()
+    # -- the controller stops: motors to zero after controller_timeout, not at once (timed from
+    # the last command sent: the HAL got it no sooner)
+    stopped = probe.last_command
     assert probe.spin_until(
         lambda: fake.motor_targets == (0, 0), CONTROLLER_TIMEOUT + 1.0
     ), (
@@ -295,7 +299,7 @@ def test_sensors_commands_safety_stops_and_sigint(fake, probe, hals):
     assert probe.spin_until(
         lambda: fake.motor_targets == (500, 500), 2.0, probe.send_twist(0.5, 0.0)
     ), "cmd_vel must be clipped at 500 units"
-    stopped = time.monotonic()
+    stopped = probe.last_command
     assert probe.spin_until(
         lambda: fake.motor_targets == (0, 0), CONTROLLER_TIMEOUT + 1.0
     ), "cmd_vel went stale but the motors kept turning"
@@ -325,6 +329,7 @@ def test_sensors_commands_safety_stops_and_sigint(fake, probe, hals):
     assert "Traceback" not in hal.stderr()
 
 
+@pytest.mark.moment
 def test_sigterm_stops_the_motors(fake, probe, hals):
     hal = hals(fake.port, "controller_timeout:=30.0")
     wait_ready(probe, hal)
@@ -354,6 +359,7 @@ def test_nothing_listening_exits_quickly_with_a_clear_message(hals, tmp_path):
     assert len(message) == 1, out
 
 
+@pytest.mark.moment
 @pytest.mark.parametrize("how", ["closed", "hung"])
 def test_robot_lost_mid_run_ends_the_process(fake, probe, hals, how):
     # a hung robot is noticed when no prox.horizontal came for connect_timeout (the link's
@@ -377,6 +383,12 @@ def test_robot_lost_mid_run_ends_the_process(fake, probe, hals, how):
     assert code == EXIT_ROBOT_LOST, out
     assert "robot lost" in out
     assert "Traceback" not in out, out
-    n = len(probe.raw)
+    # proximity/raw stops with the robot: nothing stamped after the HAL noticed the loss (what
+    # was still on its way once the process ended is taken in first, and checked too)
+    lost = re.search(r"^\[ERROR\] \[(\d+\.\d+)\] \[[^]]*\]: robot lost", out, re.MULTILINE)
+    assert lost, f"no 'robot lost' error line:\n{out}"
     probe.spin_for(0.3)
-    assert len(probe.raw) == n, "proximity/raw must stop with the robot"
+    last = max(m.stamp.sec + m.stamp.nanosec * 1e-9 for _, m in probe.raw)
+    assert last <= float(lost.group(1)), (
+        f"proximity/raw stamped {last - float(lost.group(1)):.3f} s after the robot was lost"
+    )

@@ -12,11 +12,13 @@ import time
 
 import numpy as np
 import pytest
+from node_waits import PATIENCE
 
 from thymio_adapt.ros.lockstep_shm import ArenaSide, RobotSide, create
 
 
-def _wait(event: threading.Event, timeout: float = 2.0) -> bool:
+def _wait(event: threading.Event, timeout: float = PATIENCE) -> bool:
+    """Wait for what a waiter thread reports (generous: it returns as soon as it is set)."""
     return event.wait(timeout)
 
 
@@ -107,7 +109,7 @@ def test_closing_stops_the_waiter_threads(tmp_path):
     assert all(t.is_alive() and t.daemon for t in threads)
     robot.close()
     arena.close()
-    deadline = time.monotonic() + 2
+    deadline = time.monotonic() + PATIENCE
     while any(t.is_alive() for t in threads) and time.monotonic() < deadline:
         time.sleep(0.02)
     assert not any(t.is_alive() for t in threads)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import time
 
 import pytest
+from node_waits import PATIENCE, all_acked, matched
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import UInt32
@@ -46,11 +47,8 @@ def pair(ros_context):
     got: list[bytes] = []
     reader = PolledReader(owner, "polled_owner_swarm", period=3600.0, per_poll=5)
     reader.add(UInt32, TOPIC, QOS, got.append)
-    deadline = time.monotonic() + 10
-    while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
-        time.sleep(0.05)
+    matched(pub, reader.entries[0].sub)  # the reader side matches the writer too
     assert pub.get_subscription_count() == 1
-    time.sleep(0.3)  # the reader side matches the writer too
     try:
         yield owner, pub, reader, got
     finally:
@@ -59,7 +57,7 @@ def pair(ros_context):
         owner.destroy_node()
 
 
-def _wait_taken(reader, got, want, timeout=5.0):
+def _wait_taken(reader, got, want, timeout=PATIENCE):
     deadline = time.monotonic() + timeout
     while len(got) < want and time.monotonic() < deadline:
         reader.poll()
@@ -70,7 +68,7 @@ def test_a_poll_takes_at_most_its_budget_and_counts_the_saturation(pair):
     _, pub, reader, got = pair
     for k in range(12):
         pub.publish(UInt32(data=k))
-    time.sleep(1.5)  # all delivered into the history, even on a loaded machine
+    all_acked(pub)  # all delivered into the reader's history, at any machine speed
     assert reader.poll() == 5 and reader.saturated == 1
     assert reader.poll() == 5 and reader.saturated == 2
     assert reader.poll() == 2 and reader.saturated == 2  # the rest, then empty: not saturated
@@ -82,7 +80,7 @@ def test_a_burst_beyond_the_history_keeps_the_newest_and_drops_the_oldest(pair):
     _, pub, reader, got = pair
     for k in range(100):  # depth 30
         pub.publish(UInt32(data=k))
-    time.sleep(2.0)  # all delivered (the history keeps the newest 30), even on a loaded machine
+    all_acked(pub)  # all delivered (the history keeps the newest 30), at any machine speed
     _wait_taken(reader, got, 30)
     assert reader.poll() == 0
     assert _numbers(got) == list(range(70, 100))
@@ -95,7 +93,7 @@ def test_the_owners_executor_never_hands_the_polled_messages_to_python(pair):
     try:
         for k in range(3):
             pub.publish(UInt32(data=k))
-        time.sleep(0.3)
+        all_acked(pub)  # in the reader's history: a callback could run now
         for _ in range(20):
             executor.spin_once(timeout_sec=0.01)  # raises if the reader node's callback ran
         assert got == [] and reader.poll() == 3
@@ -113,14 +111,11 @@ def test_the_timer_polls_on_the_owners_executor_and_loses_nothing_at_a_low_rate(
     reader.add(UInt32, TOPIC + "2", deep, got.append)
     executor = _executor(owner)
     try:
-        deadline = time.monotonic() + 10
-        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
-            time.sleep(0.05)
-        time.sleep(0.3)
+        matched(pub, reader.entries[0].sub)
         for k in range(200):  # 1 kHz, half the budget
             pub.publish(UInt32(data=k))
             executor.spin_once(timeout_sec=0.001)
-        deadline = time.monotonic() + 5
+        deadline = time.monotonic() + PATIENCE
         while len(got) < 200 and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.01)
         assert _numbers(got) == list(range(200))

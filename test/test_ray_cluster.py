@@ -1,10 +1,6 @@
 """
 Studies on a real two-node Ray cluster on this machine, loopback only.
 
-Studies on a real two-node Ray cluster on this machine, loopback only.
-
-Studies on a real two-node Ray cluster on this machine, loopback only.
-
 Studies on a real two-node Ray cluster on this machine (head and second node both on 127.0.0.1,
 inside a private network namespace that has only a loopback interface): the same summary.json as
 the local process pool (byte for byte but for its provenance: host, command, date), no socket
@@ -40,7 +36,7 @@ pytestmark = [
 ]
 
 SMALL = dict(reps=3, evaluations=4)  # 6 runs
-KILLED = dict(reps=4, evaluations=12)  # 8 runs, the worker node killed after 2 finished
+KILLED = dict(reps=4, evaluations=12)  # 8 runs, the worker node killed while it runs one
 
 
 def pool_reference(out, **size) -> bytes:
@@ -57,7 +53,8 @@ def pool_reference(out, **size) -> bytes:
 @pytest.fixture(scope="module")
 def session(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("cluster")
-    # the second study's worker node is killed as soon as it is running one of the runs
+    # the second study's worker node is killed as soon as it is running one of the runs, with
+    # every Ray worker held (SIGSTOP) while it is killed: provably mid-study (ray_netns.py)
     spec = {
         "root": str(tmp / "netns"),
         "nodes": 2,
@@ -110,11 +107,13 @@ def test_the_cluster_binds_loopback_only_and_leaves_nothing(session):
     assert not os.path.exists(report["cluster_root"])  # its session files are gone
 
 
+@pytest.mark.moment
 def test_killing_the_worker_node_mid_study_loses_nothing(session):
     d = session["report"]["drivers"][1]
     out = session["tmp"] / "killed"
     assert d["returncode"] == 0, d["stderr"]
-    assert d["rows_at_kill"] is not None and d["rows_at_kill"] < 8  # killed mid-study
+    assert d["rows_at_kill"] is not None and d["rows_at_kill"] < 8, d.get("kill_error")
+    assert d["runs_left_at_kill"] > 0  # killed mid-study: all workers held, runs left to do
     manifest = json.loads((out / "manifest.json").read_text())
     assert len(manifest["runs"]) == 8 and {r["status"] for r in manifest["runs"]} == {"done"}
     assert rows(out) == sorted(r["run_id"] for r in manifest["runs"])  # every run once

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 from conftest import OutsideNode, new_domain, small_config
+from holds import run_held
+from node_waits import wait_for
 
 rclpy = pytest.importorskip("rclpy")
 pytest.importorskip("thymio_adapt_msgs.msg")
@@ -71,14 +73,35 @@ class Watcher(OutsideNode):
             for t, name, q in topics
         ]
 
+    def hal_links(self) -> set[str]:
+        """Return the robots whose HAL's link state came on /diagnostics."""
+        return {
+            s.hardware_id
+            for m in self.got.get("/diagnostics", [])
+            for s in m.status
+            if s.name.endswith("hal: link")
+        }
+
 
 @pytest.mark.slow
+@pytest.mark.moment
 def test_a_subscriber_sees_tf_for_every_robot_and_range_frames_that_differ_per_robot(tmp_path):
     cfg = small_config(robots=2, evaluations=25)
     robots = ["thymio_0", "thymio_1"]
     domain = new_domain()
     watcher = Watcher(domain, robots)
     matched = []
+
+    def once_matched(graph):
+        matched.append(watcher.wait_matched())
+        if not matched[-1]:
+            return
+        # not "the run lasts long enough": held (the arena stopped), the run cannot end while the
+        # watcher waits for what comes once a second (each HAL's /diagnostics); once continued,
+        # evaluations are left (run_held checks it) for the per-tick topics
+        with run_held(graph):
+            wait_for(lambda: watcher.hal_links() == set(robots), 2.5, "/diagnostics of each HAL")
+
     try:
         code, _ = run_graph(
             cfg,
@@ -86,7 +109,7 @@ def test_a_subscriber_sees_tf_for_every_robot_and_range_frames_that_differ_per_r
             show_progress=False,
             domain_id=domain,
             timeout=180,
-            on_start=lambda g: matched.append(watcher.wait_matched()),
+            on_start=once_matched,
         )
     finally:
         watcher.close()
@@ -117,8 +140,7 @@ def test_a_subscriber_sees_tf_for_every_robot_and_range_frames_that_differ_per_r
     xs = {round(t.transform.translation.x, 4) for m in got["/tf"] for t in m.transforms}
     assert len(xs) > 10
     assert got["/arena/walls"][0].markers and got["/arena/robots"]
-    hal = [s for m in got["/diagnostics"] for s in m.status if s.name.endswith("hal: link")]
-    assert {s.hardware_id for s in hal} == set(robots)
+    assert watcher.hal_links() == set(robots)
     # /clock at every control tick: consecutive stamps 50 ms apart
     stamps = sorted({c.clock.sec * 10**9 + c.clock.nanosec for c in got["/clock"]})
     steps = {b - a for a, b in zip(stamps, stamps[1:])}

@@ -131,24 +131,20 @@ def test_a_bag_whose_writer_died_is_recovered_up_to_its_last_flush(tmp_path):
 
 
 def test_the_fake_robot_runs_the_watchdog_program_it_is_given():
+    from node_waits import feed_watchdog
+
     from thymio_adapt.hardware.fake_thymio import FakeThymio
     from thymio_adapt.hardware.thymio_link import connect
 
     with FakeThymio() as fake:
         with connect("thymiodirect-tcp", port=fake.port, timeout=5) as link:
-            assert fake.wait_for(lambda f: f.program_running, 2.0)
+            assert fake.wait_for(lambda f: f.program_running, 10.0)
             link.set_wheel_targets(200, -100)
-            assert fake.motor_targets == (200, -100) or fake.wait_for(
-                lambda f: f.motor_targets == (200, -100)
-            )
-            t = time.monotonic()
-            for _ in range(8):  # commands keep it going
-                link.set_wheel_targets(200, -100)
-                time.sleep(0.1)
-            assert fake.motor_targets == (200, -100)
-            t = time.monotonic()
+            assert fake.wait_for(lambda f: f.motor_targets == (200, -100), 10.0)
+            last = feed_watchdog(fake, link, (200, -100))  # commands keep it going
+            # the stop is timed from the last command, not from a moment after a sleep
             assert fake.wait_for(lambda f: f.motor_targets == (0, 0), 2.0)
-            assert 0.3 < time.monotonic() - t <= 0.55
+            assert 0.4 < time.monotonic() - last <= 0.6
         # without the program (watchdog=False) nothing stops the motors: the VM only runs what it
         # got
     with FakeThymio() as fake:

@@ -13,6 +13,7 @@ rclpy = pytest.importorskip("rclpy")
 msgs = pytest.importorskip("thymio_adapt_msgs.msg")
 
 from conftest import new_domain  # noqa: E402
+from node_waits import PATIENCE  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from std_msgs.msg import Bool  # noqa: E402
@@ -64,8 +65,15 @@ def test_ready_only_once_the_other_robot_and_the_engine_read_what_this_robot_sen
         nodes.append(other)
         for cls, topic in ((msgs.Genome, topics.GENOME), (msgs.Memome, topics.MEMOME)):
             other.create_subscription(cls, topic, lambda _m: None, topics.SWARM_READER_QOS)
-        assert not _spin(executor, 1.0, lambda: said)  # the engine does not read yet
-        assert all(m.startswith("engine:") for m in social.missing_readers())
+
+        def only_the_engine_missing() -> bool:
+            return all(m.startswith("engine:") for m in social.missing_readers())
+
+        # not after a time: once the other robot's readers are matched (any machine speed) ...
+        assert _spin(executor, PATIENCE, lambda: said or only_the_engine_missing())
+        assert not said, "ready before the engine reads"
+        assert not _spin(executor, 1.0, lambda: said)  # ... the engine does not read yet
+        assert only_the_engine_missing()
 
         engine = rclpy.create_node("engine", namespace="/thymio_0", context=context)
         nodes.append(engine)
@@ -75,7 +83,7 @@ def test_ready_only_once_the_other_robot_and_the_engine_read_what_this_robot_sen
             (msgs.SocialProgress, topics.SOCIAL_PROGRESS),
         ):
             engine.create_subscription(cls, topic, lambda _m: None, topics.RECORD_QOS)
-        assert _spin(executor, 10.0, lambda: said)
+        assert _spin(executor, PATIENCE, lambda: said)
         assert said == [True] and social.missing_readers() == []
     finally:
         executor.shutdown()
@@ -95,7 +103,7 @@ def test_composed_with_its_engine_it_waits_only_for_the_swarm(context):
         assert [m for m in social.missing_readers() if m.startswith("engine:")] == []
         for cls, topic in ((msgs.Genome, topics.GENOME), (msgs.Memome, topics.MEMOME)):
             other.create_subscription(cls, topic, lambda _m: None, topics.SWARM_READER_QOS)
-        deadline = time.monotonic() + 10
+        deadline = time.monotonic() + PATIENCE
         while social.missing_readers() and time.monotonic() < deadline:
             time.sleep(0.02)
         assert social.missing_readers() == []

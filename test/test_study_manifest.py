@@ -196,14 +196,15 @@ def test_results_table_reads_into_pandas_in_one_line(tmp_path):
     assert list(df.seed) == [7, 8] and list(df.final_fitness) == [0.7, 0.8]
 
 
+@pytest.mark.moment
 def test_sigint_then_resume_keeps_finished_runs(tmp_path):
     """The study command interrupted (SIGINT) while the process pool runs, then run again."""
-    # runs long enough (about 1 s each) that the interrupt lands mid-study on a loaded machine
-    import os
-    import signal
+    # mid-study by construction: the SIGINT is sent with the pool's workers held (SIGSTOP) and
+    # runs still to do; they continue once the driver terminated them (study_holds)
     import time
 
     from ray_helpers import driver, finished_bag_mtimes, table_rows
+    from study_holds import interrupt_held, pool_workers, terminated, unplaced_runs
 
     ref = driver(tmp_path / "ref", reps=3, evaluations=30)
     assert ref.wait(300) == 0, ref.communicate()
@@ -213,7 +214,7 @@ def test_sigint_then_resume_keeps_finished_runs(tmp_path):
     while table_rows(out) < 2:
         assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
         time.sleep(0.05)
-    os.kill(proc.pid, signal.SIGINT)
+    interrupt_held(proc, pool_workers, lambda: unplaced_runs(out), terminated)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     done = table_rows(out)

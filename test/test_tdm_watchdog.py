@@ -34,6 +34,7 @@ from thymio_adapt.hardware.fake_thymio import (  # noqa: E402
     FakeThymio,
 )
 from thymio_adapt.hardware.thymio_link import connect  # noqa: E402
+from node_waits import feed_watchdog, wait_for  # noqa: E402
 
 
 def layout():
@@ -149,21 +150,18 @@ def test_the_tdm_link_loads_the_watchdog_and_the_robot_stops_itself():
             assert "watchdog" in link.description
             assert fake.program_source == WATCHDOG_SOURCE and fake.program_running
             link.set_wheel_targets(200, -100)
-            assert fake.wait_for(lambda f: f.motor_targets == (200, -100), 1.0)
-            for _ in range(8):                    # commands keep it going
-                link.set_wheel_targets(200, -100)
-                link.read_proximity()
-                time.sleep(0.1)
-            assert fake.motor_targets == (200, -100)
-            t = time.monotonic()
+            assert fake.wait_for(lambda f: f.motor_targets == (200, -100), 10.0)
+            # commands keep it going; the stop is timed from the last one, not from a moment
+            # after a sleep
+            last = feed_watchdog(fake, link, (200, -100), also=link.read_proximity)
             assert fake.wait_for(lambda f: f.motor_targets == (0, 0), 2.0)
-            assert 0.3 < time.monotonic() - t <= 0.6
+            assert 0.4 < time.monotonic() - last <= 0.6
     with FakeThymio(protocol="tdm") as fake:       # without it nothing stops the motors
         with connect("tdm", port=fake.port, timeout=5, watchdog=False) as link:
             link.set_wheel_targets(200, -100)
             link.read_proximity()
-            assert fake.wait_for(lambda f: f.motor_targets == (200, -100), 1.0)
-            time.sleep(0.8)
+            assert fake.wait_for(lambda f: f.motor_targets == (200, -100), 10.0)
+            time.sleep(0.8)  # longer than the watchdog's 0.5 s: nothing may stop them meanwhile
             assert fake.motor_targets == (200, -100) and fake.program_source is None
 
 
@@ -172,21 +170,36 @@ import sys, time
 from thymio_adapt.hardware.thymio_link import connect
 link = connect("tdm", port=int(sys.argv[1]), timeout=5)
 print("connected", flush=True)
+n = 0
 while True:
     link.set_wheel_targets(300, 242)
     link.read_proximity()
+    n += 1
+    print("sent", n, flush=True)
     time.sleep(0.05)
 """
 
 
+@pytest.mark.moment
 def test_a_killed_tdm_client_leaves_a_robot_that_stops_within_half_a_second():
     with FakeThymio(protocol="tdm") as fake:
         proc = subprocess.Popen([sys.executable, "-c", DRIVER, str(fake.port)],
                                 stdout=subprocess.PIPE, text=True, env=dict(os.environ))
+        lines: list[str] = []
+
+        def read():
+            for line in proc.stdout:
+                lines.append(line)
+
+        reader = threading.Thread(target=read, daemon=True)
+        reader.start()
         try:
-            assert proc.stdout.readline().strip() == "connected"
-            assert fake.wait_for(lambda f: f.motor_targets == (300, 242), 5.0)
-            time.sleep(0.3)
+            wait_for(lambda: lines or proc.poll() is not None, what="the driver connected")
+            assert lines and lines[0].strip() == "connected", lines
+            assert fake.wait_for(lambda f: f.motor_targets == (300, 242), 10.0)
+            # killed in its command loop: it has fed the watchdog a few times, and goes on
+            wait_for(lambda: len(lines) > 3 or proc.poll() is not None, what="3 commands sent")
+            assert proc.poll() is None and fake.motor_targets == (300, 242), lines
             proc.send_signal(signal.SIGKILL)
             t = time.monotonic()
             assert fake.wait_for(lambda f: f.motor_targets == (0, 0), 3.0)
@@ -194,3 +207,4 @@ def test_a_killed_tdm_client_leaves_a_robot_that_stops_within_half_a_second():
         finally:
             proc.kill()
             proc.wait(5)
+            reader.join(5)

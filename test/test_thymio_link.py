@@ -136,11 +136,13 @@ def test_context_manager_stops_and_stop_sends_zero(fake, protocol):
 def test_concurrent_reads_and_writes_from_threads(link, fake):
     errors: list[BaseException] = []
     stop = threading.Event()
+    done = [0, 0, 0]  # calls made by each thread: they overlap while all go on
 
     def reader():
         try:
             while not stop.is_set():
                 assert link.read_proximity().shape == (7,)
+                done[0] += 1
         except BaseException as e:  # pragma: no cover - reported below
             errors.append(e)
 
@@ -150,6 +152,7 @@ def test_concurrent_reads_and_writes_from_threads(link, fake):
             while not stop.is_set():
                 link.set_wheel_targets(sign * (i % 500), -sign * (i % 500))
                 i += 1
+                done[1 if sign > 0 else 2] = i
                 time.sleep(0.001)
         except BaseException as e:  # pragma: no cover
             errors.append(e)
@@ -161,11 +164,14 @@ def test_concurrent_reads_and_writes_from_threads(link, fake):
     ]
     for t in threads:
         t.start()
-    time.sleep(0.4)
+    # until each thread made 100 calls while the others ran (not a time: a loaded machine runs
+    # fewer calls per second)
+    assert wait_until(lambda: min(done) >= 100 or errors, 30.0), f"calls made: {done}"
     stop.set()
     for t in threads:
-        t.join(2)
+        t.join(5)
     assert not errors
+    assert not any(t.is_alive() for t in threads)
     link.set_wheel_targets(7, -7)
     assert fake.wait_for(lambda f: f.motor_targets == (7, -7))
 
