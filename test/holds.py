@@ -60,7 +60,7 @@ def held(pids, timeout: float = 30.0):
 
 
 def state(pid: int) -> str:
-    """The process state letter of ``pid`` (R, S, T, Z, ...; "X": gone)."""
+    """Return the process state letter of ``pid`` (R, S, T, Z, ...; "X": gone)."""
     try:
         with open(f"/proc/{pid}/stat") as f:
             return f.read().rsplit(")", 1)[-1].split()[0]
@@ -69,7 +69,7 @@ def state(pid: int) -> str:
 
 
 def alive(pid: int) -> bool:
-    """Whether ``pid`` runs (a zombie is dead for our purpose)."""
+    """Tell whether ``pid`` runs (a zombie is dead for our purpose)."""
     return state(pid) not in "XZ"
 
 
@@ -204,7 +204,7 @@ def acted(outcome: dict, timeout: float = 5.0) -> int:
 
 
 def cmdline(pid: int) -> bytes:
-    """The raw command line of ``pid`` (NUL-separated; empty when it is gone)."""
+    """Return the raw command line of ``pid`` (NUL-separated; empty when it is gone)."""
     try:
         return Path(f"/proc/{pid}/cmdline").read_bytes()
     except OSError:
