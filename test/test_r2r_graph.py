@@ -19,8 +19,6 @@ from conftest import new_domain
 rclpy = pytest.importorskip("rclpy")
 msgs = pytest.importorskip("thymio_adapt_msgs.msg")
 
-from rclpy.duration import Duration  # noqa: E402
-
 from thymio_adapt.bags.neat_bag import read_neat_run  # noqa: E402
 from thymio_adapt.cli import main  # noqa: E402
 from thymio_adapt.config import config_from_dict  # noqa: E402
@@ -105,26 +103,19 @@ class Attacker:
         self.node = rclpy.create_node("attacker", context=self.context)
         self.pub = self.node.create_publisher(msgs.NeatGenome, "/swarm/neat_genome", _genome_qos())
 
-    def attack(self, graph, readers: int, timeout=30.0) -> str:
-        """
-        Publish the forgeries once ``readers`` subscriptions are matched; "" if they reached them.
-
-        Reached: every matched reader acknowledged them (they are in its history) while every
-        robot's process still ran, so each robot takes them whatever the machine's speed.
-        """
-        end = time.monotonic() + timeout
-        while self.pub.get_subscription_count() < readers and time.monotonic() < end:
-            time.sleep(0.02)
-        if self.pub.get_subscription_count() < readers:
-            return f"only {self.pub.get_subscription_count()} of {readers} readers matched"
+    def attack(self) -> None:
+        """Publish the forgeries: kept by the writer, every reader gets them when it matches."""
         for m in (_hostile("epuck_1", 0, _genome(out=77)),            # dangling connection
                   _hostile("epuck_1", 0, _genome(weight=math.nan)),   # NaN weight
                   _hostile("epuck_0", 10**6, _genome())):             # robot 0's own id
             self.pub.publish(m)
-        if not self.pub.wait_for_all_acked(Duration(seconds=timeout)):
-            return f"the forgeries were not acknowledged within {timeout:g} s"
-        ended = [k for k, p in graph.procs.items() if k != "supervisor" and p.poll() is not None]
-        return f"acknowledged only after {ended} ended" if ended else ""
+
+    def matched(self, readers: int, timeout=30.0) -> bool:
+        """Wait until ``readers`` subscriptions are matched."""
+        end = time.monotonic() + timeout
+        while self.pub.get_subscription_count() < readers and time.monotonic() < end:
+            time.sleep(0.02)
+        return self.pub.get_subscription_count() >= readers
 
     def close(self):
         self.node.destroy_node()
@@ -145,17 +136,19 @@ def test_hostile_genomes_are_rejected_counted_and_the_run_is_unchanged(tmp_path)
     attacker = Attacker(domain)
     matched = []
     try:
-        # the writer can match a robot's reader before that reader has matched the writer: the
-        # sample then reaches the robot with the writer's next heartbeat (3 s in Fast DDS); the
-        # attack waits for the acknowledgements, and the run starts 4 s after all robots are up
+        # published before the graph exists: each robot's reader gets them as a late joiner
+        # (transient local) when it matches the attacker, during discovery; a sample sent to a
+        # reader that has not matched the writer yet comes with the writer's next heartbeat (3 s
+        # in Fast DDS), and the run starts 4 s after all robots are up
+        attacker.attack()
         code, graph = run_graph(cfg, tmp_path / "g", show_progress=False, domain_id=domain,
                                 timeout=50, check_domain=False,
                                 supervisor_params={"start_delay": 4.0},
-                                on_start=lambda g: matched.append(attacker.attack(g, 3)))
+                                on_start=lambda g: matched.append(attacker.matched(3)))
     finally:
         attacker.close()
     assert code == 0, graph.reason
-    assert matched == [""], matched                         # 2 robots and the supervisor
+    assert matched == [True]                                # 2 robots and the supervisor
     r0 = _rejects(graph.logs / "epuck_0_r2r.log")
     r1 = _rejects(graph.logs / "epuck_1_r2r.log")
     assert r0 == {"dangling": 1, "non_finite": 1, "own_message": 1}
