@@ -24,7 +24,7 @@ from conftest import new_domain, small_config
 rclpy = pytest.importorskip("rclpy")
 msgs = pytest.importorskip("thymio_adapt_msgs.msg")
 
-from holds import acted, run_held, swarm_held, when_progress  # noqa: E402
+from holds import acted, held, run_held, swarm_held, when_progress  # noqa: E402
 from attack_helpers import (  # noqa: E402
     Intruder,
     cli,
@@ -59,14 +59,17 @@ def bag_bytes(bag: Path) -> int:
 # ------------------------------------------------
 @pytest.mark.moment
 def test_1_2_3_4_hostile_messages_and_a_second_swarm_leave_a_genuine_run(tmp_path):
-    # the attack is made with the run held (holds.run_held): it lands mid-run at any speed
-    cfg = small_config(evaluations=12, evolution={"enabled": True, "lifetime": 4})
+    # at any machine speed: the arena is held (holds.held) from the start until the intruder
+    # hears every robot, and the attack is made with the run held (holds.run_held)
+    cfg = small_config(evaluations=30, evolution={"enabled": True, "lifetime": 4})
     domain = new_domain()
     intruder = Intruder(domain)
     done = {}
 
     captured = []  # genuine genomes, for a replay (a counter that does not advance)
-    intruder.node.create_subscription(msgs.Genome, "/swarm/genome", captured.append, 100)
+    genomes = intruder.node.create_subscription(
+        msgs.Genome, "/swarm/genome", captured.append, 100
+    )
 
     def genuine():  # a genome of thymio_1's own (the intruder hears its hostile ones too)
         return [m for m in captured if m.sender == "thymio_1" and m.stamp.sec > 0]
@@ -74,7 +77,14 @@ def test_1_2_3_4_hostile_messages_and_a_second_swarm_leave_a_genuine_run(tmp_pat
     def attack(graph):
         def worker():
             try:
-                intruder.wait_for_subscribers("/swarm/memome", msgs.Memome, cfg.robots + 1)
+                with held([graph.procs["arena"].pid]):  # no tick before the intruder hears all
+                    assert intruder.wait_for_subscribers(
+                        "/swarm/memome", msgs.Memome, cfg.robots + 1
+                    ), "the swarm's readers did not match the intruder"
+                    end = time.monotonic() + 60
+                    while genomes.get_publisher_count() < cfg.robots:
+                        assert time.monotonic() < end, "the intruder does not hear every robot"
+                        time.sleep(0.02)
                 end = time.monotonic() + 60
                 while not genuine() and time.monotonic() < end:
                     intruder.executor.spin_once(timeout_sec=0.01)

@@ -12,8 +12,9 @@ each run's outcome, counts and wall time; exit code 1 if any run failed. Not col
     .venv/bin/python test/timing_check.py --suite         # the whole suite (bash tools/test)
     .venv/bin/python test/timing_check.py -- -k attacks   # extra pytest arguments
 
-"Idle" means nothing else of yours runs: the load average at the start of each run is printed,
-and a warning when it is above 1.
+"Idle" means nothing else of yours runs: before an idle run it waits (``--settle`` s at most) for
+the 1-minute load average to fall below 1, prints the load at the start of each run, and warns
+when an idle run starts above 1.
 """
 
 from __future__ import annotations
@@ -57,6 +58,10 @@ def run_once(args, label: str, log_dir: Path) -> tuple[bool, str, float]:
     else:
         cmd = [str(ROOT / ".venv" / "bin" / "python"), "-m", "pytest", "-q", "-m", "moment",
                "-p", "no:cacheprovider", *args.pytest_args]
+    if label.startswith("idle"):  # the 1-min load average lags: let a hogged run's decay out
+        end = time.monotonic() + args.settle
+        while os.getloadavg()[0] > 1.0 and time.monotonic() < end:
+            time.sleep(5)
     load = os.getloadavg()[0]
     if label.startswith("idle") and load > 1.0:
         print(f"  warning: load average {load:.2f} at the start of an idle run", flush=True)
@@ -73,6 +78,8 @@ def main(argv=None) -> int:
     ap.add_argument("--rounds", type=int, default=3, help="runs each way (default 3)")
     ap.add_argument("--hogs", type=int, default=2, help="busy-loop processes under load (2)")
     ap.add_argument("--suite", action="store_true", help="the whole suite, not -m moment")
+    ap.add_argument("--settle", type=float, default=120.0,
+                    help="s to wait at most for a load average below 1 before an idle run (120)")
     ap.add_argument("--logs", type=Path, default=Path("/tmp/thymio_adapt-timing-check"),
                     help="where each run's output goes")
     ap.add_argument("pytest_args", nargs="*", help="more pytest arguments (after --)")
