@@ -20,6 +20,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 import thymio_adapt_msgs.msg as msgs
 from holds import alive  # noqa: F401 (the suite's process checks)
+from holds import pids_in_cmdline as processes_with  # noqa: F401 (a run's processes)
 from std_msgs.msg import String
 
 LATCHED = QoSProfile(
@@ -144,21 +145,6 @@ def wait_all_dead(pids, timeout: float = 15.0) -> list[int]:
             return []
         time.sleep(0.1)
     return [p for p in pids if alive(p)]
-
-
-def processes_with(marker: str) -> list[int]:
-    """Pids of processes whose command line contains ``marker`` (e.g. a run's output directory)."""
-    out = []
-    for d in Path("/proc").iterdir():
-        if not d.name.isdigit():
-            continue
-        try:
-            cmd = (d / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
-        except OSError:
-            continue
-        if marker in cmd and int(d.name) != os.getpid():
-            out.append(int(d.name))
-    return [p for p in out if alive(p)]
 
 
 def rss_mb(pid: int) -> float:

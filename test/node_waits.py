@@ -18,17 +18,16 @@ from __future__ import annotations
 import threading
 import time
 
+from holds import wait_until
+
 #: generous: what a loaded two-core machine may take for what takes milliseconds when idle
 PATIENCE = 30.0
 
 
 def wait_for(predicate, timeout: float = PATIENCE, what: str = "the condition", step=0.01):
     """Return once ``predicate()`` holds; AssertionError naming ``what`` after ``timeout`` s."""
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() >= deadline:
-            raise AssertionError(f"{what}: not within {timeout:g} s")
-        time.sleep(step)
+    if not wait_until(predicate, timeout, step):
+        raise AssertionError(f"{what}: not within {timeout:g} s")
 
 
 def matched(pub, sub, timeout: float = PATIENCE) -> None:

@@ -19,6 +19,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from holds import descendants  # noqa: F401 (a driver's processes, for the tests)
+
 RAY = str(Path(sys.executable).with_name("ray"))
 STUDY = ["seed000_learning_il", "seed000_learning_sl0"]
 
@@ -287,26 +289,6 @@ def table_rows(out: Path) -> int:
             return db.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
     except sqlite3.OperationalError:
         return 0
-
-
-def descendants(pid: int) -> set[int]:
-    children: dict[int, list[int]] = {}
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                stat = (entry / "stat").read_text()
-            except OSError:
-                continue
-            ppid = int(stat.rsplit(")", 1)[1].split()[1])
-            children.setdefault(ppid, []).append(int(entry.name))
-    out, todo = set(), [pid]
-    while todo:
-        p = todo.pop()
-        for c in children.get(p, []):
-            if c not in out:
-                out.add(c)
-                todo.append(c)
-    return out
 
 
 def _hex_addr(text: str) -> str:
