@@ -277,11 +277,13 @@ def test_analyze_ranks_and_writes_figures(bags, tmp_path):
     # files
     assert json.loads((out / "summary.json").read_text()) == summary
     stems = ["fitness", "generation_fitness", "active_sensors", "agreement"]
-    assert summary["figures"] == [f"{s}.{ext}" for s in stems for ext in ("png", "svg")]
+    assert summary["figures"] == [f"{s}.{ext}" for s in stems for ext in ("png", "svg", "pdf")]
     for name in summary["figures"]:
         data = (out / name).read_bytes()
         if name.endswith(".png"):
             assert data.startswith(PNG_MAGIC) and len(data) > 5000
+        elif name.endswith(".pdf"):
+            assert data.startswith(b"%PDF") and len(data) > 5000
         else:
             assert b"<svg" in data[:2000] and len(data) > 5000
 
@@ -306,7 +308,11 @@ def test_single_repetition_only_and_no_evolution(tmp_path):
     write_run(tmp_path / "one", "solo", 0.7, seed=1, robots=2, evals=8)
     summary = analyze([tmp_path / "one"], tmp_path / "out")
     assert summary["variants"]["solo"]["final_fitness_ci90"] is None
-    assert summary["comparisons"] == [] and summary["figures"] == ["fitness.png", "fitness.svg"]
+    assert summary["comparisons"] == [] and summary["figures"] == [
+        "fitness.png",
+        "fitness.svg",
+        "fitness.pdf",
+    ]
     assert not (tmp_path / "out" / "agreement.png").exists()
 
 
@@ -342,7 +348,10 @@ def test_summary_trends_corrections_and_clipped_bands(bags, tmp_path):
     assert (
         fit["slope"] == pytest.approx(0.25) and fit["n"] == 48
     )  # 6.25 -> 7.0 over generations 0..3
-    assert fit["p_value"] is not None and fit["p_value"] < 0.05 and fit["direction"] == "rises"
+    assert fit["p_value_pooled"] < 0.05 and "direction" not in fit  # a description, not a test
+    slope = v["active_sensors_slope"]  # the test: runs as the unit
+    assert slope["per_run"] == pytest.approx([0.25] * 3) and slope["n"] == 3
+    assert slope["p_value"] is None and slope["direction"] == "no significant trend"
     assert summary["multiple_comparisons"]["correction"].startswith("Holm")
     assert (
         summary["multiple_comparisons"]["family_size"] == 1
@@ -376,10 +385,8 @@ def test_figures_svg_written_deterministic_and_labelled(bags, tmp_path):
     assert summary["variants"]["individual"]["label"] == "evolution + individual learning"
     a = draw_all(summary["variants"], tmp_path)
     svg = (tmp_path / "fitness.svg").read_bytes()
-    assert b"<svg" in svg[:2000]
-    assert (
-        "evolution + social learning, threshold 75 % (n=3)".encode() in svg
-    )  # legend text (an SVG comment)
+    assert b"<svg" in svg[:2000] and b"<text" in svg  # real text, not paths
+    assert "evolution + social learning, threshold 75 % (n=3)".encode() in svg  # the legend
     assert b"social (n=3)" not in svg  # not the internal name
     (tmp_path / "again").mkdir()
     draw_all(summary["variants"], tmp_path / "again")
@@ -388,7 +395,7 @@ def test_figures_svg_written_deterministic_and_labelled(bags, tmp_path):
     import matplotlib.image as mpimg
 
     img = mpimg.imread(tmp_path / "fitness.png")
-    assert img.shape[1] == 2100  # 7 in at 300 dpi
+    assert 1800 < img.shape[1] <= 2110  # 7 in at 300 dpi, cropped to what is drawn
 
 
 def test_analyze_labels_variants_from_the_configurations_in_their_bags(bags, tmp_path):
@@ -400,3 +407,93 @@ def test_analyze_labels_variants_from_the_configurations_in_their_bags(bags, tmp
     assert v["individual"]["label"] == "evolution + social learning, threshold 0 % (individual)"
     svg = (tmp_path / "out" / "fitness.svg").read_text()
     assert "social learning, threshold 0 % (n=1)" in svg
+
+
+# ------------------------------------------------------------------ issue 18: trends with the run
+# as the unit, against a neutral control
+
+
+def _evo_run(slope_active: float, slope_agree: float, rng, robots=6, gens=8, noise=0.4):
+    from thymio_adapt.analysis.metrics import RunMetrics
+
+    g = np.arange(gens)
+    active = [
+        [int(x) for x in np.clip(np.round(5 + slope_active * k + rng.normal(0, noise, robots)),
+                                 0, 7)]
+        for k in g
+    ]
+    agreement = [int(np.clip(round(2 + slope_agree * k + rng.normal(0, noise)), 0, 7)) for k in g]
+    return RunMetrics(
+        bag="b", variant="v", evolution=True, robots=[], survivors=[], dropped=[],
+        expected_robots=robots, evaluations=[0, 1], curve=[0.5, 0.6], final_fitness=0.6,
+        generations=list(g), generation_fitness=[0.5] * gens, active_sensors=active,
+        agreement=agreement,
+    )
+
+
+def _trend_summary(seed=0, runs=10):
+    from thymio_adapt.analysis.summary import build_summary
+
+    rng = np.random.default_rng(seed)
+    per_variant = {
+        "il": [_evo_run(-0.1, 0.0, rng) for _ in range(runs)],
+        "sl": [_evo_run(-0.1, 0.3, rng) for _ in range(runs)],
+        "neutral": [_evo_run(-0.1, 0.0, rng) for _ in range(runs)],
+    }
+    configs = {
+        "il": {"social": {"enabled": False}, "evolution": {"enabled": True}},
+        "sl": {"social": {"enabled": True}, "evolution": {"enabled": True}},
+        "neutral": {"social": {"enabled": True},
+                    "evolution": {"enabled": True, "tournament_size": 1}},
+    }
+    return build_summary(per_variant, configs=configs)
+
+
+def test_trends_are_tested_over_runs_against_the_neutral_control():
+    s = _trend_summary()
+    v = s["variants"]
+    assert (v["il"]["role"], v["sl"]["role"], v["neutral"]["role"]) == (
+        "individual learning", "social learning", "neutral control"
+    )
+    for name in v:  # every variant's active sensors fall, the neutral control's too
+        slope = v[name]["active_sensors_slope"]
+        assert slope["n"] == 10 and len(slope["per_run"]) == 10
+        assert slope["mean"] == pytest.approx(np.mean(slope["per_run"]))
+        lo, hi = slope["ci90"]
+        assert lo < slope["mean"] < hi < 0 and slope["direction"] == "falls"
+        assert slope["p_adjusted"] >= slope["p_value"]
+    rows = {(r["metric"], r["a"], r["b"]): r for r in s["trend_comparisons"]}
+    assert set(rows) == {
+        (m, a, b)
+        for m in ("active_sensors", "agreement")
+        for a, b in (("il", "neutral"), ("sl", "neutral"), ("sl", "il"))
+    }
+    # a trend shared with the neutral control is not the mechanism's ...
+    assert not rows[("active_sensors", "sl", "neutral")]["significant"]
+    assert not rows[("active_sensors", "il", "neutral")]["significant"]
+    # ... one it does not share is, and so is social against individual learning
+    assert rows[("agreement", "sl", "neutral")]["significant"]
+    assert rows[("agreement", "sl", "il")]["significant"]
+    assert rows[("agreement", "sl", "il")]["comparison"] == "social against individual learning"
+    # Holm over the three comparisons of one metric
+    from thymio_adapt.analysis.stats import holm
+
+    agree = [r for r in s["trend_comparisons"] if r["metric"] == "agreement"]
+    assert [r["p_adjusted"] for r in agree] == pytest.approx(
+        list(holm([r["p_value"] for r in agree]))
+    )
+
+
+def test_per_run_slopes_do_not_count_robots_as_independent_runs():
+    # one run with a clear trend and one with the opposite: pooled points call it significant,
+    # two runs are no evidence
+    from thymio_adapt.analysis.summary import build_summary
+
+    rng = np.random.default_rng(1)
+    runs = [_evo_run(-0.3, 0.0, rng, noise=0.2), _evo_run(0.25, 0.0, rng, noise=0.2)]
+    s = build_summary({"v": runs}, configs={"v": {"evolution": {"enabled": True}}})
+    v = s["variants"]["v"]
+    assert v["active_sensors_fit"]["p_value_pooled"] is not None
+    slope = v["active_sensors_slope"]
+    assert slope["n"] == 2 and slope["direction"] == "no significant trend"
+    assert slope["p_value"] > 0.05

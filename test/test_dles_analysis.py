@@ -162,4 +162,4 @@ def test_figures_of_a_study(tmp_path):
     files = draw_dles(build_dles_summary(study_runs()), tmp_path)
     for stem in ("fig7", "fig8", "components"):
         assert (tmp_path / f"{stem}_escape_amphitheatre.png").stat().st_size > 10_000
-    assert len(files) == 6
+    assert len(files) == 9  # three figures, PNG + SVG + PDF each

@@ -20,7 +20,12 @@ from thymio_adapt.adapt.engine import make_engine
 from thymio_adapt.adapt.genome import GenomeStore
 from thymio_adapt.adapt.memome import MemomeStore
 from thymio_adapt.analysis.metrics import RunMetrics
-from thymio_adapt.analysis.sources import max_source_share, social_sources, variant_sources
+from thymio_adapt.analysis.sources import (
+    max_source_share,
+    per_receiver,
+    social_sources,
+    variant_sources,
+)
 from thymio_adapt.analysis.summary import variant_summary
 from thymio_adapt.config import config_from_dict
 from thymio_adapt.records import FitnessRecord, GenomeBroadcast, MemomeBroadcast, StepKind
@@ -51,8 +56,8 @@ def memome(sender="thymio_1", evaluation=3, weights=None, stamp=0.0, sensors=ALL
     return MemomeBroadcast(sender, 0, evaluation, sensors, w, 50_000.0, stamp)
 
 
-def genome(sender="thymio_1", sensors=ALL, fitness=1000.0, stamp=0.0, evaluation=3):
-    return GenomeBroadcast(sender, 0, evaluation, tuple(sensors), fitness, stamp)
+def genome(sender="thymio_1", sensors=ALL, fitness=1000.0, stamp=0.0, evaluation=3, generation=0):
+    return GenomeBroadcast(sender, generation, evaluation, tuple(sensors), fitness, stamp)
 
 
 def start(e, fitness=100.0):
@@ -100,15 +105,17 @@ def test_full_memome_store_ignores_new_arrivals_and_pops_lifo():
     assert [s.pop().evaluation, s.pop().evaluation] == [2, 1]
 
 
-def test_full_genome_store_ignores_new_genomes_and_fitness_updates():
-    e = engine(evolution={"enabled": True, "store_size": 2})
+@pytest.mark.parametrize("store, last", [("current_generation", 100.0), ("every_arrival", 5.0)])
+def test_full_genome_store_ignores_new_genomes(store, last):
+    e = engine(evolution={"enabled": True, "store_size": 2, "genome_store": store})
     a, b, c = (True,) * 7, (False,) * 7, (True, False) * 3 + (True,)
     e.receive_genome(genome(sensors=a, fitness=1.0))
     e.receive_genome(genome(sensors=a, fitness=5.0))  # not full: fitness replaced
     e.receive_genome(genome(sensors=b, fitness=2.0))
     e.receive_genome(genome(sensors=c, fitness=3.0))  # full: ignored
-    e.receive_genome(genome(sensors=a, fitness=100.0))  # full: no update either (OC 691)
-    assert {tuple(g): f for g, f in e.genome_store.items()} == {a: 5.0, b: 2.0}
+    # full: the paper's store still takes the update (III-F), the old one does not (OC 691)
+    e.receive_genome(genome(sensors=a, fitness=100.0))
+    assert {tuple(g): f for g, f in e.genome_store.items()} == {a: last, b: 2.0}
     old = GenomeStore(2, "evict_oldest")
     for g, f in ((a, 1.0), (b, 2.0), (c, 3.0)):
         old.add(g, f)
@@ -291,10 +298,20 @@ def test_no_inbox_read_after_an_uncounted_first_evaluation():
 
 
 # -- boundary genomes and delivery order ---------------------------------------------------------
-@pytest.mark.parametrize("rule, kept", [("new_store", 1), ("old_store", 0)])
-def test_broadcasts_of_the_clearing_instant(rule, kept):
+@pytest.mark.parametrize(
+    "rule, store, genomes, memomes",
+    [
+        ("new_store", "every_arrival", 1, 1),
+        ("old_store", "every_arrival", 0, 0),
+        ("new_store", "current_generation", 0, 1),  # the genome is of the previous generation
+    ],
+)
+def test_broadcasts_of_the_clearing_instant(rule, store, genomes, memomes):
     a = agent(
-        evolution={"enabled": True, "lifetime": 2, "boundary_genomes": rule}, social={"rate": 0.0}
+        evolution={
+            "enabled": True, "lifetime": 2, "boundary_genomes": rule, "genome_store": store
+        },
+        social={"rate": 0.0},
     )
     a.finish_evaluation(1.0, now=1.0)  # initial
     a.finish_evaluation(1.0, now=2.0)
@@ -304,7 +321,7 @@ def test_broadcasts_of_the_clearing_instant(rule, kept):
     a.accept(memome(stamp=3.0))
     a.finish_evaluation(1.0, now=4.0)  # the new individual's initial evaluation: no read
     a.finish_evaluation(1.0, now=5.0)
-    assert len(a.engine.genome_store) == kept and len(a.engine.memome_store) == kept
+    assert len(a.engine.genome_store) == genomes and len(a.engine.memome_store) == memomes
 
 
 def _instant(stamp, senders=5):
@@ -340,7 +357,7 @@ def test_each_receiver_takes_one_instant_in_its_own_seeded_random_order():
     assert [m.stamp for m in a.delivery_order(mixed)] == [1.0] * 4 + [2.0] * 4
 
 
-def _shares(**kw):
+def _pairs(**kw):
     from thymio_adapt.running.runner import run_swarm
 
     cfg = config_from_dict(
@@ -356,13 +373,50 @@ def _shares(**kw):
     recs = run_swarm(cfg).records
     pairs = social_sources(recs)
     assert sum(pairs.values()) >= 30
-    return max_source_share(pairs)
+    return pairs
+
+
+def _null_receiver_shares(pairs, draws=4000, seed=3):
+    """Mean per-receiver max share when every receiver picks its sources uniformly, per draw."""
+    rng = np.random.default_rng(seed)
+    steps = Counter()
+    for (rcv, _), k in pairs.items():
+        steps[rcv] += k
+    out = np.zeros(draws)
+    for k in steps.values():
+        counts = rng.multinomial(k, [1 / 5] * 5, size=draws)
+        out += counts.max(axis=1) / k
+    return out / len(steps)
 
 
 def test_no_single_robot_supplies_more_than_half_of_the_social_memomes():
-    assert _shares() <= 0.5
+    pairs = _pairs()
+    assert max_source_share(pairs) <= 0.5
+    observed = np.mean([v["max_source_share"] for v in per_receiver(pairs).values()])
+    null = _null_receiver_shares(pairs)
+    # each receiver's sources look like even draws from the five others
+    assert np.quantile(null, 0.005) <= observed <= np.quantile(null, 0.995)
     # the old sender-name order makes one robot the source of nearly every social step
-    assert _shares(delivery_order="sender") > 0.5
+    fixed = _pairs(delivery_order="sender")
+    fixed_share = np.mean([v["max_source_share"] for v in per_receiver(fixed).values()])
+    assert max_source_share(fixed) > 0.5 and fixed_share > np.quantile(null, 0.995)
+
+
+def test_per_receiver_share_sees_a_ring_the_pooled_share_calls_even():
+    ring = Counter({(f"thymio_{i}", f"thymio_{(i + 1) % 6}"): 10 for i in range(6)})
+    even = Counter(
+        {(f"thymio_{i}", f"thymio_{j}"): 2 for i in range(6) for j in range(6) if i != j}
+    )
+    assert max_source_share(ring) == pytest.approx(1 / 6) == max_source_share(even)
+    assert {v["max_source_share"] for v in per_receiver(ring).values()} == {1.0}
+    assert {v["entropy_bits"] for v in per_receiver(ring).values()} == {0.0}
+    assert [v["max_source_share"] for v in per_receiver(even).values()] == pytest.approx([0.2] * 6)
+    assert {round(v["entropy_bits"], 12) for v in per_receiver(even).values()} == {
+        round(float(np.log2(5)), 12)
+    }
+    v = variant_sources([[_rec(r, source=s) for (r, s), k in ring.items() for _ in range(k)]])
+    assert v["max_source_share_per_receiver"] == 1.0 and v["source_entropy_per_receiver"] == 0.0
+    assert v["source_entropy_even"] == pytest.approx(np.log2(5))
 
 
 # -- records, bags, analysis ---------------------------------------------------------------------
@@ -477,7 +531,7 @@ def test_same_instant_waits_and_stale_broadcasts_do_not_stop_the_take_in():
     a.finish_evaluation(1.0, now=3.0)  # same instant: waits; new individual at t = 3
     assert a.engine.cleared_at == 3.0 and len(a.inbox) == 1 and len(a.engine.genome_store) == 0
     a.finish_evaluation(1.0, now=4.0)  # initial of generation 1: no read
-    a.accept(genome(stamp=4.0, sender="thymio_2", sensors=(False,) * 7))
+    a.accept(genome(stamp=4.0, sender="thymio_2", sensors=(False,) * 7, generation=1))
     a.finish_evaluation(1.0, now=5.0)  # the t=3 genome is stale (dropped), the t=4 one is kept
     assert [tuple(g) for g, _ in a.engine.genome_store.items()] == [(False,) * 7]
     assert a.inbox == []
@@ -531,3 +585,24 @@ def test_agent_steps_its_own_cycle_and_scores_the_measured_steps():
                 outcome.record.stamp == pytest.approx(t)
                 and outcome.record.evaluation == evaluation - 1
             )
+
+
+def test_the_compiled_reward_is_the_task_s_reward_step_by_step():
+    # the function numba compiles, run as Python (what the mutation test mutates), row by row
+    from thymio_adapt.tasks.obstacle_avoidance import _reward
+
+    rng = np.random.default_rng(12)
+    for divisor in ("max_speed", "twice_max_speed"):
+        task = ObstacleAvoidance(cfg_of(task={"rotation_divisor": divisor}), 40)
+        params = task.compiled().params
+        cmd = rng.uniform(-300, 300, (40, 2))
+        cmd[:, 1] = np.clip(cmd[:, 0] + rng.uniform(-250, 250, 40), -300, 300)
+        cmd[:5] = [[300, 300], [300, -300], [-300, -300], [0, 0], [300, 0]]
+        prox = rng.uniform(0, 4000, (40, 7)) * (rng.random((40, 7)) < 0.5)
+        prox[5] = 0.0
+        prox[6] = 4500.0
+        prox[7] = 6000.0
+        expected = task.step_reward(cmd, prox)
+        got = [_reward(i, cmd, prox, None, None, params) for i in range(40)]
+        assert got == list(expected)
+        assert len(set(np.round(expected, 6))) > 30  # the cases differ

@@ -1,4 +1,4 @@
-"""Seed 001's figures: each writes a non-empty PNG and SVG and plots exactly its input."""
+"""Seed 001's figures: each writes a non-empty PNG, SVG and PDF and plots exactly its input."""
 
 from __future__ import annotations
 
@@ -12,8 +12,9 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
 def _check_files(paths, tmp_path, stem):
-    assert [p.name for p in paths] == [f"{stem}.png", f"{stem}.svg"]
-    png, svg = (p.read_bytes() for p in paths)
+    assert [p.name for p in paths] == [f"{stem}.png", f"{stem}.svg", f"{stem}.pdf"]
+    png, svg, pdf = (p.read_bytes() for p in paths)
+    assert pdf.startswith(b"%PDF")
     assert png.startswith(PNG_MAGIC) and len(png) > 3000
     assert b"<svg" in svg[:2000] and len(svg) > 3000
 

@@ -39,6 +39,7 @@
       tournament_size: 2
       mutation_rate: 0.05
       store_size: 5
+      genome_store: current_generation
       full_store: ignore_new
       tournament_replacement: true
       empty_store: random_genome

@@ -5,3 +5,4 @@ experiments:
   - ../experiments/seed000_evolution_sl0.yaml
   - ../experiments/seed000_evolution_sl30.yaml
   - ../experiments/seed000_evolution_sl75.yaml
+  - ../experiments/seed000_evolution_neutral.yaml

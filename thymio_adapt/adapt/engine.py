@@ -224,7 +224,7 @@ class AdaptationEngine:
 
     def receive_genome(self, msg: GenomeBroadcast) -> None:
         """Take in another robot's (filtered) genome."""
-        self.parts.genome.hear(msg.active_sensors, msg.fitness)
+        self.parts.genome.hear(msg, self.state.generation)
 
     def receive_memome(self, msg: MemomeBroadcast) -> None:
         """Take in another robot's (filtered) memome."""

@@ -40,33 +40,62 @@ def bit_flip(genome: np.ndarray, rate: float, rng: np.random.Generator) -> np.nd
     return genome ^ (rng.random(len(genome)) < rate)
 
 
+def tournament(
+    entries: list[tuple[np.ndarray, float]], size: int, rng: np.random.Generator, replace: bool
+) -> np.ndarray:
+    """
+    Pick the fittest of ``size`` entries drawn at random and return its genome.
+
+    ``replace``: draws with replacement, ties to the first drawn (original_code_ICES.py:556-560);
+    otherwise ``size`` distinct entries (all if fewer), ties to the one stored first.
+    """
+    if not entries:
+        raise ValueError("tournament on an empty genome store")
+    if not replace:
+        picks = rng.choice(len(entries), size=min(size, len(entries)), replace=False)
+        return entries[max(picks, key=lambda i: (entries[i][1], -i))][0]
+    picks = rng.integers(0, len(entries), size=size)
+    best = picks[0]
+    for i in picks[1:]:
+        if entries[i][1] > entries[best][1]:
+            best = i
+    return entries[best][0]
+
+
 class GenomeStore:
     """
     Up to ``capacity`` unique genomes with the last fitness heard for each.
 
-    A genome already present gets its fitness replaced by the newest one (seed 000, III-F). A full
-    store (``full="ignore_new"``, the original code's rule, original_code_ICES.py:691, and the
-    config default) ignores every arrival -- new genomes and fitness updates alike;
-    ``full="evict_oldest"`` lets a new genome evict the one heard of longest ago.
+    A genome already present gets its fitness replaced by the newest one (seed 000, III-F), also
+    in a full store when ``update_when_full`` (the paper's rule); otherwise a full store ignores
+    fitness updates too. A new genome arriving at a full store is ignored (``full="ignore_new"``,
+    original_code_ICES.py:691, the config default) or evicts the genome heard of longest ago
+    (``full="evict_oldest"``).
     """
 
-    def __init__(self, capacity: int, full: str = "evict_oldest"):
+    def __init__(self, capacity: int, full: str = "evict_oldest", update_when_full: bool = False):
         if full not in FULL_STORE_POLICIES:
             raise ValueError(
                 f"full-store policy must be one of {FULL_STORE_POLICIES}, got {full!r}"
             )
         self.capacity = capacity
         self.full = full
+        self.update_when_full = update_when_full
         self._entries: OrderedDict[tuple[bool, ...], float] = OrderedDict()
 
     def add(self, genome, fitness: float) -> bool:
         """Store ``genome`` with ``fitness``; False when a full store ignored it."""
         key = tuple(bool(b) for b in genome)
-        if len(self._entries) >= self.capacity and self.full == "ignore_new":
-            return False
+        full = len(self._entries) >= self.capacity
         if key in self._entries:
-            self._entries.pop(key)
-        elif len(self._entries) >= self.capacity:
+            if full and not self.update_when_full and self.full == "ignore_new":
+                return False
+            self._entries[key] = float(fitness)
+            self._entries.move_to_end(key)
+            return True
+        if full:
+            if self.full == "ignore_new":
+                return False
             self._entries.popitem(last=False)
         self._entries[key] = float(fitness)
         return True
@@ -81,25 +110,64 @@ class GenomeStore:
         return len(self._entries)
 
     def tournament(self, size: int, rng: np.random.Generator, replace: bool = False) -> np.ndarray:
-        """
-        Pick the fittest of ``size`` entries drawn at random and return its genome.
+        """Run :func:`tournament` over the stored genomes."""
+        return tournament(self.items(), size, rng, replace)
 
-        ``replace``: draws with replacement, ties to the first drawn
-        (original_code_ICES.py:556-560); otherwise ``size`` distinct entries (all if fewer), ties
-        to the one stored first.
-        """
-        if not self._entries:
-            raise ValueError("tournament on an empty genome store")
-        entries = self.items()
-        if not replace:
-            picks = rng.choice(len(entries), size=min(size, len(entries)), replace=False)
-            return entries[max(picks, key=lambda i: (entries[i][1], -i))][0]
-        picks = rng.integers(0, len(entries), size=size)
-        best = picks[0]
-        for i in picks[1:]:
-            if entries[i][1] > entries[best][1]:
-                best = i
-        return entries[best][0]
+
+class SlotGenomeStore:
+    """
+    The original code's genome store as it ran: ``capacity`` slots that outlive a generation.
+
+    The slots start as the all-inactive genome with fitness 0 (original_code_ICES.py:530); a new
+    generation resets only the count of entries (:579), so the slots beyond it keep the previous
+    generation's genomes. An arrival is looked up in every slot, stale ones too, and the first
+    match gets the new fitness (:693-698); only an arrival matching no slot is entered, in the
+    next free slot (:699-701). A genome heard in the previous generation therefore stays out of
+    the tournament until its stale slot is overwritten. A full store ignores every arrival
+    (:691).
+    """
+
+    def __init__(self, capacity: int, n_sensors: int):
+        self.capacity = capacity
+        self._slots: list[list] = [[(False,) * n_sensors, 0.0] for _ in range(capacity)]
+        self._count = 0
+
+    def add(self, genome, fitness: float) -> bool:
+        """Take in an arrival; True when it is in the tournament's entries afterwards."""
+        if self._count >= self.capacity:
+            return False
+        key = tuple(bool(b) for b in genome)
+        for i, slot in enumerate(self._slots):
+            if slot[0] == key:
+                slot[1] = float(fitness)
+                return i < self._count
+        self._slots[self._count] = [key, float(fitness)]
+        self._count += 1
+        return True
+
+    def clear(self) -> None:
+        """Reset the count of entries; the slots keep their genomes."""
+        self._count = 0
+
+    def items(self) -> list[tuple[np.ndarray, float]]:
+        return [(np.array(k, dtype=bool), f) for k, f in self._slots[: self._count]]
+
+    def __len__(self) -> int:
+        return self._count
+
+    def tournament(self, size: int, rng: np.random.Generator, replace: bool = False) -> np.ndarray:
+        """Run :func:`tournament` over the entries of this generation."""
+        return tournament(self.items(), size, rng, replace)
+
+
+def make_store(evolution, n_sensors: int):
+    """Return the genome store ``evolution.genome_store`` names."""
+    kind = evolution.genome_store
+    if kind == "original_slots":
+        return SlotGenomeStore(evolution.store_size, n_sensors)
+    return GenomeStore(
+        evolution.store_size, evolution.full_store, update_when_full=kind == "current_generation"
+    )
 
 
 class SensorMaskGenome:
@@ -107,7 +175,8 @@ class SensorMaskGenome:
     Genome operators of seed 000 for a robot with ``n_sensors`` sensors.
 
     Without evolution every sensor is active and nothing is stored; with it, the first genome is
-    random, received genomes go to a :class:`GenomeStore`, and a child is a tournament winner
+    random, received genomes go to the store ``evolution.genome_store`` names
+    (:func:`make_store`), and a child is a tournament winner
     crossed uniformly with the own genome, then bit-flipped. With an empty store the child is a
     fresh random genome (``empty_store: random_genome``, original_code_ICES.py:544-550) or the own
     genome bit-flipped (``mutate_own``).
@@ -116,16 +185,28 @@ class SensorMaskGenome:
     def __init__(self, evolution, n_sensors: int):
         self.cfg = evolution
         self.n = n_sensors
-        self.store = GenomeStore(evolution.store_size, evolution.full_store)
+        self.store = make_store(evolution, n_sensors)
+        #: genome broadcasts not stored because they came from an earlier generation
+        self.earlier_generation = 0
 
     def initial(self, rng: np.random.Generator) -> np.ndarray:
         if self.cfg.enabled:
             return random_genome(rng, self.cfg.inactive_chance, self.n)
         return all_active(self.n)
 
-    def hear(self, genome, fitness: float) -> None:
-        if self.cfg.enabled:
-            self.store.add(genome, fitness)
+    def hear(self, msg, generation: int) -> None:
+        """
+        Take in a genome broadcast heard by a robot in its ``generation``.
+
+        Under ``genome_store: current_generation`` one from a sender's earlier generation is not
+        stored (the tournament is among the genomes of the current individuals).
+        """
+        if not self.cfg.enabled:
+            return
+        if self.cfg.genome_store == "current_generation" and msg.generation < generation:
+            self.earlier_generation += 1
+            return
+        self.store.add(msg.active_sensors, msg.fitness)
 
     def child(self, own: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Return the next individual's genome (the store is emptied)."""

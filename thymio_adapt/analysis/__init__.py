@@ -20,7 +20,7 @@ from typing import Any, Iterable
 
 from .load import AnalysisError, LoadResult, lifetime, load_runs
 from .metrics import RunMetrics, active_count, agreement, run_metrics
-from .sources import plot_sources, variant_sources
+from .sources import attach_sources, plot_sources
 from .stats import mean_ci
 from .summary import build_summary, write_summary
 
@@ -90,10 +90,7 @@ def analyze(dirs: Iterable[str | Path] | str | Path, out_dir: str | Path) -> dic
             "no bag holds usable fitness records: " + "; ".join(s["error"] for s in skipped)
         )
     summary = build_summary(per_variant, lifetimes, skipped, configs=configs)
-    for name, runs_records in records.items():  # who learned from whom (issue 7)
-        src = variant_sources(runs_records)
-        summary["variants"][name]["sources"] = src
-        summary["variants"][name]["max_source_share"] = src["max_source_share"]
+    attach_sources(summary, records)  # who learned from whom
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     summary["provenance"] = _provenance(loaded)

@@ -1,13 +1,17 @@
 """
 Figures drawn from the per-variant summary data (see summary.py).
 
-Each written as a 300 dpi PNG and an SVG at paper width (7 in), legends with the variants' readable
-labels (``label``).
+The house style every study's figures share (:func:`styled`, :func:`save_figure`): a 300 dpi PNG,
+an SVG with real text (``svg.fonttype: none``) and a PDF at paper width (7 in); legends beside the
+data, never on it (:func:`legend_outside`), with the variants' readable labels (``label``);
+confidence bands drawn as a light fill with dashed edges in the line's colour, so overlapping bands
+stay apart (:func:`_line_with_band`); integer ticks on count axes; axes wide enough for every
+plotted bound, negative ones included.
 
-x axes: evaluations are shown 1-based ("evaluations done": index k is drawn at k + 1), and so are
-generations (generation 0 is drawn at 1). Bands are 90 % t-intervals clipped to the metric's
-range; none is drawn where a variant has a single repetition. Output is deterministic (no dates,
-fixed SVG ids), so the same summary gives the same files.
+x axes use the indices of ``summary.json``: evaluation k and generation g (both from 0) are drawn
+at k and g. Bands are 90 % t-intervals over runs clipped to the metric's range; none is drawn
+where a variant has a single repetition. Output is deterministic (no dates, fixed SVG ids), so
+the same summary gives the same files.
 
 May import numpy, matplotlib and thymio_adapt.analysis / thymio_adapt.records.
 """
@@ -23,15 +27,17 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from ..records import N_SENSORS  # noqa: E402
 
 DPI = 300
 WIDTH_IN = 7.0  # two-column paper width
-FORMATS = ("png", "svg")
+FORMATS = ("png", "svg", "pdf")
 _RC = {
     "svg.hashsalt": "thymio_adapt",
-    "svg.fonttype": "path",
+    "svg.fonttype": "none",
+    "pdf.fonttype": 42,
     "font.size": 8.0,
     "axes.titlesize": 8.5,
     "legend.fontsize": 7.0,
@@ -63,8 +69,9 @@ def save_figure(
     """
     Write ``fig`` as ``path`` with each suffix in ``formats`` (PNG at :data:`DPI`); closes it.
 
-    Metadata carries no date or software version, so equal figures give equal files.
-    ``tight=False`` keeps the figure's own layout (e.g. one with a shared colour bar).
+    Metadata carries no date or software version, so equal figures give equal files. The saved
+    area is the drawn one (``bbox_inches="tight"``), so a legend beside the axes or a long label is
+    never cut. ``tight=False`` keeps the figure's own layout (e.g. one with a shared colour bar).
     """
     base = Path(path).with_suffix("")
     written = []
@@ -73,8 +80,12 @@ def save_figure(
             fig.tight_layout()
         for fmt in formats:
             out = base.with_suffix("." + fmt)
-            meta = {"Software": None} if fmt == "png" else {"Date": None, "Creator": None}
-            fig.savefig(out, dpi=DPI, metadata=meta)
+            meta = {
+                "png": {"Software": None},
+                "svg": {"Date": None, "Creator": None},
+                "pdf": {"CreationDate": None, "Creator": None, "Producer": None},
+            }[fmt]
+            fig.savefig(out, dpi=DPI, metadata=meta, bbox_inches="tight", pad_inches=0.04)
             written.append(out)
     plt.close(fig)
     return written
@@ -100,19 +111,40 @@ def _save(fig, path: Path) -> list[Path]:
 
 
 def _line_with_band(ax, x, y, lo, hi, color, label: str, fmt: str, **kw) -> None:
-    """Return a mean line and its confidence band (no band where the CI is undefined, n < 2)."""
+    """
+    Draw a mean line and its confidence band (none where the CI is undefined, n < 2).
+
+    The band is a light fill with dashed edges in the line's colour.
+    """
     ax.plot(x, y, fmt, color=color, label=label, **kw)
     if np.isfinite(lo).any():
-        ax.fill_between(x, lo, hi, color=color, alpha=0.2, lw=0)
+        ax.fill_between(x, lo, hi, facecolor=color, alpha=0.10, lw=0)
+        for edge in (lo, hi):
+            ax.plot(x, edge, color=color, lw=0.6, ls=(0, (3, 2)), alpha=0.9)
 
 
-def _finish_fitness_axes(fig, ax, path: Path, xlabel: str, title: str) -> list[Path]:
+def legend_outside(ax, **kw) -> None:
+    """Put the axes' legend to the right of its data, never over it."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, **kw)
+
+
+def span_with(values, low: float, high: float, margin: float = 0.02) -> tuple[float, float]:
+    """Return axis limits covering [low, high] and every finite value (negative bounds too)."""
+    arr = np.concatenate([np.ravel(np.asarray(v, dtype=float)) for v in values] or [np.array([])])
+    arr = arr[np.isfinite(arr)]
+    lo = min(low, float(arr.min())) if arr.size else low
+    hi = max(high, float(arr.max())) if arr.size else high
+    pad = margin * (hi - lo)
+    return lo - pad, hi + pad
+
+
+def _finish_fitness_axes(fig, ax, path: Path, xlabel: str, title: str, plotted) -> list[Path]:
     ax.set_xlabel(xlabel)
     ax.set_ylabel("fitness / max fitness")
-    ax.set_ylim(0.0, 1.02)
+    ax.set_ylim(*span_with(plotted, 0.0, 1.0))
     ax.set_title(title)
     ax.grid(alpha=0.3)
-    ax.legend(loc="lower right", fontsize="small")
+    legend_outside(ax, fontsize="small")
     return _save(fig, path)
 
 
@@ -124,18 +156,13 @@ def plot_fitness(variants: dict[str, dict[str, Any]], path: Path) -> list[Path] 
         return None
     colors = _colors(list(variants))
     fig, ax = _new()
+    plotted = []
     for name in names:
         v = variants[name]
+        y, lo, hi = (_arr(v[k]) for k in ("mean_curve", "curve_ci90_low", "curve_ci90_high"))
+        plotted += [y, lo, hi]
         _line_with_band(
-            ax,
-            np.array(v["evaluations"]) + 1,
-            _arr(v["mean_curve"]),
-            _arr(v["curve_ci90_low"]),
-            _arr(v["curve_ci90_high"]),
-            colors[name],
-            _label(name, v),
-            "-",
-            lw=1.2,
+            ax, np.array(v["evaluations"]), y, lo, hi, colors[name], _label(name, v), "-", lw=1.2
         )
     lifetimes = {
         variants[n]["lifetime"]
@@ -145,14 +172,15 @@ def plot_fitness(variants: dict[str, dict[str, Any]], path: Path) -> list[Path] 
     if len(lifetimes) == 1:
         life = lifetimes.pop()
         last = max(variants[n]["evaluations"][-1] + 1 for n in names)
-        for b in range(life, last, life):
-            ax.axvline(b, color="0.6", ls=":", lw=0.8)
+        for b in range(life, last, life):  # between the last of a generation and the next
+            ax.axvline(b - 0.5, color="0.6", ls=":", lw=0.8)
     return _finish_fitness_axes(
         fig,
         ax,
         path,
-        "evaluations",
+        "evaluation (index from 0, as in summary.json)",
         "Current-memome fitness, mean over robots (band: 90 % CI over repetitions)",
+        plotted,
     )
 
 
@@ -168,25 +196,23 @@ def plot_generation_fitness(variants: dict[str, dict[str, Any]], path: Path) -> 
         return None
     colors = _colors(list(variants))
     fig, ax = _new()
+    plotted = []
     for name in names:
         v = variants[name]
+        y = _arr(v["generation_fitness_mean"])
+        lo, hi = _band(v["generation_fitness_ci90"])
+        plotted += [y, lo, hi]
         _line_with_band(
-            ax,
-            np.array(v["generations"]) + 1,
-            _arr(v["generation_fitness_mean"]),
-            *_band(v["generation_fitness_ci90"]),
-            colors[name],
-            _label(name, v),
-            "o-",
-            ms=3,
+            ax, np.array(v["generations"]), y, lo, hi, colors[name], _label(name, v), "o-", ms=3
         )
-    ax.xaxis.get_major_locator().set_params(integer=True)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     return _finish_fitness_axes(
         fig,
         ax,
         path,
-        "generation",
+        "generation (index from 0, as in summary.json)",
         "Average population fitness at the end of a generation (band: 90 % CI over repetitions)",
+        plotted,
     )
 
 
@@ -199,14 +225,14 @@ def _per_variant_panels(
     colors = _colors(list(variants))
     ncols = min(len(names), 2)
     nrows = -(-len(names) // ncols)
-    fig, axes = _new(nrows, ncols, height=2.6 * nrows + 0.4, sharey=True, squeeze=False)
+    fig, axes = _new(nrows, ncols, height=3.0 * nrows + 0.4, sharey=True, squeeze=False)
     flat = list(axes.ravel())
     for ax in flat[len(names):]:
         ax.set_visible(False)
     for ax, name in zip(flat, names):
         v = variants[name]
         gens = np.array(v["generations"], dtype=float)
-        x = gens + 1
+        x = gens
         y = _arr(v[f"{key}_mean"])
         lo, hi = _band(v[f"{key}_ci90"])
         err = np.vstack([y - lo, hi - y])
@@ -222,23 +248,27 @@ def _per_variant_panels(
             )
         else:
             ax.plot(x, y, "o", color=colors[name], label="mean")
-        fit = v[f"{key}_fit"]
-        if fit["slope"] is not None:
-            p = fit.get("p_value")
+        slope = (v.get(f"{key}_slope") or {}).get("mean")
+        if slope is not None and np.isfinite(y).any():
+            p = v[f"{key}_slope"].get("p_adjusted")
             ptxt = "p n/a" if p is None else (f"p = {p:.2g}" if p >= 1e-4 else "p < 0.0001")
+            ok = np.isfinite(y)
+            centre = gens[ok].mean()
             ax.plot(
                 x,
-                fit["slope"] * gens + fit["intercept"],
+                np.nanmean(y) + slope * (gens - centre),
                 "--",
                 color="0.3",
-                label=f"linear trend {fit['slope']:+.2f}/gen, {ptxt}",
+                label=f"mean per-run slope {slope:+.2f}/gen, {ptxt} "
+                f"({v[f'{key}_slope'].get('correction', 'holm')})",
             )
         ax.set_title(f"{v.get('label') or name}\n(n={v['n']} runs, {ci_note})")
-        ax.set_xlabel("generation")
+        ax.set_xlabel("generation (index from 0)")
         ax.set_ylim(-0.2, N_SENSORS + 0.2)
-        ax.xaxis.get_major_locator().set_params(integer=True)
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
         ax.grid(alpha=0.3)
-        ax.legend(loc="lower left")
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.28), frameon=False)
     for row in axes:
         row[0].set_ylabel(ylabel)
     fig.suptitle(title)
@@ -254,7 +284,7 @@ def plot_active_sensors(variants: dict[str, dict[str, Any]], path: Path) -> list
         "active_sensors",
         "active sensors per individual",
         "Active sensors at the end of each generation",
-        "CI over individuals × runs",
+        "CI over runs",
     )
 
 

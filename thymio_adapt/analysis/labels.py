@@ -42,7 +42,8 @@ def variant_label(config: Any, fallback: str = "") -> str:
     Rules, in order: an explicit ``label``; seed 001 style configs (a ``neat`` section) →
     "individual learning" / "robot-to-robot learning, N robots"; seed 000 style (``social``
     section) → "individual learning" / "social learning, threshold T %"; with
-    ``evolution.enabled`` the learning part is prefixed by "evolution + ". Nothing to go by →
+    ``evolution.enabled`` the learning part is prefixed by "evolution + " ("evolution without
+    selection + " with a tournament of one, the neutral control). Nothing to go by →
     ``fallback`` (usually the variant's name).
     """
     cfg = _as_mapping(config)
@@ -68,9 +69,33 @@ def variant_label(config: Any, fallback: str = "") -> str:
             learning += f", threshold {percent(threshold)}"
     else:
         learning = "individual learning"
-    if _section(cfg, "evolution").get("enabled", False):
+    evolution = _section(cfg, "evolution")
+    if evolution.get("enabled", False):
+        if evolution.get("tournament_size", 2) == 1:
+            return f"evolution without selection + {learning}"
         return f"evolution + {learning}"
     return learning
+
+
+#: what a variant is in the trend comparisons of seed 000 (:func:`variant_role`)
+ROLES = ("neutral control", "individual learning", "social learning")
+
+
+def variant_role(config: Any) -> str | None:
+    """
+    Return the variant's part in the seed-000 trend comparisons, or None outside them.
+
+    "neutral control": evolution with a tournament of one, so the winner is a random stored
+    genome (no selection); otherwise "individual learning" or "social learning" by
+    ``social.enabled``. Variants without evolution have no trends: None.
+    """
+    cfg = _as_mapping(config)
+    evolution = _section(cfg, "evolution")
+    if "neat" in cfg or not evolution.get("enabled", False):
+        return None
+    if evolution.get("tournament_size", 2) == 1:
+        return ROLES[0]
+    return ROLES[2] if _section(cfg, "social").get("enabled", False) else ROLES[1]
 
 
 def unique_labels(configs: Mapping[str, Any]) -> dict[str, str]:
@@ -90,4 +115,4 @@ def unique_labels(configs: Mapping[str, Any]) -> dict[str, str]:
     }
 
 
-__all__ = ["percent", "unique_labels", "variant_label"]
+__all__ = ["ROLES", "percent", "unique_labels", "variant_label", "variant_role"]

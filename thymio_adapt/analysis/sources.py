@@ -3,11 +3,19 @@ Who learned from whom: the source of every social-learning step (seed 000 fideli
 
 Each SOCIAL fitness record names the robot whose memome was recombined (``source_robot``) and
 that robot's evaluation (``source_evaluation``). Per run this gives a receiver × source count
-matrix and ``max_source_share``: the share of the run's social steps whose memome came from its
-most-used source (1/n for an even swarm of n senders, 1.0 for a fixed star). Per variant the
-matrices are summed and the shares averaged over runs (robot names are the same in every run,
-so the summed matrix shows the variant's typical pattern; the share is computed per run because
-"the most-used source" is a property of one run).
+matrix and two views of it:
+
+- per receiver (what mixing means): ``max_source_share_per_receiver``, the largest share one
+  source has among one receiver's social steps (about 1/(n-1) when each robot learns evenly from
+  the n-1 others, 1.0 when it copies one robot only), and the Shannon entropy of the receiver's
+  sources in bits (log2(n-1) at most);
+- pooled (``max_source_share``): the share of all the run's social steps whose memome came from
+  the most-used source; 1/n for an even swarm, but also 1/n for a ring where every robot copies
+  only its successor, so it shows a star, not the absence of mixing.
+
+Per variant the matrices are summed and the per-run values averaged over runs (robot names are
+the same in every run, so the summed matrix shows the variant's typical pattern; the shares are
+computed per run because a source's weight is a property of one run).
 
 May import numpy, matplotlib (lazily, for the figure), :mod:`thymio_adapt.names`,
 :mod:`thymio_adapt.records` and :mod:`thymio_adapt.analysis`.
@@ -43,11 +51,45 @@ def max_source_share(pairs: Counter[tuple[str, str]]) -> float | None:
     return max(per_source.values()) / total if total else None
 
 
+def per_receiver(pairs: Counter[tuple[str, str]]) -> dict[str, dict[str, float]]:
+    """
+    Receiver → its ``max_source_share`` and ``entropy_bits`` over its social steps.
+
+    Receivers without a social step are left out.
+    """
+    steps: dict[str, Counter[str]] = {}
+    for (rcv, src), k in pairs.items():
+        if k:
+            steps.setdefault(rcv, Counter())[src] += k
+    out = {}
+    for rcv, sources in steps.items():
+        p = np.array(list(sources.values()), dtype=float)
+        p /= p.sum()
+        out[rcv] = {
+            "max_source_share": float(p.max()),
+            "entropy_bits": float(-(p * np.log2(p)).sum()) + 0.0,
+        }
+    return out
+
+
+def _mean_over_receivers(pairs, key: str) -> float | None:
+    values = [v[key] for v in per_receiver(pairs).values()]
+    return float(np.mean(values)) if values else None
+
+
+def _mean(values) -> float | None:
+    valid = [v for v in values if v is not None]
+    return float(np.mean(valid)) if valid else None
+
+
 def variant_sources(runs_records: list[list[FitnessRecord]]) -> dict[str, Any]:
     """
     Per-variant source data for summary.json.
 
-    Robots, summed matrix (rows receivers, columns sources), per-run and mean ``max_source_share``.
+    Robots, summed matrix (rows receivers, columns sources), per-run and mean
+    ``max_source_share`` (pooled), per-run and mean ``max_source_share_per_receiver`` and
+    ``source_entropy_per_receiver`` (each run's mean over its receivers), and the entropy an even
+    choice among the other robots would give (``source_entropy_even``).
     """
     per_run = [social_sources(recs) for recs in runs_records]
     robots = sorted({r.robot for recs in runs_records for r in recs}
@@ -58,14 +100,33 @@ def variant_sources(runs_records: list[list[FitnessRecord]]) -> dict[str, Any]:
         for (rcv, src), k in pairs.items():
             matrix[index[rcv], index[src]] += k
     shares = [max_source_share(p) for p in per_run]
-    valid = [s for s in shares if s is not None]
+    receiver_shares = [_mean_over_receivers(p, "max_source_share") for p in per_run]
+    entropies = [_mean_over_receivers(p, "entropy_bits") for p in per_run]
     return {
         "robots": robots,
         "matrix": matrix.tolist(),
         "social_steps": int(matrix.sum()),
-        "max_source_share": float(np.mean(valid)) if valid else None,
+        "max_source_share": _mean(shares),
         "max_source_share_per_run": shares,
+        "max_source_share_per_receiver": _mean(receiver_shares),
+        "max_source_share_per_receiver_per_run": receiver_shares,
+        "source_entropy_per_receiver": _mean(entropies),
+        "source_entropy_per_receiver_per_run": entropies,
+        "source_entropy_even": float(np.log2(len(robots) - 1)) if len(robots) > 1 else None,
     }
+
+
+#: the per-variant keys of summary.json copied from :func:`variant_sources`
+SUMMARY_KEYS = ("max_source_share", "max_source_share_per_receiver", "source_entropy_per_receiver")
+
+
+def attach_sources(summary: dict[str, Any], records: dict[str, list[list[FitnessRecord]]]) -> None:
+    """Add each variant's source data (``sources`` and :data:`SUMMARY_KEYS`) to ``summary``."""
+    for name, runs_records in records.items():
+        src = variant_sources(runs_records)
+        summary["variants"][name]["sources"] = src
+        for key in SUMMARY_KEYS:
+            summary["variants"][name][key] = src[key]
 
 
 def plot_sources(variants: dict[str, dict[str, Any]], path: Path) -> list[Path] | None:
@@ -99,10 +160,10 @@ def plot_sources(variants: dict[str, dict[str, Any]], path: Path) -> list[Path] 
             ax.set_xlabel("source robot")
             if ax is axes[0][0]:
                 ax.set_ylabel("learning robot")
-            mss = src["max_source_share"]
+            mss = src.get("max_source_share_per_receiver")
             label = variants[name].get("label") or name
-            ax.set_title(f"{label}\nn={variants[name]['n']}, max source share "
-                         f"{'n/a' if mss is None else f'{mss:.2f}'}", fontsize=7)
+            ax.set_title(f"{label}\nn={variants[name]['n']}, largest source share per "
+                         f"receiver {'n/a' if mss is None else f'{mss:.2f}'}", fontsize=7)
         fig.colorbar(image, ax=list(axes[0]), shrink=0.8, label="share of the row's social steps")
         fig.suptitle("Who learned from whom (social-learning steps)")
         return save_figure(fig, path, tight=False)
@@ -110,4 +171,12 @@ def plot_sources(variants: dict[str, dict[str, Any]], path: Path) -> list[Path] 
     return draw()
 
 
-__all__ = ["max_source_share", "plot_sources", "social_sources", "variant_sources"]
+__all__ = [
+    "SUMMARY_KEYS",
+    "attach_sources",
+    "max_source_share",
+    "per_receiver",
+    "plot_sources",
+    "social_sources",
+    "variant_sources",
+]

@@ -126,6 +126,19 @@ def welch_test(a: Sequence[float], b: Sequence[float]) -> tuple[float, float]:
     return float(res.statistic), float(res.pvalue)
 
 
+def one_sample_test(values: Sequence[float], mean: float = 0.0) -> tuple[float, float]:
+    """
+    (t statistic, two-sided p-value) of the one-sample t-test of ``values`` against ``mean``.
+
+    NaN when undefined (fewer than 2 values, or no variance).
+    """
+    x = np.asarray(values, dtype=float)
+    if x.size < 2 or x.std(ddof=1) == 0.0:
+        return math.nan, math.nan
+    res = _st.ttest_1samp(x, mean)
+    return float(res.statistic), float(res.pvalue)
+
+
 def holm(pvalues: Sequence[float]) -> np.ndarray:
     """
     Holm–Bonferroni adjusted p-values (step-down, family-wise error control).
@@ -174,14 +187,10 @@ def adjust_pvalues(pvalues: Sequence[float], method: Correction = "holm") -> np.
 @dataclass(frozen=True)
 class Trend:
     """
-    Least-squares line y ≈ slope·x + intercept with the p-value of slope = 0.
+    Least-squares line with the p-value of its slope.
 
-    Least-squares line y ≈ slope·x + intercept with the p-value of slope = 0.
-
-    Least-squares line y ≈ slope·x + intercept with the p-value of slope = 0.
-
-    Least-squares line y ≈ slope·x + intercept with the two-sided p-value of slope = 0 (Wald test
-    with a t-distribution, df = n − 2, as ``scipy.stats.linregress`` computes it).
+    y ≈ slope·x + intercept, with the two-sided p-value of slope = 0 (Wald test with a
+    t-distribution, df = n − 2, as ``scipy.stats.linregress`` computes it).
     """
 
     slope: float
@@ -249,6 +258,7 @@ __all__ = [
     "linear_fit",
     "mean_ci",
     "mean_ci_columns",
+    "one_sample_test",
     "trend",
     "welch_test",
 ]

@@ -6,8 +6,15 @@ All numbers are plain JSON types; NaN/undefined values (e.g. a CI from one repet
 
 Confidence bands are t-intervals clipped to each metric's range (:data:`METRICS`); pairwise
 Welch tests of the final fitness are corrected for multiple comparisons (Holm by default, or
-Benjamini–Hochberg) and a variant is called ``better`` only when its corrected p < ``ALPHA``;
-trends over generations come from ``scipy.stats.linregress`` with their p-values.
+Benjamini–Hochberg) and a variant is called ``better`` only when its corrected p < ``ALPHA``.
+
+Trends over generations (active sensors, agreement) take the run as the unit: each run's
+least-squares slope over the generations, then per variant the mean slope with its t-interval and
+a one-sample t-test against 0 (``<metric>_slope``), and ``trend_comparisons``: Welch's test of the
+per-run slopes of every evolution variant against each neutral control (tournament of one: no
+selection) and of social against individual learning, corrected per metric. Robots within a run
+interact and a generation repeats robots, so pooling robots × generations (``<metric>_fit``, kept
+as a description) would overstate the evidence.
 """
 
 from __future__ import annotations
@@ -21,7 +28,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from ..records import N_SENSORS, StepKind
-from .labels import unique_labels
+from .labels import ROLES, unique_labels, variant_role
 from .metrics import RunMetrics
 from .stats import (
     CORRECTIONS,
@@ -30,13 +37,17 @@ from .stats import (
     adjust_pvalues,
     mean_ci,
     mean_ci_columns,
+    one_sample_test,
     trend,
     welch_test,
 )
 
 LEVEL = 0.9
 ALPHA = 0.05
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
+
+#: the measures with a trend over generations
+TREND_METRICS = ("active_sensors", "agreement")
 
 #: The range of every summarised quantity; bands are clipped to it.
 METRICS: dict[str, Metric] = {
@@ -67,21 +78,51 @@ def _ci_pair(low, high) -> list[float] | None:
 
 def _fit(x: Sequence[float], y: Sequence[float]) -> dict[str, Any]:
     """
-    Linear trend over generations.
+    Least-squares line through all robots × generations × runs: a description, not a test.
 
-    Slope, intercept, r, p-value of slope = 0, and the verdict ("rises"/"falls" only when p <
-    ALPHA).
+    Slope, intercept, r, and linregress's p-value, which treats the pooled points as independent
+    (they are not); the trend test is :func:`slope_summary`.
     """
     t = trend(x, y)
     return {
         "slope": num(t.slope),
         "intercept": num(t.intercept),
         "r": num(t.r),
-        "p_value": num(t.p_value),
+        "p_value_pooled": num(t.p_value),
         "stderr": num(t.stderr),
         "n": t.n,
-        "direction": t.direction(ALPHA),
-        "method": "scipy.stats.linregress (two-sided t-test of slope = 0)",
+        "method": "scipy.stats.linregress over pooled points (descriptive; the test is "
+                  "<metric>_slope)",
+    }
+
+
+def run_slope(generations: Sequence[int], values: Sequence[float]) -> float | None:
+    """One run's least-squares slope of ``values`` over ``generations``; None below 2 of them."""
+    if len(generations) < 2:
+        return None
+    return num(trend(generations, values).slope)
+
+
+def slope_summary(per_run: Sequence[float | None]) -> dict[str, Any]:
+    """
+    Per-variant trend with the run as the unit.
+
+    Mean of the per-run slopes, its 90 % t-interval, and the one-sample t-test against 0 (its
+    ``p_adjusted`` and ``direction`` are filled in over the family of variants by
+    :func:`trend_tests`).
+    """
+    slopes = [s for s in per_run if s is not None]
+    m, lo, hi = mean_ci(slopes, LEVEL) if slopes else (math.nan, math.nan, math.nan)
+    t, p = one_sample_test(slopes)
+    return {
+        "mean": num(m),
+        "ci90": _ci_pair(lo, hi),
+        "per_run": [num(s) for s in per_run],
+        "n": len(slopes),
+        "t": num(t),
+        "p_value": num(p),
+        "method": "per-run least-squares slope per generation; one-sample t-test of the runs' "
+                  "slopes against 0",
     }
 
 
@@ -139,7 +180,8 @@ def variant_summary(runs: list[RunMetrics], lifetime: int | None = None) -> dict
         gf_mean.append(num(m))
         gf_ci.append(_ci_pair(lo, hi))
         counts = [c for r, i in zip(runs, idx) for c in r.active_sensors[i]]
-        m, lo, hi = mean_ci(counts, LEVEL, METRICS["active_sensors"].bounds)
+        run_means = [float(np.mean(r.active_sensors[i])) for r, i in zip(runs, idx)]
+        m, lo, hi = mean_ci(run_means, LEVEL, METRICS["active_sensors"].bounds)
         as_mean.append(num(m))
         as_ci.append(_ci_pair(lo, hi))
         as_n.append(len(counts))
@@ -151,6 +193,13 @@ def variant_summary(runs: list[RunMetrics], lifetime: int | None = None) -> dict
         ag_ci.append(_ci_pair(lo, hi))
         ag_x += [g] * len(agr)
         ag_y += agr
+    per_run_as = [
+        run_slope(gens, [np.mean(r.active_sensors[r.generations.index(g)]) for g in gens])
+        for r in runs
+    ]
+    per_run_ag = [
+        run_slope(gens, [r.agreement[r.generations.index(g)] for g in gens]) for r in runs
+    ]
     out.update(
         {
             "generations": gens,
@@ -160,9 +209,11 @@ def variant_summary(runs: list[RunMetrics], lifetime: int | None = None) -> dict
             "active_sensors_ci90": as_ci,
             "active_sensors_n": as_n,
             "active_sensors_fit": _fit(as_x, as_y),
+            "active_sensors_slope": slope_summary(per_run_as),
             "agreement_mean": ag_mean,
             "agreement_ci90": ag_ci,
             "agreement_fit": _fit(ag_x, ag_y),
+            "agreement_slope": slope_summary(per_run_ag),
         }
     )
 
@@ -226,6 +277,69 @@ def comparisons(
     return rows
 
 
+def trend_tests(
+    variants: dict[str, dict[str, Any]],
+    roles: dict[str, str | None],
+    correction: Correction = "holm",
+) -> list[dict[str, Any]]:
+    """
+    Correct each variant's slope test and compare slopes between variants.
+
+    Per metric, the one-sample tests of all variants are one family (their ``p_adjusted`` and
+    ``direction`` are set in place), and the comparisons another: every non-neutral evolution
+    variant against each neutral control, and every social-learning variant against each
+    individual-learning one (Welch's test of the per-run slopes). Returns the comparison rows.
+    """
+    rows: list[dict[str, Any]] = []
+    neutral, il, sl = ([n for n in sorted(roles) if roles[n] == r] for r in ROLES)
+    pairs = [(a, b, "against the neutral control") for a in il + sl for b in neutral]
+    pairs += [(a, b, "social against individual learning") for a in sl for b in il]
+    for metric in TREND_METRICS:
+        key = f"{metric}_slope"
+        tested = [n for n in sorted(variants) if key in variants[n]]
+        pvals = [variants[n][key]["p_value"] for n in tested]
+        adjusted = adjust_pvalues([math.nan if p is None else p for p in pvals], correction)
+        for name, padj in zip(tested, adjusted):
+            entry = variants[name][key]
+            entry["p_adjusted"] = num(padj)
+            entry["correction"] = correction
+            significant = entry["p_adjusted"] is not None and entry["p_adjusted"] < ALPHA
+            entry["direction"] = (
+                ("rises" if entry["mean"] > 0 else "falls") if significant else
+                "no significant trend"
+            )
+        family = []
+        for a, b, kind in pairs:
+            if key not in variants[a] or key not in variants[b]:
+                continue
+            sa = [x for x in variants[a][key]["per_run"] if x is not None]
+            sb = [x for x in variants[b][key]["per_run"] if x is not None]
+            t, p = welch_test(sa, sb)
+            ma, mb = variants[a][key]["mean"], variants[b][key]["mean"]
+            family.append(
+                {
+                    "metric": metric,
+                    "comparison": kind,
+                    "a": a,
+                    "b": b,
+                    "slope_a": ma,
+                    "slope_b": mb,
+                    "difference": None if ma is None or mb is None else ma - mb,
+                    "welch_t": num(t),
+                    "p_value": num(p),
+                }
+            )
+        adjusted = adjust_pvalues(
+            [math.nan if r["p_value"] is None else r["p_value"] for r in family], correction
+        )
+        for row, padj in zip(family, adjusted):
+            row["p_adjusted"] = num(padj)
+            row["correction"] = correction
+            row["significant"] = row["p_adjusted"] is not None and row["p_adjusted"] < ALPHA
+        rows += family
+    return rows
+
+
 def ranking(variants: dict[str, dict[str, Any]]) -> list[str]:
     """Variant names by final fitness, best first (ties and undefined means by name)."""
 
@@ -260,6 +374,10 @@ def build_summary(
     for name, v in variants.items():
         v["label"] = labels[name]
     rows = comparisons(variants, correction)
+    roles = {name: variant_role((configs or {}).get(name)) for name in variants}
+    for name, v in variants.items():
+        v["role"] = roles[name]
+    trend_rows = trend_tests(variants, roles, correction)
     return {
         "schema_version": SCHEMA_VERSION,
         "confidence_level": LEVEL,
@@ -277,6 +395,15 @@ def build_summary(
         "variants": variants,
         "ranking": ranking(variants),
         "comparisons": rows,
+        "trend_comparisons": trend_rows,
+        "trend_tests": {
+            "unit": "run (per-run least-squares slope over the generations all runs completed)",
+            "slope_test": "one-sample t-test of the per-run slopes against 0, corrected per "
+                          "metric over the variants",
+            "comparisons": "Welch's t-test of per-run slopes: each evolution variant against "
+                           "each neutral control (tournament of one), social against individual "
+                           "learning; corrected per metric",
+        },
         "skipped": sorted(skipped or [], key=lambda s: (s.get("path", ""), s.get("error", ""))),
     }
 

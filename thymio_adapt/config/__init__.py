@@ -125,11 +125,26 @@ class EvolutionConfig(Section):
         description="unique genomes kept (seed paper: 5; "
         "example_parameters_original_code_ICES.py:22 has 7)",
     )
+    genome_store: Literal["current_generation", "original_slots", "every_arrival"] = Field(
+        "current_generation",
+        description="which genomes the tournament sees: current_generation = the paper's store "
+                    "(III-F): genomes of the senders' current individuals (a broadcast from a "
+                    "generation before the receiver's own is not stored), each with the last "
+                    "fitness heard, updated also when the store is full; original_slots = the "
+                    "original code as it ran (original_code_ICES.py:530, 579, 691-701): "
+                    "store_size slots keep their genomes across generations, an arrival matching "
+                    "a stale slot updates it and stays out of the tournament, a full store "
+                    "ignores every arrival (with store_size 7, "
+                    "example_parameters_original_code_ICES.py:22); every_arrival = every "
+                    "arrival in the store, full_store applying to updates too (project before "
+                    "issue 18: previous-generation genomes fill it at the boundary)",
+    )
     full_store: Literal["ignore_new", "evict_oldest"] = Field(
         "ignore_new",
-        description="a full genome store ignores every arrival, fitness updates of stored genomes "
-                    "included (original code: original_code_ICES.py:691-701), or a new genome "
-                    "evicts the one heard of longest ago (project before issue 7)",
+        description="a full genome store ignores new genomes (original code: "
+                    "original_code_ICES.py:691-701; under genome_store every_arrival fitness "
+                    "updates too), or a new genome evicts the one heard of longest ago (project "
+                    "before issue 7); not used by genome_store original_slots",
     )
     tournament_replacement: bool = Field(
         True,

@@ -278,7 +278,7 @@ def summary_from_table(
     summary.
     """
     from thymio_adapt.analysis.load import AnalysisError
-    from thymio_adapt.analysis.sources import variant_sources
+    from thymio_adapt.analysis.sources import attach_sources
     from thymio_adapt.analysis import write_analysis_provenance
     from thymio_adapt.analysis.summary import build_summary, write_summary
 
@@ -295,10 +295,7 @@ def summary_from_table(
         skipped,
         configs=configs_from_table(study_dir),
     )
-    for name, runs_records in records.items():  # who learned from whom, as analyze() adds it
-        src = variant_sources(runs_records)
-        summary["variants"][name]["sources"] = src
-        summary["variants"][name]["max_source_share"] = src["max_source_share"]
+    attach_sources(summary, records)  # who learned from whom
     out = Path(out_dir) if out_dir is not None else Path(study_dir)
     out.mkdir(parents=True, exist_ok=True)
     summary["provenance"] = provenance_from_table(study_dir)
