@@ -181,3 +181,18 @@ def test_a_broadcast_from_an_earlier_generation_is_counted_not_stored():
     ops.hear(msg, 2)
     assert _slot_contents(ops.store) == {(True,) * 7: 5.0}
     assert len(ops.child(np.ones(7, bool), np.random.default_rng(0))) == 7
+
+
+def test_the_evolution_study_ships_a_neutral_control_equal_to_sl0_but_for_selection():
+    from thymio_adapt.analysis.labels import variant_role
+    from thymio_adapt.running.study import expand
+
+    _, configs = expand("seed000_evolution")
+    by_name = {c.name: c for c in configs}
+    neutral, sl0 = by_name["seed000_evolution_neutral"], by_name["seed000_evolution_sl0"]
+    a, b = neutral.model_dump(), sl0.model_dump()
+    assert a.pop("name") != b.pop("name")
+    assert a["evolution"].pop("tournament_size") == 1
+    assert b["evolution"].pop("tournament_size") == 2
+    assert a == b
+    assert [variant_role(c) for c in configs].count("neutral control") == 1

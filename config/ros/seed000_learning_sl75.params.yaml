@@ -11,6 +11,8 @@
       control_period: 0.05
       recovery_steps: 30
       evaluation_steps: 175
+      clocks: lockstep
+      clock_jitter: 0.05
     controller:
       max_speed: 300.0
       weight_range: 4.0
@@ -31,6 +33,7 @@
       threshold: 0.75
       store_size: 20
       full_store: ignore_new
+      inbox_read: all
       delivery_order: random
     evolution:
       enabled: false

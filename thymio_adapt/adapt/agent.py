@@ -23,6 +23,10 @@ so the protocol is written once:
 - **boundary genomes** (``evolution.boundary_genomes``): ``new_store`` -- broadcasts of the
   instant at which this robot started a new individual enter the new, emptied stores (the
   original's order); ``old_store`` -- they are dropped, as if taken in before the clearing.
+- **inbox read** (``social.inbox_read``): ``all`` -- a boundary takes in every broadcast due;
+  ``half_drain`` -- only the oldest ⌈n/2⌉ of the n due (by stamp, then delivery order), the rest
+  wait for the next boundary, as the original inbox drained (original_code_ICES.py:116-124: it
+  pops the list it iterates over);
 - rejected broadcasts are counted by the filter (or reported by the social node) and that count
   goes into each fitness record.
 
@@ -79,6 +83,7 @@ class RobotAgent:
         #: the receiver's own stream for the order of one instant's senders
         self.delivery_rng = delivery_rng
         self.drop_boundary = evolution.boundary_genomes == "old_store"
+        self.half_drain = social.inbox_read == "half_drain"
         self.drop_memomes = evolution.clear_memome_store
         self.filter = social_filter
         self.cycle = cycle
@@ -158,8 +163,14 @@ class RobotAgent:
 
     def _take_in(self, now: float) -> None:
         due = [m for m in self.inbox if m.stamp < now - STAMP_TOLERANCE]
-        self.inbox = [m for m in self.inbox if m.stamp >= now - STAMP_TOLERANCE]
-        for m in self.delivery_order(due):
+        waiting = [m for m in self.inbox if m.stamp >= now - STAMP_TOLERANCE]
+        ordered = self.delivery_order(due)
+        if self.half_drain:
+            read = -(-len(ordered) // 2)
+            ordered, left = ordered[:read], ordered[read:]
+            waiting = left + waiting
+        self.inbox = waiting
+        for m in ordered:
             if self._stale(m):
                 continue
             if isinstance(m, GenomeBroadcast):

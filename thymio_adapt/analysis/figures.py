@@ -2,8 +2,8 @@
 Figures drawn from the per-variant summary data (see summary.py).
 
 The house style every study's figures share (:func:`styled`, :func:`save_figure`): a 300 dpi PNG,
-an SVG with real text (``svg.fonttype: none``) and a PDF at paper width (7 in); legends beside the
-data, never on it (:func:`legend_outside`), with the variants' readable labels (``label``);
+an SVG with real text (``svg.fonttype: none``) and a PDF at paper width (7 in); legends under the
+axes, never on the data (:func:`legend_outside`), with the variants' readable labels (``label``);
 confidence bands drawn as a light fill with dashed edges in the line's colour, so overlapping bands
 stay apart (:func:`_line_with_band`); integer ticks on count axes; axes wide enough for every
 plotted bound, negative ones included.
@@ -123,9 +123,11 @@ def _line_with_band(ax, x, y, lo, hi, color, label: str, fmt: str, **kw) -> None
             ax.plot(x, edge, color=color, lw=0.6, ls=(0, (3, 2)), alpha=0.9)
 
 
-def legend_outside(ax, **kw) -> None:
-    """Put the axes' legend to the right of its data, never over it."""
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, **kw)
+def legend_outside(ax, below: float = 0.16, ncol: int = 2, **kw) -> None:
+    """Put the axes' legend under its x label (``below``: axes fraction), never over the data."""
+    ax.legend(
+        loc="upper center", bbox_to_anchor=(0.5, -below), ncol=ncol, frameon=False, **kw
+    )
 
 
 def span_with(values, low: float, high: float, margin: float = 0.02) -> tuple[float, float]:
@@ -259,8 +261,8 @@ def _per_variant_panels(
                 np.nanmean(y) + slope * (gens - centre),
                 "--",
                 color="0.3",
-                label=f"mean per-run slope {slope:+.2f}/gen, {ptxt} "
-                f"({v[f'{key}_slope'].get('correction', 'holm')})",
+                label=f"mean per-run slope {slope:+.2f}/gen, "
+                f"{v[f'{key}_slope'].get('correction', 'holm').capitalize()}-corrected {ptxt}",
             )
         ax.set_title(f"{v.get('label') or name}\n(n={v['n']} runs, {ci_note})")
         ax.set_xlabel("generation (index from 0)")

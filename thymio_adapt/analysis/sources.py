@@ -23,6 +23,7 @@ May import numpy, matplotlib (lazily, for the figure), :mod:`thymio_adapt.names`
 
 from __future__ import annotations
 
+import textwrap
 from collections import Counter
 from pathlib import Path
 from typing import Any, Iterable
@@ -144,10 +145,13 @@ def plot_sources(variants: dict[str, dict[str, Any]], path: Path) -> list[Path] 
 
     @styled
     def draw():
-        cols = len(names)
-        fig, axes = _new(1, cols, height=2.6, squeeze=False)
+        cols = min(len(names), 2)
+        rows = -(-len(names) // cols)
+        fig, axes = _new(rows, cols, height=2.9 * rows + 0.5, squeeze=False, layout="constrained")
+        for ax in axes.ravel()[len(names):]:
+            ax.set_visible(False)
         image = None
-        for ax, name in zip(axes[0], names):
+        for ax, name in zip(axes.ravel(), names):
             src = variants[name]["sources"]
             m = np.asarray(src["matrix"], dtype=float)
             rows = m.sum(axis=1, keepdims=True)
@@ -158,13 +162,18 @@ def plot_sources(variants: dict[str, dict[str, Any]], path: Path) -> list[Path] 
             ax.set_xticks(list(ticks), short)
             ax.set_yticks(list(ticks), short)
             ax.set_xlabel("source robot")
-            if ax is axes[0][0]:
-                ax.set_ylabel("learning robot")
+            ax.set_ylabel("learning robot")
             mss = src.get("max_source_share_per_receiver")
             label = variants[name].get("label") or name
-            ax.set_title(f"{label}\nn={variants[name]['n']}, largest source share per "
-                         f"receiver {'n/a' if mss is None else f'{mss:.2f}'}", fontsize=7)
-        fig.colorbar(image, ax=list(axes[0]), shrink=0.8, label="share of the row's social steps")
+            share_txt = "n/a" if mss is None else f"{mss:.2f}"
+            ax.set_title(
+                textwrap.fill(label, 44)
+                + f"\nn={variants[name]['n']} runs, largest source share per receiver {share_txt}",
+                fontsize=7,
+            )
+        fig.colorbar(
+            image, ax=list(axes.ravel()), shrink=0.8, label="share of the row's social steps"
+        )
         fig.suptitle("Who learned from whom (social-learning steps)")
         return save_figure(fig, path, tight=False)
 

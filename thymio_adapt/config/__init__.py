@@ -65,6 +65,25 @@ class TimingConfig(Section):
         description="measured steps per evaluation "
         "(seed: 8.75 s; original code: evaltime = 175)",
     )
+    clocks: Literal["lockstep", "phase_offsets"] = Field(
+        "lockstep",
+        description="robot clocks: lockstep = every robot's evaluation boundary at the same "
+                    "instant (broadcasts of one instant are read at the next boundary); "
+                    "phase_offsets = each robot's boundaries shifted by its own phase (uniform "
+                    "over an evaluation period, seeded) plus a per-boundary jitter, as "
+                    "independently started robots run (original_code_ICES.py: no shared clock); "
+                    "a broadcast is read at the first boundary after it was sent. Batch runner "
+                    "only: the ROS graph's lock-step tick cannot wait for same-instant broadcasts "
+                    "of unknown number",
+    )
+    clock_jitter: float = Field(
+        0.05,
+        ge=0.0,
+        le=1.0,
+        description="sd of each boundary's jitter around the robot's phase, as a fraction of "
+                    "an evaluation period (clocks: phase_offsets; ASSUMPTION: Wi-Fi latency and "
+                    "scheduling on the robots' Raspberry Pis)",
+    )
 
 
 class SocialConfig(Section):
@@ -89,6 +108,13 @@ class SocialConfig(Section):
         description="a full memome store ignores new arrivals (original code: "
         "original_code_ICES.py:703-706; the paper is silent) or evicts its oldest entry (project "
         "before issue 7)",
+    )
+    inbox_read: Literal["all", "half_drain"] = Field(
+        "all",
+        description="what a boundary reads of the inbox: all = every broadcast that arrived; "
+                    "half_drain = the oldest ceil(n/2) of the n that arrived, the rest wait for "
+                    "the next boundary (the original Inbox.popAll pops while iterating: "
+                    "original_code_ICES.py:116-124)",
     )
     delivery_order: Literal["random", "sender"] = Field(
         "random",

@@ -71,6 +71,11 @@ class EngineNode(LockedCallbacks, Node):
             declare(self, "wait_for_start", True, "stay idle until the supervisor's start command")
         )
         self.cfg = config_from_node(self)
+        if self.cfg.timing.clocks != "lockstep":
+            raise ValueError(
+                f"timing.clocks: {self.cfg.timing.clocks!r} runs in the batch runner only; "
+                "the ROS graph's boundary is the arena's lock-step tick ('lockstep')"
+            )
         # the social node filters what the swarm sends; this agent takes only what it passed
         self.agent = make_agent(
             self.cfg, self.index, self.robot, with_filter=False, with_cycle=True

@@ -23,11 +23,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
+from ..adapt.clocks import RobotClocks
 from ..config import ExperimentConfig, config_from_dict
 from ..records import FitnessRecord, GenomeBroadcast
 from .agents import make_agent
 from .evaluation import EvaluationCycle
-from .seeding import world_rng
+from .seeding import clock_rng, world_rng
 
 
 @dataclass
@@ -62,6 +63,7 @@ def run_swarm(
 
     n = cfg.robots
     agents = [make_agent(cfg, i) for i in range(n)]
+    clocks = make_clocks(cfg)
     cycle = EvaluationCycle(cfg, n, fast_path=fast_path)
     world = make_world(
         cfg.world, n, cfg.timing.control_period, world_rng(cfg.seed), cfg.robot_model()
@@ -81,24 +83,27 @@ def run_swarm(
             cycle.begin([a.next_candidate() for a in agents])
             fitness = cycle.run(world)
             now = world.time
-            # each agent takes in what it heard before now, scores, and picks its next candidate
-            outcomes = [a.finish_evaluation(float(f), now) for a, f in zip(agents, fitness)]
-            for sender, out in enumerate(outcomes):
+            if clocks is None:
+                # each agent takes in what it heard before now, scores, picks its next candidate
+                outcomes = [a.finish_evaluation(float(f), now) for a, f in zip(agents, fitness)]
+                for sender, out in enumerate(outcomes):
+                    for a in _others(agents, sender):
+                        for msg in out.broadcasts:
+                            a.receive(msg)
+            else:
+                outcomes = _offset_boundaries(agents, fitness, now, clocks.offsets())
+            for out in outcomes:
                 if out.record is None:  # an individual's first evaluation outside its lifetime
                     continue
                 records.append(out.record)
                 if recorder:
                     recorder.write_fitness(out.record)
-                for msg in out.broadcasts:
-                    if recorder:
+                    for msg in out.broadcasts:
                         (
                             recorder.write_genome
                             if isinstance(msg, GenomeBroadcast)
                             else recorder.write_memome
                         )(msg)
-                    for i, a in enumerate(agents):
-                        if i != sender:
-                            a.receive(msg)
             if progress:
                 progress(sum(out.record is not None for out in outcomes))
         sim_seconds = world.time
@@ -109,6 +114,36 @@ def run_swarm(
     return RunResult(
         cfg, records, bag_path, time.perf_counter() - start, sim_seconds, time.process_time() - cpu
     )
+
+
+def make_clocks(cfg: ExperimentConfig) -> RobotClocks | None:
+    """Return the robots' clocks under ``timing.clocks: phase_offsets``; None in lock-step."""
+    t = cfg.timing
+    if t.clocks == "lockstep":
+        return None
+    period = (t.recovery_steps + t.evaluation_steps) * t.control_period
+    return RobotClocks([clock_rng(cfg.seed, i) for i in range(cfg.robots)], period, t.clock_jitter)
+
+
+def _others(agents, sender: int):
+    return (a for i, a in enumerate(agents) if i != sender)
+
+
+def _offset_boundaries(agents, fitness, now: float, offsets) -> list:
+    """
+    Run one shared instant's boundaries in the order of the robots' clock offsets.
+
+    Each robot's boundary is at ``now`` plus its offset; its broadcasts, stamped so, reach the
+    others at once, so a robot whose boundary comes later takes them in now.
+    """
+    outcomes: list = [None] * len(agents)
+    for i in sorted(range(len(agents)), key=lambda k: (offsets[k], k)):
+        out = agents[i].finish_evaluation(float(fitness[i]), now + float(offsets[i]))
+        outcomes[i] = out
+        for a in _others(agents, i):
+            for msg in out.broadcasts:
+                a.receive(msg)
+    return outcomes
 
 
 # -- many runs ---------------------------------------------------------------------------------

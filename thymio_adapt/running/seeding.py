@@ -15,6 +15,7 @@ import numpy as np
 
 WORLD_KEY = 1_000_000
 DELIVERY_KEY = 2_000_000
+CLOCK_KEY = 3_000_000
 
 
 def robot_rng(seed: int, robot_index: int) -> np.random.Generator:
@@ -37,3 +38,8 @@ def delivery_rng(seed: int, robot_index: int) -> np.random.Generator:
     return np.random.default_rng(
         np.random.SeedSequence(seed, spawn_key=(DELIVERY_KEY, robot_index))
     )
+
+
+def clock_rng(seed: int, robot_index: int) -> np.random.Generator:
+    """Return the generator of robot ``robot_index``'s clock (``timing.clocks: phase_offsets``)."""
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(CLOCK_KEY, robot_index)))
