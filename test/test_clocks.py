@@ -102,7 +102,7 @@ def _cfg(clocks: str, **social):
             "seed": 4,
             "timing": {"recovery_steps": 3, "evaluation_steps": 16, "clocks": clocks},
             "world": {"backend": "planar"},
-            "social": {"threshold": 0.0, **social},
+            "social": {"threshold": 0.0, "inbox_read": "all", **social},
         }
     )
 

@@ -311,7 +311,7 @@ def test_broadcasts_of_the_clearing_instant(rule, store, genomes, memomes):
         evolution={
             "enabled": True, "lifetime": 2, "boundary_genomes": rule, "genome_store": store
         },
-        social={"rate": 0.0},
+        social={"rate": 0.0, "inbox_read": "all"},
     )
     a.finish_evaluation(1.0, now=1.0)  # initial
     a.finish_evaluation(1.0, now=2.0)
@@ -396,8 +396,9 @@ def test_no_single_robot_supplies_more_than_half_of_the_social_memomes():
     null = _null_receiver_shares(pairs)
     # each receiver's sources look like even draws from the five others
     assert np.quantile(null, 0.005) <= observed <= np.quantile(null, 0.995)
-    # the old sender-name order makes one robot the source of nearly every social step
-    fixed = _pairs(delivery_order="sender")
+    # the old sender-name order (reading the whole inbox) makes one robot the source of nearly
+    # every social step
+    fixed = _pairs(delivery_order="sender", inbox_read="all")
     fixed_share = np.mean([v["max_source_share"] for v in per_receiver(fixed).values()])
     assert max_source_share(fixed) > 0.5 and fixed_share > np.quantile(null, 0.995)
 
@@ -523,7 +524,7 @@ def test_broadcasts_carry_the_sender_state_and_records_the_candidate():
 def test_same_instant_waits_and_stale_broadcasts_do_not_stop_the_take_in():
     a = agent(
         evolution={"enabled": True, "lifetime": 2, "boundary_genomes": "old_store"},
-        social={"rate": 0.0},
+        social={"rate": 0.0, "inbox_read": "all"},
     )
     a.finish_evaluation(1.0, now=1.0)  # initial
     a.finish_evaluation(1.0, now=2.0)

@@ -109,12 +109,13 @@ class SocialConfig(Section):
         "original_code_ICES.py:703-706; the paper is silent) or evicts its oldest entry (project "
         "before issue 7)",
     )
-    inbox_read: Literal["all", "half_drain"] = Field(
-        "all",
-        description="what a boundary reads of the inbox: all = every broadcast that arrived; "
-                    "half_drain = the oldest ceil(n/2) of the n that arrived, the rest wait for "
-                    "the next boundary (the original Inbox.popAll pops while iterating: "
-                    "original_code_ICES.py:116-124)",
+    inbox_read: Literal["half_drain", "all"] = Field(
+        "half_drain",
+        description="what a boundary reads of the inbox: half_drain = the oldest ceil(n/2) of "
+                    "the n broadcasts that arrived, the rest wait for the next boundary (the "
+                    "original code: Inbox.popAll pops the list it iterates over, "
+                    "original_code_ICES.py:116-124; the paper is silent); all = every one "
+                    "(project before issue 18)",
     )
     delivery_order: Literal["random", "sender"] = Field(
         "random",
