@@ -20,6 +20,8 @@ from thymio_adapt.records import MemomeBroadcast
 from thymio_adapt.running import runner
 from thymio_adapt.running.seeding import clock_rng, delivery_rng
 
+from batch_runs import six_robots, tap_agents
+
 
 def original_pop_all(inbox: list) -> list:
     """Pop as the original code's ``Inbox.popAll`` does (from the list it iterates over)."""
@@ -94,16 +96,12 @@ def test_clock_phases_are_uniform_and_offsets_stay_in_the_period():
 
 
 def _cfg(clocks: str, **social):
-    return config_from_dict(
-        {
-            "name": "clocks",
-            "robots": 6,
-            "evaluations": 30,
-            "seed": 4,
-            "timing": {"recovery_steps": 3, "evaluation_steps": 16, "clocks": clocks},
-            "world": {"backend": "planar"},
-            "social": {"threshold": 0.0, "inbox_read": "all", **social},
-        }
+    return six_robots(
+        "clocks",
+        30,
+        4,
+        {"recovery_steps": 3, "evaluation_steps": 16, "clocks": clocks},
+        social={"inbox_read": "all", **social},
     )
 
 
@@ -115,8 +113,7 @@ def _taken_memomes(monkeypatch, cfg):
     """
     seen = []
 
-    def tapped(cfg, index, *a, **kw):
-        agent = make_agent(cfg, index, *a, **kw)
+    def tap(agent):
         take = agent.engine.receive_memome
         finish = agent.finish_evaluation
         state = {"read": -1.0}
@@ -135,10 +132,8 @@ def _taken_memomes(monkeypatch, cfg):
 
         agent.finish_evaluation = finish_evaluation
         agent.engine.receive_memome = receive_memome
-        return agent
 
-    make_agent = runner.make_agent
-    monkeypatch.setattr(runner, "make_agent", tapped)
+    tap_agents(monkeypatch, tap)
     return runner.run_swarm(cfg), seen
 
 

@@ -15,9 +15,10 @@ import numpy as np
 import pytest
 
 from thymio_adapt.adapt import genome as gen
-from thymio_adapt.config import config_from_dict
 from thymio_adapt.records import GenomeBroadcast
 from thymio_adapt.running import runner
+
+from batch_runs import six_robots, tap_agents
 
 
 def _slot_contents(store):
@@ -56,17 +57,12 @@ def test_the_paper_s_store_updates_fitness_when_full_and_ignores_new_genomes():
 
 
 def _evolution_cfg(store: str, **evolution):
-    return config_from_dict(
-        {
-            "name": "store_check",
-            "robots": 6,
-            "evaluations": 48,
-            "seed": 9091,
-            "timing": {"recovery_steps": 4, "evaluation_steps": 16},
-            "world": {"backend": "planar"},
-            "social": {"enabled": True, "threshold": 0.0},
-            "evolution": {"enabled": True, "lifetime": 8, "genome_store": store, **evolution},
-        }
+    return six_robots(
+        "store_check",
+        48,
+        9091,
+        {"recovery_steps": 4, "evaluation_steps": 16},
+        evolution={"enabled": True, "lifetime": 8, "genome_store": store, **evolution},
     )
 
 
@@ -79,8 +75,7 @@ def _tournaments(monkeypatch, cfg):
     """
     found = []
 
-    def agent_with_taps(cfg, index, *a, **kw):
-        agent = make_agent(cfg, index, *a, **kw)
+    def tap(agent):
         heard: list[GenomeBroadcast] = []
         engine = agent.engine
         take_genome = engine.receive_genome
@@ -99,10 +94,8 @@ def _tournaments(monkeypatch, cfg):
             return child(own, rng)
 
         ops.child = tapped_child
-        return agent
 
-    make_agent = runner.make_agent
-    monkeypatch.setattr(runner, "make_agent", agent_with_taps)
+    tap_agents(monkeypatch, tap)
     runner.run_swarm(cfg)
     return found
 

@@ -233,6 +233,22 @@ def variant_summary(runs: list[RunMetrics], lifetime: int | None = None) -> dict
     return out
 
 
+def correct(rows: list[dict[str, Any]], correction: Correction) -> list[dict[str, Any]]:
+    """
+    Correct the ``p_value`` of ``rows`` as one family, in place; return the rows.
+
+    Sets ``p_adjusted``, ``correction`` and ``significant`` (corrected p < ``ALPHA``).
+    """
+    adjusted = adjust_pvalues(
+        [math.nan if r["p_value"] is None else r["p_value"] for r in rows], correction
+    )
+    for row, padj in zip(rows, adjusted):
+        row["p_adjusted"] = num(padj)
+        row["correction"] = correction
+        row["significant"] = row["p_adjusted"] is not None and row["p_adjusted"] < ALPHA
+    return rows
+
+
 def comparisons(
     variants: dict[str, dict[str, Any]], correction: Correction = "holm"
 ) -> list[dict[str, Any]]:
@@ -266,13 +282,8 @@ def comparisons(
                 "p_value": num(p),
             }
         )
-    adjusted = adjust_pvalues(
-        [math.nan if r["p_value"] is None else r["p_value"] for r in rows], correction
-    )
-    for row, padj in zip(rows, adjusted):
-        row["p_adjusted"] = num(padj)
-        row["correction"] = correction
-        row["significant"] = row["p_adjusted"] is not None and row["p_adjusted"] < ALPHA
+    correct(rows, correction)
+    for row in rows:
         row["better"] = row["higher_mean"] if row["significant"] else None
     return rows
 
@@ -329,14 +340,7 @@ def trend_tests(
                     "p_value": num(p),
                 }
             )
-        adjusted = adjust_pvalues(
-            [math.nan if r["p_value"] is None else r["p_value"] for r in family], correction
-        )
-        for row, padj in zip(family, adjusted):
-            row["p_adjusted"] = num(padj)
-            row["correction"] = correction
-            row["significant"] = row["p_adjusted"] is not None and row["p_adjusted"] < ALPHA
-        rows += family
+        rows += correct(family, correction)
     return rows
 
 
