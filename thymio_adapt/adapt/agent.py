@@ -23,10 +23,10 @@ so the protocol is written once:
 - **boundary genomes** (``evolution.boundary_genomes``): ``new_store`` -- broadcasts of the
   instant at which this robot started a new individual enter the new, emptied stores (the
   original's order); ``old_store`` -- they are dropped, as if taken in before the clearing.
-- **inbox read** (``social.inbox_read``): ``all`` -- a boundary takes in every broadcast due;
-  ``half_drain`` -- only the oldest ⌈n/2⌉ of the n due (by stamp, then delivery order), the rest
-  wait for the next boundary, as the original inbox drained (original_code_ICES.py:116-124: it
-  pops the list it iterates over);
+- **inbox read** (``social.inbox_read``): ``half_drain`` (the default) -- a boundary takes in
+  only the oldest ⌈n/2⌉ of the n broadcasts due (by stamp, then delivery order), the rest wait for
+  the next boundary, as the original inbox drained (original_code_ICES.py:116-124: it pops the
+  list it iterates over); ``all`` -- every broadcast due;
 - rejected broadcasts are counted by the filter (or reported by the social node) and that count
   goes into each fitness record.
 
