@@ -33,7 +33,7 @@
       threshold: 0.75
       store_size: 20
       full_store: ignore_new
-      inbox_read: all
+      inbox_read: half_drain
       delivery_order: random
     evolution:
       enabled: false
