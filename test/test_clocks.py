@@ -168,8 +168,8 @@ def test_offset_clocks_give_the_same_run_for_the_same_seed():
 
 
 def test_the_ros_graph_refuses_offset_clocks():
-    from thymio_adapt.cli import check_ros_clocks
+    from thymio_adapt.adapt.clocks import require_lockstep
 
-    check_ros_clocks(_cfg("lockstep"))
+    require_lockstep(_cfg("lockstep"))
     with pytest.raises(ConfigError, match="batch runner only"):
-        check_ros_clocks(_cfg("phase_offsets"))
+        require_lockstep(_cfg("phase_offsets"))

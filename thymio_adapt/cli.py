@@ -270,23 +270,15 @@ def cmd_show(args) -> int:
     return dles_commands.cmd_show(args)
 
 
-def check_ros_clocks(cfg) -> None:
-    """Refuse robot clocks the ROS graph cannot run (``timing.clocks`` other than lockstep)."""
-    if cfg.timing.clocks != "lockstep":
-        raise ConfigError(
-            f"timing.clocks: {cfg.timing.clocks!r} runs in the batch runner only "
-            "(thymio-adapt run); the ROS graph runs 'lockstep'"
-        )
-
-
 def cmd_swarm(args) -> int:
+    from .adapt.clocks import require_lockstep
     from .ros.launcher import swarm
     from .running.study import expand_all
 
     _, configs = expand_all([args.config], _overrides(args))
     if len(configs) != 1:
         raise ConfigError(f"swarm runs one experiment; {args.config} holds {len(configs)}")
-    check_ros_clocks(configs[0])
+    require_lockstep(configs[0])
     return swarm(
         configs[0],
         args.out,

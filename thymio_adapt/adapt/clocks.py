@@ -12,12 +12,14 @@ stamped with the sender's offset time: a broadcast is then due at the first boun
 sent (:class:`~.agent.RobotAgent`'s rule, unchanged). Every draw comes from the robot's own keyed
 stream (:func:`thymio_adapt.running.seeding.clock_rng`).
 
-May import numpy only.
+May import numpy and :mod:`thymio_adapt.config`.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from ..config.base import ConfigError
 
 #: an offset stays this far below a whole period, so a boundary never reaches the next instant
 _BELOW_PERIOD = 1e-6
@@ -41,4 +43,14 @@ class RobotClocks:
         return np.clip(self.phases + noise, 0.0, 1.0 - _BELOW_PERIOD) * self.period
 
 
-__all__ = ["RobotClocks"]
+def require_lockstep(cfg) -> None:
+    """Refuse robot clocks the ROS graph cannot run (``timing.clocks`` other than lockstep)."""
+    if cfg.timing.clocks != "lockstep":
+        raise ConfigError(
+            f"timing.clocks: {cfg.timing.clocks!r} runs in the batch runner only "
+            "(thymio-adapt run); the ROS graph's boundary is the arena's lock-step tick "
+            "('lockstep')"
+        )
+
+
+__all__ = ["RobotClocks", "require_lockstep"]

@@ -62,7 +62,21 @@ def tournament(
     return entries[best][0]
 
 
-class GenomeStore:
+class _TournamentStore:
+    """What both genome stores share: their entries as arrays, and a tournament over them."""
+
+    def _keys(self) -> list[tuple[tuple[bool, ...], float]]:
+        raise NotImplementedError
+
+    def items(self) -> list[tuple[np.ndarray, float]]:
+        return [(np.array(k, dtype=bool), f) for k, f in self._keys()]
+
+    def tournament(self, size: int, rng: np.random.Generator, replace: bool = False) -> np.ndarray:
+        """Run :func:`tournament` over the entries."""
+        return tournament(self.items(), size, rng, replace)
+
+
+class GenomeStore(_TournamentStore):
     """
     Up to ``capacity`` unique genomes with the last fitness heard for each.
 
@@ -103,18 +117,14 @@ class GenomeStore:
     def clear(self) -> None:
         self._entries.clear()
 
-    def items(self) -> list[tuple[np.ndarray, float]]:
-        return [(np.array(k, dtype=bool), f) for k, f in self._entries.items()]
+    def _keys(self):
+        return list(self._entries.items())
 
     def __len__(self) -> int:
         return len(self._entries)
 
-    def tournament(self, size: int, rng: np.random.Generator, replace: bool = False) -> np.ndarray:
-        """Run :func:`tournament` over the stored genomes."""
-        return tournament(self.items(), size, rng, replace)
 
-
-class SlotGenomeStore:
+class SlotGenomeStore(_TournamentStore):
     """
     The original code's genome store as it ran: ``capacity`` slots that outlive a generation.
 
@@ -149,15 +159,12 @@ class SlotGenomeStore:
         """Reset the count of entries; the slots keep their genomes."""
         self._count = 0
 
-    def items(self) -> list[tuple[np.ndarray, float]]:
-        return [(np.array(k, dtype=bool), f) for k, f in self._slots[: self._count]]
+    def _keys(self):
+        """Return the entries of this generation (the slots below the count)."""
+        return self._slots[: self._count]
 
     def __len__(self) -> int:
         return self._count
-
-    def tournament(self, size: int, rng: np.random.Generator, replace: bool = False) -> np.ndarray:
-        """Run :func:`tournament` over the entries of this generation."""
-        return tournament(self.items(), size, rng, replace)
 
 
 def make_store(evolution, n_sensors: int):

@@ -70,7 +70,7 @@ def save_figure(
     Write ``fig`` as ``path`` with each suffix in ``formats`` (PNG at :data:`DPI`); closes it.
 
     Metadata carries no date or software version, so equal figures give equal files. The saved
-    area is the drawn one (``bbox_inches="tight"``), so a legend beside the axes or a long label is
+    area is the drawn one (``bbox_inches="tight"``), so a legend under the axes or a long label is
     never cut. ``tight=False`` keeps the figure's own layout (e.g. one with a shared colour bar).
     """
     base = Path(path).with_suffix("")
@@ -251,10 +251,10 @@ def _per_variant_panels(
         else:
             ax.plot(x, y, "o", color=colors[name], label="mean")
         slope = (v.get(f"{key}_slope") or {}).get("mean")
-        if slope is not None and np.isfinite(y).any():
+        ok = np.isfinite(y)
+        if slope is not None and ok.any():
             p = v[f"{key}_slope"].get("p_adjusted")
             ptxt = "p n/a" if p is None else (f"p = {p:.2g}" if p >= 1e-4 else "p < 0.0001")
-            ok = np.isfinite(y)
             centre = gens[ok].mean()
             ax.plot(
                 x,
@@ -270,7 +270,7 @@ def _per_variant_panels(
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.yaxis.set_major_locator(MaxNLocator(integer=True))
         ax.grid(alpha=0.3)
-        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.28), frameon=False)
+        legend_outside(ax, below=0.28, ncol=1)
     for row in axes:
         row[0].set_ylabel(ylabel)
     fig.suptitle(title)

@@ -71,10 +71,15 @@ def variant_label(config: Any, fallback: str = "") -> str:
         learning = "individual learning"
     evolution = _section(cfg, "evolution")
     if evolution.get("enabled", False):
-        if evolution.get("tournament_size", 2) == 1:
+        if _without_selection(evolution):
             return f"evolution without selection + {learning}"
         return f"evolution + {learning}"
     return learning
+
+
+def _without_selection(evolution: Mapping[str, Any]) -> bool:
+    """Tell whether a tournament of one makes the winner a random stored genome."""
+    return evolution.get("tournament_size", 2) == 1
 
 
 #: what a variant is in the trend comparisons of seed 000 (:func:`variant_role`)
@@ -93,7 +98,7 @@ def variant_role(config: Any) -> str | None:
     evolution = _section(cfg, "evolution")
     if "neat" in cfg or not evolution.get("enabled", False):
         return None
-    if evolution.get("tournament_size", 2) == 1:
+    if _without_selection(evolution):
         return ROLES[0]
     return ROLES[2] if _section(cfg, "social").get("enabled", False) else ROLES[1]
 

@@ -73,8 +73,8 @@ def per_receiver(pairs: Counter[tuple[str, str]]) -> dict[str, dict[str, float]]
     return out
 
 
-def _mean_over_receivers(pairs, key: str) -> float | None:
-    values = [v[key] for v in per_receiver(pairs).values()]
+def _mean_over_receivers(receivers: dict[str, dict[str, float]], key: str) -> float | None:
+    values = [v[key] for v in receivers.values()]
     return float(np.mean(values)) if values else None
 
 
@@ -101,8 +101,9 @@ def variant_sources(runs_records: list[list[FitnessRecord]]) -> dict[str, Any]:
         for (rcv, src), k in pairs.items():
             matrix[index[rcv], index[src]] += k
     shares = [max_source_share(p) for p in per_run]
-    receiver_shares = [_mean_over_receivers(p, "max_source_share") for p in per_run]
-    entropies = [_mean_over_receivers(p, "entropy_bits") for p in per_run]
+    receivers = [per_receiver(p) for p in per_run]
+    receiver_shares = [_mean_over_receivers(r, "max_source_share") for r in receivers]
+    entropies = [_mean_over_receivers(r, "entropy_bits") for r in receivers]
     return {
         "robots": robots,
         "matrix": matrix.tolist(),

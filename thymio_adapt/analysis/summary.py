@@ -174,6 +174,9 @@ def variant_summary(runs: list[RunMetrics], lifetime: int | None = None) -> dict
     as_y: list[float] = []
     ag_x: list[float] = []
     ag_y: list[float] = []
+    # each run's series over the generations, for its slope
+    as_runs: list[list[float]] = [[] for _ in runs]
+    ag_runs: list[list[float]] = [[] for _ in runs]
     for g in gens:
         idx = [r.generations.index(g) for r in runs]
         m, lo, hi = mean_ci([r.generation_fitness[i] for r, i in zip(runs, idx)], LEVEL, fit_b)
@@ -188,18 +191,15 @@ def variant_summary(runs: list[RunMetrics], lifetime: int | None = None) -> dict
         as_x += [g] * len(counts)
         as_y += counts
         agr = [r.agreement[i] for r, i in zip(runs, idx)]
+        for series, value in zip(as_runs, run_means):
+            series.append(value)
+        for series, value in zip(ag_runs, agr):
+            series.append(value)
         m, lo, hi = mean_ci(agr, LEVEL, METRICS["agreement"].bounds)
         ag_mean.append(num(m))
         ag_ci.append(_ci_pair(lo, hi))
         ag_x += [g] * len(agr)
         ag_y += agr
-    per_run_as = [
-        run_slope(gens, [np.mean(r.active_sensors[r.generations.index(g)]) for g in gens])
-        for r in runs
-    ]
-    per_run_ag = [
-        run_slope(gens, [r.agreement[r.generations.index(g)] for g in gens]) for r in runs
-    ]
     out.update(
         {
             "generations": gens,
@@ -209,11 +209,11 @@ def variant_summary(runs: list[RunMetrics], lifetime: int | None = None) -> dict
             "active_sensors_ci90": as_ci,
             "active_sensors_n": as_n,
             "active_sensors_fit": _fit(as_x, as_y),
-            "active_sensors_slope": slope_summary(per_run_as),
+            "active_sensors_slope": slope_summary([run_slope(gens, s) for s in as_runs]),
             "agreement_mean": ag_mean,
             "agreement_ci90": ag_ci,
             "agreement_fit": _fit(ag_x, ag_y),
-            "agreement_slope": slope_summary(per_run_ag),
+            "agreement_slope": slope_summary([run_slope(gens, s) for s in ag_runs]),
         }
     )
 
@@ -307,16 +307,10 @@ def trend_tests(
     pairs += [(a, b, "social against individual learning") for a in sl for b in il]
     for metric in TREND_METRICS:
         key = f"{metric}_slope"
-        tested = [n for n in sorted(variants) if key in variants[n]]
-        pvals = [variants[n][key]["p_value"] for n in tested]
-        adjusted = adjust_pvalues([math.nan if p is None else p for p in pvals], correction)
-        for name, padj in zip(tested, adjusted):
-            entry = variants[name][key]
-            entry["p_adjusted"] = num(padj)
-            entry["correction"] = correction
-            significant = entry["p_adjusted"] is not None and entry["p_adjusted"] < ALPHA
+        for entry in correct([variants[n][key] for n in sorted(variants) if key in variants[n]],
+                             correction):
             entry["direction"] = (
-                ("rises" if entry["mean"] > 0 else "falls") if significant else
+                ("rises" if entry["mean"] > 0 else "falls") if entry["significant"] else
                 "no significant trend"
             )
         family = []

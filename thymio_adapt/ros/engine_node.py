@@ -41,6 +41,7 @@ from std_msgs.msg import UInt32
 from thymio_adapt_msgs.msg import FitnessRecord as FitnessMsg
 from thymio_adapt_msgs.msg import Genome, Memome, Proximity, SocialProgress, WheelTargets
 
+from ..adapt.clocks import require_lockstep
 from ..names import robot_name
 from ..records import GenomeBroadcast
 from ..running.agents import make_agent
@@ -71,11 +72,7 @@ class EngineNode(LockedCallbacks, Node):
             declare(self, "wait_for_start", True, "stay idle until the supervisor's start command")
         )
         self.cfg = config_from_node(self)
-        if self.cfg.timing.clocks != "lockstep":
-            raise ValueError(
-                f"timing.clocks: {self.cfg.timing.clocks!r} runs in the batch runner only; "
-                "the ROS graph's boundary is the arena's lock-step tick ('lockstep')"
-            )
+        require_lockstep(self.cfg)
         # the social node filters what the swarm sends; this agent takes only what it passed
         self.agent = make_agent(
             self.cfg, self.index, self.robot, with_filter=False, with_cycle=True
