@@ -137,7 +137,8 @@ def test_initial_genome_of_an_evolving_robot_has_the_inactive_share(chance):
     else:
         assert _binomial_fit(inactive, 7, chance) > P_FLOOR
     off = gen.SensorMaskGenome(config_from_dict({}).evolution, 7)
-    assert off.initial(rng).all()  # without evolution every sensor is active
+    everything = off.initial(rng)
+    assert everything.dtype == bool and everything.all()  # without evolution: all active
 
 
 def _agent(**kw) -> RobotAgent:

@@ -58,7 +58,6 @@ class PerceptronMemomeSpace:
     """
 
     def __init__(self, n_sensors: int, weight_range: float):
-        self.n_sensors = n_sensors
         self.n_weights = 2 * (n_sensors + 1)
         self.weight_range = weight_range
 

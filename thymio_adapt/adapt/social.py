@@ -37,6 +37,13 @@ MAX_SENDERS = 256
 STALE_COUNTER = "evaluation counter not increasing"
 
 
+def _is_number(x) -> bool:
+    """Tell whether ``x`` is a real number (not a bool, not a string that reads as one)."""
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(
+        x, (bool, np.bool_)
+    )
+
+
 class RejectedMessage(ValueError):
     """A broadcast from another robot that must not reach a store."""
 
@@ -224,6 +231,8 @@ class SocialFilter:
             raise RejectedMessage(
                 f"weights has {len(msg.weights)} entries, expected {self.n_weights}"
             )
+        if not all(_is_number(x) for x in msg.weights):
+            raise RejectedMessage("weights must be numbers")
         w = np.asarray(msg.weights, dtype=float)
         if not np.all(np.isfinite(w)):
             raise RejectedMessage("weights contain NaN or infinity")
