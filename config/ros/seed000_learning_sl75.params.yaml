@@ -34,6 +34,7 @@
       store_size: 20
       full_store: ignore_new
       inbox_read: half_drain
+      message_loss: 0.0
       delivery_order: random
     evolution:
       enabled: false
@@ -63,4 +64,6 @@
       sensor_period: 0.1
       sensing: analytic
       ir_noise_sd: 10.0
+      wheel_gain_sd: 0.0
+      ir_gain_sd: 0.0
       body_shape: sphere

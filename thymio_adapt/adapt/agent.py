@@ -27,6 +27,9 @@ so the protocol is written once:
   only the oldest ⌈n/2⌉ of the n broadcasts due (by stamp, then delivery order), the rest wait for
   the next boundary, as the original inbox drained (original_code_ICES.py:116-124: it pops the
   list it iterates over); ``all`` -- every broadcast due;
+- **message loss** (``social.message_loss``): a broadcast the channel loses never reaches the
+  robot (:class:`~.channel.MessageLoss`, drawn per receiver and message), in ``receive`` and in
+  ``accept`` alike;
 - rejected broadcasts are counted by the filter (or reported by the social node) and that count
   goes into each fitness record.
 
@@ -45,6 +48,7 @@ import numpy as np
 
 from ..names import natural_key
 from ..records import GenomeBroadcast, MemomeBroadcast
+from .channel import MessageLoss
 from .engine import AdaptationEngine, Outcome
 from .social import SocialFilter, Verdict
 
@@ -74,8 +78,11 @@ class RobotAgent:
         cycle=None,
         world=None,
         delivery_rng: np.random.Generator | None = None,
+        loss: MessageLoss | None = None,
     ):
         self.engine = engine
+        #: the channel's losses on the way to this robot (None: a lossless channel)
+        self.loss = loss
         social, evolution = engine.parts.social.cfg, engine.parts.evolution
         self.random_order = social.delivery_order == "random"
         if self.random_order and delivery_rng is None:
@@ -116,6 +123,8 @@ class RobotAgent:
 
         Filtered, and if accepted queued for the next boundary.
         """
+        if self.loss is not None and self.loss.lost(msg):
+            return Verdict.LOST
         verdict = self.filter.check(msg) if self.filter is not None else Verdict.ACCEPTED
         if verdict is Verdict.ACCEPTED:
             self.inbox.append(msg)
@@ -123,6 +132,8 @@ class RobotAgent:
 
     def accept(self, msg) -> None:
         """Take a broadcast another component has already filtered (the ROS social node)."""
+        if self.loss is not None and self.loss.lost(msg):
+            return
         self.inbox.append(msg)
 
     def sent(self, msg) -> None:

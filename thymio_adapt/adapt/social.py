@@ -52,6 +52,7 @@ class Verdict(Enum):
     ACCEPTED = "accepted"
     ECHO = "echo"  # the robot's own broadcast coming back: skipped, not counted
     REJECTED = "rejected"
+    LOST = "lost"  # never reached this robot (social.message_loss): not seen, not counted
 
 
 def clock_tolerance(cfg) -> float:

@@ -117,6 +117,13 @@ class SocialConfig(Section):
                     "original_code_ICES.py:116-124; the paper is silent); all = every one "
                     "(project before issue 18)",
     )
+    message_loss: float = Field(
+        0.0,
+        ge=0.0,
+        lt=1.0,
+        description="chance that a broadcast misses a receiver, independently per receiver and "
+                    "message (our choice: the paper gives no figure; 0 = a lossless channel)",
+    )
     delivery_order: Literal["random", "sender"] = Field(
         "random",
         description="order in which a robot takes in the broadcasts of one instant: random = its "

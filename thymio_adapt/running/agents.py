@@ -7,6 +7,7 @@ May import the config, ``adapt`` and :mod:`.evaluation`.
 from __future__ import annotations
 
 from ..adapt.agent import RobotAgent
+from ..adapt.channel import MessageLoss
 from ..adapt.engine import make_engine
 from ..adapt.social import SocialFilter
 from ..config import ExperimentConfig
@@ -34,4 +35,6 @@ def make_agent(
     engine = make_engine(cfg, name, robot_rng(cfg.seed, index))
     flt = SocialFilter.for_config(cfg, name, engine.parts.space) if with_filter else None
     cycle = EvaluationCycle(cfg, 1) if with_cycle else None
-    return RobotAgent(engine, flt, cycle, delivery_rng=delivery_rng(cfg.seed, index))
+    p = cfg.social.message_loss
+    loss = MessageLoss(cfg.seed, index, p) if p > 0.0 else None
+    return RobotAgent(engine, flt, cycle, delivery_rng=delivery_rng(cfg.seed, index), loss=loss)

@@ -74,6 +74,30 @@ _UPRIGHT_TOL = 1e-4
 _EPS_T = 1e-9
 
 
+#: the range a robot's wheel or sensor gain is clipped to
+GAIN_RANGE = (0.5, 1.5)
+
+
+def robot_gains(
+    rng: np.random.Generator, n: int, k: int, wheel_sd: float, ir_sd: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return ``(n, 2)`` wheel and ``(n, k)`` sensor gains, 1 + N(0, sd) each, clipped to GAIN_RANGE.
+
+    Drawn from a child of ``rng`` (``rng.spawn``) only when an sd is above 0, so start poses and
+    sensor noise are the same draws as with identical robots; both sets are always drawn, so the
+    wheel gains do not depend on whether the sensors differ too.
+    """
+    if wheel_sd == 0.0 and ir_sd == 0.0:
+        return np.ones((n, 2)), np.ones((n, k))
+    child = rng.spawn(1)[0]
+    wheel, ir = child.standard_normal((n, 2)), child.standard_normal((n, k))
+    return (
+        np.clip(1.0 + wheel_sd * wheel, *GAIN_RANGE),
+        np.clip(1.0 + ir_sd * ir, *GAIN_RANGE),
+    )
+
+
 @njit(cache=True)
 def wheel_kinematics(speeds, period, max_units, units_per_mps, axis, out):
     """
@@ -132,6 +156,8 @@ class PyBulletWorld:
         sensor_period: float = 0.1,
         sensing: str = "analytic",
         ir_noise_sd: float = 10.0,
+        wheel_gain_sd: float = 0.0,
+        ir_gain_sd: float = 0.0,
         body_shape: str = "sphere",
         start_poses: np.ndarray | None = None,
         start_clearance: float = 0.03,
@@ -174,6 +200,12 @@ class PyBulletWorld:
         self._dist = np.full((n, k), np.inf)
         self._prox = np.zeros((n, k))
         self._noise = np.zeros((n, k))
+        #: how each robot differs: its wheels' and its sensors' gains (ones: identical robots)
+        self.wheel_gains, self.ir_gains = robot_gains(
+            self.rng, n, k, float(wheel_gain_sd), float(ir_gain_sd)
+        )
+        self._same_wheels = bool(np.all(self.wheel_gains == 1.0))
+        self._same_sensors = bool(np.all(self.ir_gains == 1.0))
         self._steps = 0
         self._next_refresh = 0
         #: how many times a robot's z / roll / pitch drift had to be reset (diagnostics)
@@ -215,6 +247,8 @@ class PyBulletWorld:
             sensor_period=world.sensor_period,
             sensing=world.sensing,
             ir_noise_sd=world.ir_noise_sd,
+            wheel_gain_sd=world.wheel_gain_sd,
+            ir_gain_sd=world.ir_gain_sd,
             body_shape=world.body_shape,
             **kwargs,
         )
@@ -341,8 +375,14 @@ class PyBulletWorld:
         a = np.ascontiguousarray(speeds, dtype=np.float64)
         if a.shape != (self.n_robots, 2):
             raise ValueError(f"wheel speeds must have shape ({self.n_robots}, 2), got {a.shape}")
+        turned = a if self._same_wheels else a * self.wheel_gains
         if not wheel_kinematics(
-            a, self.control_period, self._max_units, self._units_per_mps, self._axis, self._kin
+            turned,
+            self.control_period,
+            self._max_units,
+            self._units_per_mps,
+            self._axis,
+            self._kin,
         ):  # checks before writing
             raise ValueError("wheel speeds must be finite numbers (got NaN or infinity)")
         np.clip(a, -self._max_units, self._max_units, out=self._speeds)
@@ -505,6 +545,8 @@ class PyBulletWorld:
             self._ir_value,
             self._prox,
         )
+        if not self._same_sensors:
+            np.rint(self._prox * self.ir_gains, out=self._prox)
         if schedule:
             self._next_refresh = int(math.floor(self.time / self.sensor_period + _EPS_T)) + 1
 

@@ -42,6 +42,20 @@ class PyBulletWorldConfig(Section):
         le=1000.0,
         description="Gaussian noise on IR readings [units] " "(our choice)",
     )
+    wheel_gain_sd: float = Field(
+        0.0,
+        ge=0.0,
+        le=0.3,
+        description="robots differ: each wheel of each robot turns at its command times "
+        "1 + N(0, sd), drawn once per run (our choice; 0 = identical robots)",
+    )
+    ir_gain_sd: float = Field(
+        0.0,
+        ge=0.0,
+        le=0.5,
+        description="robots differ: each IR sensor of each robot reads its value times "
+        "1 + N(0, sd), drawn once per run (our choice; 0 = identical sensors)",
+    )
     body_shape: Literal["sphere", "cylinder"] = Field(
         "sphere",
         description="robot collision shape; same disc in plan view, sphere contacts are cheaper",
