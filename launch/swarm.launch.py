@@ -20,7 +20,15 @@ foxglove_bridge, or open the bag).
 import os
 
 from ament_index_python.packages import get_package_share_directory
-from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
+from launch.actions import (
+    DeclareLaunchArgument,
+    EmitEvent,
+    OpaqueFunction,
+    RegisterEventHandler,
+    SetEnvironmentVariable,
+)
+from launch.event_handlers import OnProcessExit
+from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
@@ -33,7 +41,11 @@ def _nodes(context):
     params = LaunchConfiguration("params_file").perform(context)
     bag = LaunchConfiguration("bag").perform(context)
     record_all = LaunchConfiguration("record_all").perform(context).lower() in ("1", "true", "yes")
-    common = [params, {"use_sim_time": True, "robots": robots}]
+    evaluations = LaunchConfiguration("evaluations").perform(context).strip()
+    overrides = {"use_sim_time": True, "robots": robots}
+    if evaluations:
+        overrides["evaluations"] = int(evaluations)
+    common = [params, overrides]
     nodes = [
         Node(
             package="thymio_adapt",
@@ -53,13 +65,22 @@ def _nodes(context):
                 output="screen",
             )
         )
+    supervisor = Node(
+        package="thymio_adapt",
+        executable="supervisor",
+        name="supervisor",
+        parameters=[*common, {"bag": bag, "record_all": record_all}],
+        output="screen",
+    )
+    nodes.append(supervisor)
+    # the run is over when the supervisor has written the bag: end the launch (every process gets
+    # SIGINT once, then SIGTERM after launch's grace period)
     nodes.append(
-        Node(
-            package="thymio_adapt",
-            executable="supervisor",
-            name="supervisor",
-            parameters=[*common, {"bag": bag, "record_all": record_all}],
-            output="screen",
+        RegisterEventHandler(
+            OnProcessExit(
+                target_action=supervisor,
+                on_exit=[EmitEvent(event=Shutdown(reason="the supervisor ended the run"))],
+            )
         )
     )
     if LaunchConfiguration("rviz").perform(context).lower() in ("1", "true", "yes"):
@@ -80,9 +101,20 @@ def generate_launch_description():
     share = get_package_share_directory("thymio_adapt")
     default_params = os.path.join(share, "config", "ros", "seed000_learning_sl75.params.yaml")
     actions = [
-        DeclareLaunchArgument("robots", default_value="6"),
-        DeclareLaunchArgument("params_file", default_value=default_params),
-        DeclareLaunchArgument("bag", default_value="swarm_bag"),
+        DeclareLaunchArgument("robots", default_value="6", description="robots in the swarm"),
+        DeclareLaunchArgument(
+            "evaluations",
+            default_value="",
+            description="evaluations per robot (default: the parameters file's)",
+        ),
+        DeclareLaunchArgument(
+            "params_file",
+            default_value=default_params,
+            description="ROS parameters of every node (default: seed 000, learning, SL 75 %)",
+        ),
+        DeclareLaunchArgument(
+            "bag", default_value="swarm_bag", description="folder of the run's bag (rosbag2)"
+        ),
         DeclareLaunchArgument(
             "rviz", default_value="false", description="open RViz (rviz/swarm.rviz)"
         ),

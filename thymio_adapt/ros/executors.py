@@ -111,6 +111,40 @@ def spin_in_thread(executor, name: str = "executor"):
     return stop
 
 
+def stop_on_signals() -> list:
+    """
+    From now on let SIGINT and SIGTERM only append to the returned list.
+
+    A process's spin loop ends when the list is not empty. With rclpy's own handlers a Ctrl-C
+    raised KeyboardInterrupt wherever the process was (a numba compile, a callback, a destroy),
+    and the second SIGINT that ``ros2 launch`` sends after the terminal's aborted it inside
+    pybind11. Call it before ``rclpy.init(..., signal_handler_options=SignalHandlerOptions.NO)``.
+    """
+    import signal
+
+    stop: list = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, _frame: stop.append(signum))
+    return stop
+
+
+def ignore_signals() -> None:
+    """
+    Ignore SIGINT and SIGTERM for the rest of the process (its teardown).
+
+    Called before a node is destroyed and again after ``rclpy.try_shutdown()``, which puts the
+    default handlers back: a second Ctrl-C (``ros2 launch`` forwards one after the terminal's) then
+    killed the process with -2 between its shutdown and its exit.
+    """
+    import signal
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        try:
+            signal.signal(sig, signal.SIG_IGN)
+        except (ValueError, OSError):  # not the main thread
+            pass
+
+
 def run_node(name: str, factory, args=None, until=None, on_exit=None) -> int:
     """
     Run ``main()`` of a node.
@@ -155,8 +189,10 @@ def run_node(name: str, factory, args=None, until=None, on_exit=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        ignore_signals()
         if on_exit is not None:
             on_exit(node)
         node.destroy_node()
         rclpy.try_shutdown()
+        ignore_signals()
     return 0

@@ -9,25 +9,36 @@ from __future__ import annotations
 import sys
 import threading
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
-
-from ..config import ConfigError
-from .engine_node import EngineNode
-from .executors import freeze_startup_heap, make_executor, spin, spin_in_thread
-from .hal_node import HalNode
-from .social_node import SocialNode
-from .topics import clocks_from_ticks
+from .executors import ignore_signals, stop_on_signals
 
 
 def main(args=None) -> int:
+    """
+    Build the three nodes and spin until the run ends, the robot is lost, or SIGINT/SIGTERM.
+
+    Signals only set a flag, from before the nodes are imported (a Ctrl-C during start-up, a
+    second one from ``ros2 launch``, or one during shutdown leaves no traceback); exit 0 on a
+    signal, 2 on a bad configuration or a lost robot.
+    """
+    stop = stop_on_signals()
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
+
+    from ..config import ConfigError
+    from .engine_node import EngineNode
+    from .executors import freeze_startup_heap, make_executor, spin, spin_in_thread
+    from .hal_node import HalNode
     from .lifeline import hold_lifeline
+    from .social_node import SocialNode
+    from .topics import clocks_from_ticks
 
     hold_lifeline()
     sys.setswitchinterval(
         0.0005
     )  # the control thread gets the GIL back quickly from the social one
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     nodes = []
     try:
         for cls in (HalNode, EngineNode, SocialNode):
@@ -54,15 +65,17 @@ def main(args=None) -> int:
     stop_social = spin_in_thread(make_executor(social), name="social")
     freeze_startup_heap()
     try:
-        spin(executor, until=lambda: hal.failure is not None)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        spin(executor, until=lambda: bool(stop) or hal.failure is not None)
+    except ExternalShutdownException:
         pass
     finally:
+        ignore_signals()
         stop_social()
         nodes[0].shutdown()
         for n in nodes:
             n.destroy_node()
         rclpy.try_shutdown()
+        ignore_signals()
     if hal.failure is not None:
         print(f"robot: {hal.failure}", file=sys.stderr)
         return 2

@@ -64,7 +64,7 @@ from ..bags.bagio import FITNESS_TYPE, GENOME_TYPE, MEMOME_TYPE, BagError, BagRe
 from ..config import ConfigError
 from ..names import ROBOT_PREFIX
 from . import topics
-from .executors import freeze_startup_heap, make_executor
+from .executors import freeze_startup_heap, ignore_signals, make_executor
 from .lifeline import hold_lifeline
 from .log_limit import LogLimit
 from .params import config_from_node, declare, declare_config
@@ -542,8 +542,9 @@ def run_supervisor(make_node, args=None) -> int:
     """
     Run a supervisor node made by ``make_node()`` until its experiment is over.
 
-    SIGINT, SIGTERM and SIGHUP close the bag (exit 130), a configuration or bag error exits 2, a
-    failed run ``EXIT_FAILED``. Shared by the seed-000 and the seed-001 supervisors.
+    SIGINT, SIGTERM and SIGHUP close the bag (exit 0, as a ROS node stopped by Ctrl-C; the
+    launcher tells an interrupted run by the signal it got), a configuration or bag error exits
+    2, a failed run ``EXIT_FAILED``. Shared by the seed-000 and the seed-001 supervisors.
     """
     hold_lifeline()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -575,11 +576,11 @@ def run_supervisor(make_node, args=None) -> int:
     except ExternalShutdownException:
         pass
     finally:
+        ignore_signals()
         node.finish()
         node.destroy_node()
         rclpy.try_shutdown()
-    if interrupted:
-        return 130
+        ignore_signals()
     return EXIT_FAILED if node.failure else 0
 
 

@@ -1,0 +1,180 @@
+"""
+The package driven by the real Jazzy tools: `ros2 launch`, `ros2 run`, `ros2 param`, `ros2 topic`.
+
+``tools/setup-venv`` builds ros2cli, launch and launch_ros from their unmodified Jazzy sources into
+.venv when ``../shared/vendor/ros2-jazzy`` holds them, and makes .venv an ament prefix holding
+thymio_adapt; ``tools/ros-env`` is the environment a user sources. Without those tools the tests
+skip and say why. Each launch runs in a ROS domain of its own, discovery on this host, logs in a
+temporary folder (nothing in the home directory).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+VENV = Path(sys.prefix)
+ROS2 = VENV / "bin" / "ros2"
+
+pytestmark = pytest.mark.skipif(
+    not ROS2.exists(),
+    reason="no ros2 CLI in the venv: tools/setup-venv builds it from ../shared/vendor/ros2-jazzy "
+    "when that folder is there",
+)
+
+#: what must never appear in a launch's output: a traceback, an abort, a process killed
+BAD = re.compile(
+    r".*(Traceback|KeyboardInterrupt|terminate called|Fatal Python error|Aborted|has died).*"
+)
+
+
+def _env(tmp_path: Path, domain: int) -> dict:
+    env = dict(os.environ)
+    env.update(
+        AMENT_PREFIX_PATH=str(VENV),
+        PATH=f"{VENV / 'bin'}:{env.get('PATH', '/usr/bin:/bin')}",
+        ROS_DOMAIN_ID=str(domain),
+        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+        ROS_LOG_DIR=str(tmp_path / "ros_log"),
+        ROS_HOME=str(tmp_path / "ros_home"),
+    )
+    return env
+
+
+def _launch(tmp_path: Path, domain: int, evaluations: int, bag: str = "bag", robots: int = 3):
+    return subprocess.Popen(
+        [str(ROS2), "launch", "thymio_adapt", "swarm.launch.py", f"robots:={robots}",
+         f"evaluations:={evaluations}", f"bag:={tmp_path / bag}"],
+        env=_env(tmp_path, domain),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,  # its own process group, as a terminal's foreground job
+    )
+
+
+def _until_progress(proc, timeout: float = 120.0) -> list[str]:
+    """Read the launch's output until the supervisor's first progress line (the run is going)."""
+    lines, deadline = [], time.monotonic() + timeout
+    for line in proc.stdout:
+        lines.append(line)
+        if "PROGRESS" in line or time.monotonic() > deadline:
+            break
+    assert any("PROGRESS" in line for line in lines), "".join(lines)[-3000:]
+    return lines
+
+
+def _records(bag: Path) -> int:
+    from thymio_adapt.bags.bagio import read_run
+
+    return len(read_run(bag).fitness)
+
+
+def _ros2(tmp_path, domain, *args, timeout=60.0, tries=5) -> str:
+    """
+    Run ``ros2 ARGS`` and return its output.
+
+    Without the daemon each call discovers the graph anew; a node not yet discovered ("Node not
+    found") is asked again.
+    """
+    for _ in range(tries):
+        out = subprocess.run([str(ROS2), *args], env=_env(tmp_path, domain), capture_output=True,
+                             text=True, timeout=timeout)
+        if "Node not found" not in out.stderr:
+            break
+    assert out.returncode == 0, out.stderr[-2000:]
+    return out.stdout
+
+
+def test_the_package_s_executables_and_launch_file_are_found_by_ros2(tmp_path, ros_domain):
+    exes = _ros2(tmp_path, ros_domain, "pkg", "executables", "thymio_adapt")
+    for exe in ("arena", "robot", "supervisor", "engine", "hal", "social"):
+        assert f"thymio_adapt {exe}" in exes
+    args = _ros2(tmp_path, ros_domain, "launch", "thymio_adapt", "swarm.launch.py", "--show-args")
+    for name in ("robots", "evaluations", "params_file", "bag", "rviz", "record_all"):
+        assert f"'{name}':" in args
+    assert "evaluations per robot" in args
+
+
+def test_a_launch_runs_the_swarm_and_ends_by_itself(tmp_path, ros_domain):
+    proc = _launch(tmp_path, ros_domain, evaluations=10)
+    out, _ = proc.communicate(timeout=240)
+    assert proc.returncode == 0, out[-3000:]
+    assert "experiment over: 30 evaluations recorded, 3 of 3 robots finished" in out
+    assert not BAD.findall(out), BAD.findall(out)
+    assert out.count("process has finished cleanly") == 5  # arena, 3 robots, supervisor
+    assert _records(tmp_path / "bag") == 30
+
+
+@pytest.mark.moment
+@pytest.mark.parametrize("presses", [1, 2])
+def test_ctrl_c_stops_every_process_cleanly_and_keeps_the_bag(tmp_path, ros_domain, presses):
+    # 400 evaluations each: far more than can pass before the interrupt at any machine speed
+    proc = _launch(tmp_path, ros_domain, evaluations=400)
+    lines = _until_progress(proc)
+    for k in range(presses):  # the terminal sends SIGINT to the whole foreground group
+        os.killpg(proc.pid, signal.SIGINT)
+        if k + 1 < presses:
+            time.sleep(0.2)
+    rest, _ = proc.communicate(timeout=90)
+    out = "".join(lines) + rest
+    assert proc.returncode == 0, out[-3000:]
+    # launch itself may print an "Exception ignored" traceback of its own weakref callbacks on
+    # a Ctrl-C; no such line may come from a process of the package ("[robot-2] ...") or be
+    # launch's report of one ("[ERROR] [robot-2]: process has died ...")
+    ours = [line for line in out.splitlines() if line.startswith("[") and BAD.match(line)]
+    assert not ours, ours
+    assert "interrupted: closing the bag" in out
+    assert out.count("process has finished cleanly") == 5
+    assert 0 < _records(tmp_path / "bag") < 1200
+
+
+def test_ros2_topic_and_param_reach_the_running_nodes(tmp_path, ros_domain):
+    proc = _launch(tmp_path, ros_domain, evaluations=400, robots=2)
+    try:
+        lines = _until_progress(proc)
+        topics = _ros2(tmp_path, ros_domain, "topic", "list", "--no-daemon", "--spin-time", "3")
+        for topic in ("/thymio_0/fitness", "/thymio_1/proximity/center", "/swarm/memome",
+                      "/experiment/roster", "/tf_static"):
+            assert topic in topics.split()
+        got = _ros2(tmp_path, ros_domain, "param", "get", "--no-daemon", "/thymio_0/engine",
+                    "social.threshold")
+        assert got.strip() == "Double value is: 0.75"
+        done = _ros2(tmp_path, ros_domain, "param", "set", "--no-daemon", "/thymio_0/engine",
+                     "social.threshold", "0.5")
+        assert "Set parameter successful" in done
+        for _ in range(5):
+            refused = subprocess.run(
+                [str(ROS2), "param", "set", "--no-daemon", "/thymio_0/engine", "robots", "4"],
+                env=_env(tmp_path, ros_domain), capture_output=True, text=True, timeout=60,
+            )
+            if "Node not found" not in refused.stderr:
+                break
+        assert "Trying to set a read-only parameter: robots" in refused.stderr
+    finally:
+        os.killpg(proc.pid, signal.SIGINT)
+        rest, _ = proc.communicate(timeout=90)
+    out = "".join(lines) + rest
+    assert "live parameters set, from the next evaluation on: social.threshold=0.5" in out
+
+
+@pytest.mark.slow
+def test_twenty_launches_in_a_row_start_run_and_end(tmp_path, ros_domain):
+    for k in range(20):
+        proc = _launch(tmp_path, ros_domain, evaluations=4, bag=f"bag{k}", robots=3)
+        try:
+            out, _ = proc.communicate(timeout=180)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            out, _ = proc.communicate()
+            pytest.fail(f"launch {k} hung:\n{out[-3000:]}")
+        assert proc.returncode == 0, out[-3000:]
+        assert "3 of 3 robots finished" in out, out[-3000:]
+        assert not BAD.findall(out), BAD.findall(out)
