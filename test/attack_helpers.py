@@ -87,43 +87,47 @@ class Intruder:
 
 
 def forged_memome(**kw):
-    base = dict(
-        sender="intruder",
-        generation=0,
-        evaluation=1,
-        active_sensors=[True] * 7,
-        weights=[0.5] * 16,
-        fitness=10.0,
-    )
+    base = {
+        "sender": "intruder",
+        "generation": 0,
+        "evaluation": 1,
+        "active_sensors": [True] * 7,
+        "weights": [0.5] * 16,
+        "fitness": 10.0,
+    }
     base.update(kw)
     return msgs.Memome(**base)
 
 
 def forged_genome(**kw):
-    base = dict(
-        sender="intruder", generation=0, evaluation=1, active_sensors=[True] * 7, fitness=10.0
-    )
+    base = {
+        "sender": "intruder",
+        "generation": 0,
+        "evaluation": 1,
+        "active_sensors": [True] * 7,
+        "fitness": 10.0,
+    }
     base.update(kw)
     return msgs.Genome(**base)
 
 
 def forged_fitness(robot: str, **kw):
-    base = dict(
-        robot=robot,
-        evaluation=2**32 - 1,
-        generation=0,
-        age=1,
-        active_sensors=[True] * 7,
-        step_kind=1,
-        fitness=1e6,
-        current_fitness=1e6,
-        accepted=True,
-        sigma=1.0,
-        max_fitness=105000.0,
-        rejected_messages=0,
-        source_robot="",
-        source_evaluation=-1,
-    )
+    base = {
+        "robot": robot,
+        "evaluation": 2**32 - 1,
+        "generation": 0,
+        "age": 1,
+        "active_sensors": [True] * 7,
+        "step_kind": 1,
+        "fitness": 1e6,
+        "current_fitness": 1e6,
+        "accepted": True,
+        "sigma": 1.0,
+        "max_fitness": 105000.0,
+        "rejected_messages": 0,
+        "source_robot": "",
+        "source_evaluation": -1,
+    }
     base.update(kw)
     return msgs.FitnessRecord(**base)
 

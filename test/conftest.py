@@ -50,14 +50,14 @@ def pytest_configure(config):
 
 def small_config(**kw):
     """Return a small, fast swarm with social learning and evolution on (override anything)."""
-    base = dict(
-        name="graph_test",
-        robots=3,
-        evaluations=6,
-        seed=11,
-        social={"enabled": True, "threshold": 0.0},
-        evolution={"enabled": True, "lifetime": 3},
-    )
+    base = {
+        "name": "graph_test",
+        "robots": 3,
+        "evaluations": 6,
+        "seed": 11,
+        "social": {"enabled": True, "threshold": 0.0},
+        "evolution": {"enabled": True, "lifetime": 3},
+    }
     base.update(kw)
     return config_from_dict(base)
 

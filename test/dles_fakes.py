@@ -20,6 +20,7 @@ class FakeEvaluator:
 
 
 class NoActuatorEvaluator(FakeEvaluator):
+
     def __init__(self, cfg, body_cppn):
         super().__init__(cfg, body_cppn)
         self.descriptor = (0, 2, 0, 1)

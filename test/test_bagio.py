@@ -32,21 +32,21 @@ LAYOUT = (True, False, True, True, False, True, True)
 
 
 def fitness(robot="thymio_0", k=0, stamp=None, **kw) -> FitnessRecord:
-    base = dict(
-        robot=robot,
-        evaluation=k,
-        generation=k // 10,
-        age=k % 10 + 1,
-        active_sensors=LAYOUT,
-        step_kind=StepKind(k % 4),
-        fitness=100.0 * k + 0.5,
-        current_fitness=90.0 * k + 0.25,
-        accepted=k % 2 == 1,
-        sigma=1.0 / (k + 1),
-        max_fitness=105000.0,
-        rejected_messages=k // 3,
-        stamp=10.25 * (k + 1) if stamp is None else stamp,
-    )
+    base = {
+        "robot": robot,
+        "evaluation": k,
+        "generation": k // 10,
+        "age": k % 10 + 1,
+        "active_sensors": LAYOUT,
+        "step_kind": StepKind(k % 4),
+        "fitness": 100.0 * k + 0.5,
+        "current_fitness": 90.0 * k + 0.25,
+        "accepted": k % 2 == 1,
+        "sigma": 1.0 / (k + 1),
+        "max_fitness": 105000.0,
+        "rejected_messages": k // 3,
+        "stamp": 10.25 * (k + 1) if stamp is None else stamp,
+    }
     base.update(kw)
     return FitnessRecord(**base)
 

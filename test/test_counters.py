@@ -24,15 +24,28 @@ ROSTER = Roster(("thymio_0", "thymio_1", "thymio_2"), evaluations=5, max_fitness
 
 
 def memome(evaluation: int, sender: str = "thymio_1", **kw) -> MemomeBroadcast:
-    base = dict(sender=sender, generation=0, evaluation=evaluation, active_sensors=(True,) * 7,
-                weights=tuple(np.linspace(-1, 1, 16)), fitness=50.0, stamp=1.0)
+    base = {
+        "sender": sender,
+        "generation": 0,
+        "evaluation": evaluation,
+        "active_sensors": (True,) * 7,
+        "weights": tuple(np.linspace(-1, 1, 16)),
+        "fitness": 50.0,
+        "stamp": 1.0,
+    }
     base.update(kw)
     return MemomeBroadcast(**base)
 
 
 def genome(evaluation: int, sender: str = "thymio_1", **kw) -> GenomeBroadcast:
-    base = dict(sender=sender, generation=0, evaluation=evaluation, active_sensors=(True,) * 7,
-                fitness=50.0, stamp=1.0)
+    base = {
+        "sender": sender,
+        "generation": 0,
+        "evaluation": evaluation,
+        "active_sensors": (True,) * 7,
+        "fitness": 50.0,
+        "stamp": 1.0,
+    }
     base.update(kw)
     return GenomeBroadcast(**base)
 
@@ -88,7 +101,7 @@ def test_the_runners_agents_refuse_a_replayed_broadcast():
 
 # -- the supervisor's filter ---------------------------------------------------------------------
 def msg(**kw):
-    base = dict(sender="thymio_1", evaluation=0, active_sensors=[True] * 7, fitness=10.0)
+    base = {"sender": "thymio_1", "evaluation": 0, "active_sensors": [True] * 7, "fitness": 10.0}
     base.update(kw)
     return SimpleNamespace(**base)
 

@@ -70,15 +70,15 @@ def test_records_round_trip(tmp_path):
     assert run.evaluations[2].inner_generation is None and run.evaluations[2].code == "1201"
     assert bag_config_yaml(bag) == CONFIG
     plain = read_dles_bag(bag)  # the bag layer alone: plain field mappings
-    assert plain.evaluations[2] == dict(
-        outer_generation=0,
-        individual=0,
-        inner_generation=None,
-        fitness=0.5,
-        descriptor=(1, 2, 0, 1),
-        variant="lamarckian",
-        reason="ok",
-    )
+    assert plain.evaluations[2] == {
+        "outer_generation": 0,
+        "individual": 0,
+        "inner_generation": None,
+        "fitness": 0.5,
+        "descriptor": (1, 2, 0, 1),
+        "variant": "lamarckian",
+        "reason": "ok",
+    }
     assert plain.bests[0]["genome"] == GENOME
     assert is_dles_bag(bag) and find_dles_bags(tmp_path) == [bag]
 

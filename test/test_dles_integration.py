@@ -16,7 +16,12 @@ from thymio_adapt.running.dles_runner import dles_repetitions, run_dles_experime
 
 VARIANTS = ("evolution_only", "baldwinian", "lamarckian")
 # tiny budget and 3 s evaluations: a run takes about a second with the real pybullet evaluator
-TINY = dict(outer_population=3, outer_generations=2, inner_population=2, inner_generations=2)
+TINY = {
+    "outer_population": 3,
+    "outer_generations": 2,
+    "inner_population": 2,
+    "inner_generations": 2,
+}
 FAST = {"evaluation_time": 3.0}
 FAKE = "dles_fakes:FakeEvaluator"
 
@@ -121,12 +126,12 @@ def _spec(tmp_path, name, variant="lamarckian", budget=None):
             "dles": {
                 "variant": variant,
                 "budget": budget
-                or dict(
-                    outer_population=4,
-                    outer_generations=3,
-                    inner_population=3,
-                    inner_generations=2,
-                ),
+                or {
+                    "outer_population": 4,
+                    "outer_generations": 3,
+                    "inner_population": 3,
+                    "inner_generations": 2,
+                },
             },
         }
     )
@@ -263,12 +268,12 @@ def test_show_best_writes_the_replay_png_without_display(tmp_path, monkeypatch, 
             "repetitions": 1,
             "dles": {
                 "variant": "evolution_only",
-                "budget": dict(
-                    outer_population=8,
-                    outer_generations=1,
-                    inner_population=2,
-                    inner_generations=1,
-                ),
+                "budget": {
+                    "outer_population": 8,
+                    "outer_generations": 1,
+                    "inner_population": 2,
+                    "inner_generations": 1,
+                },
                 "physics": FAST,
             },
         }
@@ -305,7 +310,12 @@ def test_ctrl_c_then_the_same_command_continues(tmp_path):
 
     from study_holds import committed_generation, interrupt_held, interrupted, pool_workers
 
-    budget = dict(outer_population=4, outer_generations=8, inner_population=2, inner_generations=2)
+    budget = {
+        "outer_population": 4,
+        "outer_generations": 8,
+        "inner_population": 2,
+        "inner_generations": 2,
+    }
     study = write_study(tmp_path, reps=1, budget=budget)
     lam = tmp_path / "tiny_lamarckian.yaml"
     out = tmp_path / "runs"

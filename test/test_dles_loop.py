@@ -15,7 +15,12 @@ from thymio_adapt.adapt.dles_config import dles_config
 from thymio_adapt.adapt.dles_genome import cppn_to_dict
 
 FAKE = "dles_fakes:FakeEvaluator"
-TINY = dict(outer_population=4, outer_generations=2, inner_population=4, inner_generations=3)
+TINY = {
+    "outer_population": 4,
+    "outer_generations": 2,
+    "inner_population": 4,
+    "inner_generations": 3,
+}
 
 
 def cfg(variant, **budget):
@@ -132,10 +137,13 @@ def test_real_world_run_is_deterministic_over_workers(tmp_path):
     c = dles_config(
         variant="lamarckian",
         arena="escape_room",
-        budget=dict(
-            outer_population=4, outer_generations=2, inner_population=3, inner_generations=2
-        ),
-        physics=dict(evaluation_time=2.0),
+        budget={
+            "outer_population": 4,
+            "outer_generations": 2,
+            "inner_population": 3,
+            "inner_generations": 2,
+        },
+        physics={"evaluation_time": 2.0},
     )
     one = run(c, tmp_path, "r1", workers=1, evaluator=None, seed=5)
     two = run(c, tmp_path, "r2", workers=2, evaluator=None, seed=5)

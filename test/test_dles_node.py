@@ -30,7 +30,12 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from thymio_adapt.analysis.dles_load import read_dles_run  # noqa: E402
 from thymio_adapt.bags.dles_bag import find_dles_bags  # noqa: E402
 
-BUDGET = dict(outer_population=3, outer_generations=2, inner_population=2, inner_generations=2)
+BUDGET = {
+    "outer_population": 3,
+    "outer_generations": 2,
+    "inner_population": 2,
+    "inner_generations": 2,
+}
 N_EVALUATIONS = 3 * 2 * (2 * 2 + 1)
 
 

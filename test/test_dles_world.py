@@ -155,7 +155,7 @@ def test_decoded_random_bodies_simulate():
     from thymio_adapt.world.dles.evaluator import BodyEvaluator
 
     random.seed(4)
-    c = dles_config(arena="escape_amphitheatre", physics=dict(evaluation_time=1.0))
+    c = dles_config(arena="escape_amphitheatre", physics={"evaluation_time": 1.0})
     pop = neat.Population(outer_config(c.neat, 8))
     moved = 0
     for g in pop.population.values():

@@ -58,26 +58,26 @@ def agent(seed=0, **overrides):
 
 
 def good_memome(**kw):
-    base = dict(
-        sender="thymio_1",
-        generation=0,
-        evaluation=3,
-        active_sensors=(True,) * 7,
-        weights=tuple(np.linspace(-1, 1, 16)),
-        fitness=50_000.0,
-    )
+    base = {
+        "sender": "thymio_1",
+        "generation": 0,
+        "evaluation": 3,
+        "active_sensors": (True,) * 7,
+        "weights": tuple(np.linspace(-1, 1, 16)),
+        "fitness": 50_000.0,
+    }
     base.update(kw)
     return MemomeBroadcast(**base)
 
 
 def good_genome(**kw):
-    base = dict(
-        sender="thymio_1",
-        generation=0,
-        evaluation=3,
-        active_sensors=(True, False) * 3 + (True,),
-        fitness=1000.0,
-    )
+    base = {
+        "sender": "thymio_1",
+        "generation": 0,
+        "evaluation": 3,
+        "active_sensors": (True, False) * 3 + (True,),
+        "fitness": 1000.0,
+    }
     base.update(kw)
     return GenomeBroadcast(**base)
 
@@ -203,17 +203,17 @@ def test_non_finite_fitness_is_refused():
 @pytest.mark.parametrize(
     "bad",
     [
-        dict(weights=(math.nan,) + (0.0,) * 15),
-        dict(weights=(math.inf,) * 16),
-        dict(weights=(0.0,) * 15),
-        dict(weights=(0.0,) * 17),
-        dict(weights=(1e9,) * 16),
-        dict(weights=(4.5,) * 16),
-        dict(active_sensors=(True,) * 6),
-        dict(fitness=math.nan),
-        dict(fitness=1e12),
-        dict(sender="thymio_0"),
-        dict(sender=""),
+        {"weights": (math.nan,) + (0.0,) * 15},
+        {"weights": (math.inf,) * 16},
+        {"weights": (0.0,) * 15},
+        {"weights": (0.0,) * 17},
+        {"weights": (1e9,) * 16},
+        {"weights": (4.5,) * 16},
+        {"active_sensors": (True,) * 6},
+        {"fitness": math.nan},
+        {"fitness": 1e12},
+        {"sender": "thymio_0"},
+        {"sender": ""},
     ],
 )
 def test_hostile_memomes_are_rejected_counted_and_never_adopted(bad):
@@ -229,10 +229,10 @@ def test_hostile_memomes_are_rejected_counted_and_never_adopted(bad):
 @pytest.mark.parametrize(
     "bad",
     [
-        dict(active_sensors=(True,) * 8),
-        dict(active_sensors=(1, 0, 1, 0, 1, 0, 1)),
-        dict(fitness=math.inf),
-        dict(sender="thymio_0"),
+        {"active_sensors": (True,) * 8},
+        {"active_sensors": (1, 0, 1, 0, 1, 0, 1)},
+        {"fitness": math.inf},
+        {"sender": "thymio_0"},
     ],
 )
 def test_hostile_genomes_are_rejected(bad):

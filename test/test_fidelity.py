@@ -361,14 +361,14 @@ def _pairs(**kw):
     from thymio_adapt.running.runner import run_swarm
 
     cfg = config_from_dict(
-        dict(
-            name="sources",
-            robots=6,
-            evaluations=40,
-            seed=0,
-            social={"threshold": 0.0, **kw},
-            timing={"recovery_steps": 3, "evaluation_steps": 20},
-        )
+        {
+            "name": "sources",
+            "robots": 6,
+            "evaluations": 40,
+            "seed": 0,
+            "social": {"threshold": 0.0, **kw},
+            "timing": {"recovery_steps": 3, "evaluation_steps": 20},
+        }
     )
     recs = run_swarm(cfg).records
     pairs = social_sources(recs)

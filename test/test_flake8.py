@@ -1,8 +1,10 @@
 """
 ament_flake8 (the ROS 2 linter test of ament_python packages) on the package.
 
-99 columns, ament's ignore list. Uses ament_flake8 when importable, else plain flake8 with the same
-configuration (test/lint/flake8.ini).
+99 columns, ament's ignore list, and the flake8 plug-ins a Jazzy machine's ament_flake8 runs with
+(its exec_depends: builtins, comprehensions, quotes, docstrings, import-order, class-newline,
+blind-except, deprecated; the ``test`` extra installs them). Uses ament_flake8 when importable,
+else plain flake8 with the same configuration (test/lint/flake8.ini).
 """
 
 import os
@@ -13,6 +15,29 @@ import pytest
 from lint.scope import HERE, ROOT, checked
 
 CONFIG = HERE / "flake8.ini"
+
+#: the plug-ins of Jazzy's ament_flake8 (package.xml exec_depends), as flake8 --version names them
+JAZZY_PLUGINS = (
+    "flake8-blind-except",
+    "flake8-builtins",
+    "flake8-class-newline",
+    "flake8-comprehensions",
+    "flake8-deprecated",
+    "flake8-docstrings",
+    "flake8-quotes",
+    "flake8-import-order",
+)
+
+
+@pytest.mark.flake8
+@pytest.mark.linter
+def test_flake8_runs_with_the_plug_ins_of_a_jazzy_machine():
+    out = subprocess.run(
+        [sys.executable, "-m", "flake8", "--version"], capture_output=True, text=True
+    ).stdout
+    names = "".join(out.split()).lower().replace("_", "-")  # --version wraps its lines
+    missing = [p for p in JAZZY_PLUGINS if p not in names]
+    assert not missing, f"flake8 runs without {missing}: {out}"
 
 
 @pytest.mark.flake8

@@ -8,6 +8,7 @@ from thymio_adapt.ros.log_limit import LogLimit
 
 
 class _Clock:
+
     def __init__(self):
         self.t = 100.0
 

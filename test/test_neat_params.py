@@ -150,6 +150,7 @@ def test_threshold_moves_towards_the_target_species_count():
 
 
 class _Species:
+
     def __init__(self, key, fitnesses, multiplier=1.0):
         self.key, self.fitness_history, self.fitness_multiplier = key, [], multiplier
         self.members = dict(enumerate(fitnesses))
@@ -160,6 +161,7 @@ class _Species:
 
 
 class _Set:
+
     def __init__(self, species):
         self.species = {s.key: s for s in species}
 

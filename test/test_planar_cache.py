@@ -109,16 +109,16 @@ def test_a_controller_that_allocates_runs_in_the_generic_loop():
     assert np.any(a.poses() != _seed000_world().poses())  # the robots moved
 
 
-_CALLEE = '''
+_CALLEE = """
 from numba import njit
 
 
 @njit(cache=True)
 def ctrl(x):
     return x * {factor}
-'''
+"""
 
-_LOOP = '''
+_LOOP = """
 import callee
 from thymio_adapt.world.planar import kernel as K
 
@@ -129,7 +129,7 @@ def loop(x):
 
 
 print(loop(2.0), sum(loop.stats.cache_hits.values()), sum(loop.stats.cache_misses.values()))
-'''
+"""
 
 
 def test_a_changed_callee_file_makes_the_cached_loop_stale(tmp_path):

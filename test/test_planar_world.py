@@ -255,7 +255,7 @@ def test_same_seed_same_trajectory_different_seed_different():
 
 def test_pools_make_chunking_irrelevant():
     # one step at a time vs one compiled block: the same numbers (tiny pools force many refills)
-    kw = dict(arena="forage", robot="epuck", pool_block=64)
+    kw = {"arena": "forage", "robot": "epuck", "pool_block": 64}
     w1 = PlanarWorld(3, 0.1, np.random.default_rng(5), **kw)
     w2 = PlanarWorld(3, 0.1, np.random.default_rng(5), **kw)
     for w in (w1, w2):

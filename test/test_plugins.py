@@ -19,15 +19,15 @@ from thymio_adapt.records import StepKind
 from thymio_adapt.running.runner import run_swarm
 from thymio_adapt.tasks import TaskBase
 
-PLUGGED = dict(
-    name="plugged",
-    robots=2,
-    evaluations=8,
-    seed=3,
-    learning={"type": "random_search", "reevaluation_rate": 0.0},
-    task={"name": "forward_speed"},
-    social={"enabled": True, "threshold": 0.0},
-)
+PLUGGED = {
+    "name": "plugged",
+    "robots": 2,
+    "evaluations": 8,
+    "seed": 3,
+    "learning": {"type": "random_search", "reevaluation_rate": 0.0},
+    "task": {"name": "forward_speed"},
+    "social": {"enabled": True, "threshold": 0.0},
+}
 
 
 def seq(records):
@@ -79,6 +79,7 @@ def test_a_new_task_registers_its_section_and_is_one_config_choice():
         max_fitness: float = Field(1.0, gt=0, description="test")
 
     class StandStill(TaskBase):
+
         def __init__(self, cfg, n, robot):
             super().__init__(n)
             self.max_fitness = cfg.task.max_fitness

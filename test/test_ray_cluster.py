@@ -35,8 +35,8 @@ pytestmark = [
     ),
 ]
 
-SMALL = dict(reps=3, evaluations=4)  # 6 runs
-KILLED = dict(reps=4, evaluations=12)  # 8 runs, the worker node killed while it runs one
+SMALL = {"reps": 3, "evaluations": 4}  # 6 runs
+KILLED = {"reps": 4, "evaluations": 12}  # 8 runs, the worker node killed while it runs one
 
 
 def pool_reference(out, **size) -> bytes:

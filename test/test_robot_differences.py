@@ -110,7 +110,7 @@ def test_gains_are_one_plus_normal_noise_clipped_and_wheels_do_not_depend_on_sen
 
 
 def test_differing_robots_start_where_identical_ones_do_and_draw_the_same_noise():
-    kw = dict(ir_noise_sd=10.0)
+    kw = {"ir_noise_sd": 10.0}
     same = PyBulletWorld(6, DT, np.random.default_rng(np.random.SeedSequence(9)), **kw)
     other = PyBulletWorld(6, DT, np.random.default_rng(np.random.SeedSequence(9)),
                           wheel_gain_sd=0.1, ir_gain_sd=0.2, **kw)

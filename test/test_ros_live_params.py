@@ -48,7 +48,7 @@ class OutsideTool(OutsideNode):
     def setup(self, node):
         self.client = node.create_client(SetParameters, "/engine/set_parameters")
 
-    def set(self, spin_engine, name: str, value):
+    def set_param(self, spin_engine, name: str, value):
         """
         Return the result of setting ``name``; ``spin_engine()`` lets the engine answer meanwhile.
 
@@ -108,14 +108,14 @@ def engine(ros_context):
 
 def test_a_read_only_parameter_set_is_refused_with_a_reason(engine):
     node, _, spin, tool = engine
-    result = tool.set(spin, "robots", 3)
+    result = tool.set_param(spin, "robots", 3)
     assert not result.successful and "read-only" in result.reason
     assert node.get_parameter("robots").value == 6 and node.cfg.robots == 6
 
 
 def test_a_live_set_that_breaks_the_schema_is_refused_with_the_schema_message(engine):
     node, _, spin, tool = engine
-    result = tool.set(spin, "learning.sigma_max", 0.005)  # below sigma_min = 0.01
+    result = tool.set_param(spin, "learning.sigma_max", 0.005)  # below sigma_min = 0.01
     assert not result.successful and "sigma_min <= sigma_initial <= sigma_max" in result.reason
     assert node.engine.parts.learner.cfg.sigma_max == 4.0
 
@@ -137,7 +137,7 @@ def test_a_live_set_changes_the_next_evaluations(engine, ros_context):
     n = len(sigmas)
     assert n >= 39 and sigmas == expected[:n]
     # sigma after a success: 0.01 -> 0.5 (still <= sigma_initial = 1, as the schema demands)
-    result = tool.set(spin, "learning.sigma_min", 0.5)
+    result = tool.set_param(spin, "learning.sigma_min", 0.5)
     assert result.successful, result.reason
     assert node.get_parameter("learning.sigma_min").value == 0.5
     run_evaluations(node, 80, sigmas)

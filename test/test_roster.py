@@ -25,16 +25,16 @@ ROSTER = Roster(("thymio_0", "thymio_1"), evaluations=5, max_fitness=100.0, run_
 
 
 def record(**kw):
-    base = dict(
-        robot="thymio_0",
-        evaluation=0,
-        active_sensors=[True] * 7,
-        fitness=10.0,
-        current_fitness=10.0,
-        sigma=1.0,
-        max_fitness=100.0,
-        source_robot="",
-    )
+    base = {
+        "robot": "thymio_0",
+        "evaluation": 0,
+        "active_sensors": [True] * 7,
+        "fitness": 10.0,
+        "current_fitness": 10.0,
+        "sigma": 1.0,
+        "max_fitness": 100.0,
+        "source_robot": "",
+    }
     base.update(kw)
     return SimpleNamespace(**base)
 
@@ -114,7 +114,7 @@ def test_a_bag_whose_writer_died_is_recovered_up_to_its_last_flush(tmp_path):
     from thymio_adapt.config import config_from_dict
     from thymio_adapt.running.runner import run_swarm
 
-    cfg = config_from_dict(dict(robots=2, evaluations=4, seed=1))
+    cfg = config_from_dict({"robots": 2, "evaluations": 4, "seed": 1})
     records = run_swarm(cfg).records
     rec = BagRecorder(tmp_path / "bag", cfg.to_yaml()).open()
     for r in records[:5]:

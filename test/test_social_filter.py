@@ -31,15 +31,28 @@ ROSTER = ("thymio_0", "thymio_1", "thymio_2")
 
 
 def memome(evaluation: int = 1, sender: str = "thymio_1", **kw) -> MemomeBroadcast:
-    base = dict(sender=sender, generation=0, evaluation=evaluation, active_sensors=(True,) * 7,
-                weights=tuple(np.linspace(-1, 1, 16)), fitness=50.0, stamp=1.0)
+    base = {
+        "sender": sender,
+        "generation": 0,
+        "evaluation": evaluation,
+        "active_sensors": (True,) * 7,
+        "weights": tuple(np.linspace(-1, 1, 16)),
+        "fitness": 50.0,
+        "stamp": 1.0,
+    }
     base.update(kw)
     return MemomeBroadcast(**base)
 
 
 def genome(evaluation: int = 1, sender: str = "thymio_1", **kw) -> GenomeBroadcast:
-    base = dict(sender=sender, generation=0, evaluation=evaluation, active_sensors=(True,) * 7,
-                fitness=50.0, stamp=1.0)
+    base = {
+        "sender": sender,
+        "generation": 0,
+        "evaluation": evaluation,
+        "active_sensors": (True,) * 7,
+        "fitness": 50.0,
+        "stamp": 1.0,
+    }
     base.update(kw)
     return GenomeBroadcast(**base)
 

@@ -241,6 +241,7 @@ def test_a_node_without_the_study_directory_ships_its_bags_back(tmp_path):
     from thymio_adapt.running.ray_pool import execute_task
 
     class NoSharedDisk(LocalPool):
+
         def run_unordered(self, run_fn, tasks):
             for t in tasks:
                 result = execute_task(

@@ -222,30 +222,30 @@ def test_killing_one_robot_the_others_finish_and_the_bag_stays_complete(tmp_path
 
 
 HOSTILE = [
-    ("memome", dict(weights=[math.nan] + [0.0] * 15)),
-    ("memome", dict(weights=[math.inf] * 16)),
-    ("memome", dict(weights=[0.5] * 15)),
-    ("memome", dict(weights=[1e9] * 16)),
-    ("memome", dict(active_sensors=[True] * 8)),
-    ("memome", dict(fitness=math.nan)),
-    ("memome", dict(sender="thymio_0")),  # a forged sender: the receiver's own id
-    ("genome", dict(active_sensors=[True] * 3)),
-    ("genome", dict(fitness=math.inf)),
-    ("genome", dict(fitness=1e15)),
-    ("genome", dict(sender="thymio_0")),
+    ("memome", {"weights": [math.nan] + [0.0] * 15}),
+    ("memome", {"weights": [math.inf] * 16}),
+    ("memome", {"weights": [0.5] * 15}),
+    ("memome", {"weights": [1e9] * 16}),
+    ("memome", {"active_sensors": [True] * 8}),
+    ("memome", {"fitness": math.nan}),
+    ("memome", {"sender": "thymio_0"}),  # a forged sender: the receiver's own id
+    ("genome", {"active_sensors": [True] * 3}),
+    ("genome", {"fitness": math.inf}),
+    ("genome", {"fitness": 1e15}),
+    ("genome", {"sender": "thymio_0"}),
 ]
 MARK = 3.25  # weights of hostile memomes, to recognise them if ever adopted
 MARK_EVAL = 99999
 
 
 def hostile_message(kind, fields):
-    base = dict(
-        sender="intruder",
-        generation=0,
-        evaluation=MARK_EVAL,
-        active_sensors=[True] * 7,
-        fitness=1e4,
-    )
+    base = {
+        "sender": "intruder",
+        "generation": 0,
+        "evaluation": MARK_EVAL,
+        "active_sensors": [True] * 7,
+        "fitness": 1e4,
+    }
     if kind == "memome":
         base["weights"] = [MARK] * 16
     base.update(fields)

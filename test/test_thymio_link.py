@@ -410,7 +410,7 @@ def test_fake_port_binding_and_clean_stop(no_thread_leak):
     fake = FakeThymio()
     fake.start()
     assert fake.port > 0 and fake.address == ("127.0.0.1", fake.port)
-    listener = [t for t in fake.threads]
+    listener = list(fake.threads)
     assert listener and all(t.daemon for t in listener)
     with socket.create_connection(fake.address, timeout=1.0):
         assert fake.wait_for(lambda f: f.connection_count == 1)

@@ -52,21 +52,36 @@ class DlesBudget(Section):
 
 #: P Table II: the ablation setups
 BUDGET_PRESETS: dict[str, dict[str, int]] = {
-    "setup1": dict(
-        outer_population=50, outer_generations=10, inner_population=25, inner_generations=10
-    ),
-    "setup2": dict(
-        outer_population=100, outer_generations=10, inner_population=25, inner_generations=10
-    ),
-    "setup3": dict(
-        outer_population=50, outer_generations=20, inner_population=25, inner_generations=10
-    ),
-    "setup4": dict(
-        outer_population=50, outer_generations=10, inner_population=50, inner_generations=10
-    ),
-    "setup5": dict(
-        outer_population=50, outer_generations=10, inner_population=25, inner_generations=20
-    ),
+    "setup1": {
+        "outer_population": 50,
+        "outer_generations": 10,
+        "inner_population": 25,
+        "inner_generations": 10,
+    },
+    "setup2": {
+        "outer_population": 100,
+        "outer_generations": 10,
+        "inner_population": 25,
+        "inner_generations": 10,
+    },
+    "setup3": {
+        "outer_population": 50,
+        "outer_generations": 20,
+        "inner_population": 25,
+        "inner_generations": 10,
+    },
+    "setup4": {
+        "outer_population": 50,
+        "outer_generations": 10,
+        "inner_population": 50,
+        "inner_generations": 10,
+    },
+    "setup5": {
+        "outer_population": 50,
+        "outer_generations": 10,
+        "inner_population": 25,
+        "inner_generations": 20,
+    },
 }
 
 
@@ -137,7 +152,9 @@ class DlesSensorConfig(Section):
     2 inputs per sensor.
     """
 
-    range: float = Field(1.0, gt=0.01, le=10, description="OURS: distance ray length [m]")
+    range: float = Field(  # noqa: A003
+        1.0, gt=0.01, le=10, description="OURS: distance ray length [m]"
+    )
     beacon_fov: float = Field(
         90.0, gt=0, le=360, description="OURS: beacon receiver field of view [deg]"
     )

@@ -45,6 +45,7 @@ def _scalar(name):
 
 
 class CppnGenomeConfig(DefaultGenomeConfig):
+
     def __init__(self, params, section_name="CppnGenome"):
         super().__init__(params, section_name)
         for name in CPPN_ACTIVATIONS:
@@ -66,6 +67,7 @@ class CppnGenomeConfig(DefaultGenomeConfig):
 
 
 class CppnGenome(DefaultGenome):
+
     @classmethod
     def parse_config(cls, param_dict):
         param_dict = dict(param_dict)

@@ -15,16 +15,19 @@ import numpy as np
 
 
 class NoInheritance:
+
     def memome(self, parent, space, rng: np.random.Generator) -> np.ndarray:
         return space.random(rng)
 
 
 class Baldwinian:
+
     def memome(self, parent, space, rng: np.random.Generator) -> np.ndarray:
         return np.array(parent.inherited, dtype=float)
 
 
 class Lamarckian:
+
     def memome(self, parent, space, rng: np.random.Generator) -> np.ndarray:
         return np.array(parent.weights, dtype=float)
 

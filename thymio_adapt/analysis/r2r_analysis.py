@@ -282,7 +282,7 @@ def build_r2r_summary(
         "max_observed_fitness": top,
         "good_fraction": M.GOOD_FRACTION,
         "good_threshold": threshold,
-        "configurations": [c for c in configs],
+        "configurations": list(configs),
         "group_sizes": sizes,
         "ranking": ranking,
         "ranks": {_label(c): i + 1 for i, c in enumerate(ranking)},

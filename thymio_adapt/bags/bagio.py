@@ -292,7 +292,7 @@ class BagRecorder:
         self.message_count = 0
 
     # -- lifecycle
-    def open(self) -> "BagRecorder":
+    def open(self) -> "BagRecorder":  # noqa: A003 (a writer opens, as io's do)
         from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 
         if self._writer is not None:

@@ -69,18 +69,18 @@ def evaluation_fields(rec, experiment: str, sequence: int, array=list) -> dict[s
     """Fields (all but ``stamp``) of a DlesEvaluation message for a ``DlesEvaluation`` record."""
     from thymio_adapt.robots.modular.body import descriptor_code
 
-    return dict(
-        experiment=experiment,
-        variant=rec.variant,
-        sequence=int(sequence),
-        outer_generation=int(rec.outer_generation),
-        individual=int(rec.individual),
-        inner_generation=OUTER if rec.inner_generation is None else int(rec.inner_generation),
-        fitness=float(rec.fitness),
-        descriptor=array([int(c) for c in rec.descriptor]),
-        code=descriptor_code(rec.descriptor),
-        reason=str(rec.reason),
-    )
+    return {
+        "experiment": experiment,
+        "variant": rec.variant,
+        "sequence": int(sequence),
+        "outer_generation": int(rec.outer_generation),
+        "individual": int(rec.individual),
+        "inner_generation": OUTER if rec.inner_generation is None else int(rec.inner_generation),
+        "fitness": float(rec.fitness),
+        "descriptor": array([int(c) for c in rec.descriptor]),
+        "code": descriptor_code(rec.descriptor),
+        "reason": str(rec.reason),
+    }
 
 
 def best_fields(rec, experiment: str, sequence: int, array=list) -> dict[str, Any]:
@@ -93,22 +93,22 @@ def best_fields(rec, experiment: str, sequence: int, array=list) -> dict[str, An
 
     names = [str(n) for n, _ in rec.reasons]
     counts = [int(c) for _, c in rec.reasons]
-    return dict(
-        experiment=experiment,
-        variant=rec.variant,
-        sequence=int(sequence),
-        outer_generation=int(rec.outer_generation),
-        individual=int(rec.individual),
-        fitness=float(rec.fitness),
-        descriptor=array([int(c) for c in rec.descriptor]),
-        code=descriptor_code(rec.descriptor),
-        genome_json=json.dumps(rec.genome, sort_keys=True),
-        diversity=float(rec.diversity),
-        mean_fitness=float(rec.mean_fitness),
-        reason_names=names,
-        reason_counts=array(counts) if array is not list else counts,
-        overwritten=int(rec.overwritten),
-    )
+    return {
+        "experiment": experiment,
+        "variant": rec.variant,
+        "sequence": int(sequence),
+        "outer_generation": int(rec.outer_generation),
+        "individual": int(rec.individual),
+        "fitness": float(rec.fitness),
+        "descriptor": array([int(c) for c in rec.descriptor]),
+        "code": descriptor_code(rec.descriptor),
+        "genome_json": json.dumps(rec.genome, sort_keys=True),
+        "diversity": float(rec.diversity),
+        "mean_fitness": float(rec.mean_fitness),
+        "reason_names": names,
+        "reason_counts": array(counts) if array is not list else counts,
+        "overwritten": int(rec.overwritten),
+    }
 
 
 def _is_best(rec) -> bool:
@@ -123,31 +123,31 @@ def evaluation_dict(msg) -> dict[str, Any]:
     outer evaluation), without ``stamp``, ``sequence``, ``experiment`` and ``code``.
     """
     inner = int(msg.inner_generation)
-    return dict(
-        outer_generation=int(msg.outer_generation),
-        individual=int(msg.individual),
-        inner_generation=None if inner < 0 else inner,
-        fitness=float(msg.fitness),
-        descriptor=tuple(int(c) for c in msg.descriptor),
-        variant=str(msg.variant),
-        reason=str(msg.reason),
-    )
+    return {
+        "outer_generation": int(msg.outer_generation),
+        "individual": int(msg.individual),
+        "inner_generation": None if inner < 0 else inner,
+        "fitness": float(msg.fitness),
+        "descriptor": tuple(int(c) for c in msg.descriptor),
+        "variant": str(msg.variant),
+        "reason": str(msg.reason),
+    }
 
 
 def best_dict(msg) -> dict[str, Any]:
     """Return the fields of a DlesGenerationBest message as a record mapping (genome parsed)."""
-    return dict(
-        outer_generation=int(msg.outer_generation),
-        individual=int(msg.individual),
-        fitness=float(msg.fitness),
-        descriptor=tuple(int(c) for c in msg.descriptor),
-        variant=str(msg.variant),
-        genome=json.loads(msg.genome_json),
-        diversity=float(msg.diversity),
-        mean_fitness=float(msg.mean_fitness),
-        reasons=tuple((str(n), int(c)) for n, c in zip(msg.reason_names, msg.reason_counts)),
-        overwritten=int(msg.overwritten),
-    )
+    return {
+        "outer_generation": int(msg.outer_generation),
+        "individual": int(msg.individual),
+        "fitness": float(msg.fitness),
+        "descriptor": tuple(int(c) for c in msg.descriptor),
+        "variant": str(msg.variant),
+        "genome": json.loads(msg.genome_json),
+        "diversity": float(msg.diversity),
+        "mean_fitness": float(msg.mean_fitness),
+        "reasons": tuple((str(n), int(c)) for n, c in zip(msg.reason_names, msg.reason_counts)),
+        "overwritten": int(msg.overwritten),
+    }
 
 
 def to_msg(rec, experiment: str, sequence: int):
@@ -185,7 +185,7 @@ class DlesBagWriter:
         self.close()
         return False
 
-    def open(self) -> "DlesBagWriter":
+    def open(self) -> "DlesBagWriter":  # noqa: A003 (a writer opens, as io's do)
         self.recorder.open()
         return self
 

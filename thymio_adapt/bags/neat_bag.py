@@ -60,20 +60,20 @@ def fitness_fields(rec, evaluation: int, max_fitness: float, rejected: int = 0) 
     Fields (all but ``stamp``) of a NeatFitnessRecord for an
     :class:`~..adapt.neat.r2r.EvaluationRecord`.
     """
-    return dict(
-        robot=rec.robot,
-        evaluation=int(evaluation),
-        generation=int(rec.generation),
-        individual=int(rec.individual),
-        genome_key=int(rec.genome_key),
-        fitness=float(rec.fitness),
-        nodes=int(rec.nodes),
-        connections=int(rec.connections),
-        species=int(rec.species),
-        received=bool(rec.received),
-        max_fitness=float(max_fitness),
-        rejected_messages=int(rejected),
-    )
+    return {
+        "robot": rec.robot,
+        "evaluation": int(evaluation),
+        "generation": int(rec.generation),
+        "individual": int(rec.individual),
+        "genome_key": int(rec.genome_key),
+        "fitness": float(rec.fitness),
+        "nodes": int(rec.nodes),
+        "connections": int(rec.connections),
+        "species": int(rec.species),
+        "received": bool(rec.received),
+        "max_fitness": float(max_fitness),
+        "rejected_messages": int(rejected),
+    }
 
 
 def genome_fields(rec, array=list) -> dict[str, Any]:
@@ -87,26 +87,26 @@ def genome_fields(rec, array=list) -> dict[str, Any]:
     i64 = (lambda v: array(np.asarray(v, dtype=np.int64))) if array is not list else list
     f64 = (lambda v: array(np.asarray(v, dtype=np.float64))) if array is not list else list
     b = (lambda v: array(np.asarray(v, dtype=bool))) if array is not list else list
-    return dict(
-        sender=rec.sender,
-        receiver=rec.receiver,
-        generation=int(rec.generation),
-        fitness=float(rec.fitness),
-        replaced_fitness=float(rec.replaced_fitness),
-        accepted=bool(rec.accepted),
-        reason=str(rec.reason),
-        genome_key=int(g["key"]),
-        node_keys=i64([n["key"] for n in nodes]),
-        node_bias=f64([n["bias"] for n in nodes]),
-        node_response=f64([n["response"] for n in nodes]),
-        node_activation=[str(n["activation"]) for n in nodes],
-        node_aggregation=[str(n["aggregation"]) for n in nodes],
-        conn_in=i64([c["in"] for c in conns]),
-        conn_out=i64([c["out"] for c in conns]),
-        conn_innovation=i64([c["innovation"] for c in conns]),
-        conn_weight=f64([c["weight"] for c in conns]),
-        conn_enabled=b([c["enabled"] for c in conns]),
-    )
+    return {
+        "sender": rec.sender,
+        "receiver": rec.receiver,
+        "generation": int(rec.generation),
+        "fitness": float(rec.fitness),
+        "replaced_fitness": float(rec.replaced_fitness),
+        "accepted": bool(rec.accepted),
+        "reason": str(rec.reason),
+        "genome_key": int(g["key"]),
+        "node_keys": i64([n["key"] for n in nodes]),
+        "node_bias": f64([n["bias"] for n in nodes]),
+        "node_response": f64([n["response"] for n in nodes]),
+        "node_activation": [str(n["activation"]) for n in nodes],
+        "node_aggregation": [str(n["aggregation"]) for n in nodes],
+        "conn_in": i64([c["in"] for c in conns]),
+        "conn_out": i64([c["out"] for c in conns]),
+        "conn_innovation": i64([c["innovation"] for c in conns]),
+        "conn_weight": f64([c["weight"] for c in conns]),
+        "conn_enabled": b([c["enabled"] for c in conns]),
+    }
 
 
 def genome_dict_from_msg(msg) -> dict:

@@ -44,7 +44,9 @@ class PerceptronConfig(Section):
         description="input offset: s = (v - offset)/scale " "(seed: 2250, half the sensor range)",
     )
     sensor_scale: float = Field(2250.0, gt=0.0, le=5000.0, description="input scale (seed: 2250)")
-    type: Literal["perceptron"] = Field("perceptron", description="controller plug-in")
+    type: Literal["perceptron"] = Field(  # noqa: A003
+        "perceptron", description="controller plug-in"
+    )
 
 
 #: params row of :func:`perceptron_kernel`: (k + 1)×2 weights input-major (w[j, left],

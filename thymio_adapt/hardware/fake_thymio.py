@@ -1081,6 +1081,7 @@ class _TDMSide:
         side = self
 
         class _NodeView(ServerNode):
+
             def __init__(self, conn: _Conn | None):
                 self._conn = conn
                 super().__init__(

@@ -33,6 +33,7 @@ from .params import config_from_node, declare, declare_config
 
 
 class ArenaNode(Node):
+
     def __init__(self, **kwargs):
         super().__init__("arena", **kwargs)
         declare_config(self)

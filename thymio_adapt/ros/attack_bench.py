@@ -221,14 +221,14 @@ def main(argv=None) -> int:
         p.error("--rates and --deadline must be positive")
     evals = 4 if args.quick else 8
     cfg = config_from_dict(
-        dict(
-            name="bench",
-            robots=3,
-            evaluations=evals,
-            seed=3,
-            social={"enabled": True, "threshold": 0.0},
-            evolution={"enabled": False},
-        )
+        {
+            "name": "bench",
+            "robots": 3,
+            "evaluations": evals,
+            "seed": 3,
+            "social": {"enabled": True, "threshold": 0.0},
+            "evolution": {"enabled": False},
+        }
     )
     total = cfg.robots * cfg.evaluations
     width = 52

@@ -27,6 +27,7 @@ EARLY_KEPT = 16  # commands kept while the roster is awaited (a flood cannot gro
 
 
 class RunControl:
+
     def __init__(self, node, on_start=None, on_stop=None):
         self.node = node
         self.run_id = str(

@@ -55,6 +55,7 @@ def history_qos(depth: int) -> QoSProfile:
 
 
 class DlesNode(Node):
+
     def __init__(self, spec, workers: int, **kwargs):
         super().__init__("dles", **kwargs)
         exp = spec.experiment

@@ -54,6 +54,7 @@ from .params import LiveConfig, config_from_node, declare, declare_config
 
 
 class EngineNode(LockedCallbacks, Node):
+
     def __init__(self, **kwargs):
         super().__init__("engine", **kwargs)
         declare_config(self, live=True)  # LIVE fields writable: LiveConfig below

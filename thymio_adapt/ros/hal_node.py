@@ -94,6 +94,7 @@ def twist_to_wheels(linear: float, angular: float) -> tuple[float, float]:
 
 
 class HalNode(LockedCallbacks, Node):
+
     def __init__(self, **kwargs):
         super().__init__("hal", **kwargs)
         self.impl = None

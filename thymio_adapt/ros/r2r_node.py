@@ -157,6 +157,7 @@ def make_node_class():
         return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
     class R2RNode(Node):
+
         def __init__(self, **kwargs):
             super().__init__("r2r", **kwargs)
             self.index = int(declare(self, "robot_index", 0,

@@ -47,13 +47,19 @@ def run_meta(cfg) -> dict:
     from ..running.r2r_runner import N_OUTPUTS, generations, robot_names, total_evaluations
 
     pop = robot_population_size(cfg.learning, cfg.robots)
-    return dict(robots=cfg.robots, generations=generations(cfg), population_per_robot=pop,
-                total_evaluations=total_evaluations(cfg), robot_names=robot_names(cfg),
-                neat_ini=config_text(cfg.learning, cfg.task.n_inputs, N_OUTPUTS, pop),
-                source="ros_graph")
+    return {
+        "robots": cfg.robots,
+        "generations": generations(cfg),
+        "population_per_robot": pop,
+        "total_evaluations": total_evaluations(cfg),
+        "robot_names": robot_names(cfg),
+        "neat_ini": config_text(cfg.learning, cfg.task.n_inputs, N_OUTPUTS, pop),
+        "source": "ros_graph",
+    }
 
 
 class R2RSupervisor(Node):
+
     def __init__(self, **kwargs):
         super().__init__("supervisor", **kwargs)
         self.bag_path = Path(declare(self, "bag", "swarm_bag",
@@ -83,8 +89,8 @@ class R2RSupervisor(Node):
         one_run = cfg.model_copy(update={"repetitions": 1}).to_yaml()   # the bag re-runs alone
         self.writer = NeatBagWriter(self.bag_path, one_run, meta)
         self.writer.__enter__()
-        self.counts = {r: 0 for r in self.robots}
-        self.outcomes = {r: 0 for r in self.robots}
+        self.counts = dict.fromkeys(self.robots, 0)
+        self.outcomes = dict.fromkeys(self.robots, 0)
         self.refused = 0
         self.errors = 0
         self.failure: str | None = None

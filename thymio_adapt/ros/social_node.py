@@ -68,6 +68,7 @@ from .polled_reader import PER_POLL, PERIOD_S, PolledReader
 
 
 class SocialNode(Node):
+
     def __init__(self, **kwargs):
         super().__init__("social", **kwargs)
         declare_config(self)

@@ -75,6 +75,7 @@ OWN_NODES = ("engine", "social", "hal", "robot")
 
 
 class SupervisorNode(Node):
+
     def __init__(self, **kwargs):
         super().__init__("supervisor", **kwargs)
         declare_config(self)
@@ -178,7 +179,7 @@ class SupervisorNode(Node):
         # a genuine robot sends at most two broadcasts per evaluation (>= hundreds of ticks)
         self.rate = RateLimit(rate=100.0, burst=200.0)
         self.errors = 0
-        self.counts = {r: 0 for r in self.robots}
+        self.counts = dict.fromkeys(self.robots, 0)
         self.lost: dict[str, str] = {}
         self.missing_since: dict[str, float] = {}
         self.arena_missing_since: float | None = None

@@ -196,7 +196,7 @@ class Manifest:
 
     study_dir: Path
     study: str
-    hash: str
+    hash: str  # noqa: A003 (the manifest's field name)
     runs: dict[str, dict[str, Any]]
 
     @property

@@ -305,7 +305,11 @@ class RayExecutor(Executor):
         if ray.is_initialized():
             raise RuntimeError("Ray is already initialised in this process")
         _reset_token_cache()
-        common = dict(include_dashboard=False, log_to_driver=False, logging_level=logging.WARNING)
+        common = {
+            "include_dashboard": False,
+            "log_to_driver": False,
+            "logging_level": logging.WARNING,
+        }
         if self.address is None:
             self.tmp = Path(tempfile.mkdtemp(prefix="tar-", dir=_short_temp_root()))
             token = self.tmp / "auth_token"

@@ -30,6 +30,7 @@ import numpy as np
 
 
 class WorldView(Protocol):
+
     def poses(self) -> np.ndarray:
         """(n, 3) x [m], y [m], heading [rad]."""
 

@@ -253,15 +253,15 @@ def planar_world_kwargs(cfg: ForagingTaskConfig, world_cfg=None) -> dict:
     from ..world.planar.arenas import forage_arena
 
     world_sd = getattr(world_cfg, "ir_noise_sd", None)
-    return dict(
-        robot=foraging_robot(cfg, world_sd),
-        arena=forage_arena(cfg.arena_width, cfg.wall_thickness),
-        foraging=foraging_setup(cfg),
-        separate_arenas=cfg.separate_arenas,
-        collision=cfg.collision,
-        ir_noise_sd=None,
-        wheel_noise_sd=None,
-    )
+    return {
+        "robot": foraging_robot(cfg, world_sd),
+        "arena": forage_arena(cfg.arena_width, cfg.wall_thickness),
+        "foraging": foraging_setup(cfg),
+        "separate_arenas": cfg.separate_arenas,
+        "collision": cfg.collision,
+        "ir_noise_sd": None,
+        "wheel_noise_sd": None,
+    }
 
 
 def make_foraging_world(

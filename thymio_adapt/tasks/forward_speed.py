@@ -30,6 +30,7 @@ class ForwardSpeedConfig(Section):
 
 
 class ForwardSpeed(TaskBase):
+
     def __init__(self, cfg, n_robots: int = 1, robot=None):
         super().__init__(n_robots)
         self.max_fitness = cfg.task.max_fitness

@@ -50,7 +50,7 @@ class ESLearnerConfig(Section):
                     "on failure (original code: original_code_ICES.py:636-645); false = only "
                     "individual steps (project before issue 7)",
     )
-    type: Literal["es"] = Field("es", description="learner plug-in")
+    type: Literal["es"] = Field("es", description="learner plug-in")  # noqa: A003
 
     @model_validator(mode="after")
     def _sigma_order(self):

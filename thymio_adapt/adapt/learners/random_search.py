@@ -26,7 +26,9 @@ class RandomSearchConfig(Section):
     reevaluation_weight: float = Field(
         0.8, ge=0.0, le=1.0, description="weight of the old fitness"
     )
-    type: Literal["random_search"] = Field("random_search", description="learner plug-in")
+    type: Literal["random_search"] = Field(  # noqa: A003
+        "random_search", description="learner plug-in"
+    )
 
 
 class RandomSearch:

@@ -188,7 +188,7 @@ class NeatLearnerConfig(Section):
     seed's base setting, forage.conf: copyBest=1, keepBestEver=0).
     """
 
-    type: Literal["neat"] = "neat"
+    type: Literal["neat"] = "neat"  # noqa: A003
     p_xover: float = _field(
         "p_xover", 0.20, "pXover: chance a child is made by crossover (else a copy of one parent)"
     )

@@ -66,9 +66,11 @@ def bench_dles(
     for substeps, iters in settings:
         cfg = dles_config(
             arena=arena,
-            physics=dict(
-                substeps=substeps, solver_iterations=iters, evaluation_time=evaluation_time
-            ),
+            physics={
+                "substeps": substeps,
+                "solver_iterations": iters,
+                "evaluation_time": evaluation_time,
+            },
         )
         walls, sims, fits, pos = [], [], [], []
         for d, body in samples:

@@ -60,6 +60,7 @@ def make_controller(cfg, body: Body, brain_cppn: dict) -> HyperNeatController:
 
 
 class BodyEvaluator:
+
     def __init__(self, cfg, body_cppn: dict):
         self.cfg = cfg
         self.body = decode_genome_body(cfg, body_cppn)

@@ -234,16 +234,16 @@ class PlanarWorld:
         ``kwargs`` (robot, foraging, arena, …) override it -- a task that needs its own robot and
         mechanics passes them here.
         """
-        args = dict(
-            arena=cfg.arena,
-            robot=cfg.robot,
-            sensor_period=cfg.sensor_period,
-            ir_noise_sd=cfg.ir_noise_sd,
-            wheel_noise_sd=cfg.wheel_noise_sd,
-            collision=cfg.collision,
-            separate_arenas=cfg.separate_arenas,
-            start_clearance=cfg.start_clearance,
-        )
+        args = {
+            "arena": cfg.arena,
+            "robot": cfg.robot,
+            "sensor_period": cfg.sensor_period,
+            "ir_noise_sd": cfg.ir_noise_sd,
+            "wheel_noise_sd": cfg.wheel_noise_sd,
+            "collision": cfg.collision,
+            "separate_arenas": cfg.separate_arenas,
+            "start_clearance": cfg.start_clearance,
+        }
         args.update(kwargs)
         return cls(n_robots, control_period, rng, **args)
 
