@@ -23,6 +23,27 @@ class BuildWithMsgs(build_py):
         target.mkdir(parents=True, exist_ok=True)
         for msg in sorted((HERE / "msg_defs" / "msg").glob("*.msg")):
             (target / msg.name).write_text(msg.read_text())
+        # the source tree's commit, for the provenance of an install that has no git tree
+        commit = _git_commit()
+        if commit:
+            (Path(self.build_lib) / PACKAGE / "_build_commit.txt").write_text(commit + "\n")
+
+
+def _git_commit() -> str:
+    """Return HEAD of the source tree (``+dirty`` with changes), '' without git."""
+    import subprocess
+
+    try:
+        head = subprocess.run(["git", "-C", str(HERE), "rev-parse", "HEAD"], capture_output=True,
+                              text=True, timeout=5)
+        if head.returncode != 0:
+            return ""
+        dirty = subprocess.run(["git", "-C", str(HERE), "status", "--porcelain",
+                                "--untracked-files=no"], capture_output=True, text=True,
+                               timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return ""
+    return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
 
 
 def tree(src: str, dest: str) -> list[tuple[str, list[str]]]:

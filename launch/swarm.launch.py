@@ -18,6 +18,8 @@ foxglove_bridge, or open the bag).
 """
 
 import os
+import shlex
+import sys
 
 from ament_index_python.packages import get_package_share_directory
 from launch.actions import (
@@ -124,6 +126,12 @@ def generate_launch_description():
             description="also record /tf, /clock and the proximity topics",
         ),
     ]
+    # the user's command line (ros2 launch ...), for the bag's provenance
+    actions.append(
+        SetEnvironmentVariable(
+            "THYMIO_ADAPT_COMMAND", shlex.join([os.path.basename(sys.argv[0]), *sys.argv[1:]])
+        )
+    )
     if "ROS_AUTOMATIC_DISCOVERY_RANGE" not in os.environ:
         actions.append(SetEnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"))
     return LaunchDescription([*actions, OpaqueFunction(function=_nodes)])

@@ -178,3 +178,24 @@ def test_twenty_launches_in_a_row_start_run_and_end(tmp_path, ros_domain):
         assert proc.returncode == 0, out[-3000:]
         assert "3 of 3 robots finished" in out, out[-3000:]
         assert not BAD.findall(out), BAD.findall(out)
+
+
+def test_range_topics_come_once_per_sensor_period_changed_or_not(tmp_path, ros_domain):
+    from rosbags.highlevel import AnyReader
+
+    proc = subprocess.Popen(
+        [str(ROS2), "launch", "thymio_adapt", "swarm.launch.py", "robots:=2", "evaluations:=3",
+         f"bag:={tmp_path / 'bag'}", "record_all:=true"],
+        env=_env(tmp_path, ros_domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        text=True, start_new_session=True,
+    )
+    out, _ = proc.communicate(timeout=240)
+    assert proc.returncode == 0, out[-3000:]
+    ticks = int(re.search(r"TICKSTATS ticks=(\d+)", out).group(1))
+    with AnyReader([tmp_path / "bag"]) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    # 20 Hz ticks, sensors refreshed at 10 Hz: one Range message per sensor every second tick
+    for robot in ("thymio_0", "thymio_1"):
+        for sensor in ("center", "rear_left"):  # rear_left: mostly nothing seen, a constant
+            n = counts.get(f"/{robot}/proximity/{sensor}", 0)
+            assert 0.95 * ticks / 2 <= n <= ticks / 2 + 2, (robot, sensor, n, ticks)

@@ -18,8 +18,12 @@ import subprocess
 import sys
 from pathlib import Path
 
-#: the ROS 2 distribution the package and its bags are made for
+#: the ROS 2 distribution the package and its bags are made for (when ``$ROS_DISTRO`` is unset)
 ROS_DISTRO = "jazzy"
+#: the commit of the source tree an install was built from (written by setup.py's build_py)
+BUILD_COMMIT_FILE = "_build_commit.txt"
+#: the user's command, passed by a launcher to the processes it starts
+COMMAND_ENV = "THYMIO_ADAPT_COMMAND"
 #: key prefix of the provenance entries in a bag's custom_data
 PREFIX = "thymio_adapt."
 
@@ -34,11 +38,16 @@ def git_commit(root: Path | None = None) -> str:
     """
     Return the commit of the source tree (``+dirty`` with uncommitted changes).
 
-    '' when unknown (an installed package, no git).
+    An install without a git tree (colcon, pip) gives the commit recorded when it was built;
+    '' when neither is known.
     """
     root = root or Path(__file__).resolve().parent.parent
     if not (root / ".git").exists():
-        return ""
+        built = Path(__file__).resolve().parent / BUILD_COMMIT_FILE
+        try:
+            return built.read_text(encoding="utf-8").strip()[:80]
+        except OSError:
+            return ""
     try:
         head = subprocess.run(
             ["git", "-C", str(root), "rev-parse", "HEAD"],
@@ -67,15 +76,17 @@ def provenance(command: list[str] | None = None) -> dict[str, str]:
     if "commit" not in _CACHE:
         _CACHE["commit"] = os.environ.get("THYMIO_ADAPT_COMMIT") or git_commit()
     argv = command if command is not None else [Path(sys.argv[0]).name, *sys.argv[1:]]
+    user_command = os.environ.get(COMMAND_ENV, "")
     return {
         "package": "thymio_adapt",
         "version": package_version(),
         "commit": _CACHE["commit"],
-        "command": shlex.join(argv),
+        # what the user typed (a launcher passes it on); else this process's own command line
+        "command": user_command[:2000] if command is None and user_command else shlex.join(argv),
         "host": socket.gethostname(),
         "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "python": platform.python_version(),
-        "ros_distro": ROS_DISTRO,
+        "ros_distro": os.environ.get("ROS_DISTRO") or ROS_DISTRO,
     }
 
 

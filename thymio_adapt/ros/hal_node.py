@@ -153,6 +153,12 @@ class HalNode(LockedCallbacks, Node):
         self.control_period = self.number(
             "timing.control_period", 0.05, "sensor read period of a real robot [s]"
         )
+        self.sensor_period = self.number(
+            "world.sensor_period",
+            0.1,
+            "how often the proximity sensors refresh [s] (Thymio firmware: 0.1): the period of "
+            "the Range topics",
+        )
         self.controller_timeout = self.number(
             "controller_timeout",
             1.0,
@@ -187,7 +193,6 @@ class HalNode(LockedCallbacks, Node):
         )
         self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd_vel, topics.SENSOR_QOS)
         self._ranges = [self._range_msg(n) for n in self.model.sensor_names]
-        self._last_values: list[float] | None = None
         self._listeners_until = -math.inf  # when to look again who listens (LISTENERS_REFRESH)
         self._raw_heard = True
         self._range_heard = [True] * len(self.range_pubs)
@@ -250,10 +255,12 @@ class HalNode(LockedCallbacks, Node):
         self, stamp, tick: int, values, refresh: bool = False, broadcasts: int = 0
     ) -> bool:
         """
-        Publish ``proximity/raw``, and the Range topics if the values changed (or ``refresh``).
+        Publish ``proximity/raw``, and with ``refresh`` the Range topics.
 
-        ``broadcasts``: the arena's swarm count of the tick. Returns whether the Range topics
-        were published.
+        The backend passes ``refresh`` once every sensor period (``world.sensor_period``), so the
+        Range topics come at the sensors' own rate whether or not a value changed, as the Thymio
+        driver publishes at every sensor event. ``broadcasts``: the arena's swarm count of the
+        tick. Returns whether the Range topics were published.
         """
         msg = Proximity(stamp=stamp, tick=tick, values=list(values), broadcasts=broadcasts)
         self.ticks += 1
@@ -266,8 +273,7 @@ class HalNode(LockedCallbacks, Node):
             self.raw_pub.publish(msg)
         if self.local_controller is not None:  # an engine composed in this process
             self.local_controller(msg)
-        if refresh or values != self._last_values:  # Range topics at the sensors' own refresh rate
-            self._last_values = list(values)
+        if refresh:
             for pub, m, v, heard in zip(self.range_pubs, self._ranges, values, self._range_heard):
                 if heard:  # nobody listening: no message to build
                     m.header.stamp = stamp

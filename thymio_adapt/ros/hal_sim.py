@@ -34,6 +34,8 @@ class SimBackend:
             node, "robot_name", "", "robot name in the arena (default: thymio_<robot_index>)"
         ) or robot_name(index)
         self.row: int | None = None
+        #: ticks per sensor refresh: the world refreshes the readings at ticks 0, k, 2k, ...
+        self.refresh_ticks = max(1, round(node.sensor_period / node.control_period))
         # the lock-step topics as bytes: this robot's row read by offset (topics.ArenaTickReader)
         # and the answer written by topics.pack_wheels -- rosidl objects cost more than DDS here
         self.reader = topics.ArenaTickReader(self.robot, node.n_sensors)
@@ -145,7 +147,11 @@ class SimBackend:
     def _sensors(self, sec: int, nanosec: int, tick: int, values) -> None:
         """Pass the tick on as ``proximity/raw`` (to the controller), with the swarm's count."""
         self.node.publish_sensors(
-            Time(sec=sec, nanosec=nanosec), tick, list(values), broadcasts=self.swarm_broadcasts
+            Time(sec=sec, nanosec=nanosec),
+            tick,
+            list(values),
+            refresh=tick % self.refresh_ticks == 0,
+            broadcasts=self.swarm_broadcasts,
         )
 
     def link_state(self):

@@ -30,7 +30,6 @@ import time
 from . import topics
 from .params import declare
 
-_RANGE_REFRESH = 1.0  # s: Range topics are re-sent at least this often
 _RESEND = 0.2  # s: the current manual/zero command is re-sent this often (< the robot-side
 # watchdog of 0.5 s, hardware.aseba_vm, which each command resets)
 
@@ -123,7 +122,7 @@ class ThymioBackend:
         self.odometry.update(*self.link.last_targets, dt=node.control_period)
         self.odometry.publish(stamp)
         if node.publish_sensors(
-            stamp, self.tick, values, refresh=now - self._range_time >= _RANGE_REFRESH
+            stamp, self.tick, values, refresh=now - self._range_time >= node.sensor_period - 1e-3
         ):
             self._range_time = now
         self.tick += 1

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import os
 import random
+import shlex
 import shutil
 import signal
 import subprocess
@@ -37,6 +38,7 @@ from pathlib import Path
 from ..adapt.roster import new_run_id
 from ..config import ConfigError, ExperimentConfig
 from ..names import robot_name
+from ..provenance import COMMAND_ENV
 from .lifeline import PARENT_ENV
 from .params import write_params
 
@@ -73,6 +75,9 @@ def ros_env(domain_id: int | None = None) -> dict[str, str]:
     env.setdefault("PYTHONUNBUFFERED", "1")
     env.setdefault("OMP_NUM_THREADS", "1")
     env[PARENT_ENV] = str(os.getpid())
+    # the user's command, for the bag's provenance (the supervisor's own is not what was typed)
+    if COMMAND_ENV not in env:
+        env[COMMAND_ENV] = shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]])
     return env
 
 
