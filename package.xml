@@ -23,6 +23,8 @@
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>thymio_adapt_msgs</exec_depend>
+  <!-- rviz:=true of swarm.launch.py -->
+  <exec_depend>rviz2</exec_depend>
 
   <!-- Python libraries with a rosdep key (rosdistro rosdep/python.yaml) -->
   <exec_depend>python3-numpy</exec_depend>
@@ -51,13 +53,11 @@
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <!-- the results table read back in one line (test_study_manifest) -->
+  <test_depend>python3-pandas</test_depend>
   <!-- test only, no rosdep key: the independent MCAP reader (pip install mcap mcap-ros2-support) -->
 
   <export>
     <build_type>ament_python</build_type>
-    <!-- not rosdep keys: what `pip install` must add on a ROS machine (see the comments above) -->
-    <pip_depend>ray neat-python pyDOE3</pip_depend>
-    <pip_depend_optional>thymiodirect tdmclient</pip_depend_optional>
-    <pip_test_depend>mcap mcap-ros2-support</pip_test_depend>
   </export>
 </package>

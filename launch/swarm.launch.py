@@ -99,7 +99,18 @@ def _nodes(context):
     return nodes
 
 
+def _check_domain() -> None:
+    """Refuse a ROS_DOMAIN_ID Fast DDS cannot open ports for (0..232), by name."""
+    value = os.environ.get("ROS_DOMAIN_ID", "").strip()
+    if value and not (value.isdigit() and int(value) <= 232):
+        raise ValueError(
+            f"ROS_DOMAIN_ID={value!r} is not a ROS domain id Fast DDS can use (0..232: above, "
+            "its ports pass 65535)"
+        )
+
+
 def generate_launch_description():
+    _check_domain()
     share = get_package_share_directory("thymio_adapt")
     default_params = os.path.join(share, "config", "ros", "seed000_learning_sl75.params.yaml")
     actions = [

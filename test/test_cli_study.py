@@ -162,3 +162,15 @@ def test_another_configuration_in_the_same_folder_is_refused_unless_force(tmp_pa
     assert main([*args[:-1], str(other)]) == 2  # not a study folder
     assert "was not made by a study run" in capsys.readouterr().err
     assert (other / "notes.txt").read_text() == "mine"
+
+
+def test_a_mistyped_config_name_gets_the_closest_shipped_names():
+    from thymio_adapt.config import ConfigError
+    from thymio_adapt.running.study import find_config, shipped_names
+
+    assert {"seed000_learning", "seed000_learning_sl75", "seed001_quick"} <= set(shipped_names())
+    with pytest.raises(ConfigError, match="did you mean seed000_learning_sl75 or "):
+        find_config("seed000_lerning_sl75")
+    with pytest.raises(ConfigError) as no_match:
+        find_config("completely_else")
+    assert "did you mean" not in str(no_match.value)

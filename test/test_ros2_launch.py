@@ -199,3 +199,16 @@ def test_range_topics_come_once_per_sensor_period_changed_or_not(tmp_path, ros_d
         for sensor in ("center", "rear_left"):  # rear_left: mostly nothing seen, a constant
             n = counts.get(f"/{robot}/proximity/{sensor}", 0)
             assert 0.95 * ticks / 2 <= n <= ticks / 2 + 2, (robot, sensor, n, ticks)
+
+
+def test_a_domain_id_fast_dds_cannot_use_is_refused_by_name(tmp_path, ros_domain):
+    env = _env(tmp_path, ros_domain)
+    env["ROS_DOMAIN_ID"] = "250"
+    out = subprocess.run(
+        [str(ROS2), "launch", "thymio_adapt", "swarm.launch.py", "robots:=2", "evaluations:=2",
+         f"bag:={tmp_path / 'bag'}"], env=env, capture_output=True, text=True, timeout=120,
+    )
+    assert out.returncode != 0
+    assert "ROS_DOMAIN_ID='250' is not a ROS domain id Fast DDS can use (0..232" in (
+        out.stdout + out.stderr)
+    assert not (tmp_path / "bag").exists()

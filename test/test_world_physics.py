@@ -504,3 +504,17 @@ def test_reset_resamples_from_rng():
         assert np.all(w.wheel_speeds == 0)
     finally:
         w.close()
+
+
+def test_a_world_is_built_without_pybullet_s_banner():
+    import subprocess
+    import sys
+
+    code = (
+        "import numpy as np; from thymio_adapt.world import PyBulletWorld; "
+        "w = PyBulletWorld(2, 0.05, np.random.default_rng(0)); print('built'); w.close()"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout == "built\n"
+    assert "pybullet build time" not in out.stderr

@@ -6,6 +6,8 @@ May import the config, :mod:`thymio_adapt.share` and :mod:`.naming` only.
 
 from __future__ import annotations
 
+import difflib
+
 from pathlib import Path
 
 from ..config import ConfigError, ExperimentConfig, config_from_dict, read_yaml
@@ -43,9 +45,23 @@ def find_config(name: str | Path) -> Path:
                 p = base / sub / c
                 if p.is_file():
                     return p
+    hint = ""
+    close = difflib.get_close_matches(path.stem, shipped_names(), n=3, cutoff=0.6)
+    if close:
+        hint = f"; did you mean {' or '.join(close)}? (thymio-adapt list shows them all)"
     raise ConfigError(
-        f"cannot read configuration {name}: no such file (nor a shipped config of that name)"
+        f"cannot read configuration {name}: no such file (nor a shipped config of that "
+        f"name){hint}"
     )
+
+
+def shipped_names() -> list[str]:
+    """Return the names of every shipped experiment and study (``seed000_learning_il``, ...)."""
+    names = set()
+    for base in config_dirs():
+        for sub in ("experiments", "studies"):
+            names.update(p.stem for p in (base / sub).glob("*.yaml"))
+    return sorted(names)
 
 
 def study_items(path: Path, data) -> list[tuple[Path, object]] | None:

@@ -47,6 +47,7 @@ from ..robots.model import RobotModel
 from ..robots.thymio import THYMIO
 from . import ir_model, raycast
 from .arena import Arena, make_arena
+from .pybullet_quiet import connect as quiet_connect
 
 # The robot (geometry, sensors, speed units, IR curve) is data: a RobotModel, default the Thymio II
 # (thymio_adapt.robots.thymio). What follows are choices of this simulation.
@@ -212,7 +213,7 @@ class PyBulletWorld:
         self.upright_resets = 0
         self._bodies: list[int] = []
 
-        self._cid = p.connect(p.DIRECT)
+        self._cid = quiet_connect(p, p.DIRECT)
         if self._cid < 0:
             raise RuntimeError("pybullet: cannot connect a DIRECT client")
         try:
