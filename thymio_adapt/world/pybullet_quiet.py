@@ -1,11 +1,11 @@
 """
-A pybullet client connected without its build-time banner.
+pybullet, imported without its build-time banner.
 
-pybullet's ``connect`` prints ``pybullet build time: ...`` into C's standard output, which reached
-every run's output (``--quiet`` included) and every worker's at exit. :func:`connect` sends file
-descriptor 1 to /dev/null while it connects and flushes C's buffer before putting it back.
+Importing pybullet prints ``pybullet build time: ...`` on standard error, into every run's output
+(``--quiet`` included) and every worker's. :func:`import_pybullet` sends file descriptor 2 to
+/dev/null for the import (an import error still raises, and its traceback prints after).
 
-May import the standard library (ctypes, for C's ``fflush``).
+May import the standard library (ctypes, for C's ``fflush``) and pybullet.
 """
 
 from __future__ import annotations
@@ -23,17 +23,19 @@ def _flush_c_stdio() -> None:
         pass
 
 
-def connect(pb, mode: int, **kwargs) -> int:
-    """Connect pybullet module ``pb`` in ``mode`` and return the client id, without the banner."""
-    sys.stdout.flush()
-    _flush_c_stdio()  # what others printed before goes out first
-    saved = os.dup(1)
+def import_pybullet():
+    """Return the pybullet module, imported once, without its banner."""
+    if "pybullet" in sys.modules:
+        return sys.modules["pybullet"]
+    sys.stderr.flush()
+    saved = os.dup(2)
     null = os.open(os.devnull, os.O_WRONLY)
     try:
-        os.dup2(null, 1)
-        return pb.connect(mode, **kwargs)
+        os.dup2(null, 2)
+        import pybullet
     finally:
         _flush_c_stdio()
-        os.dup2(saved, 1)
+        os.dup2(saved, 2)
         os.close(saved)
         os.close(null)
+    return pybullet

@@ -40,14 +40,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pybullet as p
 from numba import njit
 
 from ..robots.model import RobotModel
 from ..robots.thymio import THYMIO
 from . import ir_model, raycast
 from .arena import Arena, make_arena
-from .pybullet_quiet import connect as quiet_connect
+from .pybullet_quiet import import_pybullet
+
+p = import_pybullet()
 
 # The robot (geometry, sensors, speed units, IR curve) is data: a RobotModel, default the Thymio II
 # (thymio_adapt.robots.thymio). What follows are choices of this simulation.
@@ -213,7 +214,7 @@ class PyBulletWorld:
         self.upright_resets = 0
         self._bodies: list[int] = []
 
-        self._cid = quiet_connect(p, p.DIRECT)
+        self._cid = p.connect(p.DIRECT)
         if self._cid < 0:
             raise RuntimeError("pybullet: cannot connect a DIRECT client")
         try:

@@ -19,14 +19,15 @@ import tempfile
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as pb
 
 from thymio_adapt.robots.modular import Body, body_to_urdf
 from thymio_adapt.robots.modular.urdf import build_model
 from thymio_adapt.tasks.target_reaching import TargetReaching
 
-from ..pybullet_quiet import connect as quiet_connect
+from ..pybullet_quiet import import_pybullet
 from .arena import ArenaLayout, make_layout
+
+pb = import_pybullet()
 
 
 @dataclass(frozen=True)
@@ -49,7 +50,7 @@ class DlesWorld:
         self.cfg = cfg
         self.layout: ArenaLayout = make_layout(arena, cfg.arenas)
         self.task = TargetReaching(self.layout.target, cfg.d_max, cfg.physics.target_radius)
-        self.client = quiet_connect(pb, pb.GUI if gui else pb.DIRECT)
+        self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
         ph = cfg.physics
         self.dt = ph.control_period / ph.substeps
         pb.setTimeStep(self.dt, physicsClientId=self.client)
