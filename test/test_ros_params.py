@@ -68,3 +68,19 @@ def test_inconsistent_parameters_fail_validation_with_the_field_named(context):
 
 def test_launch_file_compiles():
     py_compile.compile(str(ROOT / "launch" / "swarm.launch.py"), doraise=True)
+
+
+def test_a_parameter_that_names_no_field_is_refused_with_the_closest_ones(context, tmp_path):
+    from thymio_adapt.config import ConfigError
+
+    with pytest.raises(ConfigError, match=r"parameter social\.treshold .* did you mean "
+                                          r"social\.threshold\? Allowed in social: "):
+        EngineNode(context=context, cli_args=["--ros-args", "-p", "social.treshold:=0.5"])
+    typo = tmp_path / "typo.params.yaml"
+    typo.write_text(SHIPPED.read_text().replace("      sensor_period:", "      sensor_perod:"))
+    with pytest.raises(ConfigError, match=r"parameter world\.sensor_perod .*world\.sensor_period"):
+        EngineNode(context=context, cli_args=["--ros-args", "--params-file", str(typo)])
+    # keys of no configuration section (node parameters, ROS's own) are not judged here
+    node = EngineNode(context=context, cli_args=["--ros-args", "-p", "use_sim_time:=true",
+                                                 "-p", "qos_overrides./x.publisher.depth:=5"])
+    node.destroy_node()

@@ -186,12 +186,41 @@ def declare_config(node, defaults: ExperimentConfig | None = None, *, live: bool
         )
 
 
+def check_overrides(node) -> None:
+    """
+    Refuse a parameters-file or ``--ros-args -p`` key that names no configuration field.
+
+    rclpy ignores an override no node declares, so ``social.treshold: 0.5`` ran silently with the
+    default threshold, while the CLI refuses the same key. A dotted key whose first part is a
+    configuration section (``social.``, ``world.``, ...) must be one of the fields; ConfigError
+    names it, the closest fields and the section's fields.
+    """
+    import difflib
+
+    overrides = getattr(node, "_parameter_overrides", None) or {}
+    leaves = {name for name, _, _ in _leaves()}
+    sections = set(ExperimentConfig.model_fields)
+    for key in sorted(overrides):
+        head, dot, _ = key.partition(".")
+        if not dot or head not in sections or key in leaves:
+            continue
+        close = difflib.get_close_matches(key, sorted(leaves), n=2, cutoff=0.7)
+        allowed = sorted(n.partition(".")[2] for n in leaves if n.startswith(head + "."))
+        hint = f"; did you mean {' or '.join(close)}?" if close else ""
+        raise ConfigError(
+            f"parameter {key} (parameters file or --ros-args) is not a configuration "
+            f"field{hint} Allowed in {head}: {', '.join(allowed)}"
+        )
+
+
 def config_from_node(node) -> ExperimentConfig:
     """
     Build the configuration from the node's parameters (raises ConfigError).
 
-    Of a plug-in section only the fields of the variant its discriminator names are taken.
+    Of a plug-in section only the fields of the variant its discriminator names are taken; an
+    override that names no field is refused (:func:`check_overrides`).
     """
+    check_overrides(node)
     data: dict[str, Any] = {}
     active: dict[str, set[str]] = {}
     for name in ExperimentConfig.model_fields:
