@@ -212,3 +212,35 @@ def test_a_domain_id_fast_dds_cannot_use_is_refused_by_name(tmp_path, ros_domain
     assert "ROS_DOMAIN_ID='250' is not a ROS domain id Fast DDS can use (0..232" in (
         out.stdout + out.stderr)
     assert not (tmp_path / "bag").exists()
+
+
+@pytest.mark.moment
+def test_a_run_with_a_live_parameter_set_re_runs_identically(tmp_path, ros_domain):
+    import psutil
+
+    from thymio_adapt.bags.bagio import read_run
+    from thymio_adapt.running.rerun import rerun
+
+    proc = _launch(tmp_path, ros_domain, evaluations=60, robots=2)
+    lines = _until_progress(proc)
+    arena = [c for c in psutil.Process(proc.pid).children(recursive=True)
+             if any(part.endswith("thymio_adapt/arena") for part in c.cmdline())]
+    assert len(arena) == 1
+    arena[0].suspend()  # no tick while the parameter is set: the run cannot end meanwhile
+    try:
+        done = _ros2(tmp_path, ros_domain, "param", "set", "--no-daemon", "/thymio_1/engine",
+                     "social.threshold", "0.9")
+        assert "Set parameter successful" in done
+    finally:
+        arena[0].resume()
+    rest, _ = proc.communicate(timeout=240)
+    out = "".join(lines) + rest
+    assert proc.returncode == 0, out[-3000:]
+    assert "live parameter change recorded: thymio_1 social.threshold 0.75 -> 0.9" in out
+    (change,) = read_run(tmp_path / "bag").param_changes
+    assert (change.robot, change.name, change.old, change.new) == (
+        "thymio_1", "social.threshold", 0.75, 0.9)
+    assert 0 <= change.evaluation < 60
+    report = rerun(tmp_path / "bag")
+    assert report.live_changes == 1
+    assert report.ok, report.mismatches[:5]

@@ -45,6 +45,7 @@ MEMOME = "/swarm/memome"
 CONFIG = "/experiment/config"
 START = "/experiment/start"
 STOP = "/experiment/stop"
+PARAM_CHANGES = "/experiment/param_changes"  # live parameter sets (JSON, adapt/live.py)
 CLOCK = "/clock"
 DIAGNOSTICS = "/diagnostics"
 ARENA_TICK = "/arena/tick"  # arena -> HAL (sim backend): all robots' sensors

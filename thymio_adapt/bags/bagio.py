@@ -42,7 +42,7 @@ import yaml
 from .. import names
 from ..config import ConfigError, ExperimentConfig, config_from_dict
 from ..names import fitness_topic, natural_key  # noqa: F401  (re-exported for readers of bags)
-from ..records import FitnessRecord, GenomeBroadcast, MemomeBroadcast
+from ..records import FitnessRecord, GenomeBroadcast, MemomeBroadcast, ParamChange
 from .convert import message_fields, record_from_message, seconds_to_ns
 
 MSG_PACKAGE = "thymio_adapt_msgs"
@@ -55,6 +55,7 @@ MSG_NAMES = ("Genome", "Memome", "FitnessRecord")
 GENOME_TOPIC = names.GENOME
 MEMOME_TOPIC = names.MEMOME
 CONFIG_TOPIC = names.CONFIG
+PARAM_TOPIC = names.PARAM_CHANGES
 
 #: rosbag2 metadata version written (9 = Jazzy).
 BAG_VERSION = 9
@@ -290,6 +291,8 @@ class BagRecorder:
         self._open_lock = threading.Lock()
         self._opened = False
         self.message_count = 0
+        #: the live parameter changes written (also put in the metadata at close)
+        self.param_changes: list = []
 
     # -- lifecycle
     def open(self) -> "BagRecorder":  # noqa: A003 (a writer opens, as io's do)
@@ -323,6 +326,13 @@ class BagRecorder:
             writer, self._writer = self._writer, None
             if writer is None:
                 return
+            if self.param_changes:  # the live changes in the metadata too (rerun reads either)
+                import json
+
+                writer.set_custom_data(
+                    "thymio_adapt.param_changes",
+                    json.dumps([json.loads(c.to_json()) for c in self.param_changes]),
+                )
             try:
                 writer.close()
             except BaseException:
@@ -429,6 +439,12 @@ class BagRecorder:
     def write_fitness(self, rec: FitnessRecord) -> None:
         self._write_msg(fitness_topic(rec.robot), fitness_to_msg(rec), seconds_to_ns(rec.stamp))
 
+    def write_param_change(self, change) -> None:
+        """Record a live parameter change (:class:`thymio_adapt.adapt.live.ParamChange`)."""
+        String = typestore().types[STRING_TYPE]
+        self._write_msg(PARAM_TOPIC, String(data=change.to_json()), seconds_to_ns(change.stamp))
+        self.param_changes.append(change)
+
 
 # --------------------------------------------------------------------------------------------
 # reader
@@ -451,6 +467,8 @@ class RunData:
     genomes: list[GenomeBroadcast] = field(default_factory=list)
     memomes: list[MemomeBroadcast] = field(default_factory=list)
     config_error: str | None = None
+    #: live parameter changes made during the run (:class:`thymio_adapt.adapt.live.ParamChange`)
+    param_changes: list = field(default_factory=list)
     #: set when the bag's writer died: what was recovered (complete chunks only)
     recovered: str | None = None
 
@@ -495,9 +513,13 @@ def read_run(path: str | Path) -> RunData:
     memomes: list[MemomeBroadcast] = []
     recovered: str | None = None
 
+    changes: list = []
+
     def take(topic, msgtype, t_ns, raw, deserialize):
         if topic == CONFIG_TOPIC and msgtype == STRING_TYPE:
             configs.append((t_ns, str(deserialize(raw, msgtype).data)))
+        elif topic == PARAM_TOPIC and msgtype == STRING_TYPE:
+            changes.append(ParamChange.from_json(str(deserialize(raw, msgtype).data)))
         elif msgtype == GENOME_TYPE:
             genomes.append(genome_from_msg(deserialize(raw, msgtype)))
         elif msgtype == MEMOME_TYPE:
@@ -533,7 +555,7 @@ def read_run(path: str | Path) -> RunData:
             raise BagReadError(
                 f"{path}: not a readable rosbag2/MCAP bag (truncated or broken?): {detail}{why}"
             ) from None
-        configs.clear(), fitness.clear(), genomes.clear(), memomes.clear()
+        configs.clear(), fitness.clear(), genomes.clear(), memomes.clear(), changes.clear()
         ts = typestore()
         deserialize = lambda raw, msgtype: ts.deserialize_cdr(raw, msgtype)  # noqa: E731
         for topic, msgtype, t_ns, raw in rec.messages:
@@ -564,6 +586,7 @@ def read_run(path: str | Path) -> RunData:
         memomes=memomes,
         config_error=config_error,
         recovered=recovered,
+        param_changes=sorted(changes, key=lambda c: (natural_key(c.robot), c.evaluation)),
     )
 
 

@@ -37,11 +37,12 @@ import time
 import numpy as np
 from rcl_interfaces.msg import FloatingPointRange
 from rclpy.node import Node
-from std_msgs.msg import UInt32
+from std_msgs.msg import String, UInt32
 from thymio_adapt_msgs.msg import FitnessRecord as FitnessMsg
 from thymio_adapt_msgs.msg import Genome, Memome, Proximity, SocialProgress, WheelTargets
 
 from ..adapt.clocks import require_lockstep
+from ..adapt.live import LIVE, ParamChange, apply_live, field_value
 from ..names import robot_name
 from ..records import GenomeBroadcast
 from ..running.agents import make_agent
@@ -84,6 +85,10 @@ class EngineNode(LockedCallbacks, Node):
         self.started = not self.wait_for_start
         self.wheels = self.create_publisher(WheelTargets, topics.WHEEL_TARGETS, topics.CONTROL_QOS)
         self.fitness_pub = self.create_publisher(FitnessMsg, topics.FITNESS, topics.FITNESS_QOS)
+        #: every accepted live parameter set, for the bag (thymio_adapt.adapt.live)
+        self.param_changes_pub = self.create_publisher(
+            String, topics.PARAM_CHANGES, topics.FITNESS_QOS
+        )
         self.out_genome = self.create_publisher(Genome, topics.OUTBOX_GENOME, topics.RECORD_QOS)
         self.out_memome = self.create_publisher(Memome, topics.OUTBOX_MEMOME, topics.RECORD_QOS)
         self.prox_sub = self.create_subscription(
@@ -145,16 +150,19 @@ class EngineNode(LockedCallbacks, Node):
 
     def _apply_live(self, cfg) -> None:
         """
-        Apply a validated ``ros2 param set`` of a LIVE field.
+        Apply a validated ``ros2 param set`` of a LIVE field, and publish what changed.
 
-        The engine reads these sections at evaluation boundaries only, so they act from the next
-        evaluation on.
+        The engine reads these sections at evaluation boundaries only, so they act from the end
+        of the evaluation in progress, whose index each published change carries (a re-run makes
+        the change again there: :class:`thymio_adapt.adapt.live.LiveSchedule`).
         """
-        parts = self.engine.parts
-        parts.learning = cfg.learning
-        if hasattr(parts.learner, "cfg"):
-            parts.learner.cfg = cfg.learning
-        parts.social.cfg = cfg.social
+        now = self.get_clock().now().nanoseconds * 1e-9
+        for name in LIVE:
+            old, new = field_value(self.cfg, name), field_value(cfg, name)
+            if old != new:
+                change = ParamChange(self.robot, self.engine.evaluations, name, old, new, now)
+                self.param_changes_pub.publish(String(data=change.to_json()))
+        apply_live(self.engine, cfg)
         self.cfg = cfg
 
     def _accept(self, record) -> None:

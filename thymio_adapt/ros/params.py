@@ -35,19 +35,10 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 
+from ..adapt.live import LIVE
 from ..config import ConfigError, ExperimentConfig, config_from_dict, union_variants
 
-#: fields that may change while the engine runs (read at each evaluation boundary): the social
-#: threshold and rate, the step-size bounds and the re-evaluation rate/weight of the learner
-LIVE = (
-    "social.threshold",
-    "social.rate",
-    "learning.sigma_initial",
-    "learning.sigma_min",
-    "learning.sigma_max",
-    "learning.reevaluation_rate",
-    "learning.reevaluation_weight",
-)
+#: fields that may change while the engine runs: :data:`thymio_adapt.adapt.live.LIVE`
 _LIVE_NOTE = " [live: a set takes effect at the next evaluation]"
 _START_NOTE = " [read-only: acts at start]"
 

@@ -63,6 +63,7 @@ from ..adapt.roster import (
 from ..bags.bagio import FITNESS_TYPE, GENOME_TYPE, MEMOME_TYPE, BagError, BagRecorder
 from ..config import ConfigError
 from ..names import ROBOT_PREFIX
+from ..records import ParamChange
 from . import topics
 from .executors import freeze_startup_heap, ignore_signals, make_executor
 from .lifeline import hold_lifeline
@@ -230,6 +231,13 @@ class SupervisorNode(Node):
                     1,
                 )
             )
+        # live parameter sets of the engines (JSON), checked and recorded (rerun replays them)
+        self.create_subscription(
+            String,
+            topics.PARAM_CHANGES,
+            lambda m: self._guard(self._on_param_change, m),
+            topics.FITNESS_QOS,
+        )
         #: robots whose social node said every robot reads its broadcasts (social/ready)
         self.ready_robots: set[str] = set()
         for r in self.robots:
@@ -319,6 +327,26 @@ class SupervisorNode(Node):
             self._reject(kind, exc, sender)
             return
         self._write(topic, msgtype, raw, msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec)
+
+    def _on_param_change(self, msg) -> None:
+        if self.finished:
+            return
+        try:
+            change = ParamChange.from_json(
+                msg.data, robots=set(self.robots), budget=self.cfg.evaluations
+            )
+        except (ValueError, TypeError) as exc:  # JSONDecodeError is a ValueError
+            self._reject("param_change", exc)
+            return
+        try:
+            self.recorder.write_param_change(change)
+        except (OSError, BagError, ValueError) as exc:
+            self.fail(f"cannot write the bag {self.bag_path}: {exc}")
+            return
+        self.get_logger().info(
+            f"live parameter change recorded: {change.robot} {change.name} {change.old} -> "
+            f"{change.new} from the end of evaluation {change.evaluation}"
+        )
 
     def _on_fitness(self, robot: str, topic: str, raw: bytes) -> None:
         if self.finished:

@@ -18,6 +18,7 @@ from ..names import (  # noqa: F401  (the graph's topic names, re-exported for t
     MEMOME,
     OUTBOX_GENOME,
     OUTBOX_MEMOME,
+    PARAM_CHANGES,
     PROXIMITY_RAW,
     REJECTED,
     SIM_WHEELS,

@@ -33,6 +33,8 @@ class RerunReport:
     mismatches: list[tuple[str, int, str]] = field(default_factory=list)
     version_note: str = ""
     broadcasts_note: str = ""
+    #: live parameter changes the bag recorded and the re-run made again
+    live_changes: int = 0
 
     @property
     def ok(self) -> bool:
@@ -71,12 +73,7 @@ def rerun(bag: str | Path, *, graph: bool = False) -> RerunReport:
     """
     Re-run ``bag``'s configuration and compare.
 
-    Raises ConfigError for a bag that cannot be re-run: unreadable, or a configuration that no
-    longer validates.
-
-    Raises ConfigError for a bag that cannot be re-run: unreadable, or a configuration that no
-    longer validates.
-
+    The live parameter changes the bag records are made again at the same evaluations.
     Raises ConfigError for a bag that cannot be re-run: unreadable, or a configuration that no
     longer validates.
     """
@@ -96,7 +93,14 @@ def rerun(bag: str | Path, *, graph: bool = False) -> RerunReport:
         )
     cfg = run.config
     report = RerunReport(path, version_note=version_note(bag_provenance(path)))
+    report.live_changes = len(run.param_changes)
     with tempfile.TemporaryDirectory(prefix="thymio_rerun_") as tmp:
+        if graph and run.param_changes:
+            raise ConfigError(
+                f"rerun --graph: {path} records {len(run.param_changes)} live parameter "
+                "change(s), which the graph cannot make again at the same evaluations; the "
+                "batch re-run (without --graph) replays them"
+            )
         if graph:
             from ..ros.launcher import run_graph
 
@@ -105,7 +109,7 @@ def rerun(bag: str | Path, *, graph: bool = False) -> RerunReport:
                 raise ConfigError(f"rerun --graph: the graph exited with code {code}")
             again = read_run(g.bag)
         else:
-            run_swarm(cfg, Path(tmp) / "bag")
+            run_swarm(cfg, Path(tmp) / "bag", live_changes=run.param_changes)
             again = read_run(Path(tmp) / "bag")
     records, genomes, memomes = again.fitness, again.genomes, again.memomes
     key = lambda r: (r.robot, r.evaluation)  # noqa: E731
@@ -140,8 +144,13 @@ def print_report(report: RerunReport, out=None, limit: int = 20) -> None:
     if report.broadcasts_note:
         print(f"MISMATCH {report.broadcasts_note}", file=out)
     verdict = "MATCH" if report.ok else "DIFFERENT"
+    live = (
+        f", with the {report.live_changes} live parameter change(s) it records made again"
+        if report.live_changes
+        else ""
+    )
     print(
         f"{verdict}: {report.matched} of {report.records} fitness records of {report.bag} re-ran "
-        "identically",
+        f"identically{live}",
         file=out,
     )

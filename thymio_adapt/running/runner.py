@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Callable
 
 from ..adapt.clocks import RobotClocks
+from ..adapt.live import LiveSchedule
 from ..config import ExperimentConfig, config_from_dict
 from ..records import FitnessRecord, GenomeBroadcast
 from .agents import make_agent
@@ -50,9 +51,15 @@ def run_swarm(
     bag_path: Path | None = None,
     progress: Callable[[int], None] | None = None,
     fast_path: bool = True,
+    live_changes=(),
 ) -> RunResult:
     """
     One repetition of ``cfg`` (its ``seed`` fixes everything). Optionally records a bag.
+
+    ``live_changes``: parameter changes to make during the run, each before the end of robot
+    ``robot``'s evaluation ``evaluation`` (:class:`~thymio_adapt.adapt.live.ParamChange`, as
+    ``ros2 param set`` made them in a recorded graph run; ``thymio-adapt rerun`` replays them);
+    they are recorded in the bag too.
 
     Each evaluation runs compiled in one go when the world, the controller and the task allow it
     (:meth:`~.evaluation.EvaluationCycle.run`; the same bits as stepping); ``fast_path=False``
@@ -63,6 +70,8 @@ def run_swarm(
 
     n = cfg.robots
     agents = [make_agent(cfg, i) for i in range(n)]
+    schedule = LiveSchedule(live_changes)
+    robot_cfgs = [cfg] * n  # each robot's configuration, as live changes leave it
     clocks = make_clocks(cfg)
     cycle = EvaluationCycle(cfg, n, fast_path=fast_path)
     world = make_world(
@@ -83,6 +92,12 @@ def run_swarm(
             cycle.begin([a.next_candidate() for a in agents])
             fitness = cycle.run(world)
             now = world.time
+            if schedule:
+                for i, a in enumerate(agents):
+                    robot_cfgs[i], done = schedule.apply(a.name, a.engine, robot_cfgs[i])
+                    if recorder:
+                        for change in done:
+                            recorder.write_param_change(change)
             if clocks is None:
                 # each agent takes in what it heard before now, scores, picks its next candidate
                 outcomes = [a.finish_evaluation(float(f), now) for a, f in zip(agents, fitness)]
