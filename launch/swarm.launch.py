@@ -20,6 +20,7 @@ foxglove_bridge, or open the bag).
 import os
 import shlex
 import sys
+import tempfile
 
 from ament_index_python.packages import get_package_share_directory
 from launch.actions import (
@@ -86,7 +87,12 @@ def _nodes(context):
         )
     )
     if LaunchConfiguration("rviz").perform(context).lower() in ("1", "true", "yes"):
-        config = os.path.join(get_package_share_directory("thymio_adapt"), "rviz", "swarm.rviz")
+        from thymio_adapt.ros.rviz_config import rviz_config
+
+        shipped = os.path.join(get_package_share_directory("thymio_adapt"), "rviz", "swarm.rviz")
+        fd, config = tempfile.mkstemp(prefix="thymio_adapt_swarm_", suffix=".rviz")
+        with os.fdopen(fd, "w") as f:  # the shipped layout, for this many robots
+            f.write(rviz_config(robots, shipped))
         nodes.append(
             Node(
                 package="rviz2",

@@ -244,3 +244,37 @@ def test_a_run_with_a_live_parameter_set_re_runs_identically(tmp_path, ros_domai
     report = rerun(tmp_path / "bag")
     assert report.live_changes == 1
     assert report.ok, report.mismatches[:5]
+
+
+def test_every_link_of_every_robot_has_a_transform_in_a_recorded_bag(tmp_path, ros_domain):
+    from rosbags.highlevel import AnyReader
+
+    from thymio_adapt.bags.bagio import typestore
+    from thymio_adapt.robots import robot_model
+    from thymio_adapt.robots.urdf import joints, robot_urdf
+
+    proc = subprocess.Popen(
+        [str(ROS2), "launch", "thymio_adapt", "swarm.launch.py", "robots:=2", "evaluations:=2",
+         f"bag:={tmp_path / 'bag'}", "record_all:=true"],
+        env=_env(tmp_path, ros_domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        text=True, start_new_session=True,
+    )
+    out, _ = proc.communicate(timeout=240)
+    assert proc.returncode == 0, out[-3000:]
+    edges, counts = set(), {}
+    with AnyReader([tmp_path / "bag"], default_typestore=typestore()) as reader:
+        for c in reader.connections:
+            counts[c.topic] = c.msgcount
+        tf = [c for c in reader.connections if c.topic in ("/tf", "/tf_static")]
+        for conn, _, raw in reader.messages(connections=tf):
+            for t in reader.deserialize(raw, conn.msgtype).transforms:
+                edges.add((t.header.frame_id, t.child_frame_id))
+    urdf = joints(robot_urdf(robot_model("thymio")))
+    for robot in ("thymio_0", "thymio_1"):
+        assert ("world", f"{robot}/base_link") in edges
+        for j in urdf:  # body, wheels (from joint_states' angles), every sensor
+            assert (f"{robot}/{j.parent}", f"{robot}/{j.child}") in edges, (robot, j.name)
+        for topic in ("robot_description", "joint_states", "odom"):
+            assert counts.get(f"/{robot}/{topic}", 0) >= 1, topic
+    assert counts["/tf_static"] == 2  # one latched message per robot, both kept
+    assert counts.get("/arena/walls", 0) >= 1 and counts.get("/arena/robots", 0) >= 1

@@ -9,12 +9,16 @@ horizontal sensor at its pose -- the frames the HAL's Range messages name (with 
 ``python -m thymio_adapt.robots.urdf [ROBOT] > urdf/<robot>.urdf`` writes the file; a test checks
 the shipped one is up to date.
 
+Also :func:`joints`, the joints of a URDF text (the HAL publishes a transform for each).
+
 May import the standard library and :mod:`.model` only.
 """
 
 from __future__ import annotations
 
 import sys
+import xml.etree.ElementTree as ET
+from typing import NamedTuple
 
 from .model import RobotModel
 
@@ -105,6 +109,43 @@ def sensor_frames(
         (f"{prefix}proximity_{n}_link", (float(x), float(y), BODY_Z, float(yaw)))
         for n, (x, y, yaw) in zip(model.sensor_names, model.sensor_poses)
     ]
+
+
+class Joint(NamedTuple):
+    """One ``<joint>`` of a URDF: its kind, links, origin (xyz, rpy) and axis."""
+
+    name: str
+    kind: str  # fixed, continuous, revolute, ...
+    parent: str
+    child: str
+    xyz: tuple[float, float, float]
+    rpy: tuple[float, float, float]
+    axis: tuple[float, float, float]
+
+
+def joints(urdf: str) -> list[Joint]:
+    """Return every joint of the URDF text ``urdf``, in document order."""
+
+    def floats(el, attr: str, default: str) -> tuple[float, float, float]:
+        text = el.get(attr, default) if el is not None else default
+        x, y, z = (float(v) for v in text.split())
+        return x, y, z
+
+    out = []
+    for j in ET.fromstring(urdf).iter("joint"):
+        origin = j.find("origin")
+        out.append(
+            Joint(
+                j.get("name"),
+                j.get("type"),
+                j.find("parent").get("link"),
+                j.find("child").get("link"),
+                floats(origin, "xyz", "0 0 0"),
+                floats(origin, "rpy", "0 0 0"),
+                floats(j.find("axis"), "xyz", "1 0 0"),
+            )
+        )
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -190,6 +190,10 @@ class SimBackend:
         self.answered_tick = self.pending_tick
         self.answered = (self.pending_stamp, self.pending_tick, left, right, self.sent)
         self._send(*self.answered)
+        frames = self.node.frames
+        frames.wheels_turned(left, right, self.node.control_period)
+        if self.pending_tick is not None and self.pending_tick % self.refresh_ticks == 0:
+            frames.publish_wheels(Time(sec=self.pending_stamp[0], nanosec=self.pending_stamp[1]))
         self.pending_tick = None
 
     def _send(self, stamp, tick: int, left: float, right: float, sent: int) -> None:

@@ -121,10 +121,12 @@ class ThymioBackend:
         stamp = node.get_clock().now().to_msg()
         self.odometry.update(*self.link.last_targets, dt=node.control_period)
         self.odometry.publish(stamp)
+        node.frames.wheels_turned(*self.link.last_targets, dt=node.control_period)
         if node.publish_sensors(
             stamp, self.tick, values, refresh=now - self._range_time >= node.sensor_period - 1e-3
         ):
             self._range_time = now
+            node.frames.publish_wheels(stamp)
         self.tick += 1
         if node.attached and now - node.last_target_wall > node.controller_timeout:
             node.get_logger().warning(

@@ -1,8 +1,10 @@
 """
 ``--record-all``: the supervisor also records what RViz shows.
 
-``/tf``, ``/tf_static``, ``/clock`` and every robot's proximity readings (``proximity/raw`` and the
-Range topics).
+``/tf``, ``/tf_static`` (every robot's, as tf2's recorder keeps 100), ``/clock``, the arena's walls
+and robot markers, ``/diagnostics``, and of every robot its ``robot_description``,
+``joint_states``, ``odom`` and proximity readings (``proximity/raw`` and the Range topics): what a
+player needs to show the swarm moving in RViz or Foxglove from the bag alone.
 
 Raw subscriptions straight into the run's :class:`~thymio_adapt.bags.bagio.BagRecorder` (no
 deserialisation but of ``/clock``); every message is stamped with the latest ``/clock`` (run
@@ -17,13 +19,45 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Range
 from thymio_adapt_msgs.msg import Proximity
 
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Odometry
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from visualization_msgs.msg import MarkerArray
+
 from . import topics
-from .visuals import STATIC_QOS, TF, TF_QOS, TF_STATIC, tf_message_type
+from .visuals import (
+    JOINT_STATES,
+    LATCHED,
+    ODOM,
+    ODOM_QOS,
+    ROBOT_DESCRIPTION,
+    ROBOTS,
+    TF,
+    TF_QOS,
+    TF_STATIC,
+    WALLS,
+    tf_message_type,
+)
 
 CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
 TF_TYPE = "tf2_msgs/msg/TFMessage"
 PROXIMITY_TYPE = "thymio_adapt_msgs/msg/Proximity"
 RANGE_TYPE = "sensor_msgs/msg/Range"
+#: /tf_static as tf2's own recorder takes it: every latched message of every robot (depth 100)
+STATIC_RECORD_QOS = QoSProfile(
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    history=HistoryPolicy.KEEP_LAST,
+)
+
+
+def _type_name(cls) -> str:
+    """``sensor_msgs/msg/JointState`` for the rosidl class ``JointState``."""
+    package = cls.__module__.split(".")[0]
+    return f"{package}/msg/{cls.__name__}"
 
 
 class ExtraRecorder:
@@ -48,10 +82,28 @@ class ExtraRecorder:
                     TFMessage,
                     TF_STATIC,
                     lambda b: self._write(TF_STATIC, TF_TYPE, b),
-                    STATIC_QOS,
+                    STATIC_RECORD_QOS,
                     raw=True,
                 ),
             ]
+        shared = [
+            (MarkerArray, WALLS, LATCHED),
+            (MarkerArray, ROBOTS, ODOM_QOS),
+            (DiagnosticArray, topics.DIAGNOSTICS, TF_QOS),
+        ]
+        for r in robots:
+            shared += [
+                (String, topics.robot_topic(r, ROBOT_DESCRIPTION), LATCHED),
+                (JointState, topics.robot_topic(r, JOINT_STATES), TF_QOS),
+                (Odometry, topics.robot_topic(r, ODOM), ODOM_QOS),
+            ]
+        for cls, topic, qos in shared:
+            msgtype = _type_name(cls)
+            self.subs.append(
+                node.create_subscription(
+                    cls, topic, lambda b, t=topic, m=msgtype: self._write(t, m, b), qos, raw=True
+                )
+            )
         for r in robots:
             raw = topics.robot_topic(r, topics.PROXIMITY_RAW)
             self.subs.append(

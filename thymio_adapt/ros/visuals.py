@@ -25,20 +25,23 @@ ROS install has it. Without it, TF is skipped with one warning and everything el
 from __future__ import annotations
 
 import math
+import time
 
 from geometry_msgs.msg import Point, TransformStamped
 from nav_msgs.msg import Odometry
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA, String
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ..robots.urdf import BODY_Z, robot_urdf, sensor_frames
+from ..robots.urdf import BODY_Z, joints, robot_urdf
 
 WORLD_FRAME = "world"
 TF = "/tf"
 TF_STATIC = "/tf_static"
 ODOM = "odom"
 ROBOT_DESCRIPTION = "robot_description"
+JOINT_STATES = "joint_states"
 WALLS = "/arena/walls"
 ROBOTS = "/arena/robots"
 
@@ -80,6 +83,52 @@ def _yaw_quaternion(q, yaw: float) -> None:
     q.w = math.cos(0.5 * yaw)
 
 
+def rpy_quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
+    """(x, y, z, w) of the URDF rotation rpy (fixed axes: roll about x, then pitch, then yaw)."""
+    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
+    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
+    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
+    return (
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+        cr * cp * cy + sr * sp * sy,
+    )
+
+
+def _multiply(a, b) -> tuple[float, float, float, float]:
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    )
+
+
+def joint_transform(stamp, prefix: str, joint, angle: float = 0.0) -> TransformStamped:
+    """
+    ``<prefix><parent> → <prefix><child>`` of a URDF joint.
+
+    At ``angle`` [rad] about its axis (a continuous or revolute joint; 0 for a fixed one).
+    """
+    t = TransformStamped()
+    t.header.stamp = stamp
+    t.header.frame_id = prefix + joint.parent
+    t.child_frame_id = prefix + joint.child
+    tr = t.transform.translation
+    tr.x, tr.y, tr.z = joint.xyz
+    q = rpy_quaternion(*joint.rpy)
+    if angle:
+        ax, ay, az = joint.axis
+        s = math.sin(0.5 * angle)
+        q = _multiply(q, (ax * s, ay * s, az * s, math.cos(0.5 * angle)))
+    r = t.transform.rotation
+    r.x, r.y, r.z, r.w = q
+    return t
+
+
 def transform(
     stamp, parent: str, child: str, x: float, y: float, z: float, yaw: float
 ) -> TransformStamped:
@@ -113,29 +162,71 @@ def _wrap(a: float) -> float:
 # -- one robot (the HAL) ----------------------------------------------------------------------
 class RobotFrames:
     """
-    A robot's static frames and URDF, latched.
+    A robot's URDF and a transform for every link it names, as robot_state_publisher gives them.
 
-    ``/tf_static`` and ``<robot>/robot_description``.
+    ``<robot>/robot_description`` (latched); every fixed joint (the body, the sensors) on
+    ``/tf_static``; the wheels' continuous joints from the wheel speeds, on ``joint_states``
+    (``sensor_msgs/JointState``) and ``/tf`` (:meth:`wheels_turned`, :meth:`publish_wheels`; only
+    while somebody listens).
     """
 
     def __init__(self, node, model, prefix: str):
         self.prefix = prefix
+        self.model = model
+        urdf = robot_urdf(model)
         self.description_pub = node.create_publisher(String, ROBOT_DESCRIPTION, LATCHED)
-        self.description_pub.publish(String(data=robot_urdf(model)))
+        self.description_pub.publish(String(data=urdf))
+        all_joints = joints(urdf)
+        #: the moving joints: the wheels (left first), their angles [rad]
+        self.wheels = [j for j in all_joints if j.kind in ("continuous", "revolute")]
+        self.angles = [0.0] * len(self.wheels)
+        self._listeners_until = -math.inf
+        self._heard = (False, False)
+        self.joint_pub = node.create_publisher(JointState, JOINT_STATES, TF_QOS)
         TFMessage = tf_message_type()
-        self.static_pub = None
+        self.TFMessage = TFMessage
+        self.static_pub = self.tf_pub = None
         if TFMessage is None:
             node.get_logger().warning(
                 "tf2_msgs is not installed: no TF (see thymio_adapt.ros.visuals)"
             )
             return
         stamp = node.get_clock().now().to_msg()
-        transforms = [
-            transform(stamp, f"{prefix}base_link", frame, x, y, z, yaw)
-            for frame, (x, y, z, yaw) in sensor_frames(model, prefix)
-        ]
+        transforms = [joint_transform(stamp, prefix, j) for j in all_joints if j.kind == "fixed"]
         self.static_pub = node.create_publisher(TFMessage, TF_STATIC, STATIC_QOS)
         self.static_pub.publish(TFMessage(transforms=transforms))
+        self.tf_pub = node.create_publisher(TFMessage, TF, TF_QOS)
+
+    def wheels_turned(self, left: float, right: float, dt: float) -> None:
+        """Turn the wheels for ``dt`` seconds at (left, right) [speed units]."""
+        m = self.model
+        for k, j in enumerate(self.wheels):
+            speed = left if "left" in j.name else right
+            self.angles[k] += speed / m.speed_units_per_mps / m.wheel_radius * dt
+
+    def publish_wheels(self, stamp) -> None:
+        """Publish the wheel joints' state and transforms (nothing while nobody listens)."""
+        now = time.monotonic()
+        if now >= self._listeners_until:  # asking DDS costs more than a tick: once a second
+            self._listeners_until = now + 1.0
+            self._heard = (
+                self.joint_pub.get_subscription_count() > 0,
+                self.tf_pub is not None and self.tf_pub.get_subscription_count() > 0,
+            )
+        joint_heard, tf_heard = self._heard
+        if joint_heard:
+            msg = JointState(name=[j.name for j in self.wheels], position=list(self.angles))
+            msg.header.stamp = stamp
+            self.joint_pub.publish(msg)
+        if tf_heard:
+            self.tf_pub.publish(
+                self.TFMessage(
+                    transforms=[
+                        joint_transform(stamp, self.prefix, j, a)
+                        for j, a in zip(self.wheels, self.angles)
+                    ]
+                )
+            )
 
 
 class WheelOdometry:
