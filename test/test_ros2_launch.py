@@ -192,13 +192,21 @@ def test_range_topics_come_once_per_sensor_period_changed_or_not(tmp_path, ros_d
     out, _ = proc.communicate(timeout=240)
     assert proc.returncode == 0, out[-3000:]
     ticks = int(re.search(r"TICKSTATS ticks=(\d+)", out).group(1))
+    stamps: dict[str, list[float]] = {}
     with AnyReader([tmp_path / "bag"]) as reader:
-        counts = {c.topic: c.msgcount for c in reader.connections}
-    # 20 Hz ticks, sensors refreshed at 10 Hz: one Range message per sensor every second tick
+        ranges = [c for c in reader.connections if "/proximity/" in c.topic
+                  and c.msgtype == "sensor_msgs/msg/Range"]
+        for conn, _, raw in reader.messages(connections=ranges):
+            h = reader.deserialize(raw, conn.msgtype).header.stamp
+            stamps.setdefault(conn.topic, []).append(h.sec + h.nanosec * 1e-9)
+    # 20 Hz ticks, sensors refreshed at 10 Hz: one Range message per sensor every second tick,
+    # stamped on the 0.1 s grid; the recorder's best-effort reader may miss a few under load
     for robot in ("thymio_0", "thymio_1"):
         for sensor in ("center", "rear_left"):  # rear_left: mostly nothing seen, a constant
-            n = counts.get(f"/{robot}/proximity/{sensor}", 0)
-            assert 0.95 * ticks / 2 <= n <= ticks / 2 + 2, (robot, sensor, n, ticks)
+            got = stamps.get(f"/{robot}/proximity/{sensor}", [])
+            assert 0.8 * ticks / 2 <= len(got) <= ticks / 2 + 2, (robot, sensor, len(got), ticks)
+            assert all(abs(t / 0.1 - round(t / 0.1)) < 1e-6 for t in got)
+            assert len(set(got)) == len(got)  # none twice
 
 
 def test_a_domain_id_fast_dds_cannot_use_is_refused_by_name(tmp_path, ros_domain):

@@ -324,7 +324,9 @@ def cmd_dump(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
-    p = argparse.ArgumentParser(prog="thymio-adapt", description=__doc__)
+    p = argparse.ArgumentParser(
+        prog="thymio-adapt", description=__doc__.replace("``", "").replace("\n", " ").strip()
+    )
     p.add_argument(
         "--version", action="version", version=f"thymio-adapt {__version__} (ROS 2 jazzy)"
     )
@@ -508,8 +510,17 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _plain_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Show a Python warning as one line of the tool's own (no file, line or class name)."""
+    print(f"thymio-adapt: warning: {message}", file=file or sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
+    import warnings
+
     args = build_parser().parse_args(argv)
+    if not debug():
+        warnings.showwarning = _plain_warning
     try:
         return args.func(args)
     except ConfigError as exc:

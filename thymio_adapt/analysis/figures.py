@@ -19,6 +19,7 @@ May import numpy, matplotlib and thymio_adapt.analysis / thymio_adapt.records.
 from __future__ import annotations
 
 import functools
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -75,7 +76,10 @@ def save_figure(
     """
     base = Path(path).with_suffix("")
     written = []
-    with plt.rc_context(_RC):
+    with plt.rc_context(_RC), warnings.catch_warnings():
+        # many variants: the legend under the axes is wider than tight_layout can fit; the saved
+        # area is the drawn one anyway (bbox_inches="tight")
+        warnings.filterwarnings("ignore", "Tight layout not applied", UserWarning)
         if tight:
             fig.tight_layout()
         for fmt in formats:
