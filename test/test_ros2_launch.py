@@ -229,18 +229,39 @@ def test_a_run_with_a_live_parameter_set_re_runs_identically(tmp_path, ros_domai
     from thymio_adapt.bags.bagio import read_run
     from thymio_adapt.running.rerun import rerun
 
+    import rclpy
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
     proc = _launch(tmp_path, ros_domain, evaluations=60, robots=2)
     lines = _until_progress(proc)
     arena = [c for c in psutil.Process(proc.pid).children(recursive=True)
              if any(part.endswith("thymio_adapt/arena") for part in c.cmdline())]
     assert len(arena) == 1
-    arena[0].suspend()  # no tick while the parameter is set: the run cannot end meanwhile
+    # what `ros2 param set /thymio_1/engine social.threshold 0.9` sends, from a client found
+    # before the run is held (a hold must stay well under the arena's 5 s tick timeout)
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=ros_domain)
+    node = rclpy.create_node("param_tool", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
     try:
-        done = _ros2(tmp_path, ros_domain, "param", "set", "--no-daemon", "/thymio_1/engine",
-                     "social.threshold", "0.9")
-        assert "Set parameter successful" in done
+        client = node.create_client(SetParameters, "/thymio_1/engine/set_parameters")
+        assert client.wait_for_service(timeout_sec=30.0)
+        request = SetParameters.Request(
+            parameters=[Parameter("social.threshold", value=0.9).to_parameter_msg()]
+        )
+        arena[0].suspend()  # no tick while the parameter is set: the run cannot end meanwhile
+        try:
+            future = client.call_async(request)
+            executor.spin_until_future_complete(future, timeout_sec=3.0)
+        finally:
+            arena[0].resume()
+        assert future.done() and future.result().results[0].successful
     finally:
-        arena[0].resume()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
     rest, _ = proc.communicate(timeout=240)
     out = "".join(lines) + rest
     assert proc.returncode == 0, out[-3000:]
@@ -251,7 +272,7 @@ def test_a_run_with_a_live_parameter_set_re_runs_identically(tmp_path, ros_domai
     assert 0 <= change.evaluation < 60
     report = rerun(tmp_path / "bag")
     assert report.live_changes == 1
-    assert report.ok, report.mismatches[:5]
+    assert report.ok, (report.mismatches[:5], out[-3000:])
 
 
 def test_every_link_of_every_robot_has_a_transform_in_a_recorded_bag(tmp_path, ros_domain):

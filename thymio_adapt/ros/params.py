@@ -170,11 +170,42 @@ def declare_config(node, defaults: ExperimentConfig | None = None, *, live: bool
 
     ``live``: the :data:`LIVE` fields writable (the engine node, see :class:`LiveConfig`).
     """
-    flat = _defaults(defaults or ExperimentConfig())
+    defaults = defaults or ExperimentConfig()
+    flat = _defaults(defaults)
+    active = _active_fields(node, defaults)
     for name, ann, info in _leaves():
+        head, _, rest = name.partition(".")
+        if head in active and rest not in active[head]:
+            continue  # a field of a plug-in this run does not use (learning.p_xover under es)
         node.declare_parameter(
             name, flat[name], _descriptor(name, ann, info, live and name in LIVE)
         )
+
+
+def _active_fields(node, defaults: ExperimentConfig) -> dict[str, set[str]]:
+    """
+    Return {plug-in section: the fields of the variant this node runs}.
+
+    The variant is the one the parameters file or ``-p`` names for the discriminator (e.g.
+    ``learning.type``), else the defaults'. A variant no registry knows declares every field,
+    so that the schema's error names the allowed ones.
+    """
+    overrides = getattr(node, "_parameter_overrides", None) or {}
+    active: dict[str, set[str]] = {}
+    for name in ExperimentConfig.model_fields:
+        hit = union_variants(name)
+        if not hit:
+            continue
+        pk, variants = hit
+        disc = f"{name}.{pk.discriminator}"
+        key = (
+            overrides[disc].value
+            if disc in overrides
+            else getattr(getattr(defaults, name), pk.discriminator)
+        )
+        if key in variants:
+            active[name] = set(variants[key].model_fields) | {pk.discriminator}
+    return active
 
 
 def check_overrides(node) -> None:
@@ -290,7 +321,7 @@ class LiveConfig:
 
     def __init__(self, node, cfg: ExperimentConfig, apply):
         self.node, self.cfg, self.apply = node, cfg, apply
-        self.names = {n for n, _, _ in _leaves() if n in LIVE}
+        self.names = {n for n, _, _ in _leaves() if n in LIVE and node.has_parameter(n)}
         self.changes: list[tuple[str, Any]] = []  # (name, value) accepted, in order
         node.add_on_set_parameters_callback(self._on_set)
 
