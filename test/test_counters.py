@@ -18,36 +18,10 @@ from thymio_adapt.adapt.roster import STALE_COUNTER, RecordFilter, RejectedRecor
 from thymio_adapt.adapt.social import STALE_COUNTER as SOCIAL_STALE
 from thymio_adapt.adapt.social import SocialFilter, Verdict
 from thymio_adapt.config import config_from_dict
-from thymio_adapt.records import GenomeBroadcast, MemomeBroadcast
+
+from broadcasts import genome, memome
 
 ROSTER = Roster(("thymio_0", "thymio_1", "thymio_2"), evaluations=5, max_fitness=100.0, run_id="r")
-
-
-def memome(evaluation: int, sender: str = "thymio_1", **kw) -> MemomeBroadcast:
-    base = {
-        "sender": sender,
-        "generation": 0,
-        "evaluation": evaluation,
-        "active_sensors": (True,) * 7,
-        "weights": tuple(np.linspace(-1, 1, 16)),
-        "fitness": 50.0,
-        "stamp": 1.0,
-    }
-    base.update(kw)
-    return MemomeBroadcast(**base)
-
-
-def genome(evaluation: int, sender: str = "thymio_1", **kw) -> GenomeBroadcast:
-    base = {
-        "sender": sender,
-        "generation": 0,
-        "evaluation": evaluation,
-        "active_sensors": (True,) * 7,
-        "fitness": 50.0,
-        "stamp": 1.0,
-    }
-    base.update(kw)
-    return GenomeBroadcast(**base)
 
 
 def social_filter() -> SocialFilter:

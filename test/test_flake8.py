@@ -16,27 +16,26 @@ from lint.scope import HERE, ROOT, checked
 
 CONFIG = HERE / "flake8.ini"
 
-#: the plug-ins of Jazzy's ament_flake8 (package.xml exec_depends), as flake8 --version names them
-JAZZY_PLUGINS = (
-    "flake8-blind-except",
-    "flake8-builtins",
-    "flake8-class-newline",
-    "flake8-comprehensions",
-    "flake8-deprecated",
-    "flake8-docstrings",
-    "flake8-quotes",
-    "flake8-import-order",
-)
-
 
 @pytest.mark.flake8
 @pytest.mark.linter
 def test_flake8_runs_with_the_plug_ins_of_a_jazzy_machine():
+    import re
+
+    from ament_index_python.packages import get_package_share_directory
+
+    # ament_flake8's own package.xml names them (python3-flake8-<name> exec_depends)
+    try:
+        xml = open(get_package_share_directory("ament_flake8") + "/package.xml").read()
+    except Exception:  # no ament index: the venv's ament_flake8 wheel puts it under sys.prefix
+        xml = open(os.path.join(sys.prefix, "share", "ament_flake8", "package.xml")).read()
+    plugins = re.findall(r"<exec_depend>python3-(flake8-[a-z-]+)</exec_depend>", xml)
+    assert len(plugins) >= 5, xml
     out = subprocess.run(
         [sys.executable, "-m", "flake8", "--version"], capture_output=True, text=True
     ).stdout
     names = "".join(out.split()).lower().replace("_", "-")  # --version wraps its lines
-    missing = [p for p in JAZZY_PLUGINS if p not in names]
+    missing = [p for p in plugins if p not in names]
     assert not missing, f"flake8 runs without {missing}: {out}"
 
 

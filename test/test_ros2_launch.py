@@ -48,10 +48,11 @@ def _env(tmp_path: Path, domain: int) -> dict:
     return env
 
 
-def _launch(tmp_path: Path, domain: int, evaluations: int, bag: str = "bag", robots: int = 3):
+def _launch(tmp_path: Path, domain: int, evaluations: int, bag: str = "bag", robots: int = 3,
+            extra: tuple[str, ...] = ()):
     return subprocess.Popen(
         [str(ROS2), "launch", "thymio_adapt", "swarm.launch.py", f"robots:={robots}",
-         f"evaluations:={evaluations}", f"bag:={tmp_path / bag}"],
+         f"evaluations:={evaluations}", f"bag:={tmp_path / bag}", *extra],
         env=_env(tmp_path, domain),
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
@@ -183,12 +184,7 @@ def test_twenty_launches_in_a_row_start_run_and_end(tmp_path, ros_domain):
 def test_range_topics_come_once_per_sensor_period_changed_or_not(tmp_path, ros_domain):
     from rosbags.highlevel import AnyReader
 
-    proc = subprocess.Popen(
-        [str(ROS2), "launch", "thymio_adapt", "swarm.launch.py", "robots:=2", "evaluations:=3",
-         f"bag:={tmp_path / 'bag'}", "record_all:=true"],
-        env=_env(tmp_path, ros_domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-        text=True, start_new_session=True,
-    )
+    proc = _launch(tmp_path, ros_domain, evaluations=3, robots=2, extra=("record_all:=true",))
     out, _ = proc.communicate(timeout=240)
     assert proc.returncode == 0, out[-3000:]
     ticks = int(re.search(r"TICKSTATS ticks=(\d+)", out).group(1))
@@ -282,12 +278,7 @@ def test_every_link_of_every_robot_has_a_transform_in_a_recorded_bag(tmp_path, r
     from thymio_adapt.robots import robot_model
     from thymio_adapt.robots.urdf import joints, robot_urdf
 
-    proc = subprocess.Popen(
-        [str(ROS2), "launch", "thymio_adapt", "swarm.launch.py", "robots:=2", "evaluations:=2",
-         f"bag:={tmp_path / 'bag'}", "record_all:=true"],
-        env=_env(tmp_path, ros_domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-        text=True, start_new_session=True,
-    )
+    proc = _launch(tmp_path, ros_domain, evaluations=2, robots=2, extra=("record_all:=true",))
     out, _ = proc.communicate(timeout=240)
     assert proc.returncode == 0, out[-3000:]
     edges, counts = set(), {}

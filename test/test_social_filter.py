@@ -25,36 +25,10 @@ from thymio_adapt.adapt.social import (
 )
 from thymio_adapt.config import config_from_dict
 from thymio_adapt.names import robot_names
-from thymio_adapt.records import GenomeBroadcast, MemomeBroadcast
+
+from broadcasts import genome, memome
 
 ROSTER = ("thymio_0", "thymio_1", "thymio_2")
-
-
-def memome(evaluation: int = 1, sender: str = "thymio_1", **kw) -> MemomeBroadcast:
-    base = {
-        "sender": sender,
-        "generation": 0,
-        "evaluation": evaluation,
-        "active_sensors": (True,) * 7,
-        "weights": tuple(np.linspace(-1, 1, 16)),
-        "fitness": 50.0,
-        "stamp": 1.0,
-    }
-    base.update(kw)
-    return MemomeBroadcast(**base)
-
-
-def genome(evaluation: int = 1, sender: str = "thymio_1", **kw) -> GenomeBroadcast:
-    base = {
-        "sender": sender,
-        "generation": 0,
-        "evaluation": evaluation,
-        "active_sensors": (True,) * 7,
-        "fitness": 50.0,
-        "stamp": 1.0,
-    }
-    base.update(kw)
-    return GenomeBroadcast(**base)
 
 
 def on_roster(**kw) -> SocialFilter:

@@ -65,8 +65,8 @@ def record_t_ns(sequence: int) -> int:
 # records <-> message fields (shared with ros/dles_node.py)
 
 
-def evaluation_fields(rec, experiment: str, sequence: int, array=list) -> dict[str, Any]:
-    """Fields (all but ``stamp``) of a DlesEvaluation message for a ``DlesEvaluation`` record."""
+def _shared_fields(rec, experiment: str, sequence: int, array) -> dict[str, Any]:
+    """Return the fields both DLES messages have (all but ``inner_generation`` and ``stamp``)."""
     from thymio_adapt.robots.modular.body import descriptor_code
 
     return {
@@ -75,12 +75,20 @@ def evaluation_fields(rec, experiment: str, sequence: int, array=list) -> dict[s
         "sequence": int(sequence),
         "outer_generation": int(rec.outer_generation),
         "individual": int(rec.individual),
-        "inner_generation": OUTER if rec.inner_generation is None else int(rec.inner_generation),
         "fitness": float(rec.fitness),
         "descriptor": array([int(c) for c in rec.descriptor]),
         "code": descriptor_code(rec.descriptor),
-        "reason": str(rec.reason),
     }
+
+
+def evaluation_fields(rec, experiment: str, sequence: int, array=list) -> dict[str, Any]:
+    """Fields (all but ``stamp``) of a DlesEvaluation message for a ``DlesEvaluation`` record."""
+    fields = _shared_fields(rec, experiment, sequence, array)
+    fields["inner_generation"] = (
+        OUTER if rec.inner_generation is None else int(rec.inner_generation)
+    )
+    fields["reason"] = str(rec.reason)
+    return fields
 
 
 def best_fields(rec, experiment: str, sequence: int, array=list) -> dict[str, Any]:
@@ -89,19 +97,10 @@ def best_fields(rec, experiment: str, sequence: int, array=list) -> dict[str, An
 
     Fields (all but ``stamp``) of a DlesGenerationBest message for a ``DlesGenerationBest`` record.
     """
-    from thymio_adapt.robots.modular.body import descriptor_code
-
     names = [str(n) for n, _ in rec.reasons]
     counts = [int(c) for _, c in rec.reasons]
     return {
-        "experiment": experiment,
-        "variant": rec.variant,
-        "sequence": int(sequence),
-        "outer_generation": int(rec.outer_generation),
-        "individual": int(rec.individual),
-        "fitness": float(rec.fitness),
-        "descriptor": array([int(c) for c in rec.descriptor]),
-        "code": descriptor_code(rec.descriptor),
+        **_shared_fields(rec, experiment, sequence, array),
         "genome_json": json.dumps(rec.genome, sort_keys=True),
         "diversity": float(rec.diversity),
         "mean_fitness": float(rec.mean_fitness),
