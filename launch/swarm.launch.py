@@ -11,10 +11,11 @@ run ``ros2 run thymio_adapt robot`` on each robot's computer with ``-p backend:=
 Outside a ROS install, ``thymio-adapt swarm`` does the same with plain processes.
 Discovery is limited to this host unless ``ROS_AUTOMATIC_DISCOVERY_RANGE`` is already set.
 
-``rviz:=true`` also opens RViz with the shipped layout (``rviz/swarm.rviz``: TF, the robots'
-URDF, their proximity ranges, the arena walls); ``record_all:=true`` records /tf, /clock and the
-proximity topics in the bag too. Foxglove: ``foxglove/swarm_layout.json`` (through
-foxglove_bridge, or open the bag).
+``rviz:=true`` also opens RViz with the shipped layout made for this many robots
+(``rviz/swarm.rviz``: TF, the robots' URDF, their proximity ranges, the arena walls and robot
+markers); ``record_all:=true`` records in the bag too what a player needs to show the swarm: TF,
+/clock, the URDFs, wheel joint states, odometry, markers, diagnostics and the proximity topics.
+Foxglove: ``foxglove/swarm_layout.json`` (through foxglove_bridge, or open the bag).
 """
 
 import os
@@ -140,7 +141,8 @@ def generate_launch_description():
         DeclareLaunchArgument(
             "record_all",
             default_value="false",
-            description="also record /tf, /clock and the proximity topics",
+            description="also record TF, /clock, the URDFs, joint states, odometry, markers, "
+            "diagnostics and the proximity topics",
         ),
     ]
     # the user's command line (ros2 launch ...), for the bag's provenance
