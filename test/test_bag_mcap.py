@@ -95,10 +95,11 @@ def test_swarm_bag_with_record_all_decodes_with_an_independent_reader(tmp_path):
         yaml.safe_load(got["/experiment/config"][0].data)["repetitions"] == 1
     )  # one run, one bag
     assert len(got["/thymio_0/fitness"]) == 3
-    # --record-all: TF, the clock and proximity too
+    # --record-all: TF (the robots from the arena, their wheels from the HALs), the clock and
+    # proximity too
     assert {t.child_frame_id for m in got["/tf"] for t in m.transforms} == {
-        "thymio_0/base_link",
-        "thymio_1/base_link",
+        f"thymio_{i}/{link}" for i in (0, 1) for link in ("base_link", "left_wheel_link",
+                                                          "right_wheel_link")
     }
     assert got["/tf_static"] and len(got["/clock"]) > 100
     assert got["/thymio_1/proximity/raw"] and "/thymio_0/proximity/left" in got

@@ -120,13 +120,14 @@ def test_a_subscriber_sees_tf_for_every_robot_and_range_frames_that_differ_per_r
         t.child_frame_id for m in got["/tf"] for t in m.transforms if t.header.frame_id == "world"
     }
     assert moving == {"thymio_0/base_link", "thymio_1/base_link"}
-    # <robot>/base_link -> <robot>/proximity_<name>_link, latched
+    # <robot>/base_link -> the body and each <robot>/proximity_<name>_link, latched
     static = {
         (t.header.frame_id, t.child_frame_id) for m in got["/tf_static"] for t in m.transforms
     }
     for r in robots:
         assert (f"{r}/base_link", f"{r}/proximity_center_link") in static
-        assert len([s for s in static if s[0] == f"{r}/base_link"]) == 7
+        assert (f"{r}/base_link", f"{r}/body_link") in static
+        assert len([s for s in static if s[0] == f"{r}/base_link"]) == 8  # body + 7 sensors
     # Range frames differ per robot and match the TF frames; the driver's limits
     for r in robots:
         frames = {m.header.frame_id for m in got[f"/{r}/proximity/center"]}
