@@ -2,16 +2,27 @@
 Shared test fixtures: small configurations, the ROS environment, the world backends under test.
 
 The ROS environment is set here, before any test module imports rclpy: DDS discovery stays on
-this host (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) and the session runs in a ROS domain of
-its own (``tools/test`` picks one; otherwise a random one here). Tests that start graphs take a
-fresh domain each from :func:`ros_domain`.
+this host (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``), ROS logs go to a temporary folder (not
+``~/.ros/log``), and the session runs in a ROS domain of its own (``tools/test`` picks one;
+otherwise a random one here). Tests that start graphs take a fresh domain each from
+:func:`ros_domain`.
 """
 
 from __future__ import annotations
 
+import atexit
 import os
 import random
+import shutil
 import signal
+import tempfile
+
+# rcl writes every node's log file under ROS_LOG_DIR, by default ~/.ros/log, and the ros2 tools
+# keep state under ROS_HOME (~/.ros): a test run writes nothing into the home directory
+for _var, _prefix in (("ROS_LOG_DIR", "thymio_test_ros_log_"), ("ROS_HOME", "thymio_test_ros_")):
+    if _var not in os.environ:
+        os.environ[_var] = tempfile.mkdtemp(prefix=_prefix)
+        atexit.register(shutil.rmtree, os.environ[_var], True)
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_LOCALHOST_ONLY", None)  # deprecated in Jazzy, conflicts with the above

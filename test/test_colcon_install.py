@@ -46,6 +46,9 @@ def _env():
     """Return a clean environment: the venv's interpreter, nothing of the source tree."""
     return {
         "HOME": os.environ.get("HOME", "/tmp"),
+        # node logs in the suite's temporary folders (conftest), not in ~/.ros
+        "ROS_LOG_DIR": os.environ["ROS_LOG_DIR"],
+        "ROS_HOME": os.environ["ROS_HOME"],
         "PATH": f"{VENV / 'bin'}:/usr/bin:/bin",
         "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
         "ROS_DOMAIN_ID": os.environ["ROS_DOMAIN_ID"],
