@@ -281,10 +281,18 @@ def test_every_link_of_every_robot_has_a_transform_in_a_recorded_bag(tmp_path, r
     proc = _launch(tmp_path, ros_domain, evaluations=2, robots=2, extra=("record_all:=true",))
     out, _ = proc.communicate(timeout=240)
     assert proc.returncode == 0, out[-3000:]
-    edges, counts = set(), {}
+    from thymio_adapt.ros.record_all import STAMP_AT, header_ns
+
+    edges, counts, early = set(), {}, []
     with AnyReader([tmp_path / "bag"], default_typestore=typestore()) as reader:
         for c in reader.connections:
             counts[c.topic] = c.msgcount
+        config = [c for c in reader.connections if c.topic == "/experiment/config"]
+        origin = next(t for _, t, _ in reader.messages(connections=config))  # the run's start
+        stamped = [c for c in reader.connections if c.msgtype in STAMP_AT]
+        for conn, t, raw in reader.messages(connections=stamped):
+            if t - origin < header_ns(conn.msgtype, raw):
+                early.append((conn.topic, t - origin, header_ns(conn.msgtype, raw)))
         tf = [c for c in reader.connections if c.topic in ("/tf", "/tf_static")]
         for conn, _, raw in reader.messages(connections=tf):
             for t in reader.deserialize(raw, conn.msgtype).transforms:
@@ -297,4 +305,5 @@ def test_every_link_of_every_robot_has_a_transform_in_a_recorded_bag(tmp_path, r
         for topic in ("robot_description", "joint_states", "odom"):
             assert counts.get(f"/{robot}/{topic}", 0) >= 1, topic
     assert counts["/tf_static"] == 2  # one latched message per robot, both kept
+    assert not early, early[:5]  # no message logged before its own header stamp
     assert counts.get("/arena/walls", 0) >= 1 and counts.get("/arena/robots", 0) >= 1

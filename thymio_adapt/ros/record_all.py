@@ -14,6 +14,8 @@ that records them is slower than one that does not.
 
 from __future__ import annotations
 
+import struct
+
 from rosgraph_msgs.msg import Clock
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Range
@@ -52,6 +54,36 @@ STATIC_RECORD_QOS = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
     history=HistoryPolicy.KEEP_LAST,
 )
+
+
+#: where a message's own stamp is in its CDR bytes: right after the 4-byte encapsulation header
+#: (a Header or a Time first), or after a sequence length too (a sequence of stamped elements)
+STAMP_AT = {
+    RANGE_TYPE: 4,
+    PROXIMITY_TYPE: 4,
+    "sensor_msgs/msg/JointState": 4,
+    "nav_msgs/msg/Odometry": 4,
+    "diagnostic_msgs/msg/DiagnosticArray": 4,
+    TF_TYPE: 8,
+    "visualization_msgs/msg/MarkerArray": 8,
+}
+
+
+def header_ns(msgtype: str, raw: bytes) -> int:
+    """
+    Return the message's own stamp [ns] from its CDR bytes (0 when it has none to read).
+
+    The bag time of a recorded message is the latest /clock, which arrives every few ticks and
+    best effort; a message must not be logged before its own header stamp, so the later of the
+    two is used.
+    """
+    at = STAMP_AT.get(msgtype)
+    if at is None or len(raw) < at + 8:
+        return 0
+    if at == 8 and int.from_bytes(raw[4:8], "little" if raw[1] else "big") == 0:
+        return 0  # an empty sequence: no stamp
+    sec, nanosec = struct.unpack_from("<iI" if raw[1] else ">iI", raw, at)
+    return max(0, sec * 1_000_000_000 + nanosec)
 
 
 def _type_name(cls) -> str:
@@ -134,5 +166,5 @@ class ExtraRecorder:
 
     def _write(self, topic: str, msgtype: str, raw: bytes) -> None:
         if self.recorder.is_open:
-            self.recorder.write_raw(topic, msgtype, raw, self.now_ns)
+            self.recorder.write_raw(topic, msgtype, raw, max(self.now_ns, header_ns(msgtype, raw)))
             self.count += 1
