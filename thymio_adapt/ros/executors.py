@@ -111,9 +111,9 @@ def spin_in_thread(executor, name: str = "executor"):
     return stop
 
 
-def stop_on_signals() -> list:
+def stop_on_signals(*extra) -> list:
     """
-    From now on let SIGINT and SIGTERM only append to the returned list.
+    From now on let SIGINT, SIGTERM (and the ``extra`` signals) only append to the returned list.
 
     A process's spin loop ends when the list is not empty. With rclpy's own handlers a Ctrl-C
     raised KeyboardInterrupt wherever the process was (a numba compile, a callback, a destroy),
@@ -123,7 +123,7 @@ def stop_on_signals() -> list:
     import signal
 
     stop: list = []
-    for sig in (signal.SIGINT, signal.SIGTERM):
+    for sig in (signal.SIGINT, signal.SIGTERM, *extra):
         signal.signal(sig, lambda signum, _frame: stop.append(signum))
     return stop
 
@@ -156,7 +156,6 @@ def run_node(name: str, factory, args=None, until=None, on_exit=None) -> int:
     it raised KeyboardInterrupt inside whatever callback ran, which the EventsExecutor logged as
     a FATAL error at the normal end of every run.
     """
-    import signal
     import sys
 
     import rclpy
@@ -168,10 +167,8 @@ def run_node(name: str, factory, args=None, until=None, on_exit=None) -> int:
     from .lifeline import hold_lifeline
 
     hold_lifeline()
+    stop = stop_on_signals()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = []
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.append(1))
     try:
         node = factory()
     except ConfigError as exc:

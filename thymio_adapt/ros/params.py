@@ -322,7 +322,6 @@ class LiveConfig:
     def __init__(self, node, cfg: ExperimentConfig, apply):
         self.node, self.cfg, self.apply = node, cfg, apply
         self.names = {n for n, _, _ in _leaves() if n in LIVE and node.has_parameter(n)}
-        self.changes: list[tuple[str, Any]] = []  # (name, value) accepted, in order
         node.add_on_set_parameters_callback(self._on_set)
 
     def _on_set(self, params) -> SetParametersResult:
@@ -340,7 +339,6 @@ class LiveConfig:
         except ConfigError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         self.cfg = new
-        self.changes += sorted(update.items())
         self.apply(new)
         self.node.get_logger().info(
             "live parameters set, from the next evaluation on: "

@@ -65,7 +65,7 @@ from ..config import ConfigError
 from ..names import ROBOT_PREFIX
 from ..records import ParamChange
 from . import topics
-from .executors import freeze_startup_heap, ignore_signals, make_executor
+from .executors import freeze_startup_heap, ignore_signals, make_executor, stop_on_signals
 from .lifeline import hold_lifeline
 from .log_limit import LogLimit
 from .params import config_from_node, declare, declare_config
@@ -584,9 +584,7 @@ def run_supervisor(make_node, args=None) -> int:
         print(f"RESULT failed {str(exc).splitlines()[0][:300]}", flush=True)
         rclpy.try_shutdown()
         return 2
-    interrupted = []
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-        signal.signal(sig, lambda *_: interrupted.append(1))
+    interrupted = stop_on_signals(signal.SIGHUP)
     if hasattr(
         signal, "SIGXFSZ"
     ):  # a file size limit: the write fails (EFBIG) instead of killing us
