@@ -1,5 +1,6 @@
 """ament_python package ``thymio_adapt`` (also installable with pip into a plain venv)."""
 
+import re
 from glob import glob
 from pathlib import Path
 
@@ -8,6 +9,8 @@ from setuptools.command.build_py import build_py
 
 PACKAGE = "thymio_adapt"
 HERE = Path(__file__).resolve().parent
+#: the one place the version is written: package.xml (what ament and rosdep read)
+VERSION = re.search(r"<version>([^<]+)</version>", (HERE / "package.xml").read_text()).group(1)
 
 
 class BuildWithMsgs(build_py):
@@ -57,7 +60,7 @@ def tree(src: str, dest: str) -> list[tuple[str, list[str]]]:
 
 setup(
     name=PACKAGE,
-    version="0.1.0",
+    version=VERSION,
     packages=find_packages(exclude=["test", "test.*"]),
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
@@ -145,9 +148,9 @@ setup(
             "social = thymio_adapt.ros.social_node:main",
             "robot = thymio_adapt.ros.robot:main",
             "supervisor = thymio_adapt.ros.supervisor_node:main",
-            "dles = thymio_adapt.ros.dles_node:main",
-            "r2r = thymio_adapt.ros.r2r_node:main",
-            "r2r_supervisor = thymio_adapt.ros.r2r_supervisor:main",
+            "dles = thymio_adapt.studies.seed002.node:main",
+            "r2r = thymio_adapt.studies.seed001.node:main",
+            "r2r_supervisor = thymio_adapt.studies.seed001.supervisor:main",
             "fake_thymio = thymio_adapt.hardware.fake_thymio:main",
         ],
     },

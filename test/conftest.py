@@ -55,10 +55,6 @@ _domains = [
 ]
 
 
-def pytest_configure(config):
-    config.addinivalue_line("markers", "slow: long end-to-end test (a ROS graph run)")
-
-
 def small_config(**kw):
     """Return a small, fast swarm with social learning and evolution on (override anything)."""
     base = {

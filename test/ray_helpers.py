@@ -255,7 +255,7 @@ def driver(
     args = [
         sys.executable,
         "-m",
-        "thymio_adapt.running.seed000_runs",
+        "thymio_adapt.studies.seed000.plugin",
         *STUDY,
         "--reps",
         str(reps),

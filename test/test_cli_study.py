@@ -16,7 +16,7 @@ import sys
 import pytest
 
 from thymio_adapt.cli import main
-from thymio_adapt.running.seed000_runs import PROVENANCE, summary_results
+from thymio_adapt.studies.seed000.plugin import PROVENANCE, summary_results
 
 STUDY = [
     "seed000_learning_il",

@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from thymio_adapt.adapt.dles import DlesEvaluation, DlesGenerationBest
-from thymio_adapt.adapt.dles_config import BUDGET_PRESETS
-from thymio_adapt.adapt.dles_experiment import dles_experiment_from_dict
-from thymio_adapt.analysis.dles_analysis import build_dles_summary, run_measures
-from thymio_adapt.analysis.dles_figures import draw_dles
-from thymio_adapt.analysis.dles_load import DlesRun
+from thymio_adapt.studies.seed002.evolution import DlesEvaluation, DlesGenerationBest
+from thymio_adapt.studies.seed002.config import BUDGET_PRESETS
+from thymio_adapt.studies.seed002.experiment import dles_experiment_from_dict
+from thymio_adapt.studies.seed002.analysis import build_dles_summary, run_measures
+from thymio_adapt.studies.seed002.figures import draw_dles
+from thymio_adapt.studies.seed002.load import DlesRun
 from thymio_adapt.analysis.stats import mean_ci
 
 

@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import pytest
 
-from thymio_adapt.adapt.dles import DlesEvaluation, DlesGenerationBest
-from thymio_adapt.analysis.dles_load import read_dles_run
+from thymio_adapt.studies.seed002.evolution import DlesEvaluation, DlesGenerationBest
+from thymio_adapt.studies.seed002.load import read_dles_run
 from thymio_adapt.bags.bagio import BagReadError, BagRecorder
-from thymio_adapt.bags.dles_bag import (
+from thymio_adapt.studies.seed002.bag import (
     BEST_TOPIC,
     EVALUATION_TOPIC,
     DlesBagWriter,

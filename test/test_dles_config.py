@@ -2,7 +2,7 @@
 
 import pytest
 
-from thymio_adapt.adapt.dles_config import BUDGET_PRESETS, DlesConfig, dles_config
+from thymio_adapt.studies.seed002.config import BUDGET_PRESETS, DlesConfig, dles_config
 from thymio_adapt.config import ConfigError
 
 
@@ -48,7 +48,7 @@ def test_bad_input_names_the_field(data, field):
 
 def test_errors_stay_short_whatever_the_input():
     """A huge value, a huge key and many bad fields give a bounded message naming the fields."""
-    from thymio_adapt.adapt.dles_experiment import dles_experiment_from_dict
+    from thymio_adapt.studies.seed002.experiment import dles_experiment_from_dict
 
     bad = {"dles": {"budget": {"outer_population": "x" * 100_000}, "k" * 10_000: 1}}
     bad["dles"].update({f"bogus{i}": i for i in range(50)})

@@ -8,11 +8,11 @@ from pathlib import Path
 import pytest
 import yaml
 
-from thymio_adapt.adapt.dles_experiment import dles_experiment_from_dict
-from thymio_adapt.analysis.dles_load import read_dles_run
-from thymio_adapt.bags.dles_bag import find_dles_bags
+from thymio_adapt.studies.seed002.experiment import dles_experiment_from_dict
+from thymio_adapt.studies.seed002.load import read_dles_run
+from thymio_adapt.studies.seed002.bag import find_dles_bags
 from thymio_adapt.cli import main
-from thymio_adapt.running.dles_runner import dles_repetitions, run_dles_experiment
+from thymio_adapt.studies.seed002.runner import dles_repetitions, run_dles_experiment
 
 VARIANTS = ("evolution_only", "baldwinian", "lamarckian")
 # tiny budget and 3 s evaluations: a run takes about a second with the real pybullet evaluator
@@ -236,7 +236,7 @@ def test_invalid_budget_arena_or_variant_fails_before_running(tmp_path, capsys, 
 
 
 def test_shipped_configs_validate():
-    from thymio_adapt.running.dles_runner import expand_dles
+    from thymio_adapt.studies.seed002.runner import expand_dles
 
     for arena in ("escape_room", "amphitheatre", "escape_amphitheatre"):
         study, exps = expand_dles([f"seed002_{arena}"])
@@ -289,6 +289,9 @@ def test_show_best_writes_the_replay_png_without_display(tmp_path, monkeypatch, 
         # evolution only: the assigned fitness is this very controller's evaluation, replayed
         # exactly
         assert f"replay fitness {best.fitness:.3f} (assigned {best.fitness:.3f})" in out
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["show", str(spec.bag), "--best", "--gui"]) == 2
+    assert "no display" in capsys.readouterr().err
 
 
 def test_show_of_a_missing_bag_is_a_clear_error(tmp_path, capsys):
@@ -361,12 +364,12 @@ def test_ctrl_c_then_the_same_command_continues(tmp_path):
     del study
 
 
-def test_show_gui_without_a_display_and_bench_of_a_non_dles_config_are_clear_errors(
+def test_show_of_a_non_bag_and_bench_of_a_non_dles_config_are_clear_errors(
     tmp_path, monkeypatch, capsys
 ):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     assert main(["show", str(tmp_path), "--best", "--gui"]) == 2
-    assert "no display" in capsys.readouterr().err
+    assert "not a bag" in capsys.readouterr().err
     assert main(["bench", "seed000_learning_il"]) == 2
-    assert "not a seed-002" in capsys.readouterr().err
+    assert "bench CONFIG: not available for seed 000" in capsys.readouterr().err

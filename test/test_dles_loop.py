@@ -4,15 +4,15 @@ import json
 
 import pytest
 
-from thymio_adapt.adapt.dles import (
+from thymio_adapt.studies.seed002.evolution import (
     CHECKPOINT,
     DlesEvaluation,
     DlesGenerationBest,
     _Outer,
     run_dles,
 )
-from thymio_adapt.adapt.dles_config import dles_config
-from thymio_adapt.adapt.dles_genome import cppn_to_dict
+from thymio_adapt.studies.seed002.config import dles_config
+from thymio_adapt.studies.seed002.genome import cppn_to_dict
 
 FAKE = "dles_fakes:FakeEvaluator"
 TINY = {

@@ -1,8 +1,9 @@
 """
 The seed-002 ``dles`` ROS node: every evaluation's record reaches an outside rclpy subscriber.
 
-The node runs in a process of its own (``python -m thymio_adapt.ros.dles_node``) on a ROS domain
-of its own, discovery on this host only; the subscriber is a plain rclpy node of an outside tool.
+The node runs in a process of its own (``python -m thymio_adapt.studies.seed002.node``) on a ROS
+domain of its own, discovery on this host only; the subscriber is a plain rclpy node of an outside
+tool.
 """
 
 from __future__ import annotations
@@ -27,8 +28,8 @@ if not hasattr(msgs, "DlesEvaluation"):
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
-from thymio_adapt.analysis.dles_load import read_dles_run  # noqa: E402
-from thymio_adapt.bags.dles_bag import find_dles_bags  # noqa: E402
+from thymio_adapt.studies.seed002.load import read_dles_run  # noqa: E402
+from thymio_adapt.studies.seed002.bag import find_dles_bags  # noqa: E402
 
 BUDGET = {
     "outer_population": 3,
@@ -85,7 +86,7 @@ def test_every_evaluation_is_published_to_an_outside_subscriber(tmp_path, ros_do
             [
                 sys.executable,
                 "-m",
-                "thymio_adapt.ros.dles_node",
+                "thymio_adapt.studies.seed002.node",
                 str(cfg),
                 "--out",
                 str(out),
@@ -139,7 +140,7 @@ def test_bad_config_exits_2_naming_the_field(tmp_path):
         [
             sys.executable,
             "-m",
-            "thymio_adapt.ros.dles_node",
+            "thymio_adapt.studies.seed002.node",
             "seed002_escape_room_lamarckian",
             "--set",
             "dles.variant=darwin",

@@ -23,7 +23,7 @@ import pytest
 from study_holds import committed_generation, interrupt_held, ray_workers, terminated
 
 from thymio_adapt.cli import main
-from thymio_adapt.running.seed000_runs import summary_results
+from thymio_adapt.studies.seed000.plugin import summary_results
 
 # shipped study, tiny budget, 3 s evaluations: a run takes about a second (real pybullet evaluator)
 TINY = ["--set", "dles.budget.outer_population=3", "--set", "dles.budget.outer_generations=2",
@@ -32,6 +32,8 @@ TINY = ["--set", "dles.budget.outer_population=3", "--set", "dles.budget.outer_g
 LONGER = ["--set", "dles.budget.outer_population=4", "--set", "dles.budget.outer_generations=4",
           "--set", "dles.budget.inner_population=2", "--set", "dles.budget.inner_generations=2",
           "--set", "dles.physics.evaluation_time=3.0"]
+#: TINY's and LONGER's physics make another variant: the name the command line gives it
+RENAMED = "__dles.physics.evaluation_time-3.0"
 VARIABLE = ("wall_seconds", "host", "finished_at", "attempts")
 
 
@@ -77,7 +79,7 @@ def bag_mtimes(study: Path) -> dict[str, int]:
 
 
 def records(bag: Path):
-    from thymio_adapt.analysis.dles_load import read_dles_run
+    from thymio_adapt.studies.seed002.load import read_dles_run
 
     run = read_dles_run(bag)
     bests = [(b.outer_generation, b.individual, b.fitness, b.genome) for b in run.bests]
@@ -166,7 +168,7 @@ def test_interrupted_ray_study_continues_from_the_last_finished_generation(tmp_p
     _, env = private_env(tmp_path)
     exp = "seed002_quick_lamarckian"
     args = run_args("--ray", "--jobs", "1", budget=LONGER, reps=1, study=exp)
-    work = tmp_path / "study" / exp / "rep00_seed0.work"
+    work = tmp_path / "study" / (exp + RENAMED) / "rep00_seed0.work"
     committed = work / "committed.json"
     proc = cli(args, tmp_path, env)
     deadline = time.monotonic() + 90
@@ -179,7 +181,8 @@ def test_interrupted_ray_study_continues_from_the_last_finished_generation(tmp_p
     interrupt_held(proc, ray_workers, lambda: last - committed_generation(work), terminated)
     rc, err = finish(proc, timeout=90)
     assert rc == 130, err
-    assert committed.exists() and not (tmp_path / "study" / exp / "rep00_seed0").exists()
+    assert committed.exists()
+    assert not (tmp_path / "study" / (exp + RENAMED) / "rep00_seed0").exists()
     rc, err = finish(cli(args, tmp_path, env), timeout=180)
     assert rc == 0, err
     assert "1 run(s) resumed" in err
@@ -187,7 +190,7 @@ def test_interrupted_ray_study_continues_from_the_last_finished_generation(tmp_p
     ref.mkdir()
     rc, err = finish(cli([a for a in args if a not in ("--ray",)], ref, env), timeout=180)
     assert rc == 0, err
-    bag = Path("study") / exp / "rep00_seed0"
+    bag = Path("study") / (exp + RENAMED) / "rep00_seed0"
     assert records(tmp_path / bag) == records(ref / bag)
 
 
@@ -198,7 +201,11 @@ def test_bags_of_an_older_folder_are_adopted_and_other_configurations_refused(tm
     Such a folder was made before studies had a table: its bags are not rerun. Another
     configuration in the folder is refused naming --fresh, which replaces it.
     """
-    from thymio_adapt.running.dles_runner import dles_repetitions, expand_dles, run_dles_experiment
+    from thymio_adapt.studies.seed002.runner import (
+        dles_repetitions,
+        expand_dles,
+        run_dles_experiment,
+    )
 
     out = tmp_path / "old"
     overrides = [a for a in TINY if a != "--set"]
@@ -218,9 +225,11 @@ def test_bags_of_an_older_folder_are_adopted_and_other_configurations_refused(tm
     assert "--fresh" in err and "Traceback" not in err
     assert (spec.bag / "metadata.yaml").stat().st_mtime_ns == mtime
     assert main([*args, "--set", "dles.d_max=2.0", "--fresh"]) == 0
-    from thymio_adapt.analysis.dles_load import read_dles_run
+    from thymio_adapt.studies.seed002.load import read_dles_run
 
-    assert read_dles_run(spec.bag).config.dles.d_max == 2.0
+    # --set made another variant, under a name of its own (results never filed under another's)
+    renamed = out / f"{exps[0].name}__dles.d_max-2.0" / spec.bag.name
+    assert read_dles_run(renamed).config.dles.d_max == 2.0
 
 
 def test_work_folder_is_kept_next_to_the_final_bag(tmp_path):
@@ -229,8 +238,8 @@ def test_work_folder_is_kept_next_to_the_final_bag(tmp_path):
 
     Elsewhere (a worker that does not see the study directory) next to its bag.
     """
-    from thymio_adapt.running.dles_runner import dles_repetitions, expand_dles
-    from thymio_adapt.running.dles_study import study_runs, work_dir_of
+    from thymio_adapt.studies.seed002.runner import dles_repetitions, expand_dles
+    from thymio_adapt.studies.seed002.plugin import study_runs, work_dir_of
 
     _, exps = expand_dles(["seed002_quick_evolution_only"])
     study = tmp_path / "s"

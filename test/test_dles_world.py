@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from thymio_adapt.adapt.dles_config import dles_config
+from thymio_adapt.studies.seed002.config import dles_config
 from thymio_adapt.robots.modular import CASTER, SENSOR, WHEEL, Body, MorphologyParams, Organ
 from thymio_adapt.robots.modular.decode import repair_skeleton
-from thymio_adapt.world.dles.arena import make_layout
-from thymio_adapt.world.dles.sim import ConstantController, DlesWorld
+from thymio_adapt.world.modular.arena import make_layout
+from thymio_adapt.world.modular.sim import ConstantController, DlesWorld
 
 P = MorphologyParams()
 S = P.voxel_size
@@ -135,7 +135,7 @@ def test_only_the_north_east_gap_gives_sight_of_the_beacon(arena):
 
 
 def test_a_body_without_actuators_scores_zero_without_simulation():
-    from thymio_adapt.world.dles.evaluator import BodyEvaluator
+    from thymio_adapt.world.modular.evaluator import BodyEvaluator
 
     empty = {"nodes": [[k, -1.0, 1.0, "nn2_linear", "sum"] for k in range(6)], "connections": []}
     ev = BodyEvaluator(dles_config(), empty)
@@ -151,8 +151,8 @@ def test_decoded_random_bodies_simulate():
 
     import neat
 
-    from thymio_adapt.adapt.dles_genome import dual_to_dict, outer_config
-    from thymio_adapt.world.dles.evaluator import BodyEvaluator
+    from thymio_adapt.studies.seed002.genome import dual_to_dict, outer_config
+    from thymio_adapt.world.modular.evaluator import BodyEvaluator
 
     random.seed(4)
     c = dles_config(arena="escape_amphitheatre", physics={"evaluation_time": 1.0})

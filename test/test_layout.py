@@ -99,3 +99,63 @@ def test_module_keeps_its_room_rules_and_has_a_docstring(path):
     room = path.relative_to(PKG).parts[0].removesuffix(".py")
     bad = set(imported(path)) & set(FORBIDDEN.get(room, ()))
     assert not bad, f"{path.relative_to(PKG)} imports {sorted(bad)}"
+
+
+def _all_modules():
+    return sorted(PKG.rglob("*.py"))
+
+
+#: the command line and the study registry sit above the studies and dispatch to them
+ABOVE_STUDIES = {"cli.py", "studies/__init__.py"}
+
+
+def _study_of(path: Path) -> str | None:
+    parts = path.relative_to(PKG).parts
+    return parts[1] if parts[0] == "studies" and len(parts) > 2 else None
+
+
+def _study_imports(path: Path) -> set[str]:
+    """Studies (``seed000``, ...) a module names, by import or in any string."""
+    tree = ast.parse(path.read_text())
+    named = set()
+    for node in ast.walk(tree):
+        text = None
+        if isinstance(node, ast.ImportFrom) and node.module:
+            text = "." * node.level + node.module
+            if node.level:  # relative: resolve against the module's package
+                base = list(path.relative_to(PKG.parent).with_suffix("").parts[:-1])
+                base = base[: len(base) - node.level + 1]
+                text = ".".join(base + node.module.split("."))
+            names = [f"{text}.{a.name}" for a in node.names]
+            candidates = [text, *names]
+        elif isinstance(node, ast.Import):
+            candidates = [a.name for a in node.names]
+        elif isinstance(node, ast.Constant) and isinstance(node.value, str):
+            candidates = [node.value]
+        else:
+            continue
+        for c in candidates:
+            for sep in (".", "/"):
+                key = f"thymio_adapt{sep}studies{sep}"
+                at = c.find(key)
+                if at >= 0:
+                    rest = c[at + len(key):]
+                    named.add(rest.split(sep)[0].split(":")[0] or "studies")
+                elif c in (f"thymio_adapt{sep}studies", "thymio_adapt.studies"):
+                    named.add("studies")
+    return {n for n in named if n and not n.startswith("__")}
+
+
+@pytest.mark.parametrize("path", _all_modules(), ids=lambda p: str(p.relative_to(PKG)))
+def test_the_core_names_no_study_and_no_study_names_another(path):
+    rel = str(path.relative_to(PKG))
+    if rel in ABOVE_STUDIES:
+        return
+    named = _study_imports(path) - {"protocol"}
+    own = _study_of(path)
+    if own is None and not rel.startswith("studies/"):
+        assert not named, f"{rel} (core) names the studies {sorted(named)}"
+    else:
+        others = named - {own, "studies"} if own else named - {"studies"}
+        assert not others, f"{rel} names the studies {sorted(others)}"
+        assert "studies" not in named or own is None, f"{rel} uses the study registry"

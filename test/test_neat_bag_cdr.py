@@ -5,9 +5,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from thymio_adapt.adapt.neat.r2r import EvaluationRecord
+from thymio_adapt.studies.seed001.exchange import EvaluationRecord
 from thymio_adapt.bags.bagio import _time_msg, serialize, typestore
-from thymio_adapt.bags.neat_bag import (
+from thymio_adapt.studies.seed001.bag import (
     FITNESS_TYPE,
     NeatBagWriter,
     fitness_cdr,

@@ -10,7 +10,7 @@ from collections import Counter
 import pytest
 
 from thymio_adapt.adapt.neat import NeatLearnerConfig
-from thymio_adapt.adapt.neat.r2r import R2RRobot
+from thymio_adapt.studies.seed001.exchange import R2RRobot
 from thymio_adapt.adapt.neat.serialize import genome_to_dict
 
 N_IN = 11

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from thymio_adapt.analysis import r2r_figures as rf
-from thymio_adapt.analysis.r2r_measures import Quality, Value
+from thymio_adapt.studies.seed001 import figures as rf
+from thymio_adapt.studies.seed001.measures import Quality, Value
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

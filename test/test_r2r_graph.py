@@ -19,12 +19,13 @@ from conftest import new_domain
 rclpy = pytest.importorskip("rclpy")
 msgs = pytest.importorskip("thymio_adapt_msgs.msg")
 
-from thymio_adapt.bags.neat_bag import read_neat_run  # noqa: E402
+from thymio_adapt.studies.seed001.bag import read_neat_run  # noqa: E402
 from thymio_adapt.cli import main  # noqa: E402
 from thymio_adapt.config import config_from_dict  # noqa: E402
 from thymio_adapt.ros.launcher import run_graph  # noqa: E402
-from thymio_adapt.ros.r2r_node import OfferInbox, _genome_qos  # noqa: E402
-from thymio_adapt.running.r2r_runner import make_robot, run_r2r  # noqa: E402
+from thymio_adapt.studies.seed001.graph import PLAN  # noqa: E402
+from thymio_adapt.studies.seed001.node import OfferInbox, _genome_qos  # noqa: E402
+from thymio_adapt.studies.seed001.runner import make_robot, run_r2r  # noqa: E402
 from thymio_adapt.running.study import expand  # noqa: E402
 
 TINY = ["evaluations=60", "task.steps=100", "learning.population_size=20"]
@@ -142,7 +143,7 @@ def test_hostile_genomes_are_rejected_counted_and_the_run_is_unchanged(tmp_path)
         # in Fast DDS), and the run starts 4 s after all robots are up
         attacker.attack()
         code, graph = run_graph(cfg, tmp_path / "g", show_progress=False, domain_id=domain,
-                                timeout=50, check_domain=False,
+                                timeout=50, check_domain=False, plan=PLAN,
                                 supervisor_params={"start_delay": 4.0},
                                 on_start=lambda g: matched.append(attacker.matched(3)))
     finally:
@@ -186,7 +187,7 @@ def test_a_bad_robot_index_fails_clearly(tmp_path):
     exp = tmp_path / "exp.yaml"
     exp.write_text(_cfg().to_yaml())
     env = dict(__import__("os").environ, ROS_DOMAIN_ID=str(new_domain()))
-    p = subprocess.run([sys.executable, "-m", "thymio_adapt.ros.r2r_node", "--ros-args",
+    p = subprocess.run([sys.executable, "-m", "thymio_adapt.studies.seed001.node", "--ros-args",
                         "-p", "robot_index:=5", "-p", f"experiment:={exp}"],
                        env=env, capture_output=True, text=True, timeout=30)
     assert p.returncode == 2 and "robot_index: 5 outside 0..1" in p.stderr

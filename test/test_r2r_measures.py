@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from thymio_adapt.analysis.r2r_measures import (
+from thymio_adapt.studies.seed001.measures import (
     Quality,
     Value,
     compare,

@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from thymio_adapt.bags.neat_bag import read_neat_run
+from thymio_adapt.studies.seed001.bag import read_neat_run
 from thymio_adapt.cli import main
 from thymio_adapt.config import ConfigError
-from thymio_adapt.running.r2r_runner import generations, run_r2r, total_evaluations
+from thymio_adapt.studies.seed001.runner import generations, run_r2r, total_evaluations
 from thymio_adapt.running.study import expand
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -199,7 +199,7 @@ def test_robot_to_robot_needs_the_baseline(tmp_path, capsys):
 
 
 def test_shipped_studies_expand():
-    from thymio_adapt.running.r2r_study import expand_r2r
+    from thymio_adapt.studies.seed001.plugin import expand_r2r
 
     _, _, runs = expand_r2r(["seed001_baseline"])
     assert len(runs) == 50 * 20 and len({r.variant for r in runs}) == 50

@@ -435,8 +435,8 @@ FINGERPRINTS = {
 
 @pytest.mark.parametrize("key", sorted(FINGERPRINTS))
 def test_short_runs_equal_the_runs_before_the_speed_ups(key):
-    from thymio_adapt.running.r2r_bench import _design_cfg
-    from thymio_adapt.running.r2r_runner import run_r2r
+    from thymio_adapt.studies.seed001.bench import _design_cfg
+    from thymio_adapt.studies.seed001.runner import run_r2r
 
     config_id, robots, evaluations = key
     res = run_r2r(_design_cfg(config_id, robots, evaluations))

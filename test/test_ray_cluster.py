@@ -25,7 +25,7 @@ from ray_helpers import (
 )
 
 from thymio_adapt.cli import main
-from thymio_adapt.running.seed000_runs import summary_results
+from thymio_adapt.studies.seed000.plugin import summary_results
 
 _problem = private_netns_problem()
 pytestmark = [

@@ -19,7 +19,7 @@ from ray_helpers import (
 )
 from study_holds import alive, interrupt_held, ray_workers, terminated, unplaced_runs, wait_until
 
-from thymio_adapt.running.seed000_runs import summary_results
+from thymio_adapt.studies.seed000.plugin import summary_results
 
 pytestmark = pytest.mark.slow
 

@@ -11,7 +11,7 @@ from thymio_adapt.cli import main
 from thymio_adapt.config import config_from_dict
 from thymio_adapt.records import StepKind
 from thymio_adapt.running.runner import run_swarm
-from thymio_adapt.running.seed000_runs import summary_results
+from thymio_adapt.studies.seed000.plugin import summary_results
 
 SMALL = ["--evaluations", "4", "--set", "robots=3", "--quiet"]
 

@@ -11,7 +11,7 @@ from thymio_adapt.running.execute import execute_study
 from thymio_adapt.running.manifest import Manifest, StudyDirError, bag_finished
 from thymio_adapt.running.ray_pool import LocalPool
 from thymio_adapt.running.results_table import ResultsTable, RunRow, read_measures
-from thymio_adapt.running.seed000_runs import (
+from thymio_adapt.studies.seed000.plugin import (
     expand_study,
     main,
     run_seed000,

@@ -10,7 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .cli_checks import (
+from thymio_adapt.cli_checks import (
     debug,
     describe_error,
     domain_int,
@@ -20,7 +20,7 @@ from .cli_checks import (
     positive_seconds,
     seed_int,
 )
-from .config import ConfigError
+from thymio_adapt.config import ConfigError
 
 
 def _common_run_args(p: argparse.ArgumentParser) -> None:
@@ -47,21 +47,14 @@ def _common_run_args(p: argparse.ArgumentParser) -> None:
 
 
 def _overrides(args) -> list[str]:
-    out = list(args.overrides)
-    if args.seed is not None:
-        out.append(f"seed={args.seed}")
-    if args.evaluations is not None:
-        out.append(f"evaluations={args.evaluations}")
-    if getattr(args, "robots", None) is not None:
-        out.append(f"robots={args.robots}")
-    if getattr(args, "name", None):
-        out.append(f"name={args.name}")
-    return out
+    from thymio_adapt.running.study import cli_overrides
+
+    return cli_overrides(args)
 
 
 def cmd_list(args) -> int:
     """Every shipped experiment and study, with where it lives (source tree or installed share)."""
-    from .running.study import config_dirs, read_yaml
+    from thymio_adapt.running.study import config_dirs, read_yaml
 
     dirs = config_dirs()
     if not dirs:
@@ -87,194 +80,62 @@ def cmd_list(args) -> int:
 
 
 def cmd_rerun(args) -> int:
-    from .running.rerun import print_report, rerun
+    from thymio_adapt import studies
 
-    report = rerun(args.bag, graph=args.graph)
-    print_report(report)
-    return 0 if report.ok else 1
+    return _of_bag(studies, args.bag).rerun(args)
 
 
 def cmd_run(args) -> int:
-    from .running import dles_commands
+    from thymio_adapt import studies
 
-    if dles_commands.is_dles_run(args.configs):  # seed 002 (DLES)
-        if args.ray is not None and not getattr(dles_commands, "RUNS_ON_RAY", False):
-            raise ConfigError(
-                "--ray: seed-002 (DLES) studies do not run on Ray yet; run them without --ray"
-            )
-        return dles_commands.cmd_run(args)
-    from .running import r2r_commands
-
-    if r2r_commands.is_r2r_run(args.configs):  # seed 001 (robot-to-robot NEAT)
-        return r2r_commands.cmd_run(args)
-    from .running.execute import execute_study
-    from .running.ray_pool import make_executor
-    from .running.runner import repetitions
-    from .running.seed000_runs import run_seed000, study_runs, summary_from_table
-    from .running.study import expand_all
-
-    study, configs = expand_all(args.configs, _overrides(args))
-    if args.reps is not None and args.reps < 1:
-        raise ConfigError("--reps: must be at least 1")
-    out = args.out or Path("runs") / study
-    specs = [s for c in configs for s in repetitions(c, out, args.reps)]
-    runs = study_runs(specs, out)
-    _study_dir_for(out, study, runs, force=getattr(args, "force", False))
-    print(
-        f"{study}: {len(configs)} variant(s) × {len(specs) // len(configs)} repetition(s) -> "
-        f"{out} "
-        "(the same command again resumes it)",
-        file=sys.stderr,
-    )
-    _sigterm_unwinds()
-    res = execute_study(
-        runs,
-        run_seed000,
-        out,
-        make_executor(args.jobs, args.ray),
-        progress=not args.quiet,
-        study=study,
-    )
-    ran = set(res.ran)
-    wall = sum(r["wall_seconds"] or 0.0 for r in res.rows if r["run_id"] in ran)
-    sim = sum(r["sim_seconds"] or 0.0 for r in res.rows if r["run_id"] in ran)
-    if ran:
-        print(
-            f"{len(ran)} run(s) done on {len(set(res.nodes.values()))} node(s), "
-            f"{len(res.skipped)} already "
-            f"finished; simulated {sim / 3600:.2f} h in {wall:.1f} s of run time "
-            f"({sim / max(wall, 1e-9):.0f}x real time)",
-            file=sys.stderr,
-        )
-    else:
-        print(f"0 run(s) done: all {len(res.skipped)} already finished", file=sys.stderr)
-    summary = summary_from_table(
-        out
-    )  # the same summary.json as `analyze` of the bags, without reading them
-    _print_summary(summary, out)
-    return 0
-
-
-def _study_dir_for(out: Path, study: str, runs: list, force: bool = False) -> None:
-    """
-    Return the study directory for ``out``, checked against its manifest.
-
-    An existing output folder is resumed when this study with this configuration made it (its
-    manifest says so), refused when another study or configuration made it or it holds anything
-    else, and deleted first with ``--force``.
-    """
-    from .running.manifest import MANIFEST, Manifest, StudyDirError, remove_path, study_hash
-
-    if not out.exists() or (out.is_dir() and not any(out.iterdir())):
-        return
-    if force:
-        resolved = out.resolve()
-        if resolved in (Path("/"), Path.home().resolve()) or Path.cwd().resolve().is_relative_to(
-            resolved
-        ):
-            raise ConfigError(
-                f"--force: refusing to delete {out} (the root, home or current directory)"
-            )
-        remove_path(out)
-        return
-    if not (out / MANIFEST).is_file():
-        raise ConfigError(
-            f"{out} exists and was not made by a study run: choose another --out, or --force "
-            "to delete it first"
-        )
-    old = Manifest.read(out)  # unreadable -> StudyDirError (exit 2)
-    if old.study != study or old.hash != study_hash(runs):
-        try:
-            Manifest.prepare(out, study, runs)  # raises, naming what differs (writes nothing here)
-        except StudyDirError as exc:
-            raise StudyDirError(f"{exc}; --force deletes it first") from None
-
-
-def _sigterm_unwinds() -> None:
-    """
-    SIGTERM (``timeout``, a batch scheduler) unwinds like Ctrl-C.
-
-    Workers and a private Ray instance are stopped, finished runs stay recorded, the same command
-    resumes.
-    """
-    import signal
-    import threading
-
-    def stop(signum, frame):
-        raise KeyboardInterrupt(f"signal {signum}")
-
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, stop)
+    return studies.for_configs(args.configs).run(args)
 
 
 def cmd_analyze(args) -> int:
-    from .running import dles_commands
+    from thymio_adapt import studies
 
-    if dles_commands.is_dles_analysis(args.dirs):  # seed 002 (DLES)
-        return dles_commands.cmd_analyze(args)
-    from .running import r2r_commands
-
-    if r2r_commands.is_r2r_analysis(args.dirs):  # seed 001 (robot-to-robot NEAT)
-        return r2r_commands.cmd_analyze(args)
-    from .analysis import analyze
-
-    out = args.out or (
-        args.dirs[0] if len(args.dirs) == 1 and args.dirs[0].is_dir() else Path("analysis")
-    )
-    summary = None
-    if len(args.dirs) == 1 and (args.dirs[0] / "results.sqlite").is_file():
-        from .analysis.load import AnalysisError
-        from .running.seed000_runs import summary_from_table
-
-        try:  # a study's results table: no bag reopened
-            summary = summary_from_table(args.dirs[0], out)
-        except AnalysisError:  # a table without every measure (an older version): read the bags
-            summary = None
-    if summary is None:
-        summary = analyze(args.dirs, out)
-    _print_summary(summary, out)
-    return 0
-
-
-def _print_summary(summary: dict, out: Path) -> None:
-    variants = summary.get("variants", {})
-    width = max([len(v) for v in variants] + [7])
-    print(f"{'variant':<{width}}  {'n':>3}  final normalised fitness (mean [90% CI])")
-    for name, v in variants.items():
-        ci = v.get("final_fitness_ci90")
-        ci_text = f"[{ci[0]:.3f}, {ci[1]:.3f}]" if ci else "(n < 2)"
-        print(f"{name:<{width}}  {v['n']:>3}  {v['final_fitness_mean']:.3f} {ci_text}")
-    print(f"figures and summary.json in {out}")
+    return studies.for_results(args.dirs).analyze(args)
 
 
 def cmd_bench(args) -> int:
-    if args.config is not None:  # seed 002 (DLES)
-        from .running import dles_commands
+    from thymio_adapt import studies
 
-        if not dles_commands.is_dles_run([args.config]):
-            raise ConfigError(f"bench CONFIG: {args.config} is not a seed-002 (DLES) config")
-        return dles_commands.cmd_bench(args)
-    if args.executors:  # issue 8: process pool vs local Ray on seed 000's study
-        from .running.bench import executors
+    if args.config is not None:  # a study's own bench (seed 002: physics settings, core-hours)
+        return studies.for_configs([args.config]).bench(args)
+    if args.executors:  # process pool vs local Ray on seed 000's study
+        from thymio_adapt.studies.seed000.ray_bench import executors
 
         return executors(jobs=args.jobs, evaluations=args.evaluations, reps=args.reps)
-    from .running.bench import main as bench_main
+    from thymio_adapt.running.bench import main as bench_main
 
     evaluations = 800 if args.evaluations is None else args.evaluations
-    return bench_main(quick=args.quick, evaluations=evaluations, graph=not args.no_graph)
+    code = bench_main(quick=args.quick, evaluations=evaluations, graph=not args.no_graph)
+    for study in studies.all_studies():
+        study.bench_section(args.quick)
+    return code
+
+
+def _of_bag(studies, bag: Path):
+    if not bag.exists():
+        raise ConfigError(f"{bag}: no such file or directory")
+    if not ((bag / "metadata.yaml").is_file() or bag.suffix == ".mcap"):
+        raise ConfigError(f"{bag}: not a bag (a rosbag2 directory with metadata.yaml, or .mcap)")
+    return studies.for_bag(bag)
 
 
 def cmd_show(args) -> int:
-    from .running import dles_commands
+    from thymio_adapt import studies
 
-    return dles_commands.cmd_show(args)
+    return _of_bag(studies, args.bag).show(args)
 
 
 def cmd_swarm(args) -> int:
-    from .adapt.clocks import require_lockstep
-    from .ros.launcher import swarm
-    from .running.study import expand_all
+    from thymio_adapt import studies
+    from thymio_adapt.adapt.clocks import require_lockstep
+    from thymio_adapt.ros.launcher import swarm
+    from thymio_adapt.running.study import expand_all
 
+    plan = studies.for_configs([args.config]).graph_plan()
     _, configs = expand_all([args.config], _overrides(args))
     if len(configs) != 1:
         raise ConfigError(f"swarm runs one experiment; {args.config} holds {len(configs)}")
@@ -288,41 +149,18 @@ def cmd_swarm(args) -> int:
         deadline=args.deadline,
         record_all=args.record_all,
         lockstep=args.lockstep,
+        plan=plan,
     )
 
 
 def cmd_dump(args) -> int:
-    from .running import dles_commands
-    from .running.study import expand_all
+    from thymio_adapt import studies
 
-    if dles_commands.is_dles_run(args.configs):  # seed 002 (DLES)
-        from .running.dles_runner import expand_dles
-
-        _, exps = expand_dles(args.configs, args.overrides)
-        print("---\n".join(e.to_yaml() for e in exps), end="")
-        return 0
-    from .running import r2r_commands
-
-    if r2r_commands.is_r2r_run(args.configs):  # seed 001 (robot-to-robot NEAT)
-        return r2r_commands.cmd_dump(args)
-
-    _, configs = expand_all(args.configs, args.overrides)
-    for c in configs:
-        if args.ros_params:
-            from .ros.params import params_yaml
-
-            text = (
-                f"# ROS 2 parameters of every thymio_adapt node for experiment {c.name}\n"
-                + params_yaml(c)
-            )
-        else:
-            text = c.to_yaml()
-        print(text, end="---\n" if len(configs) > 1 else "")
-    return 0
+    return studies.for_configs(args.configs).config(args)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from . import __version__
+    from thymio_adapt import __version__
 
     p = argparse.ArgumentParser(
         prog="thymio-adapt", description=__doc__.replace("``", "").replace("\n", " ").strip()

@@ -29,7 +29,7 @@ PREFIX = "thymio_adapt."
 
 
 def package_version() -> str:
-    from . import __version__
+    from thymio_adapt import __version__
 
     return __version__
 

@@ -19,7 +19,7 @@ from dataclasses import asdict, dataclass
 from enum import IntEnum
 from typing import Any
 
-from .robots.thymio import SENSOR_NAMES
+from thymio_adapt.robots.thymio import SENSOR_NAMES
 
 #: The seed-000 Thymio's sensors (genome bit i switches sensor i) and perceptron size
 #: (7 sensor weights + 1 bias per motor, left motor first).

@@ -1,6 +1,6 @@
 # Seed 002 (DLES), Sec. V-A: variant lamarckian in the escape room arena, the paper's Table I budget
 # (50 x 10 outer, 25 x 10 inner = 125 500 evaluations for the learning variants, 500 without learning).
-# Fields not listed take the defaults of thymio_adapt/adapt/dles_config.py, where each number's source is named.
+# Fields not listed take the defaults of thymio_adapt/studies/seed002/config.py, where each number's source is named.
 name: seed002_escape_room_lamarckian
 seed: 0
 repetitions: 20          # P Sec. V: 20 replicates

@@ -1,9 +1,9 @@
 """
 Which files the ament linter tests check.
 
-Every Python file of the package, the launch file, setup.py and the tests, except those not yet
-reformatted to 99 columns / PEP 257 (listed in ``pending_flake8.txt`` / ``pending_pep257.txt``;
-shrink those lists, never grow them: a new file must pass).
+Every Python file of the package, the launch file, setup.py, the tests and the examples, except
+those not yet reformatted to 99 columns / PEP 257 (listed in ``pending_flake8.txt`` /
+``pending_pep257.txt``; shrink those lists, never grow them: a new file must pass).
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ def python_files() -> list[str]:
         *sorted((ROOT / "launch").glob("*.py")),
         *sorted((ROOT / "thymio_adapt").rglob("*.py")),
         *sorted((ROOT / "test").rglob("*.py")),
+        *sorted((ROOT / "examples").rglob("*.py")),
     ]
     return [str(f.relative_to(ROOT)) for f in files if "__pycache__" not in f.parts]
 

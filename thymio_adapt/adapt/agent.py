@@ -19,7 +19,7 @@ so the protocol is written once:
   takes the senders of one instant in its own seeded random order (on the real robots messages
   reached one shared inbox in network arrival order, original_code_ICES.py:105-124, 687), a
   sender's genome before its memome; ``sender`` -- every robot in sender-name order
-  (:func:`delivery_key`, the project's order before issue 7).
+  (:func:`delivery_key`, an alternative order kept for comparison).
 - **boundary genomes** (``evolution.boundary_genomes``): ``new_store`` -- broadcasts of the
   instant at which this robot started a new individual enter the new, emptied stores (the
   original's order); ``old_store`` -- they are dropped, as if taken in before the clearing.
@@ -46,11 +46,11 @@ import itertools
 
 import numpy as np
 
-from ..names import natural_key
-from ..records import GenomeBroadcast, MemomeBroadcast
-from .channel import MessageLoss
-from .engine import AdaptationEngine, Outcome
-from .social import SocialFilter, Verdict
+from thymio_adapt.names import natural_key
+from thymio_adapt.records import GenomeBroadcast, MemomeBroadcast
+from thymio_adapt.adapt.channel import MessageLoss
+from thymio_adapt.adapt.engine import AdaptationEngine, Outcome
+from thymio_adapt.adapt.social import SocialFilter, Verdict
 
 #: a broadcast stamped within this of ``now`` belongs to the current boundary
 STAMP_TOLERANCE = 1e-9

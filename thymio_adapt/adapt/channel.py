@@ -17,7 +17,7 @@ import zlib
 
 import numpy as np
 
-from ..records import GenomeBroadcast
+from thymio_adapt.records import GenomeBroadcast
 
 #: spawn-key tag of the loss draws (apart from the keys of running/seeding.py)
 LOSS_KEY = 4_000_000

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..config.base import ConfigError
+from thymio_adapt.config.base import ConfigError
 
 #: an offset stays this far below a whole period, so a boundary never reaches the next instant
 _BELOW_PERIOD = 1e-6

@@ -22,11 +22,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import ExperimentConfig, entry
-from ..records import FitnessRecord, GenomeBroadcast, MemomeBroadcast, StepKind
-from .genome import GENOMES
-from .inheritance import INHERITANCE
-from .social import MemomePolicy
+from thymio_adapt.config import ExperimentConfig, entry
+from thymio_adapt.records import FitnessRecord, GenomeBroadcast, MemomeBroadcast, StepKind
+from thymio_adapt.adapt.genome import GENOMES
+from thymio_adapt.adapt.inheritance import INHERITANCE
+from thymio_adapt.adapt.social import MemomePolicy
 
 
 @dataclass(frozen=True)

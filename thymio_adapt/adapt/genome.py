@@ -12,7 +12,7 @@ from collections import OrderedDict
 
 import numpy as np
 
-from ..records import N_SENSORS
+from thymio_adapt.records import N_SENSORS
 
 #: what a full store does with an arrival (genome and memome stores)
 FULL_STORE_POLICIES = ("ignore_new", "evict_oldest")

@@ -16,8 +16,8 @@ from __future__ import annotations
 
 from collections import defaultdict
 
-from ..config import ConfigError, ExperimentConfig, config_from_dict
-from ..records import LIVE, ParamChange
+from thymio_adapt.config import ConfigError, ExperimentConfig, config_from_dict
+from thymio_adapt.records import LIVE, ParamChange
 
 __all__ = ["LIVE", "LiveSchedule", "ParamChange", "apply_live", "field_value", "with_field"]
 

@@ -15,7 +15,7 @@ from collections import deque
 
 import numpy as np
 
-from ..records import N_WEIGHTS, MemomeBroadcast
+from thymio_adapt.records import N_WEIGHTS, MemomeBroadcast
 
 
 def random_memome(

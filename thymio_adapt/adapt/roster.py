@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..names import natural_key
+from thymio_adapt.names import natural_key
 
 #: latched: the run's roster (JSON), published by the supervisor at start
 ROSTER_TOPIC = "/experiment/roster"
@@ -364,7 +364,7 @@ class RecordFilter:
 
 def roster_for(cfg, run_id: str, prefix: str | None = None) -> Roster:
     """Return the roster of a configuration's run."""
-    from ..names import ROBOT_PREFIX, robot_names
+    from thymio_adapt.names import ROBOT_PREFIX, robot_names
 
     robots = tuple(sorted(robot_names(cfg.robots, prefix or ROBOT_PREFIX), key=natural_key))
     return Roster(

@@ -24,8 +24,8 @@ from enum import Enum
 
 import numpy as np
 
-from ..records import GenomeBroadcast, MemomeBroadcast
-from .memome import MemomeStore
+from thymio_adapt.records import GenomeBroadcast, MemomeBroadcast
+from thymio_adapt.adapt.memome import MemomeStore
 
 #: longest sender name accepted (characters)
 MAX_NAME = 64
@@ -104,7 +104,7 @@ class SocialFilter:
 
     @classmethod
     def for_config(cls, cfg, own_name: str, space) -> "SocialFilter":
-        from ..names import robot_names
+        from thymio_adapt.names import robot_names
 
         return cls(
             own_name,

@@ -18,14 +18,14 @@ import warnings
 from pathlib import Path
 from typing import Any, Iterable
 
-from .load import AnalysisError, LoadResult, lifetime, load_runs
-from .metrics import RunMetrics, active_count, agreement, run_metrics
-from .sources import attach_sources, plot_sources
-from .stats import mean_ci
-from .summary import build_summary, write_summary
+from thymio_adapt.analysis.load import AnalysisError, LoadResult, lifetime, load_runs
+from thymio_adapt.analysis.metrics import RunMetrics, active_count, agreement, run_metrics
+from thymio_adapt.analysis.sources import attach_sources, plot_sources
+from thymio_adapt.analysis.stats import mean_ci
+from thymio_adapt.analysis.summary import build_summary, write_summary
 
 #: the file beside summary.json naming the process that made it (version, command, host, date);
-#: kept out of summary.json so that the summary of the same bags is byte-identical (issue 12)
+#: kept out of summary.json so that the summary of the same bags is byte-identical
 ANALYSIS_PROVENANCE = "analysis_provenance.json"
 
 
@@ -36,7 +36,7 @@ def _provenance(loaded) -> dict[str, Any]:
     Each bag's provenance, recorded when the run was made (so the same bags give the same
     summary.json whenever and wherever they are analysed).
     """
-    from ..bags.bagio import bag_provenance
+    from thymio_adapt.bags.bagio import bag_provenance
 
     runs = {
         str(run.path): bag_provenance(run.path) for rs in loaded.variants.values() for run in rs
@@ -48,7 +48,7 @@ def write_analysis_provenance(out_dir: str | Path) -> Path:
     """Write :data:`ANALYSIS_PROVENANCE` (who made the summary: this process) into ``out_dir``."""
     import json
 
-    from ..provenance import provenance
+    from thymio_adapt.provenance import provenance
 
     path = Path(out_dir) / ANALYSIS_PROVENANCE
     path.write_text(json.dumps(provenance(), indent=2, sort_keys=True) + "\n")
@@ -65,7 +65,7 @@ def analyze(dirs: Iterable[str | Path] | str | Path, out_dir: str | Path) -> dic
     Unreadable bags and bags without usable fitness records are skipped (listed under
     ``skipped``); raises :class:`AnalysisError` when nothing is left.
     """
-    from .figures import draw_all
+    from thymio_adapt.analysis.figures import draw_all
 
     loaded: LoadResult = load_runs(dirs)
     skipped = list(loaded.skipped)

@@ -5,7 +5,7 @@ The house style every study's figures share (:func:`styled`, :func:`save_figure`
 an SVG with real text (``svg.fonttype: none``) and a PDF at paper width (7 in); legends under the
 axes, never on the data (:func:`legend_outside`), with the variants' readable labels (``label``);
 confidence bands drawn as a light fill with dashed edges in the line's colour, so overlapping bands
-stay apart (:func:`_line_with_band`); integer ticks on count axes; axes wide enough for every
+stay apart (:func:`line_with_band`); integer ticks on count axes; axes wide enough for every
 plotted bound, negative ones included.
 
 x axes use the indices of ``summary.json``: evaluation k and generation g (both from 0) are drawn
@@ -30,7 +30,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
-from ..records import N_SENSORS  # noqa: E402
+from thymio_adapt.records import N_SENSORS  # noqa: E402
 
 DPI = 300
 WIDTH_IN = 7.0  # two-column paper width
@@ -60,7 +60,7 @@ def styled(func):
     return wrapper
 
 
-def _new(nrows: int = 1, ncols: int = 1, height: float = 3.2, **kw):
+def new_figure(nrows: int = 1, ncols: int = 1, height: float = 3.2, **kw):
     return plt.subplots(nrows, ncols, figsize=(WIDTH_IN, height), **kw)
 
 
@@ -100,13 +100,13 @@ def _colors(names: list[str]) -> dict[str, Any]:
     return {name: cmap(i % 10) for i, name in enumerate(sorted(names))}
 
 
-def _arr(values) -> np.ndarray:
+def as_float_array(values) -> np.ndarray:
     return np.array([np.nan if v is None else v for v in values], dtype=float)
 
 
-def _band(ci_pairs) -> tuple[np.ndarray, np.ndarray]:
-    lo = _arr([None if p is None else p[0] for p in ci_pairs])
-    hi = _arr([None if p is None else p[1] for p in ci_pairs])
+def ci_band(ci_pairs) -> tuple[np.ndarray, np.ndarray]:
+    lo = as_float_array([None if p is None else p[0] for p in ci_pairs])
+    hi = as_float_array([None if p is None else p[1] for p in ci_pairs])
     return lo, hi
 
 
@@ -114,7 +114,7 @@ def _save(fig, path: Path) -> list[Path]:
     return save_figure(fig, path)
 
 
-def _line_with_band(ax, x, y, lo, hi, color, label: str, fmt: str, **kw) -> None:
+def line_with_band(ax, x, y, lo, hi, color, label: str, fmt: str, **kw) -> None:
     """
     Draw a mean line and its confidence band (none where the CI is undefined, n < 2).
 
@@ -161,13 +161,14 @@ def plot_fitness(variants: dict[str, dict[str, Any]], path: Path) -> list[Path] 
     if not names:
         return None
     colors = _colors(list(variants))
-    fig, ax = _new()
+    fig, ax = new_figure()
     plotted = []
     for name in names:
         v = variants[name]
-        y, lo, hi = (_arr(v[k]) for k in ("mean_curve", "curve_ci90_low", "curve_ci90_high"))
+        keys = ("mean_curve", "curve_ci90_low", "curve_ci90_high")
+        y, lo, hi = (as_float_array(v[k]) for k in keys)
         plotted += [y, lo, hi]
-        _line_with_band(
+        line_with_band(
             ax, np.array(v["evaluations"]), y, lo, hi, colors[name], _label(name, v), "-", lw=1.2
         )
     lifetimes = {
@@ -201,14 +202,14 @@ def plot_generation_fitness(variants: dict[str, dict[str, Any]], path: Path) -> 
     if not names:
         return None
     colors = _colors(list(variants))
-    fig, ax = _new()
+    fig, ax = new_figure()
     plotted = []
     for name in names:
         v = variants[name]
-        y = _arr(v["generation_fitness_mean"])
-        lo, hi = _band(v["generation_fitness_ci90"])
+        y = as_float_array(v["generation_fitness_mean"])
+        lo, hi = ci_band(v["generation_fitness_ci90"])
         plotted += [y, lo, hi]
-        _line_with_band(
+        line_with_band(
             ax, np.array(v["generations"]), y, lo, hi, colors[name], _label(name, v), "o-", ms=3
         )
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
@@ -231,7 +232,7 @@ def _per_variant_panels(
     colors = _colors(list(variants))
     ncols = min(len(names), 2)
     nrows = -(-len(names) // ncols)
-    fig, axes = _new(nrows, ncols, height=3.0 * nrows + 0.4, sharey=True, squeeze=False)
+    fig, axes = new_figure(nrows, ncols, height=3.0 * nrows + 0.4, sharey=True, squeeze=False)
     flat = list(axes.ravel())
     for ax in flat[len(names):]:
         ax.set_visible(False)
@@ -239,8 +240,8 @@ def _per_variant_panels(
         v = variants[name]
         gens = np.array(v["generations"], dtype=float)
         x = gens
-        y = _arr(v[f"{key}_mean"])
-        lo, hi = _band(v[f"{key}_ci90"])
+        y = as_float_array(v[f"{key}_mean"])
+        lo, hi = ci_band(v[f"{key}_ci90"])
         err = np.vstack([y - lo, hi - y])
         if np.isfinite(err).any():
             ax.errorbar(

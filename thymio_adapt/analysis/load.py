@@ -7,8 +7,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
 
-from ..bags.bagio import BagReadError, RunData, find_bags, read_run
-from ..config import ExperimentConfig
+from thymio_adapt.bags.bagio import BagReadError, RunData, find_bags, read_run
+from thymio_adapt.config import ExperimentConfig
 
 
 class AnalysisError(RuntimeError):

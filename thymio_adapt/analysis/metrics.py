@@ -19,10 +19,10 @@ from typing import Sequence
 
 import numpy as np
 
-from ..bags.bagio import RunData, natural_key
-from ..config import ExperimentConfig
-from ..records import FitnessRecord, StepKind
-from .load import evolution_enabled, expected_robots, lifetime, variant_name
+from thymio_adapt.bags.bagio import RunData, natural_key
+from thymio_adapt.config import ExperimentConfig
+from thymio_adapt.records import FitnessRecord, StepKind
+from thymio_adapt.analysis.load import evolution_enabled, expected_robots, lifetime, variant_name
 
 SURVIVAL_FRACTION = 0.9
 

@@ -1,5 +1,5 @@
 """
-Who learned from whom: the source of every social-learning step (seed 000 fidelity, issue 7).
+Who learned from whom: the source of every social-learning step (seed 000 fidelity).
 
 Each SOCIAL fitness record names the robot whose memome was recombined (``source_robot``) and
 that robot's evaluation (``source_evaluation``). Per run this gives a receiver × source count
@@ -30,8 +30,8 @@ from typing import Any, Iterable
 
 import numpy as np
 
-from ..names import natural_key
-from ..records import FitnessRecord, StepKind
+from thymio_adapt.names import natural_key
+from thymio_adapt.records import FitnessRecord, StepKind
 
 
 def social_sources(records: Iterable[FitnessRecord]) -> Counter[tuple[str, str]]:
@@ -138,7 +138,7 @@ def plot_sources(variants: dict[str, dict[str, Any]], path: Path) -> list[Path] 
     Row = receiver, column = source, cell = share of the receiver's social steps (summed over
     runs). None when no variant has any.
     """
-    from .figures import _new, save_figure, styled
+    from thymio_adapt.analysis.figures import new_figure, save_figure, styled
 
     names = [n for n in sorted(variants) if (variants[n].get("sources") or {}).get("social_steps")]
     if not names:
@@ -148,7 +148,9 @@ def plot_sources(variants: dict[str, dict[str, Any]], path: Path) -> list[Path] 
     def draw():
         cols = min(len(names), 2)
         rows = -(-len(names) // cols)
-        fig, axes = _new(rows, cols, height=2.9 * rows + 0.5, squeeze=False, layout="constrained")
+        fig, axes = new_figure(
+            rows, cols, height=2.9 * rows + 0.5, squeeze=False, layout="constrained"
+        )
         for ax in axes.ravel()[len(names):]:
             ax.set_visible(False)
         image = None

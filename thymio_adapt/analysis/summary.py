@@ -27,10 +27,10 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..records import N_SENSORS, StepKind
-from .labels import ROLES, unique_labels, variant_role
-from .metrics import RunMetrics
-from .stats import (
+from thymio_adapt.records import N_SENSORS, StepKind
+from thymio_adapt.analysis.labels import ROLES, unique_labels, variant_role
+from thymio_adapt.analysis.metrics import RunMetrics
+from thymio_adapt.analysis.stats import (
     CORRECTIONS,
     Correction,
     Metric,
@@ -71,7 +71,7 @@ def num(x) -> float | None:
     return x if math.isfinite(x) else None
 
 
-def _ci_pair(low, high) -> list[float] | None:
+def ci_pair(low, high) -> list[float] | None:
     lo, hi = num(low), num(high)
     return None if lo is None or hi is None else [lo, hi]
 
@@ -116,7 +116,7 @@ def slope_summary(per_run: Sequence[float | None]) -> dict[str, Any]:
     t, p = one_sample_test(slopes)
     return {
         "mean": num(m),
-        "ci90": _ci_pair(lo, hi),
+        "ci90": ci_pair(lo, hi),
         "per_run": [num(s) for s in per_run],
         "n": len(slopes),
         "t": num(t),
@@ -153,7 +153,7 @@ def variant_summary(runs: list[RunMetrics], lifetime: int | None = None) -> dict
         "bags": [r.bag for r in runs],
         "evolution": all(r.evolution for r in runs),
         "final_fitness_mean": num(fmean),
-        "final_fitness_ci90": _ci_pair(flo, fhi),
+        "final_fitness_ci90": ci_pair(flo, fhi),
         "final_fitness_per_run": [num(f) for f in finals],
         "final_evaluation_per_run": [int(r.evaluations[-1]) for r in runs],
         "evaluations": [int(k) for k in evals],
@@ -181,12 +181,12 @@ def variant_summary(runs: list[RunMetrics], lifetime: int | None = None) -> dict
         idx = [r.generations.index(g) for r in runs]
         m, lo, hi = mean_ci([r.generation_fitness[i] for r, i in zip(runs, idx)], LEVEL, fit_b)
         gf_mean.append(num(m))
-        gf_ci.append(_ci_pair(lo, hi))
+        gf_ci.append(ci_pair(lo, hi))
         counts = [c for r, i in zip(runs, idx) for c in r.active_sensors[i]]
         run_means = [float(np.mean(r.active_sensors[i])) for r, i in zip(runs, idx)]
         m, lo, hi = mean_ci(run_means, LEVEL, METRICS["active_sensors"].bounds)
         as_mean.append(num(m))
-        as_ci.append(_ci_pair(lo, hi))
+        as_ci.append(ci_pair(lo, hi))
         as_n.append(len(counts))
         as_x += [g] * len(counts)
         as_y += counts
@@ -197,7 +197,7 @@ def variant_summary(runs: list[RunMetrics], lifetime: int | None = None) -> dict
             series.append(value)
         m, lo, hi = mean_ci(agr, LEVEL, METRICS["agreement"].bounds)
         ag_mean.append(num(m))
-        ag_ci.append(_ci_pair(lo, hi))
+        ag_ci.append(ci_pair(lo, hi))
         ag_x += [g] * len(agr)
         ag_y += agr
     out.update(

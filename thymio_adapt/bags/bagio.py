@@ -39,11 +39,14 @@ from typing import Any, Iterable
 import numpy as np
 import yaml
 
-from .. import names
-from ..config import ConfigError, ExperimentConfig, config_from_dict
-from ..names import fitness_topic, natural_key  # noqa: F401  (re-exported for readers of bags)
-from ..records import FitnessRecord, GenomeBroadcast, MemomeBroadcast, ParamChange
-from .convert import message_fields, record_from_message, seconds_to_ns
+from thymio_adapt import names
+from thymio_adapt.config import ConfigError, ExperimentConfig, config_from_dict
+from thymio_adapt.names import (  # noqa: F401  (re-exported for readers of bags)
+    fitness_topic,
+    natural_key,
+)
+from thymio_adapt.records import FitnessRecord, GenomeBroadcast, MemomeBroadcast, ParamChange
+from thymio_adapt.bags.convert import message_fields, record_from_message, seconds_to_ns
 
 MSG_PACKAGE = "thymio_adapt_msgs"
 GENOME_TYPE = f"{MSG_PACKAGE}/msg/Genome"
@@ -231,7 +234,7 @@ def bag_provenance(path: str | Path) -> dict[str, str]:
 
     :mod:`thymio_adapt.provenance`; {} if none.
     """
-    from ..provenance import from_custom_data
+    from thymio_adapt.provenance import from_custom_data
 
     path = Path(path)
     meta = path / "metadata.yaml" if path.is_dir() else path.with_name("metadata.yaml")
@@ -273,7 +276,7 @@ class BagRecorder:
         """
         import time
 
-        from ..provenance import provenance as _provenance
+        from thymio_adapt.provenance import provenance as _provenance
 
         if not isinstance(config_yaml, str):
             raise TypeError(
@@ -305,7 +308,7 @@ class BagRecorder:
             writer.open()
         except WriterError as exc:
             raise BagError(f"{self.path}: cannot create bag: {exc}") from None
-        from ..provenance import to_custom_data
+        from thymio_adapt.provenance import to_custom_data
 
         for key, value in to_custom_data(self.provenance).items():
             writer.set_custom_data(key, value)
@@ -541,7 +544,7 @@ def read_run(path: str | Path) -> RunData:
     ) as exc:  # rosbags raises many kinds on broken files (ReaderError, struct.error...)
         detail = str(exc) or type(exc).__name__
         # a bag whose writer died: recover its complete chunks (thymio_adapt.bags.recover)
-        from .recover import find_mcap, scan_mcap
+        from thymio_adapt.bags.recover import find_mcap, scan_mcap
 
         mcap = find_mcap(path)
         rec = None

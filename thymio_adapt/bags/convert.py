@@ -13,7 +13,7 @@ from dataclasses import MISSING, fields
 
 import numpy as np
 
-from ..records import StepKind
+from thymio_adapt.records import StepKind
 
 _FROM_MESSAGE = {
     "str": str,

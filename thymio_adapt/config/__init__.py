@@ -24,8 +24,8 @@ import yaml
 from pydantic import BaseModel, Field, ValidationError, field_validator, model_validator
 from pydantic.fields import FieldInfo
 
-from .base import ConfigError, Section
-from .registry import (
+from thymio_adapt.config.base import ConfigError, Section
+from thymio_adapt.config.registry import (
     KINDS,
     PLUGINS_ENV,
     PluginKind,
@@ -106,8 +106,8 @@ class SocialConfig(Section):
     full_store: Literal["ignore_new", "evict_oldest"] = Field(
         "ignore_new",
         description="a full memome store ignores new arrivals (original code: "
-        "original_code_ICES.py:703-706; the paper is silent) or evicts its oldest entry (project "
-        "before issue 7)",
+        "original_code_ICES.py:703-706; the paper is silent) or evicts its oldest entry (an "
+        "alternative kept for comparison)",
     )
     inbox_read: Literal["half_drain", "all"] = Field(
         "half_drain",
@@ -115,7 +115,7 @@ class SocialConfig(Section):
                     "the n broadcasts that arrived, the rest wait for the next boundary (the "
                     "original code: Inbox.popAll pops the list it iterates over, "
                     "original_code_ICES.py:116-124; the paper is silent); all = every one "
-                    "(project before issue 18)",
+                    "(an alternative kept for comparison)",
     )
     message_loss: float = Field(
         0.0,
@@ -130,7 +130,7 @@ class SocialConfig(Section):
                     "own seeded permutation of the senders (our choice, modelling the real "
                     "robots' shared inbox filled in network arrival order, "
                     "original_code_ICES.py:105-124, 687); sender = sender-name order for every "
-                    "robot (project before issue 7)",
+                    "robot (an alternative kept for comparison)",
     )
 
 
@@ -170,32 +170,34 @@ class EvolutionConfig(Section):
                     "a stale slot updates it and stays out of the tournament, a full store "
                     "ignores every arrival (with store_size 7, "
                     "example_parameters_original_code_ICES.py:22); every_arrival = every "
-                    "arrival in the store, full_store applying to updates too (project before "
-                    "issue 18: previous-generation genomes fill it at the boundary)",
+                    "arrival in the store, full_store applying to updates too (an alternative "
+                    "kept for comparison: "
+                    "previous-generation genomes fill it at the boundary)",
     )
     full_store: Literal["ignore_new", "evict_oldest"] = Field(
         "ignore_new",
         description="a full genome store ignores new genomes (original code: "
                     "original_code_ICES.py:691-701; under genome_store every_arrival fitness "
-                    "updates too), or a new genome evicts the one heard of longest ago (project "
-                    "before issue 7); not used by genome_store original_slots",
+                    "updates too), or a new genome evicts the one heard of longest ago (an "
+                    "alternative kept for comparison); not used by genome_store original_slots",
     )
     tournament_replacement: bool = Field(
         True,
         description="tournament draws with replacement, ties to the first drawn (original code: "
-        "original_code_ICES.py:556-560); false: distinct entries (project before issue 7)",
+        "original_code_ICES.py:556-560); false: distinct entries (an alternative kept for "
+        "comparison)",
     )
     empty_store: Literal["random_genome", "mutate_own"] = Field(
         "random_genome",
         description="child genome when the store is empty: a fresh random genome (original "
-        "code: original_code_ICES.py:544-550) or the own genome bit-flipped (project before issue "
-        "7)",
+        "code: original_code_ICES.py:544-550) or the own genome bit-flipped (an alternative kept "
+        "for comparison)",
     )
     clear_memome_store: bool = Field(
         True,
         description="empty the memome store too when a new genome starts (original code: "
-        "original_code_ICES.py:580; the paper names only the genome store; false = project before "
-        "issue 7)",
+        "original_code_ICES.py:580; the paper names only the genome store; false = an "
+        "alternative kept for comparison)",
     )
     boundary_genomes: Literal["new_store", "old_store"] = Field(
         "new_store",
@@ -210,7 +212,7 @@ class EvolutionConfig(Section):
                     "individual) is outside its lifetime: not in the budget 'evaluations' nor in "
                     "the age, no fitness record, no broadcast, no inbox read after it (original "
                     "code: original_code_ICES.py:597-606, 673; a learning run is 201 evaluations, "
-                    "an evolution run 8 x 101); counted = project before issue 7",
+                    "an evolution run 8 x 101); counted = an alternative kept for comparison",
     )
     genome: Literal["sensor_mask"] = Field(
         "sensor_mask", description="genome type (adapt.genome registry)"
@@ -267,7 +269,7 @@ class ExperimentConfig(Section):
     @field_validator("robot")
     @classmethod
     def _known_robot(cls, v: str) -> str:
-        from ..robots import robot_names
+        from thymio_adapt.robots import robot_names
 
         if v not in robot_names():
             raise ValueError(f"unknown robot {v!r}; allowed: {', '.join(robot_names())}")
@@ -281,7 +283,7 @@ class ExperimentConfig(Section):
 
     def robot_model(self):
         """Return the :class:`~thymio_adapt.robots.RobotModel` named by ``robot``."""
-        from ..robots import robot_model
+        from thymio_adapt.robots import robot_model
 
         return robot_model(self.robot)
 
@@ -322,7 +324,7 @@ def union_variants(field_name: str) -> tuple[PluginKind, dict[str, type[Section]
 
 
 def _format_error(err: ValidationError, source: str) -> str:
-    from .safe_yaml import short_repr
+    from thymio_adapt.config.safe_yaml import short_repr
 
     lines = [f"invalid configuration ({str(source)[:300]}):"]
     for e in err.errors():
@@ -403,7 +405,7 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     key = key.strip()
     if not key or any(not p for p in key.split(".")):
         raise ConfigError(f"override {text!r}: empty key")
-    from .safe_yaml import YamlError, load_text, short_repr
+    from thymio_adapt.config.safe_yaml import YamlError, load_text, short_repr
 
     try:
         value = load_text(raw) if raw.strip() else ""
@@ -449,7 +451,7 @@ def read_yaml(path: str | Path) -> Any:
 
     UTF-8 only (:mod:`.safe_yaml`); any problem is a short ConfigError.
     """
-    from .safe_yaml import YamlError, load_file
+    from thymio_adapt.config.safe_yaml import YamlError, load_file
 
     try:
         return load_file(path)

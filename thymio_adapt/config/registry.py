@@ -42,7 +42,7 @@ import os
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
-from .base import Section
+from thymio_adapt.config.base import Section
 
 
 @dataclass

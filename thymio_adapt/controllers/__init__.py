@@ -22,7 +22,7 @@ def make_controllers(cfg, n_robots: int):
 
     A registry look-up.
     """
-    from ..config import entry
+    from thymio_adapt.config import entry
 
     factory, _ = entry("controller", cfg.controller)
     return factory(cfg, n_robots, cfg.robot_model())

@@ -19,8 +19,8 @@ from typing import Literal, NamedTuple
 import numpy as np
 from pydantic import Field
 
-from ..config.base import Section
-from ..config.registry import register
+from thymio_adapt.config.base import Section
+from thymio_adapt.config.registry import register
 
 
 class PerceptronConfig(Section):
@@ -193,7 +193,7 @@ def _make(cfg, n: int, robot) -> Controllers:
 
 
 def _memome_space(cfg, robot):
-    from ..adapt.memome import PerceptronMemomeSpace
+    from thymio_adapt.adapt.memome import PerceptronMemomeSpace
 
     return PerceptronMemomeSpace(robot.n_sensors, cfg.controller.weight_range)
 

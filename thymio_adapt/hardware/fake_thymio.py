@@ -87,7 +87,7 @@ import uuid
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Sequence
 
-from .aseba_vm import EVENT_INIT, AsebaVM, CompileError, compile_aseba
+from thymio_adapt.hardware.aseba_vm import EVENT_INIT, AsebaVM, CompileError, compile_aseba
 
 log = logging.getLogger(__name__)
 

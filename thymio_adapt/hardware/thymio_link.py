@@ -68,7 +68,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ..robots.thymio import MAX_SPEED_UNITS, SENSOR_NAMES
+from thymio_adapt.robots.thymio import MAX_SPEED_UNITS, SENSOR_NAMES
 
 log = logging.getLogger(__name__)
 
@@ -682,7 +682,7 @@ class _AsebaBackend(_Backend):
         """
         from thymiodirect.assembler import Assembler
 
-        from .aseba_vm import WATCHDOG_ASM
+        from thymio_adapt.hardware.aseba_vm import WATCHDOG_ASM
 
         node = self._node
         remote = self._call_in_loop(lambda: self._conn.remote_nodes[node])
@@ -1083,7 +1083,7 @@ class _TDMBackend(_Backend):
         it), then run it: from now on the robot zeroes its motors 0.5 s after the last command,
         whatever happens to this computer or the TDM.
         """
-        from .aseba_vm import WATCHDOG_SOURCE
+        from thymio_adapt.hardware.aseba_vm import WATCHDOG_SOURCE
 
         node = self._node
         ok, result = self._request(
@@ -1145,7 +1145,7 @@ class _TDMBackend(_Backend):
         self._check_node()
         try:
             if self._watchdog:  # a command: the robot's watchdog starts again (before the targets)
-                from .aseba_vm import WATCHDOG_VARIABLE
+                from thymio_adapt.hardware.aseba_vm import WATCHDOG_VARIABLE
 
                 self._node.send_set_variables(
                     {WATCHDOG_VARIABLE: [0]}, request_id_notify=self._on_write_result

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import importlib
 
-from .model import RobotModel
+from thymio_adapt.robots.model import RobotModel
 
 _MODELS: dict[str, RobotModel] = {}
 #: modules that register the shipped robot models (imported on first look-up)

@@ -34,7 +34,7 @@ import math
 
 import numpy as np
 
-from .model import RobotModel
+from thymio_adapt.robots.model import RobotModel
 
 #: Body radius [m]: paper, "small (7 cm) differential drive wheeled mobile robot".
 BODY_RADIUS = 0.035
@@ -104,6 +104,6 @@ EPUCK = RobotModel(
     ir_value=IR_VALUE,
 )
 
-from . import register_robot  # noqa: E402
+from thymio_adapt.robots import register_robot  # noqa: E402
 
 register_robot(EPUCK)

@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from .model import RobotModel
+from thymio_adapt.robots.model import RobotModel
 
 #: Thymio ``prox.horizontal`` order; genome bit i switches sensor i.
 SENSOR_NAMES: tuple[str, ...] = (
@@ -100,6 +100,6 @@ THYMIO = RobotModel(
     ir_value=TABLE_VALUE,
 )
 
-from . import register_robot  # noqa: E402
+from thymio_adapt.robots import register_robot  # noqa: E402
 
 register_robot(THYMIO)

@@ -20,7 +20,7 @@ import sys
 import xml.etree.ElementTree as ET
 from typing import NamedTuple
 
-from .model import RobotModel
+from thymio_adapt.robots.model import RobotModel
 
 #: height of the body's centre and of the sensors above the floor [m] (the pybullet world's plane)
 BODY_Z = 0.025
@@ -149,7 +149,7 @@ def joints(urdf: str) -> list[Joint]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from . import robot_model
+    from thymio_adapt.robots import robot_model
 
     argv = sys.argv[1:] if argv is None else argv
     sys.stdout.write(robot_urdf(robot_model(argv[0] if argv else "thymio")))

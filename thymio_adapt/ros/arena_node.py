@@ -23,13 +23,13 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from thymio_adapt_msgs.msg import ArenaTick, SimWheels
 
-from ..names import ROBOT_PREFIX, robot_names
-from ..running.seeding import world_rng
-from . import topics
-from .control import RunControl
-from .convert import to_time
-from .executors import run_node
-from .params import config_from_node, declare, declare_config
+from thymio_adapt.names import ROBOT_PREFIX, robot_names
+from thymio_adapt.running.seeding import world_rng
+from thymio_adapt.ros import topics
+from thymio_adapt.ros.control import RunControl
+from thymio_adapt.ros.convert import to_time
+from thymio_adapt.ros.executors import run_node
+from thymio_adapt.ros.params import config_from_node, declare, declare_config
 
 
 class ArenaNode(Node):
@@ -82,7 +82,7 @@ class ArenaNode(Node):
             )
         )
         self.cfg = config_from_node(self)
-        from ..world import make_world
+        from thymio_adapt.world import make_world
 
         self.robots = robot_names(self.cfg.robots, prefix)
         #: (namespace, name) of the graph's nodes: their own /clock subscription is no listener
@@ -141,7 +141,7 @@ class ArenaNode(Node):
         self.shm = None
         self._lock = threading.RLock()
         if self.lockstep_dir:
-            from .lockstep_shm import ArenaSide
+            from thymio_adapt.ros.lockstep_shm import ArenaSide
 
             # the waiter thread steps the world itself (one thread hop less per tick than
             # handing over to the executor); the lock keeps the watchdog out meanwhile
@@ -156,7 +156,8 @@ class ArenaNode(Node):
         # only commands with the run's id count (thymio_adapt.ros.control)
         self.control = RunControl(self, on_start=self._on_start, on_stop=self._on_stop)
         self._wire = topics.ArenaTickWire(self.robots, self.world.read_proximity().shape[1])
-        from .visuals import ArenaVisuals  # TF, odometry, markers for RViz/Foxglove (when watched)
+        # TF, odometry, markers for RViz/Foxglove (when watched)
+        from thymio_adapt.ros.visuals import ArenaVisuals
 
         self._visuals_on = False
         self.visuals = ArenaVisuals(

@@ -1,5 +1,5 @@
 """
-Benchmark figures of the swarm's robustness (issue 9), printed, not timed tests.
+Benchmark figures of the swarm's robustness, printed, not timed tests.
 
 ``python -m thymio_adapt.ros.attack_bench [--quick] [--rates 1000,5000,10000] [--deadline 900]
 [--floods-only]`` measures, on a 3-robot swarm over DDS:
@@ -51,7 +51,7 @@ def flood_run(
     import rclpy
     from thymio_adapt_msgs.msg import Memome
 
-    from .launcher import choose_domain, run_graph
+    from thymio_adapt.ros.launcher import choose_domain, run_graph
 
     domain = choose_domain(None)
     ctx, node = _intruder(domain) if rate_hz > 0 else (None, None)
@@ -100,7 +100,7 @@ def flood_run(
 
 def _records(bag) -> int:
     """Fitness records in a bag (-1: unreadable)."""
-    from ..bags.bagio import BagReadError, read_run
+    from thymio_adapt.bags.bagio import BagReadError, read_run
 
     try:
         return len(read_run(bag).fitness)
@@ -117,9 +117,9 @@ def hal_kill_to_zero(tmp: Path, protocol: str = "aseba") -> float:
     import rclpy
     from thymio_adapt_msgs.msg import WheelTargets
 
-    from ..hardware.fake_thymio import FakeThymio
-    from . import topics
-    from .launcher import choose_domain
+    from thymio_adapt.hardware.fake_thymio import FakeThymio
+    from thymio_adapt.ros import topics
+    from thymio_adapt.ros.launcher import choose_domain
 
     domain = choose_domain(None)
     link = "thymiodirect-tcp" if protocol == "aseba" else "tdm"
@@ -173,7 +173,7 @@ def hal_kill_to_zero(tmp: Path, protocol: str = "aseba") -> float:
 
 def supervisor_loss(cfg, out: Path) -> tuple[float, int, int]:
     """(wall seconds of records lost, records seen before the kill, records recovered)."""
-    from .launcher import run_graph
+    from thymio_adapt.ros.launcher import run_graph
 
     seen: dict = {}
     times: list[tuple[float, int]] = []
@@ -203,7 +203,7 @@ def supervisor_loss(cfg, out: Path) -> tuple[float, int, int]:
 
 
 def main(argv=None) -> int:
-    from ..config import config_from_dict
+    from thymio_adapt.config import config_from_dict
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="fewer evaluations")

@@ -19,9 +19,9 @@ from collections import deque
 
 from std_msgs.msg import String
 
-from ..adapt.roster import ROSTER_TOPIC, Roster, parse_control
-from . import topics
-from .params import declare
+from thymio_adapt.adapt.roster import ROSTER_TOPIC, Roster, parse_control
+from thymio_adapt.ros import topics
+from thymio_adapt.ros.params import declare
 
 EARLY_KEPT = 16  # commands kept while the roster is awaited (a flood cannot grow the list)
 

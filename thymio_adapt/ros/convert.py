@@ -7,8 +7,8 @@ from thymio_adapt_msgs.msg import FitnessRecord as FitnessMsg
 from thymio_adapt_msgs.msg import Genome as GenomeMsg
 from thymio_adapt_msgs.msg import Memome as MemomeMsg
 
-from ..bags.convert import message_fields, record_from_message
-from ..records import FitnessRecord, GenomeBroadcast, MemomeBroadcast
+from thymio_adapt.bags.convert import message_fields, record_from_message
+from thymio_adapt.records import FitnessRecord, GenomeBroadcast, MemomeBroadcast
 
 _MSG = {GenomeBroadcast: GenomeMsg, MemomeBroadcast: MemomeMsg, FitnessRecord: FitnessMsg}
 

@@ -41,17 +41,17 @@ from std_msgs.msg import String, UInt32
 from thymio_adapt_msgs.msg import FitnessRecord as FitnessMsg
 from thymio_adapt_msgs.msg import Genome, Memome, Proximity, SocialProgress, WheelTargets
 
-from ..adapt.clocks import require_lockstep
-from ..adapt.live import LIVE, ParamChange, apply_live, field_value
-from ..names import robot_name
-from ..records import GenomeBroadcast
-from ..running.agents import make_agent
-from . import topics
-from .callback_lock import LockedCallbacks
-from .control import RunControl
-from .convert import genome_from_ros, memome_from_ros, to_ros
-from .executors import run_node
-from .params import LiveConfig, config_from_node, declare, declare_config
+from thymio_adapt.adapt.clocks import require_lockstep
+from thymio_adapt.adapt.live import LIVE, ParamChange, apply_live, field_value
+from thymio_adapt.names import robot_name
+from thymio_adapt.records import GenomeBroadcast
+from thymio_adapt.running.agents import make_agent
+from thymio_adapt.ros import topics
+from thymio_adapt.ros.callback_lock import LockedCallbacks
+from thymio_adapt.ros.control import RunControl
+from thymio_adapt.ros.convert import genome_from_ros, memome_from_ros, to_ros
+from thymio_adapt.ros.executors import run_node
+from thymio_adapt.ros.params import LiveConfig, config_from_node, declare, declare_config
 
 
 class EngineNode(LockedCallbacks, Node):

@@ -162,9 +162,9 @@ def run_node(name: str, factory, args=None, until=None, on_exit=None) -> int:
     from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
 
-    from ..config import ConfigError
+    from thymio_adapt.config import ConfigError
 
-    from .lifeline import hold_lifeline
+    from thymio_adapt.ros.lifeline import hold_lifeline
 
     hold_lifeline()
     stop = stop_on_signals()

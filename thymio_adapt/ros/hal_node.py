@@ -38,14 +38,14 @@ from rclpy.node import Node
 from sensor_msgs.msg import Range
 from thymio_adapt_msgs.msg import Proximity, WheelTargets
 
-from ..robots import robot_model
-from ..robots.model import RobotModel
-from ..robots.thymio import THYMIO
-from . import topics
-from .callback_lock import LockedCallbacks
-from .executors import make_executor, spin
-from .params import declare
-from .visuals import RobotFrames, frame_prefix
+from thymio_adapt.robots import robot_model
+from thymio_adapt.robots.model import RobotModel
+from thymio_adapt.robots.thymio import THYMIO
+from thymio_adapt.ros import topics
+from thymio_adapt.ros.callback_lock import LockedCallbacks
+from thymio_adapt.ros.executors import make_executor, spin
+from thymio_adapt.ros.params import declare
+from thymio_adapt.ros.visuals import RobotFrames, frame_prefix
 
 #: Range limits and field of view of the common Thymio driver (ros-aseba thymio_driver):
 #: readings are reported within [RANGE_MIN, RANGE_MAX], +inf when nothing is seen
@@ -62,13 +62,13 @@ EXIT_ROBOT_LOST = 2  # thymio backend: the robot stopped answering while running
 
 
 def _sim(node):
-    from .hal_sim import SimBackend
+    from thymio_adapt.ros.hal_sim import SimBackend
 
     return SimBackend(node)
 
 
 def _thymio(node):
-    from .hal_thymio import ThymioBackend
+    from thymio_adapt.ros.hal_thymio import ThymioBackend
 
     return ThymioBackend(node)
 

@@ -18,9 +18,9 @@ import time
 from builtin_interfaces.msg import Time
 from thymio_adapt_msgs.msg import ArenaTick, SimWheels
 
-from ..names import robot_name
-from . import topics
-from .params import declare
+from thymio_adapt.names import robot_name
+from thymio_adapt.ros import topics
+from thymio_adapt.ros.params import declare
 
 
 class SimBackend:
@@ -51,7 +51,7 @@ class SimBackend:
         #: the shared-memory lock-step (:mod:`.lockstep_shm`): this robot's row is its index
         self.shm = None
         if lockstep_dir:
-            from .lockstep_shm import RobotSide
+            from thymio_adapt.ros.lockstep_shm import RobotSide
 
             self.shm = RobotSide(lockstep_dir, index, node.n_sensors, self._on_shm_wake)
             self.row = index

@@ -27,8 +27,8 @@ import math
 import sys
 import time
 
-from . import topics
-from .params import declare
+from thymio_adapt.ros import topics
+from thymio_adapt.ros.params import declare
 
 _RESEND = 0.2  # s: the current manual/zero command is re-sent this often (< the robot-side
 # watchdog of 0.5 s, hardware.aseba_vm, which each command resets)
@@ -38,7 +38,7 @@ class ThymioBackend:
     name = "thymio"
 
     def __init__(self, node):
-        from ..hardware.thymio_link import KINDS, RobotUnavailable, connect
+        from thymio_adapt.hardware.thymio_link import KINDS, RobotUnavailable, connect
 
         self.node = node
         self.link = None
@@ -80,7 +80,7 @@ class ThymioBackend:
         self._robot_unavailable = RobotUnavailable
         node.get_logger().info(f"connected to {self.link.description}")
         self._drive(0.0, 0.0)  # whatever ran before, the robot starts standing still
-        from .visuals import WheelOdometry
+        from thymio_adapt.ros.visuals import WheelOdometry
 
         self.odometry = WheelOdometry(node, node.model, node.frame_prefix)
         self.timer = node.create_timer(

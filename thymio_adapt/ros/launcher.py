@@ -35,12 +35,12 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..adapt.roster import new_run_id
-from ..config import ConfigError, ExperimentConfig
-from ..names import robot_name
-from ..provenance import COMMAND_ENV
-from .lifeline import PARENT_ENV
-from .params import write_params
+from thymio_adapt.adapt.roster import new_run_id
+from thymio_adapt.config import ConfigError, ExperimentConfig
+from thymio_adapt.names import robot_name
+from thymio_adapt.provenance import COMMAND_ENV
+from thymio_adapt.ros.lifeline import PARENT_ENV
+from thymio_adapt.ros.params import write_params
 
 NODE_MODULES = {
     "arena": "thymio_adapt.ros.arena_node",
@@ -49,8 +49,6 @@ NODE_MODULES = {
     "social": "thymio_adapt.ros.social_node",
     "robot": "thymio_adapt.ros.robot",
     "supervisor": "thymio_adapt.ros.supervisor_node",
-    "r2r": "thymio_adapt.ros.r2r_node",  # seed 001: a robot's learner and arena
-    "r2r_supervisor": "thymio_adapt.ros.r2r_supervisor",
 }
 PROBE_NODE = "thymio_adapt_domain_probe"
 EXIT_FAILED = 3  # the run failed (reason printed)
@@ -141,22 +139,36 @@ def _swarm_node(name: str) -> bool:
     )
 
 
-def is_r2r(cfg: ExperimentConfig) -> bool:
+class GraphPlan:
     """
-    Tell whether ``cfg`` is a seed-001 (robot-to-robot NEAT) configuration.
+    What a study's ROS graph is made of, and what is done with its bag.
 
-    Its graph is r2r nodes and their supervisor.
+    This default is the swarm of the three-tier engine (seed 000): an arena, each robot's hal,
+    engine and social nodes, and the supervisor that records. A study with a graph of its own
+    passes a subclass to :func:`run_graph` / :func:`swarm` (from its ``graph_plan``).
     """
-    return getattr(cfg.learning, "type", None) == "neat"
+
+    def total_evaluations(self, cfg: ExperimentConfig) -> int:
+        """Return the evaluations the run records, all robots together."""
+        return cfg.robots * cfg.evaluations
+
+    def spawn(self, graph: "Graph", supervisor_args: list[str]) -> subprocess.Popen:
+        """Start every process of the graph through ``graph._spawn``; return the supervisor."""
+        return graph.spawn_swarm(supervisor_args)
+
+    def analyze(self, bags: list[Path], out: Path) -> None:
+        """Write the figures and summary.json of the graph's bag."""
+        from thymio_adapt.analysis import analyze
+
+        analyze(bags, out)
 
 
-def total_evaluations(cfg: ExperimentConfig) -> int:
+SWARM = GraphPlan()
+
+
+def total_evaluations(cfg: ExperimentConfig, plan: GraphPlan = SWARM) -> int:
     """Return the evaluations the run records, all robots together."""
-    if is_r2r(cfg):
-        from ..running.r2r_runner import total_evaluations as r2r_total
-
-        return r2r_total(cfg)
-    return cfg.robots * cfg.evaluations
+    return plan.total_evaluations(cfg)
 
 
 def choose_domain(domain_id: int | None, *, wait: float = 1.5, tries: int = 8) -> int:
@@ -223,6 +235,8 @@ class Graph:
     #: processes of their own) or "dds" (/arena/tick and sim/wheels)
     lockstep: str = "shm"
     lockstep_dir: Path | None = None
+    #: the study's processes and analysis (default: seed 000's swarm)
+    plan: GraphPlan = SWARM
 
     @property
     def bag(self) -> Path:
@@ -278,31 +292,10 @@ class Graph:
             raise ConfigError(
                 f"--out {self.out}: cannot write there ({exc.strerror or exc})"
             ) from None
-        extra = _ros_params(self.supervisor_params)
-        if is_r2r(self.cfg):  # seed 001: each robot's arena lives in its r2r node
-            from ..running.r2r_runner import check_seed001, robot_names
+        return self.plan.spawn(self, _ros_params(self.supervisor_params))
 
-            check_seed001(self.cfg)
-            exp = self.out / "experiment.yaml"
-            try:
-                exp.write_text(self.cfg.to_yaml())
-            except OSError as exc:
-                raise ConfigError(
-                    f"--out {self.out}: cannot write there ({exc.strerror or exc})"
-                ) from None
-            extra += ["-p", f"experiment:={exp}"]
-            for i, name in enumerate(robot_names(self.cfg)):
-                self._spawn(
-                    f"{name}/r2r",
-                    NODE_MODULES["r2r"],
-                    ["-r", f"__ns:=/{name}", "-p", f"robot_index:={i}", *extra[-2:]],
-                )
-            return self._spawn(
-                "supervisor",
-                NODE_MODULES["r2r_supervisor"],
-                ["-p", f"bag:={self.bag}", *extra],
-                stdout=subprocess.PIPE,
-            )
+    def spawn_swarm(self, extra: list[str]) -> subprocess.Popen:
+        """Start the arena, every robot's nodes and the supervisor (seed 000's swarm)."""
         shm = []
         if self.lockstep == "shm" and self.per_robot_process:
             shm = ["-p", f"lockstep_dir:={self._make_lockstep_dir()}"]
@@ -339,7 +332,7 @@ class Graph:
         """
         import tempfile
 
-        from .lockstep_shm import create
+        from thymio_adapt.ros.lockstep_shm import create
 
         ram = Path("/dev/shm")
         base = ram if ram.is_dir() and os.access(ram, os.W_OK) else Path(tempfile.gettempdir())
@@ -495,6 +488,7 @@ def run_graph(
     arena_grace: float = 5.0,
     lockstep: str = "shm",
     arena_params: dict | None = None,
+    plan: GraphPlan = SWARM,
 ) -> tuple[int, Graph]:
     """
     Run the graph to the end (or a signal / deadline). Returns (exit code, graph).
@@ -505,6 +499,7 @@ def run_graph(
     called once the processes are up (tests use it to meddle). ``lockstep``: "shm" (the arena and
     the robot processes share memory, :mod:`.lockstep_shm`; with ``per_robot_process`` only) or
     "dds". ``arena_params``: more ``-p name:=value`` of the arena node (e.g. ``clock_every``).
+    ``plan``: the study's processes and analysis (default: seed 000's swarm).
     """
     if lockstep not in ("shm", "dds"):
         raise ValueError(f"lockstep must be 'shm' or 'dds', not {lockstep!r}")
@@ -519,6 +514,7 @@ def run_graph(
         supervisor_params=dict(supervisor_params or {}),
         arena_params=dict(arena_params or {}),
         lockstep=lockstep,
+        plan=plan,
     )
     code = 0
     reason = ""
@@ -538,7 +534,7 @@ def run_graph(
             previous[sig] = signal.signal(sig, on_signal)
     try:
         supervisor = graph.start()
-        progress = follow_progress(graph, supervisor, total_evaluations(cfg), show_progress)
+        progress = follow_progress(graph, supervisor, plan.total_evaluations(cfg), show_progress)
         if on_start is not None:
             on_start(graph)
         start = time.monotonic()
@@ -566,7 +562,7 @@ def run_graph(
                     when = (
                         "before the experiment started"
                         if graph.progress == 0
-                        else f"at {graph.progress} of {total_evaluations(cfg)} evaluations"
+                        else f"at {graph.progress} of {plan.total_evaluations(cfg)} evaluations"
                     )
                     code = 1
                     reason = (
@@ -618,14 +614,14 @@ def swarm(
     deadline: float | None = None,
     record_all: bool = False,
     lockstep: str = "shm",
+    plan: GraphPlan = SWARM,
 ) -> int:
     """
     ``thymio-adapt swarm``: run the graph, then analyse its bag; returns the exit code.
 
-    ``record_all``: the bag also holds /tf, /clock and the proximity topics (slower).
+    ``record_all``: the bag also holds /tf, /clock and the proximity topics (slower). ``plan``:
+    the study's processes and analysis (default: seed 000's swarm).
     """
-    from ..analysis import analyze
-
     out = out or Path("runs") / "swarm" / cfg.name
     print(
         f"swarm: {cfg.robots} robots x {cfg.evaluations} evaluations of {cfg.name}, seed "
@@ -642,6 +638,7 @@ def swarm(
         deadline=deadline,
         supervisor_params={"record_all": "true"} if record_all else None,
         lockstep=lockstep,
+        plan=plan,
     )
     wall = time.monotonic() - t0
     sim = cfg.evaluations * cfg.evaluation_seconds
@@ -650,12 +647,7 @@ def swarm(
         file=sys.stderr,
     )
     try:
-        if is_r2r(cfg):
-            from ..analysis.r2r_analysis import analyze_r2r
-
-            analyze_r2r([graph.bag], out)
-        else:
-            analyze([graph.bag], out)
+        plan.analyze([graph.bag], out)
         print(f"bag: {graph.bag}\nfigures and summary.json: {out}")
     except Exception as exc:  # a bag without any evaluation cannot be analysed
         print(f"swarm: bag {graph.bag} could not be analysed: {str(exc)[:500]}", file=sys.stderr)

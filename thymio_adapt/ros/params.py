@@ -35,8 +35,8 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 
-from ..adapt.live import LIVE
-from ..config import ConfigError, ExperimentConfig, config_from_dict, union_variants
+from thymio_adapt.adapt.live import LIVE
+from thymio_adapt.config import ConfigError, ExperimentConfig, config_from_dict, union_variants
 
 #: fields that may change while the engine runs: :data:`thymio_adapt.adapt.live.LIVE`
 _LIVE_NOTE = " [live: a set takes effect at the next evaluation]"

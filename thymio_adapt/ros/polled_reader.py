@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
-from .topics import wall_clock
+from thymio_adapt.ros.topics import wall_clock
 
 #: default budget: 20 messages per topic per 10 ms = 2 kHz per topic, hundreds of times a swarm's
 #: own broadcast rate

@@ -28,8 +28,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
-from . import topics
-from .visuals import (
+from thymio_adapt.ros import topics
+from thymio_adapt.ros.visuals import (
     JOINT_STATES,
     LATCHED,
     ODOM,

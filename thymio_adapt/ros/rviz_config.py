@@ -16,7 +16,7 @@ from pathlib import Path
 
 import yaml
 
-from ..names import robot_name
+from thymio_adapt.names import robot_name
 
 #: the robot whose displays the shipped layout's are copied from
 TEMPLATE_ROBOT = robot_name(0)

@@ -55,16 +55,16 @@ from rclpy.serialization import deserialize_message
 from std_msgs.msg import Bool, UInt32
 from thymio_adapt_msgs.msg import Genome, Memome, SocialProgress
 
-from ..adapt.engine import make_parts
-from ..adapt.roster import MAX_MESSAGE_BYTES, RateLimit, peek_sender
-from ..adapt.social import RejectedMessage, SocialFilter, Verdict
-from ..names import robot_name, robot_names
-from . import topics
-from .convert import genome_from_ros, memome_from_ros
-from .executors import run_node
-from .log_limit import LogLimit
-from .params import config_from_node, declare, declare_config
-from .polled_reader import PER_POLL, PERIOD_S, PolledReader
+from thymio_adapt.adapt.engine import make_parts
+from thymio_adapt.adapt.roster import MAX_MESSAGE_BYTES, RateLimit, peek_sender
+from thymio_adapt.adapt.social import RejectedMessage, SocialFilter, Verdict
+from thymio_adapt.names import robot_name, robot_names
+from thymio_adapt.ros import topics
+from thymio_adapt.ros.convert import genome_from_ros, memome_from_ros
+from thymio_adapt.ros.executors import run_node
+from thymio_adapt.ros.log_limit import LogLimit
+from thymio_adapt.ros.params import config_from_node, declare, declare_config
+from thymio_adapt.ros.polled_reader import PER_POLL, PERIOD_S, PolledReader
 
 
 class SocialNode(Node):

@@ -48,7 +48,7 @@ from std_msgs.msg import Bool, String
 from thymio_adapt_msgs.msg import FitnessRecord as FitnessMsg
 from thymio_adapt_msgs.msg import Genome, Memome
 
-from ..adapt.roster import (
+from thymio_adapt.adapt.roster import (
     MAX_MESSAGE_BYTES,
     REJECTS_TOPIC,
     ROSTER_TOPIC,
@@ -60,16 +60,21 @@ from ..adapt.roster import (
     peek_sender,
     roster_for,
 )
-from ..bags.bagio import FITNESS_TYPE, GENOME_TYPE, MEMOME_TYPE, BagError, BagRecorder
-from ..config import ConfigError
-from ..names import ROBOT_PREFIX
-from ..records import ParamChange
-from . import topics
-from .executors import freeze_startup_heap, ignore_signals, make_executor, stop_on_signals
-from .lifeline import hold_lifeline
-from .log_limit import LogLimit
-from .params import config_from_node, declare, declare_config
-from .polled_reader import PolledReader
+from thymio_adapt.bags.bagio import FITNESS_TYPE, GENOME_TYPE, MEMOME_TYPE, BagError, BagRecorder
+from thymio_adapt.config import ConfigError
+from thymio_adapt.names import ROBOT_PREFIX
+from thymio_adapt.records import ParamChange
+from thymio_adapt.ros import topics
+from thymio_adapt.ros.executors import (
+    freeze_startup_heap,
+    ignore_signals,
+    make_executor,
+    stop_on_signals,
+)
+from thymio_adapt.ros.lifeline import hold_lifeline
+from thymio_adapt.ros.log_limit import LogLimit
+from thymio_adapt.ros.params import config_from_node, declare, declare_config
+from thymio_adapt.ros.polled_reader import PolledReader
 
 EXIT_FAILED = 3
 OWN_NODES = ("engine", "social", "hal", "robot")
@@ -166,8 +171,8 @@ class SupervisorNode(Node):
             self.flush_records = len(self.robots)
         self.unflushed_records = 0
         n_sensors = self.cfg.robot_model().n_sensors
-        from ..adapt.engine import make_parts
-        from ..adapt.social import clock_tolerance
+        from thymio_adapt.adapt.engine import make_parts
+        from thymio_adapt.adapt.social import clock_tolerance
 
         space = make_parts(self.cfg).space
         self.filter = RecordFilter(
@@ -254,7 +259,7 @@ class SupervisorNode(Node):
             "also record /tf, /tf_static, /clock and the robots' "
             "proximity topics (slower: the arena and HALs then publish them)",
         ):
-            from .record_all import ExtraRecorder
+            from thymio_adapt.ros.record_all import ExtraRecorder
 
             self.extra = ExtraRecorder(self, self.recorder, self.robots, self.cfg.robot_model())
         self.created = time.monotonic()

@@ -6,7 +6,8 @@ import struct
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ..names import (  # noqa: F401  (the graph's topic names, re-exported for the nodes)
+# the graph's topic names, re-exported for the nodes
+from thymio_adapt.names import (  # noqa: F401
     ARENA_TICK,
     CLOCK,
     CMD_VEL,

@@ -34,7 +34,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA, String
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ..robots.urdf import BODY_Z, joints, robot_urdf
+from thymio_adapt.robots.urdf import BODY_Z, joints, robot_urdf
 
 WORLD_FRAME = "world"
 TF = "/tf"
@@ -303,7 +303,7 @@ class ArenaVisuals:
     """Per-tick ground truth of the simulated world, built only while somebody subscribes."""
 
     def __init__(self, node, world, robots: list[str], model, control_period: float):
-        from . import topics
+        from thymio_adapt.ros import topics
 
         self.world, self.robots, self.model = world, list(robots), model
         self.period = control_period

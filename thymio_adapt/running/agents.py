@@ -6,14 +6,14 @@ May import the config, ``adapt`` and :mod:`.evaluation`.
 
 from __future__ import annotations
 
-from ..adapt.agent import RobotAgent
-from ..adapt.channel import MessageLoss
-from ..adapt.engine import make_engine
-from ..adapt.social import SocialFilter
-from ..config import ExperimentConfig
-from ..names import robot_name
-from .evaluation import EvaluationCycle
-from .seeding import delivery_rng, robot_rng
+from thymio_adapt.adapt.agent import RobotAgent
+from thymio_adapt.adapt.channel import MessageLoss
+from thymio_adapt.adapt.engine import make_engine
+from thymio_adapt.adapt.social import SocialFilter
+from thymio_adapt.config import ExperimentConfig
+from thymio_adapt.names import robot_name
+from thymio_adapt.running.evaluation import EvaluationCycle
+from thymio_adapt.running.seeding import delivery_rng, robot_rng
 
 
 def make_agent(

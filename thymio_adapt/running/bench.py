@@ -3,9 +3,9 @@
 
 Prints its figures; the last line is a one-line summary. Targets: one seed-000 evolution run,
 6 robots × 800 evaluations (2.3 simulated hours), in ≤ 30 s wall on one core with the pybullet
-world (issue "Seed 000 end to end") and ≤ 3 s with ``world.backend: planar`` (issue 11; the
-runner's compiled fast path), both measured through :func:`.runner.run_swarm` in the same bench
-run, with the load average (the machine is shared) and the process CPU seconds next to the wall.
+world and ≤ 3 s with ``world.backend: planar`` (the runner's compiled fast path), both measured
+through :func:`.runner.run_swarm` in the same bench run, with the load average (the machine is
+shared) and the process CPU seconds next to the wall.
 
 May import everything (the graph measurement imports ``ros`` lazily).
 """
@@ -21,9 +21,9 @@ import numpy as np
 
 def world_rtf(sim_seconds: float, sensing: str = "analytic", robots: int = 6) -> float:
     """Real-time factor of the bare world: random wheel speeds changed every second."""
-    from ..config import ExperimentConfig
-    from ..world import make_world
-    from .seeding import world_rng
+    from thymio_adapt.config import ExperimentConfig
+    from thymio_adapt.world import make_world
+    from thymio_adapt.running.seeding import world_rng
 
     cfg = ExperimentConfig(robots=robots, world={"sensing": sensing})
     world = make_world(cfg.world, robots, cfg.timing.control_period, world_rng(0))
@@ -62,9 +62,9 @@ def evolution_run_figures(
     once, when the cache is cold or a source it inlines changed), the process CPU seconds of the
     runner's span and of the whole call, and the simulated seconds.
     """
-    from ..config import config_from_dict, read_yaml
-    from .runner import run_swarm
-    from .study import find_config
+    from thymio_adapt.config import config_from_dict, read_yaml
+    from thymio_adapt.running.runner import run_swarm
+    from thymio_adapt.running.study import find_config
 
     overrides = [f"evaluations={evaluations}", f"world.backend={backend}"]
     cfg = config_from_dict(read_yaml(find_config(experiment)), overrides)
@@ -89,8 +89,8 @@ def graph_tick_stats(evaluations: int, robots: int = 6, lockstep: str = "shm") -
     import tempfile
     from pathlib import Path
 
-    from ..ros.launcher import run_graph
-    from .study import expand
+    from thymio_adapt.ros.launcher import run_graph
+    from thymio_adapt.running.study import expand
 
     _, (cfg,) = expand("seed000_learning_sl0", [f"evaluations={evaluations}", f"robots={robots}"])
     with tempfile.TemporaryDirectory(prefix="thymio-bench-") as tmp:
@@ -146,24 +146,7 @@ def graph_bench(robots=GRAPH_ROBOTS, quick: bool = False) -> list[tuple[int, dic
     return rows
 
 
-def executors(jobs: int = 2, evaluations: int | None = None, reps: int = 10) -> int:
-    """
-    ``thymio-adapt bench --executors``.
-
-    Seed 000's study (2 setups x 4 variants x ``reps``) on the local process pool and on a private
-    local Ray instance (:mod:`.ray_bench`): wall time of each, overhead per run, and whether both
-    gave the same summary.json (exit 1 if not).
-    """
-    from .ray_bench import bench_executors
-
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    figures = bench_executors(jobs, evaluations, reps)
-    return 0 if figures["same_summaries"] else 1
-
-
-def main(
-    quick: bool = False, evaluations: int = 800, graph: bool = True, seed001: bool = True
-) -> int:
+def main(quick: bool = False, evaluations: int = 800, graph: bool = True) -> int:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     sim = 120.0 if quick else 600.0
     world_rtf(5.0)  # warm up numba caches and pybullet
@@ -208,8 +191,4 @@ def main(
         f"bench: world {rtf:.0f}x real time; {label} {wall:.1f} s wall "
         f"({simulated / wall:.0f}x), planar {pl['wall_s']:.2f} s{graph_text}"
     )
-    if seed001:
-        from .r2r_bench import bench_seed001
-
-        bench_seed001(quick=quick)
     return 0

@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..config import ExperimentConfig
-from ..controllers import make_controllers
-from ..tasks import make_task
+from thymio_adapt.config import ExperimentConfig
+from thymio_adapt.controllers import make_controllers
+from thymio_adapt.tasks import make_task
 
 
 class EvaluationCycle:

@@ -2,11 +2,11 @@
 Run a whole study: :func:`execute_study` (resumable, fault-tolerant, one progress bar).
 
 Generic over the seed: it takes plain :class:`~.manifest.StudyRun` items and a picklable
-``run_fn(run, bag_path) -> {"measures": {...}, "sim_seconds": s}``; seed 000's are in
-:mod:`.seed000_runs`, seeds 001/002 plug in their own. Finished runs (results row present and
-outputs complete) are skipped, unfinished ones lose their partial outputs and run again, each
-finished run is committed to the results table at once. The bar counts runs done/total (finished
-earlier included), runs per minute and the ETA, wherever the runs execute.
+``run_fn(run, bag_path) -> {"measures": {...}, "sim_seconds": s}``; each study plugs in its own
+(its ``plugin`` module). Finished runs (results row present and outputs complete) are skipped,
+unfinished ones lose their partial outputs and run again, each finished run is committed to the
+results table at once. The bar counts runs done/total (finished earlier included), runs per minute
+and the ETA, wherever the runs execute.
 
 Imports :mod:`.manifest`, :mod:`.results_table`, :mod:`.ray_pool` and tqdm.
 """
@@ -20,7 +20,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
-from .manifest import (
+from thymio_adapt.running.manifest import (
     DONE,
     PENDING,
     STAGING,
@@ -31,8 +31,16 @@ from .manifest import (
     remove_path,
     run_finished,
 )
-from .ray_pool import Executor, LocalPool, RunFn, Task, place, study_marker, unpack_bag
-from .results_table import ResultsTable, RunRow
+from thymio_adapt.running.ray_pool import (
+    Executor,
+    LocalPool,
+    RunFn,
+    Task,
+    place,
+    study_marker,
+    unpack_bag,
+)
+from thymio_adapt.running.results_table import ResultsTable, RunRow
 
 
 @dataclass
@@ -226,4 +234,21 @@ def _record(
     manifest.set_status(run.run_id, DONE, host=result["host"])
 
 
-__all__ = ["StudyResults", "execute_study", "plan"]
+def sigterm_unwinds() -> None:
+    """
+    SIGTERM (``timeout``, a batch scheduler) unwinds like Ctrl-C.
+
+    Workers and a private Ray instance are stopped, finished runs stay recorded, the same command
+    resumes.
+    """
+    import signal
+    import threading
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, stop)
+
+
+__all__ = ["StudyResults", "execute_study", "plan", "sigterm_unwinds"]

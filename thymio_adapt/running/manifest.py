@@ -312,6 +312,41 @@ def clear_staging(study_dir: Path) -> None:
     remove_path(Path(study_dir) / STAGING)
 
 
+def check_study_dir(out: Path, study: str, runs: list, force: bool = False) -> None:
+    """
+    Check the study directory ``out`` against its manifest (``--force``: delete it first).
+
+    An existing output folder is resumed when this study with this configuration made it (its
+    manifest says so), refused when another study or configuration made it or it holds anything
+    else, and deleted first with ``--force``.
+    """
+    from thymio_adapt.config import ConfigError
+
+    if not out.exists() or (out.is_dir() and not any(out.iterdir())):
+        return
+    if force:
+        resolved = out.resolve()
+        if resolved in (Path("/"), Path.home().resolve()) or Path.cwd().resolve().is_relative_to(
+            resolved
+        ):
+            raise ConfigError(
+                f"--force: refusing to delete {out} (the root, home or current directory)"
+            )
+        remove_path(out)
+        return
+    if not (out / MANIFEST).is_file():
+        raise ConfigError(
+            f"{out} exists and was not made by a study run: choose another --out, or --force "
+            "to delete it first"
+        )
+    old = Manifest.read(out)  # unreadable -> StudyDirError (exit 2)
+    if old.study != study or old.hash != study_hash(runs):
+        try:
+            Manifest.prepare(out, study, runs)  # raises, naming what differs (writes nothing here)
+        except StudyDirError as exc:
+            raise StudyDirError(f"{exc}; --force deletes it first") from None
+
+
 __all__ = [
     "DONE",
     "MANIFEST",
@@ -321,6 +356,7 @@ __all__ = [
     "StudyRun",
     "bag_finished",
     "canonical_json",
+    "check_study_dir",
     "clear_staging",
     "config_hash",
     "remove_path",

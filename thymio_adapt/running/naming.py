@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import re
 
-from ..config import ConfigError, ExperimentConfig
+from thymio_adapt.config import ConfigError
 
 #: fields that do not make another variant: which repetition, how long, how many robots
 #: (--evaluations, --robots: a quick look keeps the name), the name itself
@@ -36,27 +36,33 @@ def _token(value) -> str:
     return re.sub(r"[^A-Za-z0-9_.\-]", "-", text)
 
 
-def changed_fields(base: ExperimentConfig, cfg: ExperimentConfig) -> dict:
-    """Fields (dotted) whose value ``cfg`` changes from ``base``, except :data:`SAME_VARIANT`."""
+def _kept(key: str, same) -> bool:
+    return any(key == s or key.startswith(s + ".") for s in same)
+
+
+def changed_fields(base, cfg, same=SAME_VARIANT) -> dict:
+    """
+    Return the fields (dotted) whose value ``cfg`` changes from ``base``.
+
+    Except those under ``same`` (dotted prefixes; default :data:`SAME_VARIANT`).
+    """
     a, b = _flat(base.to_dict()), _flat(cfg.to_dict())
     keys = list(b) + [k for k in a if k not in b]
-    return {
-        k: b.get(k) for k in keys if a.get(k) != b.get(k) and k.split(".")[0] not in SAME_VARIANT
-    }
+    return {k: b.get(k) for k in keys if a.get(k) != b.get(k) and not _kept(k, same)}
 
 
-def variant_name(
-    base: ExperimentConfig, cfg: ExperimentConfig, overrides: list[str]
-) -> ExperimentConfig:
+def variant_name(base, cfg, overrides: list[str], same=SAME_VARIANT):
     """
     Return ``cfg``, renamed if the overrides made another variant.
 
-    ``cfg`` (``base`` with ``overrides``) renamed if the overrides made another variant and did not
-    name it; ConfigError when the derived name would be too long (then ``--name`` is needed).
+    ``cfg`` (``base`` with ``overrides``; any study's pydantic experiment with ``name``) renamed if
+    the overrides made another variant and did not name it; ConfigError when the derived name
+    would be too long (then ``--name`` is needed). ``same``: the fields that only size or repeat
+    a run, as dotted prefixes.
     """
     if any(o.split("=", 1)[0].strip() == "name" for o in overrides):
         return cfg
-    changed = changed_fields(base, cfg)
+    changed = changed_fields(base, cfg, same)
     if not changed:
         return cfg
     name = base.name + "".join(f"__{k}-{_token(v)}" for k, v in changed.items())

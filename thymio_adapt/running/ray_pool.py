@@ -42,7 +42,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
-from .manifest import STAGING, StudyRun, remove_path
+from thymio_adapt.running.manifest import STAGING, StudyRun, remove_path
 
 RunFn = Callable[[StudyRun, "Path | None"], dict[str, Any]]
 

@@ -9,6 +9,7 @@ the same records number for number (test_swarm_graph), so a graph bag is checked
 compared field by field, and the broadcasts by count; a different package version or commit is
 named first, since it explains a mismatch.
 
+The report, :func:`compare_records` and :func:`print_report` serve every study's ``rerun``.
 May import the config, the bags, :mod:`.runner` and :mod:`thymio_adapt.provenance`.
 """
 
@@ -20,7 +21,7 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..config import ConfigError, ExperimentConfig
+from thymio_adapt.config import ConfigError, ExperimentConfig
 
 
 @dataclass
@@ -56,7 +57,7 @@ def _differences(a, b) -> str:
 
 def version_note(recorded: dict[str, str]) -> str:
     """'' when the bag was made by this version and commit, else a sentence naming both."""
-    from ..provenance import provenance
+    from thymio_adapt.provenance import provenance
 
     now = provenance()
     if not recorded:
@@ -77,8 +78,8 @@ def rerun(bag: str | Path, *, graph: bool = False) -> RerunReport:
     Raises ConfigError for a bag that cannot be re-run: unreadable, or a configuration that no
     longer validates.
     """
-    from ..bags.bagio import BagReadError, bag_provenance, find_bags, read_run
-    from .runner import run_swarm
+    from thymio_adapt.bags.bagio import BagReadError, bag_provenance, find_bags, read_run
+    from thymio_adapt.running.runner import run_swarm
 
     bag = Path(bag)
     try:
@@ -102,7 +103,7 @@ def rerun(bag: str | Path, *, graph: bool = False) -> RerunReport:
                 "batch re-run (without --graph) replays them"
             )
         if graph:
-            from ..ros.launcher import run_graph
+            from thymio_adapt.ros.launcher import run_graph
 
             code, g = run_graph(cfg, Path(tmp), show_progress=False, timeout=3600)
             if code != 0:
@@ -113,23 +114,37 @@ def rerun(bag: str | Path, *, graph: bool = False) -> RerunReport:
             again = read_run(Path(tmp) / "bag")
     records, genomes, memomes = again.fitness, again.genomes, again.memomes
     key = lambda r: (r.robot, r.evaluation)  # noqa: E731
-    old = {key(r): r for r in run.fitness}
-    new = {key(r): r for r in records}
-    from ..names import natural_key
+    from thymio_adapt.names import natural_key
 
-    for k in sorted(set(old) | set(new), key=lambda k: (natural_key(k[0]), k[1])):
-        a, b = old.get(k), new.get(k)
-        report.records += 1
-        if a == b:
-            report.matched += 1
-        else:
-            report.mismatches.append((k[0], k[1], _differences(a, b)))
+    compare_records(report, {key(r): r for r in run.fitness}, {key(r): r for r in records},
+                    order=lambda k: (natural_key(k[0]), k[1]))
     if (genomes, memomes) != (run.genomes, run.memomes):
         same = sum(a == b for a, b in zip(run.genomes + run.memomes, genomes + memomes))
         report.broadcasts_note = (
             f"broadcasts: {len(run.genomes)} genomes / {len(run.memomes)} memomes in the "
             f"bag, {len(genomes)} / {len(memomes)} in the re-run, {same} identical"
         )
+    return report
+
+
+def compare_records(report: RerunReport, old: dict, new: dict, order=None) -> RerunReport:
+    """
+    Compare two runs' records, keyed ``(robot, evaluation)``, into ``report``.
+
+    ``old`` and ``new`` map keys to comparable records (dataclasses are compared field by field,
+    anything else as a whole); a key on one side only is a mismatch.
+    """
+    for k in sorted(set(old) | set(new), key=order):
+        a, b = old.get(k), new.get(k)
+        report.records += 1
+        if a == b:
+            report.matched += 1
+        elif a is None or b is None or not dataclasses.is_dataclass(a):
+            what = "missing in the bag" if a is None else "missing in the re-run" if b is None \
+                else f"{a!r} (bag) vs {b!r} (re-run)"
+            report.mismatches.append((k[0], k[1], what))
+        else:
+            report.mismatches.append((k[0], k[1], _differences(a, b)))
     return report
 
 

@@ -23,13 +23,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from ..adapt.clocks import RobotClocks
-from ..adapt.live import LiveSchedule
-from ..config import ExperimentConfig, config_from_dict
-from ..records import FitnessRecord, GenomeBroadcast
-from .agents import make_agent
-from .evaluation import EvaluationCycle
-from .seeding import clock_rng, world_rng
+from thymio_adapt.adapt.clocks import RobotClocks
+from thymio_adapt.adapt.live import LiveSchedule
+from thymio_adapt.config import ExperimentConfig, config_from_dict
+from thymio_adapt.records import FitnessRecord, GenomeBroadcast
+from thymio_adapt.running.agents import make_agent
+from thymio_adapt.running.evaluation import EvaluationCycle
+from thymio_adapt.running.seeding import clock_rng, world_rng
 
 
 @dataclass
@@ -66,7 +66,7 @@ def run_swarm(
     steps every world in Python (for tests and comparisons). A compiled loop is compiled before
     the clock starts, like the world is built before it.
     """
-    from ..world import make_world
+    from thymio_adapt.world import make_world
 
     n = cfg.robots
     agents = [make_agent(cfg, i) for i in range(n)]
@@ -79,7 +79,7 @@ def run_swarm(
     )
     recorder = None
     if bag_path is not None:
-        from ..bags.bagio import BagRecorder
+        from thymio_adapt.bags.bagio import BagRecorder
 
         recorder = BagRecorder(bag_path, cfg.to_yaml())
     records: list[FitnessRecord] = []

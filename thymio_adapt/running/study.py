@@ -10,7 +10,7 @@ import difflib
 
 from pathlib import Path
 
-from ..config import ConfigError, ExperimentConfig, config_from_dict, read_yaml
+from thymio_adapt.config import ConfigError, ExperimentConfig, config_from_dict, read_yaml
 
 #: The study ``thymio-adapt run`` runs when no file is named.
 DEFAULT_STUDY = "studies/seed000_learning.yaml"
@@ -23,7 +23,7 @@ def config_dirs() -> list[Path]:
     The source tree, then the installed share directory (the ament share directory of a colcon
     install, or ``<sys.prefix>/share``): :mod:`..share`.
     """
-    from ..share import shared_dirs
+    from thymio_adapt.share import shared_dirs
 
     return shared_dirs("config")
 
@@ -113,7 +113,7 @@ def _with_overrides(data, overrides: list[str] | None, source: str) -> Experimen
 
     Renamed when they make another variant (:mod:`.naming`).
     """
-    from .naming import variant_name
+    from thymio_adapt.running.naming import variant_name
 
     cfg = config_from_dict(data, overrides, source=source)
     if not overrides:
@@ -140,3 +140,19 @@ def expand_all(
             )
         seen.add(c.name)
     return study, configs
+
+
+def cli_overrides(args) -> list[str]:
+    """
+    Return the ``--set`` list plus the flags every study honours the same way.
+
+    ``--seed``, ``--evaluations``, ``--robots`` and ``--name`` as ``key=value`` overrides (a flag
+    the command does not have, or left unset, adds nothing).
+    """
+    out = list(getattr(args, "overrides", []) or [])
+    for flag in ("seed", "evaluations", "robots"):
+        if getattr(args, flag, None) is not None:
+            out.append(f"{flag}={getattr(args, flag)}")
+    if getattr(args, "name", None):
+        out.append(f"name={args.name}")
+    return out

@@ -67,7 +67,7 @@ class TaskBase:
 
 def make_task(cfg, n_robots: int = 1) -> Task:
     """Return the task ``cfg.task`` names, for ``n_robots`` robots (a registry look-up)."""
-    from ..config import entry
+    from thymio_adapt.config import entry
 
     factory, _ = entry("task", cfg.task)
     return factory(cfg, n_robots, cfg.robot_model())

@@ -44,9 +44,9 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from ..config.base import Section
-from ..config.registry import register
-from . import TaskBase
+from thymio_adapt.config.base import Section
+from thymio_adapt.config.registry import register
+from thymio_adapt.tasks import TaskBase
 
 
 class ForagingTaskConfig(Section):
@@ -204,7 +204,7 @@ class ForagingTaskConfig(Section):
 
 def foraging_setup(cfg: ForagingTaskConfig):
     """Return the kernel's :class:`~thymio_adapt.world.planar.world.ForagingSetup` for ``cfg``."""
-    from ..world.planar.world import ForagingSetup
+    from thymio_adapt.world.planar.world import ForagingSetup
 
     return ForagingSetup(
         n_pucks=cfg.pucks,
@@ -222,7 +222,7 @@ def foraging_setup(cfg: ForagingTaskConfig):
 
 def foraging_robot(cfg: ForagingTaskConfig, world_ir_noise_sd: float | None = None):
     """Return the :class:`~thymio_adapt.world.planar.model.PlanarRobot` the task runs."""
-    from ..world.planar.model import planar_robot
+    from thymio_adapt.world.planar.model import planar_robot
 
     ir_sd = cfg.ir_noise_sd
     if ir_sd is None and cfg.robot == "thymio":
@@ -250,7 +250,7 @@ def planar_world_kwargs(cfg: ForagingTaskConfig, world_cfg=None) -> dict:
     For :class:`~thymio_adapt.world.planar.world.PlanarWorld`: robot, arena, mechanics, arenas,
     collisions; noise left to the robot unless set.
     """
-    from ..world.planar.arenas import forage_arena
+    from thymio_adapt.world.planar.arenas import forage_arena
 
     world_sd = getattr(world_cfg, "ir_noise_sd", None)
     return {
@@ -272,7 +272,7 @@ def make_foraging_world(
     world_cfg=None,
 ):
     """Return a planar world set up for the task (seed 001: 0.1 s steps, sensors every step)."""
-    from ..world.planar.config import PlanarWorldConfig, make_planar_world
+    from thymio_adapt.world.planar.config import PlanarWorldConfig, make_planar_world
 
     if world_cfg is None:
         world_cfg = PlanarWorldConfig(
@@ -334,7 +334,7 @@ class Foraging(TaskBase):
         """
         box = self._box_cache
         if box is None or box[0] is not world:
-            from ..world.planar.arenas import is_plain_box
+            from thymio_adapt.world.planar.arenas import is_plain_box
 
             arena = getattr(world, "arena", None)
             bounds = arena.bounds if arena is not None and is_plain_box(arena) else None
@@ -376,7 +376,7 @@ class Foraging(TaskBase):
         """
         loop = self._loop_cache
         if loop is None or loop[0] is not world or loop[1] is not controller:
-            from ..world.planar.kernel import delivered_reward
+            from thymio_adapt.world.planar.kernel import delivered_reward
 
             bind = getattr(world, "closed_loop", None)
             if bind is not None:

@@ -12,9 +12,9 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from ..config.base import Section
-from ..config.registry import register
-from . import TaskBase
+from thymio_adapt.config.base import Section
+from thymio_adapt.config.registry import register
+from thymio_adapt.tasks import TaskBase
 
 
 class ForwardSpeedConfig(Section):

@@ -15,9 +15,9 @@ from typing import Literal, NamedTuple
 import numpy as np
 from pydantic import Field
 
-from ..config.base import Section
-from ..config.registry import register
-from . import TaskBase
+from thymio_adapt.config.base import Section
+from thymio_adapt.config.registry import register
+from thymio_adapt.tasks import TaskBase
 
 
 class ObstacleAvoidanceConfig(Section):
@@ -39,7 +39,8 @@ class ObstacleAvoidanceConfig(Section):
     rotation_divisor: Literal["max_speed", "twice_max_speed"] = Field(
         "max_speed",
         description="s_rot = |left - right| / m_max clipped to 1 (original code: "
-        "original_code_ICES.py:480-487, m_max = 300) or / (2 m_max) (project before issue 7)",
+        "original_code_ICES.py:480-487, m_max = 300) or / (2 m_max) (an alternative kept for "
+        "comparison)",
     )
 
 

@@ -17,11 +17,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .arena import Arena, Wall, make_arena, open_arena, seed000_arena
-from .base import WorldBackend
+from thymio_adapt.world.arena import Arena, Wall, make_arena, open_arena, seed000_arena
+from thymio_adapt.world.base import WorldBackend
 
 if TYPE_CHECKING:
-    from ..robots import RobotModel
+    from thymio_adapt.robots import RobotModel
 
 __all__ = [
     "Arena",
@@ -58,8 +58,8 @@ def make_world(world, n_robots: int, control_period: float, rng: np.random.Gener
     seconds; ``rng`` draws the start poses and all sensor noise (same generator state ⇒ same
     world). ``kwargs`` go to the backend (e.g. ``start_poses``).
     """
-    from ..config import entry
-    from ..robots import robot_model
+    from thymio_adapt.config import entry
+    from thymio_adapt.robots import robot_model
 
     factory, _ = entry("world", world)
     return factory(world, n_robots, control_period, rng, robot or robot_model("thymio"), **kwargs)

@@ -32,7 +32,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..robots.thymio import MAX_RANGE, MAX_VALUE, TABLE_DISTANCE, TABLE_VALUE  # noqa: F401
+from thymio_adapt.robots.thymio import (  # noqa: F401
+    MAX_RANGE,
+    MAX_VALUE,
+    TABLE_DISTANCE,
+    TABLE_VALUE,
+)
 
 
 @njit(cache=True)

@@ -42,11 +42,11 @@ import math
 import numpy as np
 from numba import njit
 
-from ..robots.model import RobotModel
-from ..robots.thymio import THYMIO
-from . import ir_model, raycast
-from .arena import Arena, make_arena
-from .pybullet_quiet import import_pybullet
+from thymio_adapt.robots.model import RobotModel
+from thymio_adapt.robots.thymio import THYMIO
+from thymio_adapt.world import ir_model, raycast
+from thymio_adapt.world.arena import Arena, make_arena
+from thymio_adapt.world.pybullet_quiet import import_pybullet
 
 p = import_pybullet()
 

@@ -13,8 +13,8 @@ from typing import Literal
 
 from pydantic import Field
 
-from ..config.base import Section
-from ..config.registry import register
+from thymio_adapt.config.base import Section
+from thymio_adapt.config.registry import register
 
 
 class PyBulletWorldConfig(Section):
@@ -63,7 +63,7 @@ class PyBulletWorldConfig(Section):
 
 
 def _make_pybullet(section, n_robots, control_period, rng, robot, **kw):
-    from .pybullet_world import PyBulletWorld
+    from thymio_adapt.world.pybullet_world import PyBulletWorld
 
     return PyBulletWorld.from_config(section, n_robots, control_period, rng, robot=robot, **kw)
 

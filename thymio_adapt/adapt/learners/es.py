@@ -12,8 +12,8 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from ...config.base import Section
-from ...config.registry import register
+from thymio_adapt.config.base import Section
+from thymio_adapt.config.registry import register
 
 
 class ESLearnerConfig(Section):
@@ -48,7 +48,7 @@ class ESLearnerConfig(Section):
         True,
         description="a social step updates σ like an individual one: minimum on success, doubled "
                     "on failure (original code: original_code_ICES.py:636-645); false = only "
-                    "individual steps (project before issue 7)",
+                    "individual steps (an alternative kept for comparison)",
     )
     type: Literal["es"] = Field("es", description="learner plug-in")  # noqa: A003
 

@@ -13,8 +13,8 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from ...config.base import Section
-from ...config.registry import register
+from thymio_adapt.config.base import Section
+from thymio_adapt.config.registry import register
 
 
 class RandomSearchConfig(Section):

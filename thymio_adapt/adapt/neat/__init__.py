@@ -11,8 +11,13 @@ Seed 001's per-robot NEAT learner on neat-python, extended only through its plug
 ROS-free; may import numpy, neat-python and the project's ``config``.
 """
 
-from .learner import NeatLearner
-from .params import NeatLearnerConfig, generations_for_budget, neat_config, robot_population_size
+from thymio_adapt.adapt.neat.learner import NeatLearner
+from thymio_adapt.adapt.neat.params import (
+    NeatLearnerConfig,
+    generations_for_budget,
+    neat_config,
+    robot_population_size,
+)
 
 __all__ = [
     "NeatLearner",

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...numba_cache import ensure_cache_dir
+from thymio_adapt.numba_cache import ensure_cache_dir
 
 ensure_cache_dir()
 

@@ -36,8 +36,8 @@ from neat.genes import DefaultConnectionGene, DefaultNodeGene
 from neat.genome import DefaultGenome, DefaultGenomeConfig
 import numpy as np
 
-from .distance import compatibility, pack
-from .innovation import REGISTRY, InnovationRegistry
+from thymio_adapt.adapt.neat.distance import compatibility, pack
+from thymio_adapt.adapt.neat.innovation import REGISTRY, InnovationRegistry
 
 
 class UniformPerturbFloatAttribute(FloatAttribute):

@@ -29,8 +29,8 @@ import neat
 import numpy as np
 from neat.species import Species
 
-from .params import NeatLearnerConfig, neat_config, robot_population_size
-from .reproduction import copy_genome
+from thymio_adapt.adapt.neat.params import NeatLearnerConfig, neat_config, robot_population_size
+from thymio_adapt.adapt.neat.reproduction import copy_genome
 
 
 class RandomScope:

@@ -28,9 +28,9 @@ from pydantic import Field, field_validator
 from thymio_adapt.config import ConfigError, Section
 from thymio_adapt.config.registry import register
 
-from .genome import SeedGenome
-from .reproduction import SeedReproduction
-from .speciation import SeedSpeciesSet, SeedStagnation
+from thymio_adapt.adapt.neat.genome import SeedGenome
+from thymio_adapt.adapt.neat.reproduction import SeedReproduction
+from thymio_adapt.adapt.neat.speciation import SeedSpeciesSet, SeedStagnation
 
 #: the paper's appendix: parameter -> (low, mid, high); booleans -> (True, False)
 LEVELS: dict[str, tuple] = {
@@ -435,8 +435,7 @@ def _not_a_memome_learner(section, memome_space=None):
     Refuse NEAT through the seed-000 engine's learner factory ``(section, memome_space)``.
 
     One memome improved by a (1+1) learner. NEAT is a population learner with its own loop
-    (Algorithm 1), so ``learning.type: neat`` runs through the seed-001 run system
-    (``thymio_adapt.running.r2r_commands`` / ``r2r_runner``, chosen by the learner type); the
+    (Algorithm 1), so ``learning.type: neat`` runs through the seed-001 study's own runner; the
     seed-000 engine asking for it gets this error.
     """
     raise ConfigError(

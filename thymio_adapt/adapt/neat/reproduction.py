@@ -42,7 +42,7 @@ import random
 from neat.config import ConfigParameter, DefaultClassConfig
 from neat.reproduction import DefaultReproduction
 
-from .innovation import RegistryTracker
+from thymio_adapt.adapt.neat.innovation import RegistryTracker
 
 
 class SeedReproduction(DefaultReproduction):

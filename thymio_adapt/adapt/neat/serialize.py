@@ -68,7 +68,7 @@ def genome_to_dict(genome) -> dict:
 
 def genome_from_dict(d: Mapping, genome_config, key: int | None = None, genome_type=None):
     """Rebuild a genome of ``genome_config``'s gene types (validate the dict first)."""
-    from .genome import SeedGenome
+    from thymio_adapt.adapt.neat.genome import SeedGenome
 
     genome = (genome_type or SeedGenome)(int(d["key"]) if key is None else key)
     for n in d["nodes"]:

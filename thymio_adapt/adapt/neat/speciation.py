@@ -28,7 +28,7 @@ from neat.species import DefaultSpeciesSet, Species
 from neat.stagnation import DefaultStagnation
 import numpy as np
 
-from .distance import assign_species
+from thymio_adapt.adapt.neat.distance import assign_species
 
 
 class SeedSpeciesSet(DefaultSpeciesSet):

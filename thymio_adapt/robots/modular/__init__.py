@@ -7,11 +7,25 @@ export.
 ROS-free and physics-free: may import numpy only.
 """
 
-from .body import N_BODY_PLANS, Body, Organ, descriptor_code, descriptor_index, diversity
-from .constants import CASTER, JOINT, ORGAN_TYPES, SENSOR, WHEEL, MorphologyParams
-from .cppn import CPPN_ACTIVATIONS, CompiledCppn
-from .decode import decode_body
-from .urdf import body_to_urdf, expected_inertials
+from thymio_adapt.robots.modular.body import (
+    N_BODY_PLANS,
+    Body,
+    Organ,
+    descriptor_code,
+    descriptor_index,
+    diversity,
+)
+from thymio_adapt.robots.modular.constants import (
+    CASTER,
+    JOINT,
+    ORGAN_TYPES,
+    SENSOR,
+    WHEEL,
+    MorphologyParams,
+)
+from thymio_adapt.robots.modular.cppn import CPPN_ACTIVATIONS, CompiledCppn
+from thymio_adapt.robots.modular.decode import decode_body
+from thymio_adapt.robots.modular.urdf import body_to_urdf, expected_inertials
 
 __all__ = [
     "Body",

@@ -15,7 +15,14 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from .constants import CASTER, JOINT, ORGAN_TYPES, SENSOR, WHEEL, MorphologyParams
+from thymio_adapt.robots.modular.constants import (
+    CASTER,
+    JOINT,
+    ORGAN_TYPES,
+    SENSOR,
+    WHEEL,
+    MorphologyParams,
+)
 
 DIGITS = "0123456789ABCDEFG"
 N_BODY_PLANS = 17**4  # seed eq. (2): P = 17^4 = 83521

@@ -4,7 +4,7 @@ Vectorised evaluation of a feed-forward CPPN over many query points at once.
 A CPPN is given as plain data (node genes and enabled connections, neat-python's key convention:
 inputs -1..-n, outputs 0..m-1) so this module needs numpy only. Activation functions are the ones
 of the seed's CPPN library (nn2 ``cppn.hpp``, ``AfCppn``: sine, signed sigmoid, gaussian, clamped
-linear); their scalar forms are registered with neat-python by ``adapt.dles_genome``.
+linear); their scalar forms are registered with neat-python by the seed-002 genome.
 """
 
 from __future__ import annotations
@@ -125,7 +125,7 @@ class CompiledCppn:
     @classmethod
     def from_dict(cls, d: Mapping, num_inputs: int, num_outputs: int) -> "CompiledCppn":
         """
-        Build from the plain genome dict of ``adapt.dles_genome.cppn_to_dict``.
+        Build from the plain genome dict of the seed-002 genome's ``cppn_to_dict``.
 
         ``nodes`` [[key, bias, response, activation, aggregation]], ``connections`` [[in, out,
         weight, enabled, innovation]].

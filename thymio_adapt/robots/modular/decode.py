@@ -26,9 +26,9 @@ from typing import Callable
 
 import numpy as np
 
-from .body import Body, Organ
-from .constants import JOINT, MorphologyParams
-from .geometry import boxes_overlap, cuboid_faces, organ_parts
+from thymio_adapt.robots.modular.body import Body, Organ
+from thymio_adapt.robots.modular.constants import JOINT, MorphologyParams
+from thymio_adapt.robots.modular.geometry import boxes_overlap, cuboid_faces, organ_parts
 
 Cppn = Callable[[np.ndarray], np.ndarray]  # (N, 4) -> (N, 6)
 

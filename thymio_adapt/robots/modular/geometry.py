@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .body import Organ
-from .constants import CASTER, JOINT, SENSOR, WHEEL, MorphologyParams
+from thymio_adapt.robots.modular.body import Organ
+from thymio_adapt.robots.modular.constants import CASTER, JOINT, SENSOR, WHEEL, MorphologyParams
 
 
 @dataclass(frozen=True)

@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .body import Body
-from .constants import JOINT, SENSOR, WHEEL
-from .geometry import Part, hinge_point, organ_parts
+from thymio_adapt.robots.modular.body import Body
+from thymio_adapt.robots.modular.constants import JOINT, SENSOR, WHEEL
+from thymio_adapt.robots.modular.geometry import Part, hinge_point, organ_parts
 
 
 @dataclass

@@ -10,7 +10,7 @@ from a :class:`PlanarWorldConfig`. Modules: ``kernel`` (numba), ``world`` (the c
 May import numpy, numba, pydantic and thymio_adapt's robots, world.arena and config.
 """
 
-from .config import PlanarWorldConfig, make_planar_world
+from thymio_adapt.world.planar.config import PlanarWorldConfig, make_planar_world
 
 _LAZY = {"PlanarWorld": "world", "ForagingSetup": "world", "PlanarRobot": "model",
          "planar_robot": "model", "PLANAR_ROBOTS": "model"}

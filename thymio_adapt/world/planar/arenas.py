@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..arena import Arena, Wall, make_arena
+from thymio_adapt.world.arena import Arena, Wall, make_arena
 
 #: Seed 001 arena side [m]: JBotSim/src/simulation/environment/Environment.java, ``width`` and
 #: ``height`` default 4 (EvolutionAutomator/forage.conf sets neither).

@@ -24,7 +24,7 @@ import numpy as np
 
 
 def _foraging_world(n: int, seed: int = 0):
-    from ...tasks.foraging import ForagingTaskConfig, make_foraging_world
+    from thymio_adapt.tasks.foraging import ForagingTaskConfig, make_foraging_world
 
     cfg = ForagingTaskConfig()
     return cfg, make_foraging_world(cfg, n, np.random.default_rng(seed))
@@ -32,8 +32,8 @@ def _foraging_world(n: int, seed: int = 0):
 
 def foraging_steps_per_second(n_robots: int, steps: int = 1000, reps: int = 3) -> float:
     """Robot-steps/s of seed-001 evaluations (random starting networks, one per robot)."""
-    from . import controllers as C
-    from ...tasks.foraging import Foraging
+    from thymio_adapt.world.planar import controllers as C
+    from thymio_adapt.tasks.foraging import Foraging
 
     cfg, w = _foraging_world(n_robots)
     rng = np.random.default_rng(1)
@@ -57,7 +57,7 @@ def seed000_world_rtf(sim_seconds: float = 300.0, compiled: bool = False) -> flo
 
     Random wheel speeds changed every s.
     """
-    from .world import PlanarWorld
+    from thymio_adapt.world.planar.world import PlanarWorld
 
     w = PlanarWorld(6, 0.05, np.random.default_rng(0))
     rng = np.random.default_rng(0)
@@ -82,8 +82,8 @@ def seed000_run_seconds(evaluations: int = 800, python_loop: bool = False) -> fl
     6 robots × evaluations × (30 recovery + 175 measured) steps, new random perceptron weights
     every evaluation.
     """
-    from . import controllers as C
-    from .world import PlanarWorld
+    from thymio_adapt.world.planar import controllers as C
+    from thymio_adapt.world.planar.world import PlanarWorld
 
     n, rec, meas = 6, 30, 175
     w = PlanarWorld(n, 0.05, np.random.default_rng(0))
@@ -92,9 +92,9 @@ def seed000_run_seconds(evaluations: int = 800, python_loop: bool = False) -> fl
     rp = C.obstacle_avoidance_params(300.0, 4500.0)  # seed 000's defaults
     state = np.zeros((n, 1))
     if python_loop:
-        from ...config import ExperimentConfig
-        from ...controllers.perceptron import Controllers
-        from ...tasks.obstacle_avoidance import ObstacleAvoidance
+        from thymio_adapt.config import ExperimentConfig
+        from thymio_adapt.controllers.perceptron import Controllers
+        from thymio_adapt.tasks.obstacle_avoidance import ObstacleAvoidance
 
         cfg = ExperimentConfig()
         ctrl = Controllers(cfg.controller, n, 7)

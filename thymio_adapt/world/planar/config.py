@@ -15,8 +15,8 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from ...config.base import Section
-from ...config.registry import register
+from thymio_adapt.config.base import Section
+from thymio_adapt.config.registry import register
 
 
 class PlanarWorldConfig(Section):
@@ -85,11 +85,11 @@ def make_planar_world(
     task section that brings its own robot and mechanics (``ForagingTaskConfig``), else seed 000's
     set-up; ``overrides`` go to the world.
     """
-    from .model import as_planar_robot
-    from .world import PlanarWorld
+    from thymio_adapt.world.planar.model import as_planar_robot
+    from thymio_adapt.world.planar.world import PlanarWorld
 
     if task is not None and getattr(task, "name", None) == "foraging":
-        from ...tasks.foraging import planar_world_kwargs
+        from thymio_adapt.tasks.foraging import planar_world_kwargs
 
         kwargs = planar_world_kwargs(task, cfg_section)
         kwargs.update(overrides)

@@ -28,11 +28,15 @@ import math
 
 import numpy as np
 
-from . import kernel as K  # noqa: F401  (sets the numba cache folder first)
+from thymio_adapt.world.planar import (  # noqa: F401  (sets the numba cache folder first)
+    kernel as K,
+)
 from numba import njit  # noqa: E402
 
-from ...controllers.perceptron import perceptron_kernel as _perceptron_kernel  # noqa: E402
-from ...tasks.obstacle_avoidance import reward_kernel as _oa_reward_kernel  # noqa: E402
+from thymio_adapt.controllers.perceptron import (  # noqa: E402
+    perceptron_kernel as _perceptron_kernel,
+)
+from thymio_adapt.tasks.obstacle_avoidance import reward_kernel as _oa_reward_kernel  # noqa: E402
 
 #: perceptron params row: 8×2 weights (7 sensors + bias, × left/right), then m_max, offset, scale
 PERCEPTRON_WEIGHTS = 16

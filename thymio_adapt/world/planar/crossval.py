@@ -37,8 +37,8 @@ def ir_agreement(n_poses: int = 300, seed: int = 0, robots: int = 6) -> dict:
 
     Poses in groups of ``robots`` at once, so robot-robot rays are covered.
     """
-    from ..pybullet_world import PyBulletWorld
-    from .world import PlanarWorld
+    from thymio_adapt.world.pybullet_world import PyBulletWorld
+    from thymio_adapt.world.planar.world import PlanarWorld
 
     rng = np.random.default_rng(seed)
     pb = PyBulletWorld(robots, 0.05, np.random.default_rng(seed), ir_noise_sd=0.0)
@@ -73,8 +73,8 @@ def _evaluate(world, weights: np.ndarray, recovery: int, steps: int, cfg) -> np.
 
     One controller per robot.
     """
-    from ...controllers.perceptron import Controllers
-    from ...tasks.obstacle_avoidance import ObstacleAvoidance
+    from thymio_adapt.controllers.perceptron import Controllers
+    from thymio_adapt.tasks.obstacle_avoidance import ObstacleAvoidance
 
     n = world.n_robots
     ctrl = Controllers(cfg.controller, n, 7)
@@ -102,9 +102,9 @@ def fitness_samples(
     From the same start poses, ``robots`` controllers evaluated at once, seed 000's timing by
     default.
     """
-    from ...config import ExperimentConfig
-    from ..pybullet_world import PyBulletWorld
-    from .world import PlanarWorld
+    from thymio_adapt.config import ExperimentConfig
+    from thymio_adapt.world.pybullet_world import PyBulletWorld
+    from thymio_adapt.world.planar.world import PlanarWorld
 
     cfg = ExperimentConfig()
     rng = np.random.default_rng(seed)

@@ -44,13 +44,13 @@ import types
 
 import numpy as np
 
-from ...numba_cache import ensure_cache_dir
+from thymio_adapt.numba_cache import ensure_cache_dir
 
 ensure_cache_dir()
 
 from numba import njit  # noqa: E402
 
-from ..raycast import ray_box, ray_circle  # noqa: E402
+from thymio_adapt.world.raycast import ray_box, ray_circle  # noqa: E402
 
 #: small helpers of the hot loops, inlined into their callers
 _inl = njit(cache=True, error_model="numpy", inline="always")

@@ -17,7 +17,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ...robots.model import RobotModel
+from thymio_adapt.robots.model import RobotModel
 
 #: robot names the planar world knows
 PLANAR_ROBOTS = ("thymio", "epuck")
@@ -82,7 +82,7 @@ def planar_robot(
     in the pybullet world; e-puck: the original code's, 5 % on the wheels, none on IR).
     """
     if name == "thymio":
-        from ...robots import thymio
+        from thymio_adapt.robots import thymio
 
         # IR noise 10 raw units: the pybullet world's default (our choice)
         base = PlanarRobot(
@@ -95,7 +95,7 @@ def planar_robot(
             ir_input_scale=thymio.MAX_VALUE,
         )
     elif name == "epuck":
-        from ...robots import epuck
+        from thymio_adapt.robots import epuck
 
         base = PlanarRobot(
             epuck.EPUCK,

@@ -37,13 +37,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...numba_cache import ensure_cache_dir
+from thymio_adapt.numba_cache import ensure_cache_dir
 
 ensure_cache_dir()
 
 from numba import njit  # noqa: E402
 
-from ...controllers.neat_network import (  # noqa: E402
+from thymio_adapt.controllers.neat_network import (  # noqa: E402
     ACTIVATION_CODES,
     AGGREGATION_CODES,
     PackedNetwork,
@@ -51,7 +51,7 @@ from ...controllers.neat_network import (  # noqa: E402
     _function_names,
     pack_genome,
 )
-from . import kernel as K  # noqa: E402
+from thymio_adapt.world.planar import kernel as K  # noqa: E402
 
 H_NIN, H_REC, H_NEVAL, H_NLINK, H_NOUT, H_NSLOT, H_SPEED = range(7)
 HEADER = 7

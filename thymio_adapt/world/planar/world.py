@@ -29,10 +29,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..arena import Arena
-from . import kernel as K
-from .arenas import is_plain_box, planar_arena, wall_distance
-from .model import PlanarRobot, as_planar_robot, planar_robot
+from thymio_adapt.world.arena import Arena
+from thymio_adapt.world.planar import kernel as K
+from thymio_adapt.world.planar.arenas import is_plain_box, planar_arena, wall_distance
+from thymio_adapt.world.planar.model import PlanarRobot, as_planar_robot, planar_robot
 
 
 @dataclass(frozen=True)
@@ -485,7 +485,7 @@ class PlanarWorld:
         controller's own memory, e.g. recurrent node values; it is not reset here). The commands
         of the last step stay held.
         """
-        from .controllers import no_reward
+        from thymio_adapt.world.planar.controllers import no_reward
 
         n = self.n_robots
         params = np.ascontiguousarray(params, dtype=np.float64)
@@ -570,7 +570,7 @@ class PlanarWorld:
         ``params`` / ``state`` with one row per robot go straight to the compiled loop (anything
         else through :meth:`run_steps`, which converts or names the problem).
         """
-        from .controllers import no_reward
+        from thymio_adapt.world.planar.controllers import no_reward
 
         if reward is None:
             reward = no_reward

@@ -1,0 +1,9 @@
+"""
+pybullet world of seed 002 (DLES): the three arenas and one modular body at a time.
+
+May import numpy, pybullet, ``robots``, ``tasks`` and ``controllers``; never ``adapt`` or ``ros``.
+"""
+
+from thymio_adapt.world.modular.arena import ArenaLayout, Box, make_layout
+
+__all__ = ["ArenaLayout", "Box", "make_layout"]

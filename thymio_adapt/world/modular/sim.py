@@ -1,0 +1,287 @@
+"""
+pybullet world for one modular body at a time (seed 002).
+
+The body is loaded from its URDF (so what is simulated is what is exported): skeleton voxels and
+head as one compound collision shape on the base link, wheels on velocity-controlled continuous
+joints, leg joints position-controlled, casters low-friction spheres, sensors casting a distance
+ray along their normal and seeing the beacon when it is inside their field of view and a ray to
+it hits nothing. Every evaluation restores the state saved right after loading, so an evaluation
+does not depend on what ran before it in the same process.
+
+May import numpy, pybullet, ``robots``, ``tasks`` and this package.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from dataclasses import dataclass
+
+import numpy as np
+
+from thymio_adapt.robots.modular import Body, body_to_urdf
+from thymio_adapt.robots.modular.urdf import build_model
+from thymio_adapt.tasks.target_reaching import TargetReaching
+
+from thymio_adapt.world.pybullet_quiet import import_pybullet
+from thymio_adapt.world.modular.arena import ArenaLayout, make_layout
+
+pb = import_pybullet()
+
+
+@dataclass(frozen=True)
+class EvalResult:
+    fitness: float
+    final_xy: tuple[float, float]
+    sim_time: float
+    reached: bool
+
+
+class DlesWorld:
+    """
+    One pybullet client with an arena.
+
+    ``load_body`` then ``evaluate`` any number of controllers.
+    """
+
+    def __init__(self, arena: str, cfg, gui: bool = False):
+        """``cfg`` is a ``DlesConfig`` (physics, sensors, motors, arenas, d_max are read)."""
+        self.cfg = cfg
+        self.layout: ArenaLayout = make_layout(arena, cfg.arenas)
+        self.task = TargetReaching(self.layout.target, cfg.d_max, cfg.physics.target_radius)
+        self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
+        ph = cfg.physics
+        self.dt = ph.control_period / ph.substeps
+        pb.setTimeStep(self.dt, physicsClientId=self.client)
+        pb.setPhysicsEngineParameter(
+            numSolverIterations=ph.solver_iterations, physicsClientId=self.client
+        )
+        pb.setGravity(0, 0, -9.81, physicsClientId=self.client)
+        self._build_arena()
+        self.robot = None
+        self._state = None
+        tx, ty = self.layout.target
+        self.beacon = np.array(
+            [tx, ty, self.layout.floor_height(tx, ty) + cfg.sensors.beacon_height]
+        )
+
+    def close(self):
+        if self.client is not None:
+            pb.disconnect(self.client)
+            self.client = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    # --- scene ----------------------------------------------------------------------------------
+    def _build_arena(self):
+        c = self.client
+        plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=c)
+        self.ground = pb.createMultiBody(0, plane, physicsClientId=c)
+        boxes = self.layout.boxes
+        shapes = [
+            pb.createCollisionShape(pb.GEOM_BOX, halfExtents=b.half, physicsClientId=c)
+            for b in boxes
+        ]
+        visuals = [
+            pb.createVisualShape(
+                pb.GEOM_BOX,
+                halfExtents=b.half,
+                rgbaColor=(0.6, 0.6, 0.6, 1) if b.kind != "step" else (0.8, 0.7, 0.5, 1),
+                physicsClientId=c,
+            )
+            for b in boxes
+        ]
+        self.statics = [self.ground]
+        for b, s, v in zip(boxes, shapes, visuals):
+            self.statics.append(
+                pb.createMultiBody(0, s, v, basePosition=b.centre, physicsClientId=c)
+            )
+        for uid in self.statics:
+            pb.changeDynamics(
+                uid, -1, lateralFriction=self.cfg.physics.ground_friction, physicsClientId=c
+            )
+
+    def load_body(
+        self, body: Body, start_yaw: float = 0.0, start_xy: tuple[float, float] = (0.0, 0.0)
+    ) -> None:
+        c = self.client
+        if self.robot is not None:
+            pb.removeBody(self.robot, physicsClientId=c)
+            self.robot = None
+        self.body = body
+        fd, path = tempfile.mkstemp(suffix=".urdf", prefix="dles_body_")
+        try:
+            with os.fdopen(fd, "w") as f:
+                f.write(body_to_urdf(body))
+            lowest = self._lowest_point(body)
+            floor = self.layout.floor_height(*start_xy)
+            self.robot = pb.loadURDF(
+                path,
+                basePosition=(start_xy[0], start_xy[1], floor - lowest + 0.002),
+                baseOrientation=pb.getQuaternionFromEuler((0, 0, start_yaw)),
+                flags=pb.URDF_USE_INERTIA_FROM_FILE,
+                physicsClientId=c,
+            )
+        finally:
+            os.unlink(path)
+        names = {}
+        for j in range(pb.getNumJoints(self.robot, physicsClientId=c)):
+            info = pb.getJointInfo(self.robot, j, physicsClientId=c)
+            names[info[12].decode()] = j  # child link name -> link/joint index
+        self.link_index = names
+        self.wheel_joints = [names[f"wheel_{i}"] for i in body.wheels]
+        self.leg_joints = [names[f"leg_{i}"] for i in body.joints]
+        self.sensor_links = [names[f"sensor_{i}"] for i in body.sensors]
+        self.sensor_normals = [np.asarray(body.organs[i].normal, float) for i in body.sensors]
+        self.sensor_offset = body.params.sensor_depth / 2 + 0.005
+        ph = self.cfg.physics
+        pb.changeDynamics(self.robot, -1, lateralFriction=ph.wheel_friction, physicsClientId=c)
+        for name, j in names.items():
+            if name.startswith("caster_"):
+                pb.changeDynamics(
+                    self.robot,
+                    j,
+                    lateralFriction=ph.caster_friction,
+                    rollingFriction=0.0,
+                    spinningFriction=0.0,
+                    physicsClientId=c,
+                )
+            else:
+                pb.changeDynamics(
+                    self.robot, j, lateralFriction=ph.wheel_friction, physicsClientId=c
+                )
+        # release the default joint motors; ours are set every control step
+        for j in self.wheel_joints + self.leg_joints:
+            pb.setJointMotorControl2(
+                self.robot, j, pb.VELOCITY_CONTROL, force=0, physicsClientId=c
+            )
+        self._state = pb.saveState(physicsClientId=c)
+
+    @staticmethod
+    def _lowest_point(body: Body) -> float:
+        links, _ = build_model(body)
+        low = 0.0
+        for ln in links:
+            for pt in ln.parts:
+                low = min(low, float(pt.centre[2] - pt.half_extents()[2]))
+        return low
+
+    # --- sensing and acting
+    # -------------------------------------------------------------------------
+    def sense(self) -> np.ndarray:
+        """
+        [distance, beacon] per sensor.
+
+        Distance = 1 - hit fraction of a ``range`` ray (0: nothing), beacon = 1 if the beacon is
+        within the field of view and not occluded.
+        """
+        n = len(self.sensor_links)
+        if n == 0:
+            return np.zeros(0)
+        c = self.client
+        states = pb.getLinkStates(
+            self.robot, self.sensor_links, computeForwardKinematics=1, physicsClientId=c
+        )
+        rng = self.cfg.sensors.range
+        half_fov = math.radians(self.cfg.sensors.beacon_fov) / 2
+        starts, ends, beacon_rows = [], [], []
+        dirs = []
+        for k, st in enumerate(states):
+            pos = np.asarray(st[4])
+            rot = np.asarray(pb.getMatrixFromQuaternion(st[5])).reshape(3, 3)
+            d = rot @ self.sensor_normals[k]
+            o = pos + d * self.sensor_offset
+            starts.append(o)
+            ends.append(o + d * rng)
+            dirs.append((o, d))
+        for k, (o, d) in enumerate(dirs):
+            v = self.beacon - o
+            dist = float(np.linalg.norm(v))
+            if dist > 1e-6 and math.acos(max(-1.0, min(1.0, float(v @ d) / dist))) <= half_fov:
+                beacon_rows.append(k)
+                starts.append(o)
+                ends.append(self.beacon)
+        hits = pb.rayTestBatch(starts, ends, physicsClientId=c)
+        out = np.zeros(2 * n)
+        for k in range(n):
+            h = hits[k]
+            out[2 * k] = 0.0 if h[0] < 0 else 1.0 - h[2]
+        for m, k in enumerate(beacon_rows):
+            out[2 * k + 1] = 1.0 if hits[n + m][0] < 0 else 0.0
+        return out
+
+    def act(self, command: np.ndarray) -> None:
+        c, mo = self.client, self.cfg.motors
+        nw = len(self.wheel_joints)
+        if nw:
+            pb.setJointMotorControlArray(
+                self.robot,
+                self.wheel_joints,
+                pb.VELOCITY_CONTROL,
+                targetVelocities=list(command[:nw] * mo.wheel_max_speed),
+                forces=[mo.wheel_torque] * nw,
+                physicsClientId=c,
+            )
+        for k, j in enumerate(self.leg_joints):
+            pb.setJointMotorControl2(
+                self.robot,
+                j,
+                pb.POSITION_CONTROL,
+                targetPosition=float(command[nw + k]) * mo.joint_range,
+                force=mo.joint_torque,
+                maxVelocity=mo.joint_max_speed,
+                physicsClientId=c,
+            )
+
+    def position(self) -> np.ndarray:
+        return np.asarray(
+            pb.getBasePositionAndOrientation(self.robot, physicsClientId=self.client)[0]
+        )
+
+    # --- one evaluation
+    # ----------------------------------------------------------------------------
+    def evaluate(
+        self, controller, max_time: float | None = None, trajectory: list | None = None
+    ) -> EvalResult:
+        """
+        Run ``controller`` from the start pose until the target or the time limit.
+
+        Run ``controller`` (``step(sensors) -> commands``) from the start pose until the target is
+        reached or ``max_time`` (default: the configured 30 s) is over.
+        """
+        c = self.client
+        pb.restoreState(self._state, physicsClientId=c)
+        ph = self.cfg.physics
+        steps = int(
+            round((max_time if max_time is not None else ph.evaluation_time) / ph.control_period)
+        )
+        t = 0.0
+        reached = False
+        for _ in range(steps):
+            self.act(np.asarray(controller.step(self.sense()), float))
+            for _ in range(ph.substeps):
+                pb.stepSimulation(physicsClientId=c)
+            t += ph.control_period
+            pos = self.position()
+            if trajectory is not None:
+                trajectory.append((t, float(pos[0]), float(pos[1]), float(pos[2])))
+            if self.task.reached(pos):
+                reached = True
+                break
+        pos = self.position()
+        return EvalResult(self.task.fitness(pos[:2]), (float(pos[0]), float(pos[1])), t, reached)
+
+
+class ConstantController:
+    """Fixed commands (tests and benchmarks)."""
+
+    def __init__(self, command):
+        self.command = np.asarray(command, float)
+
+    def step(self, sensors):
+        return self.command
