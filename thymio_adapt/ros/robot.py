@@ -9,7 +9,7 @@ from __future__ import annotations
 import sys
 import threading
 
-from .executors import ignore_signals, stop_on_signals
+from thymio_adapt.ros.executors import ignore_signals, stop_on_signals
 
 
 def main(args=None) -> int:
@@ -18,7 +18,8 @@ def main(args=None) -> int:
 
     Signals only set a flag, from before the nodes are imported (a Ctrl-C during start-up, a
     second one from ``ros2 launch``, or one during shutdown leaves no traceback); exit 0 on a
-    signal, 2 on a bad configuration or a lost robot.
+    signal, 2 on a bad configuration or a lost robot. The process exits at most
+    :data:`~.lifeline.STOP_GRACE` seconds after the first signal, however its teardown goes.
     """
     stop = stop_on_signals()
 
@@ -26,15 +27,16 @@ def main(args=None) -> int:
     from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
 
-    from ..config import ConfigError
-    from .engine_node import EngineNode
-    from .executors import freeze_startup_heap, make_executor, spin, spin_in_thread
-    from .hal_node import HalNode
-    from .lifeline import hold_lifeline
-    from .social_node import SocialNode
-    from .topics import clocks_from_ticks
+    from thymio_adapt.config import ConfigError
+    from thymio_adapt.ros.engine_node import EngineNode
+    from thymio_adapt.ros.executors import freeze_startup_heap, make_executor, spin, spin_in_thread
+    from thymio_adapt.ros.hal_node import HalNode
+    from thymio_adapt.ros.lifeline import hold_lifeline, stop_deadline
+    from thymio_adapt.ros.social_node import SocialNode
+    from thymio_adapt.ros.topics import clocks_from_ticks
 
     hold_lifeline()
+    stop_deadline()  # rclpy's teardown can hang: the process exits anyway, stacks printed
     sys.setswitchinterval(
         0.0005
     )  # the control thread gets the GIL back quickly from the social one
@@ -70,8 +72,8 @@ def main(args=None) -> int:
         pass
     finally:
         ignore_signals()
+        nodes[0].shutdown()  # motors to zero first, whatever happens next
         stop_social()
-        nodes[0].shutdown()
         for n in nodes:
             n.destroy_node()
         rclpy.try_shutdown()
