@@ -178,7 +178,8 @@ def test_twenty_launches_in_a_row_start_run_and_end(tmp_path, ros_domain):
             pytest.fail(f"launch {k} hung:\n{out[-3000:]}")
         assert proc.returncode == 0, out[-3000:]
         assert "3 of 3 robots finished" in out, out[-3000:]
-        assert not BAD.findall(out), BAD.findall(out)
+        # the whole end of the output: a process that hung shows its stacks there (stop_deadline)
+        assert not BAD.findall(out), f"launch {k}: {BAD.findall(out)}\n{out[-8000:]}"
 
 
 def test_range_topics_come_once_per_sensor_period_changed_or_not(tmp_path, ros_domain):
