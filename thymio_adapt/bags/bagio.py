@@ -3,15 +3,14 @@ Write and read experiment runs as rosbag2 (MCAP) bags with ``rosbags`` (no rclpy
 
 One bag = one run (one repetition). Topics, the very ones the ROS graph publishes:
 
-============================  ====================================
-================================== topic                         type
-content ============================  ====================================
-================================== ``/experiment/config``        ``std_msgs/msg/String``
-the config YAML, once, at the start ``/swarm/genome``             ``thymio_adapt_msgs/msg/Genome``
-every genome broadcast ``/swarm/memome``             ``thymio_adapt_msgs/msg/Memome``      every
-memome broadcast ``/<robot>/fitness``          ``thymio_adapt_msgs/msg/FitnessRecord`` one record
-per evaluation ============================  ====================================
-==================================
+======================  =========================================  =======================
+topic                   type                                       content
+======================  =========================================  =======================
+``/experiment/config``  ``std_msgs/msg/String``                    the config YAML, once
+``/swarm/genome``       ``thymio_adapt_msgs/msg/Genome``           every genome broadcast
+``/swarm/memome``       ``thymio_adapt_msgs/msg/Memome``           every memome broadcast
+``/<robot>/fitness``    ``thymio_adapt_msgs/msg/FitnessRecord``    one per evaluation
+======================  =========================================  =======================
 
 Timestamps: a record's ``stamp`` (seconds, sim time) becomes the message's ``stamp`` field
 (``builtin_interfaces/Time``); the bag timestamp is the run's start (``start_ns``, wall time) plus

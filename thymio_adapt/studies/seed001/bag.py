@@ -5,19 +5,18 @@ That is :mod:`thymio_adapt.bags.bagio`.
 
 One bag = one repetition:
 
-==========================  ==============================================
-================================== topic                       type
-content ==========================  ==============================================
-================================== ``/experiment/config``      ``std_msgs/msg/String``
-the experiment YAML, once, at t = 0 ``/experiment/seed001``     ``std_msgs/msg/String``
-run metadata YAML, at t = 0 ``/<robot>/fitness``        ``thymio_adapt_msgs/msg/NeatFitnessRecord``
-one record per evaluation ``/swarm/neat_genome``      ``thymio_adapt_msgs/msg/NeatGenome``
-every genome exchanged (Algorithm 1) ==========================
-==============================================  ==================================
+========================  ==============================================  =================
+topic                     type                                            content
+========================  ==============================================  =================
+``/experiment/config``    ``std_msgs/msg/String``                         experiment YAML
+``/experiment/seed001``   ``std_msgs/msg/String``                         run metadata YAML
+``/<robot>/fitness``      ``thymio_adapt_msgs/msg/NeatFitnessRecord``     each evaluation
+``/swarm/neat_genome``    ``thymio_adapt_msgs/msg/NeatGenome``            each exchange
+========================  ==============================================  =================
 
 Stamps are simulated time: an evaluation's record is stamped at its end, an exchange at the end
 of its generation. The field mapping (:func:`fitness_fields`, :func:`genome_fields`) is shared
-with a future ROS node's rclpy messages.
+with the ``r2r`` node's rclpy messages.
 
 May import what :mod:`thymio_adapt.bags.bagio` may (records are duck-typed: ``.exchange``'s
 EvaluationRecord and ExchangeRecord, never imported here).
