@@ -129,9 +129,7 @@ def run_held(graph, per_tick: int | None = None):
     by more than ``per_tick`` evaluations (default: one per robot, what the tick in flight may
     still finish), else :class:`RunEnded`: while held, nothing can finish the run.
     """
-    from thymio_adapt.ros.launcher import total_evaluations
-
-    total = total_evaluations(graph.cfg)
+    total = graph.plan.total_evaluations(graph.cfg)
     slack = graph.cfg.robots if per_tick is None else per_tick
     with held(graph_pacers(graph)):
         progress = _settled(lambda: graph.progress)

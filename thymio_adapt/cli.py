@@ -94,6 +94,9 @@ def cmd_run(args) -> int:
 def cmd_analyze(args) -> int:
     from thymio_adapt import studies
 
+    if args.out is None:  # the single input directory, else ./analysis (every study)
+        one = len(args.dirs) == 1 and args.dirs[0].is_dir()
+        args.out = args.dirs[0] if one else Path("analysis")
     return studies.for_results(args.dirs).analyze(args)
 
 

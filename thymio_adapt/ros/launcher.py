@@ -166,11 +166,6 @@ class GraphPlan:
 SWARM = GraphPlan()
 
 
-def total_evaluations(cfg: ExperimentConfig, plan: GraphPlan = SWARM) -> int:
-    """Return the evaluations the run records, all robots together."""
-    return plan.total_evaluations(cfg)
-
-
 def choose_domain(domain_id: int | None, *, wait: float = 1.5, tries: int = 8) -> int:
     """
     Return the ROS domain to run in.

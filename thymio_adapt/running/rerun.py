@@ -148,6 +148,20 @@ def compare_records(report: RerunReport, old: dict, new: dict, order=None) -> Re
     return report
 
 
+def rerun_command(args, rerun_bag, graph: bool = False) -> int:
+    """
+    Run ``thymio-adapt rerun``: ``rerun_bag(bag, graph=...)`` (or ``rerun_bag(bag)``), printed.
+
+    ``graph``: whether the study can re-run a bag through its ROS graph; if not, ``--graph`` is
+    refused. Returns the exit code: 0 when every record matched.
+    """
+    if getattr(args, "graph", False) and not graph:
+        raise ConfigError("rerun --graph: this study's bags are re-run by the batch runner only")
+    report = rerun_bag(args.bag, graph=args.graph) if graph else rerun_bag(args.bag)
+    print_report(report)
+    return 0 if report.ok else 1
+
+
 def print_report(report: RerunReport, out=None, limit: int = 20) -> None:
     out = out or sys.stdout
     if report.version_note:

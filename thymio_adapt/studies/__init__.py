@@ -76,8 +76,14 @@ def for_configs(configs: Iterable[str | Path]) -> Study:
 
 def for_results(dirs: Iterable[str | Path]) -> Study:
     """Return the study whose bags lie under ``dirs`` (the default when no other claims any)."""
+    from thymio_adapt.bags.bagio import find_bags
+
     dirs = [Path(d) for d in dirs]
-    owners = [s for s in all_studies()[:-1] if s.claims_results(dirs)]
+    try:
+        bags = find_bags(dirs)
+    except FileNotFoundError:
+        bags = []
+    owners = [s for s in all_studies()[:-1] if any(s.claims_bag(b) for b in bags)]
     if len(owners) > 1:
         raise ConfigError(
             f"bags of {' and '.join(s.title for s in owners)} under "

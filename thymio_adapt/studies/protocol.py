@@ -11,7 +11,6 @@ the exit code.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Iterable
 
 from thymio_adapt.config import ConfigError
 
@@ -33,15 +32,6 @@ class Study:
     def claims_bag(self, bag: Path) -> bool:
         """Tell whether this study recorded the bag (reads its metadata only)."""
         return False
-
-    def claims_results(self, dirs: Iterable[Path]) -> bool:
-        """Tell whether any bag under ``dirs`` is one of this study's."""
-        from thymio_adapt.bags.bagio import find_bags
-
-        try:
-            return any(self.claims_bag(p) for p in find_bags([Path(d) for d in dirs]))
-        except FileNotFoundError:
-            return False
 
     def _refuse(self, command: str) -> int:
         raise ConfigError(f"{command}: not available for {self.title} configs and bags")

@@ -65,9 +65,7 @@ def cmd_run(args) -> int:
 def cmd_analyze(args) -> int:
     from thymio_adapt.analysis import analyze
 
-    out = args.out or (
-        args.dirs[0] if len(args.dirs) == 1 and args.dirs[0].is_dir() else Path("analysis")
-    )
+    out = args.out
     summary = None
     if len(args.dirs) == 1 and (args.dirs[0] / "results.sqlite").is_file():
         from thymio_adapt.analysis.load import AnalysisError
@@ -115,8 +113,6 @@ def cmd_dump(args) -> int:
 
 
 def cmd_rerun(args) -> int:
-    from thymio_adapt.running.rerun import print_report, rerun
+    from thymio_adapt.running.rerun import rerun, rerun_command
 
-    report = rerun(args.bag, graph=args.graph)
-    print_report(report)
-    return 0 if report.ok else 1
+    return rerun_command(args, rerun, graph=True)

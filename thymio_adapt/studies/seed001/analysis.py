@@ -426,17 +426,6 @@ def analyze_r2r(
     return summary
 
 
-def contains_r2r_bags(dirs: Iterable[str | Path]) -> bool:
-    """Whether any bag under ``dirs`` is a seed-001 bag (reads metadata files only)."""
-    from thymio_adapt.bags.bagio import find_bags
-    from thymio_adapt.studies.seed001.bag import is_neat_bag
-
-    try:
-        return any(is_neat_bag(p) for p in find_bags([Path(d) for d in dirs]) if p.is_dir())
-    except FileNotFoundError:
-        return False
-
-
 def table_rows(summary: dict[str, Any]) -> list[dict[str, Any]]:
     """
     One row per (configuration, group size > 1).
@@ -497,7 +486,6 @@ def format_table(summary: dict[str, Any]) -> str:
 __all__ = [
     "analyze_r2r",
     "build_r2r_summary",
-    "contains_r2r_bags",
     "format_table",
     "load_r2r_runs",
     "run_curves",

@@ -67,6 +67,7 @@ def cmd_run(args) -> int:
     from thymio_adapt.studies.seed001.analysis import analyze_r2r
     from thymio_adapt.running.execute import execute_study
     from thymio_adapt.studies.seed001.plugin import expand_r2r, run_seed001, selection
+    from thymio_adapt.running.manifest import check_study_dir
     from thymio_adapt.running.ray_pool import RunFailed, make_executor
 
     jobs = int(getattr(args, "jobs", 1) or 1)
@@ -78,8 +79,6 @@ def cmd_run(args) -> int:
     if getattr(args, "name", None):
         _one_experiment(args.configs)
     study, out, runs = expand_r2r(args.configs, _overrides(args), args.out, args.reps, baseline)
-    from thymio_adapt.running.manifest import check_study_dir
-
     check_study_dir(out, study, runs, force=getattr(args, "force", False))
     total = sum(r.expected_records["/*/fitness"] for r in runs)
     print(
@@ -124,9 +123,7 @@ def cmd_analyze(args) -> int:
     from thymio_adapt.analysis.load import AnalysisError
     from thymio_adapt.studies.seed001.analysis import analyze_r2r
 
-    out = args.out or (
-        args.dirs[0] if len(args.dirs) == 1 and args.dirs[0].is_dir() else Path("analysis")
-    )
+    out = args.out
     try:
         summary = analyze_r2r(args.dirs, out)
     except (AnalysisError, FileNotFoundError) as exc:
@@ -161,14 +158,10 @@ def cmd_dump(args) -> int:
 
 def cmd_rerun(args) -> int:
     """``thymio-adapt rerun BAG``: the run again from the bag, record by record."""
-    from thymio_adapt.running.rerun import print_report
+    from thymio_adapt.running.rerun import rerun_command
     from thymio_adapt.studies.seed001.rerun import rerun_seed001
 
-    if getattr(args, "graph", False):
-        raise ConfigError("rerun --graph: seed-001 bags are re-run by the batch runner only")
-    report = rerun_seed001(args.bag)
-    print_report(report)
-    return 0 if report.ok else 1
+    return rerun_command(args, rerun_seed001)
 
 
 __all__ = ["cmd_analyze", "cmd_dump", "cmd_rerun", "cmd_run", "print_summary"]

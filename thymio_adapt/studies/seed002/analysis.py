@@ -527,22 +527,11 @@ def analyze_dles(dirs: Iterable[str | Path] | str | Path, out_dir: str | Path) -
     return summary
 
 
-def has_dles_bags(dirs: Iterable[str | Path] | str | Path) -> bool:
-    """Whether any DLES bag (finished or in progress) lies under ``dirs``."""
-    from thymio_adapt.studies.seed002.bag import is_dles_bag
-
-    try:
-        return any(is_dles_bag(p) for p in find_bags(dirs))
-    except FileNotFoundError:
-        return False
-
-
 __all__ = [
     "RunMeasures",
     "analyze_dles",
     "build_dles_summary",
     "component_distribution",
-    "has_dles_bags",
     "run_measures",
     "variant_summary",
     "welch_difference",

@@ -139,9 +139,7 @@ def cmd_analyze(args) -> int:
     from thymio_adapt.studies.seed002.analysis import analyze_dles
     from thymio_adapt.analysis.load import AnalysisError
 
-    out = args.out or (
-        args.dirs[0] if len(args.dirs) == 1 and args.dirs[0].is_dir() else Path("analysis")
-    )
+    out = args.out
     try:
         summary = analyze_dles(args.dirs, out)
     except AnalysisError as exc:
@@ -199,14 +197,10 @@ def cmd_bench(args) -> int:
 
 def cmd_rerun(args) -> int:
     """``thymio-adapt rerun BAG``: the run again from the bag, record by record."""
-    from thymio_adapt.running.rerun import print_report
+    from thymio_adapt.running.rerun import rerun_command
     from thymio_adapt.studies.seed002.rerun import rerun_seed002
 
-    if getattr(args, "graph", False):
-        raise ConfigError("rerun --graph: seed-002 bags are re-run by the batch runner only")
-    report = rerun_seed002(args.bag)
-    print_report(report)
-    return 0 if report.ok else 1
+    return rerun_command(args, rerun_seed002)
 
 
 __all__ = [
