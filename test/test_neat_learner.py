@@ -213,10 +213,27 @@ def test_received_individual_replaces_the_worst_only_when_fitter():
     new = (set(after) - set(keys)).pop()
     assert new > max(keys)  # re-keyed in this population
     assert after[new].fitness == worst_fitness + 0.5 and after[new] is not genome
-    assert learner.species_set.get_species_id(new) in learner.species_set.species
+    # in the worst's place in the population's order (NEATEvolution: fullPopulation[worst])
+    assert [k for k, _ in learner.population()] == [new if k == worst else k for k in keys]
     assert learner.received == 1
-    learner.next_generation()  # NEAT goes on with the newcomer
+    learner.next_generation()  # NEAT goes on with the newcomer, speciated with the rest
+    assert any(new in members for members in learner.species_set.last_members.values())
     assert len(learner.population()) == len(keys)
+
+
+def test_the_worst_is_the_first_of_the_lowest_fitness_in_population_order():
+    learner = NeatLearner(CFG, 4, 2, seed=0)
+    keys = [k for k, _ in learner.population()]
+    # the lowest fitness twice, the larger key first in order (a stable sort keeps it first)
+    order = {k: (0.0 if k in (keys[-1], keys[3]) else 2.0) for k in keys}
+    pop = learner._pop.population
+    items = [(keys[-1], pop[keys[-1]])] + [(k, pop[k]) for k in keys[:-1]]
+    pop.clear()
+    pop.update(items)
+    learner.tell(order)
+    assert learner.receive(_told(1).best()[0], 1.0)
+    remaining = [k for k, _ in learner.population()]
+    assert keys[-1] not in remaining and keys[3] in remaining
 
 
 def test_a_second_receipt_replaces_the_second_worst():
@@ -228,31 +245,24 @@ def test_a_second_receipt_replaces_the_second_worst():
     assert fits[0][1] not in remaining and fits[1][1] not in remaining and fits[2][1] in remaining
 
 
-def test_the_newcomer_keeps_the_replaced_species_alive():
-    learner, donor = _told(0), _told(1)
-    species = learner.species_set
-    pop = dict(learner.population())
-    # make the worst the only member of its own species
-    worst = min(pop, key=lambda k: (pop[k].fitness, k))
-    sid = species.get_species_id(worst)
-    for k in list(species.species[sid].members):
-        if k != worst:
-            del species.species[sid].members[k]
-            other = (
-                next(s for s in species.species if s != sid) if len(species.species) > 1 else None
-            )
-            if other is None:
-                other = max(species.species) + 1
-                from neat.species import Species
-
-                species.species[other] = Species(other, 0)
-                species.species[other].representative = pop[k]
-            species.species[other].members[k] = pop[k]
-            species.genome_to_species[k] = other
-    genome, _ = donor.best()
-    assert learner.receive(genome, 99.0)
-    assert species.species[sid].members and all(s.members for s in species.species.values())
+def test_a_received_genome_is_speciated_as_any_other():
+    """Incompatible with every species, it founds one; NEAT4J speciates fullPopulation."""
+    learner = NeatLearner(CFG, 4, 2, seed=0)
+    for _ in range(3):
+        learner.tell([fitness_of(g) for _, g in learner.population()])
+        learner.next_generation()
+    learner.tell([fitness_of(g) for _, g in learner.population()])
+    gc = learner.neat_config.genome_config
+    far = genome_to_dict(learner.population()[0][1])
+    far["connections"] = [dict(c, weight=60.0) for c in far["connections"]]
+    before = set(learner.species_set.species) | set(learner.species_set.dormant)
+    keys = set(dict(learner.population()))
+    assert learner.receive(genome_from_dict(far, gc), 50.0)
+    (far_key,) = set(dict(learner.population())) - keys
     learner.next_generation()
+    members = learner.species_set.last_members
+    (founded,) = [sid for sid, m in members.items() if far_key in m]
+    assert founded not in before and members[founded] == (far_key,)
 
 
 def test_best_is_the_own_evaluated_best_not_a_received_one():

@@ -18,7 +18,7 @@ from thymio_adapt.adapt.neat.params import (
     neat_config,
     robot_population_size,
 )
-from thymio_adapt.adapt.neat.speciation import SeedSpeciesSet, SeedStagnation
+from thymio_adapt.adapt.neat.speciation import SeedSpeciesSet
 from thymio_adapt.config import ConfigError
 
 
@@ -71,7 +71,9 @@ def test_translation_values():
     assert c.reproduction_config.species_youth_threshold == 8  # Math.round(7.5)
     assert c.pop_size == 25
     assert (g.num_inputs, g.num_outputs, g.num_hidden, g.feed_forward) == (11, 2, 0, False)
-    assert g.activation_options == ["sigmoid"] and g.initial_connection == "full_direct"
+    assert g.activation_options == ["neat4j_sigmoid"] and g.initial_connection == "full_direct"
+    assert (g.bias_init_mean, g.bias_init_stdev) == (0.5, 0.25)  # b uniform [0, 1]
+    assert (g.response_init_mean, g.response_init_stdev) == (0.0, 0.5)  # sf uniform [-1, 1]
 
 
 def test_a_value_off_its_levels_fails_naming_field_and_levels():
@@ -160,34 +162,68 @@ class _Species:
         return list(self.members.values())
 
 
-class _Set:
+def _lineages(learner, plan):
+    """Genomes of one structure per (weight, [fitness, ...]): δ = 0.4·|Δweight| between them."""
+    from thymio_adapt.adapt.neat.serialize import genome_from_dict, genome_to_dict
 
-    def __init__(self, species):
-        self.species = {s.key: s for s in species}
+    base = genome_to_dict(learner.population()[0][1])
+    gc = learner.neat_config.genome_config
+    out, key = [], 1000
+    for weight, fitnesses in plan:
+        for f in fitnesses:
+            d = dict(base, connections=[dict(c, weight=weight) for c in base["connections"]])
+            g = genome_from_dict(d, gc, key=key)
+            g.fitness, key = float(f), key + 1
+            out.append(g)
+    return out
+
+
+def _generation(species, stag, config, genomes, champion_key, generation):
+    """Speciate, remove (SeedStagnation.update); every species reproduces the same genomes."""
+    pop = {g.key: g for g in genomes}
+    species.speciate(config, pop, generation)
+    stag.champion_species = species.genome_to_species[champion_key]
+    removed = {sid: r for sid, _, r in stag.update(species, generation)}
+    species.species = dict(species.spawning)
+    species.reproduced(pop, {}, {})
+    return removed
 
 
 def test_species_die_after_max_age_without_improvement_unless_champion():
-    stag = SeedStagnation(SeedStagnation.parse_config({"max_species_age": "3"}), reporters=None)
-    a, b = _Species(1, [2.0, 4.0]), _Species(2, [1.0, 1.0])
-    stag.champion_species = 2
-    flags = []
-    for _ in range(5):
-        flags.append({sid: st for sid, _, st in stag.update(_Set([a, b]), 0)})
-    # the seed's Specie.ageFitness: the mean improves (gen 1), then the best (gen 2, its record
-    # starts at 0), then 3 flat generations reach maxSpecieAge = 3
-    assert [f[1] for f in flags] == [False, False, False, False, True]
-    assert not any(f[2] for f in flags)  # champion's species is protected
-    a.members = {0: 9.0, 1: 9.0}  # improvement resets the fitness age
-    assert {sid: st for sid, _, st in stag.update(_Set([a, b]), 0)}[1] is False
-    # the age penalty lowers the adjusted mean: a raw improvement of the mean does not count
+    """
+    NEAT4J's Specie.ageFitness, resetSpecie and Species.removeExtinctSpecies.
+
+    The fitness age resets when the mean (age-adjusted) fitness beats the species' best mean,
+    else when its representative (its fittest member so far) beats its best (both start at 0).
+    At maxSpecieAge the next speciation marks the species extinct and the removal after it takes
+    it, unless it holds the champion.
+    """
+    learner = NeatLearner(NeatLearnerConfig(population_size=20, max_species_age=6), 4, 2, seed=0)
+    config, stag = learner.neat_config, learner.reproduction.stagnation
+    species = SeedSpeciesSet(config.species_set_config, None)
+    genomes = _lineages(learner, [(0.0, [2.0, 4.0]), (5.0, [1.0, 1.0])])
+    champion = genomes[2].key
+    flags = [_generation(species, stag, config, genomes, champion, g) for g in range(9)]
+    a, b = sorted(flags[0])
+    # the mean improves (generation 0), then the representative's 4 beats the record 0
+    # (generation 1), then 6 flat generations reach the maximum age at generation 7: the species
+    # is removed at generation 8, not before
+    assert [f[a] for f in flags] == [False] * 8 + [True]
+    assert not any(f[b] for f in flags)  # the champion's species is spared
+    assert b in species.species and a not in species.species
+    # an improvement of the age-adjusted mean resets the age, a raw one under a penalty does not
     for multiplier, age in ((1.0, 0), (0.5, 1)):
-        c = _Species(3, [5.0, 5.0])
-        stag.update(_Set([c]), 0)
-        c.members = {0: 9.0, 1: 1.0}
-        stag.update(_Set([c]), 0)
-        c.members, c.fitness_multiplier = {0: 5.5, 1: 5.5}, multiplier
-        stag.update(_Set([c]), 0)
-        assert c.fitness_age == age
+        s = SeedSpeciesSet(config.species_set_config, None)
+        pair = _lineages(learner, [(0.0, [5.0, 5.0])])
+        for generation, fitnesses in enumerate([(5.0, 5.0), (9.0, 1.0), (5.5, 5.5)]):
+            for g, f in zip(pair, fitnesses):
+                g.fitness = f
+            if generation == 2:
+                (sp,) = s.species.values()
+                sp.fitness_multiplier = multiplier
+            _generation(s, stag, config, pair, pair[0].key, generation)
+        # generation 1 set the records (mean 5, representative 9); 5.5 · 0.5 beats neither
+        assert sp.fitness_age == age
 
 
 def test_age_penalty_and_youth_boost_by_species_age():
@@ -281,49 +317,55 @@ def test_copy_best_carries_each_species_best_unchanged():
         )
         pop = dict(learner.population())
         learner.tell({k: float(k % 7) for k in pop})
-        bests = {
-            max(s.members, key=lambda k: (s.members[k].fitness, k))
-            for s in learner.species_set.species.values()
-        }
         learner.next_generation()
+        # the species that reproduced, with their members as speciated before reproducing
+        reproduced = learner.species_set.species
+        bests = {
+            max(members, key=lambda k: (pop[k].fitness, k))
+            for sid, members in learner.species_set.last_members.items()
+            if sid in reproduced
+        }
         new = dict(learner.population())
+        assert bests
         if copy_best:
             assert bests <= set(new) and all(new[k] is pop[k] for k in bests)
         else:
             assert not set(pop) & set(new)
 
 
+def _genes_of(g):
+    return (
+        {k: (c.weight, c.enabled) for k, c in g.connections.items()},
+        {k: (n.bias, n.response) for k, n in g.nodes.items()},
+    )
+
+
 def test_keep_best_ever_puts_the_best_so_far_back():
-    learner = NeatLearner(
-        NeatLearnerConfig(copy_best=False, keep_best_ever=True, population_size=20), 4, 2, seed=3
-    )
-    pop = dict(learner.population())
-    star = max(pop)
-    learner.tell({k: (100.0 if k == star else 1.0) for k in pop})
-    learner.next_generation()
-    for _ in range(
-        2
-    ):  # the champion stays although the live population never scores as high again
-        new = learner.population()
-        learner.tell([1.0] * len(new))
+    """
+    The champion's genes are there three generations later only with keepBestEver.
+
+    Without it, an unmutated child of the champion can carry its genes a generation or two
+    (a child keeps each gene with chance 1 - pMutation), never for long.
+    """
+    found = {}
+    for keep in (True, False):
+        learner = NeatLearner(
+            NeatLearnerConfig(copy_best=False, keep_best_ever=keep, population_size=20),
+            4, 2, seed=3,
+        )  # fmt: skip
+        pop = dict(learner.population())
+        star = max(pop)
+        learner.tell({k: (100.0 if k == star else 1.0) for k in pop})
         learner.next_generation()
-    wanted = {k: (g.weight, g.enabled) for k, g in pop[star].connections.items()}
-    clones = [
-        g
-        for _, g in learner.population()
-        if {k: (c.weight, c.enabled) for k, c in g.connections.items()} == wanted
-    ]
-    assert clones and learner.reproduction.best_ever.fitness == 100.0
-    off = NeatLearner(
-        NeatLearnerConfig(copy_best=False, keep_best_ever=False, population_size=20), 4, 2, seed=3
-    )
-    p = dict(off.population())
-    off.tell({k: (100.0 if k == max(p) else 1.0) for k in p})
-    off.next_generation()
-    assert all(
-        {k: (c.weight, c.enabled) for k, c in g.connections.items()} != wanted
-        for _, g in off.population()
-    )
+        for _ in range(3):  # the live population never scores as high again
+            new = learner.population()
+            learner.tell([1.0] * len(new))
+            learner.next_generation()
+        wanted = _genes_of(pop[star])
+        found[keep] = sum(_genes_of(g) == wanted for _, g in learner.population())
+        if keep:
+            assert learner.reproduction.best_ever.fitness == 100.0
+    assert found[True] >= 1 and found[False] == 0
 
 
 def test_survival_threshold_limits_the_parents():
@@ -335,10 +377,10 @@ def test_survival_threshold_limits_the_parents():
     )
     pop = dict(learner.population())
     learner.tell({k: float(k) for k in pop})
-    allowed = set()
-    for s in learner.species_set.species.values():
-        ranked = sorted(s.members, key=lambda k: (s.members[k].fitness, k), reverse=True)
-        allowed |= set(ranked[: max(1, math.ceil(0.1 * len(ranked)))])
     learner.next_generation()
+    allowed = set()
+    for members in learner.species_set.last_members.values():  # as speciated before reproducing
+        ranked = sorted(members, key=lambda k: (pop[k].fitness, k), reverse=True)
+        allowed |= set(ranked[: max(1, math.ceil(0.1 * len(ranked)))])
     parents = {p for k, _ in learner.population() for p in learner.reproduction.ancestors[k]}
     assert parents <= allowed and len(allowed) < 30

@@ -1,12 +1,16 @@
-"""The compiled NEAT controller in the planar world steps exactly like neat-python's networks."""
+"""The compiled NEAT controller in the planar world steps exactly like the original's network."""
 
 import numpy as np
 import pytest
-from neat.nn import FeedForwardNetwork, RecurrentNetwork
 
 from thymio_adapt.adapt.neat import NeatLearner, NeatLearnerConfig
 from thymio_adapt.adapt.neat.genome import own_genes
-from thymio_adapt.controllers.neat_network import ACTIVATIONS, AGGREGATIONS, pack_genome
+from thymio_adapt.controllers.neat_network import (
+    ACTIVATIONS,
+    AGGREGATIONS,
+    ReferenceNetwork,
+    pack_genome,
+)
 from thymio_adapt.world.planar.neat_controller import (
     neat_controller,
     pack_rows,
@@ -34,10 +38,12 @@ def _evolved(overrides=None, seed=5, generations=20):
 
 @pytest.fixture(scope="module")
 def seed_genomes():
-    """Return the seed's set-up (sigmoid, sum), with hidden nodes and recurrent links."""
+    """Return the seed's set-up (NEAT4J's sigmoid, sum), with hidden nodes and recurrent links."""
     learner, genomes = _evolved()
-    assert len(genomes[0].nodes) > 2  # hidden nodes exist (the test would be weak otherwise)
-    return learner, genomes[:4]
+    kept = [g for g in genomes if len(pack_genome(g, learner.neat_config).commit_src)]
+    chosen = kept[:1] + [g for g in genomes if g is not kept[0]][:3]  # values kept between steps
+    assert len(chosen[1].nodes) > 2  # hidden nodes exist (the test would be weak otherwise)
+    return learner, chosen
 
 
 @pytest.fixture(scope="module")
@@ -56,11 +62,10 @@ def mixed_genomes():
     )
 
 
-def _compare(learner, genomes, recurrent: bool, steps=300):
+def _compare(learner, genomes, steps=300):
     task = ForagingTaskConfig()
-    net_cls = RecurrentNetwork if recurrent else FeedForwardNetwork
-    py_nets = [net_cls.create(g, learner.neat_config) for g in genomes]
-    packed = [pack_genome(g, learner.neat_config, recurrent=recurrent) for g in genomes]
+    py_nets = [ReferenceNetwork(g, learner.neat_config) for g in genomes]
+    packed = [pack_genome(g, learner.neat_config) for g in genomes]
     params, state = pack_rows(packed, MAX_SPEED)
     assert params.shape[1] == max(row_length(p) for p in packed)  # padded to the longest row
     n = len(genomes)
@@ -79,14 +84,17 @@ def _compare(learner, genomes, recurrent: bool, steps=300):
     assert moved > 0.0
 
 
-def test_recurrent_controller_equals_neat_python(seed_genomes):
+def test_controller_equals_the_original_network(seed_genomes):
     learner, genomes = seed_genomes
-    _compare(learner, genomes, recurrent=True)
+    _compare(learner, genomes)
 
 
-def test_feed_forward_controller_equals_neat_python(seed_genomes):
-    learner, genomes = seed_genomes
-    _compare(learner, genomes, recurrent=False, steps=100)
+def test_feed_forward_genomes_step_the_same_way():
+    """A feed-forward genome config (no cycles): the same recursion, no value kept."""
+    learner, genomes = _evolved({"SeedGenome.feed_forward": "true"}, seed=6)
+    nets = [pack_genome(g, learner.neat_config) for g in genomes[:4]]
+    assert not any(len(n.commit_src) for n in nets) and any(len(g.nodes) > 2 for g in genomes[:4])
+    _compare(learner, genomes[:4], steps=100)
 
 
 def test_every_activation_and_aggregation(mixed_genomes):
@@ -98,7 +106,7 @@ def test_every_activation_and_aggregation(mixed_genomes):
     """
     learner, genomes = mixed_genomes
     genomes = genomes[:8]
-    py_nets = [RecurrentNetwork.create(g, learner.neat_config) for g in genomes]
+    py_nets = [ReferenceNetwork(g, learner.neat_config) for g in genomes]
     params, state = pack_rows([pack_genome(g, learner.neat_config) for g in genomes], MAX_SPEED)
     rng = np.random.default_rng(1)
     out = np.zeros(2)
@@ -112,9 +120,9 @@ def test_every_activation_and_aggregation(mixed_genomes):
 
 def test_inputs_are_scaled_to_minus_one_one(seed_genomes):
     """
-    A network reading only input 0 with weight 1 and bias 0.
+    A network reading only input 0 with weight 1, bias 0 and sigmoid factor -1.
 
-    Wheel = (σ(5(2s − 1)) − 0.5)·2·max.
+    Wheel = (1/(1 + exp(-(2s − 1))) − 0.5)·2·max.
     """
     learner, genomes = seed_genomes
     g = genomes[-1]
@@ -123,11 +131,11 @@ def test_inputs_are_scaled_to_minus_one_one(seed_genomes):
         c.weight = 1.0 if c.key == (-1, 0) else 0.0
         c.enabled = True
     for node in g.nodes.values():
-        node.bias, node.response = 0.0, 1.0
+        node.bias, node.response = 0.0, -1.0
     params, state = pack_rows([pack_genome(g, learner.neat_config)], MAX_SPEED)
     w = make_foraging_world(ForagingTaskConfig(), 1, np.random.default_rng(0))
     s = w.read_sensors()[0, 0]
     w.run_steps(neat_controller, params, state, 1)
-    expected = (1 / (1 + np.exp(-5 * (2 * s - 1))) - 0.5) * 2 * MAX_SPEED
+    expected = (1 / (1 + np.exp(-(2 * s - 1))) - 0.5) * 2 * MAX_SPEED
     assert w.wheel_speeds[0, 0] == pytest.approx(expected, abs=1e-12)
     assert w.wheel_speeds[0, 1] == pytest.approx(0.0, abs=1e-12)  # sigma(0) = 0.5 -> wheel 0

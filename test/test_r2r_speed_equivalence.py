@@ -1,17 +1,16 @@
 """
 Seed 001's speed-ups change no result: each fast path against the path it replaced.
 
-- the direct genome packer against neat-python's network + :func:`pack_genome` + :func:`pack_rows`;
+- the compiled genome packer against the Python one (:func:`pack_genome` + :func:`pack_rows`);
 - the quick gene copy and mutation against neat-python's ``BaseGene.copy`` and ``BaseGene.mutate``;
-- copy-on-write genome mutation against ``DefaultGenome.mutate`` on genomes of their own, and no
-  generation's genes edited by making the next one;
-- the compiled search for required nodes against neat-python's ``required_for_output``;
-- the compiled speciation against neat-python's ``DefaultSpeciesSet.speciate``;
+- copy-on-write genome mutation against ``BaseGene.mutate`` of every gene of a genome of its own,
+  and no generation's genes edited by making the next one;
+- the compiled speciation pass against the same pass with the genomes' own ``distance``;
 - the bisecting compatibility distance against the straightforward set formula;
 - the allocation-free median sort against ``np.sort``;
 - the foraging task's wall pre-check against the world's own test;
-- whole short runs (1, 2 and 4 robots) against fingerprints of the records and exchanges the code
-  made before the speed-ups (sha256 of their ``repr``).
+- whole short runs (1, 2 and 4 robots) against fingerprints of their records and exchanges
+  (sha256 of their ``repr``): a speed-up that changes a result shows there.
 """
 
 from __future__ import annotations
@@ -20,7 +19,6 @@ import copy
 import dataclasses
 import hashlib
 import itertools
-import pickle
 
 import numpy as np
 import pytest
@@ -92,17 +90,22 @@ def gaussian_genomes():
     return learner, genomes
 
 
-def test_direct_packer_equals_library_network_packing(seed_genomes, mixed_genomes):
+def test_direct_packer_equals_the_python_packer(seed_genomes, mixed_genomes):
+    kept = twice = 0
     for learner, genomes in (seed_genomes, mixed_genomes):
         for g in genomes:
+            net = pack_genome(g, learner.neat_config)
+            kept += len(net.commit_src) > 0
+            twice += len(set(net.eval_keys)) < net.n_eval
             params, state = pack_rows([pack_genome(g, learner.neat_config)], 0.2)
             p2, s2 = pack_genome_rows(g, learner.neat_config, 0.2)
             assert p2.shape == params.shape and s2.shape == state.shape
             np.testing.assert_array_equal(p2, params)
             np.testing.assert_array_equal(s2, state)
+    assert kept > 0 and twice > 0  # recurrent reads, and nodes evaluated twice in a step
 
 
-def test_direct_packer_rejects_what_the_library_packer_rejects(seed_genomes):
+def test_direct_packer_rejects_what_the_python_packer_rejects(seed_genomes):
     learner, genomes = seed_genomes
     g = copy_genome(genomes[0])
     own_genes(g)  # the copy shares its genes with genomes[0]
@@ -192,7 +195,7 @@ def _genes(genome):
 def test_copy_on_write_mutation_equals_library_genome_mutation(which, request):
     import random
 
-    from neat.genome import DefaultGenome
+    from thymio_adapt.adapt.neat.genome import SeedGenome
 
     learner, genomes = request.getfixturevalue(which)
     gc = learner.neat_config.genome_config
@@ -202,12 +205,14 @@ def test_copy_on_write_mutation_equals_library_genome_mutation(which, request):
     for seed, parent in enumerate(genomes):
         before = _genes(parent)
         quick, slow = copy_genome(parent), copy_genome(parent)
-        own_genes(slow)  # the library's mutation edits genes in place
+        own_genes(slow)  # the library's gene mutation edits genes in place
         random.seed(seed)
         quick.mutate(gc)
         after_quick = random.random()
         random.seed(seed)
-        DefaultGenome.mutate(slow, gc)
+        for gene in itertools.chain(slow.connections.values(), slow.nodes.values()):
+            BaseGene.mutate(gene, gc)  # every gene, then the structure (NEATMutator.mutate)
+        SeedGenome._mutate_structure(slow, gc)
         assert random.random() == after_quick  # the same draws
         assert _genes(quick) == _genes(slow)
         assert list(quick.connections) == list(slow.connections)  # the same order
@@ -257,75 +262,36 @@ def test_making_generations_never_edits_the_previous_generation():
     assert splits > 0  # new nodes were made (each disables the link it splits)
 
 
-class _Lines:
-    """A neat-python reporter that keeps the info lines."""
+@pytest.mark.parametrize("scale", [0.1, 1.0, 4.0])
+def test_compiled_speciation_equals_the_reference_pass(scale):
+    """Low thresholds found new species, high ones put everything into the listed ones."""
+    from types import SimpleNamespace
 
-    def __init__(self):
-        self.lines = []
-
-    def info(self, msg):
-        self.lines.append(msg)
-
-    def __getattr__(self, name):  # every other reporter hook: nothing
-        return lambda *a, **k: None
-
-
-@pytest.mark.parametrize("threshold", [0.3, 1.0, 3.0])
-def test_compiled_speciation_equals_the_library_speciation(threshold):
-    """Low thresholds found new species, high ones put everything into the old ones."""
-    from neat.species import DefaultSpeciesSet
+    from thymio_adapt.adapt.neat.speciation import (
+        _first_compatible_packed,
+        first_compatible_reference,
+    )
 
     cfg = NeatLearnerConfig(population_size=20, p_add_node=0.05, p_add_link=0.1, threshold=0.5)
     learner = NeatLearner(cfg, N_IN, 2, seed=11)
     rng = np.random.default_rng(11)
     founded = grouped = 0
-    for generation in range(30):
+    for _ in range(30):
         learner.tell(rng.integers(0, 6, len(learner.population())).astype(float).tolist())
+        species = learner.species_set
+        listed = [
+            SimpleNamespace(representative=s.representative, threshold=s.threshold * scale)
+            for _, s in sorted({**species.species, **species.dormant}.items())
+        ]
+        genomes = [g for _, g in learner.population()]
+        threshold = species.threshold * scale
+        packed = _first_compatible_packed(listed, genomes, learner.neat_config, threshold)
+        assert packed == first_compatible_reference(listed, genomes, learner.neat_config,
+                                                    threshold)
+        founded += len(packed[1]) > len(listed)
+        grouped += len(set(packed[0])) < len(genomes)
         learner.next_generation()
-        pop = learner._pop
-        # one snapshot (copying the species set advances its id counter, so copy it once)
-        snapshot = pickle.dumps((pop.species, pop.population))
-        results = []
-        for packed in (True, False):
-            species, population = pickle.loads(snapshot)
-            species.threshold = threshold
-            lines = _Lines()
-            species.reporters.reporters = [lines]
-            if packed:
-                species._speciate_packed(pop.config, population, generation)
-            else:
-                DefaultSpeciesSet.speciate(species, pop.config, population, generation)
-            results.append((
-                species.genome_to_species,
-                {sid: (s.representative.key, list(s.members), s.created)
-                 for sid, s in species.species.items()},
-                next(species.indexer),
-                lines.lines,
-            ))
-        assert results[0] == results[1]
-        founded += results[0][2] > next(pickle.loads(snapshot)[0].indexer)
-        grouped += any(len(m) > 1 for _, m, _ in results[0][1].values())
-    assert founded > 0 if threshold < 1.0 else grouped > 0
-
-
-def test_required_nodes_equal_the_library_search():
-    from neat.graphs import required_for_output
-
-    from thymio_adapt.world.planar.neat_controller import required_keys
-
-    rng = np.random.default_rng(4)
-    inputs, outputs = [-1, -2, -3], [0, 1]
-    nodes = inputs + outputs + list(range(2, 12)) + [-7, 900]  # -7: a hidden key, not an input
-    differ = 0
-    for _ in range(300):
-        n = int(rng.integers(0, 30))
-        links = list({(int(rng.choice(nodes)), int(rng.choice(nodes))) for _ in range(n)})
-        # links into inputs too: the library stops at a layer of inputs only, so must we
-        expected = required_for_output(inputs, outputs, links)
-        got = required_keys(np.array(links, dtype=float).reshape(-1, 2), 3, 2)
-        assert len(got) == len(set(got)) and set(got.astype(int)) == expected
-        differ += expected != set(outputs)
-    assert differ > 100
+    assert founded > 0 and grouped > 0
 
 
 def test_quick_gene_mutate_follows_a_changed_config(seed_genomes):
@@ -423,23 +389,22 @@ def test_wall_precheck_never_hides_a_robot_against_a_wall(robot):
     assert said_clear > 50 and against > 50  # both cases occurred
 
 
-# (config id in config/seed001/design.csv, robots, evaluations) -> sha256 of the records and
-# exchanges
-# made by the code before the speed-ups (same numbers in separate processes)
+# (config id in config/seed001/design_pydoe3.csv, robots, evaluations) -> sha256 of the records and
+# exchanges of that run (the same in separate processes); remade only when the science changes
 FINGERPRINTS = {
-    (8, 1, 200): "825e3e598aaf608c561c75c4cf2ae5d7e8b93c6f378a7b6f5fbb3baa8b0257fb",
-    (1, 4, 240): "0227307e8abc8f96867d69836b33f70c6195c7faf5099915469e2665f6b7a690",
-    (3, 2, 300): "c75cc81465644ec599c0ef46ffd02ea55b2a1d54f25f85ec5d4effa2c175e9a6",
+    (8, 1, 200): "29fa1c0d71e621172856526ed7daf0c4ee7eb266373d097640e7d8771b6a3e0e",
+    (1, 4, 240): "4485db2ed71c1bb6bf9be907701f763b5c86aadd445e7b746c5d4640c8fc5f13",
+    (3, 2, 300): "915656aa0efeacc3290f1f0f0498091e0cf0cfcc674f5730c7f7546792dd2fbf",
 }
 
 
 @pytest.mark.parametrize("key", sorted(FINGERPRINTS))
-def test_short_runs_equal_the_runs_before_the_speed_ups(key):
+def test_short_runs_equal_their_fingerprints(key):
     from thymio_adapt.studies.seed001.bench import _design_cfg
     from thymio_adapt.studies.seed001.runner import run_r2r
 
     config_id, robots, evaluations = key
-    res = run_r2r(_design_cfg(config_id, robots, evaluations))
+    res = run_r2r(_design_cfg(config_id, robots, evaluations, "seed001_baseline_pydoe3"))
     assert len(res.records) == evaluations
     text = (repr([dataclasses.astuple(r) for r in res.records])
             + repr([dataclasses.astuple(e) for e in res.exchanges]))

@@ -1,9 +1,10 @@
 """
 NEAT's compatibility distance, compiled: one genome's genes as one sorted array, a merge per pair.
 
-Why: speciation compares every genome with every species representative (about 225 pairs per
-generation at a population of 20, 10 species), and the dictionary-and-set version cost about
-6 us a pair, half of NEAT's time in a 20 000-evaluation run. Here each genome is packed once
+Why: speciation compares every genome with species representatives until one is compatible
+(:func:`first_compatible`, up to one pair per genome and species each generation), and the
+dictionary-and-set version cost about 6 us a pair, with the Python loop around it a large share
+of NEAT's time in a 20 000-evaluation run. Here each genome is packed once
 (:func:`pack`, cached on the genome) and a pair is one compiled merge over the two sorted
 innovation lists (0.6 us). The formula is :meth:`~.genome.SeedGenome.distance`'s; only the
 order in which the weight differences of matching genes are added differs (ascending innovation
@@ -107,73 +108,74 @@ def compatibility(a, b, c_excess, c_disjoint, c_weight):
     return c_excess * beyond / n + c_disjoint * (unmatched - beyond) / n + c_weight * w_bar
 
 
-@njit(cache=True, error_model="numpy")
-def assign_species(flat, off, n_old, c_excess, c_disjoint, c_weight, threshold):
-    """
-    ``DefaultSpeciesSet.speciate``'s two passes over packed genomes, compiled.
-
-    Packed genome k is ``flat[off[k]:off[k + 1]]``: first the ``n_old`` species' representatives
-    (ascending species id), then the population (ascending genome key). Pass 1: each species'
-    new representative is the first genome, in the order of those not yet taken, closest to its
-    old one. Pass 2: every other genome in key order joins the first closest representative
-    (old species first, then new ones in creation order) nearer than ``threshold``, else founds a
-    new species. Returns (rep, assign, pairs, dists): the population index of every species
-    slot's representative (old species, then new), every genome's slot, and the (rep, genome)
-    pairs measured with their distances (rep < 0: old representative -1 - rep), or ``rep`` empty
-    when there are more old species than genomes.
-    """
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _first_compatible(flat, off, n_old, thresholds, rep_fitness, fitness, c_excess, c_disjoint,
+                      c_weight, threshold, rep_row, rep_fit, thr, new_rep, slot):
+    """Fill ``slot`` and ``new_rep`` (see :func:`first_compatible`); return the slot count."""
     n_pop = off.shape[0] - 1 - n_old
-    free = np.arange(n_pop)
-    n_free = n_pop
-    rep = np.empty(n_old + n_pop, np.int64)
-    assign = np.full(n_pop, -1, np.int64)
-    pairs = np.empty((n_old * n_pop + n_pop * (n_old + n_pop), 2), np.int64)
-    dists = np.empty(pairs.shape[0])
-    n_pairs = 0
     for s in range(n_old):
-        if n_free == 0:
-            return rep[:0], assign, pairs[:0], dists[:0]
-        a = flat[off[s]:off[s + 1]]
-        best = -1
-        best_d = 0.0
-        for t in range(n_free):
-            g = free[t] + n_old
-            d = compatibility(a, flat[off[g]:off[g + 1]], c_excess, c_disjoint, c_weight)
-            pairs[n_pairs, 0] = -1 - s
-            pairs[n_pairs, 1] = free[t]
-            dists[n_pairs] = d
-            n_pairs += 1
-            if best < 0 or d < best_d:
-                best = t
-                best_d = d
-        rep[s] = free[best]
-        assign[free[best]] = s
-        for t in range(best, n_free - 1):
-            free[t] = free[t + 1]
-        n_free -= 1
+        rep_row[s] = s
+        thr[s] = thresholds[s]
+        rep_fit[s] = rep_fitness[s]
+        new_rep[s] = -1
     n_slots = n_old
-    for t in range(n_free):
-        g = free[t]
-        b = flat[off[g + n_old]:off[g + n_old + 1]]
-        best = -1
-        best_d = 0.0
-        for slot in range(n_slots):
-            r = rep[slot] + n_old
-            d = compatibility(flat[off[r]:off[r + 1]], b, c_excess, c_disjoint, c_weight)
-            pairs[n_pairs, 0] = rep[slot]
-            pairs[n_pairs, 1] = g
-            dists[n_pairs] = d
-            n_pairs += 1
-            if d < threshold and (best < 0 or d < best_d):
-                best = slot
-                best_d = d
-        if best >= 0:
-            assign[g] = best
-        else:
-            rep[n_slots] = g
-            assign[g] = n_slots
+    for g in range(n_pop):
+        row = n_old + g
+        b = flat[off[row]:off[row + 1]]
+        found = -1
+        for s in range(n_slots):
+            r = rep_row[s]
+            d = compatibility(b, flat[off[r]:off[r + 1]], c_excess, c_disjoint, c_weight)
+            if d < thr[s]:
+                found = s
+                break
+        if found < 0:
+            found = n_slots
             n_slots += 1
-    return rep[:n_slots].copy(), assign, pairs[:n_pairs].copy(), dists[:n_pairs].copy()
+            thr[found] = threshold
+            rep_fit[found] = fitness[g]
+            rep_row[found] = row
+            new_rep[found] = g
+        elif fitness[g] > rep_fit[found]:
+            rep_fit[found] = fitness[g]
+            rep_row[found] = row
+            new_rep[found] = g
+        slot[g] = found
+    return n_slots
 
 
-__all__ = ["assign_species", "compatibility", "pack"]
+def first_compatible(flat, off, thresholds, rep_fitness, fitness, c_excess, c_disjoint, c_weight,
+                     threshold):
+    """
+    Run the seed's speciation pass (``NEATGeneticAlgorithm.speciatePopulation``), compiled.
+
+    Packed genome k is ``flat[off[k]:off[k + 1]]``: first the representatives of the species
+    already listed (in list order, with their own ``thresholds`` and the ``rep_fitness`` they were
+    taken with), then the population in its order (with its ``fitness``). Each genome joins the
+    first species whose representative is closer than that species' threshold
+    (``NEATSpecie.isCompatable``: δ < threshold), and becomes its representative when strictly
+    fitter than it (``Specie.addSpecieMember``), so later genomes are compared with it; a genome
+    compatible with none founds a species at the end of the list with ``threshold``.
+
+    Returns (slot, new_rep): every genome's species slot (listed species first, then new ones in
+    the order they were founded) and, per slot, the population index of its final
+    representative, or -1 where the listed representative stays.
+    """
+    n_old = len(thresholds)
+    n_pop = len(off) - 1 - n_old
+    n = n_old + n_pop
+    rep_row = np.empty(n, np.int64)
+    new_rep = np.empty(n, np.int64)
+    slot = np.empty(n_pop, np.int64)
+    rep_fit = np.empty(n)
+    thr = np.empty(n)
+    n_slots = _first_compatible(
+        flat, off, n_old, np.asarray(thresholds, np.float64),
+        np.asarray(rep_fitness, np.float64), np.asarray(fitness, np.float64),
+        float(c_excess), float(c_disjoint), float(c_weight), float(threshold),
+        rep_row, rep_fit, thr, new_rep, slot,
+    )
+    return slot, new_rep[:n_slots]
+
+
+__all__ = ["compatibility", "first_compatible", "pack"]

@@ -8,14 +8,22 @@ What differs from ``neat.DefaultGenome`` and why (all from the seed's NEAT4J cod
   (``NEATMutator.mutateLink/mutateNode``: ``MathUtils.nextClampedDouble(-perturb, perturb)``)
   instead of neat-python's Gaussian; replacement draws uniformly from [-1, 1]
   (``nextPlusMinusOne``);
+- the neuron is NEAT4J's, 1/(1+exp(sf·(Σ - b))) (activation ``neat4j_sigmoid``, stepped by
+  :mod:`thymio_adapt.controllers.neat_network`): a node's ``response`` is its sigmoid factor sf,
+  its ``bias`` is b;
+- the first genomes link every input to every output and nothing else (neat-python adds a
+  self-link to every node of a recurrent genome);
+- add-link makes up to 5 attempts, each between two nodes drawn from all of them, inputs
+  included, and succeeds unless the target is an input or the link exists (links from outputs,
+  self-links and output→hidden links are possible);
 - compatibility is NEAT's δ = c_excess·E/N + c_disjoint·D/N + c_weight·W̄ (``NEATSpecieManager``)
   with separate excess and disjoint coefficients (neat-python has only a disjoint one);
-- a new node splits an *enabled* connection and takes its id from the global
-  :mod:`~.innovation` registry (the seed's ``InnovationDatabase.submitNodeInnovation``), never from
-  neat-python's per-Config counter.
+- a new node splits an *enabled* connection, takes its id from the global :mod:`~.innovation`
+  registry (the seed's ``InnovationDatabase.submitNodeInnovation``), never from neat-python's
+  per-Config counter, and draws its sf and bias as the seed does.
 
-Everything else (crossover by innovation number, add-connection, the gene attributes' config
-keys and their parsing) is neat-python's own.
+Everything else (crossover by innovation number, the gene attributes' config keys and their
+parsing) is neat-python's own.
 
 Speed without other results: genes are copied on write. A child shares its parents' gene objects
 and mutation replaces only the genes it changes (the library copied every gene of every child and
@@ -34,10 +42,29 @@ from neat.attributes import BoolAttribute, FloatAttribute, StringAttribute
 from neat.config import ConfigParameter
 from neat.genes import DefaultConnectionGene, DefaultNodeGene
 from neat.genome import DefaultGenome, DefaultGenomeConfig
+from neat.graphs import creates_cycle
 import numpy as np
 
 from thymio_adapt.adapt.neat.distance import compatibility, pack
 from thymio_adapt.adapt.neat.innovation import REGISTRY, InnovationRegistry
+
+
+#: add-link attempts per child (NEATMutator.MAX_LINK_ATTEMPTS, NEATMutator.java:39)
+MAX_LINK_ATTEMPTS = 5
+
+
+def neat4j_sigmoid(z):
+    """
+    Stand in for the seed's neuron in neat-python's activation set (the genes' name for it).
+
+    The neuron needs Σ, b and sf apart (1/(1+exp(sf·(Σ - b)))), which neat-python's networks
+    never pass (they call f(bias + response·Σ)); the seed's networks are built by
+    :mod:`thymio_adapt.controllers.neat_network`. Called, it refuses.
+    """
+    raise TypeError(
+        "neat4j_sigmoid nodes are stepped by thymio_adapt.controllers.neat_network, not by "
+        "neat-python's networks"
+    )
 
 
 class UniformPerturbFloatAttribute(FloatAttribute):
@@ -350,6 +377,7 @@ class SeedGenomeConfig(DefaultGenomeConfig):
                 f"unknown configuration item(s) in [{section_name}]: {', '.join(unknown)}"
             )
         self.innovation_registry: InnovationRegistry = REGISTRY
+        self.add_activation("neat4j_sigmoid", neat4j_sigmoid)
 
     def get_new_node_key(self, node_dict):
         raise RuntimeError(
@@ -358,7 +386,7 @@ class SeedGenomeConfig(DefaultGenomeConfig):
 
 
 class SeedGenome(DefaultGenome):
-    """DefaultGenome with the seed's mutation steps, compatibility measure and global node ids."""
+    """DefaultGenome with the seed's first links, mutation, compatibility and global node ids."""
 
     @classmethod
     def parse_config(cls, param_dict):
@@ -366,8 +394,52 @@ class SeedGenome(DefaultGenome):
         param_dict["connection_gene_type"] = SeedConnectionGene
         return SeedGenomeConfig(param_dict, cls.__name__)
 
+    def compute_full_connections(self, config, direct):
+        """
+        Return the library's full connection without self-links.
+
+        The seed's first genomes link every input to every output and nothing else
+        (``InnovationDatabase.initialiseInnovations``, InnovationDatabase.java:118-126);
+        neat-python adds a self-link to every node of a recurrent genome.
+        """
+        return [(i, o) for i, o in super().compute_full_connections(config, direct) if i != o]
+
+    def mutate_add_connection(self, config):
+        """
+        Add a link as ``NEATMutator.mutateAddLink`` does (NEATMutator.java:185-217).
+
+        Up to :data:`MAX_LINK_ATTEMPTS` attempts; each draws its source and its target from all
+        nodes, inputs included (``candidateNodes``: every node gene, and inputs are node genes
+        there), and succeeds unless the target is an input or the genome has that link, enabled
+        or not (``linkIllegal``, lines 164-183). Self-links, links from outputs and links into
+        hidden nodes from anywhere are allowed (``recurrencyAllowed`` = 1). The weight is drawn
+        from [-1, 1] (``nextPlusMinusOne``: the weight's init). A feed-forward genome config
+        also refuses a link closing a cycle (the seed prunes those, ``ensureLegalLinks``).
+        """
+        nodes = config.input_keys + list(self.nodes)
+        n = len(nodes)
+        rand = random.random
+        for _ in range(MAX_LINK_ATTEMPTS):
+            i = nodes[int(rand() * n)]
+            o = nodes[int(rand() * n)]
+            if o < 0 or (i, o) in self.connections:  # an input pin, or an existing link
+                continue
+            if config.feed_forward and creates_cycle(list(self.connections), (i, o)):
+                continue
+            innovation = config.innovation_tracker.get_innovation_number(i, o, "add_connection")
+            cg = self.create_connection(config, i, o, innovation)
+            self.connections[cg.key] = cg
+            return
+
     def mutate_add_node(self, config):
-        """Split a random enabled connection; the node id is the registry's id for that split."""
+        """
+        Split a random enabled connection; the node id is the registry's id for that split.
+
+        The new node's sf is drawn from [0, 1) and its bias from [-1, 1)
+        (``InnovationDatabase.submitNodeInnovation``, InnovationDatabase.java:221:
+        ``nextDouble()``, ``nextPlusMinusOne()``); its links weigh 1 (in) and the split link's
+        weight (out) (``NEATMutator.mutateAddNode``, lines 248-249).
+        """
         enabled = [cg for cg in self.connections.values() if cg.enabled]
         if not enabled:
             return
@@ -375,7 +447,8 @@ class SeedGenome(DefaultGenome):
         i, o = conn.key
         node_id = config.innovation_registry.split_node(i, o, self.nodes)
         node = self.create_node(config, node_id)
-        node.bias = 0.0  # as neat-python: the split starts close to the connection it replaces
+        node.response = random.random()
+        node.bias = random.uniform(-1.0, 1.0)
         self.nodes[node_id] = node
         conn = self.connections[conn.key] = conn.copy()  # genes may be shared: disable a copy
         conn.enabled = False
@@ -394,26 +467,29 @@ class SeedGenome(DefaultGenome):
 
     def mutate(self, config):
         """
-        ``DefaultGenome.mutate``: the same draws in the same order, the genes copied on write.
+        Mutate as ``NEATMutator.mutate`` (NEATMutator.java:75-103), the genes copied on write.
 
-        The structural part is the library's (:meth:`_mutate_structure`); then every connection
-        gene and every node gene mutates as ``BaseGene.mutate`` would, but a gene none of whose
-        attributes changed stays the object it was (shared with the parent it came from, see
-        :func:`_mutate_genes`).
+        Every connection gene and every node gene first (as ``BaseGene.mutate`` would), then the
+        structure (:meth:`_mutate_structure`: add-link before add-node), so new genes are not
+        perturbed in the generation they are made. A gene none of whose attributes changed stays
+        the object it was (shared with the parent it came from, see :func:`_mutate_genes`); no
+        structural mutation edits a gene in place.
         """
         # the genes' mutation plans, checked against the config's numbers once per genome
         node_plan = config.node_gene_type.mutation_plan(config)
         conn_plan = config.connection_gene_type.mutation_plan(config)
-        if config.check_structural_mutation_surer():
-            # neat-python's add-connection then re-enables an existing link in place
-            own_genes(self)
-        self._mutate_structure(config)
         _mutate_genes(self.connections, conn_plan)
         _mutate_genes(self.nodes, node_plan)
+        self._mutate_structure(config)
         self.__dict__.pop("_summary", None)
 
     def _mutate_structure(self, config):
-        """Run the structural half of ``DefaultGenome.mutate`` (neat-python 2.0), draw for draw."""
+        """
+        Add a link, then a node, each with its own chance (NEATMutator.java:91-92).
+
+        Deletions (rates 0 for the seed, which has none) follow, and one structural mutation at
+        most when ``single_structural_mutation`` is set, as neat-python 2.0 draws it.
+        """
         rand = random.random
         if config.single_structural_mutation:
             a, b = config.node_add_prob, config.node_delete_prob
@@ -429,12 +505,12 @@ class SeedGenome(DefaultGenome):
             elif r < ((a + b + c + d) / div):
                 self.mutate_delete_connection()
         else:
+            if rand() < config.conn_add_prob:
+                self.mutate_add_connection(config)
             if rand() < config.node_add_prob:
                 self.mutate_add_node(config)
             if rand() < config.node_delete_prob:
                 self.mutate_delete_node(config)
-            if rand() < config.conn_add_prob:
-                self.mutate_add_connection(config)
             if rand() < config.conn_delete_prob:
                 self.mutate_delete_connection()
 

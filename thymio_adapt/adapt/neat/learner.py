@@ -27,7 +27,6 @@ from collections.abc import Mapping, Sequence
 
 import neat
 import numpy as np
-from neat.species import Species
 
 from thymio_adapt.adapt.neat.params import NeatLearnerConfig, neat_config, robot_population_size
 from thymio_adapt.adapt.neat.reproduction import copy_genome
@@ -143,10 +142,12 @@ class NeatLearner:
         """
         Algorithm 1: the received individual replaces this robot's worst if strictly fitter.
 
-        The newcomer gets a fresh key of this population and joins the species of the one it
-        replaces if that would otherwise be empty, else the closest compatible species, else a
-        new one. Several receipts in one generation replace the worst, second worst, ... (as the
-        seed's code). Returns whether it was taken.
+        The newcomer gets a fresh key of this population and takes the replaced one's place in
+        the population's order, so it is speciated with the rest at :meth:`next_generation`, as
+        the seed's received individual is (``NEATEvolution.java`` 281, 299). The worst is the
+        first in population order of the lowest fitness, as the seed's stable sort gives
+        (252-256); several receipts in one generation replace the worst, second worst, ...
+        Returns whether it was taken.
         """
         if self._fitness is None:
             raise RuntimeError("receive() before tell()")
@@ -157,63 +158,47 @@ class NeatLearner:
         candidates = [k for k in pop if k not in self._replaced]
         if not candidates:
             return False
-        worst = min(candidates, key=lambda k: (pop[k].fitness, k))
+        worst = min(candidates, key=lambda k: pop[k].fitness)
         if not fitness > pop[worst].fitness:
             return False
 
         newcomer = copy_genome(genome)
         newcomer.key = next(self._pop.reproduction.genome_indexer)
         newcomer.fitness = fitness
+        items = [(newcomer.key, newcomer) if k == worst else (k, g) for k, g in pop.items()]
+        pop.clear()
+        pop.update(items)
         species = self._pop.species
-        sid = species.genome_to_species.pop(worst)
-        old = species.species[sid]
-        del old.members[worst]
-        del pop[worst]
-        if not old.members:
-            target = sid
-            old.representative = newcomer
-        else:
-            target = self._closest_species(newcomer)
-        if target is None:
-            target = next(species.indexer)
-            s = Species(target, self._pop.generation)
-            s.representative = newcomer
-            species.species[target] = s
-        species.species[target].members[newcomer.key] = newcomer
-        species.genome_to_species[newcomer.key] = target
-        pop[newcomer.key] = newcomer
+        sid = species.genome_to_species.pop(worst, None)
+        if sid in species.species:
+            species.species[sid].members.pop(worst, None)
         self._pop.reproduction.ancestors[newcomer.key] = ()
         self._replaced.add(newcomer.key)
         self._fitness = {k: pop[k].fitness for k in pop}
         self.received += 1
         return True
 
-    def _closest_species(self, genome):
-        species = self._pop.species
-        gc = self.neat_config.genome_config
-        best = None
-        for sid in sorted(species.species):
-            d = species.species[sid].representative.distance(genome, gc)
-            if d < species.threshold and (best is None or d < best[0]):
-                best = (d, sid)
-        return None if best is None else best[1]
-
     def next_generation(self) -> None:
-        """NEAT makes the next population from the told (and possibly received) individuals."""
+        """
+        NEAT makes the next population from the told (and possibly received) individuals.
+
+        As the seed's ``runEvolutionCycle``: speciate them, reproduce, steer the threshold
+        (:mod:`.speciation`).
+        """
         if self._fitness is None:
             raise RuntimeError("next_generation() before tell()")
         pop = self._pop
+        rep = pop.reproduction
         with self._random:
-            pop.population = pop.reproduction.reproduce(
-                pop.config, pop.species, self.pop_size, pop.generation
-            )
-            if (
-                not pop.species.species
-            ):  # cannot happen with the seed's champion rule; neat-python's remedy
-                pop.population = pop.reproduction.create_new(
+            # the seed speciates the evaluated population, then reproduces (runEvolutionCycle)
+            pop.species.speciate(pop.config, pop.population, pop.generation)
+            pop.population = rep.reproduce(pop.config, pop.species, self.pop_size, pop.generation)
+            if not pop.population:  # cannot happen with the seed's champion rule
+                pop.population = rep.create_new(
                     pop.config.genome_type, pop.config.genome_config, self.pop_size
                 )
-            pop.species.speciate(pop.config, pop.population, pop.generation)
+            known = {} if rep.best_ever_key is None else {rep.best_ever_key: rep.best_ever_species}
+            pop.species.reproduced(pop.population, rep.ancestors, known)
         pop.generation += 1
         self._fitness = None
         self._best = None

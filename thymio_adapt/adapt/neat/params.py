@@ -5,7 +5,8 @@ The levels are the paper's appendix table (low / mid / high; copyBest and keepBe
 two-level). Names follow the seed's code (``EvolutionAutomator/forage.conf`` and
 ``NEATEvolution.configureDescriptor`` in ``ci-group/ECAL_SocialLearning``). Note: the original
 ``forage.conf`` ran mid levels 0.055 (pAddLink) and 0.105 (thresholdChange), the arithmetic
-midpoints; the paper's table prints 0.05 and 0.1, which are the levels used here.
+midpoints, where the paper's table prints 0.05 and 0.1: both are accepted (the paper's design,
+``config/seed001/design_paper.csv``, uses the former; the defaults are the latter).
 
 :data:`LIBRARY_KEYS` says which neat-python config key(s) each parameter sets (tests check each
 one reaches the library; the README's table is generated from it). Numbers the paper leaves out
@@ -56,6 +57,10 @@ LEVELS: dict[str, tuple] = {
     "copy_best": (True, False),
     "keep_best_ever": (True, False),
 }
+
+#: the original code's middle levels where the appendix prints rounded ones (forage.conf, e.g.
+#: Parameter_setting9): accepted besides :data:`LEVELS`
+ORIGINAL_LEVELS: dict[str, tuple] = {"p_add_link": (0.055,), "threshold_change": (0.105,)}
 
 #: parameter -> the neat-python keys it sets, as "Section.key"
 LIBRARY_KEYS: dict[str, tuple[str, ...]] = {
@@ -111,7 +116,8 @@ FIXED_KEYS: dict[str, tuple[object, str]] = {
     ),
     "SeedGenome.initial_connection": (
         "full_direct",
-        "every input to every output (InnovationDatabase.initialiseInnovations)",
+        "every input to every output, no other link (InnovationDatabase.initialiseInnovations:"
+        "118-126; SeedGenome drops the library's self-links of recurrent genomes)",
     ),
     "SeedGenome.conn_delete_prob": (0.0, "NEAT4J has no deletion (NEATMutator)"),
     "SeedGenome.node_delete_prob": (0.0, "NEAT4J has no deletion (NEATMutator)"),
@@ -121,10 +127,12 @@ FIXED_KEYS: dict[str, tuple[object, str]] = {
     ),
     "SeedGenome.structural_mutation_surer": ("false", "NEATMutator"),
     "SeedGenome.activation_default": (
-        "sigmoid",
-        "paper Sec. 3.2: all nodes sigmoid (the seed's code uses tanh on hidden nodes)",
+        "neat4j_sigmoid",
+        "paper Sec. 3.2: all nodes sigmoid; NEAT4J's 1/(1+exp(sf·(Σ-b))) (NEATNeuron.java:89-90, "
+        "SigmoidFunction.java:29), also on hidden nodes (the seed's code uses tanh there, "
+        "NEATNeuralNet.java:192)",
     ),
-    "SeedGenome.activation_options": ("sigmoid", "paper Sec. 3.2"),
+    "SeedGenome.activation_options": ("neat4j_sigmoid", "paper Sec. 3.2"),
     "SeedGenome.activation_mutate_rate": (0.0, "paper Sec. 3.2"),
     "SeedGenome.aggregation_default": ("sum", "NEATNeuron.activate: weighted sum"),
     "SeedGenome.aggregation_options": ("sum", "NEATNeuron.activate"),
@@ -146,24 +154,34 @@ FIXED_KEYS: dict[str, tuple[object, str]] = {
         -100.0,
         "our choice: NEAT4J is unbounded; keeps weights finite",
     ),
-    "SeedGenome.bias_init_type": ("uniform", "NEATPopulation4J: uniform initial bias"),
-    "SeedGenome.bias_init_mean": (
-        0.0,
-        "uniform [-1, 1] (the seed's effective bias sigF·b lies in [-1, 1])",
+    "SeedGenome.bias_init_type": (
+        "uniform",
+        "an output's bias b is uniform [0, 1) (NEATPopulation4J.individualFromTemplate:80, "
+        "nextDouble; a hidden node's is drawn by SeedGenome.mutate_add_node)",
     ),
-    "SeedGenome.bias_init_stdev": (0.5, "see bias_init_mean"),
+    "SeedGenome.bias_init_mean": (0.5, "uniform [0, 1] = mean 0.5 ± 2·0.25"),
+    "SeedGenome.bias_init_stdev": (0.25, "see bias_init_mean"),
     "SeedGenome.bias_replace_rate": (0.0, "NEATMutator.mutateNode only perturbs"),
-    "SeedGenome.bias_max_value": (100.0, "our choice"),
-    "SeedGenome.bias_min_value": (-100.0, "our choice"),
+    "SeedGenome.bias_max_value": (
+        100.0,
+        "our choice: NEAT4J is unbounded (NEATMutator.mutateNode:156-159); keeps b finite",
+    ),
+    "SeedGenome.bias_min_value": (-100.0, "see bias_max_value"),
     "SeedGenome.response_init_type": (
         "uniform",
-        "NEATPopulation4J: sigmoid factor uniform [-1, 1]",
+        "an output's sigmoid factor sf is uniform [-1, 1) (NEATPopulation4J."
+        "individualFromTemplate:80, nextPlusMinusOne; a hidden node's is drawn by "
+        "SeedGenome.mutate_add_node)",
     ),
     "SeedGenome.response_init_mean": (0.0, "see response_init_type"),
     "SeedGenome.response_init_stdev": (0.5, "see response_init_type"),
     "SeedGenome.response_replace_rate": (0.0, "NEATMutator.mutateNode only perturbs"),
-    "SeedGenome.response_max_value": (100.0, "our choice"),
-    "SeedGenome.response_min_value": (-100.0, "our choice"),
+    "SeedGenome.response_max_value": (
+        100.0,
+        "our choice: NEAT4J only starts sf in [-1, 1]; its perturbation is unbounded "
+        "(NEATMutator.mutateNode:151-153); keeps sf finite",
+    ),
+    "SeedGenome.response_min_value": (-100.0, "see response_max_value"),
     "SeedGenome.enabled_default": ("true", "NEATPopulation4J: links start enabled"),
     "SeedGenome.enabled_mutate_rate": (0.0, "NEATEvolution pToggleLink = 0"),
 }
@@ -269,7 +287,7 @@ class NeatLearnerConfig(Section):
     @field_validator(*[n for n in LEVELS if not isinstance(LEVELS[n][0], bool)], mode="after")
     @classmethod
     def _on_a_level(cls, value, info):
-        levels = LEVELS[info.field_name]
+        levels = tuple(sorted(LEVELS[info.field_name] + ORIGINAL_LEVELS.get(info.field_name, ())))
         if not any(math.isclose(value, level, rel_tol=0.0, abs_tol=1e-9) for level in levels):
             raise ValueError(
                 f"{info.field_name} must be one of the seed's levels {_levels_text(levels)}, got "

@@ -4,7 +4,7 @@ NEAT genomes as plain dicts for messages and bags, and the checks a received gen
 A genome dict::
 
     {"key": 7,
-     "nodes": [{"key": 0, "bias": 0.1, "response": 1.0, "activation": "sigmoid",
+     "nodes": [{"key": 0, "bias": 0.1, "response": 1.0, "activation": "neat4j_sigmoid",
                 "aggregation": "sum"}, ...],
      "connections": [{"in": -1, "out": 0, "innovation": 123, "weight": 0.5, "enabled": True}, ...]}
 
@@ -24,7 +24,8 @@ from collections.abc import Mapping
 from neat.activations import ActivationFunctionSet
 from neat.aggregations import AggregationFunctionSet
 
-KNOWN_ACTIVATIONS = frozenset(ActivationFunctionSet().functions)
+#: neat-python's activations and the seed's neuron (:func:`.genome.neat4j_sigmoid`)
+KNOWN_ACTIVATIONS = frozenset(ActivationFunctionSet().functions) | {"neat4j_sigmoid"}
 KNOWN_AGGREGATIONS = frozenset(AggregationFunctionSet().functions)
 MAX_NODES = 1000
 MAX_CONNECTIONS = 10_000

@@ -1,38 +1,76 @@
 """
-Species plug-ins for neat-python.
+The seed's speciation and species lifecycle as neat-python plug-ins (species set, stagnation).
 
-A target species count with an adapting threshold, and the seed's species stagnation ("maximum age
-of species") with champion protection. The library's speciation itself runs compiled on the packed
-genomes (:func:`.distance.assign_species`), with the same outcome.
+Follows NEAT4J as the seed runs it (``ci-group/ECAL_SocialLearning``,
+``JBotEvolver/src/evolutionaryrobotics/evolution/``; below ``GA`` is
+``neat/core/NEATGeneticAlgorithm.java``, ``Specie`` and ``Species`` are ``neat/ga/core/``'s).
+One generation, in the seed's order (``GA.runEvolutionCycle``, lines 230-266):
 
-Both follow the seed's NEAT4J code (``ci-group/ECAL_SocialLearning``,
-``JBotEvolver/src/evolutionaryrobotics/evolution/neat/``):
+1. Speciation of the evaluated population, received individuals in the slots of the worst they
+   replaced (``NEATEvolution.java`` 281, 299), :meth:`SeedSpeciesSet.speciate`:
 
-- ``NEATGeneticAlgorithm.runEvolutionCycle``: after reproduction, if more valid species than
-  ``specieCount`` exist the compatibility threshold rises by ``thresholdChange``; if fewer, and
-  the threshold is above ``thresholdChange``, it falls by it. Here the count is that of the
-  species that reproduced, and the new threshold is used for the very next speciation, as there.
-- ``Specie.ageFitness``/``resetSpecie``: a species' "fitness age" is reset when its mean
-  (age-adjusted) fitness beats its best mean so far, or its best raw fitness beats its best so far
-  (both start at 0); otherwise it grows by one; at ``maxSpecieAge`` the species dies, unless it
-  holds the champion (``Species.removeExtinctSpecies``).
+   - reset (``Species.resetSpecies`` 59-69, ``Specie.resetSpecie`` 76-84): a listed species
+     that is not extinct becomes extinct if its fitness age reached maxSpecieAge or it had no
+     members, else it takes the current threshold. Extinct species keep the threshold they had.
+   - every genome, in population order, joins the FIRST listed species (creation order) whose
+     representative is closer than that species' threshold (``GA.speciatePopulation`` 169-190,
+     ``NEATSpecie.isCompatable`` 107-120: δ < threshold), extinct species included; a genome
+     compatible with none founds a species at the end of the list with the current threshold
+     (``GA.createNewSpecie`` 339-356). The representative is the fittest genome the species
+     ever took, a copy with the fitness it had then: a joining genome strictly fitter replaces
+     it at once, so later genomes are compared with it (``Specie.addSpecieMember`` 100-123;
+     it is never reset).
 
-May import numpy, neat-python and :mod:`.distance`.
+2. Removal (``Species.removeExtinctSpecies`` 99-118, :meth:`SeedStagnation.update`): in list
+   order, an extinct or empty species is removed, with its members, unless it holds the
+   champion (the generation's best, or the best so far with keepBestEver, ``GA`` 246-251) or is
+   the only one left; a kept one is reprieved (not extinct, fitness age 0).
+3. Fitness age of the rest (``Species.shareFitness`` 71-82, ``Specie.ageFitness`` 51-70): reset
+   when the mean age-adjusted fitness beats the species' best mean so far, else when its
+   representative's fitness beats its best so far (both start at 0), else it grows by one. It
+   is looked at by the next reset (1.): a species reaching maxSpecieAge still reproduces once
+   and its offspring are removed a generation later.
+4. Reproduction (:mod:`.reproduction`). A species given no offspring becomes extinct
+   (``GA.spawn`` 322-333) and stays listed until the next removal.
+5. Threshold (``GA.runEvolutionCycle`` 256-264, ``Species.validSpecieList`` 39-53): the valid
+   species are the listed non-empty ones not extinct or holding the champion, i.e. those that
+   got offspring plus the champion's species if it got none. More valid species than
+   specieCount: the threshold rises by thresholdChange; fewer, and the threshold is above
+   thresholdChange: it falls by it. No upper bound; nothing changes with thresholdChange 0.
+   The next speciation uses it.
+
+The seed has no species before its first speciation (after the first evaluation). Between
+speciations a genome's species is its first parent's (``NEATCrossover.crossOver`` 96,
+``NEATMutator`` 90; -1 in the first generation, ``NEATChromosome`` 22): what
+:attr:`SeedSpeciesSet.genome_to_species` holds while a generation is evaluated.
+
+Ours, where the seed's state is not kept: an extinct species spared for holding the champion
+reproduces from this generation's members only (the seed's also keeps its previous
+generation's members, whose fitness it had age-adjusted in place).
+
+May import numpy, neat-python, :mod:`.distance` and :mod:`.reproduction`.
 """
 
 from __future__ import annotations
 
 from neat.config import ConfigParameter, DefaultClassConfig
-from neat.math_util import mean, stdev
 from neat.species import DefaultSpeciesSet, Species
 from neat.stagnation import DefaultStagnation
 import numpy as np
 
-from thymio_adapt.adapt.neat.distance import assign_species
+from thymio_adapt.adapt.neat.distance import first_compatible
+from thymio_adapt.adapt.neat.reproduction import copy_genome
 
 
 class SeedSpeciesSet(DefaultSpeciesSet):
-    """neat-python speciation with a compatibility threshold steered towards a target count."""
+    """
+    The seed's species list: first-compatible speciation, threshold steered to a species count.
+
+    ``species`` holds the listed species that have genomes of the population, ``dormant`` the
+    other listed ones (extinct for want of offspring, or spared while empty), tried again at the
+    next speciation. ``last_members`` is the last speciation's members of every species,
+    ``valid_count`` the valid species the threshold was last steered by.
+    """
 
     @classmethod
     def parse_config(cls, param_dict):
@@ -50,84 +88,152 @@ class SeedSpeciesSet(DefaultSpeciesSet):
         super().__init__(config, reporters)
         self.threshold = config.compatibility_threshold
         self._threshold_config = config
-        # DefaultSpeciesSet.speciate reads species_set_config.compatibility_threshold; give it a
-        # per-population view whose threshold this species set owns (the parsed config stays as
-        # is).
+        # the parsed config's threshold is the initial one; this view reads the live one
         self.species_set_config = _ThresholdView(config, self)
+        self.dormant: dict[int, Species] = {}
+        self.last_members: dict[int, tuple[int, ...]] = {}
+        self.valid_count: int | None = None
+        # written by SeedStagnation.update for reproduced(): the species given to reproduction
+        # and the champion's species
+        self.spawning: dict[int, Species] = {}
+        self.champion: int | None = None
 
-    def adapt_threshold(self, species_count: int) -> None:
+    def adapt_threshold(self, valid_count: int) -> None:
+        """Steer the threshold by one step towards the target count (``GA`` 258-264)."""
         cfg = self._threshold_config
         change = cfg.threshold_change
         if change <= 0:
             return
-        if species_count > cfg.target_species_count:
+        if valid_count > cfg.target_species_count:
             self.threshold += change
-        elif species_count < cfg.target_species_count and self.threshold > change:
+        elif valid_count < cfg.target_species_count and self.threshold > change:
             self.threshold -= change
 
     def speciate(self, config, population, generation):
-        if self.species:
-            # after reproduction (not the first speciation): the species that reproduced are
-            # the seed's "valid species"
-            self.adapt_threshold(len(self.species))
-        genomes = list(population.values()) + [s.representative for s in self.species.values()]
-        if all(hasattr(g, "summary") for g in genomes):
-            self._speciate_packed(config, population, generation)
-        else:  # genomes without a packed form: the library's own pass
-            super().speciate(config, population, generation)
-
-    def _speciate_packed(self, config, population, generation):
         """
-        Run ``DefaultSpeciesSet.speciate`` with the distances compiled (``assign_species``).
+        Assign the evaluated ``population`` (in its order) to the listed species (module step 1).
 
-        The same species, representatives, member order and new species ids (the library calls
-        the genome's ``distance`` for each pair through a cache, about 360 pairs per generation
-        at a population of 20, and that Python call cost more than the distance); the
-        reporters' mean and deviation line is made only when someone listens.
+        neat-python also calls this for the unevaluated first population: the seed has no
+        species then, so nothing is assigned.
         """
-        gc = config.genome_config
-        n_out = gc.num_outputs
-        threshold = self.species_set_config.compatibility_threshold
-        sids = sorted(self.species)
-        keys = sorted(population)
-        packed = [self.species[sid].representative.summary(n_out) for sid in sids]
-        packed += [population[k].summary(n_out) for k in keys]
-        off = np.zeros(len(packed) + 1, dtype=np.int64)
-        np.cumsum([len(p) for p in packed], out=off[1:])
-        rep, assign, pairs, dists = assign_species(
-            np.concatenate(packed),
-            off,
-            len(sids),
-            gc.compatibility_excess_coefficient,
-            gc.compatibility_disjoint_coefficient,
-            gc.compatibility_weight_coefficient,
-            threshold,
-        )
-        if len(rep) < len(sids):
-            raise ValueError("min() arg is an empty sequence")  # the library's error
-        slot_ids = sids + [next(self.indexer) for _ in range(len(rep) - len(sids))]
-        new_members: dict = {sid: [keys[r]] for sid, r in zip(slot_ids, rep)}
-        for g, slot in enumerate(assign.tolist()):
-            if keys[g] != keys[rep[slot]]:
-                new_members[slot_ids[slot]].append(keys[g])
+        genomes = list(population.values())
+        if any(g.fitness is None for g in genomes):
+            self.genome_to_species = {}
+            return
+        listed = sorted({**self.species, **self.dormant}.items())
+        for sid, s in listed:
+            if not s.extinct:
+                if s.aged_out or sid in self.dormant:  # dormant and not extinct: spared empty
+                    s.extinct = True
+                else:
+                    s.threshold = self.threshold
+            s.members = {}
+        self.dormant = {}
+        order = [s for _, s in listed]
+        if all(hasattr(g, "summary") for g in genomes + [s.representative for s in order]):
+            slot, new_rep = _first_compatible_packed(order, genomes, config, self.threshold)
+        else:  # genomes without a packed form
+            slot, new_rep = first_compatible_reference(order, genomes, config, self.threshold)
+        for _ in range(len(new_rep) - len(order)):
+            order.append(_new_species(next(self.indexer), generation, self.threshold))
+        for s, g in zip(order, new_rep):
+            if g >= 0:
+                s.representative = copy_genome(genomes[g])
+        keys = list(population)
         self.genome_to_species = {}
-        for sid in sorted(new_members):
-            members = new_members[sid]
-            s = self.species.get(sid)
-            if s is None:
-                s = self.species[sid] = Species(sid, generation)
-            for gid in members:
-                self.genome_to_species[gid] = sid
-            s.update(population[members[0]], {gid: population[gid] for gid in members})
-        if len(population) > 1 and self.reporters.reporters:
-            cache = {}
-            for (a, b), d in zip(pairs.tolist(), dists.tolist()):
-                k0 = self.species[sids[-1 - a]].representative.key if a < 0 else keys[a]
-                cache[k0, keys[b]] = cache[keys[b], k0] = d
-            self.reporters.info(
-                f"Mean genetic distance {mean(cache.values()):.3f}, "
-                f"standard deviation {stdev(cache.values()):.3f}"
-            )
+        for key, genome, j in zip(keys, genomes, slot):
+            s = order[j]
+            s.members[key] = genome
+            self.genome_to_species[key] = s.key
+        self.species = {s.key: s for s in order}
+        self.last_members = {s.key: tuple(s.members) for s in order}
+
+    def reproduced(self, population, ancestors, known_species=None) -> None:
+        """
+        Finish a generation after reproduction (module steps 4 and 5).
+
+        List the species given no offspring as extinct, steer the threshold, and give every new
+        genome its first parent's species.
+
+        ``ancestors`` maps a new genome's key to its parents' keys (the reproduction's);
+        ``known_species`` gives the species of parents outside the last speciation (a clone of
+        the best so far).
+        """
+        for sid, s in self.spawning.items():
+            if sid not in self.species:  # given no offspring: GA.spawn 332
+                s.extinct = True
+                s.members = {}
+                self.dormant[sid] = s
+        self.valid_count = len(self.species) + (
+            self.champion in self.spawning and self.champion not in self.species
+        )
+        self.adapt_threshold(self.valid_count)
+        labels = {**(known_species or {}), **self.genome_to_species}
+        self.genome_to_species = {}
+        for s in self.species.values():
+            s.members = {}
+        for key, genome in population.items():
+            parents = ancestors.get(key, ())
+            sid = labels.get(key, labels.get(parents[0], -1) if parents else -1)
+            self.genome_to_species[key] = sid
+            if sid in self.species:
+                self.species[sid].members[key] = genome
+        self.spawning = {}
+
+
+def _new_species(sid: int, generation: int, threshold: float) -> Species:
+    s = Species(sid, generation)
+    s.threshold = threshold
+    s.extinct = False
+    s.aged_out = False
+    s.fitness_age, s.best_mean, s.best_raw = 0, 0.0, 0.0
+    return s
+
+
+def _first_compatible_packed(order, genomes, config, threshold):
+    """:func:`.distance.first_compatible` on the listed species and the population."""
+    gc = config.genome_config
+    n_out = gc.num_outputs
+    packed = [s.representative.summary(n_out) for s in order] + [g.summary(n_out) for g in genomes]
+    off = np.zeros(len(packed) + 1, dtype=np.int64)
+    np.cumsum([len(p) for p in packed], out=off[1:])
+    slot, new_rep = first_compatible(
+        np.concatenate(packed),
+        off,
+        [s.threshold for s in order],
+        [s.representative.fitness for s in order],
+        [g.fitness for g in genomes],
+        gc.compatibility_excess_coefficient,
+        gc.compatibility_disjoint_coefficient,
+        gc.compatibility_weight_coefficient,
+        threshold,
+    )
+    return slot.tolist(), new_rep.tolist()
+
+
+def first_compatible_reference(order, genomes, config, threshold):
+    """
+    Run the pass of :func:`.distance.first_compatible` with the genomes' own ``distance``.
+
+    ``order``: the listed species (``threshold``, ``representative`` with its fitness).
+    """
+    gc = config.genome_config
+    reps = [(s.representative, s.representative.fitness, s.threshold) for s in order]
+    new_rep = [-1] * len(reps)
+    slot = []
+    for g, genome in enumerate(genomes):
+        for j, (rep, fit, thr) in enumerate(reps):
+            if genome.distance(rep, gc) < thr:
+                if genome.fitness > fit:
+                    reps[j] = (genome, genome.fitness, thr)
+                    new_rep[j] = g
+                break
+        else:
+            j = len(reps)
+            reps.append((genome, genome.fitness, threshold))
+            new_rep.append(g)
+        slot.append(j)
+    return slot, new_rep
 
 
 class _ThresholdView:
@@ -148,7 +254,7 @@ class _ThresholdView:
 
 
 class SeedStagnation(DefaultStagnation):
-    """Species die after ``max_species_age`` generations without improvement, champion excepted."""
+    """The seed's removal of extinct and empty species and its fitness age (module steps 2, 3)."""
 
     @classmethod
     def parse_config(cls, param_dict):
@@ -163,36 +269,44 @@ class SeedStagnation(DefaultStagnation):
 
     def update(self, species_set, generation):
         """
-        (sid, species, stagnant) for every species, in id order.
+        Return (sid, species, removed) for every listed species, in list order.
 
-        Reads ``species.fitness_multiplier`` (the age penalty/youth boost the reproduction set) as
-        the seed does, whose fitness age is computed on age-adjusted fitness.
+        Removed: what ``Species.removeExtinctSpecies`` removes, and an empty species it spares
+        (kept listed in ``species_set.dormant``, with nothing to reproduce). The others get their
+        fitness age; ``species.fitness_multiplier`` (set by the reproduction) is the age
+        penalty or youth boost the seed's ``adjustFitness`` applies first.
         """
-        result = []
-        for sid in sorted(species_set.species):
-            s = species_set.species[sid]
+        max_age = self.stagnation_config.max_species_age
+        champion = self.champion_species
+        listed = sorted(species_set.species.items())
+        left = len(listed)
+        result, spawning = [], {}
+        for sid, s in listed:
+            if s.extinct or not s.members:
+                if sid != champion and left > 1:
+                    left -= 1
+                    result.append((sid, s, True))
+                    continue
+                s.extinct, s.fitness_age = False, 0  # Specie.reprieve 138-141
+                if not s.members:
+                    species_set.dormant[sid] = s
+                    result.append((sid, s, True))
+                    continue
             fitnesses = s.get_fitnesses()
             mean_adjusted = getattr(s, "fitness_multiplier", 1.0) * sum(fitnesses) / len(fitnesses)
-            best_raw = max(fitnesses)
-            if not hasattr(s, "fitness_age"):
-                s.fitness_age, s.best_mean, s.best_raw = 0, 0.0, 0.0
             if mean_adjusted > s.best_mean:
                 s.fitness_age, s.best_mean = 0, mean_adjusted
-            elif best_raw > s.best_raw:
-                s.fitness_age, s.best_raw = 0, best_raw
+            elif s.representative.fitness > s.best_raw:
+                s.fitness_age, s.best_raw = 0, s.representative.fitness
             else:
                 s.fitness_age += 1
+            s.aged_out = s.fitness_age >= max_age
             s.fitness = mean_adjusted
             s.fitness_history.append(mean_adjusted)
             if s.fitness_age == 0:
                 s.last_improved = generation
-            stagnant = (
-                s.fitness_age >= self.stagnation_config.max_species_age
-                and sid != self.champion_species
-            )
-            result.append((sid, s, stagnant))
-        if result and all(stagnant for _, _, stagnant in result):
-            # the seed always keeps at least one species (removeExtinctSpecies: size() > 1)
-            best = max(range(len(result)), key=lambda k: (result[k][1].fitness, -result[k][0]))
-            result[best] = (result[best][0], result[best][1], False)
+            spawning[sid] = s
+            result.append((sid, s, False))
+        species_set.spawning = spawning
+        species_set.champion = champion
         return result

@@ -9,25 +9,30 @@ planar world's compiled closed loop
 ``ctrl(i, prox, inputs, params, state, out2)``) steps robot ``i``'s network on its row.
 
 What the controller does per step (seed 001, original code ``ci-group/ECAL_SocialLearning``):
-network input x = 2·s − 1 for every sensor value s in [0, 1] (the seed's NEAT network scales its
-inputs to [−1, 1]; H3's note), the network steps with neat-python's semantics (the recurrent
-network's two buffers, or feed-forward order), and outputs o in [0, 1] drive the wheels
-(o − 0.5)·2·max_speed (JBotEvolver TwoWheelActuator; output 0 = left wheel, as
-:func:`thymio_adapt.world.planar.controllers.sigmoid_perceptron`).
+network input x = 2·s − 1 for every sensor value s in [0, 1] (``NEATNeuralNetwork.propagateInputs``
+scales its inputs to [−1, 1]), the network steps as the original's recursion
+(:mod:`~thymio_adapt.controllers.neat_network`: one program of evaluations, then each node's
+latest value kept for the next step), and outputs o drive the wheels (o − 0.5)·2·max_speed
+(JBotEvolver ``TwoWheelActuator``; output 0 = left wheel, as
+:func:`thymio_adapt.world.planar.controllers.sigmoid_perceptron`), which the world clips to
+±max_speed as the actuator does.
 
 Row layout (all float64; integers are stored exactly): a header of :data:`HEADER` values
-(n_in, recurrent, n_eval, n_links, n_out, n_slots, max_speed), then eval_slot, eval_act,
-eval_agg, eval_bias, eval_resp (n_eval each), link_start (n_eval + 1), link_src, link_w
-(n_links each), out_slot (n_out). The state row holds the slot values (n_slots) and a work area
-(n_eval + max links of a node); zero it at the start of an evaluation (a fresh network, like
-``RecurrentNetwork.create``).
+(n_in, n_commit, n_eval, n_links, n_out, n_slots, max_speed, plain: 1 when every evaluation is
+the seed's neuron of a sum), then eval_act, eval_agg, eval_bias, eval_resp (n_eval each),
+link_start (n_eval + 1), link_src, link_w (n_links each), out_slot (n_out), commit_src,
+commit_dst (n_commit each); evaluation k writes slot n_in + k (as every packed network's
+``eval_slot``). The state row holds the slot values (n_slots) and a work area (the most links of
+an evaluation); zero it at the start of an evaluation (a new network, like
+``NEATNeuralNetwork.reset``).
 
 Here, next to the planar world's other compiled controllers (:mod:`.controllers`), because it is
 compiled for ``run_steps`` and cached on disk with the world's cache-folder fix
 (:mod:`thymio_adapt.numba_cache`).
 
 :func:`pack_genome_rows` makes the same (params, state) straight from a genome (the batch
-runner's per-evaluation path); the controller runs without numba's reference counting.
+runner's per-evaluation path: the genes read in Python, the recursion compiled); the controller
+runs without numba's reference counting.
 
 May import numpy, numba, :mod:`thymio_adapt.numba_cache`, :mod:`.kernel`
 and :mod:`thymio_adapt.controllers.neat_network`.
@@ -46,25 +51,38 @@ from numba import njit  # noqa: E402
 from thymio_adapt.controllers.neat_network import (  # noqa: E402
     ACTIVATION_CODES,
     AGGREGATION_CODES,
+    MAX_CALLS,
+    NEAT4J_SIGMOID,
     PackedNetwork,
-    _act,
     _function_names,
-    pack_genome,
+    neat4j_sigmoid,
+    node_codes,
+    node_value,
 )
 from thymio_adapt.world.planar import kernel as K  # noqa: E402
 
-H_NIN, H_REC, H_NEVAL, H_NLINK, H_NOUT, H_NSLOT, H_SPEED = range(7)
-HEADER = 7
+H_NIN, H_NCOMMIT, H_NEVAL, H_NLINK, H_NOUT, H_NSLOT, H_SPEED, H_PLAIN = range(8)
+HEADER = 8
+#: :func:`_pack_program_row`'s failures (else the index of a node without compiled functions)
+_MISSING, _TOO_LONG = -2, -3
 
 
 def row_length(net: PackedNetwork) -> int:
     """Values :func:`pack_row` writes for ``net``."""
-    return HEADER + 5 * net.n_eval + (net.n_eval + 1) + 2 * len(net.link_w) + len(net.out_slot)
+    return (
+        HEADER + 4 * net.n_eval + (net.n_eval + 1) + 2 * len(net.link_w) + len(net.out_slot)
+        + 2 * len(net.commit_src)
+    )  # fmt: skip
+
+
+def _plain(act, agg) -> bool:
+    """Whether every evaluation is the seed's neuron of a sum (the controller's quick path)."""
+    return bool(np.all(act == NEAT4J_SIGMOID) and np.all(agg == 0))
 
 
 def state_length(net: PackedNetwork) -> int:
     """State values :func:`neat_controller` needs for ``net`` (slots + work area)."""
-    return net.n_slots + net.n_eval + net.max_links
+    return net.n_slots + net.max_links
 
 
 def pack_row(net: PackedNetwork, max_speed: float, out: np.ndarray | None = None) -> np.ndarray:
@@ -73,16 +91,18 @@ def pack_row(net: PackedNetwork, max_speed: float, out: np.ndarray | None = None
     row = np.zeros(n) if out is None else out
     if row.shape[0] < n:
         raise ValueError(f"row of {row.shape[0]} values cannot hold a network needing {n}")
+    if not np.array_equal(net.eval_slot, net.n_in + np.arange(net.n_eval)):
+        raise ValueError("evaluation k must write slot n_in + k")
     row[H_NIN] = net.n_in
-    row[H_REC] = 1.0 if net.recurrent else 0.0
+    row[H_NCOMMIT] = len(net.commit_src)
     row[H_NEVAL] = net.n_eval
     row[H_NLINK] = len(net.link_w)
     row[H_NOUT] = len(net.out_slot)
     row[H_NSLOT] = net.n_slots
     row[H_SPEED] = max_speed
+    row[H_PLAIN] = 1.0 if _plain(net.eval_act, net.eval_agg) else 0.0
     k = HEADER
     for part in (
-        net.eval_slot,
         net.eval_act,
         net.eval_agg,
         net.eval_bias,
@@ -91,6 +111,8 @@ def pack_row(net: PackedNetwork, max_speed: float, out: np.ndarray | None = None
         net.link_src,
         net.link_w,
         net.out_slot,
+        net.commit_src,
+        net.commit_dst,
     ):
         row[k:k + len(part)] = part
         k += len(part)
@@ -138,185 +160,259 @@ class _Codes:
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def row_offsets(n_eval, n_link):
+def row_offsets(n_eval, n_link, n_out):
     """
-    Where the parts of a row begin (the module docstring's layout), and its output slots.
+    Where the parts of a row begin (the module docstring's layout).
 
-    (eval_slot, eval_act, eval_agg, eval_bias, eval_resp, link_start, link_src, link_w, out_slot)
-    for ``n_eval`` evaluated nodes and ``n_link`` links: the packer and the controller share it.
+    (eval_act, eval_agg, eval_bias, eval_resp, link_start, link_src, link_w, out_slot,
+    commit_src) for ``n_eval`` evaluations, ``n_link`` links and ``n_out`` outputs (commit_dst
+    follows commit_src): the packer and the controller share it.
     """
-    o_slot = HEADER
-    o_act = o_slot + n_eval
+    o_act = HEADER
     o_agg = o_act + n_eval
     o_bias = o_agg + n_eval
     o_resp = o_bias + n_eval
     o_start = o_resp + n_eval
     o_src = o_start + n_eval + 1
     o_w = o_src + n_link
-    return o_slot, o_act, o_agg, o_bias, o_resp, o_start, o_src, o_w, o_w + n_link
+    o_out = o_w + n_link
+    o_csrc = o_out + n_out
+    return o_act, o_agg, o_bias, o_resp, o_start, o_src, o_w, o_out, o_csrc
 
 
 @njit(cache=True, error_model="numpy")
-def _has(keys, n, k) -> bool:
-    for j in range(n):
-        if keys[j] == k:
-            return True
-    return False
+def _grown(a, n):
+    """Return ``a`` with room for at least ``n`` values (doubled; the first values kept)."""
+    if n <= a.shape[0]:
+        return a
+    b = np.empty(max(n, 2 * a.shape[0]), a.dtype)
+    b[:a.shape[0]] = a
+    return b
 
 
 @njit(cache=True, error_model="numpy")
-def required_keys(conn, n_in, n_out):
+def _pack_program_row(conn, nodes, n_in, n_out, max_speed):
     """
-    neat-python's ``required_for_output(inputs, outputs, connections)``, compiled.
+    Return the controller row of a genome (see :func:`pack_genome_rows`), compiled.
 
-    ``conn`` (n, >= 2): source and target key of every connection (enabled or not, as the library
-    is given them); the inputs are keys -1 … -n_in, the outputs 0 … n_out - 1. The same set, as an
-    array (outputs first, then layer by layer): each layer is the nodes outside the set so far
-    that feed the previous layer, and the search stops at the first layer holding inputs only.
-    """
-    n_c = conn.shape[0]
-    cap = 2 * n_c + n_out + 1
-    req = np.empty(cap)
-    seen = np.empty(cap)
-    layer = np.empty(cap)
-    found = np.empty(cap)
-    for k in range(n_out):
-        req[k] = k
-        seen[k] = k
-        layer[k] = k
-    n_req = n_seen = n_layer = n_out
-    while True:
-        n_found = 0
-        for c in range(n_c):
-            a = conn[c, 0]
-            if _has(layer, n_layer, conn[c, 1]) and not _has(seen, n_seen, a):
-                if not _has(found, n_found, a):
-                    found[n_found] = a
-                    n_found += 1
-        if n_found == 0:
-            break
-        hidden = 0
-        for j in range(n_found):
-            a = found[j]
-            if not (-n_in <= a <= -1):
-                req[n_req] = a
-                n_req += 1
-                hidden += 1
-        if hidden == 0:
-            break
-        for j in range(n_found):
-            seen[n_seen] = found[j]
-            n_seen += 1
-            layer[j] = found[j]
-        n_layer = n_found
-    return req[:n_req].copy()
-
-
-@njit(cache=True, error_model="numpy")
-def _slot(slots, n, k):
-    """Return (slot of key k, slots used): k's slot, given the next one when it has none yet."""
-    for j in range(n):
-        if slots[j] == k:
-            return j, n
-    slots[n] = k
-    return n, n + 1
-
-
-@njit(cache=True, error_model="numpy")
-def _pack_recurrent_row(conn, nodes, n_in, n_out, max_speed):
-    """
-    Return the controller row of a recurrent genome (see :func:`pack_genome_rows`), compiled.
-
-    ``conn`` (n_c, 4): source, target, enabled (0/1), weight of every connection gene in the
-    genome's order; ``nodes`` (n_n, 5): key, activation code, aggregation code, bias, response of
-    every node gene (code -1: none compiled). Returns (row, state length, failed): ``failed`` is
-    the index in ``nodes`` of the first evaluated node without compiled functions, -2 - j when
-    target key ``conn[j, 1]`` has no node gene, else -1 (and the row is then complete).
+    :func:`~thymio_adapt.controllers.neat_network.pack_genome`'s program, made the same way:
+    the depths of ``assignNeuronDepth``, then ``neuronOutput``'s recursion (both with explicit
+    stacks), an evaluation equal to an earlier one being that one. ``conn`` (n_c, 4): source,
+    target, enabled (0/1), weight of every connection gene in the genome's order; ``nodes``
+    (n_n, 5): key, activation code, aggregation code, bias, response of every node gene (code
+    -1: none compiled). Returns (row, state length, failed, key): ``failed`` is -1 when the row
+    is complete, the index in ``nodes`` of the first evaluated node without compiled functions,
+    :data:`_MISSING` when node ``key`` is reached but has no gene, or :data:`_TOO_LONG` past
+    ``MAX_CALLS`` evaluations.
     """
     n_c = conn.shape[0]
-    req = required_keys(conn, n_in, n_out)
-    n_r = req.shape[0]
-    kept = np.zeros(n_c, np.bool_)
-    targets = np.empty(n_c)
-    n_t = 0
-    for c in range(n_c):  # RecurrentNetwork.create: enabled, required, grouped by target
+    n_n = nodes.shape[0]
+    # links by target: a node's enabled incoming links in genome order (createLinks)
+    src = np.empty(n_c, np.int64)  # source: node index, or -1 - pin, or n_n (no such node)
+    dst = np.full(n_c, -1, np.int64)
+    count = np.zeros(n_n + 1, np.int64)
+    for c in range(n_c):
         if conn[c, 2] == 0.0:
             continue
-        if not (_has(req, n_r, conn[c, 1]) or _has(req, n_r, conn[c, 0])):
-            continue
-        kept[c] = True
-        if not _has(targets, n_t, conn[c, 1]):
-            targets[n_t] = conn[c, 1]
-            n_t += 1
-    n_link = 0
-    for c in range(n_c):
-        n_link += kept[c]
-    slots = np.empty(n_in + n_out + n_t + n_link)
-    for j in range(n_in):
-        slots[j] = -(j + 1)
-    for j in range(n_out):
-        slots[n_in + j] = j
-    n_s = n_in + n_out
-    o_slot, o_act, o_agg, o_bias, o_resp, o_start, o_src, o_w, o_out = row_offsets(n_t, n_link)
-    row = np.zeros(o_out + n_out)
-    li = 0
-    max_links = 0
-    for t in range(n_t):
-        key = targets[t]
-        found = -1
-        for j in range(nodes.shape[0]):
-            if nodes[j, 0] == key:
-                found = j
+        for j in range(n_n):
+            if nodes[j, 0] == conn[c, 1]:
+                dst[c] = j
                 break
-        if found < 0:
-            for c in range(n_c):
-                if kept[c] and conn[c, 1] == key:
-                    return row, 0, -2 - c
-        if nodes[found, 1] < 0.0 or nodes[found, 2] < 0.0:
-            return row, 0, found
-        slot, n_s = _slot(slots, n_s, key)
-        row[o_slot + t] = slot
-        row[o_act + t] = nodes[found, 1]
-        row[o_agg + t] = nodes[found, 2]
-        row[o_bias + t] = nodes[found, 3]
-        row[o_resp + t] = nodes[found, 4]
-        row[o_start + t] = li
-        links = 0
-        for c in range(n_c):
-            if kept[c] and conn[c, 1] == key:
-                slot, n_s = _slot(slots, n_s, conn[c, 0])
-                row[o_src + li] = slot
-                row[o_w + li] = conn[c, 3]
-                li += 1
-                links += 1
-        max_links = max(max_links, links)
-    row[o_start + n_t] = li
-    for j in range(n_out):
-        row[o_out + j] = n_in + j
+        if dst[c] < 0:
+            continue
+        a = conn[c, 0]
+        if -n_in <= a <= -1 and a == int(a):
+            src[c] = int(a)  # pin -(k + 1) is -1 - k
+        else:
+            src[c] = n_n
+            for j in range(n_n):
+                if nodes[j, 0] == a:
+                    src[c] = j
+                    break
+        count[dst[c] + 1] += 1
+    for j in range(n_n):
+        count[j + 1] += count[j]
+    first = count[:n_n].copy()  # node j's links are links[first[j]:count[j + 1]]
+    links = np.empty(max(1, count[n_n]), np.int64)
+    fill = first.copy()
+    for c in range(n_c):
+        if dst[c] >= 0:
+            links[fill[dst[c]]] = c
+            fill[dst[c]] += 1
+    # assignNeuronDepth: depth-first from the outputs, a node keeps its first depth
+    out_node = np.full(n_out, -1, np.int64)
+    depth = np.full(n_n, -1, np.int64)
+    st_node = np.empty(n_n + 1, np.int64)
+    st_pos = np.empty(n_n + 1, np.int64)
+    for o in range(n_out):
+        for j in range(n_n):
+            if nodes[j, 0] == o:
+                out_node[o] = j
+                break
+        j = out_node[o]
+        if j < 0:
+            return np.zeros(1), 0, _MISSING, float(o)
+        if depth[j] != -1:
+            continue
+        depth[j] = 0
+        sp = 1
+        st_node[0], st_pos[0] = j, first[j]
+        while sp > 0:
+            t = st_node[sp - 1]
+            p = st_pos[sp - 1]
+            if p < count[t + 1]:
+                st_pos[sp - 1] = p + 1
+                s = src[links[p]]
+                if s < 0:
+                    continue
+                if s == n_n:
+                    return np.zeros(1), 0, _MISSING, conn[links[p], 0]
+                if depth[s] == -1:
+                    depth[s] = depth[t] + 1
+                    st_node[sp], st_pos[sp] = s, first[s]
+                    sp += 1
+            else:
+                sp -= 1
+    # neuronOutput: reads are pin k -> k, evaluation e -> n_in + e, node j's kept value -> -1 - j
+    latest = np.full(n_n, -1, np.int64)
+    kept = np.zeros(n_n, np.bool_)
+    reads = np.empty(max(1, count[n_n]), np.int64)  # the reads of the frames on the stack
+    f_start = np.empty(n_n + 1, np.int64)
+    ev_node = np.empty(16, np.int64)
+    ev_same = np.empty(16, np.int64)  # the node's evaluation before this one (-1: none)
+    node_ev = np.full(n_n, -1, np.int64)  # a node's last evaluation
+    ev_start = np.zeros(17, np.int64)  # evaluation e's reads: ev_reads[ev_start[e]:[e + 1]]
+    ev_reads = np.empty(64, np.int64)
+    out_eval = np.empty(n_out, np.int64)
+    n_eval = 0
+    calls = 0
+    for o in range(n_out):
+        calls += 1
+        sp = 1
+        rp = 0
+        st_node[0], st_pos[0], f_start[0] = out_node[o], first[out_node[o]], 0
+        while sp > 0:
+            t = st_node[sp - 1]
+            p = st_pos[sp - 1]
+            if p < count[t + 1]:
+                st_pos[sp - 1] = p + 1
+                s = src[links[p]]
+                if s < 0:
+                    reads[rp] = -1 - s
+                    rp += 1
+                    continue
+                if s == t or depth[t] > depth[s]:  # self recurrent, recurrent
+                    if latest[s] >= 0:
+                        reads[rp] = n_in + latest[s]
+                    else:
+                        kept[s] = True
+                        reads[rp] = -1 - s
+                    rp += 1
+                    continue
+                calls += 1
+                if calls > MAX_CALLS:
+                    return np.zeros(1), 0, _TOO_LONG, 0.0
+                st_node[sp], st_pos[sp], f_start[sp] = s, first[s], rp
+                sp += 1
+                continue
+            a = f_start[sp - 1]
+            n = rp - a
+            e = -1
+            q = node_ev[t]
+            while q >= 0:  # the same node reading the same slots: the same value
+                same = True
+                for r in range(n):
+                    if ev_reads[ev_start[q] + r] != reads[a + r]:
+                        same = False
+                        break
+                if same:
+                    e = q
+                    break
+                q = ev_same[q]
+            if e < 0:
+                e = n_eval
+                ev_node = _grown(ev_node, e + 1)
+                ev_same = _grown(ev_same, e + 1)
+                ev_start = _grown(ev_start, e + 2)
+                ev_reads = _grown(ev_reads, ev_start[e] + n)
+                ev_node[e] = t
+                ev_same[e] = node_ev[t]
+                node_ev[t] = e
+                for r in range(n):
+                    ev_reads[ev_start[e] + r] = reads[a + r]
+                ev_start[e + 1] = ev_start[e] + n
+                n_eval += 1
+            latest[t] = e
+            rp = a
+            sp -= 1
+            if sp > 0:
+                reads[rp] = n_in + e
+                rp += 1
+            else:
+                out_eval[o] = e
+    for q in range(n_eval):
+        j = ev_node[q]
+        if nodes[j, 1] < 0.0 or nodes[j, 2] < 0.0:
+            return np.zeros(1), 0, j, 0.0
+    kept_slot = np.full(n_n, -1, np.int64)
+    n_kept = 0
+    n_commit = 0
+    for j in range(n_n):  # kept slots after the evaluations, in the genome's node order
+        if kept[j]:
+            kept_slot[j] = n_in + n_eval + n_kept
+            n_kept += 1
+            n_commit += latest[j] >= 0
+    n_link = ev_start[n_eval]
+    o_act, o_agg, o_bias, o_resp, o_start, o_src, o_w, o_out, o_csrc = row_offsets(
+        n_eval, n_link, n_out
+    )
+    row = np.zeros(o_csrc + 2 * n_commit)
+    max_links = 0
+    plain = True
+    for q in range(n_eval):
+        j = ev_node[q]
+        plain = plain and nodes[j, 1] == NEAT4J_SIGMOID and nodes[j, 2] == 0.0
+        row[o_act + q] = nodes[j, 1]
+        row[o_agg + q] = nodes[j, 2]
+        row[o_bias + q] = nodes[j, 3]
+        row[o_resp + q] = nodes[j, 4]
+        row[o_start + q] = ev_start[q]
+        n = ev_start[q + 1] - ev_start[q]
+        max_links = max(max_links, n)
+        for r in range(n):
+            code = ev_reads[ev_start[q] + r]
+            row[o_src + ev_start[q] + r] = code if code >= 0 else kept_slot[-1 - code]
+            row[o_w + ev_start[q] + r] = conn[links[first[j] + r], 3]
+    row[o_start + n_eval] = n_link
+    for o in range(n_out):
+        row[o_out + o] = n_in + out_eval[o]
+    c = 0
+    for j in range(n_n):
+        if kept[j] and latest[j] >= 0:
+            row[o_csrc + c] = n_in + latest[j]
+            row[o_csrc + n_commit + c] = kept_slot[j]
+            c += 1
+    n_slots = n_in + n_eval + n_kept
     row[H_NIN] = n_in
-    row[H_REC] = 1.0
-    row[H_NEVAL] = n_t
+    row[H_NCOMMIT] = n_commit
+    row[H_NEVAL] = n_eval
     row[H_NLINK] = n_link
     row[H_NOUT] = n_out
-    row[H_NSLOT] = n_s
+    row[H_NSLOT] = n_slots
     row[H_SPEED] = max_speed
-    return row, max(1, n_s + n_t + max_links), -1
+    row[H_PLAIN] = 1.0 if plain else 0.0
+    return row, max(1, n_slots + max_links), -1, 0.0
 
 
 def pack_genome_rows(genome, config, max_speed: float) -> tuple[np.ndarray, np.ndarray]:
     """
     ``pack_rows([pack_genome(genome, config)], max_speed)`` straight from the genome.
 
-    Without building neat-python's network object and the intermediate arrays (the batch runner
-    packs one genome per evaluation, 20 000 per run). Same row, value for value: the same
-    connections in the same order (``RecurrentNetwork.create``: enabled, required for an output,
-    grouped by target in order of first appearance) and the same slots (inputs, outputs, then first
-    use). The genes' numbers are read in Python, the rest is compiled
-    (:func:`_pack_recurrent_row`). A feed-forward genome config goes through :func:`pack_genome`.
+    Without the Python packer and its intermediate arrays (the batch runner packs one genome
+    per evaluation, 20 000 per run). Same row, value for value, and the same errors. The genes'
+    numbers are read in Python, the rest is compiled (:func:`_pack_program_row`).
     """
     gc = config.genome_config
-    if gc.feed_forward:
-        return pack_rows([pack_genome(genome, config)], max_speed)
     codes = gc.__dict__.get("_thymio_pack_codes")
     if codes is None:
         codes = gc._thymio_pack_codes = _Codes(gc)
@@ -329,20 +425,16 @@ def pack_genome_rows(genome, config, max_speed: float) -> tuple[np.ndarray, np.n
     for k, n in genome.nodes.items():
         flat += (k, act.get(n.activation, -1), agg.get(n.aggregation, -1), n.bias, n.response)
     nodes = np.array(flat, dtype=np.float64).reshape(-1, 5)
-    row, n_state, failed = _pack_recurrent_row(
+    row, n_state, failed, key = _pack_program_row(
         conn, nodes, codes.n_in, codes.n_out, float(max_speed)
     )
-    if failed <= -2:
-        raise KeyError(int(conn[-2 - failed, 1]))  # as the library: genome.nodes[target]
+    if failed == _MISSING:
+        raise KeyError(int(key))  # as the Python packer: a reached node without a gene
+    if failed == _TOO_LONG:
+        raise RuntimeError(f"the network's recursion exceeds {MAX_CALLS} evaluations")
     if failed >= 0:
-        key, node = list(genome.nodes.items())[failed]
-        for name, defs, what in (
-            (node.activation, gc.activation_defs, "activation"),
-            (node.aggregation, gc.aggregation_function_defs, "aggregation"),
-        ):
-            if (act if what == "activation" else agg).get(name, -1) < 0:
-                defs.get(name)  # the library's error for an unknown name
-                raise ValueError(f"{what} {name!r} of node {key} has no compiled version")
+        node_codes(list(genome.nodes.values())[failed], gc)  # raises the packer's error
+        raise AssertionError("a node without compiled functions was packed")
     return row.reshape(1, -1), np.zeros((1, n_state))
 
 
@@ -404,27 +496,30 @@ def _aggregate_row(code, state, i, a, n):
 
 @njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def _general_nodes(
-    i, params, state, recurrent, n_eval, o_slot, o_act, o_agg, o_bias, o_resp, o_start, o_src,
-    o_w, work, prod
+    i, params, state, n_in, n_eval, o_act, o_agg, o_bias, o_resp, o_start, o_src, o_w, prod
 ):
-    """Every node of robot ``i``'s network with its own aggregation and activation."""
+    """Every evaluation of robot ``i``'s network with its own aggregation and activation."""
     for k in range(n_eval):
         a = int(params[i, o_start + k])
         b = int(params[i, o_start + k + 1])
-        agg = int(params[i, o_agg + k])
-        if agg == 0:
-            s = 0.0
-            for j in range(a, b):
-                s += state[i, int(params[i, o_src + j])] * params[i, o_w + j]
+        if a == b:
+            value = -1.0  # NEATNeuron.activate: no input, "acting as a bias neuron"
         else:
-            for j in range(a, b):
-                state[i, prod + j - a] = state[i, int(params[i, o_src + j])] * params[i, o_w + j]
-            s = _aggregate_row(agg, state, i, prod, b - a)
-        value = _act(int(params[i, o_act + k]), params[i, o_bias + k] + params[i, o_resp + k] * s)
-        if recurrent:
-            state[i, work + k] = value
-        else:
-            state[i, int(params[i, o_slot + k])] = value
+            agg = int(params[i, o_agg + k])
+            if agg == 0:
+                s = 0.0
+                for j in range(a, b):
+                    s += state[i, int(params[i, o_src + j])] * params[i, o_w + j]
+            else:
+                for j in range(a, b):
+                    state[i, prod + j - a] = (
+                        state[i, int(params[i, o_src + j])] * params[i, o_w + j]
+                    )
+                s = _aggregate_row(agg, state, i, prod, b - a)
+            value = node_value(
+                int(params[i, o_act + k]), s, params[i, o_bias + k], params[i, o_resp + k]
+            )
+        state[i, n_in + k] = value
 
 
 # Without numba's reference counting (it allocates nothing; see the kernel's ``_hot``): the
@@ -434,47 +529,47 @@ def _general_nodes(
 def neat_controller(i, prox, inputs, params, state, out):
     """Robot ``i``'s NEAT network on its inputs scaled to [−1, 1]; wheels (o − 0.5)·2·max."""
     n_in = int(params[i, H_NIN])
-    recurrent = params[i, H_REC] != 0.0
+    n_commit = int(params[i, H_NCOMMIT])
     n_eval = int(params[i, H_NEVAL])
     n_link = int(params[i, H_NLINK])
+    n_out = int(params[i, H_NOUT])
     n_slot = int(params[i, H_NSLOT])
-    o_slot, o_act, o_agg, o_bias, o_resp, o_start, o_src, o_w, o_out = row_offsets(n_eval, n_link)
-    work = n_slot  # per-node results (recurrent), then the link products
-    prod = n_slot + n_eval
+    o_act, o_agg, o_bias, o_resp, o_start, o_src, o_w, o_out, o_csrc = row_offsets(
+        n_eval, n_link, n_out
+    )
     m = inputs.shape[1]
     for k in range(n_in):
         state[i, k] = (2.0 * inputs[i, k] - 1.0) if k < m else -1.0
-    plain = recurrent  # the seed's networks: recurrent, every node a sum into a sigmoid
-    for k in range(n_eval):
-        if params[i, o_act + k] != 0.0 or params[i, o_agg + k] != 0.0:
-            plain = False
-    if plain:  # the same operations in the same order, without the per-node dispatch
+    if params[i, H_PLAIN] != 0.0:  # the seed's networks: the same operations, no dispatch
         a = int(params[i, o_start])
         for k in range(n_eval):
             b = int(params[i, o_start + k + 1])
-            s = 0.0
-            for j in range(a, b):
-                s += state[i, int(params[i, o_src + j])] * params[i, o_w + j]
-            state[i, work + k] = _act(0, params[i, o_bias + k] + params[i, o_resp + k] * s)
+            if a == b:
+                value = -1.0
+            else:
+                s = 0.0
+                for j in range(a, b):
+                    s += state[i, int(params[i, o_src + j])] * params[i, o_w + j]
+                value = neat4j_sigmoid(s, params[i, o_bias + k], params[i, o_resp + k])
+            state[i, n_in + k] = value
             a = b
     else:
-        _general_nodes(i, params, state, recurrent, n_eval, o_slot, o_act, o_agg, o_bias,
-                       o_resp, o_start, o_src, o_w, work, prod)
-    if recurrent:
-        for k in range(n_eval):
-            state[i, int(params[i, o_slot + k])] = state[i, work + k]
+        _general_nodes(i, params, state, n_in, n_eval, o_act, o_agg, o_bias, o_resp, o_start,
+                       o_src, o_w, n_slot)
     speed = params[i, H_SPEED]
     o_left = state[i, int(params[i, o_out])]
     o_right = state[i, int(params[i, o_out + 1])]
+    for c in range(n_commit):  # each node's latest value, read as its last one next step
+        state[i, int(params[i, o_csrc + n_commit + c])] = state[i, int(params[i, o_csrc + c])]
     out[0] = (o_left - 0.5) * 2.0 * speed
     out[1] = (o_right - 0.5) * 2.0 * speed
 
 
 def python_wheels(net, inputs: np.ndarray, max_speed: float) -> np.ndarray:
     """
-    Run the same step through neat-python's own network object ``net``.
+    Run the same step through a reference network object ``net`` (``activate(list)``).
 
-    Reference, for tests.
+    Reference, for tests (:class:`~thymio_adapt.controllers.neat_network.ReferenceNetwork`).
     """
     o = net.activate([2.0 * float(v) - 1.0 for v in inputs])
     return np.array([(o[0] - 0.5) * 2.0 * max_speed, (o[1] - 0.5) * 2.0 * max_speed])
