@@ -1,5 +1,8 @@
 """
-Seed 001's design of experiments (tools/make_seed001_design.py, config/seed001/design.csv).
+Our pyDOE3 design of experiments for seed 001 (config/seed001/design_pydoe3.csv).
+
+Made by tools/make_seed001_design.py; the studies' default is the paper's design
+(test_seed001_paper_design.py).
 
 50 configurations, every value one of its parameter's levels, full rank for main effects plus
 squares, roughly balanced levels, and a deterministic generator.
@@ -17,8 +20,8 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-CSV = ROOT / "config" / "seed001" / "design.csv"
-META = ROOT / "config" / "seed001" / "design.json"
+CSV = ROOT / "config" / "seed001" / "design_pydoe3.csv"
+META = ROOT / "config" / "seed001" / "design_pydoe3.json"
 
 
 def _tool():

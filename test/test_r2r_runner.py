@@ -14,7 +14,7 @@ from thymio_adapt.studies.seed001.runner import generations, run_r2r, total_eval
 from thymio_adapt.running.study import expand
 
 ROOT = Path(__file__).resolve().parents[1]
-DESIGN = ROOT / "config" / "seed001" / "design.csv"
+DESIGN = ROOT / "config" / "seed001" / "design_pydoe3.csv"  # ids 8, 10, 13 below are its
 BASE = ROOT / "config" / "experiments" / "seed001_foraging.yaml"
 TINY = ["evaluations=60", "task.steps=100", "learning.population_size=20"]
 

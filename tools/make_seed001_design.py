@@ -1,6 +1,10 @@
 #!/usr/bin/env python3
-"""Generate seed 001's design of experiments: 50 configurations of the 21 NEAT parameters of the
-seed's appendix (19 at three levels, 2 booleans), a D-optimal design made with pyDOE3.
+"""Generate our own design of experiments for seed 001: 50 configurations of the 21 NEAT parameters
+of the seed's appendix (19 at three levels, 2 booleans), a D-optimal design made with pyDOE3.
+
+The studies run the paper's own 50 configurations (``config/seed001/design_paper.csv``, from the
+original's forage.conf by tools/make_seed001_paper_design.py); this design is the option
+``design: ../seed001/design_pydoe3.csv`` (study ``seed001_baseline_pydoe3``).
 
 The seed used JMP's custom (D-optimal) designer with 50 runs; JMP's default model for continuous
 three-level factors is main effects plus their squares, so the model here is the same: intercept,
@@ -14,8 +18,8 @@ from ``numpy.random.default_rng(--seed)``; then pyDOE3's sequential (Dykstra) st
 Wynn–Mitchell simple exchange, with a small augmentation (``alpha``) so that the greedy start,
 which has fewer points than model terms, compares well-defined determinants.
 
-Writes ``config/seed001/design.csv`` (``config_id`` 1..50, then the parameters in the seed's
-order with the levels' actual values) and ``config/seed001/design.json`` (seed, library version,
+Writes ``config/seed001/design_pydoe3.csv`` (``config_id`` 1..50, then the parameters in the seed's
+order with the levels' actual values) and ``config/seed001/design_pydoe3.json`` (seed, library version,
 method, model, D-/A-efficiency, rank, level counts, each parameter's levels and where they come
 from). Same arguments ⇒ byte-identical files. ``--check`` regenerates in memory and fails if the
 shipped files differ.
@@ -38,6 +42,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT_DIR = ROOT / "config" / "seed001"
+CSV_NAME, JSON_NAME = "design_pydoe3.csv", "design_pydoe3.json"
 SEED = 20190304  # the seed paper's publication date; any fixed number would do
 N_CONFIGS = 50  # seed sec. 2: "an experimental design of 50 different configurations"
 N_CANDIDATES = 1000
@@ -158,7 +163,7 @@ def level_counts(coded: np.ndarray) -> dict[str, dict[str, int]]:
 
 
 def render(coded: np.ndarray, info: dict) -> tuple[str, str]:
-    """(design.csv text, design.json text)."""
+    """(design_pydoe3.csv text, design_pydoe3.json text)."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["config_id", *NAMES])
@@ -168,7 +173,7 @@ def render(coded: np.ndarray, info: dict) -> tuple[str, str]:
     meta = {k: v for k, v in info.items() if not k.startswith("_")}
     meta.update({
         "generator": "tools/make_seed001_design.py",
-        "csv": "design.csv",
+        "csv": CSV_NAME,
         "csv_sha256": hashlib.sha256(text.encode()).hexdigest(),
         "level_counts": level_counts(coded),
         "parameters": {
@@ -178,8 +183,10 @@ def render(coded: np.ndarray, info: dict) -> tuple[str, str]:
             for p in PARAMETERS
         },
         "note": ("The seed's own 50 configurations (JMP 11.1) are in the original code, "
-                 "ci-group/ECAL_SocialLearning EvolutionAutomator/forage.conf; this design is ours, "
-                 "made the same way (D-optimal, 50 runs, 19 three-level + 2 two-level factors)."),
+                 "ci-group/ECAL_SocialLearning EvolutionAutomator/forage.conf, shipped as "
+                 "design_paper.csv (tools/make_seed001_paper_design.py, the studies' default); "
+                 "this design is ours, made the same way (D-optimal, 50 runs, 19 three-level + "
+                 "2 two-level factors)."),
     })
     return text, json.dumps(meta, indent=2, sort_keys=True) + "\n"
 
@@ -198,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{info['runs']} configurations, {info['model_terms']} model terms, rank {info['rank']}, "
           f"D-efficiency {info['d_efficiency_percent']:.2f} %, A-efficiency {info['a_efficiency_percent']:.2f} %, "
           f"{info['distinct_rows']} distinct rows, {info['_seconds']:.1f} s")
-    csv_path, json_path = args.out / "design.csv", args.out / "design.json"
+    csv_path, json_path = args.out / CSV_NAME, args.out / JSON_NAME
     if args.check:
         same = (csv_path.is_file() and csv_path.read_text() == csv_text
                 and json_path.is_file() and json_path.read_text() == json_text)

@@ -1,7 +1,7 @@
 # Seed 001 (Heinerman, Haasdijk & Eiben 2019): one robot learning foraging on-line with NEAT.
-# The base every seed-001 run starts from; the studies set learning.* from config/seed001/design.csv
-# and robots to 1, 2 or 4. Sources: P = the paper, C = the original code (ci-group/ECAL_SocialLearning),
-# O = our choice.
+# The base every seed-001 run starts from; the studies set learning.* from a design of experiments
+# (config/seed001/design_paper.csv, the paper's own) and robots to 1, 2 or 4. Sources: P = the paper,
+# C = the original code (ci-group/ECAL_SocialLearning), O = our choice.
 name: seed001_foraging
 robot: epuck                  # P sec. 3.1: e-puck, 8 IR sensors (task.robot: thymio is the 7-sensor variant)
 robots: 1                     # P sec. 4: 1 robot (baseline); 2 and 4 with robot-to-robot learning

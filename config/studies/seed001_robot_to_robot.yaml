@@ -4,7 +4,7 @@
 # --baseline DIR); the analysis compares with the baseline's 1-robot runs (SRR, PFR, LSI, Figs. 3-5).
 name: seed001_robot_to_robot
 base: ../experiments/seed001_foraging.yaml
-design: ../seed001/design.csv
+design: ../seed001/design_paper.csv
 configurations:
   ranking: seed001_baseline
   ranks: [[1, 10], [21, 30]]

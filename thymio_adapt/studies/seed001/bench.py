@@ -9,13 +9,15 @@ Figures (all printed, returned as a dict):
 - world alone: robot-steps/s of foraging evaluations with NEAT's starting network, 1 robot and 4
   robots in arenas of their own
   (:func:`thymio_adapt.world.planar.bench.foraging_steps_per_second`);
-- whole runs, NEAT included (:func:`~.runner.run_r2r`, no bag): 1 and 4 robots, design
-  configurations of each one-robot population size (20, 60, 100); wall and process-CPU seconds
-  and robot-steps/s end to end, extrapolated to the 20 000-evaluation budget when ``quick``
-  (NEAT's share grows over a run as genomes grow, so the extrapolation is optimistic); the
-  load average is printed first (the machine is shared);
+- whole runs, NEAT included (:func:`~.runner.run_r2r`, no bag): 1 and 4 robots, one
+  configuration of the paper's design (``seed001_baseline``'s ``design_paper.csv``) for each
+  one-robot population size (20, 60, 100); wall and process-CPU seconds and robot-steps/s end to
+  end, extrapolated to the 20 000-evaluation budget when ``quick`` (NEAT's share grows over a
+  run as genomes grow, so the extrapolation is optimistic); the load average is printed first
+  (the machine is shared);
 - the projected wall time of the full study (50 × 20 one-robot runs + 20 × 2 × 20
-  robot-to-robot runs) on this machine with one job per core;
+  robot-to-robot runs) on this machine with one job per core, the sizes weighted as the design
+  mixes them (the paper's: 23 × 20, 4 × 60, 23 × 100);
 - seed 000's full evolution run (6 robots × 800 evaluations) with ``world.backend: planar``
   through the batch runner (its compiled fast path, the cached seed-000 loop of
   :mod:`thymio_adapt.world.planar.controllers`), against the pybullet backend; the runner's
@@ -29,21 +31,35 @@ from __future__ import annotations
 import os
 import time
 
-#: design configurations with one-robot population sizes 20, 60 and 100 (config/seed001/design.csv)
-SIZE_EXAMPLES = {20: 8, 60: 1, 100: 3}
+#: one-robot population size -> a configuration of that size in the paper's design
+#: (config/seed001/design_paper.csv: Parameter_setting 3, 1, 2)
+SIZE_EXAMPLES = {20: 3, 60: 1, 100: 2}
 FULL_BUDGET = 20_000
+STUDY = "seed001_baseline"
 
 
-def _design_cfg(config_id: int, robots: int, evaluations: int):
+def _design_cfg(config_id: int, robots: int, evaluations: int, study: str = STUDY):
     from thymio_adapt.config import config_from_dict
     from thymio_adapt.studies.seed001.plugin import expand_r2r
 
-    _, _, runs = expand_r2r(
-        ["seed001_baseline"], [f"evaluations={evaluations}", f"robots={robots}"], reps=1
-    )
+    _, _, runs = expand_r2r([study], [f"evaluations={evaluations}", f"robots={robots}"], reps=1)
 
     run = next(r for r in runs if r.config["seed001"]["config_id"] == config_id)
     return config_from_dict(run.config["experiment"])
+
+
+def _size_mix(study: str = STUDY) -> dict[int, int]:
+    """One-robot population size -> how many configurations of ``study``'s design have it."""
+    from thymio_adapt.config import read_yaml
+    from thymio_adapt.running.study import find_config
+    from thymio_adapt.studies.seed001.plugin import load_design
+
+    path = find_config(study)
+    design = load_design((path.parent / str(read_yaml(path)["design"])).resolve())
+    mix = dict.fromkeys(SIZE_EXAMPLES, 0)
+    for params in design.values():
+        mix[int(params["population_size"])] += 1
+    return mix
 
 
 def whole_run(config_id: int, robots: int, evaluations: int) -> dict:
@@ -93,7 +109,7 @@ def bench_seed001(quick: bool = False, seed000: bool = True) -> dict:
     out: dict = {"load_average": os.getloadavg()[0]}  # the machine is shared: read figures with it
     t0 = time.perf_counter()
     run_r2r(
-        _design_cfg(8, 1, 20), keep_records=False
+        _design_cfg(SIZE_EXAMPLES[20], 1, 20), keep_records=False
     )  # compile / load the kernels and the controller
     out["compile_s"] = time.perf_counter() - t0
     # best of several sub-millisecond evaluations: a single one is easily preempted on a shared
@@ -124,10 +140,12 @@ def bench_seed001(quick: bool = False, seed000: bool = True) -> dict:
             )
     out["runs"] = runs
 
+    mix = _size_mix()
+
     def per_run(robots):
-        return sum(r["wall_s_per_20000"] for r in runs if r["robots"] == robots) / len(
-            SIZE_EXAMPLES
-        )
+        weighted = [r["wall_s_per_20000"] * mix[r["population_size"]] for r in runs
+                    if r["robots"] == robots]
+        return sum(weighted) / sum(mix.values())
 
     t1, t4 = per_run(1), per_run(4)
     t2 = (t1 + t4) / 2  # not measured: between the 1- and 4-robot cost
@@ -147,8 +165,9 @@ def bench_seed001(quick: bool = False, seed000: bool = True) -> dict:
         f"robot-to-robot runs): ~{core_s / 3600:.1f} core-hours, ~{out['study_hours']:.1f} h on "
         f"this machine with {cores} jobs (per 20 000-evaluation run: 1 robot {t1:.1f} s, 4 robots "
         f"{t4:.1f} s; goal: whole study <= 3 h, one run <= 10 s); from three design "
-        "configurations, one per population size: the design's mix runs slower (large genomes), "
-        "so measure a slice with `thymio-adapt run seed001_baseline --reps 1 --jobs 2`"
+        "configurations, one per population size, weighted as the design mixes the sizes "
+        f"({mix}): other configurations run slower (large genomes), so measure a slice with "
+        "`thymio-adapt run seed001_baseline --reps 1 --jobs 2`"
     )
     if seed000:
         evals = 200 if quick else 800

@@ -5,7 +5,7 @@ A seed-001 study file names a base experiment and the design instead of listing 
 
     name: seed001_baseline
     base: ../experiments/seed001_foraging.yaml  # every run starts from this experiment
-    design: ../seed001/design.csv  # learning.* per configuration (column config_id)
+    design: ../seed001/design_paper.csv  # learning.* per configuration (column config_id)
     # configurations: all | [ids] | {ranking: STUDY, ranks: [[1, 10], [21, 30]]}
     configurations: all
     robots: [1]  # group sizes (paper: 1; then 2 and 4)
@@ -74,7 +74,7 @@ def claims(name: str | Path) -> bool:
 
 
 def load_design(path: str | Path) -> dict[int, dict[str, Any]]:
-    """config_id -> learning parameters of ``design.csv`` (cells read as YAML: 0.05, 60, true)."""
+    """config_id -> learning parameters of a design CSV (cells read as YAML: 0.05, 60, true)."""
     path = Path(path)
     try:
         with path.open(newline="") as f:
