@@ -392,9 +392,9 @@ def test_wall_precheck_never_hides_a_robot_against_a_wall(robot):
 # (config id in config/seed001/design_pydoe3.csv, robots, evaluations) -> sha256 of the records and
 # exchanges of that run (the same in separate processes); remade only when the science changes
 FINGERPRINTS = {
-    (8, 1, 200): "29fa1c0d71e621172856526ed7daf0c4ee7eb266373d097640e7d8771b6a3e0e",
-    (1, 4, 240): "4485db2ed71c1bb6bf9be907701f763b5c86aadd445e7b746c5d4640c8fc5f13",
-    (3, 2, 300): "915656aa0efeacc3290f1f0f0498091e0cf0cfcc674f5730c7f7546792dd2fbf",
+    (8, 1, 200): "6dc9febc36344c2352cd5b9c966abcfc943d6f87ca5dd1c06ac1d4e648f964fe",
+    (1, 4, 240): "fbfb5a15ce6718c2837bc880ef2b2b5040852193a812671837da71ccc6a1aed5",
+    (3, 2, 300): "d2e4c2ef97a29ed92fb4658b5c5266ef376dcd50391e8d9304a33e9b7d014b5d",
 }
 
 

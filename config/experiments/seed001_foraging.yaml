@@ -23,6 +23,8 @@ task:
   robot: epuck
   pucks: 5                    # P sec. 3.1
   steps: 1000                 # P sec. 3.1
+  body_radius: 0.05            # C: JBotSim Robot.java default radius (forage.conf sets none; P: '7 cm'),
+                              # wheels one diameter (0.1 m) apart (DifferentialDriveRobot.java:37)
   max_fitness: 12.0           # P sec. 2: maximum observed fitness (good = 75 % of the observed maximum)
 learning:
   type: neat                  # NEAT per robot (neat-python + the seed's plug-ins, adapt/neat/)
