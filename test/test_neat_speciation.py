@@ -227,3 +227,16 @@ def test_between_speciations_a_genome_has_its_first_parents_species():
             parent = key if key in speciated else ancestors[key][0]
             assert species.genome_to_species[key] == speciated[parent]
             assert key in species.species[species.get_species_id(key)].members
+
+
+def test_every_generation_is_a_whole_population_when_every_species_stagnates():
+    """Config 1 of the paper's design (population 60) once lost all species: 1 genome evaluated."""
+    from collections import Counter
+
+    from thymio_adapt.studies.seed001.bench import _design_cfg
+    from thymio_adapt.studies.seed001.runner import run_r2r
+
+    res = run_r2r(_design_cfg(1, 1, 4000, "seed001_quick"))
+    per_generation = Counter(r.generation for r in res.records)
+    assert set(per_generation.values()) == {60}, per_generation
+    assert len(res.records) == 67 * 60

@@ -112,6 +112,8 @@ class SeedReproduction(DefaultReproduction):
                 self.reporters.species_stagnant(sid, s)
             else:
                 remaining.append(s)
+        if not remaining:  # the last species is never removed (Species.removeExtinctSpecies)
+            remaining = [species.species[species.get_species_id(gen_best.key)]]
 
         counts = self._allocate(remaining, pop_size)
         reinsert = cfg.keep_best_ever and not self._carried(remaining, counts, self.best_ever_key)
