@@ -205,16 +205,21 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{info['runs']} configurations, {info['model_terms']} model terms, rank {info['rank']}, "
           f"D-efficiency {info['d_efficiency_percent']:.2f} %, A-efficiency {info['a_efficiency_percent']:.2f} %, "
           f"{info['distinct_rows']} distinct rows, {info['_seconds']:.1f} s")
-    csv_path, json_path = args.out / CSV_NAME, args.out / JSON_NAME
-    if args.check:
-        same = (csv_path.is_file() and csv_path.read_text() == csv_text
-                and json_path.is_file() and json_path.read_text() == json_text)
-        print("design files match a regeneration" if same else f"design files in {args.out} differ from a regeneration")
+    return write_or_check(args.out, {CSV_NAME: csv_text, JSON_NAME: json_text}, args.check,
+                          "design files")
+
+
+def write_or_check(out: Path, files: dict[str, str], check: bool, what: str) -> int:
+    """Write ``files`` (name -> text) into ``out``, or with ``check`` only compare them (exit code)."""
+    if check:
+        same = all((out / name).is_file() and (out / name).read_text() == text
+                   for name, text in files.items())
+        print(f"{what} match a regeneration" if same else f"{what} in {out} differ from a regeneration")
         return 0 if same else 1
-    args.out.mkdir(parents=True, exist_ok=True)
-    csv_path.write_text(csv_text)
-    json_path.write_text(json_text)
-    print(f"wrote {csv_path} and {json_path}")
+    out.mkdir(parents=True, exist_ok=True)
+    for name, text in files.items():
+        (out / name).write_text(text)
+    print("wrote " + " and ".join(str(out / name) for name in files))
     return 0
 
 

@@ -291,18 +291,8 @@ def main(argv: list[str] | None = None) -> int:
           f"population sizes {meta['population_size_counts']}, largest |correlation| "
           f"{meta['max_abs_correlation']} ({' / '.join(meta['max_abs_correlation_pair'])}), "
           f"D-efficiency {meta['d_efficiency_percent']:.2f} % (rank {meta['rank']})")
-    csv_path, json_path = args.out / CSV_NAME, args.out / JSON_NAME
-    if args.check:
-        same = (csv_path.is_file() and csv_path.read_text() == csv_text
-                and json_path.is_file() and json_path.read_text() == json_text)
-        print("paper design files match a regeneration" if same
-              else f"paper design files in {args.out} differ from a regeneration")
-        return 0 if same else 1
-    args.out.mkdir(parents=True, exist_ok=True)
-    csv_path.write_text(csv_text)
-    json_path.write_text(json_text)
-    print(f"wrote {csv_path} and {json_path}")
-    return 0
+    return _DT.write_or_check(args.out, {CSV_NAME: csv_text, JSON_NAME: json_text}, args.check,
+                              "paper design files")
 
 
 if __name__ == "__main__":
