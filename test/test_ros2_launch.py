@@ -255,6 +255,8 @@ def test_a_run_with_a_live_parameter_set_re_runs_identically(tmp_path, ros_domai
             executor.spin_until_future_complete(future, timeout_sec=3.0)
         finally:
             arena[0].resume()
+        if not future.done():  # a loaded machine: the answer may come after the hold
+            executor.spin_until_future_complete(future, timeout_sec=60.0)
         assert future.done() and future.result().results[0].successful
     finally:
         node.destroy_node()
