@@ -54,6 +54,10 @@ def random_genomes():
     """Evolved genomes with hidden nodes, recurrent links, every activation and aggregation."""
     genomes, config = _evolve(MIXED, 42)
     rng = np.random.default_rng(0)
+    for g in genomes[1::4]:  # disabled links (the seed's mutation never disables one)
+        own_genes(g)
+        for c in list(g.connections.values())[::3]:
+            c.enabled = False
     for g in genomes[::2]:  # wide weights and biases so every clamp and branch is exercised
         own_genes(g)  # genomes share unchanged genes (copy on write): edit this one's own
         for c in g.connections.values():
@@ -100,7 +104,13 @@ def test_random_genomes_cover_the_interesting_cases(random_genomes, seed_genomes
         assert any(len(g.nodes) > N_OUT for g in gs)
         assert any(_cyclic(g) for g in gs)
         assert any(0 <= i < N_OUT <= o for g in gs for i, o in g.connections)  # output -> hidden
-        assert any(not c.enabled for g in gs for c in g.connections.values())
+    assert any(not c.enabled for g in genomes for c in g.connections.values())
+    # the seed's genomes hold hidden tanh nodes under sigmoid outputs, and no disabled link
+    # (the split link leaves the child; nothing toggles links)
+    assert {n.activation for g in seed for k, n in g.nodes.items() if k >= N_OUT} == {
+        "neat4j_tanh"
+    }
+    assert all(c.enabled for g in seed for c in g.connections.values())
     # a node evaluated twice in one step with different reads (the un-memoised recursion)
     assert any(
         len(set(net.eval_keys)) < net.n_eval
@@ -153,6 +163,58 @@ def test_the_neuron_is_neat4j_sigmoid_of_the_sum_minus_the_bias():
             assert _step(g, config, [(x1, x2)])[0, 0] == pytest.approx(expected, abs=1e-15)
             # neat-python's 1/(1+exp(-5·(b + sf·Σ))) differs
             assert expected != pytest.approx(1.0 / (1.0 + math.exp(-5 * (b + sf * total))))
+
+
+def _tanh_clamped(x):
+    return -1.0 if x < -20 else 1.0 if x > 20 else math.tanh(x)
+
+
+def test_a_hidden_neuron_is_tanh_of_the_sum_minus_the_bias_and_ignores_sf():
+    """tanh(Σ - b), ±1 beyond ±20 (NEATNeuralNet.java:183-194, TanhFunction.java:17-24)."""
+    h = 10
+    links = [(-1, 0, 0.3, False), (-1, h, 1.5, True), (-2, h, -0.5, True), (h, 0, 2.0, True)]
+    outs = {}
+    for hidden_sf in (-1.3, 0.7):
+        g, config = _genome(links, hidden=(h,), bias=0.2, sf=-1.1)
+        g.nodes[h].activation = "neat4j_tanh"
+        g.nodes[h].response = hidden_sf
+        xs = [(0.5, 0.25), (-1.0, 1.0), (0.9, -0.7), (30.0, -10.0), (-30.0, 10.0)]
+        outs[hidden_sf] = _step(g, config, xs)
+        for t, (x1, x2) in enumerate(xs):
+            hv = _tanh_clamped(1.5 * x1 - 0.5 * x2 - 0.2)
+            expected = 1.0 / (1.0 + math.exp(-1.1 * (2.0 * hv - 0.2)))
+            assert outs[hidden_sf][t, 0] == pytest.approx(expected, abs=1e-14)
+        # beyond the clamp the hidden value is exactly ±1: the output is the sigmoid of ±2 - b
+        assert outs[hidden_sf][3, 0] == pytest.approx(1 / (1 + math.exp(-1.1 * (2.0 - 0.2))))
+        # a sigmoid hidden node gives another output
+        g.nodes[h].activation = "neat4j_sigmoid"
+        assert _step(g, config, xs[:1])[0, 0] != pytest.approx(outs[hidden_sf][0, 0], abs=1e-6)
+    np.testing.assert_array_equal(outs[-1.3], outs[0.7])
+
+
+def test_a_new_node_gets_the_hidden_activation_and_outputs_keep_the_sigmoid():
+    """mutate_add_node sets ``hidden_activation`` (tanh by default; sigmoid as the control)."""
+    import random
+
+    from thymio_adapt.adapt.neat.innovation import RegistryTracker
+
+    for overrides, expected in (({}, "neat4j_tanh"),
+                                ({"SeedGenome.hidden_activation": "neat4j_sigmoid"},
+                                 "neat4j_sigmoid")):  # fmt: skip
+        config = neat_config(NeatLearnerConfig(library_overrides=overrides), 2, 1)
+        gc = config.genome_config
+        gc.innovation_tracker = RegistryTracker()
+        g = SeedGenome(1)
+        g.configure_new(gc)
+        random.seed(3)
+        g.mutate_add_node(gc)
+        hidden = [k for k in g.nodes if k not in gc.output_keys]
+        assert len(hidden) == 1
+        assert g.nodes[hidden[0]].activation == expected
+        assert all(g.nodes[k].activation == "neat4j_sigmoid" for k in gc.output_keys)
+    with pytest.raises(Exception, match="hidden_activation 'nope' is not an activation"):
+        neat_config(NeatLearnerConfig(library_overrides={"SeedGenome.hidden_activation": "nope"}),
+                    2, 1)
 
 
 def test_an_output_without_enabled_links_gives_minus_one():
@@ -284,5 +346,5 @@ def test_neat_pythons_own_networks_refuse_the_seeds_neuron(seed_genomes):
     from neat.nn import RecurrentNetwork
 
     genomes, config = seed_genomes
-    with pytest.raises(TypeError, match="neat4j_sigmoid"):
+    with pytest.raises(TypeError, match="neat4j_(sigmoid|tanh)"):
         RecurrentNetwork.create(genomes[0], config).activate([0.0] * N_IN)

@@ -71,7 +71,9 @@ def test_translation_values():
     assert c.reproduction_config.species_youth_threshold == 8  # Math.round(7.5)
     assert c.pop_size == 25
     assert (g.num_inputs, g.num_outputs, g.num_hidden, g.feed_forward) == (11, 2, 0, False)
-    assert g.activation_options == ["neat4j_sigmoid"] and g.initial_connection == "full_direct"
+    assert g.activation_options == ["neat4j_sigmoid", "neat4j_tanh"]
+    assert g.activation_default == "neat4j_sigmoid" and g.hidden_activation == "neat4j_tanh"
+    assert g.initial_connection == "full_direct"
     assert (g.bias_init_mean, g.bias_init_stdev) == (0.5, 0.25)  # b uniform [0, 1]
     assert (g.response_init_mean, g.response_init_stdev) == (0.0, 0.5)  # sf uniform [-1, 1]
 
@@ -304,10 +306,18 @@ def test_crossover_probability_sets_the_share_of_crossed_children():
 
 
 def test_add_node_probability_changes_growth():
-    hidden = lambda l: sum(len(g.nodes) - 2 for _, g in l.population())  # noqa: E731, E741
-    assert hidden(_run(NeatLearnerConfig(p_add_node=0.01, population_size=100))) < hidden(
-        _run(NeatLearnerConfig(p_add_node=0.05, population_size=100))
-    )
+    """Distinct hidden nodes alive after 8 generations (each one an add-node), over 3 seeds."""
+
+    def distinct(p):
+        return sum(
+            len({k for _, g in _run(NeatLearnerConfig(p_add_node=p, population_size=100),
+                                    generations=8, seed=seed).population()
+                 for k in g.nodes if k >= 2})
+            for seed in range(3)
+        )
+
+    low, high = distinct(0.01), distinct(0.05)
+    assert 2 * low < high
 
 
 def test_copy_best_carries_each_species_best_unchanged():

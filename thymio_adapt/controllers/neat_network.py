@@ -25,9 +25,12 @@ numbers), so a feed-forward network evaluates each node once. :func:`activate` (
 the program, then copies each node's latest value into its kept slot for the next step.
 :class:`ReferenceNetwork` is the original's recursion transcribed line for line, for tests.
 
-The neuron of the seed (activation ``neat4j_sigmoid``): 1/(1+exp(sf·(Σ - b))) with Σ the weighted
-sum of its inputs in link order, b the gene's ``bias`` and sf its ``response`` (the sigmoid
-factor; ``NEATNeuron.activate`` lines 81-90, ``SigmoidFunction.activate`` line 29). Every other
+The neurons of the seed: an output (activation ``neat4j_sigmoid``) gives 1/(1+exp(sf·(Σ - b)))
+with Σ the weighted sum of its inputs in link order, b the gene's ``bias`` and sf its
+``response`` (the sigmoid factor; ``NEATNeuron.activate`` lines 81-90, ``SigmoidFunction.activate``
+line 29); a hidden node (``neat4j_tanh``) gives tanh(Σ - b), exactly ±1 beyond |Σ - b| > 20, and
+ignores sf (``NEATNeuralNet.createActivationFunction`` lines 183-194, ``TanhFunction.activate``
+lines 17-24; the original's ``FastMath.expQuick`` approximates exp, here exp). Every other
 activation and aggregation of neat-python, by code (:data:`ACTIVATION_CODES`,
 :data:`AGGREGATION_CODES`), is neat-python's node f(bias + response·agg(inputs)) with the library's
 clamps, stepped in the same order.
@@ -51,12 +54,19 @@ from numba import njit
 ACTIVATIONS = (
     "sigmoid", "tanh", "sin", "gauss", "relu", "elu", "lelu", "selu", "softplus", "identity",
     "clamped", "inv", "log", "exp", "abs", "hat", "square", "cube", "neat4j_sigmoid",
+    "neat4j_tanh",
 )  # fmt: skip
 AGGREGATIONS = ("sum", "product", "max", "min", "maxabs", "median", "mean")
 ACTIVATION_CODES = {name: i for i, name in enumerate(ACTIVATIONS)}
 AGGREGATION_CODES = {name: i for i, name in enumerate(AGGREGATIONS)}
 #: the code of the seed's neuron 1/(1+exp(sf·(Σ - b)))
 NEAT4J_SIGMOID = ACTIVATION_CODES["neat4j_sigmoid"]
+#: the code of the seed's hidden neuron tanh(Σ - b), clamped to ±1 beyond |Σ - b| > 20
+NEAT4J_TANH = ACTIVATION_CODES["neat4j_tanh"]
+#: the seed's two neurons (outputs and hidden nodes)
+NEAT4J_CODES = (NEAT4J_SIGMOID, NEAT4J_TANH)
+#: the clamp of NEAT4J's tanh (TanhFunction.java:18-21)
+TANH_CLAMP = 20.0
 #: recursive calls a packing may make (the original's recursion is exponential in the worst case)
 MAX_CALLS = 1_000_000
 
@@ -300,10 +310,37 @@ def neat4j_sigmoid(s, bias, sf):
 
 
 @njit(cache=False, inline="always")
+def neat4j_tanh(s, bias):
+    """
+    Return the seed's hidden neuron on the weighted sum ``s``: tanh(s - bias), ±1 beyond ±20.
+
+    NEATNeuron.activate (``neuronIp += -1 * bias``) and TanhFunction.activate
+    (TanhFunction.java:17-24: (1 - e^(-2x)) / (1 + e^(-2x)), -1 below -20, 1 above 20).
+    """
+    x = s - bias
+    if x < -TANH_CLAMP:
+        return -1.0
+    if x > TANH_CLAMP:
+        return 1.0
+    e = math.exp(-2.0 * x)
+    return (1.0 - e) / (1.0 + e)
+
+
+@njit(cache=False, inline="always")
+def neat4j_node(code, s, bias, sf):
+    """Return one of the seed's two neurons (``code`` in :data:`NEAT4J_CODES`) on ``s``."""
+    if code == NEAT4J_TANH:
+        return neat4j_tanh(s, bias)
+    return neat4j_sigmoid(s, bias, sf)
+
+
+@njit(cache=False, inline="always")
 def node_value(code, s, bias, resp):
     """Return a node's value from its aggregated input ``s`` (NEAT4J's or neat-python's node)."""
     if code == NEAT4J_SIGMOID:
         return neat4j_sigmoid(s, bias, resp)
+    if code == NEAT4J_TANH:
+        return neat4j_tanh(s, bias)
     return _act(code, bias + resp * s)
 
 
@@ -551,6 +588,24 @@ class ReferenceNetwork:
                     return 0.0
 
             return neat4j
+        if node.activation == "neat4j_tanh":
+            plain = node.aggregation == "sum"
+
+            def neat4j_hidden(values, weights):
+                if plain:
+                    ip = 0.0
+                    for v, w in zip(values, weights):
+                        ip += v * w
+                else:
+                    ip = agg([v * w for v, w in zip(values, weights)])
+                ip += -1 * bias
+                if ip < -20:  # TanhFunction.activate
+                    return -1.0
+                if ip > 20:
+                    return 1.0
+                return (1 - math.exp(-2 * ip)) / (1 + math.exp(-2 * ip))
+
+            return neat4j_hidden
         act = gc.activation_defs.get(node.activation)
         return lambda values, weights: act(
             bias + response * agg([v * w for v, w in zip(values, weights)])

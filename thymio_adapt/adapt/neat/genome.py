@@ -8,9 +8,10 @@ What differs from ``neat.DefaultGenome`` and why (all from the seed's NEAT4J cod
   (``NEATMutator.mutateLink/mutateNode``: ``MathUtils.nextClampedDouble(-perturb, perturb)``)
   instead of neat-python's Gaussian; replacement draws uniformly from [-1, 1]
   (``nextPlusMinusOne``);
-- the neuron is NEAT4J's, 1/(1+exp(sf·(Σ - b))) (activation ``neat4j_sigmoid``, stepped by
-  :mod:`thymio_adapt.controllers.neat_network`): a node's ``response`` is its sigmoid factor sf,
-  its ``bias`` is b;
+- the neurons are NEAT4J's (stepped by :mod:`thymio_adapt.controllers.neat_network`): outputs
+  1/(1+exp(sf·(Σ - b))) (activation ``neat4j_sigmoid``; a node's ``response`` is its sigmoid
+  factor sf, its ``bias`` is b), hidden nodes tanh(Σ - b) (``neat4j_tanh``, the genome config's
+  ``hidden_activation``; NEATNeuralNet.createActivationFunction, NEATNeuralNet.java:183-194);
 - the first genomes link every input to every output and nothing else (neat-python adds a
   self-link to every node of a recurrent genome);
 - add-link makes up to 5 attempts, each between two nodes drawn from all of them, inputs
@@ -18,12 +19,13 @@ What differs from ``neat.DefaultGenome`` and why (all from the seed's NEAT4J cod
   self-links and output→hidden links are possible);
 - compatibility is NEAT's δ = c_excess·E/N + c_disjoint·D/N + c_weight·W̄ (``NEATSpecieManager``)
   with separate excess and disjoint coefficients (neat-python has only a disjoint one);
-- a new node splits an *enabled* connection, takes its id from the global :mod:`~.innovation`
-  registry (the seed's ``InnovationDatabase.submitNodeInnovation``), never from neat-python's
-  per-Config counter, and draws its sf and bias as the seed does.
+- a new node splits an *enabled* connection, which leaves the child; the node takes its id from
+  the global :mod:`~.innovation` registry (the seed's ``InnovationDatabase.submitNodeInnovation``),
+  never from neat-python's per-Config counter, and draws its sf and bias as the seed does;
+- crossover takes each shared gene whole from either parent and the better parent's genes only,
+  without neat-python's rule that disables a link disabled in one parent (``NEATCrossover``).
 
-Everything else (crossover by innovation number, the gene attributes' config keys and their
-parsing) is neat-python's own.
+Everything else (the gene attributes' config keys and their parsing) is neat-python's own.
 
 Speed without other results: genes are copied on write. A child shares its parents' gene objects
 and mutation replaces only the genes it changes (the library copied every gene of every child and
@@ -63,6 +65,14 @@ def neat4j_sigmoid(z):
     """
     raise TypeError(
         "neat4j_sigmoid nodes are stepped by thymio_adapt.controllers.neat_network, not by "
+        "neat-python's networks"
+    )
+
+
+def neat4j_tanh(z):
+    """Stand in for the seed's hidden neuron tanh(Σ - b) (see :func:`neat4j_sigmoid`)."""
+    raise TypeError(
+        "neat4j_tanh nodes are stepped by thymio_adapt.controllers.neat_network, not by "
         "neat-python's networks"
     )
 
@@ -178,12 +188,12 @@ def _config_stamp(config, gene_class) -> list:
 
 class _QuickGene:
     """
-    Gene ``copy``, ``crossover`` and ``mutate`` as neat-python's ``BaseGene``, quicker.
+    Gene ``copy`` and ``mutate`` as neat-python's ``BaseGene``, quicker.
 
     ``copy`` takes the key, the innovation number of a connection gene and every gene attribute
     (nothing else), without the library's per-attribute ``getattr``/``setattr`` and constructor
-    checks; ``crossover`` makes the library's draws without its constructor; ``mutate`` runs every
-    attribute's mutation in order with the config's numbers bound once (:func:`_attribute_step`):
+    checks; ``mutate`` runs every attribute's mutation in order with the config's numbers bound
+    once (:func:`_attribute_step`):
     the same draws, the same values. Reproduction copies (or crosses) and then mutates every gene
     of every parent (about 50 genes per evaluation late in a run, up to 180 in large genomes);
     these were the largest items of NEAT's time.
@@ -199,44 +209,6 @@ class _QuickGene:
         else:
             new.__dict__.update({name: d[name] for name in self._copied})
         return new
-
-    def crossover(self, gene2):
-        """
-        ``BaseGene.crossover``: each attribute from either parent, the same draws in order.
-
-        Then NEAT's rule: a link disabled in either parent is disabled in the child with
-        probability 0.75. Without the library's constructor and its per-attribute getattr/setattr.
-        A gene both parents share (copy on write, :func:`_mutate_genes`) is its own child, after
-        the same draws.
-        """
-        d1 = self.__dict__
-        rand = random.random
-        if gene2 is self:
-            for _ in self._gene_attributes:
-                rand()
-            if "enabled" in d1 and not d1["enabled"]:
-                rand()
-            return self
-        d2 = gene2.__dict__
-        if self.key != gene2.key:
-            raise AssertionError(f"crossover of genes {self.key!r} and {gene2.key!r}")
-        new = {"key": d1["key"]}
-        if "innovation" in d1:
-            if d2.get("innovation") != d1["innovation"]:
-                raise AssertionError(
-                    f"genes with key {self.key!r} have innovation numbers "
-                    f"{d1['innovation']} and {d2.get('innovation')}"
-                )
-            new["innovation"] = d1["innovation"]
-        for a in self._gene_attributes:
-            name = a.name
-            new[name] = d1[name] if rand() > 0.5 else d2[name]
-        if "enabled" in new and (not d1["enabled"] or not d2["enabled"]):
-            if rand() < 0.75:
-                new["enabled"] = False
-        child = object.__new__(type(self))
-        child.__dict__ = new
-        return child
 
     @classmethod
     def mutation_plan(cls, config):
@@ -316,7 +288,7 @@ def _mutate_genes(genes: dict, plan) -> None:
     value object itself when it leaves it alone; a gene with any new value is replaced in the dict
     by a new gene holding the new values, one with none is kept as it is. Genes are therefore
     shared between a parent and its children until one of them changes: nothing may edit a gene of
-    a finished genome in place (:meth:`SeedGenome.mutate_add_node` disables a copy).
+    a finished genome in place.
     """
     if getattr(plan, "floats", None) is not None:
         _mutate_float_genes(genes, plan.floats)
@@ -360,12 +332,22 @@ class SeedConnectionGene(_QuickGene, DefaultConnectionGene):
 
 
 class SeedGenomeConfig(DefaultGenomeConfig):
-    """neat-python's genome config plus the excess coefficient; unknown keys are errors."""
+    """
+    neat-python's genome config plus the excess coefficient and the hidden nodes' activation.
 
-    EXTRA = [ConfigParameter("compatibility_excess_coefficient", float)]
+    Unknown keys are errors. ``hidden_activation`` (default ``neat4j_tanh``, the seed's code)
+    is the activation :meth:`SeedGenome.mutate_add_node` gives a new node; outputs keep
+    ``activation_default``.
+    """
+
+    EXTRA = [
+        ConfigParameter("compatibility_excess_coefficient", float),
+        ConfigParameter("hidden_activation", str),
+    ]
 
     def __init__(self, params, section_name="SeedGenome"):
         params = dict(params)
+        params.setdefault("hidden_activation", "neat4j_tanh")
         super().__init__(params, section_name)
         for p in self.EXTRA:
             setattr(self, p.name, p.interpret(params, section_name))
@@ -378,6 +360,12 @@ class SeedGenomeConfig(DefaultGenomeConfig):
             )
         self.innovation_registry: InnovationRegistry = REGISTRY
         self.add_activation("neat4j_sigmoid", neat4j_sigmoid)
+        self.add_activation("neat4j_tanh", neat4j_tanh)
+        if not self.activation_defs.is_valid(self.hidden_activation):
+            raise ValueError(
+                f"[{section_name}] hidden_activation {self.hidden_activation!r} is not an "
+                f"activation; known: {', '.join(sorted(self.activation_defs.functions))}"
+            )
 
     def get_new_node_key(self, node_dict):
         raise RuntimeError(
@@ -437,8 +425,12 @@ class SeedGenome(DefaultGenome):
 
         The new node's sf is drawn from [0, 1) and its bias from [-1, 1)
         (``InnovationDatabase.submitNodeInnovation``, InnovationDatabase.java:221:
-        ``nextDouble()``, ``nextPlusMinusOne()``); its links weigh 1 (in) and the split link's
-        weight (out) (``NEATMutator.mutateAddNode``, lines 248-249).
+        ``nextDouble()``, ``nextPlusMinusOne()``), its activation is the config's
+        ``hidden_activation`` (a hidden neuron is tanh in the seed's code, sf unused); its
+        links weigh 1 (in) and the split link's weight (out) (``NEATMutator.mutateAddNode``,
+        lines 248-249). The split link leaves the child: the new node takes its slot in the
+        chromosome (line 251, ``newChromo[findChosenIndex(chosen)] = newNode``), so it no
+        longer counts in compatibility, is not inherited and may be added again by add-link.
         """
         enabled = [cg for cg in self.connections.values() if cg.enabled]
         if not enabled:
@@ -449,9 +441,9 @@ class SeedGenome(DefaultGenome):
         node = self.create_node(config, node_id)
         node.response = random.random()
         node.bias = random.uniform(-1.0, 1.0)
+        node.activation = config.hidden_activation
         self.nodes[node_id] = node
-        conn = self.connections[conn.key] = conn.copy()  # genes may be shared: disable a copy
-        conn.enabled = False
+        del self.connections[conn.key]  # the split link leaves the child
         tracker = config.innovation_tracker
         self.add_connection(
             config, i, node_id, 1.0, True, innovation=tracker.get_innovation_number(i, node_id)
@@ -515,7 +507,43 @@ class SeedGenome(DefaultGenome):
                 self.mutate_delete_connection()
 
     def configure_crossover(self, genome1, genome2, config):
-        super().configure_crossover(genome1, genome2, config)
+        """
+        Cross two parents as ``NEATCrossover.crossOver`` does (NEATCrossover.java:33-110).
+
+        The better parent is the fitter one; at equal fitness the one with fewer genes, the
+        first one at equal length (lines 47-64). Every gene of the better parent is inherited:
+        a gene both parents have is taken whole from either, one fair draw per gene
+        (``rand.nextBoolean()``, line 81), with its weight and its enabled flag together;
+        genes of the worse parent alone are dropped. There is no rule that disables a link
+        disabled in one parent (neat-python's 75 %), and a node's bias and sf come from one
+        parent. Draws: the nodes both have in key order, then the links both have in innovation
+        order. The chosen genes are the parents' own objects (copy on write, as the original's
+        chromosomes share them).
+        """
+        f1, f2 = genome1.fitness, genome2.fitness
+        if f1 == f2:
+            n1 = len(genome1.nodes) + len(genome1.connections)
+            n2 = len(genome2.nodes) + len(genome2.connections)
+            best, worst = (genome2, genome1) if n2 < n1 else (genome1, genome2)
+        else:
+            best, worst = (genome1, genome2) if f1 > f2 else (genome2, genome1)
+        rand = random.random
+        nodes = {}
+        for key in sorted(best.nodes):
+            gene = best.nodes[key]
+            other = worst.nodes.get(key)
+            nodes[key] = gene if other is None or rand() < 0.5 else other
+        by_innovation = {cg.innovation: cg for cg in worst.connections.values()}
+        links = {}
+        for cg in sorted(best.connections.values(), key=lambda c: c.innovation):
+            other = by_innovation.get(cg.innovation)
+            if other is not None and other.key != cg.key:
+                raise AssertionError(
+                    f"innovation {cg.innovation} is link {cg.key} and link {other.key}"
+                )
+            links[cg.key] = cg if other is None or rand() < 0.5 else other
+        self.nodes = {k: nodes[k] for k in best.nodes}
+        self.connections = {k: links[k] for k in best.connections}
         self.__dict__.pop("_summary", None)
 
     def summary(self, num_outputs: int) -> np.ndarray:

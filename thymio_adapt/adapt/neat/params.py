@@ -128,11 +128,16 @@ FIXED_KEYS: dict[str, tuple[object, str]] = {
     "SeedGenome.structural_mutation_surer": ("false", "NEATMutator"),
     "SeedGenome.activation_default": (
         "neat4j_sigmoid",
-        "paper Sec. 3.2: all nodes sigmoid; NEAT4J's 1/(1+exp(sf·(Σ-b))) (NEATNeuron.java:89-90, "
-        "SigmoidFunction.java:29), also on hidden nodes (the seed's code uses tanh there, "
-        "NEATNeuralNet.java:192)",
+        "outputs: NEAT4J's 1/(1+exp(sf·(Σ-b))) (NEATNeuron.java:89-90, SigmoidFunction.java:29; "
+        "paper Sec. 3.2: sigmoid nodes)",
     ),
-    "SeedGenome.activation_options": ("neat4j_sigmoid", "paper Sec. 3.2"),
+    "SeedGenome.hidden_activation": (
+        "neat4j_tanh",
+        "hidden nodes: tanh(Σ-b), ±1 beyond ±20 (NEATNeuralNet.java:183-194, "
+        "TanhFunction.java:17-24), the seed's code; the paper's 'sigmoid' is this S-curve too; "
+        "neat4j_sigmoid is the control",
+    ),
+    "SeedGenome.activation_options": ("neat4j_sigmoid neat4j_tanh", "NEATNeuralNet.java:183-194"),
     "SeedGenome.activation_mutate_rate": (0.0, "paper Sec. 3.2"),
     "SeedGenome.aggregation_default": ("sum", "NEATNeuron.activate: weighted sum"),
     "SeedGenome.aggregation_options": ("sum", "NEATNeuron.activate"),

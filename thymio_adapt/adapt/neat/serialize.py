@@ -24,8 +24,10 @@ from collections.abc import Mapping
 from neat.activations import ActivationFunctionSet
 from neat.aggregations import AggregationFunctionSet
 
-#: neat-python's activations and the seed's neuron (:func:`.genome.neat4j_sigmoid`)
-KNOWN_ACTIVATIONS = frozenset(ActivationFunctionSet().functions) | {"neat4j_sigmoid"}
+#: neat-python's activations and the seed's two neurons (:func:`.genome.neat4j_sigmoid`, tanh)
+KNOWN_ACTIVATIONS = frozenset(ActivationFunctionSet().functions) | {
+    "neat4j_sigmoid", "neat4j_tanh"
+}
 KNOWN_AGGREGATIONS = frozenset(AggregationFunctionSet().functions)
 MAX_NODES = 1000
 MAX_CONNECTIONS = 10_000

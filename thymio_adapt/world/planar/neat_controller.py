@@ -18,10 +18,10 @@ latest value kept for the next step), and outputs o drive the wheels (o − 0.5)
 ±max_speed as the actuator does.
 
 Row layout (all float64; integers are stored exactly): a header of :data:`HEADER` values
-(n_in, n_commit, n_eval, n_links, n_out, n_slots, max_speed, plain: 1 when every evaluation is
-the seed's neuron of a sum), then eval_act, eval_agg, eval_bias, eval_resp (n_eval each),
-link_start (n_eval + 1), link_src, link_w (n_links each), out_slot (n_out), commit_src,
-commit_dst (n_commit each); evaluation k writes slot n_in + k (as every packed network's
+(n_in, n_commit, n_eval, n_links, n_out, n_slots, max_speed, plain: 1 when every evaluation
+is one of the seed's two neurons of a sum), then eval_act, eval_agg, eval_bias, eval_resp
+(n_eval each), link_start (n_eval + 1), link_src, link_w (n_links each), out_slot (n_out),
+commit_src, commit_dst (n_commit each); evaluation k writes slot n_in + k (as every packed network's
 ``eval_slot``). The state row holds the slot values (n_slots) and a work area (the most links of
 an evaluation); zero it at the start of an evaluation (a new network, like
 ``NEATNeuralNetwork.reset``).
@@ -52,10 +52,12 @@ from thymio_adapt.controllers.neat_network import (  # noqa: E402
     ACTIVATION_CODES,
     AGGREGATION_CODES,
     MAX_CALLS,
+    NEAT4J_CODES,
     NEAT4J_SIGMOID,
+    NEAT4J_TANH,
     PackedNetwork,
     _function_names,
-    neat4j_sigmoid,
+    neat4j_node,
     node_codes,
     node_value,
 )
@@ -77,7 +79,7 @@ def row_length(net: PackedNetwork) -> int:
 
 def _plain(act, agg) -> bool:
     """Whether every evaluation is the seed's neuron of a sum (the controller's quick path)."""
-    return bool(np.all(act == NEAT4J_SIGMOID) and np.all(agg == 0))
+    return bool(np.all(np.isin(act, NEAT4J_CODES)) and np.all(agg == 0))
 
 
 def state_length(net: PackedNetwork) -> int:
@@ -371,7 +373,10 @@ def _pack_program_row(conn, nodes, n_in, n_out, max_speed):
     plain = True
     for q in range(n_eval):
         j = ev_node[q]
-        plain = plain and nodes[j, 1] == NEAT4J_SIGMOID and nodes[j, 2] == 0.0
+        plain = (
+            plain and (nodes[j, 1] == NEAT4J_SIGMOID or nodes[j, 1] == NEAT4J_TANH)
+            and nodes[j, 2] == 0.0
+        )
         row[o_act + q] = nodes[j, 1]
         row[o_agg + q] = nodes[j, 2]
         row[o_bias + q] = nodes[j, 3]
@@ -550,7 +555,9 @@ def neat_controller(i, prox, inputs, params, state, out):
                 s = 0.0
                 for j in range(a, b):
                     s += state[i, int(params[i, o_src + j])] * params[i, o_w + j]
-                value = neat4j_sigmoid(s, params[i, o_bias + k], params[i, o_resp + k])
+                value = neat4j_node(
+                    int(params[i, o_act + k]), s, params[i, o_bias + k], params[i, o_resp + k]
+                )
             state[i, n_in + k] = value
             a = b
     else:
