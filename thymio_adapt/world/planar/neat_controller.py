@@ -21,9 +21,9 @@ Row layout (all float64; integers are stored exactly): a header of :data:`HEADER
 (n_in, n_commit, n_eval, n_links, n_out, n_slots, max_speed, plain: 1 when every evaluation
 is one of the seed's two neurons of a sum), then eval_act, eval_agg, eval_bias, eval_resp
 (n_eval each), link_start (n_eval + 1), link_src, link_w (n_links each), out_slot (n_out),
-commit_src, commit_dst (n_commit each); evaluation k writes slot n_in + k (as every packed network's
-``eval_slot``). The state row holds the slot values (n_slots) and a work area (the most links of
-an evaluation); zero it at the start of an evaluation (a new network, like
+commit_src, commit_dst (n_commit each); evaluation k writes slot n_in + k (as every packed
+network's ``eval_slot``). The state row holds the slot values (n_slots) and a work area (the
+most links of an evaluation); zero it at the start of an evaluation (a new network, like
 ``NEATNeuralNetwork.reset``).
 
 Here, next to the planar world's other compiled controllers (:mod:`.controllers`), because it is
