@@ -85,6 +85,7 @@ setup(
         "tqdm>=4.66",
         "rosbags>=0.11.9,<0.12",
         "pybullet>=3.2.6,<3.3",
+        "mujoco>=4.2,<5",  # seed 002's second physics backend (world/modular/mujoco_sim.py)
         "numba>=0.59",
         "ray>=2.50,<3",
         "neat-python==2.0.0",

@@ -118,3 +118,23 @@ def test_a_truncated_bag_is_a_clear_error(tmp_path):
 
 def test_topics_are_the_graph_ones():
     assert (EVALUATION_TOPIC, BEST_TOPIC) == ("/dles/evaluation", "/dles/generation_best")
+
+
+def test_the_controller_that_earned_a_best_its_fitness_round_trips(tmp_path):
+    """A best's controller goes on /dles/best_controller; a best without one reads back None."""
+    from dataclasses import replace
+
+    from thymio_adapt.studies.seed002.bag import CONTROLLER_TOPIC
+
+    learned = {"nodes": [[0, 0.3, 1.0, "sin", "sum"]], "connections": [[-2, 0, -1.5, True, 9]]}
+    recs = records()
+    recs[4] = replace(recs[4], controller=learned)  # generation 0 stores it, generation 1 not
+    bag = tmp_path / "ctl"
+    with DlesBagWriter(bag, CONFIG, "rt") as w:
+        for seq, rec in enumerate(recs):
+            w.write(rec, seq)
+    run = read_dles_run(bag)
+    assert [b.controller for b in run.bests] == [learned, None]
+    assert run.bests == [r for r in recs if isinstance(r, DlesGenerationBest)]
+    assert run.bests[0].genome["brain"] != learned  # the genome keeps its own
+    assert CONTROLLER_TOPIC in (bag / "metadata.yaml").read_text()

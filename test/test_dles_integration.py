@@ -288,7 +288,7 @@ def test_show_best_writes_the_replay_png_without_display(tmp_path, monkeypatch, 
     if "no actuator" not in out:
         # evolution only: the assigned fitness is this very controller's evaluation, replayed
         # exactly
-        assert f"replay fitness {best.fitness:.3f} (assigned {best.fitness:.3f})" in out
+        assert f"replay fitness {best.fitness:.3f} (assigned {best.fitness:.3f}: matches)" in out
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     assert main(["show", str(spec.bag), "--best", "--gui"]) == 2
     assert "no display" in capsys.readouterr().err

@@ -32,8 +32,8 @@ TINY = ["--set", "dles.budget.outer_population=3", "--set", "dles.budget.outer_g
 LONGER = ["--set", "dles.budget.outer_population=4", "--set", "dles.budget.outer_generations=4",
           "--set", "dles.budget.inner_population=2", "--set", "dles.budget.inner_generations=2",
           "--set", "dles.physics.evaluation_time=3.0"]
-#: TINY's and LONGER's physics make another variant: the name the command line gives it
-RENAMED = "__dles.physics.evaluation_time-3.0"
+#: LONGER's physics and budget make another variant: the suffix the command line gives its name
+RENAMED = "__dles.physics.evaluation_time-3.0__dles.budget-4x4x2x2"
 VARIABLE = ("wall_seconds", "host", "finished_at", "attempts")
 
 
@@ -228,7 +228,9 @@ def test_bags_of_an_older_folder_are_adopted_and_other_configurations_refused(tm
     from thymio_adapt.studies.seed002.load import read_dles_run
 
     # --set made another variant, under a name of its own (results never filed under another's)
-    renamed = out / f"{exps[0].name}__dles.d_max-2.0" / spec.bag.name
+    _, (other,) = expand_dles(["seed002_quick_evolution_only"], [*overrides, "dles.d_max=2.0"])
+    assert other.name == exps[0].name.replace("__dles.budget", "__dles.d_max-2.0__dles.budget")
+    renamed = out / other.name / spec.bag.name
     assert read_dles_run(renamed).config.dles.d_max == 2.0
 
 

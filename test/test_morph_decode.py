@@ -28,7 +28,7 @@ H = P.half_extent
 
 
 def cppn(skeleton=None, organ=None, orient=0.0):
-    """CPPN from python functions of the (x, y, z, d) inputs (scaled indices)."""
+    """CPPN from python functions of the (x, y, z, d) inputs (raw voxel indices, the default)."""
 
     def f(x):
         out = np.full((len(x), 6), -1.0)
@@ -44,7 +44,7 @@ def cppn(skeleton=None, organ=None, orient=0.0):
 
 def PLATE(x):
     """Two bottom layers, 9 x 9 voxels around the head."""
-    i, j, k = (np.rint(x[:, a] * H) for a in range(3))
+    i, j, k = (np.rint(x[:, a]) for a in range(3))
     return np.where((k <= -4) & (np.abs(i) <= 4) & (np.abs(j) <= 4), 1.0, -1.0)
 
 
@@ -63,9 +63,7 @@ def test_skeleton_is_the_positive_region_minus_the_head_slot():
     # a slab of the two bottom layers, |x| <= 4
     body = decode_body(
         cppn(
-            skeleton=lambda x: np.where(
-                (x[:, 2] * H <= -4) & (np.abs(x[:, 0] * H) <= 4), 1.0, -1.0
-            )
+            skeleton=lambda x: np.where((x[:, 2] <= -4) & (np.abs(x[:, 0]) <= 4), 1.0, -1.0)
         )
     )
     i, j, k = idx_grid()
@@ -98,7 +96,7 @@ def test_organs_follow_the_highest_output_and_sit_on_the_surface():
     def sensors_front_wheels_else(x):
         out = np.zeros((len(x), 4))
         out[:, WHEEL] = 0.5
-        out[:, SENSOR] = np.where(x[:, 0] > 0.5, 0.9, 0.1)  # sensors on the +x side
+        out[:, SENSOR] = np.where(x[:, 0] > 2.5, 0.9, 0.1)  # sensors on the +x side
         return out
 
     body = decode_body(cppn(organ=sensors_front_wheels_else, orient=0.5))

@@ -31,20 +31,20 @@ def mixed_cppn(x):
 
     Organ type by the side of the body: wheels +-y, sensors +x, joints/legs -x, casters.
     """
-    i, j, k = (np.rint(x[:, a] * H) for a in range(3))
+    i, j, k = (np.rint(x[:, a]) for a in range(3))
     out = np.full((len(x), 6), -1.0)
     out[:, 0] = np.where((k <= -4) & (np.abs(i) <= 4) & (np.abs(j) <= 3), 1.0, -1.0)
-    out[:, 1] = np.where(np.abs(x[:, 1]) > 0.55, 0.9, 0.0)  # wheel
-    out[:, 2] = np.where(x[:, 0] > 0.7, 0.8, 0.0)  # sensor
-    out[:, 3] = np.where(x[:, 0] < -0.7, 0.8, 0.0)  # joint
-    out[:, 4] = np.where(np.abs(x[:, 0]) < 0.3, 0.5, 0.0)  # caster
+    out[:, 1] = np.where(np.abs(x[:, 1]) > 2.75, 0.9, 0.0)  # wheel
+    out[:, 2] = np.where(x[:, 0] > 3.5, 0.8, 0.0)  # sensor
+    out[:, 3] = np.where(x[:, 0] < -3.5, 0.8, 0.0)  # joint
+    out[:, 4] = np.where(np.abs(x[:, 0]) < 1.5, 0.5, 0.0)  # caster
     out[:, 5] = 0.3
     return out
 
 
 @pytest.fixture(scope="module")
 def body():
-    b = decode_body(mixed_cppn)
+    b = decode_body(mixed_cppn, MorphologyParams(size_limit=1.0))  # one 4-segment leg: 0.56 m
     assert all(b.count(k) > 0 for k in (WHEEL, SENSOR, JOINT)), b.summary()
     return b
 

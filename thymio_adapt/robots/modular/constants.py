@@ -5,7 +5,10 @@ Sources (AREFramework = the seed's original code, AutonomousRoboticEvolution/ARE
 - MC  = simulation/include/simulatedER/morphology_constants.hpp
 - GD  = simulation/src/GenomeDecoder.cpp (skeleton decoding and repair)
 - MCM = simulation/src/Morphology_CPPNMatrix.cpp (organ placement, masses of head and skeleton)
-- ORG = simulation/src/Organ.cpp (organ offsets relative to the skeleton surface)
+- MCS = MCM on the branches with multi-segmented legs, the paper's decoding (``learning_algos``
+  007aa867, ``icra_2025`` e91d9223; line numbers of ``learning_algos``)
+- ORG = simulation/src/Organ.cpp (organ offsets relative to the skeleton surface, gripper test)
+Paths and lines are of AREFramework main 54e34d7c unless marked MCS.
 - TQ  = simulation/models/organs/README.md (torques of the organ motors)
 - P   = the seed paper; OURS = our choice where neither says (organ CAD models are binary .ttm
   files).
@@ -14,7 +17,7 @@ May import nothing but the standard library.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 
 @dataclass(frozen=True)
@@ -23,6 +26,11 @@ class MorphologyParams:
     voxel_size: float = 0.0198  # MC voxel_real_size [m]
     half_extent: int = 5  # MC real_matrix_size 11 -> indices -5..5 (11^3 = 1331 voxels)
     skeleton_threshold: float = 1e-5  # GD decodeGenome: filled if output > 0.00001
+    # CPPN inputs are voxel indices divided by these (1 = the raw integers -5..5). GD:153-156 and
+    # MCS:537-540 feed raw integers to the skeleton and organ queries; main MCM:437-443 divides
+    # the organ query by 5. The orientation query is always raw (MCM:407-411, rounded indices).
+    skeleton_input_divisor: float = 1.0
+    organ_input_divisor: float = 1.0
     # head slot (voxel indices, inclusive) and the skeleton base ring around it
     head_limit: int = 2  # MC x/yHeadUpper/LowerLimit = +-2
     base_thickness: int = 1  # MC skeletonBaseThickness
@@ -36,6 +44,23 @@ class MorphologyParams:
     organ_threshold: float = 0.0  # OURS: an organ needs its highest output > this (MCM places one
     #   at every surface site; None-equivalent = -inf)
     orientation_range: float = 0.523599  # MCM setOrganOrientation: output * 30 deg
+    # --- manufacturability (P Sec. III-A: a component failing a test is removed) -------------
+    # Gripper access, ORG isGripperCollision:348-419 / repressOrgan:288-299: the RoboFab gripper,
+    # placed on the organ's connector and moved 0.17-0.24 m back along the approach (ORG:379-390),
+    # must not touch the skeleton, the head or an organ already placed. Its CAD models
+    # (models/utils/gripper_*.ttm) are compressed binaries, so the shape is a proxy (OURS): a box
+    # from the mount face out to ``gripper_reach`` along the outward normal, as wide and tall as
+    # the organ plus ``gripper_clearance`` on each side (the fingers). Clearance 0 (the organ's
+    # own insertion path must be free) assumes nothing about the fingers and so removes fewest:
+    # on 200 random genomes 5 mm raised gripper removals from 1.7 to 4.2 organs per body.
+    gripper_access: bool = True
+    gripper_reach: float = 0.20  # [m] from the mount face, OURS within ORG:379-390's 0.17-0.24
+    gripper_clearance: float = 0.0  # [m] finger margin around the organ (OURS)
+    # Overall size, MC dimension_limit 0.55 m ("skeleton 0.23 + 4 joints x 0.08"). Defined but
+    # never applied in any AREFramework branch; applied here (OURS) as P Sec. III-A's rule: an
+    # organ is removed when the rest-pose bounding box of the body (skeleton, head, organs) would
+    # exceed this along x, y or z.
+    size_limit: float = 0.55
     # --- head and skeleton masses ---------------------------------------------------------------
     head_size: tuple[float, float, float] = (0.084, 0.084, 0.11)  # MCM brainSize [m]
     head_mass: float = 0.503  # MCM "Head organ weighs 503g" [kg]
@@ -65,6 +90,12 @@ class MorphologyParams:
 
     def skeleton_mass(self, n_voxels: int) -> float:
         return n_voxels * self.voxel_mass + self.skeleton_base_mass
+
+    @classmethod
+    def from_config(cls, section) -> "MorphologyParams":
+        """Build from any object with some of these fields as attributes (``DlesBodyConfig``)."""
+        names = [f.name for f in fields(cls)]
+        return cls(**{k: getattr(section, k) for k in names if hasattr(section, k)})
 
 
 ORGAN_TYPES = ("wheel", "sensor", "joint", "caster")

@@ -1,17 +1,23 @@
 """
 CPPN -> body in the seed's four steps.
 
-Paper Sec. III-A; AREFramework GenomeDecoder.cpp and Morphology_CPPNMatrix.cpp:
+Paper Sec. III-A; AREFramework GenomeDecoder.cpp (GD) and Morphology_CPPNMatrix.cpp (MCM; MCS =
+its branches with multi-segmented legs; see ``constants``):
 
-1. skeleton: the CPPN's first output at every voxel of the matrix (one vectorised query);
+1. skeleton: the CPPN's first output at every voxel of the matrix (one vectorised query), the
+   inputs being the raw voxel indices -5..5 and their distance to the centre (GD:150-173);
 2. repair: the base ring around the head slot is added, the head's column emptied, voxels not
    connected (26-neighbourhood) to the base removed, unsupported voxels (none of the 9 below
    filled) removed layer by layer from the bottom -- then connectivity is checked once more
    (our addition: overhang removal can cut a region off);
 3. organs: skeleton faces pointing along +-x / +-y into free space are candidate sites, visited
    bottom-up; the CPPN queried at each site's voxel gives the organ type (highest of the four
-   component outputs) and its roll about the surface normal (last output x 30 deg);
-4. colliding organs are removed (box test against skeleton, head and accepted organs).
+   component outputs; raw indices as MCS:537-540) and its roll about the surface normal (last
+   output x 30 deg, queried at the rounded raw indices, MCM:402-420);
+4. manufacturability, in the original's order (ORG testOrgan:280-286, repressOrgan:288-299): an
+   organ colliding with the skeleton, the head or an accepted organ is removed (box test), so is
+   one the assembly gripper cannot reach (``gripper_access``, ORG:348-419) and one that makes
+   the body larger than ``size_limit`` (MC dimension_limit 0.55 m; see ``constants``).
 Limits: 8 organs on the head, at most 4 of them joints, one organ on each joint's end cuboid
 (whose faces are queried again, so legs of several segments appear, depth <= 4), 16 in total.
 
@@ -28,23 +34,41 @@ import numpy as np
 
 from thymio_adapt.robots.modular.body import Body, Organ
 from thymio_adapt.robots.modular.constants import JOINT, MorphologyParams
-from thymio_adapt.robots.modular.geometry import boxes_overlap, cuboid_faces, organ_parts
+from thymio_adapt.robots.modular.geometry import (
+    boxes_overlap,
+    cuboid_faces,
+    gripper_envelope,
+    organ_parts,
+    skeleton_head_bounds,
+)
 
 Cppn = Callable[[np.ndarray], np.ndarray]  # (N, 4) -> (N, 6)
 
 _DIRS = ((1, 0), (-1, 0), (0, 1), (0, -1))
 
 
-def cppn_inputs(points_idx: np.ndarray, p: MorphologyParams) -> np.ndarray:
+def cppn_inputs(points_idx: np.ndarray, divisor: float = 1.0) -> np.ndarray:
     """
     Map (N, 3) voxel coordinates to (N, 4) CPPN inputs.
 
-    (N, 3) voxel coordinates (index units, may be fractional) -> (N, 4) CPPN inputs (x, y, z scaled
-    to [-1, 1] by the half extent, and the distance to the matrix centre). Scaling as in MCM
-    generateOrgans (coordinate / (real_matrix_size / 2)).
+    (N, 3) voxel coordinates (index units, may be fractional) divided by ``divisor`` (1: the raw
+    indices as GD:153-156 feeds them; 5: main MCM:437-443's organ query), and their distance to
+    the matrix centre.
     """
-    q = np.asarray(points_idx, float) / p.half_extent
+    q = np.asarray(points_idx, float) / divisor
     return np.column_stack([q, np.linalg.norm(q, axis=1)])
+
+
+def _organ_query(cppn: Cppn, pts_idx: np.ndarray, p: MorphologyParams):
+    """(N, 4) component outputs and (N,) orientation outputs at (N, 3) voxel coordinates."""
+    pts_idx = np.asarray(pts_idx, float)
+    out = np.asarray(cppn(cppn_inputs(pts_idx, p.organ_input_divisor)))
+    roll_pts = np.rint(pts_idx)  # MCM:407-411: rounded raw indices
+    if p.organ_input_divisor == 1.0 and np.array_equal(roll_pts, pts_idx):
+        roll_out = out
+    else:
+        roll_out = np.asarray(cppn(cppn_inputs(roll_pts, 1.0)))
+    return out[:, 1:5], roll_out[:, 5]
 
 
 def _shift(a: np.ndarray, d: tuple[int, int, int]) -> np.ndarray:
@@ -150,7 +174,13 @@ class _Placer:
         self.boxes: list[list[tuple[np.ndarray, np.ndarray]]] = []
         hx, hy, hz = p.head_size
         self.head_box = (np.array([-hx / 2, -hy / 2, 0.0]), np.array([hx / 2, hy / 2, hz]))
-        self.repairs = {"organs_collision": 0, "organs_limit": 0}
+        self.bounds = skeleton_head_bounds(vox, p)
+        self.repairs = {
+            "organs_collision": 0,
+            "organs_gripper": 0,
+            "organs_size": 0,
+            "organs_limit": 0,
+        }
 
     def _hits_skeleton(self, lo: np.ndarray, hi: np.ndarray, eps=1e-4) -> bool:
         s, h = self.p.voxel_size, self.p.half_extent
@@ -165,27 +195,60 @@ class _Placer:
             return False
         return bool(self.vox[lo_i[0]:hi_i[0] + 1, lo_i[1]:hi_i[1] + 1, lo_k:hi_k + 1].any())
 
-    def try_add(self, organ: Organ, carrier: int | None = None) -> int | None:
-        parts = organ_parts(organ, self.p)
-        boxes = [(pt.centre - pt.half_extents(), pt.centre + pt.half_extents()) for pt in parts]
+    def _collides(self, boxes, carrier: int | None) -> bool:
         for lo, hi in boxes:
             if carrier is None and self._hits_skeleton(lo, hi):
-                return self._reject()
+                return True
             if boxes_overlap(lo, hi, *self.head_box):
-                return self._reject()
+                return True
             for k, other in enumerate(self.boxes):
                 if k == carrier:
                     continue
                 if any(boxes_overlap(lo, hi, olo, ohi) for olo, ohi in other):
-                    return self._reject()
+                    return True
             if carrier is not None and self._hits_skeleton(lo, hi):
-                return self._reject()
+                return True
+        return False
+
+    def _gripper_blocked(self, organ: Organ, boxes, carrier: int | None) -> bool:
+        """
+        Whether the gripper proxy touches the skeleton, the head or an accepted organ.
+
+        As ORG isGripperCollision:397-415 (skeleton + head, then every organ not removed); the
+        joint carrying a leg organ is what the organ is pressed onto, so it is not an obstacle.
+        """
+        lo, hi = gripper_envelope(organ, boxes, self.p)
+        if self._hits_skeleton(lo, hi) or boxes_overlap(lo, hi, *self.head_box):
+            return True
+        return any(
+            boxes_overlap(lo, hi, olo, ohi)
+            for k, other in enumerate(self.boxes)
+            if k != carrier
+            for olo, ohi in other
+        )
+
+    def _grown_bounds(self, boxes):
+        lo = np.minimum(self.bounds[0], np.min([b[0] for b in boxes], axis=0))
+        hi = np.maximum(self.bounds[1], np.max([b[1] for b in boxes], axis=0))
+        return lo, hi
+
+    def try_add(self, organ: Organ, carrier: int | None = None) -> int | None:
+        parts = organ_parts(organ, self.p)
+        boxes = [(pt.centre - pt.half_extents(), pt.centre + pt.half_extents()) for pt in parts]
+        if self._collides(boxes, carrier):
+            return self._reject("organs_collision")
+        if self.p.gripper_access and self._gripper_blocked(organ, boxes, carrier):
+            return self._reject("organs_gripper")
+        bounds = self._grown_bounds(boxes)
+        if np.any(bounds[1] - bounds[0] > self.p.size_limit + 1e-9):
+            return self._reject("organs_size")
         self.organs.append(organ)
         self.boxes.append(boxes)
+        self.bounds = bounds
         return len(self.organs) - 1
 
-    def _reject(self):
-        self.repairs["organs_collision"] += 1
+    def _reject(self, rule: str):
+        self.repairs[rule] += 1
         return None
 
 
@@ -199,7 +262,7 @@ def decode_body(cppn: Cppn, p: MorphologyParams | None = None) -> Body:
     h, n = p.half_extent, p.n
     idx = np.arange(n) - h
     grid = np.stack(np.meshgrid(idx, idx, idx, indexing="ij"), axis=-1).reshape(-1, 3)
-    out = np.asarray(cppn(cppn_inputs(grid, p)))
+    out = np.asarray(cppn(cppn_inputs(grid, p.skeleton_input_divisor)))
     if out.ndim != 2 or out.shape[1] != 6:
         raise ValueError(f"body CPPN must give 6 outputs per voxel, got shape {out.shape}")
     raw = (out[:, 0] > p.skeleton_threshold).reshape(n, n, n)
@@ -209,13 +272,13 @@ def decode_body(cppn: Cppn, p: MorphologyParams | None = None) -> Body:
     placer = _Placer(vox, p)
     head_count = head_joints = 0
     if sites:
-        s_out = np.asarray(cppn(cppn_inputs(np.array([s[:3] for s in sites], float), p)))
+        s_comp, s_roll = _organ_query(cppn, np.array([s[:3] for s in sites], float), p)
     s = p.voxel_size
     for si, (i, j, k, dx, dy) in enumerate(sites):
         if head_count >= p.head_slots or len(placer.organs) >= p.max_organs:
             placer.repairs["organs_limit"] += len(sites) - si
             break
-        comp = s_out[si, 1:5]
+        comp = s_comp[si]
         kind = int(np.argmax(comp))
         if comp[kind] <= p.organ_threshold:
             continue
@@ -224,7 +287,7 @@ def decode_body(cppn: Cppn, p: MorphologyParams | None = None) -> Body:
             continue
         mount = (i * s + dx * s / 2, j * s + dy * s / 2, (k + h + 0.5) * s)
         organ = Organ(
-            kind, mount, (float(dx), float(dy), 0.0), float(s_out[si, 5]) * p.orientation_range
+            kind, mount, (float(dx), float(dy), 0.0), float(s_roll[si]) * p.orientation_range
         )
         idx_new = placer.try_add(organ)
         if idx_new is None:
@@ -253,8 +316,7 @@ def _grow_leg(cppn: Cppn, placer: _Placer, joint_idx: int, p: MorphologyParams) 
         pts = np.array([c for c, _ in faces])
         s, h = p.voxel_size, p.half_extent
         idx_coords = np.column_stack([pts[:, 0] / s, pts[:, 1] / s, pts[:, 2] / s - h - 0.5])
-        out = np.asarray(cppn(cppn_inputs(idx_coords, p)))
-        comp = out[:, 1:5]
+        comp, roll = _organ_query(cppn, idx_coords, p)
         f, kind = np.unravel_index(int(np.argmax(comp)), comp.shape)
         if comp[f, kind] <= p.organ_threshold:
             return
@@ -271,7 +333,7 @@ def _grow_leg(cppn: Cppn, placer: _Placer, joint_idx: int, p: MorphologyParams) 
             int(kind),
             tuple(float(v) for v in centre),
             tuple(float(v) for v in normal),
-            float(out[f, 5]) * p.orientation_range,
+            float(roll[f]) * p.orientation_range,
             parent=joint_idx,
             depth=joint.depth + 1,
         )

@@ -1,9 +1,11 @@
 """
 Rest-pose geometry of organs.
 
-Primitive parts in the body frame, their boxes, the leg cuboid's faces.
+Primitive parts in the body frame, their boxes, the leg cuboid's faces, the gripper proxy, the
+body's bounding box.
 
-Used by the decoder (collision test of step 4) and by the URDF export, so both see the same shapes.
+Used by the decoder (manufacturability tests of step 4), the URDF export and the world, so all see
+the same shapes.
 May import numpy and this package only.
 """
 
@@ -13,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from thymio_adapt.robots.modular.body import Organ
+from thymio_adapt.robots.modular.body import Body, Organ
 from thymio_adapt.robots.modular.constants import CASTER, JOINT, SENSOR, WHEEL, MorphologyParams
 
 
@@ -150,3 +152,58 @@ def cuboid_faces(organ: Organ, p: MorphologyParams) -> list[tuple[np.ndarray, np
 
 def boxes_overlap(lo1, hi1, lo2, hi2, eps: float = 1e-4) -> bool:
     return bool(np.all(lo1 < hi2 - eps) and np.all(lo2 < hi1 - eps))
+
+
+def gripper_envelope(
+    organ: Organ, boxes: list[tuple[np.ndarray, np.ndarray]], p: MorphologyParams
+) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Box (lo, hi) the assembly gripper sweeps to press ``organ`` (part boxes ``boxes``) in place.
+
+    From the mount face outward along the normal to ``gripper_reach`` (or the organ's far end if
+    longer), across the organ's extent plus ``gripper_clearance`` on every side; proxy of the
+    gripper models ORG isGripperCollision places on the organ's connector (see ``constants``).
+    """
+    lo = np.min([b[0] for b in boxes], axis=0) - p.gripper_clearance
+    hi = np.max([b[1] for b in boxes], axis=0) + p.gripper_clearance
+    n = np.asarray(organ.normal, float)
+    a = int(np.argmax(np.abs(n)))
+    face = float(organ.mount[a])
+    if n[a] > 0:
+        lo[a], hi[a] = face, max(hi[a] - p.gripper_clearance, face + p.gripper_reach)
+    else:
+        lo[a], hi[a] = min(lo[a] + p.gripper_clearance, face - p.gripper_reach), face
+    return lo, hi
+
+
+def skeleton_head_bounds(vox: np.ndarray, p: MorphologyParams) -> tuple[np.ndarray, np.ndarray]:
+    """Bounding box (lo, hi) of the filled voxels and the head in the body frame."""
+    s, h = p.voxel_size, p.half_extent
+    hx, hy, hz = p.head_size
+    lo, hi = np.array([-hx / 2, -hy / 2, 0.0]), np.array([hx / 2, hy / 2, hz])
+    idx = np.argwhere(vox)
+    if len(idx):
+        c_lo = np.array([(idx[:, 0].min() - h - 0.5) * s, (idx[:, 1].min() - h - 0.5) * s,
+                         idx[:, 2].min() * s])
+        c_hi = np.array([(idx[:, 0].max() - h + 0.5) * s, (idx[:, 1].max() - h + 0.5) * s,
+                         (idx[:, 2].max() + 1) * s])
+        lo, hi = np.minimum(lo, c_lo), np.maximum(hi, c_hi)
+    return lo, hi
+
+
+def body_bounds(body: Body) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Axis-aligned bounding box (lo, hi) of the body at rest pose, in the body frame.
+
+    Skeleton, head and every organ part (wheels and casters reach below z = 0). The frame is the
+    one a spawn position places (``world.modular.body_geometry.spawn_position``): add that
+    position to get the box in the arena; ``lo[:2], hi[:2]`` is the footprint. The decoder keeps
+    ``hi - lo`` within ``params.size_limit`` on every axis.
+    """
+    p = body.params
+    lo, hi = skeleton_head_bounds(body.voxels, p)
+    for organ in body.organs:
+        for pt in organ_parts(organ, p):
+            lo = np.minimum(lo, pt.centre - pt.half_extents())
+            hi = np.maximum(hi, pt.centre + pt.half_extents())
+    return lo, hi

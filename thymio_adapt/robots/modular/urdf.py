@@ -10,12 +10,32 @@ May import numpy and this package only.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
 from thymio_adapt.robots.modular.body import Body
 from thymio_adapt.robots.modular.constants import JOINT, SENSOR, WHEEL
 from thymio_adapt.robots.modular.geometry import Part, hinge_point, organ_parts
+
+
+class MotorLimits(Protocol):
+    """What the URDF's joint limits are read from (a ``DlesMotorConfig`` in seed 002)."""
+
+    wheel_torque: float
+    wheel_max_speed: float
+    joint_torque: float
+    joint_max_speed: float
+
+
+@dataclass(frozen=True)
+class DefaultMotorLimits:
+    """Motor limits when none are given: DlesMotorConfig's defaults (AREF organs README)."""
+
+    wheel_torque: float = 0.183
+    wheel_max_speed: float = 10.0
+    joint_torque: float = 0.287
+    joint_max_speed: float = 6.0
 
 
 @dataclass
@@ -194,8 +214,15 @@ _COLOURS = {
 }
 
 
-def body_to_urdf(body: Body, name: str = "are_robot") -> str:
-    """URDF text of the body (primitives only, no meshes; one material per organ type)."""
+def body_to_urdf(body: Body, name: str = "are_robot", motors: MotorLimits | None = None) -> str:
+    """
+    URDF text of the body (primitives only, no meshes; one material per organ type).
+
+    Joint ``<limit>`` effort and velocity are the motors' torque and speed limits (wheels:
+    ``wheel_torque`` / ``wheel_max_speed``, legs: ``joint_torque`` / ``joint_max_speed``), so the
+    exported model states what the simulation enforces.
+    """
+    mo = motors if motors is not None else DefaultMotorLimits()
     links, joints = build_model(body)
     out = ['<?xml version="1.0"?>', f'<robot name="{name}">']
     for key, rgba in _COLOURS.items():
@@ -236,8 +263,12 @@ def body_to_urdf(body: Body, name: str = "are_robot") -> str:
             out.append(f'    <axis xyz="{_f(j.axis)}"/>')
         if j.kind == "revolute":
             out.append(
-                f'    <limit lower="{-p.joint_range:.6g}" upper="{p.joint_range:.6g}" effort="1" '
-                'velocity="10"/>'
+                f'    <limit lower="{-p.joint_range:.6g}" upper="{p.joint_range:.6g}" '
+                f'effort="{mo.joint_torque:.6g}" velocity="{mo.joint_max_speed:.6g}"/>'
+            )
+        elif j.kind == "continuous":
+            out.append(
+                f'    <limit effort="{mo.wheel_torque:.6g}" velocity="{mo.wheel_max_speed:.6g}"/>'
             )
         out.append("  </joint>")
     out.append("</robot>")

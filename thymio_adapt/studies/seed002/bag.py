@@ -10,7 +10,18 @@ topic                      type                                          content
 ``/experiment/config``     ``std_msgs/msg/String``                       experiment YAML
 ``/dles/evaluation``       ``thymio_adapt_msgs/msg/DlesEvaluation``      each evaluation
 ``/dles/generation_best``  ``thymio_adapt_msgs/msg/DlesGenerationBest``  each generation end
+``/dles/best_controller``  ``std_msgs/msg/String``                       its best's controller
 =========================  ============================================  ===================
+
+``/dles/best_controller`` holds, for each generation end, the controller CPPN whose evaluation
+gave the best's assigned fitness (JSON ``{"sequence", "outer_generation", "individual",
+"fitness", "controller"}``, same ``sequence`` and time as its DlesGenerationBest): the genome's
+own for evolution only, the best learned one for Lamarckian and Baldwinian -- a Baldwinian genome
+keeps its inherited controller, so its genome alone cannot replay the fitness it was assigned.
+(AREFramework logs the learned controller genome of each body likewise,
+``experiments/mnipes_v2/MNIPESLoggings.cpp:48-54``.) It is a topic of its own so that
+DlesGenerationBest (and the ROS node's messages) stay as they are; a bag without it reads back
+with ``controller`` None.
 
 Every record carries ``sequence``, its index in the run's record stream (evaluations and
 generation ends share one counter); the bag timestamp is the logical clock ``(sequence + 1) ms``
@@ -49,6 +60,7 @@ EVALUATION_TOPIC = "/dles/evaluation"
 BEST_TOPIC = "/dles/generation_best"
 EVALUATION_TYPE = "thymio_adapt_msgs/msg/DlesEvaluation"
 BEST_TYPE = "thymio_adapt_msgs/msg/DlesGenerationBest"
+CONTROLLER_TOPIC = "/dles/best_controller"
 OUTER = -1  # DlesEvaluation.OUTER: the outer loop's own evaluation
 #: bag time per record [ns] (logical clock)
 RECORD_NS = 1_000_000
@@ -195,6 +207,26 @@ class DlesBagWriter:
         msg = to_msg(rec, self.experiment, sequence)
         topic = EVALUATION_TOPIC if msg.__msgtype__ == EVALUATION_TYPE else BEST_TOPIC
         self.recorder.write_raw(topic, msg.__msgtype__, serialize(msg), record_t_ns(sequence))
+        if topic == BEST_TOPIC and getattr(rec, "controller", None) is not None:
+            text = controller_json(rec, sequence)
+            String = typestore().types[STRING_TYPE]
+            self.recorder.write_raw(
+                CONTROLLER_TOPIC, STRING_TYPE, serialize(String(data=text)), record_t_ns(sequence)
+            )
+
+
+def controller_json(rec, sequence: int) -> str:
+    """Return the ``/dles/best_controller`` text of a ``DlesGenerationBest`` record."""
+    return json.dumps(
+        {
+            "sequence": int(sequence),
+            "outer_generation": int(rec.outer_generation),
+            "individual": int(rec.individual),
+            "fitness": float(rec.fitness),
+            "controller": rec.controller,
+        },
+        sort_keys=True,
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -278,11 +310,15 @@ def read_dles_bag(path: str | Path) -> DlesBagContent:
     configs: list[tuple[int, str]] = []
     evals: list[tuple[int, Any]] = []
     bests: list[tuple[int, Any]] = []
+    controllers: dict[int, Any] = {}
     try:
         with AnyReader([path], default_typestore=typestore()) as reader:
             for conn, t_ns, raw in reader.messages():
                 if conn.topic == CONFIG_TOPIC and conn.msgtype == STRING_TYPE:
                     configs.append((t_ns, str(reader.deserialize(raw, conn.msgtype).data)))
+                elif conn.topic == CONTROLLER_TOPIC and conn.msgtype == STRING_TYPE:
+                    c = json.loads(str(reader.deserialize(raw, conn.msgtype).data))
+                    controllers[int(c["sequence"])] = c["controller"]
                 elif conn.msgtype == EVALUATION_TYPE:
                     m = reader.deserialize(raw, conn.msgtype)
                     evals.append((int(m.sequence), evaluation_dict(m)))
@@ -305,12 +341,15 @@ def read_dles_bag(path: str | Path) -> DlesBagContent:
     configs.sort(key=lambda c: c[0])
     evals.sort(key=lambda e: e[0])
     bests.sort(key=lambda b: b[0])
+    for seq, b in bests:
+        b["controller"] = controllers.get(seq)
     return DlesBagContent(path, configs[0][1], [e for _, e in evals], [b for _, b in bests])
 
 
 __all__ = [
     "BEST_TOPIC",
     "BEST_TYPE",
+    "CONTROLLER_TOPIC",
     "DlesBagContent",
     "DlesBagWriter",
     "EVALUATION_TOPIC",
@@ -318,6 +357,7 @@ __all__ = [
     "bag_config_yaml",
     "best_dict",
     "best_fields",
+    "controller_json",
     "evaluation_dict",
     "evaluation_fields",
     "find_dles_bags",

@@ -48,16 +48,18 @@ def bench_dles(
     settings: tuple[tuple[int, int], ...] = ((12, 50), (4, 10), (3, 10), (2, 10), (3, 5)),
     evaluation_time: float = 30.0,
     print_fn=print,
+    backend: str = "pybullet",
 ) -> dict:
     """
     Measure DLES evaluation speed and fidelity per physics setting.
 
     ``settings``: (physics substeps per 50 ms control period, solver iterations); the first is
-    the reference (12 x 4.17 ms = pybullet's default 1/240 s, 50 iterations).
+    the reference (12 x 4.17 ms = pybullet's default 1/240 s, 50 iterations). ``backend``:
+    the physics engine ("pybullet" | "mujoco", see ``world.modular.mujoco_sim.make_sim``).
     """
     from thymio_adapt.studies.seed002.config import dles_config
     from thymio_adapt.world.modular.evaluator import make_controller
-    from thymio_adapt.world.modular.sim import DlesWorld
+    from thymio_adapt.world.modular.mujoco_sim import make_sim
 
     base = dles_config(arena=arena)
     samples = _bodies(base, n_bodies, seed)
@@ -70,11 +72,12 @@ def bench_dles(
                 "substeps": substeps,
                 "solver_iterations": iters,
                 "evaluation_time": evaluation_time,
+                "backend": backend,
             },
         )
         walls, sims, fits, pos = [], [], [], []
         for d, body in samples:
-            with DlesWorld(arena, cfg) as w:
+            with make_sim(cfg, arena) as w:
                 w.load_body(body)
                 ctrl = make_controller(cfg, body, d["brain"])
                 t0 = time.perf_counter()
@@ -85,6 +88,7 @@ def bench_dles(
             pos.append(r.final_xy)
         med = int(np.argsort(walls)[len(walls) // 2])
         row = {
+            "backend": backend,
             "substeps": substeps,
             "solver_iterations": iters,
             "time_step": cfg.physics.control_period / substeps,

@@ -18,7 +18,8 @@ def _overrides(args) -> list[str]:
     if getattr(args, "evaluations", None) is not None:
         raise ConfigError(
             "--evaluations does not apply to seed-002 (DLES) configs; shorten a run with e.g. "
-            "--set dles.budget.outer_generations=2 (or dles.budget=setup1..setup5)"
+            "--set dles.budget.outer_generations=2 (or dles.budget=setup1..setup5), which "
+            "names the variant after the change unless --name names it"
         )
     from thymio_adapt.running.study import cli_overrides
 
@@ -177,6 +178,7 @@ def cmd_bench(args) -> int:
     res = bench_dles(
         n_bodies=4 if args.quick else 12,
         arena=arena,
+        backend=exps[0].dles.physics.backend,
         settings=(
             ((12, 50), (4, 10)) if args.quick else ((12, 50), (4, 10), (3, 10), (2, 10), (3, 5))
         ),

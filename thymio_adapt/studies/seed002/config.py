@@ -105,6 +105,47 @@ class DlesBodyConfig(Section):
         description="OURS: highest organ output must exceed this "
         "(AREF places an organ at every surface site; -1e9 reproduces that)",
     )
+    skeleton_input_divisor: float = Field(
+        1.0,
+        ge=0.1,
+        le=10,
+        description="AREF GenomeDecoder.cpp:153-156: the skeleton query gets the raw voxel "
+        "indices -5..5 (divisor 1); 5 scales them to [-1, 1]",
+    )
+    organ_input_divisor: float = Field(
+        1.0,
+        ge=0.1,
+        le=10,
+        description="AREF Morphology_CPPNMatrix.cpp:537-540 of the segmented-leg branches "
+        "(learning_algos, icra_2025): raw indices (1); main's :437-443 divides by 5",
+    )
+    gripper_access: bool = Field(
+        True,
+        description="P Sec. III-A / AREF Organ.cpp:348-419, 288-299: an organ the assembly "
+        "gripper cannot reach is removed (box proxy of the gripper, robots/modular/constants.py)",
+    )
+    gripper_reach: float = Field(
+        0.20,
+        ge=0.0,
+        le=1.0,
+        description="OURS [m]: gripper proxy length out from the mount face (AREF Organ.cpp:"
+        "379-390 places the gripper models 0.17-0.24 m back from the organ connector)",
+    )
+    gripper_clearance: float = Field(
+        0.0,
+        ge=0.0,
+        le=0.05,
+        description="OURS [m]: gripper proxy margin around the organ (finger thickness, unknown:"
+        " 0 only asks the organ's insertion path to be free)",
+    )
+    size_limit: float = Field(
+        0.55,
+        gt=0.0,
+        le=100.0,
+        description="AREF morphology_constants.hpp:8 dimension_limit 0.55 m (defined, never "
+        "applied there); OURS as P's rule: an organ making the rest-pose bounding box larger "
+        "along x, y or z is removed",
+    )
     head_mass: float = Field(
         0.503, gt=0, le=10, description="AREF convex_decomposition: head organ 503 g [kg]"
     )
@@ -138,6 +179,26 @@ class DlesMotorConfig(Section):
     )
     joint_max_speed: float = Field(
         6.0, gt=0, le=100, description="OURS: servo speed limit [rad/s]"
+    )
+    joint_control: Literal["oscillatory", "position"] = Field(
+        "oscillatory",
+        description="AREF morphneuro parameters.csv:105 jointControllerType 2 = OSCILLATORY "
+        "(Settings.h:386-390, Morphology.cpp:41-48): each step the target moves by "
+        "A f dt cos(f t), f from the command (misc/utilities.cpp:57-69); position = AREF "
+        "DIRECT (coppelia_communication.cpp:193-196): target = command x joint_range",
+    )
+    oscillator_amplitude: float = Field(
+        1.3963,
+        gt=0,
+        le=3.1416,
+        description="AREF misc/utilities.cpp:58,63-67: amplitude pi/2 x 8/9 and target clip "
+        "4/9 pi, both 80 deg [rad]; the target is also kept inside +-joint_range",
+    )
+    oscillator_max_frequency: float = Field(
+        3.0,
+        gt=0,
+        le=100,
+        description="AREF misc/utilities.cpp:59-60: f = 1.5 (command + 1), 0..3 [rad/s]",
     )
 
 
@@ -197,38 +258,71 @@ class DlesPhysicsConfig(Section):
         1.0, ge=0, le=10, description="OURS: lateral friction of wheels and skeleton"
     )
     caster_friction: float = Field(0.02, ge=0, le=10, description="OURS: low-friction caster ball")
+    backend: Literal["pybullet", "mujoco"] = Field(
+        "pybullet",
+        description="OURS: physics engine (world/modular/sim.py or mujoco_sim.py; make_sim picks)",
+    )
 
 
 class DlesArenaGeometry(Section):
     """
     The three arenas (P Sec. IV-B1, Fig. 6: 2 m x 2 m, start (0, 0), target/beacon (0.75, 0.75)).
 
-    The original scenes are binary CoppeliaSim files; wall and step sizes are OURS.
+    Walls from AREF simulation/models/scenes/escape_room.ttt (a binary CoppeliaSim scene, decoded:
+    New_wall_31..40 and Outer_walls). AREF has no amphitheatre scene: steps are OURS (measured).
     """
 
     size: float = Field(2.0, gt=0.5, le=20, description="P: arena side [m]")
     target_x: float = Field(0.75, ge=-10, le=10, description="P: target / beacon x [m]")
     target_y: float = Field(0.75, ge=-10, le=10, description="P: target / beacon y [m]")
-    wall_height: float = Field(0.15, gt=0, le=2, description="OURS [m]")
-    wall_thickness: float = Field(0.02, gt=0, le=0.5, description="OURS [m]")
+    wall_height: float = Field(
+        0.15, gt=0, le=2, description="AREF escape_room.ttt: walls 0.15 m high [m]"
+    )
+    wall_thickness: float = Field(
+        0.01,
+        gt=0,
+        le=0.5,
+        description="OURS: AREF's plates are 3 mm (escape_room.ttt); 1 cm so a link moving at "
+        "servo speed cannot pass through within one 12.5 ms step [m]",
+    )
     room_half_size: float = Field(
-        0.45, gt=0.1, le=5, description="OURS: half side of the walls around the start [m]"
+        0.475,
+        gt=0.1,
+        le=5,
+        description="AREF escape_room.ttt: room walls centred on x, y = +-0.475 [m]",
+    )
+    room_wall_shift: float = Field(
+        0.025,
+        ge=0,
+        le=1,
+        description="AREF escape_room.ttt: each 0.5 m side wall is shifted 0.025 m along its "
+        "side (pinwheel): a corner opens by gap on one side, gap + 2 x shift on the other [m]",
     )
     escape_room_gap: float = Field(
-        0.25,
+        0.20,
         gt=0,
         le=2,
-        description="OURS: each wall stops this short of the corner, escape room [m]",
+        description="AREF escape_room.ttt: a side wall ends 0.20 m (other side 0.25 m) before "
+        "each corner [m]",
     )
     escape_amphitheatre_gap: float = Field(
-        0.20, gt=0, le=2, description="OURS: narrower corner gaps (P) [m]"
+        0.15,
+        gt=0,
+        le=2,
+        description="P: narrower than the escape room's; OURS: 5 cm less on each side [m]",
     )
-    step_height: float = Field(0.02, gt=0, le=0.5, description="OURS: height of each step [m]")
+    step_height: float = Field(
+        0.03,
+        gt=0,
+        le=0.5,
+        description="OURS (measured, test/test_dles_arenas.py): a 2-wheel, 2-caster robot "
+        "driving straight climbs 0.02 m, not 0.025 m; 0.03 m for margin; P Fig. 6: no scale [m]",
+    )
     step_edges: tuple[float, ...] = Field(
         (0.5, 0.6, 0.7),
         min_length=1,
         max_length=20,
-        description="OURS: half sides of the square step edges [m]",
+        description="OURS: half sides of the square step edges [m]; the target stands on the top",
     )
 
     @model_validator(mode="after")
@@ -240,11 +334,17 @@ class DlesArenaGeometry(Section):
             raise ValueError(
                 f"step_edges must stay inside the arena (< {self.size / 2}), got {edges[-1]}"
             )
-        if self.room_half_size >= edges[0]:
+        if self.room_half_size + self.wall_thickness / 2 >= edges[0]:
             raise ValueError(
-                f"room_half_size {self.room_half_size} must be smaller than the first step edge "
-                f"{edges[0]}"
+                f"room_half_size {self.room_half_size} (+ half a wall) must be smaller than the "
+                f"first step edge {edges[0]}"
             )
+        for gap in (self.escape_room_gap, self.escape_amphitheatre_gap):
+            if gap + self.room_wall_shift >= self.room_half_size:
+                raise ValueError(
+                    f"gap {gap} + room_wall_shift {self.room_wall_shift} must be smaller than "
+                    f"room_half_size {self.room_half_size}"
+                )
         return self
 
 
@@ -254,8 +354,22 @@ class DlesControllerConfig(Section):
     hidden_layers: tuple[int, ...] = Field(
         (10, 10), min_length=1, max_length=5, description="P: 2 x 10"
     )
+    network: Literal["multineat", "recurrent", "layered"] = Field(
+        "multineat",
+        description=(
+            "AREF morphneuro (isRNN substrate, NNControl: flush + 2 passes per step, memoryless) "
+            "= multineat; recurrent = OURS, same links with node state kept between steps and "
+            "reset per evaluation; layered = consecutive layers only (controllers/hyperneat.py)"
+        ),
+    )
     link_threshold: float = Field(
-        0.2, ge=0, lt=1, description="MNEAT Substrate m_link_threshold default"
+        0.0,
+        ge=0,
+        lt=1,
+        description=(
+            "MNEAT (ci-group a727ce8 Genome.cpp:1196-1209): with m_query_weights_only every "
+            "queried link is kept, no threshold"
+        ),
     )
     max_weight: float = Field(
         5.0, gt=0, le=100, description="MNEAT Substrate m_max_weight_and_bias default"

@@ -82,6 +82,11 @@ class DlesGenerationBest:
     mean_fitness: float
     reasons: tuple[tuple[str, int], ...]
     overwritten: int  # Lamarckian: controllers replaced by learned ones this generation
+    #: the controller CPPN (brain dict) whose evaluation gave ``fitness``: the genome's own for
+    #: evolution only, the best learned one for both learning variants (a Baldwinian genome keeps
+    #: its inherited controller, so only this replays the assigned fitness); None in records that
+    #: lack it
+    controller: dict | None = None
 
 
 DlesRecord = Union[DlesEvaluation, DlesGenerationBest]
@@ -345,4 +350,5 @@ def _finish_generation(
         float(sum(fits) / len(fits)),
         tuple(sorted(reasons.items())),
         overwritten,
+        results[best_i].get("controller"),
     )

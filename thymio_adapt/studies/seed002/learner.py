@@ -57,7 +57,9 @@ def run_job(job: dict) -> dict:
     Input: cfg (DlesConfig dict), seed, generation, individual, genome (dual dict), evaluator.
 
     Output: descriptor, reason, records [(inner_generation | None, fitness)], fitness (assigned),
-    inherited_fitness, learned (best learned brain dict or None), learned_fitness.
+    inherited_fitness, learned (best learned brain dict or None), learned_fitness, controller
+    (the brain dict whose evaluation is the assigned fitness: the genome's own for evolution
+    only, the best learned one for both learning variants, whether or not it is written back).
     """
     cfg = DlesConfig.model_validate(job["cfg"])
     ev = resolve(job.get("evaluator") or DEFAULT_EVALUATOR)(cfg, job["genome"]["body"])
@@ -70,7 +72,13 @@ def run_job(job: dict) -> dict:
         }
         if not cfg.learning:
             f = float(ev.evaluate(brain))
-            out.update(fitness=f, inherited_fitness=f, learned=None, learned_fitness=None)
+            out.update(
+                fitness=f,
+                inherited_fitness=f,
+                learned=None,
+                learned_fitness=None,
+                controller=brain,
+            )
             out["records"].append((None, f))
             return out
         best_dict, best_f, inherited_f = _inner_loop(cfg, job, ev, brain, out["records"])
@@ -84,6 +92,7 @@ def run_job(job: dict) -> dict:
             inherited_fitness=inherited_f,
             learned=best_dict,
             learned_fitness=best_f,
+            controller=best_dict,
         )
         return out
     finally:

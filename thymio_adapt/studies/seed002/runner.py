@@ -73,9 +73,32 @@ def is_dles_target(names: Iterable[str | Path]) -> bool:
     return is_dles_data(data)
 
 
-#: overrides that only size or repeat a run keep the variant's name (the budget shortens a run, as
-#: --evaluations does in seed 000)
-SAME_VARIANT = frozenset({"name", "seed", "repetitions", "dles.budget"})
+#: overrides that only repeat a run or relabel its legend keep the variant's name; every other one,
+#: the budget too (budgets are what Table II's ablation compares: a 3x2 run is another variant),
+#: renames it ``<name>__<field>-<value>`` as :func:`~thymio_adapt.running.naming.variant_name`
+#: does for the other studies
+SAME_VARIANT = frozenset({"name", "seed", "repetitions", "label"})
+BUDGET = "dles.budget"
+_MAX_NAME = 200  # DlesExperiment.name's max_length
+
+
+def budget_token(budget) -> str:
+    """
+    Return a budget as one name token: its Table II preset, else pop x gen x pop x gen.
+
+    ``setup3``, or ``8x4x6x3`` (outer population, outer generations, inner population, inner
+    generations): one field in the variant name, not four.
+    """
+    from thymio_adapt.studies.seed002.config import BUDGET_PRESETS
+
+    b = budget.model_dump()
+    for name, preset in BUDGET_PRESETS.items():
+        if preset == b:
+            return name
+    return "x".join(
+        str(b[k])
+        for k in ("outer_population", "outer_generations", "inner_population", "inner_generations")
+    )
 
 
 def _named(data: dict, overrides: list[str] | None, source: str) -> DlesExperiment:
@@ -85,8 +108,19 @@ def _named(data: dict, overrides: list[str] | None, source: str) -> DlesExperime
     exp = dles_experiment_from_dict(data, overrides, source=source)
     if not overrides:
         return exp
+    overrides = list(overrides)
     base = dles_experiment_from_dict(data, None, source=source)
-    return variant_name(base, exp, list(overrides), same=SAME_VARIANT)
+    exp = variant_name(base, exp, overrides, same=SAME_VARIANT | {BUDGET})
+    named = any(o.split("=", 1)[0].strip() == "name" for o in overrides)
+    if named or exp.dles.budget == base.dles.budget:
+        return exp
+    name = f"{exp.name}__{BUDGET}-{budget_token(exp.dles.budget)}"
+    if len(name) > _MAX_NAME:
+        raise ConfigError(
+            f"--set makes another variant of {base.name} whose derived name is too long; name "
+            "the variant with --name NAME"
+        )
+    return exp.model_copy(update={"name": name})
 
 
 def expand_dles(

@@ -1,14 +1,15 @@
 """
 ``thymio-adapt show BAG --best``: the best robot of a seed-002 run, replayed.
 
-The best genome of the run (highest assigned fitness over the generations' ``DlesGenerationBest``
-records; the later generation on ties) is decoded into its body and HyperNEAT controller with the
-run's own configuration and evaluated once more in the run's arena. With a display (``DISPLAY``
-set, or ``--gui``) it plays in pybullet's GUI in real time, again and again until Ctrl-C or the
-window is closed; without one, the replay's top-view trajectory over the arena is written as a PNG.
-
-Note: a Baldwinian genome keeps its inherited controller (the learned one is not inherited), so its
-replay shows that controller and may score below the learned fitness that was assigned.
+The best of the run (highest assigned fitness over the generations' ``DlesGenerationBest``
+records; the later generation on ties) is decoded into its body, with the controller CPPN its
+record stores (the one whose evaluation gave the assigned fitness: the genome's own for evolution
+only, the best learned one for Lamarckian and Baldwinian, :mod:`.learner`), and evaluated once
+more in the run's arena by the run's evaluator, which says whether the replay gives the recorded
+fitness. With a display (``DISPLAY`` set, or ``--gui``) it plays in pybullet's GUI in real time,
+again and again until Ctrl-C or the window is closed; without one, the replay's top-view
+trajectory over the arena is written as a PNG. A bag whose records store no controller replays
+the genome's own (for a Baldwinian run that is the inherited controller, not the learned one).
 May import everything but ``ros``.
 """
 
@@ -27,6 +28,40 @@ def best_of_run(run):
     if not run.bests:
         raise ConfigError(f"{run.path}: no finished generation in this bag")
     return max(run.bests, key=lambda b: (b.fitness, b.outer_generation))
+
+
+#: how far a replay in a fresh world may fall from the recorded fitness: the world's evaluation
+#: is not a pure function of the controller (the first evaluation after a body is loaded differs
+#: from later ones of the same controller, and those by ~1e-7 depending on what ran before;
+#: measured up to 1.2e-4 over 70 inner-loop evaluations of 5 s, 0 at 15 s), so a fresh replay of a
+#: controller the inner loop scored later in its job can differ by that much
+REPLAY_TOLERANCE = 1e-3
+
+
+def replays(recorded: float, replayed: float) -> bool:
+    """Whether a replay reproduces a recorded fitness (within :data:`REPLAY_TOLERANCE`)."""
+    return abs(replayed - recorded) <= REPLAY_TOLERANCE
+
+
+def best_controller(best) -> dict:
+    """Return the controller CPPN that earned ``best`` its fitness (the genome's if unrecorded)."""
+    return best.controller if best.controller is not None else best.genome["brain"]
+
+
+def replay_fitness(cfg, best, evaluator: str | None = None) -> float:
+    """
+    Evaluate ``best``'s body with its recorded controller once more, as the run evaluated it.
+
+    ``cfg``: the run's DlesConfig; ``evaluator``: the run's evaluator (``module:Class``, default
+    the one :func:`~.learner.run_job` uses), built afresh for this one evaluation.
+    """
+    from thymio_adapt.studies.seed002.learner import DEFAULT_EVALUATOR, resolve
+
+    ev = resolve(evaluator or DEFAULT_EVALUATOR)(cfg, best.genome["body"])
+    try:
+        return float(ev.evaluate(best_controller(best)))
+    finally:
+        ev.close()
 
 
 class _RealTime:
@@ -115,6 +150,7 @@ def show_best(bag: str | Path, out: str | Path | None = None, gui: bool | None =
     """
     from thymio_adapt.robots.modular.body import descriptor_code
     from thymio_adapt.world.modular.evaluator import decode_genome_body, make_controller
+    from thymio_adapt.world.modular.mujoco_sim import make_sim
     from thymio_adapt.world.modular.sim import DlesWorld
 
     bag = Path(bag)
@@ -133,6 +169,9 @@ def show_best(bag: str | Path, out: str | Path | None = None, gui: bool | None =
         f"{best.individual}, assigned fitness {best.fitness:.3f}, body {code} ({body.summary()})"
     )
     print(head)
+    brain = best_controller(best)
+    if best.controller is None:
+        print("the bag stores no evaluated controller: replaying the genome's own")
     if not body.actuators:
         print("this body has no actuator: it cannot move (nothing to replay)")
     if gui is None:
@@ -150,7 +189,7 @@ def show_best(bag: str | Path, out: str | Path | None = None, gui: bool | None =
             while True:
                 res = world.evaluate(
                     _RealTime(
-                        make_controller(cfg, body, best.genome["brain"]),
+                        make_controller(cfg, body, brain),
                         cfg.physics.control_period,
                     )
                 )
@@ -168,23 +207,34 @@ def show_best(bag: str | Path, out: str | Path | None = None, gui: bool | None =
             world.close()
         return 0
     traj: list = []
-    world = DlesWorld(cfg.arena, cfg)
+    world = make_sim(cfg)  # the run's own backend, as replay_fitness
     try:
         res = None
         if body.actuators:
             world.load_body(body)
-            res = world.evaluate(make_controller(cfg, body, best.genome["brain"]), trajectory=traj)
+            res = world.evaluate(make_controller(cfg, body, brain), trajectory=traj)
         layout = world.layout
     finally:
         world.close()
     path = Path(out) if out is not None else bag.parent / f"{bag.name}_best.png"
+    replay = replay_fitness(cfg, best)
+    diff = replay - best.fitness
+    verdict = (
+        "matches" if diff == 0 else f"{'within' if replays(best.fitness, replay) else 'beyond'} "
+        f"the replay tolerance {REPLAY_TOLERANCE:g}: {diff:+.2g}"
+    )
     if res is not None:
         text = (
-            f"replay fitness {res.fitness:.3f} (assigned {best.fitness:.3f}), {res.sim_time:.1f} s"
-            f"{', target reached' if res.reached else ''}"
+            f"replay fitness {replay:.3f} (assigned {best.fitness:.3f}: {verdict}), "
+            f"{res.sim_time:.1f} s{', target reached' if res.reached else ''}"
         )
+        if res.fitness != replay:
+            text += f"\npath drawn by pybullet (fitness {res.fitness:.3f} there)"
     else:
-        text = "no actuator: the body stays at the start"
+        text = (
+            f"no actuator: the body stays at the start (fitness {replay:.3f}, assigned "
+            f"{best.fitness:.3f}: {verdict})"
+        )
     plot_trajectory(
         layout,
         traj,
@@ -197,4 +247,12 @@ def show_best(bag: str | Path, out: str | Path | None = None, gui: bool | None =
     return 0
 
 
-__all__ = ["best_of_run", "plot_trajectory", "show_best"]
+__all__ = [
+    "REPLAY_TOLERANCE",
+    "best_controller",
+    "best_of_run",
+    "plot_trajectory",
+    "replay_fitness",
+    "replays",
+    "show_best",
+]

@@ -1,11 +1,14 @@
 """
 Evaluate controllers of one body: genome dicts in, fitness out (the unit a DLES worker runs).
 
-``BodyEvaluator(cfg, body_cppn)`` decodes the body once, builds the pybullet world once, and scores
+``BodyEvaluator(cfg, body_cppn)`` decodes the body once, builds the world of
+``cfg.physics.backend`` once (``mujoco_sim.make_sim``: pybullet by default, or MuJoCo), and scores
 any number of controller CPPNs on it (HyperNEAT network on the body's substrate, 30 s or until
-the target is reached). A body with no actuator cannot move: it scores the fitness of its start
-position (0 for the seed's geometry) without simulation, with reason ``no_actuators``.
-May import numpy, pybullet, ``robots``, ``controllers``, ``tasks`` and this package.
+the target is reached). Each evaluation builds its controller anew, so a recurrent network's
+node state never carries over from one evaluation to the next. A body with no actuator cannot
+move: it scores the fitness of its start position (0 for the seed's geometry) without
+simulation, with reason ``no_actuators``.
+May import numpy, pybullet, mujoco, ``robots``, ``controllers``, ``tasks`` and this package.
 """
 
 from __future__ import annotations
@@ -21,22 +24,8 @@ BRAIN_IO = (4, 1)
 
 
 def morphology_params(body_cfg) -> MorphologyParams:
-    """Return the MorphologyParams of a ``DlesBodyConfig``."""
-    return MorphologyParams(
-        head_slots=body_cfg.head_slots,
-        max_organs=body_cfg.max_organs,
-        max_head_joints=body_cfg.max_head_joints,
-        max_chain_depth=body_cfg.max_chain_depth,
-        organ_threshold=body_cfg.organ_threshold,
-        head_mass=body_cfg.head_mass,
-        voxel_mass=body_cfg.voxel_mass,
-        wheel_mass=body_cfg.wheel_mass,
-        sensor_mass=body_cfg.sensor_mass,
-        joint_mass=body_cfg.joint_mass,
-        caster_mass=body_cfg.caster_mass,
-        wheel_radius=body_cfg.wheel_radius,
-        caster_radius=body_cfg.caster_radius,
-    )
+    """Return the MorphologyParams of a ``DlesBodyConfig`` (every field both have)."""
+    return MorphologyParams.from_config(body_cfg)
 
 
 def decode_genome_body(cfg, body_cppn: dict) -> Body:
@@ -48,6 +37,7 @@ def bearings(body: Body, indices) -> list[float]:
 
 
 def make_controller(cfg, body: Body, brain_cppn: dict) -> HyperNeatController:
+    """Build a fresh controller (a ``recurrent`` one starts at rest) for one evaluation."""
     sub = make_substrate(
         bearings(body, body.sensors), bearings(body, body.actuators), cfg.controller.hidden_layers
     )
@@ -56,6 +46,7 @@ def make_controller(cfg, body: Body, brain_cppn: dict) -> HyperNeatController:
         CompiledCppn.from_dict(brain_cppn, *BRAIN_IO),
         cfg.controller.link_threshold,
         cfg.controller.max_weight,
+        cfg.controller.network,
     )
 
 
@@ -67,13 +58,18 @@ class BodyEvaluator:
         self.descriptor = self.body.descriptor()
         self.reason = "ok" if self.body.actuators else "no_actuators"
         self._world = None
+        if self.body.actuators:
+            # built now so ``reason`` already says whether the world rejects the body
+            # (``overlaps_arena``) when a caller reads it before the first evaluation
+            self._ensure_world()
 
     def _ensure_world(self):
         if self._world is None:
-            from thymio_adapt.world.modular.sim import DlesWorld
+            from thymio_adapt.world.modular.mujoco_sim import make_sim
 
-            self._world = DlesWorld(self.cfg.arena, self.cfg)
+            self._world = make_sim(self.cfg)
             self._world.load_body(self.body)
+            self.reason = self._world.reason  # e.g. overlaps_arena: scores 0, counted
         return self._world
 
     def evaluate(self, brain_cppn: dict) -> float:
@@ -83,7 +79,8 @@ class BodyEvaluator:
             g = self.cfg.arenas
             return target_fitness((0.0, 0.0), (g.target_x, g.target_y), self.cfg.d_max)
         world = self._ensure_world()
-        return world.evaluate(make_controller(self.cfg, self.body, brain_cppn)).fitness
+        controller = make_controller(self.cfg, self.body, brain_cppn)  # new state every evaluation
+        return world.evaluate(controller).fitness
 
     def close(self):
         if self._world is not None:

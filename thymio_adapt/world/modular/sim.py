@@ -5,8 +5,26 @@ The body is loaded from its URDF (so what is simulated is what is exported): ske
 head as one compound collision shape on the base link, wheels on velocity-controlled continuous
 joints, leg joints position-controlled, casters low-friction spheres, sensors casting a distance
 ray along their normal and seeing the beacon when it is inside their field of view and a ray to
-it hits nothing. Every evaluation restores the state saved right after loading, so an evaluation
-does not depend on what ran before it in the same process.
+it hits nothing.
+
+Every evaluation starts from a rebuilt world (``resetSimulation``, engine settings, arena, body
+reloaded from its URDF text): the same controller gets bit-identical fitness whatever ran before
+in the world, the same as in a new process. ``restoreState`` alone does not give that: it puts
+back poses and velocities, but some solver state survives it (measured, not isolated: on bodies
+with chained leg joints controller A scored differently fresh and after B; neither
+``deterministicOverlappingPairs`` nor re-adding the body's collision objects fixed it). The
+rebuild costs about 15 ms per evaluation for a 16-joint body, about 1 % of a 30 s evaluation.
+
+Leg joints follow ``motors.joint_control``: ``oscillatory`` (the original's, see ``act``) turns
+the network's command into the frequency of an oscillating target angle; ``position`` makes it
+the target angle itself.
+
+Physics as configured: links of one body collide with each other (pybullet self-collision; a
+child never with its parent, whose joint housing it touches by construction, nor two links that
+already touch at rest, see ``_filter_self_collision``); every joint's speed is clamped to its
+motor's limit (``maxJointVelocity``) and driven with at most its motor's torque. A body whose
+shapes overlap an arena box at its spawn pose is not simulated: it scores 0 with reason
+``overlaps_arena`` (the original rejects bodies that do not fit the arena's start area).
 
 May import numpy, pybullet, ``robots``, ``tasks`` and this package.
 """
@@ -26,8 +44,18 @@ from thymio_adapt.tasks.target_reaching import TargetReaching
 
 from thymio_adapt.world.pybullet_quiet import import_pybullet
 from thymio_adapt.world.modular.arena import ArenaLayout, make_layout
+from thymio_adapt.world.modular.joint_control import leg_targets
 
 pb = import_pybullet()
+
+
+#: penetration [m] beyond which a body is taken to overlap an arena box at spawn
+SPAWN_OVERLAP_TOLERANCE = 0.001
+#: distance [m] below which two links of a body count as touching at rest (never filtered when
+#: they are farther apart, so they collide when they meet)
+REST_CONTACT_MARGIN = 0.0005
+REASON_OK = "ok"
+REASON_OVERLAPS_ARENA = "overlaps_arena"
 
 
 @dataclass(frozen=True)
@@ -36,6 +64,7 @@ class EvalResult:
     final_xy: tuple[float, float]
     sim_time: float
     reached: bool
+    reason: str = REASON_OK
 
 
 class DlesWorld:
@@ -53,14 +82,13 @@ class DlesWorld:
         self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
         ph = cfg.physics
         self.dt = ph.control_period / ph.substeps
-        pb.setTimeStep(self.dt, physicsClientId=self.client)
-        pb.setPhysicsEngineParameter(
-            numSolverIterations=ph.solver_iterations, physicsClientId=self.client
-        )
-        pb.setGravity(0, 0, -9.81, physicsClientId=self.client)
+        self._configure_engine()
         self._build_arena()
         self.robot = None
         self._state = None
+        self._urdf = None
+        self._joint_target = np.zeros(0)
+        self._control_time = 0.0
         tx, ty = self.layout.target
         self.beacon = np.array(
             [tx, ty, self.layout.floor_height(tx, ty) + cfg.sensors.beacon_height]
@@ -78,6 +106,22 @@ class DlesWorld:
         self.close()
 
     # --- scene ----------------------------------------------------------------------------------
+    def _configure_engine(self):
+        c = self.client
+        pb.setTimeStep(self.dt, physicsClientId=c)
+        pb.setPhysicsEngineParameter(
+            numSolverIterations=self.cfg.physics.solver_iterations, physicsClientId=c
+        )
+        pb.setGravity(0, 0, -9.81, physicsClientId=c)
+
+    def _rebuild(self):
+        """Reset the client to a new world holding the arena and the loaded body at its start."""
+        pb.resetSimulation(physicsClientId=self.client)  # also drops every saved state
+        self.robot = None
+        self._configure_engine()
+        self._build_arena()
+        self._spawn()
+
     def _build_arena(self):
         c = self.client
         plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=c)
@@ -109,22 +153,30 @@ class DlesWorld:
     def load_body(
         self, body: Body, start_yaw: float = 0.0, start_xy: tuple[float, float] = (0.0, 0.0)
     ) -> None:
-        c = self.client
+        self.body = body
+        self._urdf = body_to_urdf(body, motors=self.cfg.motors)
+        self._start = (start_yaw, start_xy)
+        self._lowest = self._lowest_point(body)
+        self._spawn()
+
+    def _spawn(self) -> None:
+        """Load the body's URDF at its start pose, set its dynamics, save the state."""
+        c, body = self.client, self.body
+        start_yaw, start_xy = self._start
         if self.robot is not None:
             pb.removeBody(self.robot, physicsClientId=c)
             self.robot = None
-        self.body = body
         fd, path = tempfile.mkstemp(suffix=".urdf", prefix="dles_body_")
         try:
             with os.fdopen(fd, "w") as f:
-                f.write(body_to_urdf(body))
-            lowest = self._lowest_point(body)
+                f.write(self._urdf)
+            lowest = self._lowest
             floor = self.layout.floor_height(*start_xy)
             self.robot = pb.loadURDF(
                 path,
                 basePosition=(start_xy[0], start_xy[1], floor - lowest + 0.002),
                 baseOrientation=pb.getQuaternionFromEuler((0, 0, start_yaw)),
-                flags=pb.URDF_USE_INERTIA_FROM_FILE,
+                flags=pb.URDF_USE_INERTIA_FROM_FILE | pb.URDF_USE_SELF_COLLISION,
                 physicsClientId=c,
             )
         finally:
@@ -155,12 +207,64 @@ class DlesWorld:
                 pb.changeDynamics(
                     self.robot, j, lateralFriction=ph.wheel_friction, physicsClientId=c
                 )
+        mo = self.cfg.motors
+        for j in self.wheel_joints:
+            pb.changeDynamics(
+                self.robot, j, maxJointVelocity=mo.wheel_max_speed, physicsClientId=c
+            )
+        for j in self.leg_joints:
+            pb.changeDynamics(
+                self.robot, j, maxJointVelocity=mo.joint_max_speed, physicsClientId=c
+            )
+        self.self_collision_filtered = self._filter_self_collision()
+        self.spawn_overlap = self._spawn_overlap()
+        self.reason = REASON_OVERLAPS_ARENA if self.spawn_overlap > 0 else REASON_OK
         # release the default joint motors; ours are set every control step
         for j in self.wheel_joints + self.leg_joints:
             pb.setJointMotorControl2(
                 self.robot, j, pb.VELOCITY_CONTROL, force=0, physicsClientId=c
             )
         self._state = pb.saveState(physicsClientId=c)
+        self._joint_target = np.zeros(len(self.leg_joints))
+        self._control_time = 0.0
+
+    def _filter_self_collision(self) -> list[tuple[int, int]]:
+        """
+        Stop collisions between links of the body that touch at rest; return those pairs.
+
+        pybullet already skips a child and its parent. Two other links touching in the rest pose
+        (a sensor mounted on a joint's housing, a caster next to a wheel) are in contact by
+        construction, not by motion; colliding them would push the body apart from the start.
+        Every other pair collides.
+        """
+        c = self.client
+        links = list(range(-1, pb.getNumJoints(self.robot, physicsClientId=c)))
+        pb.performCollisionDetection(physicsClientId=c)
+        off = []
+        for k, a in enumerate(links):
+            for b in links[k + 1:]:
+                if pb.getClosestPoints(
+                    self.robot,
+                    self.robot,
+                    REST_CONTACT_MARGIN,
+                    linkIndexA=a,
+                    linkIndexB=b,
+                    physicsClientId=c,
+                ):
+                    pb.setCollisionFilterPair(
+                        self.robot, self.robot, a, b, 0, physicsClientId=c
+                    )
+                    off.append((a, b))
+        return off
+
+    def _spawn_overlap(self) -> float:
+        """Deepest penetration [m] of the body into an arena box at the spawn pose (0: none)."""
+        c = self.client
+        deepest = 0.0
+        for uid in self.statics[1:]:  # the ground plane is below the body by construction
+            for pt in pb.getClosestPoints(self.robot, uid, 0.0, physicsClientId=c):
+                deepest = max(deepest, -float(pt[8]))
+        return deepest if deepest > SPAWN_OVERLAP_TOLERANCE else 0.0
 
     @staticmethod
     def _lowest_point(body: Body) -> float:
@@ -216,7 +320,21 @@ class DlesWorld:
         return out
 
     def act(self, command: np.ndarray) -> None:
+        """
+        Drive wheels at command x max speed and legs by ``motors.joint_control``; one step.
+
+        ``oscillatory`` (AREF morphneuro parameters.csv:105 jointControllerType 2, Morphology.cpp:
+        41-48, coppelia_communication.cpp:208-217, misc/utilities.cpp:57-69): each control step
+        the target angle moves from the previous target (not the measured angle) by
+        A f dt cos(f t), clipped to +-A (and to +-joint_range), with A = 80 deg, f = 1.5 (command
+        + 1) rad/s and t the time of this step from 0. The original adds A f 0.1 cos(f t) at its
+        0.1 s step (parameters.csv:44); the increment is scaled by control_period / 0.1 s so the
+        target still follows about A sin(f t) at our period: a constant command is a sine of
+        frequency f, -1 holds the joint still. ``position`` (AREF DIRECT,
+        coppelia_communication.cpp:193-196): target = command x joint_range.
+        """
         c, mo = self.client, self.cfg.motors
+        command = np.clip(command, -1.0, 1.0)
         nw = len(self.wheel_joints)
         if nw:
             pb.setJointMotorControlArray(
@@ -227,12 +345,17 @@ class DlesWorld:
                 forces=[mo.wheel_torque] * nw,
                 physicsClientId=c,
             )
+        legs = command[nw:nw + len(self.leg_joints)]
+        targets = self._joint_target = leg_targets(
+            mo, legs, self._joint_target, self._control_time, self.cfg.physics.control_period
+        )
+        self._control_time += self.cfg.physics.control_period
         for k, j in enumerate(self.leg_joints):
             pb.setJointMotorControl2(
                 self.robot,
                 j,
                 pb.POSITION_CONTROL,
-                targetPosition=float(command[nw + k]) * mo.joint_range,
+                targetPosition=float(targets[k]),
                 force=mo.joint_torque,
                 maxVelocity=mo.joint_max_speed,
                 physicsClientId=c,
@@ -255,7 +378,13 @@ class DlesWorld:
         reached or ``max_time`` (default: the configured 30 s) is over.
         """
         c = self.client
-        pb.restoreState(self._state, physicsClientId=c)
+        if self.reason != REASON_OK:
+            pb.restoreState(self._state, physicsClientId=c)
+            pos = self.position()
+            return EvalResult(0.0, (float(pos[0]), float(pos[1])), 0.0, False, self.reason)
+        self._rebuild()
+        if callable(getattr(controller, "reset", None)):
+            controller.reset()
         ph = self.cfg.physics
         steps = int(
             round((max_time if max_time is not None else ph.evaluation_time) / ph.control_period)
