@@ -216,7 +216,7 @@ def test_a_homing_controller_delivers_pucks():
         else:
             out[0], out[1] = -0.1, 0.1
 
-    cfg, w = world(4, seed=2)
+    cfg, w = world(4, seed=2, command_delay=0)  # the task's delivery, without the latency
     fit = Foraging(cfg, 4).evaluate(w, forager, np.zeros((4, 1)), np.zeros((4, 1)))
     assert np.all(fit >= 2), fit
     assert fit.max() <= 30

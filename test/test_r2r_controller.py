@@ -63,7 +63,7 @@ def mixed_genomes():
 
 
 def _compare(learner, genomes, steps=300):
-    task = ForagingTaskConfig()
+    task = ForagingTaskConfig(command_delay=0)  # each step's command is the one applied
     py_nets = [ReferenceNetwork(g, learner.neat_config) for g in genomes]
     packed = [pack_genome(g, learner.neat_config) for g in genomes]
     params, state = pack_rows(packed, MAX_SPEED)
@@ -133,7 +133,7 @@ def test_inputs_are_scaled_to_minus_one_one(seed_genomes):
     for node in g.nodes.values():
         node.bias, node.response = 0.0, -1.0
     params, state = pack_rows([pack_genome(g, learner.neat_config)], MAX_SPEED)
-    w = make_foraging_world(ForagingTaskConfig(), 1, np.random.default_rng(0))
+    w = make_foraging_world(ForagingTaskConfig(command_delay=0), 1, np.random.default_rng(0))
     s = w.read_sensors()[0, 0]
     w.run_steps(neat_controller, params, state, 1)
     expected = (1 / (1 + np.exp(-(2 * s - 1))) - 0.5) * 2 * MAX_SPEED

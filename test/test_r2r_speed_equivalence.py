@@ -352,9 +352,9 @@ def test_wall_precheck_never_hides_a_robot_against_a_wall(robot):
 # (config id in config/seed001/design_pydoe3.csv, robots, evaluations) -> sha256 of the records and
 # exchanges of that run (the same in separate processes); remade only when the science changes
 FINGERPRINTS = {
-    (8, 1, 200): "4260162d99c901f486417b47f84762cc304b0af25909e1bb4cf9aa766c89811a",
-    (1, 4, 240): "a9ccef9a1ab8784d8cc6904f3fd88c395483588cb20992fb267b89e7fb0bbd52",
-    (3, 2, 300): "d3af9435d521cbccd62354b5b53b4cc24670797ab2f16baa0c859139f29b8527",
+    (8, 1, 200): "4b3e857307315a247dfdb9c1e6010686e582b3ca4415f9b70a9830e46ebc2465",
+    (1, 4, 240): "e829b60944115afc3949a8761ff0e4ad67ae82de0ca6972ed7ea01d6babfa655",
+    (3, 2, 300): "9cdf12e507eda9804124b03c129c222a96441b28d3581aaeeb6b59618ffb497f",
 }
 
 

@@ -143,6 +143,21 @@ class ForagingTaskConfig(Section):
         description="robot at a wall: revert = back to its previous position (JBotEvolver "
         "SimpleCollisionManager); slide = pushed out along the wall",
     )
+    command_delay: int = Field(
+        2,
+        ge=0,
+        le=2,
+        description="control steps between a pose and the wheel command it causes, beyond ours "
+        "(sense, decide, move): JBotEvolver's Simulator.performOneSimulationStep (lines "
+        "165-195) decides on the sensors read in the step before, and a robot moves with the "
+        "speeds its actuator set in the step before (DifferentialDriveRobot.updateActuators: "
+        "move, then actuator.apply): 2; 0 = act at once",
+    )
+    integration: Literal["euler", "arc"] = Field(
+        "euler",
+        description="euler = JBotEvolver's step along the old heading, then the turn "
+        "(DifferentialDriveRobot.updateActuators lines 45-49); arc = the exact arc",
+    )
     push_pucks: bool = Field(
         True,
         description="free pucks a robot runs into are pushed aside (JBotEvolver moves "
@@ -259,6 +274,8 @@ def planar_world_kwargs(cfg: ForagingTaskConfig, world_cfg=None) -> dict:
         "foraging": foraging_setup(cfg),
         "separate_arenas": cfg.separate_arenas,
         "collision": cfg.collision,
+        "command_delay": cfg.command_delay,
+        "integration": cfg.integration,
         "ir_noise_sd": None,
         "wheel_noise_sd": None,
     }

@@ -77,8 +77,14 @@ _hot = njit(cache=True, error_model="numpy", _nrt=False)
 ) = range(11)
 N_MP = 11
 # world parameters (wp)
-WP_DT, WP_SENSOR_PERIOD, WP_BOX, WP_X0, WP_X1, WP_Y0, WP_Y1, WP_COLLISION, WP_FORAGE = range(9)
-N_WP = 9
+(
+    WP_DT, WP_SENSOR_PERIOD, WP_BOX, WP_X0, WP_X1, WP_Y0, WP_Y1, WP_COLLISION, WP_FORAGE,
+    WP_CMD_DELAY, WP_EULER,
+) = range(11)  # fmt: skip
+N_WP = 11
+#: the most control steps a command may wait before it moves the robot (``WP_CMD_DELAY``); the
+#: world's command array holds the applied pair and this many waiting pairs
+MAX_CMD_DELAY = 2
 COLLISION_SLIDE, COLLISION_REVERT = 0, 1
 # foraging parameters (fp)
 (
@@ -288,6 +294,7 @@ def _move_and_collide(poses, prev, cmd, mp, wp, walls, gstart, centres, npool, i
             vmax *= 1.0 + 6.0 * wsd
         n_sub = max(1, int(math.ceil(vmax * dt / (0.5 * r))))
     h_dt = dt / n_sub
+    euler = wp[WP_EULER] != 0.0
     for i in range(n):
         left = cmd[i, 0]
         right = cmd[i, 1]
@@ -316,11 +323,19 @@ def _move_and_collide(poses, prev, cmd, mp, wp, walls, gstart, centres, npool, i
         c2 = 1.0 - 2.0 * sh * sh
         s2 = 2.0 * sh * ch
         for _ in range(n_sub):
-            # the arc's chord points half-way between the old and the new heading
-            x += chord * (ct * ch - st * sh)
-            y += chord * (st * ch + ct * sh)
-            th = _wrap(th + w * h_dt)
-            ct, st = ct * c2 - st * s2, st * c2 + ct * s2
+            if euler:
+                # JBotEvolver's DifferentialDriveRobot.updateActuators: along the old heading
+                x += v * h_dt * ct
+                y += v * h_dt * st
+                th = _wrap(th + w * h_dt)
+                ct = math.cos(th)
+                st = math.sin(th)
+            else:
+                # the arc's chord points half-way between the old and the new heading
+                x += chord * (ct * ch - st * sh)
+                y += chord * (st * ch + ct * sh)
+                th = _wrap(th + w * h_dt)
+                ct, st = ct * c2 - st * s2, st * c2 + ct * s2
             cx = x + off * ct
             cy = y + off * st
             if revert:
@@ -898,7 +913,8 @@ def _run_loop(
     """
     Run the closed loop, compiled.
 
-    Every step each robot's controller turns its sensors into wheel commands, the world steps, and
+    Every step each robot's controller turns its sensors into wheel commands, the world steps
+    (with the command of ``WP_CMD_DELAY`` steps before, 0 = this step's), and
     from step ``measure_from`` on the reward of the step is added to ``rewards``. Returns the steps
     done (fewer when a pool ran low; call again for the rest). ``world_args``: the world's arrays
     as one tuple, in :func:`step_all` order.
@@ -943,6 +959,8 @@ def _run_loop(
     n = poses.shape[0]
     k = sens.shape[0]
     n_in = inputs.shape[1]
+    delay = int(wp[WP_CMD_DELAY])
+    last = 2 * delay  # the newest command's column
     for s in range(n_steps):
         if not pools_ok(n, k, mp, wp, npool, upool, istate):
             return s
@@ -952,8 +970,10 @@ def _run_loop(
             ctrl(i, prox, inputs, cparams, cstate, out)
             a = out[0]
             b = out[1]
-            cmd[i, 0] = a if math.isfinite(a) else 0.0
-            cmd[i, 1] = b if math.isfinite(b) else 0.0
+            for c in range(last):  # the waiting commands move up; the oldest is applied
+                cmd[i, c] = cmd[i, c + 2]
+            cmd[i, last] = a if math.isfinite(a) else 0.0
+            cmd[i, last + 1] = b if math.isfinite(b) else 0.0
         if keep_seen and s >= measure_from:
             for i in range(n):
                 for j in range(k):

@@ -113,6 +113,8 @@ class PlanarWorld:
         start_poses: np.ndarray | None = None,
         start_clearance: float = 0.03,
         pool_block: int = 1 << 16,
+        command_delay: int = 0,
+        integration: str = "arc",
     ) -> None:
         if int(n_robots) != n_robots or n_robots < 1:
             raise ValueError(f"n_robots must be a positive integer, got {n_robots!r}")
@@ -122,6 +124,12 @@ class PlanarWorld:
             raise ValueError(f"sensor_period must be > 0, got {sensor_period!r}")
         if collision not in ("slide", "revert"):
             raise ValueError(f"collision must be 'slide' or 'revert', got {collision!r}")
+        if command_delay not in range(K.MAX_CMD_DELAY + 1) or isinstance(command_delay, bool):
+            raise ValueError(
+                f"command_delay must be an integer 0..{K.MAX_CMD_DELAY}, got {command_delay!r}"
+            )
+        if integration not in ("arc", "euler"):
+            raise ValueError(f"integration must be 'arc' or 'euler', got {integration!r}")
         for name, v in (("ir_noise_sd", ir_noise_sd), ("wheel_noise_sd", wheel_noise_sd)):
             if v is not None and not (v >= 0 and math.isfinite(v)):
                 raise ValueError(f"{name} must be >= 0, got {v!r}")
@@ -180,6 +188,10 @@ class PlanarWorld:
         wp[K.WP_X0], wp[K.WP_X1], wp[K.WP_Y0], wp[K.WP_Y1] = x0, x1, y0, y1
         wp[K.WP_COLLISION] = K.COLLISION_REVERT if collision == "revert" else K.COLLISION_SLIDE
         wp[K.WP_FORAGE] = 1.0 if foraging is not None else 0.0
+        wp[K.WP_CMD_DELAY] = float(command_delay)
+        wp[K.WP_EULER] = 1.0 if integration == "euler" else 0.0
+        self.command_delay = int(command_delay)
+        self.integration = integration
         fp = foraging.vector() if foraging is not None else np.zeros(K.N_FP)
         n_p = foraging.n_pucks if foraging is not None else 0
         self.n_inputs = k + (len(K.TASK_INPUTS) if foraging is not None else 0)
@@ -198,7 +210,9 @@ class PlanarWorld:
         self._cy = np.ascontiguousarray(m.ir_value, dtype=np.float64)
         self._poses = np.zeros((n, 3))
         self._prev = np.zeros((n, 3))
-        self._cmd = np.zeros((n, 2))
+        # the applied (left, right) pair, then the closed loop's waiting ones (command_delay)
+        self._cmd = np.zeros((n, 2 + 2 * K.MAX_CMD_DELAY))
+        self._held = np.zeros((n, 2))  # set_wheel_speeds' pair when commands wait
         self._pucks = np.zeros((self.n_groups, max(n_p, 1), 2))[:, :n_p]
         self._pucks = np.ascontiguousarray(self._pucks)
         self._carrier = np.full((self.n_groups, n_p), -1, dtype=np.int64)
@@ -388,7 +402,9 @@ class PlanarWorld:
         """
         (n_robots, 2) left/right targets in robot units, clipped to ± max, held until changed.
 
-        Raises ValueError on a wrong shape or any NaN / infinite value (nothing changes then).
+        With a ``command_delay`` d the robots move with the speeds held d steps before (as in the
+        closed loop, where a controller decides every step). Raises ValueError on a wrong shape or
+        any NaN / infinite value (nothing changes then).
         """
         a = (
             speeds
@@ -397,21 +413,40 @@ class PlanarWorld:
         )
         if a.shape != (self.n_robots, 2):
             raise ValueError(f"wheel speeds must have shape ({self.n_robots}, 2), got {a.shape}")
-        if not K.clip_speeds(a, self._max_units, self._cmd):
+        out = self._cmd if self.command_delay == 0 else self._held
+        if not K.clip_speeds(a, self._max_units, out):
             raise ValueError("wheel speeds must be finite numbers (got NaN or infinity)")
 
     @property
     def wheel_speeds(self) -> np.ndarray:
         """Return the held (clipped) wheel speeds [robot units]."""
-        return self._cmd.copy()
+        return self._cmd[:, :2].copy()
+
+    def _queue_held(self) -> None:
+        """With a command delay: the waiting speeds move up, the held ones join last."""
+        d = self.command_delay
+        self._cmd[:, : 2 * d] = self._cmd[:, 2: 2 * d + 2]
+        self._cmd[:, 2 * d: 2 * d + 2] = self._held
 
     def step(self) -> None:
         """Advance by one control period (sensors refresh when a sensor period has elapsed)."""
+        if self.command_delay:
+            self._queue_held()
         if not K.step_n(1, *self._cached_args):
-            self.step_many(1)
+            self.step_many(1, _queued=True)
 
-    def step_many(self, n_steps: int) -> None:
-        """``n_steps`` steps with the held wheel speeds, in one compiled call."""
+    def step_many(self, n_steps: int, _queued: bool = False) -> None:
+        """Run ``n_steps`` steps with the held wheel speeds (one compiled call unless delayed)."""
+        if self.command_delay:
+            for s in range(n_steps):
+                if not (_queued and s == 0):
+                    self._queue_held()
+                done = 0
+                while not done:
+                    done = K.step_n(1, *self._args())
+                    if not done:
+                        self._refill()
+            return
         done = 0
         while done < n_steps:
             done += K.step_n(n_steps - done, *self._args())
@@ -555,9 +590,12 @@ class PlanarWorld:
                     self._cached_args,
                 )
                 if done >= n_steps:
+                    if d:  # the last decision is held, as set_wheel_speeds would hold it
+                        self._held[:] = self._cmd[:, 2 * d: 2 * d + 2]
                     return rewards
                 self._refill()
 
+        d = self.command_delay
         return run
 
     def closed_loop(self, controller, reward=None, reward_params: np.ndarray | None = None):
@@ -676,6 +714,7 @@ class PlanarWorld:
         Event totals 0, pucks scattered anew and dropped by their carriers.
         """
         self._cmd[:] = 0.0
+        self._held[:] = 0.0
         self._place(
             np.asarray(
                 self.sample_start_poses() if start_poses is None else start_poses, dtype=np.float64
