@@ -15,6 +15,7 @@ from thymio_adapt.cli_checks import (
     describe_error,
     domain_int,
     existing_path,
+    jobs_int,
     out_dir,
     positive_int,
     positive_seconds,
@@ -187,7 +188,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.add_argument(
         "--jobs",
-        type=positive_int,
+        type=jobs_int,
         default=1,
         help="runs in parallel processes (default 1); "
         "with --ray alone, the CPUs of the private Ray instance",
@@ -248,7 +249,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     b.add_argument(
         "--jobs",
-        type=positive_int,
+        type=jobs_int,
         default=2,
         help="with --executors: processes / Ray CPUs (default 2)",
     )

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import sys
 import tempfile
 from pathlib import Path
 
@@ -29,6 +30,28 @@ def positive_int(text: str) -> int:
     v = _int(text)
     if v < 1:
         raise argparse.ArgumentTypeError(f"must be at least 1, not {v}")
+    return v
+
+
+def cpu_count() -> int:
+    """Return the CPUs this process may run on (its affinity mask, else the machine's)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def jobs_int(text: str) -> int:
+    """Parse ``--jobs``: a whole number >= 1, capped at the CPU count with a warning."""
+    v = positive_int(text)
+    cpus = cpu_count()
+    if v > cpus:
+        print(
+            f"thymio-adapt: warning: --jobs {v} is more than the {cpus} CPU(s) this process may "
+            f"use; using {cpus}",
+            file=sys.stderr,
+        )
+        return cpus
     return v
 
 

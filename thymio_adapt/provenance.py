@@ -71,18 +71,30 @@ def git_commit(root: Path | None = None) -> str:
 _CACHE: dict[str, str] = {}
 
 
+def user_command(argv: list[str] | None = None) -> str:
+    """
+    Return the command the user typed, at most 2000 characters.
+
+    ``argv`` when given; else what a launcher passed on in ``$THYMIO_ADAPT_COMMAND`` (a Ray
+    worker's own command line is Ray's); else this process's command line.
+    """
+    if argv is None:
+        passed = os.environ.get(COMMAND_ENV, "")
+        if passed:
+            return passed[:2000]
+        argv = [Path(sys.argv[0]).name, *sys.argv[1:]]
+    return shlex.join(argv)[:2000]
+
+
 def provenance(command: list[str] | None = None) -> dict[str, str]:
     """Return the provenance of this process (strings only; the commit is looked up once)."""
     if "commit" not in _CACHE:
         _CACHE["commit"] = os.environ.get("THYMIO_ADAPT_COMMIT") or git_commit()
-    argv = command if command is not None else [Path(sys.argv[0]).name, *sys.argv[1:]]
-    user_command = os.environ.get(COMMAND_ENV, "")
     return {
         "package": "thymio_adapt",
         "version": package_version(),
         "commit": _CACHE["commit"],
-        # what the user typed (a launcher passes it on); else this process's own command line
-        "command": user_command[:2000] if command is None and user_command else shlex.join(argv),
+        "command": user_command(command),
         "host": socket.gethostname(),
         "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "python": platform.python_version(),

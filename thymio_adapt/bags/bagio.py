@@ -36,10 +36,10 @@ from pathlib import Path
 from typing import Any, Iterable
 
 import numpy as np
-import yaml
 
 from thymio_adapt import names
 from thymio_adapt.config import ConfigError, ExperimentConfig, config_from_dict
+from thymio_adapt.config.safe_yaml import YamlError, load_file, load_text
 from thymio_adapt.names import (  # noqa: F401  (re-exported for readers of bags)
     fitness_topic,
     natural_key,
@@ -239,8 +239,12 @@ def bag_provenance(path: str | Path) -> dict[str, str]:
     meta = path / "metadata.yaml" if path.is_dir() else path.with_name("metadata.yaml")
     if not meta.is_file():
         return {}
-    info = (yaml.safe_load(meta.read_text()) or {}).get("rosbag2_bagfile_information", {})
-    return from_custom_data(info.get("custom_data"))
+    try:
+        data = load_file(meta)
+    except YamlError as exc:
+        raise BagReadError(f"{path}: unreadable metadata.yaml: {exc}") from None
+    info = data.get("rosbag2_bagfile_information") if isinstance(data, dict) else None
+    return from_custom_data(info.get("custom_data") if isinstance(info, dict) else None)
 
 
 class BagRecorder:
@@ -481,11 +485,9 @@ class RunData:
 
 def _parse_config(path: Path, text: str) -> tuple[ExperimentConfig | dict[str, Any], str | None]:
     try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise BagReadError(
-            f"{path}: the {CONFIG_TOPIC} message is not valid YAML: {exc}"
-        ) from None
+        data = load_text(text)
+    except YamlError as exc:
+        raise BagReadError(f"{path}: the {CONFIG_TOPIC} message: {exc}") from None
     if data is None:
         data = {}
     if not isinstance(data, dict):
@@ -532,6 +534,11 @@ def read_run(path: str | Path) -> RunData:
     unfinished = path.is_dir() and not (path / "metadata.yaml").is_file()
     if unfinished and not any(path.glob("*.mcap")):
         raise BagReadError(f"{path}: not a rosbag2 directory (no metadata.yaml)")
+    if path.is_dir() and not unfinished:
+        try:  # screened here: rosbags parses it with plain PyYAML (aliases, size unbounded)
+            load_file(path / "metadata.yaml")
+        except YamlError as exc:
+            raise BagReadError(f"{path}: unreadable metadata.yaml: {exc}") from None
     try:
         if unfinished:
             raise BagReadError(f"{path}: no metadata.yaml (the writer did not finish)")

@@ -324,11 +324,15 @@ def union_variants(field_name: str) -> tuple[PluginKind, dict[str, type[Section]
 
 
 def _format_error(err: ValidationError, source: str) -> str:
-    from thymio_adapt.config.safe_yaml import short_repr
+    from thymio_adapt.config.safe_yaml import is_name, short_repr
 
     lines = [f"invalid configuration ({str(source)[:300]}):"]
+    hidden = 0
     for e in err.errors():
         loc, parent = _resolve(e["loc"])
+        if not all(is_name(p) for p in loc):  # not a key of a config file: its text, unshown
+            hidden += 1
+            continue
         field = ".".join(str(p) for p in loc) or "(top level)"
         msg = e["msg"]
         if e["type"] == "extra_forbidden":
@@ -344,10 +348,12 @@ def _format_error(err: ValidationError, source: str) -> str:
                 if isinstance(e.get("input"), dict) and pk.discriminator in e["input"]:
                     msg += f" (got {short_repr(e['input'][pk.discriminator])})"
         elif "input" in e and e["type"] not in ("missing",):
-            msg += f" (got {short_repr(e['input'])})"  # bounded, whatever the input
+            msg += f" (got a {type(e['input']).__name__})"  # the kind, never the file's text
         lines.append(f"  {field[:200]}: {msg[:600]}")
     if len(lines) > 21:
         lines = lines[:21] + [f"  ... and {len(lines) - 21} more errors"]
+    if hidden:
+        lines.append(f"  {hidden} key(s) that are not names (not shown): is it a config file?")
     return "\n".join(lines)
 
 

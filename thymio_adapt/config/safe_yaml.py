@@ -13,13 +13,16 @@ size.
   composed, before anything is expanded) or nesting deeper than :data:`MAX_DEPTH`;
 - a key given twice in one mapping (YAML 1.2 forbids it; PyYAML silently keeps the last).
 
-:func:`short_repr` is the bounded ``repr`` error messages use for offending values.
+:func:`short_repr` is the bounded ``repr`` error messages use for offending values. Messages never
+quote the file's text (a YAML error says the problem and where; a key is shown only when it
+:func:`is_name`), so pointing the tool at a secret file reveals nothing of it.
 
 May import yaml and the standard library only.
 """
 
 from __future__ import annotations
 
+import re
 import reprlib
 import stat
 from pathlib import Path
@@ -45,6 +48,14 @@ def short_repr(value: Any, limit: int = 160) -> str:
     except Exception:  # a hostile __repr__
         text = f"<{type(value).__name__}>"
     return text if len(text) <= limit else text[:limit] + "..."
+
+
+_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]{0,63}")
+
+
+def is_name(key: Any) -> bool:
+    """Whether ``key`` looks like a configuration key, so an error message may show it."""
+    return isinstance(key, int) or (isinstance(key, str) and _NAME.fullmatch(key) is not None)
 
 
 class YamlError(ValueError):
@@ -106,9 +117,8 @@ class _BoundedLoader(yaml.SafeLoader):
                 if isinstance(key_node, yaml.ScalarNode):
                     key = key_node.value
                     if key in seen and key != "<<":
-                        raise YamlError(
-                            f"duplicate key {short_repr(key, 60)} at {_where(key_node)}"
-                        )
+                        shown = short_repr(key, 60) if is_name(key) else "(not a name)"
+                        raise YamlError(f"duplicate key {shown} at {_where(key_node)}")
                     seen.add(key)
         return super().construct_mapping(node, deep=deep)
 
@@ -122,8 +132,11 @@ def load_text(text: str) -> Any:
         return loader.get_single_data()
     except YamlError:
         raise
-    except yaml.YAMLError as exc:
-        raise YamlError(f"not valid YAML: {str(exc)[:400]}") from None
+    except yaml.YAMLError as exc:  # the problem and where, never the offending text
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = str(getattr(exc, "problem", None) or type(exc).__name__)[:120]
+        raise YamlError(f"not valid YAML{where}: {problem}") from None
     except RecursionError:
         raise YamlError(f"YAML nested too deeply (at most {MAX_DEPTH} levels)") from None
     finally:

@@ -37,6 +37,7 @@ from rcl_interfaces.msg import (
 
 from thymio_adapt.adapt.live import LIVE
 from thymio_adapt.config import ConfigError, ExperimentConfig, config_from_dict, union_variants
+from thymio_adapt.config.safe_yaml import YamlError, load_text
 
 #: fields that may change while the engine runs: :data:`thymio_adapt.adapt.live.LIVE`
 _LIVE_NOTE = " [live: a set takes effect at the next evaluation]"
@@ -270,9 +271,9 @@ def config_from_node(node) -> ExperimentConfig:
 
 def _parse_mapping(name: str, text) -> Any:
     try:
-        return yaml.safe_load(text) if isinstance(text, str) else text
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"parameter {name}: not valid YAML: {exc}") from None
+        return load_text(text) if isinstance(text, str) else text
+    except YamlError as exc:  # a parameter anyone on the domain may set
+        raise ConfigError(f"parameter {name}: {exc}") from None
 
 
 def flatten(

@@ -121,14 +121,14 @@ def bag_finished(bag: Path, expected_records: dict[str, int] | None = None) -> t
     (True, '') when ``bag`` (a rosbag2 directory or ``.mcap`` file) was closed and holds the
     expected record counts, else (False, why). Reads only metadata.yaml and the MCAP footers.
     """
-    import yaml
+    from thymio_adapt.config.safe_yaml import load_file
 
     bag = Path(bag)
     if bag.is_file():
         files, counts = [bag], None
     elif (bag / "metadata.yaml").is_file():
         try:
-            info = yaml.safe_load((bag / "metadata.yaml").read_text())[
+            info = load_file(bag / "metadata.yaml")[
                 "rosbag2_bagfile_information"
             ]
             files = [bag / p for p in info["relative_file_paths"]]

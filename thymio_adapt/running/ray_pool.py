@@ -22,7 +22,8 @@ finish):
   OS errors.
 
 Results never depend on the executor: a run's outcome depends on its configuration (seed) only.
-Imports Ray lazily (only :class:`RayExecutor` needs it); from the package only :mod:`.manifest`.
+Imports Ray lazily (only :class:`RayExecutor` needs it); from the package only :mod:`.manifest`
+and :mod:`thymio_adapt.provenance`.
 """
 
 from __future__ import annotations
@@ -38,10 +39,11 @@ import time
 import uuid
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
+from thymio_adapt.provenance import COMMAND_ENV, user_command
 from thymio_adapt.running.manifest import STAGING, StudyRun, remove_path
 
 RunFn = Callable[[StudyRun, "Path | None"], dict[str, Any]]
@@ -65,6 +67,8 @@ class Task:
     run: StudyRun
     study_dir: str
     study_hash: str
+    #: the user's command in the driver, recorded as the bag's provenance by the worker
+    command: str = field(default_factory=user_command)
 
 
 def study_marker(study_dir: Path, study_hash: str) -> Path:
@@ -97,6 +101,19 @@ def place(staged: Path, final: Path) -> None:
 
 def execute_task(run_fn: RunFn, task: Task) -> dict[str, Any]:
     """Run one task in this process and return plain data (see the module docstring)."""
+    saved = os.environ.get(COMMAND_ENV)
+    if task.command:  # the bag records the user's command, not the worker's (Ray's)
+        os.environ[COMMAND_ENV] = task.command
+    try:
+        return _execute_task(run_fn, task)
+    finally:
+        if saved is None:
+            os.environ.pop(COMMAND_ENV, None)
+        else:
+            os.environ[COMMAND_ENV] = saved
+
+
+def _execute_task(run_fn: RunFn, task: Task) -> dict[str, Any]:
     start = time.perf_counter()
     run = task.run
     study_dir = Path(task.study_dir)

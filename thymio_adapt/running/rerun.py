@@ -70,6 +70,25 @@ def version_note(recorded: dict[str, str]) -> str:
     return ("software differs: " + ", ".join(parts)) if parts else ""
 
 
+def require_config(path: Path, config_yaml: str) -> None:
+    """
+    Refuse a bag whose embedded configuration is empty.
+
+    An empty mapping validates as the default experiment, which is not the run that was recorded.
+    """
+    from thymio_adapt.config.safe_yaml import YamlError, load_text
+
+    try:
+        config = load_text(config_yaml)
+    except YamlError:
+        config = None
+    if not config:
+        raise ConfigError(
+            f"rerun: {path} holds an empty /experiment/config; the run it recorded cannot be "
+            "known, so it is not re-run (the default experiment would be)"
+        )
+
+
 def rerun(bag: str | Path, *, graph: bool = False) -> RerunReport:
     """
     Re-run ``bag``'s configuration and compare.
@@ -87,6 +106,7 @@ def rerun(bag: str | Path, *, graph: bool = False) -> RerunReport:
         run = read_run(path)
     except (BagReadError, FileNotFoundError, ValueError) as exc:
         raise ConfigError(f"rerun: {exc}") from None
+    require_config(path, run.config_yaml)
     if not isinstance(run.config, ExperimentConfig):
         raise ConfigError(
             f"rerun: the configuration in {path} does not validate with this version: "

@@ -24,10 +24,12 @@ from __future__ import annotations
 import json
 import math
 import sqlite3
-from contextlib import closing
+from contextlib import closing, contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterator
+
+from thymio_adapt.config import ConfigError
 
 TABLE_FILE = "results.sqlite"
 TABLE = "runs"
@@ -109,13 +111,25 @@ def _quote(name: str) -> str:
     return '"' + name.replace('"', '""') + '"'
 
 
+@contextmanager
+def _readable(path: Path):
+    """Turn SQLite's error on a damaged table into a ConfigError saying what to do."""
+    try:
+        yield
+    except sqlite3.DatabaseError as exc:
+        raise ConfigError(
+            f"{path}: not a readable results table ({exc}); delete it (the bags stay and are "
+            "read instead), or run again with --fresh or --force to start the study anew"
+        ) from None
+
+
 class ResultsTable:
     """The table of one study directory (created on first use)."""
 
     def __init__(self, path: str | Path) -> None:
         self.path = table_path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        with closing(self._connect()) as db, db:
+        with _readable(self.path), closing(self._connect()) as db, db:
             cols = ", ".join(f"{_quote(k)} {t}" for k, t in FIXED_COLUMNS.items())
             db.execute(f"CREATE TABLE IF NOT EXISTS {TABLE} ({cols})")
 
@@ -123,7 +137,7 @@ class ResultsTable:
         return sqlite3.connect(self.path, timeout=30.0)
 
     def columns(self) -> list[str]:
-        with closing(self._connect()) as db:
+        with _readable(self.path), closing(self._connect()) as db:
             return [r[1] for r in db.execute(f"PRAGMA table_info({TABLE})")]
 
     def put(self, row: RunRow) -> None:
@@ -148,7 +162,7 @@ class ResultsTable:
         for name, value in sorted(row.measures.items()):
             col = measure_column(name)
             types[col], values[col] = _column_value(value)
-        with closing(self._connect()) as db, db:
+        with _readable(self.path), closing(self._connect()) as db, db:
             existing = {r[1] for r in db.execute(f"PRAGMA table_info({TABLE})")}
             for name in sorted(types.keys() - existing):
                 db.execute(f"ALTER TABLE {TABLE} ADD COLUMN {_quote(name)} {types[name]}")
@@ -160,11 +174,11 @@ class ResultsTable:
             )
 
     def delete(self, run_ids: list[str]) -> None:
-        with closing(self._connect()) as db, db:
+        with _readable(self.path), closing(self._connect()) as db, db:
             db.executemany(f"DELETE FROM {TABLE} WHERE run_id = ?", [(i,) for i in run_ids])
 
     def run_ids(self) -> set[str]:
-        with closing(self._connect()) as db:
+        with _readable(self.path), closing(self._connect()) as db:
             return {r[0] for r in db.execute(f"SELECT run_id FROM {TABLE}")}
 
     def rows(self) -> list[dict[str, Any]]:
@@ -176,7 +190,9 @@ def iter_rows(path: str | Path) -> Iterator[dict[str, Any]]:
     path = table_path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no results table")
-    with closing(sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=30.0)) as db:
+    with _readable(path), closing(
+        sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=30.0)
+    ) as db:
         db.row_factory = sqlite3.Row
         for r in db.execute(f"SELECT * FROM {TABLE} ORDER BY run_id"):
             out = {k: r[k] for k in FIXED_COLUMNS if k not in ("measures_json", "config_json")}

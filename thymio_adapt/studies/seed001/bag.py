@@ -43,6 +43,7 @@ from thymio_adapt.bags.bagio import (
     typestore,
 )
 from thymio_adapt.bags.convert import seconds_to_ns
+from thymio_adapt.config.safe_yaml import MAX_BYTES, YamlError, load_text
 
 FITNESS_TYPE = "thymio_adapt_msgs/msg/NeatFitnessRecord"
 GENOME_TYPE = "thymio_adapt_msgs/msg/NeatGenome"
@@ -291,8 +292,9 @@ FITNESS_DTYPE = np.dtype(
 def is_neat_bag(path: str | Path) -> bool:
     """Whether the bag's metadata lists a NeatFitnessRecord topic (cheap: reads metadata.yaml)."""
     meta = Path(path) / "metadata.yaml"
-    try:
-        return FITNESS_TYPE in meta.read_text()
+    try:  # bytes: a metadata.yaml of random bytes is simply not a seed-001 bag
+        with open(meta, "rb") as f:
+            return FITNESS_TYPE.encode() in f.read(MAX_BYTES + 1)
     except OSError:
         return False
 
@@ -357,7 +359,11 @@ def read_neat_run(path: str | Path) -> NeatRunData:
         )
     configs.sort(key=lambda c: c[0])
     text = configs[0][1]
-    data = yaml.safe_load(text) or {}
+    try:
+        data = load_text(text) or {}
+        meta = load_text(meta_text) if meta_text else {}
+    except YamlError as exc:
+        raise BagReadError(f"{path}: the {CONFIG_TOPIC} or {META_TOPIC} message: {exc}") from None
     if not isinstance(data, dict):
         raise BagReadError(f"{path}: the {CONFIG_TOPIC} message is not a YAML mapping")
     robots = sorted({r[0] for r in rows}, key=names.natural_key)
@@ -365,7 +371,6 @@ def read_neat_run(path: str | Path) -> NeatRunData:
     arr = np.array([(index[r[0]],) + r[1:] for r in rows], dtype=FITNESS_DTYPE)
     arr = np.sort(arr, order=["robot", "evaluation"]) if arr.size else arr
     exchanges.sort(key=lambda e: (e["generation"], names.natural_key(e["receiver"])))
-    meta = yaml.safe_load(meta_text) if meta_text else {}
     return NeatRunData(
         path, data, text, robots, arr, exchanges, meta if isinstance(meta, dict) else {}
     )

@@ -120,20 +120,18 @@ def experiment_from_node(node):
     That is the resolved experiment YAML file the launcher wrote (seed-001 sections do not all
     map onto typed ROS parameters).
     """
-    import yaml
-
     from thymio_adapt.config import ConfigError, config_from_dict
+    from thymio_adapt.config.safe_yaml import YamlError, load_file
     from thymio_adapt.ros.params import declare
 
     path = str(declare(node, "experiment", "", "the run's resolved experiment YAML file"))
     if not path:
         raise ConfigError("parameter experiment: the run's experiment YAML file is required")
     try:
-        text = open(path, encoding="utf-8").read()
-    except OSError as exc:
-        raise ConfigError(f"parameter experiment: cannot read {path} "
-                          f"({exc.strerror or exc})") from None
-    return config_from_dict(yaml.safe_load(text) or {}, source=path)
+        data = load_file(path) or {}
+    except YamlError as exc:
+        raise ConfigError(f"parameter experiment: {exc}") from None
+    return config_from_dict(data, source=path)
 
 
 def make_node_class():

@@ -12,7 +12,7 @@ import tempfile
 from pathlib import Path
 
 from thymio_adapt.config import ConfigError
-from thymio_adapt.running.rerun import RerunReport, compare_records, version_note
+from thymio_adapt.running.rerun import RerunReport, compare_records, require_config, version_note
 
 
 def rerun_seed001(bag: str | Path) -> RerunReport:
@@ -27,6 +27,7 @@ def rerun_seed001(bag: str | Path) -> RerunReport:
         run = read_neat_run(bag)
     except BagReadError as exc:
         raise ConfigError(f"rerun: {exc}") from None
+    require_config(bag, run.config_yaml)
     cfg = config_from_dict(run.config, source=f"{bag} /experiment/config")
     report = RerunReport(bag, version_note=version_note(bag_provenance(bag)))
     with tempfile.TemporaryDirectory(prefix="thymio_rerun_") as tmp:

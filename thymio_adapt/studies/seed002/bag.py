@@ -43,7 +43,6 @@ from pathlib import Path
 from typing import Any, Iterable
 
 import numpy as np
-import yaml
 
 from thymio_adapt.bags.bagio import (
     CONFIG_TOPIC,
@@ -55,6 +54,7 @@ from thymio_adapt.bags.bagio import (
     serialize,
     typestore,
 )
+from thymio_adapt.config.safe_yaml import load_file
 
 EVALUATION_TOPIC = "/dles/evaluation"
 BEST_TOPIC = "/dles/generation_best"
@@ -255,7 +255,7 @@ def is_dles_bag(path: str | Path) -> bool:
     if meta is None or not meta.is_file():
         return False
     try:
-        info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+        info = load_file(meta)["rosbag2_bagfile_information"]
         topics = {t["topic_metadata"]["name"] for t in info.get("topics_with_message_count", [])}
     except Exception:
         return False

@@ -15,13 +15,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from thymio_adapt.studies.seed002.evolution import DlesEvaluation, DlesGenerationBest
 from thymio_adapt.studies.seed002.experiment import DlesExperiment, dles_experiment_from_dict
 from thymio_adapt.bags.bagio import CONFIG_TOPIC, BagReadError
 from thymio_adapt.studies.seed002.bag import read_dles_bag
 from thymio_adapt.config import ConfigError
+from thymio_adapt.config.safe_yaml import YamlError, load_text
 
 
 @dataclass
@@ -63,11 +62,9 @@ class DlesRun:
 
 def parse_config(path: Path, text: str) -> tuple[DlesExperiment | dict[str, Any], str | None]:
     try:
-        data = yaml.safe_load(text) or {}
-    except yaml.YAMLError as exc:
-        raise BagReadError(
-            f"{path}: the {CONFIG_TOPIC} message is not valid YAML: {exc}"
-        ) from None
+        data = load_text(text) or {}
+    except YamlError as exc:
+        raise BagReadError(f"{path}: the {CONFIG_TOPIC} message: {exc}") from None
     if not isinstance(data, dict):
         raise BagReadError(f"{path}: the {CONFIG_TOPIC} message is not a YAML mapping")
     try:

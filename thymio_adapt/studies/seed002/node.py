@@ -45,6 +45,7 @@ from thymio_adapt.studies.seed002.bag import (
     best_fields,
     evaluation_fields,
 )
+from thymio_adapt.bags.bagio import BagReadError
 from thymio_adapt.config import ConfigError
 from thymio_adapt.names import CONFIG
 
@@ -173,6 +174,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(remove_ros_args(argv)[1:])
     try:
         spec = _spec(args)
+        _check_bag(spec.bag, args.fresh)
     except ConfigError as exc:
         print(f"dles: {exc}", file=sys.stderr)
         return 2
@@ -220,7 +222,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         log.info("interrupted: the run continues from its last finished generation when restarted")
         code = 130
-    except ConfigError as exc:
+    except (ConfigError, BagReadError) as exc:
         print(f"dles: {exc}", file=sys.stderr)
         code = 2
     except ExternalShutdownException:
@@ -232,6 +234,17 @@ def main(argv: list[str] | None = None) -> int:
         node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def _check_bag(bag: Path, fresh: bool) -> None:
+    """Refuse an existing bag that cannot be read: it is broken, not another configuration."""
+    from thymio_adapt.studies.seed002.bag import bag_config_yaml
+
+    if bag.exists() and not fresh and bag_config_yaml(bag) is None:
+        raise ConfigError(
+            f"{bag}: a bag that cannot be read is there (broken or truncated?); delete it, or "
+            "rerun with --fresh to replace it"
+        )
 
 
 def _spin(executor, stop: threading.Event) -> None:

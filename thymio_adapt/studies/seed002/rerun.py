@@ -17,7 +17,7 @@ import tempfile
 from pathlib import Path
 
 from thymio_adapt.config import ConfigError
-from thymio_adapt.running.rerun import RerunReport, compare_records, version_note
+from thymio_adapt.running.rerun import RerunReport, compare_records, require_config, version_note
 
 REPLAY = "generation-best replay"
 
@@ -60,6 +60,7 @@ def rerun_seed002(bag: str | Path, workers: int = 1) -> RerunReport:
         run = read_dles_run(bag)
     except BagReadError as exc:
         raise ConfigError(f"rerun: {exc}") from None
+    require_config(bag, run.config_yaml)
     if not isinstance(run.config, DlesExperiment):
         raise ConfigError(
             f"rerun: the configuration in {bag} does not validate with this version: "
