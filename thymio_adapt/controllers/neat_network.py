@@ -571,17 +571,21 @@ class ReferenceNetwork:
     def _function(node, gc):
         agg = gc.aggregation_function_defs.get(node.aggregation)
         bias, response = node.bias, node.response
+        plain = node.aggregation == "sum"
+
+        def neat4j_input(values, weights):
+            if plain:  # NEATNeuron.activate's loop
+                ip = 0.0
+                for v, w in zip(values, weights):
+                    ip += v * w
+            else:
+                ip = agg([v * w for v, w in zip(values, weights)])
+            return ip + -1 * bias
+
         if node.activation == "neat4j_sigmoid":
-            plain = node.aggregation == "sum"
 
             def neat4j(values, weights):
-                if plain:  # NEATNeuron.activate's loop
-                    ip = 0.0
-                    for v, w in zip(values, weights):
-                        ip += v * w
-                else:
-                    ip = agg([v * w for v, w in zip(values, weights)])
-                ip += -1 * bias
+                ip = neat4j_input(values, weights)
                 try:
                     return 1.0 / (1.0 + math.exp(response * ip))
                 except OverflowError:  # Java's Math.exp gives inf
@@ -589,16 +593,9 @@ class ReferenceNetwork:
 
             return neat4j
         if node.activation == "neat4j_tanh":
-            plain = node.aggregation == "sum"
 
             def neat4j_hidden(values, weights):
-                if plain:
-                    ip = 0.0
-                    for v, w in zip(values, weights):
-                        ip += v * w
-                else:
-                    ip = agg([v * w for v, w in zip(values, weights)])
-                ip += -1 * bias
+                ip = neat4j_input(values, weights)
                 if ip < -20:  # TanhFunction.activate
                     return -1.0
                 if ip > 20:

@@ -39,11 +39,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from thymio_adapt.robots.modular import Body, body_to_urdf
-from thymio_adapt.robots.modular.urdf import build_model
 from thymio_adapt.tasks.target_reaching import TargetReaching
 
 from thymio_adapt.world.pybullet_quiet import import_pybullet
 from thymio_adapt.world.modular.arena import ArenaLayout, make_layout
+from thymio_adapt.world.modular.body_geometry import SPAWN_CLEARANCE, lowest_point
 from thymio_adapt.world.modular.joint_control import leg_targets
 
 pb = import_pybullet()
@@ -156,7 +156,7 @@ class DlesWorld:
         self.body = body
         self._urdf = body_to_urdf(body, motors=self.cfg.motors)
         self._start = (start_yaw, start_xy)
-        self._lowest = self._lowest_point(body)
+        self._lowest = lowest_point(body)
         self._spawn()
 
     def _spawn(self) -> None:
@@ -174,7 +174,7 @@ class DlesWorld:
             floor = self.layout.floor_height(*start_xy)
             self.robot = pb.loadURDF(
                 path,
-                basePosition=(start_xy[0], start_xy[1], floor - lowest + 0.002),
+                basePosition=(start_xy[0], start_xy[1], floor - lowest + SPAWN_CLEARANCE),
                 baseOrientation=pb.getQuaternionFromEuler((0, 0, start_yaw)),
                 flags=pb.URDF_USE_INERTIA_FROM_FILE | pb.URDF_USE_SELF_COLLISION,
                 physicsClientId=c,
@@ -265,15 +265,6 @@ class DlesWorld:
             for pt in pb.getClosestPoints(self.robot, uid, 0.0, physicsClientId=c):
                 deepest = max(deepest, -float(pt[8]))
         return deepest if deepest > SPAWN_OVERLAP_TOLERANCE else 0.0
-
-    @staticmethod
-    def _lowest_point(body: Body) -> float:
-        links, _ = build_model(body)
-        low = 0.0
-        for ln in links:
-            for pt in ln.parts:
-                low = min(low, float(pt.centre[2] - pt.half_extents()[2]))
-        return low
 
     # --- sensing and acting
     # -------------------------------------------------------------------------
