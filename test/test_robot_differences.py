@@ -68,6 +68,28 @@ def test_a_receiver_loses_the_same_messages_in_any_arrival_order_and_seed_change
     assert other_seed != ordered
 
 
+def test_a_loss_is_the_draw_keyed_by_receiver_sender_kind_and_evaluation():
+    """The key that makes losses independent of arrival order, recomputed by hand."""
+    import zlib
+
+    from thymio_adapt.adapt.channel import LOSS_KEY
+
+    def by_hand(seed, receiver, p, msg):
+        kind = 0 if isinstance(msg, GenomeBroadcast) else 1
+        sender = zlib.crc32(str(msg.sender).encode("utf-8", "replace"))
+        key = (LOSS_KEY, receiver, sender, kind, int(msg.evaluation) & 0xFFFFFFFF)
+        return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=key)).random() < p
+
+    memomes = _memomes(3, 60)
+    memomes += [MemomeBroadcast("thymio_\udcff", 0, 2**40 + e, (True,) * 7, (0.1,) * 16, 1.0,
+                                stamp=1.0) for e in range(60)]  # fmt: skip
+    genomes = [GenomeBroadcast(m.sender, 0, m.evaluation, m.active_sensors, 1.0) for m in memomes]
+    loss = MessageLoss(7, 2, 0.4)
+    got = [loss.lost(m) for m in memomes + genomes]
+    assert got == [by_hand(7, 2, 0.4, m) for m in memomes + genomes]
+    assert loss.lost_count == sum(got) and 0 < sum(got) < len(got)
+
+
 def test_a_lossless_channel_loses_nothing_and_a_certain_loss_is_refused():
     assert not any(MessageLoss(7, 0, 0.0).lost(m) for m in _memomes(2, 50))
     with pytest.raises(ValueError, match=r"message loss must be in \[0, 1\), got 1.0"):
