@@ -48,6 +48,37 @@ def good_config() -> str:
     return ExperimentConfig(name="v", robots=1, evaluations=3).to_yaml()
 
 
+def _few_alias_bomb(levels: int) -> str:
+    """``levels`` levels of 10 aliases each: 10**(levels+1) values once expanded."""
+    lines = ["a0: &a0 [1,1,1,1,1,1,1,1,1,1]"]
+    lines += [f"a{i}: &a{i} [{','.join([f'*a{i - 1}'] * 10)}]" for i in range(1, levels + 1)]
+    return "\n".join(lines) + "\n"
+
+
+def test_1_a_bomb_under_the_alias_limit_is_refused_by_its_expanded_size():
+    from thymio_adapt.config.safe_yaml import MAX_ALIASES, MAX_NODES, YamlError, load_text
+
+    text = _few_alias_bomb(8)  # 80 aliases, 10**9 values
+    assert text.count("*") < MAX_ALIASES
+    t0 = time.monotonic()
+    with pytest.raises(YamlError, match="once its aliases are expanded"):
+        load_text(text)
+    assert time.monotonic() - t0 < 0.5
+    small = load_text(_few_alias_bomb(3))  # 10**4 values: shared, not refused
+    assert len(small["a3"]) == 10 and small["a3"][0] is small["a2"]
+    assert 10 ** 4 < MAX_NODES < 10 ** 9
+
+
+def test_1_the_expanded_size_counts_each_shared_value_at_every_use():
+    import yaml
+
+    from thymio_adapt.config.safe_yaml import expanded_size
+
+    node = yaml.compose("a: &x [1, 2]\nb: *x\nc: *x\n")
+    # the mapping, 3 keys, 3 uses of a list of 2: 1 + 3 + 3 * 3
+    assert expanded_size(node) == 13
+
+
 def test_1_an_alias_bomb_in_a_bag_config_is_refused_fast(tmp_path):
     b = bag(tmp_path / "bomb", BOMB)
     t0 = time.monotonic()

@@ -10,7 +10,9 @@ size.
 - a file larger than :data:`MAX_BYTES` (``/dev/zero`` is read no further than that), not UTF-8,
   or not a regular file;
 - more than :data:`MAX_ALIASES` aliases (the "billion laughs" alias bomb is refused while it is
-  composed, before anything is expanded) or nesting deeper than :data:`MAX_DEPTH`;
+  composed, before anything is expanded), nesting deeper than :data:`MAX_DEPTH`, or a document
+  that would hold more than :data:`MAX_NODES` values once its aliases are expanded (a few
+  aliases of aliases multiply: code that copies or walks a configuration expands them);
 - a key given twice in one mapping (YAML 1.2 forbids it; PyYAML silently keeps the last).
 
 :func:`short_repr` is the bounded ``repr`` error messages use for offending values. Messages never
@@ -33,6 +35,7 @@ import yaml
 MAX_BYTES = 1_000_000
 MAX_ALIASES = 100
 MAX_DEPTH = 64
+MAX_NODES = 200_000
 
 _repr = reprlib.Repr()
 _repr.maxstring = 80
@@ -123,13 +126,51 @@ class _BoundedLoader(yaml.SafeLoader):
         return super().construct_mapping(node, deep=deep)
 
 
+def expanded_size(node) -> int:
+    """
+    How many values the composed YAML ``node`` holds with every alias expanded.
+
+    Counted over the node graph with each node's size computed once, so a bomb is measured in
+    time linear in its text; stops counting past :data:`MAX_NODES`.
+    """
+    sizes: dict[int, int] = {}
+
+    def size(n) -> int:
+        known = sizes.get(id(n))
+        if known is not None:
+            return known
+        total = 1
+        if isinstance(n, yaml.SequenceNode):
+            for child in n.value:
+                total += size(child)
+                if total > MAX_NODES:
+                    break
+        elif isinstance(n, yaml.MappingNode):
+            for key, value in n.value:
+                total += size(key) + size(value)
+                if total > MAX_NODES:
+                    break
+        sizes[id(n)] = total
+        return total
+
+    return size(node)
+
+
 def load_text(text: str) -> Any:
     """Parse one YAML document with the bounds of this module."""
     if len(text) > MAX_BYTES:
         raise YamlError(f"YAML text of {len(text)} characters (at most {MAX_BYTES})")
     loader = _BoundedLoader(text)
     try:
-        return loader.get_single_data()
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        if expanded_size(node) > MAX_NODES:
+            raise YamlError(
+                f"YAML document of more than {MAX_NODES} values once its aliases are expanded "
+                f"(at {_where(node)}): refused"
+            )
+        return loader.construct_document(node)
     except YamlError:
         raise
     except yaml.YAMLError as exc:  # the problem and where, never the offending text

@@ -164,7 +164,7 @@ def run_node(name: str, factory, args=None, until=None, on_exit=None) -> int:
 
     from thymio_adapt.config import ConfigError
 
-    from thymio_adapt.ros.lifeline import hold_lifeline
+    from thymio_adapt.ros.lifeline import exit_deadline, hold_lifeline
 
     hold_lifeline()
     stop = stop_on_signals()
@@ -189,6 +189,7 @@ def run_node(name: str, factory, args=None, until=None, on_exit=None) -> int:
         ignore_signals()
         if on_exit is not None:
             on_exit(node)
+        exit_deadline()  # the middleware's teardown can deadlock holding the GIL
         node.destroy_node()
         rclpy.try_shutdown()
         ignore_signals()

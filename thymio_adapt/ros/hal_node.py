@@ -44,6 +44,7 @@ from thymio_adapt.robots.thymio import THYMIO
 from thymio_adapt.ros import topics
 from thymio_adapt.ros.callback_lock import LockedCallbacks
 from thymio_adapt.ros.executors import make_executor, spin
+from thymio_adapt.ros.lifeline import exit_deadline
 from thymio_adapt.ros.params import declare
 from thymio_adapt.ros.visuals import RobotFrames, frame_prefix
 
@@ -352,6 +353,8 @@ def main(args=None) -> int:
         try:
             if node is not None:
                 node.shutdown()
+                lost = node.failure is not None
+                exit_deadline(code=EXIT_ROBOT_LOST if lost else code)  # teardown can deadlock
                 node.destroy_node()
             rclpy.try_shutdown()
         finally:

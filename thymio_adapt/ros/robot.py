@@ -31,7 +31,7 @@ def main(args=None) -> int:
     from thymio_adapt.ros.engine_node import EngineNode
     from thymio_adapt.ros.executors import freeze_startup_heap, make_executor, spin, spin_in_thread
     from thymio_adapt.ros.hal_node import HalNode
-    from thymio_adapt.ros.lifeline import hold_lifeline, stop_deadline
+    from thymio_adapt.ros.lifeline import exit_deadline, hold_lifeline, stop_deadline
     from thymio_adapt.ros.social_node import SocialNode
     from thymio_adapt.ros.topics import clocks_from_ticks
 
@@ -74,6 +74,8 @@ def main(args=None) -> int:
         ignore_signals()
         nodes[0].shutdown()  # motors to zero first, whatever happens next
         stop_social()
+        # rclpy's and Fast DDS's teardown can deadlock holding the GIL: bounded natively
+        exit_deadline(code=2 if hal.failure is not None else 0)
         for n in nodes:
             n.destroy_node()
         rclpy.try_shutdown()

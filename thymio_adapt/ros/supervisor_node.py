@@ -71,7 +71,7 @@ from thymio_adapt.ros.executors import (
     make_executor,
     stop_on_signals,
 )
-from thymio_adapt.ros.lifeline import hold_lifeline
+from thymio_adapt.ros.lifeline import exit_deadline, hold_lifeline
 from thymio_adapt.ros.log_limit import LogLimit
 from thymio_adapt.ros.params import config_from_node, declare, declare_config
 from thymio_adapt.ros.polled_reader import PolledReader
@@ -610,6 +610,7 @@ def run_supervisor(make_node, args=None) -> int:
     finally:
         ignore_signals()
         node.finish()
+        exit_deadline(code=EXIT_FAILED if node.failure else 0)  # teardown can deadlock
         node.destroy_node()
         rclpy.try_shutdown()
         ignore_signals()

@@ -311,7 +311,7 @@ def main(args=None) -> int:
 
     from thymio_adapt.config import ConfigError
     from thymio_adapt.ros.executors import make_executor
-    from thymio_adapt.ros.lifeline import hold_lifeline
+    from thymio_adapt.ros.lifeline import exit_deadline, hold_lifeline
 
     hold_lifeline()
     rclpy.init(args=args)
@@ -343,6 +343,7 @@ def main(args=None) -> int:
         r = node.robot
         print(f"r2r: {node.name} rejected {r.rejected_total} {dict(sorted(r.rejected.items()))}",
               file=sys.stderr, flush=True)
+        exit_deadline(code=code)  # the middleware's teardown can deadlock holding the GIL
         node.destroy_node()
         rclpy.try_shutdown()
     return code

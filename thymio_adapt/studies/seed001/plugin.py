@@ -37,9 +37,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from thymio_adapt.config import ConfigError, ExperimentConfig, config_from_dict, read_yaml
+from thymio_adapt.config.safe_yaml import load_text
 from thymio_adapt.running.manifest import StudyRun
 from thymio_adapt.running.study import find_config
 
@@ -87,8 +86,8 @@ def load_design(path: str | Path) -> dict[int, dict[str, Any]]:
     for n, row in enumerate(rows, start=2):
         try:
             cid = int(row.pop("config_id"))
-            params = {k: yaml.safe_load(v) for k, v in row.items()}
-        except (TypeError, ValueError, yaml.YAMLError) as exc:
+            params = {k: load_text(v) for k, v in row.items()}
+        except (TypeError, ValueError) as exc:  # YamlError is a ValueError
             raise ConfigError(f"design {path} line {n}: {exc}") from None
         if cid in out:
             raise ConfigError(f"design {path} line {n}: config_id {cid} appears twice")

@@ -47,6 +47,7 @@ from thymio_adapt.studies.seed002.bag import (
 )
 from thymio_adapt.bags.bagio import BagReadError
 from thymio_adapt.config import ConfigError
+from thymio_adapt.ros.lifeline import exit_deadline
 from thymio_adapt.names import CONFIG
 
 
@@ -231,6 +232,7 @@ def main(argv: list[str] | None = None) -> int:
         stop.set()
         thread.join(timeout=5.0)
         executor.shutdown(timeout_sec=1.0)
+        exit_deadline(code=code)  # the middleware's teardown can deadlock holding the GIL
         node.destroy_node()
         rclpy.try_shutdown()
     return code
