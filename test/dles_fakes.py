@@ -28,3 +28,13 @@ class NoActuatorEvaluator(FakeEvaluator):
 
     def evaluate(self, brain):
         return 0.0
+
+
+class CountingEvaluator(FakeEvaluator):
+    """FakeEvaluator that counts the evaluations it really runs (class-wide, one process)."""
+
+    calls = 0
+
+    def evaluate(self, brain):
+        CountingEvaluator.calls += 1
+        return super().evaluate(brain)

@@ -54,7 +54,12 @@ def _start(deadline: str, hang: str) -> subprocess.Popen:
 def _stop_and_wait(proc) -> tuple[float, str]:
     t0 = time.monotonic()
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=20)
+    try:
+        _, err = proc.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        proc.kill()  # a failed deadline leaves no process behind
+        proc.communicate()
+        raise
     return time.monotonic() - t0, err
 
 

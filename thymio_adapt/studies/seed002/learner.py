@@ -62,7 +62,9 @@ def run_job(job: dict) -> dict:
     only, the best learned one for both learning variants, whether or not it is written back).
     """
     cfg = DlesConfig.model_validate(job["cfg"])
-    ev = resolve(job.get("evaluator") or DEFAULT_EVALUATOR)(cfg, job["genome"]["body"])
+    ev = SameControllerMemo(
+        resolve(job.get("evaluator") or DEFAULT_EVALUATOR)(cfg, job["genome"]["body"])
+    )
     try:
         brain = job["genome"]["brain"]
         out = {
@@ -80,6 +82,7 @@ def run_job(job: dict) -> dict:
                 controller=brain,
             )
             out["records"].append((None, f))
+            out["simulated"] = ev.simulated
             return out
         best_dict, best_f, inherited_f = _inner_loop(cfg, job, ev, brain, out["records"])
         if cfg.variant == "lamarckian" and best_f > inherited_f:
@@ -93,10 +96,57 @@ def run_job(job: dict) -> dict:
             learned=best_dict,
             learned_fitness=best_f,
             controller=best_dict,
+            simulated=ev.simulated,
         )
         return out
     finally:
         ev.close()
+
+
+def network_key(brain: dict) -> tuple:
+    """
+    Return what a controller CPPN computes: its nodes, its links without innovation numbers.
+
+    Two dicts with the same key build the same network (innovation numbers only align genes for
+    crossover), so on one body they score the same: an evaluation is a pure function of body and
+    controller (the world is rebuilt for each).
+    """
+    return (
+        tuple(tuple(n) for n in brain["nodes"]),
+        tuple((int(i), int(o), float(w), bool(en)) for i, o, w, en, *_ in brain["connections"]),
+    )
+
+
+class SameControllerMemo:
+    """
+    An evaluator that simulates each distinct controller of a job once.
+
+    NEAT evaluates the same network again and again within a job: elites copied into the next
+    inner generation, children no mutation changed, and Alg. 1 line 20's evaluation of the
+    controller the inner loop already scored. Each still counts as an evaluation (the budget and
+    the records are unchanged, and so is every fitness, bit for bit); only the simulation is
+    skipped. ``simulated`` counts the evaluations that ran.
+    """
+
+    def __init__(self, evaluator):
+        self.evaluator = evaluator
+        self.descriptor = evaluator.descriptor
+        self.reason = evaluator.reason
+        self.simulated = 0
+        self._known: dict[tuple, float] = {}
+
+    def evaluate(self, brain: dict) -> float:
+        key = network_key(brain)
+        f = self._known.get(key)
+        if f is None:
+            f = float(self.evaluator.evaluate(brain))
+            self.reason = self.evaluator.reason
+            self.simulated += 1
+            self._known[key] = f
+        return f
+
+    def close(self) -> None:
+        self.evaluator.close()
 
 
 def _inner_loop(cfg: DlesConfig, job: dict, ev, brain: dict, records: list):
