@@ -101,6 +101,15 @@ def test_a_study_reports_every_setting_and_the_reference_converged(robots):
         coarse = row["fitness"]["2x5"]
         assert row["converged"]["2x5"] == (low - cv.TOLERANCE <= coarse <= high + cv.TOLERANCE)
     assert "converged robots" in cv.summary_text(result)
+    assert result["settings"]["8x20"]["rank_rho"] is None  # 2 robots: no ranking
+
+
+def test_rank_agreement_is_spearmans_rho():
+    assert cv.rank_agreement([0.1, 0.2, 0.3], [1, 2, 3]) == pytest.approx(1.0)
+    assert cv.rank_agreement([0.3, 0.2, 0.1], [1, 2, 3]) == pytest.approx(-1.0)
+    assert cv.rank_agreement([0.1, 0.3, 0.2, 0.4], [1, 2, 3, 4]) == pytest.approx(0.8)
+    assert cv.rank_agreement([0.1, 0.1, 0.1], [1, 2, 3]) is None
+    assert cv.rank_agreement([0.1, 0.2], [1, 2]) is None
 
 
 def test_a_bags_best_comes_with_the_controller_it_earned_its_fitness_with(tmp_path, capsys):
@@ -117,8 +126,14 @@ def test_a_bags_best_comes_with_the_controller_it_earned_its_fitness_with(tmp_pa
     assert main([*args, *[a for o in tiny for a in ("--set", o)]]) == 0
     (bag,) = find_dles_bags(tmp_path)
     (robot,) = cv.robots_from_bags([bag])
-    best = best_of_run(read_dles_run(bag))
+    run = read_dles_run(bag)
+    best = best_of_run(run)
     assert robot.brain_cppn == best.controller and robot.recorded == best.fitness
+    every = cv.robots_from_bags([bag], every_best=True)
+    assert [r.recorded for r in every] == [b.fitness for b in run.bests]
+    floor = sorted(b.fitness for b in run.bests)[-1]
+    assert [r.recorded for r in cv.robots_from_bags([bag], True, floor)] == [
+        b.fitness for b in run.bests if b.fitness >= floor]
     assert replays(robot.recorded, cv.evaluate(robot.cfg, robot)[0])
     capsys.readouterr()
     assert cv.main([str(bag), "--backend", "pybullet", "--json", str(tmp_path / "c.json")]) == 0

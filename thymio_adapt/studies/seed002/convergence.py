@@ -53,17 +53,36 @@ class Robot:
     recorded: float
 
 
-def robots_from_bags(bags) -> list[Robot]:
-    """Each bag's best robot (:func:`~.show.best_of_run`) with the controller it earned with."""
+def robots_from_bags(bags, every_best: bool = False, min_fitness: float = 0.0) -> list[Robot]:
+    """
+    Each bag's best robot (:func:`~.show.best_of_run`) with the controller it earned with.
+
+    ``every_best``: every generation's best instead, those of recorded fitness >= ``min_fitness``
+    (the sample whose ranking the paper's figures rest on).
+    """
     from thymio_adapt.studies.seed002.show import _load, best_controller, best_of_run
 
     out = []
     for bag in bags:
         run = _load(Path(bag))
-        best = best_of_run(run)
-        out.append(Robot(f"{run.name}/{Path(bag).name}", run.config.dles, best.genome["body"],
-                         best_controller(best), float(best.fitness)))
+        bests = run.bests if every_best else [best_of_run(run)]
+        for best in bests:
+            if every_best and best.fitness < min_fitness:
+                continue
+            label = f"{run.name}/{Path(bag).name}" + (
+                f"/g{best.outer_generation}" if every_best else "")
+            out.append(Robot(label, run.config.dles, best.genome["body"],
+                             best_controller(best), float(best.fitness)))
     return out
+
+
+def rank_agreement(values, reference) -> float | None:
+    """Spearman's rho of ``values`` against ``reference`` (None below 3 robots or all tied)."""
+    from scipy.stats import spearmanr
+
+    if len(values) < 3 or len(set(values)) < 2 or len(set(reference)) < 2:
+        return None
+    return float(spearmanr(values, reference).statistic)
 
 
 def with_physics(cfg, backend: str, substeps: int, iterations: int):
@@ -132,6 +151,8 @@ def study(robots, backend: str, ladder=LADDER, print_fn=print) -> dict:
         diffs = [abs(r["fitness"][key] - r["fitness"][_key(ladder[0])]) for r in rows]
         summary[key] = {
             "time_step_ms": 50.0 / s[0],
+            "rank_rho": rank_agreement([r["fitness"][key] for r in rows],
+                                       [r["fitness"][_key(ladder[0])] for r in rows]),
             "converged_robots": sum(r["converged"][key] for r in rows),
             "robots": len(rows),
             "median_abs_diff": statistics.median(diffs) if diffs else 0.0,
@@ -156,10 +177,12 @@ def _row_text(row: dict, ladder) -> str:
 
 def summary_text(result: dict) -> str:
     lines = [f"{result['backend']}: setting (substeps x iterations, step) converged robots, "
-             "median / max |fitness - reference|, wall s per evaluation"]
+             "rank rho to the reference, median / max |fitness - reference|, "
+             "wall s per evaluation"]
     for key, s in result["settings"].items():
+        rho = "n/a" if s["rank_rho"] is None else f"{s['rank_rho']:+.2f}"
         lines.append(f"  {key:>7} {s['time_step_ms']:5.2f} ms  "
-                     f"{s['converged_robots']}/{s['robots']}"
+                     f"{s['converged_robots']}/{s['robots']}  rho {rho}"
                      f"  {s['median_abs_diff']:.3f} / {s['max_abs_diff']:.3f}"
                      f"  {s['wall_s_per_eval']:.2f} s")
     return "\n".join(lines)
@@ -172,11 +195,15 @@ def main(argv=None) -> int:
     parser.add_argument("--backend", nargs="+", default=["pybullet", "mujoco"],
                         choices=["pybullet", "mujoco"])
     parser.add_argument("--json", type=Path, help="write every number here")
+    parser.add_argument("--every-best", action="store_true",
+                        help="every generation's best, not only each bag's best")
+    parser.add_argument("--min-fitness", type=float, default=0.0,
+                        help="with --every-best: only bests of at least this recorded fitness")
     args = parser.parse_args(argv)
     from thymio_adapt.config import ConfigError
 
     try:
-        robots = robots_from_bags(args.bags)
+        robots = robots_from_bags(args.bags, args.every_best, args.min_fitness)
     except ConfigError as exc:
         print(f"convergence: {exc}", file=sys.stderr)
         return 2
