@@ -2,8 +2,8 @@
 Bags as an independent reader sees them.
 
 The ``mcap`` + ``mcap-ros2-support`` packages decode every message of a batch bag and of a swarm
-bag; metadata carries the offered QoS, the ROS distribution, the run's start time and its
-provenance.
+bag; metadata carries the offered QoS, each channel's type hash (the one rosidl generated), the ROS
+distribution, the run's start time and its provenance.
 """
 
 import time
@@ -20,7 +20,7 @@ from thymio_adapt.running.runner import run_swarm  # noqa: E402
 
 
 def decode_all(bag):
-    """(topic -> decoded messages, channel metadata by topic, MCAP metadata records)."""
+    """Decode every message: (by topic, channel metadata, MCAP metadata, stats, schema names)."""
     (mcap,) = sorted(bag.glob("*.mcap"))
     with open(mcap, "rb") as f:
         reader = mcap_reader.make_reader(f, decoder_factories=[mcap_ros2.DecoderFactory()])
@@ -29,15 +29,31 @@ def decode_all(bag):
             got.setdefault(channel.topic, []).append(decoded)
         summary = reader.get_summary()
         channels = {c.topic: c.metadata for c in summary.channels.values()}
+        types = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
         records = {m.name: m.metadata for m in reader.iter_metadata()}
         stats = summary.statistics
     total = sum(len(v) for v in got.values())
     assert total == stats.message_count  # every message decoded
-    return got, channels, records, stats
+    return got, channels, records, stats, types
 
 
-def check_metadata(bag, channels, records, stats, started_ns):
+def generated_type_hash(msgtype: str) -> str:
+    """Return the RIHS01 hash rosidl generated for ``msgtype`` (its installed ``.json``)."""
+    import json
+    import sys
+    from pathlib import Path
+
+    pkg, kind, name = msgtype.split("/")
+    data = json.loads((Path(sys.prefix) / "share" / pkg / kind / f"{name}.json").read_text())
+    (entry,) = [h for h in data["type_hashes"] if h["type_name"] == msgtype]
+    return entry["hash_string"]
+
+
+def check_metadata(bag, channels, records, stats, started_ns, types):
     info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    # every channel carries its type's hash, as Jazzy's rosbag2 writes it
+    for topic, meta in channels.items():
+        assert meta["topic_type_hash"] == generated_type_hash(types[topic]), topic
     assert info["ros_distro"] == "jazzy"
     inner = yaml.safe_load(records["rosbag2"]["serialized_metadata"])
     assert inner["ros_distro"] == "jazzy"
@@ -66,8 +82,8 @@ def test_batch_bag_decodes_with_an_independent_reader(tmp_path):
     cfg = small_config(robots=2, evaluations=4)
     started = time.time_ns()
     run_swarm(cfg, tmp_path / "bag")
-    got, channels, records, stats = decode_all(tmp_path / "bag")
-    check_metadata(tmp_path / "bag", channels, records, stats, started)
+    got, channels, records, stats, types = decode_all(tmp_path / "bag")
+    check_metadata(tmp_path / "bag", channels, records, stats, started, types)
     assert len(got["/thymio_0/fitness"]) == 4 and got["/thymio_1/fitness"][0].robot == "thymio_1"
     assert yaml.safe_load(got["/experiment/config"][0].data)["repetitions"] == 1
 
@@ -89,8 +105,8 @@ def test_swarm_bag_with_record_all_decodes_with_an_independent_reader(tmp_path):
     )
     assert code == 0
     (bag,) = find_bags([graph.bag])
-    got, channels, records, stats = decode_all(bag)
-    check_metadata(bag, channels, records, stats, started)
+    got, channels, records, stats, types = decode_all(bag)
+    check_metadata(bag, channels, records, stats, started, types)
     assert (
         yaml.safe_load(got["/experiment/config"][0].data)["repetitions"] == 1
     )  # one run, one bag

@@ -302,12 +302,14 @@ class BagRecorder:
 
     # -- lifecycle
     def open(self) -> "BagRecorder":  # noqa: A003 (a writer opens, as io's do)
-        from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+        from rosbags.rosbag2 import StoragePlugin, WriterError
+
+        from thymio_adapt.bags.mcap_storage import BagWriter
 
         if self._writer is not None:
             raise BagError(f"{self.path}: recorder already open")
         try:
-            writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
+            writer = BagWriter(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
             writer.open()
         except WriterError as exc:
             raise BagError(f"{self.path}: cannot create bag: {exc}") from None
