@@ -42,7 +42,10 @@ from thymio_adapt_msgs.msg import FitnessRecord as FitnessMsg
 from thymio_adapt_msgs.msg import Genome, Memome, Proximity, SocialProgress, WheelTargets
 
 from thymio_adapt.adapt.clocks import require_lockstep
+from thymio_adapt.adapt.engine import make_parts
 from thymio_adapt.adapt.live import LIVE, ParamChange, apply_live, field_value
+from thymio_adapt.adapt.social import SocialFilter, Verdict
+from thymio_adapt.config.safe_yaml import short_repr
 from thymio_adapt.names import robot_name
 from thymio_adapt.records import GenomeBroadcast
 from thymio_adapt.running.agents import make_agent
@@ -95,17 +98,21 @@ class EngineNode(LockedCallbacks, Node):
             Proximity, topics.PROXIMITY_RAW, self._on_proximity, topics.CONTROL_QOS
         )
         self.send_wheels = self.wheels.publish
+        # what the social node passes is checked again: its inbox topics are open to any writer
+        self.inbox_filter = SocialFilter.for_config(
+            self.cfg, self.robot, make_parts(self.cfg).space
+        )
         self.inbox_subs = [
             self.create_subscription(
                 Genome,
                 topics.INBOX_GENOME,
-                lambda m: self._on_inbox(genome_from_ros(m)),
+                lambda m: self._on_inbox(genome_from_ros, m, "genome"),
                 topics.RECORD_QOS,
             ),
             self.create_subscription(
                 Memome,
                 topics.INBOX_MEMOME,
-                lambda m: self._on_inbox(memome_from_ros(m)),
+                lambda m: self._on_inbox(memome_from_ros, m, "memome"),
                 topics.RECORD_QOS,
             ),
         ]
@@ -189,7 +196,27 @@ class EngineNode(LockedCallbacks, Node):
         if not self._progress_seen:  # else the count comes with the progress, at the boundary
             self.agent.remote_rejected = int(msg.data)
 
-    def _on_inbox(self, record) -> None:
+    def _on_inbox(self, convert, msg, kind: str) -> None:
+        """
+        Take in a broadcast from ``social/inbox/*`` if it passes the swarm's checks again.
+
+        A malformed or out-of-range one (NaN fitness, wrong sizes, a stale counter) is counted
+        in ``inbox_filter.rejected`` and dropped: it neither enters the inbox nor counts as
+        delivered for the barrier, so it cannot raise at an evaluation boundary.
+        """
+        try:
+            record = convert(msg)
+            verdict = self.inbox_filter.check(record)
+        except (ValueError, TypeError, OverflowError) as exc:
+            self.inbox_filter.count_reject(kind, exc)
+            verdict = Verdict.REJECTED
+        if verdict is not Verdict.ACCEPTED:
+            self.get_logger().warning(
+                f"refused a broadcast on its social inbox ({self.inbox_filter.rejected_total} so "
+                f"far): {short_repr(self.inbox_filter.last_reason, 200)}",
+                throttle_duration_sec=2.0,
+            )
+            return
         self.inbox_received += 1
         self._accept(record)
         self._try_resume()
