@@ -151,6 +151,20 @@ def test_cli_run_and_analyze(tmp_path, capsys):
     assert "SRR" in capsys.readouterr().out
     t = json.loads((again / "summary.json").read_text())
     assert t["comparisons"] == s["comparisons"] and t["ranking"] == summary["ranking"]
+    # the ranking belongs to its design: a study on another design refuses it, naming both
+    import hashlib
+
+    assert summary["design_sha256"] == [hashlib.sha256(DESIGN.read_bytes()).hexdigest()]
+    other = tmp_path / "other_design.csv"
+    other.write_text(DESIGN.read_text().replace("\n", "\n", 1) + "\n")  # same rows, other file
+    other_sha = hashlib.sha256(other.read_bytes()).hexdigest()
+    assert other_sha != summary["design_sha256"][0]
+    moved = tmp_path / "moved_r2r.yaml"
+    moved.write_text(r2r.read_text().replace(f"design: {DESIGN}", f"design: {other}"))
+    assert main(["run", str(moved), "--out", str(out / "moved_r2r"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert summary["design_sha256"][0][:12] in err and other_sha[:12] in err
+    assert not (out / "moved_r2r").exists() or not any((out / "moved_r2r").rglob("*.mcap"))
 
 
 @pytest.mark.parametrize(

@@ -137,6 +137,7 @@ def _table_runs(study_dir: Path, groups: dict) -> bool:
         groups.setdefault(key, []).append(
             {
                 "path": path,
+                "design_sha256": (row["config"].get("seed001") or {}).get("design_sha256"),
                 "seed": row["seed"],
                 "final": [float(v) for v in m["final_fitness"]],
                 "curve": [float(v) for v in m["curve"]],
@@ -192,6 +193,7 @@ def load_r2r_runs(
         groups.setdefault(key, []).append(
             {
                 "path": path,
+                "design_sha256": data.meta.get("design_sha256"),
                 "seed": data.config.get("seed"),
                 "final": final,
                 "curve": curve,
@@ -407,6 +409,10 @@ def build_r2r_summary(
         "field_descriptions": FIELD_DESCRIPTIONS,
         "group_sizes": sizes,
         "ranking": ranking,
+        # the designs the ranked configurations come from (a ranking is read for its design only)
+        "design_sha256": sorted({
+            r["design_sha256"] for runs in groups.values() for r in runs if r.get("design_sha256")
+        }),
         "ranks": {_label(c): i + 1 for i, c in enumerate(ranking)},
         "rank_scope": _rank_scope(ranking),
         "groups": {g: list(v) for g, v in groups_sel.items()},

@@ -107,11 +107,13 @@ def variant_name(config_id, robots: int) -> str:
 # ------------------------------------------------------------------ ranking of another study
 
 
-def read_ranking(study_dir: Path) -> list:
+def read_ranking(study_dir: Path, design_sha256: str | None = None) -> list:
     """
     Return the 1-robot ranking of an analysed seed-001 study directory.
 
-    Config ids, rank 1 first.
+    Config ids, rank 1 first. With ``design_sha256``, the ranked study's runs must all come from
+    that design (its ``summary.json`` names the designs): a config id of another design is
+    another configuration.
     """
     summary = study_dir / "summary.json"
     if not summary.is_file():
@@ -131,6 +133,20 @@ def read_ranking(study_dir: Path) -> list:
         raise ConfigError(f"{summary}: no seed-001 ranking in it ({exc})") from None
     if not isinstance(ranking, list) or not ranking:
         raise ConfigError(f"{summary}: the ranking is empty")
+    if design_sha256 is not None:
+        designs = data.get("design_sha256")
+        if not isinstance(designs, list):
+            raise ConfigError(
+                f"{summary}: it does not say which design its runs come from (analysed by an "
+                f"older version): run thymio-adapt analyze {study_dir} --out {study_dir} first"
+            )
+        if designs != [design_sha256]:
+            shown = ", ".join(str(d)[:12] for d in designs) or "none"
+            raise ConfigError(
+                f"{summary}: its ranking comes from design {shown}, this study's design is "
+                f"{design_sha256[:12]}: rank the configurations of this design (run the "
+                "baseline on it) or use that design"
+            )
     return ranking
 
 
@@ -156,9 +172,9 @@ def _rank_list(spec, source: str) -> list[int]:
 
 
 def select_configurations(
-    spec, design: dict, source: str, ranking_dir: Path | None
+    spec, design: dict, source: str, ranking_dir: Path | None, design_sha256: str | None = None
 ) -> tuple[list, dict]:
-    """(config ids, how they were chosen) for the ``configurations`` entry."""
+    """(config ids, how they were chosen) for the ``configurations`` entry (see read_ranking)."""
     if spec in (None, "all"):
         return sorted(design), {"configurations": "all"}
     if isinstance(spec, list):
@@ -175,7 +191,7 @@ def select_configurations(
             raise ConfigError(
                 f"{source}: configurations.ranking needs the ranked study's directory"
             )
-        ranking = read_ranking(ranking_dir)
+        ranking = read_ranking(ranking_dir, design_sha256)
         if max(ranks) > len(ranking):
             raise ConfigError(
                 f"{source}: rank {max(ranks)} asked for, {ranking_dir} ranks {len(ranking)} "
@@ -313,8 +329,8 @@ def _expand_study(
     spec = data.get("configurations", "all")
     if isinstance(spec, dict) and ranking_dir is None and "ranking" in spec:
         ranking_dir = study_out.parent / str(spec["ranking"])
-    ids, _ = select_configurations(spec, design, source, ranking_dir)
     digest = _sha256(design_path)
+    ids, _ = select_configurations(spec, design, source, ranking_dir, digest)
     runs = []
     for cid in ids:
         for k in robots:
@@ -349,7 +365,8 @@ def selection(names: list[str], out: Path, baseline=None) -> dict:
         path = find_config(name)
         data = read_yaml(path)
         if is_r2r_study_data(data):
-            design = load_design((path.parent / str(data["design"])).resolve())
+            design_path = (path.parent / str(data["design"])).resolve()
+            design = load_design(design_path)
             spec = data.get("configurations", "all")
             ranking_dir = (
                 Path(baseline)
@@ -361,7 +378,7 @@ def selection(names: list[str], out: Path, baseline=None) -> dict:
                 )
             )
             info[str(data.get("name") or path.stem)] = select_configurations(
-                spec, design, str(path), ranking_dir
+                spec, design, str(path), ranking_dir, _sha256(design_path)
             )[1]
     return info
 
