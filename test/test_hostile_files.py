@@ -197,3 +197,33 @@ def test_8_a_worker_records_the_users_command(monkeypatch):
     out = execute_task(_command_of, task)  # in a worker: argv is Ray's
     assert out["measures"]["command"] == "thymio-adapt run --ray"
     assert COMMAND_ENV not in os.environ
+
+
+def test_9_a_hostile_json_record_in_a_dles_bag_is_left_out_and_counted(tmp_path):
+    """A generation best whose genome JSON nests 100 000 deep (or is 5 MB): one counted reject."""
+    import dataclasses
+    import sys as _sys
+
+    from thymio_adapt.studies.seed002 import bag as dbag
+    from thymio_adapt.studies.seed002.config import dles_config
+    from thymio_adapt.studies.seed002.evolution import DlesGenerationBest, run_dles
+    from thymio_adapt.studies.seed002.load import read_dles_run
+
+    _sys.path.insert(0, str(Path(__file__).parent))
+    c = dles_config(variant="evolution_only", budget={"outer_population": 4,
+                                                      "outer_generations": 3})
+    recs = list(run_dles(c, tmp_path / "work", seed=1, evaluator="dles_fakes:FakeEvaluator"))
+    path = tmp_path / "bag"
+    with dbag.DlesBagWriter(path, "name: x\n", "x") as w:
+        for k, rec in enumerate(recs):
+            w.write(rec, k)
+        good = next(r for r in recs if isinstance(r, DlesGenerationBest))
+        for k, text in enumerate(["[" * 100_000 + "]" * 100_000, '"' + "x" * 5_000_000 + '"'],
+                                 start=len(recs)):
+            msg = dataclasses.replace(dbag.to_msg(good, "x", k), genome_json=text)
+            w.recorder.write_raw(dbag.BEST_TOPIC, msg.__msgtype__, dbag.serialize(msg),
+                                 dbag.record_t_ns(k))
+    run = read_dles_run(path)
+    assert run.rejected == {dbag.BEST_TOPIC: 2}
+    assert len(run.bests) == sum(isinstance(r, DlesGenerationBest) for r in recs) == 3
+    assert len(run.evaluations) == len(recs) - 3

@@ -491,6 +491,8 @@ def build_dles_summary(runs: list[DlesRun], skipped: list[dict] | None = None) -
         "arenas": arena_comparisons(variants, finals, per_gen),
         "ablation": ablation(variants, finals),
         "skipped": sorted(skipped, key=lambda s: s.get("path", "")),
+        # records a bag held that could not be read (hostile or corrupt JSON), left out
+        "rejected_records": {str(r.path): r.rejected for r in runs if r.rejected},
     }
 
 

@@ -144,6 +144,19 @@ def evaluation_dict(msg) -> dict[str, Any]:
     }
 
 
+#: a genome or controller JSON longer than this is refused (a generation best is a few kB)
+MAX_JSON = 4_000_000
+#: what a hostile JSON record raises: it is left out and counted, the rest of the bag is read
+_JSON_ERRORS = (ValueError, TypeError, KeyError, RecursionError, OverflowError)
+
+
+def _json(text: str):
+    """``json.loads`` of a record's JSON text, at most :data:`MAX_JSON` characters."""
+    if len(text) > MAX_JSON:
+        raise ValueError(f"JSON of {len(text)} characters (at most {MAX_JSON})")
+    return json.loads(text)
+
+
 def best_dict(msg) -> dict[str, Any]:
     """Return the fields of a DlesGenerationBest message as a record mapping (genome parsed)."""
     return {
@@ -152,7 +165,7 @@ def best_dict(msg) -> dict[str, Any]:
         "fitness": float(msg.fitness),
         "descriptor": tuple(int(c) for c in msg.descriptor),
         "variant": str(msg.variant),
-        "genome": json.loads(msg.genome_json),
+        "genome": _json(msg.genome_json),
         "diversity": float(msg.diversity),
         "mean_fitness": float(msg.mean_fitness),
         "reasons": tuple((str(n), int(c)) for n, c in zip(msg.reason_names, msg.reason_counts)),
@@ -246,6 +259,8 @@ class DlesBagContent:
     config_yaml: str
     evaluations: list[dict[str, Any]] = field(default_factory=list)
     bests: list[dict[str, Any]] = field(default_factory=list)
+    #: records left out because their JSON could not be read, by topic
+    rejected: dict[str, int] = field(default_factory=dict)
 
 
 def is_dles_bag(path: str | Path) -> bool:
@@ -311,20 +326,27 @@ def read_dles_bag(path: str | Path) -> DlesBagContent:
     evals: list[tuple[int, Any]] = []
     bests: list[tuple[int, Any]] = []
     controllers: dict[int, Any] = {}
+    rejected: dict[str, int] = {}
     try:
         with AnyReader([path], default_typestore=typestore()) as reader:
             for conn, t_ns, raw in reader.messages():
                 if conn.topic == CONFIG_TOPIC and conn.msgtype == STRING_TYPE:
                     configs.append((t_ns, str(reader.deserialize(raw, conn.msgtype).data)))
                 elif conn.topic == CONTROLLER_TOPIC and conn.msgtype == STRING_TYPE:
-                    c = json.loads(str(reader.deserialize(raw, conn.msgtype).data))
-                    controllers[int(c["sequence"])] = c["controller"]
+                    try:
+                        c = _json(str(reader.deserialize(raw, conn.msgtype).data))
+                        controllers[int(c["sequence"])] = c["controller"]
+                    except _JSON_ERRORS:
+                        rejected[conn.topic] = rejected.get(conn.topic, 0) + 1
                 elif conn.msgtype == EVALUATION_TYPE:
                     m = reader.deserialize(raw, conn.msgtype)
                     evals.append((int(m.sequence), evaluation_dict(m)))
                 elif conn.msgtype == BEST_TYPE:
                     m = reader.deserialize(raw, conn.msgtype)
-                    bests.append((int(m.sequence), best_dict(m)))
+                    try:
+                        bests.append((int(m.sequence), best_dict(m)))
+                    except _JSON_ERRORS:
+                        rejected[conn.topic] = rejected.get(conn.topic, 0) + 1
     except BagReadError:
         raise
     except Exception as exc:  # rosbags raises many kinds on broken files
@@ -343,7 +365,8 @@ def read_dles_bag(path: str | Path) -> DlesBagContent:
     bests.sort(key=lambda b: b[0])
     for seq, b in bests:
         b["controller"] = controllers.get(seq)
-    return DlesBagContent(path, configs[0][1], [e for _, e in evals], [b for _, b in bests])
+    return DlesBagContent(path, configs[0][1], [e for _, e in evals], [b for _, b in bests],
+                          rejected)
 
 
 __all__ = [

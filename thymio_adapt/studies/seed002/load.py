@@ -33,6 +33,8 @@ class DlesRun:
     evaluations: list[DlesEvaluation] = field(default_factory=list)
     bests: list[DlesGenerationBest] = field(default_factory=list)
     config_error: str | None = None
+    #: records left out because their JSON could not be read, by topic (bag.read_dles_bag)
+    rejected: dict[str, int] = field(default_factory=dict)
 
     @property
     def name(self) -> str:
@@ -88,6 +90,7 @@ def read_dles_run(path: str | Path) -> DlesRun:
         [DlesEvaluation(**e) for e in content.evaluations],
         [DlesGenerationBest(**b) for b in content.bests],
         error,
+        dict(content.rejected),
     )
 
 
