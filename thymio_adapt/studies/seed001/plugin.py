@@ -150,6 +150,15 @@ def read_ranking(study_dir: Path, design_sha256: str | None = None) -> list:
     return ranking
 
 
+def _ranking_dir(spec, study_out: Path, baseline) -> Path | None:
+    """Return the ranked study's directory: ``--baseline``, else ``configurations.ranking``."""
+    if baseline is not None:
+        return Path(baseline)
+    if isinstance(spec, dict) and "ranking" in spec:
+        return study_out.parent / str(spec["ranking"])
+    return None
+
+
 def _rank_list(spec, source: str) -> list[int]:
     ranks: list[int] = []
     for item in spec:
@@ -325,12 +334,11 @@ def _expand_study(
     if not isinstance(study_set, list) or not all(isinstance(s, str) for s in study_set):
         raise ConfigError(f"study {path}: set must be a list of KEY=VALUE overrides")
     study_out = out if out is not None else Path("runs") / name
-    ranking_dir = Path(baseline) if baseline is not None else None
     spec = data.get("configurations", "all")
-    if isinstance(spec, dict) and ranking_dir is None and "ranking" in spec:
-        ranking_dir = study_out.parent / str(spec["ranking"])
     digest = _sha256(design_path)
-    ids, _ = select_configurations(spec, design, source, ranking_dir, digest)
+    ids, _ = select_configurations(
+        spec, design, source, _ranking_dir(spec, study_out, baseline), digest
+    )
     runs = []
     for cid in ids:
         for k in robots:
@@ -368,17 +376,8 @@ def selection(names: list[str], out: Path, baseline=None) -> dict:
             design_path = (path.parent / str(data["design"])).resolve()
             design = load_design(design_path)
             spec = data.get("configurations", "all")
-            ranking_dir = (
-                Path(baseline)
-                if baseline is not None
-                else (
-                    out.parent / str(spec["ranking"])
-                    if isinstance(spec, dict) and "ranking" in spec
-                    else None
-                )
-            )
             info[str(data.get("name") or path.stem)] = select_configurations(
-                spec, design, str(path), ranking_dir, _sha256(design_path)
+                spec, design, str(path), _ranking_dir(spec, out, baseline), _sha256(design_path)
             )[1]
     return info
 

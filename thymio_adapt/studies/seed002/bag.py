@@ -38,6 +38,7 @@ records and the validated configuration come from
 from __future__ import annotations
 
 import json
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
@@ -326,7 +327,7 @@ def read_dles_bag(path: str | Path) -> DlesBagContent:
     evals: list[tuple[int, Any]] = []
     bests: list[tuple[int, Any]] = []
     controllers: dict[int, Any] = {}
-    rejected: dict[str, int] = {}
+    rejected: Counter[str] = Counter()
     try:
         with AnyReader([path], default_typestore=typestore()) as reader:
             for conn, t_ns, raw in reader.messages():
@@ -337,7 +338,7 @@ def read_dles_bag(path: str | Path) -> DlesBagContent:
                         c = _json(str(reader.deserialize(raw, conn.msgtype).data))
                         controllers[int(c["sequence"])] = c["controller"]
                     except _JSON_ERRORS:
-                        rejected[conn.topic] = rejected.get(conn.topic, 0) + 1
+                        rejected[conn.topic] += 1
                 elif conn.msgtype == EVALUATION_TYPE:
                     m = reader.deserialize(raw, conn.msgtype)
                     evals.append((int(m.sequence), evaluation_dict(m)))
@@ -346,7 +347,7 @@ def read_dles_bag(path: str | Path) -> DlesBagContent:
                     try:
                         bests.append((int(m.sequence), best_dict(m)))
                     except _JSON_ERRORS:
-                        rejected[conn.topic] = rejected.get(conn.topic, 0) + 1
+                        rejected[conn.topic] += 1
     except BagReadError:
         raise
     except Exception as exc:  # rosbags raises many kinds on broken files
@@ -366,7 +367,7 @@ def read_dles_bag(path: str | Path) -> DlesBagContent:
     for seq, b in bests:
         b["controller"] = controllers.get(seq)
     return DlesBagContent(path, configs[0][1], [e for _, e in evals], [b for _, b in bests],
-                          rejected)
+                          dict(rejected))
 
 
 __all__ = [

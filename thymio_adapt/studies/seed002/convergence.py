@@ -138,16 +138,16 @@ def study(robots, backend: str, ladder=LADDER, print_fn=print) -> dict:
         ref_range = (min(nudged[ladder[0]]), max(nudged[ladder[0]]))
         rows.append({
             "robot": robot.label, "recorded": robot.recorded,
-            "fitness": {f"{s[0]}x{s[1]}": fits[s] for s in ladder},
-            "wall_s": {f"{s[0]}x{s[1]}": walls[s] for s in ladder},
+            "fitness": {_key(s): fits[s] for s in ladder},
+            "wall_s": {_key(s): walls[s] for s in ladder},
             "reference_nudged": nudged[ladder[0]],
-            "own_setting": f"{own[0]}x{own[1]}", "own_nudged": nudged[own],
-            "converged": {f"{s[0]}x{s[1]}": converged(fits[s], ref_range) for s in ladder},
+            "own_setting": _key(own), "own_nudged": nudged[own],
+            "converged": {_key(s): converged(fits[s], ref_range) for s in ladder},
         })
         print_fn(_row_text(rows[-1], ladder))
     summary = {}
     for s in ladder:
-        key = f"{s[0]}x{s[1]}"
+        key = _key(s)
         diffs = [abs(r["fitness"][key] - r["fitness"][_key(ladder[0])]) for r in rows]
         summary[key] = {
             "time_step_ms": 50.0 / s[0],
