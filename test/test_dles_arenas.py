@@ -9,6 +9,7 @@ from thymio_adapt.robots.modular import CASTER, WHEEL, Body, MorphologyParams, O
 from thymio_adapt.robots.modular.decode import repair_skeleton
 from thymio_adapt.studies.seed002.config import dles_config
 from thymio_adapt.world.modular.arena import make_layout
+from thymio_adapt.world.modular.mujoco_sim import make_sim
 from thymio_adapt.world.modular.sim import REASON_OVERLAPS_ARENA, ConstantController, DlesWorld
 
 P = MorphologyParams()
@@ -28,12 +29,12 @@ def cart():
     return Body(vox, organs, P)
 
 
-def drive(arena, heading, **kw):
-    """Drive the cart straight at full speed from the start for the full 30 s."""
+def drive(arena, heading, trajectory=None, **kw):
+    """Drive the cart straight at full speed for the full 30 s, in seed 002's default engine."""
     cfg = dles_config(arena=arena if arena != "open" else "escape_room", **kw)
-    with DlesWorld(arena, cfg) as w:
+    with make_sim(cfg, arena) as w:
         w.load_body(cart(), start_yaw=heading)
-        return w.evaluate(ConstantController([1.0, 1.0]))
+        return w.evaluate(ConstantController([1.0, 1.0]), trajectory=trajectory)
 
 
 @pytest.fixture(scope="module")
@@ -60,11 +61,15 @@ def test_steps_are_the_obstacle_lower_ones_are_climbed():
 
 
 @pytest.mark.parametrize("heading", [0.0, math.pi / 8, math.pi / 2, math.pi, -math.pi / 2])
-def test_escape_room_walls_stop_straight_drivers_off_the_corner_opening(heading):
+def test_escape_room_walls_stop_straight_drivers_off_the_corner_opening(heading, open_diagonal):
     a = dles_config().arenas.room_half_size
     assert max(abs(v) for v in drive("open", heading).final_xy) > 0.8  # free: it crosses
-    x, y = drive("escape_room", heading).final_xy
-    assert max(abs(x), abs(y)) < a  # boxed in by the room
+    path = []
+    result = drive("escape_room", heading, trajectory=path)
+    # stopped by a wall: still inside the room 5 s on (the open cart has gone 1.7 m by then);
+    # pressed on, MuJoCo's cart turns and slides along the wall to a corner opening
+    assert all(max(abs(x), abs(y)) < a for t, x, y, _ in path if t <= 5.0)
+    assert not result.reached and result.fitness < open_diagonal.fitness - 0.3
 
 
 def test_room_walls_are_the_decoded_scene():

@@ -57,3 +57,14 @@ def test_errors_stay_short_whatever_the_input():
     text = str(err.value)
     assert "dles.budget.outer_population" in text and "dles.bogus0" in text
     assert "more errors" in text and len(text) < 20_000
+
+
+def test_the_bench_projects_the_table_1_study_the_shipped_configs_run(tmp_path):
+    from thymio_adapt.studies.seed002.bench import STUDY_EVALUATIONS
+    from thymio_adapt.studies.seed002.runner import dles_repetitions, expand_dles
+
+    arenas = ("escape_room", "amphitheatre", "escape_amphitheatre")
+    _, exps = expand_dles([f"seed002_{a}" for a in arenas])
+    specs = [s for e in exps for s in dles_repetitions(e, tmp_path)]
+    assert len(specs) == 3 * 3 * 20
+    assert STUDY_EVALUATIONS == sum(s.evaluations for s in specs) == 15_090_000

@@ -55,8 +55,10 @@ def test_a_setting_changes_the_physics_only(robots):
     other = cv.with_physics(cfg, "mujoco", 8, 20)
     assert (other.physics.backend, other.physics.substeps, other.physics.solver_iterations) == (
         "mujoco", 8, 20)
-    assert other.physics.model_copy(update={"backend": cfg.physics.backend, "substeps": 4,
-                                            "solver_iterations": 10}) == cfg.physics
+    assert other.physics.model_copy(update={"backend": cfg.physics.backend,
+                                            "substeps": cfg.physics.substeps,
+                                            "solver_iterations": cfg.physics.solver_iterations}
+                                    ) == cfg.physics
     assert other.model_copy(update={"physics": cfg.physics}) == cfg
 
 
@@ -96,7 +98,8 @@ def test_a_study_reports_every_setting_and_the_reference_converged(robots):
     for row in result["robots"]:
         assert len(row["reference_nudged"]) == len(cv.STARTS)
         assert row["reference_nudged"][0] == row["fitness"]["8x20"]
-        assert row["own_setting"] == "4x10" and len(row["own_nudged"]) == len(cv.STARTS)
+        own = f"{robots[0].cfg.physics.substeps}x{robots[0].cfg.physics.solver_iterations}"
+        assert row["own_setting"] == own and len(row["own_nudged"]) == len(cv.STARTS)
         low, high = min(row["reference_nudged"]), max(row["reference_nudged"])
         coarse = row["fitness"]["2x5"]
         assert row["converged"]["2x5"] == (low - cv.TOLERANCE <= coarse <= high + cv.TOLERANCE)

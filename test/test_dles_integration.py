@@ -294,6 +294,75 @@ def test_show_best_writes_the_replay_png_without_display(tmp_path, monkeypatch, 
     assert "no display" in capsys.readouterr().err
 
 
+class _Viewer:
+    """MuJoCo's passive viewer where no display exists: it records what it is shown."""
+
+    def __init__(self, model, data):
+        self.model, self.data = model, data
+        self.times: list[float] = []
+        self.running, self.closed, self.polls = True, False, 0
+
+    def is_running(self):
+        self.polls += 1  # a replay that never steps (a body rejected at spawn) ends too
+        return self.running and self.polls < 10_000
+
+    def sync(self):
+        if self.times and self.data.time < self.times[-1]:  # a second replay began: close
+            self.running = False
+        self.times.append(float(self.data.time))
+
+    def close(self):
+        self.closed = True
+
+
+def test_show_best_gui_plays_the_runs_mujoco_physics_in_its_viewer(
+    tmp_path, monkeypatch, capsys
+):
+    import mujoco.viewer
+
+    from thymio_adapt.studies.seed002 import show
+
+    exp = dles_experiment_from_dict(
+        {
+            "name": "gui",
+            "seed": 1,
+            "repetitions": 1,
+            "dles": {
+                "variant": "evolution_only",
+                "budget": {
+                    "outer_population": 8,
+                    "outer_generations": 1,
+                    "inner_population": 2,
+                    "inner_generations": 1,
+                },
+                "physics": FAST,
+            },
+        }
+    )
+    assert exp.dles.physics.backend == "mujoco"  # the default engine
+    spec = dles_repetitions(exp, tmp_path)[0]
+    run_dles_experiment(spec)
+    best = max(read_dles_run(spec.bag).bests, key=lambda b: (b.fitness, b.outer_generation))
+    viewers = []
+    monkeypatch.setattr(
+        mujoco.viewer, "launch_passive", lambda m, d: viewers.append(_Viewer(m, d)) or viewers[-1]
+    )
+    monkeypatch.setattr(show, "_RealTime", lambda controller, period: controller)
+    monkeypatch.setattr(show.time, "sleep", lambda s: None)
+    monkeypatch.setenv("DISPLAY", ":0")
+    assert main(["show", str(spec.bag), "--best", "--gui"]) == 0
+    out = capsys.readouterr().out
+    if "no actuator" in out:
+        pytest.skip("this tiny run's best cannot move")
+    (viewer,) = viewers
+    assert "replaying in the MuJoCo viewer" in out and viewer.closed
+    steps = viewer.times[:-1]  # the last sync is the second replay's first
+    # it watched the evaluating data itself, one sync per control step of the first replay
+    assert len(steps) > 1
+    assert steps == pytest.approx([0.05 * (k + 1) for k in range(len(steps))])
+    assert f"replay: fitness {best.fitness:.3f}," in out  # the run's own fitness, replayed
+
+
 def test_show_of_a_missing_bag_is_a_clear_error(tmp_path, capsys):
     assert main(["show", str(tmp_path / "nope"), "--best"]) == 2
     assert "no such file" in capsys.readouterr().err

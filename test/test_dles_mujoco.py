@@ -26,8 +26,15 @@ def leg_cart():
 POSITION = {"joint_control": "position"}  # the leg's command is its target angle
 
 
+#: the step MuJoCo's leg servo was matched to pybullet's at (``mujoco_sim.POSITION_GAIN``):
+#: pybullet's POSITION_CONTROL tracks its target more tightly as its step shrinks (gain 0.1 per
+#: step), MuJoCo's servo does not; on the one-leg body the two legs differ by at most 0.07 rad at
+#: 4 x 10, 0.30 at 12 x 50 and 0.35 at 24 x 100 (docs/seed002.md)
+CALIBRATION = {"substeps": 4, "solver_iterations": 10}
+
+
 def both(arena="amphitheatre", motors=None, **physics):
-    cfg = dles_config(arena=arena, physics=physics, motors=motors or {})
+    cfg = dles_config(arena=arena, physics={**CALIBRATION, **physics}, motors=motors or {})
     return DlesWorld(arena, cfg), MujocoWorld(arena, cfg)
 
 
@@ -208,9 +215,9 @@ def test_a_body_spawned_into_a_wall_is_not_simulated_in_either():
 
 
 def test_make_sim_follows_the_configured_backend():
-    with make_sim(dles_config(physics={"backend": "mujoco"})) as w:
-        assert isinstance(w, MujocoWorld)
-    with make_sim(dles_config(), arena="escape_room") as w:
+    with make_sim(dles_config()) as w:
+        assert isinstance(w, MujocoWorld)  # seed 002's default
+    with make_sim(dles_config(physics={"backend": "pybullet"}), arena="escape_room") as w:
         assert isinstance(w, DlesWorld) and w.layout.name == "escape_room"
 
 
@@ -266,7 +273,7 @@ class LegRecorder:
 def leg_records(command, seconds=6.0):
     from test_dles_joint_control import one_leg
 
-    cfg = dles_config()
+    cfg = dles_config(physics=CALIBRATION)
     out = []
     for world in (DlesWorld("open", cfg), MujocoWorld("open", cfg)):
         with world:

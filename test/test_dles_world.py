@@ -232,7 +232,7 @@ def test_the_evaluator_reports_the_worlds_rejection_before_evaluating(monkeypatc
 
     monkeypatch.setattr(ev_mod, "decode_genome_body", lambda cfg, genome: cart())
     monkeypatch.setattr(sim_mod, "DlesWorld", Rejecting)
-    ev = ev_mod.BodyEvaluator(dles_config(), {})
+    ev = ev_mod.BodyEvaluator(dles_config(physics={"backend": "pybullet"}), {})
     try:
         assert loaded and ev.reason == "overlaps_arena"  # read before any evaluation
         brain = {"nodes": [[0, 0.0, 1.0, "nn2_linear", "sum"]], "connections": []}

@@ -5,9 +5,10 @@ Speed of seed 002's evaluations, and the physics settings checked against a fine
 bodies a run starts with), evaluates each with its own controller for the full 30 s (or until the
 target) at every physics setting, and prints and returns: evaluations per second, the real-time
 factor of the median body (simulated / wall seconds per core), the fitness and final-position
-differences to the finest setting, and the projected core-hours of the full study
-(3 arenas x 3 variants x 20 repetitions x 125 500 evaluations at the median body's speed).
-May import numpy, neat-python, pybullet and the project's modules (a tool, not a library part).
+differences to the finest setting, and the projected core-hours of the Table I study
+(:data:`STUDY_EVALUATIONS` at the median body's speed).
+May import numpy, neat-python, pybullet, mujoco and the project's modules (a tool, not a library
+part).
 """
 
 from __future__ import annotations
@@ -18,7 +19,11 @@ import time
 
 import numpy as np
 
-STUDY_EVALUATIONS = 3 * 3 * 20 * 125_500
+from thymio_adapt.studies.seed002.config import DlesBudget
+
+#: P Table I: 3 arenas x 20 repetitions of each variant; the two learning variants evaluate
+#: 125 500 times a run, evolution only 500 times (15 090 000 in all)
+STUDY_EVALUATIONS = 3 * 20 * (2 * DlesBudget().evaluations(True) + DlesBudget().evaluations(False))
 
 
 def _bodies(cfg, n: int, seed: int):
@@ -45,17 +50,17 @@ def bench_dles(
     n_bodies: int = 12,
     seed: int = 0,
     arena: str = "escape_amphitheatre",
-    settings: tuple[tuple[int, int], ...] = ((12, 50), (4, 10), (3, 10), (2, 10), (3, 5)),
+    settings: tuple[tuple[int, int], ...] = ((48, 200), (24, 100), (12, 50), (4, 10)),
     evaluation_time: float = 30.0,
     print_fn=print,
-    backend: str = "pybullet",
+    backend: str = "mujoco",
 ) -> dict:
     """
     Measure DLES evaluation speed and fidelity per physics setting.
 
     ``settings``: (physics substeps per 50 ms control period, solver iterations); the first is
-    the reference (12 x 4.17 ms = pybullet's default 1/240 s, 50 iterations). ``backend``:
-    the physics engine ("pybullet" | "mujoco", see ``world.modular.mujoco_sim.make_sim``).
+    the reference (48 x 1.04 ms and 200 iterations, the convergence tool's). ``backend``: the
+    physics engine ("mujoco" | "pybullet", see ``world.modular.mujoco_sim.make_sim``).
     """
     from thymio_adapt.studies.seed002.config import dles_config
     from thymio_adapt.world.modular.evaluator import make_controller

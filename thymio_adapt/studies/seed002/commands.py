@@ -171,21 +171,21 @@ def cmd_bench(args) -> int:
     Projected study cost.
     """
     from thymio_adapt.studies.seed002.bench import bench_dles
+    from thymio_adapt.studies.seed002.convergence import LADDER
     from thymio_adapt.studies.seed002.runner import expand_dles
 
     _, exps = expand_dles([args.config], list(getattr(args, "overrides", []) or []))
     arena = exps[0].dles.arena
+    physics = exps[0].dles.physics
+    own = (physics.substeps, physics.solver_iterations)
+    ladder = (LADDER[0],) if args.quick else LADDER
     res = bench_dles(
         n_bodies=4 if args.quick else 12,
         arena=arena,
-        backend=exps[0].dles.physics.backend,
-        settings=(
-            ((12, 50), (4, 10)) if args.quick else ((12, 50), (4, 10), (3, 10), (2, 10), (3, 5))
-        ),
+        backend=physics.backend,
+        settings=ladder + ((own,) if own not in ladder else ()),
     )
-    chosen = res["settings"].get(
-        (exps[0].dles.physics.substeps, exps[0].dles.physics.solver_iterations)
-    )
+    chosen = res["settings"].get(own)
     if chosen:
         print(
             f"bench (seed 002, {arena}): {chosen['evaluations_per_second']:.2f} evaluations/s per "

@@ -228,7 +228,8 @@ class DlesPhysicsConfig(Section):
     """
     Simulation settings.
 
-    Time step and solver iterations chosen by measurement (studies/seed002/bench.py).
+    Engine, time step and solver iterations chosen by convergence on evolved robots
+    (studies/seed002/convergence.py, docs/seed002.md).
     """
 
     evaluation_time: float = Field(30.0, gt=0, le=3600, description="P: 30 s per evaluation [s]")
@@ -239,14 +240,19 @@ class DlesPhysicsConfig(Section):
         description="OURS: controller period [s] (CoppeliaSim's default 50 ms step)",
     )
     substeps: int = Field(
-        4,
+        24,
         ge=1,
         le=100,
-        description="OURS (measured, studies/seed002/bench.py): 4 x 12.5 ms per 50 ms; mean "
-                    "|fitness difference| 0.001 to 1/240 s with 50 iterations on 10 random bodies",
+        description="OURS (measured, studies/seed002/convergence.py): 24 x 2.08 ms per 50 ms; "
+                    "the bests evolved here keep fitness and ranking at 48 x 200 (20 of 20, "
+                    "Spearman rho 0.98)",
     )
     solver_iterations: int = Field(
-        10, ge=1, le=1000, description="OURS (measured): pybullet numSolverIterations"
+        100,
+        ge=1,
+        le=1000,
+        description="OURS (measured, with substeps): MuJoCo solver iterations "
+                    "(pybullet: numSolverIterations)",
     )
     target_radius: float = Field(
         0.1, gt=0, le=1, description="OURS: 'target reached' distance, stops early [m]"
@@ -259,8 +265,10 @@ class DlesPhysicsConfig(Section):
     )
     caster_friction: float = Field(0.02, ge=0, le=10, description="OURS: low-friction caster ball")
     backend: Literal["pybullet", "mujoco"] = Field(
-        "pybullet",
-        description="OURS: physics engine (world/modular/sim.py or mujoco_sim.py; make_sim picks)",
+        "mujoco",
+        description="OURS (measured): physics engine, MuJoCo (world/modular/mujoco_sim.py) or "
+                    "pybullet (sim.py, the one with a GUI); pybullet at 12 x 50 stays unconverged "
+                    "for its own bests at 1.8 x the cost of MuJoCo 24 x 100",
     )
 
 

@@ -233,7 +233,7 @@ def run_dles(
     Run (or resume) one DLES replicate; yields records as generations finish.
 
     ``cfg``: a DlesConfig, or a config object with ``.dles`` and ``.seed``. ``evaluator``: import
-    path ``module:Class`` of the per-body evaluator (default: the pybullet one).
+    path ``module:Class`` of the per-body evaluator (default: the world of ``physics.backend``).
     """
     dles, seed = _split(cfg, seed)
     if workers < 1:

@@ -6,9 +6,10 @@ records; the later generation on ties) is decoded into its body, with the contro
 record stores (the one whose evaluation gave the assigned fitness: the genome's own for evolution
 only, the best learned one for Lamarckian and Baldwinian, :mod:`.learner`), and evaluated once
 more in the run's arena by the run's evaluator, which says whether the replay gives the recorded
-fitness. With a display (``DISPLAY`` set, or ``--gui``) it plays in pybullet's GUI in real time,
-again and again until Ctrl-C or the window is closed; without one, the replay's top-view
-trajectory over the arena is written as a PNG. A bag whose records store no controller replays
+fitness. With a display (``DISPLAY`` set, or ``--gui``) it plays in real time in the viewer of
+the run's engine (MuJoCo's passive viewer, or pybullet's GUI), again and again until Ctrl-C or
+the window is closed; without one, the replay's top-view trajectory over the arena is written as
+a PNG. A bag whose records store no controller replays
 the genome's own (for a Baldwinian run that is the inherited controller, not the learned one).
 May import everything but ``ros``.
 """
@@ -77,6 +78,69 @@ class _RealTime:
             time.sleep(self._next - now)
         self._next = max(now, self._next or now) + self.period
         return self.controller.step(sensors)
+
+
+class _WindowClosed(Exception):
+    """The viewer's window was closed during a replay."""
+
+
+def _print_replay(res) -> None:
+    print(
+        f"replay: fitness {res.fitness:.3f}, final position ({res.final_xy[0]:.2f}, "
+        f"{res.final_xy[1]:.2f}) after {res.sim_time:.1f} s, target reached: {res.reached}"
+    )
+
+
+def _play_pybullet(cfg, body, controller) -> None:
+    """Replay in pybullet's GUI until its window is closed (``controller()`` makes a fresh one)."""
+    import pybullet as pb
+
+    from thymio_adapt.world.modular.sim import DlesWorld
+
+    world = DlesWorld(cfg.arena, cfg, gui=True)
+    try:
+        world.load_body(body)
+        pb.resetDebugVisualizerCamera(1.8, 45, -50, (0.3, 0.3, 0), physicsClientId=world.client)
+        print("replaying in the pybullet window (Ctrl-C or close the window to stop)")
+        while True:
+            _print_replay(world.evaluate(controller()))
+            time.sleep(1.0)
+    except pb.error:  # the window was closed
+        pass
+    finally:
+        world.close()
+
+
+def _play_mujoco(cfg, body, controller) -> None:
+    """
+    Replay in MuJoCo's passive viewer until its window is closed.
+
+    The viewer shows the evaluating ``MjData`` itself, synced after every control step, so what
+    is watched is the run's own physics.
+    """
+    import mujoco.viewer
+
+    from thymio_adapt.world.modular.mujoco_sim import MujocoWorld
+
+    world = MujocoWorld(cfg.arena, cfg)
+    world.load_body(body)
+    viewer = mujoco.viewer.launch_passive(world.model, world.data)
+
+    def sync(_world, _data):
+        if not viewer.is_running():
+            raise _WindowClosed
+        viewer.sync()
+
+    try:
+        print("replaying in the MuJoCo viewer (Ctrl-C or close the window to stop)")
+        while viewer.is_running():
+            _print_replay(world.evaluate(controller(), monitor=sync))
+            time.sleep(1.0)
+    except _WindowClosed:
+        pass
+    finally:
+        viewer.close()
+        world.close()
 
 
 def _load(bag: Path):
@@ -151,7 +215,6 @@ def show_best(bag: str | Path, out: str | Path | None = None, gui: bool | None =
     from thymio_adapt.robots.modular.body import descriptor_code
     from thymio_adapt.world.modular.evaluator import decode_genome_body, make_controller
     from thymio_adapt.world.modular.mujoco_sim import make_sim
-    from thymio_adapt.world.modular.sim import DlesWorld
 
     bag = Path(bag)
     if gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
@@ -177,34 +240,12 @@ def show_best(bag: str | Path, out: str | Path | None = None, gui: bool | None =
     if gui is None:
         gui = bool(os.environ.get("DISPLAY"))
     if gui:
-        import pybullet as pb
-
-        world = DlesWorld(cfg.arena, cfg, gui=True)
+        play = _play_mujoco if cfg.physics.backend == "mujoco" else _play_pybullet
         try:
-            world.load_body(body)
-            pb.resetDebugVisualizerCamera(
-                1.8, 45, -50, (0.3, 0.3, 0), physicsClientId=world.client
-            )
-            print("replaying in the pybullet window (Ctrl-C or close the window to stop)")
-            while True:
-                res = world.evaluate(
-                    _RealTime(
-                        make_controller(cfg, body, brain),
-                        cfg.physics.control_period,
-                    )
-                )
-                print(
-                    f"replay: fitness {res.fitness:.3f}, final position ({res.final_xy[0]:.2f}, "
-                    f"{res.final_xy[1]:.2f}) after {res.sim_time:.1f} s, target reached: "
-                    f"{res.reached}"
-                )
-                time.sleep(1.0)
+            play(cfg, body, lambda: _RealTime(make_controller(cfg, body, brain),
+                                              cfg.physics.control_period))
         except KeyboardInterrupt:
             pass
-        except pb.error:  # the window was closed
-            pass
-        finally:
-            world.close()
         return 0
     traj: list = []
     world = make_sim(cfg)  # the run's own backend, as replay_fitness
@@ -229,7 +270,7 @@ def show_best(bag: str | Path, out: str | Path | None = None, gui: bool | None =
             f"{res.sim_time:.1f} s{', target reached' if res.reached else ''}"
         )
         if res.fitness != replay:
-            text += f"\npath drawn by pybullet (fitness {res.fitness:.3f} there)"
+            text += f"\npath drawn by {cfg.physics.backend} (fitness {res.fitness:.3f} there)"
     else:
         text = (
             f"no actuator: the body stays at the start (fitness {replay:.3f}, assigned "

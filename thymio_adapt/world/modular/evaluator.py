@@ -2,11 +2,11 @@
 Evaluate controllers of one body: genome dicts in, fitness out (the unit a DLES worker runs).
 
 ``BodyEvaluator(cfg, body_cppn)`` decodes the body once, builds the world of
-``cfg.physics.backend`` once (``mujoco_sim.make_sim``: pybullet by default, or MuJoCo), and scores
-any number of controller CPPNs on it (HyperNEAT network on the body's substrate, 30 s or until
-the target is reached). Each evaluation builds its controller anew, so a recurrent network's
-node state never carries over from one evaluation to the next. A body with no actuator cannot
-move: it scores the fitness of its start position (0 for the seed's geometry) without
+``cfg.physics.backend`` once (``mujoco_sim.make_sim``: MuJoCo, seed 002's default, or pybullet),
+and scores any number of controller CPPNs on it (HyperNEAT network on the body's substrate, 30 s
+or until the target is reached). Each evaluation builds its controller anew, so a recurrent
+network's node state never carries over from one evaluation to the next. A body with no actuator
+cannot move: it scores the fitness of its start position (0 for the seed's geometry) without
 simulation, with reason ``no_actuators``.
 May import numpy, pybullet, mujoco, ``robots``, ``controllers``, ``tasks`` and this package.
 """
