@@ -7,6 +7,11 @@ Hardware: the link to real Thymio II robots and a fake robot speaking their prot
 - :mod:`thymio_adapt.hardware.fake_thymio`: :class:`FakeThymio`, a local TCP server speaking the
   real protocols, for tests and dry runs without a robot.
 
+Both are public faces over smaller modules: ``link_*`` (the link's error and hints, backend
+interface, streams, thymiodirect and TDM backends) and ``fake_*`` with ``aseba_messages`` and
+``thymio_ii_firmware`` (the fake's memory, Aseba and TDM sides, firmware loop, connections, and
+the protocol's and robot's tables); :mod:`.aseba_vm` is the Aseba VM and compiler both use.
+
 Names are imported lazily, so ``import thymio_adapt.hardware`` needs neither client library.
 May import numpy and the client libraries only (no ROS); the HAL node's ``thymio`` backend uses it.
 """
