@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from thymio_adapt.controllers.hyperneat import NETWORKS, HyperNeatController, make_substrate
-from thymio_adapt.tasks.target_reaching import target_fitness
+from thymio_adapt.world.modular.target import target_fitness
 
 
 @pytest.mark.parametrize("network", NETWORKS)

@@ -17,6 +17,7 @@ import pytest
 
 from thymio_adapt.controllers.neat_network import __file__ as NEAT_NETWORK_FILE
 from thymio_adapt.controllers.perceptron import __file__ as PERCEPTRON_FILE
+from thymio_adapt.tasks import obstacle_avoidance_loop as OAL
 from thymio_adapt.tasks.obstacle_avoidance import __file__ as OA_FILE
 from thymio_adapt.world import raycast
 from thymio_adapt.world.planar import controllers as C
@@ -30,12 +31,12 @@ def _real(path):
 
 
 def test_known_pairs_have_cached_loops_stamped_with_every_inlined_file():
-    seed000 = K.loop_for(C.perceptron, C.obstacle_avoidance_reward)
+    seed000 = K.loop_for(C.perceptron, OAL.obstacle_avoidance_reward)
     seed001 = K.loop_for(N.neat_controller, K.delivered_reward)
-    assert seed000 is C.loop_perceptron_obstacle_avoidance
+    assert seed000 is OAL.loop_perceptron_obstacle_avoidance
     assert seed001 is N.loop_neat_delivered
     assert K.loop_for(C.fixed_wheels, C.no_reward) is None  # others: the generic loop
-    for loop, files in ((seed000, (PERCEPTRON_FILE, OA_FILE, C.__file__)),
+    for loop, files in ((seed000, (PERCEPTRON_FILE, OA_FILE, OAL.__file__)),
                         (seed001, (NEAT_NETWORK_FILE, N.__file__))):
         assert type(loop._cache).__name__ == "FunctionCache"  # cached on disk, not a NullCache
         sources = K.compiled_sources(loop)
@@ -53,16 +54,16 @@ def test_cached_seed000_loop_gives_the_generic_loops_bits():
     rng = np.random.default_rng(4)
     params = C.perceptron_params(rng.uniform(-4, 4, (6, 16)), np.ones((6, 7), dtype=bool), 300.0,
                                  2250.0, 2250.0)
-    rp = C.obstacle_avoidance_params(300.0, 4500.0)
+    rp = OAL.obstacle_avoidance_params(300.0, 4500.0)
     out = []
-    for loop in (None, C.loop_perceptron_obstacle_avoidance):
+    for loop in (None, OAL.loop_perceptron_obstacle_avoidance):
         w = _seed000_world()
         rewards = np.zeros(6)
         seen_p, seen_i = np.zeros_like(w._prox), np.zeros_like(w._inputs)
         args = (params, np.zeros((6, 1)), rp, 205, 30, rewards, seen_p, seen_i, np.zeros(2),
                 w._cached_args)
         if loop is None:
-            done = K.run_loop(C.perceptron, args[0], args[1], C.obstacle_avoidance_reward,
+            done = K.run_loop(C.perceptron, args[0], args[1], OAL.obstacle_avoidance_reward,
                               *args[2:-2], True, *args[-2:])
         else:
             done = loop(*args)
@@ -77,11 +78,11 @@ def test_closed_loop_equals_run_steps():
     rng = np.random.default_rng(5)
     params = C.perceptron_params(rng.uniform(-4, 4, (6, 16)), np.ones((6, 7), dtype=bool), 300.0,
                                  2250.0, 2250.0)
-    rp = C.obstacle_avoidance_params(300.0, 4500.0)
+    rp = OAL.obstacle_avoidance_params(300.0, 4500.0)
     a, b = _seed000_world(), _seed000_world()
-    run = b.closed_loop(C.perceptron, C.obstacle_avoidance_reward, rp)
+    run = b.closed_loop(C.perceptron, OAL.obstacle_avoidance_reward, rp)
     for _ in range(3):
-        fa = a.run_steps(C.perceptron, params, np.zeros((6, 1)), 60, C.obstacle_avoidance_reward,
+        fa = a.run_steps(C.perceptron, params, np.zeros((6, 1)), 60, OAL.obstacle_avoidance_reward,
                          rp, measure_from=10)
         fb = run(params, np.zeros((6, 1)), 60, 10)
         assert fa.tobytes() == fb.tobytes()

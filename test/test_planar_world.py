@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from thymio_adapt.robots import thymio
+from thymio_adapt.tasks import obstacle_avoidance_loop as OAL
 from thymio_adapt.world.base import WorldBackend
 from thymio_adapt.world.planar import PlanarWorld, PlanarWorldConfig, make_planar_world
 from thymio_adapt.world.planar import controllers as C
@@ -301,13 +302,15 @@ def test_compiled_perceptron_equals_python_controllers_and_run_steps_equals_pyth
             fit += task.step_reward(motors, raw)
         w1.set_wheel_speeds(motors)
         w1.step()
-    rp = C.obstacle_avoidance_params(cc.max_speed, cfg.task.sensor_max, cfg.task.rotation_divisor)
+    rp = OAL.obstacle_avoidance_params(
+        cc.max_speed, cfg.task.sensor_max, cfg.task.rotation_divisor
+    )
     fit2 = w2.run_steps(
         C.perceptron,
         params,
         np.zeros((n, 1)),
         120,
-        reward=C.obstacle_avoidance_reward,
+        reward=OAL.obstacle_avoidance_reward,
         reward_params=rp,
         measure_from=20,
     )
@@ -333,7 +336,7 @@ def test_config_and_factory():
 
 # ---------------------------------------------------------------- cross-validation vs pybullet
 def test_ir_readings_match_pybullet_for_the_same_poses():
-    from thymio_adapt.world.planar.crossval import IR_TOLERANCE, ir_agreement
+    from thymio_adapt.running.planar_crossval import IR_TOLERANCE, ir_agreement
 
     res = ir_agreement(n_poses=120, seed=4)
     assert res["nonzero_readings"] > 20
@@ -346,7 +349,7 @@ def test_fitness_distributions_match_pybullet_on_seed000():
 
     Two-sample tests cannot tell the worlds apart.
     """
-    from thymio_adapt.world.planar.crossval import compare, fitness_samples
+    from thymio_adapt.running.planar_crossval import compare, fitness_samples
 
     a, b = fitness_samples(n_controllers=36, seed=1)
     res = compare(a, b)

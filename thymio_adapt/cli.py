@@ -113,7 +113,10 @@ def cmd_bench(args) -> int:
     from thymio_adapt.running.bench import main as bench_main
 
     evaluations = 800 if args.evaluations is None else args.evaluations
-    code = bench_main(quick=args.quick, evaluations=evaluations, graph=not args.no_graph)
+    graph = None
+    if not args.no_graph:
+        from thymio_adapt.ros.graph_bench import graph_bench as graph
+    code = bench_main(quick=args.quick, evaluations=evaluations, graph=graph)
     for study in studies.all_studies():
         study.bench_section(args.quick)
     return code

@@ -1,14 +1,13 @@
 """
 Plug-in points of the configuration: one registry per kind of part, keyed by a discriminator.
 
-========== ======================= ================= ===========================================
-kind       section field           discriminator     factory signature ==========
-======================= ================= =========================================== world
-``world``               ``backend``       ``(section, n_robots, control_period, rng, robot, **kw)
--> WorldBackend`` task       ``task``                ``name``          ``(cfg, robot) -> Task``
-learner    ``learning``            ``type``          ``(section, memome_space) -> Learner``
-controller ``controller``          ``type``          ``(cfg, n_robots, robot) -> Controllers``
-========== ======================= ================= ===========================================
+- ``world``: section field ``world``, discriminator ``backend``, factory
+  ``(section, n_robots, control_period, rng, robot, **kw) -> WorldBackend``;
+- ``task``: field ``task``, discriminator ``name``, factory ``(cfg, n_robots, robot) -> Task``;
+- ``learner``: field ``learning``, discriminator ``type``, factory
+  ``(section, memome_space) -> Learner``;
+- ``controller``: field ``controller``, discriminator ``type``, factory
+  ``(cfg, n_robots, robot) -> Controllers``.
 
 How a new plug-in registers (one module, one config choice)::
 
@@ -32,7 +31,10 @@ Registering rebuilds :class:`~thymio_adapt.config.ExperimentConfig` in place, so
 validates at once (``task: {name: foraging}``). A section lacking its discriminator gets the
 kind's default (so seed-000 YAML files need none).
 
-May import pydantic and :mod:`.base` only; plug-in modules are imported by name.
+May import pydantic and :mod:`.base` only; plug-in modules are imported by name:
+:data:`BUILTIN_PLUGINS` is the one place the configuration names higher rooms' modules (the
+layout test allows only modules of ``world``, ``tasks``, ``controllers`` and ``adapt`` that call
+:func:`register` there).
 """
 
 from __future__ import annotations

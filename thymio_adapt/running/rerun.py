@@ -89,9 +89,12 @@ def require_config(path: Path, config_yaml: str) -> None:
         )
 
 
-def rerun(bag: str | Path, *, graph: bool = False) -> RerunReport:
+def rerun(bag: str | Path, *, graph: bool = False, run_graph=None) -> RerunReport:
     """
     Re-run ``bag``'s configuration and compare.
+
+    ``graph``: through the ROS graph, with ``run_graph`` (the caller's graph runner,
+    :func:`thymio_adapt.ros.launcher.run_graph`); else with the batch runner.
 
     The live parameter changes the bag records are made again at the same evaluations.
     Raises ConfigError for a bag that cannot be re-run: unreadable, or a configuration that no
@@ -122,9 +125,9 @@ def rerun(bag: str | Path, *, graph: bool = False) -> RerunReport:
                 "change(s), which the graph cannot make again at the same evaluations; the "
                 "batch re-run (without --graph) replays them"
             )
+        if graph and run_graph is None:
+            raise ConfigError("rerun --graph: no graph runner given (this caller runs batches)")
         if graph:
-            from thymio_adapt.ros.launcher import run_graph
-
             code, g = run_graph(cfg, Path(tmp), show_progress=False, timeout=3600)
             if code != 0:
                 raise ConfigError(f"rerun --graph: the graph exited with code {code}")

@@ -17,9 +17,13 @@ no world (``world`` is None), so tasks that need one run in the batch runner onl
 A task plug-in is one module with a config section (``task: {name: <key>}``, a
 :class:`~thymio_adapt.config.Section` with a Literal ``name`` and ``max_fitness``) and a factory
 ``(cfg, n_robots, robot) -> Task``, registered with ``thymio_adapt.config.register("task", ...)``.
-:func:`make_task` builds the one a configuration names.
+:func:`make_task` builds the one a configuration names. A task that needs a world set up for it
+gives its section a method ``world_kwargs(backend, world_section) -> dict | None``: the world's
+factory calls it when present and builds the world with those keyword arguments (None: the
+world's own set-up), so the world never imports a task.
 
-ROS-free; may import numpy, :mod:`thymio_adapt.config` and :mod:`thymio_adapt.robots`.
+ROS-free; may import numpy, :mod:`thymio_adapt.config`, :mod:`thymio_adapt.robots`,
+:mod:`thymio_adapt.controllers` and :mod:`thymio_adapt.world` (tasks sit above worlds).
 """
 
 from __future__ import annotations

@@ -3,7 +3,8 @@ Seed 001's foraging task: collect pucks, bring them to the nest in the centre of
 
 The mechanics run inside the planar world's numba kernel (:mod:`thymio_adapt.world.planar.kernel`:
 pick-up, delivery, respawn, puck and nest sensors); this module holds the task's configuration,
-builds the world for it (:func:`planar_world_kwargs`) and scores evaluations (:class:`Foraging`).
+sets the world up for it (:meth:`ForagingTaskConfig.world_kwargs`, the seam the planar world's
+factory calls) and scores evaluations (:class:`Foraging`).
 
 Rules (paper sec. 3.1-3.2; original code ``ci-group/ECAL_SocialLearning``)
 - each robot in a square arena of its own, nest in the centre, ``pucks`` pucks placed at random at
@@ -32,7 +33,8 @@ The reward of a step is :func:`thymio_adapt.world.planar.kernel.delivered_reward
 uncounted twin of the controllers' one); :meth:`Foraging.begin` asks the world to re-place robots
 only when one may be near a wall (:meth:`Foraging._clear_of_walls`).
 
-May import numpy, pydantic, :mod:`thymio_adapt.config` and :mod:`thymio_adapt.world.planar`.
+May import numpy, pydantic, :mod:`thymio_adapt.config` and :mod:`thymio_adapt.world.planar`
+(a task is defined on a world's mechanics; the world never imports a task).
 """
 
 from __future__ import annotations
@@ -216,10 +218,14 @@ class ForagingTaskConfig(Section):
     def n_inputs(self) -> int:
         return (8 if self.robot == "epuck" else 7) + 3
 
+    def world_kwargs(self, backend: str, world_section=None) -> dict | None:
+        """Return the planar world's keyword arguments for this task; None for other backends."""
+        return planar_world_kwargs(self, world_section) if backend == "planar" else None
+
 
 def foraging_setup(cfg: ForagingTaskConfig):
-    """Return the kernel's :class:`~thymio_adapt.world.planar.world.ForagingSetup` for ``cfg``."""
-    from thymio_adapt.world.planar.world import ForagingSetup
+    """Return the kernel's foraging mechanics for ``cfg`` (a ``ForagingSetup``)."""
+    from thymio_adapt.world.planar.foraging_setup import ForagingSetup
 
     return ForagingSetup(
         n_pucks=cfg.pucks,

@@ -132,6 +132,9 @@ class ObstacleAvoidance(TaskBase):
         """
         if type(self).step_reward is not ObstacleAvoidance.step_reward:
             return None
+        # registers the kernel's closed loop with seed 000's perceptron, cached on disk
+        import thymio_adapt.tasks.obstacle_avoidance_loop  # noqa: F401
+
         return CompiledReward(reward_kernel(), np.array([self.rotation_scale, self.sensor_max]))
 
 

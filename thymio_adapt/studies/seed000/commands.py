@@ -115,4 +115,10 @@ def cmd_dump(args) -> int:
 def cmd_rerun(args) -> int:
     from thymio_adapt.running.rerun import rerun, rerun_command
 
-    return rerun_command(args, rerun, graph=True)
+    def rerun_bag(bag, graph: bool = False):
+        run_graph = None
+        if graph:
+            from thymio_adapt.ros.launcher import run_graph
+        return rerun(bag, graph=graph, run_graph=run_graph)
+
+    return rerun_command(args, rerun_bag, graph=True)

@@ -8,7 +8,7 @@ Figures (all printed, returned as a dict):
 
 - world alone: robot-steps/s of foraging evaluations with NEAT's starting network, 1 robot and 4
   robots in arenas of their own
-  (:func:`thymio_adapt.world.planar.bench.foraging_steps_per_second`);
+  (:func:`thymio_adapt.running.planar_bench.foraging_steps_per_second`);
 - whole runs, NEAT included (:func:`~.runner.run_r2r`, no bag): 1 and 4 robots, one
   configuration of the paper's design (``seed001_baseline``'s ``design_paper.csv``) for each
   one-robot population size (20, 60, 100); wall and process-CPU seconds and robot-steps/s end to
@@ -102,7 +102,7 @@ def seed000_planar_run(evaluations: int = 800) -> dict:
 
 
 def bench_seed001(quick: bool = False, seed000: bool = True) -> dict:
-    from thymio_adapt.world.planar.bench import foraging_steps_per_second
+    from thymio_adapt.running.planar_bench import foraging_steps_per_second
     from thymio_adapt.studies.seed001.runner import run_r2r
 
     os.environ.setdefault("OMP_NUM_THREADS", "1")

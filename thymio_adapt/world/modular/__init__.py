@@ -1,7 +1,8 @@
 """
-pybullet world of seed 002 (DLES): the three arenas and one modular body at a time.
+MuJoCo and pybullet worlds of seed 002 (DLES): the three arenas and one modular body at a time.
 
-May import numpy, pybullet, ``robots``, ``tasks`` and ``controllers``; never ``adapt`` or ``ros``.
+May import numpy, pybullet, mujoco, ``robots`` and ``controllers``; never a task, ``adapt`` or
+``ros``.
 """
 
 from thymio_adapt.world.modular.arena import ArenaLayout, Box, make_layout

@@ -8,7 +8,7 @@ or until the target is reached). Each evaluation builds its controller anew, so 
 network's node state never carries over from one evaluation to the next. A body with no actuator
 cannot move: it scores the fitness of its start position (0 for the seed's geometry) without
 simulation, with reason ``no_actuators``.
-May import numpy, pybullet, mujoco, ``robots``, ``controllers``, ``tasks`` and this package.
+May import numpy, pybullet, mujoco, ``robots``, ``controllers`` and this package.
 """
 
 from __future__ import annotations
@@ -74,7 +74,7 @@ class BodyEvaluator:
 
     def evaluate(self, brain_cppn: dict) -> float:
         if not self.body.actuators:
-            from thymio_adapt.tasks.target_reaching import target_fitness
+            from thymio_adapt.world.modular.target import target_fitness
 
             g = self.cfg.arenas
             return target_fitness((0.0, 0.0), (g.target_x, g.target_y), self.cfg.d_max)

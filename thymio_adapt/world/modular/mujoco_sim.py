@@ -38,7 +38,7 @@ a body overlapping an arena box at spawn scores 0 unsimulated (``overlaps_arena`
 Written as MJCF rather than imported from the URDF: mujoco's URDF import keeps the primitives
 and the leg's range but fuses the base into the world (no free joint: 0.16 of the one-leg cart's
 1.06 kg left movable) and has no motors, sites or per-geom friction.
-May import numpy, mujoco, ``robots``, ``tasks`` and this package.
+May import numpy, mujoco, ``robots`` and this package.
 """
 
 from __future__ import annotations
@@ -48,7 +48,6 @@ import numpy as np
 
 from thymio_adapt.robots.modular import Body
 from thymio_adapt.robots.modular.urdf import LinkSpec, build_model, link_inertial
-from thymio_adapt.tasks.target_reaching import TargetReaching
 from thymio_adapt.world.modular import body_geometry as bg
 from thymio_adapt.world.modular.arena import ArenaLayout, make_layout
 from thymio_adapt.world.modular.joint_control import leg_targets
@@ -59,6 +58,7 @@ from thymio_adapt.world.modular.sim import (
     SPAWN_OVERLAP_TOLERANCE,
     EvalResult,
 )
+from thymio_adapt.world.modular.target import TargetReaching
 
 VELOCITY_SATURATION = 0.1  # OURS: speed error [rad/s] at which a motor gives its full torque
 POSITION_GAIN = 8.0  # OURS [1/s]: pybullet positionGain 0.1 per 12.5 ms step (the default)

@@ -26,7 +26,7 @@ motor's limit (``maxJointVelocity``) and driven with at most its motor's torque.
 shapes overlap an arena box at its spawn pose is not simulated: it scores 0 with reason
 ``overlaps_arena`` (the original rejects bodies that do not fit the arena's start area).
 
-May import numpy, pybullet, ``robots``, ``tasks`` and this package.
+May import numpy, pybullet, ``robots`` and this package.
 """
 
 from __future__ import annotations
@@ -39,12 +39,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from thymio_adapt.robots.modular import Body, body_to_urdf
-from thymio_adapt.tasks.target_reaching import TargetReaching
 
 from thymio_adapt.world.pybullet_quiet import import_pybullet
 from thymio_adapt.world.modular.arena import ArenaLayout, make_layout
 from thymio_adapt.world.modular.body_geometry import SPAWN_CLEARANCE, lowest_point
 from thymio_adapt.world.modular.joint_control import leg_targets
+from thymio_adapt.world.modular.target import TargetReaching
 
 pb = import_pybullet()
 

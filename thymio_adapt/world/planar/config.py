@@ -1,11 +1,13 @@
 """
 Configuration section of the planar world (``world.backend: planar``) and its factory.
 
-Defaults reproduce seed 000's set-up on the Thymio (the pybullet world's numbers); seed 001's
-foraging task switches robot, arena, collisions and noise through :func:`make_planar_world`'s
-``task`` argument (see :mod:`thymio_adapt.tasks.foraging`).
+Defaults reproduce seed 000's set-up on the Thymio (the pybullet world's numbers). A task that
+needs a world of its own (seed 001's foraging: robot, arena, pucks, collisions, noise) says so
+through its section's ``world_kwargs(backend, world_section)`` (the seam :func:`make_planar_world`
+calls); the world never imports a task.
 
-May import pydantic, numpy, :mod:`thymio_adapt.config` and this package.
+May import pydantic, numpy, :mod:`thymio_adapt.config`, :mod:`thymio_adapt.robots` and this
+package.
 """
 
 from __future__ import annotations
@@ -82,16 +84,16 @@ def make_planar_world(
 
     The world registry's factory signature. ``robot``: a
     :class:`~thymio_adapt.robots.model.RobotModel` (default: the section's ``robot``); ``task``: a
-    task section that brings its own robot and mechanics (``ForagingTaskConfig``), else seed 000's
-    set-up; ``overrides`` go to the world.
+    task section; when it has ``world_kwargs`` and that returns keyword arguments for
+    ``"planar"``, they set the world up (the task's own robot and mechanics; ``robot`` is then
+    unused), else seed 000's set-up; ``overrides`` go to the world.
     """
     from thymio_adapt.world.planar.model import as_planar_robot
     from thymio_adapt.world.planar.world import PlanarWorld
 
-    if task is not None and getattr(task, "name", None) == "foraging":
-        from thymio_adapt.tasks.foraging import planar_world_kwargs
-
-        kwargs = planar_world_kwargs(task, cfg_section)
+    world_kwargs = getattr(task, "world_kwargs", None)
+    kwargs = world_kwargs("planar", cfg_section) if world_kwargs is not None else None
+    if kwargs is not None:
         kwargs.update(overrides)
         return PlanarWorld.from_config(cfg_section, n_robots, control_period, rng, **kwargs)
     if robot is not None and "robot" not in overrides:

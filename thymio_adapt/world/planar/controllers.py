@@ -13,13 +13,13 @@ Contract (all ``@njit``):
   events (``ev[i, kernel.EV_DELIVERED]`` = pucks delivered in the step).
 
 Shipped here: seed 000's perceptron (:func:`perceptron`, packed by :func:`perceptron_params`, the
-kernel of :class:`thymio_adapt.controllers.perceptron.Controllers`) and its obstacle-avoidance
-reward (the kernel of :class:`thymio_adapt.tasks.obstacle_avoidance.ObstacleAvoidance`,
-parameters packed by :func:`obstacle_avoidance_params`), a fixed-wheels controller for tests,
-:func:`no_reward`, and :func:`sigmoid_outputs_to_wheels` for networks with outputs in [0, 1].
+kernel of :class:`thymio_adapt.controllers.perceptron.Controllers`), a fixed-wheels controller for
+tests, :func:`no_reward`, and :func:`sigmoid_outputs_to_wheels` for networks with outputs in
+[0, 1]. A task's reward kernel and its cached loop live with the task (a world never imports a
+task): seed 000's in :mod:`thymio_adapt.tasks.obstacle_avoidance_loop`.
 
-May import numpy, numba, :mod:`.kernel` and the seed-000 controller and task modules (whose
-kernels it re-exports).
+May import numpy, numba, :mod:`.kernel` and the seed-000 controller module (whose kernel it
+re-exports).
 """
 
 from __future__ import annotations
@@ -36,7 +36,6 @@ from numba import njit  # noqa: E402
 from thymio_adapt.controllers.perceptron import (  # noqa: E402
     perceptron_kernel as _perceptron_kernel,
 )
-from thymio_adapt.tasks.obstacle_avoidance import reward_kernel as _oa_reward_kernel  # noqa: E402
 
 #: perceptron params row: 8×2 weights (7 sensors + bias, × left/right), then m_max, offset, scale
 PERCEPTRON_WEIGHTS = 16
@@ -77,35 +76,6 @@ def fixed_wheels(i, prox, inputs, params, state, out):
     out[1] = params[i, 1]
 
 
-#: divisor of |left − right| in s_rot per ``task.rotation_divisor``, in units of m_max
-ROTATION_DIVISORS = {"max_speed": 1.0, "twice_max_speed": 2.0}
-
-
-def obstacle_avoidance_params(
-    max_speed: float, sensor_max: float, rotation_divisor: str = "max_speed"
-) -> np.ndarray:
-    """
-    Return the rparams of :func:`obstacle_avoidance_reward`.
-
-    (s_rot's divisor, sensor_max), the divisor being m_max (``max_speed``, the original code's) or
-    2·m_max (``twice_max_speed``), as ``task.rotation_divisor`` chooses in
-    :class:`~thymio_adapt.tasks.obstacle_avoidance.ObstacleAvoidance`.
-    """
-    if rotation_divisor not in ROTATION_DIVISORS:
-        raise ValueError(
-            f"rotation_divisor must be one of {sorted(ROTATION_DIVISORS)}, "
-            f"not {rotation_divisor!r}"
-        )
-    return np.array(
-        [ROTATION_DIVISORS[rotation_divisor] * max_speed, sensor_max], dtype=np.float64
-    )
-
-
-#: seed 000's obstacle-avoidance reward: the kernel of
-#: :meth:`thymio_adapt.tasks.obstacle_avoidance.ObstacleAvoidance.compiled`
-obstacle_avoidance_reward = _oa_reward_kernel()
-
-
 @njit(cache=True)
 def delivered_reward(i, cmd, prox, inputs, ev, rparams):
     """Pucks delivered in the step (seed 001's fitness: pucks delivered per evaluation)."""
@@ -144,31 +114,9 @@ def sigmoid_perceptron(i, prox, inputs, params, state, out):
     sigmoid_outputs_to_wheels(o0, o1, params[i, 2 * k + 2], out)
 
 
-# The known pairs' closed loops, cached on disk (:func:`.kernel.cached_loop`; the world's arrays
-# come as one tuple, ``PlanarWorld``'s kernel arguments in :func:`.kernel.step_all` order).
-@K.cached_loop(perceptron, obstacle_avoidance_reward)
-def loop_perceptron_obstacle_avoidance(
-    cparams, cstate, rparams, n_steps, measure_from, rewards, seen_prox, seen_inputs, out,
-    world_args,
-):
-    """Seed 000's closed loop: :func:`perceptron` and :func:`obstacle_avoidance_reward`."""
-    return K.run_loop_inline(
-        perceptron,
-        cparams,
-        cstate,
-        obstacle_avoidance_reward,
-        rparams,
-        n_steps,
-        measure_from,
-        rewards,
-        seen_prox,
-        seen_inputs,
-        True,  # its reward reads the IR values seen
-        out,
-        world_args,
-    )
-
-
+# The known pairs' closed loops, cached on disk (:func:`.jit_cache.cached_loop`; the world's
+# arrays come as one tuple, ``tuple(KernelArrays)``). Seed 000's pair (perceptron and
+# obstacle-avoidance reward) is the task's: :mod:`thymio_adapt.tasks.obstacle_avoidance_loop`.
 @K.cached_loop(sigmoid_perceptron, K.delivered_reward)
 def loop_sigmoid_perceptron_delivered(
     cparams, cstate, rparams, n_steps, measure_from, rewards, seen_prox, seen_inputs, out,

@@ -2,7 +2,7 @@
 The planar (2-D kinematic) world.
 
 :class:`PlanarWorld`, the :class:`~thymio_adapt.world.base.WorldBackend` on top of :mod:`.kernel`,
-plus seed 001's foraging mechanics (:class:`ForagingSetup`).
+driving seed 001's foraging mechanics (:class:`~.foraging_setup.ForagingSetup`) when asked.
 
 Two ways to drive it
 --------------------
@@ -18,69 +18,24 @@ from it feed the normal pool (wheel and IR noise), the uniform pool (puck respaw
 re-placement of robots. Pools keep their unused numbers when refilled, so a run is the same
 whether it is stepped one step at a time or in compiled blocks.
 
-May import numpy, :mod:`.kernel`, :mod:`.model`, :mod:`.arenas` and
-:mod:`thymio_adapt.world.arena`.
+May import numpy, the kernel's modules (:mod:`.kernel` and its parts), :mod:`.foraging_setup`,
+:mod:`.model`, :mod:`.arenas` and :mod:`thymio_adapt.world.arena`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from thymio_adapt.world.arena import Arena
 from thymio_adapt.world.planar import kernel as K
+from thymio_adapt.world.planar import kernel_layout as KL
 from thymio_adapt.world.planar.arenas import is_plain_box, planar_arena, wall_distance
+from thymio_adapt.world.planar.foraging_setup import ForagingSetup
+from thymio_adapt.world.planar.kernel_foraging import respawn_puck
+from thymio_adapt.world.planar.kernel_physics import update_centres
 from thymio_adapt.world.planar.model import PlanarRobot, as_planar_robot, planar_robot
-
-
-@dataclass(frozen=True)
-class ForagingSetup:
-    """
-    Foraging mechanics the kernel runs.
-
-    Lengths in metres; defaults are seed 001's, sources in
-    :class:`thymio_adapt.tasks.foraging.ForagingTaskConfig`.
-    """
-
-    n_pucks: int = 5
-    nest_x: float = 0.0
-    nest_y: float = 0.0
-    nest_radius: float = 0.5
-    pick_distance: float = 0.05
-    cone: float = math.radians(45.0)
-    puck_range: float = 2.5
-    nest_range: float = 2.5
-    respawn_min: float = 0.55
-    respawn_max: float = 1.95
-    puck_radius: float = 0.025
-    push_pucks: bool = True
-
-    def __post_init__(self):
-        if self.n_pucks < 0:
-            raise ValueError(f"n_pucks must be >= 0, got {self.n_pucks}")
-        if not 0 <= self.respawn_min <= self.respawn_max:
-            raise ValueError(
-                f"need 0 <= respawn_min <= respawn_max, got {self.respawn_min}, {self.respawn_max}"
-            )
-        if not 0 < self.cone < 2 * math.pi:
-            raise ValueError(f"cone must be in (0, 2 pi), got {self.cone}")
-
-    def vector(self) -> np.ndarray:
-        fp = np.zeros(K.N_FP)
-        fp[K.FP_NEST_X] = self.nest_x
-        fp[K.FP_NEST_Y] = self.nest_y
-        fp[K.FP_NEST_R] = self.nest_radius
-        fp[K.FP_PICK] = self.pick_distance
-        fp[K.FP_CONE_COS] = math.cos(0.5 * self.cone)
-        fp[K.FP_PUCK_RANGE] = self.puck_range
-        fp[K.FP_NEST_RANGE] = self.nest_range
-        fp[K.FP_RMIN] = self.respawn_min
-        fp[K.FP_RMAX] = self.respawn_max
-        fp[K.FP_PUCK_R] = self.puck_radius
-        fp[K.FP_PUSH] = 1.0 if self.push_pucks else 0.0
-        return fp
 
 
 class PlanarWorld:
@@ -124,9 +79,9 @@ class PlanarWorld:
             raise ValueError(f"sensor_period must be > 0, got {sensor_period!r}")
         if collision not in ("slide", "revert"):
             raise ValueError(f"collision must be 'slide' or 'revert', got {collision!r}")
-        if command_delay not in range(K.MAX_CMD_DELAY + 1) or isinstance(command_delay, bool):
+        if command_delay not in range(KL.MAX_CMD_DELAY + 1) or isinstance(command_delay, bool):
             raise ValueError(
-                f"command_delay must be an integer 0..{K.MAX_CMD_DELAY}, got {command_delay!r}"
+                f"command_delay must be an integer 0..{KL.MAX_CMD_DELAY}, got {command_delay!r}"
             )
         if integration not in ("arc", "euler"):
             raise ValueError(f"integration must be 'arc' or 'euler', got {integration!r}")
@@ -168,34 +123,34 @@ class PlanarWorld:
         self._grp = np.arange(n, dtype=np.int64) if self.separate_arenas else np.zeros(n, np.int64)
         self._box = is_plain_box(self.arena)
 
-        mp = np.zeros(K.N_MP)
-        mp[K.MP_RADIUS] = m.body_radius
-        mp[K.MP_OFFSET] = m.body_offset
-        mp[K.MP_AXIS] = m.wheel_axis
-        mp[K.MP_UPM] = m.speed_units_per_mps
-        mp[K.MP_MAXU] = m.max_speed_units
-        mp[K.MP_IR_RANGE] = m.ir_max_range
-        mp[K.MP_WHEEL_NOISE] = robot.wheel_noise_sd
-        mp[K.MP_IR_NOISE] = robot.ir_noise_sd
-        mp[K.MP_IR_ROUND] = 1.0 if robot.ir_round else 0.0
-        mp[K.MP_IR_SCALE] = robot.ir_input_scale
-        mp[K.MP_REACH] = robot.reach()
+        mp = np.zeros(KL.N_MP)
+        mp[KL.MP_RADIUS] = m.body_radius
+        mp[KL.MP_OFFSET] = m.body_offset
+        mp[KL.MP_AXIS] = m.wheel_axis
+        mp[KL.MP_UPM] = m.speed_units_per_mps
+        mp[KL.MP_MAXU] = m.max_speed_units
+        mp[KL.MP_IR_RANGE] = m.ir_max_range
+        mp[KL.MP_WHEEL_NOISE] = robot.wheel_noise_sd
+        mp[KL.MP_IR_NOISE] = robot.ir_noise_sd
+        mp[KL.MP_IR_ROUND] = 1.0 if robot.ir_round else 0.0
+        mp[KL.MP_IR_SCALE] = robot.ir_input_scale
+        mp[KL.MP_REACH] = robot.reach()
         x0, x1, y0, y1 = self.arena.bounds
-        wp = np.zeros(K.N_WP)
-        wp[K.WP_DT] = self.control_period
-        wp[K.WP_SENSOR_PERIOD] = self.sensor_period
-        wp[K.WP_BOX] = 1.0 if self._box else 0.0
-        wp[K.WP_X0], wp[K.WP_X1], wp[K.WP_Y0], wp[K.WP_Y1] = x0, x1, y0, y1
-        wp[K.WP_COLLISION] = K.COLLISION_REVERT if collision == "revert" else K.COLLISION_SLIDE
-        wp[K.WP_FORAGE] = 1.0 if foraging is not None else 0.0
-        wp[K.WP_CMD_DELAY] = float(command_delay)
-        wp[K.WP_EULER] = 1.0 if integration == "euler" else 0.0
+        wp = np.zeros(KL.N_WP)
+        wp[KL.WP_DT] = self.control_period
+        wp[KL.WP_SENSOR_PERIOD] = self.sensor_period
+        wp[KL.WP_BOX] = 1.0 if self._box else 0.0
+        wp[KL.WP_X0], wp[KL.WP_X1], wp[KL.WP_Y0], wp[KL.WP_Y1] = x0, x1, y0, y1
+        wp[KL.WP_COLLISION] = KL.COLLISION_REVERT if collision == "revert" else KL.COLLISION_SLIDE
+        wp[KL.WP_FORAGE] = 1.0 if foraging is not None else 0.0
+        wp[KL.WP_CMD_DELAY] = float(command_delay)
+        wp[KL.WP_EULER] = 1.0 if integration == "euler" else 0.0
         self.command_delay = int(command_delay)
         self.integration = integration
-        fp = foraging.vector() if foraging is not None else np.zeros(K.N_FP)
+        fp = foraging.vector() if foraging is not None else np.zeros(KL.N_FP)
         n_p = foraging.n_pucks if foraging is not None else 0
-        self.n_inputs = k + (len(K.TASK_INPUTS) if foraging is not None else 0)
-        self.input_names = tuple(m.sensor_names) + (K.TASK_INPUTS if foraging is not None else ())
+        self.n_inputs = k + (len(KL.TASK_INPUTS) if foraging is not None else 0)
+        self.input_names = tuple(m.sensor_names) + (KL.TASK_INPUTS if foraging is not None else ())
 
         walls = self.arena.wall_boxes()
         self._mp, self._wp, self._fp = mp, wp, fp
@@ -211,22 +166,49 @@ class PlanarWorld:
         self._poses = np.zeros((n, 3))
         self._prev = np.zeros((n, 3))
         # the applied (left, right) pair, then the closed loop's waiting ones (command_delay)
-        self._cmd = np.zeros((n, 2 + 2 * K.MAX_CMD_DELAY))
+        self._cmd = np.zeros((n, 2 + 2 * KL.MAX_CMD_DELAY))
         self._held = np.zeros((n, 2))  # set_wheel_speeds' pair when commands wait
         self._pucks = np.zeros((self.n_groups, max(n_p, 1), 2))[:, :n_p]
         self._pucks = np.ascontiguousarray(self._pucks)
         self._carrier = np.full((self.n_groups, n_p), -1, dtype=np.int64)
         self._carried = np.full(n, -1, dtype=np.int64)
-        self._ev = np.zeros((n, K.N_EV))
+        self._ev = np.zeros((n, KL.N_EV))
         self._prox = np.zeros((n, k))
         self._dist = np.full((n, k), np.inf)
         self._inputs = np.zeros((n, self.n_inputs))
         self._centres = np.zeros((n, 4))  # disc centre x, y, cos, sin of the heading
         self._near = np.zeros(max(walls.shape[0], 1), dtype=np.int64)
-        self._istate = np.zeros(K.N_IS, dtype=np.int64)
+        self._istate = np.zeros(KL.N_IS, dtype=np.int64)
         self._npool = np.zeros(0)
         self._upool = np.zeros(0)
         self._max_units = float(m.max_speed_units)
+        self._arrays = KL.KernelArrays(
+            poses=self._poses,
+            prev=self._prev,
+            cmd=self._cmd,
+            mp=mp,
+            wp=wp,
+            fp=fp,
+            sens=self._sens,
+            rays=self._rays,
+            walls=walls,
+            curve_x=self._cx,
+            curve_y=self._cy,
+            gstart=self._gstart,
+            grp=self._grp,
+            pucks=self._pucks,
+            carrier=self._carrier,
+            carried=self._carried,
+            ev=self._ev,
+            prox=self._prox,
+            dist=self._dist,
+            inputs=self._inputs,
+            centres=self._centres,
+            near=self._near,
+            istate=self._istate,
+            npool=self._npool,
+            upool=self._upool,
+        )
         self._refill()
 
         if start_poses is None:
@@ -235,7 +217,7 @@ class PlanarWorld:
         if foraging is not None:
             self.scatter_pucks()
         self._sense()
-        self._istate[K.IS_NEXT_REFRESH] = 1
+        self._istate[KL.IS_NEXT_REFRESH] = 1
 
     # ------------------------------------------------------------------ construction helpers
     @classmethod
@@ -263,41 +245,12 @@ class PlanarWorld:
 
     def _args(self):
         """
-        Return the kernel's array arguments.
+        Return the kernel's arrays as the plain tuple its entry points take.
 
-        In :func:`.kernel.step_all` order (cached; rebuilt when a pool is refilled).
+        ``tuple(self._arrays)`` (cached in ``_cached_args``; rebuilt when a pool is refilled).
         """
-        self._cached_args = self._make_args()
+        self._cached_args = tuple(self._arrays)
         return self._cached_args
-
-    def _make_args(self):
-        return (
-            self._poses,
-            self._prev,
-            self._cmd,
-            self._mp,
-            self._wp,
-            self._fp,
-            self._sens,
-            self._rays,
-            self._walls,
-            self._cx,
-            self._cy,
-            self._gstart,
-            self._grp,
-            self._pucks,
-            self._carrier,
-            self._carried,
-            self._ev,
-            self._prox,
-            self._dist,
-            self._inputs,
-            self._centres,
-            self._near,
-            self._istate,
-            self._npool,
-            self._upool,
-        )
 
     def _refill(self) -> None:
         """
@@ -308,16 +261,17 @@ class PlanarWorld:
         n, k = self.n_robots, self.model.n_sensors
         need_n = n * (2 * (self.robot.wheel_noise_sd > 0) + k * (self.robot.ir_noise_sd > 0))
         need_u = 2 * n * (self.foraging is not None)
-        npos, upos = int(self._istate[K.IS_NPOS]), int(self._istate[K.IS_UPOS])
+        npos, upos = int(self._istate[KL.IS_NPOS]), int(self._istate[KL.IS_UPOS])
         if self._npool.shape[0] - npos < max(need_n, 1):
             block = max(self._pool_block, 256 * need_n)
             self._npool = np.concatenate((self._npool[npos:], self._nrng.standard_normal(block)))
-            self._istate[K.IS_NPOS] = 0
+            self._istate[KL.IS_NPOS] = 0
         if self._upool.shape[0] - upos < max(need_u, 2 * n):
             block = max(self._pool_block, 256 * need_u)
             self._upool = np.concatenate((self._upool[upos:], self._urng.random(block)))
-            self._istate[K.IS_UPOS] = 0
-        self._cached_args = self._make_args()
+            self._istate[KL.IS_UPOS] = 0
+        self._arrays = self._arrays._replace(npool=self._npool, upool=self._upool)
+        self._cached_args = tuple(self._arrays)
 
     def _place(self, poses: np.ndarray) -> None:
         if poses.shape != (self.n_robots, 3) or not np.all(np.isfinite(poses)):
@@ -363,40 +317,18 @@ class PlanarWorld:
 
     def _sense(self) -> None:
         self._ensure_pools()
-        K.update_centres(self._poses, self._mp, self._centres)
-        K.sense(
-            self._poses,
-            self._mp,
-            self._wp,
-            self._fp,
-            self._sens,
-            self._rays,
-            self._walls,
-            self._cx,
-            self._cy,
-            self._gstart,
-            self._grp,
-            self._pucks,
-            self._carrier,
-            self._carried,
-            self._prox,
-            self._dist,
-            self._inputs,
-            self._centres,
-            self._near,
-            self._npool,
-            self._istate,
-        )
+        update_centres(self._poses, self._mp, self._centres)
+        K.refresh_sensors(self._cached_args)
 
     # ------------------------------------------------------------------ WorldBackend
     @property
     def time(self) -> float:
         """Return the simulated seconds since construction / :meth:`reset`."""
-        return int(self._istate[K.IS_STEPS]) * self.control_period
+        return int(self._istate[KL.IS_STEPS]) * self.control_period
 
     @property
     def steps(self) -> int:
-        return int(self._istate[K.IS_STEPS])
+        return int(self._istate[KL.IS_STEPS])
 
     def set_wheel_speeds(self, speeds: np.ndarray) -> None:
         """
@@ -479,10 +411,10 @@ class PlanarWorld:
         """
         ev = self._ev
         return {
-            "pucks_delivered": ev[:, K.EV_DELIVERED].copy(),
-            "pucks_picked": ev[:, K.EV_PICKED].copy(),
-            "pucks_delivered_total": ev[:, K.EV_DELIVERED_TOTAL].copy(),
-            "pucks_picked_total": ev[:, K.EV_PICKED_TOTAL].copy(),
+            "pucks_delivered": ev[:, KL.EV_DELIVERED].copy(),
+            "pucks_picked": ev[:, KL.EV_PICKED].copy(),
+            "pucks_delivered_total": ev[:, KL.EV_DELIVERED_TOTAL].copy(),
+            "pucks_picked_total": ev[:, KL.EV_PICKED_TOTAL].copy(),
             "carrying": self._carried >= 0,
         }
 
@@ -542,9 +474,9 @@ class PlanarWorld:
         """
         Return ``run(cparams, cstate, rparams, n_steps, measure_from) -> rewards``.
 
-        The pair's cached loop (:func:`.kernel.loop_for`), else :func:`.kernel.run_loop`, called
-        until ``n_steps`` are done (once at least, so ``n_steps=0`` only compiles or loads it),
-        refilling the noise pools when one runs low; the scratch arrays are made once here.
+        The pair's cached loop (:func:`.jit_cache.loop_for`), else :func:`.kernel.run_loop`,
+        called until ``n_steps`` are done (once at least, so ``n_steps=0`` only compiles or loads
+        it), refilling the noise pools when one runs low; the scratch arrays are made once here.
         """
         n = self.n_robots
         seen_p = np.zeros_like(self._prox)
@@ -638,7 +570,7 @@ class PlanarWorld:
         Return the fast path of :class:`~thymio_adapt.world.base.CompiledLoop`.
 
         ``run(n_steps, measure)`` runs ``n_steps`` closed-loop steps in one compiled call
-        (the pair's cached loop, :func:`.kernel.loop_for`, else :func:`.kernel.run_loop`) and
+        (the pair's cached loop, :func:`.jit_cache.loop_for`, else :func:`.kernel.run_loop`) and
         returns the (n_robots,) summed rewards (zeros unless ``measure``); ``run(0, ...)`` only
         compiles (or loads the cached loop). Same bits as the step loop
         (``read_proximity`` → controller → ``set_wheel_speeds`` → ``step``, rewards from the
@@ -720,12 +652,12 @@ class PlanarWorld:
                 self.sample_start_poses() if start_poses is None else start_poses, dtype=np.float64
             )
         )
-        self._istate[K.IS_STEPS] = 0
+        self._istate[KL.IS_STEPS] = 0
         self._ev[:] = 0.0
         if self.foraging is not None:
             self.scatter_pucks()
         self._sense()
-        self._istate[K.IS_NEXT_REFRESH] = 1
+        self._istate[KL.IS_NEXT_REFRESH] = 1
 
     # -- foraging ---------------------------------------------------------------------------
     def puck_positions(self) -> np.ndarray:
@@ -762,7 +694,7 @@ class PlanarWorld:
         for g in range(self.n_groups):
             for p in range(self._pucks.shape[1]):
                 self._ensure_pools()
-                K.respawn_puck(self._pucks, g, p, self._fp, self._upool, self._istate)
+                respawn_puck(self._pucks, g, p, self._fp, self._upool, self._istate)
 
     def against_walls(self, margin: float) -> np.ndarray:
         """(n_robots,) bool: body centre closer than ``margin`` to a wall surface."""

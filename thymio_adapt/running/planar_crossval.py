@@ -3,7 +3,7 @@ Planar world vs pybullet world on seed 000.
 
 Do they agree enough to swap one for the other?
 
-Two checks (the issue's acceptance criteria):
+Two checks:
 
 * :func:`ir_agreement` -- the same poses give the same IR readings: robots placed at random poses
   in the seed-000 arena, both worlds measure without noise; the largest absolute difference is
@@ -14,7 +14,7 @@ Two checks (the issue's acceptance criteria):
   (:func:`compare`: Kolmogorov-Smirnov and Mann-Whitney U, scipy).
 
 :func:`crossval_figure` draws both (ECDFs of fitness, scatter of paired fitness, IR differences)
-and returns every number. Run ``python -m thymio_adapt.world.planar.crossval out.png``.
+and returns every number. Run ``python -m thymio_adapt.running.planar_crossval out.png``.
 
 May import numpy, scipy, matplotlib, pybullet (through the pybullet world) and thymio_adapt.
 """

@@ -1,8 +1,8 @@
 """
-Seed 002's task: reach the target; fitness = 1 - d / d_max, 0 when d >= d_max (paper eq. 1).
+The modular arena's target: reach it; fitness = 1 - d / d_max, 0 when d >= d_max (paper eq. 1).
 
 d is the horizontal distance of the robot's final position to the target, d_max = 1.06 m the
-start-target distance sqrt(0.75^2 + 0.75^2). Plain numpy, no world imports.
+start-target distance sqrt(0.75^2 + 0.75^2) (seed 002). Plain numpy.
 """
 
 from __future__ import annotations

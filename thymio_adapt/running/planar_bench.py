@@ -11,9 +11,10 @@ Speed of the planar world: :func:`bench_planar` prints and returns its figures.
   (b) Python loop (``read_proximity`` → ``Controllers`` → ``set_wheel_speeds`` → ``step``).
   The learner's own time is not included; the whole run through the batch runner (learning
   and records, the runner's compiled fast path, goal <= 3 s) is measured next to pybullet by
-  :mod:`thymio_adapt.running.bench` (this package may not import the runner).
+  :mod:`thymio_adapt.running.bench`.
 
-May import numpy and this package (and the seed-000 controller / task for the Python loop).
+A tool of the running room: it combines the planar world with the foraging and
+obstacle-avoidance tasks and seed 000's controllers.
 """
 
 from __future__ import annotations
@@ -82,6 +83,7 @@ def seed000_run_seconds(evaluations: int = 800, python_loop: bool = False) -> fl
     6 robots × evaluations × (30 recovery + 175 measured) steps, new random perceptron weights
     every evaluation.
     """
+    from thymio_adapt.tasks import obstacle_avoidance_loop as OAL
     from thymio_adapt.world.planar import controllers as C
     from thymio_adapt.world.planar.world import PlanarWorld
 
@@ -89,7 +91,7 @@ def seed000_run_seconds(evaluations: int = 800, python_loop: bool = False) -> fl
     w = PlanarWorld(n, 0.05, np.random.default_rng(0))
     rng = np.random.default_rng(0)
     genomes = np.ones((n, 7), dtype=bool)
-    rp = C.obstacle_avoidance_params(300.0, 4500.0)  # seed 000's defaults
+    rp = OAL.obstacle_avoidance_params(300.0, 4500.0)  # seed 000's defaults
     state = np.zeros((n, 1))
     if python_loop:
         from thymio_adapt.config import ExperimentConfig
@@ -106,7 +108,7 @@ def seed000_run_seconds(evaluations: int = 800, python_loop: bool = False) -> fl
             C.perceptron_params(np.zeros((n, 16)), genomes, 300.0, 2250.0, 2250.0),
             state,
             2,
-            reward=C.obstacle_avoidance_reward,
+            reward=OAL.obstacle_avoidance_reward,
             reward_params=rp,
         )
     t = time.perf_counter()
@@ -130,7 +132,7 @@ def seed000_run_seconds(evaluations: int = 800, python_loop: bool = False) -> fl
                 params,
                 state,
                 rec + meas,
-                reward=C.obstacle_avoidance_reward,
+                reward=OAL.obstacle_avoidance_reward,
                 reward_params=rp,
                 measure_from=rec,
             )
