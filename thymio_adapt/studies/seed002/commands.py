@@ -67,6 +67,7 @@ def cmd_run(args) -> int:
     """
     import functools
 
+    from thymio_adapt.studies.seed002 import cost
     from thymio_adapt.studies.seed002.analysis import analyze_dles
     from thymio_adapt.studies.seed002.runner import dles_repetitions, expand_dles
     from thymio_adapt.studies.seed002.plugin import prepare_study_dir, run_seed002, study_runs
@@ -101,6 +102,8 @@ def cmd_run(args) -> int:
         + (f"; {adopted} finished bag(s) adopted" if adopted else ""),
         file=sys.stderr,
     )
+    if total >= cost.PROJECT_ABOVE:
+        print(cost.projection_text(cost.projection(specs)), file=sys.stderr)
     if ray is None:
         executor = LocalPool(1)
         run_fn = functools.partial(run_seed002, workers=workers, progress=not args.quiet)
