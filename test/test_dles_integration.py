@@ -259,11 +259,11 @@ def test_shipped_configs_validate():
     assert {e.dles.arena for e in quick} == {"escape_amphitheatre"}
 
 
-def test_show_best_writes_the_replay_png_without_display(tmp_path, monkeypatch, capsys):
-    monkeypatch.delenv("DISPLAY", raising=False)
+def _one_generation_run(tmp_path, name):
+    """Run one generation of 8 (evolution only, 3 s evaluations); return its spec and best."""
     exp = dles_experiment_from_dict(
         {
-            "name": "show",
+            "name": name,
             "seed": 1,
             "repetitions": 1,
             "dles": {
@@ -280,7 +280,13 @@ def test_show_best_writes_the_replay_png_without_display(tmp_path, monkeypatch, 
     )
     spec = dles_repetitions(exp, tmp_path)[0]
     run_dles_experiment(spec)
-    best = max(read_dles_run(spec.bag).bests, key=lambda b: (b.fitness, b.outer_generation))
+    return spec, max(read_dles_run(spec.bag).bests,
+                     key=lambda b: (b.fitness, b.outer_generation))
+
+
+def test_show_best_writes_the_replay_png_without_display(tmp_path, monkeypatch, capsys):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    spec, best = _one_generation_run(tmp_path, "show")
     png = tmp_path / "best.png"
     assert main(["show", str(spec.bag), "--best", "--out", str(png)]) == 0
     out = capsys.readouterr().out
@@ -322,27 +328,8 @@ def test_show_best_gui_plays_the_runs_mujoco_physics_in_its_viewer(
 
     from thymio_adapt.studies.seed002 import show
 
-    exp = dles_experiment_from_dict(
-        {
-            "name": "gui",
-            "seed": 1,
-            "repetitions": 1,
-            "dles": {
-                "variant": "evolution_only",
-                "budget": {
-                    "outer_population": 8,
-                    "outer_generations": 1,
-                    "inner_population": 2,
-                    "inner_generations": 1,
-                },
-                "physics": FAST,
-            },
-        }
-    )
-    assert exp.dles.physics.backend == "mujoco"  # the default engine
-    spec = dles_repetitions(exp, tmp_path)[0]
-    run_dles_experiment(spec)
-    best = max(read_dles_run(spec.bag).bests, key=lambda b: (b.fitness, b.outer_generation))
+    spec, best = _one_generation_run(tmp_path, "gui")
+    assert read_dles_run(spec.bag).config.dles.physics.backend == "mujoco"  # the default engine
     viewers = []
     monkeypatch.setattr(
         mujoco.viewer, "launch_passive", lambda m, d: viewers.append(_Viewer(m, d)) or viewers[-1]
