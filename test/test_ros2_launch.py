@@ -302,11 +302,11 @@ def test_every_link_of_every_robot_has_a_transform_in_a_recorded_bag(tmp_path, r
                 edges.add((t.header.frame_id, t.child_frame_id))
     urdf = joints(robot_urdf(robot_model("thymio")))
     for robot in ("thymio_0", "thymio_1"):
-        assert ("world", f"{robot}/base_link") in edges
+        assert {("world", f"{robot}/odom"), (f"{robot}/odom", f"{robot}/base_link")} <= edges
         for j in urdf:  # body, wheels (from joint_states' angles), every sensor
             assert (f"{robot}/{j.parent}", f"{robot}/{j.child}") in edges, (robot, j.name)
         for topic in ("robot_description", "joint_states", "odom"):
             assert counts.get(f"/{robot}/{topic}", 0) >= 1, topic
-    assert counts["/tf_static"] == 2  # one latched message per robot, both kept
+    assert counts["/tf_static"] == 3  # one latched message per robot and the arena's, all kept
     assert not early, early[:5]  # no message logged before its own header stamp
     assert counts.get("/arena/walls", 0) >= 1 and counts.get("/arena/robots", 0) >= 1

@@ -115,16 +115,19 @@ def test_a_subscriber_sees_tf_for_every_robot_and_range_frames_that_differ_per_r
         watcher.close()
     assert code == 0 and matched == [True]
     got = watcher.got
-    # world -> <robot>/base_link for every robot, ground truth of the arena
+    # REP 105: <robot>/odom -> <robot>/base_link for every robot, ground truth of the arena
     moving = {
-        t.child_frame_id for m in got["/tf"] for t in m.transforms if t.header.frame_id == "world"
+        (t.header.frame_id, t.child_frame_id) for m in got["/tf"] for t in m.transforms
+        if t.child_frame_id.endswith("/base_link")
     }
-    assert moving == {"thymio_0/base_link", "thymio_1/base_link"}
-    # <robot>/base_link -> the body and each <robot>/proximity_<name>_link, latched
+    assert moving == {(f"{r}/odom", f"{r}/base_link") for r in robots}
+    # world -> <robot>/odom (the identity) and <robot>/base_link -> the body and each
+    # <robot>/proximity_<name>_link, latched
     static = {
         (t.header.frame_id, t.child_frame_id) for m in got["/tf_static"] for t in m.transforms
     }
     for r in robots:
+        assert ("world", f"{r}/odom") in static
         assert (f"{r}/base_link", f"{r}/proximity_center_link") in static
         assert (f"{r}/base_link", f"{r}/body_link") in static
         assert len([s for s in static if s[0] == f"{r}/base_link"]) == 8  # body + 7 sensors
@@ -135,7 +138,8 @@ def test_a_subscriber_sees_tf_for_every_robot_and_range_frames_that_differ_per_r
         m = got[f"/{r}/proximity/center"][0]
         assert (m.min_range, m.max_range, m.field_of_view) == pytest.approx((0.0215, 0.14, 0.3))
         odom = got[f"/{r}/odom"]
-        assert odom[-1].header.frame_id == "world" and odom[-1].child_frame_id == f"{r}/base_link"
+        assert (odom[-1].header.frame_id, odom[-1].child_frame_id) == (f"{r}/odom",
+                                                                       f"{r}/base_link")
         assert got[f"/{r}/robot_description"][0].data == robot_urdf(robot_model("thymio"))
     # the robots move: their poses are not all the same
     xs = {round(t.transform.translation.x, 4) for m in got["/tf"] for t in m.transforms}

@@ -4,10 +4,13 @@ What RViz and Foxglove need to show the swarm: TF, odometry, the URDF, markers, 
 Frames (REP 105 names, one set per robot, prefixed with the robot's namespace):
 
 - ``world``: the arena frame (origin at the centre of the free floor, x east, y north);
-- ``<robot>/base_link``: the robot, on the floor at the midpoint of its wheel axis; in
-  simulation the arena publishes ``world → <robot>/base_link`` (ground truth) on ``/tf`` and
-  ``/<robot>/odom`` (``nav_msgs/Odometry`` in ``world``); a real robot's HAL publishes
-  ``<robot>/odom → <robot>/base_link`` and ``odom`` integrated from its wheel speeds;
+- ``<robot>/odom``: the robot's odometry frame (REP 105: continuous, the parent of
+  ``base_link``); in simulation the arena publishes it, latched on ``/tf_static``, as ``world``
+  itself (``world → <robot>/odom`` the identity: ground truth has no drift);
+- ``<robot>/base_link``: the robot, on the floor at the midpoint of its wheel axis; the arena
+  publishes ``<robot>/odom → <robot>/base_link`` (ground truth) on ``/tf`` and
+  ``/<robot>/odom`` (``nav_msgs/Odometry`` in ``<robot>/odom``); a real robot's HAL publishes
+  the same two integrated from its wheel speeds;
 - ``<robot>/proximity_<name>_link``: each horizontal proximity sensor, a static transform from
   ``base_link`` (``/tf_static``) at the pose of the robot model; the HAL's Range messages name
   these frames.
@@ -318,6 +321,13 @@ class ArenaVisuals:
             for r in self.robots
         ]
         self.robots_pub = node.create_publisher(MarkerArray, ROBOTS, ODOM_QOS)
+        if self.TFMessage is not None:  # world -> <robot>/odom: the identity, latched
+            self.static_pub = node.create_publisher(self.TFMessage, TF_STATIC, STATIC_QOS)
+            now = node.get_clock().now().to_msg()
+            self.static_pub.publish(self.TFMessage(transforms=[
+                transform(now, WORLD_FRAME, f"{r}/{ODOM}", 0.0, 0.0, 0.0, 0.0)
+                for r in self.robots
+            ]))
         self.walls_pub = node.create_publisher(MarkerArray, WALLS, LATCHED)
         self.walls_pub.publish(
             wall_markers(getattr(world, "arena", None), node.get_clock().now().to_msg())
@@ -343,7 +353,7 @@ class ArenaVisuals:
                     transforms=[
                         transform(
                             stamp,
-                            WORLD_FRAME,
+                            f"{r}/{ODOM}",
                             f"{r}/base_link",
                             float(p[0]),
                             float(p[1]),
@@ -364,7 +374,8 @@ class ArenaVisuals:
                 dx, dy = x - last[i][0], y - last[i][1]
                 linear = (dx * math.cos(yaw) + dy * math.sin(yaw)) / self.period
                 angular = _wrap(yaw - last[i][2]) / self.period
-            pub.publish(odometry(stamp, WORLD_FRAME, f"{r}/base_link", x, y, yaw, linear, angular))
+            frame = f"{r}/{ODOM}"
+            pub.publish(odometry(stamp, frame, f"{r}/base_link", x, y, yaw, linear, angular))
         if self.robots_pub.get_subscription_count():
             self.robots_pub.publish(self._robot_markers(stamp, poses))
         self._last = [tuple(float(v) for v in p) for p in poses]
