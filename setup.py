@@ -75,7 +75,7 @@ setup(
         ],
     ],
     cmdclass={"build_py": BuildWithMsgs},
-    python_requires=">=3.10",
+    python_requires=">=3.11",
     install_requires=[
         "numpy>=1.26,<3",
         "scipy>=1.11",
@@ -109,6 +109,10 @@ setup(
             "flake8-docstrings",
             "flake8-import-order",
             "flake8-quotes",
+            # ruff (ruff.toml) and mypy on the core (mypy.ini): test_ruff_mypy and the pre-commit
+            # hooks; exact versions, since a new release brings new findings
+            "ruff==0.17.8",
+            "mypy==2.5.0",
             # the independent MCAP reader of test_bag_mcap
             "mcap>=1.2",
             "mcap-ros2-support>=0.5",
