@@ -267,3 +267,15 @@ def test_the_core_names_no_study_and_no_study_names_another(path):
         others = named - {own, "studies"} if own else named - {"studies"}
         assert not others, f"{rel} names the studies {sorted(others)}"
         assert "studies" not in named or own is None, f"{rel} uses the study registry"
+
+
+#: a module longer than this is a grab bag: split it by concern
+MAX_LINES = 800
+
+
+def test_no_source_file_is_over_the_line_limit():
+    root = PKG.parent
+    files = [*modules(), *(root / "examples").rglob("*.py"), *(root / "tools").rglob("*.py")]
+    long = {str(p.relative_to(root)): n for p in files
+            if (n := len(p.read_text().splitlines())) > MAX_LINES}
+    assert len(files) > 200 and not long, long
