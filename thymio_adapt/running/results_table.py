@@ -129,15 +129,25 @@ class ResultsTable:
     def __init__(self, path: str | Path) -> None:
         self.path = table_path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        with _readable(self.path), closing(self._connect()) as db, db:
+        with self._db(transaction=True) as db:
             cols = ", ".join(f"{_quote(k)} {t}" for k, t in FIXED_COLUMNS.items())
             db.execute(f"CREATE TABLE IF NOT EXISTS {TABLE} ({cols})")
 
     def _connect(self) -> sqlite3.Connection:
         return sqlite3.connect(self.path, timeout=30.0)
 
-    def columns(self) -> list[str]:
+    @contextmanager
+    def _db(self, transaction: bool = False) -> Iterator[sqlite3.Connection]:
+        """Open the table (a damaged one said as :func:`_readable` does); commit if transaction."""
         with _readable(self.path), closing(self._connect()) as db:
+            if transaction:
+                with db:
+                    yield db
+            else:
+                yield db
+
+    def columns(self) -> list[str]:
+        with self._db() as db:
             return [r[1] for r in db.execute(f"PRAGMA table_info({TABLE})")]
 
     def put(self, row: RunRow) -> None:
@@ -162,7 +172,7 @@ class ResultsTable:
         for name, value in sorted(row.measures.items()):
             col = measure_column(name)
             types[col], values[col] = _column_value(value)
-        with _readable(self.path), closing(self._connect()) as db, db:
+        with self._db(transaction=True) as db:
             existing = {r[1] for r in db.execute(f"PRAGMA table_info({TABLE})")}
             for name in sorted(types.keys() - existing):
                 db.execute(f"ALTER TABLE {TABLE} ADD COLUMN {_quote(name)} {types[name]}")
@@ -174,11 +184,11 @@ class ResultsTable:
             )
 
     def delete(self, run_ids: list[str]) -> None:
-        with _readable(self.path), closing(self._connect()) as db, db:
+        with self._db(transaction=True) as db:
             db.executemany(f"DELETE FROM {TABLE} WHERE run_id = ?", [(i,) for i in run_ids])
 
     def run_ids(self) -> set[str]:
-        with _readable(self.path), closing(self._connect()) as db:
+        with self._db() as db:
             return {r[0] for r in db.execute(f"SELECT run_id FROM {TABLE}")}
 
     def rows(self) -> list[dict[str, Any]]:
