@@ -39,6 +39,7 @@ from thymio_adapt.adapt.roster import new_run_id
 from thymio_adapt.config import ConfigError, ExperimentConfig
 from thymio_adapt.names import robot_name
 from thymio_adapt.provenance import COMMAND_ENV
+from thymio_adapt.ros.exit_codes import EXIT_FAILED
 from thymio_adapt.ros.lifeline import PARENT_ENV
 from thymio_adapt.ros.params import write_params
 
@@ -51,7 +52,6 @@ NODE_MODULES = {
     "supervisor": "thymio_adapt.ros.supervisor_node",
 }
 PROBE_NODE = "thymio_adapt_domain_probe"
-EXIT_FAILED = 3  # the run failed (reason printed)
 #: name prefix of the shared-memory lock-step folders (``<prefix><launcher pid>-<random>``)
 LOCKSTEP_PREFIX = "thymio-lockstep-"
 EXIT_DEADLINE = 124

@@ -62,12 +62,13 @@ from thymio_adapt.names import robot_name, robot_names
 from thymio_adapt.ros import topics
 from thymio_adapt.ros.convert import genome_from_ros, memome_from_ros
 from thymio_adapt.ros.executors import run_node
+from thymio_adapt.ros.guarded import Guarded
 from thymio_adapt.ros.log_limit import LogLimit
 from thymio_adapt.ros.params import config_from_node, declare, declare_config
 from thymio_adapt.ros.polled_reader import PER_POLL, PERIOD_S, PolledReader
 
 
-class SocialNode(Node):
+class SocialNode(Guarded, Node):
 
     def __init__(self, **kwargs):
         super().__init__("social", **kwargs)
@@ -185,17 +186,6 @@ class SocialNode(Node):
     @property
     def rejected_total(self) -> int:
         return self.filter.rejected_total
-
-    def _guard(self, fn, *args) -> None:
-        try:
-            fn(*args)
-        except Exception as exc:  # counted and logged, never raised through the executor
-            self.errors += 1
-            self.get_logger().error(
-                f"unexpected error #{self.errors} in {fn.__name__}: {type(exc).__name__}: "
-                f"{str(exc)[:300]}",
-                throttle_duration_sec=2.0,
-            )
 
     def _send(self, msg, convert, pub) -> None:
         # the echo is recognised by the record as it comes back (stamps rounded to nanoseconds)

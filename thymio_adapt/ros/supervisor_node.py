@@ -32,18 +32,13 @@ launcher reads them). Exit code 0 (finished), 3 (failed, reason printed), 130 (i
 
 from __future__ import annotations
 
-import signal
 import statistics
 import sys
 import time
 from collections import deque
 from pathlib import Path
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
 from rclpy.serialization import deserialize_message
-from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Bool, String
 from thymio_adapt_msgs.msg import FitnessRecord as FitnessMsg
 from thymio_adapt_msgs.msg import Genome, Memome
@@ -61,26 +56,18 @@ from thymio_adapt.adapt.roster import (
     roster_for,
 )
 from thymio_adapt.bags.bagio import FITNESS_TYPE, GENOME_TYPE, MEMOME_TYPE, BagError, BagRecorder
-from thymio_adapt.config import ConfigError
 from thymio_adapt.names import ROBOT_PREFIX
 from thymio_adapt.records import ParamChange
 from thymio_adapt.ros import topics
-from thymio_adapt.ros.executors import (
-    freeze_startup_heap,
-    ignore_signals,
-    make_executor,
-    stop_on_signals,
-)
-from thymio_adapt.ros.lifeline import exit_deadline, hold_lifeline
 from thymio_adapt.ros.log_limit import LogLimit
 from thymio_adapt.ros.params import config_from_node, declare, declare_config
 from thymio_adapt.ros.polled_reader import PolledReader
+from thymio_adapt.ros.supervisor_base import run_supervisor, SupervisorBase
 
-EXIT_FAILED = 3
 OWN_NODES = ("engine", "social", "hal", "robot")
 
 
-class SupervisorNode(Node):
+class SupervisorNode(SupervisorBase):
 
     def __init__(self, **kwargs):
         super().__init__("supervisor", **kwargs)
@@ -273,18 +260,6 @@ class SupervisorNode(Node):
     def destroy_node(self):
         self.swarm_reader.destroy()
         return super().destroy_node()
-
-    # -- no callback may take the node down ---------------------------------------------------
-    def _guard(self, fn, *args) -> None:
-        try:
-            fn(*args)
-        except Exception as exc:  # counted and logged, never raised through the executor
-            self.errors += 1
-            self.get_logger().error(
-                f"unexpected error #{self.errors} in {fn.__name__}: {type(exc).__name__}: "
-                f"{str(exc)[:300]}",
-                throttle_duration_sec=2.0,
-            )
 
     def now(self) -> float:
         return self.get_clock().now().nanoseconds / 1e9
@@ -540,81 +515,22 @@ class SupervisorNode(Node):
         """Tell whether the robot has done all its evaluations, or is lost."""
         return robot in self.lost or self.counts[robot] >= self.cfg.evaluations
 
-    def fail(self, reason: str) -> None:
-        if self.finished:
-            return
-        self.failure = reason
-        self.get_logger().error(f"run failed: {reason}")
-        self.finish()
-
-    def finish(self) -> None:
-        if self.finished:
-            return
-        self.finished = True
-        try:
-            self.stop_pub.publish(
-                String(data=control_message("stop", self.run_id, self.failure or "done"))
-            )
-        except Exception as exc:  # context already shut down
-            self.get_logger().debug(f"stop command not sent: {exc}")
+    # -- the end of the run (:meth:`SupervisorBase.finish`) -------------------------------------
+    def _close_bag(self) -> None:
         try:
             self.recorder.close()
         except OSError as exc:
             self.recorder.abort()
             if self.failure is None:
                 self.failure = f"cannot finish the bag {self.bag_path} ({exc.strerror or exc})"
+
+    def _summary(self) -> str:
         complete = [r for r in self.robots if self.counts[r] >= self.cfg.evaluations]
-        self.get_logger().info(
+        return (
             f"experiment over: {self.done_evaluations} evaluations recorded, "
             f"{len(complete)} of {len(self.robots)} robots finished; messages: "
             f"{self.filter.summary()}; {self.errors} unexpected errors; bag {self.bag_path}"
         )
-        print(f"RESULT {'failed ' + self.failure if self.failure else 'ok'}", flush=True)
-
-
-def run_supervisor(make_node, args=None) -> int:
-    """
-    Run a supervisor node made by ``make_node()`` until its experiment is over.
-
-    SIGINT, SIGTERM and SIGHUP close the bag (exit 0, as a ROS node stopped by Ctrl-C; the
-    launcher tells an interrupted run by the signal it got), a configuration or bag error exits
-    2, a failed run ``EXIT_FAILED``. Shared by the seed-000 and the seed-001 supervisors.
-    """
-    hold_lifeline()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    try:
-        node = make_node()
-    except (ConfigError, BagError) as exc:
-        print(f"supervisor: {exc}", file=sys.stderr)
-        print(f"RESULT failed {str(exc).splitlines()[0][:300]}", flush=True)
-        rclpy.try_shutdown()
-        return 2
-    interrupted = stop_on_signals(signal.SIGHUP)
-    if hasattr(
-        signal, "SIGXFSZ"
-    ):  # a file size limit: the write fails (EFBIG) instead of killing us
-        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-    executor = make_executor(node)
-    freeze_startup_heap()
-    try:
-        while not node.finished and not interrupted:
-            executor.spin_once(timeout_sec=0.1)
-        if interrupted:
-            node.get_logger().info("interrupted: closing the bag")
-        # let the stop command reach the others before leaving
-        end = time.monotonic() + 0.5
-        while time.monotonic() < end and len(interrupted) < 2:
-            executor.spin_once(timeout_sec=0.05)
-    except ExternalShutdownException:
-        pass
-    finally:
-        ignore_signals()
-        node.finish()
-        exit_deadline(code=EXIT_FAILED if node.failure else 0)  # teardown can deadlock
-        node.destroy_node()
-        rclpy.try_shutdown()
-        ignore_signals()
-    return EXIT_FAILED if node.failure else 0
 
 
 def main(args=None) -> int:

@@ -435,19 +435,40 @@ def neat_config(
     """
     Return a ``neat.Config`` with the seed's plug-in classes.
 
-    Parsed by neat-python from generated text.
-
-    neat-python only reads files, so the text goes through a private temporary file that is
-    removed at once. Errors from the library (e.g. a bad override value) become ConfigError.
+    Parsed by neat-python from generated text (:func:`config_from_text`); errors from the
+    library (e.g. a bad override value) become ConfigError.
     """
     text = config_text(cfg, num_inputs, num_outputs, pop_size or cfg.population_size)
+    return config_from_text(
+        text, SeedGenome, SeedReproduction, SeedSpeciesSet, SeedStagnation, library_errors=True
+    )
+
+
+def config_from_text(
+    text: str,
+    genome_type,
+    reproduction_type,
+    species_set_type,
+    stagnation_type,
+    library_errors: bool = False,
+) -> neat.Config:
+    """
+    Return the ``neat.Config`` that neat-python parses from INI ``text`` with the given classes.
+
+    neat-python only reads files, so the text goes through a private temporary file that is
+    removed at once. With ``library_errors``, what the library raises on parsing (e.g. a bad
+    override value) becomes ConfigError.
+    """
     fd, path = tempfile.mkstemp(prefix="neat-", suffix=".ini")
     try:
         with os.fdopen(fd, "w") as f:
             f.write(text)
         try:
-            return neat.Config(SeedGenome, SeedReproduction, SeedSpeciesSet, SeedStagnation, path)
+            return neat.Config(genome_type, reproduction_type, species_set_type, stagnation_type,
+                               path)
         except (RuntimeError, NameError, ValueError, AssertionError) as err:
+            if not library_errors:
+                raise
             raise ConfigError(f"neat-python rejected the generated configuration: {err}") from err
     finally:
         os.unlink(path)

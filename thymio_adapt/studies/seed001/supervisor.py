@@ -26,7 +26,6 @@ import sys
 import time
 from pathlib import Path
 
-from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 from thymio_adapt_msgs.msg import NeatFitnessRecord, NeatGenome
@@ -36,9 +35,7 @@ from thymio_adapt.studies.seed001.bag import FITNESS_TYPE, GENOME_TOPIC, GENOME_
 from thymio_adapt.ros import topics
 from thymio_adapt.ros.params import declare
 from thymio_adapt.studies.seed001.node import _genome_qos, experiment_from_node
-from thymio_adapt.ros.supervisor_node import run_supervisor
-
-EXIT_FAILED = 3
+from thymio_adapt.ros.supervisor_base import run_supervisor, SupervisorBase
 
 
 def run_meta(cfg) -> dict:
@@ -63,7 +60,7 @@ def run_meta(cfg) -> dict:
     }
 
 
-class R2RSupervisor(Node):
+class R2RSupervisor(SupervisorBase):
 
     def __init__(self, **kwargs):
         super().__init__("supervisor", **kwargs)
@@ -120,15 +117,6 @@ class R2RSupervisor(Node):
         self.create_timer(0.1, lambda: self._guard(self._check), clock=topics.wall_clock())
         self.get_logger().info(f"recording to {self.bag_path}; waiting for {len(self.robots)} "
                                "r2r nodes")
-
-    def _guard(self, fn, *args) -> None:
-        try:
-            fn(*args)
-        except Exception as exc:  # counted and logged, never raised through the executor
-            self.errors += 1
-            self.get_logger().error(f"unexpected error #{self.errors} in {fn.__name__}: "
-                                    f"{type(exc).__name__}: {str(exc)[:300]}",
-                                    throttle_duration_sec=2.0)
 
     def _refuse(self, what: str) -> None:
         self.refused += 1
@@ -211,32 +199,18 @@ class R2RSupervisor(Node):
                           f"{self.per_robot} evaluations")
                 return
 
-    def fail(self, reason: str) -> None:
-        if self.finished:
-            return
-        self.failure = reason
-        self.get_logger().error(f"run failed: {reason}")
-        self.finish()
-
-    def finish(self) -> None:
-        if self.finished:
-            return
-        self.finished = True
-        try:
-            stop = control_message("stop", self.run_id, self.failure or "done")
-            self.stop_pub.publish(String(data=stop))
-        except Exception as exc:  # context already shut down
-            self.get_logger().debug(f"stop command not sent: {exc}")
+    def _close_bag(self) -> None:
         try:
             self.writer.__exit__(None, None, None)
         except OSError as exc:
             self.writer.recorder.abort()
             self.failure = self.failure or (f"cannot finish the bag {self.bag_path} "
                                             f"({exc.strerror or exc})")
-        self.get_logger().info(f"experiment over: {sum(self.counts.values())} evaluations and "
-                               f"{sum(self.outcomes.values())} exchanges recorded, "
-                               f"{self.refused} refused; bag {self.bag_path}")
-        print(f"RESULT {'failed ' + self.failure if self.failure else 'ok'}", flush=True)
+
+    def _summary(self) -> str:
+        return (f"experiment over: {sum(self.counts.values())} evaluations and "
+                f"{sum(self.outcomes.values())} exchanges recorded, "
+                f"{self.refused} refused; bag {self.bag_path}")
 
 
 def main(args=None) -> int:

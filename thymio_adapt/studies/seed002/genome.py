@@ -7,19 +7,19 @@ the genome (genomes come back from learners with ids from their own ranges); ``D
 holds one ``CppnGenome`` per CPPN and routes crossover, mutation and distance to each.
 Genomes travel and are checkpointed as plain dicts (:func:`cppn_to_dict` / :func:`dual_to_dict`).
 
-May import neat-python, the project's ``config`` and ``robots.modular.cppn`` (activation maths).
+May import neat-python, the project's ``config``, ``robots.modular.cppn`` (activation maths) and
+``adapt.neat.params`` (INI text to ``neat.Config``).
 """
 
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from itertools import count
 
 import neat
 from neat.genome import DefaultGenome, DefaultGenomeConfig
 
+from thymio_adapt.adapt.neat.params import config_from_text
 from thymio_adapt.robots.modular.cppn import CPPN_ACTIVATIONS
 
 from thymio_adapt.studies.seed002.config import DlesNeatConfig
@@ -223,31 +223,21 @@ def config_text(
     return "\n".join(lines)
 
 
-def _config_from_text(genome_type, text: str) -> neat.Config:
-    fd, path = tempfile.mkstemp(suffix=".ini", prefix="dles_neat_")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        return neat.Config(
-            genome_type,
-            neat.DefaultReproduction,
-            neat.DefaultSpeciesSet,
-            neat.DefaultStagnation,
-            path,
-        )
-    finally:
-        os.unlink(path)
+def _neat_config(genome_type, text: str) -> neat.Config:
+    return config_from_text(
+        text, genome_type, neat.DefaultReproduction, neat.DefaultSpeciesSet, neat.DefaultStagnation
+    )
 
 
 def outer_config(n: DlesNeatConfig, pop_size: int) -> neat.Config:
     """Config of the outer loop (body + controller CPPN on one genome)."""
-    return _config_from_text(DualCppnGenome, config_text("DualCppnGenome", pop_size, n))
+    return _neat_config(DualCppnGenome, config_text("DualCppnGenome", pop_size, n))
 
 
 def inner_config(n: DlesNeatConfig, pop_size: int) -> neat.Config:
     """Config of a learner's population (controller CPPNs only)."""
     extra = {"num_inputs": BRAIN_INPUTS, "num_outputs": BRAIN_OUTPUTS}
-    return _config_from_text(CppnGenome, config_text("CppnGenome", pop_size, n, extra))
+    return _neat_config(CppnGenome, config_text("CppnGenome", pop_size, n, extra))
 
 
 # --- plain data --------------------------------------------------------------------------------
