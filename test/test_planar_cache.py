@@ -19,6 +19,7 @@ from thymio_adapt.controllers.neat_network import __file__ as NEAT_NETWORK_FILE
 from thymio_adapt.controllers.perceptron import __file__ as PERCEPTRON_FILE
 from thymio_adapt.tasks import obstacle_avoidance_loop as OAL
 from thymio_adapt.tasks.obstacle_avoidance import __file__ as OA_FILE
+from thymio_adapt.tasks.obstacle_avoidance import obstacle_avoidance_params
 from thymio_adapt.world import raycast
 from thymio_adapt.world.planar import controllers as C
 from thymio_adapt.world.planar import kernel as K
@@ -54,7 +55,7 @@ def test_cached_seed000_loop_gives_the_generic_loops_bits():
     rng = np.random.default_rng(4)
     params = C.perceptron_params(rng.uniform(-4, 4, (6, 16)), np.ones((6, 7), dtype=bool), 300.0,
                                  2250.0, 2250.0)
-    rp = OAL.obstacle_avoidance_params(300.0, 4500.0)
+    rp = obstacle_avoidance_params(300.0, 4500.0)
     out = []
     for loop in (None, OAL.loop_perceptron_obstacle_avoidance):
         w = _seed000_world()
@@ -78,7 +79,7 @@ def test_closed_loop_equals_run_steps():
     rng = np.random.default_rng(5)
     params = C.perceptron_params(rng.uniform(-4, 4, (6, 16)), np.ones((6, 7), dtype=bool), 300.0,
                                  2250.0, 2250.0)
-    rp = OAL.obstacle_avoidance_params(300.0, 4500.0)
+    rp = obstacle_avoidance_params(300.0, 4500.0)
     a, b = _seed000_world(), _seed000_world()
     run = b.closed_loop(C.perceptron, OAL.obstacle_avoidance_reward, rp)
     for _ in range(3):

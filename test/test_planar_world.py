@@ -12,6 +12,7 @@ import pytest
 
 from thymio_adapt.robots import thymio
 from thymio_adapt.tasks import obstacle_avoidance_loop as OAL
+from thymio_adapt.tasks.obstacle_avoidance import obstacle_avoidance_params
 from thymio_adapt.world.base import WorldBackend
 from thymio_adapt.world.planar import PlanarWorld, PlanarWorldConfig, make_planar_world
 from thymio_adapt.world.planar import controllers as C
@@ -302,7 +303,7 @@ def test_compiled_perceptron_equals_python_controllers_and_run_steps_equals_pyth
             fit += task.step_reward(motors, raw)
         w1.set_wheel_speeds(motors)
         w1.step()
-    rp = OAL.obstacle_avoidance_params(
+    rp = obstacle_avoidance_params(
         cc.max_speed, cfg.task.sensor_max, cfg.task.rotation_divisor
     )
     fit2 = w2.run_steps(

@@ -84,6 +84,7 @@ def seed000_run_seconds(evaluations: int = 800, python_loop: bool = False) -> fl
     every evaluation.
     """
     from thymio_adapt.tasks import obstacle_avoidance_loop as OAL
+    from thymio_adapt.tasks.obstacle_avoidance import obstacle_avoidance_params
     from thymio_adapt.world.planar import controllers as C
     from thymio_adapt.world.planar.world import PlanarWorld
 
@@ -91,7 +92,7 @@ def seed000_run_seconds(evaluations: int = 800, python_loop: bool = False) -> fl
     w = PlanarWorld(n, 0.05, np.random.default_rng(0))
     rng = np.random.default_rng(0)
     genomes = np.ones((n, 7), dtype=bool)
-    rp = OAL.obstacle_avoidance_params(300.0, 4500.0)  # seed 000's defaults
+    rp = obstacle_avoidance_params(300.0, 4500.0)  # seed 000's defaults
     state = np.zeros((n, 1))
     if python_loop:
         from thymio_adapt.config import ExperimentConfig

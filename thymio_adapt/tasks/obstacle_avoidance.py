@@ -44,6 +44,30 @@ class ObstacleAvoidanceConfig(Section):
     )
 
 
+#: divisor of |left − right| in s_rot per ``task.rotation_divisor``, in units of m_max
+ROTATION_DIVISORS = {"max_speed": 1.0, "twice_max_speed": 2.0}
+
+
+def obstacle_avoidance_params(
+    max_speed: float, sensor_max: float, rotation_divisor: str = "max_speed"
+) -> np.ndarray:
+    """
+    Return the rparams of the reward kernel (:func:`reward_kernel`).
+
+    (s_rot's divisor, sensor_max), the divisor being m_max (``max_speed``, the original code's) or
+    2·m_max (``twice_max_speed``), as ``task.rotation_divisor`` chooses; the divisor
+    :class:`ObstacleAvoidance` divides by too.
+    """
+    if rotation_divisor not in ROTATION_DIVISORS:
+        raise ValueError(
+            f"rotation_divisor must be one of {sorted(ROTATION_DIVISORS)}, "
+            f"not {rotation_divisor!r}"
+        )
+    return np.array(
+        [max_speed * ROTATION_DIVISORS[rotation_divisor], sensor_max], dtype=np.float64
+    )
+
+
 def _reward(i, cmd, prox, inputs, ev, rparams):
     """
     Robot i's s_trans·(1 − s_rot)·(1 − v_sens) from row i of ``cmd`` and ``prox``.
@@ -113,9 +137,8 @@ class ObstacleAvoidance(TaskBase):
         self.max_speed = cfg.controller.max_speed
         self.sensor_max = cfg.task.sensor_max
         self.max_fitness = cfg.task.max_fitness
-        self.rotation_scale = self.max_speed * (
-            2.0 if cfg.task.rotation_divisor == "twice_max_speed" else 1.0
-        )
+        self.rotation_divisor = cfg.task.rotation_divisor
+        self.rotation_scale = self.max_speed * ROTATION_DIVISORS[self.rotation_divisor]
 
     def step_reward(self, motors: np.ndarray, raw: np.ndarray, world=None) -> np.ndarray:
         left, right = motors[:, 0], motors[:, 1]
@@ -135,7 +158,10 @@ class ObstacleAvoidance(TaskBase):
         # registers the kernel's closed loop with seed 000's perceptron, cached on disk
         import thymio_adapt.tasks.obstacle_avoidance_loop  # noqa: F401
 
-        return CompiledReward(reward_kernel(), np.array([self.rotation_scale, self.sensor_max]))
+        return CompiledReward(
+            reward_kernel(),
+            obstacle_avoidance_params(self.max_speed, self.sensor_max, self.rotation_divisor),
+        )
 
 
 register("task", ObstacleAvoidanceConfig, ObstacleAvoidance)
