@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import random
 import statistics
-import time
 
 import numpy as np
 
@@ -63,8 +62,7 @@ def bench_dles(
     physics engine ("mujoco" | "pybullet", see ``world.modular.mujoco_sim.make_sim``).
     """
     from thymio_adapt.studies.seed002.config import dles_config
-    from thymio_adapt.world.modular.evaluator import make_controller
-    from thymio_adapt.world.modular.mujoco_sim import make_sim
+    from thymio_adapt.world.modular.evaluator import timed_evaluation
 
     base = dles_config(arena=arena)
     samples = _bodies(base, n_bodies, seed)
@@ -82,12 +80,8 @@ def bench_dles(
         )
         walls, sims, fits, pos = [], [], [], []
         for d, body in samples:
-            with make_sim(cfg, arena) as w:
-                w.load_body(body)
-                ctrl = make_controller(cfg, body, d["brain"])
-                t0 = time.perf_counter()
-                r = w.evaluate(ctrl)
-                walls.append(time.perf_counter() - t0)
+            r, wall = timed_evaluation(cfg, body, d["brain"])
+            walls.append(wall)
             sims.append(r.sim_time)
             fits.append(r.fitness)
             pos.append(r.final_xy)

@@ -22,7 +22,6 @@ import argparse
 import json
 import statistics
 import sys
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -95,18 +94,14 @@ def with_physics(cfg, backend: str, substeps: int, iterations: int):
 
 def evaluate(cfg, robot: Robot, start=STARTS[0]) -> tuple[float, float]:
     """Fitness and wall seconds of one evaluation of ``robot`` under ``cfg`` from ``start``."""
-    from thymio_adapt.world.modular.evaluator import decode_genome_body, make_controller
-    from thymio_adapt.world.modular.mujoco_sim import make_sim
+    from thymio_adapt.world.modular.evaluator import decode_genome_body, timed_evaluation
 
     body = decode_genome_body(cfg, robot.body_cppn)
     if not body.actuators:
         return 0.0, 0.0
-    with make_sim(cfg) as world:
-        yaw, xy = start
-        world.load_body(body, start_yaw=yaw, start_xy=xy)
-        t0 = time.perf_counter()
-        result = world.evaluate(make_controller(cfg, body, robot.brain_cppn))
-        return float(result.fitness), time.perf_counter() - t0
+    yaw, xy = start
+    result, wall = timed_evaluation(cfg, body, robot.brain_cppn, start_yaw=yaw, start_xy=xy)
+    return float(result.fitness), wall
 
 
 def converged(value: float, reference_range: tuple[float, float]) -> bool:

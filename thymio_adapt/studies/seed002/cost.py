@@ -13,7 +13,6 @@ May import numpy, neat-python and the world plug-ins (a tool, not a library part
 from __future__ import annotations
 
 import statistics
-import time
 from collections import defaultdict
 
 #: studies of at least this many evaluations get a projection before they start (timing it
@@ -26,17 +25,11 @@ SAMPLE = 3
 def seconds_per_evaluation(cfg, n_bodies: int = SAMPLE, seed: int = 0) -> float:
     """Median wall seconds of one full evaluation of ``cfg``'s generation-0 bodies that move."""
     from thymio_adapt.studies.seed002.bench import _bodies
-    from thymio_adapt.world.modular.evaluator import make_controller
-    from thymio_adapt.world.modular.mujoco_sim import make_sim
+    from thymio_adapt.world.modular.evaluator import timed_evaluation
 
-    walls = []
-    for d, body in _bodies(cfg, n_bodies, seed):
-        with make_sim(cfg) as world:
-            world.load_body(body)
-            t0 = time.perf_counter()
-            world.evaluate(make_controller(cfg, body, d["brain"]))
-            walls.append(time.perf_counter() - t0)
-    return statistics.median(walls)
+    return statistics.median(
+        timed_evaluation(cfg, body, d["brain"])[1] for d, body in _bodies(cfg, n_bodies, seed)
+    )
 
 
 def projection(specs, timer=None) -> list[dict]:

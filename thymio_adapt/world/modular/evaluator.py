@@ -14,6 +14,7 @@ May import numpy, pybullet, mujoco, ``robots``, ``controllers`` and this package
 from __future__ import annotations
 
 import math
+import time
 
 
 from thymio_adapt.controllers.hyperneat import HyperNeatController, make_substrate
@@ -48,6 +49,25 @@ def make_controller(cfg, body: Body, brain_cppn: dict) -> HyperNeatController:
         cfg.controller.max_weight,
         cfg.controller.network,
     )
+
+
+def timed_evaluation(
+    cfg, body: Body, brain_cppn: dict, start_yaw: float = 0.0, start_xy=(0.0, 0.0)
+):
+    """
+    Evaluate ``body`` with ``brain_cppn`` once, in a world of its own; return (result, wall s).
+
+    The wall seconds are the evaluation's alone, without building the world or the controller:
+    what the seed-002 bench, its cost projection and its convergence tool time.
+    """
+    from thymio_adapt.world.modular.mujoco_sim import make_sim
+
+    with make_sim(cfg) as world:
+        world.load_body(body, start_yaw=start_yaw, start_xy=start_xy)
+        controller = make_controller(cfg, body, brain_cppn)
+        t0 = time.perf_counter()
+        result = world.evaluate(controller)
+        return result, time.perf_counter() - t0
 
 
 class BodyEvaluator:
