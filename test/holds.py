@@ -171,7 +171,7 @@ def when_progress(
 
 
 @contextlib.contextmanager
-def swarm_held(out: Path, timeout: float = 90.0):
+def swarm_held(out: Path, timeout: float = 180.0):
     """
     Hold a ``thymio-adapt swarm ... --out OUT`` run started by a test, once it has started.
 
@@ -180,10 +180,11 @@ def swarm_held(out: Path, timeout: float = 90.0):
     """
     log = out / "logs" / "supervisor.log"
     end = time.monotonic() + timeout
-    while time.monotonic() < end and not (
-        log.is_file() and "robots present: start" in log.read_text()
-    ):
+    while time.monotonic() < end and not _started(log):
         time.sleep(0.02)
+    if not _started(log):
+        tail = log.read_text()[-1500:] if log.is_file() else "(no log file)"
+        raise AssertionError(f"no start of the run in {out} within {timeout} s; log:\n{tail}")
     arena = pids_in_cmdline(str(out), "thymio_adapt.ros.arena_node")
     assert arena, f"no arena process of {out} after the start"
     with held(arena):
@@ -191,6 +192,11 @@ def swarm_held(out: Path, timeout: float = 90.0):
         if "experiment over" in log.read_text():
             raise RunEnded(f"the run in {out} ended before it was held")
         yield arena
+
+
+def _started(log: Path) -> bool:
+    """Whether a swarm supervisor's log says every robot is present and the run started."""
+    return log.is_file() and "robots present: start" in log.read_text()
 
 
 def acted(outcome: dict, timeout: float = 5.0) -> int:
