@@ -1,8 +1,8 @@
 """
 Seed 001's per-robot NEAT learner.
 
-Algorithm 1's exchange, the global innovation registry (across learners and processes),
-determinism, and the checks on received genomes.
+Algorithm 1's exchange, node ids (the same across learners and processes) and each robot's
+innovation numbers, determinism, and the checks on received genomes.
 """
 
 import copy
@@ -18,7 +18,9 @@ import numpy as np
 import pytest
 
 from thymio_adapt.adapt.neat import NeatLearner, NeatLearnerConfig
+from thymio_adapt.adapt.neat.genome import chromosome
 from thymio_adapt.adapt.neat.innovation import REGISTRY, InnovationRegistry, node_depth
+from thymio_adapt.adapt.neat.reproduction import copy_genome
 from thymio_adapt.adapt.neat.serialize import (
     GenomeRejected,
     genome_from_dict,
@@ -122,22 +124,58 @@ def test_two_robots_in_two_processes_equal_one_process():
     )  # structure grew
 
 
-def test_innovation_numbers_agree_across_learners_and_fresh_registries():
+def test_innovation_numbers_are_each_robots_own_in_order_of_first_appearance():
+    """
+    NEAT4J numbers genes per robot as they first appear; node ids agree everywhere.
+
+    The pins and first links as ``initialiseInnovations`` numbers them (inputs 1..n, outputs,
+    then the links output by output); a link keeps its number in every genome of the robot;
+    numbers are dense (every number up to the robot's last names one gene); node ids are the
+    structural registry's, so a fresh registry in another process gives the same ones.
+    """
     a, b = (_Robot(i, 2, 11) for i in range(2))
     for _ in range(15):
         ma, mb = a.evaluate(), b.evaluate()
         a.receive_and_breed(mb)
         b.receive_and_breed(ma)
     fresh = InnovationRegistry()  # what another process would compute, with no shared state
-    seen = {}
     for robot in (a, b):
+        gc = robot.learner.neat_config.genome_config
+        history = gc.innovation_history
+        n_in, n_out = gc.num_inputs, gc.num_outputs
+        assert [history.label(-1 - j) for j in range(n_in)] == list(range(1, n_in + 1))
+        assert [history.label(o) for o in range(n_out)] == [n_in + 1 + o for o in range(n_out)]
+        first = [history.label((-1 - j, o)) for o in range(n_out) for j in range(n_in)]
+        assert first == list(range(n_in + n_out + 1, n_in + n_out + 1 + n_in * n_out))
+        seen = {}
         for _, g in robot.learner.population():
             for (i, o), c in g.connections.items():
                 assert seen.setdefault((i, o), c.innovation) == c.innovation
-                assert c.innovation == fresh.connection_innovation(i, o)
-            for k in g.nodes:
-                assert k < 2 or node_depth(k) >= 1
-    assert len(seen) > 8 and REGISTRY.collisions == 0
+                assert c.innovation == history.label((i, o))
+                for end in (i, o):
+                    if end >= n_out:  # a hidden node: the id of its split, the same elsewhere
+                        assert node_depth(end) >= 1
+        assert len(seen) > 8
+        numbers = [history.label(k) for k in history.keys()]
+        assert numbers == list(range(1, history.next_number))
+    assert REGISTRY.collisions == 0 and fresh.collisions == 0
+
+
+def test_a_split_numbers_its_node_then_its_lower_then_its_upper_link():
+    learner = NeatLearner(NeatLearnerConfig(population_size=20), 3, 1, seed=2)
+    gc = learner.neat_config.genome_config
+    g = copy_genome(learner.population()[0][1])
+    history = gc.innovation_history
+    start = history.next_number
+    random.seed(1)
+    g.mutate_add_node(gc)
+    (node,) = [k for k in g.nodes if k >= 1]
+    (lower,) = [k for k in g.connections if k[1] == node]
+    (upper,) = [k for k in g.connections if k[0] == node]
+    assert [history.label(node), history.label(lower), history.label(upper)] == [
+        start, start + 1, start + 2
+    ]
+    assert g.connections[lower].innovation == start + 1
 
 
 def test_same_split_gets_the_same_node_id_and_a_repeated_split_a_new_one():
@@ -146,7 +184,6 @@ def test_same_split_gets_the_same_node_id_and_a_repeated_split_a_new_one():
     assert n == r2.split_node(-1, 0) and node_depth(n) == 1
     assert r1.split_node(-1, 0, existing={n}) != n
     assert node_depth(r1.split_node(n, 0)) == 2
-    assert r1.connection_innovation(-1, 0) != r1.connection_innovation(0, -1)
 
 
 def test_determinism_and_isolation_from_the_global_random_stream():
@@ -303,6 +340,37 @@ def test_genome_dict_round_trip():
     validate_genome_dict(d, num_inputs=4, num_outputs=2, sender="r1", self_id="r0", fitness=3.0)
     assert genome_to_dict(genome_from_dict(d, gc)) == d
     assert json.loads(json.dumps(d)) == d
+    # the chromosome order travels, with a hidden node placed among the links
+    order = d["chromosome"]
+    assert any(e < 0 for e in order) and order != sorted(order)
+    assert chromosome(genome_from_dict(d, gc), 2) == tuple(
+        (d["connections"][e]["in"], d["connections"][e]["out"]) if e >= 0
+        else d["nodes"][-1 - e]["key"] for e in order
+    )
+
+
+def test_a_received_genome_keeps_its_order_and_gets_the_receivers_numbers():
+    """The sender's numbers mean nothing to the receiver: its own history numbers the genes."""
+    d, _ = _valid()
+    receiver = NeatLearner(CFG, 4, 2, seed=1)
+    gc = receiver.neat_config.genome_config
+    genome = genome_from_dict(d, gc)
+    receiver.tell([0.0] * len(receiver.population()))
+    history = gc.innovation_history
+    before = history.next_number
+    assert receiver.receive(genome, 5.0)
+    (newcomer,) = [g for _, g in receiver.population() if g.fitness == 5.0]
+    order = chromosome(newcomer, 2)
+    assert order == chromosome(genome, 2)
+    new = [k for k in order if history.label(k) >= before]
+    # genes the receiver had never seen, numbered on receipt, in chromosome order
+    assert [history.label(k) for k in new] == list(range(before, history.next_number))
+    assert len(new) >= 2
+    for k in order:
+        if isinstance(k, tuple):
+            assert newcomer.connections[k].innovation == history.label(k)
+    assert any(genome.connections[k].innovation != history.label(k)
+               for k in order if isinstance(k, tuple))
 
 
 def _broken(change):
@@ -348,6 +416,12 @@ CASES = {
     "bad_type_key": _set(("nodes", 0, "key"), 1.5),
     "missing_field": lambda d: d["connections"][0].pop("innovation"),
     "input_as_node": _set(("nodes", 0, "key"), -1),
+    "bad_chromosome": lambda d: d["chromosome"].pop(),
+    "bad_chromosome_twice": lambda d: d["chromosome"].__setitem__(-1, d["chromosome"][0]),
+    "bad_chromosome_output": lambda d: d["chromosome"].__setitem__(
+        -1, -1 - [n["key"] for n in d["nodes"]].index(0)
+    ),
+    "bad_type_chromosome": lambda d: d.update(chromosome="0,1"),
 }
 REASONS = {
     "non_finite_inf": "non_finite",
@@ -358,6 +432,9 @@ REASONS = {
     "duplicate_connection": "duplicate",
     "bad_type_key": "bad_type",
     "input_as_node": "bad_node",
+    "bad_chromosome_twice": "bad_chromosome",
+    "bad_chromosome_output": "bad_chromosome",
+    "bad_type_chromosome": "bad_type",
 }
 
 

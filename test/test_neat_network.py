@@ -196,14 +196,11 @@ def test_a_new_node_gets_the_hidden_activation_and_outputs_keep_the_sigmoid():
     """mutate_add_node sets ``hidden_activation`` (tanh by default; sigmoid as the control)."""
     import random
 
-    from thymio_adapt.adapt.neat.innovation import RegistryTracker
-
     for overrides, expected in (({}, "neat4j_tanh"),
                                 ({"SeedGenome.hidden_activation": "neat4j_sigmoid"},
                                  "neat4j_sigmoid")):  # fmt: skip
         config = neat_config(NeatLearnerConfig(library_overrides=overrides), 2, 1)
         gc = config.genome_config
-        gc.innovation_tracker = RegistryTracker()
         g = SeedGenome(1)
         g.configure_new(gc)
         random.seed(3)

@@ -8,7 +8,7 @@ import pytest
 from pydantic import ValidationError
 
 from thymio_adapt.adapt.neat import params as P
-from thymio_adapt.adapt.neat.genome import SeedGenome, UniformPerturbFloatAttribute
+from thymio_adapt.adapt.neat.genome import SeedGenome, UniformPerturbFloatAttribute, chromosome
 from thymio_adapt.adapt.neat.learner import NeatLearner
 from thymio_adapt.adapt.neat.params import (
     LEVELS,
@@ -18,6 +18,7 @@ from thymio_adapt.adapt.neat.params import (
     neat_config,
     robot_population_size,
 )
+from thymio_adapt.adapt.neat.reproduction import copy_genome
 from thymio_adapt.adapt.neat.speciation import SeedSpeciesSet
 from thymio_adapt.config import ConfigError
 
@@ -272,20 +273,70 @@ def _genome(connections, hidden=()):
     return g, cfg.genome_config
 
 
-def test_compatibility_is_neat_delta_with_separate_excess_and_disjoint_coefficients():
-    a, gc = _genome([((-1, 0), 1.0, 1), ((-2, 0), 0.5, 2), ((-1, 5), 0.0, 10)], hidden=(5,))
-    b, _ = _genome([((-1, 0), 0.0, 1), ((-2, 0), 0.5, 3)])
-    # a vs b: matching innovation 1 (|Δw| = 1); disjoint: 2 (a), 3 (b); excess: 10 and node 5 (a)
-    n = max(3 + 2, 2 + 1)
+def _coefficients(gc, excess, disjoint, weight):
     (
         gc.compatibility_excess_coefficient,
         gc.compatibility_disjoint_coefficient,
         gc.compatibility_weight_coefficient,
-    ) = (1.5, 0.5, 0.7)
-    assert math.isclose(a.distance(b, gc), 1.5 * 2 / n + 0.5 * 2 / n + 0.7 * 1.0)
-    gc.compatibility_excess_coefficient = 0.5
-    assert math.isclose(a.distance(b, gc), 0.5 * 2 / n + 0.5 * 2 / n + 0.7 * 1.0)
-    assert math.isclose(a.distance(b, gc), b.distance(a, gc))
+    ) = (excess, disjoint, weight)
+
+
+def test_compatibility_is_neat4j_walk_over_chromosomes_in_their_order():
+    """
+    ``NEATSpecieManager.compatibilityScore`` by hand, on a split genome and its parent.
+
+    2 inputs, 1 output: pins 1, 2 (inputs) and 3 (output), links (-1,0) 4 and (-2,0) 5. Splitting
+    (-1,0) puts node 6 in its slot and appends (-1,6) 7 and (6,0) 8: the child's numbers are
+    1 2 3 6 5 7 8, the parent's 1 2 3 4 5. The walk matches the pins, counts the parent's 4 and 5
+    as disjoint (both below 6), and once the parent has run out the child's 6, 5, 7, 8 as
+    excess, so the link both have, 5, is never matched: D = 2, E = 4 of N = 7 genes (textbook
+    NEAT: 5 matches, D = 1, E = 3). W̄ divides by the N - D - E = 1 "matches" left.
+    """
+    gc = neat_config(NeatLearnerConfig(), 2, 1).genome_config
+    parent = SeedGenome(1)
+    parent.configure_new(gc)
+    for k, w in zip(parent.connections, (0.3, -0.6)):
+        parent.connections[k].weight = w
+    seed = next(s for s in range(100) if random.seed(s) or random.choice([0, 1]) == 0)
+    child = copy_genome(parent)
+    random.seed(seed)  # add-node's first draw picks the link: the first one
+    child.mutate_add_node(gc)
+    labels = [gc.innovation_history.label(k) for k in chromosome(child, 1)]
+    assert labels == [6, 5, 7, 8]
+    _coefficients(gc, 1.5, 0.5, 0.7)
+    assert math.isclose(child.distance(parent, gc), 1.5 * 4 / 7 + 0.5 * 2 / 7)
+    assert math.isclose(parent.distance(child, gc), 1.5 * 4 / 7 + 0.5 * 2 / 7)
+    _coefficients(gc, 0.5, 0.5, 0.7)
+    assert math.isclose(child.distance(parent, gc), 0.5 * 6 / 7)
+
+
+def test_compatibility_leaves_out_the_tail_of_the_genome_that_ends_last():
+    """
+    Stop the walk when the first of two genomes of equal length runs out.
+
+    The other's last gene is not counted. Two genomes of 2 inputs, 2 outputs (pins 1-4, links
+    5-8) that each added one link, numbered 9 and 10: D = 1 (the 9), E = 0, and W̄ is the links'
+    |Δw| sum over the 8 matches (4 pins, 4 links).
+    """
+    gc = neat_config(NeatLearnerConfig(), 2, 2).genome_config
+    a = SeedGenome(1)
+    a.configure_new(gc)
+    b = copy_genome(a)
+    deltas = [0.2, 0.4, 0.1, 0.5]
+    for k, d in zip(b.connections, deltas):
+        gene = b.connections[k].copy()
+        gene.weight += d
+        b.connections[k] = gene
+    for genome, key in ((a, (0, 1)), (b, (1, 0))):
+        gene = SeedGenome.create_connection(gc, *key, gc.innovation_history.label(key))
+        gene.weight, gene.enabled = 0.0, True
+        genome.connections[key] = gene
+        genome.chromosome = chromosome(genome, 2) + (key,)
+        genome.__dict__.pop("_summary", None)
+    _coefficients(gc, 1.0, 0.5, 0.4)
+    expected = 0.5 * 1 / 9 + 0.4 * sum(deltas) / 8
+    assert math.isclose(a.distance(b, gc), expected)
+    assert math.isclose(b.distance(a, gc), expected)
 
 
 def _run(cfg, generations=6, seed=0, fitness=None):
@@ -306,17 +357,22 @@ def test_crossover_probability_sets_the_share_of_crossed_children():
 
 
 def test_add_node_probability_changes_growth():
-    """Distinct hidden nodes alive after 8 generations (each one an add-node), over 3 seeds."""
+    """
+    Distinct splits made in 8 generations (each one an add-node), over 3 seeds.
 
-    def distinct(p):
-        return sum(
-            len({k for _, g in _run(NeatLearnerConfig(p_add_node=p, population_size=100),
-                                    generations=8, seed=seed).population()
-                 for k in g.nodes if k >= 2})
-            for seed in range(3)
-        )
+    Population 100: about 8 add-nodes per run at 0.01 and 40 at 0.05, fewer distinct splits at
+    the higher rate, where genomes often split the same one of the 8 first links.
+    """
 
-    low, high = distinct(0.01), distinct(0.05)
+    def splits(p):
+        total = 0
+        for seed in range(3):
+            learner = _run(NeatLearnerConfig(p_add_node=p, population_size=100), 8, seed)
+            history = learner.neat_config.genome_config.innovation_history
+            total += sum(1 for k in history.keys() if isinstance(k, int) and k >= 2)
+        return total
+
+    low, high = splits(0.01), splits(0.05)
     assert 2 * low < high
 
 

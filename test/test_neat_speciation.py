@@ -28,15 +28,19 @@ def make():
     """
     Return a factory of genomes of one structure, every weight ``w``: δ = 0.4·|Δw| between two.
 
-    Also the learner whose config they belong to.
+    Also the learner whose config they belong to. NEAT4J's W̄ divides the links' weight
+    differences by every matching gene, the 6 pins among them (4 inputs, 2 outputs, 8 links):
+    the weights are ``w`` times 14/8, so that δ = 0.4·(8/14)·(14/8)·|Δw|.
     """
     learner = NeatLearner(CFG, 4, 2, seed=0)
     base = genome_to_dict(learner.population()[0][1])
     gc = learner.neat_config.genome_config
     keys = iter(range(10_000, 1_000_000))
+    links = len(base["connections"])
+    scale = (links + gc.num_inputs + gc.num_outputs) / links
 
     def genome(w, fitness):
-        d = dict(base, connections=[dict(c, weight=w) for c in base["connections"]])
+        d = dict(base, connections=[dict(c, weight=w * scale) for c in base["connections"]])
         g = genome_from_dict(d, gc, key=next(keys))
         g.fitness = float(fitness)
         return g

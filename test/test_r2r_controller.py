@@ -39,8 +39,11 @@ def _evolved(overrides=None, seed=5, generations=20):
 @pytest.fixture(scope="module")
 def seed_genomes():
     """Return the seed's set-up (NEAT4J's sigmoid, sum), with hidden nodes and recurrent links."""
-    learner, genomes = _evolved(seed=6)
-    kept = [g for g in genomes if len(pack_genome(g, learner.neat_config).commit_src)]
+    for seed in range(6, 40):  # the first seed whose population holds a recurrent genome
+        learner, genomes = _evolved(seed=seed)
+        kept = [g for g in genomes if len(pack_genome(g, learner.neat_config).commit_src)]
+        if kept:
+            break
     chosen = kept[:1] + [g for g in genomes if g is not kept[0]][:3]  # values kept between steps
     assert len(chosen[1].nodes) > 2  # hidden nodes exist (the test would be weak otherwise)
     return learner, chosen

@@ -25,7 +25,7 @@ import pytest
 from neat.genes import BaseGene
 
 from thymio_adapt.adapt.neat import NeatLearner, NeatLearnerConfig
-from thymio_adapt.adapt.neat.genome import own_genes
+from thymio_adapt.adapt.neat.genome import chromosome, own_genes
 from thymio_adapt.adapt.neat.reproduction import copy_genome
 from thymio_adapt.controllers.neat_network import ACTIVATIONS, AGGREGATIONS, pack_genome
 from thymio_adapt.tasks.foraging import Foraging, ForagingTaskConfig, make_foraging_world
@@ -52,7 +52,13 @@ def _evolved(overrides=None, seed=5, generations=60):
 
 @pytest.fixture(scope="module")
 def seed_genomes():
-    learner, genomes = _evolved()
+    """Return the first seed's genomes with hidden nodes, recurrent reads and repeated nodes."""
+    for seed in range(5, 40):
+        learner, genomes = _evolved(seed=seed)
+        nets = [pack_genome(g, learner.neat_config) for g in genomes]
+        if (any(len(n.commit_src) for n in nets)
+                and any(len(set(n.eval_keys)) < n.n_eval for n in nets)):
+            break
     assert max(len(g.nodes) for g in genomes) > 4                                # hidden nodes
     return learner, genomes
 
@@ -276,26 +282,59 @@ def test_quick_gene_mutate_follows_a_changed_config(seed_genomes):
 
 
 def _reference_distance(a, b, config):
-    """Return the compatibility δ as first written (sets, counting past the other's largest)."""
-    def summ(g):
-        w = {cg.innovation: cg.weight for cg in g.connections.values()}
-        hidden = frozenset(k for k in g.nodes if k >= config.num_outputs)
-        return w, hidden, max(max(w, default=-1), max(hidden, default=-1)), len(w) + len(g.nodes)
+    """
+    Return δ as ``NEATSpecieManager.compatibilityScore`` computes it, line by line, in Python.
 
-    wa, na, top_a, size_a = summ(a)
-    wb, nb, top_b, size_b = summ(b)
-    matching = wa.keys() & wb.keys()
-    excess = disjoint = 0
-    for only, top in ((wa.keys() - matching, top_b), (wb.keys() - matching, top_a),
-                      (na - nb, top_b), (nb - na, top_a)):
-        beyond = sum(1 for k in only if k > top)
-        excess += beyond
-        disjoint += len(only) - beyond
-    w_bar = sum([abs(wa[k] - wb[k]) for k in matching]) / len(matching) if matching else 0.0
-    n = max(size_a, size_b, 1)
+    The genes are the chromosomes (pins first) as (innovation number, weight or None).
+    """
+    history = config.innovation_history
+
+    def genes(g):
+        pins = [(n, None) for n in range(1, history.pins + 1)]
+        return pins + [
+            (history.label(k), g.connections[k].weight if isinstance(k, tuple) else None)
+            for k in chromosome(g, config.num_outputs)
+        ]
+
+    applicant, rep = genes(a), genes(b)
+    disjoints = excess = 0
+    applicant_idx = rep_idx = 0
+    applicant_ended = rep_ended = False
+    weight_diff_total = 0.0
+    n = max(len(applicant), len(rep))
+    while True:
+        (x, wx), (y, wy) = applicant[applicant_idx], rep[rep_idx]
+        if x == y:
+            if wx is not None and wy is not None:
+                weight_diff_total += abs(wx - wy)
+            applicant_idx += 1
+            rep_idx += 1
+        elif x > y:
+            if rep_idx < len(rep) and not rep_ended:
+                rep_idx += 1
+                disjoints += 1
+            else:
+                applicant_idx += 1
+                excess += 1
+        elif x < y:
+            if applicant_idx < len(applicant) and not applicant_ended:
+                applicant_idx += 1
+                disjoints += 1
+            else:
+                rep_idx += 1
+                excess += 1
+        if applicant_idx == n or rep_idx == n:
+            break
+        if applicant_idx == len(applicant):
+            applicant_idx %= len(applicant)
+            applicant_ended = True
+        elif rep_idx == len(rep):
+            rep_idx %= len(rep)
+            rep_ended = True
+    av = 0 if n == disjoints + excess else weight_diff_total / (n - disjoints - excess)
     return (config.compatibility_excess_coefficient * excess / n
-            + config.compatibility_disjoint_coefficient * disjoint / n
-            + config.compatibility_weight_coefficient * w_bar)
+            + config.compatibility_disjoint_coefficient * disjoints / n
+            + config.compatibility_weight_coefficient * av)
 
 
 def test_distance_equals_reference_formula(seed_genomes):
@@ -304,9 +343,7 @@ def test_distance_equals_reference_formula(seed_genomes):
     values = set()
     for a, b in itertools.product(genomes, genomes):
         d = a.distance(b, gc)
-        # the compiled merge adds the weight differences in innovation order: equal to rounding
-        assert d == pytest.approx(_reference_distance(a, b, gc), rel=1e-12, abs=1e-15)
-        assert d == b.distance(a, gc)
+        assert d == _reference_distance(a, b, gc)  # the same operations in the same order
         values.add(d)
     assert len(values) > 10  # the genomes differ in structure and weights
 
@@ -352,9 +389,9 @@ def test_wall_precheck_never_hides_a_robot_against_a_wall(robot):
 # (config id in config/seed001/design_pydoe3.csv, robots, evaluations) -> sha256 of the records and
 # exchanges of that run (the same in separate processes); remade only when the science changes
 FINGERPRINTS = {
-    (8, 1, 200): "4b3e857307315a247dfdb9c1e6010686e582b3ca4415f9b70a9830e46ebc2465",
-    (1, 4, 240): "e829b60944115afc3949a8761ff0e4ad67ae82de0ca6972ed7ea01d6babfa655",
-    (3, 2, 300): "9cdf12e507eda9804124b03c129c222a96441b28d3581aaeeb6b59618ffb497f",
+    (8, 1, 200): "28fb321088de919857eda76942ab6db5fa371e787a5c65880ab2cd5518e13a80",
+    (1, 4, 240): "760fd7000807ea153766397d8ae755e6095f0d19e94353697e7e3bb0833ecf82",
+    (3, 2, 300): "d31c3ff983d553cb646da8eea643fc444b597c4af2e725ddbb0abdf3bb0007f2",
 }
 
 

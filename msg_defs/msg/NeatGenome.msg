@@ -17,6 +17,7 @@ string[] node_activation
 string[] node_aggregation
 int64[] conn_in                 # connection genes: input pins are -1..-n_in
 int64[] conn_out
-int64[] conn_innovation         # global innovation registry numbers
+int64[] conn_innovation         # the sender's innovation numbers (the receiver numbers its own)
 float64[] conn_weight
 bool[] conn_enabled
+int64[] chromosome              # NEAT4J gene order after the pins: c >= 0 connection c, -1-n node n

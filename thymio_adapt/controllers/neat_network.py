@@ -294,7 +294,7 @@ def _act(code, z):
         return max(0.0, 1 - abs(z))
     if code == 16:  # square
         return z**2
-    return z**3  # cube
+    return math.pow(z, 3.0)  # cube: C pow, as Python's float ** int (z*z*z rounds twice)
 
 
 @njit(cache=False, inline="always")

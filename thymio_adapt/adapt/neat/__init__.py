@@ -4,7 +4,7 @@ Seed 001's per-robot NEAT learner on neat-python, extended only through its plug
 - :mod:`.params`: the 21 parameters (``NeatLearnerConfig``) and the generated ``neat.Config``;
 - :mod:`.genome`, :mod:`.speciation`, :mod:`.reproduction`: the seed's mechanisms neat-python
   lacks;
-- :mod:`.innovation`: the global innovation registry (ids derived from structure);
+- :mod:`.innovation`: node ids derived from structure (global), innovation numbers per robot;
 - :mod:`.learner`: ``NeatLearner`` (ask/tell, robot-to-robot exchange as Algorithm 1);
 - :mod:`.serialize`: genomes as plain dicts and the checks for received ones.
 

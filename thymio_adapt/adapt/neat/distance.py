@@ -1,19 +1,21 @@
 """
-NEAT's compatibility distance, compiled: one genome's genes as one sorted array, a merge per pair.
+NEAT4J's compatibility δ, compiled: one genome's chromosome as one array, a walk per pair.
 
-Why: speciation compares every genome with species representatives until one is compatible
-(:func:`first_compatible`, up to one pair per genome and species each generation), and the
-dictionary-and-set version cost about 6 us a pair, with the Python loop around it a large share
-of NEAT's time in a 20 000-evaluation run. Here each genome is packed once
-(:func:`pack`, cached on the genome) and a pair is one compiled merge over the two sorted
-innovation lists (0.6 us). The formula is :meth:`~.genome.SeedGenome.distance`'s; only the
-order in which the weight differences of matching genes are added differs (ascending innovation
-number instead of a set's order), so values agree to rounding (tested against the reference
-formula).
+Why compiled: speciation compares every genome with species representatives until one is
+compatible (:func:`first_compatible`, up to one pair per genome and species each generation);
+each genome is packed once (:func:`pack`, cached on the genome) and a pair is one compiled walk.
 
-Layout of a packed genome (float64; integers are exact): connection count c, hidden-node count h,
-gene count (connections + nodes), largest number (innovation or hidden id, -1 if none), then the
-c innovation numbers ascending, their c weights, the h hidden-node ids ascending.
+What the walk is: ``NEATSpecieManager.compatibilityScore`` (NEATSpecieManager.java:15-78), line
+for line. It was written for chromosomes sorted by innovation number, and NEAT4J's are not (an
+add-node puts the new node, with a new number, in the split link's slot), so its counts are not
+the textbook ones: a gene out of order makes the walk count the other genome's genes after it as
+disjoint and its own as excess; when the longer genome runs out first, the shorter one's genes
+beyond it are not counted at all; N is the longer genome's gene count, pins included; W̄ divides
+the matching links' weight differences by all matches, the node genes (pins too) among them.
+``test/test_neat_distance.py`` checks it against the seed's own class, run with a JDK.
+
+Layout of a packed genome (float64; integers are exact): gene count n, then the n innovation
+numbers in chromosome order (pins first), then the n weights (NaN for a node gene).
 
 May import numpy, numba and :mod:`thymio_adapt.numba_cache`.
 """
@@ -28,84 +30,71 @@ ensure_cache_dir()
 
 from numba import njit  # noqa: E402
 
-HEAD = 4
+HEAD = 1
 
 
-def pack(weights: dict, hidden, n_genes: int) -> np.ndarray:
-    """Pack ``{innovation: weight}``, the hidden node ids and the gene count (see the layout)."""
-    inn = sorted(weights)
-    hid = sorted(hidden)
-    top = max(inn[-1] if inn else -1, hid[-1] if hid else -1)
-    return np.array(
-        [len(inn), len(hid), n_genes, top] + inn + [weights[k] for k in inn] + hid,
-        dtype=np.float64,
-    )
-
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _beyond(a, start, n, top):
-    """How many of the n ascending values a[start:start+n] exceed top."""
-    k = 0
-    for j in range(n - 1, -1, -1):
-        if a[start + j] > top:
-            k += 1
-        else:
-            break
-    return k
-
-
-@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
-def _matches(a, oa, na, wa, b, ob, nb, wb):
-    """
-    Count the values a[oa:oa+na] and b[ob:ob+nb] (both ascending) share, by a merge.
-
-    With weight offsets ``wa``, ``wb`` >= 0 also the sum of |a[wa+i] - b[wb+j]| over the matches,
-    in ascending order; else 0.
-    """
-    i = 0
-    j = 0
-    m = 0
-    wsum = 0.0
-    while i < na and j < nb:
-        x = a[oa + i]
-        y = b[ob + j]
-        if x == y:
-            if wa >= 0:
-                wsum += abs(a[wa + i] - b[wb + j])
-            m += 1
-            i += 1
-            j += 1
-        elif x < y:
-            i += 1
-        else:
-            j += 1
-    return m, wsum
+def pack(labels, weights) -> np.ndarray:
+    """Pack a chromosome: its innovation numbers in order and its weights (None: a node gene)."""
+    n = len(labels)
+    out = np.empty(HEAD + 2 * n, dtype=np.float64)
+    out[0] = n
+    out[HEAD:HEAD + n] = labels
+    out[HEAD + n:] = [np.nan if w is None else w for w in weights]
+    return out
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def compatibility(a, b, c_excess, c_disjoint, c_weight):
-    """Return the compatibility δ of two packed genomes (``SeedGenome.distance``'s formula)."""
-    ca = int(a[0])
-    ha = int(a[1])
-    cb = int(b[0])
-    hb = int(b[1])
-    top_a = a[3]
-    top_b = b[3]
-    # matching connection genes (with their weight differences), then shared hidden nodes
-    m, wsum = _matches(a, HEAD, ca, HEAD + ca, b, HEAD, cb, HEAD + cb)
-    oa = HEAD + 2 * ca
-    ob = HEAD + 2 * cb
-    shared, _ = _matches(a, oa, ha, -1, b, ob, hb, -1)
-    beyond = (
-        _beyond(a, HEAD, ca, top_b)
-        + _beyond(b, HEAD, cb, top_a)
-        + _beyond(a, oa, ha, top_b)
-        + _beyond(b, ob, hb, top_a)
-    )
-    unmatched = (ca - m) + (cb - m) + (ha - shared) + (hb - shared)
-    w_bar = wsum / m if m > 0 else 0.0
-    n = max(a[2], b[2], 1.0)
-    return c_excess * beyond / n + c_disjoint * (unmatched - beyond) / n + c_weight * w_bar
+    """
+    Return δ of applicant ``a`` and representative ``b`` (packed), as NEAT4J computes it.
+
+    ``NEATSpecieManager.compatibilityScore`` step by step (see the module docstring).
+    """
+    la = int(a[0])
+    lb = int(b[0])
+    n = la if la > lb else lb
+    i = 0
+    j = 0
+    a_ended = False
+    b_ended = False
+    disjoint = 0
+    excess = 0
+    wsum = 0.0
+    while True:
+        x = a[HEAD + i]
+        y = b[HEAD + j]
+        if x == y:
+            wa = a[HEAD + la + i]
+            wb = b[HEAD + lb + j]
+            if wa == wa and wb == wb:  # both links
+                wsum += abs(wa - wb)
+            i += 1
+            j += 1
+        elif x > y:
+            if not b_ended:
+                j += 1
+                disjoint += 1
+            else:
+                i += 1
+                excess += 1
+        else:
+            if not a_ended:
+                i += 1
+                disjoint += 1
+            else:
+                j += 1
+                excess += 1
+        if i == n or j == n:
+            break
+        if i == la:
+            i = 0
+            a_ended = True
+        elif j == lb:
+            j = 0
+            b_ended = True
+    matched = n - disjoint - excess
+    w_bar = 0.0 if matched == 0 else wsum / matched
+    return c_excess * excess / n + c_disjoint * disjoint / n + c_weight * w_bar
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)

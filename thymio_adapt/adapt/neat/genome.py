@@ -17,13 +17,19 @@ What differs from ``neat.DefaultGenome`` and why (all from the seed's NEAT4J cod
 - add-link makes up to 5 attempts, each between two nodes drawn from all of them, inputs
   included, and succeeds unless the target is an input or the link exists (links from outputs,
   self-links and output→hidden links are possible);
-- compatibility is NEAT's δ = c_excess·E/N + c_disjoint·D/N + c_weight·W̄ (``NEATSpecieManager``)
-  with separate excess and disjoint coefficients (neat-python has only a disjoint one);
+- a genome keeps its genes in NEAT4J's chromosome order (``SeedGenome.chromosome``: after the
+  pins, links and hidden nodes as the operators placed them: a new link at the end, a new node
+  in the slot of the link it split, its two links at the end), and every gene has the robot's
+  innovation number of first appearance (:class:`~.innovation.InnovationHistory`);
+- compatibility and crossover walk two chromosomes in that order as NEAT4J does
+  (``NEATSpecieManager.compatibilityScore``, ``NEATCrossover.crossOver``, both written for
+  sorted arrays and run on these unsorted ones): see :func:`.distance.compatibility` and
+  :meth:`SeedGenome.configure_crossover`;
 - a new node splits an *enabled* connection, which leaves the child; the node takes its id from
   the global :mod:`~.innovation` registry (the seed's ``InnovationDatabase.submitNodeInnovation``),
   never from neat-python's per-Config counter, and draws its sf and bias as the seed does;
-- crossover takes each shared gene whole from either parent and the better parent's genes only,
-  without neat-python's rule that disables a link disabled in one parent (``NEATCrossover``).
+- crossover takes each gene the walk matches whole from either parent and the better parent's
+  genes only, without neat-python's rule that disables a link disabled in one parent.
 
 Everything else (the gene attributes' config keys and their parsing) is neat-python's own.
 
@@ -48,7 +54,12 @@ from neat.graphs import creates_cycle
 import numpy as np
 
 from thymio_adapt.adapt.neat.distance import compatibility, pack
-from thymio_adapt.adapt.neat.innovation import REGISTRY, InnovationRegistry
+from thymio_adapt.adapt.neat.innovation import (
+    REGISTRY,
+    HistoryTracker,
+    InnovationHistory,
+    InnovationRegistry,
+)
 
 
 #: add-link attempts per child (NEATMutator.MAX_LINK_ATTEMPTS, NEATMutator.java:39)
@@ -359,6 +370,9 @@ class SeedGenomeConfig(DefaultGenomeConfig):
                 f"unknown configuration item(s) in [{section_name}]: {', '.join(unknown)}"
             )
         self.innovation_registry: InnovationRegistry = REGISTRY
+        # one robot's innovation numbers: each robot's learner parses its own config
+        self.innovation_history = InnovationHistory(self.num_inputs, self.num_outputs)
+        self.innovation_tracker = HistoryTracker(self.innovation_history)
         self.add_activation("neat4j_sigmoid", neat4j_sigmoid)
         self.add_activation("neat4j_tanh", neat4j_tanh)
         if not self.activation_defs.is_valid(self.hidden_activation):
@@ -373,8 +387,29 @@ class SeedGenomeConfig(DefaultGenomeConfig):
         )
 
 
+def chromosome(genome, num_outputs: int) -> tuple:
+    """
+    Return the genome's links and hidden nodes in NEAT4J's chromosome order (after the pins).
+
+    A genome made by hand without one (tests, old records) gets its links in dict order
+    followed by its hidden nodes (nodes other than the outputs ``0..num_outputs-1``).
+    """
+    order = genome.__dict__.get("chromosome")
+    if order is None:
+        hidden = tuple(k for k in genome.nodes if not 0 <= k < num_outputs)
+        order = tuple(genome.connections) + hidden
+    return order
+
+
 class SeedGenome(DefaultGenome):
     """DefaultGenome with the seed's first links, mutation, compatibility and global node ids."""
+
+    def configure_new(self, config):
+        """neat-python's new genome, its first links in NEAT4J's order (output by output)."""
+        super().configure_new(config)
+        self.chromosome = tuple(sorted(self.connections, key=lambda k: (k[1], -k[0])))
+        for key in self.chromosome:
+            config.innovation_history.label(key)
 
     @classmethod
     def parse_config(cls, param_dict):
@@ -414,9 +449,11 @@ class SeedGenome(DefaultGenome):
                 continue
             if config.feed_forward and creates_cycle(list(self.connections), (i, o)):
                 continue
-            innovation = config.innovation_tracker.get_innovation_number(i, o, "add_connection")
+            innovation = config.innovation_history.label((i, o))
             cg = self.create_connection(config, i, o, innovation)
             self.connections[cg.key] = cg
+            # appended, as mutateAddLink does
+            self.chromosome = chromosome(self, config.num_outputs) + ((i, o),)
             return
 
     def mutate_add_node(self, config):
@@ -430,7 +467,9 @@ class SeedGenome(DefaultGenome):
         links weigh 1 (in) and the split link's weight (out) (``NEATMutator.mutateAddNode``,
         lines 248-249). The split link leaves the child: the new node takes its slot in the
         chromosome (line 251, ``newChromo[findChosenIndex(chosen)] = newNode``), so it no
-        longer counts in compatibility, is not inherited and may be added again by add-link.
+        longer counts in compatibility, is not inherited and may be added again by add-link;
+        the two links go to the end. Numbers of first appearance: the node, then the lower link,
+        then the upper one (``submitNodeInnovation``, then ``submitLinkInnovation`` twice).
         """
         enabled = [cg for cg in self.connections.values() if cg.enabled]
         if not enabled:
@@ -444,18 +483,32 @@ class SeedGenome(DefaultGenome):
         node.activation = config.hidden_activation
         self.nodes[node_id] = node
         del self.connections[conn.key]  # the split link leaves the child
-        tracker = config.innovation_tracker
-        self.add_connection(
-            config, i, node_id, 1.0, True, innovation=tracker.get_innovation_number(i, node_id)
-        )
-        self.add_connection(
-            config,
-            node_id,
-            o,
-            conn.weight,
-            True,
-            innovation=tracker.get_innovation_number(node_id, o),
-        )
+        history = config.innovation_history
+        history.label(node_id)
+        lower = history.label((i, node_id))
+        upper = history.label((node_id, o))
+        self.add_connection(config, i, node_id, 1.0, True, innovation=lower)
+        self.add_connection(config, node_id, o, conn.weight, True, innovation=upper)
+        self.chromosome = tuple(
+            node_id if key == conn.key else key for key in chromosome(self, config.num_outputs)
+        ) + ((i, node_id), (node_id, o))
+
+    def mutate_delete_node(self, config):
+        """neat-python's deletion (rate 0 for the seed), the chromosome kept to the genes left."""
+        result = super().mutate_delete_node(config)
+        self._prune_chromosome()
+        return result
+
+    def mutate_delete_connection(self):
+        """neat-python's deletion (rate 0 for the seed), the chromosome kept to the genes left."""
+        super().mutate_delete_connection()
+        self._prune_chromosome()
+
+    def _prune_chromosome(self):
+        if "chromosome" in self.__dict__:
+            self.chromosome = tuple(
+                k for k in self.chromosome if k in self.connections or k in self.nodes
+            )
 
     def mutate(self, config):
         """
@@ -511,14 +564,16 @@ class SeedGenome(DefaultGenome):
         Cross two parents as ``NEATCrossover.crossOver`` does (NEATCrossover.java:33-110).
 
         The better parent is the fitter one; at equal fitness the one with fewer genes, the
-        first one at equal length (lines 47-64). Every gene of the better parent is inherited:
-        a gene both parents have is taken whole from either, one fair draw per gene
-        (``rand.nextBoolean()``, line 81), with its weight and its enabled flag together;
-        genes of the worse parent alone are dropped. There is no rule that disables a link
-        disabled in one parent (neat-python's 75 %), and a node's bias and sf come from one
-        parent. Draws: the nodes both have in key order, then the links both have in innovation
-        order. The chosen genes are the parents' own objects (copy on write, as the original's
-        chromosomes share them).
+        first one at equal length (lines 47-64). The walk (lines 68-91) goes through both
+        chromosomes in their order (pins first) by innovation number, as if they were sorted:
+        equal numbers are a match, the gene taken whole from either parent with one fair draw
+        (``rand.nextBoolean()``, line 81); a better parent's gene with the smaller number is
+        taken as it is, a worse parent's one is skipped; when the worse parent's genes run out
+        the rest of the better one's follow. So the child has exactly the better parent's genes,
+        in its order, and a gene that the walk passes out of order (after an add-node) is taken
+        from the better parent without a draw. No rule disables a link disabled in one parent
+        (neat-python's 75 %); a node's bias and sf come from one parent. The chosen genes are
+        the parents' own objects (copy on write).
         """
         f1, f2 = genome1.fitness, genome2.fitness
         if f1 == f2:
@@ -527,54 +582,75 @@ class SeedGenome(DefaultGenome):
             best, worst = (genome2, genome1) if n2 < n1 else (genome1, genome2)
         else:
             best, worst = (genome1, genome2) if f1 > f2 else (genome2, genome1)
+        label = config.innovation_history.label
+        n_in = config.num_inputs
+        outputs = tuple(config.output_keys)
+        b_keys = tuple(range(-1, -n_in - 1, -1)) + outputs + chromosome(best, len(outputs))
+        w_keys = tuple(range(-1, -n_in - 1, -1)) + outputs + chromosome(worst, len(outputs))
+        b_lab = [label(k) for k in b_keys]
+        w_lab = [label(k) for k in w_keys]
         rand = random.random
-        nodes = {}
-        for key in sorted(best.nodes):
-            gene = best.nodes[key]
-            other = worst.nodes.get(key)
-            nodes[key] = gene if other is None or rand() < 0.5 else other
-        by_innovation = {cg.innovation: cg for cg in worst.connections.values()}
-        links = {}
-        for cg in sorted(best.connections.values(), key=lambda c: c.innovation):
-            other = by_innovation.get(cg.innovation)
-            if other is not None and other.key != cg.key:
-                raise AssertionError(
-                    f"innovation {cg.innovation} is link {cg.key} and link {other.key}"
-                )
-            links[cg.key] = cg if other is None or rand() < 0.5 else other
-        self.nodes = {k: nodes[k] for k in best.nodes}
-        self.connections = {k: links[k] for k in best.connections}
+        taken = {}  # key -> the parent whose gene the child gets
+        bi = wi = 0
+        nb, nw = len(b_keys), len(w_keys)
+        while bi < nb:
+            if wi >= nw:
+                break  # the rest of the better parent's genes, as they are
+            x, y = b_lab[bi], w_lab[wi]
+            if x == y:
+                key = b_keys[bi]
+                if not (isinstance(key, int) and key < 0) and rand() >= 0.5:
+                    taken[key] = worst  # inputs have no genes here (NEAT4J draws for them too)
+                bi += 1
+                wi += 1
+            elif x > y:
+                wi += 1
+            else:
+                bi += 1
+
+        def gene(genes_of, key):
+            source = taken.get(key, best)
+            return genes_of(source)[key]
+
+        self.nodes = {k: gene(lambda g: g.nodes, k) for k in best.nodes}
+        self.connections = {k: gene(lambda g: g.connections, k) for k in best.connections}
+        self.chromosome = chromosome(best, len(outputs))
         self.__dict__.pop("_summary", None)
 
-    def summary(self, num_outputs: int) -> np.ndarray:
+    def summary(self, config) -> np.ndarray:
         """
         Return the genome packed for :meth:`distance` (:func:`.distance.pack`).
 
-        Cached: speciation compares every genome with every representative, and genomes do not
-        change once made (``mutate`` and ``configure_crossover`` drop the cache; code that edits
-        genes by hand calls :func:`own_genes` first, which drops it too).
+        Its chromosome with the pins in front, as innovation numbers of ``config``'s history
+        (the genome config), and the links' weights. Cached: speciation compares every genome
+        with every representative, and genomes do not change once made (``mutate`` and
+        ``configure_crossover`` drop the cache; code that edits genes by hand calls
+        :func:`own_genes` first, which drops it too). A genome is only ever compared within one
+        robot, whose history numbered it.
         """
         cached = self.__dict__.get("_summary")
         if cached is None:
-            weights = {cg.innovation: cg.weight for cg in self.connections.values()}
-            hidden = [k for k in self.nodes if k >= num_outputs]
-            cached = self._summary = pack(weights, hidden, len(weights) + len(self.nodes))
+            label = config.innovation_history.label
+            pins = config.innovation_history.pins
+            keys = chromosome(self, config.num_outputs)
+            conns = self.connections
+            labels = list(range(1, pins + 1)) + [label(k) for k in keys]
+            weights = [None] * pins + [
+                conns[k].weight if isinstance(k, tuple) else None for k in keys
+            ]
+            cached = self._summary = pack(labels, weights)
         return cached
 
     def distance(self, other, config):
         """
-        NEAT compatibility δ over connection genes (by innovation) and hidden node genes (by id).
+        NEAT4J's compatibility δ of this genome (the applicant) and ``other`` (a representative).
 
-        δ = c_excess·E/N + c_disjoint·D/N + c_weight·W̄. N is the larger genome's gene count (the
-        seed's NEAT4J normalises by it, without NEAT's N = 1 rule for small genomes); W̄ is the
-        mean |Δweight| of matching connection genes. A gene of one genome is excess when its
-        number is beyond the other's largest, else disjoint. Compiled
-        (:func:`.distance.compatibility`).
+        δ = c_excess·E/N + c_disjoint·D/N + c_weight·W̄ as ``NEATSpecieManager.compatibilityScore``
+        counts them, walking both chromosomes, pins included (:func:`.distance.compatibility`).
         """
-        n_out = config.num_outputs
         return compatibility(
-            self.summary(n_out),
-            other.summary(n_out),
+            self.summary(config),
+            other.summary(config),
             config.compatibility_excess_coefficient,
             config.compatibility_disjoint_coefficient,
             config.compatibility_weight_coefficient,

@@ -1,24 +1,28 @@
 """
-The global innovation registry: node ids and innovation numbers as pure functions of structure.
+Node ids as pure functions of structure; innovation numbers in the order genes first appeared.
 
-The seed keeps "a centralized global innovation database" (paper, Sec. 3.3); its NEAT4J code
-(``InnovationDatabase.java``) gives a link (from, to) the same innovation number for the whole run
-and the node that splits a given link the same node id, whichever robot asks first. We keep those
-semantics but derive the numbers from the structural key itself (a keyed BLAKE2b hash), so robots
-in one process, in several processes or on several machines agree without exchanging a message,
-and the numbers never depend on who asked first (same seed ⇒ same run in any arrival order).
+Two numberings, because the seed's code gives them two different jobs:
 
-Layout of a number (int64, < 2**62): ``depth << 44 | hash44``. ``depth`` is how many splits a node
-is away from the input/output pins (pins have depth 0; a node splitting (i, o) has depth
-``max(depth(i), depth(o)) + 1``; a connection has the depth of its deeper end). Numbers therefore
-grow with structural novelty, which is what NEAT's excess/disjoint distinction needs (genes newer
-than all of the other genome's genes are "excess"). Input pins are negative and outputs are
-0..n-1 as neat-python requires; every hidden node id is >= 2**44.
-
-Hooks into neat-python: :class:`RegistryTracker` stands in for the reproduction's
-``InnovationTracker`` (``get_innovation_number``), and the genome's ``mutate_add_node`` asks
-:meth:`InnovationRegistry.split_node` for the new node id (neat-python's counter on the Config,
-``node_indexer``, is never used, so pickling a Config no longer changes a run).
+- **Node ids** (:class:`InnovationRegistry`): the node that splits a given link has the same id
+  in every genome, robot, process and machine, derived from the split itself (a keyed BLAKE2b
+  hash), so a genome sent to another robot means the same network there and robots agree
+  without exchanging a message. Layout (int64, < 2**62): ``depth << 44 | hash44``; ``depth`` is
+  how many splits a node is away from the pins. Input pins are negative and outputs 0..n-1 as
+  neat-python requires; every hidden node id is >= 2**44. The mutation asks
+  :meth:`InnovationRegistry.split_node` (neat-python's counter on the Config, ``node_indexer``,
+  is never used).
+- **Innovation numbers** (:class:`InnovationHistory`, one per robot): what NEAT4J's compatibility
+  and crossover walk compare. NEAT4J numbers every gene, nodes and links alike, from one counter
+  in the order the genes first appear (``InnovationDatabase.nextInnovationNumber``): the input
+  pins 1..n_in, the output pins, the first links output by output
+  (``initialiseInnovations``, InnovationDatabase.java:94-126), then each new link, and for a
+  split its node, its lower and its upper link (``NEATMutator.mutateAddNode``). A structure
+  keeps its number for the whole run. In the seed's code each robot's mutator holds its own
+  database (``NEATGeneticAlgorithm.pluginMutator`` binds the GA's own; ``NEATEvolution`` hands a
+  shared one only to the GA, which no longer passes it on), so numbers are per robot; here a
+  genome received from another robot has its genes numbered by the receiver, those it has never
+  seen in the receiver's order of first appearance (:meth:`InnovationHistory.adopt`). Where the
+  seed's robots would give one number to two different genes, we do not.
 
 May import the standard library only.
 """
@@ -46,32 +50,17 @@ def _hash44(text: str) -> int:
 
 class InnovationRegistry:
     """
-    Deterministic node ids and innovation numbers; caches and checks for hash collisions.
+    Deterministic node ids; caches and checks for hash collisions.
 
-    Every instance computes the same numbers, so "one global registry" holds across processes;
-    an instance only remembers what it has handed out, to warn if two structures ever share a
-    number (probability about n²/2⁴⁵ per depth level for n distinct structures).
+    Every instance computes the same ids, so "one global registry" holds across processes; an
+    instance only remembers what it has handed out, to warn if two splits ever share an id
+    (probability about n²/2⁴⁵ per depth level for n distinct splits).
     """
 
     def __init__(self) -> None:
-        self._connections: dict[tuple[int, int], int] = {}
-        self._conn_owner: dict[int, tuple[int, int]] = {}
         self._nodes: dict[tuple[int, int, int], int] = {}
         self._node_owner: dict[int, tuple[int, int, int]] = {}
         self.collisions = 0
-
-    def connection_innovation(self, in_node: int, out_node: int) -> int:
-        """Innovation number of connection (in_node -> out_node), the same everywhere."""
-        key = (in_node, out_node)
-        number = self._connections.get(key)
-        if number is None:
-            depth = max(node_depth(in_node), node_depth(out_node))
-            number = self._compose(depth, _hash44(f"c:{in_node}:{out_node}"))
-            owner = self._conn_owner.setdefault(number, key)
-            if owner != key:
-                self._collision("innovation", number, owner, key)
-            self._connections[key] = number
-        return number
 
     def split_node(self, in_node: int, out_node: int, existing=()) -> int:
         """
@@ -117,25 +106,77 @@ class InnovationRegistry:
 REGISTRY = InnovationRegistry()
 
 
-class RegistryTracker:
+class InnovationHistory:
     """
-    neat-python ``InnovationTracker`` interface backed by the registry.
+    One robot's innovation numbers, in the order its genes first appeared (see the module).
 
-    Set on the reproduction.
+    Keys are node ids (ints) and links ``(in, out)``. The pins and the first links are numbered
+    as NEAT4J's ``initialiseInnovations`` numbers them; :meth:`label` numbers a new key with the
+    next number. Deterministic: the same operations in the same order give the same numbers, in
+    the batch runner and in a robot's own process alike.
     """
 
-    def __init__(self, registry: InnovationRegistry = REGISTRY) -> None:
-        self.registry = registry
+    def __init__(self, num_inputs: int, num_outputs: int) -> None:
+        labels: dict = {}
+        for j in range(num_inputs):
+            labels[-1 - j] = j + 1
+        for o in range(num_outputs):
+            labels[o] = num_inputs + o + 1
+        number = num_inputs + num_outputs + 1
+        for o in range(num_outputs):
+            for j in range(num_inputs):
+                labels[(-1 - j, o)] = number
+                number += 1
+        self._labels = labels
+        self._next = number
+        self.pins = num_inputs + num_outputs
+
+    def label(self, key) -> int:
+        """Return the number of ``key`` (a node id or a link), numbering it now if it is new."""
+        number = self._labels.get(key)
+        if number is None:
+            number = self._labels[key] = self._next
+            self._next += 1
+        return number
+
+    def known(self, key) -> bool:
+        """Whether ``key`` has a number yet."""
+        return key in self._labels
+
+    def adopt(self, keys) -> None:
+        """Give the keys not seen yet numbers, in the given order (a received genome's genes)."""
+        for key in keys:
+            self.label(key)
+
+    def keys(self) -> list:
+        """Every numbered key (pins, links, hidden nodes), in the order of their numbers."""
+        return list(self._labels)
+
+    @property
+    def next_number(self) -> int:
+        """Return the number the next new gene will get."""
+        return self._next
+
+
+class HistoryTracker:
+    """
+    neat-python ``InnovationTracker`` interface backed by one robot's :class:`InnovationHistory`.
+
+    Set on the genome config; neat-python's first links ask it for their numbers.
+    """
+
+    def __init__(self, history: InnovationHistory) -> None:
+        self.history = history
 
     def get_innovation_number(
         self, input_node: int, output_node: int, mutation_type: str = "add_connection"
     ) -> int:
-        # The mutation type does not matter: a connection is the same innovation however it arose,
+        # The mutation type does not matter: a link is the same innovation however it arose,
         # as in the seed's database (``submitLinkInnovation(from, to)``).
-        return self.registry.connection_innovation(input_node, output_node)
+        return self.history.label((input_node, output_node))
 
     def reset_generation(self) -> None:
         """Nothing to reset: numbers are for the whole run, as in the seed."""
 
     def get_current_innovation_number(self) -> int:
-        return max(self.registry._conn_owner, default=0)
+        return self.history.next_number - 1

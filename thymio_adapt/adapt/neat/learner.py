@@ -28,6 +28,7 @@ from collections.abc import Mapping, Sequence
 import neat
 import numpy as np
 
+from thymio_adapt.adapt.neat.genome import chromosome
 from thymio_adapt.adapt.neat.params import NeatLearnerConfig, neat_config, robot_population_size
 from thymio_adapt.adapt.neat.reproduction import copy_genome
 
@@ -142,7 +143,8 @@ class NeatLearner:
         """
         Algorithm 1: the received individual replaces this robot's worst if strictly fitter.
 
-        The newcomer gets a fresh key of this population and takes the replaced one's place in
+        The newcomer's genes get this robot's innovation numbers (:func:`adopt_genome`). It
+        gets a fresh key of this population and takes the replaced one's place in
         the population's order, so it is speciated with the rest at :meth:`next_generation`, as
         the seed's received individual is (``NEATEvolution.java`` 281, 299). The worst is the
         first in population order of the lowest fitness, as the seed's stable sort gives
@@ -162,7 +164,7 @@ class NeatLearner:
         if not fitness > pop[worst].fitness:
             return False
 
-        newcomer = copy_genome(genome)
+        newcomer = adopt_genome(copy_genome(genome), self.neat_config.genome_config)
         newcomer.key = next(self._pop.reproduction.genome_indexer)
         newcomer.fitness = fitness
         items = [(newcomer.key, newcomer) if k == worst else (k, g) for k, g in pop.items()]
@@ -202,3 +204,26 @@ class NeatLearner:
         pop.generation += 1
         self._fitness = None
         self._best = None
+
+
+def adopt_genome(genome, genome_config):
+    """
+    Give a genome from another robot this robot's innovation numbers; return it.
+
+    Genes this robot has seen keep its numbers; the others are numbered now, in the genome's
+    chromosome order (:meth:`.innovation.InnovationHistory.adopt`). A connection gene whose
+    number changes is replaced by a copy (genes are shared, never edited in place).
+    """
+    history = genome_config.innovation_history
+    order = chromosome(genome, genome_config.num_outputs)
+    history.adopt(order)
+    for key in order:
+        if isinstance(key, tuple):
+            gene = genome.connections[key]
+            number = history.label(key)
+            if gene.innovation != number:
+                gene = gene.copy()
+                gene.innovation = number
+                genome.connections[key] = gene
+    genome.__dict__.pop("_summary", None)
+    return genome

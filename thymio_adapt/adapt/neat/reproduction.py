@@ -28,10 +28,10 @@ crossover, mutation, genome indexer and reporters:
   individual so far" says, a copy of that individual is put into the next generation when it is
   not there already. Without it the champion is the generation's best.
 
-Innovation numbers and node ids come from the global registry
-(:class:`~.innovation.RegistryTracker`).
+Innovation numbers come from the robot's history on the genome config
+(:class:`~.innovation.InnovationHistory`), node ids from the global registry.
 
-May import neat-python, :mod:`.innovation`.
+May import neat-python.
 """
 
 from __future__ import annotations
@@ -41,8 +41,6 @@ import random
 
 from neat.config import ConfigParameter, DefaultClassConfig
 from neat.reproduction import DefaultReproduction
-
-from thymio_adapt.adapt.neat.innovation import RegistryTracker
 
 
 class SeedReproduction(DefaultReproduction):
@@ -67,7 +65,6 @@ class SeedReproduction(DefaultReproduction):
 
     def __init__(self, config, reporters, stagnation):
         super().__init__(config, reporters, stagnation)
-        self.innovation_tracker = RegistryTracker()
         self.best_ever = (
             None  # a snapshot: the live genome's fitness is overwritten when re-evaluated
         )
@@ -77,7 +74,8 @@ class SeedReproduction(DefaultReproduction):
         self.clones = 0
 
     def create_new(self, genome_type, genome_config, num_genomes):
-        genome_config.innovation_tracker = self.innovation_tracker
+        # the library sets its own tracker on the genome config; keep the robot's history's
+        self.innovation_tracker = genome_config.innovation_tracker
         return super().create_new(genome_type, genome_config, num_genomes)
 
     def fitness_multiplier(self, species) -> float:
@@ -91,7 +89,6 @@ class SeedReproduction(DefaultReproduction):
 
     def reproduce(self, config, species, pop_size, generation):
         cfg = self.reproduction_config
-        config.genome_config.innovation_tracker = self.innovation_tracker
 
         members = [g for s in species.species.values() for g in s.members.values()]
         gen_best = max(members, key=lambda g: (g.fitness, -g.key))
@@ -215,3 +212,6 @@ def _copy_genes(source, target) -> None:
     """Give ``target`` ``source``'s genes: new dicts, the same (immutable) gene objects."""
     target.nodes = dict(source.nodes)
     target.connections = dict(source.connections)
+    order = source.__dict__.get("chromosome")
+    if order is not None:
+        target.chromosome = order

@@ -6,7 +6,14 @@ A genome dict::
     {"key": 7,
      "nodes": [{"key": 0, "bias": 0.1, "response": 1.0, "activation": "neat4j_sigmoid",
                 "aggregation": "sum"}, ...],
-     "connections": [{"in": -1, "out": 0, "innovation": 123, "weight": 0.5, "enabled": True}, ...]}
+     "connections": [{"in": -1, "out": 0, "innovation": 123, "weight": 0.5, "enabled": True}, ...],
+     "chromosome": [0, 1, -2, ...]}
+
+``chromosome`` (optional) is the genome's NEAT4J gene order after the pins
+(:func:`.genome.chromosome`): ``c >= 0`` is connection ``c`` of the list, ``-1 - n`` is node
+``n`` of the list (a hidden node); each connection and hidden node once. Without it (or empty)
+the order is the connections', then the hidden nodes'. ``innovation`` is the sender's number;
+the receiving robot numbers the genes itself.
 
 Node keys: outputs 0..n_out-1, hidden nodes >= 0 (registry ids); connection ends may also be
 input pins -1..-n_in. :func:`validate_genome_dict` raises :class:`GenomeRejected` with a short
@@ -44,7 +51,7 @@ class GenomeRejected(ValueError):
 
 def genome_to_dict(genome) -> dict:
     """Plain-data copy of a neat-python genome (node and connection genes, in genome order)."""
-    return {
+    out = {
         "key": int(genome.key),
         "nodes": [
             {
@@ -67,6 +74,14 @@ def genome_to_dict(genome) -> dict:
             for c in genome.connections.values()
         ],
     }
+    order = genome.__dict__.get("chromosome")
+    if order is not None:
+        node_at = {k: n for n, k in enumerate(genome.nodes)}
+        conn_at = {k: c for c, k in enumerate(genome.connections)}
+        out["chromosome"] = [
+            conn_at[k] if isinstance(k, tuple) else -1 - node_at[k] for k in order
+        ]
+    return out
 
 
 def genome_from_dict(d: Mapping, genome_config, key: int | None = None, genome_type=None):
@@ -89,6 +104,13 @@ def genome_from_dict(d: Mapping, genome_config, key: int | None = None, genome_t
         gene.weight = float(c["weight"])
         gene.enabled = bool(c["enabled"])
         genome.connections[gene.key] = gene
+    order = d.get("chromosome")
+    if order:
+        node_keys = [int(n["key"]) for n in d["nodes"]]
+        conn_keys = [(int(c["in"]), int(c["out"])) for c in d["connections"]]
+        genome.chromosome = tuple(
+            conn_keys[e] if e >= 0 else node_keys[-1 - e] for e in order
+        )
     return genome
 
 
@@ -198,3 +220,23 @@ def validate_genome_dict(
         _finite(c["weight"], f"connection {a}->{b} weight", max_abs_value)
         if not isinstance(c["enabled"], bool):
             raise GenomeRejected("bad_type", f"connection {a}->{b} enabled must be a bool")
+    _check_chromosome(d.get("chromosome"), nodes, len(connections), num_outputs)
+
+
+def _check_chromosome(order, nodes, n_conns: int, num_outputs: int) -> None:
+    """Raise GenomeRejected unless ``order`` is empty or lists each link and hidden node once."""
+    if order is None:
+        return
+    if not isinstance(order, (list, tuple)):
+        raise GenomeRejected("bad_type", "chromosome must be a list")
+    if not order:
+        return
+    hidden = {-1 - n for n, node in enumerate(nodes) if not 0 <= node["key"] < num_outputs}
+    expected = set(range(n_conns)) | hidden
+    entries = [_int(e, "chromosome entry") for e in order]
+    if len(entries) != len(expected) or set(entries) != expected:
+        raise GenomeRejected(
+            "bad_chromosome",
+            f"chromosome must list each of the {n_conns} connections and {len(hidden)} hidden "
+            f"nodes once; got {len(entries)} entries",
+        )

@@ -193,8 +193,7 @@ def _new_species(sid: int, generation: int, threshold: float) -> Species:
 def _first_compatible_packed(order, genomes, config, threshold):
     """:func:`.distance.first_compatible` on the listed species and the population."""
     gc = config.genome_config
-    n_out = gc.num_outputs
-    packed = [s.representative.summary(n_out) for s in order] + [g.summary(n_out) for g in genomes]
+    packed = [s.representative.summary(gc) for s in order] + [g.summary(gc) for g in genomes]
     off = np.zeros(len(packed) + 1, dtype=np.int64)
     np.cumsum([len(p) for p in packed], out=off[1:])
     slot, new_rep = first_compatible(

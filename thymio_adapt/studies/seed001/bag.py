@@ -108,6 +108,7 @@ def genome_fields(rec, array=list) -> dict[str, Any]:
         "conn_innovation": i64([c["innovation"] for c in conns]),
         "conn_weight": f64([c["weight"] for c in conns]),
         "conn_enabled": b([c["enabled"] for c in conns]),
+        "chromosome": i64(g.get("chromosome", [])),
     }
 
 
@@ -143,6 +144,7 @@ def genome_dict_from_msg(msg) -> dict:
                 msg.conn_in, msg.conn_out, msg.conn_innovation, msg.conn_weight, msg.conn_enabled
             )
         ],
+        "chromosome": [int(e) for e in getattr(msg, "chromosome", [])],
     }
 
 

@@ -24,7 +24,8 @@ records' ``rejected_messages``), never adopted, and never take the place of the 
 offer. The first valid offer per (sender, generation) is kept.
 
 Node ids and innovation numbers need no communication: the structural registry of
-:mod:`thymio_adapt.adapt.neat.innovation` gives the same id to the same structure in every process.
+:mod:`thymio_adapt.adapt.neat.innovation` gives the same id to the same structure in every process,
+and each robot numbers genes itself, a received genome's too (its learner's history).
 
 The robot waits for the supervisor's start command and, when done, stays up (its offers stay
 available to slower robots) until the stop command.
