@@ -29,6 +29,9 @@ pytestmark = pytest.mark.skipif(
     "when that folder is there",
 )
 
+#: the swarm launcher's protocol lines (thymio_adapt.ros.protocol), for it alone
+PROTOCOL = re.compile(r"^\[[\w-]+\] (?:PROGRESS|RESULT|TICKSTATS) .*$", re.M)
+
 #: what must never appear in a launch's output: a traceback, an abort, a process killed
 BAD = re.compile(
     r".*(Traceback|KeyboardInterrupt|terminate called|Fatal Python error|Aborted|has died).*"
@@ -62,13 +65,13 @@ def _launch(tmp_path: Path, domain: int, evaluations: int, bag: str = "bag", rob
 
 
 def _until_progress(proc, timeout: float = 120.0) -> list[str]:
-    """Read the launch's output until the supervisor's first progress line (the run is going)."""
+    """Read the launch's output until the supervisor's first progress log (the run is going)."""
     lines, deadline = [], time.monotonic() + timeout
     for line in proc.stdout:
         lines.append(line)
-        if "PROGRESS" in line or time.monotonic() > deadline:
+        if "progress: " in line or time.monotonic() > deadline:
             break
-    assert any("PROGRESS" in line for line in lines), "".join(lines)[-3000:]
+    assert any("progress: " in line for line in lines), "".join(lines)[-3000:]
     return lines
 
 
@@ -112,6 +115,10 @@ def test_a_launch_runs_the_swarm_and_ends_by_itself(tmp_path, ros_domain):
     assert not BAD.findall(out), BAD.findall(out)
     assert out.count("process has finished cleanly") == 5  # arena, 3 robots, supervisor
     assert _records(tmp_path / "bag") == 30
+    # the launcher's protocol lines stay off the console; a few log lines say the same
+    assert not PROTOCOL.findall(out), PROTOCOL.findall(out)
+    assert 1 <= out.count("progress: ") <= 10 and "progress: 30/30 evaluations" in out
+    assert "run finished: ok" in out and "TICKSTATS ticks=" in out
 
 
 @pytest.mark.moment

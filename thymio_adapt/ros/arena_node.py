@@ -30,6 +30,7 @@ from thymio_adapt.ros.control import RunControl
 from thymio_adapt.ros.convert import to_time
 from thymio_adapt.ros.executors import run_node
 from thymio_adapt.ros.params import config_from_node, declare, declare_config
+from thymio_adapt.ros.protocol import report_tick_stats
 
 
 class ArenaNode(Node):
@@ -366,7 +367,7 @@ def _report(node: ArenaNode) -> None:
     print(
         f"arena stopped at tick {node.tick} ({node.world.time:.1f} simulated s)", file=sys.stderr
     )
-    print(node.tick_stats(), file=sys.stderr, flush=True)
+    report_tick_stats(node.get_logger(), node.tick_stats())
 
 
 def main(args=None) -> int:

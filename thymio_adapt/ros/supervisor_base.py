@@ -3,7 +3,8 @@ What every study's supervisor node shares: the end of a run and the process arou
 
 :class:`SupervisorBase` ends a run (:meth:`~SupervisorBase.fail`,
 :meth:`~SupervisorBase.finish`): the stop command with the run's id, the bag closed, a summary
-logged and the ``RESULT ok|failed <reason>`` line the launcher reads. :func:`run_supervisor`
+logged and the verdict (:func:`.protocol.report_result`: the ``RESULT ok|failed <reason>`` line
+the launcher reads, or a log line). :func:`run_supervisor`
 runs such a node until its run is over and returns the process's exit code.
 """
 
@@ -32,6 +33,7 @@ from thymio_adapt.ros.executors import (
 from thymio_adapt.ros.exit_codes import EXIT_FAILED
 from thymio_adapt.ros.guarded import Guarded
 from thymio_adapt.ros.lifeline import exit_deadline, hold_lifeline
+from thymio_adapt.ros.protocol import report_result
 
 
 class SupervisorBase(Guarded, Node):
@@ -66,7 +68,7 @@ class SupervisorBase(Guarded, Node):
             self.get_logger().debug(f"stop command not sent: {exc}")
         self._close_bag()
         self.get_logger().info(self._summary())
-        print(f"RESULT {'failed ' + self.failure if self.failure else 'ok'}", flush=True)
+        report_result(self.get_logger(), self.failure)
 
     def _close_bag(self) -> None:
         """Close the bag; on a write error abort it and, if the run had not failed, fail it."""
@@ -91,7 +93,7 @@ def run_supervisor(make_node, args=None) -> int:
         node = make_node()
     except (ConfigError, BagError) as exc:
         print(f"supervisor: {exc}", file=sys.stderr)
-        print(f"RESULT failed {str(exc).splitlines()[0][:300]}", flush=True)
+        report_result(None, str(exc).splitlines()[0][:300])
         rclpy.try_shutdown()
         return 2
     interrupted = stop_on_signals(signal.SIGHUP)

@@ -26,8 +26,10 @@ Supervisor node: starts the experiment, records what is genuine into a bag, ends
   arena leaving the graph, another graph sharing the domain, every robot lost or the ``deadline``
   end the run as a failure with its reason. The run ends when every robot has finished or is lost.
 
-stdout: ``PROGRESS <done> <total>`` lines and a final ``RESULT ok|failed <reason>`` line (the
-launcher reads them). Exit code 0 (finished), 3 (failed, reason printed), 130 (interrupted).
+stdout, under the swarm launcher: ``PROGRESS <done> <total>`` lines and a final ``RESULT
+ok|failed <reason>`` line (the launcher reads them); elsewhere (``ros2 launch``) the progress,
+throttled, and the verdict go to the log (:mod:`.protocol`). Exit code 0 (finished), 3 (failed,
+reason printed), 130 (interrupted).
 """
 
 from __future__ import annotations
@@ -62,6 +64,7 @@ from thymio_adapt.ros import topics
 from thymio_adapt.ros.log_limit import LogLimit
 from thymio_adapt.ros.params import config_from_node, declare, declare_config
 from thymio_adapt.ros.polled_reader import PolledReader
+from thymio_adapt.ros.protocol import ProgressReport
 from thymio_adapt.ros.supervisor_base import run_supervisor, SupervisorBase
 
 OWN_NODES = ("engine", "social", "hal", "robot")
@@ -253,6 +256,7 @@ class SupervisorNode(SupervisorBase):
         self.last_flush = self.created
         self.create_timer(0.25, lambda: self._guard(self._check_graph), clock=topics.wall_clock())
         self.total = self.cfg.robots * self.cfg.evaluations
+        self.progress = ProgressReport(self.get_logger(), self.total)
         self.get_logger().info(
             f"recording to {self.bag_path}; waiting for {len(self.robots)} robots"
         )
@@ -354,7 +358,7 @@ class SupervisorNode(SupervisorBase):
         if robot in self.last_progress:
             self.intervals.append(t - self.last_progress[robot])
         self.last_progress[robot] = t
-        print(f"PROGRESS {self.done_evaluations} {self.total}", flush=True)
+        self.progress(self.done_evaluations)
 
     def _write(self, topic: str, msgtype: str, raw: bytes, t_ns: int) -> bool:
         try:

@@ -14,8 +14,10 @@ Seed-001 supervisor node: starts a robot-to-robot NEAT run, records its bag, end
   per generation; a robot's node leaving the graph for ``lost_after`` s before that, or the
   ``deadline``, ends it as failed.
 
-stdout: ``PROGRESS <done> <total>`` lines and a final ``RESULT ok|failed <reason>`` line (what
-the launcher reads). Exit code 0 (finished), 3 (failed), 130 (interrupted).
+stdout, under the swarm launcher: ``PROGRESS <done> <total>`` lines and a final ``RESULT
+ok|failed <reason>`` line (what the launcher reads); elsewhere the progress, throttled, and the
+verdict go to the log (:mod:`thymio_adapt.ros.protocol`). Exit code 0 (finished), 3 (failed), 130
+(interrupted).
 
 May import rclpy, the messages and this package.
 """
@@ -34,6 +36,7 @@ from thymio_adapt.adapt.roster import ROSTER_TOPIC, Roster, control_message, new
 from thymio_adapt.studies.seed001.bag import FITNESS_TYPE, GENOME_TOPIC, GENOME_TYPE, NeatBagWriter
 from thymio_adapt.ros import topics
 from thymio_adapt.ros.params import declare
+from thymio_adapt.ros.protocol import ProgressReport
 from thymio_adapt.studies.seed001.node import _genome_qos, experiment_from_node
 from thymio_adapt.ros.supervisor_base import run_supervisor, SupervisorBase
 
@@ -88,6 +91,7 @@ class R2RSupervisor(SupervisorBase):
         self.per_robot = meta["total_evaluations"] // cfg.robots
         self.outcomes_per_robot = generations(cfg) if cfg.robots > 1 else 0
         self.total = meta["total_evaluations"]
+        self.progress = ProgressReport(self.get_logger(), self.total)
         one_run = cfg.model_copy(update={"repetitions": 1}).to_yaml()   # the bag re-runs alone
         self.writer = NeatBagWriter(self.bag_path, one_run, meta)
         self.writer.__enter__()
@@ -143,7 +147,7 @@ class R2RSupervisor(SupervisorBase):
             return
         if self._write(topic, FITNESS_TYPE, raw, msg.stamp):
             self.counts[robot] += 1
-            print(f"PROGRESS {sum(self.counts.values())} {self.total}", flush=True)
+            self.progress(sum(self.counts.values()))
 
     def _on_genome(self, raw: bytes) -> None:
         if self.finished:

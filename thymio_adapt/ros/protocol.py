@@ -1,0 +1,70 @@
+"""
+What a supervisor and the arena tell the ``thymio-adapt swarm`` launcher, or the log otherwise.
+
+The launcher reads a supervisor's stdout for ``PROGRESS <done> <total>`` lines (its progress
+bar) and a final ``RESULT ok|failed <reason>`` (its verdict), and the arena's stderr for a
+``TICKSTATS`` line (the graph bench). Under ``ros2 launch`` nobody reads them, and a line per
+evaluation would fill the console: there the same facts go to the node's logger, progress at most
+once per :data:`PROGRESS_PERIOD` seconds and at the end. The launcher marks its children with
+:data:`~thymio_adapt.ros.lifeline.PARENT_ENV`.
+
+May import the standard library and :mod:`thymio_adapt.ros.lifeline`.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+from thymio_adapt.ros.lifeline import PARENT_ENV
+
+#: seconds between two progress log lines outside the launcher
+PROGRESS_PERIOD = 10.0
+
+
+def for_launcher() -> bool:
+    """Whether this process is a child of the swarm launcher, which reads the protocol lines."""
+    return bool(os.environ.get(PARENT_ENV))
+
+
+class ProgressReport:
+    """Report evaluations done: a ``PROGRESS`` line each, or a throttled log line."""
+
+    def __init__(self, logger, total: int, period: float = PROGRESS_PERIOD) -> None:
+        self.logger = logger
+        self.total = int(total)
+        self.period = float(period)
+        self._logged: float | None = None
+        self._launcher = for_launcher()
+
+    def __call__(self, done: int) -> None:
+        if self._launcher:
+            print(f"PROGRESS {done} {self.total}", flush=True)
+            return
+        now = time.monotonic()
+        if done >= self.total or self._logged is None or now - self._logged >= self.period:
+            self._logged = now
+            self.logger.info(f"progress: {done}/{self.total} evaluations")
+
+
+def report_result(logger, failure: str | None) -> None:
+    """Report how the run ended: the ``RESULT`` line, or a log line (None: before a node)."""
+    if for_launcher():
+        print(f"RESULT {'failed ' + failure if failure else 'ok'}", flush=True)
+    elif logger is not None:
+        if failure:
+            logger.error(f"run failed: {failure}")
+        else:
+            logger.info("run finished: ok")
+
+
+def report_tick_stats(logger, line: str) -> None:
+    """Report the arena's ``TICKSTATS`` line: on stderr for the launcher, else to the log."""
+    if not for_launcher():
+        try:
+            logger.info(line)
+            return
+        except Exception:  # the node's context already gone: stderr, as for the launcher
+            pass
+    print(line, file=sys.stderr, flush=True)
