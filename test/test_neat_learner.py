@@ -390,6 +390,15 @@ def _set(path, value):
     return change
 
 
+def _hidden_renamed(d, key):
+    """Give the first hidden node (and its links) id ``key``."""
+    node = next(n for n in d["nodes"] if n["key"] >= 2)
+    old, node["key"] = node["key"], key
+    for c in d["connections"]:
+        c["in"] = key if c["in"] == old else c["in"]
+        c["out"] = key if c["out"] == old else c["out"]
+
+
 CASES = {
     "too_large": lambda d: d["nodes"].extend(
         {**d["nodes"][0], "key": 10_000 + i} for i in range(1001)
@@ -422,6 +431,7 @@ CASES = {
         -1, -1 - [n["key"] for n in d["nodes"]].index(0)
     ),
     "bad_type_chromosome": lambda d: d.update(chromosome="0,1"),
+    "hidden_id_outside_the_registry": lambda d: _hidden_renamed(d, 5),
 }
 REASONS = {
     "non_finite_inf": "non_finite",
@@ -435,6 +445,7 @@ REASONS = {
     "bad_chromosome_twice": "bad_chromosome",
     "bad_chromosome_output": "bad_chromosome",
     "bad_type_chromosome": "bad_type",
+    "hidden_id_outside_the_registry": "bad_node",
 }
 
 

@@ -19,6 +19,7 @@ from conftest import new_domain
 rclpy = pytest.importorskip("rclpy")
 msgs = pytest.importorskip("thymio_adapt_msgs.msg")
 
+from thymio_adapt.adapt.neat.reproduction import copy_genome  # noqa: E402
 from thymio_adapt.studies.seed001.bag import read_neat_run  # noqa: E402
 from thymio_adapt.cli import main  # noqa: E402
 from thymio_adapt.config import config_from_dict  # noqa: E402
@@ -177,6 +178,40 @@ def test_offer_inbox_screens_offers():
     assert robot.rejected_total == 4 and robot.rejected["own_message"] == 1
     assert inbox.take("epuck_1", 1) is None
     assert inbox.take("epuck_1", 0) == (own, 4.0) and inbox.take("epuck_1", 0) is None
+
+
+def test_offer_inbox_refuses_what_no_genuine_offer_can_be():
+    """
+    Refuse what no genuine offer can be, each by its reason; at the bounds an offer passes.
+
+    Fitness beyond what an evaluation can score, more genes than g reproductions can make,
+    hidden ids outside the registry's range.
+    """
+    import random
+
+    from thymio_adapt.adapt.neat.serialize import genome_to_dict
+
+    cfg = _cfg()
+    robot = make_robot(cfg, 0)
+    inbox = OfferInbox(robot, ["epuck_0", "epuck_1"], 10, max_fitness=1000.0)
+    gc = robot.learner.neat_config.genome_config
+    base = robot.learner.population()[0][1]
+    assert inbox.offer("epuck_1", 0, genome_to_dict(base), 1e299) == "out_of_range"
+    assert inbox.offer("epuck_1", 0, genome_to_dict(base), -1.0) == "out_of_range"
+    assert inbox.offer("epuck_1", 0, genome_to_dict(base), math.nan) == "out_of_range"
+    split = copy_genome(base)
+    random.seed(1)
+    split.mutate_add_node(gc)  # one node and one link more than a first genome
+    assert inbox.offer("epuck_1", 0, genome_to_dict(split), 1000.0) == "too_large"
+    assert inbox.offer("epuck_1", 1, genome_to_dict(split), 1000.0) == "accepted"
+    low = genome_to_dict(split)
+    hidden = next(n for n in low["nodes"] if n["key"] >= 2)
+    old, hidden["key"] = hidden["key"], 5
+    for c in low["connections"]:
+        c["in"] = 5 if c["in"] == old else c["in"]
+        c["out"] = 5 if c["out"] == old else c["out"]
+    assert inbox.offer("epuck_1", 2, low, 1.0) == "bad_node"
+    assert robot.rejected["out_of_range"] == 3 and robot.rejected["too_large"] == 1
 
 
 def test_a_bad_robot_index_fails_clearly(tmp_path):

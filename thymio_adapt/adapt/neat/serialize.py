@@ -15,12 +15,12 @@ A genome dict::
 the order is the connections', then the hidden nodes'. ``innovation`` is the sender's number;
 the receiving robot numbers the genes itself.
 
-Node keys: outputs 0..n_out-1, hidden nodes >= 0 (registry ids); connection ends may also be
-input pins -1..-n_in. :func:`validate_genome_dict` raises :class:`GenomeRejected` with a short
-``reason`` code (for reject counters) and a message saying what is wrong, as seed 000's broadcast
-checks do.
+Node keys: outputs 0..n_out-1, hidden nodes the registry's ids (>= 2**44); connection ends may
+also be input pins -1..-n_in. :func:`validate_genome_dict` raises :class:`GenomeRejected` with a
+short ``reason`` code (for reject counters) and a message saying what is wrong, as seed 000's
+broadcast checks do.
 
-May import neat-python and the standard library.
+May import neat-python, :mod:`.innovation` and the standard library.
 """
 
 from __future__ import annotations
@@ -30,6 +30,8 @@ from collections.abc import Mapping
 
 from neat.activations import ActivationFunctionSet
 from neat.aggregations import AggregationFunctionSet
+
+from thymio_adapt.adapt.neat.innovation import node_depth
 
 #: neat-python's activations and the seed's two neurons (:func:`.genome.neat4j_sigmoid`, tanh)
 KNOWN_ACTIVATIONS = frozenset(ActivationFunctionSet().functions) | {
@@ -179,6 +181,10 @@ def validate_genome_dict(
             )
         if k in node_keys:
             raise GenomeRejected("duplicate", f"node {k} appears twice")
+        if k >= num_outputs and node_depth(k) < 1:
+            raise GenomeRejected(
+                "bad_node", f"hidden node {k} is not a node id of the registry (>= 2**44)"
+            )
         node_keys.add(k)
         _finite(n["bias"], f"node {k} bias", max_abs_value)
         _finite(n["response"], f"node {k} response", max_abs_value)

@@ -47,14 +47,23 @@ class OfferInbox:
     """
     Offers received by one robot, screened on arrival (ROS-free: plain dicts in, verdicts out).
 
-    ``robot``: the :class:`~.exchange.R2RRobot`; ``roster``: every robot's name.
-    Rejects go to ``robot.rejected`` by reason (the count the fitness records carry).
+    ``robot``: the :class:`~.exchange.R2RRobot`; ``roster``: every robot's name;
+    ``max_fitness``: what an evaluation can score at most (the task's control steps: one puck is
+    carried at a time, so a robot delivers at most one per step). Rejects go to
+    ``robot.rejected`` by reason (the count the fitness records carry).
+
+    A genome of generation g has come through g reproductions, and each adds at most one node and
+    two links (add-link: one; add-node: two, the split one leaves), while crossover keeps the
+    better parent's genes only: so a genuine offer of generation g holds at most g hidden nodes
+    and ``inputs × outputs + 2g`` links. Anything larger is a forgery and is refused as
+    ``too_large`` before it can slow a generation down.
     """
 
-    def __init__(self, robot, roster, generations: int):
+    def __init__(self, robot, roster, generations: int, max_fitness: float = math.inf):
         self.robot = robot
         self.roster = set(roster)
         self.generations = int(generations)
+        self.max_fitness = float(max_fitness)
         self.offers: dict[tuple[str, int], tuple[dict, float]] = {}
         self.own: dict[int, tuple[dict, float]] = {}     # what this robot offered, per generation
 
@@ -78,11 +87,15 @@ class OfferInbox:
             reason = "unknown_sender"
         elif not 0 <= generation < self.generations:
             reason = "bad_generation"
+        elif not 0.0 <= fitness <= self.max_fitness:  # NaN fails too
+            reason = "out_of_range"
         else:
+            n_in, n_out = self.robot.num_inputs, self.robot.num_outputs
             try:
-                validate_genome_dict(genome, num_inputs=self.robot.num_inputs,
-                                     num_outputs=self.robot.num_outputs, sender=sender,
-                                     self_id=self.robot.name, fitness=fitness)
+                validate_genome_dict(genome, num_inputs=n_in, num_outputs=n_out, sender=sender,
+                                     self_id=self.robot.name, fitness=fitness,
+                                     max_nodes=n_out + generation,
+                                     max_connections=n_in * n_out + 2 * generation)
             except GenomeRejected as exc:
                 reason = exc.reason
         if reason is not None:
@@ -183,7 +196,8 @@ def make_node_class():
             self.robot = make_robot(cfg, self.index)
             self.name = self.robot.name
             self.world, self.task = make_arena(cfg, self.index)
-            self.inbox = OfferInbox(self.robot, self.names, generations(cfg))
+            self.inbox = OfferInbox(self.robot, self.names, generations(cfg),
+                                    max_fitness=float(cfg.task.steps))
             self.max_fitness = float(cfg.task.max_fitness)
             self.evaluation = 0
             self.partner: int | None = None
