@@ -154,3 +154,44 @@ def test_a_changed_callee_file_makes_the_cached_loop_stale(tmp_path):
     (pkg / "callee.py").write_text(textwrap.dedent(_CALLEE.format(factor=5.0)))
     assert run() == (10.0, 0, 1)
     assert run() == (10.0, 1, 0)
+
+
+def _cached_dispatchers():
+    """Every dispatcher of the package numba caches on disk, with its module's name."""
+    import importlib
+    from pathlib import Path
+
+    from numba.core.dispatcher import Dispatcher
+
+    root = Path(K.__file__).resolve().parents[2]
+    for path in sorted(root.rglob("*.py")):
+        if "njit" not in path.read_text():
+            continue
+        name = ".".join(path.relative_to(root.parent).with_suffix("").parts)
+        module = importlib.import_module(name)
+        for obj in vars(module).values():
+            if (isinstance(obj, Dispatcher) and obj.py_func.__module__ == name
+                    and type(obj._cache).__name__ == "FunctionCache"):
+                yield name, obj
+
+
+def test_every_cached_function_that_calls_into_another_file_is_stamped_with_it():
+    """
+    Find every cached function that reaches another file's code unstamped.
+
+    Numba checks only the defining file of a cached function, so one that calls another
+    module's code must carry a stamp of that file (``jit_cache.stamped_njit``), or an edit of
+    the callee leaves stale machine code in use (a fixed ``cube`` kept its old bits that way).
+    """
+    checked = 0
+    for name, d in _cached_dispatchers():
+        sources = K.compiled_sources(d)
+        if len(sources) < 2:
+            continue
+        stamp = d._cache._cache_file._source_stamp
+        assert isinstance(stamp, tuple) and len(stamp) == 2 and isinstance(stamp[1], tuple), (
+            f"{name}.{d.py_func.__name__} reaches {sources} but is stamped with its own file only"
+        )
+        assert dict(stamp[1]).keys() == set(sources), (name, d.py_func.__name__)
+        checked += 1
+    assert checked >= 5  # the kernel's steps, the NEAT controller, the cached loops

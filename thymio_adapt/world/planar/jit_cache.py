@@ -15,7 +15,9 @@ Staleness: numba only checks the hash of the file that defines a cached function
 specialised loop holds the compiled code of everything it calls (the kernel's modules, the
 controller's and the reward's modules, :mod:`thymio_adapt.world.raycast`, ...).
 :func:`cached_loop` therefore adds the hashes of all those files to the cache's freshness stamp:
-a change to any callee's source file makes the stored loop stale and it is compiled anew.
+a change to any callee's source file makes the stored loop stale and it is compiled anew. Any
+other cached function that calls into another module is compiled by :func:`stamped_njit`, which
+does the same (``test/test_planar_cache.py`` finds every one that is not).
 
 May import numba and the standard library.
 """
@@ -101,6 +103,35 @@ def _sources_stamp(files) -> tuple:
     return tuple((f, hashlib.sha256(Path(f).read_bytes()).hexdigest()) for f in files)
 
 
+def _stamp(dispatcher) -> bool:
+    """Add the sources ``dispatcher`` reaches to its cache's freshness stamp (False: cannot)."""
+    try:
+        stamp_file = dispatcher._cache._cache_file
+        stamp_file._source_stamp = (
+            stamp_file._source_stamp,
+            _sources_stamp(compiled_sources(dispatcher)),
+        )
+    except (AttributeError, OSError, RuntimeError):
+        return False
+    return True
+
+
+def stamped_njit(**options):
+    """
+    ``njit(cache=True, **options)`` whose cache is fresh only while every file it reaches is.
+
+    For a cached function that calls numba functions of other modules: numba checks only its own
+    file, so an edit of a callee would leave the stored code in use. Compiled uncached where the
+    stamp cannot be set (not numba 0.68's cache, no cache folder).
+    """
+
+    def decorate(fn):
+        compiled = njit(cache=True, **options)(fn)
+        return compiled if _stamp(compiled) else njit(cache=False, **options)(fn)
+
+    return decorate
+
+
 def cached_loop(ctrl, reward):
     """
     Register the decorated loop as the cached loop of its (controller, reward) pair.
@@ -115,16 +146,8 @@ def cached_loop(ctrl, reward):
     """
 
     def register(fn):
-        try:
-            loop = njit(cache=True, error_model="numpy", _nrt=False)(fn)
-            stamp_file = loop._cache._cache_file
-            stamp_file._source_stamp = (
-                stamp_file._source_stamp,
-                _sources_stamp(compiled_sources(loop)),
-            )
-        except (AttributeError, OSError, RuntimeError):
-            # not numba 0.68's cache, or no cache folder (read-only install): compile per process
-            loop = njit(cache=False, error_model="numpy", _nrt=False)(fn)
+        # not numba 0.68's cache, or no cache folder (read-only install): compiled per process
+        loop = stamped_njit(error_model="numpy", _nrt=False)(fn)
         _LOOPS[(ctrl, reward)] = loop
         return loop
 

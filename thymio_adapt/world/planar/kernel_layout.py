@@ -6,9 +6,10 @@ The kernel works on plain arrays (struct of arrays, robot index first):
 :class:`KernelArrays`. The ``MP_*``, ``WP_*``, ``FP_*``, ``IS_*`` and ``EV_*`` indices place the
 entries of the model, world and foraging parameter vectors ``mp``, ``wp``, ``fp``, of the integer
 state ``istate`` and of the per-robot events ``ev``; ``_inl`` and ``_hot`` are the two ways the
-kernel's functions are compiled.
+kernel's functions are compiled (both cached with a stamp of every file they reach,
+:func:`~.jit_cache.stamped_njit`).
 
-May import numpy and numba.
+May import numpy, numba and :mod:`.jit_cache`.
 """
 
 from __future__ import annotations
@@ -21,16 +22,16 @@ from thymio_adapt.numba_cache import ensure_cache_dir
 
 ensure_cache_dir()
 
-from numba import njit  # noqa: E402
+from thymio_adapt.world.planar.jit_cache import stamped_njit  # noqa: E402
 
 #: small helpers of the hot loops, inlined into their callers
-_inl = njit(cache=True, error_model="numpy", inline="always")
+_inl = stamped_njit(error_model="numpy", inline="always")
 #: the per-step functions (no Python division-by-zero checks: a zero divisor cannot occur by
 #: construction); they allocate nothing, so they run without numba's reference counting
 #: (``_nrt=False``). With it, every call increfs and decrefs each array argument (atomic updates):
 #: 20-50 of them per robot-step, about half of its time (the move alone: 170 -> 64 ns).
 #: Results are unchanged (no arithmetic differs).
-_hot = njit(cache=True, error_model="numpy", _nrt=False)
+_hot = stamped_njit(error_model="numpy", _nrt=False)
 
 # model parameters (mp)
 (

@@ -34,7 +34,7 @@ compiled for ``run_steps`` and cached on disk with the world's cache-folder fix
 runner's per-evaluation path: the genes read in Python, the recursion compiled); the controller
 runs without numba's reference counting.
 
-May import numpy, numba, :mod:`thymio_adapt.numba_cache`, :mod:`.kernel`
+May import numpy, numba, :mod:`thymio_adapt.numba_cache`, :mod:`.kernel`, :mod:`.jit_cache`
 and :mod:`thymio_adapt.controllers.neat_network`.
 """
 
@@ -62,6 +62,7 @@ from thymio_adapt.controllers.neat_network import (  # noqa: E402
     node_value,
 )
 from thymio_adapt.world.planar import kernel as K  # noqa: E402
+from thymio_adapt.world.planar.jit_cache import stamped_njit  # noqa: E402
 
 H_NIN, H_NCOMMIT, H_NEVAL, H_NLINK, H_NOUT, H_NSLOT, H_SPEED, H_PLAIN = range(8)
 HEADER = 8
@@ -499,7 +500,7 @@ def _aggregate_row(code, state, i, a, n):
     return s / n
 
 
-@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+@stamped_njit(error_model="numpy", _nrt=False, inline="always")
 def _general_nodes(
     i, params, state, n_in, n_eval, o_act, o_agg, o_bias, o_resp, o_start, o_src, o_w, prod
 ):
@@ -530,7 +531,7 @@ def _general_nodes(
 # Without numba's reference counting (it allocates nothing; see the kernel's ``_hot``): the
 # counting of its five array arguments took about half of a step of the network. The median
 # aggregation's sort (which allocates) stays in :func:`_aggregate_row`, a counted function.
-@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+@stamped_njit(error_model="numpy", _nrt=False, inline="always")
 def neat_controller(i, prox, inputs, params, state, out):
     """Robot ``i``'s NEAT network on its inputs scaled to [−1, 1]; wheels (o − 0.5)·2·max."""
     n_in = int(params[i, H_NIN])
