@@ -582,13 +582,12 @@ class SeedGenome(DefaultGenome):
             best, worst = (genome2, genome1) if n2 < n1 else (genome1, genome2)
         else:
             best, worst = (genome1, genome2) if f1 > f2 else (genome2, genome1)
-        label = config.innovation_history.label
-        n_in = config.num_inputs
-        outputs = tuple(config.output_keys)
-        b_keys = tuple(range(-1, -n_in - 1, -1)) + outputs + chromosome(best, len(outputs))
-        w_keys = tuple(range(-1, -n_in - 1, -1)) + outputs + chromosome(worst, len(outputs))
-        b_lab = [label(k) for k in b_keys]
-        w_lab = [label(k) for k in w_keys]
+        numbers = config.innovation_history.numbers
+        pins = tuple(range(-1, -config.num_inputs - 1, -1)) + tuple(config.output_keys)
+        b_keys = pins + chromosome(best, config.num_outputs)
+        w_keys = pins + chromosome(worst, config.num_outputs)
+        b_lab = numbers(b_keys)
+        w_lab = numbers(w_keys)
         rand = random.random
         taken = {}  # key -> the parent whose gene the child gets
         bi = wi = 0
@@ -614,7 +613,7 @@ class SeedGenome(DefaultGenome):
 
         self.nodes = {k: gene(lambda g: g.nodes, k) for k in best.nodes}
         self.connections = {k: gene(lambda g: g.connections, k) for k in best.connections}
-        self.chromosome = chromosome(best, len(outputs))
+        self.chromosome = chromosome(best, config.num_outputs)
         self.__dict__.pop("_summary", None)
 
     def summary(self, config) -> np.ndarray:
@@ -630,11 +629,11 @@ class SeedGenome(DefaultGenome):
         """
         cached = self.__dict__.get("_summary")
         if cached is None:
-            label = config.innovation_history.label
-            pins = config.innovation_history.pins
+            history = config.innovation_history
             keys = chromosome(self, config.num_outputs)
             conns = self.connections
-            labels = list(range(1, pins + 1)) + [label(k) for k in keys]
+            labels = list(range(1, history.pins + 1)) + history.numbers(keys)
+            pins = history.pins
             weights = [None] * pins + [
                 conns[k].weight if isinstance(k, tuple) else None for k in keys
             ]

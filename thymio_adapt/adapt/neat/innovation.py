@@ -139,6 +139,14 @@ class InnovationHistory:
             self._next += 1
         return number
 
+    def numbers(self, keys) -> list[int]:
+        """Return the numbers of ``keys``, numbering the new ones (in order) as :meth:`label`."""
+        labels = self._labels
+        try:
+            return [labels[k] for k in keys]
+        except KeyError:
+            return [self.label(k) for k in keys]
+
     def known(self, key) -> bool:
         """Whether ``key`` has a number yet."""
         return key in self._labels
