@@ -128,21 +128,24 @@ def stop_on_signals(*extra) -> list:
     return stop
 
 
-def ignore_signals() -> None:
+def ignore_signals() -> dict:
     """
-    Ignore SIGINT and SIGTERM for the rest of the process (its teardown).
+    Ignore SIGINT and SIGTERM for the rest of the process (its teardown); return the old handlers.
 
     Called before a node is destroyed and again after ``rclpy.try_shutdown()``, which puts the
     default handlers back: a second Ctrl-C (``ros2 launch`` forwards one after the terminal's) then
-    killed the process with -2 between its shutdown and its exit.
+    killed the process with -2 between its shutdown and its exit. The HAL puts the old handlers
+    back once its motors are stopped.
     """
     import signal
 
+    previous = {}
     for sig in (signal.SIGINT, signal.SIGTERM):
         try:
-            signal.signal(sig, signal.SIG_IGN)
+            previous[sig] = signal.signal(sig, signal.SIG_IGN)
         except (ValueError, OSError):  # not the main thread
             pass
+    return previous
 
 
 def run_node(name: str, factory, args=None, until=None, on_exit=None) -> int:

@@ -43,7 +43,7 @@ from thymio_adapt.robots.model import RobotModel
 from thymio_adapt.robots.thymio import THYMIO
 from thymio_adapt.ros import topics
 from thymio_adapt.ros.callback_lock import LockedCallbacks
-from thymio_adapt.ros.executors import make_executor, spin
+from thymio_adapt.ros.executors import ignore_signals, make_executor, spin
 from thymio_adapt.ros.lifeline import exit_deadline
 from thymio_adapt.ros.params import declare
 from thymio_adapt.ros.visuals import RobotFrames, frame_prefix
@@ -349,7 +349,7 @@ def main(args=None) -> int:
         code = EXIT_NO_ROBOT
     finally:
         # a second Ctrl-C must not interrupt stopping the motors (close() is bounded)
-        previous = _ignore_signals()
+        previous = ignore_signals()
         try:
             if node is not None:
                 node.shutdown()
@@ -363,16 +363,6 @@ def main(args=None) -> int:
         print(f"hal: robot lost: {node.failure}", file=sys.stderr)
         code = EXIT_ROBOT_LOST
     return code
-
-
-def _ignore_signals() -> dict:
-    previous = {}
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        try:
-            previous[sig] = signal.signal(sig, signal.SIG_IGN)
-        except (ValueError, OSError):  # not the main thread
-            pass
-    return previous
 
 
 def _restore_signals(previous: dict) -> None:

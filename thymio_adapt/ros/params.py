@@ -185,27 +185,40 @@ def declare_config(node, defaults: ExperimentConfig | None = None, *, live: bool
 
 def _active_fields(node, defaults: ExperimentConfig) -> dict[str, set[str]]:
     """
-    Return {plug-in section: the fields of the variant this node runs}.
+    Return {plug-in section: the fields of the variant this node runs}, to declare.
 
     The variant is the one the parameters file or ``-p`` names for the discriminator (e.g.
     ``learning.type``), else the defaults'. A variant no registry knows declares every field,
     so that the schema's error names the allowed ones.
     """
     overrides = getattr(node, "_parameter_overrides", None) or {}
+
+    def variant(name, discriminator):
+        key = f"{name}.{discriminator}"
+        if key in overrides:
+            return overrides[key].value
+        return getattr(getattr(defaults, name), discriminator)
+
+    return _variant_fields(variant, unknown=None)
+
+
+def _variant_fields(variant, unknown) -> dict[str, set[str]]:
+    """
+    Return {plug-in section: its variant's fields} for ``variant(section, discriminator)``.
+
+    A variant no registry knows gives ``unknown`` (a set), or leaves the section out (None).
+    """
     active: dict[str, set[str]] = {}
     for name in ExperimentConfig.model_fields:
         hit = union_variants(name)
         if not hit:
             continue
         pk, variants = hit
-        disc = f"{name}.{pk.discriminator}"
-        key = (
-            overrides[disc].value
-            if disc in overrides
-            else getattr(getattr(defaults, name), pk.discriminator)
-        )
+        key = variant(name, pk.discriminator)
         if key in variants:
             active[name] = set(variants[key].model_fields) | {pk.discriminator}
+        elif unknown is not None:
+            active[name] = set(unknown) | {pk.discriminator}
     return active
 
 
@@ -245,15 +258,11 @@ def config_from_node(node) -> ExperimentConfig:
     """
     check_overrides(node)
     data: dict[str, Any] = {}
-    active: dict[str, set[str]] = {}
-    for name in ExperimentConfig.model_fields:
-        hit = union_variants(name)
-        if hit:
-            pk, variants = hit
-            key = node.get_parameter(f"{name}.{pk.discriminator}").value
-            active[name] = (
-                set(variants[key].model_fields) if key in variants else {pk.discriminator}
-            )
+    # an unknown variant: only its discriminator is read, and the schema's error names it
+    active = _variant_fields(
+        lambda name, discriminator: node.get_parameter(f"{name}.{discriminator}").value,
+        unknown=set(),
+    )
     for name, ann, _ in _leaves():
         head, _, rest = name.partition(".")
         if head in active and rest not in active[head]:
