@@ -227,3 +227,34 @@ def test_a_bad_robot_index_fails_clearly(tmp_path):
                        env=env, capture_output=True, text=True, timeout=30)
     assert p.returncode == 2 and "robot_index: 5 outside 0..1" in p.stderr
     assert "Traceback" not in p.stderr
+
+
+def test_the_byte_screen_passes_every_genuine_message_and_not_more():
+    """Fit a message at the last generation's gene bound in ``offer_bytes_bound``, not twice it."""
+    import dataclasses
+
+    from rclpy.serialization import serialize_message
+
+    from thymio_adapt.studies.seed001.bag import genome_fields
+    from thymio_adapt.studies.seed001.exchange import ExchangeRecord
+    from thymio_adapt.studies.seed001.node import offer_bytes_bound
+
+    n_in, n_out, generations = 11, 2, 1000
+    g = generations - 1
+    hidden = [2**44 + k for k in range(g)]
+    nodes = [{"key": k, "bias": 0.1, "response": 0.2, "activation": "neat4j_sigmoid" * 4,
+              "aggregation": "maxabs"} for k in list(range(n_out)) + hidden]
+    ends = [(-1 - j, o) for o in range(n_out) for j in range(n_in)]
+    ends += [(hidden[k % g], hidden[(k * 7) % g]) for k in range(2 * g)]
+    conns = [{"in": i, "out": o, "innovation": 10**9 + k, "weight": -0.5, "enabled": True}
+             for k, (i, o) in enumerate(ends)]
+    genome = {"key": 2**40, "nodes": nodes, "connections": conns,
+              "chromosome": list(range(len(conns))) + [-1 - n for n in range(n_out, len(nodes))]}
+    rec = ExchangeRecord(generation=g, sender="epuck_10", receiver="epuck_11", fitness=1000.0,
+                         replaced_fitness=999.0, accepted=True, genome=genome,
+                         reason="bad_chromosome")
+    raw = serialize_message(msgs.NeatGenome(**genome_fields(rec)))
+    bound = offer_bytes_bound(n_in, n_out, generations)
+    assert len(raw) <= bound < 1.5 * len(raw)  # 64-character names, where these have 56
+    twice = dataclasses.replace(rec, genome=dict(genome, nodes=nodes * 2, connections=conns * 2))
+    assert len(serialize_message(msgs.NeatGenome(**genome_fields(twice)))) > bound

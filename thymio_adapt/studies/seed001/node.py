@@ -118,6 +118,26 @@ class OfferInbox:
         return got
 
 
+#: bytes a node gene and a connection gene (with its chromosome entry) take at most in a
+#: ``NeatGenome`` message (three 8-byte numbers and two strings of at most 64 characters; four
+#: 8-byte numbers, a bool, an int64 entry), and room for the rest of the message
+NODE_BYTES, CONNECTION_BYTES, MESSAGE_BYTES = 8 * 3 + 2 * (4 + 64 + 4), 8 * 4 + 1 + 8, 4096
+
+
+def offer_bytes_bound(num_inputs: int, num_outputs: int, generations: int) -> int:
+    """
+    Return the most bytes a genuine ``NeatGenome`` message of this run can take.
+
+    Its genome is at most the last generation's (``OfferInbox``: g hidden nodes, ``inputs ×
+    outputs + 2g`` links at generation g); a larger message is refused before it is
+    deserialised.
+    """
+    g = max(0, int(generations) - 1)
+    nodes = num_outputs + g
+    connections = num_inputs * num_outputs + 2 * g
+    return MESSAGE_BYTES + nodes * NODE_BYTES + connections * CONNECTION_BYTES
+
+
 def _genome_qos():
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -151,6 +171,7 @@ def experiment_from_node(node):
 def make_node_class():
     """Build the node class (lazily: this module's :class:`OfferInbox` imports without rclpy)."""
     from rclpy.node import Node
+    from rclpy.serialization import deserialize_message
     from thymio_adapt_msgs.msg import NeatFitnessRecord, NeatGenome
 
     from thymio_adapt.studies.seed001.exchange import ExchangeRecord
@@ -208,7 +229,10 @@ def make_node_class():
             self.fitness_pub = self.create_publisher(NeatFitnessRecord, topics.FITNESS,
                                                      topics.FITNESS_QOS)
             self.genome_pub = self.create_publisher(NeatGenome, GENOME_TOPIC, _genome_qos())
-            self.create_subscription(NeatGenome, GENOME_TOPIC, self._on_genome, _genome_qos())
+            self.max_bytes = offer_bytes_bound(self.robot.num_inputs, self.robot.num_outputs,
+                                               generations(cfg))
+            self.create_subscription(NeatGenome, GENOME_TOPIC, self._on_genome, _genome_qos(),
+                                     raw=True)
             self.control = RunControl(self, on_start=self._on_start, on_stop=self._on_stop)
             self._genome_from_msg = genome_dict_from_msg
             self._fields = (fitness_fields, genome_fields)
@@ -243,8 +267,18 @@ def make_node_class():
             self.stopped = True
 
         # -- received offers ---------------------------------------------------------------------
-        def _on_genome(self, msg) -> None:
+        def _on_genome(self, raw: bytes) -> None:
             try:
+                if len(raw) > self.max_bytes:  # screened before it costs a deserialisation
+                    self.robot.rejected["too_large"] += 1
+                    self._log_reject("?", f"{len(raw)} bytes > {self.max_bytes}")
+                    return
+                try:
+                    msg = deserialize_message(raw, NeatGenome)
+                except Exception as exc:
+                    self.robot.rejected["bad_type"] += 1
+                    self._log_reject("?", f"not a NeatGenome: {type(exc).__name__}")
+                    return
                 if msg.receiver:   # an outcome record (what the supervisor keeps), not an offer
                     return
                 try:
