@@ -104,12 +104,40 @@ def test_a_broadcast_never_delivered_is_waited_for_once_then_taken_as_lost(robot
     assert time.monotonic() - start < TIMEOUT
 
 
-def test_a_rejected_message_counts_as_heard_is_not_adopted_and_its_reject_is_recorded(robot):
+@pytest.mark.moment
+def test_a_rejected_message_does_not_stand_in_for_a_genuine_one_not_yet_delivered(robot):
+    """
+    Junk cannot end the wait early: it is refused and counted, and the barrier still waits.
+
+    With every message read counted as heard, the intruder's made the count and the boundary
+    took in an inbox without the genuine broadcast: the run then depended on the traffic.
+    """
+    genuine = memome("thymio_1")
     robot.pub.publish(to_ros(memome("intruder")))  # not on the roster
-    robot.engine._swarm_count = 1
-    robot.engine.agent.before_take_in()
-    assert robot.engine.agent.inbox == []
-    assert robot.engine.lost_broadcasts == 0  # heard, so nothing was waited for in vain
+    wait_for(lambda: robot.social.drain() or robot.social.rejected_total >= 1,
+             what="the intruder's message read and refused")
+    drains = []
+    drain = robot.social.drain
+
+    def counted_drain():
+        drains.append(time.monotonic())
+        return drain()
+
+    robot.social.drain = counted_drain
+
+    def send_once_waiting():
+        wait_for(lambda: len(drains) >= 2, what="the barrier waiting")
+        robot.pub.publish(to_ros(genuine))
+
+    sender = threading.Thread(target=send_once_waiting, daemon=True)
+    robot.engine._swarm_count = 1  # the arena's sum: thymio_1 sent one before this tick
+    sender.start()
+    try:
+        robot.engine.agent.before_take_in()
+    finally:
+        sender.join(PATIENCE)
+    assert robot.engine.agent.inbox == [genuine]  # waited for, not replaced by the junk
+    assert robot.engine.lost_broadcasts == 0
     assert robot.engine.agent.remote_rejected == robot.social.rejected_total == 1
 
 

@@ -14,8 +14,10 @@ The delivery barrier (simulated robots): each answer carries the count of broadc
 has sent (``WheelTargets.broadcasts``, passed on by the HAL in ``SimWheels``); the arena sums the
 counts into the next tick, which the HAL passes on (``Proximity.broadcasts``). An evaluation
 boundary takes in the inbox only once this robot's social node has read at least that many swarm
-messages (its own echoes, rejects and junk included) -- so every broadcast of an earlier instant
-is in, whatever the load and the scheduling, and the run is the batch runner's:
+messages that passed its filter (its own echoes included; rejects and junk are not counted, so
+they cannot stand in for a broadcast not yet delivered) -- so every broadcast of an earlier
+instant is in, whatever the load, the scheduling and the traffic of others, and the run is the
+batch runner's:
 
 - composed in one robot process (:meth:`EngineNode.attach_social`), the engine sends through its
   social node and reads the swarm through it (its filter) on its own thread, at the boundary;

@@ -118,6 +118,9 @@ class SocialNode(Guarded, Node):
             SocialProgress, topics.SOCIAL_PROGRESS, topics.RECORD_QOS
         )
         self.forwarded = 0  # broadcasts passed to the engine on social/inbox/*
+        #: swarm messages that passed the filter (accepted ones and own echoes): the barrier's
+        #: count; rejects and junk are not broadcasts the arena counted
+        self.passed = 0
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self.create_subscription(
             Genome,
@@ -216,8 +219,13 @@ class SocialNode(Guarded, Node):
 
     @property
     def heard(self) -> int:
-        """Swarm messages read so far (own echoes, rejects and junk included)."""
-        return self.swarm_reader.taken
+        """
+        Return the swarm messages that passed the filter so far: accepted, or own echoes.
+
+        What the delivery barrier compares with the arena's count of the broadcasts sent, so
+        rejected and junk traffic cannot stand in for a genuine broadcast not yet delivered.
+        """
+        return self.passed
 
     def missing_readers(self) -> list[str]:
         """Return who cannot yet get this robot's broadcasts (empty: the way is open)."""
@@ -295,6 +303,8 @@ class SocialNode(Guarded, Node):
             self._rejected(kind, sender or "?", self.filter.count_reject(kind, exc))
             return
         verdict = self.filter.check(record, self.get_clock().now().nanoseconds / 1e9)
+        if verdict is not Verdict.REJECTED:
+            self.passed += 1
         if verdict is Verdict.ACCEPTED:
             if self._deliver is not None:
                 self._deliver(record)
