@@ -125,3 +125,22 @@ def test_the_control_without_neat4j_s_chromosome_order_is_told_apart(monkeypatch
                                                      .innovation_history))
     adjusted = _holm_pvalues(ours, REPLAY["ga"]["2"]["runs"], generations)
     assert min(adjusted.values()) < 0.01, adjusted
+
+
+def test_a_fresh_replay_of_the_original_gives_the_stored_cases():
+    """Re-run the original's classes (a JDK and its git directory needed, else skipped)."""
+    import os
+    import shutil
+    import subprocess
+    import sys
+
+    original = Path(os.environ.get("THYMIO_ADAPT_SEED001_ORIGINAL",
+                                   "/work/.mirror/ci-group+ECAL_SocialLearning/repo"))
+    if not original.exists() or not shutil.which("javac"):
+        pytest.skip(f"no JDK or no copy of the original at {original} "
+                    "(set THYMIO_ADAPT_SEED001_ORIGINAL to its git directory)")
+    res = subprocess.run([sys.executable, str(ROOT / "tools" / "neat4j_replay.py"),
+                          "--original", str(original), "--check"],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "the stored replay holds" in res.stdout

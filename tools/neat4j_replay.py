@@ -122,8 +122,8 @@ def replay_compat(out: Path) -> list:
         def chromo(text):
             v = text.split()
             n = int(v[0])
-            return [int(x) for x in v[1:1 + n]], [None if x == "NaN" else float(x)
-                                                   for x in v[1 + n:]]
+            return [[int(x) for x in v[1:1 + n]],
+                    [None if x == "NaN" else float(x) for x in v[1 + n:]]]
 
         cases.append({"coefficients": [ce, cd, cw], "a": chromo(a), "b": chromo(b),
                       "score": float(score)})
