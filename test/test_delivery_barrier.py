@@ -58,9 +58,13 @@ def robot(ros_context):
             node.destroy_node()
 
 
-@pytest.mark.moment
-def test_the_boundary_waits_for_a_broadcast_the_arena_counted_but_dds_has_not_delivered(robot):
-    late = memome("thymio_1")
+def _take_in_with_a_late_broadcast(robot, late) -> list[float]:
+    """
+    Run the boundary's barrier with ``late`` sent once it waits; return when it was sent.
+
+    Not after a time: once the barrier reads the swarm a second time. The arena's count says
+    thymio_1 sent one broadcast before this tick.
+    """
     drains, sent = [], []
     drain = robot.social.drain
 
@@ -70,18 +74,25 @@ def test_the_boundary_waits_for_a_broadcast_the_arena_counted_but_dds_has_not_de
 
     robot.social.drain = counted_drain
 
-    def send_once_waiting():  # not after a time: once the barrier reads the swarm again
+    def send_once_waiting():
         wait_for(lambda: len(drains) >= 2, what="the barrier waiting")
         sent.append(time.monotonic())
         robot.pub.publish(to_ros(late))
 
     sender = threading.Thread(target=send_once_waiting, daemon=True)
-    robot.engine._swarm_count = 1  # the arena's sum: thymio_1 sent one before this tick
+    robot.engine._swarm_count = 1
     sender.start()
     try:
         robot.engine.agent.before_take_in()
     finally:
         sender.join(PATIENCE)
+    return sent
+
+
+@pytest.mark.moment
+def test_the_boundary_waits_for_a_broadcast_the_arena_counted_but_dds_has_not_delivered(robot):
+    late = memome("thymio_1")
+    sent = _take_in_with_a_late_broadcast(robot, late)
     done = time.monotonic()
     assert sent, "the barrier never waited"
     assert robot.engine.agent.inbox == [late]  # in, before the take-in
@@ -116,26 +127,7 @@ def test_a_rejected_message_does_not_stand_in_for_a_genuine_one_not_yet_delivere
     robot.pub.publish(to_ros(memome("intruder")))  # not on the roster
     wait_for(lambda: robot.social.drain() or robot.social.rejected_total >= 1,
              what="the intruder's message read and refused")
-    drains = []
-    drain = robot.social.drain
-
-    def counted_drain():
-        drains.append(time.monotonic())
-        return drain()
-
-    robot.social.drain = counted_drain
-
-    def send_once_waiting():
-        wait_for(lambda: len(drains) >= 2, what="the barrier waiting")
-        robot.pub.publish(to_ros(genuine))
-
-    sender = threading.Thread(target=send_once_waiting, daemon=True)
-    robot.engine._swarm_count = 1  # the arena's sum: thymio_1 sent one before this tick
-    sender.start()
-    try:
-        robot.engine.agent.before_take_in()
-    finally:
-        sender.join(PATIENCE)
+    assert _take_in_with_a_late_broadcast(robot, genuine), "the barrier never waited"
     assert robot.engine.agent.inbox == [genuine]  # waited for, not replaced by the junk
     assert robot.engine.lost_broadcasts == 0
     assert robot.engine.agent.remote_rejected == robot.social.rejected_total == 1
