@@ -193,7 +193,7 @@ def test_offer_inbox_refuses_what_no_genuine_offer_can_be():
 
     cfg = _cfg()
     robot = make_robot(cfg, 0)
-    inbox = OfferInbox(robot, ["epuck_0", "epuck_1"], 10, max_fitness=1000.0)
+    inbox = OfferInbox(robot, ["epuck_0", "epuck_1"], 10, fitness_bound=1000.0)
     gc = robot.learner.neat_config.genome_config
     base = robot.learner.population()[0][1]
     assert inbox.offer("epuck_1", 0, genome_to_dict(base), 1e299) == "out_of_range"

@@ -606,13 +606,8 @@ class SeedGenome(DefaultGenome):
                 wi += 1
             else:
                 bi += 1
-
-        def gene(genes_of, key):
-            source = taken.get(key, best)
-            return genes_of(source)[key]
-
-        self.nodes = {k: gene(lambda g: g.nodes, k) for k in best.nodes}
-        self.connections = {k: gene(lambda g: g.connections, k) for k in best.connections}
+        self.nodes = {k: taken.get(k, best).nodes[k] for k in best.nodes}
+        self.connections = {k: taken.get(k, best).connections[k] for k in best.connections}
         self.chromosome = chromosome(best, config.num_outputs)
         self.__dict__.pop("_summary", None)
 
@@ -633,8 +628,7 @@ class SeedGenome(DefaultGenome):
             keys = chromosome(self, config.num_outputs)
             conns = self.connections
             labels = list(range(1, history.pins + 1)) + history.numbers(keys)
-            pins = history.pins
-            weights = [None] * pins + [
+            weights = [None] * history.pins + [
                 conns[k].weight if isinstance(k, tuple) else None for k in keys
             ]
             cached = self._summary = pack(labels, weights)

@@ -21,7 +21,7 @@ Two numberings, because the seed's code gives them two different jobs:
   database (``NEATGeneticAlgorithm.pluginMutator`` binds the GA's own; ``NEATEvolution`` hands a
   shared one only to the GA, which no longer passes it on), so numbers are per robot; here a
   genome received from another robot has its genes numbered by the receiver, those it has never
-  seen in the receiver's order of first appearance (:meth:`InnovationHistory.adopt`). Where the
+  seen in the receiver's order of first appearance (:meth:`InnovationHistory.numbers`). Where the
   seed's robots would give one number to two different genes, we do not.
 
 May import the standard library only.
@@ -146,15 +146,6 @@ class InnovationHistory:
             return [labels[k] for k in keys]
         except KeyError:
             return [self.label(k) for k in keys]
-
-    def known(self, key) -> bool:
-        """Whether ``key`` has a number yet."""
-        return key in self._labels
-
-    def adopt(self, keys) -> None:
-        """Give the keys not seen yet numbers, in the given order (a received genome's genes)."""
-        for key in keys:
-            self.label(key)
 
     def keys(self) -> list:
         """Every numbered key (pins, links, hidden nodes), in the order of their numbers."""

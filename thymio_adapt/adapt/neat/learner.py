@@ -211,16 +211,13 @@ def adopt_genome(genome, genome_config):
     Give a genome from another robot this robot's innovation numbers; return it.
 
     Genes this robot has seen keep its numbers; the others are numbered now, in the genome's
-    chromosome order (:meth:`.innovation.InnovationHistory.adopt`). A connection gene whose
+    chromosome order (:meth:`.innovation.InnovationHistory.numbers`). A connection gene whose
     number changes is replaced by a copy (genes are shared, never edited in place).
     """
-    history = genome_config.innovation_history
     order = chromosome(genome, genome_config.num_outputs)
-    history.adopt(order)
-    for key in order:
+    for key, number in zip(order, genome_config.innovation_history.numbers(order)):
         if isinstance(key, tuple):
             gene = genome.connections[key]
-            number = history.label(key)
             if gene.innovation != number:
                 gene = gene.copy()
                 gene.innovation = number

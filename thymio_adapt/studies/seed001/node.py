@@ -48,22 +48,22 @@ class OfferInbox:
     Offers received by one robot, screened on arrival (ROS-free: plain dicts in, verdicts out).
 
     ``robot``: the :class:`~.exchange.R2RRobot`; ``roster``: every robot's name;
-    ``max_fitness``: what an evaluation can score at most (the task's control steps: one puck is
+    ``fitness_bound``: what an evaluation can score at most (the task's control steps: one puck is
     carried at a time, so a robot delivers at most one per step). Rejects go to
     ``robot.rejected`` by reason (the count the fitness records carry).
 
     A genome of generation g has come through g reproductions, and each adds at most one node and
     two links (add-link: one; add-node: two, the split one leaves), while crossover keeps the
-    better parent's genes only: so a genuine offer of generation g holds at most g hidden nodes
-    and ``inputs × outputs + 2g`` links. Anything larger is a forgery and is refused as
+    better parent's genes only: so a genuine offer of generation g holds at most
+    :func:`genome_size_bound` genes. Anything larger is a forgery and is refused as
     ``too_large`` before it can slow a generation down.
     """
 
-    def __init__(self, robot, roster, generations: int, max_fitness: float = math.inf):
+    def __init__(self, robot, roster, generations: int, fitness_bound: float = math.inf):
         self.robot = robot
         self.roster = set(roster)
         self.generations = int(generations)
-        self.max_fitness = float(max_fitness)
+        self.fitness_bound = float(fitness_bound)
         self.offers: dict[tuple[str, int], tuple[dict, float]] = {}
         self.own: dict[int, tuple[dict, float]] = {}     # what this robot offered, per generation
 
@@ -87,15 +87,15 @@ class OfferInbox:
             reason = "unknown_sender"
         elif not 0 <= generation < self.generations:
             reason = "bad_generation"
-        elif not 0.0 <= fitness <= self.max_fitness:  # NaN fails too
+        elif not 0.0 <= fitness <= self.fitness_bound:  # NaN fails too
             reason = "out_of_range"
         else:
             n_in, n_out = self.robot.num_inputs, self.robot.num_outputs
+            nodes, connections = genome_size_bound(n_in, n_out, generation)
             try:
                 validate_genome_dict(genome, num_inputs=n_in, num_outputs=n_out, sender=sender,
                                      self_id=self.robot.name, fitness=fitness,
-                                     max_nodes=n_out + generation,
-                                     max_connections=n_in * n_out + 2 * generation)
+                                     max_nodes=nodes, max_connections=connections)
             except GenomeRejected as exc:
                 reason = exc.reason
         if reason is not None:
@@ -118,6 +118,16 @@ class OfferInbox:
         return got
 
 
+def genome_size_bound(num_inputs: int, num_outputs: int, generation: int) -> tuple[int, int]:
+    """
+    Return the most node genes and connection genes a genuine genome of ``generation`` holds.
+
+    The outputs and g hidden nodes, the first ``inputs × outputs`` links and 2g more (see
+    :class:`OfferInbox`).
+    """
+    return num_outputs + generation, num_inputs * num_outputs + 2 * generation
+
+
 #: bytes a node gene and a connection gene (with its chromosome entry) take at most in a
 #: ``NeatGenome`` message (three 8-byte numbers and two strings of at most 64 characters; four
 #: 8-byte numbers, a bool, an int64 entry), and room for the rest of the message
@@ -128,13 +138,10 @@ def offer_bytes_bound(num_inputs: int, num_outputs: int, generations: int) -> in
     """
     Return the most bytes a genuine ``NeatGenome`` message of this run can take.
 
-    Its genome is at most the last generation's (``OfferInbox``: g hidden nodes, ``inputs ×
-    outputs + 2g`` links at generation g); a larger message is refused before it is
-    deserialised.
+    Its genome is at most the last generation's (:func:`genome_size_bound`); a larger message
+    is refused before it is deserialised.
     """
-    g = max(0, int(generations) - 1)
-    nodes = num_outputs + g
-    connections = num_inputs * num_outputs + 2 * g
+    nodes, connections = genome_size_bound(num_inputs, num_outputs, max(0, generations - 1))
     return MESSAGE_BYTES + nodes * NODE_BYTES + connections * CONNECTION_BYTES
 
 
@@ -218,7 +225,7 @@ def make_node_class():
             self.name = self.robot.name
             self.world, self.task = make_arena(cfg, self.index)
             self.inbox = OfferInbox(self.robot, self.names, generations(cfg),
-                                    max_fitness=float(cfg.task.steps))
+                                    fitness_bound=float(cfg.task.steps))
             self.max_fitness = float(cfg.task.max_fitness)
             self.evaluation = 0
             self.partner: int | None = None
