@@ -280,6 +280,26 @@ def test_4_killing_or_hanging_up_the_launcher_leaves_no_process(tmp_path, sig):
         read_run(tmp_path / "seed000_learning_sl0" / "rep00_seed0")
 
 
+# -- 7: swarms started at the same moment on one domain
+# ---------------------------------------------------------------------------
+@pytest.mark.moment
+def test_7_of_three_swarms_started_at_once_on_one_domain_one_runs_and_two_are_refused(tmp_path):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(new_domain()))
+    args = ("seed000_learning_sl0", "--robots", 2, "--evaluations", 6, "--quiet")
+    procs = [start_cli("swarm", *args, "--out", tmp_path / str(i), env=env) for i in range(3)]
+    try:
+        outcomes = [(p.wait(180), p.communicate()[1]) for p in procs]
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGKILL)
+    codes = sorted(code for code, _ in outcomes)
+    assert codes == [0, 2, 2], outcomes
+    refused = [err for code, err in outcomes if code == 2]
+    assert all("reserved by another thymio-adapt launcher" in err for err in refused), refused
+    assert not wait_all_dead(processes_with(str(tmp_path)), 10)
+
+
 # -- 5: real motors stop on the robot's own timer
 # --------------------------------------------------------
 @pytest.mark.moment

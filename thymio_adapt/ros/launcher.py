@@ -9,8 +9,9 @@ evaluation; a second Ctrl-C makes the stop faster, never a crash); then analyses
 Robustness:
 
 - DDS stays on this host (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``). Before starting, the ROS
-  domain is checked to be empty (:func:`domain_nodes`); without ``--domain-id`` (or
-  ``$ROS_DOMAIN_ID``) a free one is picked. Two swarms never share a domain.
+  domain is reserved for this launcher (:mod:`.domain_lock`: swarms started at the same moment
+  cannot race into one) and checked to hold no swarm (:func:`domain_nodes`); without
+  ``--domain-id`` (or ``$ROS_DOMAIN_ID``) a free one is picked. Two swarms never share a domain.
 - Every process of the run gets the run's id (a random token, parameter ``run_id``): start and
   stop commands without it are ignored.
 - No orphans: children run under :mod:`.lifeline` (parent-death signal and a watchdog: they stop
@@ -39,6 +40,7 @@ from thymio_adapt.adapt.roster import new_run_id
 from thymio_adapt.config import ConfigError, ExperimentConfig
 from thymio_adapt.names import robot_name
 from thymio_adapt.provenance import COMMAND_ENV
+from thymio_adapt.ros import domain_lock
 from thymio_adapt.ros.exit_codes import EXIT_FAILED
 from thymio_adapt.ros.lifeline import PARENT_ENV
 from thymio_adapt.ros.params import write_params
@@ -168,10 +170,11 @@ SWARM = GraphPlan()
 
 def choose_domain(domain_id: int | None, *, wait: float = 1.5, tries: int = 8) -> int:
     """
-    Return the ROS domain to run in.
+    Return the ROS domain to run in, reserved for this process (:mod:`.domain_lock`).
 
-    ``domain_id`` (or ``$ROS_DOMAIN_ID``) unless another swarm runs there (DomainBusy; other nodes
-    are reported and allowed); without either an empty domain from 100..199.
+    ``domain_id`` (or ``$ROS_DOMAIN_ID``) unless another launcher holds it or another swarm runs
+    there (DomainBusy; other nodes are reported and allowed); without either an empty domain
+    from 100..199. The caller gives the reservation back with ``domain_lock.release``.
     """
     given = (
         domain_id
@@ -185,9 +188,17 @@ def choose_domain(domain_id: int | None, *, wait: float = 1.5, tries: int = 8) -
     if given is not None:
         if not 0 <= given <= 232:
             raise ConfigError(f"--domain-id: {given} is not a ROS domain id (0..232)")
+        if not domain_lock.reserve(given):
+            owner = domain_lock.holder(given)
+            raise DomainBusy(
+                f"ROS domain {given} is reserved by another thymio-adapt launcher on this host"
+                f"{f' (pid {owner})' if owner else ''}; pick another with --domain-id, or leave "
+                "it out (and unset ROS_DOMAIN_ID) to get a free one"
+            )
         present = domain_nodes(given, wait, enough=lambda found: any(map(_swarm_node, found)))
         busy = [n for n in present if _swarm_node(n)]
         if busy:
+            domain_lock.release(given)
             shown = ", ".join(busy[:8]) + (f" and {len(busy) - 8} more" if len(busy) > 8 else "")
             raise DomainBusy(
                 f"ROS domain {given} is in use by another swarm ({shown}: another run or its "
@@ -203,8 +214,11 @@ def choose_domain(domain_id: int | None, *, wait: float = 1.5, tries: int = 8) -
         return given
     rng = random.SystemRandom()
     for d in rng.sample(range(100, 200), tries):
+        if not domain_lock.reserve(d):
+            continue
         if not domain_nodes(d, wait):
             return d
+        domain_lock.release(d)
     raise DomainBusy(f"no free ROS domain found in {tries} tries; pass --domain-id")
 
 
@@ -489,11 +503,13 @@ def run_graph(
     Run the graph to the end (or a signal / deadline). Returns (exit code, graph).
 
     ``deadline`` (alias ``timeout``): wall seconds after which the run is stopped cleanly (exit
-    124). ``check_domain``: refuse a ROS domain that holds nodes (:func:`choose_domain`), or pick
-    a free one when ``domain_id`` is None and ``$ROS_DOMAIN_ID`` unset. ``on_start(graph)`` is
-    called once the processes are up (tests use it to meddle). ``lockstep``: "shm" (the arena and
-    the robot processes share memory, :mod:`.lockstep_shm`; with ``per_robot_process`` only) or
-    "dds". ``arena_params``: more ``-p name:=value`` of the arena node (e.g. ``clock_every``).
+    124). ``check_domain``: refuse a ROS domain that another launcher reserved or that holds a
+    swarm (:func:`choose_domain`), or pick a free one when ``domain_id`` is None and
+    ``$ROS_DOMAIN_ID`` unset; the domain stays reserved until the run is over.
+    ``on_start(graph)`` is called once the processes are up (tests use it to meddle).
+    ``lockstep``: "shm" (the arena and the robot processes share memory, :mod:`.lockstep_shm`;
+    with ``per_robot_process`` only) or "dds". ``arena_params``: more ``-p name:=value`` of the
+    arena node (e.g. ``clock_every``).
     ``plan``: the study's processes and analysis (default: seed 000's swarm).
     """
     if lockstep not in ("shm", "dds"):
@@ -578,6 +594,8 @@ def run_graph(
             if main_thread:
                 for sig, handler in previous.items():
                     signal.signal(sig, handler)
+            if check_domain and domain_id is not None:
+                domain_lock.release(domain_id)
         if progress is not None:
             progress.join(timeout=2)
     sup = graph.procs.get("supervisor")
