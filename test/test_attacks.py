@@ -24,7 +24,7 @@ from conftest import new_domain, small_config
 rclpy = pytest.importorskip("rclpy")
 msgs = pytest.importorskip("thymio_adapt_msgs.msg")
 
-from holds import acted, held, run_held, swarm_held, when_progress  # noqa: E402
+from holds import acted, held, run_held, swarm_held, wait_until, when_progress  # noqa: E402
 from attack_helpers import (  # noqa: E402
     Intruder,
     cli,
@@ -39,7 +39,7 @@ from attack_helpers import (  # noqa: E402
     wait_all_dead,
 )
 
-from thymio_adapt.bags.bagio import read_run  # noqa: E402
+from thymio_adapt.bags.bagio import bag_provenance, read_run  # noqa: E402
 from thymio_adapt.ros.launcher import DomainBusy, choose_domain, run_graph  # noqa: E402
 from thymio_adapt.running.runner import run_swarm  # noqa: E402
 
@@ -146,6 +146,10 @@ def test_1_2_3_4_hostile_messages_and_a_second_swarm_leave_a_genuine_run(tmp_pat
     assert code == 0, graph.reason
     done["thread"].join(5)
     assert "error" not in done, done["error"]
+    # the intruder's writers were seen: the run says it is tainted, and so does its bag
+    for topic in ("/swarm/memome", "/swarm/genome", "/thymio_0/fitness", "/experiment/stop"):
+        assert f"/intruder writes on {topic}," in graph.tainted, graph.tainted
+    assert "/intruder writes on /swarm/memome" in bag_provenance(graph.bag)["tainted"]
     assert done["held_at"] < cfg.robots * (cfg.evaluations - 1), "held too late to count"
     assert "another swarm" in done["second"]
     run = read_run(graph.bag)
@@ -298,6 +302,47 @@ def test_7_of_three_swarms_started_at_once_on_one_domain_one_runs_and_two_are_re
     refused = [err for code, err in outcomes if code == 2]
     assert all("reserved by another thymio-adapt launcher" in err for err in refused), refused
     assert not wait_all_dead(processes_with(str(tmp_path)), 10)
+
+
+@pytest.mark.moment
+@pytest.mark.parametrize("writes", [False, True], ids=["silent", "writing"])
+def test_7_a_node_squatting_the_arenas_name_ends_the_run_only_if_it_writes(tmp_path, writes):
+    cfg = small_config(evaluations=20)
+    domain = new_domain()
+    squatters = []
+
+    def squat(graph):
+        log = graph.logs / "supervisor.log"
+        squatter = Intruder(domain, name="arena")
+        squatters.append(squatter)
+        if writes:
+            squatter.pub("/arena/tick", msgs.ArenaTick, 10)
+        seen = "under the name of /arena" if writes else "a second node named /arena joined"
+        assert wait_until(lambda: log.is_file() and seen in log.read_text(), 30), seen
+
+    try:
+        moment = {}
+        code, graph = run_graph(
+            cfg,
+            tmp_path,
+            show_progress=False,
+            domain_id=domain,
+            deadline=240,
+            on_start=lambda g: when_progress(g, 3, lambda: squat(g), moment, per_tick=6),
+        )
+        acted(moment)
+    finally:
+        for squatter in squatters:
+            squatter.close()
+    if writes:  # a second writer under the arena's name: its ticks would mix with the arena's
+        assert code == 3 and "another graph shares this ROS domain" in graph.reason
+        assert "second node named /arena writes on /arena/tick" in graph.tainted
+    else:  # reported, and the run is the control's, record for record
+        assert code == 0, graph.reason
+        assert graph.tainted == ""
+        assert fitness_sequence(read_run(graph.bag).fitness) == fitness_sequence(
+            sorted(run_swarm(cfg).records, key=lambda r: (r.robot, r.evaluation))
+        )
 
 
 # -- 5: real motors stop on the robot's own timer

@@ -20,6 +20,7 @@ rclpy = pytest.importorskip("rclpy")
 msgs = pytest.importorskip("thymio_adapt_msgs.msg")
 
 from thymio_adapt.adapt.neat.reproduction import copy_genome  # noqa: E402
+from thymio_adapt.bags.bagio import bag_provenance  # noqa: E402
 from thymio_adapt.studies.seed001.bag import read_neat_run  # noqa: E402
 from thymio_adapt.cli import main  # noqa: E402
 from thymio_adapt.config import config_from_dict  # noqa: E402
@@ -59,7 +60,9 @@ def test_swarm_cli_gives_the_batch_runners_run(tmp_path, capsys, robots):
     code = main(["swarm", "seed001_foraging", "--robots", str(robots), "--evaluations", "60",
                  "--seed", "5", "--set", "task.steps=100", "--set", "learning.population_size=20",
                  "--out", str(out), "--quiet", "--domain-id", str(new_domain())])
-    assert code == 0, capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert "tainted" not in err                                 # only the run's nodes wrote
     (bag,) = [p.parent for p in out.glob("*/rep00_seed5/metadata.yaml")]
     data = read_neat_run(bag)
     assert data.meta["source"] == "ros_graph" and data.meta["generations"] == 3
@@ -151,9 +154,11 @@ def test_hostile_genomes_are_rejected_counted_and_the_run_is_unchanged(tmp_path)
         attacker.close()
     assert code == 0, graph.reason
     assert matched == [True]                                # 2 robots and the supervisor
+    assert graph.tainted.startswith("/attacker writes on /swarm/neat_genome"), graph.tainted
+    assert "/attacker writes" in bag_provenance(graph.bag)["tainted"]
     r0 = _rejects(graph.logs / "epuck_0_r2r.log")
     r1 = _rejects(graph.logs / "epuck_1_r2r.log")
-    assert r0 == {"dangling": 1, "non_finite": 1, "own_message": 1}
+    assert r0 == {"dangling": 1, "non_finite": 1, "bad_generation": 1}  # refused by its head
     assert r1 == {"own_message": 2, "bad_generation": 1}    # the first two claim to be robot 1
     data = read_neat_run(graph.bag)
     _assert_same_run(data, _batch(cfg, tmp_path))           # nothing forged was adopted
@@ -212,6 +217,53 @@ def test_offer_inbox_refuses_what_no_genuine_offer_can_be():
         c["out"] = 5 if c["out"] == old else c["out"]
     assert inbox.offer("epuck_1", 2, low, 1.0) == "bad_node"
     assert robot.rejected["out_of_range"] == 3 and robot.rejected["too_large"] == 1
+
+
+def test_the_head_screen_skips_or_refuses_before_reading_and_caps_a_flood():
+    """Outcomes, old generations and kept offers skipped; strangers refused; a flood capped."""
+    cfg = _cfg()
+    robot = make_robot(cfg, 0)
+    inbox = OfferInbox(robot, ["epuck_0", "epuck_1"], 3)
+    assert inbox.screen("epuck_1", "epuck_0", 0) == "outcome"
+    assert inbox.screen("epuck_9", "", 0) == "unknown_sender"
+    assert inbox.screen("epuck_1", "", 3) == "bad_generation"
+    assert inbox.screen("epuck_1", "", 0) is None and inbox.screen("epuck_0", "", 0) is None
+    assert robot.rejected_total == 2  # skipping costs the records nothing
+    for k in range(OfferInbox.flood_after):  # forged offers that fail validation, one sender
+        assert inbox.screen("epuck_1", "", 1) is None
+        assert inbox.offer("epuck_1", 1, _genome(out=5), 1.0) == "dangling"
+    assert inbox.screen("epuck_1", "", 1) == "flood"  # the rest unread
+    assert inbox.screen("epuck_1", "", 2) is None  # another generation has its own budget
+    assert inbox.offer("epuck_1", 0, _genome(), 4.0) == "accepted"
+    assert inbox.screen("epuck_1", "", 0) == "duplicate"  # the first valid one is kept
+    assert robot.rejected["flood"] == 1
+    assert inbox.take("epuck_1", 2) is None and inbox.take("epuck_1", 0) == (_genome(), 4.0)
+
+
+@pytest.mark.parametrize("sender", ["epuck_0", "e", "epuck_10x", "ü" * 32])
+@pytest.mark.parametrize("receiver", ["", "epuck_1", "abc"])
+def test_peek_offer_reads_the_head_of_every_genuine_message(sender, receiver):
+    """Every alignment of the two names; truncations and junk give None, never an error."""
+    import random
+
+    from rclpy.serialization import serialize_message
+
+    from thymio_adapt.studies.seed001.node import peek_offer
+
+    msg = msgs.NeatGenome(sender=sender, receiver=receiver, generation=4_000_000_007 % 2**32)
+    raw = serialize_message(msg)
+    assert peek_offer(raw) == (sender, receiver, msg.generation)
+    head = (sender, receiver, msg.generation)
+    cut = [peek_offer(raw[:n]) for n in range(len(raw))]  # a cut head is no head
+    short = 16 + len(sender.encode()) + 1 + 4 + len(receiver.encode()) + 1 + 4
+    assert all(h is None for h in cut[:short]) and all(h in (None, head) for h in cut)
+    rng = random.Random(len(sender) * 7 + len(receiver))
+    for _ in range(200):
+        junk = bytearray(raw)
+        junk[rng.randrange(len(junk))] = rng.randrange(256)
+        head = peek_offer(bytes(junk))
+        assert head is None or isinstance(head[2], int)
+    assert peek_offer(serialize_message(msgs.NeatGenome(sender="x" * 65))) is None
 
 
 def test_a_bad_robot_index_fails_clearly(tmp_path):

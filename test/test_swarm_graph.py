@@ -23,7 +23,7 @@ msgs = pytest.importorskip("thymio_adapt_msgs.msg")
 
 
 from thymio_adapt.analysis import analyze  # noqa: E402
-from thymio_adapt.bags.bagio import read_run  # noqa: E402
+from thymio_adapt.bags.bagio import bag_provenance, read_run  # noqa: E402
 from thymio_adapt.ros.launcher import run_graph  # noqa: E402
 from thymio_adapt.running.runner import run_swarm  # noqa: E402
 
@@ -76,6 +76,8 @@ def test_graph_records_every_evaluation_reaches_outside_tools_and_matches_the_ru
         listener.close()
     assert matched == [True]
     assert code == 0
+    assert graph.tainted == ""  # an outside reader writes nothing: the run stays clean
+    assert "tainted" not in bag_provenance(graph.bag)
     run = read_run(graph.bag)
     by_robot = {r: sorted(x.evaluation for x in run.fitness if x.robot == r) for r in run.robots}
     assert by_robot == {f"thymio_{i}": list(range(cfg.evaluations)) for i in range(cfg.robots)}

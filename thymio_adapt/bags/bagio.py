@@ -299,6 +299,9 @@ class BagRecorder:
         self.message_count = 0
         #: the live parameter changes written (also put in the metadata at close)
         self.param_changes: list = []
+        #: why the run's messages may not all be genuine (:mod:`thymio_adapt.ros.writer_audit`);
+        #: put in the metadata at close as provenance ``tainted`` when not empty
+        self.tainted = ""
 
     # -- lifecycle
     def open(self) -> "BagRecorder":  # noqa: A003 (a writer opens, as io's do)
@@ -341,6 +344,8 @@ class BagRecorder:
                     "thymio_adapt.param_changes",
                     json.dumps([json.loads(c.to_json()) for c in self.param_changes]),
                 )
+            if self.tainted:
+                writer.set_custom_data("thymio_adapt.tainted", self.tainted[:4000])
             try:
                 writer.close()
             except BaseException:

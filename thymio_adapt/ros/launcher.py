@@ -240,6 +240,8 @@ class Graph:
     pgid: int | None = None
     fast: bool = False  # a second Ctrl-C: stop quickly
     reason: str = ""  # why the run failed (empty: it did not)
+    #: writers the run did not entitle, seen on its topics (:mod:`.writer_audit`; empty: none)
+    tainted: str = ""
     #: the arena's lock-step: "shm" (shared memory and pipes, :mod:`.lockstep_shm`; robots in
     #: processes of their own) or "dds" (/arena/tick and sim/wheels)
     lockstep: str = "shm"
@@ -613,6 +615,13 @@ def run_graph(
             )
     if reason:
         print(f"swarm: {reason} (logs in {graph.logs})", file=sys.stderr)
+    if graph.result and " tainted: " in graph.result:
+        graph.tainted = graph.result.split(" tainted: ", 1)[1]
+        print(
+            f"swarm: warning: the run is tainted, its messages may not all be genuine (the bag "
+            f"says so): {graph.tainted}",
+            file=sys.stderr,
+        )
     graph.reason = reason
     return code, graph
 

@@ -2,7 +2,8 @@
 What a supervisor and the arena tell the ``thymio-adapt swarm`` launcher, or the log otherwise.
 
 The launcher reads a supervisor's stdout for ``PROGRESS <done> <total>`` lines (its progress
-bar) and a final ``RESULT ok|failed <reason>`` (its verdict), and the arena's stderr for a
+bar) and a final ``RESULT ok|failed <reason>`` (its verdict; ``... tainted: <why>`` when a
+writer the run does not entitle was seen), and the arena's stderr for a
 ``TICKSTATS`` line (the graph bench). Under ``ros2 launch`` nobody reads them, and a line per
 evaluation would fill the console: there the same facts go to the node's logger, progress at most
 once per :data:`PROGRESS_PERIOD` seconds and at the end. The launcher marks its children with
@@ -48,15 +49,20 @@ class ProgressReport:
             self.logger.info(f"progress: {done}/{self.total} evaluations")
 
 
-def report_result(logger, failure: str | None) -> None:
-    """Report how the run ended: the ``RESULT`` line, or a log line (None: before a node)."""
+def report_result(logger, failure: str | None, tainted: str = "") -> None:
+    """
+    Report how the run ended: the ``RESULT`` line, or a log line (None: before a node).
+
+    ``tainted``: why its messages may not all be genuine (``RESULT ok tainted: ...``).
+    """
+    flag = f" tainted: {' '.join(tainted.split())[:600]}" if tainted else ""
     if for_launcher():
-        print(f"RESULT {'failed ' + failure if failure else 'ok'}", flush=True)
+        print(f"RESULT {'failed ' + failure if failure else 'ok'}{flag}", flush=True)
     elif logger is not None:
         if failure:
-            logger.error(f"run failed: {failure}")
+            logger.error(f"run failed: {failure}{flag}")
         else:
-            logger.info("run finished: ok")
+            logger.info(f"run finished: ok{flag}")
 
 
 def report_tick_stats(logger, line: str) -> None:

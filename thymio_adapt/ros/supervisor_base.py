@@ -22,7 +22,7 @@ from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
 from thymio_adapt.adapt.roster import control_message
-from thymio_adapt.bags.bagio import BagError
+from thymio_adapt.bags.bagio import BagError, BagRecorder
 from thymio_adapt.config import ConfigError
 from thymio_adapt.ros.executors import (
     freeze_startup_heap,
@@ -34,6 +34,7 @@ from thymio_adapt.ros.exit_codes import EXIT_FAILED
 from thymio_adapt.ros.guarded import Guarded
 from thymio_adapt.ros.lifeline import exit_deadline, hold_lifeline
 from thymio_adapt.ros.protocol import report_result
+from thymio_adapt.ros.writer_audit import WriterAudit, node_writers
 
 
 class SupervisorBase(Guarded, Node):
@@ -42,13 +43,27 @@ class SupervisorBase(Guarded, Node):
 
     The subclass sets ``run_id``, ``stop_pub`` (the latched stop topic), ``failure = None``,
     ``finished = False`` and ``errors = 0`` in its ``__init__``, and closes its own bag
-    (:meth:`_close_bag`) and words the final summary (:meth:`_summary`).
+    (:meth:`_close_bag`) and words the final summary (:meth:`_summary`). With ``audit`` set
+    and :meth:`_audit_writers` called from its timer, a writer the run does not entitle taints
+    the run: logged, in the ``RESULT`` line and in the bag's provenance (``tainted``).
     """
 
     run_id: str
     stop_pub: Publisher
     failure: str | None
     finished: bool
+    #: the run's entitled writers (:meth:`_audit_writers` compares the graph with them)
+    audit: WriterAudit | None = None
+    _audited_at = 0.0
+
+    def _audit_writers(self, period: float = 1.0) -> None:
+        """Compare the writers of the run's topics with the entitled ones (every ``period`` s)."""
+        now = time.monotonic()
+        if self.audit is None or self.finished or now - self._audited_at < period:
+            return
+        self._audited_at = now
+        for why in self.audit.check(node_writers(self)):
+            self.get_logger().error(f"run tainted: {why}")
 
     def fail(self, reason: str) -> None:
         if self.finished:
@@ -66,9 +81,16 @@ class SupervisorBase(Guarded, Node):
             self.stop_pub.publish(String(data=stop))
         except Exception as exc:  # context already shut down
             self.get_logger().debug(f"stop command not sent: {exc}")
+        tainted = self.audit.summary() if self.audit is not None else ""
+        if tainted:
+            self._bag_recorder().tainted = tainted
         self._close_bag()
         self.get_logger().info(self._summary())
-        report_result(self.get_logger(), self.failure)
+        report_result(self.get_logger(), self.failure, tainted)
+
+    def _bag_recorder(self) -> BagRecorder:
+        """Return the run's bag recorder."""
+        raise NotImplementedError
 
     def _close_bag(self) -> None:
         """Close the bag; on a write error abort it and, if the run had not failed, fail it."""

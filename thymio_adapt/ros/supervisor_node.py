@@ -23,8 +23,12 @@ Supervisor node: starts the experiment, records what is genuine into a bag, ends
   readable (``thymio-adapt analyze`` recovers it).
 - A robot is lost when its engine or HAL leaves the graph for ``lost_after`` s or it makes no
   progress for ``stall_factor`` times the expected evaluation time (at least ``stall_min`` s); the
-  arena leaving the graph, another graph sharing the domain, every robot lost or the ``deadline``
-  end the run as a failure with its reason. The run ends when every robot has finished or is lost.
+  arena leaving the graph, another graph sharing the domain (a second node under a run node's
+  name writing on the run's topics; one that writes nothing is reported and the run goes on),
+  every robot lost or the ``deadline`` end the run as a failure with its reason. The run ends
+  when every robot has finished or is lost.
+- Any other writer on the run's topics taints the run (:mod:`.writer_audit`): logged, in the
+  ``RESULT`` line and in the bag's provenance.
 
 stdout, under the swarm launcher: ``PROGRESS <done> <total>`` lines and a final ``RESULT
 ok|failed <reason>`` line (the launcher reads them); elsewhere (``ros2 launch``) the progress,
@@ -66,6 +70,7 @@ from thymio_adapt.ros.params import config_from_node, declare, declare_config
 from thymio_adapt.ros.polled_reader import PolledReader
 from thymio_adapt.ros.protocol import ProgressReport
 from thymio_adapt.ros.supervisor_base import run_supervisor, SupervisorBase
+from thymio_adapt.ros.writer_audit import WriterAudit, seed000_entitled
 
 OWN_NODES = ("engine", "social", "hal", "robot")
 
@@ -254,6 +259,8 @@ class SupervisorNode(SupervisorBase):
             self.extra = ExtraRecorder(self, self.recorder, self.robots, self.cfg.robot_model())
         self.created = time.monotonic()
         self.last_flush = self.created
+        self.audit = WriterAudit(seed000_entitled(self.robots))
+        self.squatters: set[str] = set()  # nodes of the run's names seen twice, reported
         self.create_timer(0.25, lambda: self._guard(self._check_graph), clock=topics.wall_clock())
         self.total = self.cfg.robots * self.cfg.evaluations
         self.progress = ProgressReport(self.get_logger(), self.total)
@@ -418,6 +425,7 @@ class SupervisorNode(SupervisorBase):
     def _check_graph(self) -> None:
         if self.finished:
             return
+        self._audit_writers()
         now = time.monotonic()
         if now - self.last_flush >= self.flush_period:
             self.flush()
@@ -430,12 +438,20 @@ class SupervisorNode(SupervisorBase):
             )
             return
         present, twice = self._present()
-        if twice:
+        twins = sorted(self.audit.twins) if self.audit is not None else []
+        if twins:
             self.fail(
-                "another graph shares this ROS domain (nodes seen twice: "
-                f"{', '.join(sorted(twice))}); its messages would mix with this run's"
+                "another graph shares this ROS domain (a second node writes on this run's "
+                f"topics under the name of {', '.join(twins)}); its messages would mix with "
+                "this run's"
             )
             return
+        for name in sorted(set(twice) - self.squatters):  # harmless while it writes nothing
+            self.squatters.add(name)
+            self.get_logger().warning(
+                f"a second node named {name} joined the ROS domain; it writes on none of this "
+                "run's topics, so the run goes on (it ends if it does)"
+            )
         if not self.started:
             ready = all(
                 {"engine", "social", "hal"} <= present.get(f"/{r}", set()) for r in self.robots
@@ -520,6 +536,9 @@ class SupervisorNode(SupervisorBase):
         return robot in self.lost or self.counts[robot] >= self.cfg.evaluations
 
     # -- the end of the run (:meth:`SupervisorBase.finish`) -------------------------------------
+    def _bag_recorder(self) -> BagRecorder:
+        return self.recorder
+
     def _close_bag(self) -> None:
         try:
             self.recorder.close()

@@ -15,9 +15,14 @@ fitness sequence, record by record:
   publishes the *outcome* (receiver = this robot, accepted, compared fitness) on the same topic --
   the outcomes are what the supervisor records, as the batch runner's bag holds them.
 
-Received offers are screened on arrival (:class:`OfferInbox`): sender on the run's robots and not
-this robot (its own offers coming back are recognised and skipped; anything else claiming its
-name is rejected), generation within the run, then
+Received offers are screened on arrival (:class:`OfferInbox`). Before deserialising, by size
+(:func:`offer_bytes_bound`) and by head (:func:`peek_offer`, :meth:`OfferInbox.screen`): outcome
+records skipped, sender on the run's robots, generation within the run, old generations and
+offers already kept skipped, and a (sender, generation) that has sent
+:attr:`OfferInbox.flood_after` rejected offers refused unread -- so a flood costs a bounded number
+of deserialisations, and a genuine robot, one offer per generation, never reaches the cap. Then:
+not this robot (its own offers coming back are recognised and skipped; anything else claiming
+its name is rejected), fitness within the task's range, then
 :func:`~thymio_adapt.adapt.neat.serialize.validate_genome_dict` (sizes, finite numbers, known
 activations, no dangling connections). Rejects are counted by reason in the robot's counter (the
 records' ``rejected_messages``), never adopted, and never take the place of the partner's real
@@ -36,9 +41,12 @@ May import rclpy, the messages and this package.
 from __future__ import annotations
 
 import math
+import struct
 import sys
+from collections import Counter
 
 from thymio_adapt.adapt.neat.serialize import GenomeRejected, validate_genome_dict
+from thymio_adapt.adapt.roster import MAX_NAME
 
 GENOME_TOPIC = "/swarm/neat_genome"
 
@@ -59,6 +67,10 @@ class OfferInbox:
     ``too_large`` before it can slow a generation down.
     """
 
+    #: rejected offers per (sender, generation) after which the rest are refused unread: a
+    #: genuine robot sends one offer per generation, so only a flood reaches it
+    flood_after = 16
+
     def __init__(self, robot, roster, generations: int, fitness_bound: float = math.inf):
         self.robot = robot
         self.roster = set(roster)
@@ -66,6 +78,33 @@ class OfferInbox:
         self.fitness_bound = float(fitness_bound)
         self.offers: dict[tuple[str, int], tuple[dict, float]] = {}
         self.own: dict[int, tuple[dict, float]] = {}     # what this robot offered, per generation
+        self.refused: Counter[tuple[str, int]] = Counter()  # rejects per (sender, generation)
+
+    def screen(self, sender: str, receiver: str, generation: int) -> str | None:
+        """
+        Screen a message by its head (:func:`peek_offer`), before it costs a deserialisation.
+
+        None: read it (then :meth:`offer`). Otherwise "outcome" (an exchange record, the
+        supervisor's), "stale" (an old generation), "duplicate" (an offer is kept already) --
+        all skipped -- or a reject reason, counted: "unknown_sender", "bad_generation", "flood"
+        (:attr:`flood_after` rejects of this sender and generation already).
+        """
+        if receiver:
+            return "outcome"
+        reason = None
+        if sender not in self.roster:
+            reason = "unknown_sender"
+        elif not 0 <= generation < self.generations:
+            reason = "bad_generation"
+        elif generation < self.robot.generation:
+            return "stale"
+        elif sender != self.robot.name and (sender, generation) in self.offers:
+            return "duplicate"
+        elif self.refused[(sender, generation)] >= self.flood_after:
+            reason = "flood"
+        if reason is not None:
+            self.robot.rejected[reason] += 1
+        return reason
 
     def sent(self, generation: int, genome: dict, fitness: float) -> None:
         self.own[int(generation)] = (genome, float(fitness))
@@ -100,6 +139,8 @@ class OfferInbox:
                 reason = exc.reason
         if reason is not None:
             self.robot.rejected[reason] += 1
+            if 0 <= generation < self.generations:
+                self.refused[(sender, generation)] += 1
             return reason
         if generation < self.robot.generation:
             return "stale"
@@ -115,7 +156,37 @@ class OfferInbox:
         if got is not None:
             for key in [k for k in self.offers if k[1] < generation]:
                 del self.offers[key]
+            for key in [k for k in self.refused if k[1] < generation]:
+                del self.refused[key]
         return got
+
+
+def peek_offer(raw: bytes) -> tuple[str, str, int] | None:
+    """
+    Return (sender, receiver, generation) of a CDR-serialised ``NeatGenome`` without reading it.
+
+    The message begins with the stamp (8 bytes), the two strings (a uint32 length with the NUL,
+    then the bytes, each aligned to 4) and the uint32 generation. None when the bytes cannot
+    hold them (or a name is longer than any robot's).
+    """
+    if len(raw) < 16 or raw[0] != 0 or raw[1] not in (0, 1):
+        return None
+    u32 = struct.Struct("<I" if raw[1] == 1 else ">I")
+    pos, names = 12, []                     # 4 bytes of header, then the 8-byte stamp
+    for _ in range(2):
+        if pos + 4 > len(raw):
+            return None
+        (n,) = u32.unpack_from(raw, pos)
+        if not 1 <= n <= MAX_NAME + 1 or pos + 4 + n > len(raw) or raw[pos + 3 + n] != 0:
+            return None
+        try:
+            names.append(bytes(raw[pos + 4:pos + 3 + n]).decode("utf-8"))
+        except UnicodeDecodeError:
+            return None
+        pos = 4 + ((pos + 4 + n - 4 + 3) & ~3)  # CDR aligns from the end of the header
+    if pos + 4 > len(raw):
+        return None
+    return names[0], names[1], u32.unpack_from(raw, pos)[0]
 
 
 def genome_size_bound(num_inputs: int, num_outputs: int, generation: int) -> tuple[int, int]:
@@ -280,13 +351,21 @@ def make_node_class():
                     self.robot.rejected["too_large"] += 1
                     self._log_reject("?", f"{len(raw)} bytes > {self.max_bytes}")
                     return
+                head = peek_offer(raw)
+                if head is None:
+                    self.robot.rejected["bad_type"] += 1
+                    self._log_reject("?", "not a NeatGenome")
+                    return
+                verdict = self.inbox.screen(*head)
+                if verdict is not None:
+                    if verdict not in ("outcome", "stale", "duplicate"):
+                        self._log_reject(head[0], verdict)
+                    return
                 try:
                     msg = deserialize_message(raw, NeatGenome)
                 except Exception as exc:
                     self.robot.rejected["bad_type"] += 1
                     self._log_reject("?", f"not a NeatGenome: {type(exc).__name__}")
-                    return
-                if msg.receiver:   # an outcome record (what the supervisor keeps), not an offer
                     return
                 try:
                     d = self._genome_from_msg(msg)

@@ -13,6 +13,8 @@ Seed-001 supervisor node: starts a robot-to-robot NEAT run, records its bag, end
 - The run ends when every robot has published all its evaluations and (with k > 1) one outcome
   per generation; a robot's node leaving the graph for ``lost_after`` s before that, or the
   ``deadline``, ends it as failed.
+- A writer of the run's topics other than the entitled node (:func:`entitled_writers`) taints
+  the run (:mod:`thymio_adapt.ros.writer_audit`): logged, in the ``RESULT`` line and the bag.
 
 stdout, under the swarm launcher: ``PROGRESS <done> <total>`` lines and a final ``RESULT
 ok|failed <reason>`` line (what the launcher reads); elsewhere the progress, throttled, and the
@@ -39,6 +41,7 @@ from thymio_adapt.ros.params import declare
 from thymio_adapt.ros.protocol import ProgressReport
 from thymio_adapt.studies.seed001.node import _genome_qos, experiment_from_node
 from thymio_adapt.ros.supervisor_base import run_supervisor, SupervisorBase
+from thymio_adapt.ros.writer_audit import WriterAudit
 
 
 def run_meta(cfg) -> dict:
@@ -61,6 +64,15 @@ def run_meta(cfg) -> dict:
         "neat_ini": config_text(cfg.learning, cfg.task.n_inputs, N_OUTPUTS, pop),
         "source": "ros_graph",
     }
+
+
+def entitled_writers(robots) -> dict[str, frozenset[str]]:
+    """Return topic -> nodes entitled to write it: each robot's r2r node, and the supervisor."""
+    r2r = frozenset(f"/{r}/r2r" for r in robots)
+    out = {GENOME_TOPIC: r2r, topics.START: frozenset({"/supervisor"}),
+           topics.STOP: frozenset({"/supervisor"})}
+    out.update({topics.robot_topic(r, topics.FITNESS): frozenset({f"/{r}/r2r"}) for r in robots})
+    return out
 
 
 class R2RSupervisor(SupervisorBase):
@@ -118,6 +130,7 @@ class R2RSupervisor(SupervisorBase):
         self.create_subscription(NeatGenome, GENOME_TOPIC,
                                  lambda b: self._guard(self._on_genome, b), _genome_qos(),
                                  raw=True)
+        self.audit = WriterAudit(entitled_writers(self.robots))
         self.create_timer(0.1, lambda: self._guard(self._check), clock=topics.wall_clock())
         self.get_logger().info(f"recording to {self.bag_path}; waiting for {len(self.robots)} "
                                "r2r nodes")
@@ -173,6 +186,7 @@ class R2RSupervisor(SupervisorBase):
     def _check(self) -> None:
         if self.finished:
             return
+        self._audit_writers()
         now = time.monotonic()
         if now - self.last_flush >= self.flush_period:
             self.flush()
@@ -202,6 +216,9 @@ class R2RSupervisor(SupervisorBase):
                 self.fail(f"{r}'s r2r node left the graph after {self.counts[r]} of "
                           f"{self.per_robot} evaluations")
                 return
+
+    def _bag_recorder(self):
+        return self.writer.recorder
 
     def _close_bag(self) -> None:
         try:
