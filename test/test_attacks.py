@@ -284,6 +284,65 @@ def test_4_killing_or_hanging_up_the_launcher_leaves_no_process(tmp_path, sig):
         read_run(tmp_path / "seed000_learning_sl0" / "rep00_seed0")
 
 
+# -- 2: forged fitness records that pass every value check
+# ---------------------------------------------------------------------------
+@pytest.mark.moment
+@pytest.mark.parametrize("forgery", ["ahead", "conflict"])
+def test_2_a_forged_record_of_a_robot_is_refused_or_fails_the_run_by_name(tmp_path, forgery):
+    import copy
+
+    cfg = small_config(evaluations=30)
+    domain = new_domain()
+    intruder = Intruder(domain)
+    heard = []
+    from thymio_adapt.ros import topics as t
+
+    intruder.node.create_subscription(
+        msgs.FitnessRecord, "/thymio_0/fitness", heard.append, t.FITNESS_QOS
+    )
+    pub = intruder.pub("/thymio_0/fitness", msgs.FitnessRecord, t.FITNESS_QOS)
+
+    def forge():
+        end = time.monotonic() + 30
+        while not heard and time.monotonic() < end:  # the genuine records reach the intruder
+            intruder.executor.spin_once(timeout_sec=0.05)
+        assert heard, "no genuine record heard"
+        for _ in range(20):  # take in what is out already: the latest genuine record
+            intruder.executor.spin_once(timeout_sec=0.01)
+        fake = copy.deepcopy(max(heard, key=lambda m: m.evaluation))
+        fake.fitness = fake.current_fitness = fake.fitness * 0.5 + 1.0  # in range, plausible
+        if forgery == "ahead":  # a jump ahead: the genuine ones in between must still count
+            fake.evaluation += 8
+        pub.publish(fake)
+        assert wait_until(lambda: pub.get_subscription_count() >= 2, 10)
+        time.sleep(1.5)  # with the run held, until the supervisor has read it
+
+    moment = {}
+    try:
+        code, graph = run_graph(
+            cfg,
+            tmp_path,
+            show_progress=False,
+            domain_id=domain,
+            deadline=240,
+            on_start=lambda g: when_progress(g, 6, forge, moment, per_tick=cfg.robots * 10),
+        )
+        acted(moment)
+    finally:
+        intruder.close()
+    sup = (graph.logs / "supervisor.log").read_text()
+    assert "/intruder writes on /thymio_0/fitness" in graph.tainted
+    if forgery == "ahead":  # refused; the run is the control's, record for record
+        assert code == 0, graph.reason
+        assert "is not its next one" in sup
+        assert fitness_sequence(read_run(graph.bag).fitness) == fitness_sequence(
+            sorted(run_swarm(cfg).records, key=lambda r: (r.robot, r.evaluation))
+        )
+    else:  # two different records of one evaluation: the run cannot tell which is genuine
+        assert code == 3, graph.reason
+        assert "a second, different record of evaluation" in graph.reason
+
+
 # -- 7: swarms started at the same moment on one domain
 # ---------------------------------------------------------------------------
 @pytest.mark.moment

@@ -98,7 +98,7 @@ def test_the_record_filter_refuses_replayed_broadcasts_per_kind():
 
 def test_a_stale_fitness_record_is_counted_under_the_named_reason():
     f = RecordFilter(ROSTER)
-    rec = SimpleNamespace(robot="thymio_0", evaluation=1, active_sensors=[True] * 7, fitness=1.0,
+    rec = SimpleNamespace(robot="thymio_0", evaluation=0, active_sensors=[True] * 7, fitness=1.0,
                           current_fitness=1.0, sigma=1.0, max_fitness=100.0, source_robot="")
     f.check_fitness("thymio_0", rec, 1.0)
     with pytest.raises(RejectedRecord) as err:

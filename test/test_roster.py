@@ -13,6 +13,7 @@ import pytest
 
 from thymio_adapt.adapt.roster import (
     RateLimit,
+    RecordConflict,
     RecordFilter,
     RejectedRecord,
     Roster,
@@ -60,13 +61,29 @@ def test_forged_fitness_records_are_refused(kw, topic, stamp, why):
         f.check_fitness(topic, record(**kw), stamp, now=0.0)
 
 
-def test_evaluations_must_increase_per_robot():
+def test_each_record_must_be_its_robots_next_one():
     f = RecordFilter(ROSTER)
     f.check_fitness("thymio_0", record(evaluation=0), 1.0)
-    f.check_fitness("thymio_0", record(evaluation=2), 1.0)
-    with pytest.raises(RejectedRecord, match="not after"):
+    with pytest.raises(RejectedRecord, match="not its next one") as gap:  # a forged jump ahead
         f.check_fitness("thymio_0", record(evaluation=2), 1.0)
+    assert gap.value.reason == "counter_gap" and not isinstance(gap.value, RecordConflict)
+    f.check_fitness("thymio_0", record(evaluation=1), 1.0)  # the genuine next one still counts
+    with pytest.raises(RejectedRecord, match="not after"):  # an exact replay: stale
+        f.check_fitness("thymio_0", record(evaluation=1), 1.0)
+    with pytest.raises(RejectedRecord, match="not after"):
+        f.check_fitness("thymio_0", record(evaluation=0), 1.0)
     f.check_fitness("thymio_1", record(robot="thymio_1", evaluation=0), 1.0)  # per robot
+
+
+@pytest.mark.parametrize(
+    "field, value", [("fitness", 11.0), ("sigma", 0.5), ("source_robot", "x")]
+)
+def test_a_second_different_record_of_an_evaluation_is_a_conflict(field, value):
+    f = RecordFilter(ROSTER)
+    f.check_fitness("thymio_0", record(evaluation=0), 1.0)
+    with pytest.raises(RecordConflict, match="second, different record of evaluation 0"):
+        f.check_fitness("thymio_0", record(evaluation=0, **{field: value}), 1.0)
+    assert f.last_evaluation["thymio_0"] == 0  # nothing advanced
 
 
 def test_control_commands_need_the_run_id():

@@ -64,6 +64,21 @@ class RejectedRecord(ValueError):
         self.reason = reason
 
 
+class RecordConflict(RejectedRecord):
+    """A second, different record under a counter already recorded: one of them is forged."""
+
+
+#: the fields two records of one evaluation must agree in (a second copy is a replay)
+_RECORD_FIELDS = (
+    "fitness", "current_fitness", "sigma", "generation", "step_kind", "active_sensors",
+    "source_robot", "stamp",
+)
+
+
+def _record_content(msg) -> tuple:
+    return tuple(repr(getattr(msg, name, None)) for name in _RECORD_FIELDS)
+
+
 def new_run_id() -> str:
     """Return a random token identifying one run (128 bits, hex)."""
     return secrets.token_hex(16)
@@ -233,6 +248,8 @@ class RecordFilter:
     reported: int = 0
     #: robot -> evaluation of its last accepted fitness record
     last_evaluation: dict = field(default_factory=dict)
+    #: robot -> what its last accepted fitness record said (a differing copy is a conflict)
+    last_content: dict = field(default_factory=dict)
     #: (kind, sender) -> evaluation of its last accepted broadcast of that kind
     last_broadcast: dict = field(default_factory=dict)
 
@@ -271,7 +288,10 @@ class RecordFilter:
         Raise RejectedRecord unless ``msg`` is a genuine next record of that robot.
 
         ``msg`` is a FitnessRecord message or record, published on ``/<topic_robot>/fitness``; on
-        success the robot's counter advances.
+        success the robot's counter advances. Its evaluation must be the robot's next one (a
+        robot records every evaluation, in order); one that repeats the last evaluation with
+        other content raises :class:`RecordConflict` (one of the two is forged: the run cannot
+        tell which, and fails).
         """
         robot = _name("robot", msg.robot)
         if robot != topic_robot:
@@ -284,11 +304,6 @@ class RecordFilter:
             raise RejectedRecord(
                 f"evaluation {ev} outside the budget 0..{self.roster.evaluations - 1}"
             )
-        last = self.last_evaluation.get(robot, -1)
-        if ev <= last:
-            raise RejectedRecord(
-                f"evaluation {ev} of {robot} is not after its previous one ({last})", STALE_COUNTER
-            )
         for name in ("fitness", "current_fitness"):
             self._fitness(name, getattr(msg, name))
         _finite("sigma", msg.sigma)
@@ -297,7 +312,22 @@ class RecordFilter:
             raise RejectedRecord(f"max_fitness {mf} is not the run's {self.roster.max_fitness}")
         if len(getattr(msg, "source_robot", "") or "") > MAX_NAME:
             raise RejectedRecord("source_robot too long")
+        last = self.last_evaluation.get(robot, -1)
+        if ev == last and _record_content(msg) != self.last_content.get(robot):
+            raise RecordConflict(
+                f"a second, different record of evaluation {ev} of {robot}: one of the two is "
+                "forged", "counter_conflict"
+            )
+        if ev <= last:
+            raise RejectedRecord(
+                f"evaluation {ev} of {robot} is not after its previous one ({last})", STALE_COUNTER
+            )
+        if ev != last + 1:  # a robot records every evaluation, in order
+            raise RejectedRecord(
+                f"evaluation {ev} of {robot} is not its next one ({last + 1})", "counter_gap"
+            )
         self.last_evaluation[robot] = ev
+        self.last_content[robot] = _record_content(msg)
 
     def check_broadcast(
         self, msg, stamp: float, now: float | None = None, kind: str | None = None

@@ -9,7 +9,9 @@ Supervisor node: starts the experiment, records what is genuine into a bag, ends
 - Records ``/swarm/genome``, ``/swarm/memome`` and every ``/<robot>/fitness`` through raw
   subscriptions into an MCAP bag (plus the configuration). Only what passes the run's
   :class:`~thymio_adapt.adapt.roster.RecordFilter` is recorded (sender on the roster and, for
-  fitness, the topic's robot; evaluation counters within the budget and strictly increasing;
+  fitness, the topic's robot; evaluation counters within the budget, strictly increasing for
+  broadcasts and each robot's next one for fitness -- a second, different record of one
+  evaluation fails the run;
   finite numbers, fitness within [-max, max]; short strings; stamps not ahead of the run's
   clock); oversized messages and senders off the roster are refused before being deserialised,
   and every roster sender is rate-limited. Rejects are counted, logged (throttled) and reported
@@ -54,6 +56,7 @@ from thymio_adapt.adapt.roster import (
     REJECTS_TOPIC,
     ROSTER_TOPIC,
     RateLimit,
+    RecordConflict,
     RecordFilter,
     RejectedRecord,
     control_message,
@@ -348,6 +351,10 @@ class SupervisorNode(SupervisorBase):
             msg = deserialize_message(raw, FitnessMsg)
             stamp = msg.stamp.sec + msg.stamp.nanosec * 1e-9
             self.filter.check_fitness(robot, msg, stamp, self.now())
+        except RecordConflict as exc:
+            self._reject("fitness", exc, robot)
+            self.fail(f"{exc} (a writer other than {robot}'s engine sends its records)")
+            return
         except (RejectedRecord, ValueError, TypeError, OverflowError) as exc:
             self._reject("fitness", exc, robot)
             return
