@@ -126,6 +126,11 @@ def test_1_2_3_4_hostile_messages_and_a_second_swarm_leave_a_genuine_run(tmp_pat
                 t.FITNESS_QOS if topic.endswith("fitness") else t.LATCHED_QOS if topic == S else 10
             )
             intruder.pub(topic, type(msg), qos).publish(msg)
+        # a forged loss report can only take away the run's claim to be reproducible
+        from std_msgs.msg import UInt32
+
+        lost = intruder.pub("/thymio_2/" + t.LOST_BROADCASTS, UInt32, t.LATCHED_QOS)
+        lost.publish(UInt32(data=7))
         # 3: replay a genuine genome of thymio_1, unchanged (whichever copy a reader takes first,
         # the others carry a counter that does not advance)
         original = genuine()[0]
@@ -150,6 +155,8 @@ def test_1_2_3_4_hostile_messages_and_a_second_swarm_leave_a_genuine_run(tmp_pat
     for topic in ("/swarm/memome", "/swarm/genome", "/thymio_0/fitness", "/experiment/stop"):
         assert f"/intruder writes on {topic}," in graph.tainted, graph.tainted
     assert "/intruder writes on /swarm/memome" in bag_provenance(graph.bag)["tainted"]
+    assert graph.not_reproducible.endswith("taken as lost by thymio_2 (7)"), graph.not_reproducible
+    assert bag_provenance(graph.bag)["not_reproducible"] == graph.not_reproducible
     assert done["held_at"] < cfg.robots * (cfg.evaluations - 1), "held too late to count"
     assert "another swarm" in done["second"]
     run = read_run(graph.bag)

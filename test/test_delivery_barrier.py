@@ -101,7 +101,14 @@ def test_the_boundary_waits_for_a_broadcast_the_arena_counted_but_dds_has_not_de
     assert done - sent[0] < PATIENT
 
 
-def test_a_broadcast_never_delivered_is_waited_for_once_then_taken_as_lost(robot):
+def test_a_broadcast_never_delivered_is_waited_for_once_then_taken_as_lost(robot, ros_context):
+    from std_msgs.msg import UInt32
+
+    reports = []  # what the supervisor hears: the loss, latched
+    watcher = rclpy.create_node("watcher", context=ros_context)
+    watcher.create_subscription(
+        UInt32, "/thymio_0/" + topics.LOST_BROADCASTS, reports.append, topics.LATCHED_QOS
+    )
     robot.engine.delivery_timeout = TIMEOUT  # nothing comes: the time-out is what is tested
     robot.engine._swarm_count = 1
     start = time.monotonic()
@@ -113,6 +120,18 @@ def test_a_broadcast_never_delivered_is_waited_for_once_then_taken_as_lost(robot
     # a second wait would last the whole time-out (nothing can come) and count another loss
     assert robot.engine.lost_broadcasts == 1
     assert time.monotonic() - start < TIMEOUT
+    from rclpy.executors import SingleThreadedExecutor
+
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(watcher)
+    try:
+        end = time.monotonic() + PATIENCE
+        while not reports and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+        assert [m.data for m in reports] == [1]
+    finally:
+        executor.shutdown()
+        watcher.destroy_node()
 
 
 @pytest.mark.moment

@@ -63,6 +63,7 @@ INBOX_MEMOME = "social/inbox/memome"
 REJECTED = "social/rejected"  # running count of rejected broadcasts
 SOCIAL_PROGRESS = "social/progress"  # how far the social node has read the swarm (barrier)
 SOCIAL_READY = "social/ready"  # latched: this robot's broadcasts reach every robot (the start)
+LOST_BROADCASTS = "social/lost"  # latched: broadcasts the engine's delivery barrier gave up on
 
 
 def proximity_topic(sensor: str) -> str:

@@ -302,6 +302,8 @@ class BagRecorder:
         #: why the run's messages may not all be genuine (:mod:`thymio_adapt.ros.writer_audit`);
         #: put in the metadata at close as provenance ``tainted`` when not empty
         self.tainted = ""
+        #: why the same seed may give another run (provenance ``not_reproducible``)
+        self.not_reproducible = ""
 
     # -- lifecycle
     def open(self) -> "BagRecorder":  # noqa: A003 (a writer opens, as io's do)
@@ -344,8 +346,10 @@ class BagRecorder:
                     "thymio_adapt.param_changes",
                     json.dumps([json.loads(c.to_json()) for c in self.param_changes]),
                 )
-            if self.tainted:
-                writer.set_custom_data("thymio_adapt.tainted", self.tainted[:4000])
+            remarks = {"tainted": self.tainted, "not_reproducible": self.not_reproducible}
+            for key, text in remarks.items():
+                if text:
+                    writer.set_custom_data(f"thymio_adapt.{key}", text[:4000])
             try:
                 writer.close()
             except BaseException:

@@ -94,6 +94,9 @@ class EngineNode(LockedCallbacks, Node):
         self.param_changes_pub = self.create_publisher(
             String, topics.PARAM_CHANGES, topics.FITNESS_QOS
         )
+        #: how many broadcasts the delivery barrier took as lost (latched; the supervisor marks
+        #: the run as not reproducible when any robot reports one)
+        self.lost_pub = self.create_publisher(UInt32, topics.LOST_BROADCASTS, topics.LATCHED_QOS)
         self.out_genome = self.create_publisher(Genome, topics.OUTBOX_GENOME, topics.RECORD_QOS)
         self.out_memome = self.create_publisher(Memome, topics.OUTBOX_MEMOME, topics.RECORD_QOS)
         self.prox_sub = self.create_subscription(
@@ -267,6 +270,7 @@ class EngineNode(LockedCallbacks, Node):
 
     def _give_up(self, missing: int) -> None:
         self.lost_broadcasts += missing
+        self.lost_pub.publish(UInt32(data=min(self.lost_broadcasts, 2**32 - 1)))
         self.get_logger().warning(
             f"{missing} swarm broadcast(s) not heard within {self.delivery_timeout:g} s "
             f"({self.lost_broadcasts} so far): taken as lost; this run may differ from "

@@ -44,6 +44,7 @@ from thymio_adapt.ros import domain_lock
 from thymio_adapt.ros.exit_codes import EXIT_FAILED
 from thymio_adapt.ros.lifeline import PARENT_ENV
 from thymio_adapt.ros.params import write_params
+from thymio_adapt.ros.protocol import parse_remarks
 
 NODE_MODULES = {
     "arena": "thymio_adapt.ros.arena_node",
@@ -242,6 +243,8 @@ class Graph:
     reason: str = ""  # why the run failed (empty: it did not)
     #: writers the run did not entitle, seen on its topics (:mod:`.writer_audit`; empty: none)
     tainted: str = ""
+    #: broadcasts the robots' delivery barriers took as lost (empty: none)
+    not_reproducible: str = ""
     #: the arena's lock-step: "shm" (shared memory and pipes, :mod:`.lockstep_shm`; robots in
     #: processes of their own) or "dds" (/arena/tick and sim/wheels)
     lockstep: str = "shm"
@@ -605,8 +608,9 @@ def run_graph(
         graph.reason = reason
         return code or 130, graph
     if code == 0:
-        if graph.result and graph.result.startswith("failed"):
-            code, reason = EXIT_FAILED, f"run failed: {graph.result[len('failed'):].strip()}"
+        verdict = parse_remarks(graph.result)[0] if graph.result else ""
+        if verdict.startswith("failed"):
+            code, reason = EXIT_FAILED, f"run failed: {verdict[len('failed'):].strip()}"
         elif sup.returncode not in (0, None) or graph.result is None:
             code = EXIT_FAILED
             reason = (
@@ -615,11 +619,19 @@ def run_graph(
             )
     if reason:
         print(f"swarm: {reason} (logs in {graph.logs})", file=sys.stderr)
-    if graph.result and " tainted: " in graph.result:
-        graph.tainted = graph.result.split(" tainted: ", 1)[1]
+    remarks = parse_remarks(graph.result)[1] if graph.result else {}
+    graph.tainted = remarks.get("tainted", "")
+    graph.not_reproducible = remarks.get("not reproducible", "")
+    if graph.tainted:
         print(
             f"swarm: warning: the run is tainted, its messages may not all be genuine (the bag "
             f"says so): {graph.tainted}",
+            file=sys.stderr,
+        )
+    if graph.not_reproducible:
+        print(
+            "swarm: warning: the run is not reproducible, the same seed may give another (the "
+            f"bag says so): {graph.not_reproducible}",
             file=sys.stderr,
         )
     graph.reason = reason

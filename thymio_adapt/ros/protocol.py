@@ -2,8 +2,9 @@
 What a supervisor and the arena tell the ``thymio-adapt swarm`` launcher, or the log otherwise.
 
 The launcher reads a supervisor's stdout for ``PROGRESS <done> <total>`` lines (its progress
-bar) and a final ``RESULT ok|failed <reason>`` (its verdict; ``... tainted: <why>`` when a
-writer the run does not entitle was seen), and the arena's stderr for a
+bar) and a final ``RESULT ok|failed <reason>`` (its verdict, then any remarks: ``| tainted:
+<why>`` when a writer the run does not entitle was seen, ``| not reproducible: <why>`` when
+broadcasts were lost), and the arena's stderr for a
 ``TICKSTATS`` line (the graph bench). Under ``ros2 launch`` nobody reads them, and a line per
 evaluation would fill the console: there the same facts go to the node's logger, progress at most
 once per :data:`PROGRESS_PERIOD` seconds and at the end. The launcher marks its children with
@@ -49,20 +50,41 @@ class ProgressReport:
             self.logger.info(f"progress: {done}/{self.total} evaluations")
 
 
-def report_result(logger, failure: str | None, tainted: str = "") -> None:
+#: the remarks a ``RESULT`` line may carry after its verdict, each as `` | <name>: <text>``
+REMARKS = ("tainted", "not reproducible")
+
+
+def report_result(logger, failure: str | None, **remarks: str) -> None:
     """
     Report how the run ended: the ``RESULT`` line, or a log line (None: before a node).
 
-    ``tainted``: why its messages may not all be genuine (``RESULT ok tainted: ...``).
+    ``remarks`` (:data:`REMARKS`, spaces as underscores): ``tainted``, why its messages may not
+    all be genuine; ``not_reproducible``, why the same seed may give another run.
     """
-    flag = f" tainted: {' '.join(tainted.split())[:600]}" if tainted else ""
+    flag = "".join(
+        f" | {name}: {' '.join(text.split()).replace(' | ', '; ')[:600]}"
+        for name, text in ((k.replace("_", " "), v) for k, v in remarks.items())
+        if text
+    )
     if for_launcher():
-        print(f"RESULT {'failed ' + failure if failure else 'ok'}{flag}", flush=True)
+        verdict = "failed " + " ".join(failure.split()).replace(" | ", "; ") if failure else "ok"
+        print(f"RESULT {verdict}{flag}", flush=True)
     elif logger is not None:
         if failure:
             logger.error(f"run failed: {failure}{flag}")
         else:
             logger.info(f"run finished: ok{flag}")
+
+
+def parse_remarks(result: str) -> tuple[str, dict[str, str]]:
+    """Split a ``RESULT`` line's text into its verdict and its remarks (name -> text)."""
+    verdict, *rest = result.split(" | ")
+    remarks = {}
+    for part in rest:
+        name, _, text = part.partition(": ")
+        if name in REMARKS:
+            remarks[name] = text
+    return verdict.strip(), remarks
 
 
 def report_tick_stats(logger, line: str) -> None:

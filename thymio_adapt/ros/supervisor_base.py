@@ -45,7 +45,8 @@ class SupervisorBase(Guarded, Node):
     ``finished = False`` and ``errors = 0`` in its ``__init__``, and closes its own bag
     (:meth:`_close_bag`) and words the final summary (:meth:`_summary`). With ``audit`` set
     and :meth:`_audit_writers` called from its timer, a writer the run does not entitle taints
-    the run: logged, in the ``RESULT`` line and in the bag's provenance (``tainted``).
+    the run: logged, in the ``RESULT`` line and in the bag's provenance (``tainted``);
+    :meth:`_not_reproducible` goes the same ways (``not_reproducible``).
     """
 
     run_id: str
@@ -82,11 +83,17 @@ class SupervisorBase(Guarded, Node):
         except Exception as exc:  # context already shut down
             self.get_logger().debug(f"stop command not sent: {exc}")
         tainted = self.audit.summary() if self.audit is not None else ""
-        if tainted:
-            self._bag_recorder().tainted = tainted
+        unsure = self._not_reproducible()
+        if tainted or unsure:
+            recorder = self._bag_recorder()
+            recorder.tainted, recorder.not_reproducible = tainted, unsure
         self._close_bag()
         self.get_logger().info(self._summary())
-        report_result(self.get_logger(), self.failure, tainted)
+        report_result(self.get_logger(), self.failure, tainted=tainted, not_reproducible=unsure)
+
+    def _not_reproducible(self) -> str:
+        """Return why the same seed may give another run ("" when nothing says so)."""
+        return ""
 
     def _bag_recorder(self) -> BagRecorder:
         """Return the run's bag recorder."""

@@ -47,7 +47,7 @@ from collections import deque
 from pathlib import Path
 
 from rclpy.serialization import deserialize_message
-from std_msgs.msg import Bool, String
+from std_msgs.msg import Bool, String, UInt32
 from thymio_adapt_msgs.msg import FitnessRecord as FitnessMsg
 from thymio_adapt_msgs.msg import Genome, Memome
 
@@ -241,6 +241,15 @@ class SupervisorNode(SupervisorBase):
             lambda m: self._guard(self._on_param_change, m),
             topics.FITNESS_QOS,
         )
+        #: broadcasts each robot's delivery barrier took as lost (social/lost, latched)
+        self.lost_broadcasts: dict[str, int] = {}
+        for r in self.robots:
+            self.create_subscription(
+                UInt32,
+                topics.robot_topic(r, topics.LOST_BROADCASTS),
+                lambda m, r=r: self.lost_broadcasts.__setitem__(r, int(m.data)),
+                topics.LATCHED_QOS,
+            )
         #: robots whose social node said every robot reads its broadcasts (social/ready)
         self.ready_robots: set[str] = set()
         for r in self.robots:
@@ -545,6 +554,14 @@ class SupervisorNode(SupervisorBase):
     # -- the end of the run (:meth:`SupervisorBase.finish`) -------------------------------------
     def _bag_recorder(self) -> BagRecorder:
         return self.recorder
+
+    def _not_reproducible(self) -> str:
+        lost = {r: n for r, n in sorted(self.lost_broadcasts.items()) if n > 0}
+        if not lost:
+            return ""
+        return "broadcasts never delivered, taken as lost by " + ", ".join(
+            f"{r} ({n})" for r, n in lost.items()
+        )
 
     def _close_bag(self) -> None:
         try:

@@ -16,6 +16,7 @@ from thymio_adapt.names import (  # noqa: F401
     GENOME,
     INBOX_GENOME,
     INBOX_MEMOME,
+    LOST_BROADCASTS,
     MEMOME,
     OUTBOX_GENOME,
     OUTBOX_MEMOME,

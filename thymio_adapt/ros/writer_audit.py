@@ -52,7 +52,13 @@ def seed000_entitled(robots: Iterable[str]) -> dict[str, frozenset[str]]:
     }
     for r in robots:
         own = names.robot_topic
-        engine = (names.FITNESS, names.WHEEL_TARGETS, names.OUTBOX_GENOME, names.OUTBOX_MEMOME)
+        engine = (
+            names.FITNESS,
+            names.WHEEL_TARGETS,
+            names.OUTBOX_GENOME,
+            names.OUTBOX_MEMOME,
+            names.LOST_BROADCASTS,
+        )
         for topic in engine:
             out[own(r, topic)] = frozenset({f"/{r}/engine"})
         for topic in (names.SIM_WHEELS, names.PROXIMITY_RAW):
