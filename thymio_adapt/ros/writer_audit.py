@@ -38,6 +38,7 @@ def node_writers(node) -> ListWriters:
 def seed000_entitled(robots: Iterable[str]) -> dict[str, frozenset[str]]:
     """Return topic -> nodes entitled to write it, for the swarm of the three-tier engine."""
     from thymio_adapt import names
+    from thymio_adapt.adapt.roster import ROSTER_TOPIC
 
     robots = list(robots)
     social = frozenset(f"/{r}/social" for r in robots)
@@ -46,12 +47,13 @@ def seed000_entitled(robots: Iterable[str]) -> dict[str, frozenset[str]]:
         names.MEMOME: social,
         names.START: frozenset({"/supervisor"}),
         names.STOP: frozenset({"/supervisor"}),
+        ROSTER_TOPIC: frozenset({"/supervisor"}),
         names.ARENA_TICK: frozenset({"/arena"}),
         names.CLOCK: frozenset({"/arena"}),
         names.PARAM_CHANGES: frozenset(f"/{r}/engine" for r in robots),
     }
+    own = names.robot_topic
     for r in robots:
-        own = names.robot_topic
         engine = (
             names.FITNESS,
             names.WHEEL_TARGETS,

@@ -70,7 +70,7 @@ def entitled_writers(robots) -> dict[str, frozenset[str]]:
     """Return topic -> nodes entitled to write it: each robot's r2r node, and the supervisor."""
     r2r = frozenset(f"/{r}/r2r" for r in robots)
     out = {GENOME_TOPIC: r2r, topics.START: frozenset({"/supervisor"}),
-           topics.STOP: frozenset({"/supervisor"})}
+           topics.STOP: frozenset({"/supervisor"}), ROSTER_TOPIC: frozenset({"/supervisor"})}
     out.update({topics.robot_topic(r, topics.FITNESS): frozenset({f"/{r}/r2r"}) for r in robots})
     return out
 
