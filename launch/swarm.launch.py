@@ -37,6 +37,7 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from launch import LaunchDescription
+from thymio_adapt.adapt.roster import new_run_id
 from thymio_adapt.names import robot_name
 
 
@@ -46,7 +47,9 @@ def _nodes(context):
     bag = LaunchConfiguration("bag").perform(context)
     record_all = LaunchConfiguration("record_all").perform(context).lower() in ("1", "true", "yes")
     evaluations = LaunchConfiguration("evaluations").perform(context).strip()
-    overrides = {"use_sim_time": True, "robots": robots}
+    # one id for every node of the run, handed over as a parameter: it never goes on the graph,
+    # so no other node can read it and stop the run
+    overrides = {"use_sim_time": True, "robots": robots, "run_id": new_run_id()}
     if evaluations:
         overrides["evaluations"] = int(evaluations)
     common = [params, overrides]

@@ -70,6 +70,13 @@ def test_1_2_3_4_hostile_messages_and_a_second_swarm_leave_a_genuine_run(tmp_pat
     genomes = intruder.node.create_subscription(
         msgs.Genome, "/swarm/genome", captured.append, 100
     )
+    from std_msgs.msg import String
+
+    from thymio_adapt.adapt.roster import ROSTER_TOPIC, Roster
+    from thymio_adapt.ros import topics as t
+
+    rosters = []  # 1: what an outsider can learn of the run's id
+    intruder.node.create_subscription(String, ROSTER_TOPIC, rosters.append, t.LATCHED_QOS)
 
     def genuine():  # a genome of thymio_1's own (the intruder hears its hostile ones too)
         return [m for m in captured if m.sender == "thymio_1" and m.stamp.sec > 0]
@@ -151,6 +158,7 @@ def test_1_2_3_4_hostile_messages_and_a_second_swarm_leave_a_genuine_run(tmp_pat
     assert code == 0, graph.reason
     done["thread"].join(5)
     assert "error" not in done, done["error"]
+    assert rosters and {Roster.from_json(m.data).run_id for m in rosters} == {""}
     # the intruder's writers were seen: the run says it is tainted, and so does its bag
     for topic in ("/swarm/memome", "/swarm/genome", "/thymio_0/fitness", "/experiment/stop"):
         assert f"/intruder writes on {topic}," in graph.tainted, graph.tainted

@@ -1,8 +1,9 @@
 """
 RunControl: start/stop commands are taken only with the run's id, whatever order they come in.
 
-A node started without a ``run_id`` (``ros2 launch``) adopts the id of the supervisor's latched
-roster; the start command is latched too, so a late node may get it before the roster. It must
+A node started without a ``run_id`` (by hand) adopts the id of the supervisor's latched
+roster, unless the roster carries none (a launcher's run, whose nodes all get the id as a
+parameter); the start command is latched too, so a late node may get it before the roster. It must
 be judged once the roster is in, not rejected for want of an id (the launch then hung forever).
 Real rclpy nodes in a context of their own.
 """
@@ -101,3 +102,20 @@ def test_a_roster_after_the_first_is_not_adopted(pair):
     pair.publish(ROSTER_TOPIC, pair.roster("e" * 32))
     pair.publish(topics.START, control_message("start", "e" * 32))
     assert pair.starts == [] and pair.control.run_id == RUN_ID and pair.control.rejected == 1
+
+
+def test_a_roster_without_an_id_is_not_adopted_and_the_commands_wait(pair):
+    pair.publish(topics.START, control_message("start", RUN_ID))
+    pair.publish(ROSTER_TOPIC, pair.roster(""))  # a launcher's supervisor keeps the id off
+    assert pair.starts == [] and pair.control.run_id == "" and pair.control.rejected == 0
+    pair.publish(ROSTER_TOPIC, pair.roster())  # a roster with one is still taken (by hand)
+    assert pair.starts == [""] and pair.control.run_id == RUN_ID
+
+
+def test_the_published_roster_keeps_a_given_id_off_the_graph():
+    from thymio_adapt.adapt.roster import public_roster
+
+    roster = Roster(("thymio_0",), 10, 1.0, RUN_ID)
+    assert Roster.from_json(public_roster(roster, given=True)).run_id == ""
+    assert Roster.from_json(public_roster(roster, given=False)).run_id == RUN_ID
+    assert Roster.from_json(public_roster(roster, given=True)).robots == ("thymio_0",)

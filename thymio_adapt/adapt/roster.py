@@ -32,7 +32,7 @@ import secrets
 import struct
 import time
 from collections import Counter, deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -390,6 +390,17 @@ class RecordFilter:
         return f"{self.accepted} accepted, {self.rejected_total} rejected" + (
             f" ({top})" if top else ""
         )
+
+
+def public_roster(roster: Roster, given: bool) -> str:
+    """
+    Return the roster as the supervisor publishes it (latched, readable by any node).
+
+    The run id goes out only when the supervisor made it up itself (``given`` False: a graph
+    started by hand, whose nodes learn the id from the roster); a launcher that handed every
+    process the id keeps it off the graph, so no outsider can read it and stop the run.
+    """
+    return (roster if not given else replace(roster, run_id="")).to_json()
 
 
 def roster_for(cfg, run_id: str, prefix: str | None = None) -> Roster:

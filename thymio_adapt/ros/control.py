@@ -7,8 +7,9 @@ The run's control commands on a node.
 :class:`RunControl` declares the ``run_id`` parameter (the launcher hands every process of its
 run the token the supervisor uses), subscribes to both commands and calls ``on_start`` /
 ``on_stop`` only for commands carrying that id; anything else is counted in :attr:`rejected` and
-logged (throttled). Without a ``run_id`` (a graph started by hand or from a launch file) the id of
-the first roster the supervisor publishes (latched) is adopted; a command that comes before that
+logged (throttled). Without a ``run_id`` (a graph started by hand) the id of the first roster
+the supervisor publishes (latched) is adopted -- a supervisor given its id by a launcher
+(``thymio-adapt swarm``, ``swarm.launch.py``) publishes none; a command that comes before that
 roster (both are latched, so a late node may get them in any order) is kept (the newest
 :data:`EARLY_KEPT`) and judged once the roster is in.
 """
@@ -67,10 +68,17 @@ class RunControl:
         if self.run_id:
             return
         try:
-            self.run_id = Roster.from_json(msg.data).run_id
+            run_id = Roster.from_json(msg.data).run_id
         except ValueError as exc:
             self.node.get_logger().warning(f"ignored a malformed roster: {str(exc)[:200]}")
             return
+        if not run_id:  # a launcher's run: the id comes as a parameter, never on the graph
+            self.node.get_logger().warning(
+                "the roster carries no run id and this node was given none (parameter run_id): "
+                "start and stop commands are ignored", throttle_duration_sec=10.0,
+            )
+            return
+        self.run_id = run_id
         early = list(self._early)
         self._early.clear()
         for verb, command, callback in early:

@@ -61,6 +61,7 @@ from thymio_adapt.adapt.roster import (
     RejectedRecord,
     control_message,
     new_run_id,
+    public_roster,
     peek_sender,
     roster_for,
 )
@@ -204,7 +205,7 @@ class SupervisorNode(SupervisorBase):
         self.roster_pub = self.create_publisher(String, ROSTER_TOPIC, topics.LATCHED_QOS)
         self.rejects_pub = self.create_publisher(String, REJECTS_TOPIC, 10)
         self._reject_log = LogLimit(first=50, period=2.0)
-        self.roster_pub.publish(String(data=self.roster.to_json()))
+        self.roster_pub.publish(String(data=public_roster(self.roster, given=bool(run_id))))
         n = len(self.robots)
         # the swarm topics polled at a bounded rate (:mod:`.polled_reader`): a flood is shed by
         # DDS instead of costing the recorder Python work per message

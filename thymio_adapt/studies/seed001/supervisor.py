@@ -34,7 +34,8 @@ from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 from thymio_adapt_msgs.msg import NeatFitnessRecord, NeatGenome
 
-from thymio_adapt.adapt.roster import ROSTER_TOPIC, Roster, control_message, new_run_id
+from thymio_adapt.adapt.roster import (ROSTER_TOPIC, Roster, control_message, new_run_id,
+                                       public_roster)
 from thymio_adapt.studies.seed001.bag import FITNESS_TYPE, GENOME_TOPIC, GENOME_TYPE, NeatBagWriter
 from thymio_adapt.ros import topics
 from thymio_adapt.ros.params import declare
@@ -122,7 +123,7 @@ class R2RSupervisor(SupervisorBase):
         roster = Roster(tuple(self.robots), int(self.per_robot), float(cfg.task.max_fitness),
                         self.run_id, cfg.name, int(cfg.seed))
         self.roster_pub = self.create_publisher(String, ROSTER_TOPIC, topics.LATCHED_QOS)
-        self.roster_pub.publish(String(data=roster.to_json()))
+        self.roster_pub.publish(String(data=public_roster(roster, given=bool(run_id))))
         for r in self.robots:
             topic = topics.robot_topic(r, topics.FITNESS)
             self.create_subscription(NeatFitnessRecord, topic, lambda b, r=r, t=topic: self._guard(
