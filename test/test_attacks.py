@@ -181,9 +181,8 @@ def test_1_2_3_4_hostile_messages_and_a_second_swarm_leave_a_genuine_run(tmp_pat
     sup = (graph.logs / "supervisor.log").read_text()
     import re
 
-    assert (
-        "not on the roster" in sup and "is negative" in sup and "ahead of the run's clock" in sup
-    )
+    for why in ("not on the roster", "is not a time of the run", "ahead of the run's clock"):
+        assert why in sup, why
     assert "is not after its previous one" in sup  # the replay
     assert (
         int(re.search(r"(\d+) rejected", sup).group(1)) >= 11

@@ -35,7 +35,7 @@ def test_a_replayed_or_older_memome_is_rejected_under_a_named_reason():
     assert f.check(memome(2)) is Verdict.REJECTED            # the same counter again: a replay
     assert f.check(memome(1)) is Verdict.REJECTED            # an older one
     assert f.rejected == {f"memome: {SOCIAL_STALE}": 2}
-    assert "after 2" in f.last_reason
+    assert "not after its previous one (2)" in f.last_reason
     assert f.check(memome(3)) is Verdict.ACCEPTED and f.accepted == 2
 
 

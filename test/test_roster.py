@@ -48,10 +48,10 @@ def record(**kw):
         ({"evaluation": 2**32 - 1}, "thymio_0", 1.0, "budget"),
         ({"evaluation": 5}, "thymio_0", 1.0, "budget"),
         ({"fitness": 150.0}, "thymio_0", 1.0, "outside"),
-        ({"current_fitness": float("nan")}, "thymio_0", 1.0, "not finite"),
+        ({"current_fitness": float("nan")}, "thymio_0", 1.0, "not a finite number"),
         ({"max_fitness": 1.0}, "thymio_0", 1.0, "max_fitness"),
         ({"robot": "x" * 100}, "thymio_0", 1.0, "characters"),
-        ({}, "thymio_0", -5.0, "negative"),
+        ({}, "thymio_0", -5.0, "not a time of the run"),
         ({}, "thymio_0", 1e9, "ahead"),
     ],
 )

@@ -19,12 +19,14 @@ from thymio_adapt.adapt.social import (
     MAX_REASONS,
     MAX_SENDERS,
     STALE_COUNTER,
+    RejectedMessage,
     SocialFilter,
     Verdict,
     clock_tolerance,
 )
 from thymio_adapt.config import config_from_dict
 from thymio_adapt.names import robot_names
+from thymio_adapt.records import GenomeBroadcast
 
 from broadcasts import genome, memome
 
@@ -46,36 +48,37 @@ def only_reason(f: SocialFilter) -> str:
 
 
 @pytest.mark.parametrize(
-    "msg, reason",
+    "msg, reason, message",
     [
-        (memome(sender="intruder"), "memome: sender 'intruder' is not on the roster"),
-        (genome(sender="intruder"), "genome: sender 'intruder' is not on the roster"),
-        (memome(evaluation=6), "memome: evaluation 6 outside the budget 0..5"),
-        (memome(evaluation=-1), "memome: evaluation -1 outside the budget 0..5"),
-        (genome(evaluation=6), "genome: evaluation 6 outside the budget 0..5"),
-        (memome(stamp=-0.5), "memome: stamp -0.5 is not a time of the run"),
-        (memome(stamp=math.nan), "memome: stamp nan is not a time of the run"),
-        (memome(stamp=math.inf), "memome: stamp inf is not a time of the run"),
-        (memome(stamp="1.0"), "memome: stamp '1.0' is not a time of the run"),
-        (memome(sender="thymio_0", stamp=2.0), "memome: sender 'thymio_0' is this robot"),
-        (memome(active_sensors=(True,) * 6),
-         "memome: active_sensors has 6 entries"),
-        (genome(active_sensors=(1,) * 7), "genome: active_sensors must be booleans"),
-        (memome(fitness=math.nan), "memome: fitness nan is not a finite number"),
-        (memome(fitness="50"), "memome: fitness '50' is not a finite number"),
-        (memome(fitness=100.5), "memome: fitness 100.5 outside ±100.0"),
-        (genome(fitness=-100.5), "genome: fitness -100.5 outside ±100.0"),
-        (memome(weights=(0.0,) * 15), "memome: weights has 15 entries"),
-        (memome(weights=(math.nan,) + (0.0,) * 15), "memome: weights contain NaN or infinity"),
-        (memome(weights=(4.001,) + (0.0,) * 15), "memome: weights outside [-4.0"),
-        (memome(weights=("1.0",) * 16), "memome: weights must be numbers"),
+        (memome(sender="intruder"), "not_on_roster", "sender 'intruder' is not on the roster"),
+        (genome(sender="intruder"), "not_on_roster", "sender 'intruder' is not on the roster"),
+        (memome(evaluation=6), "outside_budget", "evaluation 6 outside the budget 0..5"),
+        (memome(evaluation=-1), "outside_budget", "evaluation -1 outside the budget 0..5"),
+        (genome(evaluation=6), "outside_budget", "evaluation 6 outside the budget 0..5"),
+        (memome(stamp=-0.5), "bad_stamp", "stamp -0.5 is not a time of the run"),
+        (memome(stamp=math.nan), "bad_stamp", "stamp nan is not a time of the run"),
+        (memome(stamp=math.inf), "bad_stamp", "stamp inf is not a time of the run"),
+        (memome(stamp="1.0"), "bad_stamp", "stamp '1.0' is not a time of the run"),
+        (memome(sender="thymio_0", stamp=2.0), "own_name", "sender 'thymio_0' is this robot"),
+        (memome(active_sensors=(True,) * 6), "bad_sensors", "active_sensors has 6 entries"),
+        (genome(active_sensors=(1,) * 7), "bad_sensors", "active_sensors must be booleans"),
+        (memome(fitness=math.nan), "not_finite", "fitness nan is not a finite number"),
+        (memome(fitness="50"), "not_finite", "fitness '50' is not a finite number"),
+        (memome(fitness=100.5), "out_of_range", "fitness 100.5 outside ±100.0"),
+        (genome(fitness=-100.5), "out_of_range", "fitness -100.5 outside ±100.0"),
+        (memome(weights=(0.0,) * 15), "bad_weights", "weights has 15 entries"),
+        (memome(weights=(math.nan,) + (0.0,) * 15), "bad_weights", "weights contain NaN or"),
+        (memome(weights=(4.001,) + (0.0,) * 15), "bad_weights", "weights outside [-4.0"),
+        (memome(weights=("1.0",) * 16), "bad_weights", "weights must be numbers"),
     ],
 )
-def test_each_malformed_broadcast_is_rejected_under_its_own_reason(msg, reason):
+def test_each_malformed_broadcast_is_rejected_under_its_own_reason(msg, reason, message):
     f = on_roster()
     assert f.check(msg, now=1.0) is Verdict.REJECTED
-    assert only_reason(f) == reason
-    assert f.rejected[reason] == 1 and f.accepted == 0
+    kind = "genome" if isinstance(msg, GenomeBroadcast) else "memome"
+    assert only_reason(f) == f"{kind}: {reason}"
+    assert f.last_reason.startswith(message), f.last_reason
+    assert f.rejected[f"{kind}: {reason}"] == 1 and f.accepted == 0
     assert f.last_evaluation == {}
 
 
@@ -99,14 +102,15 @@ def test_sender_names_are_limited_in_length_and_need_no_roster_without_one():
     assert f.check(memome(sender="x" * MAX_NAME)) is Verdict.ACCEPTED
     assert f.check(memome(sender="robot_99", evaluation=10_000)) is Verdict.ACCEPTED  # no budget
     assert f.check(memome(sender="x" * (MAX_NAME + 1))) is Verdict.REJECTED
-    assert only_reason(f) == f"memome: sender name of {MAX_NAME + 1} characters (at most 64)"
+    assert only_reason(f) == "memome: bad_name"
+    assert f.last_reason == f"sender name of {MAX_NAME + 1} characters (at most 64)"
 
 
 @pytest.mark.parametrize("sender", ["", 5, None])
 def test_a_sender_that_is_no_name_is_rejected(sender):
     f = open_filter()
     assert f.check(memome(sender=sender)) is Verdict.REJECTED
-    assert only_reason(f) == "memome: empty sender"
+    assert only_reason(f) == "memome: bad_name" and f.last_reason == "sender is empty"
 
 
 def test_a_stamp_may_lie_ahead_of_the_receiver_s_clock_by_the_tolerance_and_no_more():
@@ -114,7 +118,8 @@ def test_a_stamp_may_lie_ahead_of_the_receiver_s_clock_by_the_tolerance_and_no_m
     assert f.check(memome(1, stamp=12.0), now=10.0) is Verdict.ACCEPTED
     assert f.check(memome(2, stamp=1.0), now=10.0) is Verdict.ACCEPTED  # long behind: fine
     assert f.check(memome(3, stamp=12.01), now=10.0) is Verdict.REJECTED
-    assert only_reason(f) == "memome: stamp 12.010 s is ahead of the run's clock (10.000 s)"
+    assert only_reason(f) == "memome: stamp_ahead"
+    assert f.last_reason == "stamp 12.010 s is ahead of the run's clock (10.000 s)"
     assert f.check(memome(3, stamp=1e6)) is Verdict.ACCEPTED  # no clock given: not checked
 
 
@@ -146,7 +151,7 @@ def test_something_that_is_not_a_broadcast_is_rejected_not_raised():
 
     f = SocialFilter("thymio_0", 7, 16, 4.0, 100.0, budget=0, stamp_tolerance=0.5)
     assert f.check(Thing(), now=0.0) is Verdict.REJECTED
-    assert only_reason(f) == "memome: not a broadcast: Thing"
+    assert only_reason(f) == "memome: malformed" and f.last_reason == "not a broadcast: Thing"
 
 
 def test_counters_advance_per_sender_and_kind_and_an_equal_counter_is_a_replay():
@@ -155,7 +160,7 @@ def test_counters_advance_per_sender_and_kind_and_an_equal_counter_is_a_replay()
     assert f.check(memome(2)) is Verdict.ACCEPTED
     assert f.check(memome(2)) is Verdict.REJECTED
     assert only_reason(f) == f"memome: {STALE_COUNTER}"
-    assert f.last_reason == f"{STALE_COUNTER}, 2 from 'thymio_1' after 2"
+    assert f.last_reason == "memome evaluation 2 of 'thymio_1' is not after its previous one (2)"
     assert f.check(memome(3)) is Verdict.ACCEPTED
     assert f.last_evaluation == {("genome", "thymio_1"): 2, ("memome", "thymio_1"): 3}
     assert f.accepted == 3 and f.rejected_total == 1
@@ -175,21 +180,23 @@ def test_without_a_roster_the_oldest_sender_is_forgotten_beyond_max_senders():
 def test_reject_reasons_are_bounded_and_a_known_reason_keeps_its_name():
     f = open_filter()
     for k in range(MAX_REASONS):
-        f.count_reject("memome", ValueError(f"reason {k}, detail"))
+        f.count_reject("memome", RejectedMessage("detail", f"reason {k}"))
     assert len(f.rejected) == MAX_REASONS and f.rejected["memome: reason 3"] == 1
-    assert f.count_reject("memome", ValueError("reason 3, again")) == "memome: reason 3"
+    assert f.count_reject("memome", RejectedMessage("again", "reason 3")) == "memome: reason 3"
     for k in range(5):
-        assert f.count_reject("memome", ValueError(f"new {k}")) == "memome: other"
+        assert f.count_reject("memome", RejectedMessage("x", f"new {k}")) == "memome: other"
     assert f.rejected["memome: reason 3"] == 2 and f.rejected["memome: other"] == 5
     assert len(f.rejected) == MAX_REASONS + 1 and f.rejected_total == MAX_REASONS + 6
 
 
 def test_a_reason_is_cut_at_120_characters_and_the_logged_message_at_500():
     f = open_filter()
-    reason = f.count_reject("genome", ValueError("y" * 600))
-    assert reason == "genome: " + "y" * 112 and len(reason) == 120
+    reason = f.count_reject("genome", RejectedMessage("y" * 600, "z" * 600))
+    assert reason == "genome: " + "z" * 112 and len(reason) == 120
     assert f.last_reason == "y" * 500
     assert f.rejected == {reason: 1}
+    # an error that is no rejection (a field of the wrong type) is counted as malformed
+    assert f.count_reject("genome", TypeError("x" * 600)) == "genome: malformed"
 
 
 def test_only_the_robot_s_own_recent_broadcasts_are_echoes():
@@ -202,5 +209,5 @@ def test_only_the_robot_s_own_recent_broadcasts_are_echoes():
     assert f.check(own[1]) is Verdict.ECHO and f.check(own[64]) is Verdict.ECHO
     forged = memome(70, sender="thymio_0")  # same kind, never sent
     assert f.check(forged) is Verdict.REJECTED
-    assert f.rejected == {"memome: sender 'thymio_0' is this robot": 2}
+    assert f.rejected == {"memome: own_name": 2}
     assert f.accepted == 0

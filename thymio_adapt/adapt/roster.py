@@ -20,7 +20,8 @@ ROS nodes stay thin adapters:
 - :func:`peek_sender`: the sender field of a serialised Genome/Memome/FitnessRecord without
   deserialising it (to rate-limit a flood cheaply).
 
-May import the standard library, numpy, :mod:`thymio_adapt.names` and :mod:`thymio_adapt.records`.
+May import the standard library, :mod:`.message_rules`, :mod:`thymio_adapt.names` and
+:mod:`thymio_adapt.records`.
 """
 
 from __future__ import annotations
@@ -34,34 +35,20 @@ import time
 from collections import Counter, deque
 from dataclasses import dataclass, field, replace
 
-import numpy as np
 
+from thymio_adapt.adapt import message_rules as rules
+from thymio_adapt.adapt.message_rules import MAX_NAME, STALE_COUNTER, Rejected
 from thymio_adapt.names import natural_key
 
 #: latched: the run's roster (JSON), published by the supervisor at start
 ROSTER_TOPIC = "/experiment/roster"
 #: rejects seen by the supervisor, one short line each, capped (see RecordFilter.max_reports)
 REJECTS_TOPIC = "/experiment/rejected"
-#: longest robot / sender name accepted (characters)
-MAX_NAME = 64
 #: bytes of a serialised message the filters look at before giving up (1e6-element arrays)
 MAX_MESSAGE_BYTES = 64 * 1024
 
-
-#: the reason under which a message whose evaluation counter does not advance is counted
-STALE_COUNTER = "counter_not_increasing"
-
-
-class RejectedRecord(ValueError):
-    """
-    A message that must not be counted or recorded.
-
-    ``reason``: the name it is counted under (default: the message's first word).
-    """
-
-    def __init__(self, message: str, reason: str | None = None):
-        super().__init__(message)
-        self.reason = reason
+#: a message that must not be counted or recorded (the rules' one exception)
+RejectedRecord = Rejected
 
 
 class RecordConflict(RejectedRecord):
@@ -207,24 +194,6 @@ def peek_sender(raw: bytes) -> str | None:
 
 
 # -- the supervisor's filter ---------------------------------------------------------------------
-def _finite(name: str, v) -> float:
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        raise RejectedRecord(f"{name} {v!r} is not a number") from None
-    if not math.isfinite(f):
-        raise RejectedRecord(f"{name} {v!r} is not finite")
-    return f
-
-
-def _name(field_name: str, v) -> str:
-    if not isinstance(v, str) or not v:
-        raise RejectedRecord(f"{field_name} is empty")
-    if len(v) > MAX_NAME:
-        raise RejectedRecord(f"{field_name} is {len(v)} characters long (at most {MAX_NAME})")
-    return v
-
-
 @dataclass
 class RecordFilter:
     """
@@ -257,31 +226,16 @@ class RecordFilter:
     def rejected_total(self) -> int:
         return sum(self.rejected.values())
 
-    def _common(self, sender: str, evaluation, stamp: float, now: float | None, active) -> None:
-        _name("sender", sender)
-        if sender not in self.roster:
-            raise RejectedRecord(f"sender {sender[:MAX_NAME]!r} is not on the roster")
-        ev = int(evaluation)
-        if not 0 <= ev < self.roster.evaluations + 1:
-            raise RejectedRecord(
-                f"evaluation {ev} outside the budget 0..{self.roster.evaluations - 1}"
-            )
-        stamp = _finite("stamp", stamp)
-        if stamp < 0:
-            raise RejectedRecord(f"stamp {stamp} s is negative")
-        if now is not None and stamp > now + self.stamp_tolerance:
-            raise RejectedRecord(f"stamp {stamp:.3f} s is ahead of the run's clock ({now:.3f} s)")
-        if self.n_sensors is not None and len(active) != self.n_sensors:
-            raise RejectedRecord(
-                f"active_sensors has {len(active)} entries, expected {self.n_sensors}"
-            )
+    def _common(self, sender: str, evaluation, stamp: float, now: float | None, active) -> int:
+        rules.name("sender", sender)
+        rules.on_roster(sender, self.roster.robots)
+        ev = rules.within_budget(evaluation, self.roster.evaluations)
+        rules.stamp_of_run(stamp, now, self.stamp_tolerance)
+        rules.active_sensors(active, self.n_sensors)
+        return ev
 
     def _fitness(self, name: str, v) -> None:
-        f = _finite(name, v)
-        if abs(f) > self.roster.max_fitness:
-            raise RejectedRecord(
-                f"{name} {f} outside [-{self.roster.max_fitness}, {self.roster.max_fitness}]"
-            )
+        rules.bounded(name, v, self.roster.max_fitness)
 
     def check_fitness(self, topic_robot: str, msg, stamp: float, now: float | None = None) -> None:
         """
@@ -293,25 +247,28 @@ class RecordFilter:
         other content raises :class:`RecordConflict` (one of the two is forged: the run cannot
         tell which, and fails).
         """
-        robot = _name("robot", msg.robot)
+        robot = rules.name("robot", msg.robot)
         if robot != topic_robot:
             raise RejectedRecord(
-                f"robot {robot!r} published on the fitness topic of {topic_robot!r}"
+                f"robot {robot!r} published on the fitness topic of {topic_robot!r}",
+                "wrong_topic",
             )
-        self._common(robot, msg.evaluation, stamp, now, msg.active_sensors)
-        ev = int(msg.evaluation)
-        if ev >= self.roster.evaluations:
+        ev = self._common(robot, msg.evaluation, stamp, now, msg.active_sensors)
+        if ev >= self.roster.evaluations:  # a record is of an evaluation of the budget
             raise RejectedRecord(
-                f"evaluation {ev} outside the budget 0..{self.roster.evaluations - 1}"
+                f"evaluation {ev} outside the budget 0..{self.roster.evaluations - 1}",
+                "outside_budget",
             )
         for name in ("fitness", "current_fitness"):
             self._fitness(name, getattr(msg, name))
-        _finite("sigma", msg.sigma)
-        mf = _finite("max_fitness", msg.max_fitness)
+        rules.bounded("sigma", msg.sigma, math.inf)
+        mf = rules.bounded("max_fitness", msg.max_fitness, math.inf)
         if mf != self.roster.max_fitness:
-            raise RejectedRecord(f"max_fitness {mf} is not the run's {self.roster.max_fitness}")
+            raise RejectedRecord(
+                f"max_fitness {mf} is not the run's {self.roster.max_fitness}", "out_of_range"
+            )
         if len(getattr(msg, "source_robot", "") or "") > MAX_NAME:
-            raise RejectedRecord("source_robot too long")
+            raise RejectedRecord("source_robot too long", "bad_name")
         last = self.last_evaluation.get(robot, -1)
         if ev == last and _record_content(msg) != self.last_content.get(robot):
             raise RecordConflict(
@@ -344,34 +301,18 @@ class RecordFilter:
         """
         weights = getattr(msg, "weights", None)
         kind = kind or ("genome" if weights is None else "memome")
-        self._common(msg.sender, msg.evaluation, stamp, now, msg.active_sensors)
+        ev = self._common(msg.sender, msg.evaluation, stamp, now, msg.active_sensors)
         key = (kind, msg.sender)
-        ev, last = int(msg.evaluation), self.last_broadcast.get(key, -1)
-        if ev <= last:
-            raise RejectedRecord(
-                f"{kind} evaluation {ev} of {msg.sender} is not after its previous "
-                f"one ({last})",
-                STALE_COUNTER,
-            )
+        rules.advances(self.last_broadcast.get(key), ev, msg.sender, kind)
         self._fitness("fitness", msg.fitness)
         if weights is not None:
-            if self.n_weights is not None and len(weights) != self.n_weights:
-                raise RejectedRecord(
-                    f"weights has {len(weights)} entries, expected {self.n_weights}"
-                )
-            w = np.asarray(weights, dtype=float)
-            if not np.all(np.isfinite(w)):
-                raise RejectedRecord("weights contain NaN or infinity")
-            if self.weight_range is not None and np.any(np.abs(w) > self.weight_range):
-                raise RejectedRecord(
-                    f"weights outside [-{self.weight_range}, {self.weight_range}]"
-                )
+            rules.weights(weights, self.n_weights, self.weight_range)
         self.last_broadcast[key] = ev
 
     def count(self, kind: str, exc: BaseException, who: str = "") -> str:
         """Count a reject; returns a one-line report (bounded in size)."""
         reason = str(exc)[:200]
-        self.rejected[f"{kind}: {getattr(exc, 'reason', None) or reason.split(' ')[0]}"] += 1
+        self.rejected[f"{kind}: {rules.reason_of(exc)}"] += 1
         line = f"{kind} from {who[:MAX_NAME]!r}: {reason}"
         self.reports.append(line)
         return line

@@ -13,39 +13,30 @@ engine never validates again.
 fitness is above the threshold), what to keep (a LIFO store), when to use it (at rate ``rate``)
 and how (recombination of applicable weights).
 
-May import numpy and :mod:`thymio_adapt.records`.
+May import numpy, :mod:`thymio_adapt.records` and :mod:`.message_rules`.
 """
 
 from __future__ import annotations
 
-import math
 from collections import Counter, deque
 from enum import Enum
 
 import numpy as np
 
-from thymio_adapt.records import GenomeBroadcast, MemomeBroadcast
+from thymio_adapt.adapt import message_rules as rules
 from thymio_adapt.adapt.memome import MemomeStore
+from thymio_adapt.adapt.message_rules import MAX_NAME, STALE_COUNTER, Rejected
+from thymio_adapt.records import GenomeBroadcast, MemomeBroadcast
 
-#: longest sender name accepted (characters)
-MAX_NAME = 64
+__all__ = ["MAX_NAME", "STALE_COUNTER", "RejectedMessage", "SocialFilter", "Verdict"]
+
 #: distinct reject reasons counted separately (the rest as "other")
 MAX_REASONS = 64
 #: senders whose last counter is remembered when no roster bounds them (the oldest forgotten)
 MAX_SENDERS = 256
-#: the reason (after "<kind>: ") under which a broadcast whose counter does not advance is counted
-STALE_COUNTER = "evaluation counter not increasing"
 
-
-def _is_number(x) -> bool:
-    """Tell whether ``x`` is a real number (not a bool, not a string that reads as one)."""
-    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(
-        x, (bool, np.bool_)
-    )
-
-
-class RejectedMessage(ValueError):
-    """A broadcast from another robot that must not reach a store."""
+#: a broadcast from another robot that must not reach a store (the rules' one exception)
+RejectedMessage = Rejected
 
 
 class Verdict(Enum):
@@ -142,15 +133,8 @@ class SocialFilter:
             return Verdict.ECHO
         kind = "genome" if isinstance(msg, GenomeBroadcast) else "memome"
         try:
-            self._check_roster(msg, now)
-            if isinstance(msg, GenomeBroadcast):
-                self.validate_genome(msg)
-            elif isinstance(msg, MemomeBroadcast):
-                self.validate_memome(msg)
-            else:
-                raise RejectedMessage(f"not a broadcast: {type(msg).__name__}")
-            key, ev = self._check_counter(kind, msg)
-        except (RejectedMessage, ValueError, TypeError, OverflowError) as exc:
+            key, ev = self._judge(kind, msg, now)
+        except (Rejected, ValueError, TypeError, OverflowError) as exc:
             self.count_reject(kind, exc)
             return Verdict.REJECTED
         if key not in self.last_evaluation and len(self.last_evaluation) >= MAX_SENDERS:
@@ -159,86 +143,37 @@ class SocialFilter:
         self.accepted += 1
         return Verdict.ACCEPTED
 
-    def _check_counter(self, kind: str, msg) -> tuple[tuple[str, str], int]:
-        """
-        Check that the sender's counter advances, per kind.
-
-        A robot sends at most one genome and one memome per evaluation, both carrying that
-        evaluation's index (adapt/engine.py), and a sender's messages of one kind arrive in order
-        (one reliable writer per robot and topic; in the batch runner, evaluation by evaluation),
-        so an equal or older counter is a replay.
-        """
-        key, ev = (kind, msg.sender), int(msg.evaluation)
-        last = self.last_evaluation.get(key)
-        if last is not None and ev <= last:
-            raise RejectedMessage(f"{STALE_COUNTER}, {ev} from {msg.sender!r} after {last}")
+    def _judge(self, kind: str, msg, now: float | None) -> tuple[tuple[str, str], int]:
+        """Apply the run's rules (:mod:`.message_rules`); return the sender's counter key."""
+        if not isinstance(msg, (GenomeBroadcast, MemomeBroadcast)):
+            raise Rejected(f"not a broadcast: {type(msg).__name__}", "malformed")
+        sender = rules.name("sender", msg.sender)
+        if sender == self.own_name:
+            raise Rejected(f"sender {sender!r} is this robot", "own_name")
+        if self.roster is not None:
+            rules.on_roster(sender, self.roster)
+        ev = (
+            rules.within_budget(msg.evaluation, self.budget)
+            if self.budget is not None
+            else int(msg.evaluation)
+        )
+        rules.stamp_of_run(msg.stamp, now, self.stamp_tolerance)
+        rules.active_sensors(msg.active_sensors, self.n_sensors)
+        rules.bounded("fitness", msg.fitness, self.max_fitness)
+        if isinstance(msg, MemomeBroadcast):
+            rules.weights(msg.weights, self.n_weights, self.weight_range)
+        key = (kind, sender)
+        rules.advances(self.last_evaluation.get(key), ev, sender, kind)
         return key, ev
 
     def count_reject(self, kind: str, exc: BaseException) -> str:
         """Count a reject (also one found before the message could be read); returns the reason."""
-        reason = f"{kind}: {str(exc).split(',')[0]}"[:120]
+        reason = f"{kind}: {rules.reason_of(exc)}"[:120]
         if reason not in self.rejected and len(self.rejected) >= MAX_REASONS:
             reason = f"{kind}: other"  # forged senders must not grow the counter without bound
         self.rejected[reason] += 1
         self.last_reason = str(exc)[:500]
         return reason
-
-    # -- validation --------------------------------------------------------------------------
-    def _check_roster(self, msg, now: float | None) -> None:
-        """Sender on the run's roster, evaluation within the budget, stamp not ahead of ``now``."""
-        sender = getattr(msg, "sender", None)
-        if isinstance(sender, str) and len(sender) > MAX_NAME:
-            raise RejectedMessage(f"sender name of {len(sender)} characters (at most {MAX_NAME})")
-        if (
-            self.roster is not None
-            and isinstance(sender, str)
-            and sender != self.own_name
-            and sender not in self.roster
-        ):
-            raise RejectedMessage(f"sender {sender!r} is not on the roster")
-        ev = getattr(msg, "evaluation", 0)
-        if self.budget is not None and not 0 <= int(ev) <= self.budget:
-            raise RejectedMessage(f"evaluation {ev} outside the budget 0..{self.budget}")
-        stamp = getattr(msg, "stamp", 0.0)
-        if not isinstance(stamp, (int, float)) or not math.isfinite(stamp) or stamp < 0:
-            raise RejectedMessage(f"stamp {stamp!r} is not a time of the run")
-        if now is not None and stamp > now + self.stamp_tolerance:
-            raise RejectedMessage(f"stamp {stamp:.3f} s is ahead of the run's clock ({now:.3f} s)")
-
-    def _check_common(self, msg) -> None:
-        if not isinstance(msg.sender, str) or not msg.sender:
-            raise RejectedMessage("empty sender")
-        if msg.sender == self.own_name:
-            raise RejectedMessage(f"sender {msg.sender!r} is this robot")
-        if len(msg.active_sensors) != self.n_sensors:
-            raise RejectedMessage(
-                f"active_sensors has {len(msg.active_sensors)} entries, expected {self.n_sensors}"
-            )
-        if not all(isinstance(b, (bool, np.bool_)) for b in msg.active_sensors):
-            raise RejectedMessage("active_sensors must be booleans")
-        if not isinstance(msg.fitness, (int, float)) or not math.isfinite(msg.fitness):
-            raise RejectedMessage(f"fitness {msg.fitness!r} is not a finite number")
-        if abs(msg.fitness) > self.max_fitness:
-            raise RejectedMessage(f"fitness {msg.fitness} outside ±{self.max_fitness}")
-
-    def validate_genome(self, msg: GenomeBroadcast) -> None:
-        """Raise RejectedMessage unless ``msg`` is a well-formed genome from another robot."""
-        self._check_common(msg)
-
-    def validate_memome(self, msg: MemomeBroadcast) -> None:
-        """Raise RejectedMessage unless ``msg`` is a well-formed memome from another robot."""
-        self._check_common(msg)
-        if len(msg.weights) != self.n_weights:
-            raise RejectedMessage(
-                f"weights has {len(msg.weights)} entries, expected {self.n_weights}"
-            )
-        if not all(_is_number(x) for x in msg.weights):
-            raise RejectedMessage("weights must be numbers")
-        w = np.asarray(msg.weights, dtype=float)
-        if not np.all(np.isfinite(w)):
-            raise RejectedMessage("weights contain NaN or infinity")
-        if np.any(np.abs(w) > self.weight_range):
-            raise RejectedMessage(f"weights outside [-{self.weight_range}, {self.weight_range}]")
 
 
 class MemomePolicy:
