@@ -264,3 +264,53 @@ def test_jbot_body_radius_switch():
     np.testing.assert_allclose(
         np.hypot(w.model.sensor_poses[:, 0], w.model.sensor_poses[:, 1]), 0.05
     )
+
+
+# -- the world settings the task decides ------------------------------------------------------
+def load_experiment(name):
+    from thymio_adapt.config import load_config
+    from thymio_adapt.running.study import find_config
+
+    return load_config(find_config(name))
+
+
+def _foraging(**world):
+    cfg = load_experiment("seed001_foraging")
+    data = cfg.to_dict()
+    data["world"].update(world)
+    return data
+
+
+@pytest.mark.parametrize(
+    "field, value, owner",
+    [
+        ("ir_noise_sd", 5.0, "task.ir_noise_sd"),
+        ("wheel_noise_sd", 0.2, "task.wheel_noise_sd"),
+        ("arena", "open", "'forage' arena"),
+        ("collision", "revert", None),  # the task's own choice: agrees, taken
+        ("separate_arenas", True, None),
+        ("robot", "epuck", None),
+        ("sensor_period", 0.2, None),  # not the task's: the world's own
+    ],
+)
+def test_a_world_setting_the_task_would_ignore_is_refused_naming_the_task_field(field, value,
+                                                                                 owner):
+    from thymio_adapt.config import ConfigError, config_from_dict
+
+    if owner is None:
+        assert getattr(config_from_dict(_foraging(**{field: value})).world, field) == value
+        return
+    with pytest.raises(ConfigError, match=rf"world\.{field} = .* would be ignored.*{owner}"):
+        config_from_dict(_foraging(**{field: value}))
+
+
+def test_the_thymio_takes_the_worlds_ir_noise_and_a_dumped_config_reloads():
+    from thymio_adapt.config import config_from_dict
+
+    cfg = load_experiment("seed001_foraging_thymio")
+    data = cfg.to_dict()
+    data["world"]["ir_noise_sd"] = 5.0  # the Thymio's IR noise comes from the world section
+    assert config_from_dict(data).world.ir_noise_sd == 5.0
+    for name in ("seed001_foraging", "seed001_foraging_thymio"):  # every field set, as in a bag
+        dumped = load_experiment(name).to_dict()
+        assert config_from_dict(dumped).to_dict() == dumped

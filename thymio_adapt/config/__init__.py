@@ -266,6 +266,14 @@ class ExperimentConfig(Section):
                     data = {**data, pk.field: {pk.discriminator: pk.default, **sec}}
         return data
 
+    @model_validator(mode="after")
+    def _task_and_world_agree(self) -> "ExperimentConfig":
+        """Let a task that sets its world up refuse world settings it would ignore."""
+        check = getattr(self.task, "check_world", None)
+        if check is not None:
+            check(self.world)
+        return self
+
     @field_validator("robot")
     @classmethod
     def _known_robot(cls, v: str) -> str:
@@ -347,6 +355,8 @@ def _format_error(err: ValidationError, source: str) -> str:
                 field += f".{pk.discriminator}"
                 if isinstance(e.get("input"), dict) and pk.discriminator in e["input"]:
                     msg += f" (got {short_repr(e['input'][pk.discriminator])})"
+        elif e["type"] == "value_error" and not loc:  # a rule across sections: it says all
+            msg = msg.removeprefix("Value error, ")
         elif "input" in e and e["type"] not in ("missing",):
             msg += f" (got a {type(e['input']).__name__})"  # the kind, never the file's text
         lines.append(f"  {field[:200]}: {msg[:600]}")

@@ -222,6 +222,33 @@ class ForagingTaskConfig(Section):
         """Return the planar world's keyword arguments for this task; None for other backends."""
         return planar_world_kwargs(self, world_section) if backend == "planar" else None
 
+    def check_world(self, world_section) -> None:
+        """
+        Refuse a planar world setting this task overrides, unless it agrees (ValueError).
+
+        The task sets its world up itself (:func:`planar_world_kwargs`): its robot, arena,
+        arenas, collisions and wheel noise, and the IR noise of the e-puck. A ``world.*`` value
+        of those that is not the world's default and differs from the task's would be ignored
+        without a word; it names the ``task.*`` field that decides instead.
+        """
+        if getattr(world_section, "backend", None) != "planar":
+            return
+        decided = {
+            name: (f"task.{name} = {getattr(self, name)!r}", getattr(self, name))
+            for name in ("robot", "separate_arenas", "collision", "wheel_noise_sd")
+        }
+        decided["arena"] = ("its own 'forage' arena, task.arena_width wide", "forage")
+        if self.robot == "epuck" or self.ir_noise_sd is not None:
+            decided["ir_noise_sd"] = (f"task.ir_noise_sd = {self.ir_noise_sd!r}", self.ir_noise_sd)
+        fields = type(world_section).model_fields
+        for name, (owner, value) in decided.items():
+            given = getattr(world_section, name)
+            if given != fields[name].default and given != value:
+                raise ValueError(
+                    f"world.{name} = {given!r} would be ignored: the foraging task decides it "
+                    f"({owner}); set the task's instead"
+                )
+
 
 def foraging_setup(cfg: ForagingTaskConfig):
     """Return the kernel's foraging mechanics for ``cfg`` (a ``ForagingSetup``)."""
