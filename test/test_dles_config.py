@@ -59,6 +59,23 @@ def test_errors_stay_short_whatever_the_input():
     assert "more errors" in text and len(text) < 20_000
 
 
+def test_both_roots_word_an_error_alike_and_never_echo_a_value():
+    """Seed 000's root and seed 002's go through one formatter: allowed keys, the value's kind."""
+    from thymio_adapt.config import config_from_dict
+    from thymio_adapt.studies.seed002.experiment import dles_experiment_from_dict
+
+    secret = "hunter2-" * 3
+    with pytest.raises(ConfigError) as e2:
+        dles_experiment_from_dict({"dles": {"budget": {"outer_population": secret}, "bogus": 1}})
+    with pytest.raises(ConfigError) as e0:
+        config_from_dict({"social": {"threshold": secret, "bogus": 1}})
+    for err, section, field in ((e2, "dles", "dles.budget.outer_population"),
+                                (e0, "social", "social.threshold")):
+        text = str(err.value)
+        assert f"{field}: " in text and "(got a str)" in text and secret not in text
+        assert f"{section}.bogus: unknown key; allowed: " in text
+
+
 def test_the_bench_projects_the_table_1_study_the_shipped_configs_run(tmp_path):
     from thymio_adapt.studies.seed002.bench import STUDY_EVALUATIONS
     from thymio_adapt.studies.seed002.runner import dles_repetitions, expand_dles

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import copy
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal, TypeVar, Union
 
 import yaml
 from pydantic import BaseModel, Field, ValidationError, field_validator, model_validator
@@ -331,19 +331,36 @@ def union_variants(field_name: str) -> tuple[PluginKind, dict[str, type[Section]
     return None
 
 
-def _format_error(err: ValidationError, source: str) -> str:
+def format_validation_error(
+    err: ValidationError, source: str, root: type[BaseModel] | None = None, prefix: str = ""
+) -> str:
+    """
+    Return a configuration's validation errors, one line each, bounded whatever the input.
+
+    Every configuration root (``root``: its model, default :class:`ExperimentConfig`; a study's
+    own root passes its own) words its errors through here: the dotted field (``prefix`` before
+    it), what is wrong, the allowed keys of an unknown one, the kind of a wrong value but never
+    a file's text, and a model rule's "field: message" under that field.
+    """
     from thymio_adapt.config.safe_yaml import is_name, short_repr
 
+    root = root or ExperimentConfig
     lines = [f"invalid configuration ({str(source)[:300]}):"]
     hidden = 0
     for e in err.errors():
-        loc, parent = _resolve(e["loc"])
+        loc, parent = _resolve(e["loc"], root)
         if not all(is_name(p) for p in loc):  # not a key of a config file: its text, unshown
             hidden += 1
             continue
-        field = ".".join(str(p) for p in loc) or "(top level)"
+        field = prefix + ".".join(str(p) for p in loc) if loc else "(top level)"
         msg = e["msg"]
-        if e["type"] == "extra_forbidden":
+        if e["type"] == "value_error":  # a model rule: "field: what is wrong", or a sentence
+            msg = msg.removeprefix("Value error, ")
+            head, sep, rest = msg.partition(": ")
+            if sep and head.isidentifier():
+                field = f"{field}.{head}" if loc else prefix + head
+                msg = rest
+        elif e["type"] == "extra_forbidden":
             msg = "unknown key"
             if parent is not None:
                 msg += f"; allowed: {', '.join(parent.model_fields)}"
@@ -355,10 +372,10 @@ def _format_error(err: ValidationError, source: str) -> str:
                 field += f".{pk.discriminator}"
                 if isinstance(e.get("input"), dict) and pk.discriminator in e["input"]:
                     msg += f" (got {short_repr(e['input'][pk.discriminator])})"
-        elif e["type"] == "value_error" and not loc:  # a rule across sections: it says all
-            msg = msg.removeprefix("Value error, ")
         elif "input" in e and e["type"] not in ("missing",):
-            msg += f" (got a {type(e['input']).__name__})"  # the kind, never the file's text
+            kind = type(e["input"]).__name__
+            article = "an" if kind[:1] in "aeiou" else "a"
+            msg += f" (got {article} {kind})"  # the kind, never the file's text
         lines.append(f"  {field[:200]}: {msg[:600]}")
     if len(lines) > 21:
         lines = lines[:21] + [f"  ... and {len(lines) - 21} more errors"]
@@ -367,7 +384,7 @@ def _format_error(err: ValidationError, source: str) -> str:
     return "\n".join(lines)
 
 
-def _resolve(loc) -> tuple[list, type[BaseModel] | None]:
+def _resolve(loc, root: type[BaseModel]) -> tuple[list, type[BaseModel] | None]:
     """
     Return the error location without the union tag pydantic inserts after a plug-in field.
 
@@ -378,16 +395,16 @@ def _resolve(loc) -> tuple[list, type[BaseModel] | None]:
     i = 0
     while i < len(parts):
         out.append(loc[i])
-        hit = union_variants(parts[i]) if len(out) == 1 else None
+        hit = union_variants(parts[i]) if len(out) == 1 and root is ExperimentConfig else None
         if hit and i + 1 < len(parts) and parts[i + 1] in hit[1]:
             i += 2
             continue
         i += 1
-    return out, _model_at(out[:-1], loc)
+    return out, _model_at(out[:-1], loc, root)
 
 
-def _model_at(path: list, loc) -> type[BaseModel] | None:
-    model: type[BaseModel] = ExperimentConfig
+def _model_at(path: list, loc, root: type[BaseModel]) -> type[BaseModel] | None:
+    model: type[BaseModel] = root
     tags = [str(p) for p in loc]
     for part in path:
         part = str(part)
@@ -444,9 +461,18 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any
     return data
 
 
-def config_from_dict(
-    data: Any, overrides: list[str] | None = None, source: str = "dict"
-) -> ExperimentConfig:
+M = TypeVar("M", bound=BaseModel)
+
+
+def validate_mapping(
+    root: type[M], data: Any, overrides: list[str] | None = None, source: str = "dict"
+) -> M:
+    """
+    Validate a configuration mapping (plus ``key=value`` overrides) into ``root``.
+
+    The one way every configuration root is read: a mapping at the top, the overrides applied,
+    errors as one :class:`ConfigError` (:func:`format_validation_error`).
+    """
     if data is None:
         data = {}
     if not isinstance(data, dict):
@@ -456,9 +482,15 @@ def config_from_dict(
         )
     data = apply_overrides(data, overrides or [])
     try:
-        return ExperimentConfig.model_validate(data)
+        return root.model_validate(data)
     except ValidationError as err:
-        raise ConfigError(_format_error(err, source)) from None
+        raise ConfigError(format_validation_error(err, source, root)) from None
+
+
+def config_from_dict(
+    data: Any, overrides: list[str] | None = None, source: str = "dict"
+) -> ExperimentConfig:
+    return validate_mapping(ExperimentConfig, data, overrides, source)
 
 
 def read_yaml(path: str | Path) -> Any:
@@ -493,6 +525,8 @@ for _pk in KINDS.values():
         raise ImportError(f"no default {_pk.kind} plug-in {_pk.default!r} registered")
 
 __all__ = [
+    "format_validation_error",
+    "validate_mapping",
     "ConfigError",
     "EvolutionConfig",
     "ExperimentConfig",

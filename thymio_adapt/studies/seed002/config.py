@@ -461,19 +461,12 @@ def dles_config(data: dict | None = None, **overrides) -> DlesConfig:
     """
     from pydantic import ValidationError
 
+    from thymio_adapt.config import format_validation_error
+
     payload = dict(data or {}, **overrides)
     try:
         return DlesConfig.model_validate(payload)
     except ValidationError as err:
-        lines = ["invalid configuration (dles):"]
-        for e in err.errors():
-            field = ".".join(str(p) for p in e["loc"]) or "budget"
-            msg = e["msg"] if e["type"] != "extra_forbidden" else "unknown key"
-            if (
-                "input" in e
-                and e["type"] not in ("missing", "extra_forbidden")
-                and not isinstance(e["input"], dict)
-            ):
-                msg += f" (got {e['input']!r})"
-            lines.append(f"  dles.{field}: {msg}")
-        raise ConfigError("\n".join(lines)) from None
+        raise ConfigError(
+            format_validation_error(err, "dles", root=DlesConfig, prefix="dles.")
+        ) from None

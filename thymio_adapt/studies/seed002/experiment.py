@@ -23,9 +23,9 @@ from __future__ import annotations
 from typing import Any, Literal
 
 import yaml
-from pydantic import Field, ValidationError
+from pydantic import Field
 
-from thymio_adapt.config import ConfigError, Section, apply_overrides
+from thymio_adapt.config import Section, validate_mapping
 
 from thymio_adapt.studies.seed002.config import DlesConfig
 
@@ -84,49 +84,11 @@ def is_dles_data(data: Any) -> bool:
     return isinstance(data, dict) and (data.get("kind") == KIND or "dles" in data)
 
 
-def _format(err: ValidationError, source: str) -> str:
-    """Return the errors one per line, bounded in size whatever the input (as seed 000's)."""
-    from thymio_adapt.config.safe_yaml import short_repr
-
-    lines = [f"invalid configuration ({str(source)[:300]}):"]
-    for e in err.errors():
-        field = ".".join(str(p) for p in e["loc"]) or "(top level)"
-        msg = e["msg"]
-        if e["type"] == "value_error":  # a model validator's message "field: what is wrong"
-            msg = msg.removeprefix("Value error, ")
-            head, sep, rest = msg.partition(": ")
-            if sep and head.isidentifier():
-                field, msg = f"{field}.{head}" if field != "(top level)" else head, rest
-            lines.append(f"  {field[:200]}: {msg[:600]}")
-            continue
-        if e["type"] == "extra_forbidden":
-            msg = "unknown key"
-        elif e["type"] == "literal_error" or (
-            "input" in e and e["type"] != "missing" and not isinstance(e.get("input"), dict)
-        ):
-            msg += f" (got {short_repr(e['input'])})"
-        lines.append(f"  {field[:200]}: {msg[:600]}")
-    if len(lines) > 21:
-        lines = lines[:21] + [f"  ... and {len(lines) - 21} more errors"]
-    return "\n".join(lines)
-
-
 def dles_experiment_from_dict(
     data: Any, overrides: list[str] | None = None, source: str = "dict"
 ) -> DlesExperiment:
     """Validate a mapping (plus ``key=value`` overrides, e.g. ``dles.budget=setup3``)."""
-    if data is None:
-        data = {}
-    if not isinstance(data, dict):
-        raise ConfigError(
-            f"invalid configuration ({source}): top level must be a mapping, got "
-            f"{type(data).__name__}"
-        )
-    data = apply_overrides(data, overrides or [])
-    try:
-        return DlesExperiment.model_validate(data)
-    except ValidationError as err:
-        raise ConfigError(_format(err, source)) from None
+    return validate_mapping(DlesExperiment, data, overrides, source)
 
 
 def dles_label(exp: DlesExperiment | dict) -> str:
