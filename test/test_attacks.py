@@ -298,6 +298,20 @@ def test_4_killing_or_hanging_up_the_launcher_leaves_no_process(tmp_path, sig):
         read_run(tmp_path / "seed000_learning_sl0" / "rep00_seed0")
 
 
+def run_acting_at(cfg, out, domain, progress, action, per_tick):
+    """Run the graph; once ``progress`` evaluations are in, hold it and call ``action(graph)``."""
+    moment: dict = {}
+
+    def on_start(g):
+        when_progress(g, progress, lambda: action(g), moment, per_tick=per_tick)
+
+    code, graph = run_graph(
+        cfg, out, show_progress=False, domain_id=domain, deadline=240, on_start=on_start
+    )
+    acted(moment)
+    return code, graph
+
+
 # -- 2: forged fitness records that pass every value check
 # ---------------------------------------------------------------------------
 @pytest.mark.moment
@@ -331,17 +345,8 @@ def test_2_a_forged_record_of_a_robot_is_refused_or_fails_the_run_by_name(tmp_pa
         assert wait_until(lambda: pub.get_subscription_count() >= 2, 10)
         time.sleep(1.5)  # with the run held, until the supervisor has read it
 
-    moment = {}
     try:
-        code, graph = run_graph(
-            cfg,
-            tmp_path,
-            show_progress=False,
-            domain_id=domain,
-            deadline=240,
-            on_start=lambda g: when_progress(g, 6, forge, moment, per_tick=cfg.robots * 10),
-        )
-        acted(moment)
+        code, graph = run_acting_at(cfg, tmp_path, domain, 6, lambda g: forge(), cfg.robots * 10)
     finally:
         intruder.close()
     sup = (graph.logs / "supervisor.log").read_text()
@@ -394,16 +399,7 @@ def test_7_a_node_squatting_the_arenas_name_ends_the_run_only_if_it_writes(tmp_p
         assert wait_until(lambda: log.is_file() and seen in log.read_text(), 30), seen
 
     try:
-        moment = {}
-        code, graph = run_graph(
-            cfg,
-            tmp_path,
-            show_progress=False,
-            domain_id=domain,
-            deadline=240,
-            on_start=lambda g: when_progress(g, 3, lambda: squat(g), moment, per_tick=6),
-        )
-        acted(moment)
+        code, graph = run_acting_at(cfg, tmp_path, domain, 3, squat, per_tick=6)
     finally:
         for squatter in squatters:
             squatter.close()
