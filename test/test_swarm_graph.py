@@ -119,6 +119,8 @@ def _assert_graph_gives(reference, cfg, out, **layout):
     ]
     assert not bad, "\n".join(bad[:20])
     assert fitness_sequence(read_run(graph.bag).fitness) == reference, out.name
+    # every layout's own nodes write only where they are entitled: the audit finds nothing
+    assert graph.tainted == "" and graph.not_reproducible == "", out.name
     return graph
 
 
