@@ -35,7 +35,6 @@ import time
 from collections import Counter, deque
 from dataclasses import dataclass, field, replace
 
-
 from thymio_adapt.adapt import message_rules as rules
 from thymio_adapt.adapt.message_rules import MAX_NAME, STALE_COUNTER, Rejected
 from thymio_adapt.names import natural_key
