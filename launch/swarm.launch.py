@@ -84,10 +84,7 @@ def _nodes(context):
     # SIGINT once, then SIGTERM after launch's grace period)
     nodes.append(
         RegisterEventHandler(
-            OnProcessExit(
-                target_action=supervisor,
-                on_exit=[EmitEvent(event=Shutdown(reason="the supervisor ended the run"))],
-            )
+            OnProcessExit(target_action=supervisor, on_exit=_end_when_the_supervisor_exits)
         )
     )
     if LaunchConfiguration("rviz").perform(context).lower() in ("1", "true", "yes"):
@@ -107,6 +104,13 @@ def _nodes(context):
             )
         )
     return nodes
+
+
+def _end_when_the_supervisor_exits(_event, context):
+    """Shut the launch down, unless it already is (a Ctrl-C): no second Shutdown event then."""
+    if context.is_shutdown:
+        return None
+    return [EmitEvent(event=Shutdown(reason="the supervisor ended the run"))]
 
 
 def _check_domain() -> None:

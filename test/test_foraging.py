@@ -293,8 +293,9 @@ def _foraging(**world):
         ("sensor_period", 0.2, None),  # not the task's: the world's own
     ],
 )
-def test_a_world_setting_the_task_would_ignore_is_refused_naming_the_task_field(field, value,
-                                                                                 owner):
+def test_a_world_setting_the_task_would_ignore_is_refused_naming_the_task_field(
+    field, value, owner
+):
     from thymio_adapt.config import ConfigError, config_from_dict
 
     if owner is None:
