@@ -20,6 +20,7 @@ from thymio_adapt.adapt.roster import (
     control_message,
     parse_control,
     peek_sender,
+    peek_strings,
 )
 
 ROSTER = Roster(("thymio_0", "thymio_1"), evaluations=5, max_fitness=100.0, run_id="abc123")
@@ -124,6 +125,67 @@ def test_peek_sender_reads_the_serialised_sender():
     )
     assert peek_sender(raw) == "thymio_3"
     assert peek_sender(raw[:14]) is None
+    assert [peek_sender(raw[:n]) for n in range(16 + 9)] == [None] * (16 + 9)  # cut before the NUL
+
+
+def _cdr(*strings: bytes, little: bool = True, tail: bytes = b"\x2a\0\0\0") -> bytes:
+    """CDR bytes as rclpy lays them out: header, 8-byte stamp, strings aligned to 4, a uint32."""
+    order = "little" if little else "big"
+    out = bytearray(b"\0\1\0\0" if little else b"\0\0\0\0") + bytes(8)
+    for s in strings:
+        out += (len(s) + 1).to_bytes(4, order) + s + b"\0"
+        out += bytes(-(len(out) - 4) % 4)
+    return bytes(out + tail)
+
+
+@pytest.mark.parametrize("little", [True, False])
+@pytest.mark.parametrize(
+    "names", [(b"a", b""), (b"thymio_0", b"abc"), (b"ab", b"xyz1"), (b"x" * 64, b"y")]
+)
+def test_peek_strings_reads_each_name_and_where_the_next_field_starts(little, names):
+    raw = _cdr(*names, little=little)
+    got = peek_strings(raw, 2)
+    assert got is not None
+    strings, pos = got
+    assert strings == [n.decode() for n in names]
+    assert pos == len(raw) - 4 and pos % 4 == 0  # the uint32 after them
+    end = 16 + len(names[0]) + 1  # after the first string's NUL
+    assert peek_strings(raw, 1) == ([names[0].decode()], 4 + -(-(end - 4) // 4) * 4)
+
+
+def _head(length: int, rest: bytes, kind: bytes = b"\0\1\0\0") -> bytes:
+    return kind + bytes(8) + length.to_bytes(4, "little") + rest
+
+
+@pytest.mark.parametrize(
+    "raw, why",
+    [
+        (_head(9, b"thymio_0X"), "no NUL where the length says"),
+        (_head(0, b"\0"), "a length of 0"),
+        (_head(66, b"x" * 65 + b"\0"), "longer than a name"),
+        (_head(2**32 - 1, b"ab\0"), "a length past the end"),
+        (_head(3, b"\xff\xfe\0"), "not UTF-8"),
+        (_head(2, b"a\0", kind=b"\0\7\0\0"), "an unknown encapsulation"),
+        (_head(2, b"a\0", kind=b"\1\1\0\0"), "a parameter-list encapsulation"),
+    ],
+)
+def test_peek_strings_refuses_bytes_that_cannot_hold_a_name(raw, why):
+    assert peek_strings(raw, 1) is None, why
+    assert peek_sender(raw) is None, why
+
+
+def test_peek_strings_never_raises_on_random_bytes():
+    import random
+
+    rng = random.Random(5)
+    genuine = _cdr(b"thymio_1", b"thymio_2")
+    for _ in range(2000):
+        junk = bytearray(genuine)
+        for _ in range(rng.randint(1, 4)):
+            junk[rng.randrange(len(junk))] = rng.randrange(256)
+        got = peek_strings(bytes(junk[: rng.randint(0, len(junk))]), 2)
+        if got is not None:
+            assert len(got[0]) == 2 and got[1] % 4 == 0 and all(len(s) <= 64 for s in got[0])
 
 
 def test_a_bag_whose_writer_died_is_recovered_up_to_its_last_flush(tmp_path):

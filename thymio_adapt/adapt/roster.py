@@ -17,8 +17,9 @@ ROS nodes stay thin adapters:
 - :class:`RateLimit`: a token bucket per sender (flood resistance before any costly work).
 - :func:`control_message` / :func:`parse_control`: ``/experiment/start`` and ``/experiment/stop``
   carry the run's id; a command without it is refused.
-- :func:`peek_sender`: the sender field of a serialised Genome/Memome/FitnessRecord without
-  deserialising it (to rate-limit a flood cheaply).
+- :func:`peek_strings` / :func:`peek_sender`: the leading string fields of serialised CDR bytes
+  (the sender of a Genome/Memome/FitnessRecord) without deserialising them, to screen and
+  rate-limit a flood cheaply.
 
 May import the standard library, :mod:`.message_rules`, :mod:`thymio_adapt.names` and
 :mod:`thymio_adapt.records`.
@@ -172,24 +173,43 @@ class RateLimit:
 
 
 # -- cheap look into CDR bytes ------------------------------------------------------------------
+def peek_strings(raw: bytes, count: int) -> tuple[list[str], int] | None:
+    """
+    Return the first ``count`` string fields after the stamp of CDR bytes, and where they end.
+
+    Layout: 4 bytes of encapsulation header, builtin_interfaces/Time (8 bytes), then each string
+    as a uint32 length (with the NUL), the bytes and the NUL, aligned to 4 from the end of the
+    header. None when the bytes cannot hold them: too short, an unknown encapsulation, a length
+    of 0 or above a robot name's, a missing NUL or bytes that are not UTF-8. The returned
+    position is that of the next 4-aligned field.
+    """
+    if len(raw) < 16 or raw[0] != 0 or raw[1] not in (0, 1):
+        return None
+    u32 = struct.Struct("<I" if raw[1] == 1 else ">I")
+    pos, strings = 12, []
+    for _ in range(count):
+        if pos + 4 > len(raw):
+            return None
+        (n,) = u32.unpack_from(raw, pos)
+        if not 1 <= n <= MAX_NAME + 1 or pos + 4 + n > len(raw) or raw[pos + 3 + n] != 0:
+            return None
+        try:
+            strings.append(bytes(raw[pos + 4:pos + 3 + n]).decode("utf-8"))
+        except UnicodeDecodeError:
+            return None
+        pos = 4 + ((pos + n + 3) & ~3)  # pos + 4 + n, aligned from the end of the header
+    return strings, pos
+
+
 def peek_sender(raw: bytes) -> str | None:
     """
     Return the ``sender`` / ``robot`` field of a CDR-serialised Genome, Memome or FitnessRecord.
 
-    It is the first string field after the stamp; None when the bytes cannot hold one. Layout: 4
-    bytes of encapsulation header, builtin_interfaces/Time (8 bytes), uint32 length (with the NUL),
-    bytes.
+    It is the first string field after the stamp (:func:`peek_strings`); None when the bytes
+    cannot hold one.
     """
-    if len(raw) < 16:
-        return None
-    little = raw[1] == 1
-    (n,) = struct.unpack_from("<I" if little else ">I", raw, 12)
-    if n == 0 or n > MAX_NAME + 1 or 16 + n > len(raw):
-        return None
-    try:
-        return bytes(raw[16:16 + n - 1]).decode("utf-8")
-    except UnicodeDecodeError:
-        return None
+    got = peek_strings(raw, 1)
+    return None if got is None else got[0][0]
 
 
 # -- the supervisor's filter ---------------------------------------------------------------------

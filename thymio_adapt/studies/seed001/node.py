@@ -46,7 +46,7 @@ import sys
 from collections import Counter
 
 from thymio_adapt.adapt.neat.serialize import GenomeRejected, validate_genome_dict
-from thymio_adapt.adapt.roster import MAX_NAME
+from thymio_adapt.adapt.roster import peek_strings
 
 GENOME_TOPIC = "/swarm/neat_genome"
 
@@ -165,28 +165,15 @@ def peek_offer(raw: bytes) -> tuple[str, str, int] | None:
     """
     Return (sender, receiver, generation) of a CDR-serialised ``NeatGenome`` without reading it.
 
-    The message begins with the stamp (8 bytes), the two strings (a uint32 length with the NUL,
-    then the bytes, each aligned to 4) and the uint32 generation. None when the bytes cannot
-    hold them (or a name is longer than any robot's).
+    The message begins with the stamp, the two strings (see
+    :func:`~thymio_adapt.adapt.roster.peek_strings`) and the uint32 generation. None when the
+    bytes cannot hold them (or a name is longer than any robot's).
     """
-    if len(raw) < 16 or raw[0] != 0 or raw[1] not in (0, 1):
+    got = peek_strings(raw, 2)
+    if got is None or got[1] + 4 > len(raw):
         return None
-    u32 = struct.Struct("<I" if raw[1] == 1 else ">I")
-    pos, names = 12, []                     # 4 bytes of header, then the 8-byte stamp
-    for _ in range(2):
-        if pos + 4 > len(raw):
-            return None
-        (n,) = u32.unpack_from(raw, pos)
-        if not 1 <= n <= MAX_NAME + 1 or pos + 4 + n > len(raw) or raw[pos + 3 + n] != 0:
-            return None
-        try:
-            names.append(bytes(raw[pos + 4:pos + 3 + n]).decode("utf-8"))
-        except UnicodeDecodeError:
-            return None
-        pos = 4 + ((pos + 4 + n - 4 + 3) & ~3)  # CDR aligns from the end of the header
-    if pos + 4 > len(raw):
-        return None
-    return names[0], names[1], u32.unpack_from(raw, pos)[0]
+    (sender, receiver), pos = got
+    return sender, receiver, struct.unpack_from("<I" if raw[1] == 1 else ">I", raw, pos)[0]
 
 
 def genome_size_bound(num_inputs: int, num_outputs: int, generation: int) -> tuple[int, int]:
