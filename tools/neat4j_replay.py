@@ -14,7 +14,7 @@ original is copied into the project) and runs
   genes, hidden nodes, species and the threshold at a few generations;
 - ``NEATSpecieManager.compatibilityScore`` on random chromosomes, sorted and not.
 
-``test/test_neat4j_replay.py`` holds the project's NEAT to both. ``--check`` compares a fresh
+``test/adapt/neat/test_neat4j_replay.py`` holds the project's NEAT to both. ``--check`` compares a fresh
 replay of the compatibility cases (deterministic) with the stored file instead of writing it.
 """
 

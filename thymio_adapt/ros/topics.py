@@ -135,8 +135,8 @@ SENSOR_QOS = QoSProfile(
 # /arena/tick and sim/wheels carry one message per robot and tick; building and reading them as
 # rosidl Python objects (strings, checked setters) cost more than DDS itself, so the arena and the
 # HAL write and read their CDR bytes directly (the same bytes rclpy's serialisation gives:
-# test/test_graph_speed_wire.py). Little-endian CDR: 4 bytes encapsulation, then the fields with
-# each aligned to its size, counted from the end of the encapsulation.
+# test/ros/test_graph_speed_wire.py). Little-endian CDR: 4 bytes encapsulation, then the fields
+# with each aligned to its size, counted from the end of the encapsulation.
 _CDR_HEADER = b"\x00\x01\x00\x00"
 #: ArenaTick's builtin_interfaces/Time stamp, uint64 tick, uint64 broadcasts (bytes 4..28)
 _STAMP_TICK = struct.Struct("<iIQQ")

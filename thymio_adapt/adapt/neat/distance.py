@@ -12,7 +12,8 @@ the textbook ones: a gene out of order makes the walk count the other genome's g
 disjoint and its own as excess; when the longer genome runs out first, the shorter one's genes
 beyond it are not counted at all; N is the longer genome's gene count, pins included; W̄ divides
 the matching links' weight differences by all matches, the node genes (pins too) among them.
-``test/test_neat_distance.py`` checks it against the seed's own class, run with a JDK.
+``test/adapt/neat/test_neat4j_replay.py`` checks it against the seed's own class (cases replayed
+with a JDK by ``tools/neat4j_replay.py``).
 
 Layout of a packed genome (float64; integers are exact): gene count n, then the n innovation
 numbers in chromosome order (pins first), then the n weights (NaN for a node gene).

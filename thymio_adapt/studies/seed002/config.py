@@ -323,8 +323,9 @@ class DlesArenaGeometry(Section):
         0.03,
         gt=0,
         le=0.5,
-        description="OURS (measured, test/test_dles_arenas.py): a 2-wheel, 2-caster robot "
-        "driving straight climbs 0.02 m, not 0.025 m; 0.03 m for margin; P Fig. 6: no scale [m]",
+        description="OURS (measured, test/world/modular/test_dles_arenas.py): a 2-wheel, "
+        "2-caster robot driving straight climbs 0.02 m, not 0.025 m; 0.03 m for margin; "
+        "P Fig. 6: no scale [m]",
     )
     step_edges: tuple[float, ...] = Field(
         (0.5, 0.6, 0.7),

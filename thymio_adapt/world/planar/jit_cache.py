@@ -17,7 +17,7 @@ controller's and the reward's modules, :mod:`thymio_adapt.world.raycast`, ...).
 :func:`cached_loop` therefore adds the hashes of all those files to the cache's freshness stamp:
 a change to any callee's source file makes the stored loop stale and it is compiled anew. Any
 other cached function that calls into another module is compiled by :func:`stamped_njit`, which
-does the same (``test/test_planar_cache.py`` finds every one that is not).
+does the same (``test/world/planar/test_planar_cache.py`` finds every one that is not).
 
 May import numba and the standard library.
 """
