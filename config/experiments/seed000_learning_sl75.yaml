@@ -1,7 +1,7 @@
 # Seed 000, setup 1: lifetime learning without evolution, 6 robots with all sensors active, 200 evaluations each.
 # Individual + social learning, memome broadcast threshold 75 %.
-# Parameters not listed take the seed's table (see thymio_adapt/config.py).
-# Rules the paper leaves open follow the seed's original code (issue 7; see the field descriptions):
+# Parameters not listed take the seed's table (`thymio-adapt config NAME` prints them all).
+# Rules the paper leaves open follow the seed's original code (see the field descriptions):
 # full stores ignore arrivals, both stores emptied on a new genome, tournament with replacement,
 # sigma updated after social steps, s_rot = |l-r|/300, an individual's first evaluation outside
 # its lifetime (learning: 1 + 200, evolution: 8 x (1 + 100) evaluations), and each robot takes the

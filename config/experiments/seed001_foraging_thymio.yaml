@@ -1,5 +1,5 @@
 # Seed 001's foraging task with a Thymio II instead of the e-puck (7 IR sensors -> 10 network inputs):
-# the config switch of issue 11. Everything else as seed001_foraging.yaml (sources there).
+# one config switch. Everything else as seed001_foraging.yaml (sources there).
 name: seed001_foraging_thymio
 robot: thymio
 robots: 1

@@ -517,17 +517,13 @@ def read_run(path: str | Path) -> RunData:
     truncated or otherwise unreadable, or has no ``/experiment/config`` message. Unknown topics
     are ignored; when several config messages exist the earliest is used.
     """
-    from rosbags.highlevel import AnyReader
+    from thymio_adapt.bags.scan import earliest_config, scan_bag
 
     path = Path(path)
-    if not path.exists():
-        raise BagReadError(f"{path}: no such file or directory")
     configs: list[tuple[int, str]] = []
     fitness: list[FitnessRecord] = []
     genomes: list[GenomeBroadcast] = []
     memomes: list[MemomeBroadcast] = []
-    recovered: str | None = None
-
     changes: list = []
 
     def take(topic, msgtype, t_ns, raw, deserialize):
@@ -542,57 +538,12 @@ def read_run(path: str | Path) -> RunData:
         elif msgtype == FITNESS_TYPE:
             fitness.append(fitness_from_msg(deserialize(raw, msgtype)))
 
-    unfinished = path.is_dir() and not (path / "metadata.yaml").is_file()
-    if unfinished and not any(path.glob("*.mcap")):
-        raise BagReadError(f"{path}: not a rosbag2 directory (no metadata.yaml)")
-    if path.is_dir() and not unfinished:
-        try:  # screened here: rosbags parses it with plain PyYAML (aliases, size unbounded)
-            load_file(path / "metadata.yaml")
-        except YamlError as exc:
-            raise BagReadError(f"{path}: unreadable metadata.yaml: {exc}") from None
-    try:
-        if unfinished:
-            raise BagReadError(f"{path}: no metadata.yaml (the writer did not finish)")
-        with AnyReader([path], default_typestore=typestore()) as reader:
-            for conn, t_ns, raw in reader.messages():
-                take(conn.topic, conn.msgtype, t_ns, raw, reader.deserialize)
-    except (
-        Exception
-    ) as exc:  # rosbags raises many kinds on broken files (ReaderError, struct.error...)
-        detail = str(exc) or type(exc).__name__
-        # a bag whose writer died: recover its complete chunks (thymio_adapt.bags.recover)
-        from thymio_adapt.bags.recover import find_mcap, scan_mcap
+    def restart():
+        for kept in (configs, fitness, genomes, memomes, changes):
+            kept.clear()
 
-        mcap = find_mcap(path)
-        rec = None
-        if mcap is not None:
-            try:
-                rec = scan_mcap(mcap)
-            except OSError as e:
-                detail += f"; cannot read {mcap}: {e.strerror or e}"
-        if rec is None or not rec.messages:
-            why = f"; recovery: {rec.problem}" if rec is not None and rec.problem else ""
-            raise BagReadError(
-                f"{path}: not a readable rosbag2/MCAP bag (truncated or broken?): {detail}{why}"
-            ) from None
-        configs.clear(), fitness.clear(), genomes.clear(), memomes.clear(), changes.clear()
-        ts = typestore()
-        deserialize = lambda raw, msgtype: ts.deserialize_cdr(raw, msgtype)  # noqa: E731
-        for topic, msgtype, t_ns, raw in rec.messages:
-            try:
-                take(topic, msgtype, t_ns, raw, deserialize)
-            except Exception:  # a damaged message in a complete chunk: skip it
-                continue
-        recovered = rec.describe()
-        import sys
-
-        print(f"bag: {recovered}", file=sys.stderr)
-    if not configs:
-        raise BagReadError(
-            f"{path}: no {CONFIG_TOPIC} message; this bag was not written by a thymio_adapt run"
-        )
-    configs.sort(key=lambda c: c[0])
-    config_yaml = configs[0][1]
+    recovered = scan_bag(path, take, restart)
+    config_yaml = earliest_config(path, configs)
     config, config_error = _parse_config(path, config_yaml)
     fitness.sort(key=lambda r: (natural_key(r.robot), r.evaluation, r.stamp))
     genomes.sort(key=lambda g: (g.stamp, natural_key(g.sender), g.evaluation))

@@ -261,7 +261,8 @@ class NeatRunData:
 
     The config (raw mapping and YAML), per-evaluation fitness as a structured numpy array (robot
     index, evaluation, generation, individual, fitness, nodes, connections, species, received),
-    robot names and the exchanges (dicts).
+    robot names, the exchanges (dicts) and, for a bag whose writer died, how it was recovered
+    (:func:`~thymio_adapt.bags.scan.scan_bag`).
     """
 
     path: Path
@@ -273,6 +274,7 @@ class NeatRunData:
     meta: dict[str, Any] = field(
         default_factory=dict
     )  # config_id, design, generations, neat INI, ...
+    recovered: str | None = None
 
 
 FITNESS_DTYPE = np.dtype(
@@ -303,67 +305,60 @@ def is_neat_bag(path: str | Path) -> bool:
 
 def read_neat_run(path: str | Path) -> NeatRunData:
     """Read one seed-001 bag (BagReadError, starting with the path, when it cannot be read)."""
-    from rosbags.highlevel import AnyReader
+    from thymio_adapt.bags.scan import earliest_config, scan_bag
 
     path = Path(path)
-    if not path.exists():
-        raise BagReadError(f"{path}: no such file or directory")
     configs: list[tuple[int, str]] = []
-    meta_text = ""
+    meta_text: list[str] = []
     rows: list[tuple] = []
     exchanges: list[dict] = []
-    try:
-        with AnyReader([path], default_typestore=typestore()) as reader:
-            for conn, t_ns, raw in reader.messages():
-                if conn.msgtype == STRING_TYPE and conn.topic == CONFIG_TOPIC:
-                    configs.append((t_ns, str(reader.deserialize(raw, STRING_TYPE).data)))
-                elif conn.msgtype == STRING_TYPE and conn.topic == META_TOPIC:
-                    meta_text = str(reader.deserialize(raw, STRING_TYPE).data)
-                elif conn.msgtype == FITNESS_TYPE:
-                    m = reader.deserialize(raw, FITNESS_TYPE)
-                    rows.append(
-                        (
-                            str(m.robot),
-                            int(m.evaluation),
-                            int(m.generation),
-                            int(m.individual),
-                            float(m.fitness),
-                            int(m.nodes),
-                            int(m.connections),
-                            int(m.species),
-                            bool(m.received),
-                            _time_seconds(m.stamp),
-                        )
-                    )
-                elif conn.msgtype == GENOME_TYPE:
-                    m = reader.deserialize(raw, GENOME_TYPE)
-                    exchanges.append(
-                        {
-                            "stamp": _time_seconds(m.stamp),
-                            "sender": str(m.sender),
-                            "receiver": str(m.receiver),
-                            "generation": int(m.generation),
-                            "fitness": float(m.fitness),
-                            "replaced_fitness": float(m.replaced_fitness),
-                            "accepted": bool(m.accepted),
-                            "reason": str(m.reason),
-                            "genome": genome_dict_from_msg(m),
-                        }
-                    )
-    except Exception as exc:  # rosbags raises many kinds on broken files
-        raise BagReadError(
-            f"{path}: not a readable rosbag2/MCAP bag (truncated or broken?): "
-            f"{str(exc) or type(exc).__name__}"
-        ) from exc
-    if not configs:
-        raise BagReadError(
-            f"{path}: no {CONFIG_TOPIC} message; this bag was not written by a thymio_adapt run"
-        )
-    configs.sort(key=lambda c: c[0])
-    text = configs[0][1]
+
+    def take(topic, msgtype, t_ns, raw, deserialize):
+        if msgtype == STRING_TYPE and topic == CONFIG_TOPIC:
+            configs.append((t_ns, str(deserialize(raw, STRING_TYPE).data)))
+        elif msgtype == STRING_TYPE and topic == META_TOPIC:
+            meta_text[:] = [str(deserialize(raw, STRING_TYPE).data)]
+        elif msgtype == FITNESS_TYPE:
+            m = deserialize(raw, FITNESS_TYPE)
+            rows.append(
+                (
+                    str(m.robot),
+                    int(m.evaluation),
+                    int(m.generation),
+                    int(m.individual),
+                    float(m.fitness),
+                    int(m.nodes),
+                    int(m.connections),
+                    int(m.species),
+                    bool(m.received),
+                    _time_seconds(m.stamp),
+                )
+            )
+        elif msgtype == GENOME_TYPE:
+            m = deserialize(raw, GENOME_TYPE)
+            exchanges.append(
+                {
+                    "stamp": _time_seconds(m.stamp),
+                    "sender": str(m.sender),
+                    "receiver": str(m.receiver),
+                    "generation": int(m.generation),
+                    "fitness": float(m.fitness),
+                    "replaced_fitness": float(m.replaced_fitness),
+                    "accepted": bool(m.accepted),
+                    "reason": str(m.reason),
+                    "genome": genome_dict_from_msg(m),
+                }
+            )
+
+    def restart():
+        for kept in (configs, meta_text, rows, exchanges):
+            kept.clear()
+
+    recovered = scan_bag(path, take, restart)
+    text = earliest_config(path, configs)
     try:
         data = load_text(text) or {}
-        meta = load_text(meta_text) if meta_text else {}
+        meta = load_text(meta_text[0]) if meta_text else {}
     except YamlError as exc:
         raise BagReadError(f"{path}: the {CONFIG_TOPIC} or {META_TOPIC} message: {exc}") from None
     if not isinstance(data, dict):
@@ -374,7 +369,7 @@ def read_neat_run(path: str | Path) -> NeatRunData:
     arr = np.sort(arr, order=["robot", "evaluation"]) if arr.size else arr
     exchanges.sort(key=lambda e: (e["generation"], names.natural_key(e["receiver"])))
     return NeatRunData(
-        path, data, text, robots, arr, exchanges, meta if isinstance(meta, dict) else {}
+        path, data, text, robots, arr, exchanges, meta if isinstance(meta, dict) else {}, recovered
     )
 
 

@@ -316,57 +316,47 @@ def read_dles_bag(path: str | Path) -> DlesBagContent:
     Raises :class:`~thymio_adapt.bags.bagio.BagReadError` (message starting with the path) when the
     bag is missing, broken, has no config message or no DLES records.
     """
-    from rosbags.highlevel import AnyReader
+    from thymio_adapt.bags.scan import earliest_config, scan_bag
 
     path = Path(path)
-    if not path.exists():
-        raise BagReadError(f"{path}: no such file or directory")
-    if path.is_dir() and not (path / "metadata.yaml").is_file():
-        raise BagReadError(f"{path}: not a rosbag2 directory (no metadata.yaml)")
     configs: list[tuple[int, str]] = []
     evals: list[tuple[int, Any]] = []
     bests: list[tuple[int, Any]] = []
     controllers: dict[int, Any] = {}
     rejected: Counter[str] = Counter()
-    try:
-        with AnyReader([path], default_typestore=typestore()) as reader:
-            for conn, t_ns, raw in reader.messages():
-                if conn.topic == CONFIG_TOPIC and conn.msgtype == STRING_TYPE:
-                    configs.append((t_ns, str(reader.deserialize(raw, conn.msgtype).data)))
-                elif conn.topic == CONTROLLER_TOPIC and conn.msgtype == STRING_TYPE:
-                    try:
-                        c = _json(str(reader.deserialize(raw, conn.msgtype).data))
-                        controllers[int(c["sequence"])] = c["controller"]
-                    except _JSON_ERRORS:
-                        rejected[conn.topic] += 1
-                elif conn.msgtype == EVALUATION_TYPE:
-                    m = reader.deserialize(raw, conn.msgtype)
-                    evals.append((int(m.sequence), evaluation_dict(m)))
-                elif conn.msgtype == BEST_TYPE:
-                    m = reader.deserialize(raw, conn.msgtype)
-                    try:
-                        bests.append((int(m.sequence), best_dict(m)))
-                    except _JSON_ERRORS:
-                        rejected[conn.topic] += 1
-    except BagReadError:
-        raise
-    except Exception as exc:  # rosbags raises many kinds on broken files
-        raise BagReadError(
-            f"{path}: not a readable rosbag2/MCAP bag (truncated or broken?): "
-            f"{str(exc) or type(exc).__name__}"
-        ) from exc
-    if not configs:
-        raise BagReadError(
-            f"{path}: no {CONFIG_TOPIC} message; this bag was not written by a thymio_adapt run"
-        )
+
+    def take(topic, msgtype, t_ns, raw, deserialize):
+        if topic == CONFIG_TOPIC and msgtype == STRING_TYPE:
+            configs.append((t_ns, str(deserialize(raw, msgtype).data)))
+        elif topic == CONTROLLER_TOPIC and msgtype == STRING_TYPE:
+            try:
+                c = _json(str(deserialize(raw, msgtype).data))
+                controllers[int(c["sequence"])] = c["controller"]
+            except _JSON_ERRORS:
+                rejected[topic] += 1
+        elif msgtype == EVALUATION_TYPE:
+            m = deserialize(raw, msgtype)
+            evals.append((int(m.sequence), evaluation_dict(m)))
+        elif msgtype == BEST_TYPE:
+            m = deserialize(raw, msgtype)
+            try:
+                bests.append((int(m.sequence), best_dict(m)))
+            except _JSON_ERRORS:
+                rejected[topic] += 1
+
+    def restart():
+        for kept in (configs, evals, bests, controllers, rejected):
+            kept.clear()
+
+    scan_bag(path, take, restart)
+    config_yaml = earliest_config(path, configs)
     if not evals:
         raise BagReadError(f"{path}: no {EVALUATION_TOPIC} records; not a seed-002 (DLES) run")
-    configs.sort(key=lambda c: c[0])
     evals.sort(key=lambda e: e[0])
     bests.sort(key=lambda b: b[0])
     for seq, b in bests:
         b["controller"] = controllers.get(seq)
-    return DlesBagContent(path, configs[0][1], [e for _, e in evals], [b for _, b in bests],
+    return DlesBagContent(path, config_yaml, [e for _, e in evals], [b for _, b in bests],
                           dict(rejected))
 
 
