@@ -14,5 +14,5 @@ repos:
         entry: .venv/bin/python -m flake8 --config test/lint/flake8.ini
         language: system
         types: [python]
-        # the files of test/test_flake8.py (test/lint/scope.py)
+        # the files of test/lint/test_flake8.py (test/lint/scope.py)
         files: ^(setup\.py|launch/|thymio_adapt/|test/|examples/)
