@@ -1,7 +1,10 @@
 """
 ``thymio-adapt``.
 
-Run experiments in simulation, analyse bags, benchmark, launch the ROS swarm.
+Run experiments in simulation, analyse bags, benchmark, launch the ROS swarm. This module imports
+the standard library and the argument checks only: everything heavier (the configuration with its
+plug-ins, numba, the studies) is imported inside :func:`main`'s guard, so a Ctrl-C that comes while
+the tool is still starting ends it with "interrupted" (exit 130), not a traceback.
 """
 
 from __future__ import annotations
@@ -21,8 +24,6 @@ from thymio_adapt.cli_checks import (
     positive_seconds,
     seed_int,
 )
-from thymio_adapt.config import ConfigError
-
 
 def _common_run_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=seed_int, help="base seed (repetition r runs with seed + r)")
@@ -55,6 +56,8 @@ def _overrides(args) -> list[str]:
 
 def cmd_list(args) -> int:
     """Every shipped experiment and study, with where it lives (source tree or installed share)."""
+    from thymio_adapt.config import ConfigError
+
     from thymio_adapt.running.study import config_dirs, read_yaml
 
     dirs = config_dirs()
@@ -123,6 +126,7 @@ def cmd_bench(args) -> int:
 
 
 def _of_bag(studies, bag: Path):
+    from thymio_adapt.config import ConfigError
     if not bag.exists():
         raise ConfigError(f"{bag}: no such file or directory")
     if not ((bag / "metadata.yaml").is_file() or bag.suffix == ".mcap"):
@@ -137,6 +141,7 @@ def cmd_show(args) -> int:
 
 
 def cmd_swarm(args) -> int:
+    from thymio_adapt.config import ConfigError
     from thymio_adapt import studies
     from thymio_adapt.adapt.clocks import require_lockstep
     from thymio_adapt.ros.launcher import swarm
@@ -366,13 +371,18 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if not debug():
         warnings.showwarning = _plain_warning
+    again = "; run the same command again to resume" if args.command == "run" else ""
+    try:
+        from thymio_adapt.config import ConfigError  # the plug-ins load here
+    except KeyboardInterrupt:
+        print("thymio-adapt: interrupted", file=sys.stderr)
+        return 130
     try:
         return args.func(args)
     except ConfigError as exc:
         print(f"thymio-adapt: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        again = "; run the same command again to resume" if args.command == "run" else ""
         print(f"thymio-adapt: interrupted{again}", file=sys.stderr)
         return 130
     except Exception as exc:  # never a traceback for the user (THYMIO_ADAPT_DEBUG=1 shows it)

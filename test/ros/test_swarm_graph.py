@@ -320,6 +320,42 @@ def test_hostile_broadcasts_are_rejected_counted_and_never_adopted(tmp_path):
 
 
 @pytest.mark.moment
+@pytest.mark.parametrize("when", ["spawned", "robots_up"])
+def test_sigint_while_the_nodes_still_start_stops_every_one_without_a_traceback(tmp_path, when):
+    """
+    Stopped as soon as the nodes are spawned (most still import), or once every robot is up.
+
+    Whatever each node was doing, the launcher exits 130, every node exits by itself (in one
+    line when it could not yet handle the signal) and no log holds a traceback.
+    """
+    env = dict(os.environ, ROS_DOMAIN_ID=str(new_domain()))
+    cmd = [sys.executable, "-m", "thymio_adapt.cli", "swarm", "seed000_learning_sl0",
+           "--robots", "3", "--evaluations", "40", "--out", str(tmp_path), "--quiet"]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    logs = tmp_path / "logs"
+
+    def ready() -> bool:
+        if when == "spawned":
+            return (logs / "thymio_2_robot.log").is_file()
+        return all("engine ready" in p.read_text() for p in logs.glob("thymio_*_robot.log")) \
+            and len(list(logs.glob("thymio_*_robot.log"))) == 3
+
+    deadline = time.monotonic() + 120
+    while not ready() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert proc.poll() is None, proc.communicate()[1][-2000:]
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err[-2000:]
+    texts = {p.name: p.read_text() for p in logs.glob("*.log")}
+    assert len(texts) >= 4 and not [n for n, t in texts.items() if "Traceback" in t], texts
+    assert "Traceback" not in err
+    bag = tmp_path / "seed000_learning_sl0" / "rep00_seed0"
+    assert bag.exists() or "no bag: the run was stopped before it recorded anything" in err
+
+
+@pytest.mark.moment
 def test_sigint_to_the_launcher_leaves_an_analysable_bag(tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(new_domain()))
     cmd = [

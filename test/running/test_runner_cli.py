@@ -184,3 +184,28 @@ def test_analyze_reads_the_bags_of_a_run(tmp_path):
     assert v["generations"] == [0, 1]
     for fig in ("fitness.png", "generation_fitness.png", "active_sensors.png", "agreement.png"):
         assert (tmp_path / "a" / fig).stat().st_size > 10_000
+
+
+def test_the_command_line_starts_without_the_heavy_modules():
+    """A Ctrl-C while the tool starts meets main()'s guard, not an import at module level."""
+    code = (
+        "import sys, thymio_adapt.cli; "
+        "print(sorted(m for m in sys.modules if m.startswith(('thymio_adapt.config', 'numba', "
+        "'rclpy', 'thymio_adapt.studies'))))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def test_a_ctrl_c_while_the_plug_ins_load_is_an_interruption_not_a_traceback():
+    code = (
+        "import sys, types\n"
+        "class Loading(types.ModuleType):\n"
+        "    def __getattr__(self, name):\n"
+        "        raise KeyboardInterrupt  # the signal arrives while the plug-ins import\n"
+        "sys.modules['thymio_adapt.config'] = Loading('thymio_adapt.config')\n"
+        "from thymio_adapt.cli import main\n"
+        "sys.exit(main(['list']))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 130 and out.stderr.strip() == "thymio-adapt: interrupted"

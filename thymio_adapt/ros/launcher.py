@@ -405,15 +405,19 @@ class Graph:
 
     def stop(self, timeout: float = 10.0) -> None:
         """
-        SIGINT to every process still running (supervisor first), SIGKILL to stragglers.
+        SIGTERM to every process still running (supervisor first), SIGKILL to stragglers.
 
-        Then the whole process group (nothing of the run outlives this).
+        Then the whole process group (nothing of the run outlives this). SIGTERM, not SIGINT:
+        every node stops on either the same way (the supervisor closes its bag, the HAL zeroes
+        the motors), but a process still starting (its interpreter or its imports, before it
+        handles signals) ends on SIGTERM silently, where a SIGINT would print a traceback or
+        abort the interpreter ("Fatal Python error: init_import_site").
         """
         order = ["supervisor"] + [k for k in self.procs if k != "supervisor"]
         for key in order:
             p = self.procs.get(key)
             if p is not None and p.poll() is None:
-                _signal(p, signal.SIGINT)
+                _signal(p, signal.SIGTERM)
                 if key == "supervisor":
                     self._wait(p, 2.0 if self.fast else timeout)
         end = time.monotonic() + (2.0 if self.fast else timeout)
@@ -680,6 +684,10 @@ def swarm(
         f"swarm: {wall:.1f} s wall for at most {sim:.0f} simulated s (logs in {out / 'logs'})",
         file=sys.stderr,
     )
+    if not graph.bag.exists():  # stopped before the supervisor opened it
+        print(f"swarm: no bag: the run was stopped before it recorded anything (exit {code})",
+              file=sys.stderr)
+        return code or 1
     try:
         plan.analyze([graph.bag], out)
         print(f"bag: {graph.bag}\nfigures and summary.json: {out}")

@@ -207,7 +207,9 @@ def main() -> None:
     ``python -m thymio_adapt.ros.lifeline MODULE ARGS...``.
 
     Hold the lifeline, then run MODULE as ``__main__`` with ARGS (how the launcher starts every
-    node process).
+    node process). A SIGINT that reaches the node before it handles signals itself (the launcher
+    stopped while the node was still importing) ends it with one line and exit code 130, not a
+    traceback.
     """
     import runpy
 
@@ -217,7 +219,11 @@ def main() -> None:
     module = sys.argv[1]
     hold_lifeline()
     sys.argv = [module, *sys.argv[2:]]
-    runpy.run_module(module, run_name="__main__", alter_sys=True)
+    try:
+        runpy.run_module(module, run_name="__main__", alter_sys=True)
+    except KeyboardInterrupt:
+        print(f"{module}: interrupted before it could stop by itself", file=sys.stderr)
+        raise SystemExit(130) from None
 
 
 if __name__ == "__main__":
