@@ -25,6 +25,7 @@ from thymio_adapt.cli_checks import (
     seed_int,
 )
 
+
 def _common_run_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=seed_int, help="base seed (repetition r runs with seed + r)")
     p.add_argument(

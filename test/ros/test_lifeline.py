@@ -1,8 +1,7 @@
 """
-``python -m thymio_adapt.ros.lifeline MODULE``: how the launcher starts a node, and how it ends one
-that is stopped while it is still starting.
+``python -m thymio_adapt.ros.lifeline MODULE`` ends a node stopped while it still starts.
 
-A SIGINT that reaches a node before it handles signals itself (the launcher was stopped while the
+It is how the launcher starts every node. A SIGINT that reaches a node before it handles signals itself (the launcher was stopped while the
 node was importing) ends it with one line on stderr and exit code 130, never a traceback; a node
 that handles SIGINT itself is not touched.
 """
