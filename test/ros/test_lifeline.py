@@ -1,9 +1,9 @@
 """
 ``python -m thymio_adapt.ros.lifeline MODULE`` ends a node stopped while it still starts.
 
-It is how the launchers start every node. A SIGINT that reaches a node before it handles signals
-itself (``ros2 launch`` stopped while the node was importing) ends it with one line on stderr and
-exit code 130, never a traceback; a node that handles SIGINT itself is not touched.
+It is how ``thymio-adapt swarm`` starts every node. A SIGINT that reaches a node before it handles
+signals itself (sent to it directly while it imports) ends it with one line on stderr and exit
+code 130, never a traceback; a node that handles SIGINT itself is not touched.
 """
 
 from __future__ import annotations
