@@ -207,9 +207,9 @@ def main() -> None:
     ``python -m thymio_adapt.ros.lifeline MODULE ARGS...``.
 
     Hold the lifeline, then run MODULE as ``__main__`` with ARGS (how the launcher starts every
-    node process). A SIGINT that reaches the node before it handles signals itself (the launcher
-    stopped while the node was still importing) ends it with one line and exit code 130, not a
-    traceback.
+    node process). A SIGINT that reaches the node before it handles signals itself (sent to it
+    directly while it still imports; the launcher stops its nodes with SIGTERM) ends it with one
+    line and exit code 130, not a traceback.
     """
     import runpy
 
