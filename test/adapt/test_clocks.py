@@ -137,6 +137,7 @@ def _taken_memomes(monkeypatch, cfg):
     return runner.run_swarm(cfg), seen
 
 
+@pytest.mark.slow
 @pytest.mark.whole_run
 def test_offset_clocks_take_each_broadcast_at_the_first_boundary_after_its_send(monkeypatch):
     period = (3 + 16) * 0.05

@@ -87,6 +87,7 @@ def _compare(learner, genomes, steps=300):
     assert moved > 0.0
 
 
+@pytest.mark.slow
 def test_controller_equals_the_original_network(seed_genomes):
     learner, genomes = seed_genomes
     _compare(learner, genomes)

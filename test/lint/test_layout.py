@@ -296,3 +296,34 @@ def test_the_test_tree_mirrors_the_package():
               and not (PKG / p.parent.relative_to(tests)).is_dir()]
     flat = [p.name for p in files if p.parent == tests]
     assert len(files) > 100 and not twins and not astray and not flat, (twins, astray, flat)
+
+
+#: what in a test's source starts a graph of processes (a swarm over DDS)
+GRAPH_STARTS = ("run_graph(", "run_held(", "swarm_held(", 'main(["swarm"', 'cli", "swarm"',
+                'start_cli("swarm"', '"launch", "thymio_adapt"', "launch_swarm(")
+
+
+def _marked_slow(decorators) -> bool:
+    return any("slow" in ast.unparse(d) for d in decorators)
+
+
+def test_every_test_that_starts_a_graph_of_processes_is_marked_slow():
+    """The fast set (``-m "not slow"``) runs alone in a few minutes: no swarm of processes."""
+    tests = PKG.parent / "test"
+    unmarked = []
+    for path in sorted(tests.rglob("test_*.py")):
+        text = path.read_text()
+        tree = ast.parse(text)
+        module_slow = any(
+            isinstance(n, ast.Assign) and any(getattr(t, "id", "") == "pytestmark"
+                                              for t in n.targets) and "slow" in ast.unparse(n.value)
+            for n in tree.body
+        )
+        if module_slow:
+            continue
+        for node in tree.body:
+            if isinstance(node, ast.FunctionDef) and node.name.startswith("test_"):
+                src = ast.get_source_segment(text, node) or ""
+                if any(s in src for s in GRAPH_STARTS) and not _marked_slow(node.decorator_list):
+                    unmarked.append(f"{path.relative_to(tests)}::{node.name}")
+    assert not unmarked, unmarked

@@ -40,6 +40,9 @@ from thymio_adapt.hardware.fake_thymio import FakeThymio  # noqa: E402
 from thymio_adapt.ros import topics  # noqa: E402
 from thymio_adapt.ros.hal_node import EXIT_ROBOT_LOST, raw_to_range  # noqa: E402
 
+#: every test runs the HAL as a process against the fake robot
+pytestmark = pytest.mark.slow
+
 NS = "/thymio_7"
 PROX = [0, 120, 2300, 4500, 7, 1000, 3999]
 CONTROL_PERIOD = 0.05

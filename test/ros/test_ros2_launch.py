@@ -23,11 +23,14 @@ import pytest
 VENV = Path(sys.prefix)
 ROS2 = VENV / "bin" / "ros2"
 
-pytestmark = pytest.mark.skipif(
-    not ROS2.exists(),
-    reason="no ros2 CLI in the venv: tools/setup-venv builds it from ../shared/vendor/ros2-jazzy "
-    "when that folder is there",
-)
+pytestmark = [
+    pytest.mark.slow,  # every test drives the real Jazzy tools over a swarm of processes
+    pytest.mark.skipif(
+        not ROS2.exists(),
+        reason="no ros2 CLI in the venv: tools/setup-venv builds it from ../shared/vendor/"
+        "ros2-jazzy when that folder is there",
+    ),
+]
 
 #: the swarm launcher's protocol lines (thymio_adapt.ros.protocol), for it alone
 PROTOCOL = re.compile(r"^\[[\w-]+\] (?:PROGRESS|RESULT|TICKSTATS) .*$", re.M)

@@ -27,6 +27,9 @@ from thymio_adapt.bags.bagio import bag_provenance, read_run  # noqa: E402
 from thymio_adapt.ros.launcher import run_graph  # noqa: E402
 from thymio_adapt.running.runner import run_swarm  # noqa: E402
 
+#: every test runs a swarm of processes over DDS
+pytestmark = pytest.mark.slow
+
 
 def fitness_sequence(records):
     return [

@@ -196,6 +196,7 @@ def test_results_table_reads_into_pandas_in_one_line(tmp_path):
     assert list(df.seed) == [7, 8] and list(df.final_fitness) == [0.7, 0.8]
 
 
+@pytest.mark.slow
 @pytest.mark.moment
 def test_sigint_then_resume_keeps_finished_runs(tmp_path):
     """The study command interrupted (SIGINT) while the process pool runs, then run again."""

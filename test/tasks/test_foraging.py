@@ -188,6 +188,7 @@ def _python_evaluation(w, task, params):
     return fit + task.end(w), task.delivered(w)
 
 
+@pytest.mark.slow
 def test_compiled_evaluation_equals_the_python_loop():
     rng = np.random.default_rng(3)
     n = 8

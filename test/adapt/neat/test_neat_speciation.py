@@ -233,6 +233,7 @@ def test_between_speciations_a_genome_has_its_first_parents_species():
             assert key in species.species[species.get_species_id(key)].members
 
 
+@pytest.mark.slow
 def test_every_generation_is_a_whole_population_when_every_species_stagnates():
     """Config 1 of the paper's design (population 60) once lost all species: 1 genome evaluated."""
     from collections import Counter

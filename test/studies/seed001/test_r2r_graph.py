@@ -54,7 +54,8 @@ def _assert_same_run(graph, batch):
         assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
 
 
-@pytest.mark.parametrize("robots", [2, pytest.param(4, marks=pytest.mark.slow)])
+@pytest.mark.slow
+@pytest.mark.parametrize("robots", [2, 4])
 def test_swarm_cli_gives_the_batch_runners_run(tmp_path, capsys, robots):
     out = tmp_path / "swarm"
     code = main(["swarm", "seed001_foraging", "--robots", str(robots), "--evaluations", "60",
@@ -134,6 +135,7 @@ def _rejects(log: Path) -> dict:
     return eval(found[-1][1], {})  # noqa: S307 (our own log line: a dict of str -> int)
 
 
+@pytest.mark.slow
 @pytest.mark.moment
 def test_hostile_genomes_are_rejected_counted_and_the_run_is_unchanged(tmp_path):
     cfg = _cfg()

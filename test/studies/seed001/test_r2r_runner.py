@@ -111,6 +111,7 @@ def _study(tmp_path, name, body):
     return path
 
 
+@pytest.mark.slow
 def test_cli_run_and_analyze(tmp_path, capsys):
     """Baseline (1 robot) and a robot-to-robot study ranked by it; analyze reads the bags."""
     steps = "set: [evaluations=40, task.steps=60]\n"

@@ -57,6 +57,7 @@ def _holds(robot, setting) -> bool:
     return cv.converged(value, (min(nudged), max(nudged)))
 
 
+@pytest.mark.slow
 def test_each_best_holds_its_fitness_at_the_reference_setting(robots):
     assert cv.LADDER[0] == (48, 200)
     held = {r.label: _holds(r, (24, 100)) for r in robots}

@@ -60,6 +60,7 @@ def evaluations(budget, learning=True):
     )
 
 
+@pytest.mark.slow
 def test_cli_run_writes_bags_that_analyze_reads(tmp_path, capsys):
     study = write_study(tmp_path)
     out = tmp_path / "runs"
@@ -199,6 +200,7 @@ def test_journal_ahead_of_the_checkpoint_is_cut_back(tmp_path):
     assert _records(cut.bag) == _records(full.bag)
 
 
+@pytest.mark.slow
 def test_rerun_with_another_configuration_is_refused_before_running(tmp_path, capsys):
     study = write_study(tmp_path, reps=1, budget=dict(TINY, outer_generations=1))
     out = tmp_path / "runs"
@@ -355,6 +357,7 @@ def test_show_of_a_missing_bag_is_a_clear_error(tmp_path, capsys):
     assert "no such file" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 @pytest.mark.moment
 def test_ctrl_c_then_the_same_command_continues(tmp_path):
     """

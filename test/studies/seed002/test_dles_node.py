@@ -40,6 +40,7 @@ BUDGET = {
 N_EVALUATIONS = 3 * 2 * (2 * 2 + 1)
 
 
+@pytest.mark.slow
 def test_every_evaluation_is_published_to_an_outside_subscriber(tmp_path, ros_domain):
     cfg = tmp_path / "node.yaml"
     cfg.write_text(

@@ -74,6 +74,7 @@ def tiny_bags(tmp_path_factory):
     return bags
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_every_variants_stored_best_replays_to_its_recorded_fitness(variant, tiny_bags, capsys):
     run = read_dles_run(tiny_bags[variant])

@@ -100,6 +100,7 @@ def pool_study(tmp_path_factory):
     return cwd / "study"
 
 
+@pytest.mark.slow
 def test_pool_study_writes_a_row_per_run_with_the_analysis_measures(pool_study):
     rows = table(pool_study)
     assert len(rows) == 6

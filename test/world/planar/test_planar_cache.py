@@ -134,6 +134,7 @@ print(loop(2.0), sum(loop.stats.cache_hits.values()), sum(loop.stats.cache_misse
 """
 
 
+@pytest.mark.slow
 def test_a_changed_callee_file_makes_the_cached_loop_stale(tmp_path):
     pkg = tmp_path / "pkg"
     pkg.mkdir()
