@@ -315,8 +315,8 @@ def test_every_test_that_starts_a_graph_of_processes_is_marked_slow():
         text = path.read_text()
         tree = ast.parse(text)
         module_slow = any(
-            isinstance(n, ast.Assign) and any(getattr(t, "id", "") == "pytestmark"
-                                              for t in n.targets) and "slow" in ast.unparse(n.value)
+            isinstance(n, ast.Assign) and "slow" in ast.unparse(n.value)
+            and any(getattr(t, "id", "") == "pytestmark" for t in n.targets)
             for n in tree.body
         )
         if module_slow:
